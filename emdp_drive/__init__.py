@@ -1,0 +1,29 @@
+"""emdp_drive: partial-simulation imitation learning (the expert-induced MDP) for driving and games."""
+
+from __future__ import annotations
+
+from .core import Demonstrations, LogDistance, StitchedSim, Transition
+from .ego_kernel import BicycleParams, KinematicBicycle
+from .errors import ActionError, ConfigError, EmdpError, LogFormatError
+from .log_replay import DrivingLog, load_log, to_demonstrations
+from .road import RoadGeometry
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ActionError",
+    "BicycleParams",
+    "ConfigError",
+    "Demonstrations",
+    "DrivingLog",
+    "EmdpError",
+    "KinematicBicycle",
+    "LogDistance",
+    "LogFormatError",
+    "RoadGeometry",
+    "StitchedSim",
+    "Transition",
+    "__version__",
+    "load_log",
+    "to_demonstrations",
+]

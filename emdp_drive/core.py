@@ -1,0 +1,526 @@
+"""The generic, batched eMDP stitching core (paper Sec. 4): demonstrations, kernels, reset, step.
+
+Nothing here knows about driving or games. A state is split into a *responsive* part ``s_r``
+that a :class:`Kernel` simulates and an *unresponsive* part ``s_u`` that is replayed from a
+demonstration. One :class:`StitchedSim` advances ``B`` independent slots at once::
+
+    s_r[t+1] = kernel.step(s_r[t], s_u[t], a[t])          # simulate what we can
+    s_u[t+1] = demo.unresponsive[i, t'+t+1]               # replay what we cannot
+    r[t]     = sum of reward terms, e.g. -||W (s_r[t+1] - s_r,e[t+1])||   (Eq. 5)
+    done     = any termination term  (App. D);  truncated at the episode's last step
+
+Initial states (rho_0 of Sec. 4) are drawn uniformly over every (episode i, step t') that has at
+least one step left, and the responsive state starts at the expert's ``s_r,e[i, t']``.
+
+Randomness is counter based: slot ``b`` owns a 64-bit key derived from
+``SeedSequence(seed).spawn(B)[b]`` and its k-th draw is ``splitmix64(key_b + k * golden)``. So the
+draws of a slot depend only on the seed and the slot index, never on the other slots, and a batch
+of resets needs no Python loop over slots.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from .errors import ConfigError
+
+__all__ = [
+    "Demonstrations",
+    "Kernel",
+    "LogDistance",
+    "RewardTerm",
+    "StepResult",
+    "StitchedSim",
+    "TerminationTerm",
+    "Transition",
+    "counter_uniform",
+    "slot_keys",
+]
+
+ArrayTree = Mapping[str, np.ndarray]
+
+
+# --------------------------------------------------------------------------------------------
+# Demonstrations
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Demonstrations:
+    """E state-only demonstrations, padded to a common length T.
+
+    The unresponsive part is stored per *source* so that many episodes can share one recording
+    (every vehicle of a driving log can be the ego of its own episode without copying the
+    others): episode ``e`` reads ``unresponsive[k][source[e], offset[e] + t]`` at its step ``t``.
+
+    Attributes:
+        responsive: ``[E, T, R]`` the expert's responsive state ``s_r,e`` at every step; padding
+            past ``lengths[e]`` must be finite (it is never read).
+        lengths: ``[E]`` int64, number of valid steps of each episode (>= 2: a start and a next).
+        unresponsive: name -> ``[S, T_s, ...]`` arrays, the replayed part ``s_u``. Any trailing
+            shape and dtype (vehicle boxes, a ball, a brick wall...).
+        source: ``[E]`` int64, which source row each episode replays. Defaults to ``arange(E)``
+            (then ``S == E``).
+        offset: ``[E]`` int64, the source step that is the episode's step 0. Defaults to 0.
+        episode_info: name -> ``[E, ...]`` per-episode constants handed to kernels and terms
+            (e.g. the ego's box size).
+        self_index: ``[E]`` int64 or None. When the responsive object is itself recorded in the
+            source (a driving log holds the ego among all vehicles), the column
+            ``self_index[e]`` of axis 2 of ``unresponsive[self_mask_key]`` is set False on every
+            gather, so the logged expert is never replayed next to its simulated self.
+        self_mask_key: the boolean presence array that ``self_index`` masks.
+    """
+
+    responsive: np.ndarray
+    lengths: np.ndarray
+    unresponsive: ArrayTree
+    source: np.ndarray | None = None
+    offset: np.ndarray | None = None
+    episode_info: ArrayTree = field(default_factory=dict)
+    self_index: np.ndarray | None = None
+    self_mask_key: str = "valid"
+
+    def __post_init__(self) -> None:
+        responsive = np.asarray(self.responsive)
+        lengths = np.asarray(self.lengths)
+        if responsive.ndim != 3:
+            raise ConfigError(
+                f"Demonstrations: field 'responsive' must have shape [E, T, R], got {responsive.shape}"
+            )
+        num_episodes = responsive.shape[0]
+        source = np.arange(num_episodes) if self.source is None else np.asarray(self.source)
+        offset = np.zeros(num_episodes, np.int64) if self.offset is None else np.asarray(self.offset)
+        object.__setattr__(self, "responsive", responsive)
+        object.__setattr__(self, "lengths", lengths.astype(np.int64, copy=False))
+        object.__setattr__(self, "source", source.astype(np.int64, copy=False))
+        object.__setattr__(self, "offset", offset.astype(np.int64, copy=False))
+        object.__setattr__(self, "unresponsive", dict(self.unresponsive))
+        object.__setattr__(self, "episode_info", dict(self.episode_info))
+        if self.self_index is not None:
+            object.__setattr__(self, "self_index", np.asarray(self.self_index, np.int64))
+        self.validate()
+
+    @property
+    def num_episodes(self) -> int:
+        """E, the number of episodes."""
+        return int(self.responsive.shape[0])
+
+    @property
+    def max_length(self) -> int:
+        """T, the padded episode length."""
+        return int(self.responsive.shape[1])
+
+    def validate(self) -> None:
+        """Raise :class:`ConfigError` naming the field when the arrays are inconsistent."""
+        num_episodes, max_len = self.responsive.shape[:2]
+        if num_episodes == 0:
+            raise ConfigError("Demonstrations: no episodes; pass at least one demonstration")
+        for name in ("lengths", "source", "offset"):
+            value = getattr(self, name)
+            if value.shape != (num_episodes,):
+                raise ConfigError(
+                    f"Demonstrations: field {name!r} must have shape [E]=({num_episodes},), "
+                    f"got {value.shape}"
+                )
+        if np.any(self.lengths < 2):
+            bad = int(np.flatnonzero(self.lengths < 2)[0])
+            raise ConfigError(
+                f"Demonstrations: episode {bad} has length {int(self.lengths[bad])}; an episode "
+                "needs at least 2 steps (a start state and one next state). Drop it or use a "
+                "longer window."
+            )
+        if np.any(self.lengths > max_len):
+            raise ConfigError(
+                "Demonstrations: field 'lengths' exceeds the padded length T of 'responsive'"
+            )
+        if not np.all(np.isfinite(self.responsive)):
+            raise ConfigError(
+                "Demonstrations: field 'responsive' holds NaN or inf; fill padding with finite values"
+            )
+        if not self.unresponsive:
+            raise ConfigError("Demonstrations: field 'unresponsive' is empty; give at least one array")
+        num_sources = None
+        for key, array in self.unresponsive.items():
+            array = np.asarray(array)
+            if array.ndim < 2:
+                raise ConfigError(
+                    f"Demonstrations: unresponsive[{key!r}] must have leading [S, T] axes, got "
+                    f"shape {array.shape}"
+                )
+            if num_sources is None:
+                num_sources, source_len = array.shape[:2]
+            elif array.shape[:2] != (num_sources, source_len):
+                raise ConfigError(
+                    f"Demonstrations: unresponsive[{key!r}] has leading axes {array.shape[:2]}, "
+                    f"expected {(num_sources, source_len)} like the other arrays"
+                )
+        assert num_sources is not None
+        if np.any(self.source < 0) or np.any(self.source >= num_sources):
+            raise ConfigError(f"Demonstrations: field 'source' must index 0..{num_sources - 1}")
+        if np.any(self.offset < 0) or np.any(self.offset + self.lengths > source_len):
+            raise ConfigError(
+                "Demonstrations: field 'offset' + 'lengths' runs past the end of the unresponsive "
+                f"arrays (T_s = {source_len})"
+            )
+        if self.self_index is not None:
+            mask = self.unresponsive.get(self.self_mask_key)
+            if mask is None or np.asarray(mask).dtype != bool or np.ndim(mask) < 3:
+                raise ConfigError(
+                    f"Demonstrations: 'self_index' needs a bool [S, T, N] array "
+                    f"unresponsive[{self.self_mask_key!r}]"
+                )
+            if self.self_index.shape != (num_episodes,) or np.any(self.self_index < 0) or np.any(
+                self.self_index >= np.shape(mask)[2]
+            ):
+                raise ConfigError("Demonstrations: 'self_index' must be [E] indices into axis 2")
+        for key, array in self.episode_info.items():
+            if np.shape(array)[:1] != (num_episodes,):
+                raise ConfigError(
+                    f"Demonstrations: episode_info[{key!r}] must have leading axis [E]={num_episodes}"
+                )
+
+    def gather_unresponsive(self, episode: np.ndarray, step: np.ndarray) -> dict[str, np.ndarray]:
+        """The replayed state of episodes ``episode`` [B] at steps ``step`` [B]: name -> [B, ...]."""
+        rows = self.source[episode]
+        cols = self.offset[episode] + step
+        out = {key: array[rows, cols] for key, array in self.unresponsive.items()}
+        if self.self_index is not None:
+            out[self.self_mask_key][np.arange(len(rows)), self.self_index[episode]] = False
+        return out
+
+    def num_start_pairs(self) -> int:
+        """Number of (episode, start step) pairs with at least one step left: sum(lengths - 1)."""
+        return int(np.sum(self.lengths - 1))
+
+
+# --------------------------------------------------------------------------------------------
+# Protocols
+# --------------------------------------------------------------------------------------------
+
+
+@runtime_checkable
+class Kernel(Protocol):
+    """The responsive kernel F_r: simulates the part of the state we can simulate.
+
+    ``step`` is batched over B slots and must not modify its inputs.
+    """
+
+    def step(
+        self, responsive: np.ndarray, unresponsive: Mapping[str, np.ndarray], action: np.ndarray
+    ) -> np.ndarray:
+        """Return ``s_r[t+1]`` [B, R] from ``s_r[t]`` [B, R], ``s_u[t]`` (name -> [B, ...]) and
+        ``action`` ([B, A] or [B])."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class Transition:
+    """One batched transition, the input of every reward and termination term.
+
+    Attributes:
+        previous: ``[B, R]`` simulated responsive state before the step, ``s_r[t]``.
+        responsive: ``[B, R]`` simulated responsive state after the step, ``s_r[t+1]``.
+        expert: ``[B, R]`` the expert's responsive state at the same step, ``s_r,e[t+1]``.
+        unresponsive: name -> ``[B, ...]`` the replayed state at ``t+1``.
+        action: the action ``[B, A]`` or ``[B]`` that was applied.
+        episode: ``[B]`` int64 episode index of each slot.
+        step: ``[B]`` int64 episode step after the transition (``t+1``).
+        episode_info: name -> ``[B, ...]`` per-episode constants of each slot.
+    """
+
+    previous: np.ndarray
+    responsive: np.ndarray
+    expert: np.ndarray
+    unresponsive: Mapping[str, np.ndarray]
+    action: np.ndarray
+    episode: np.ndarray
+    step: np.ndarray
+    episode_info: Mapping[str, np.ndarray]
+
+
+@runtime_checkable
+class RewardTerm(Protocol):
+    """A named reward term: ``term(transition) -> [B] float64``; values are summed into r."""
+
+    name: str
+
+    def __call__(self, transition: Transition) -> np.ndarray: ...
+
+
+@runtime_checkable
+class TerminationTerm(Protocol):
+    """A named termination term: ``term(transition) -> [B] bool``; any True ends the episode."""
+
+    name: str
+
+    def __call__(self, transition: Transition) -> np.ndarray: ...
+
+
+@dataclass(frozen=True, slots=True)
+class LogDistance:
+    """Eq. 5: ``r = -scale * ||w * (s_r[t+1] - s_r,e[t+1])||_2`` per slot.
+
+    Attributes:
+        weights: ``[R]`` per-component weights (0 drops a component); None weighs all by 1.
+        angular: ``[R]`` bool, components that are angles [rad] whose difference is wrapped to
+            [-pi, pi) before weighting; None means none.
+        scale: a positive multiplier on the distance.
+        name: the key of this term in ``info``.
+    """
+
+    weights: tuple[float, ...] | None = None
+    angular: tuple[bool, ...] | None = None
+    scale: float = 1.0
+    name: str = "log_distance"
+
+    def __post_init__(self) -> None:
+        if self.weights is not None and not all(np.isfinite(w) and w >= 0 for w in self.weights):
+            raise ConfigError(f"LogDistance: field 'weights' must be finite and >= 0, got {self.weights}")
+        if not (np.isfinite(self.scale) and self.scale > 0):
+            raise ConfigError(f"LogDistance: field 'scale' must be > 0, got {self.scale}")
+
+    def distance(self, simulated: np.ndarray, expert: np.ndarray) -> np.ndarray:
+        """Weighted L2 distance [B] between two responsive states [B, R]."""
+        diff = np.asarray(simulated, np.float64) - expert
+        if self.angular is not None:
+            mask = np.asarray(self.angular, bool)
+            diff[:, mask] = (diff[:, mask] + np.pi) % (2 * np.pi) - np.pi
+        if self.weights is not None:
+            diff = diff * np.asarray(self.weights, np.float64)
+        return np.sqrt(np.einsum("br,br->b", diff, diff))
+
+    def __call__(self, transition: Transition) -> np.ndarray:
+        return -self.scale * self.distance(transition.responsive, transition.expert)
+
+
+# --------------------------------------------------------------------------------------------
+# Counter-based per-slot randomness
+# --------------------------------------------------------------------------------------------
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+def _splitmix64(z: np.ndarray) -> np.ndarray:
+    z = z.astype(np.uint64, copy=True)
+    with np.errstate(over="ignore"):
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+def slot_keys(seed: int | np.random.SeedSequence | None, num_slots: int) -> np.ndarray:
+    """``[B]`` uint64 keys, one per slot, from ``SeedSequence(seed).spawn(B)``."""
+    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    return np.array([child.generate_state(1, np.uint64)[0] for child in root.spawn(num_slots)])
+
+
+def counter_uniform(keys: np.ndarray, counters: np.ndarray) -> np.ndarray:
+    """Uniform floats in [0, 1) [B]: the ``counters[b]``-th draw of the stream keyed ``keys[b]``."""
+    with np.errstate(over="ignore"):
+        bits = _splitmix64(keys + counters.astype(np.uint64) * _GOLDEN)
+    return (bits >> np.uint64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)
+
+
+# --------------------------------------------------------------------------------------------
+# The batched stitched simulation
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class StepResult:
+    """What :meth:`StitchedSim.step` returns; every array has leading axis B.
+
+    Attributes:
+        reward: ``[B]`` float64, sum of the reward terms.
+        terminated: ``[B]`` bool, any termination term fired.
+        truncated: ``[B]`` bool, the episode reached its last logged step (the absorbing set).
+        reward_terms: term name -> ``[B]`` float64 value of that term.
+        termination_terms: term name -> ``[B]`` bool flag of that term.
+        transition: the transition the terms were evaluated on.
+    """
+
+    reward: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    reward_terms: dict[str, np.ndarray]
+    termination_terms: dict[str, np.ndarray]
+    transition: Transition
+
+
+class StitchedSim:
+    """B independent eMDP slots advanced together (paper Sec. 4).
+
+    After :meth:`reset`, the state of slot ``b`` is ``responsive[b]`` (simulated) stitched with
+    ``unresponsive`` (replayed, name -> [B, ...]) at episode ``episode[b]``, step ``step[b]``.
+    :meth:`step` never resets by itself: call ``reset(mask)`` on the slots that finished.
+    """
+
+    def __init__(
+        self,
+        demos: Demonstrations,
+        kernel: Kernel,
+        *,
+        num_slots: int = 1,
+        reward_terms: Sequence[RewardTerm] | None = None,
+        termination_terms: Sequence[TerminationTerm] = (),
+        seed: int | np.random.SeedSequence | None = None,
+    ) -> None:
+        if not isinstance(demos, Demonstrations):
+            raise ConfigError(f"StitchedSim: 'demos' must be Demonstrations, got {type(demos).__name__}")
+        if not callable(getattr(kernel, "step", None)):
+            raise ConfigError("StitchedSim: 'kernel' must have a step(responsive, unresponsive, action)")
+        if int(num_slots) < 1:
+            raise ConfigError(f"StitchedSim: 'num_slots' must be >= 1, got {num_slots}")
+        self.demos = demos
+        self.kernel = kernel
+        self.num_slots = int(num_slots)
+        self.reward_terms = tuple(reward_terms) if reward_terms is not None else (LogDistance(),)
+        self.termination_terms = tuple(termination_terms)
+        names = [t.name for t in self.reward_terms] + [t.name for t in self.termination_terms]
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        if duplicates:
+            raise ConfigError(f"StitchedSim: term names must be unique, repeated: {duplicates}")
+
+        cumulative = np.cumsum(demos.lengths - 1)
+        self._start_cumsum = cumulative
+        self._start_total = int(cumulative[-1])
+        self._keys = slot_keys(seed, self.num_slots)
+        self._draws = np.zeros(self.num_slots, np.uint64)
+
+        batch = self.num_slots
+        self.episode = np.zeros(batch, np.int64)
+        self.step_index = np.zeros(batch, np.int64)
+        self.start = np.zeros(batch, np.int64)
+        self.responsive = np.zeros((batch,) + demos.responsive.shape[2:], demos.responsive.dtype)
+        self.unresponsive: dict[str, np.ndarray] = {}
+        self.episode_info: dict[str, np.ndarray] = {}
+        self._needs_reset = np.ones(batch, bool)
+
+    # -- reset ---------------------------------------------------------------------------------
+
+    def sample_starts(self, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Draw (episode, start step) for the slots in ``mask`` [B] bool, uniform over all pairs."""
+        slots = np.flatnonzero(mask)
+        uniform = counter_uniform(self._keys[slots], self._draws[slots])
+        self._draws[slots] += np.uint64(1)
+        flat = np.minimum((uniform * self._start_total).astype(np.int64), self._start_total - 1)
+        episode = np.searchsorted(self._start_cumsum, flat, side="right")
+        before = self._start_cumsum[episode] - (self.demos.lengths[episode] - 1)
+        return episode, flat - before
+
+    def reset(
+        self,
+        mask: np.ndarray | None = None,
+        *,
+        episode: np.ndarray | int | None = None,
+        start: np.ndarray | int | None = None,
+    ) -> np.ndarray:
+        """Start new episodes in the slots of ``mask`` [B] bool (all slots when None).
+
+        ``episode`` and ``start`` pin the (episode, start step) instead of drawing them from
+        rho_0 (for evaluation on chosen scenarios); they broadcast over the reset slots.
+        Returns the indices of the reset slots.
+        """
+        mask = np.ones(self.num_slots, bool) if mask is None else np.asarray(mask, bool)
+        if mask.shape != (self.num_slots,):
+            raise ConfigError(f"StitchedSim.reset: 'mask' must have shape [B]=({self.num_slots},)")
+        slots = np.flatnonzero(mask)
+        if slots.size == 0:
+            return slots
+        if episode is None and start is None:
+            new_episode, new_start = self.sample_starts(mask)
+        else:
+            new_episode = np.broadcast_to(
+                np.asarray(0 if episode is None else episode, np.int64), slots.shape
+            )
+            new_start = np.broadcast_to(np.asarray(0 if start is None else start, np.int64), slots.shape)
+            if np.any(new_episode < 0) or np.any(new_episode >= self.demos.num_episodes):
+                raise ConfigError(
+                    f"StitchedSim.reset: 'episode' must be in 0..{self.demos.num_episodes - 1}"
+                )
+            last_start = self.demos.lengths[new_episode] - 2
+            if np.any(new_start < 0) or np.any(new_start > last_start):
+                raise ConfigError(
+                    "StitchedSim.reset: 'start' must leave at least one step: 0 <= start <= "
+                    "lengths[episode] - 2"
+                )
+        self.episode[slots] = new_episode
+        self.start[slots] = new_start
+        self.step_index[slots] = new_start
+        self.responsive[slots] = self.demos.responsive[new_episode, new_start]
+        self._write_unresponsive(slots)
+        self._needs_reset[slots] = False
+        return slots
+
+    def _write_unresponsive(self, slots: np.ndarray) -> None:
+        fresh = self.demos.gather_unresponsive(self.episode[slots], self.step_index[slots])
+        if not self.unresponsive:
+            # first reset: allocate the full [B, ...] buffers once
+            for key, value in fresh.items():
+                self.unresponsive[key] = np.zeros((self.num_slots,) + value.shape[1:], value.dtype)
+            for key, value in self.demos.episode_info.items():
+                value = np.asarray(value)
+                self.episode_info[key] = np.zeros((self.num_slots,) + value.shape[1:], value.dtype)
+        for key, value in fresh.items():
+            self.unresponsive[key][slots] = value
+        for key, value in self.demos.episode_info.items():
+            self.episode_info[key][slots] = np.asarray(value)[self.episode[slots]]
+
+    # -- step ----------------------------------------------------------------------------------
+
+    @property
+    def expert(self) -> np.ndarray:
+        """``[B, R]`` the expert's responsive state at each slot's current step."""
+        return self.demos.responsive[self.episode, self.step_index]
+
+    @property
+    def steps_left(self) -> np.ndarray:
+        """``[B]`` steps until each slot's episode reaches its last logged step."""
+        return self.demos.lengths[self.episode] - 1 - self.step_index
+
+    def step(self, action: np.ndarray) -> StepResult:
+        """Advance every slot by one step: simulate, replay, stitch, reward, terminate.
+
+        Slots whose episode already ended must be reset first (a :class:`ConfigError` says so).
+        """
+        if np.any(self._needs_reset):
+            raise ConfigError(
+                "StitchedSim.step: some slots finished (or were never reset); call reset(mask) on "
+                "them before stepping"
+            )
+        previous = self.responsive
+        responsive = np.asarray(self.kernel.step(previous, self.unresponsive, action))
+        if responsive.shape != previous.shape:
+            raise ConfigError(
+                f"StitchedSim.step: kernel returned shape {responsive.shape}, expected {previous.shape}"
+            )
+        self.step_index += 1
+        self.responsive = responsive.astype(previous.dtype, copy=False)
+        replayed = self.demos.gather_unresponsive(self.episode, self.step_index)
+        for key, value in replayed.items():
+            self.unresponsive[key][...] = value
+        transition = Transition(
+            previous=previous,
+            responsive=self.responsive,
+            expert=self.expert,
+            unresponsive=self.unresponsive,
+            action=action,
+            episode=self.episode,
+            step=self.step_index,
+            episode_info=self.episode_info,
+        )
+        reward_terms = {t.name: np.asarray(t(transition), np.float64) for t in self.reward_terms}
+        termination_terms = {t.name: np.asarray(t(transition), bool) for t in self.termination_terms}
+        reward = np.zeros(self.num_slots, np.float64)
+        for value in reward_terms.values():
+            reward += value
+        terminated = np.zeros(self.num_slots, bool)
+        for flag in termination_terms.values():
+            terminated |= flag
+        truncated = self.step_index >= self.demos.lengths[self.episode] - 1
+        self._needs_reset = terminated | truncated
+        return StepResult(reward, terminated, truncated, reward_terms, termination_terms, transition)

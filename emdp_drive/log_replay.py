@@ -1,0 +1,587 @@
+"""`DrivingLog`: every road user of a recording as a struct of ``[T, N]`` arrays, and its replay.
+
+A log is the unit users bring (from SUMO, highway-env or a dataset). Any of its vehicles can be
+the ego of a demonstration: :func:`to_demonstrations` makes that vehicle responsive and replays
+all the others as they were logged.
+
+Coordinates follow the project contract: metres, seconds, heading in radians counter-clockwise
+from +x, the reference point at the centre of the vehicle's box. ``x`` and ``y`` are float64:
+map-projected coordinates reach 1e5..1e6 m, where float32 spacing (6 cm at 1e6 m) would break the
+centimetre replay fidelity the kernel is tested against.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .core import Demonstrations
+from .errors import ConfigError, LogFormatError, where
+from .road import RoadGeometry
+
+__all__ = [
+    "FORMAT_VERSION",
+    "RESPONSIVE_FIELDS",
+    "REPLAY_FIELDS",
+    "DrivingLog",
+    "load_log",
+    "to_demonstrations",
+]
+
+FORMAT_VERSION = 1
+"""Version of the ``.npz`` layout written by :meth:`DrivingLog.save`."""
+
+RESPONSIVE_FIELDS = ("x", "y", "heading", "speed")
+"""Components of the ego's responsive state ``s_r`` in a driving demonstration, in order."""
+
+REPLAY_FIELDS = ("x", "y", "heading", "speed", "length", "width", "valid")
+"""Arrays of the replayed part ``s_u`` of a driving demonstration (each ``[T, N]``)."""
+
+_FLOAT_FIELDS = ("x", "y", "heading", "speed", "length", "width")
+_DTYPES = {
+    "x": "float64",
+    "y": "float64",
+    "heading": "float32",
+    "speed": "float32",
+    "length": "float32",
+    "width": "float32",
+    "valid": "bool_",
+}
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+@dataclass(frozen=True, slots=True)
+class DrivingLog:
+    """A recording of N road users over T steps of ``dt`` seconds.
+
+    Attributes:
+        x: ``[T, N]`` float64 box-centre x [m].
+        y: ``[T, N]`` float64 box-centre y [m].
+        heading: ``[T, N]`` float32 heading [rad, CCW from +x], wrapped to [-pi, pi).
+        speed: ``[T, N]`` float32 speed along the heading [m/s].
+        length: ``[T, N]`` float32 box length [m].
+        width: ``[T, N]`` float32 box width [m].
+        valid: ``[T, N]`` bool, the vehicle exists at that step. Invalid slots hold finite
+            placeholder values (0 for poses, the last known size for boxes) that are never read.
+        ids: ``[N]`` str, unique vehicle ids from the source.
+        dt: step [s], > 0.
+        t0: time of step 0 in the source's clock [s].
+        ego: default ego column (e.g. the vehicle the source calls the ego), or None.
+        metadata: JSON-serialisable facts about the source (``source``, ``scenario``, ``seed``,
+            ``units``...).
+        road: the road's lanes when the source has them, else None.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    heading: np.ndarray
+    speed: np.ndarray
+    length: np.ndarray
+    width: np.ndarray
+    valid: np.ndarray
+    ids: np.ndarray
+    dt: float
+    t0: float = 0.0
+    ego: int | None = None
+    metadata: Mapping[str, Any] = field(default_factory=dict)
+    road: RoadGeometry | None = None
+
+    # -- construction --------------------------------------------------------------------------
+
+    @classmethod
+    def create(
+        cls,
+        *,
+        x: Any,
+        y: Any,
+        heading: Any,
+        speed: Any,
+        length: Any,
+        width: Any,
+        valid: Any,
+        ids: Sequence[str] | np.ndarray | None = None,
+        dt: float,
+        t0: float = 0.0,
+        ego: int | str | None = None,
+        metadata: Mapping[str, Any] | None = None,
+        road: RoadGeometry | None = None,
+        source: str | None = None,
+    ) -> DrivingLog:
+        """Build a log from array-likes: converts dtypes, wraps headings, fills invalid slots with
+        finite placeholders, then :meth:`validate`. ``length`` and ``width`` may be ``[N]``.
+        ``source`` names the file or object in error messages."""
+        valid_arr = np.asarray(valid)
+        if valid_arr.ndim != 2:
+            raise LogFormatError(
+                f"{where(source, 'valid')}must have shape [T, N], got {valid_arr.shape}"
+            )
+        if valid_arr.dtype != bool:
+            raise LogFormatError(f"{where(source, 'valid')}must be boolean, got {valid_arr.dtype}")
+        shape = valid_arr.shape
+        arrays: dict[str, np.ndarray] = {}
+        for name, value, dtype in (
+            ("x", x, np.float64),
+            ("y", y, np.float64),
+            ("heading", heading, np.float32),
+            ("speed", speed, np.float32),
+            ("length", length, np.float32),
+            ("width", width, np.float32),
+        ):
+            try:
+                array = np.array(value, dtype=np.float64)
+            except (TypeError, ValueError) as exc:
+                raise LogFormatError(f"{where(source, name)}not numeric ({exc})") from None
+            if name in ("length", "width") and array.ndim == 1 and array.shape[0] == shape[1]:
+                array = np.broadcast_to(array, shape).copy()
+            if array.shape != shape:
+                raise LogFormatError(
+                    f"{where(source, name)}has shape {array.shape}, expected [T, N] = {shape} like "
+                    "'valid'"
+                )
+            bad = valid_arr & ~np.isfinite(array)
+            if bad.any():
+                t, n = (int(i) for i in np.argwhere(bad)[0])
+                raise LogFormatError(
+                    f"{where(source, name)}non-finite value {array[t, n]} at step {t}, vehicle "
+                    f"column {n} where the vehicle is valid; fix the source or mark it invalid"
+                )
+            if name == "heading":
+                array = _wrap(array)
+            arrays[name] = array
+        # finite placeholders in invalid slots: poses 0, box sizes from the vehicle's mean size
+        for name in ("x", "y", "heading", "speed"):
+            arrays[name][~valid_arr] = 0.0
+        for name in ("length", "width"):
+            array = arrays[name]
+            counts = valid_arr.sum(axis=0)
+            mean = np.where(counts > 0, np.where(valid_arr, array, 0).sum(axis=0) / np.maximum(counts, 1), 1.0)
+            arrays[name] = np.where(valid_arr, array, mean[None, :])
+        num_vehicles = shape[1]
+        ids_arr = (
+            np.array([str(i) for i in range(num_vehicles)])
+            if ids is None
+            else np.asarray([str(i) for i in ids], dtype=str)
+        )
+        if ids_arr.shape != (num_vehicles,):
+            raise LogFormatError(
+                f"{where(source, 'ids')}has {ids_arr.shape[0]} ids for {num_vehicles} vehicle columns"
+            )
+        ego_index = None
+        if ego is not None:
+            ego_index = _resolve_vehicle(ids_arr, ego, source)
+        log = cls(
+            x=arrays["x"],
+            y=arrays["y"],
+            heading=arrays["heading"].astype(np.float32),
+            speed=arrays["speed"].astype(np.float32),
+            length=arrays["length"].astype(np.float32),
+            width=arrays["width"].astype(np.float32),
+            valid=valid_arr.copy(),
+            ids=ids_arr,
+            dt=float(dt),
+            t0=float(t0),
+            ego=ego_index,
+            metadata=dict(metadata or {}),
+            road=road,
+        )
+        log.validate(source)
+        return log
+
+    def validate(self, source: str | None = None) -> None:
+        """Raise :class:`LogFormatError` (naming ``source``, the field and the fix) when the log
+        breaks the contract: shapes, dtypes, finiteness, dt, ids, ego, box sizes."""
+        if self.valid.ndim != 2 or self.valid.dtype != bool:
+            raise LogFormatError(f"{where(source, 'valid')}must be a bool [T, N] array")
+        shape = self.valid.shape
+        if shape[0] == 0 or shape[1] == 0:
+            raise LogFormatError(
+                f"{where(source, 'valid')}the log is empty (shape {shape}); record at least one "
+                "vehicle over at least two steps"
+            )
+        for name in _FLOAT_FIELDS:
+            array = getattr(self, name)
+            if array.shape != shape:
+                raise LogFormatError(
+                    f"{where(source, name)}has shape {array.shape}, expected {shape}"
+                )
+            if not np.all(np.isfinite(array)):
+                raise LogFormatError(
+                    f"{where(source, name)}holds NaN or inf; invalid slots must hold finite "
+                    "placeholders (DrivingLog.create fills them)"
+                )
+        sizes_bad = self.valid & ((self.length <= 0) | (self.width <= 0))
+        if sizes_bad.any():
+            t, n = (int(i) for i in np.argwhere(sizes_bad)[0])
+            raise LogFormatError(
+                f"{where(source, 'length/width')}vehicle {self.ids[n]!r} has a non-positive box "
+                f"size at step {t}; give its vehicle type a length and width"
+            )
+        if not (np.isfinite(self.dt) and self.dt > 0):
+            raise LogFormatError(f"{where(source, 'dt')}must be a positive number of seconds, got {self.dt}")
+        if not np.isfinite(self.t0):
+            raise LogFormatError(f"{where(source, 't0')}must be finite, got {self.t0}")
+        if self.ids.shape != (shape[1],):
+            raise LogFormatError(f"{where(source, 'ids')}must have shape [N] = ({shape[1]},)")
+        unique, counts = np.unique(self.ids, return_counts=True)
+        if np.any(counts > 1):
+            raise LogFormatError(
+                f"{where(source, 'ids')}duplicate vehicle ids {list(unique[counts > 1][:5])}; every "
+                "column must be a different vehicle"
+            )
+        if self.ego is not None:
+            if not 0 <= self.ego < shape[1]:
+                raise LogFormatError(f"{where(source, 'ego')}column {self.ego} out of range 0..{shape[1] - 1}")
+            if not self.valid[:, self.ego].any():
+                raise LogFormatError(
+                    f"{where(source, 'ego')}the ego {self.ids[self.ego]!r} is never valid; pick a "
+                    "vehicle that appears in the log"
+                )
+        try:
+            json.dumps(dict(self.metadata))
+        except (TypeError, ValueError) as exc:
+            raise LogFormatError(f"{where(source, 'metadata')}must be JSON-serialisable ({exc})") from None
+        if self.road is not None:
+            self.road.validate(source)
+
+    # -- basic facts ---------------------------------------------------------------------------
+
+    @property
+    def num_steps(self) -> int:
+        """T."""
+        return int(self.valid.shape[0])
+
+    @property
+    def num_vehicles(self) -> int:
+        """N."""
+        return int(self.valid.shape[1])
+
+    @property
+    def duration(self) -> float:
+        """(T - 1) * dt [s]."""
+        return (self.num_steps - 1) * self.dt
+
+    @property
+    def times(self) -> np.ndarray:
+        """``[T]`` float64 time of each step [s]."""
+        return self.t0 + self.dt * np.arange(self.num_steps)
+
+    def index_of(self, vehicle: int | str) -> int:
+        """Column of a vehicle given by id (str) or column (int); ConfigError if unknown."""
+        return _resolve_vehicle(self.ids, vehicle, None, error=ConfigError)
+
+    def presence_intervals(self, column: int) -> list[tuple[int, int]]:
+        """Maximal runs ``[start, stop)`` of steps where vehicle ``column`` is valid."""
+        valid = np.concatenate([[False], self.valid[:, column], [False]])
+        edges = np.flatnonzero(np.diff(valid.astype(np.int8)))
+        return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+    # -- transforms ----------------------------------------------------------------------------
+
+    def slice_steps(self, start: int, stop: int) -> DrivingLog:
+        """The sub-log of steps ``[start, stop)``; vehicles never valid in it are kept (masked)."""
+        if not 0 <= start < stop <= self.num_steps:
+            raise ConfigError(f"DrivingLog.slice_steps: need 0 <= start < stop <= {self.num_steps}")
+        cut = slice(start, stop)
+        return replace(
+            self,
+            **{name: getattr(self, name)[cut] for name in (*_FLOAT_FIELDS, "valid")},
+            t0=self.t0 + start * self.dt,
+        )
+
+    def resample(self, dt: float) -> DrivingLog:
+        """The log on a new step ``dt`` [s] over the same time span.
+
+        Positions, speeds and sizes are interpolated linearly; headings are unwrapped per
+        vehicle before interpolation. A new step is valid only when both logged steps around it
+        are valid (no interpolation across a gap), or when it coincides with a valid step.
+        """
+        if not (np.isfinite(dt) and dt > 0):
+            raise ConfigError(f"DrivingLog.resample: 'dt' must be > 0, got {dt}")
+        old_t = np.arange(self.num_steps) * self.dt
+        new_t = np.arange(int(np.floor(old_t[-1] / dt + 1e-9)) + 1) * dt
+        position = new_t / self.dt
+        lower = np.clip(np.floor(position + 1e-9).astype(np.int64), 0, self.num_steps - 1)
+        upper = np.minimum(lower + 1, self.num_steps - 1)
+        frac = np.clip(position - lower, 0.0, 1.0)
+        exact = frac < 1e-9
+        frac = np.where(exact, 0.0, frac)[:, None]
+        valid = self.valid[lower] & (self.valid[upper] | exact[:, None])
+        unwrapped = np.unwrap(np.where(self.valid, self.heading.astype(np.float64), 0.0), axis=0)
+        out: dict[str, np.ndarray] = {}
+        for name in _FLOAT_FIELDS:
+            array = unwrapped if name == "heading" else getattr(self, name).astype(np.float64)
+            out[name] = array[lower] * (1.0 - frac) + array[upper] * frac
+        return DrivingLog.create(
+            **out,
+            valid=valid,
+            ids=self.ids,
+            dt=dt,
+            t0=self.t0,
+            ego=self.ego,
+            metadata={**self.metadata, "resampled_from_dt": self.dt},
+            road=self.road,
+        )
+
+    # -- files ---------------------------------------------------------------------------------
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the log to ``path`` (``.npz``) atomically: a temp file in the same folder is
+        renamed over the target, so a crash never leaves a half-written log."""
+        path = Path(path)
+        arrays: dict[str, Any] = {name: getattr(self, name) for name in (*_FLOAT_FIELDS, "valid")}
+        arrays.update(
+            ids=self.ids.astype(str),
+            dt=np.float64(self.dt),
+            t0=np.float64(self.t0),
+            ego=np.int64(-1 if self.ego is None else self.ego),
+            metadata=np.array(json.dumps(dict(self.metadata))),
+            format_version=np.int64(FORMAT_VERSION),
+            kind=np.array("emdp_drive.DrivingLog"),
+        )
+        if self.road is not None:
+            arrays.update(
+                road_centerline=self.road.centerline,
+                road_point_valid=self.road.point_valid,
+                road_width=self.road.width,
+                road_lane_ids=self.road.lane_ids.astype(str),
+            )
+        return atomic_savez(path, arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> DrivingLog:
+        """Read a log written by :meth:`save`; :class:`LogFormatError` names the file and field."""
+        return load_log(path)
+
+    # -- demonstrations ------------------------------------------------------------------------
+
+    def to_demonstrations(
+        self,
+        ego: int | str | Sequence[int | str] | None = None,
+        *,
+        window: int | None = None,
+        stride: int | None = None,
+        min_length: int = 2,
+    ) -> Demonstrations:
+        """Demonstrations with ``ego`` responsive and every other vehicle replayed; see
+        :func:`to_demonstrations`."""
+        return to_demonstrations([self], ego=ego, window=window, stride=stride, min_length=min_length)
+
+
+def atomic_savez(path: Path, arrays: Mapping[str, Any]) -> Path:
+    """``np.savez_compressed`` into a temp file beside ``path``, then rename it over ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(handle, "wb") as tmp:
+            np.savez_compressed(tmp, **arrays)
+        os.replace(tmp_name, path)
+    except BaseException:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _resolve_vehicle(
+    ids: np.ndarray, vehicle: int | str, source: str | None, error: type[Exception] = LogFormatError
+) -> int:
+    if isinstance(vehicle, (int, np.integer)) and not isinstance(vehicle, bool):
+        if not 0 <= int(vehicle) < ids.shape[0]:
+            raise error(f"{where(source, 'ego')}vehicle column {vehicle} out of range 0..{ids.shape[0] - 1}")
+        return int(vehicle)
+    matches = np.flatnonzero(ids == str(vehicle))
+    if matches.size == 0:
+        sample = ", ".join(repr(i) for i in ids[:8])
+        raise error(
+            f"{where(source, 'ego')}unknown vehicle id {vehicle!r}; the log has {ids.shape[0]} "
+            f"vehicles, e.g. {sample}"
+        )
+    return int(matches[0])
+
+
+def load_log(path: str | os.PathLike[str]) -> DrivingLog:
+    """Read a ``.npz`` written by :meth:`DrivingLog.save`."""
+    path = Path(path)
+    name = str(path)
+    if not path.exists():
+        raise LogFormatError(f"{name}: no such file; record one with `emdp-drive record` or check the path")
+    try:
+        npz = np.load(path, allow_pickle=False)
+    except Exception as exc:  # zipfile/pickle errors: the file is not an npz we wrote
+        raise LogFormatError(f"{name}: not a readable .npz log ({type(exc).__name__}: {exc})") from None
+    with npz:
+        keys = set(npz.files)
+        if "format_version" not in keys:
+            raise LogFormatError(
+                f"{where(name, 'format_version')}missing; this .npz was not written by "
+                "DrivingLog.save"
+            )
+        version = int(npz["format_version"])
+        if version != FORMAT_VERSION:
+            raise LogFormatError(
+                f"{where(name, 'format_version')}is {version}, this emdp_drive reads version "
+                f"{FORMAT_VERSION}; re-record the log or upgrade emdp_drive"
+            )
+        required = (*_FLOAT_FIELDS, "valid", "ids", "dt", "t0", "ego", "metadata")
+        for key in required:
+            if key not in keys:
+                raise LogFormatError(f"{where(name, key)}missing from the log file")
+        try:
+            road = None
+            if "road_centerline" in keys:
+                road = RoadGeometry(
+                    centerline=npz["road_centerline"],
+                    point_valid=npz["road_point_valid"],
+                    width=npz["road_width"],
+                    lane_ids=npz["road_lane_ids"],
+                )
+            ego = int(npz["ego"])
+            metadata = json.loads(str(npz["metadata"]))
+            log = DrivingLog(
+                **{key: npz[key].astype(getattr(np, dtype)) for key, dtype in _DTYPES.items()},
+                ids=npz["ids"].astype(str),
+                dt=float(npz["dt"]),
+                t0=float(npz["t0"]),
+                ego=None if ego < 0 else ego,
+                metadata=metadata,
+                road=road,
+            )
+        except LogFormatError as exc:
+            raise LogFormatError(f"{name}: {exc}") from None
+        except (KeyError, ValueError, TypeError) as exc:
+            raise LogFormatError(f"{name}: corrupt log file ({type(exc).__name__}: {exc})") from None
+    log.validate(name)
+    return log
+
+
+def _as_log(item: DrivingLog | str | os.PathLike[str]) -> DrivingLog:
+    if isinstance(item, DrivingLog):
+        return item
+    if isinstance(item, (str, os.PathLike)):
+        return load_log(item)
+    raise ConfigError(f"expected a DrivingLog or a path, got {type(item).__name__}")
+
+
+def to_demonstrations(
+    logs: Sequence[DrivingLog | str | os.PathLike[str]] | DrivingLog | str | os.PathLike[str],
+    ego: int | str | Sequence[int | str] | None = None,
+    *,
+    window: int | None = None,
+    stride: int | None = None,
+    min_length: int = 2,
+) -> Demonstrations:
+    """Driving demonstrations from one or more logs.
+
+    Each ego's maximal presence interval becomes one episode (split into windows of ``window``
+    steps every ``stride`` steps when given; a shorter tail window is kept if it has at least
+    ``min_length`` steps). ``ego`` is a vehicle id or column, a sequence of them, ``"all"`` (every
+    vehicle present for at least ``min_length`` steps) or None (each log's default ego, else
+    column 0). The same ego choice applies to every log.
+
+    Layout: responsive ``[E, T, 4]`` float64 = (x [m], y [m], heading [rad], speed [m/s]) of the
+    ego; unresponsive = the logs' own ``[T, N]`` arrays (:data:`REPLAY_FIELDS`), padded to a
+    common ``[S, T_max, N_max]`` and shared by every episode of a log, with the ego's own column
+    hidden by ``self_index``; ``episode_info``: ``ego_length`` [E] [m], ``ego_width`` [E] [m],
+    ``log_index`` [E], ``ego_column`` [E], ``start_step`` [E] (the log step of episode step 0).
+    """
+    if isinstance(logs, (DrivingLog, str, os.PathLike)):
+        logs = [logs]
+    logs = [_as_log(item) for item in logs]
+    if not logs:
+        raise ConfigError("to_demonstrations: 'logs' is empty; pass at least one DrivingLog or path")
+    if min_length < 2:
+        raise ConfigError(f"to_demonstrations: 'min_length' must be >= 2, got {min_length}")
+    if window is not None and window < 2:
+        raise ConfigError(f"to_demonstrations: 'window' must be >= 2 steps, got {window}")
+    stride = window if stride is None else stride
+    if stride is not None and stride < 1:
+        raise ConfigError(f"to_demonstrations: 'stride' must be >= 1, got {stride}")
+    dts = {round(log.dt, 9) for log in logs}
+    if len(dts) > 1:
+        raise ConfigError(
+            f"to_demonstrations: logs have different dt {sorted(dts)}; resample them to one dt "
+            "with DrivingLog.resample"
+        )
+
+    episodes: list[tuple[int, int, int, int]] = []  # (log, column, start, stop)
+    for log_index, log in enumerate(logs):
+        if ego is None:
+            columns = [0 if log.ego is None else log.ego]
+        elif isinstance(ego, str) and ego == "all":
+            columns = list(range(log.num_vehicles))
+        elif isinstance(ego, (str, int, np.integer)):
+            columns = [log.index_of(ego)]
+        else:
+            columns = [log.index_of(item) for item in ego]
+        for column in columns:
+            for start, stop in log.presence_intervals(column):
+                if window is None:
+                    pieces = [(start, stop)]
+                else:
+                    assert stride is not None
+                    pieces = [(a, min(a + window, stop)) for a in range(start, stop - 1, stride)]
+                episodes.extend(
+                    (log_index, column, a, b) for a, b in pieces if b - a >= min_length
+                )
+    if not episodes:
+        raise ConfigError(
+            f"to_demonstrations: no ego with at least {min_length} consecutive valid steps "
+            f"(ego={ego!r}); a one-step log or a vehicle seen once cannot make an episode"
+        )
+
+    num_steps = max(log.num_steps for log in logs)
+    num_vehicles = max(log.num_vehicles for log in logs)
+    unresponsive = {}
+    for name in REPLAY_FIELDS:
+        dtype = bool if name == "valid" else getattr(logs[0], name).dtype
+        fill = False if name == "valid" else (1.0 if name in ("length", "width") else 0.0)
+        array = np.full((len(logs), num_steps, num_vehicles), fill, dtype=dtype)
+        for index, log in enumerate(logs):
+            array[index, : log.num_steps, : log.num_vehicles] = getattr(log, name)
+        unresponsive[name] = array
+
+    max_len = max(b - a for _, _, a, b in episodes)
+    responsive = np.zeros((len(episodes), max_len, len(RESPONSIVE_FIELDS)), np.float64)
+    lengths = np.zeros(len(episodes), np.int64)
+    info: dict[str, np.ndarray] = {
+        key: np.zeros(len(episodes), dtype)
+        for key, dtype in (
+            ("ego_length", np.float32),
+            ("ego_width", np.float32),
+            ("log_index", np.int64),
+            ("ego_column", np.int64),
+            ("start_step", np.int64),
+        )
+    }
+    for e, (log_index, column, start, stop) in enumerate(episodes):
+        log = logs[log_index]
+        span = slice(start, stop)
+        n = stop - start
+        for k, name in enumerate(RESPONSIVE_FIELDS):
+            responsive[e, :n, k] = getattr(log, name)[span, column]
+            responsive[e, n:, k] = responsive[e, n - 1, k]  # finite padding, never read
+        lengths[e] = n
+        info["ego_length"][e] = float(np.median(log.length[span, column]))
+        info["ego_width"][e] = float(np.median(log.width[span, column]))
+        info["log_index"][e] = log_index
+        info["ego_column"][e] = column
+        info["start_step"][e] = start
+    return Demonstrations(
+        responsive=responsive,
+        lengths=lengths,
+        unresponsive=unresponsive,
+        source=info["log_index"],
+        offset=info["start_step"],
+        episode_info=info,
+        self_index=info["ego_column"],
+    )
