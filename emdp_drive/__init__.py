@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from .core import Demonstrations, LogDistance, StitchedSim, Transition
 from .ego_kernel import BicycleParams, KinematicBicycle
+from .env import DrivingTask, EgoReplayEnv, ObservationConfig, register
 from .errors import ActionError, ConfigError, EmdpError, LogFormatError
 from .log_replay import DrivingLog, load_log, to_demonstrations
 from .road import RoadGeometry
@@ -16,14 +17,20 @@ __all__ = [
     "ConfigError",
     "Demonstrations",
     "DrivingLog",
+    "DrivingTask",
+    "EgoReplayEnv",
     "EmdpError",
     "KinematicBicycle",
     "LogDistance",
     "LogFormatError",
+    "ObservationConfig",
     "RoadGeometry",
     "StitchedSim",
     "Transition",
     "__version__",
     "load_log",
+    "register",
     "to_demonstrations",
 ]
+
+register()

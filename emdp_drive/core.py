@@ -482,12 +482,22 @@ class StitchedSim:
         """``[B]`` steps until each slot's episode reaches its last logged step."""
         return self.demos.lengths[self.episode] - 1 - self.step_index
 
-    def step(self, action: np.ndarray) -> StepResult:
+    def reseed(self, seed: int | np.random.SeedSequence | None) -> None:
+        """Restart every slot's random stream from ``seed`` (as if constructed with it)."""
+        self._keys = slot_keys(seed, self.num_slots)
+        self._draws[:] = 0
+
+    def step(self, action: np.ndarray, active: np.ndarray | None = None) -> StepResult:
         """Advance every slot by one step: simulate, replay, stitch, reward, terminate.
 
-        Slots whose episode already ended must be reset first (a :class:`ConfigError` says so).
+        ``active`` [B] bool restricts the step to some slots; the others keep their state and
+        report reward 0 and no termination (used to repeat an action over several steps when some
+        slots finish early). Active slots whose episode already ended must be reset first (a
+        :class:`ConfigError` says so).
         """
-        if np.any(self._needs_reset):
+        active_mask = None if active is None else np.asarray(active, bool)
+        pending = self._needs_reset if active_mask is None else self._needs_reset & active_mask
+        if np.any(pending):
             raise ConfigError(
                 "StitchedSim.step: some slots finished (or were never reset); call reset(mask) on "
                 "them before stepping"
@@ -498,8 +508,13 @@ class StitchedSim:
             raise ConfigError(
                 f"StitchedSim.step: kernel returned shape {responsive.shape}, expected {previous.shape}"
             )
-        self.step_index += 1
-        self.responsive = responsive.astype(previous.dtype, copy=False)
+        responsive = responsive.astype(previous.dtype, copy=False)
+        if active_mask is None:
+            self.step_index += 1
+        else:
+            responsive = np.where(active_mask[:, None], responsive, previous)
+            self.step_index += active_mask
+        self.responsive = responsive
         replayed = self.demos.gather_unresponsive(self.episode, self.step_index)
         for key, value in replayed.items():
             self.unresponsive[key][...] = value
@@ -515,6 +530,11 @@ class StitchedSim:
         )
         reward_terms = {t.name: np.asarray(t(transition), np.float64) for t in self.reward_terms}
         termination_terms = {t.name: np.asarray(t(transition), bool) for t in self.termination_terms}
+        if active_mask is not None:
+            for name, value in reward_terms.items():
+                reward_terms[name] = np.where(active_mask, value, 0.0)
+            for name, flag in termination_terms.items():
+                termination_terms[name] = flag & active_mask
         reward = np.zeros(self.num_slots, np.float64)
         for value in reward_terms.values():
             reward += value
@@ -522,5 +542,7 @@ class StitchedSim:
         for flag in termination_terms.values():
             terminated |= flag
         truncated = self.step_index >= self.demos.lengths[self.episode] - 1
-        self._needs_reset = terminated | truncated
+        if active_mask is not None:
+            truncated &= active_mask
+        self._needs_reset |= terminated | truncated
         return StepResult(reward, terminated, truncated, reward_terms, termination_terms, transition)

@@ -1,0 +1,243 @@
+"""The batched frame renderer shared by the game ports: 80×80 grey canvases and RGB helpers.
+
+Every drawing call works on all B frames at once. Rectangles are rasterised by building, for
+each rectangle k, a row interval mask ``[B, K, S]`` and a column interval mask ``[B, K, S]``;
+their outer product (a batched matrix product) says which rectangles cover each pixel. Painting
+order is "later rectangle wins", exactly like drawing them one after the other: rectangle k
+contributes ``2**k`` to the product, so the highest set bit names the topmost rectangle.
+
+Pixel convention: ``pixels[b, y, x]``, ``y`` down the rows, ``x`` along the columns, bounds
+half-open (``x0 <= x < x1``). Games map their own object coordinates to pixels.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..errors import ConfigError
+
+__all__ = [
+    "DIGIT_FONT",
+    "Canvas",
+    "overlay_rgb",
+    "to_rgb",
+    "upscale",
+]
+
+FRAME = 80
+
+# Largest number of rectangles whose 2**k weights stay exact in float64 (53-bit mantissa).
+_CHUNK = 52
+
+# 3×5 pixel glyphs for 0-9 ('#' = lit), used for the score counters.
+_GLYPHS = (
+    ("###", "#.#", "#.#", "#.#", "###"),
+    (".#.", "##.", ".#.", ".#.", "###"),
+    ("###", "..#", "###", "#..", "###"),
+    ("###", "..#", "###", "..#", "###"),
+    ("#.#", "#.#", "###", "..#", "..#"),
+    ("###", "#..", "###", "..#", "###"),
+    ("###", "#..", "###", "#.#", "###"),
+    ("###", "..#", ".#.", ".#.", ".#."),
+    ("###", "#.#", "###", "#.#", "###"),
+    ("###", "#.#", "###", "..#", "###"),
+)
+DIGIT_FONT = np.array([[[c == "#" for c in row] for row in glyph] for glyph in _GLYPHS], bool)
+"""``[10, 5, 3]`` bool: the lit pixels of each decimal digit (rows, columns)."""
+
+
+def _as_bk(value: np.ndarray, batch: int) -> np.ndarray:
+    array = np.asarray(value)
+    if array.ndim == 0:
+        array = np.full((batch, 1), array)
+    elif array.ndim == 1:
+        array = array[:, None]
+    return array
+
+
+class Canvas:
+    """B grey frames of ``size × size`` pixels that games draw their state into.
+
+    Attributes:
+        pixels: ``[B, size, size]`` uint8 grey levels, row-major (``pixels[b, y, x]``).
+    """
+
+    def __init__(self, batch_size: int, size: int = FRAME) -> None:
+        if int(batch_size) < 1 or int(size) < 1:
+            raise ConfigError(f"Canvas: batch_size and size must be >= 1, got {batch_size}, {size}")
+        self.size = int(size)
+        self.pixels = np.zeros((int(batch_size), self.size, self.size), np.uint8)
+        self._axis = np.arange(self.size)
+
+    @property
+    def batch_size(self) -> int:
+        """B, the number of frames."""
+        return int(self.pixels.shape[0])
+
+    def clear(self, value: int | np.ndarray = 0) -> None:
+        """Set every frame to ``value``: a grey level, or a ``[size, size]`` background image."""
+        self.pixels[...] = np.asarray(value, np.uint8)
+
+    def fill_rects(
+        self,
+        x0: np.ndarray,
+        y0: np.ndarray,
+        x1: np.ndarray,
+        y1: np.ndarray,
+        value: int | np.ndarray,
+        mask: np.ndarray | None = None,
+    ) -> None:
+        """Paint K axis-aligned rectangles into every frame, later rectangles on top.
+
+        Args:
+            x0, y0, x1, y1: ``[B, K]`` (or ``[B]`` for K=1, or scalars) integer pixel bounds,
+                half-open (columns ``x0 <= x < x1``, rows ``y0 <= y < y1``); anything outside
+                the frame is clipped, empty rectangles paint nothing.
+            value: uint8 grey level, a scalar or ``[K]`` (one per rectangle).
+            mask: ``[B, K]`` bool, rectangles to draw (None: all).
+        """
+        batch = self.batch_size
+        bounds = [_as_bk(v, batch) for v in (x0, y0, x1, y1)]
+        if mask is not None:
+            bounds.append(_as_bk(mask, batch))
+        try:
+            arrays = np.broadcast_arrays(*bounds)
+        except ValueError:
+            raise ConfigError(
+                "Canvas.fill_rects: x0, y0, x1, y1 (and mask) must broadcast to [B, K]; got "
+                + ", ".join(str(np.shape(b)) for b in bounds)
+            ) from None
+        if arrays[0].shape[0] != batch:
+            raise ConfigError(f"Canvas.fill_rects: leading axis must be B={batch}")
+        left, top, right, bottom = (np.asarray(a, np.int64) for a in arrays[:4])
+        drawn = arrays[4].astype(bool) if mask is not None else np.ones(left.shape, bool)
+        num_rects = left.shape[1]
+        values = np.asarray(value)
+        if values.ndim > 1 or (values.ndim == 1 and values.shape[0] != num_rects):
+            raise ConfigError(
+                f"Canvas.fill_rects: 'value' must be a scalar or [K]={num_rects}, got {values.shape}"
+            )
+        values = np.broadcast_to(values.astype(np.uint8), (num_rects,))
+        axis = self._axis
+        # Python loop over chunks of 52 rectangles only (exactness of the 2**k weights); one
+        # chunk for every game here.
+        for start in range(0, num_rects, _CHUNK):
+            part = slice(start, start + _CHUNK)
+            rows = (top[:, part, None] <= axis) & (axis < bottom[:, part, None])
+            cols = (left[:, part, None] <= axis) & (axis < right[:, part, None])
+            rows &= drawn[:, part, None]
+            weight = np.exp2(np.arange(rows.shape[1], dtype=np.float64))
+            cover = np.matmul(
+                np.swapaxes(rows * weight[None, :, None], 1, 2), cols.astype(np.float64)
+            )  # [B, y, x]: sum of 2**k over the rectangles covering the pixel
+            covered = cover > 0
+            if np.all(values[part] == values[start]):
+                self.pixels[covered] = values[start]
+                continue
+            topmost = np.frexp(cover)[1] - 1  # index of the highest set bit = last rectangle
+            lut = values[part]
+            self.pixels[covered] = lut[topmost[covered]]
+
+    def fill_cells(
+        self,
+        grid_mask: np.ndarray,
+        cell_px: int | tuple[int, int],
+        origin: tuple[int, int],
+        value: int | np.ndarray,
+    ) -> None:
+        """Paint the lit cells of a grid (trails, bricks, glyphs) as solid blocks.
+
+        Args:
+            grid_mask: ``[B, H, W]`` bool, the cells to paint.
+            cell_px: pixels per cell, an int or ``(height, width)``.
+            origin: ``(x, y)`` pixel of the top-left corner of cell ``[0, 0]``; cells falling
+                outside the frame are clipped.
+            value: uint8 grey level, a scalar or an array broadcastable to ``[B, H, W]`` (e.g.
+                ``[H, 1]`` for one level per row of bricks).
+        """
+        grid = np.asarray(grid_mask, bool)
+        if grid.ndim != 3 or grid.shape[0] != self.batch_size:
+            raise ConfigError(
+                f"Canvas.fill_cells: 'grid_mask' must be [B={self.batch_size}, H, W], got {grid.shape}"
+            )
+        cell_h, cell_w = (cell_px, cell_px) if np.ndim(cell_px) == 0 else tuple(cell_px)  # type: ignore[misc]
+        cell_h, cell_w = int(cell_h), int(cell_w)
+        if cell_h < 1 or cell_w < 1:
+            raise ConfigError(f"Canvas.fill_cells: 'cell_px' must be >= 1, got {cell_px}")
+        origin_x, origin_y = (int(v) for v in origin)
+        _, height, width = grid.shape
+        # Clip in cell-pixel space: the painted block spans [origin, origin + extent).
+        x_lo, x_hi = max(origin_x, 0), min(origin_x + width * cell_w, self.size)
+        y_lo, y_hi = max(origin_y, 0), min(origin_y + height * cell_h, self.size)
+        if x_lo >= x_hi or y_lo >= y_hi:
+            return
+        cell_cols = (np.arange(x_lo, x_hi) - origin_x) // cell_w
+        cell_rows = (np.arange(y_lo, y_hi) - origin_y) // cell_h
+        lit = grid[:, cell_rows[:, None], cell_cols[None, :]]
+        levels = np.broadcast_to(np.asarray(value, np.uint8), grid.shape)
+        levels = levels[:, cell_rows[:, None], cell_cols[None, :]]
+        window = self.pixels[:, y_lo:y_hi, x_lo:x_hi]
+        np.copyto(window, levels, where=lit)
+
+    def draw_digits(
+        self,
+        numbers: np.ndarray,
+        x: int,
+        y: int,
+        value: int,
+        num_digits: int = 2,
+        scale: int = 1,
+    ) -> None:
+        """Draw the non-negative integers ``numbers`` [B] right-aligned in ``num_digits`` 3×5
+        glyphs (1 pixel apart, leading zeros blank) with the top-left corner at pixel (x, y)."""
+        numbers = np.clip(np.asarray(numbers, np.int64), 0, 10**num_digits - 1)
+        powers = 10 ** np.arange(num_digits - 1, -1, -1)
+        digits = (numbers[:, None] // powers) % 10  # [B, D], most significant first
+        shown = (numbers[:, None] >= powers) | (powers == 1)
+        glyphs = DIGIT_FONT[digits] & shown[:, :, None, None]  # [B, D, 5, 3]
+        spaced = np.zeros(glyphs.shape[:2] + (5, 4), bool)
+        spaced[..., :3] = glyphs
+        grid = spaced.transpose(0, 2, 1, 3).reshape(len(numbers), 5, num_digits * 4)
+        self.fill_cells(grid, scale, (x, y), value)
+
+
+def to_rgb(grey: np.ndarray) -> np.ndarray:
+    """``[..., H, W]`` uint8 grey -> ``[..., H, W, 3]`` uint8 RGB (equal channels)."""
+    grey = np.asarray(grey, np.uint8)
+    return np.repeat(grey[..., None], 3, axis=-1)
+
+
+def upscale(image: np.ndarray, factor: int) -> np.ndarray:
+    """Nearest-neighbour upscaling of ``[..., H, W, C]`` by an integer ``factor`` >= 1."""
+    if int(factor) < 1:
+        raise ConfigError(f"upscale: 'factor' must be >= 1, got {factor}")
+    factor = int(factor)
+    return np.repeat(np.repeat(image, factor, axis=-3), factor, axis=-2)
+
+
+def overlay_rgb(
+    grey: np.ndarray,
+    layer: np.ndarray,
+    color: Sequence[int] = (255, 0, 0),
+    alpha: float = 0.5,
+) -> np.ndarray:
+    """Tint a grey frame where ``layer`` is lit (the expert's player 1 in the paper's videos).
+
+    Args:
+        grey: ``[..., H, W]`` uint8 frame (the stitched state).
+        layer: ``[..., H, W]`` uint8, brightness of the overlaid object (0 = nothing there).
+        color: RGB of the tint.
+        alpha: opacity of the tint at full layer brightness, in [0, 1].
+
+    Returns:
+        ``[..., H, W, 3]`` uint8: ``rgb = (1 - a) * grey + a * color`` with
+        ``a = alpha * layer / 255`` per pixel (integer result rounded down).
+    """
+    if not 0.0 <= alpha <= 1.0:
+        raise ConfigError(f"overlay_rgb: 'alpha' must be in [0, 1], got {alpha}")
+    rgb = to_rgb(grey).astype(np.float64)
+    weight = alpha * (np.asarray(layer, np.float64) / 255.0)[..., None]
+    tinted = (1.0 - weight) * rgb + weight * np.asarray(color, np.float64)
+    return np.floor(tinted + 1e-9).astype(np.uint8)
