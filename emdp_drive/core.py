@@ -93,7 +93,9 @@ class Demonstrations:
             )
         num_episodes = responsive.shape[0]
         source = np.arange(num_episodes) if self.source is None else np.asarray(self.source)
-        offset = np.zeros(num_episodes, np.int64) if self.offset is None else np.asarray(self.offset)
+        offset = (
+            np.zeros(num_episodes, np.int64) if self.offset is None else np.asarray(self.offset)
+        )
         object.__setattr__(self, "responsive", responsive)
         object.__setattr__(self, "lengths", lengths.astype(np.int64, copy=False))
         object.__setattr__(self, "source", source.astype(np.int64, copy=False))
@@ -142,7 +144,9 @@ class Demonstrations:
                 "Demonstrations: field 'responsive' holds NaN or inf; fill padding with finite values"
             )
         if not self.unresponsive:
-            raise ConfigError("Demonstrations: field 'unresponsive' is empty; give at least one array")
+            raise ConfigError(
+                "Demonstrations: field 'unresponsive' is empty; give at least one array"
+            )
         num_sources = None
         for key, array in self.unresponsive.items():
             array = np.asarray(array)
@@ -173,8 +177,10 @@ class Demonstrations:
                     f"Demonstrations: 'self_index' needs a bool [S, T, N] array "
                     f"unresponsive[{self.self_mask_key!r}]"
                 )
-            if self.self_index.shape != (num_episodes,) or np.any(self.self_index < 0) or np.any(
-                self.self_index >= np.shape(mask)[2]
+            if (
+                self.self_index.shape != (num_episodes,)
+                or np.any(self.self_index < 0)
+                or np.any(self.self_index >= np.shape(mask)[2])
             ):
                 raise ConfigError("Demonstrations: 'self_index' must be [E] indices into axis 2")
         for key, array in self.episode_info.items():
@@ -279,7 +285,9 @@ class LogDistance:
 
     def __post_init__(self) -> None:
         if self.weights is not None and not all(np.isfinite(w) and w >= 0 for w in self.weights):
-            raise ConfigError(f"LogDistance: field 'weights' must be finite and >= 0, got {self.weights}")
+            raise ConfigError(
+                f"LogDistance: field 'weights' must be finite and >= 0, got {self.weights}"
+            )
         if not (np.isfinite(self.scale) and self.scale > 0):
             raise ConfigError(f"LogDistance: field 'scale' must be > 0, got {self.scale}")
 
@@ -370,9 +378,13 @@ class StitchedSim:
         seed: int | np.random.SeedSequence | None = None,
     ) -> None:
         if not isinstance(demos, Demonstrations):
-            raise ConfigError(f"StitchedSim: 'demos' must be Demonstrations, got {type(demos).__name__}")
+            raise ConfigError(
+                f"StitchedSim: 'demos' must be Demonstrations, got {type(demos).__name__}"
+            )
         if not callable(getattr(kernel, "step", None)):
-            raise ConfigError("StitchedSim: 'kernel' must have a step(responsive, unresponsive, action)")
+            raise ConfigError(
+                "StitchedSim: 'kernel' must have a step(responsive, unresponsive, action)"
+            )
         if int(num_slots) < 1:
             raise ConfigError(f"StitchedSim: 'num_slots' must be >= 1, got {num_slots}")
         self.demos = demos
@@ -437,7 +449,9 @@ class StitchedSim:
             new_episode = np.broadcast_to(
                 np.asarray(0 if episode is None else episode, np.int64), slots.shape
             )
-            new_start = np.broadcast_to(np.asarray(0 if start is None else start, np.int64), slots.shape)
+            new_start = np.broadcast_to(
+                np.asarray(0 if start is None else start, np.int64), slots.shape
+            )
             if np.any(new_episode < 0) or np.any(new_episode >= self.demos.num_episodes):
                 raise ConfigError(
                     f"StitchedSim.reset: 'episode' must be in 0..{self.demos.num_episodes - 1}"
@@ -476,6 +490,11 @@ class StitchedSim:
     def expert(self) -> np.ndarray:
         """``[B, R]`` the expert's responsive state at each slot's current step."""
         return self.demos.responsive[self.episode, self.step_index]
+
+    @property
+    def needs_reset(self) -> np.ndarray:
+        """``[B]`` bool: the slot's episode ended (or never started); reset it before stepping."""
+        return self._needs_reset.copy()
 
     @property
     def steps_left(self) -> np.ndarray:
@@ -529,7 +548,9 @@ class StitchedSim:
             episode_info=self.episode_info,
         )
         reward_terms = {t.name: np.asarray(t(transition), np.float64) for t in self.reward_terms}
-        termination_terms = {t.name: np.asarray(t(transition), bool) for t in self.termination_terms}
+        termination_terms = {
+            t.name: np.asarray(t(transition), bool) for t in self.termination_terms
+        }
         if active_mask is not None:
             for name, value in reward_terms.items():
                 reward_terms[name] = np.where(active_mask, value, 0.0)
@@ -545,4 +566,6 @@ class StitchedSim:
         if active_mask is not None:
             truncated &= active_mask
         self._needs_reset |= terminated | truncated
-        return StepResult(reward, terminated, truncated, reward_terms, termination_terms, transition)
+        return StepResult(
+            reward, terminated, truncated, reward_terms, termination_terms, transition
+        )

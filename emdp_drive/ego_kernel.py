@@ -26,7 +26,7 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["BicycleParams", "InverseResult", "KinematicBicycle", "META_ACTIONS"]
+__all__ = ["META_ACTIONS", "BicycleParams", "InverseResult", "KinematicBicycle"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -60,7 +60,9 @@ class BicycleParams:
         for name in ("lf", "lr", "max_accel", "max_brake", "dt"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
-                raise ConfigError(f"BicycleParams: field {name!r} must be a positive number, got {value}")
+                raise ConfigError(
+                    f"BicycleParams: field {name!r} must be a positive number, got {value}"
+                )
         if not (np.isfinite(self.max_steer) and 0 < self.max_steer < np.pi / 2):
             raise ConfigError(
                 f"BicycleParams: field 'max_steer' must be in (0, pi/2) rad, got {self.max_steer}"
@@ -136,7 +138,9 @@ class KinematicBicycle:
 
     def __init__(self, params: BicycleParams | None = None) -> None:
         if params is not None and not isinstance(params, BicycleParams):
-            raise ConfigError(f"KinematicBicycle: 'params' must be BicycleParams, got {type(params).__name__}")
+            raise ConfigError(
+                f"KinematicBicycle: 'params' must be BicycleParams, got {type(params).__name__}"
+            )
         self.params = params or BicycleParams()
 
     def __repr__(self) -> str:
@@ -218,12 +222,16 @@ class KinematicBicycle:
         as the limits allow in the matched quantity.
         """
         if match not in ("heading", "position"):
-            raise ConfigError(f"KinematicBicycle.inverse: 'match' must be 'heading' or 'position', got {match!r}")
+            raise ConfigError(
+                f"KinematicBicycle.inverse: 'match' must be 'heading' or 'position', got {match!r}"
+            )
         p = self.params
         state = np.asarray(state, np.float64)
         next_state = np.asarray(next_state, np.float64)
         speed = state[..., 3]
-        target_speed = next_state[..., 3] if next_speed is None else np.asarray(next_speed, np.float64)
+        target_speed = (
+            next_state[..., 3] if next_speed is None else np.asarray(next_speed, np.float64)
+        )
         raw_accel = (target_speed - speed) / p.dt
         accel = np.clip(raw_accel, -p.max_brake, p.max_accel)
         reachable = np.abs(accel - raw_accel) < 1e-9

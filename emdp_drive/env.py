@@ -66,7 +66,9 @@ class ObservationConfig:
 
     def __post_init__(self) -> None:
         if int(self.num_neighbors) < 0:
-            raise ConfigError(f"ObservationConfig: 'num_neighbors' must be >= 0, got {self.num_neighbors}")
+            raise ConfigError(
+                f"ObservationConfig: 'num_neighbors' must be >= 0, got {self.num_neighbors}"
+            )
         for name in ("max_range", "position_scale", "speed_scale", "size_scale"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
@@ -202,21 +204,31 @@ class DrivingTask:
             half = float(np.median(self.demos.episode_info["ego_length"])) / 2
             kernel = KinematicBicycle(BicycleParams(lf=half, lr=half, dt=dt))
         if not isinstance(kernel, KinematicBicycle):
-            raise ConfigError(f"EgoReplayEnv: 'kernel' must be a KinematicBicycle, got {type(kernel).__name__}")
+            raise ConfigError(
+                f"EgoReplayEnv: 'kernel' must be a KinematicBicycle, got {type(kernel).__name__}"
+            )
         if abs(kernel.params.dt - dt) > 1e-9:
             raise ConfigError(
                 f"EgoReplayEnv: kernel dt {kernel.params.dt} s differs from the log dt {dt} s; "
                 "build the kernel with BicycleParams(dt=log.dt) or resample the log"
             )
         if action not in ("continuous", "discrete"):
-            raise ConfigError(f"EgoReplayEnv: 'action' must be 'continuous' or 'discrete', got {action!r}")
+            raise ConfigError(
+                f"EgoReplayEnv: 'action' must be 'continuous' or 'discrete', got {action!r}"
+            )
         if int(steps_per_action) < 1:
-            raise ConfigError(f"EgoReplayEnv: 'steps_per_action' must be >= 1, got {steps_per_action}")
+            raise ConfigError(
+                f"EgoReplayEnv: 'steps_per_action' must be >= 1, got {steps_per_action}"
+            )
         self.kernel = kernel
         self.action_kind = action
-        self.meta_actions = np.asarray(META_ACTIONS if meta_actions is None else meta_actions, np.float32)
-        if self.meta_actions.ndim != 2 or self.meta_actions.shape[1] != 2 or not np.all(
-            np.abs(self.meta_actions) <= 1
+        self.meta_actions = np.asarray(
+            META_ACTIONS if meta_actions is None else meta_actions, np.float32
+        )
+        if (
+            self.meta_actions.ndim != 2
+            or self.meta_actions.shape[1] != 2
+            or not np.all(np.abs(self.meta_actions) <= 1)
         ):
             raise ConfigError("EgoReplayEnv: 'meta_actions' must be [M, 2] in [-1, 1]")
         self.steps_per_action = int(steps_per_action)
@@ -304,7 +316,9 @@ class DrivingTask:
         """Reset the slots in ``mask`` (all when None); ``episode=``/``start=`` pin rho_0."""
         return self.sim.reset(mask, **pin)
 
-    def step(self, physical: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    def step(
+        self, physical: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
         """Hold the physical action ``[B, 2]`` for ``steps_per_action`` steps.
 
         Returns reward ``[B]``, terminated ``[B]``, truncated ``[B]`` and every term by name
@@ -347,7 +361,9 @@ class DrivingTask:
     def collided(self) -> np.ndarray:
         """``[B]`` bool: the ego's box overlaps a replayed vehicle now."""
         info = self.sim.episode_info
-        return ego_collides(self.sim.responsive, info["ego_length"], info["ego_width"], self.sim.unresponsive)
+        return ego_collides(
+            self.sim.responsive, info["ego_length"], info["ego_width"], self.sim.unresponsive
+        )
 
     def log_time(self) -> np.ndarray:
         """``[B]`` the current time of each slot in its log's clock [s]."""
@@ -362,7 +378,11 @@ class DrivingTask:
         info = self.demos.episode_info
         return [
             str(self.logs[int(i)].ids[int(c)])
-            for i, c in zip(info["log_index"][self.sim.episode], info["ego_column"][self.sim.episode], strict=True)
+            for i, c in zip(
+                info["log_index"][self.sim.episode],
+                info["ego_column"][self.sim.episode],
+                strict=True,
+            )
         ]
 
 
@@ -384,7 +404,7 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
     Reset options: ``{"episode": i, "start": t}`` pins the start instead of drawing it.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012
 
     def __init__(
         self,
@@ -405,7 +425,9 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
         seed: int | None = None,
     ) -> None:
         if render_mode not in (None, "rgb_array"):
-            raise ConfigError(f"EgoReplayEnv: 'render_mode' must be None or 'rgb_array', got {render_mode!r}")
+            raise ConfigError(
+                f"EgoReplayEnv: 'render_mode' must be None or 'rgb_array', got {render_mode!r}"
+            )
         self.task = DrivingTask(
             log,
             ego=ego,
@@ -457,16 +479,24 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
             self._started = False
         obs = self.task.observe()[0].copy()
         reward_terms = {t.name: float(terms[t.name][0]) for t in self.task.sim.reward_terms}
-        termination_terms = {t.name: bool(terms[t.name][0]) for t in self.task.sim.termination_terms}
-        return obs, float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info(
-            reward_terms, termination_terms
+        termination_terms = {
+            t.name: bool(terms[t.name][0]) for t in self.task.sim.termination_terms
+        }
+        return (
+            obs,
+            float(reward[0]),
+            bool(terminated[0]),
+            bool(truncated[0]),
+            self._info(reward_terms, termination_terms),
         )
 
     def expert_action(self) -> np.ndarray:
         """``[2]`` the normalised action that tracks the logged expert from the current state."""
         return self.task.expert_action()[0]
 
-    def _info(self, reward_terms: dict[str, float], termination_terms: dict[str, bool]) -> dict[str, Any]:
+    def _info(
+        self, reward_terms: dict[str, float], termination_terms: dict[str, bool]
+    ) -> dict[str, Any]:
         sim = self.task.sim
         return {
             "reward_terms": reward_terms,

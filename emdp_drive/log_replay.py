@@ -28,8 +28,8 @@ from .road import RoadGeometry
 
 __all__ = [
     "FORMAT_VERSION",
-    "RESPONSIVE_FIELDS",
     "REPLAY_FIELDS",
+    "RESPONSIVE_FIELDS",
     "DrivingLog",
     "load_log",
     "to_demonstrations",
@@ -129,13 +129,13 @@ class DrivingLog:
             raise LogFormatError(f"{where(source, 'valid')}must be boolean, got {valid_arr.dtype}")
         shape = valid_arr.shape
         arrays: dict[str, np.ndarray] = {}
-        for name, value, dtype in (
-            ("x", x, np.float64),
-            ("y", y, np.float64),
-            ("heading", heading, np.float32),
-            ("speed", speed, np.float32),
-            ("length", length, np.float32),
-            ("width", width, np.float32),
+        for name, value in (
+            ("x", x),
+            ("y", y),
+            ("heading", heading),
+            ("speed", speed),
+            ("length", length),
+            ("width", width),
         ):
             try:
                 array = np.array(value, dtype=np.float64)
@@ -164,7 +164,9 @@ class DrivingLog:
         for name in ("length", "width"):
             array = arrays[name]
             counts = valid_arr.sum(axis=0)
-            mean = np.where(counts > 0, np.where(valid_arr, array, 0).sum(axis=0) / np.maximum(counts, 1), 1.0)
+            mean = np.where(
+                counts > 0, np.where(valid_arr, array, 0).sum(axis=0) / np.maximum(counts, 1), 1.0
+            )
             arrays[name] = np.where(valid_arr, array, mean[None, :])
         num_vehicles = shape[1]
         ids_arr = (
@@ -227,7 +229,9 @@ class DrivingLog:
                 f"size at step {t}; give its vehicle type a length and width"
             )
         if not (np.isfinite(self.dt) and self.dt > 0):
-            raise LogFormatError(f"{where(source, 'dt')}must be a positive number of seconds, got {self.dt}")
+            raise LogFormatError(
+                f"{where(source, 'dt')}must be a positive number of seconds, got {self.dt}"
+            )
         if not np.isfinite(self.t0):
             raise LogFormatError(f"{where(source, 't0')}must be finite, got {self.t0}")
         if self.ids.shape != (shape[1],):
@@ -240,7 +244,9 @@ class DrivingLog:
             )
         if self.ego is not None:
             if not 0 <= self.ego < shape[1]:
-                raise LogFormatError(f"{where(source, 'ego')}column {self.ego} out of range 0..{shape[1] - 1}")
+                raise LogFormatError(
+                    f"{where(source, 'ego')}column {self.ego} out of range 0..{shape[1] - 1}"
+                )
             if not self.valid[:, self.ego].any():
                 raise LogFormatError(
                     f"{where(source, 'ego')}the ego {self.ids[self.ego]!r} is never valid; pick a "
@@ -249,7 +255,9 @@ class DrivingLog:
         try:
             json.dumps(dict(self.metadata))
         except (TypeError, ValueError) as exc:
-            raise LogFormatError(f"{where(source, 'metadata')}must be JSON-serialisable ({exc})") from None
+            raise LogFormatError(
+                f"{where(source, 'metadata')}must be JSON-serialisable ({exc})"
+            ) from None
         if self.road is not None:
             self.road.validate(source)
 
@@ -374,7 +382,9 @@ class DrivingLog:
     ) -> Demonstrations:
         """Demonstrations with ``ego`` responsive and every other vehicle replayed; see
         :func:`to_demonstrations`."""
-        return to_demonstrations([self], ego=ego, window=window, stride=stride, min_length=min_length)
+        return to_demonstrations(
+            [self], ego=ego, window=window, stride=stride, min_length=min_length
+        )
 
 
 def atomic_savez(path: Path, arrays: Mapping[str, Any]) -> Path:
@@ -397,7 +407,9 @@ def _resolve_vehicle(
 ) -> int:
     if isinstance(vehicle, (int, np.integer)) and not isinstance(vehicle, bool):
         if not 0 <= int(vehicle) < ids.shape[0]:
-            raise error(f"{where(source, 'ego')}vehicle column {vehicle} out of range 0..{ids.shape[0] - 1}")
+            raise error(
+                f"{where(source, 'ego')}vehicle column {vehicle} out of range 0..{ids.shape[0] - 1}"
+            )
         return int(vehicle)
     matches = np.flatnonzero(ids == str(vehicle))
     if matches.size == 0:
@@ -414,11 +426,15 @@ def load_log(path: str | os.PathLike[str]) -> DrivingLog:
     path = Path(path)
     name = str(path)
     if not path.exists():
-        raise LogFormatError(f"{name}: no such file; record one with `emdp-drive record` or check the path")
+        raise LogFormatError(
+            f"{name}: no such file; record one with `emdp-drive record` or check the path"
+        )
     try:
         npz = np.load(path, allow_pickle=False)
     except Exception as exc:  # zipfile/pickle errors: the file is not an npz we wrote
-        raise LogFormatError(f"{name}: not a readable .npz log ({type(exc).__name__}: {exc})") from None
+        raise LogFormatError(
+            f"{name}: not a readable .npz log ({type(exc).__name__}: {exc})"
+        ) from None
     with npz:
         keys = set(npz.files)
         if "format_version" not in keys:
@@ -459,7 +475,9 @@ def load_log(path: str | os.PathLike[str]) -> DrivingLog:
         except LogFormatError as exc:
             raise LogFormatError(f"{name}: {exc}") from None
         except (KeyError, ValueError, TypeError) as exc:
-            raise LogFormatError(f"{name}: corrupt log file ({type(exc).__name__}: {exc})") from None
+            raise LogFormatError(
+                f"{name}: corrupt log file ({type(exc).__name__}: {exc})"
+            ) from None
     log.validate(name)
     return log
 
@@ -498,7 +516,9 @@ def to_demonstrations(
         logs = [logs]
     logs = [_as_log(item) for item in logs]
     if not logs:
-        raise ConfigError("to_demonstrations: 'logs' is empty; pass at least one DrivingLog or path")
+        raise ConfigError(
+            "to_demonstrations: 'logs' is empty; pass at least one DrivingLog or path"
+        )
     if min_length < 2:
         raise ConfigError(f"to_demonstrations: 'min_length' must be >= 2, got {min_length}")
     if window is not None and window < 2:
@@ -530,9 +550,7 @@ def to_demonstrations(
                 else:
                     assert stride is not None
                     pieces = [(a, min(a + window, stop)) for a in range(start, stop - 1, stride)]
-                episodes.extend(
-                    (log_index, column, a, b) for a, b in pieces if b - a >= min_length
-                )
+                episodes.extend((log_index, column, a, b) for a, b in pieces if b - a >= min_length)
     if not episodes:
         raise ConfigError(
             f"to_demonstrations: no ego with at least {min_length} consecutive valid steps "

@@ -73,11 +73,13 @@ def render_topdown(
     if road is not None:
         start, end, half = road.segments()
         reach = np.hypot(view.width_px, view.height_px) / view.pixels_per_metre
-        near = (np.minimum(np.hypot(*(start - ego[:2]).T), np.hypot(*(end - ego[:2]).T)) < reach) | (
-            np.hypot(*(end - start).T) > reach
-        )
+        near = (
+            np.minimum(np.hypot(*(start - ego[:2]).T), np.hypot(*(end - ego[:2]).T)) < reach
+        ) | (np.hypot(*(end - start).T) > reach)
         on_road = np.zeros(px.shape, bool)
-        for s, e, h in zip(start[near], end[near], half[near], strict=True):  # segments, not vehicles
+        for s, e, h in zip(
+            start[near], end[near], half[near], strict=True
+        ):  # segments, not vehicles
             seg = e - s
             u = np.clip(((px - s[0]) * seg[0] + (py - s[1]) * seg[1]) / max(seg @ seg, 1e-12), 0, 1)
             on_road |= np.hypot(px - s[0] - u * seg[0], py - s[1] - u * seg[1]) <= h
@@ -85,7 +87,10 @@ def render_topdown(
 
     valid = np.asarray(others["valid"], bool)
     boxes = np.stack(
-        [np.asarray(others[k], np.float64)[valid] for k in ("x", "y", "heading", "length", "width")],
+        [
+            np.asarray(others[k], np.float64)[valid]
+            for k in ("x", "y", "heading", "length", "width")
+        ],
         axis=-1,
     )
     if boxes.size:

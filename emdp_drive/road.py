@@ -50,7 +50,9 @@ class RoadGeometry:
         if self.point_valid.shape != self.centerline.shape[:2]:
             raise LogFormatError(f"{where(source, 'road.point_valid')}must have shape [L, P]")
         if self.width.shape != (lanes,) or self.lane_ids.shape != (lanes,):
-            raise LogFormatError(f"{where(source, 'road.width')}width and lane_ids must have shape [L]")
+            raise LogFormatError(
+                f"{where(source, 'road.width')}width and lane_ids must have shape [L]"
+            )
         if not np.all(np.isfinite(self.centerline)) or not np.all(np.isfinite(self.width)):
             raise LogFormatError(f"{where(source, 'road')}non-finite lane points or widths")
         if np.any(self.point_valid.sum(axis=1) < 2):

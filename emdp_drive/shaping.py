@@ -118,7 +118,13 @@ class ProximityCost:
     name: str = "proximity"
 
     def __post_init__(self) -> None:
-        for field_name in ("min_gap", "time_headway", "min_lateral_gap", "lateral_margin", "weight"):
+        for field_name in (
+            "min_gap",
+            "time_headway",
+            "min_lateral_gap",
+            "lateral_margin",
+            "weight",
+        ):
             value = getattr(self, field_name)
             if not (np.isfinite(value) and value >= 0):
                 raise ConfigError(f"ProximityCost: field {field_name!r} must be >= 0, got {value}")

@@ -44,11 +44,15 @@ def lane_change_log(
     Returns a :class:`DrivingLog` with ``T = round(duration / dt) + 1`` steps.
     """
     if num_lanes < 2:
-        raise ConfigError(f"lane_change_log: 'num_lanes' must be >= 2 for lane changes, got {num_lanes}")
+        raise ConfigError(
+            f"lane_change_log: 'num_lanes' must be >= 2 for lane changes, got {num_lanes}"
+        )
     if vehicles_per_lane < 1 or duration <= 0 or dt <= 0 or base_speed <= 0:
-        raise ConfigError("lane_change_log: vehicles_per_lane, duration, dt and base_speed must be > 0")
+        raise ConfigError(
+            "lane_change_log: vehicles_per_lane, duration, dt and base_speed must be > 0"
+        )
     rng = np.random.default_rng(seed)
-    t = np.arange(int(round(duration / dt)) + 1) * dt  # [T]
+    t = np.arange(round(duration / dt) + 1) * dt  # [T]
     # shared longitudinal profile S(t) with a gentle speed wave
     wave = 0.15
     shared_speed = base_speed + 1.5 * np.sin(wave * t)
@@ -76,7 +80,11 @@ def lane_change_log(
     omega = rng.uniform(0.2, 0.4, num)
     phase = rng.uniform(0, 2 * np.pi, num)
     amp[0] = 0.2
-    x = offsets_arr + shared_pos[:, None] + amp * (np.sin(omega * t[:, None] + phase) - np.sin(phase)) / omega
+    x = (
+        offsets_arr
+        + shared_pos[:, None]
+        + amp * (np.sin(omega * t[:, None] + phase) - np.sin(phase)) / omega
+    )
     vx = shared_speed[:, None] + amp * np.cos(omega * t[:, None] + phase)
 
     # lateral: lane centre plus lane changes (ego: left at 20 % of the log, back right at 60 %)
@@ -84,7 +92,7 @@ def lane_change_log(
     vy = np.zeros_like(y)
     changes = [(0, 0.2 * duration, +1), (0, 0.6 * duration, -1)]
     others = rng.permutation(np.arange(1, num))
-    for k, col in enumerate(others[: max(1, num // 6)]):
+    for col in others[: max(1, num // 6)]:
         direction = 1 if lanes_arr[col] < num_lanes - 1 else -1
         changes.append((int(col), (0.25 + 0.5 * rng.random()) * duration, direction))
     for col, start, direction in changes:

@@ -129,10 +129,10 @@ def make_highway(folder: Path) -> None:
     <route id="main" edges="highway"/>
     <flow id="truck" type="truck" route="main" begin="0" end="3600" vehsPerHour="500"
           departLane="0" departSpeed="desired"/>
-    <vehicle id="ego" type="ego_type" route="main" depart="3" departLane="0"
-             departSpeed="20" color="1,0,0"/>
     <flow id="car" type="car" route="main" begin="0" end="3600" vehsPerHour="2700"
           departLane="random" departSpeed="desired"/>
+    <vehicle id="ego" type="ego_type" route="main" depart="3" departLane="0"
+             departSpeed="20" color="1,0,0"/>
 </routes>""",
     )
 
@@ -174,12 +174,12 @@ def make_onramp(folder: Path) -> None:
            sigma="0.0" speedFactor="1.0" speedDev="0"/>
     <route id="through" edges="main_in accel main_out"/>
     <route id="merging" edges="ramp accel main_out"/>
-    <vehicle id="ego" type="ego_type" route="merging" depart="4" departLane="0"
-             departSpeed="15" color="1,0,0"/>
     <flow id="main" type="car" route="through" begin="0" end="3600" vehsPerHour="2600"
           departLane="random" departSpeed="desired"/>
     <flow id="ramp" type="car" route="merging" begin="0" end="3600" vehsPerHour="500"
           departLane="0" departSpeed="desired"/>
+    <vehicle id="ego" type="ego_type" route="merging" depart="4" departLane="0"
+             departSpeed="15" color="1,0,0"/>
 </routes>""",
     )
 
@@ -236,11 +236,11 @@ def make_grid(folder: Path) -> None:
                 ' decel="4.5" sigma="0.5"/>',
                 '    <vType id="ego_type" vClass="passenger" length="4.6" width="1.8"'
                 ' accel="2.6" decel="4.5" sigma="0.0" speedDev="0"/>',
+                *flows,
                 '    <vehicle id="ego" type="ego_type" depart="2" departLane="best"'
                 ' departSpeed="max" color="1,0,0">',
                 '        <route edges="left0A0 A0B0 B0B1 B1B2 B2top1"/>',
                 "    </vehicle>",
-                *flows,
                 "</routes>",
             ]
         ),

@@ -1,10 +1,11 @@
 """The batched frame renderer shared by the game ports: 80×80 grey canvases and RGB helpers.
 
-Every drawing call works on all B frames at once. Rectangles are rasterised by building, for
-each rectangle k, a row interval mask ``[B, K, S]`` and a column interval mask ``[B, K, S]``;
-their outer product (a batched matrix product) says which rectangles cover each pixel. Painting
-order is "later rectangle wins", exactly like drawing them one after the other: rectangle k
-contributes ``2**k`` to the product, so the highest set bit names the topmost rectangle.
+Every drawing call works on all B frames at once, with no Python loop over frames or
+rectangles. Painting order is "later rectangle wins", exactly like drawing them one after the
+other. Small rectangles (paddles, balls, players) are painted sparsely: each one's pixels are
+enumerated in a fixed window and scattered, overlaps resolved by sorting on (pixel, rectangle).
+Large ones use a row interval mask ``[B, K, S]`` times a column interval mask ``[B, K, S]``,
+broadcast to ``[B, K, S, S]`` and reduced to the topmost rectangle per pixel.
 
 Pixel convention: ``pixels[b, y, x]``, ``y`` down the rows, ``x`` along the columns, bounds
 half-open (``x0 <= x < x1``). Games map their own object coordinates to pixels.
@@ -27,9 +28,6 @@ __all__ = [
 ]
 
 FRAME = 80
-
-# Largest number of rectangles whose 2**k weights stay exact in float64 (53-bit mantissa).
-_CHUNK = 52
 
 # 3×5 pixel glyphs for 0-9 ('#' = lit), used for the score counters.
 _GLYPHS = (
@@ -120,25 +118,59 @@ class Canvas:
                 f"Canvas.fill_rects: 'value' must be a scalar or [K]={num_rects}, got {values.shape}"
             )
         values = np.broadcast_to(values.astype(np.uint8), (num_rects,))
+        size = self.size
+        left, right = np.clip(left, 0, size), np.clip(right, 0, size)
+        top, bottom = np.clip(top, 0, size), np.clip(bottom, 0, size)
+        width, height = right - left, bottom - top
+        drawn &= (width > 0) & (height > 0)
+        if not np.any(drawn):
+            return
+        max_w, max_h = int(width[drawn].max()), int(height[drawn].max())
+        if num_rects * max_w * max_h * 4 <= size * size:
+            self._paint_sparse(left, top, width, height, drawn, values, max_w, max_h)
+        else:
+            self._paint_dense(left, top, right, bottom, drawn, values)
+
+    def _paint_sparse(self, left, top, width, height, drawn, values, max_w, max_h) -> None:
+        """Small rectangles: enumerate each one's pixels in a ``max_h × max_w`` window."""
+        size = self.size
+        batch, num_rects = left.shape
+        dy = np.arange(max_h)[:, None]
+        dx = np.arange(max_w)[None, :]
+        inside = (dy < height[..., None, None]) & (dx < width[..., None, None])
+        inside &= drawn[..., None, None]  # [B, K, H, W]
+        frame = np.arange(batch)[:, None, None, None] * (size * size)
+        flat = frame + (top[..., None, None] + dy) * size + (left[..., None, None] + dx)
+        pixel = flat[inside]
+        target = self.pixels.reshape(-1)
+        if np.all(values == values[0]):
+            target[pixel] = values[0]
+            return
+        rect = np.broadcast_to(np.arange(num_rects)[None, :, None, None], inside.shape)[inside]
+        # where rectangles overlap the later one wins: sort by (pixel, rect), keep each last
+        order = np.lexsort((rect, pixel))
+        pixel, rect = pixel[order], rect[order]
+        last = np.append(pixel[1:] != pixel[:-1], True)
+        target[pixel[last]] = values[rect[last]]
+
+    def _paint_dense(self, left, top, right, bottom, drawn, values) -> None:
+        """Large rectangles: row and column interval masks, combined by broadcasting."""
         axis = self._axis
-        # Python loop over chunks of 52 rectangles only (exactness of the 2**k weights); one
-        # chunk for every game here.
-        for start in range(0, num_rects, _CHUNK):
-            part = slice(start, start + _CHUNK)
+        batch, num_rects = left.shape
+        # 1-based index of the topmost rectangle covering each pixel (0: none)
+        topmost = np.zeros(self.pixels.shape, np.int32)
+        chunk = max(1, (1 << 24) // (batch * self.size * self.size))
+        for start in range(0, num_rects, chunk):  # bounded memory; a single chunk in practice
+            part = slice(start, start + chunk)
             rows = (top[:, part, None] <= axis) & (axis < bottom[:, part, None])
-            cols = (left[:, part, None] <= axis) & (axis < right[:, part, None])
             rows &= drawn[:, part, None]
-            weight = np.exp2(np.arange(rows.shape[1], dtype=np.float64))
-            cover = np.matmul(
-                np.swapaxes(rows * weight[None, :, None], 1, 2), cols.astype(np.float64)
-            )  # [B, y, x]: sum of 2**k over the rectangles covering the pixel
-            covered = cover > 0
-            if np.all(values[part] == values[start]):
-                self.pixels[covered] = values[start]
-                continue
-            topmost = np.frexp(cover)[1] - 1  # index of the highest set bit = last rectangle
-            lut = values[part]
-            self.pixels[covered] = lut[topmost[covered]]
+            cols = (left[:, part, None] <= axis) & (axis < right[:, part, None])
+            index = np.arange(start + 1, start + 1 + rows.shape[1], dtype=np.int32)
+            weighted = rows * index[None, :, None]
+            np.maximum(topmost, (weighted[:, :, :, None] * cols[:, :, None, :]).max(axis=1), out=topmost)
+        covered = topmost > 0
+        lut = np.concatenate([np.zeros(1, np.uint8), values])
+        self.pixels[covered] = lut[topmost[covered]]
 
     def fill_cells(
         self,

@@ -1,11 +1,11 @@
 <?xml version="1.0" encoding="UTF-8"?>
 
-<!-- generated on 2026-12-13T16:24:01.985066+00:00 by Eclipse SUMO netconvert 1.28.0
+<!-- generated on 2026-12-13T16:24:14.452258+00:00 by Eclipse SUMO netconvert 1.28.0
 <netconvertConfiguration xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/netconvertConfiguration.xsd">
 
     <input>
-        <node-files value="/tmp/tmpchjbnes_/n.nod.xml"/>
-        <edge-files value="/tmp/tmpchjbnes_/e.edg.xml"/>
+        <node-files value="/tmp/tmpabnwzlmr/n.nod.xml"/>
+        <edge-files value="/tmp/tmpabnwzlmr/e.edg.xml"/>
     </input>
 
     <output>

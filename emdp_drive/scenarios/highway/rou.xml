@@ -8,8 +8,8 @@
     <route id="main" edges="highway"/>
     <flow id="truck" type="truck" route="main" begin="0" end="3600" vehsPerHour="500"
           departLane="0" departSpeed="desired"/>
-    <vehicle id="ego" type="ego_type" route="main" depart="3" departLane="0"
-             departSpeed="20" color="1,0,0"/>
     <flow id="car" type="car" route="main" begin="0" end="3600" vehsPerHour="2700"
           departLane="random" departSpeed="desired"/>
+    <vehicle id="ego" type="ego_type" route="main" depart="3" departLane="0"
+             departSpeed="20" color="1,0,0"/>
 </routes>

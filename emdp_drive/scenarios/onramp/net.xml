@@ -1,12 +1,12 @@
 <?xml version="1.0" encoding="UTF-8"?>
 
-<!-- generated on 2026-12-13T16:24:02.091907+00:00 by Eclipse SUMO netconvert 1.28.0
+<!-- generated on 2026-12-13T16:24:14.594448+00:00 by Eclipse SUMO netconvert 1.28.0
 <netconvertConfiguration xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/netconvertConfiguration.xsd">
 
     <input>
-        <node-files value="/tmp/tmpljl76ven/n.nod.xml"/>
-        <edge-files value="/tmp/tmpljl76ven/e.edg.xml"/>
-        <connection-files value="/tmp/tmpljl76ven/c.con.xml"/>
+        <node-files value="/tmp/tmpqjb1n4nt/n.nod.xml"/>
+        <edge-files value="/tmp/tmpqjb1n4nt/e.edg.xml"/>
+        <connection-files value="/tmp/tmpqjb1n4nt/c.con.xml"/>
     </input>
 
     <output>

@@ -5,10 +5,10 @@
            sigma="0.0" speedFactor="1.0" speedDev="0"/>
     <route id="through" edges="main_in accel main_out"/>
     <route id="merging" edges="ramp accel main_out"/>
-    <vehicle id="ego" type="ego_type" route="merging" depart="4" departLane="0"
-             departSpeed="15" color="1,0,0"/>
     <flow id="main" type="car" route="through" begin="0" end="3600" vehsPerHour="2600"
           departLane="random" departSpeed="desired"/>
     <flow id="ramp" type="car" route="merging" begin="0" end="3600" vehsPerHour="500"
           departLane="0" departSpeed="desired"/>
+    <vehicle id="ego" type="ego_type" route="merging" depart="4" departLane="0"
+             departSpeed="15" color="1,0,0"/>
 </routes>

@@ -1,0 +1,468 @@
+"""Assault: a cannon on the ground shoots up at ships that a mothership drops; ships fire back.
+
+Object coordinates are the pixels of the 80×80 frame (``x`` right, ``y`` down). The cannon
+slides along ``y = CANNON_Y`` and owns up to ``NUM_SHOTS`` shots flying up; the mothership
+patrols the top, drops up to ``NUM_ENEMIES`` ships that sweep sideways, step down a row at every
+wall bounce and drop shots (``NUM_ENEMY_SHOTS`` slots, falling ``ENEMY_SHOT_SPEED`` px/step).
+
+Player step (the eMDP kernel, also used verbatim by :meth:`Assault.play`), all on the state at t::
+
+    x'      = clip(x + speed[a], X_MIN, X_MAX)               unless frozen
+    hit     = not frozen and some enemy shot's fall [y, y + ENEMY_SHOT_SPEED] crosses the
+              cannon's rows with |shot_x - x'| <= CANNON_HW   -> lives -1, frozen FREEZE steps
+    shots   move up SHOT_SPEED; a shot whose sweep [y', y] crosses a live ship's rows with
+            |shot_x - ship_x| <= ENEMY_HW lands (+1 score) and vanishes; above TOP_Y it vanishes
+    shoot   spawns a shot at (x', SHOT_SPAWN_Y) in the first free slot when the cooldown is 0
+
+eMDP choice: the ships and their shots are replayed, so a shot of the agent that lands scores
+but cannot remove the ship, and an enemy shot that hits the agent stays in the replay.
+Responsive (R = 12): ``x, cooldown, freeze, lives, score, hits_taken`` then per shot slot
+``(x, y, active)``; a free slot holds (0, 0, 0). Replayed: ``mothership`` [2] (x, vx),
+``enemies`` [NUM_ENEMIES, 4] (x, y, vx, alive), ``enemy_shots`` [NUM_ENEMY_SHOTS, 3]
+(x, y, active). The original's sideways shots and heat gauge are left out (the agent's set has
+a single shoot command).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from ..errors import ConfigError
+from .base import GamePort, GameRecording
+from .render import Canvas
+
+__all__ = [
+    "SHOOTER_ACTIONS",
+    "SHOOTER_DEMO_ACTIONS",
+    "SHOOTER_DEMO_TO_AGENT",
+    "SHOOTER_SPEEDS",
+    "Assault",
+    "ShotDown",
+]
+
+SHOOTER_ACTIONS = ("noop", "left_1", "left_2", "left_3", "right_1", "right_2", "right_3", "shoot")
+"""The agent's set of both shooters (Sec. 6): 7 horizontal moves [px/step] + shoot (stand still)."""
+SHOOTER_SPEEDS = np.array([0, -1, -2, -3, 1, 2, 3, 0], np.float64)
+"""Horizontal speed [px/step] of each agent action."""
+SHOOTER_DEMO_ACTIONS = ("NOOP", "FIRE", "RIGHT", "LEFT")
+"""The demonstrator's original, smaller set: the Atari joystick moves at a fixed 2 px/step."""
+SHOOTER_DEMO_TO_AGENT = np.array([0, 7, 5, 2], np.int64)
+"""Demonstrator action -> the agent action with the same effect."""
+SHOOT = 7
+
+CANNON_Y, CANNON_HW, CANNON_HH = 72, 4, 2
+X_MIN, X_MAX = CANNON_HW, 79 - CANNON_HW
+NUM_SHOTS, SHOT_SPEED, SHOT_SPAWN_Y, TOP_Y, FIRE_COOLDOWN = 2, 4, 68, 8, 5
+NUM_ENEMIES, ENEMY_HW, ENEMY_HH = 4, 4, 2
+ENEMY_SPAWN_Y, ENEMY_MAX_Y, ROW_STEP = 18, 54, 6
+NUM_ENEMY_SHOTS, ENEMY_SHOT_SPEED = 4, 2
+MOTHERSHIP_Y, MOTHERSHIP_HW = 10, 8
+LIVES, FREEZE = 3, 12
+MOTHERSHIP, ENEMY, ENEMY_SHOT, SHOT, CANNON, CANNON_FROZEN, GROUND = (
+    150,
+    200,
+    255,
+    230,
+    180,
+    90,
+    100,
+)
+"""Grey levels."""
+
+X, COOL, FROZEN, LIVES_LEFT, SCORE, TAKEN = range(6)
+SHOTS = 6
+
+
+def _sweep_hits(
+    obj_x: np.ndarray,
+    obj_y: np.ndarray,
+    sweep_lo: np.ndarray,
+    sweep_hi: np.ndarray,
+    half_w: float,
+    half_h: float,
+    px: np.ndarray,
+) -> np.ndarray:
+    """A point moving through rows ``[sweep_lo, sweep_hi]`` in column ``px`` hits the box
+    centred at (obj_x, obj_y) with half extents (half_w, half_h). Broadcasting bool."""
+    return (
+        (np.abs(px - obj_x) <= half_w) & (obj_y - half_h <= sweep_hi) & (obj_y + half_h >= sweep_lo)
+    )
+
+
+def _player_step(
+    player: np.ndarray, enemies: np.ndarray, enemy_shots: np.ndarray, action: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The cannon's step (module docstring). ``player`` [B, 12], ``enemies`` [B, N, 4] and
+    ``enemy_shots`` [B, M, 3] at t, ``action`` [B] -> (player [B, 12] at t+1, ships struck
+    [B, N] bool, enemy shots that hit the cannon [B, M] bool)."""
+    batch = len(player)
+    out = player.copy()
+    frozen = player[:, FROZEN] > 0
+    x = np.where(frozen, player[:, X], np.clip(player[:, X] + SHOOTER_SPEEDS[action], X_MIN, X_MAX))
+    falling = enemy_shots[..., 2] > 0.5
+    on_cannon = (
+        falling
+        & ~frozen[:, None]
+        & _sweep_hits(
+            x[:, None],
+            CANNON_Y,
+            enemy_shots[..., 1],
+            enemy_shots[..., 1] + ENEMY_SHOT_SPEED,
+            CANNON_HW,
+            CANNON_HH,
+            enemy_shots[..., 0],
+        )
+    )
+    hit = on_cannon.any(axis=1)
+
+    shots = player[:, SHOTS:].reshape(batch, NUM_SHOTS, 3)
+    flying = shots[..., 2] > 0.5
+    y_old, y_new = shots[..., 1], shots[..., 1] - SHOT_SPEED
+    strike = (
+        flying[:, :, None]
+        & (enemies[:, None, :, 3] > 0.5)
+        & _sweep_hits(
+            enemies[:, None, :, 0],
+            enemies[:, None, :, 1],
+            y_new[:, :, None],
+            y_old[:, :, None],
+            ENEMY_HW,
+            ENEMY_HH,
+            shots[:, :, None, 0],
+        )
+    )  # [B, shot, ship]
+    landed = strike.any(axis=2)
+    still = flying & ~landed & (y_new >= TOP_Y)
+    new_shots = np.where(still[..., None], np.stack([shots[..., 0], y_new, still], -1), 0.0)
+    fire = (action == SHOOT) & (player[:, COOL] == 0) & ~frozen & ~hit & ~still.all(axis=1)
+    slot = np.argmax(~still, axis=1)
+    rows = np.flatnonzero(fire)
+    new_shots[rows, slot[rows]] = np.stack(
+        [x[rows], np.full(len(rows), SHOT_SPAWN_Y), np.ones(len(rows))], -1
+    )
+
+    out[:, X] = x
+    out[:, COOL] = np.where(fire, FIRE_COOLDOWN, np.maximum(player[:, COOL] - 1, 0))
+    out[:, FROZEN] = np.where(hit, FREEZE, np.maximum(player[:, FROZEN] - 1, 0))
+    out[:, LIVES_LEFT] -= hit
+    out[:, SCORE] += landed.sum(axis=1)
+    out[:, TAKEN] += hit
+    out[:, SHOTS:] = new_shots.reshape(batch, NUM_SHOTS * 3)
+    return out, strike.any(axis=1), on_cannon
+
+
+@dataclass(frozen=True, slots=True)
+class ShotDown:
+    """App. D termination: the player was hit by an enemy shot in this step."""
+
+    name: str = "shot_down"
+
+    def __call__(self, transition) -> np.ndarray:
+        return transition.responsive[:, TAKEN] > transition.previous[:, TAKEN]
+
+
+def _enemy_step(
+    mothership: np.ndarray,
+    enemies: np.ndarray,
+    enemy_shots: np.ndarray,
+    spawn_timer: np.ndarray,
+    struck: np.ndarray,
+    on_cannon: np.ndarray,
+    cannon_x: np.ndarray,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The replayed side of one full-game step (new arrays): struck ships die, ships sweep and
+    step down at walls, the mothership drops a ship when a slot is free and its timer ran out,
+    shots fall, and at most one ship per step fires (more likely right above the cannon)."""
+    batch = len(enemies)
+    rows = np.arange(batch)
+    alive = (enemies[..., 3] > 0.5) & ~struck
+    x = enemies[..., 0] + enemies[..., 2]
+    bounce = (x < ENEMY_HW) | (x > 79 - ENEMY_HW)
+    vx = np.where(bounce, -enemies[..., 2], enemies[..., 2])
+    y = np.where(bounce, np.minimum(enemies[..., 1] + ROW_STEP, ENEMY_MAX_Y), enemies[..., 1])
+    ships = np.where(
+        alive[..., None], np.stack([np.clip(x, ENEMY_HW, 79 - ENEMY_HW), y, vx, alive], -1), 0.0
+    )
+
+    spawn_timer = spawn_timer - 1
+    spawn = (spawn_timer <= 0) & ~alive.all(axis=1)
+    slot = np.argmax(~alive, axis=1)
+    new_vx = rng.choice([-2.0, -1.0, 1.0, 2.0], batch)
+    fresh = np.stack([mothership[:, 0], np.full(batch, ENEMY_SPAWN_Y), new_vx, np.ones(batch)], -1)
+    ships[rows[spawn], slot[spawn]] = fresh[spawn]
+    spawn_timer = np.where(spawn, rng.integers(10, 30, batch), spawn_timer)
+
+    fall_y = enemy_shots[..., 1] + ENEMY_SHOT_SPEED
+    falling = (enemy_shots[..., 2] > 0.5) & ~on_cannon & (fall_y < 80)
+    shots = np.where(falling[..., None], np.stack([enemy_shots[..., 0], fall_y, falling], -1), 0.0)
+    above = np.abs(ships[..., 0] - cannon_x[:, None]) <= 2 * CANNON_HW
+    wants = (ships[..., 3] > 0.5) & (rng.random(alive.shape) < np.where(above, 0.12, 0.02))
+    fire = wants.any(axis=1) & ~falling.all(axis=1)
+    shooter = np.argmax(wants, axis=1)
+    free = np.argmax(~falling, axis=1)
+    origin = ships[rows, shooter]
+    shots[rows[fire], free[fire]] = np.stack(
+        [origin[fire, 0], origin[fire, 1] + ENEMY_HH + 1, np.ones(int(fire.sum()))], -1
+    )
+
+    mx = mothership[:, 0] + mothership[:, 1]
+    turn = (mx < MOTHERSHIP_HW) | (mx > 79 - MOTHERSHIP_HW)
+    mothership = np.stack(
+        [
+            np.clip(mx, MOTHERSHIP_HW, 79 - MOTHERSHIP_HW),
+            np.where(turn, -mothership[:, 1], mothership[:, 1]),
+        ],
+        -1,
+    )
+    return mothership, ships, shots, spawn_timer
+
+
+@dataclass(frozen=True, slots=True)
+class _Style:
+    """Per-game demonstrator style, fields [B]: aim tolerance [px], probability of firing when
+    aimed, dodge radius [px], probability of idling, and whether it targets the lowest ship
+    (else the nearest in x)."""
+
+    aim: np.ndarray
+    fire: np.ndarray
+    dodge: np.ndarray
+    idle: np.ndarray
+    lowest: np.ndarray
+
+
+def _policy(
+    player: np.ndarray,
+    enemies: np.ndarray,
+    enemy_shots: np.ndarray,
+    mothership: np.ndarray,
+    style: _Style,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """Scripted player [B] demonstrator actions (NOOP, FIRE, RIGHT, LEFT): dodge the lowest
+    enemy shot falling close by, else line up under a ship and fire; sometimes idle."""
+    batch = len(player)
+    x = player[:, X]
+    near = (
+        (enemy_shots[..., 2] > 0.5)
+        & (enemy_shots[..., 1] > CANNON_Y - 30)
+        & (np.abs(enemy_shots[..., 0] - x[:, None]) <= style.dodge[:, None] + CANNON_HW)
+    )
+    danger = near.any(axis=1)
+    threat = np.argmax(np.where(near, enemy_shots[..., 1], -1.0), axis=1)
+    threat_x = enemy_shots[np.arange(batch), threat, 0]
+    away = np.where(threat_x > x, 3, 2)
+    away = np.where(
+        (away == 3) & (x < X_MIN + 8), 2, np.where((away == 2) & (x > X_MAX - 8), 3, away)
+    )
+
+    alive = enemies[..., 3] > 0.5
+    key = np.where(style.lowest[:, None], enemies[..., 1], -np.abs(enemies[..., 0] - x[:, None]))
+    target = np.argmax(np.where(alive, key, -np.inf), axis=1)
+    goal = np.where(alive.any(axis=1), enemies[np.arange(batch), target, 0], mothership[:, 0])
+    offset = goal - x
+    aimed = np.abs(offset) <= style.aim
+    shoot = alive.any(axis=1) & (rng.random(batch) < style.fire)
+    chase = np.where(aimed, np.where(shoot, 1, 0), np.where(offset > 0, 2, 3))
+    action = np.where(danger, away, chase)
+    return np.where(rng.random(batch) < style.idle, 0, action).astype(np.int64)
+
+
+class Assault(GamePort):
+    """Assault as an eMDP: the cannon and its shots simulated, ships and their shots replayed."""
+
+    name: ClassVar[str] = "assault"
+    agent_actions: ClassVar[tuple[str, ...]] = SHOOTER_ACTIONS
+    demo_actions: ClassVar[tuple[str, ...]] = SHOOTER_DEMO_ACTIONS
+    responsive_fields: ClassVar[tuple[str, ...]] = (
+        "x",
+        "cooldown",
+        "freeze",
+        "lives",
+        "score",
+        "hits_taken",
+        *(f"shot{k}_{field}" for k in range(NUM_SHOTS) for field in ("x", "y", "active")),
+    )
+    distance_weights: ClassVar[tuple[float, ...]] = (1.0, 0, 0, 0, 0, 0) + (0, 0, 4.0) * NUM_SHOTS
+
+    def step_responsive(
+        self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray], action: np.ndarray
+    ) -> np.ndarray:
+        """The cannon's step: ``[B, 12]`` at t, replayed ``enemies`` / ``enemy_shots`` at t,
+        ``action`` [B] -> ``[B, 12]`` at t+1."""
+        action = self.check_agent_action(action)
+        out, _, _ = _player_step(
+            np.asarray(responsive, np.float64),
+            np.asarray(unresponsive["enemies"], np.float64),
+            np.asarray(unresponsive["enemy_shots"], np.float64),
+            action,
+        )
+        return out
+
+    def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
+        """NOOP, FIRE, RIGHT (2 px), LEFT (2 px) -> noop, shoot, right_2, left_2."""
+        return SHOOTER_DEMO_TO_AGENT[np.asarray(demo_action, np.int64)]
+
+    def play(self, num_games: int, max_len: int, seed: int) -> GameRecording:
+        """The scripted player against the mothership's ships until its lives run out."""
+        if int(num_games) < 1 or int(max_len) < 2:
+            raise ConfigError("Assault.play: need num_games >= 1 and max_len >= 2")
+        batch, max_len = int(num_games), int(max_len)
+        rng = np.random.default_rng(seed)
+        style = _Style(
+            aim=rng.uniform(1.0, 4.0, batch),
+            fire=rng.uniform(0.3, 0.9, batch),
+            dodge=rng.uniform(2.0, 9.0, batch),
+            idle=rng.uniform(0.0, 0.15, batch),
+            lowest=rng.random(batch) < 0.5,
+        )
+        player = np.zeros((batch, len(self.responsive_fields)))
+        player[:, X] = rng.integers(X_MIN, X_MAX + 1, batch)
+        player[:, LIVES_LEFT] = LIVES
+        mothership = np.stack(
+            [rng.integers(20, 60, batch), rng.choice([-1.0, 1.0], batch)], -1
+        ).astype(float)
+        enemies = np.zeros((batch, NUM_ENEMIES, 4))
+        enemy_shots = np.zeros((batch, NUM_ENEMY_SHOTS, 3))
+        spawn_timer = rng.integers(1, 10, batch)
+
+        record = {
+            "responsive": np.zeros((batch, max_len, player.shape[1])),
+            "mothership": np.zeros((batch, max_len, 2)),
+            "enemies": np.zeros((batch, max_len, NUM_ENEMIES, 4)),
+            "enemy_shots": np.zeros((batch, max_len, NUM_ENEMY_SHOTS, 3)),
+        }
+        demo_actions = np.full((batch, max_len - 1), -1, np.int64)
+        lengths = np.full(batch, max_len, np.int64)
+        running = np.ones(batch, bool)
+
+        def write(t: int) -> None:
+            for key, value in zip(record, (player, mothership, enemies, enemy_shots), strict=True):
+                record[key][:, t] = value
+
+        write(0)
+        for t in range(max_len - 1):
+            demo = _policy(player, enemies, enemy_shots, mothership, style, rng)
+            next_player, struck, on_cannon = _player_step(
+                player, enemies, enemy_shots, SHOOTER_DEMO_TO_AGENT[demo]
+            )
+            nxt = _enemy_step(
+                mothership,
+                enemies,
+                enemy_shots,
+                spawn_timer,
+                struck,
+                on_cannon,
+                next_player[:, X],
+                rng,
+            )
+            keep = running[:, None]
+            player = np.where(keep, next_player, player)
+            mothership = np.where(keep, nxt[0], mothership)
+            enemies = np.where(keep[..., None], nxt[1], enemies)
+            enemy_shots = np.where(keep[..., None], nxt[2], enemy_shots)
+            spawn_timer = np.where(running, nxt[3], spawn_timer)
+            demo_actions[running, t] = demo[running]
+            write(t + 1)
+            ended = running & (player[:, LIVES_LEFT] <= 0)
+            lengths[ended] = t + 2
+            running &= ~ended
+            if not running.any():
+                for key, value in zip(
+                    record, (player, mothership, enemies, enemy_shots), strict=True
+                ):
+                    record[key][:, t + 2 :] = value[:, None]
+                break
+        return GameRecording(
+            game=self.name,
+            responsive=record.pop("responsive"),
+            unresponsive=record,
+            lengths=lengths,
+            demo_actions=demo_actions,
+            seed=int(seed),
+        )
+
+    def draw(
+        self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
+    ) -> None:
+        """Score, mothership, ships, enemy shots, the cannon's shots, the cannon (dim while
+        frozen), the ground and one block per life left."""
+        player = np.asarray(responsive, np.float64)
+        batch = len(player)
+        canvas.clear(0)
+        canvas.draw_digits(player[:, SCORE], 2, 1, SHOT, num_digits=3)
+        mx = np.asarray(unresponsive["mothership"])[:, 0].astype(np.int64)
+        canvas.fill_rects(
+            mx - MOTHERSHIP_HW,
+            MOTHERSHIP_Y - 2,
+            mx + MOTHERSHIP_HW + 1,
+            MOTHERSHIP_Y + 3,
+            MOTHERSHIP,
+        )
+        ships = np.asarray(unresponsive["enemies"])
+        sx, sy = ships[..., 0].astype(np.int64), ships[..., 1].astype(np.int64)
+        canvas.fill_rects(
+            sx - ENEMY_HW,
+            sy - ENEMY_HH,
+            sx + ENEMY_HW + 1,
+            sy + ENEMY_HH + 1,
+            ENEMY,
+            ships[..., 3] > 0.5,
+        )
+        for bullets, level in (
+            (np.asarray(unresponsive["enemy_shots"]), ENEMY_SHOT),
+            (player[:, SHOTS:].reshape(batch, NUM_SHOTS, 3), SHOT),
+        ):
+            bx, by = bullets[..., 0].astype(np.int64), bullets[..., 1].astype(np.int64)
+            canvas.fill_rects(bx, by, bx + 1, by + 3, level, bullets[..., 2] > 0.5)
+        x = player[:, X].astype(np.int64)
+        frozen = player[:, FROZEN] > 0
+        cannon = (
+            np.stack([x - CANNON_HW, x], -1),
+            np.stack(
+                [np.full(batch, CANNON_Y - CANNON_HH), np.full(batch, CANNON_Y - CANNON_HH - 3)], -1
+            ),
+            np.stack([x + CANNON_HW + 1, x + 1], -1),
+            np.full((batch, 2), CANNON_Y + CANNON_HH + 1),
+        )
+        canvas.fill_rects(*cannon, CANNON, np.stack([~frozen, ~frozen], -1))
+        canvas.fill_rects(*cannon, CANNON_FROZEN, np.stack([frozen, frozen], -1))
+        canvas.fill_rects(0, CANNON_Y + CANNON_HH + 2, 80, CANNON_Y + CANNON_HH + 3, GROUND)
+        life = np.arange(LIVES)
+        canvas.fill_rects(
+            np.broadcast_to(2 + 4 * life, (batch, LIVES)),
+            77,
+            np.broadcast_to(4 + 4 * life, (batch, LIVES)),
+            79,
+            CANNON,
+            life[None, :] < player[:, LIVES_LEFT, None],
+        )
+
+    def object_features(
+        self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
+    ) -> np.ndarray:
+        """``[B, 33]``: cannon x, freeze and lives as fractions, then (x, y, active) of its shots,
+        the ships and the enemy shots, positions scaled to [-1, 1]."""
+        player = np.asarray(responsive, np.float64)
+        batch = len(player)
+        objects = np.concatenate(
+            [
+                player[:, SHOTS:].reshape(batch, NUM_SHOTS, 3),
+                np.asarray(unresponsive["enemies"])[..., [0, 1, 3]],
+                np.asarray(unresponsive["enemy_shots"]),
+            ],
+            axis=1,
+        ).copy()
+        objects[..., :2] = objects[..., :2] / 39.5 - 1.0
+        head = np.stack(
+            [player[:, X] / 39.5 - 1.0, player[:, FROZEN] / FREEZE, player[:, LIVES_LEFT] / LIVES],
+            -1,
+        )
+        return np.concatenate([head, objects.reshape(batch, -1)], axis=1).astype(np.float32)
+
+    def termination_terms(self) -> list:
+        """Being hit by an enemy shot ends the episode (App. D)."""
+        return [ShotDown()]

@@ -1,0 +1,308 @@
+"""Surround: two light-cycle snakes on a walled grid; touching a wall or any trail ends the round.
+
+Object coordinates are grid cells: column ``x`` in ``0..GRID_W-1`` (right) and row ``y`` in
+``0..GRID_H-1`` (down, like the screen). A snake is a head, a unit heading and a trail of every
+cell it has visited (head included). One step moves each live head one cell::
+
+    heading' = heading             (noop)
+             = ( d_y, -d_x)        (turn_left: counter-clockwise on screen, y down)
+             = (-d_y,  d_x)        (turn_right)
+    head'    = head + heading'
+    crash    = head' outside the grid, or on a trail cell (own or opponent's)
+
+A crashed snake stays where it was with ``alive = 0``; the round (= one recorded game) ends at
+the first crash. Player 1 moves first: its crash test reads both trails at t, player 2's test
+reads player 1's trail at t+1, so two heads entering the same cell is player 2's crash. That is
+exactly what the eMDP kernel can evaluate, since it sees player 2 only at t.
+
+Responsive state (R = 5 + GRID_H * GRID_W): ``head_x, head_y, heading_x, heading_y, alive`` and
+player 1's trail as a flattened row-major 0/1 occupancy grid. The trail has to be in the state:
+the kernel needs it for the self-collision test, and in the eMDP the agent's trail differs from
+the expert's, so it cannot be read from the demonstration. Its distance weights are 0; Eq. 5
+compares head and heading only. Replayed: ``opponent`` ``[5]`` (same layout, without trail) and
+``opponent_trail`` ``[GRID_H, GRID_W]`` bool.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from ..errors import ConfigError
+from .base import GamePort, GameRecording
+from .render import Canvas
+
+__all__ = ["GRID_H", "GRID_W", "SnakeCrash", "Surround"]
+
+GRID_W = 24
+"""Columns of the playfield [cells]."""
+GRID_H = 20
+"""Rows of the playfield [cells]."""
+CELL_PX = 3
+"""Side of one cell on the 80×80 frame [pixels]."""
+ORIGIN = (4, 14)
+"""Pixel (x, y) of the top-left corner of cell (0, 0); the wall is 2 pixels around the grid."""
+WALL, P1_TRAIL, P1_HEAD, P2_TRAIL, P2_HEAD = 90, 200, 255, 130, 170
+"""Grey levels of the wall, the trails and the heads."""
+
+LOOK_AHEAD = 6
+"""Cells the demonstrators scan along a candidate heading for free space."""
+
+HEAD_X, HEAD_Y, HEADING_X, HEADING_Y, ALIVE = range(5)
+TRAIL = 5
+NUM_CELLS = GRID_H * GRID_W
+
+
+def _turn(
+    heading_x: np.ndarray, heading_y: np.ndarray, action: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """New unit heading [B] for agent actions [B] (0 noop, 1 turn_left, 2 turn_right)."""
+    new_x = np.select([action == 1, action == 2], [heading_y, -heading_y], heading_x)
+    new_y = np.select([action == 1, action == 2], [-heading_x, heading_x], heading_y)
+    return new_x, new_y
+
+
+def _free(cells: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """True where (x, y) [B, ...] lies inside the grid and off the occupied ``cells`` [B, H, W]."""
+    inside = (x >= 0) & (x < GRID_W) & (y >= 0) & (y < GRID_H)
+    rows = np.arange(len(cells)).reshape((-1,) + (1,) * (x.ndim - 1))
+    hit = cells[rows, np.clip(y, 0, GRID_H - 1), np.clip(x, 0, GRID_W - 1)]
+    return inside & ~hit
+
+
+def _advance(
+    snake: np.ndarray, trail: np.ndarray, blocked: np.ndarray, action: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """One snake step. ``snake`` [B, 5], own ``trail`` and ``blocked`` cells [B, H, W] bool,
+    ``action`` [B] -> (snake [B, 5], trail [B, H, W]) at t+1 (new arrays)."""
+    alive = snake[:, ALIVE] > 0.5
+    heading_x, heading_y = _turn(snake[:, HEADING_X], snake[:, HEADING_Y], action)
+    new_x = snake[:, HEAD_X].astype(np.int64) + heading_x.astype(np.int64)
+    new_y = snake[:, HEAD_Y].astype(np.int64) + heading_y.astype(np.int64)
+    moved = alive & _free(blocked, new_x, new_y)
+    out = snake.copy()
+    out[:, HEADING_X] = np.where(alive, heading_x, snake[:, HEADING_X])
+    out[:, HEADING_Y] = np.where(alive, heading_y, snake[:, HEADING_Y])
+    out[:, HEAD_X] = np.where(moved, new_x, snake[:, HEAD_X])
+    out[:, HEAD_Y] = np.where(moved, new_y, snake[:, HEAD_Y])
+    out[:, ALIVE] = moved.astype(np.float64)
+    trail = trail.copy()
+    rows = np.flatnonzero(moved)
+    trail[rows, new_y[rows], new_x[rows]] = True
+    return out, trail
+
+
+@dataclass(frozen=True, slots=True)
+class SnakeCrash:
+    """App. D termination: player 1's snake touched a wall or a trail (``alive`` dropped to 0)."""
+
+    name: str = "crash"
+
+    def __call__(self, transition) -> np.ndarray:
+        return transition.responsive[:, ALIVE] < 0.5
+
+
+@dataclass(frozen=True, slots=True)
+class _Style:
+    """Per-game demonstrator style, each field ``[B]``: weight on free space ahead, on closing
+    in on the opponent's head (negative: keep away), on going straight, the score noise and the
+    probability of a careless random action."""
+
+    space: np.ndarray
+    chase: np.ndarray
+    straight: np.ndarray
+    noise: np.ndarray
+    blunder: np.ndarray
+
+
+def _draw_style(rng: np.random.Generator, batch: int, chase_lo: float, chase_hi: float) -> _Style:
+    return _Style(
+        space=rng.uniform(0.6, 1.4, batch),
+        chase=rng.uniform(chase_lo, chase_hi, batch),
+        straight=rng.uniform(0.0, 1.0, batch),
+        noise=rng.uniform(0.1, 0.6, batch),
+        blunder=rng.uniform(0.0, 0.03, batch),
+    )
+
+
+def _policy(
+    snake: np.ndarray,
+    blocked: np.ndarray,
+    target: np.ndarray,
+    style: _Style,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """Scripted turn choice [B] int64: score the 3 actions by free run ahead, distance of the new
+    head to ``target`` [B, 2] and a straight-on bonus, plus noise; rarely a random action."""
+    batch = len(snake)
+    actions = np.broadcast_to(np.arange(3), (batch, 3))
+    heading_x, heading_y = _turn(snake[:, None, HEADING_X], snake[:, None, HEADING_Y], actions)
+    heading_x, heading_y = heading_x.astype(np.int64), heading_y.astype(np.int64)
+    head_x = snake[:, None, HEAD_X].astype(np.int64)
+    head_y = snake[:, None, HEAD_Y].astype(np.int64)
+    run = np.zeros((batch, 3))
+    still_free = np.ones((batch, 3), bool)
+    for k in range(1, LOOK_AHEAD + 1):  # a few look-ahead cells, not a loop over games
+        still_free &= _free(blocked, head_x + k * heading_x, head_y + k * heading_y)
+        run += still_free
+    distance = np.abs(head_x + heading_x - target[:, None, 0]) + np.abs(
+        head_y + heading_y - target[:, None, 1]
+    )
+    score = (
+        style.space[:, None] * run
+        - style.chase[:, None] * distance / 4.0
+        + style.straight[:, None] * (actions == 0)
+        + style.noise[:, None] * rng.standard_normal((batch, 3))
+        - 100.0 * (run == 0)
+    )
+    choice = np.argmax(score, axis=1)
+    careless = rng.random(batch) < style.blunder
+    return np.where(careless, rng.integers(0, 3, batch), choice).astype(np.int64)
+
+
+class Surround(GamePort):
+    """Surround as an eMDP: player 1's snake simulated, player 2's snake replayed (Sec. 6)."""
+
+    name: ClassVar[str] = "surround"
+    agent_actions: ClassVar[tuple[str, ...]] = ("noop", "turn_left", "turn_right")
+    demo_actions: ClassVar[tuple[str, ...]] = ("NOOP", "LEFT", "RIGHT")
+    responsive_fields: ClassVar[tuple[str, ...]] = (
+        "head_x",
+        "head_y",
+        "heading_x",
+        "heading_y",
+        "alive",
+        *(f"trail_{row}_{col}" for row in range(GRID_H) for col in range(GRID_W)),
+    )
+    distance_weights: ClassVar[tuple[float, ...]] = (1.0, 1.0, 1.0, 1.0, 0.0) + (0.0,) * NUM_CELLS
+
+    # -- kernel --------------------------------------------------------------------------------
+
+    def step_responsive(
+        self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray], action: np.ndarray
+    ) -> np.ndarray:
+        """Player 1's step (module docstring): ``[B, R]`` at t, ``opponent_trail`` [B, H, W] at
+        t, ``action`` [B] -> ``[B, R]`` at t+1."""
+        action = self.check_agent_action(action)
+        responsive = np.asarray(responsive, np.float64)
+        trail = responsive[:, TRAIL:].reshape(-1, GRID_H, GRID_W) > 0.5
+        blocked = trail | np.asarray(unresponsive["opponent_trail"], bool)
+        snake, trail = _advance(responsive[:, :TRAIL], trail, blocked, action)
+        return np.concatenate([snake, trail.reshape(len(trail), NUM_CELLS)], axis=1)
+
+    def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
+        """The demonstrator's joystick is read as relative turns here, so the map is 1:1."""
+        return np.asarray(demo_action, np.int64).copy()
+
+    # -- full game -----------------------------------------------------------------------------
+
+    def play(self, num_games: int, max_len: int, seed: int) -> GameRecording:
+        """Both snakes scripted; player 1 hunts player 2's head, player 2 mostly seeks space."""
+        if int(num_games) < 1 or int(max_len) < 2:
+            raise ConfigError("Surround.play: need num_games >= 1 and max_len >= 2")
+        batch, max_len = int(num_games), int(max_len)
+        rng = np.random.default_rng(seed)
+        style1 = _draw_style(rng, batch, 0.2, 1.0)
+        style2 = _draw_style(rng, batch, -0.4, 0.3)
+
+        p1 = np.zeros((batch, 5))
+        p2 = np.zeros((batch, 5))
+        p1[:, HEAD_X] = rng.integers(2, GRID_W // 3, batch)
+        p1[:, HEAD_Y] = rng.integers(3, GRID_H - 3, batch)
+        p1[:, HEADING_X], p1[:, ALIVE] = 1.0, 1.0
+        p2[:, HEAD_X] = rng.integers(2 * GRID_W // 3, GRID_W - 2, batch)
+        p2[:, HEAD_Y] = rng.integers(3, GRID_H - 3, batch)
+        p2[:, HEADING_X], p2[:, ALIVE] = -1.0, 1.0
+        rows = np.arange(batch)
+        trail1 = np.zeros((batch, GRID_H, GRID_W), bool)
+        trail2 = np.zeros((batch, GRID_H, GRID_W), bool)
+        trail1[rows, p1[:, HEAD_Y].astype(int), p1[:, HEAD_X].astype(int)] = True
+        trail2[rows, p2[:, HEAD_Y].astype(int), p2[:, HEAD_X].astype(int)] = True
+
+        responsive = np.zeros((batch, max_len, TRAIL + NUM_CELLS))
+        opponent = np.zeros((batch, max_len, 5))
+        opponent_trail = np.zeros((batch, max_len, GRID_H, GRID_W), bool)
+        demo_actions = np.full((batch, max_len - 1), -1, np.int64)
+        lengths = np.full(batch, max_len, np.int64)
+        state = np.concatenate([p1, trail1.reshape(batch, -1)], axis=1)
+        responsive[:, 0], opponent[:, 0], opponent_trail[:, 0] = state, p2, trail2
+        running = np.ones(batch, bool)
+        for t in range(max_len - 1):
+            action1 = _policy(state[:, :TRAIL], trail1 | trail2, p2[:, :2], style1, rng)
+            replay = {"opponent": p2, "opponent_trail": trail2}
+            next_state = self.step_responsive(state, replay, action1)
+            next_trail1 = next_state[:, TRAIL:].reshape(batch, GRID_H, GRID_W) > 0.5
+            blocked2 = trail2 | next_trail1
+            action2 = _policy(p2, blocked2, next_state[:, :2], style2, rng)
+            next_p2, next_trail2 = _advance(p2, trail2, blocked2, action2)
+            # finished games hold their last state (the padding)
+            keep = running[:, None]
+            state = np.where(keep, next_state, state)
+            p2 = np.where(keep, next_p2, p2)
+            trail1 = np.where(keep[:, :, None], next_trail1, trail1)
+            trail2 = np.where(keep[:, :, None], next_trail2, trail2)
+            demo_actions[running, t] = action1[running]
+            responsive[:, t + 1], opponent[:, t + 1], opponent_trail[:, t + 1] = state, p2, trail2
+            ended = running & ((state[:, ALIVE] < 0.5) | (p2[:, ALIVE] < 0.5))
+            lengths[ended] = t + 2
+            running &= ~ended
+            if not running.any():
+                responsive[:, t + 2 :] = state[:, None]
+                opponent[:, t + 2 :] = p2[:, None]
+                opponent_trail[:, t + 2 :] = trail2[:, None]
+                break
+        return GameRecording(
+            game=self.name,
+            responsive=responsive,
+            unresponsive={"opponent": opponent, "opponent_trail": opponent_trail},
+            lengths=lengths,
+            demo_actions=demo_actions,
+            seed=int(seed),
+        )
+
+    # -- observation ---------------------------------------------------------------------------
+
+    def draw(
+        self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
+    ) -> None:
+        """Wall, player 2's trail and head, then player 1's on top (grey levels above)."""
+        responsive = np.asarray(responsive)
+        batch = len(responsive)
+        x0, y0 = ORIGIN
+        width, height = GRID_W * CELL_PX, GRID_H * CELL_PX
+        canvas.clear(0)
+        canvas.fill_rects(
+            np.full((batch, 2), [x0 - 2, x0]),
+            np.full((batch, 2), [y0 - 2, y0]),
+            np.full((batch, 2), [x0 + width + 2, x0 + width]),
+            np.full((batch, 2), [y0 + height + 2, y0 + height]),
+            np.array([WALL, 0]),
+        )
+        opponent = np.asarray(unresponsive["opponent"])
+        trail1 = responsive[:, TRAIL:].reshape(batch, GRID_H, GRID_W) > 0.5
+        canvas.fill_cells(
+            np.asarray(unresponsive["opponent_trail"], bool), CELL_PX, ORIGIN, P2_TRAIL
+        )
+        canvas.fill_cells(trail1, CELL_PX, ORIGIN, P1_TRAIL)
+        heads = np.stack([opponent[:, :2], responsive[:, :2]], axis=1).astype(np.int64)  # [B, 2, 2]
+        left = x0 + heads[..., 0] * CELL_PX
+        top = y0 + heads[..., 1] * CELL_PX
+        canvas.fill_rects(left, top, left + CELL_PX, top + CELL_PX, np.array([P2_HEAD, P1_HEAD]))
+
+    def object_features(
+        self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
+    ) -> np.ndarray:
+        """``[B, 10]``: for player 1 then player 2, head (x, y) scaled to [-1, 1], heading, alive."""
+        snakes = np.stack(
+            [np.asarray(responsive)[:, :TRAIL], np.asarray(unresponsive["opponent"])], 1
+        )
+        scaled = snakes.copy()
+        scaled[..., HEAD_X] = 2.0 * snakes[..., HEAD_X] / (GRID_W - 1) - 1.0
+        scaled[..., HEAD_Y] = 2.0 * snakes[..., HEAD_Y] / (GRID_H - 1) - 1.0
+        return scaled.reshape(len(snakes), 10).astype(np.float32)
+
+    def termination_terms(self) -> list:
+        """Touching a wall or a trail ends the episode (App. D)."""
+        return [SnakeCrash()]

@@ -1,0 +1,168 @@
+"""Shared plumbing of the readers: streaming XML with line numbers, gzip detection, records to
+``[T, N]`` arrays.
+
+Readers never build a DOM: :func:`stream_xml` feeds the file to expat in fixed-size chunks and
+calls the handlers per element, so memory is bounded by what the handlers keep.
+"""
+
+from __future__ import annotations
+
+import gzip
+import io
+import os
+import zlib
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO
+from xml.parsers import expat
+
+import numpy as np
+
+from ..errors import LogFormatError, where
+
+CHUNK_BYTES = 1 << 20
+"""Bytes handed to expat per call [B]."""
+
+GZIP_MAGIC = b"\x1f\x8b"
+
+StartHandler = Callable[[str, dict[str, str], int], None]
+EndHandler = Callable[[str, int], None]
+
+
+def open_maybe_gzip(path: str | os.PathLike[str]) -> IO[bytes]:
+    """Open ``path`` for binary reading, transparently gunzipping when it starts with the gzip
+    magic bytes (whatever its suffix). Missing files raise :class:`LogFormatError`."""
+    path = Path(path)
+    try:
+        raw = path.open("rb")
+    except FileNotFoundError:
+        raise LogFormatError(f"{path}: no such file; check the path") from None
+    except OSError as exc:
+        raise LogFormatError(f"{path}: cannot open ({exc.strerror or exc})") from None
+    magic = raw.read(2)
+    raw.seek(0)
+    if magic == GZIP_MAGIC:
+        return gzip.GzipFile(fileobj=raw, mode="rb")  # type: ignore[return-value]
+    return raw
+
+
+def stream_xml(
+    path: str | os.PathLike[str],
+    start: StartHandler,
+    end: EndHandler | None = None,
+    *,
+    what: str,
+    on_chunk: Callable[[int], None] | None = None,
+) -> int:
+    """Parse ``path`` (plain or gzipped XML) with expat, calling ``start(name, attrs, line)`` and
+    ``end(name, line)`` per element. Returns the number of lines read.
+
+    Malformed or truncated XML and unreadable gzip data raise :class:`LogFormatError` naming the
+    file and line; ``what`` names the expected content in the fix (e.g. ``"SUMO FCD output"``).
+    ``on_chunk(bytes_read)`` is called after every chunk (for progress bars).
+    """
+    name = str(path)
+    parser = expat.ParserCreate()
+    parser.buffer_text = False
+
+    def on_start(tag: str, attrs: dict[str, str]) -> None:
+        start(tag, attrs, parser.CurrentLineNumber)
+
+    parser.StartElementHandler = on_start
+    if end is not None:
+        end_handler = end
+
+        def on_end(tag: str) -> None:
+            end_handler(tag, parser.CurrentLineNumber)
+
+        parser.EndElementHandler = on_end
+
+    handle = open_maybe_gzip(path)
+    with handle:
+        try:
+            while True:
+                try:
+                    chunk = handle.read(CHUNK_BYTES)
+                except (EOFError, OSError, zlib.error) as exc:
+                    raise LogFormatError(
+                        f"{where(name, line=parser.CurrentLineNumber)}the gzip stream is truncated "
+                        f"or corrupt ({exc}); re-write the file (gzip it again after the "
+                        f"simulation finished)"
+                    ) from None
+                parser.Parse(chunk, not chunk)
+                if on_chunk is not None:
+                    on_chunk(len(chunk))
+                if not chunk:
+                    break
+        except expat.ExpatError as exc:
+            reason = expat.errors.messages.get(exc.code, str(exc))
+            if reason == expat.errors.XML_ERROR_NO_ELEMENTS:
+                fix = (
+                    f"the file ends before its root element is closed: it is truncated or "
+                    f"empty. Re-run the producer to the end, or close the open elements to keep "
+                    f"what is there; expected {what}"
+                )
+            else:
+                fix = f"the XML is malformed; expected {what}"
+            raise LogFormatError(
+                f"{where(name, line=exc.lineno)}{reason} (column {exc.offset}); {fix}"
+            ) from None
+    return int(parser.CurrentLineNumber)
+
+
+def parse_float(
+    attrs: dict[str, str],
+    key: str,
+    *,
+    source: str,
+    line: int,
+    element: str,
+    limit: float,
+    fix: str,
+    default: float | None = None,
+) -> float:
+    """``float(attrs[key])`` with a :class:`LogFormatError` naming file, line and attribute when
+    it is missing, not a number, non-finite or beyond ``±limit``."""
+    text = attrs.get(key)
+    if text is None:
+        if default is not None:
+            return default
+        raise LogFormatError(
+            f"{where(source, key, line)}<{element}> has no {key!r} attribute; {fix}"
+        )
+    try:
+        value = float(text)
+    except ValueError:
+        raise LogFormatError(
+            f"{where(source, key, line)}<{element}> {key}={text[:40]!r} is not a number; {fix}"
+        ) from None
+    if not abs(value) <= limit:  # also catches nan and inf
+        raise LogFormatError(
+            f"{where(source, key, line)}<{element}> {key}={text[:40]!r} is non-finite or "
+            f"beyond ±{limit:g}; {fix}"
+        )
+    return value
+
+
+def scatter(
+    step: np.ndarray,
+    column: np.ndarray,
+    values: np.ndarray,
+    shape: tuple[int, int],
+    fill: float = 0.0,
+) -> np.ndarray:
+    """``[T, N]`` float64 array holding ``values`` [R] at ``(step, column)`` [R], ``fill``
+    elsewhere."""
+    out = np.full(shape, fill, np.float64)
+    out[step, column] = values
+    return out
+
+
+def as_buffer(data: object, dtype: type) -> np.ndarray:
+    """A NumPy view of an ``array.array`` (or any buffer) without copying."""
+    return np.frombuffer(memoryview(data), dtype=dtype)  # type: ignore[arg-type]
+
+
+def text_stream(path: str | os.PathLike[str]) -> io.TextIOWrapper:
+    """Open ``path`` (plain or gzipped) as UTF-8 text with universal newlines."""
+    return io.TextIOWrapper(open_maybe_gzip(path), encoding="utf-8", newline="")

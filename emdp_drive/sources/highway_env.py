@@ -1,0 +1,359 @@
+"""highway-env runs as :class:`~emdp_drive.log_replay.DrivingLog`: every vehicle at the
+*simulation* frequency, with the road's lanes.
+
+highway-env steps its road ``simulation_frequency / policy_frequency`` times per ``env.step``
+(``AbstractEnv._simulate``: ``road.act(); road.step(1 / simulation_frequency)``). The recorder
+wraps that road's ``step`` so every simulation step is captured, including vehicles the env
+spawns or removes between policy steps (``intersection-v0``).
+
+Conventions:
+
+* highway-env's ``position`` is already the box centre and ``heading`` is in radians from +x,
+  turning the same way its kinematics integrate (``x += v cos(psi)``, ``y += v sin(psi)``), so
+  poses are copied as they are (headings wrapped). Its renderer draws y downwards, which mirrors
+  the picture but not the kinematics; the kinematic bicycle is mirror-symmetric.
+* Vehicles have no ids: the controlled vehicle is ``"ego"`` and the others are ``"v0"``,
+  ``"v1"``... in order of first appearance (keyed by object identity; the recorder keeps a
+  reference to each so an identity is never reused). Static ``road.objects`` (obstacles) are
+  recorded as ``"o0"``, ``"o1"``... with speed 0 when ``include_objects``.
+* The ego: with ``ego_driver="idm"`` (default) the controlled vehicle is swapped for an
+  ``IDMVehicle`` at the same state, so it drives with IDM + MOBIL lane changes like the rest of
+  the traffic and the env's action is ignored; with ``"idle"`` the env's own controlled vehicle
+  receives the constant "IDLE" meta-action (keeps its lane and target speed) or a zero
+  continuous action.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..log_replay import DrivingLog
+from ..road import RoadGeometry
+
+__all__ = ["lanes_to_road", "record_highway_env"]
+
+LANE_SAMPLE_SPACING = 2.0
+"""Distance [m] between the points sampled along curved lanes."""
+MAX_LANE_POINTS = 2000
+"""Cap on the points per sampled lane."""
+
+
+def _import_highway_env() -> Any:
+    try:
+        import gymnasium
+        import highway_env  # noqa: F401  (registers the envs)
+    except ImportError as exc:
+        raise ConfigError(
+            f"highway-env is not installed ({exc}); `pip install emdp_drive[highway]`"
+        ) from None
+    return gymnasium
+
+
+def lanes_to_road(network: Any, spacing: float = LANE_SAMPLE_SPACING) -> RoadGeometry:
+    """A highway-env ``RoadNetwork``'s lanes as a :class:`RoadGeometry`.
+
+    Straight lanes keep their two end points; other lanes (sine, circular, poly) are sampled
+    every ``spacing`` [m] along their centre line (at most :data:`MAX_LANE_POINTS`). Lane ids
+    are ``"<from>-><to>:<index>"``; widths [m] are taken at mid-lane.
+    """
+    from highway_env.road.lane import StraightLane
+
+    lines: list[np.ndarray] = []
+    widths: list[float] = []
+    lane_ids: list[str] = []
+    for origin, targets in network.graph.items():
+        for target, lanes in targets.items():
+            for index, lane in enumerate(lanes):
+                length = float(lane.length)
+                if type(lane) is StraightLane:
+                    stations = np.array([0.0, length])
+                else:
+                    count = int(np.clip(np.ceil(length / spacing) + 1, 2, MAX_LANE_POINTS))
+                    stations = np.linspace(0.0, length, count)
+                lines.append(np.array([lane.position(s, 0.0) for s in stations], np.float64))
+                widths.append(float(lane.width_at(length / 2)))
+                lane_ids.append(f"{origin}->{target}:{index}")
+    if not lines:
+        raise ConfigError("lanes_to_road: the road network has no lanes")
+    points = max(line.shape[0] for line in lines)
+    centerline = np.zeros((len(lines), points, 2))
+    point_valid = np.zeros((len(lines), points), bool)
+    for row, line in enumerate(lines):
+        centerline[row, : line.shape[0]] = line
+        centerline[row, line.shape[0] :] = line[-1]
+        point_valid[row, : line.shape[0]] = True
+    return RoadGeometry(
+        centerline=centerline, point_valid=point_valid, width=widths, lane_ids=lane_ids
+    )
+
+
+class _Recorder:
+    """Collects one snapshot of every road user per simulation step."""
+
+    def __init__(self, include_objects: bool) -> None:
+        self.include_objects = include_objects
+        self.columns: dict[int, int] = {}
+        self.names: list[str] = []
+        self.keep_alive: list[Any] = []  # holds every recorded object so id() stays unique
+        self.other_count = 0
+        self.object_count = 0
+        self.snapshots: list[tuple[np.ndarray, np.ndarray]] = []
+        self.lane_of: dict[int, tuple[Any, Any, Any]] = {}
+        self.lane_changes: dict[int, int] = {}
+        self.crashed: set[int] = set()
+
+    def _column(self, thing: Any, name: str | None) -> int:
+        key = id(thing)
+        column = self.columns.get(key)
+        if column is None:
+            column = len(self.names)
+            self.columns[key] = column
+            self.keep_alive.append(thing)
+            self.names.append(name or "")
+        return column
+
+    def capture(self, road: Any, ego: Any) -> None:
+        self._column(ego, "ego")
+        vehicles = list(road.vehicles)
+        columns = []
+        for vehicle in vehicles:
+            key = id(vehicle)
+            if key not in self.columns:
+                self._column(vehicle, f"v{self.other_count}")
+                self.other_count += 1
+            columns.append(self.columns[key])
+        objects = list(road.objects) if self.include_objects else []
+        for thing in objects:
+            key = id(thing)
+            if key not in self.columns:
+                self._column(thing, f"o{self.object_count}")
+                self.object_count += 1
+            columns.append(self.columns[key])
+        everyone = vehicles + objects
+        # one attribute read per road user: highway-env keeps state in Python objects
+        state = np.array(
+            [
+                (
+                    t.position[0],
+                    t.position[1],
+                    t.heading,
+                    t.speed if i < len(vehicles) else 0.0,
+                    t.LENGTH,
+                    t.WIDTH,
+                )
+                for i, t in enumerate(everyone)
+            ],
+            np.float64,
+        ).reshape(-1, 6)
+        self.snapshots.append((np.asarray(columns, np.int64), state))
+        for column, vehicle in zip(columns, vehicles, strict=False):
+            lane = getattr(vehicle, "lane_index", None)
+            if lane is None:
+                continue
+            previous = self.lane_of.get(column)
+            if previous is not None and previous[:2] == lane[:2] and previous[2] != lane[2]:
+                self.lane_changes[column] = self.lane_changes.get(column, 0) + 1
+            self.lane_of[column] = lane
+            if getattr(vehicle, "crashed", False):
+                self.crashed.add(column)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        shape = (len(self.snapshots), len(self.names))
+        steps = np.concatenate(
+            [np.full(cols.shape[0], t, np.int64) for t, (cols, _) in enumerate(self.snapshots)]
+        )
+        columns = np.concatenate([cols for cols, _ in self.snapshots])
+        state = np.concatenate([s for _, s in self.snapshots])
+        out: dict[str, np.ndarray] = {}
+        for k, name in enumerate(("x", "y", "heading", "speed", "length", "width")):
+            array = np.zeros(shape)
+            array[steps, columns] = state[:, k]
+            out[name] = array
+        valid = np.zeros(shape, bool)
+        valid[steps, columns] = True
+        out["valid"] = valid
+        return out
+
+
+def record_highway_env(
+    env_id: str = "highway-v0",
+    duration: float = 40.0,
+    seed: int = 0,
+    *,
+    config: Mapping[str, Any] | None = None,
+    ego_driver: str = "idm",
+    include_objects: bool = True,
+    with_road: bool = True,
+    progress: bool = False,
+) -> DrivingLog:
+    """Run a highway-env environment with its own IDM/MOBIL traffic and record every vehicle.
+
+    Args:
+        env_id: a registered highway-env id (``highway-v0``, ``merge-v0``, ``roundabout-v0``...).
+        duration: simulated time to record [s]; the log has ``round(duration * f) + 1`` steps
+            of ``dt = 1 / f`` with ``f = config["simulation_frequency"]`` (env default 15 Hz),
+            fewer when the env terminates first (e.g. the ego crashes or arrives).
+        seed: ``env.reset(seed=seed)``; the same seed gives the same log.
+        config: overrides of the env's config (``vehicles_count``, ``simulation_frequency``...);
+            ``duration`` is raised so the env does not truncate before the recording ends.
+        ego_driver: ``"idm"`` or ``"idle"``; see the module docstring.
+        include_objects: also record static ``road.objects`` (obstacles) as vehicles at rest.
+        with_road: sample the road network's lanes into ``log.road``.
+        progress: tqdm bar over simulated time (if tqdm is installed).
+
+    ``metadata`` holds the env id, seed, frequencies, ego driver, lane changes per vehicle
+    (lane index changes within one road segment) and the ids of vehicles that crashed.
+    """
+    gymnasium = _import_highway_env()
+    if ego_driver not in ("idm", "idle"):
+        raise ConfigError(f"record_highway_env: 'ego_driver' must be 'idm' or 'idle', got {ego_driver!r}")
+    if not (np.isfinite(duration) and duration > 0):
+        raise ConfigError(f"record_highway_env: 'duration' must be > 0 s, got {duration}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigError(f"record_highway_env: 'seed' must be a non-negative int, got {seed!r}")
+    overrides = dict(config or {})
+    try:
+        env = gymnasium.make(env_id)
+    except gymnasium.error.Error as exc:
+        raise ConfigError(
+            f"record_highway_env: unknown env {env_id!r} ({exc}); use a highway-env id such as "
+            "'highway-v0', 'merge-v0', 'roundabout-v0', 'intersection-v0'"
+        ) from None
+    base = env.unwrapped
+    if not hasattr(base, "road") or not hasattr(base, "configure"):
+        env.close()
+        raise ConfigError(f"record_highway_env: {env_id!r} is not a highway-env environment")
+    merged_duration = max(float(overrides.get("duration", base.config["duration"])), duration + 1.0)
+    base.configure({**overrides, "duration": merged_duration})
+    try:
+        return _record(env, env_id, duration, int(seed), overrides, ego_driver, include_objects,
+                       with_road, progress)
+    finally:
+        env.close()
+
+
+def _record(
+    env: Any,
+    env_id: str,
+    duration: float,
+    seed: int,
+    overrides: dict[str, Any],
+    ego_driver: str,
+    include_objects: bool,
+    with_road: bool,
+    progress: bool,
+) -> DrivingLog:
+    from highway_env.vehicle.behavior import IDMVehicle
+
+    env.reset(seed=seed)
+    base = env.unwrapped
+    frequency = float(base.config["simulation_frequency"])
+    policy_frequency = float(base.config["policy_frequency"])
+    steps_needed = int(round(duration * frequency))
+    road = base.road
+    ego = base.vehicle
+    if ego_driver == "idm":
+        idm = IDMVehicle(
+            road,
+            ego.position,
+            heading=ego.heading,
+            speed=ego.speed,
+            target_lane_index=getattr(ego, "target_lane_index", None),
+            target_speed=getattr(ego, "target_speed", None),
+            route=getattr(ego, "route", None),
+        )
+        road.vehicles[road.vehicles.index(ego)] = idm
+        base.controlled_vehicles[0] = idm
+        ego = idm
+    idle = _idle_action(base)
+    recorder = _Recorder(include_objects)
+    recorder.capture(road, ego)
+    original_step = road.step
+
+    def recording_step(dt: float) -> None:
+        original_step(dt)
+        recorder.capture(road, ego)
+
+    road.step = recording_step  # instance attribute shadows Road.step for this run only
+    bar = None
+    if progress:
+        try:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=duration, unit="s", desc=env_id)
+        except ImportError:
+            bar = None
+    ended_early = None
+    try:
+        while len(recorder.snapshots) <= steps_needed:
+            before = len(recorder.snapshots)
+            _, _, terminated, _, _ = env.step(idle)
+            if bar is not None:
+                bar.update((len(recorder.snapshots) - before) / frequency)
+            if terminated:
+                ended_early = "terminated"
+                break
+    finally:
+        road.step = original_step
+        if bar is not None:
+            bar.close()
+    del recorder.snapshots[steps_needed + 1 :]
+    arrays = recorder.arrays()
+    names = recorder.names
+    metadata = {
+        "source": "highway-env",
+        "env_id": env_id,
+        "seed": seed,
+        "simulation_frequency": frequency,
+        "policy_frequency": policy_frequency,
+        "ego_driver": ego_driver,
+        "lane_changes": {names[c]: n for c, n in sorted(recorder.lane_changes.items())},
+        "crashed": sorted(names[c] for c in recorder.crashed),
+        "ended_early": ended_early,
+        "highway_env_version": _version(),
+        "config_overrides": _jsonable(overrides),
+        "units": "x, y [m] box centre; heading [rad, CCW from +x]; speed [m/s]; dt [s]",
+    }
+    return DrivingLog.create(
+        **arrays,
+        ids=names,
+        dt=1.0 / frequency,
+        t0=0.0,
+        ego="ego",
+        metadata=metadata,
+        road=lanes_to_road(road.network) if with_road else None,
+        source=f"highway-env {env_id}",
+    )
+
+
+def _idle_action(base: Any) -> Any:
+    """The constant action fed to ``env.step``: IDLE for meta-actions, zeros otherwise."""
+    action_type = base.action_type
+    indexes = getattr(action_type, "actions_indexes", None)
+    if isinstance(indexes, dict) and "IDLE" in indexes:
+        return indexes["IDLE"]
+    space = base.action_space
+    if hasattr(space, "shape") and space.shape:
+        return np.zeros(space.shape, space.dtype)
+    return 0
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("highway-env")
+    except Exception:  # metadata missing in a source checkout
+        return "unknown"
+
+
+def _jsonable(value: Mapping[str, Any]) -> dict[str, Any]:
+    try:
+        return json.loads(json.dumps(dict(value)))
+    except (TypeError, ValueError):
+        return {key: repr(item) for key, item in value.items()}

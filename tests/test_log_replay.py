@@ -1,0 +1,221 @@
+"""DrivingLog: validation, atomic save/load, demonstrations for any ego, windows."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from _logs import straight_log
+
+from emdp_drive.errors import ConfigError, LogFormatError
+from emdp_drive.log_replay import DrivingLog, load_log, to_demonstrations
+from emdp_drive.road import RoadGeometry
+
+
+def arrays(num_steps=6, num_vehicles=2):
+    shape = (num_steps, num_vehicles)
+    return dict(
+        x=np.zeros(shape),
+        y=np.zeros(shape) + [0.0, 5.0],
+        heading=np.zeros(shape),
+        speed=np.ones(shape),
+        length=np.full(num_vehicles, 4.0),
+        width=np.full(num_vehicles, 2.0),
+        valid=np.ones(shape, bool),
+        dt=0.1,
+    )
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"dt": 0.0}, "'dt'"),
+        ({"dt": -1.0}, "'dt'"),
+        ({"x": np.zeros((5, 2))}, "'x'.*shape"),
+        ({"valid": np.ones((6, 2), int)}, "boolean"),
+        ({"ids": ["a", "a"]}, "duplicate"),
+        ({"ids": ["a"]}, "'ids'"),
+        ({"ego": "nobody"}, "unknown vehicle id 'nobody'"),
+        ({"length": np.zeros(2)}, "box size"),
+        (
+            {
+                "valid": np.zeros((0, 0), bool),
+                "x": np.zeros((0, 0)),
+                "y": np.zeros((0, 0)),
+                "heading": np.zeros((0, 0)),
+                "speed": np.zeros((0, 0)),
+                "length": np.zeros((0, 0)),
+                "width": np.zeros((0, 0)),
+            },
+            "empty",
+        ),
+    ],
+)
+def test_create_rejects_bad_fields(change, message):
+    kwargs = arrays()
+    kwargs.update(change)
+    with pytest.raises(LogFormatError, match=message):
+        DrivingLog.create(**kwargs, source="mylog.csv")
+
+
+def test_errors_name_the_source_and_location():
+    kwargs = arrays()
+    kwargs["speed"] = kwargs["speed"].copy()
+    kwargs["speed"][3, 1] = np.nan
+    with pytest.raises(
+        LogFormatError, match=r"mylog\.csv, field 'speed'.*step 3, vehicle column 1"
+    ):
+        DrivingLog.create(**kwargs, source="mylog.csv")
+
+
+def test_ego_never_valid_is_rejected():
+    kwargs = arrays()
+    kwargs["valid"] = kwargs["valid"].copy()
+    kwargs["valid"][:, 1] = False
+    with pytest.raises(LogFormatError, match="never valid"):
+        DrivingLog.create(**kwargs, ids=["a", "b"], ego="b")
+
+
+def test_invalid_slots_get_finite_placeholders():
+    kwargs = arrays()
+    kwargs["valid"] = kwargs["valid"].copy()
+    kwargs["valid"][:2, 0] = False
+    kwargs["x"] = kwargs["x"].copy()
+    kwargs["x"][:2, 0] = np.nan  # NaN where invalid is allowed on input...
+    log = DrivingLog.create(**kwargs)
+    assert np.all(np.isfinite(log.x)) and log.x[0, 0] == 0.0  # ...and never stored
+    assert log.x.dtype == np.float64 and log.heading.dtype == np.float32
+
+
+def test_heading_is_wrapped():
+    kwargs = arrays()
+    kwargs["heading"] = np.full((6, 2), 3 * np.pi / 2)
+    log = DrivingLog.create(**kwargs)
+    np.testing.assert_allclose(log.heading, -np.pi / 2, atol=1e-6)
+
+
+def test_save_load_round_trip(tmp_path):
+    road = RoadGeometry(
+        centerline=np.array([[[0.0, 0.0], [100.0, 0.0]]]),
+        point_valid=np.ones((1, 2), bool),
+        width=np.array([3.5]),
+        lane_ids=np.array(["lane0"]),
+    )
+    log = DrivingLog.create(
+        **arrays(), ids=["a", "b"], ego="b", metadata={"source": "test"}, road=road
+    )
+    path = log.save(tmp_path / "log.npz")
+    loaded = DrivingLog.load(path)
+    for name in ("x", "y", "heading", "speed", "length", "width", "valid", "ids"):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(log, name))
+        assert getattr(loaded, name).dtype == getattr(log, name).dtype
+    assert loaded.ego == 1 and loaded.dt == log.dt and loaded.metadata == {"source": "test"}
+    np.testing.assert_array_equal(loaded.road.centerline, road.centerline)
+    assert sorted(os.listdir(tmp_path)) == ["log.npz"], "no temp files left behind"
+
+
+def test_save_is_atomic_when_writing_fails(tmp_path, monkeypatch):
+    log = straight_log()
+    target = log.save(tmp_path / "log.npz")
+    original = target.read_bytes()
+
+    def explode(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(np, "savez_compressed", explode)
+    with pytest.raises(OSError, match="disk full"):
+        straight_log(num_steps=10).save(target)
+    assert target.read_bytes() == original
+    assert sorted(os.listdir(tmp_path)) == ["log.npz"]
+
+
+def test_load_errors_name_the_file(tmp_path):
+    with pytest.raises(LogFormatError, match="no such file"):
+        load_log(tmp_path / "missing.npz")
+    garbage = tmp_path / "garbage.npz"
+    garbage.write_bytes(b"not a zip file")
+    with pytest.raises(LogFormatError, match=r"garbage\.npz.*not a readable"):
+        load_log(garbage)
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, x=np.zeros(3))
+    with pytest.raises(LogFormatError, match="format_version"):
+        load_log(foreign)
+    path = straight_log().save(tmp_path / "old.npz")
+    data = dict(np.load(path))
+    data["format_version"] = np.int64(99)
+    np.savez(path, **data)
+    with pytest.raises(LogFormatError, match="version 1"):
+        load_log(path)
+    del data["speed"]
+    data["format_version"] = np.int64(1)
+    np.savez(path, **data)
+    with pytest.raises(LogFormatError, match="field 'speed'.*missing"):
+        load_log(path)
+
+
+def test_demonstrations_make_any_vehicle_the_ego():
+    log = straight_log(num_steps=20, num_vehicles=3)
+    demos = log.to_demonstrations(ego="all")
+    assert demos.num_episodes == 3
+    for e in range(3):
+        np.testing.assert_array_equal(demos.responsive[e, :, 0], log.x[:, e])
+        # the ego's own column is hidden, everyone else replayed as logged
+        gathered = demos.gather_unresponsive(np.array([e]), np.array([7]))
+        expected_valid = np.ones(3, bool)
+        expected_valid[e] = False
+        np.testing.assert_array_equal(gathered["valid"][0], expected_valid)
+        np.testing.assert_array_equal(gathered["x"][0], log.x[7])
+    assert demos.unresponsive["x"].shape == (1, 20, 3), "episodes share the log's arrays"
+
+
+def test_presence_intervals_and_windows():
+    kwargs = arrays(num_steps=30, num_vehicles=2)
+    valid = kwargs["valid"].copy()
+    valid[10:14, 0] = False  # vehicle 0 leaves and comes back
+    kwargs["valid"] = valid
+    log = DrivingLog.create(**kwargs)
+    assert log.presence_intervals(0) == [(0, 10), (14, 30)]
+    demos = log.to_demonstrations(ego=0)
+    assert demos.lengths.tolist() == [10, 16]
+    assert demos.episode_info["start_step"].tolist() == [0, 14]
+    windows = log.to_demonstrations(ego=0, window=8)
+    assert windows.lengths.tolist() == [8, 2, 8, 8]
+    overlapping = log.to_demonstrations(ego=1, window=10, stride=5)
+    assert overlapping.episode_info["start_step"].tolist() == [0, 5, 10, 15, 20, 25]
+
+
+def test_demonstrations_reject_unusable_egos(tmp_path):
+    log = straight_log(num_steps=1, num_vehicles=2)
+    with pytest.raises(ConfigError, match="one-step log"):
+        log.to_demonstrations()
+    with pytest.raises(ConfigError, match="unknown vehicle id 'zed'"):
+        straight_log().to_demonstrations(ego="zed")
+    with pytest.raises(ConfigError, match="empty"):
+        to_demonstrations([])
+    fast = straight_log(dt=0.05)
+    with pytest.raises(ConfigError, match="different dt"):
+        to_demonstrations([straight_log(), fast])
+
+
+def test_several_logs_pad_to_a_common_shape(tmp_path):
+    small, big = (
+        straight_log(num_steps=10, num_vehicles=2),
+        straight_log(num_steps=25, num_vehicles=4),
+    )
+    path = Path(big.save(tmp_path / "big.npz"))
+    demos = to_demonstrations([small, path], ego="car1")
+    assert demos.unresponsive["x"].shape == (2, 25, 4)
+    assert not demos.unresponsive["valid"][0, :, 2:].any(), "padding vehicles are invalid"
+    assert not demos.unresponsive["valid"][0, 10:].any(), "padding steps are invalid"
+    assert demos.lengths.tolist() == [10, 25]
+
+
+def test_slice_and_resample_keep_time():
+    log = straight_log(num_steps=41)
+    part = log.slice_steps(10, 30)
+    assert part.num_steps == 20 and part.t0 == pytest.approx(1.0)
+    coarse = log.resample(0.2)
+    assert coarse.num_steps == 21
+    np.testing.assert_allclose(coarse.x[:, 0], log.x[::2, 0])
