@@ -47,8 +47,15 @@ def _inside(point, corners):
 def reference_overlap(box1, box2):
     """Slow reference: corners inside the other polygon or crossing edges."""
     c1, c2 = box_corners(*box1), box_corners(*box2)
-    if _inside(box1[:2], c2) or _inside(box2[:2], c1):
-        return True
+    grid = np.linspace(-0.95, 0.95, 9)
+    for inner, outer in ((box1, c2), (box2, c1)):
+        x, y, h, length, width = inner
+        for a in grid:
+            for b in grid:
+                px = x + a * length / 2 * np.cos(h) - b * width / 2 * np.sin(h)
+                py = y + a * length / 2 * np.sin(h) + b * width / 2 * np.cos(h)
+                if _inside((px, py), outer):
+                    return True
     if any(_inside(p, c2) for p in c1) or any(_inside(p, c1) for p in c2):
         return True
     return any(

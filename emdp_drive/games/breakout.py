@@ -47,7 +47,7 @@ BALL = 4.0
 RACKET_SPEED = 6.0  # the demonstrator's LEFT/RIGHT speed [units/step]
 AGENT_SPEEDS = np.array([-9.0, -6.0, -3.0, 0.0, 3.0, 6.0, 9.0])
 DEMO_TO_AGENT = np.array([3, 3, 5, 1], np.int64)  # NOOP, FIRE -> stay; RIGHT -> right; LEFT -> left
-SERVE_VY, FAST_VY, SPIN = 3.0, 4.5, 0.4
+SERVE_VY, FAST_VY, SPIN = 4.0, 5.5, 0.4
 LIVES = 5
 
 BACKGROUND, WALL, RACKET_GREY, BALL_GREY, SCORE_GREY = 0, 142, 110, 110, 142
@@ -200,11 +200,13 @@ class Breakout(GamePort):
             raise ConfigError("Breakout.play: need num_games >= 1 and max_len >= 2")
         rng = np.random.default_rng(seed)
         batch = num_games
-        aim = rng.uniform(-5.0, 5.0, batch)
-        dead = rng.uniform(2.0, 5.0, batch)
+        aim = rng.uniform(-3.0, 3.0, batch)
+        dead = rng.uniform(1.0, 3.0, batch)
         lapse = rng.uniform(0.02, 0.1, batch)
         react_y = rng.uniform(60.0, 110.0, batch)
         serve_prob = rng.uniform(0.2, 0.6, batch)
+        error_scale = rng.uniform(1.5, 5.0, batch)
+        aim_error = rng.normal(0.0, 1.0, batch) * error_scale
 
         racket = np.stack([np.full(batch, (LEFT + RIGHT - RACKET_W) / 2), np.zeros(batch)], 1)
         ball = np.zeros((batch, 5))
@@ -233,9 +235,9 @@ class Breakout(GamePort):
             steps = np.maximum(RACKET_Y - BALL - ball[:, 1], 0.0) / np.maximum(ball[:, 3], 1e-6)
             landing = _fold_x(ball[:, 0] + ball[:, 2] * steps) + BALL / 2
             follow = in_play & falling & (ball[:, 1] > react_y)
-            target = np.where(follow, landing + aim, np.where(in_play, ball[:, 0] + BALL / 2, 80.0))
-            error = target - (racket[:, 0] + RACKET_W / 2)
-            act = np.where(error > dead, 2, np.where(error < -dead, 3, 0))
+            target = np.where(follow, landing + aim + aim_error, np.where(in_play, ball[:, 0] + BALL / 2, 80.0))
+            offset = target - (racket[:, 0] + RACKET_W / 2)
+            act = np.where(offset > dead, 2, np.where(offset < -dead, 3, 0))
             act = np.where(~in_play & (rng.random(batch) < serve_prob), 1, act)
             act = np.where(rng.random(batch) < lapse, rng.integers(0, 4, batch), act)
 
@@ -253,6 +255,9 @@ class Breakout(GamePort):
                 axis=1,
             )
             new_ball = np.where(serve[:, None], served, new_ball)
+            aim_error = np.where(
+                racket_hit | serve, rng.normal(0.0, 1.0, batch) * error_scale, aim_error
+            )
             cleared = ~new_bricks.any(axis=(1, 2))
             new_bricks = np.where(cleared[:, None, None], full_wall, new_bricks)
             new_lives = lives - lost

@@ -152,6 +152,8 @@ class _Recorder:
         ).reshape(-1, 6)
         self.snapshots.append((np.asarray(columns, np.int64), state))
         for column, vehicle in zip(columns, vehicles, strict=False):
+            if getattr(vehicle, "crashed", False):
+                self.crashed.add(column)
             lane = getattr(vehicle, "lane_index", None)
             if lane is None:
                 continue
@@ -159,8 +161,6 @@ class _Recorder:
             if previous is not None and previous[:2] == lane[:2] and previous[2] != lane[2]:
                 self.lane_changes[column] = self.lane_changes.get(column, 0) + 1
             self.lane_of[column] = lane
-            if getattr(vehicle, "crashed", False):
-                self.crashed.add(column)
 
     def arrays(self) -> dict[str, np.ndarray]:
         shape = (len(self.snapshots), len(self.names))
@@ -228,8 +228,12 @@ def record_highway_env(
     if not hasattr(base, "road") or not hasattr(base, "configure"):
         env.close()
         raise ConfigError(f"record_highway_env: {env_id!r} is not a highway-env environment")
-    merged_duration = max(float(overrides.get("duration", base.config["duration"])), duration + 1.0)
-    base.configure({**overrides, "duration": merged_duration})
+    if "duration" in base.config:  # some envs (merge-v0) have no time limit at all
+        limit = float(overrides.get("duration", base.config["duration"]))
+        overrides_for_env = {**overrides, "duration": max(limit, duration + 1.0)}
+    else:
+        overrides_for_env = overrides
+    base.configure(overrides_for_env)
     try:
         return _record(env, env_id, duration, int(seed), overrides, ego_driver, include_objects,
                        with_road, progress)
