@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from . import games as _games
 from .core import Demonstrations, LogDistance, StitchedSim, Transition
 from .ego_kernel import BicycleParams, KinematicBicycle
 from .env import DrivingTask, EgoReplayEnv, ObservationConfig, register
@@ -34,3 +35,4 @@ __all__ = [
 ]
 
 register()
+_games.register()

@@ -470,12 +470,29 @@ class StitchedSim:
         self._needs_reset[slots] = False
         return slots
 
+    def provide_buffers(self, buffers: Mapping[str, np.ndarray]) -> None:
+        """Use caller-owned ``[B, ...]`` arrays (e.g. views of one packed block) as the replayed
+        state buffers; must be called before the first reset and cover every unresponsive key."""
+        if self.unresponsive:
+            raise ConfigError("StitchedSim.provide_buffers: call it before the first reset")
+        missing = set(self.demos.unresponsive) - set(buffers)
+        if missing:
+            raise ConfigError(f"StitchedSim.provide_buffers: no buffer for {sorted(missing)}")
+        for key, array in self.demos.unresponsive.items():
+            want = (self.num_slots,) + array.shape[2:]
+            if buffers[key].shape != want or buffers[key].dtype != array.dtype:
+                raise ConfigError(
+                    f"StitchedSim.provide_buffers: buffer {key!r} must be {want} {array.dtype}"
+                )
+        self.unresponsive = dict(buffers)
+
     def _write_unresponsive(self, slots: np.ndarray) -> None:
         fresh = self.demos.gather_unresponsive(self.episode[slots], self.step_index[slots])
         if not self.unresponsive:
             # first reset: allocate the full [B, ...] buffers once
             for key, value in fresh.items():
                 self.unresponsive[key] = np.zeros((self.num_slots,) + value.shape[1:], value.dtype)
+        if not self.episode_info:
             for key, value in self.demos.episode_info.items():
                 value = np.asarray(value)
                 self.episode_info[key] = np.zeros((self.num_slots,) + value.shape[1:], value.dtype)

@@ -15,13 +15,20 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .core import RewardTerm, StitchedSim, TerminationTerm
+from . import _fused
+from .core import LogDistance, RewardTerm, StitchedSim, TerminationTerm
 from .ego_kernel import META_ACTIONS, BicycleParams, KinematicBicycle
 from .errors import ActionError, ConfigError
 from .geometry import to_frame, wrap_angle
-from .log_replay import DrivingLog, load_log, to_demonstrations
+from .log_replay import REPLAY_FIELDS, DrivingLog, load_log, to_demonstrations
 from .render import TopDownView, render_topdown
-from .shaping import CollisionTermination, ego_collides, position_log_distance
+from .shaping import (
+    CollisionTermination,
+    DivergenceTermination,
+    ProximityCost,
+    ego_collides,
+    position_log_distance,
+)
 
 __all__ = [
     "ENV_ID",
@@ -102,16 +109,12 @@ def observe(
     if k == 0:
         return out
     rel_x, rel_y = to_frame(ego[:, 0:1], ego[:, 1:2], heading[:, None], others["x"], others["y"])
-    dist = np.hypot(rel_x, rel_y)
-    visible = others["valid"] & (dist <= config.max_range)
-    num_vehicles = dist.shape[1]
-    key = np.where(visible, dist, np.inf)
-    if num_vehicles > k:
-        nearest = np.argpartition(key, k - 1, axis=1)[:, :k]
-    else:
-        nearest = np.broadcast_to(np.arange(num_vehicles), (batch, num_vehicles))
-    order = np.argsort(np.take_along_axis(key, nearest, axis=1), axis=1, kind="stable")
-    nearest = np.take_along_axis(nearest, order, axis=1)  # [B, min(K, N)]
+    # squared world-frame distance: the same ordering and rounding as the compiled path
+    dist_sq = (others["x"] - ego[:, 0:1]) ** 2 + (others["y"] - ego[:, 1:2]) ** 2
+    visible = others["valid"] & (dist_sq <= config.max_range**2)
+    key = np.where(visible, dist_sq, np.inf)
+    # nearest first, ties by vehicle column (a stable sort)
+    nearest = np.argsort(key, axis=1, kind="stable")[:, :k]  # [B, min(K, N)]
 
     def pick(array: np.ndarray) -> np.ndarray:
         return np.take_along_axis(array, nearest, axis=1)
@@ -178,6 +181,9 @@ class DrivingTask:
         window, stride: split long presences into episodes of ``window`` steps.
         num_slots: B.
         seed: the slots' random streams (rho_0 draws).
+        backend: ``"auto"`` (compiled when numba is installed and every term is a built-in one),
+            ``"numba"`` (require it) or ``"numpy"``. Both give the same numbers; ``backend``
+            on the instance says which one runs.
     """
 
     def __init__(
@@ -196,6 +202,7 @@ class DrivingTask:
         stride: int | None = None,
         num_slots: int = 1,
         seed: int | None = None,
+        backend: str = "auto",
     ) -> None:
         self.logs = _as_logs(logs)
         self.demos = to_demonstrations(self.logs, ego=ego, window=window, stride=stride)
@@ -242,6 +249,28 @@ class DrivingTask:
             seed=seed,
         )
         self.num_slots = self.sim.num_slots
+        self.backend = self._choose_backend(backend)
+        batch = self.num_slots
+        info = self.demos.episode_info
+        self._ego_size = np.stack([info["ego_length"], info["ego_width"]], -1).astype(np.float64)
+        t0 = np.array([log.t0 for log in self.logs])
+        self._episode_t0 = t0[info["log_index"]] + info["start_step"] * dt
+        self._episode_ids = [
+            str(self.logs[int(i)].ids[int(c)])
+            for i, c in zip(info["log_index"], info["ego_column"], strict=True)
+        ]
+        self._others = np.zeros((batch, self.demos.unresponsive["x"].shape[2], 6), np.float64)
+        buffers = {name: self._others[..., k] for k, name in enumerate(REPLAY_FIELDS[:-1])}
+        buffers["valid"] = np.zeros(self._others.shape[:2], bool)
+        self.sim.provide_buffers(buffers)
+        self._collided = np.zeros(batch, bool)
+        self._obs_fresh = False
+        p = kernel.params
+        self._scale_pos = np.array([p.max_accel, p.max_steer])
+        self._scale_neg = np.array([p.max_brake, p.max_steer])
+        self._meta_physical = kernel.scale_action(self.meta_actions)
+        if self.backend == "numba":
+            self._setup_fused()
         if action == "continuous":
             self.single_action_space: gym.Space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         else:
@@ -249,6 +278,154 @@ class DrivingTask:
         size = self.observation_config.size
         self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
         self._obs = np.zeros((self.num_slots, size), np.float32)
+
+    # -- backends ------------------------------------------------------------------------------
+
+    def _fused_terms(self) -> dict[str, Any] | None:
+        """The built-in terms by role, or None when some term needs the generic NumPy path."""
+        roles: dict[str, Any] = {}
+        for term in self.sim.reward_terms:
+            if isinstance(term, LogDistance) and "log" not in roles:
+                weights = term.weights
+                angular = term.angular
+                if (weights is not None and len(weights) != 4) or (
+                    angular is not None and tuple(angular) != (False, False, True, False)
+                ):
+                    return None
+                if angular is None and weights is not None and weights[2] != 0:
+                    return None
+                roles["log"] = term
+            elif isinstance(term, ProximityCost) and "proximity" not in roles:
+                roles["proximity"] = term
+            else:
+                return None
+        for term in self.sim.termination_terms:
+            if isinstance(term, CollisionTermination) and "collision" not in roles:
+                roles["collision"] = term
+            elif isinstance(term, DivergenceTermination) and "divergence" not in roles:
+                roles["divergence"] = term
+            else:
+                return None
+        return roles
+
+    def _choose_backend(self, backend: str) -> str:
+        if backend not in ("auto", "numba", "numpy"):
+            raise ConfigError(
+                f"EgoReplayEnv: 'backend' must be 'auto', 'numba' or 'numpy', got {backend!r}"
+            )
+        fusable = self._fused_terms() is not None
+        if backend == "numba":
+            if not _fused.AVAILABLE:
+                raise ConfigError(
+                    "EgoReplayEnv: backend='numba' needs numba: pip install 'emdp_drive[fast]'"
+                )
+            if not fusable:
+                raise ConfigError(
+                    "EgoReplayEnv: backend='numba' supports only the built-in terms (LogDistance, "
+                    "ProximityCost, CollisionTermination, DivergenceTermination); use 'numpy'"
+                )
+            return "numba"
+        if backend == "auto" and fusable and _fused.AVAILABLE:
+            return "numba"
+        return "numpy"
+
+    def _setup_fused(self) -> None:
+        roles = self._fused_terms()
+        assert roles is not None
+        self._roles = roles
+        p = self.kernel.params
+        self._params = np.array(
+            [p.lf, p.lr, p.max_steer, p.max_accel, p.max_brake, p.min_speed, p.max_speed, p.dt]
+        )
+        terms = np.zeros(len(_fused.TERM))
+        log = roles.get("log")
+        weights = (1.0, 1.0, 1.0, 1.0) if log is None or log.weights is None else log.weights
+        terms[0:4] = weights
+        terms[4] = 0.0 if log is None else log.scale
+        terms[17] = float(log is not None)
+        terms[18] = float("collision" in roles)
+        terms[19] = float("divergence" in roles)
+        prox = roles.get("proximity")
+        if prox is not None:
+            terms[5:11] = (
+                1.0,
+                prox.min_gap,
+                prox.time_headway,
+                prox.min_lateral_gap,
+                prox.lateral_margin,
+                prox.weight,
+            )
+        div = roles.get("divergence")
+        terms[11] = np.inf if div is None else div.max_distance
+        cfg = self.observation_config
+        terms[12:17] = (
+            cfg.num_neighbors,
+            cfg.max_range,
+            cfg.position_scale,
+            cfg.speed_scale,
+            cfg.size_scale,
+        )
+        self._terms = terms
+        batch = self.num_slots
+        demos = self.demos
+        self._replay = demos.unresponsive["x"].base  # the packed [S, T, N, 6] block
+        if self._replay is None or self._replay.shape[-1] != 6:
+            raise ConfigError("DrivingTask: demonstrations are not in the packed driving layout")
+        self._rewards = np.zeros((batch, 2))
+        self._total = np.zeros(batch)
+        self._flags = np.zeros((batch, 4), bool)
+        k = max(cfg.num_neighbors, 1)
+        self._near_index = np.zeros((batch, k), np.int64)
+        self._near_dist = np.zeros((batch, k))
+        self._all_active = np.ones(batch, bool)
+        parallel = batch >= _fused.PARALLEL_MIN_SLOTS and _fused.threads() > 1
+        self._fused_kernel = _fused.fused_step_parallel if parallel else _fused.fused_step
+        # (term name, column): 0, 1 index rewards (log, proximity), 2, 3 flags (collided, diverged)
+        columns = {"log": 0, "proximity": 1, "collision": 2, "divergence": 3}
+        self._term_columns = [(term.name, columns[role]) for role, term in roles.items()]
+
+    def _step_fused(
+        self, physical: np.ndarray, active: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        sim = self.sim
+        demos = self.demos
+        pending = self._fused_kernel(
+            physical,
+            self._all_active if active is None else active,
+            sim.responsive,
+            sim.episode,
+            sim.step_index,
+            sim._needs_reset,
+            demos.responsive,
+            demos.lengths,
+            demos.source,
+            demos.offset,
+            demos.self_index,
+            self._ego_size,
+            self._replay,
+            demos.unresponsive["valid"],
+            self._others,
+            sim.unresponsive["valid"],
+            self._params,
+            self._terms,
+            self._rewards,
+            self._total,
+            self._flags,
+            self._collided,
+            self._obs,
+            self._near_index,
+            self._near_dist,
+        )
+        if pending:
+            raise ConfigError(
+                "StitchedSim.step: some slots finished (or were never reset); call reset(mask) on "
+                "them before stepping"
+            )
+        terms = {}
+        for role, column in self._term_columns:
+            source = self._rewards if column < 2 else self._flags
+            terms[role] = source[:, column % 2].copy()
+        return self._total.copy(), self._flags[:, 3].copy(), self._flags[:, 2].copy(), terms
 
     # -- actions ---------------------------------------------------------------------------------
 
@@ -269,9 +446,11 @@ class DrivingTask:
                     f"action must have shape {(2,) if batch == 1 else (batch, 2)} "
                     f"(acceleration, steering) in [-1, 1], got shape {array.shape}"
                 )
-            if not np.all(np.isfinite(array)):
+            if not np.isfinite(array).all():
                 raise ActionError(f"action holds NaN or inf: {array.tolist()}; pass finite values")
-            return self.kernel.scale_action(array)
+            # KinematicBicycle.scale_action, written for speed at small B
+            clipped = np.clip(array, -1.0, 1.0)
+            return clipped * np.where(clipped >= 0, self._scale_pos, self._scale_neg)
         array = np.asarray(action)
         if array.shape != (batch,) or not (
             np.issubdtype(array.dtype, np.integer)
@@ -286,7 +465,7 @@ class DrivingTask:
             raise ActionError(
                 f"discrete action out of range 0..{len(self.meta_actions) - 1}: {index.tolist()}"
             )
-        return self.kernel.scale_action(self.meta_actions[index])
+        return self._meta_physical[index]
 
     def expert_action(self) -> np.ndarray:
         """``[B, 2]`` normalised actions that make the ego track the logged expert.
@@ -314,7 +493,17 @@ class DrivingTask:
 
     def reset(self, mask: np.ndarray | None = None, **pin: Any) -> np.ndarray:
         """Reset the slots in ``mask`` (all when None); ``episode=``/``start=`` pin rho_0."""
-        return self.sim.reset(mask, **pin)
+        slots = self.sim.reset(mask, **pin)
+        if slots.size:
+            self._obs_fresh = False
+            self._collided[slots] = self._collides(slots)
+        return slots
+
+    def _collides(self, slots: np.ndarray) -> np.ndarray:
+        sim = self.sim
+        others = {key: value[slots] for key, value in sim.unresponsive.items()}
+        size = self._ego_size[sim.episode[slots]]
+        return ego_collides(sim.responsive[slots], size[:, 0], size[:, 1], others)
 
     def step(
         self, physical: np.ndarray
@@ -330,60 +519,84 @@ class DrivingTask:
         truncated = np.zeros(batch, bool)
         terms: dict[str, np.ndarray] = {}
         active = None
+        fused = self.backend == "numba"
         for repeat in range(self.steps_per_action):
-            result = self.sim.step(physical, active=active)
-            reward += result.reward
-            terminated |= result.terminated
-            truncated |= result.truncated
-            for name, value in result.reward_terms.items():
-                terms[name] = terms.get(name, 0.0) + value
-            for name, flag in result.termination_terms.items():
-                terms[name] = terms.get(name, False) | flag
+            if fused:
+                step_reward, step_terminated, step_truncated, step_terms = self._step_fused(
+                    physical, active
+                )
+            else:
+                result = self.sim.step(physical, active=active)
+                step_reward, step_terminated, step_truncated = (
+                    result.reward,
+                    result.terminated,
+                    result.truncated,
+                )
+                step_terms = {**result.reward_terms, **result.termination_terms}
+            if self.steps_per_action == 1:
+                reward, terminated, truncated, terms = (
+                    step_reward,
+                    step_terminated,
+                    step_truncated,
+                    step_terms,
+                )
+                break
+            reward += step_reward
+            terminated |= step_terminated
+            truncated |= step_truncated
+            for name, value in step_terms.items():
+                terms[name] = terms[name] + value if name in terms else value.copy()
             done = terminated | truncated
             if repeat + 1 < self.steps_per_action:
                 if done.all():
                     break
                 active = ~done
+        if not fused:
+            self._collided[:] = self._collides(np.arange(batch))
+        self._obs_fresh = fused
         return reward, terminated, truncated & ~terminated, terms
 
     def observe(self) -> np.ndarray:
         """``[B, F]`` float32 observations of the current stitched state (a shared buffer)."""
-        info = self.sim.episode_info
-        return observe(
-            self.sim.responsive,
-            info["ego_length"],
-            info["ego_width"],
-            self.sim.unresponsive,
-            self.observation_config,
-            out=self._obs,
-        )
+        if self._obs_fresh:
+            return self._obs
+        sim = self.sim
+        size = self._ego_size[sim.episode]
+        if self.backend == "numba":
+            _fused.fused_observe(
+                sim.responsive,
+                size[:, 0],
+                size[:, 1],
+                self._others,
+                sim.unresponsive["valid"],
+                self._terms,
+                self._obs,
+                self._near_index,
+                self._near_dist,
+            )
+        else:
+            observe(
+                sim.responsive,
+                size[:, 0],
+                size[:, 1],
+                sim.unresponsive,
+                self.observation_config,
+                out=self._obs,
+            )
+        self._obs_fresh = True
+        return self._obs
 
     def collided(self) -> np.ndarray:
         """``[B]`` bool: the ego's box overlaps a replayed vehicle now."""
-        info = self.sim.episode_info
-        return ego_collides(
-            self.sim.responsive, info["ego_length"], info["ego_width"], self.sim.unresponsive
-        )
+        return self._collided
 
     def log_time(self) -> np.ndarray:
         """``[B]`` the current time of each slot in its log's clock [s]."""
-        sim = self.sim
-        log_index = self.demos.episode_info["log_index"][sim.episode]
-        t0 = np.array([log.t0 for log in self.logs])[log_index]
-        step = self.demos.episode_info["start_step"][sim.episode] + sim.step_index
-        return t0 + step * self.kernel.params.dt
+        return self._episode_t0[self.sim.episode] + self.sim.step_index * self.kernel.params.dt
 
     def ego_ids(self) -> list[str]:
         """The ego vehicle id of each slot."""
-        info = self.demos.episode_info
-        return [
-            str(self.logs[int(i)].ids[int(c)])
-            for i, c in zip(
-                info["log_index"][self.sim.episode],
-                info["ego_column"][self.sim.episode],
-                strict=True,
-            )
-        ]
+        return [self._episode_ids[e] for e in self.sim.episode]
 
 
 class EgoReplayEnv(gym.Env[np.ndarray, Any]):
@@ -423,6 +636,7 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
         render_mode: str | None = None,
         view: TopDownView | None = None,
         seed: int | None = None,
+        backend: str = "auto",
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(
@@ -442,11 +656,14 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
             stride=stride,
             num_slots=1,
             seed=seed,
+            backend=backend,
         )
         self.action_space = self.task.single_action_space
         self.observation_space = self.task.single_observation_space
         self.render_mode = render_mode
         self.view = view or TopDownView()
+        self._reward_names = [term.name for term in self.task.sim.reward_terms]
+        self._termination_names = [term.name for term in self.task.sim.termination_terms]
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.task.kernel.params.dt)}
         self._started = False
 
@@ -472,23 +689,17 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if not self._started:
             raise ConfigError("EgoReplayEnv.step: call reset() first")
-        batched = np.asarray(action)[None] if np.ndim(action) else np.asarray([action])
-        physical = self.task.physical_action(batched)
-        reward, terminated, truncated, terms = self.task.step(physical)
-        if terminated[0] or truncated[0]:
+        task = self.task
+        physical = task.physical_action(np.asarray(action)[None] if np.ndim(action) else [action])
+        reward, terminated, truncated, terms = task.step(physical)
+        done_terminated, done_truncated = bool(terminated[0]), bool(truncated[0])
+        if done_terminated or done_truncated:
             self._started = False
-        obs = self.task.observe()[0].copy()
-        reward_terms = {t.name: float(terms[t.name][0]) for t in self.task.sim.reward_terms}
-        termination_terms = {
-            t.name: bool(terms[t.name][0]) for t in self.task.sim.termination_terms
-        }
-        return (
-            obs,
-            float(reward[0]),
-            bool(terminated[0]),
-            bool(truncated[0]),
-            self._info(reward_terms, termination_terms),
-        )
+        obs = task.observe()[0].copy()
+        reward_terms = {name: float(terms[name][0]) for name in self._reward_names}
+        termination_terms = {name: bool(terms[name][0]) for name in self._termination_names}
+        info = self._info(reward_terms, termination_terms)
+        return obs, float(reward[0]), done_terminated, done_truncated, info
 
     def expert_action(self) -> np.ndarray:
         """``[2]`` the normalised action that tracks the logged expert from the current state."""
@@ -497,17 +708,19 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
     def _info(
         self, reward_terms: dict[str, float], termination_terms: dict[str, bool]
     ) -> dict[str, Any]:
-        sim = self.task.sim
+        task = self.task
+        sim = task.sim
+        episode, step = int(sim.episode[0]), int(sim.step_index[0])
         return {
             "reward_terms": reward_terms,
             "termination_terms": termination_terms,
-            "expert": sim.expert[0].copy(),
+            "expert": task.demos.responsive[episode, step].copy(),
             "ego": sim.responsive[0].copy(),
-            "collision": bool(self.task.collided()[0]),
-            "log_time": float(self.task.log_time()[0]),
-            "ego_id": self.task.ego_ids()[0],
-            "episode": int(sim.episode[0]),
-            "step": int(sim.step_index[0]),
+            "collision": bool(task._collided[0]),
+            "log_time": float(task._episode_t0[episode] + step * task.kernel.params.dt),
+            "ego_id": task._episode_ids[episode],
+            "episode": episode,
+            "step": step,
         }
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]

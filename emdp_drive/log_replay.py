@@ -507,9 +507,9 @@ def to_demonstrations(
     column 0). The same ego choice applies to every log.
 
     Layout: responsive ``[E, T, 4]`` float64 = (x [m], y [m], heading [rad], speed [m/s]) of the
-    ego; unresponsive = the logs' own ``[T, N]`` arrays (:data:`REPLAY_FIELDS`), padded to a
-    common ``[S, T_max, N_max]`` and shared by every episode of a log, with the ego's own column
-    hidden by ``self_index``; ``episode_info``: ``ego_length`` [E] [m], ``ego_width`` [E] [m],
+    ego; unresponsive = the logs' ``[T, N]`` arrays (:data:`REPLAY_FIELDS`), padded to a common
+    ``[S, T_max, N_max]`` and shared by every episode of a log, with the ego's own column hidden
+    by ``self_index``; the float fields are float64 views of one ``[S, T_max, N_max, 6]`` block; ``episode_info``: ``ego_length`` [E] [m], ``ego_width`` [E] [m],
     ``log_index`` [E], ``ego_column`` [E], ``start_step`` [E] (the log step of episode step 0).
     """
     if isinstance(logs, (DrivingLog, str, os.PathLike)):
@@ -559,14 +559,17 @@ def to_demonstrations(
 
     num_steps = max(log.num_steps for log in logs)
     num_vehicles = max(log.num_vehicles for log in logs)
-    unresponsive = {}
-    for name in REPLAY_FIELDS:
-        dtype = bool if name == "valid" else getattr(logs[0], name).dtype
-        fill = False if name == "valid" else (1.0 if name in ("length", "width") else 0.0)
-        array = np.full((len(logs), num_steps, num_vehicles), fill, dtype=dtype)
-        for index, log in enumerate(logs):
-            array[index, : log.num_steps, : log.num_vehicles] = getattr(log, name)
-        unresponsive[name] = array
+    # one packed float64 [S, T, N, 6] block (x, y, heading, speed, length, width) whose fields
+    # are exposed as views, so the compiled step reads a vehicle's pose from one cache line
+    packed = np.zeros((len(logs), num_steps, num_vehicles, len(REPLAY_FIELDS) - 1), np.float64)
+    packed[..., 4:] = 1.0  # finite box sizes for padding vehicles
+    valid = np.zeros((len(logs), num_steps, num_vehicles), bool)
+    for index, log in enumerate(logs):
+        for k, name in enumerate(REPLAY_FIELDS[:-1]):
+            packed[index, : log.num_steps, : log.num_vehicles, k] = getattr(log, name)
+        valid[index, : log.num_steps, : log.num_vehicles] = log.valid
+    unresponsive = {name: packed[..., k] for k, name in enumerate(REPLAY_FIELDS[:-1])}
+    unresponsive["valid"] = valid
 
     max_len = max(b - a for _, _, a, b in episodes)
     responsive = np.zeros((len(episodes), max_len, len(RESPONSIVE_FIELDS)), np.float64)

@@ -63,23 +63,23 @@ def set_gamma(model: Any, gamma: float) -> list[str]:
 
 
 def gamma_schedule(
-    progress: float, start: float, end: float, fraction: float, shape: str = "horizon"
+    progress: float, start: float, end: float, fraction: float, shape: str = "log_horizon"
 ) -> float:
     """γ after ``progress`` in [0, 1] of training; reaches ``end`` at ``progress = fraction``.
 
-    ``shape="linear"`` interpolates γ itself; ``"horizon"`` (default) interpolates the
-    effective horizon ``1 / (1 - γ)`` linearly, so that γ does not rush to its end value (a
-    linear γ from 0 to 0.99 spends most of the run at horizons below 10 steps... and jumps to
-    100 at the very end).
+    ``shape="linear"`` interpolates γ itself; ``"log_horizon"`` (default) interpolates the log
+    of the effective horizon ``h = 1 / (1 - γ)``, so every factor of ten in horizon gets the
+    same share of training (0 -> 0.99 passes γ = 0.9, h = 10, half way; a linear γ would still
+    be at 0.495, h ≈ 2, and spend the whole run in the short-horizon regime but the end).
     """
-    if shape not in ("linear", "horizon"):
-        raise ConfigError(f"gamma_schedule: 'shape' must be 'linear' or 'horizon', got {shape!r}")
+    if shape not in ("linear", "log_horizon"):
+        raise ConfigError(f"gamma_schedule: 'shape' must be 'linear' or 'log_horizon', got {shape!r}")
     u = 1.0 if fraction <= 0 else min(max(progress / fraction, 0.0), 1.0)
     if shape == "linear":
         return start + (end - start) * u
-    horizon_start = 1.0 / (1.0 - start)
-    horizon_end = 1.0 / (1.0 - end)
-    return 1.0 - 1.0 / (horizon_start + (horizon_end - horizon_start) * u)
+    log_start = -math.log1p(-start)
+    log_end = -math.log1p(-end)
+    return 1.0 - math.exp(-(log_start + (log_end - log_start) * u))
 
 
 def _base_callback() -> type:
@@ -102,7 +102,7 @@ class GammaAnnealingCallback(_base_callback()):  # type: ignore[misc]
         start: γ at the start (the BC regime; 0 is allowed).
         end: γ at ``fraction`` of the run and after (the RL regime, < 1).
         fraction: share of ``total_timesteps`` over which γ moves.
-        shape: ``"horizon"`` (linear in ``1/(1-γ)``) or ``"linear"`` (linear in γ).
+        shape: ``"log_horizon"`` (linear in ``log 1/(1-γ)``) or ``"linear"`` (linear in γ).
     """
 
     def __init__(
@@ -110,7 +110,7 @@ class GammaAnnealingCallback(_base_callback()):  # type: ignore[misc]
         start: float = 0.0,
         end: float = 0.99,
         fraction: float = 0.8,
-        shape: str = "horizon",
+        shape: str = "log_horizon",
         verbose: int = 0,
     ) -> None:
         super().__init__(verbose)

@@ -41,6 +41,9 @@ __all__ = [
     "SHOOTER_SPEEDS",
     "Assault",
     "ShotDown",
+    "demo_to_shooter",
+    "draw_turret",
+    "fill_boxes",
 ]
 
 SHOOTER_ACTIONS = ("noop", "left_1", "left_2", "left_3", "right_1", "right_2", "right_3", "shoot")
@@ -53,6 +56,13 @@ SHOOTER_DEMO_TO_AGENT = np.array([0, 7, 5, 2], np.int64)
 """Demonstrator action -> the agent action with the same effect."""
 SHOOT = 7
 
+
+def demo_to_shooter(demo_action: np.ndarray) -> np.ndarray:
+    """Demonstrator indices (any shape) -> agent indices; the padding -1 stays -1."""
+    demo_action = np.asarray(demo_action, np.int64)
+    return np.where(demo_action >= 0, SHOOTER_DEMO_TO_AGENT[np.maximum(demo_action, 0)], -1)
+
+
 CANNON_Y, CANNON_HW, CANNON_HH = 72, 4, 2
 X_MIN, X_MAX = CANNON_HW, 79 - CANNON_HW
 NUM_SHOTS, SHOT_SPEED, SHOT_SPAWN_Y, TOP_Y, FIRE_COOLDOWN = 2, 4, 68, 8, 5
@@ -61,35 +71,43 @@ ENEMY_SPAWN_Y, ENEMY_MAX_Y, ROW_STEP = 18, 54, 6
 NUM_ENEMY_SHOTS, ENEMY_SHOT_SPEED = 4, 2
 MOTHERSHIP_Y, MOTHERSHIP_HW = 10, 8
 LIVES, FREEZE = 3, 12
-MOTHERSHIP, ENEMY, ENEMY_SHOT, SHOT, CANNON, CANNON_FROZEN, GROUND = (
-    150,
-    200,
-    255,
-    230,
-    180,
-    90,
-    100,
-)
+MOTHERSHIP, ENEMY, ENEMY_SHOT, SHOT = 150, 200, 255, 230
+CANNON, CANNON_FROZEN, GROUND = 180, 90, 100
 """Grey levels."""
 
 X, COOL, FROZEN, LIVES_LEFT, SCORE, TAKEN = range(6)
 SHOTS = 6
 
 
-def _sweep_hits(
-    obj_x: np.ndarray,
-    obj_y: np.ndarray,
-    sweep_lo: np.ndarray,
-    sweep_hi: np.ndarray,
-    half_w: float,
-    half_h: float,
-    px: np.ndarray,
-) -> np.ndarray:
-    """A point moving through rows ``[sweep_lo, sweep_hi]`` in column ``px`` hits the box
-    centred at (obj_x, obj_y) with half extents (half_w, half_h). Broadcasting bool."""
-    return (
-        (np.abs(px - obj_x) <= half_w) & (obj_y - half_h <= sweep_hi) & (obj_y + half_h >= sweep_lo)
+def _sweep_hits(column, lo, hi, box_x, box_y, half_w, half_h) -> np.ndarray:
+    """A point moving through rows ``[lo, hi]`` of ``column`` hits the box centred at
+    (box_x, box_y) with half extents (half_w, half_h) [px]. Broadcasting bool."""
+    return (np.abs(column - box_x) <= half_w) & (box_y - half_h <= hi) & (box_y + half_h >= lo)
+
+
+def fill_boxes(canvas: Canvas, cx, cy, half_w: int, half_h: int, value, mask=None) -> None:
+    """Paint boxes centred at pixel (cx, cy) (``[B, K]`` or ``[B]``) with the given half extents."""
+    cx, cy = np.asarray(cx).astype(np.int64), np.asarray(cy).astype(np.int64)
+    canvas.fill_rects(cx - half_w, cy - half_h, cx + half_w + 1, cy + half_h + 1, value, mask)
+
+
+def draw_turret(
+    canvas: Canvas, x, frozen, y: int, half_w: int, half_h: int, barrel: int, levels
+) -> None:
+    """A ground gun at pixel column ``x`` [B] on row ``y``: a (2 half_w + 1) × (2 half_h + 1)
+    base and a 1 px barrel ``barrel`` px tall, in ``levels[0]``, or ``levels[1]`` where
+    ``frozen`` [B] bool, then the ground line 1 px below the base."""
+    x = np.asarray(x).astype(np.int64)
+    batch = len(x)
+    bounds = (
+        np.stack([x - half_w, x], -1),
+        np.broadcast_to([y - half_h, y - half_h - barrel], (batch, 2)),
+        np.stack([x + half_w + 1, x + 1], -1),
+        np.full((batch, 2), y + half_h + 1),
     )
+    for level, mask in zip(levels, (~frozen, frozen), strict=True):
+        canvas.fill_rects(*bounds, level, np.stack([mask, mask], -1))
+    canvas.fill_rects(0, y + half_h + 2, 80, y + half_h + 3, GROUND)
 
 
 def _player_step(
@@ -102,36 +120,30 @@ def _player_step(
     out = player.copy()
     frozen = player[:, FROZEN] > 0
     x = np.where(frozen, player[:, X], np.clip(player[:, X] + SHOOTER_SPEEDS[action], X_MIN, X_MAX))
-    falling = enemy_shots[..., 2] > 0.5
+    shot_x, shot_y, falling = enemy_shots[..., 0], enemy_shots[..., 1], enemy_shots[..., 2] > 0.5
+    sweep = (shot_y, shot_y + ENEMY_SHOT_SPEED)
     on_cannon = (
         falling
         & ~frozen[:, None]
-        & _sweep_hits(
-            x[:, None],
-            CANNON_Y,
-            enemy_shots[..., 1],
-            enemy_shots[..., 1] + ENEMY_SHOT_SPEED,
-            CANNON_HW,
-            CANNON_HH,
-            enemy_shots[..., 0],
-        )
+        & _sweep_hits(shot_x, *sweep, x[:, None], CANNON_Y, CANNON_HW, CANNON_HH)
     )
     hit = on_cannon.any(axis=1)
 
     shots = player[:, SHOTS:].reshape(batch, NUM_SHOTS, 3)
     flying = shots[..., 2] > 0.5
     y_old, y_new = shots[..., 1], shots[..., 1] - SHOT_SPEED
+    ship_x, ship_y = enemies[:, None, :, 0], enemies[:, None, :, 1]
     strike = (
         flying[:, :, None]
         & (enemies[:, None, :, 3] > 0.5)
         & _sweep_hits(
-            enemies[:, None, :, 0],
-            enemies[:, None, :, 1],
-            y_new[:, :, None],
-            y_old[:, :, None],
+            shots[..., 0, None],
+            y_new[..., None],
+            y_old[..., None],
+            ship_x,
+            ship_y,
             ENEMY_HW,
             ENEMY_HH,
-            shots[:, :, None, 0],
         )
     )  # [B, shot, ship]
     landed = strike.any(axis=2)
@@ -303,8 +315,8 @@ class Assault(GamePort):
         return out
 
     def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
-        """NOOP, FIRE, RIGHT (2 px), LEFT (2 px) -> noop, shoot, right_2, left_2."""
-        return SHOOTER_DEMO_TO_AGENT[np.asarray(demo_action, np.int64)]
+        """NOOP, FIRE, RIGHT (2 px), LEFT (2 px) -> noop, shoot, right_2, left_2 (-1 stays -1)."""
+        return demo_to_shooter(demo_action)
 
     def play(self, num_games: int, max_len: int, seed: int) -> GameRecording:
         """The scripted player against the mothership's ships until its lives run out."""
@@ -394,23 +406,11 @@ class Assault(GamePort):
         batch = len(player)
         canvas.clear(0)
         canvas.draw_digits(player[:, SCORE], 2, 1, SHOT, num_digits=3)
-        mx = np.asarray(unresponsive["mothership"])[:, 0].astype(np.int64)
-        canvas.fill_rects(
-            mx - MOTHERSHIP_HW,
-            MOTHERSHIP_Y - 2,
-            mx + MOTHERSHIP_HW + 1,
-            MOTHERSHIP_Y + 3,
-            MOTHERSHIP,
-        )
+        mothership_x = np.asarray(unresponsive["mothership"])[:, 0]
+        fill_boxes(canvas, mothership_x, MOTHERSHIP_Y, MOTHERSHIP_HW, 2, MOTHERSHIP)
         ships = np.asarray(unresponsive["enemies"])
-        sx, sy = ships[..., 0].astype(np.int64), ships[..., 1].astype(np.int64)
-        canvas.fill_rects(
-            sx - ENEMY_HW,
-            sy - ENEMY_HH,
-            sx + ENEMY_HW + 1,
-            sy + ENEMY_HH + 1,
-            ENEMY,
-            ships[..., 3] > 0.5,
+        fill_boxes(
+            canvas, ships[..., 0], ships[..., 1], ENEMY_HW, ENEMY_HH, ENEMY, ships[..., 3] > 0.5
         )
         for bullets, level in (
             (np.asarray(unresponsive["enemy_shots"]), ENEMY_SHOT),
@@ -418,19 +418,10 @@ class Assault(GamePort):
         ):
             bx, by = bullets[..., 0].astype(np.int64), bullets[..., 1].astype(np.int64)
             canvas.fill_rects(bx, by, bx + 1, by + 3, level, bullets[..., 2] > 0.5)
-        x = player[:, X].astype(np.int64)
         frozen = player[:, FROZEN] > 0
-        cannon = (
-            np.stack([x - CANNON_HW, x], -1),
-            np.stack(
-                [np.full(batch, CANNON_Y - CANNON_HH), np.full(batch, CANNON_Y - CANNON_HH - 3)], -1
-            ),
-            np.stack([x + CANNON_HW + 1, x + 1], -1),
-            np.full((batch, 2), CANNON_Y + CANNON_HH + 1),
+        draw_turret(
+            canvas, player[:, X], frozen, CANNON_Y, CANNON_HW, CANNON_HH, 3, (CANNON, CANNON_FROZEN)
         )
-        canvas.fill_rects(*cannon, CANNON, np.stack([~frozen, ~frozen], -1))
-        canvas.fill_rects(*cannon, CANNON_FROZEN, np.stack([frozen, frozen], -1))
-        canvas.fill_rects(0, CANNON_Y + CANNON_HH + 2, 80, CANNON_Y + CANNON_HH + 3, GROUND)
         life = np.arange(LIVES)
         canvas.fill_rects(
             np.broadcast_to(2 + 4 * life, (batch, LIVES)),

@@ -74,7 +74,9 @@ class GameRecording:
         object.__setattr__(self, "lengths", np.asarray(self.lengths, np.int64))
         object.__setattr__(self, "demo_actions", np.asarray(self.demo_actions, np.int64))
         object.__setattr__(
-            self, "unresponsive", {str(k): np.asarray(v) for k, v in dict(self.unresponsive).items()}
+            self,
+            "unresponsive",
+            {str(k): np.asarray(v) for k, v in dict(self.unresponsive).items()},
         )
         object.__setattr__(self, "seed", int(self.seed))
         self.validate()
@@ -193,8 +195,14 @@ class GameRecording:
                     raise LogFormatError(
                         f"{where(name, key)}missing from the game recording; re-record it"
                     )
-            unresponsive = {k[len(_PREFIX) :]: npz[k] for k in sorted(keys) if k.startswith(_PREFIX)}
-            for key, dtype_kind in (("responsive", "fiu"), ("lengths", "iu"), ("demo_actions", "iu")):
+            unresponsive = {
+                k[len(_PREFIX) :]: npz[k] for k in sorted(keys) if k.startswith(_PREFIX)
+            }
+            for key, dtype_kind in (
+                ("responsive", "fiu"),
+                ("lengths", "iu"),
+                ("demo_actions", "iu"),
+            ):
                 if npz[key].dtype.kind not in dtype_kind:
                     raise LogFormatError(
                         f"{where(name, key)}has dtype {npz[key].dtype}, expected a numeric array; "
@@ -268,7 +276,9 @@ class GamePort(abc.ABC):
         the same effect (same shape, int64)."""
 
     @abc.abstractmethod
-    def draw(self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]) -> None:
+    def draw(
+        self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
+    ) -> None:
         """Draw the stitched state (``[B, R]`` + name -> ``[B, ...]``) into ``canvas`` (B frames)."""
 
     @abc.abstractmethod

@@ -239,8 +239,10 @@ class Boxing(GamePort):
         return _boxer_step(np.asarray(responsive, np.float64), opponent, opponent, action)
 
     def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
-        """NOOP, UP, RIGHT, LEFT, DOWN, UPFIRE (upper arm), DOWNFIRE (lower arm) -> agent index."""
-        return _DEMO_TO_AGENT[np.asarray(demo_action, np.int64)]
+        """NOOP, UP, RIGHT, LEFT, DOWN, UPFIRE (upper arm), DOWNFIRE (lower arm) -> agent index;
+        the padding -1 stays -1."""
+        demo_action = np.asarray(demo_action, np.int64)
+        return np.where(demo_action >= 0, _DEMO_TO_AGENT[np.maximum(demo_action, 0)], -1)
 
     def play(self, num_games: int, max_len: int, seed: int) -> GameRecording:
         """Both boxers scripted with different styles; boxer 2 keeps a longer gap."""

@@ -181,7 +181,9 @@ class Breakout(GamePort):
     def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
         demo_action = np.asarray(demo_action, np.int64)
         if np.any(demo_action < 0) or np.any(demo_action >= len(self.demo_actions)):
-            raise ConfigError("Breakout.demo_to_agent: demonstrator actions are 0..3 (NOOP, FIRE, RIGHT, LEFT)")
+            raise ConfigError(
+                "Breakout.demo_to_agent: demonstrator actions are 0..3 (NOOP, FIRE, RIGHT, LEFT)"
+            )
         return DEMO_TO_AGENT[demo_action]
 
     def termination_terms(self) -> list:
@@ -235,14 +237,18 @@ class Breakout(GamePort):
             steps = np.maximum(RACKET_Y - BALL - ball[:, 1], 0.0) / np.maximum(ball[:, 3], 1e-6)
             landing = _fold_x(ball[:, 0] + ball[:, 2] * steps) + BALL / 2
             follow = in_play & falling & (ball[:, 1] > react_y)
-            target = np.where(follow, landing + aim + aim_error, np.where(in_play, ball[:, 0] + BALL / 2, 80.0))
+            target = np.where(
+                follow, landing + aim + aim_error, np.where(in_play, ball[:, 0] + BALL / 2, 80.0)
+            )
             offset = target - (racket[:, 0] + RACKET_W / 2)
             act = np.where(offset > dead, 2, np.where(offset < -dead, 3, 0))
             act = np.where(~in_play & (rng.random(batch) < serve_prob), 1, act)
             act = np.where(rng.random(batch) < lapse, rng.integers(0, 4, batch), act)
 
             new_racket = self.step_responsive(racket, {}, self.demo_to_agent(act))
-            new_ball, new_bricks, points, racket_hit, lost = ball_step(ball, bricks, new_racket[:, 0])
+            new_ball, new_bricks, points, racket_hit, lost = ball_step(
+                ball, bricks, new_racket[:, 0]
+            )
             serve = ~in_play & (act == 1)
             served = np.stack(
                 [
@@ -296,7 +302,9 @@ class Breakout(GamePort):
         y0 = int(RACKET_Y / UNITS_PER_PIXEL)
         return x0, y0, x0 + int(RACKET_W / UNITS_PER_PIXEL), y0 + int(RACKET_H / UNITS_PER_PIXEL)
 
-    def draw(self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]) -> None:
+    def draw(
+        self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
+    ) -> None:
         """Walls, bricks (a grey level per row), the racket, the ball (if in play), score and
         lives."""
         canvas.clear(self.background)
@@ -326,7 +334,9 @@ class Breakout(GamePort):
         canvas.fill_rects(*self._racket_rect(expert), RACKET_GREY)
         return canvas.pixels
 
-    def object_features(self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]) -> np.ndarray:
+    def object_features(
+        self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
+    ) -> np.ndarray:
         """``[B, 2 + 5 + ROWS*COLS]``: racket (x, vx), ball (x, y, vx, vy, in_play) and the
         bricks as 0/1; positions as ``(u - 80) / 80``, velocities / 10."""
         half = COURT / 2

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium
 import numpy as np
@@ -131,7 +131,7 @@ class GameEnv(gymnasium.Env):
     sampling it uniformly.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 15}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 15}
 
     def __init__(
         self,
@@ -152,7 +152,9 @@ class GameEnv(gymnasium.Env):
         if int(frame_stack) < 1:
             raise ConfigError(f"GameEnv: 'frame_stack' must be >= 1, got {frame_stack}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ConfigError(f"GameEnv: 'render_mode' must be None or 'rgb_array', got {render_mode!r}")
+            raise ConfigError(
+                f"GameEnv: 'render_mode' must be None or 'rgb_array', got {render_mode!r}"
+            )
         if int(render_scale) < 1:
             raise ConfigError(f"GameEnv: 'render_scale' must be >= 1, got {render_scale}")
         if demonstrations is None:
@@ -231,7 +233,9 @@ class GameEnv(gymnasium.Env):
         options = dict(options or {})
         unknown = set(options) - {"episode", "start"}
         if unknown:
-            raise ConfigError(f"GameEnv.reset: unknown options {sorted(unknown)}; use episode/start")
+            raise ConfigError(
+                f"GameEnv.reset: unknown options {sorted(unknown)}; use episode/start"
+            )
         if options:
             self.sim.reset(episode=options.get("episode"), start=options.get("start"))
         else:
@@ -250,12 +254,20 @@ class GameEnv(gymnasium.Env):
         for name, flag in result.termination_terms.items():
             info[name] = bool(flag[0])
         obs = self._observation(fresh=False)
-        return obs, float(result.reward[0]), bool(result.terminated[0]), bool(result.truncated[0]), info
+        return (
+            obs,
+            float(result.reward[0]),
+            bool(result.terminated[0]),
+            bool(result.truncated[0]),
+            info,
+        )
 
     def render(self) -> np.ndarray | None:
         """``[80*k, 80*k, 3]`` uint8 with the expert's player 1 in faint red (``rgb_array``)."""
         if self.render_mode is None:
-            gymnasium.logger.warn("GameEnv.render: no render_mode was set; pass render_mode='rgb_array'")
+            gymnasium.logger.warn(
+                "GameEnv.render: no render_mode was set; pass render_mode='rgb_array'"
+            )
             return None
         frame = expert_overlay(
             self.game,

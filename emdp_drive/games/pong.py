@@ -231,7 +231,9 @@ class Pong(GamePort):
             steps_to_p1 = np.maximum(P1_X - BALL - ball[:, 0], 0.0) / np.maximum(ball[:, 2], 1e-6)
             predicted = _fold(ball[:, 1] + ball[:, 3] * steps_to_p1) + BALL / 2
             target1 = np.where(
-                ball[:, 2] > 0, predicted + aim + error1, home * (TOP + BOTTOM) / 2 + (1 - home) * ball_centre
+                ball[:, 2] > 0,
+                predicted + aim + error1,
+                home * (TOP + BOTTOM) / 2 + (1 - home) * ball_centre,
             )
             act1 = _track(paddle1[:, 0], target1, dead1)
             act1 = np.where(rng.random(batch) < lapse1, rng.integers(0, 3, batch), act1)
@@ -266,7 +268,12 @@ class Pong(GamePort):
         return GameRecording(
             game=self.name,
             responsive=out_p1,
-            unresponsive={"paddle2": out_p2, "ball": out_ball, "score": out_score, "p1_hit": out_hit},
+            unresponsive={
+                "paddle2": out_p2,
+                "ball": out_ball,
+                "score": out_score,
+                "p1_hit": out_hit,
+            },
             lengths=lengths,
             demo_actions=actions,
             seed=seed,
@@ -290,13 +297,17 @@ class Pong(GamePort):
         ball_y = np.floor(ball[:, 1] * to_px).astype(np.int64)
         size = int(BALL * to_px)
         height = int(PADDLE_H * to_px)
-        x0 = np.stack([np.full(batch, int(P2_X * to_px)), np.full(batch, int(P1_X * to_px)), ball_x], 1)
+        x0 = np.stack(
+            [np.full(batch, int(P2_X * to_px)), np.full(batch, int(P1_X * to_px)), ball_x], 1
+        )
         y0 = np.stack([p2_top, p1_top, ball_y], axis=1)
         widths = np.array([int(PADDLE_W * to_px), int(PADDLE_W * to_px), size])
         heights = np.array([height, height, size])
         return x0, y0, x0 + widths, y0 + heights
 
-    def draw(self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]) -> None:
+    def draw(
+        self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
+    ) -> None:
         """Walls, player 2 (left), player 1 (right), the ball on top, and both scores."""
         canvas.clear(self.background)
         x0, y0, x1, y1 = self._rects(responsive, unresponsive["paddle2"], unresponsive["ball"])
@@ -312,7 +323,9 @@ class Pong(GamePort):
         canvas.fill_rects(x0[:, 1], y0[:, 1], x1[:, 1], y1[:, 1], P1_GREY)
         return canvas.pixels
 
-    def object_features(self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]) -> np.ndarray:
+    def object_features(
+        self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
+    ) -> np.ndarray:
         """``[B, 8]``: (y, vy) of player 1 and 2, (x, y, vx, vy) of the ball; positions as
         ``(u - 80) / 80``, velocities / 12."""
         half = COURT / 2

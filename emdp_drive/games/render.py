@@ -167,7 +167,9 @@ class Canvas:
             cols = (left[:, part, None] <= axis) & (axis < right[:, part, None])
             index = np.arange(start + 1, start + 1 + rows.shape[1], dtype=np.int32)
             weighted = rows * index[None, :, None]
-            np.maximum(topmost, (weighted[:, :, :, None] * cols[:, :, None, :]).max(axis=1), out=topmost)
+            np.maximum(
+                topmost, (weighted[:, :, :, None] * cols[:, :, None, :]).max(axis=1), out=topmost
+            )
         covered = topmost > 0
         lut = np.concatenate([np.zeros(1, np.uint8), values])
         self.pixels[covered] = lut[topmost[covered]]

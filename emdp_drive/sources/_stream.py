@@ -78,6 +78,7 @@ def stream_xml(
         parser.EndElementHandler = on_end
 
     handle = open_maybe_gzip(path)
+    at_end = False
     with handle:
         try:
             while True:
@@ -89,14 +90,15 @@ def stream_xml(
                         f"or corrupt ({exc}); re-write the file (gzip it again after the "
                         f"simulation finished)"
                     ) from None
-                parser.Parse(chunk, not chunk)
+                at_end = not chunk
+                parser.Parse(chunk, at_end)
                 if on_chunk is not None:
                     on_chunk(len(chunk))
                 if not chunk:
                     break
         except expat.ExpatError as exc:
             reason = expat.errors.messages.get(exc.code, str(exc))
-            if reason == expat.errors.XML_ERROR_NO_ELEMENTS:
+            if at_end or reason == expat.errors.XML_ERROR_NO_ELEMENTS:
                 fix = (
                     f"the file ends before its root element is closed: it is truncated or "
                     f"empty. Re-run the producer to the end, or close the open elements to keep "

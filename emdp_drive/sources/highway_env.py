@@ -16,6 +16,9 @@ Conventions:
   ``"v1"``... in order of first appearance (keyed by object identity; the recorder keeps a
   reference to each so an identity is never reused). Static ``road.objects`` (obstacles) are
   recorded as ``"o0"``, ``"o1"``... with speed 0 when ``include_objects``.
+* Vehicle *class* constants that an env overwrites (``intersection-v0`` tunes
+  ``IDMVehicle.DISTANCE_WANTED``...) are restored after each recording, so a seed gives the
+  same log whatever was recorded before in the process.
 * The ego: with ``ego_driver="idm"`` (default) the controlled vehicle is swapped for an
   ``IDMVehicle`` at the same state, so it drives with IDM + MOBIL lane changes like the rest of
   the traffic and the env's action is ignored; with ``"idle"`` the env's own controlled vehicle
@@ -25,8 +28,9 @@ Conventions:
 
 from __future__ import annotations
 
+import contextlib
 import json
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 import numpy as np
@@ -211,34 +215,40 @@ def record_highway_env(
     """
     gymnasium = _import_highway_env()
     if ego_driver not in ("idm", "idle"):
-        raise ConfigError(f"record_highway_env: 'ego_driver' must be 'idm' or 'idle', got {ego_driver!r}")
+        raise ConfigError(
+            f"record_highway_env: 'ego_driver' must be 'idm' or 'idle', got {ego_driver!r}"
+        )
     if not (np.isfinite(duration) and duration > 0):
         raise ConfigError(f"record_highway_env: 'duration' must be > 0 s, got {duration}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ConfigError(f"record_highway_env: 'seed' must be a non-negative int, got {seed!r}")
     overrides = dict(config or {})
-    try:
-        env = gymnasium.make(env_id)
-    except gymnasium.error.Error as exc:
-        raise ConfigError(
-            f"record_highway_env: unknown env {env_id!r} ({exc}); use a highway-env id such as "
-            "'highway-v0', 'merge-v0', 'roundabout-v0', 'intersection-v0'"
-        ) from None
-    base = env.unwrapped
-    if not hasattr(base, "road") or not hasattr(base, "configure"):
-        env.close()
-        raise ConfigError(f"record_highway_env: {env_id!r} is not a highway-env environment")
-    if "duration" in base.config:  # some envs (merge-v0) have no time limit at all
-        limit = float(overrides.get("duration", base.config["duration"]))
-        overrides_for_env = {**overrides, "duration": max(limit, duration + 1.0)}
-    else:
-        overrides_for_env = overrides
-    base.configure(overrides_for_env)
-    try:
-        return _record(env, env_id, duration, int(seed), overrides, ego_driver, include_objects,
-                       with_road, progress)
-    finally:
-        env.close()
+    with _class_constants_restored():  # the env's constructor already resets (and may tune)
+        try:
+            env = gymnasium.make(env_id)
+        except gymnasium.error.Error as exc:
+            raise ConfigError(
+                f"record_highway_env: unknown env {env_id!r} ({exc}); use a highway-env id such "
+                "as 'highway-v0', 'merge-v0', 'roundabout-v0', 'intersection-v0'"
+            ) from None
+        try:
+            base = env.unwrapped
+            if not hasattr(base, "road") or not hasattr(base, "configure"):
+                raise ConfigError(
+                    f"record_highway_env: {env_id!r} is not a highway-env environment"
+                )
+            if "duration" in base.config:  # some envs (merge-v0) have no time limit at all
+                limit = float(overrides.get("duration", base.config["duration"]))
+                overrides_for_env = {**overrides, "duration": max(limit, duration + 1.0)}
+            else:
+                overrides_for_env = overrides
+            base.configure(overrides_for_env)
+            return _record(
+                env, env_id, duration, int(seed), overrides, ego_driver, include_objects,
+                with_road, progress,
+            )  # fmt: skip
+        finally:
+            env.close()
 
 
 def _record(
@@ -258,7 +268,7 @@ def _record(
     base = env.unwrapped
     frequency = float(base.config["simulation_frequency"])
     policy_frequency = float(base.config["policy_frequency"])
-    steps_needed = int(round(duration * frequency))
+    steps_needed = round(duration * frequency)
     road = base.road
     ego = base.vehicle
     if ego_driver == "idm":
@@ -333,6 +343,35 @@ def _record(
         road=lanes_to_road(road.network) if with_road else None,
         source=f"highway-env {env_id}",
     )
+
+
+@contextlib.contextmanager
+def _class_constants_restored() -> Iterator[None]:
+    """Undo the env's writes to vehicle *class* constants when the run ends.
+
+    Some envs tune traffic by assigning class attributes (``intersection-v0`` sets
+    ``IDMVehicle.DISTANCE_WANTED``, ``COMFORT_ACC_MAX``, ``COMFORT_ACC_MIN``), which would leak
+    into every later recording in the process and break "same seed, same log".
+    """
+    from highway_env.vehicle.objects import RoadObject
+
+    classes, pending = [], [RoadObject]
+    while pending:
+        cls = pending.pop()
+        classes.append(cls)
+        pending.extend(cls.__subclasses__())
+    saved = [
+        (cls, {k: v for k, v in vars(cls).items() if k.isupper() and not callable(v)})
+        for cls in classes
+    ]
+    try:
+        yield
+    finally:
+        for cls, constants in saved:
+            for key in [k for k in vars(cls) if k.isupper() and k not in constants]:
+                delattr(cls, key)
+            for key, value in constants.items():
+                setattr(cls, key, value)
 
 
 def _idle_action(base: Any) -> Any:

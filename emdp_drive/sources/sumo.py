@@ -153,7 +153,13 @@ def read_vtypes(paths: Iterable[str | os.PathLike[str]]) -> dict[str, tuple[floa
             size = []
             for key, default in (("length", default_length), ("width", default_width)):
                 value = parse_float(
-                    attrs, key, source=source, line=line, element="vType", limit=1e4, fix=fix,
+                    attrs,
+                    key,
+                    source=source,
+                    line=line,
+                    element="vType",
+                    limit=1e4,
+                    fix=fix,
                     default=default,
                 )
                 if value <= 0:
@@ -231,8 +237,14 @@ def read_sumo_net(path: str | os.PathLike[str], *, internal: bool = True) -> Roa
                 "coordinates"
             )
         width = parse_float(
-            attrs, "width", source=source, line=line, element="lane", limit=1e3,
-            fix="lane widths are positive numbers in metres", default=DEFAULT_LANE_WIDTH,
+            attrs,
+            "width",
+            source=source,
+            line=line,
+            element="lane",
+            limit=1e3,
+            fix="lane widths are positive numbers in metres",
+            default=DEFAULT_LANE_WIDTH,
         )
         if width <= 0:
             raise LogFormatError(f"{where(source, 'width', line)}lane width must be > 0")
@@ -323,7 +335,12 @@ class _FcdParser:
                 "previous one was not closed (a cut or duplicated line?); repair the file"
             )
         time = parse_float(
-            attrs, "time", source=source, line=line, element="timestep", limit=1e9,
+            attrs,
+            "time",
+            source=source,
+            line=line,
+            element="timestep",
+            limit=1e9,
             fix="every <timestep> of SUMO FCD output carries its time [s]",
         )
         times = self.times
@@ -377,19 +394,39 @@ class _FcdParser:
             )
         self.present.add(vehicle_id)
         x = parse_float(
-            attrs, "x", source=source, line=line, element="vehicle", limit=COORDINATE_LIMIT,
+            attrs,
+            "x",
+            source=source,
+            line=line,
+            element="vehicle",
+            limit=COORDINATE_LIMIT,
             fix=_FCD_FIX,
         )
         y = parse_float(
-            attrs, "y", source=source, line=line, element="vehicle", limit=COORDINATE_LIMIT,
+            attrs,
+            "y",
+            source=source,
+            line=line,
+            element="vehicle",
+            limit=COORDINATE_LIMIT,
             fix=_FCD_FIX,
         )
         angle = parse_float(
-            attrs, "angle", source=source, line=line, element="vehicle", limit=ANGLE_LIMIT,
+            attrs,
+            "angle",
+            source=source,
+            line=line,
+            element="vehicle",
+            limit=ANGLE_LIMIT,
             fix=_FCD_FIX,
         )
         speed = parse_float(
-            attrs, "speed", source=source, line=line, element="vehicle", limit=SPEED_LIMIT,
+            attrs,
+            "speed",
+            source=source,
+            line=line,
+            element="vehicle",
+            limit=SPEED_LIMIT,
             fix=_FCD_FIX,
         )
         column = self.ids.setdefault(vehicle_id, len(self.ids))
@@ -481,7 +518,9 @@ def read_fcd(
     if step_length is not None and not (np.isfinite(step_length) and step_length > 0):
         raise ConfigError(f"read_fcd: 'step_length' must be > 0 s, got {step_length}")
     parser = _FcdParser(source, step_length)
-    bar = _progress_bar(progress, total=_file_size(path), unit="B", desc=f"reading {Path(path).name}")
+    bar = _progress_bar(
+        progress, total=_file_size(path), unit="B", desc=f"reading {Path(path).name}"
+    )
     try:
         stream_xml(
             path,
@@ -595,7 +634,9 @@ def _read_sumocfg(path: Path) -> SumoScenario:
 
     def start(tag: str, attrs: dict[str, str], line: int) -> None:
         if tag in files and "value" in attrs:
-            files[tag].extend(path.parent / item for item in re.split(r"[,\s]+", attrs["value"]) if item)
+            files[tag].extend(
+                path.parent / item for item in re.split(r"[,\s]+", attrs["value"]) if item
+            )
 
     stream_xml(path, start, what="a SUMO configuration (.sumocfg)")
     if len(files["net-file"]) != 1:
@@ -736,7 +777,12 @@ def record_sumo(
         if lanechange_duration is not None:
             args += ["--lanechange.duration", f"{lanechange_duration:g}"]
         if lateral_resolution is not None:
-            args += ["--lateral-resolution", f"{lateral_resolution:g}", "--lanechange.duration", "0"]
+            args += [
+                "--lateral-resolution",
+                f"{lateral_resolution:g}",
+                "--lanechange.duration",
+                "0",
+            ]
         bar = _progress_bar(progress, total=duration, unit="s", desc=f"sumo {files.name}")
         if bar is not None:
             period = max(1, round(1.0 / step_length))
@@ -799,7 +845,11 @@ def _run_sumo(
         if bar is None:
             try:
                 return subprocess.run(
-                    args, stdout=log, stderr=subprocess.STDOUT, env=env, timeout=timeout,
+                    args,
+                    stdout=log,
+                    stderr=subprocess.STDOUT,
+                    env=env,
+                    timeout=timeout,
                     check=False,
                 ).returncode
             except subprocess.TimeoutExpired:

@@ -1,0 +1,309 @@
+"""The compiled driving step: kernel, replay, reward, termination and observation in one loop.
+
+This is the fast path of :class:`emdp_drive.env.DrivingTask` for its built-in terms
+(:class:`~emdp_drive.core.LogDistance`, :class:`~emdp_drive.shaping.ProximityCost`,
+:class:`~emdp_drive.shaping.CollisionTermination`,
+:class:`~emdp_drive.shaping.DivergenceTermination`). It computes exactly what the NumPy path
+computes (the tests compare them to 1e-6) but in one pass over slots and vehicles with no
+temporaries. It needs numba; :data:`AVAILABLE` says whether it imported.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:  # numba is an optional extra ("fast"); the NumPy path gives the same numbers without it
+    import numba
+
+    AVAILABLE = True
+    _prange = numba.prange
+except ImportError:  # pragma: no cover - exercised only on machines without numba
+    numba = None
+    AVAILABLE = False
+    _prange = range
+
+__all__ = ["AVAILABLE", "PARAM", "TERM", "fused_observe", "fused_step"]
+
+# indices into the float64 parameter vector
+PARAM = {
+    name: i
+    for i, name in enumerate(
+        ("lf", "lr", "max_steer", "max_accel", "max_brake", "vmin", "vmax", "dt")
+    )
+}
+TERM = {
+    name: i
+    for i, name in enumerate(
+        (
+            "log_wx",
+            "log_wy",
+            "log_wh",
+            "log_wv",
+            "log_scale",
+            "prox_on",
+            "prox_min_gap",
+            "prox_headway",
+            "prox_min_lat",
+            "prox_lat_margin",
+            "prox_weight",
+            "div_max",
+            "k",
+            "max_range",
+            "pos_scale",
+            "speed_scale",
+            "size_scale",
+            "log_on",
+            "collision_on",
+            "divergence_on",
+        )
+    )
+}
+
+_TWO_PI = 2.0 * math.pi
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % _TWO_PI - math.pi
+
+
+def _overlap(
+    dx: float, dy: float, c1: float, s1: float, hl1: float, hw1: float,
+    c2: float, s2: float, hl2: float, hw2: float,
+) -> bool:  # fmt: skip
+    cos_rel = abs(c1 * c2 + s1 * s2)
+    sin_rel = abs(s1 * c2 - c1 * s2)
+    if abs(dx * c1 + dy * s1) >= hl1 + hl2 * cos_rel + hw2 * sin_rel:
+        return False
+    if abs(-dx * s1 + dy * c1) >= hw1 + hl2 * sin_rel + hw2 * cos_rel:
+        return False
+    if abs(dx * c2 + dy * s2) >= hl2 + hl1 * cos_rel + hw1 * sin_rel:
+        return False
+    return not abs(-dx * s2 + dy * c2) >= hw2 + hl1 * sin_rel + hw1 * cos_rel
+
+
+def _observe_slot(
+    b: int,
+    ego: np.ndarray,
+    ego_length: float,
+    ego_width: float,
+    others: np.ndarray,
+    others_valid: np.ndarray,
+    terms: np.ndarray,
+    obs: np.ndarray,
+    near_index: np.ndarray,
+    near_dist: np.ndarray,
+) -> None:
+    """Observation of slot b (same layout as :func:`emdp_drive.env.observe`)."""
+    k = int(terms[12])
+    max_range_sq = terms[13] * terms[13]
+    pos_scale, speed_scale, size_scale = terms[14], terms[15], terms[16]
+    x, y, heading, speed = ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3]
+    cos_h, sin_h = math.cos(heading), math.sin(heading)
+    obs[b, 0] = speed / speed_scale
+    obs[b, 1] = cos_h
+    obs[b, 2] = sin_h
+    obs[b, 3] = ego_length / size_scale
+    obs[b, 4] = ego_width / size_scale
+    if k == 0:
+        return
+    count = 0
+    num = others.shape[1]
+    for n in range(num):
+        if not others_valid[b, n]:
+            continue
+        dx = others[b, n, 0] - x
+        dy = others[b, n, 1] - y
+        dist = dx * dx + dy * dy  # squared: the ordering is the same and no sqrt is needed
+        if dist > max_range_sq:
+            continue
+        if count < k:
+            pos = count
+            count += 1
+        elif dist < near_dist[b, k - 1]:
+            pos = k - 1
+        else:
+            continue
+        while pos > 0 and near_dist[b, pos - 1] > dist:
+            near_dist[b, pos] = near_dist[b, pos - 1]
+            near_index[b, pos] = near_index[b, pos - 1]
+            pos -= 1
+        near_dist[b, pos] = dist
+        near_index[b, pos] = n
+    for j in range(k):
+        base = 5 + 8 * j
+        if j >= count:
+            for f in range(8):
+                obs[b, base + f] = 0.0
+            continue
+        n = near_index[b, j]
+        dx = others[b, n, 0] - x
+        dy = others[b, n, 1] - y
+        rel_heading = _wrap(others[b, n, 2] - heading)
+        other_speed = others[b, n, 3]
+        obs[b, base + 0] = (dx * cos_h + dy * sin_h) / pos_scale
+        obs[b, base + 1] = (-dx * sin_h + dy * cos_h) / pos_scale
+        obs[b, base + 2] = (other_speed * math.cos(rel_heading) - speed) / speed_scale
+        obs[b, base + 3] = other_speed * math.sin(rel_heading) / speed_scale
+        obs[b, base + 4] = rel_heading
+        obs[b, base + 5] = others[b, n, 4] / size_scale
+        obs[b, base + 6] = others[b, n, 5] / size_scale
+        obs[b, base + 7] = 1.0
+
+
+def _fused_step(
+    action, active, ego, episode, step_index, needs_reset, demo_ego, lengths, source, offset,
+    self_index, ego_size, replay, replay_valid, others, others_valid, params, terms, rewards,
+    total, flags, collided_now, obs, near_index, near_dist,
+):  # fmt: skip
+    """One batched step in place; returns the number of active slots that needed a reset first
+    (then nothing was changed). ``rewards`` [B, 2] = (log distance, proximity), ``total`` [B]
+    their sum over the enabled terms; ``flags`` [B, 4] = (collided, diverged, truncated,
+    terminated by an enabled term); ``collided_now`` [B] is updated for the stepped slots."""
+    for b in range(ego.shape[0]):
+        if active[b] and needs_reset[b]:
+            return 1
+    log_on, coll_on, div_on = terms[17] > 0.5, terms[18] > 0.5, terms[19] > 0.5
+    lf, lr = params[0], params[1]
+    max_steer, max_accel, max_brake = params[2], params[3], params[4]
+    vmin, vmax, dt = params[5], params[6], params[7]
+    wx, wy, wh, wv, scale = terms[0], terms[1], terms[2], terms[3], terms[4]
+    prox_on = terms[5] > 0.5
+    min_gap, headway, min_lat, lat_margin, prox_weight = (
+        terms[6],
+        terms[7],
+        terms[8],
+        terms[9],
+        terms[10],
+    )
+    div_max = terms[11]
+    num = others.shape[1]
+    for b in _prange(ego.shape[0]):  # slots are independent: safe to run in parallel
+        if not active[b]:
+            rewards[b, 0] = 0.0
+            rewards[b, 1] = 0.0
+            total[b] = 0.0
+            for f in range(4):
+                flags[b, f] = False
+            continue
+        # kinematic bicycle, explicit Euler (ego_kernel.KinematicBicycle.forward)
+        accel = min(max(action[b, 0], -max_brake), max_accel)
+        steer = min(max(action[b, 1], -max_steer), max_steer)
+        x, y, heading, speed = ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3]
+        beta = math.atan(lr / (lf + lr) * math.tan(steer))
+        x = x + speed * math.cos(heading + beta) * dt
+        y = y + speed * math.sin(heading + beta) * dt
+        heading = _wrap(heading + speed / lr * math.sin(beta) * dt)
+        speed = min(max(speed + accel * dt, vmin), vmax)
+        ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3] = x, y, heading, speed
+        e = episode[b]
+        t = step_index[b] + 1
+        step_index[b] = t
+        # replay the others from the log (core.Demonstrations.gather_unresponsive)
+        row, col, own = source[e], offset[e] + t, self_index[e]
+        for n in range(num):
+            for f in range(6):
+                others[b, n, f] = replay[row, col, n, f]
+            others_valid[b, n] = replay_valid[row, col, n] and n != own
+        # Eq. 5 (core.LogDistance with angular heading)
+        ex, ey, eh, ev = demo_ego[e, t, 0], demo_ego[e, t, 1], demo_ego[e, t, 2], demo_ego[e, t, 3]
+        d0, d1 = (x - ex) * wx, (y - ey) * wy
+        d2, d3 = _wrap(heading - eh) * wh, (speed - ev) * wv
+        rewards[b, 0] = -scale * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3)
+        # collision (SAT) and proximity (shaping.ProximityCost) in one pass over vehicles
+        length, width = ego_size[e, 0], ego_size[e, 1]
+        cos_h, sin_h = math.cos(heading), math.sin(heading)
+        collided = False
+        worst = 0.0
+        safe = min_gap + headway * max(speed, 0.0)
+        for n in range(num):
+            if not others_valid[b, n]:
+                continue
+            dx = others[b, n, 0] - x
+            dy = others[b, n, 1] - y
+            ol, ow = others[b, n, 4], others[b, n, 5]
+            # bounding circles first: the separating-axis test only for boxes that may touch
+            reach = 0.5 * (
+                math.sqrt(length * length + width * width) + math.sqrt(ol * ol + ow * ow)
+            )
+            if not collided and dx * dx + dy * dy < reach * reach:
+                oh = others[b, n, 2]
+                if _overlap(
+                    dx,
+                    dy,
+                    cos_h,
+                    sin_h,
+                    length / 2,
+                    width / 2,
+                    math.cos(oh),
+                    math.sin(oh),
+                    ol / 2,
+                    ow / 2,
+                ):
+                    collided = True
+            if prox_on:
+                rel_x = dx * cos_h + dy * sin_h
+                rel_y = -dx * sin_h + dy * cos_h
+                half_len = (length + ol) / 2
+                half_wid = (width + ow) / 2
+                if rel_x > 0 and abs(rel_y) < half_wid + lat_margin:
+                    gap = rel_x - half_len
+                    worst = max(worst, min(max((safe - gap) / max(safe, 1e-6), 0.0), 1.0))
+                if min_lat > 0 and abs(rel_x) < half_len:
+                    side_gap = abs(rel_y) - half_wid
+                    worst = max(worst, min(max((min_lat - side_gap) / min_lat, 0.0), 1.0))
+        rewards[b, 1] = -prox_weight * worst
+        diverged = math.hypot(x - ex, y - ey) > div_max
+        truncated = t >= lengths[e] - 1
+        terminated = (coll_on and collided) or (div_on and diverged)
+        flags[b, 0] = collided
+        flags[b, 1] = diverged
+        flags[b, 2] = truncated
+        flags[b, 3] = terminated
+        total[b] = (rewards[b, 0] if log_on else 0.0) + (rewards[b, 1] if prox_on else 0.0)
+        collided_now[b] = collided
+        if terminated or truncated:
+            needs_reset[b] = True
+        _observe_slot(
+            b, ego, length, width, others, others_valid, terms, obs, near_index, near_dist
+        )
+
+
+def _fused_observe(
+    ego, ego_length, ego_width, others, others_valid, terms, obs, near_index, near_dist
+):
+    for b in range(ego.shape[0]):
+        _observe_slot(
+            b,
+            ego,
+            ego_length[b],
+            ego_width[b],
+            others,
+            others_valid,
+            terms,
+            obs,
+            near_index,
+            near_dist,
+        )
+
+
+if AVAILABLE:
+    _wrap = numba.njit(cache=True, inline="always")(_wrap)
+    _overlap = numba.njit(cache=True, inline="always")(_overlap)
+    _observe_slot = numba.njit(cache=True)(_observe_slot)
+    fused_step = numba.njit(cache=True)(_fused_step)
+    fused_step_parallel = numba.njit(cache=True, parallel=True)(_fused_step)
+    fused_observe = numba.njit(cache=True)(_fused_observe)
+else:  # pragma: no cover
+    fused_step = None
+    fused_step_parallel = None
+    fused_observe = None
+
+PARALLEL_MIN_SLOTS = 256
+"""From this many slots on, the step runs on all of numba's threads (``NUMBA_NUM_THREADS``)."""
+
+
+def threads() -> int:
+    """Threads the parallel step uses (1 without numba)."""
+    return int(numba.config.NUMBA_NUM_THREADS) if AVAILABLE else 1

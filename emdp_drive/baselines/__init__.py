@@ -1,0 +1,57 @@
+"""Baselines and training for the eMDP: behaviour cloning, reference policies, γ-annealing,
+closed-loop evaluation and Stable-Baselines3 glue.
+
+The reference policies and evaluation need only numpy; behaviour cloning needs torch and the
+training helpers and γ-annealing need stable-baselines3 (the ``train`` extra). Those are
+imported on first use.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from .evaluation import EpisodeResult, TerminationPenalty, evaluation_pins, run_episodes, summarise
+from .reference import (
+    ConstantVelocityPolicy,
+    ExpertReplayPolicy,
+    RandomPolicy,
+    idle_action,
+    reference_policies,
+)
+
+__all__ = [
+    "BCConfig",
+    "BehaviourCloning",
+    "ConstantVelocityPolicy",
+    "EpisodeResult",
+    "ExpertReplayPolicy",
+    "GammaAnnealingCallback",
+    "RandomPolicy",
+    "TerminationPenalty",
+    "driving_expert_pairs",
+    "evaluation_pins",
+    "expert_pairs",
+    "game_expert_pairs",
+    "idle_action",
+    "reference_policies",
+    "run_episodes",
+    "set_gamma",
+    "summarise",
+]
+
+_LAZY = {
+    "BCConfig": "bc",
+    "BehaviourCloning": "bc",
+    "driving_expert_pairs": "bc",
+    "expert_pairs": "bc",
+    "game_expert_pairs": "bc",
+    "GammaAnnealingCallback": "gamma",
+    "set_gamma": "gamma",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,194 @@
+"""Closed-loop evaluation of any policy in an eMDP: returns and driving metrics on pinned starts.
+
+Every policy (SB3 model, :class:`~emdp_drive.baselines.bc.BehaviourCloning`, reference policy)
+is rolled out through the same env from the same pinned (episode, start) pairs, so numbers are
+comparable and deterministic. Driving episodes also report the displacement to the logged
+expert (average displacement error, ADE, and final displacement, FDE, in metres), whether the
+ego's box ever overlapped a replayed vehicle (collision) and whether it ever drifted farther
+than ``divergence_distance`` from the expert (divergence).
+
+:class:`TerminationPenalty` is the wrapper that keeps early termination from paying: rewards are
+negative distances, so without it ending an episode early (a collision, a missed ball) would
+*raise* the return.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from ..errors import ConfigError
+
+__all__ = [
+    "DemoEpisodeInfo",
+    "EpisodeResult",
+    "TerminationPenalty",
+    "evaluation_pins",
+    "run_episodes",
+    "summarise",
+]
+
+
+class TerminationPenalty(gym.Wrapper):
+    """On ``terminated``, add ``reward * steps_left``: the return of staying as far from the
+    expert as at the terminal step for the rest of the demonstration (App. D terminations
+    without a reward loophole). ``info["termination_penalty"]`` holds the added amount."""
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if terminated:
+            sim = self.env.unwrapped.sim
+            penalty = float(reward) * float(sim.steps_left[0])
+            info = {**info, "termination_penalty": penalty}
+            reward = float(reward) + penalty
+        return obs, reward, terminated, truncated, info
+
+
+class DemoEpisodeInfo(gym.Wrapper):
+    """Move the env's ``info["episode"]`` (the demonstration index) to ``info["demo_episode"]``.
+
+    Stable-Baselines3 reads ``info["episode"]`` as the Monitor's episode statistics (a dict
+    ``{"r", "l", "t"}``) at every step, and an int there breaks its logging.
+    """
+
+    @staticmethod
+    def _move(info: dict[str, Any]) -> dict[str, Any]:
+        if "episode" in info and not isinstance(info["episode"], dict):
+            info = dict(info)
+            info["demo_episode"] = info.pop("episode")
+        return info
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        return obs, self._move(info)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, reward, terminated, truncated, self._move(info)
+
+
+@dataclass(frozen=True, slots=True)
+class EpisodeResult:
+    """One evaluation episode.
+
+    Attributes:
+        episode: demonstration index it started in.
+        start: start step.
+        ret: cumulative eMDP reward (with any termination penalty).
+        length: steps taken.
+        terminated: ended by a termination term.
+        ade: mean ego-to-expert position distance over the steps [m] (driving; NaN for games).
+        fde: that distance at the last step [m] (driving; NaN for games).
+        max_displacement: the largest distance [m] (driving; NaN for games).
+        collided: the ego overlapped a replayed vehicle at some step (driving).
+        diverged: ``max_displacement > divergence_distance`` (driving).
+    """
+
+    episode: int
+    start: int
+    ret: float
+    length: int
+    terminated: bool
+    ade: float
+    fde: float
+    max_displacement: float
+    collided: bool
+    diverged: bool
+
+
+def evaluation_pins(env: Any, window: int | None = None, limit: int | None = None) -> list[tuple[int, int]]:
+    """(episode, start) pairs that cover the env's demonstrations: each episode from step 0, or
+    from every ``window``-th step when ``window`` is given (with at least one step left); the
+    first ``limit`` pairs when given."""
+    demos = env.unwrapped.sim.demos
+    pins = []
+    for episode, length in enumerate(demos.lengths):
+        starts = [0] if window is None else range(0, int(length) - 1, int(window))
+        pins.extend((episode, int(s)) for s in starts)
+    return pins if limit is None else pins[: int(limit)]
+
+
+def run_episodes(
+    policy: Any,
+    env: gym.Env,
+    pins: Iterable[tuple[int, int]],
+    *,
+    max_steps: int | None = None,
+    divergence_distance: float = 5.0,
+    deterministic: bool = True,
+    frames: list[np.ndarray] | None = None,
+) -> list[EpisodeResult]:
+    """Roll ``policy.predict(obs)`` from each pinned (episode, start) until the episode ends or
+    ``max_steps`` steps were taken. ``frames``, when a list, receives ``env.render()`` output."""
+    if not (np.isfinite(divergence_distance) and divergence_distance > 0):
+        raise ConfigError(f"run_episodes: 'divergence_distance' must be > 0 m, got {divergence_distance}")
+    results = []
+    for episode, start in pins:
+        obs, info = env.reset(options={"episode": int(episode), "start": int(start)})
+        if frames is not None:
+            frames.append(env.render())
+        total, steps, terminated = 0.0, 0, False
+        distances, collided = [], False
+        while max_steps is None or steps < max_steps:
+            action, _ = policy.predict(obs, deterministic=deterministic)
+            obs, reward, terminated, truncated, info = env.step(action)
+            total += float(reward)
+            steps += 1
+            if frames is not None:
+                frames.append(env.render())
+            if "ego" in info:
+                distances.append(float(np.hypot(*(info["ego"][:2] - info["expert"][:2]))))
+                collided |= bool(info.get("collision", False))
+            if terminated or truncated:
+                break
+        if distances:
+            ade, fde, worst = float(np.mean(distances)), distances[-1], float(np.max(distances))
+        else:
+            ade = fde = worst = float("nan")
+        results.append(
+            EpisodeResult(
+                episode=int(episode),
+                start=int(start),
+                ret=total,
+                length=steps,
+                terminated=bool(terminated),
+                ade=ade,
+                fde=fde,
+                max_displacement=worst,
+                collided=collided,
+                diverged=bool(distances) and worst > divergence_distance,
+            )
+        )
+    return results
+
+
+def summarise(results: Sequence[EpisodeResult]) -> dict[str, float]:
+    """Means over episodes: ``return`` (and ``return_std``), ``length``, ``ade``, ``fde``,
+    ``collision_rate``, ``divergence_rate``, ``termination_rate``, ``episodes``."""
+    if not results:
+        raise ConfigError("summarise: no episode results")
+    returns = np.array([r.ret for r in results])
+    out = {
+        "return": float(returns.mean()),
+        "return_std": float(returns.std()),
+        "length": float(np.mean([r.length for r in results])),
+        "termination_rate": float(np.mean([r.terminated for r in results])),
+        "episodes": float(len(results)),
+    }
+    if not np.isnan(results[0].ade):
+        # ADE over all steps, not a mean of per-episode means (long episodes weigh more)
+        weights = np.array([r.length for r in results], np.float64)
+        out["ade"] = float(np.sum([r.ade for r in results] * weights) / weights.sum())
+        out["fde"] = float(np.mean([r.fde for r in results]))
+        out["collision_rate"] = float(np.mean([r.collided for r in results]))
+        out["divergence_rate"] = float(np.mean([r.diverged for r in results]))
+    return out
+
+
+def results_as_dicts(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
+    """JSON-ready per-episode results."""
+    return [asdict(r) for r in results]

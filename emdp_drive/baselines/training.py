@@ -1,0 +1,331 @@
+"""Training glue for Stable-Baselines3: env factories, PPO defaults, callbacks, atomic saves.
+
+This is the edge of the library (DESIGN.md: training code is at the edge). It builds the
+driving and game eMDPs as SB3 vector envs, PPO models with the defaults the examples and
+benchmarks share, a tqdm progress bar that needs no ``rich``, a learning-curve callback (eMDP
+return against processed frames, the paper's Fig. 2), and an atomic ``model.save``.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from ..env import EgoReplayEnv
+from ..errors import ConfigError
+from ..log_replay import DrivingLog
+from .evaluation import DemoEpisodeInfo, TerminationPenalty
+
+__all__ = [
+    "LearningCurveCallback",
+    "ProgressBar",
+    "configure_csv_logger",
+    "driving_env",
+    "driving_logs",
+    "driving_vec_env",
+    "game_env",
+    "game_vec_env",
+    "highway_kernel",
+    "longest_present",
+    "make_ppo",
+    "save_model",
+]
+
+
+# -- data ------------------------------------------------------------------------------------------
+
+
+def driving_logs(
+    scenario: str, seeds: Sequence[int], duration: float = 60.0, warmup: float = 10.0
+) -> tuple[list[DrivingLog], str]:
+    """One log per seed: SUMO's ``scenario`` when :mod:`emdp_drive.sources.sumo` and a SUMO
+    binary are available, else :func:`~emdp_drive.synthetic.lane_change_log`.
+
+    The first ``warmup`` seconds (traffic still entering) are cut. Returns the logs and a line
+    that says which source was used.
+    """
+    try:
+        from ..sources.sumo import find_sumo_binary, record_sumo
+
+        find_sumo_binary()
+    except (ImportError, ConfigError) as exc:
+        from ..synthetic import lane_change_log
+
+        logs = [lane_change_log(seed=int(s), duration=duration) for s in seeds]
+        return logs, f"synthetic lane_change_log (SUMO not available: {exc})"
+    logs = []
+    for seed in seeds:
+        log = record_sumo(scenario, duration=duration + warmup, seed=int(seed))
+        start = int(round(warmup / log.dt))
+        logs.append(log.slice_steps(start, log.num_steps))
+    return logs, f"SUMO scenario {scenario!r} (seeds {list(seeds)}, first {warmup:g} s cut)"
+
+
+def highway_kernel(logs: Any, max_steer: float = 0.1) -> Any:
+    """The default bicycle (lf = lr = half the median vehicle length, the logs' dt) with the
+    steering range narrowed to ``max_steer`` [rad].
+
+    At highway speed the default ±45° makes the policy's normalised steering absurdly sensitive:
+    an output of 0.01 (π/4 · 0.01 rad) turns a 25 m/s car by ~0.04 rad/s, metres of drift in
+    seconds, so PPO's first policies all drive off. ±0.1 rad covers lane changes and the
+    curves of the shipped scenarios (the eMDP's action space need not be the expert's).
+    """
+    from ..ego_kernel import BicycleParams, KinematicBicycle
+    from ..env import _as_logs
+
+    items = _as_logs(logs)
+    lengths = np.concatenate([log.length[log.valid] for log in items])
+    half = float(np.median(lengths)) / 2 if lengths.size else 2.5
+    return KinematicBicycle(BicycleParams(lf=half, lr=half, dt=items[0].dt, max_steer=float(max_steer)))
+
+
+def longest_present(log: DrivingLog, count: int, min_steps: int = 20) -> list[str]:
+    """Ids of the ``count`` vehicles with the most valid steps (at least ``min_steps``), ties by
+    column: the demonstrations of a log."""
+    steps = log.valid.sum(axis=0)
+    order = sorted(range(log.num_vehicles), key=lambda c: (-int(steps[c]), c))
+    chosen = [str(log.ids[c]) for c in order if steps[c] >= min_steps][: int(count)]
+    if not chosen:
+        raise ConfigError(f"longest_present: no vehicle has {min_steps} valid steps in the log")
+    return chosen
+
+
+# -- envs ------------------------------------------------------------------------------------------
+
+
+def driving_env(logs: Any, *, seed: int = 0, **task_kwargs: Any) -> gym.Env:
+    """An :class:`EgoReplayEnv` wrapped in :class:`TerminationPenalty` and
+    :class:`DemoEpisodeInfo` (SB3 reserves ``info["episode"]``).
+
+    Defaults differ from the env's in one place: ``terminations=()``. Rewards are negative
+    distances, so a termination without a penalty is a way out; evaluation counts collisions
+    and divergence as metrics instead (pass ``terminations=`` to change it).
+    """
+    task_kwargs.setdefault("terminations", ())
+    return DemoEpisodeInfo(TerminationPenalty(EgoReplayEnv(logs, seed=seed, **task_kwargs)))
+
+
+def _normalised(venv: Any, normalize_reward: bool, gamma: float) -> Any:
+    if not normalize_reward:
+        return venv
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    # rewards only: the policy sees raw observations, so a saved model needs no statistics
+    return VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=gamma)
+
+
+def driving_vec_env(
+    logs: Any,
+    num_envs: int,
+    *,
+    seed: int = 0,
+    normalize_reward: bool = True,
+    gamma: float = 0.95,
+    **task_kwargs: Any,
+) -> Any:
+    """``num_envs`` driving eMDPs as one SB3 VecEnv (with episode statistics).
+
+    ``normalize_reward`` wraps it in ``VecNormalize(norm_obs=False)``: distances of hundreds
+    of metres summed over long episodes make value targets PPO fits poorly; scaled rewards
+    learn several times faster (``gamma`` is its return estimate's discount; γ-annealing
+    updates it). Episode statistics stay in metres.
+
+    Uses the batched :class:`emdp_drive.vec_env.EgoReplayVecEnv` when it exists and no
+    termination term is set (it has no :class:`TerminationPenalty`); otherwise a
+    ``DummyVecEnv`` of :func:`driving_env` with seeds ``seed, seed + 1, ...``.
+    """
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
+
+    task_kwargs.setdefault("terminations", ())
+    if not task_kwargs["terminations"]:
+        try:
+            from ..vec_env import EgoReplayVecEnv
+        except ImportError:
+            EgoReplayVecEnv = None
+        if EgoReplayVecEnv is not None:
+            venv = EgoReplayVecEnv(logs, int(num_envs), seed=seed, **task_kwargs)
+            return _normalised(VecMonitor(venv), normalize_reward, gamma)
+    fns = [
+        (lambda i=i: driving_env(logs, seed=seed + i, **task_kwargs)) for i in range(int(num_envs))
+    ]
+    return _normalised(VecMonitor(DummyVecEnv(fns)), normalize_reward, gamma)
+
+
+def game_env(game: str, recording: Any = None, *, seed: int = 0, obs: str = "objects", **kwargs: Any) -> gym.Env:
+    """A :class:`~emdp_drive.games.env.GameEnv` wrapped in :class:`TerminationPenalty` and
+    :class:`DemoEpisodeInfo`."""
+    from ..games.env import GameEnv
+
+    return DemoEpisodeInfo(TerminationPenalty(GameEnv(game, recording, seed=seed, obs=obs, **kwargs)))
+
+
+def game_vec_env(
+    game: str,
+    recording: Any,
+    num_envs: int,
+    *,
+    seed: int = 0,
+    obs: str = "objects",
+    normalize_reward: bool = True,
+    gamma: float = 0.95,
+    **kwargs: Any,
+) -> Any:
+    """``num_envs`` copies of :func:`game_env` (same demonstrations, seeds ``seed + i``);
+    ``normalize_reward`` as in :func:`driving_vec_env`."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
+
+    fns = [
+        (lambda i=i: game_env(game, recording, seed=seed + i, obs=obs, **kwargs))
+        for i in range(int(num_envs))
+    ]
+    return _normalised(VecMonitor(DummyVecEnv(fns)), normalize_reward, gamma)
+
+
+# -- models ----------------------------------------------------------------------------------------
+
+
+def make_ppo(env: Any, *, seed: int = 0, frames: bool = False, **overrides: Any) -> Any:
+    """PPO with this project's defaults.
+
+    Vector observations: an MLP (64, 64) and, for continuous actions, an initial action
+    standard deviation of e^-1 ≈ 0.37 in the normalised [-1, 1] space (the default 1 saturates
+    steering and makes early rollouts useless). Frames: ``CnnPolicy`` with the paper's
+    :class:`~emdp_drive.games.cnn.PaperCNN` trunk (App. L). ``overrides`` go to ``PPO(...)``;
+    ``policy_kwargs`` entries are merged.
+    """
+    from stable_baselines3 import PPO
+
+    policy_kwargs: dict[str, Any] = {}
+    if frames:
+        from ..games.cnn import PaperCNN
+
+        policy = "CnnPolicy"
+        policy_kwargs.update(features_extractor_class=PaperCNN, features_extractor_kwargs={"features_dim": 512})
+    else:
+        policy = "MlpPolicy"
+        policy_kwargs["net_arch"] = {"pi": [64, 64], "vf": [64, 64]}
+        if isinstance(env.action_space, gym.spaces.Box):
+            policy_kwargs["log_std_init"] = -1.0
+    policy_kwargs.update(overrides.pop("policy_kwargs", {}))
+    settings: dict[str, Any] = {
+        "n_steps": 256,
+        "batch_size": 256,
+        "n_epochs": 10,
+        "learning_rate": 3e-4,
+        "gamma": 0.95,
+        "gae_lambda": 0.95,
+        "ent_coef": 0.0,
+        "device": "cpu",
+        "verbose": 0,
+    }
+    settings.update(overrides)
+    return PPO(policy, env, seed=seed, policy_kwargs=policy_kwargs, **settings)
+
+
+def save_model(model: Any, path: str | os.PathLike[str]) -> Path:
+    """``model.save`` to ``path`` (``.zip``) atomically: a temp file in the same folder, then a
+    rename, so a crash never leaves a half-written model."""
+    path = Path(path)
+    if path.suffix != ".zip":
+        path = path.with_suffix(path.suffix + ".zip") if path.suffix else path.with_suffix(".zip")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp.zip")
+    os.close(handle)
+    try:
+        model.save(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def configure_csv_logger(model: Any, folder: str | os.PathLike[str], stdout: bool = False) -> None:
+    """Log to ``folder/progress.csv`` (and stdout when asked); TensorBoard is added when the
+    ``tensorboard`` package is installed."""
+    import importlib.util
+
+    from stable_baselines3.common.logger import configure
+
+    formats = ["csv"] + (["stdout"] if stdout else [])
+    if importlib.util.find_spec("tensorboard") is not None:
+        formats.append("tensorboard")
+    model.set_logger(configure(str(folder), formats))
+
+
+# -- callbacks -------------------------------------------------------------------------------------
+
+
+def _base_callback() -> type:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    return BaseCallback
+
+
+class ProgressBar(_base_callback()):  # type: ignore[misc]
+    """A tqdm progress bar over timesteps (SB3's own needs ``rich``), showing the mean
+    episode return of the last episodes."""
+
+    def __init__(self, desc: str = "PPO") -> None:
+        super().__init__()
+        self.desc = desc
+        self.bar: Any = None
+
+    def _on_training_start(self) -> None:
+        from tqdm.auto import tqdm
+
+        total = int(self.locals["total_timesteps"]) - int(self.model.num_timesteps)
+        self.bar = tqdm(total=total, desc=self.desc, unit="step")
+
+    def _on_step(self) -> bool:
+        self.bar.update(self.training_env.num_envs)
+        return True
+
+    def _on_rollout_end(self) -> None:
+        buffer = self.model.ep_info_buffer
+        if buffer:
+            self.bar.set_postfix(ep_return=f"{np.mean([e['r'] for e in buffer]):.1f}")
+
+    def _on_training_end(self) -> None:
+        self.bar.close()
+
+
+class LearningCurveCallback(_base_callback()):  # type: ignore[misc]
+    """Evaluate ``evaluate(model) -> float`` every ``every`` timesteps (at rollout ends) and at
+    the start and end of training; ``curve`` holds ``(timesteps, value)`` pairs and every
+    value is logged as ``eval/return``."""
+
+    def __init__(self, evaluate: Callable[[Any], float], every: int) -> None:
+        super().__init__()
+        if int(every) < 1:
+            raise ConfigError(f"LearningCurveCallback: 'every' must be >= 1, got {every}")
+        self.evaluate = evaluate
+        self.every = int(every)
+        self.curve: list[tuple[int, float]] = []
+        self._next = 0
+
+    def _record(self) -> None:
+        value = float(self.evaluate(self.model))
+        self.curve.append((int(self.model.num_timesteps), value))
+        self.logger.record("eval/return", value)
+        self._next = self.model.num_timesteps + self.every
+
+    def _on_training_start(self) -> None:
+        self._record()
+
+    def _on_rollout_end(self) -> None:
+        if self.model.num_timesteps >= self._next:
+            self._record()
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        if not self.curve or self.curve[-1][0] != self.model.num_timesteps:
+            self._record()

@@ -1,0 +1,321 @@
+"""The ``emdp-drive`` command: record, convert and inspect driving logs.
+
+    emdp-drive record sumo --scenario highway --duration 300 --seed 0 --out log.npz
+    emdp-drive record highway-env --env highway-v0 --duration 60 --out log.npz
+    emdp-drive convert fcd.xml.gz --net net.xml --routes rou.xml --out log.npz
+    emdp-drive info log.npz
+
+Adding a subcommand: write ``_add_<name>(subparsers)`` that builds its parser and sets
+``func=<handler>``, where the handler takes the parsed ``argparse.Namespace`` and returns an exit
+code; call it from :func:`build_parser`. Handlers raise :class:`~emdp_drive.errors.EmdpError`
+for user mistakes; :func:`main` prints those as one line and returns 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .errors import ConfigError, EmdpError
+from .log_replay import DrivingLog, load_log
+
+__all__ = [
+    "build_parser",
+    "cmd_convert",
+    "cmd_info",
+    "cmd_record_highway_env",
+    "cmd_record_sumo",
+    "main",
+]
+
+EXIT_USAGE = 2
+"""Exit code for user errors (bad arguments, malformed files), like argparse's own."""
+
+
+# -- helpers --------------------------------------------------------------------------------------
+
+
+def _progress_default() -> bool:
+    return sys.stderr.isatty()
+
+
+def _load_any(path: str, args: argparse.Namespace) -> DrivingLog:
+    """A log from ``.npz``, SUMO FCD (``.xml``/``.xml.gz``), CSV or Parquet."""
+    name = path.lower()
+    if name.endswith(".npz"):
+        return load_log(path)
+    if name.endswith((".xml", ".xml.gz")):
+        from .sources.sumo import read_fcd
+
+        return read_fcd(
+            path,
+            route_files=getattr(args, "routes", None) or (),
+            net_file=getattr(args, "net", None),
+            step_length=getattr(args, "step_length", None),
+            progress=getattr(args, "progress", False),
+        )
+    if name.endswith((".csv", ".csv.gz", ".parquet", ".pq")):
+        from .sources.tabular import read_table
+
+        return read_table(path)
+    raise ConfigError(
+        f"{path}: unknown log format; use .npz, SUMO FCD .xml/.xml.gz, .csv(.gz) or .parquet"
+    )
+
+
+def _write_any(log: DrivingLog, out: str) -> Path:
+    name = out.lower()
+    if name.endswith(".npz"):
+        return log.save(out)
+    if name.endswith((".csv", ".parquet", ".pq")):
+        from .sources.tabular import write_table
+
+        return write_table(log, out)
+    raise ConfigError(f"{out}: output must end in .npz, .csv or .parquet")
+
+
+def _report_written(log: DrivingLog, path: Path) -> None:
+    print(
+        f"wrote {path}: {log.num_vehicles} vehicles, {log.duration:.2f} s at dt = {log.dt:g} s"
+        + (f", ego {str(log.ids[log.ego])!r}" if log.ego is not None else "")
+    )
+
+
+# -- record ---------------------------------------------------------------------------------------
+
+
+def cmd_record_sumo(args: argparse.Namespace) -> int:
+    """``record sumo``: run SUMO on a scenario and save the log."""
+    from .sources.sumo import record_sumo
+
+    if args.sublane is not None:
+        lanechange_duration, lateral_resolution = None, args.sublane
+    else:
+        lanechange_duration, lateral_resolution = args.lanechange_duration, None
+    log = record_sumo(
+        args.scenario,
+        duration=args.duration,
+        seed=args.seed,
+        step_length=args.step_length,
+        begin=args.begin,
+        lanechange_duration=lanechange_duration,
+        lateral_resolution=lateral_resolution,
+        fcd_out=args.fcd_out,
+        progress=args.progress,
+    )
+    _report_written(log, _write_any(log, args.out))
+    return 0
+
+
+def cmd_record_highway_env(args: argparse.Namespace) -> int:
+    """``record highway-env``: run a highway-env env and save the log."""
+    from .sources.highway_env import record_highway_env
+
+    config: dict[str, Any] = {}
+    if args.config:
+        try:
+            config = json.loads(args.config)
+        except json.JSONDecodeError as exc:
+            raise ConfigError(f"--config: not valid JSON ({exc.msg}); pass a JSON object") from None
+        if not isinstance(config, dict):
+            raise ConfigError("--config: pass a JSON object, e.g. '{\"vehicles_count\": 20}'")
+    if args.vehicles is not None:
+        config["vehicles_count"] = args.vehicles
+    if args.simulation_frequency is not None:
+        config["simulation_frequency"] = args.simulation_frequency
+    log = record_highway_env(
+        args.env,
+        duration=args.duration,
+        seed=args.seed,
+        config=config,
+        ego_driver=args.ego_driver,
+        progress=args.progress,
+    )
+    _report_written(log, _write_any(log, args.out))
+    return 0
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return value
+
+
+def _add_progress(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=_progress_default(),
+        help="show a progress bar (default: when stderr is a terminal)",
+    )
+
+
+def _add_record(subparsers: Any) -> None:
+    record = subparsers.add_parser("record", help="record a log with a traffic simulator")
+    sources = record.add_subparsers(dest="source", metavar="SOURCE", required=True)
+
+    sumo = sources.add_parser("sumo", help="run SUMO (the eclipse-sumo wheel) on a scenario")
+    sumo.add_argument(
+        "--scenario",
+        required=True,
+        help="shipped scenario (highway, onramp, grid), a folder or a .sumocfg",
+    )
+    sumo.add_argument("--duration", type=_positive_float, required=True, help="seconds to record")
+    sumo.add_argument("--seed", type=_seed, default=0, help="SUMO's --seed (default 0)")
+    sumo.add_argument(
+        "--step-length", type=_positive_float, default=0.1, help="simulation step [s] (0.1)"
+    )
+    sumo.add_argument("--begin", type=float, default=0.0, help="simulation begin time [s] (0)")
+    sumo.add_argument(
+        "--lanechange-duration",
+        type=_positive_float,
+        default=3.0,
+        help="seconds a lane change takes (SUMO's --lanechange.duration, default 3)",
+    )
+    sumo.add_argument(
+        "--sublane",
+        type=_positive_float,
+        default=None,
+        metavar="METRES",
+        help="use the sublane model with this --lateral-resolution instead",
+    )
+    sumo.add_argument("--fcd-out", default=None, help="also keep SUMO's FCD XML here")
+    sumo.add_argument("--out", required=True, help="output log (.npz, .csv or .parquet)")
+    _add_progress(sumo)
+    sumo.set_defaults(func=cmd_record_sumo)
+
+    highway = sources.add_parser("highway-env", help="run a highway-env environment")
+    highway.add_argument("--env", default="highway-v0", help="env id (highway-v0, merge-v0...)")
+    highway.add_argument(
+        "--duration", type=_positive_float, required=True, help="seconds to record"
+    )
+    highway.add_argument("--seed", type=_seed, default=0, help="env.reset seed (default 0)")
+    highway.add_argument("--vehicles", type=int, default=None, help="config vehicles_count")
+    highway.add_argument(
+        "--simulation-frequency", type=int, default=None, help="config simulation_frequency [Hz]"
+    )
+    highway.add_argument("--config", default=None, help="more env config as a JSON object")
+    highway.add_argument(
+        "--ego-driver",
+        choices=("idm", "idle"),
+        default="idm",
+        help="idm: the ego drives by IDM/MOBIL (default); idle: constant IDLE action",
+    )
+    highway.add_argument("--out", required=True, help="output log (.npz, .csv or .parquet)")
+    _add_progress(highway)
+    highway.set_defaults(func=cmd_record_highway_env)
+
+
+# -- convert --------------------------------------------------------------------------------------
+
+
+def cmd_convert(args: argparse.Namespace) -> int:
+    """``convert``: read any supported log format and write another."""
+    log = _load_any(args.input, args)
+    _report_written(log, _write_any(log, args.out))
+    return 0
+
+
+def _add_convert(subparsers: Any) -> None:
+    convert = subparsers.add_parser(
+        "convert", help="convert SUMO FCD / CSV / Parquet / .npz logs into each other"
+    )
+    convert.add_argument("input", help="input log (.xml[.gz] FCD, .csv[.gz], .parquet, .npz)")
+    convert.add_argument("--out", required=True, help="output log (.npz, .csv or .parquet)")
+    convert.add_argument("--net", default=None, help="SUMO net.xml for the road (FCD input)")
+    convert.add_argument(
+        "--routes", nargs="*", default=(), help="SUMO route files with vTypes (FCD input)"
+    )
+    convert.add_argument(
+        "--step-length", type=_positive_float, default=None, help="FCD step [s] if not inferable"
+    )
+    _add_progress(convert)
+    convert.set_defaults(func=cmd_convert)
+
+
+# -- info -----------------------------------------------------------------------------------------
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    """``info``: print what a log holds."""
+    from .sources.summary import format_summary, summarize
+
+    log = _load_any(args.log, args)
+    summary = summarize(log, limit=args.candidates)
+    if args.json:
+        print(json.dumps(summary.as_dict(), indent=2, sort_keys=True))
+    else:
+        print(format_summary(summary, name=args.log))
+    return 0
+
+
+def _add_info(subparsers: Any) -> None:
+    info = subparsers.add_parser("info", help="vehicles, duration, dt, lane changes, egos")
+    info.add_argument("log", help="a log (.npz, FCD .xml[.gz], .csv[.gz], .parquet)")
+    info.add_argument("--json", action="store_true", help="print JSON instead of text")
+    info.add_argument("--candidates", type=int, default=5, help="ego candidates to list (5)")
+    info.set_defaults(func=cmd_info, progress=False)
+
+
+# -- entry point ----------------------------------------------------------------------------------
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``emdp-drive`` argument parser with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="emdp-drive",
+        description="Record, convert and inspect driving logs for the expert-induced MDP.",
+    )
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    _add_record(subparsers)
+    _add_convert(subparsers)
+    _add_info(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code (0 ok, 2 user error, 130 interrupted)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(None if argv is None else list(argv))
+    except SystemExit as exc:  # argparse already printed usage and the error
+        return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
+    try:
+        return int(args.func(args))
+    except EmdpError as exc:
+        message = " ".join(str(exc).split())  # one line, whatever the message held
+        print(f"emdp-drive: error: {message}", file=sys.stderr)
+        return EXIT_USAGE
+    except BrokenPipeError:  # e.g. `emdp-drive info log.npz | head`
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except OSError as exc:
+        print(f"emdp-drive: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("emdp-drive: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,407 @@
+"""Carnival: a shooting gallery; rows of targets scroll and wrap, the gun below has few bullets.
+
+Object coordinates are the pixels of the 80×80 frame (``x`` right, ``y`` down). Three rows of
+``SLOTS`` targets scroll horizontally at ``ROW_SPEED`` px/step on a loop of ``PERIOD`` px, wider
+than the screen so that targets leave on one side and come back on the other::
+
+    target_x[row, slot] = (phase[row] + SPACING * slot) mod PERIOD - MARGIN
+
+A target of the bottom row (a duck) sometimes leaves its row and dives at the gun (a *diver*,
+``DIVE_SPEED`` px/step down, steering 1 px/step towards the gun); a diver that reaches the gun
+eats ``EAT`` bullets and freezes the gun for ``FREEZE`` steps. The gun has one bullet in flight
+at a time and ``AMMO`` bullets in all; the game ends when it is out of bullets.
+
+Player step (the eMDP kernel, also used verbatim by :meth:`Carnival.play`), on the state at t::
+
+    x'     = clip(x + speed[a], X_MIN, X_MAX)                       unless frozen
+    eaten  = not frozen and a diver's fall [y, y + DIVE_SPEED] overlaps the gun at x'
+    bullet moves up BULLET_SPEED; of the live targets and divers its sweep crosses, the lowest
+           is hit (+ROW_POINTS of its row, +1 for a diver) and the bullet vanishes
+    shoot  fires a bullet from (x', BULLET_SPAWN_Y) when none is in flight and ammo > 0
+
+eMDP choice: targets and divers are replayed, so a hit of the agent scores but the target stays
+in the replay (and the expert's kills vanish from it). Responsive (R = 8): ``x, ammo, score,
+freeze, hits_taken, bullet_x, bullet_y, bullet_active`` (a spent bullet holds (0, 0, 0)).
+Replayed: ``row_phase`` [3] [px], ``targets`` [3, SLOTS] bool (alive), ``divers``
+[NUM_DIVERS, 3] (x, y, active). The agent and demonstrator action sets are Assault's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from ..errors import ConfigError
+from .assault import (
+    SHOOT,
+    SHOOTER_ACTIONS,
+    SHOOTER_DEMO_ACTIONS,
+    SHOOTER_DEMO_TO_AGENT,
+    SHOOTER_SPEEDS,
+    demo_to_shooter,
+    draw_turret,
+    fill_boxes,
+)
+from .base import GamePort, GameRecording
+from .render import Canvas
+
+__all__ = ["BulletsEaten", "Carnival"]
+
+NUM_ROWS, SLOTS, SPACING, MARGIN = 3, 8, 12, 8
+PERIOD = SLOTS * SPACING
+"""Length of a row's loop [px] (96: 80 visible + a margin on each side)."""
+ROW_Y = np.array([16.0, 28.0, 40.0])
+ROW_SPEED = np.array([1.0, -1.0, 2.0])
+ROW_POINTS = np.array([3.0, 2.0, 1.0])
+TARGET_HW, TARGET_HH = 3, 2
+GUN_Y, GUN_HW, GUN_HH = 72, 3, 2
+X_MIN, X_MAX = GUN_HW, 79 - GUN_HW
+BULLET_SPEED, BULLET_SPAWN_Y, TOP_Y = 5, 67, 8
+AMMO, EAT, FREEZE = 40, 5, 8
+NUM_DIVERS, DIVE_SPEED, DIVE_PROBABILITY = 2, 2, 0.03
+ROW_LEVELS, DIVER, BULLET, GUN, GUN_FROZEN = (120, 160, 200), 200, 255, 220, 90
+"""Grey levels."""
+
+X, AMMO_LEFT, SCORE, FROZEN, TAKEN, BULLET_X, BULLET_Y, BULLET_ON = range(8)
+
+
+def target_x(phase: np.ndarray) -> np.ndarray:
+    """``[B, 3, SLOTS]`` target centres [px] from the row phases ``[B, 3]`` (wrap included)."""
+    return (phase[..., None] + SPACING * np.arange(SLOTS)) % PERIOD - MARGIN
+
+
+def _player_step(
+    player: np.ndarray,
+    phase: np.ndarray,
+    targets: np.ndarray,
+    divers: np.ndarray,
+    action: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The gun's step (module docstring). ``player`` [B, 8], ``phase`` [B, 3], ``targets``
+    [B, 3, SLOTS] bool, ``divers`` [B, D, 3] at t, ``action`` [B] -> (player [B, 8] at t+1,
+    targets hit [B, 3, SLOTS], divers hit [B, D], divers that reached the gun [B, D])."""
+    batch = len(player)
+    rows = np.arange(batch)
+    out = player.copy()
+    frozen = player[:, FROZEN] > 0
+    x = np.where(frozen, player[:, X], np.clip(player[:, X] + SHOOTER_SPEEDS[action], X_MIN, X_MAX))
+    dx, dy, diving = divers[..., 0], divers[..., 1], divers[..., 2] > 0.5
+    eaten = (
+        diving
+        & ~frozen[:, None]
+        & (np.abs(dx - x[:, None]) <= GUN_HW + TARGET_HW)
+        & (dy - TARGET_HH <= GUN_Y + GUN_HH)
+        & (dy + DIVE_SPEED + TARGET_HH >= GUN_Y - GUN_HH)
+    )
+    hit = eaten.any(axis=1)
+
+    # the bullet against every target and diver: [B, 3 * SLOTS + D] candidates
+    cand_x = np.concatenate([target_x(phase).reshape(batch, -1), dx], axis=1)
+    cand_y = np.concatenate(
+        [np.broadcast_to(ROW_Y[:, None], (batch, NUM_ROWS, SLOTS)).reshape(batch, -1), dy], 1
+    )
+    cand_on = np.concatenate([targets.reshape(batch, -1), diving], axis=1)
+    points = np.concatenate([np.repeat(ROW_POINTS, SLOTS), np.ones(NUM_DIVERS)])
+    flying = player[:, BULLET_ON] > 0.5
+    y_old, y_new = player[:, BULLET_Y], player[:, BULLET_Y] - BULLET_SPEED
+    crosses = (
+        cand_on
+        & flying[:, None]
+        & (np.abs(player[:, BULLET_X, None] - cand_x) <= TARGET_HW)
+        & (cand_y - TARGET_HH <= y_old[:, None])
+        & (cand_y + TARGET_HH >= y_new[:, None])
+    )
+    first = np.argmax(np.where(crosses, cand_y, -np.inf), axis=1)
+    landed = crosses.any(axis=1)
+    struck = np.zeros_like(crosses)
+    struck[rows[landed], first[landed]] = True
+    still = flying & ~landed & (y_new >= TOP_Y)
+    fire = (action == SHOOT) & ~still & (player[:, AMMO_LEFT] > 0) & ~frozen & ~hit
+
+    out[:, X] = x
+    out[:, AMMO_LEFT] = np.maximum(player[:, AMMO_LEFT] - EAT * hit, 0) - fire
+    out[:, SCORE] += np.where(landed, points[first], 0.0)
+    out[:, FROZEN] = np.where(hit, FREEZE, np.maximum(player[:, FROZEN] - 1, 0))
+    out[:, TAKEN] += hit
+    out[:, BULLET_X] = np.select([fire, still], [x, player[:, BULLET_X]], 0.0)
+    out[:, BULLET_Y] = np.select([fire, still], [BULLET_SPAWN_Y, y_new], 0.0)
+    out[:, BULLET_ON] = fire | still
+    split = NUM_ROWS * SLOTS
+    return out, struck[:, :split].reshape(targets.shape), struck[:, split:], eaten
+
+
+@dataclass(frozen=True, slots=True)
+class BulletsEaten:
+    """App. D termination: a diving duck reached the gun in this step."""
+
+    name: str = "bullets_eaten"
+
+    def __call__(self, transition) -> np.ndarray:
+        return transition.responsive[:, TAKEN] > transition.previous[:, TAKEN]
+
+
+def _gallery_step(
+    phase: np.ndarray,
+    targets: np.ndarray,
+    divers: np.ndarray,
+    struck: np.ndarray,
+    struck_divers: np.ndarray,
+    eaten: np.ndarray,
+    gun_x: np.ndarray,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The replayed side of one full-game step (new arrays): hit targets die, rows scroll,
+    divers fall and steer, a visible duck may start a dive, and a cleared gallery refills."""
+    batch = len(phase)
+    rows = np.arange(batch)
+    targets = targets & ~struck
+    phase = (phase + ROW_SPEED) % PERIOD
+    keep = (divers[..., 2] > 0.5) & ~struck_divers & ~eaten
+    fall = divers[..., 1] + DIVE_SPEED
+    steer = divers[..., 0] + np.sign(gun_x[:, None] - divers[..., 0])
+    keep &= fall < 80
+    divers = np.where(keep[..., None], np.stack([steer, fall, keep], -1), 0.0)
+
+    ducks_x = target_x(phase)[:, -1]
+    ready = targets[:, -1] & (ducks_x >= TARGET_HW) & (ducks_x <= 79 - TARGET_HW)
+    pick = np.argmax(np.where(ready, rng.random((batch, SLOTS)), -1.0), axis=1)
+    dive = (rng.random(batch) < DIVE_PROBABILITY) & ready.any(axis=1) & ~keep.all(axis=1)
+    slot = np.argmax(~keep, axis=1)
+    divers[rows[dive], slot[dive]] = np.stack(
+        [
+            ducks_x[rows[dive], pick[dive]],
+            np.full(int(dive.sum()), ROW_Y[-1]),
+            np.ones(int(dive.sum())),
+        ],
+        -1,
+    )
+    targets[rows[dive], -1, pick[dive]] = False
+    cleared = ~targets.any(axis=(1, 2))
+    targets[cleared] = True
+    return phase, targets, divers
+
+
+@dataclass(frozen=True, slots=True)
+class _Style:
+    """Per-game demonstrator style, fields [B]: how much of the targets' travel it leads
+    (0..1), aim tolerance [px], probability of firing when aimed, of dodging a close diver,
+    greed for high rows [px per point], probability of idling."""
+
+    lead: np.ndarray
+    aim: np.ndarray
+    fire: np.ndarray
+    dodge: np.ndarray
+    greed: np.ndarray
+    idle: np.ndarray
+
+
+def _policy(
+    player: np.ndarray,
+    phase: np.ndarray,
+    targets: np.ndarray,
+    divers: np.ndarray,
+    style: _Style,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """Scripted gun [B] demonstrator actions (NOOP, FIRE, RIGHT, LEFT): step away from a diver
+    that comes close, else move under the best target (predicted where the bullet will meet
+    it, row points against distance) and fire when aimed."""
+    batch = len(player)
+    x = player[:, X]
+    close = (
+        (divers[..., 2] > 0.5) & (divers[..., 1] > 45) & (np.abs(divers[..., 0] - x[:, None]) < 10)
+    )
+    threat_x = divers[rows := np.arange(batch), np.argmax(close, axis=1), 0]
+    away = np.where(threat_x > x, 3, 2)
+    away = np.where(
+        (away == 3) & (x < X_MIN + 6), 2, np.where((away == 2) & (x > X_MAX - 6), 3, away)
+    )
+    dodging = close.any(axis=1) & (rng.random(batch) < style.dodge)
+
+    travel = (BULLET_SPAWN_Y - ROW_Y) / BULLET_SPEED  # [3] steps to reach each row
+    meet = target_x(phase) + (style.lead[:, None] * ROW_SPEED * travel)[..., None]
+    visible = targets & (meet >= X_MIN) & (meet <= X_MAX)
+    cost = np.abs(meet - x[:, None, None]) - style.greed[:, None, None] * ROW_POINTS[:, None]
+    best = np.argmin(np.where(visible, cost, np.inf).reshape(batch, -1), axis=1)
+    offset = meet.reshape(batch, -1)[rows, best] - x
+    ready = (player[:, BULLET_ON] < 0.5) & (player[:, AMMO_LEFT] > 0)
+    shoot = ready & (np.abs(offset) <= style.aim) & (rng.random(batch) < style.fire)
+    chase = np.where(shoot, 1, np.where(offset > style.aim, 2, np.where(offset < -style.aim, 3, 0)))
+    chase = np.where(visible.any(axis=(1, 2)), chase, 0)
+    action = np.where(dodging, away, chase)
+    return np.where(rng.random(batch) < style.idle, 0, action).astype(np.int64)
+
+
+class Carnival(GamePort):
+    """Carnival as an eMDP: the gun and its bullet simulated, the gallery replayed (Sec. 6)."""
+
+    name: ClassVar[str] = "carnival"
+    agent_actions: ClassVar[tuple[str, ...]] = SHOOTER_ACTIONS
+    demo_actions: ClassVar[tuple[str, ...]] = SHOOTER_DEMO_ACTIONS
+    responsive_fields: ClassVar[tuple[str, ...]] = (
+        "x",
+        "ammo",
+        "score",
+        "freeze",
+        "hits_taken",
+        "bullet_x",
+        "bullet_y",
+        "bullet_active",
+    )
+    distance_weights: ClassVar[tuple[float, ...]] = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 4.0)
+
+    def step_responsive(
+        self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray], action: np.ndarray
+    ) -> np.ndarray:
+        """The gun's step: ``[B, 8]`` at t, the replayed gallery at t, ``action`` [B]."""
+        action = self.check_agent_action(action)
+        out, _, _, _ = _player_step(
+            np.asarray(responsive, np.float64),
+            np.asarray(unresponsive["row_phase"], np.float64),
+            np.asarray(unresponsive["targets"], bool),
+            np.asarray(unresponsive["divers"], np.float64),
+            action,
+        )
+        return out
+
+    def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
+        """NOOP, FIRE, RIGHT (2 px), LEFT (2 px) -> noop, shoot, right_2, left_2 (-1 stays -1)."""
+        return demo_to_shooter(demo_action)
+
+    def play(self, num_games: int, max_len: int, seed: int) -> GameRecording:
+        """The scripted gun shoots the gallery until its bullets run out (or ``max_len``)."""
+        if int(num_games) < 1 or int(max_len) < 2:
+            raise ConfigError("Carnival.play: need num_games >= 1 and max_len >= 2")
+        batch, max_len = int(num_games), int(max_len)
+        rng = np.random.default_rng(seed)
+        style = _Style(
+            lead=rng.uniform(0.0, 1.0, batch),
+            aim=rng.uniform(1.0, 3.0, batch),
+            fire=rng.uniform(0.4, 0.95, batch),
+            dodge=rng.uniform(0.0, 0.8, batch),
+            greed=rng.uniform(0.0, 6.0, batch),
+            idle=rng.uniform(0.0, 0.15, batch),
+        )
+        player = np.zeros((batch, len(self.responsive_fields)))
+        player[:, X] = rng.integers(X_MIN, X_MAX + 1, batch)
+        player[:, AMMO_LEFT] = AMMO
+        phase = rng.integers(0, PERIOD, (batch, NUM_ROWS)).astype(np.float64)
+        targets = np.ones((batch, NUM_ROWS, SLOTS), bool)
+        divers = np.zeros((batch, NUM_DIVERS, 3))
+
+        record = {
+            "responsive": np.zeros((batch, max_len, player.shape[1])),
+            "row_phase": np.zeros((batch, max_len, NUM_ROWS)),
+            "targets": np.zeros((batch, max_len, NUM_ROWS, SLOTS), bool),
+            "divers": np.zeros((batch, max_len, NUM_DIVERS, 3)),
+        }
+        demo_actions = np.full((batch, max_len - 1), -1, np.int64)
+        lengths = np.full(batch, max_len, np.int64)
+        running = np.ones(batch, bool)
+
+        def write(t: int) -> None:
+            for key, value in zip(record, (player, phase, targets, divers), strict=True):
+                record[key][:, t] = value
+
+        write(0)
+        for t in range(max_len - 1):
+            demo = _policy(player, phase, targets, divers, style, rng)
+            nxt_player, struck, struck_divers, eaten = _player_step(
+                player, phase, targets, divers, SHOOTER_DEMO_TO_AGENT[demo]
+            )
+            nxt = _gallery_step(
+                phase, targets, divers, struck, struck_divers, eaten, nxt_player[:, X], rng
+            )
+            keep = running[:, None]
+            player = np.where(keep, nxt_player, player)
+            phase = np.where(keep, nxt[0], phase)
+            targets = np.where(keep[..., None], nxt[1], targets)
+            divers = np.where(keep[..., None], nxt[2], divers)
+            demo_actions[running, t] = demo[running]
+            write(t + 1)
+            ended = running & (player[:, AMMO_LEFT] <= 0) & (player[:, BULLET_ON] < 0.5)
+            lengths[ended] = t + 2
+            running &= ~ended
+            if not running.any():
+                for key, value in zip(record, (player, phase, targets, divers), strict=True):
+                    record[key][:, t + 2 :] = value[:, None]
+                break
+        return GameRecording(
+            game=self.name,
+            responsive=record.pop("responsive"),
+            unresponsive=record,
+            lengths=lengths,
+            demo_actions=demo_actions,
+            seed=int(seed),
+        )
+
+    def draw(
+        self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
+    ) -> None:
+        """Score (left) and bullets left (right), the three rows, divers, the bullet, the gun
+        (dim while frozen) and the ground."""
+        player = np.asarray(responsive, np.float64)
+        batch = len(player)
+        canvas.clear(0)
+        canvas.draw_digits(player[:, SCORE], 2, 1, BULLET, num_digits=3)
+        canvas.draw_digits(player[:, AMMO_LEFT], 68, 1, GUN, num_digits=2)
+        tx = target_x(np.asarray(unresponsive["row_phase"], np.float64)).reshape(batch, -1)
+        ty = np.broadcast_to(np.repeat(ROW_Y, SLOTS), tx.shape)
+        alive = np.asarray(unresponsive["targets"], bool).reshape(batch, -1)
+        fill_boxes(canvas, tx, ty, TARGET_HW, TARGET_HH, np.repeat(ROW_LEVELS, SLOTS), alive)
+        divers = np.asarray(unresponsive["divers"], np.float64)
+        fill_boxes(
+            canvas,
+            divers[..., 0],
+            divers[..., 1],
+            TARGET_HW,
+            TARGET_HH,
+            DIVER,
+            divers[..., 2] > 0.5,
+        )
+        bx, by = player[:, BULLET_X].astype(np.int64), player[:, BULLET_Y].astype(np.int64)
+        canvas.fill_rects(bx, by, bx + 1, by + 3, BULLET, player[:, BULLET_ON] > 0.5)
+        frozen = player[:, FROZEN] > 0
+        draw_turret(canvas, player[:, X], frozen, GUN_Y, GUN_HW, GUN_HH, 4, (GUN, GUN_FROZEN))
+
+    def object_features(
+        self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
+    ) -> np.ndarray:
+        """``[B, 42]``: gun x, ammo and freeze as fractions, bullet (x, y, active), per row the
+        loop angle of its phase as (cos, sin), the 24 alive flags, per diver (x, y, active);
+        positions scaled to [-1, 1]."""
+        player = np.asarray(responsive, np.float64)
+        batch = len(player)
+        angle = 2 * np.pi * np.asarray(unresponsive["row_phase"], np.float64) / PERIOD
+        alive = np.asarray(unresponsive["targets"], bool).reshape(batch, -1)
+        divers = np.asarray(unresponsive["divers"], np.float64).copy()
+        divers[..., :2] = divers[..., :2] / 39.5 - 1.0
+        parts = [
+            np.stack(
+                [
+                    player[:, X] / 39.5 - 1.0,
+                    player[:, AMMO_LEFT] / AMMO,
+                    player[:, FROZEN] / FREEZE,
+                ],
+                -1,
+            ),
+            np.stack(
+                [
+                    player[:, BULLET_X] / 39.5 - 1.0,
+                    player[:, BULLET_Y] / 39.5 - 1.0,
+                    player[:, BULLET_ON],
+                ],
+                -1,
+            ),
+            np.cos(angle),
+            np.sin(angle),
+            alive,
+            divers.reshape(batch, -1),
+        ]
+        return np.concatenate(parts, axis=1).astype(np.float32)
+
+    def termination_terms(self) -> list:
+        """A diver reaching the gun ends the episode (App. D)."""
+        return [BulletsEaten()]

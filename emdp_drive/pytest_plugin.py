@@ -1,0 +1,87 @@
+"""A pytest plugin: one test per scenario of a suite, through a ``scenario`` argument.
+
+    # test_planner.py
+    def test_planner(scenario):
+        assert scenario.run(my_planner).passed
+
+The suite is found, first match wins, from:
+
+1. a marker on the test, module or class: ``@pytest.mark.emdp_suite("path/suite.toml")`` (path
+   relative to the test file);
+2. the command line: ``pytest --emdp-suite path/suite.toml`` (relative to the working folder);
+3. the ini setting ``emdp_suite = path/suite.toml`` (relative to the ini file's folder).
+
+Each scenario becomes one test id (the scenario's name). ``scenario`` is an
+:class:`emdp_drive.evaluate.Scenario`; ``scenario.run(policy, **options)`` returns its
+:class:`~emdp_drive.evaluate.ScenarioResult`, whose ``repr`` lists the failed checks so the
+assertion message says what broke. Enable with ``-p emdp_drive.pytest_plugin`` or the
+``pytest11`` entry point.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from .errors import ConfigError
+from .evaluate import load_suite
+
+_MARKER = "emdp_suite"
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    group = parser.getgroup("emdp_drive", "emdp_drive scenario suites")
+    group.addoption(
+        "--emdp-suite",
+        action="store",
+        default=None,
+        metavar="PATH",
+        help="scenario suite (.toml) whose scenarios parametrise the 'scenario' argument",
+    )
+    parser.addini(_MARKER, "scenario suite (.toml) for the 'scenario' argument", default="")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line(
+        "markers", f"{_MARKER}(path): the scenario suite (.toml) that parametrises 'scenario'"
+    )
+
+
+def _suite_path(metafunc: pytest.Metafunc) -> Path | None:
+    marker = metafunc.definition.get_closest_marker(_MARKER)
+    if marker is not None:
+        if len(marker.args) != 1:
+            raise pytest.UsageError(
+                f"{metafunc.definition.nodeid}: @pytest.mark.{_MARKER} takes one path argument"
+            )
+        return Path(metafunc.definition.path).parent / str(marker.args[0])
+    option = metafunc.config.getoption("--emdp-suite")
+    if option:
+        return Path(option)
+    ini = metafunc.config.getini(_MARKER)
+    if ini:
+        base = (
+            metafunc.config.inipath.parent if metafunc.config.inipath else metafunc.config.rootpath
+        )
+        return base / str(ini)
+    return None
+
+
+def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
+    if "scenario" not in metafunc.fixturenames:
+        return
+    path = _suite_path(metafunc)
+    if path is None:
+        raise pytest.UsageError(
+            f"{metafunc.definition.nodeid} takes 'scenario' but no suite is set; pass "
+            f"--emdp-suite PATH, set 'emdp_suite = PATH' in the ini file, or mark the test with "
+            f"@pytest.mark.{_MARKER}(PATH)"
+        )
+    try:
+        suite = load_suite(path)
+    except ConfigError as exc:
+        raise pytest.UsageError(f"emdp_drive suite: {exc}") from None
+    scenarios: list[Any] = list(suite.scenarios)
+    metafunc.parametrize("scenario", scenarios, ids=[s.name for s in scenarios])

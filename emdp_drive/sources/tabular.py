@@ -1,0 +1,448 @@
+"""Tabular logs (CSV, Parquet): one row per vehicle per step, so users can bring logs from
+elsewhere and take ours out.
+
+Columns (names fixed, any order, extra columns ignored):
+
+=========  ==========================================================
+``t``      time [s]; rows of one step share it; steps lie on a regular grid of ``dt``
+``id``     vehicle id (text; numbers are read as text)
+``x``      box-centre x [m]
+``y``      box-centre y [m]
+``heading``  [rad, CCW from +x]
+``speed``  [m/s] along the heading
+``length`` box length [m], > 0
+``width``  box width [m], > 0
+=========  ==========================================================
+
+A vehicle is valid at the steps that have a row for it. ``dt`` is the smallest gap between
+distinct times unless given; every time must be ``t0 + k dt``. Files we write carry ``dt``,
+``t0``, the ego and the metadata (CSV: a first comment line ``# emdp_drive: {json}``; Parquet:
+the schema metadata key ``emdp_drive``), so :func:`write_table` then :func:`read_table` gives
+the same log back, road geometry aside (tables have no place for lanes).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import tempfile
+from array import array
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError, LogFormatError, where
+from ..log_replay import DrivingLog
+from ._stream import as_buffer, scatter, text_stream
+
+__all__ = ["COLUMNS", "read_csv", "read_parquet", "read_table", "write_table"]
+
+COLUMNS = ("t", "id", "x", "y", "heading", "speed", "length", "width")
+"""The columns of a tabular log, in the order :func:`write_table` writes them."""
+
+_NUMERIC = ("t", "x", "y", "heading", "speed", "length", "width")
+_LIMITS = {
+    "t": 1e9,
+    "x": 1e8,
+    "y": 1e8,
+    "heading": 1e6,
+    "speed": 1e3,
+    "length": 1e4,
+    "width": 1e4,
+}
+"""Largest magnitude accepted per column (values beyond are corrupt data)."""
+_MAX_STEPS = 10_000_000
+"""More steps than this in one table means a wrong time column or dt."""
+_HEADER_PREFIX = "# emdp_drive:"
+_PARQUET_KEY = b"emdp_drive"
+
+
+def _format(path: Path, format: str | None) -> str:
+    if format is not None:
+        if format not in ("csv", "parquet"):
+            raise ConfigError(f"tabular: 'format' must be 'csv' or 'parquet', got {format!r}")
+        return format
+    suffixes = [s.lower() for s in path.suffixes]
+    if ".parquet" in suffixes or ".pq" in suffixes:
+        return "parquet"
+    if ".csv" in suffixes:
+        return "csv"
+    raise ConfigError(
+        f"{path}: cannot tell the table format from the suffix; name it .csv, .csv.gz or "
+        ".parquet, or pass format='csv' / 'parquet'"
+    )
+
+
+def read_table(
+    path: str | os.PathLike[str],
+    *,
+    format: str | None = None,
+    dt: float | None = None,
+    ego: str | None = None,
+) -> DrivingLog:
+    """Read a CSV (``.csv``, ``.csv.gz``) or Parquet (``.parquet``) log; see the module
+    docstring for the columns. ``dt`` [s] and ``ego`` (an id) override what the file says."""
+    path = Path(path)
+    if _format(path, format) == "parquet":
+        return read_parquet(path, dt=dt, ego=ego)
+    return read_csv(path, dt=dt, ego=ego)
+
+
+def read_csv(
+    path: str | os.PathLike[str], *, dt: float | None = None, ego: str | None = None
+) -> DrivingLog:
+    """Read a CSV log row by row (streamed; gzip detected by content).
+
+    :class:`LogFormatError` names the file, the line (``row``), the column and the fix for a
+    missing column, a short row, a value that is not a number, is non-finite or absurd, a
+    non-positive size, a duplicate (time, id) and times off the regular grid.
+    """
+    source = str(path)
+    header: dict[str, Any] = {}
+    columns = {name: array("d") for name in _NUMERIC}
+    row_lines = array("q")
+    ids: list[str] = []
+    try:
+        with text_stream(path) as handle:
+            line_no = 0
+            first = handle.readline()
+            line_no += 1
+            while first.startswith("#"):
+                if first.startswith(_HEADER_PREFIX):
+                    header = _parse_header(first[len(_HEADER_PREFIX) :], source, line_no)
+                first = handle.readline()
+                line_no += 1
+            if not first.strip():
+                raise LogFormatError(
+                    f"{where(source, None, line_no)}no header row; the first line must name the "
+                    f"columns {', '.join(COLUMNS)}"
+                )
+            names = next(csv.reader([first]))
+            names = [name.strip() for name in names]
+            missing = [name for name in COLUMNS if name not in names]
+            if missing:
+                raise LogFormatError(
+                    f"{where(source, missing[0], line_no)}header lacks column(s) {missing}; a "
+                    f"tabular log needs {', '.join(COLUMNS)}"
+                )
+            index = {name: names.index(name) for name in COLUMNS}
+            width_needed = max(index.values()) + 1
+            reader = csv.reader(handle)
+            for row in reader:
+                line = line_no + reader.line_num
+                if not row or (len(row) == 1 and not row[0].strip()):
+                    continue
+                if len(row) < width_needed:
+                    raise LogFormatError(
+                        f"{where(source, None, line)}row has {len(row)} fields, the header names "
+                        f"{len(names)}; every row needs {', '.join(COLUMNS)}"
+                    )
+                for name in _NUMERIC:
+                    text = row[index[name]]
+                    try:
+                        value = float(text)
+                    except ValueError:
+                        raise LogFormatError(
+                            f"{where(source, name, line)}{text[:40]!r} is not a number; write "
+                            f"{name} as a decimal number"
+                        ) from None
+                    if not abs(value) <= _LIMITS[name]:
+                        raise LogFormatError(
+                            f"{where(source, name, line)}{text[:40]!r} is non-finite or beyond "
+                            f"±{_LIMITS[name]:g}; fix the value or drop the row"
+                        )
+                    columns[name].append(value)
+                vehicle_id = row[index["id"]].strip()
+                if not vehicle_id:
+                    raise LogFormatError(
+                        f"{where(source, 'id', line)}empty vehicle id; give every row an id"
+                    )
+                ids.append(vehicle_id)
+                row_lines.append(line)
+    except UnicodeDecodeError as exc:
+        raise LogFormatError(
+            f"{source}: not UTF-8 text ({exc.reason} at byte {exc.start}); save the CSV as UTF-8"
+        ) from None
+    except csv.Error as exc:
+        raise LogFormatError(f"{source}: malformed CSV ({exc}); check quoting") from None
+    except (EOFError, OSError) as exc:
+        raise LogFormatError(
+            f"{source}: unreadable or truncated ({exc}); re-write the file"
+        ) from None
+    arrays = {name: as_buffer(columns[name], np.float64) for name in _NUMERIC}
+    return _build(
+        source,
+        arrays,
+        np.asarray(ids, dtype=object),
+        as_buffer(row_lines, np.int64),
+        header,
+        dt,
+        ego,
+        row_label="line",
+    )
+
+
+def read_parquet(
+    path: str | os.PathLike[str], *, dt: float | None = None, ego: str | None = None
+) -> DrivingLog:
+    """Read a Parquet log with pyarrow; errors name the file, the row (0-based, as pandas
+    counts), the column and the fix."""
+    source = str(path)
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise ConfigError("reading Parquet needs pyarrow: `pip install emdp_drive[data]`") from None
+    if not Path(path).exists():
+        raise LogFormatError(f"{source}: no such file; check the path")
+    try:
+        table = pq.read_table(path)
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        raise LogFormatError(f"{source}: not a readable Parquet file ({exc})") from None
+    header: dict[str, Any] = {}
+    schema_meta = table.schema.metadata or {}
+    if _PARQUET_KEY in schema_meta:
+        header = _parse_header(schema_meta[_PARQUET_KEY].decode("utf-8", "replace"), source, None)
+    missing = [name for name in COLUMNS if name not in table.column_names]
+    if missing:
+        raise LogFormatError(
+            f"{where(source, missing[0])}missing column(s) {missing}; a tabular log needs "
+            f"{', '.join(COLUMNS)}"
+        )
+    arrays: dict[str, np.ndarray] = {}
+    for name in _NUMERIC:
+        column = table.column(name)
+        if not (pa.types.is_floating(column.type) or pa.types.is_integer(column.type)):
+            raise LogFormatError(
+                f"{where(source, name)}has type {column.type}, expected numbers; cast the "
+                "column to float64"
+            )
+        if column.null_count:
+            row = int(np.flatnonzero(column.is_null().to_numpy(zero_copy_only=False))[0])
+            raise LogFormatError(f"{where(source, name)}row {row} is null; fill or drop it")
+        values = column.to_numpy().astype(np.float64)
+        bad = ~(np.abs(values) <= _LIMITS[name])
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise LogFormatError(
+                f"{where(source, name)}row {row} holds {values[row]!r}, non-finite or beyond "
+                f"±{_LIMITS[name]:g}; fix the value or drop the row"
+            )
+        arrays[name] = values
+    id_column = table.column("id")
+    if id_column.null_count:
+        row = int(np.flatnonzero(id_column.is_null().to_numpy(zero_copy_only=False))[0])
+        raise LogFormatError(f"{where(source, 'id')}row {row} is null; give every row an id")
+    ids = np.asarray([str(v) for v in id_column.to_pylist()], dtype=object)
+    rows = np.arange(table.num_rows, dtype=np.int64)
+    return _build(source, arrays, ids, rows, header, dt, ego, row_label="row")
+
+
+def _parse_header(text: str, source: str, line: int | None) -> dict[str, Any]:
+    try:
+        header = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise LogFormatError(
+            f"{where(source, 'emdp_drive header', line)}not valid JSON ({exc.msg}); delete the "
+            "line or repair it"
+        ) from None
+    if not isinstance(header, dict):
+        raise LogFormatError(f"{where(source, 'emdp_drive header', line)}must be a JSON object")
+    return header
+
+
+def _header_number(header: Mapping[str, Any], key: str, source: str) -> float | None:
+    """A finite number from the file's emdp_drive header, None when absent."""
+    if key not in header or header[key] is None:
+        return None
+    value = header[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        raise LogFormatError(
+            f"{where(source, 'emdp_drive header')}{key}={value!r} is not a finite number; "
+            "repair or delete the header line"
+        )
+    return float(value)
+
+
+def _build(
+    source: str,
+    arrays: Mapping[str, np.ndarray],
+    ids: np.ndarray,
+    rows: np.ndarray,
+    header: Mapping[str, Any],
+    dt: float | None,
+    ego: str | None,
+    *,
+    row_label: str,
+) -> DrivingLog:
+    """Rows -> ``[T, N]`` arrays with every check vectorised; ``rows`` maps a record to its
+    line/row number for messages."""
+
+    def at(index: int) -> str:
+        return f"{row_label} {int(rows[index])}"
+
+    if rows.size == 0:
+        raise LogFormatError(f"{source}: the table has no rows; a log needs at least one vehicle")
+    for name in ("length", "width"):
+        bad = arrays[name] <= 0
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise LogFormatError(
+                f"{where(source, name)}{at(i)}: {name}={arrays[name][i]} must be > 0 m; give "
+                "the vehicle its box size"
+            )
+    times = arrays["t"]
+    unique_times = np.unique(times)
+    header_t0 = _header_number(header, "t0", source)
+    t0 = float(unique_times[0]) if header_t0 is None else min(header_t0, float(unique_times[0]))
+    if dt is None:
+        dt = _header_number(header, "dt", source)
+    if dt is None:
+        if unique_times.size < 2:
+            raise LogFormatError(
+                f"{where(source, 't')}all rows share one time, so the step cannot be inferred; "
+                "pass dt= or add steps"
+            )
+        dt = float(np.min(np.diff(unique_times)))
+    if not (np.isfinite(dt) and dt > 0):
+        raise LogFormatError(f"{where(source, 'dt')}step must be > 0 s, got {dt}")
+    position = (times - t0) / dt
+    step = np.rint(position).astype(np.int64)
+    off = np.abs(position - step) > 1e-3 + 1e-9 * np.abs(position)
+    if off.any():
+        i = int(np.flatnonzero(off)[0])
+        raise LogFormatError(
+            f"{where(source, 't')}{at(i)}: t={times[i]!r} s is not on the grid t0 + k*dt "
+            f"(t0={t0:g} s, dt={dt:g} s); resample the data to a constant step or pass dt="
+        )
+    if int(step.max()) >= _MAX_STEPS:
+        raise LogFormatError(
+            f"{where(source, 't')}the times span {int(step.max())} steps of {dt:g} s; the time "
+            "column or dt is wrong"
+        )
+    unique_ids, column = np.unique(ids.astype(str), return_inverse=True)
+    # keep columns in order of first appearance, as the source listed them
+    first_seen = np.full(unique_ids.size, rows.size, np.int64)
+    np.minimum.at(first_seen, column, np.arange(rows.size))
+    order = np.argsort(first_seen, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    column = rank[column]
+    vehicle_ids = unique_ids[order]
+    num_steps = int(step.max()) + 1
+    header_steps = _header_number(header, "num_steps", source)
+    if header_steps is not None and num_steps <= header_steps <= _MAX_STEPS:
+        num_steps = int(header_steps)  # trailing steps without any vehicle
+    shape = (num_steps, int(vehicle_ids.size))
+    if shape[0] * shape[1] > 2_000_000_000:
+        raise LogFormatError(
+            f"{source}: {shape[0]} steps x {shape[1]} vehicles is too large for one log; split "
+            "the table"
+        )
+    key = step * shape[1] + column
+    sorted_keys = np.sort(key, kind="stable")
+    duplicate = sorted_keys[1:] == sorted_keys[:-1]
+    if duplicate.any():
+        dup_key = sorted_keys[1:][duplicate][0]
+        hits = np.flatnonzero(key == dup_key)[:2]
+        raise LogFormatError(
+            f"{where(source, 'id')}{at(hits[1])}: vehicle {str(vehicle_ids[column[hits[1]]])!r} "
+            f"appears twice at t={times[hits[1]]:g} s (also {at(hits[0])}); keep one row per "
+            "vehicle and step"
+        )
+    valid = np.zeros(shape, bool)
+    valid[step, column] = True
+    fields = {
+        name: scatter(
+            step, column, arrays[name], shape, fill=1.0 if name in ("length", "width") else 0.0
+        )
+        for name in ("x", "y", "heading", "speed", "length", "width")
+    }
+    metadata = header.get("metadata") if isinstance(header.get("metadata"), dict) else {}
+    metadata = {**metadata, "table_file": Path(source).name}
+    known = set(vehicle_ids.tolist())
+    if ego is not None and ego not in known:
+        raise ConfigError(f"{source}: ego {ego!r} is not an id of the table")
+    if ego is None and isinstance(header.get("ego"), str) and header["ego"] in known:
+        ego = header["ego"]
+    return DrivingLog.create(
+        **fields,
+        valid=valid,
+        ids=[str(v) for v in vehicle_ids],
+        dt=dt,
+        t0=t0,
+        ego=ego,
+        metadata=metadata,
+        source=source,
+    )
+
+
+def write_table(
+    log: DrivingLog, path: str | os.PathLike[str], *, format: str | None = None
+) -> Path:
+    """Write ``log``'s valid slots as rows (sorted by step, then column) to CSV or Parquet,
+    atomically (temp file beside ``path``, then rename). Returns the path."""
+    path = Path(path)
+    kind = _format(path, format)
+    step, column = np.nonzero(log.valid)
+    times = log.t0 + step * log.dt
+    values = {
+        "t": times,
+        "id": log.ids[column].astype(str),
+        "x": log.x[step, column],
+        "y": log.y[step, column],
+        "heading": log.heading[step, column].astype(np.float64),
+        "speed": log.speed[step, column].astype(np.float64),
+        "length": log.length[step, column].astype(np.float64),
+        "width": log.width[step, column].astype(np.float64),
+    }
+    header = {
+        "dt": log.dt,
+        "t0": log.t0,
+        "num_steps": log.num_steps,
+        "ego": None if log.ego is None else str(log.ids[log.ego]),
+        "metadata": dict(log.metadata),
+        "columns": list(COLUMNS),
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(handle)
+    try:
+        if kind == "parquet":
+            _write_parquet(values, header, tmp_name)
+        else:
+            _write_csv(values, header, tmp_name)
+        os.replace(tmp_name, path)
+    except BaseException:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _write_csv(values: Mapping[str, np.ndarray], header: Mapping[str, Any], target: str) -> None:
+    with open(target, "w", encoding="utf-8", newline="") as handle:
+        handle.write(f"{_HEADER_PREFIX} {json.dumps(header)}\n")
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(COLUMNS)
+        # repr() of a float round-trips exactly; rows are written in one pass (I/O bound)
+        text_columns = [
+            values[name].tolist() if name == "id" else [repr(v) for v in values[name].tolist()]
+            for name in COLUMNS
+        ]
+        writer.writerows(zip(*text_columns, strict=True))
+
+
+def _write_parquet(
+    values: Mapping[str, np.ndarray], header: Mapping[str, Any], target: str
+) -> None:
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise ConfigError("writing Parquet needs pyarrow: `pip install emdp_drive[data]`") from None
+    table = pa.table({name: values[name] for name in COLUMNS})
+    table = table.replace_schema_metadata({_PARQUET_KEY: json.dumps(header).encode()})
+    pq.write_table(table, target)

@@ -1,0 +1,166 @@
+"""`EgoReplayVecEnv`: a native Stable-Baselines3 ``VecEnv`` over one batched `DrivingTask`.
+
+All envs advance in one call (no per-env Python step); finished envs are reset by mask. The
+SB3 contract is kept exactly: ``dones = terminated | truncated``; for a finished env,
+``infos[i]["terminal_observation"]`` is the last observation of the finished episode and the
+returned observation is the first of the next; ``infos[i]["TimeLimit.truncated"]`` is True
+when the episode ended by reaching the log's end rather than by a termination term.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
+
+from .env import DrivingTask, LogsArg
+from .errors import ConfigError
+from .render import TopDownView, render_topdown
+from .vector import autoreset_step
+
+__all__ = ["EgoReplayVecEnv"]
+
+
+class EgoReplayVecEnv(VecEnv):
+    """``num_envs`` driving eMDPs for SB3, drawing episodes from all the logs and egos given.
+
+    Args:
+        logs: a :class:`~emdp_drive.log_replay.DrivingLog`, a path, or a sequence of them.
+        num_envs: number of envs (slots) B.
+        seed: seeds every slot's reset stream; ``seed()`` / ``reset()`` follow SB3's rules.
+        render_mode: None or ``"rgb_array"`` (``get_images`` draws each env top-down).
+        info_terms: also put every reward/termination term into each env's info (a Python dict
+            per env per step: leave off for speed).
+        **task_kwargs: the keywords of :class:`~emdp_drive.env.DrivingTask` (ego, kernel,
+            reward_terms, terminations, action, steps_per_action, observation, window, backend...).
+    """
+
+    def __init__(
+        self,
+        logs: LogsArg,
+        num_envs: int,
+        *,
+        seed: int | None = None,
+        render_mode: str | None = None,
+        info_terms: bool = False,
+        **task_kwargs: Any,
+    ) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ConfigError(
+                f"EgoReplayVecEnv: 'render_mode' must be None or 'rgb_array', got {render_mode!r}"
+            )
+        self.task = DrivingTask(logs, num_slots=num_envs, seed=seed, **task_kwargs)
+        self._render = render_mode
+        self.info_terms = info_terms
+        self._seed = seed
+        super().__init__(
+            self.task.num_slots, self.task.single_observation_space, self.task.single_action_space
+        )
+        self.render_mode = render_mode
+        self._actions: np.ndarray | None = None
+        self.view = TopDownView()
+
+    # -- the VecEnv contract ------------------------------------------------------------------
+
+    def reset(self) -> np.ndarray:
+        # SB3 passes seeds through seed() -> self._seeds; one seed reseeds the whole batch
+        seeds = [s for s in self._seeds if s is not None]
+        if seeds:
+            self.task.sim.reseed(seeds[0])
+        self._reset_seeds()
+        self._reset_options()
+        self.task.reset(None)
+        return self.task.observe().copy()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self) -> VecEnvStepReturn:
+        if self._actions is None:
+            raise ConfigError("EgoReplayVecEnv.step_wait: call step_async (or step) first")
+        result = autoreset_step(self.task, self._actions)
+        self._actions = None
+        dones = result.terminated | result.truncated
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        if self.info_terms:
+            for name, value in result.terms.items():
+                for i, info in enumerate(infos):
+                    info[name] = value[i].item()
+        for row, slot in enumerate(result.done_slots):  # finished envs only
+            info = infos[slot]
+            info["terminal_observation"] = result.final_observation[row]
+            info["TimeLimit.truncated"] = bool(result.truncated[slot])
+            info["collision"] = bool(result.collided[slot])
+        return result.observation, result.reward.astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        """Nothing to release: the envs live in this process's arrays."""
+
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
+        if seed is None:
+            seed = int(np.random.SeedSequence().entropy % (2**31))
+        self._seeds = [seed + i for i in range(self.num_envs)]
+        return self._seeds
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        if self._render != "rgb_array":
+            return [None for _ in range(self.num_envs)]
+        task, sim = self.task, self.task.sim
+        images = []
+        for i in range(self.num_envs):  # rendering is for people, not the training loop
+            episode = int(sim.episode[i])
+            log = task.logs[int(task.demos.episode_info["log_index"][episode])]
+            images.append(
+                render_topdown(
+                    sim.responsive[i],
+                    tuple(task._ego_size[episode]),
+                    {key: value[i] for key, value in sim.unresponsive.items()},
+                    expert=task.demos.responsive[episode, sim.step_index[i]],
+                    road=log.road,
+                    view=self.view,
+                )
+            )
+        return images
+
+    # -- attribute plumbing SB3 expects -------------------------------------------------------
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        indices = list(self._get_indices(indices))
+        if attr_name == "render_mode":
+            return [self._render for _ in indices]
+        value = getattr(self.task, attr_name)
+        return [value for _ in indices]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise ConfigError(
+            f"EgoReplayVecEnv.set_attr({attr_name!r}): the envs share one batched task; set "
+            "options when constructing the vec env"
+        )
+
+    def env_method(
+        self,
+        method_name: str,
+        *method_args: Any,
+        indices: VecEnvIndices = None,
+        **method_kwargs: Any,
+    ) -> list[Any]:
+        indices = list(self._get_indices(indices))
+        if method_name == "expert_action":
+            actions = self.task.expert_action()
+            return [actions[i] for i in indices]
+        raise ConfigError(
+            f"EgoReplayVecEnv.env_method({method_name!r}): only 'expert_action' is per env"
+        )
+
+    def env_is_wrapped(
+        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
+    ) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def expert_action(self) -> np.ndarray:
+        """``[B, 2]`` normalised actions that track the logged expert in every env."""
+        return self.task.expert_action()

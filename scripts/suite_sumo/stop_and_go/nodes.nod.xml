@@ -1,0 +1,3 @@
+<nodes>
+    <node id="a" x="0" y="0"/> <node id="b" x="900" y="0"/>
+</nodes>
