@@ -14,7 +14,7 @@ Driving is trained on one SUMO log and evaluated on *held-out* logs of other see
 ``lane_change_log`` logs when SUMO is not available; the output says which). Games are
 evaluated, as in the paper, on the eMDP of the demonstrations.
 
-    python benchmarks/paper_comparison.py --quick          # CI size: ~3 min on 2 cores
+    python benchmarks/paper_comparison.py --quick          # CI size: see docs/results/README.md
     python benchmarks/paper_comparison.py                  # full: see docs/results/README.md
 """
 
@@ -97,8 +97,8 @@ class Args:
             quick=True,
             out="docs/results/quick",
             max_len=100,
-            ppo_steps=20_000,
-            curve_points=4,
+            ppo_steps=10_000,
+            curve_points=3,
             game_obs="objects",
             bc_epochs=30,
             drive_duration=30.0,
@@ -116,7 +116,9 @@ def _torch_setup() -> None:
     torch.set_num_threads(1)
 
 
-def _evaluate(policy: Any, env: Any, pins: list[tuple[int, int]], max_steps: int | None, args: Args) -> dict:
+def _evaluate(
+    policy: Any, env: Any, pins: list[tuple[int, int]], max_steps: int | None, args: Args
+) -> dict:
     results = ev.run_episodes(
         policy, env, pins, max_steps=max_steps, divergence_distance=args.divergence_distance
     )
@@ -124,7 +126,9 @@ def _evaluate(policy: Any, env: Any, pins: list[tuple[int, int]], max_steps: int
 
 
 def _train_ppo(venv: Any, curve_eval: Any, args: Args, seed: int, frames: bool) -> tuple[Any, list]:
-    model = tr.make_ppo(venv, seed=seed, frames=frames, gamma=args.gamma, n_steps=256, batch_size=256)
+    model = tr.make_ppo(
+        venv, seed=seed, frames=frames, gamma=args.gamma, n_steps=256, batch_size=256
+    )
     every = max(args.ppo_steps // args.curve_points, 1)
     curve = tr.LearningCurveCallback(curve_eval, every=every)
     callbacks: list[Any] = [curve]
@@ -138,7 +142,9 @@ def run_driving(args: Args, seed: int) -> dict[str, Any]:
     """Train on one log's 10 longest-present vehicles, evaluate on held-out logs."""
     train_logs, source = tr.driving_logs(args.scenario, [100 + seed], duration=args.drive_duration)
     held_logs, held_source = tr.driving_logs(
-        args.scenario, [200 + 10 * seed + k for k in range(args.heldout_logs)], duration=args.drive_duration
+        args.scenario,
+        [200 + 10 * seed + k for k in range(args.heldout_logs)],
+        duration=args.drive_duration,
     )
     train_log = train_logs[0]
     egos = tr.longest_present(train_log, args.num_demos, min_steps=2 * args.train_window)
@@ -173,7 +179,7 @@ def run_driving(args: Args, seed: int) -> dict[str, Any]:
         "source": source,
         "heldout_source": held_source,
         "demonstrations": len(egos),
-        "bc_pairs": int(len(actions)),
+        "bc_pairs": len(actions),
         "ppo_seconds": ppo_seconds,
         "curve": curve,
         "train": {
@@ -181,7 +187,8 @@ def run_driving(args: Args, seed: int) -> dict[str, Any]:
             for name, p in train_refs.items()
         },
         "heldout": {
-            name: _evaluate(p, held_env, held_pins, args.eval_window, args) for name, p in policies.items()
+            name: _evaluate(p, held_env, held_pins, args.eval_window, args)
+            for name, p in policies.items()
         },
         "heldout_episodes": len(held_pins),
     }
@@ -199,7 +206,9 @@ def run_game(args: Args, game: str, seed: int) -> dict[str, Any]:
     def curve_eval(model: Any) -> float:
         return _evaluate(model, demo_env, pins, None, args)["return"]
 
-    venv = tr.game_vec_env(game, recording, args.num_envs, seed=seed, obs=args.game_obs, gamma=args.gamma)
+    venv = tr.game_vec_env(
+        game, recording, args.num_envs, seed=seed, obs=args.game_obs, gamma=args.gamma
+    )
     started = time.perf_counter()
     ppo, curve = _train_ppo(venv, curve_eval, args, seed, frames=frames)
     ppo_seconds = time.perf_counter() - started
@@ -209,7 +218,7 @@ def run_game(args: Args, game: str, seed: int) -> dict[str, Any]:
     policies = {"ppo": ppo, "bc": bc, **reference.reference_policies(demo_env, seed)}
     return {
         "demonstrations": int(recording.num_episodes),
-        "bc_pairs": int(len(actions)),
+        "bc_pairs": len(actions),
         "ppo_seconds": ppo_seconds,
         "curve": curve,
         "train": {name: _evaluate(p, demo_env, pins, None, args) for name, p in policies.items()},
@@ -272,7 +281,10 @@ def markdown(report: dict[str, Any]) -> str:
                 f"{_fmt([s['divergence_rate'] for s in stats], 2)} |"
             )
     if report["skipped"]:
-        lines += ["", "Games whose port does not exist yet (not run): " + ", ".join(report["skipped"]) + "."]
+        lines += [
+            "",
+            "Games whose port does not exist yet (not run): " + ", ".join(report["skipped"]) + ".",
+        ]
     lines += [
         "",
         "Notes: BC is trained on the expert's (observation, action) pairs (driving: inverse bicycle "
@@ -295,7 +307,11 @@ def plot(report: dict[str, Any], path: Path) -> None:
     columns = min(4, len(tasks))
     rows = int(np.ceil(len(tasks) / columns))
     fig, axes = plt.subplots(rows, columns, figsize=(4 * columns, 3.2 * rows), squeeze=False)
-    styles = {"bc": ("tab:orange", "--"), "constant-velocity": ("tab:gray", ":"), "random": ("tab:red", ":")}
+    styles = {
+        "bc": ("tab:orange", "--"),
+        "constant-velocity": ("tab:gray", ":"),
+        "random": ("tab:red", ":"),
+    }
     for ax, task in zip(axes.flat, tasks, strict=False):
         runs = report["tasks"][task]
         steps = np.array([p[0] for p in runs[0]["curve"]])
@@ -306,7 +322,12 @@ def plot(report: dict[str, Any], path: Path) -> None:
         for method, (colour, style) in styles.items():
             level = np.mean([r["train"][method]["return"] for r in runs])
             ax.axhline(level, color=colour, linestyle=style, label=method)
-        ax.axhline(np.mean([r["train"]["expert-replay"]["return"] for r in runs]), color="k", lw=0.8, label="expert")
+        ax.axhline(
+            np.mean([r["train"]["expert-replay"]["return"] for r in runs]),
+            color="k",
+            lw=0.8,
+            label="expert",
+        )
         ax.set_title(task)
         ax.set_xlabel("frames")
         ax.set_ylabel("cumulative eMDP return")
@@ -338,7 +359,9 @@ def _write_text(path: Path, text: str) -> None:
 
 
 def parse(argv: list[str] | None) -> Args:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--quick", action="store_true", help="CI size (a few minutes on 2 cores)")
     parser.add_argument("--seeds", type=int, help="number of seeds (default 3)")
     parser.add_argument("--out", help="output folder")
@@ -390,7 +413,11 @@ def main(argv: list[str] | None = None) -> int:
         report["tasks"][task] = runs
     report["seconds"] = time.perf_counter() - started
     report["command"] = "python benchmarks/paper_comparison.py" + (" --quick" if args.quick else "")
-    report["machine"] = {"python": platform.python_version(), "cpus": os.cpu_count(), "torch_threads": 1}
+    report["machine"] = {
+        "python": platform.python_version(),
+        "cpus": os.cpu_count(),
+        "torch_threads": 1,
+    }
     out = Path(args.out)
     _write_text(out / "comparison.json", json.dumps(report, indent=1, default=float))
     _write_text(out / "comparison.md", markdown(report))

@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .cli_eval import add_eval_parser, add_fidelity_parser
 from .errors import ConfigError, EmdpError
 from .log_replay import DrivingLog, load_log
 
@@ -288,6 +289,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_record(subparsers)
     _add_convert(subparsers)
     _add_info(subparsers)
+    add_eval_parser(subparsers)
+    add_fidelity_parser(subparsers)
     return parser
 
 

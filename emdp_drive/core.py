@@ -118,6 +118,7 @@ class Demonstrations:
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` naming the field when the arrays are inconsistent."""
+        assert self.source is not None and self.offset is not None  # set by __post_init__
         num_episodes, max_len = self.responsive.shape[:2]
         if num_episodes == 0:
             raise ConfigError("Demonstrations: no episodes; pass at least one demonstration")
@@ -191,6 +192,7 @@ class Demonstrations:
 
     def gather_unresponsive(self, episode: np.ndarray, step: np.ndarray) -> dict[str, np.ndarray]:
         """The replayed state of episodes ``episode`` [B] at steps ``step`` [B]: name -> [B, ...]."""
+        assert self.source is not None and self.offset is not None
         rows = self.source[episode]
         cols = self.offset[episode] + step
         out = {key: array[rows, cols] for key, array in self.unresponsive.items()}

@@ -120,10 +120,12 @@ def main(argv: list[str] | None = None) -> int:
         )
 
     print(f"\ntraining PPO for {args.ppo_steps} steps and BC on the same demonstrations ...")
-    curve_pins = ev.evaluation_pins(env, window=args.window)[:30]
+    curve_pins = ev.evaluation_pins(env, window=args.window)[:15]
 
     def curve_eval(model: Any) -> float:
-        return ev.summarise(ev.run_episodes(model, env, curve_pins, max_steps=args.window))["return"]
+        return ev.summarise(ev.run_episodes(model, env, curve_pins, max_steps=args.window))[
+            "return"
+        ]
 
     venv = tr.driving_vec_env(train_log, 4, seed=args.seed, ego=egos, kernel=kernel, window=20)
     ppo = tr.make_ppo(venv, seed=args.seed)
@@ -143,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
         seed=args.seed,
         render_mode="rgb_array",
     )
-    held_pins = ev.evaluation_pins(held_env, window=args.window)
+    held_pins = ev.evaluation_pins(held_env, window=args.window, limit=40)
     policies = {"PPO (eMDP)": ppo, "BC": bc, **reference_policies(held_env, args.seed)}
     rows = {
         name: ev.summarise(ev.run_episodes(p, held_env, held_pins, max_steps=args.window))
@@ -160,7 +162,10 @@ def main(argv: list[str] | None = None) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    _atomic(args.out / "ppo.gif", lambda tmp: imageio.mimsave(tmp, frames[::2], format="GIF", duration=0.2))
+    _atomic(
+        args.out / "ppo.gif",
+        lambda tmp: imageio.mimsave(tmp, frames[::2], format="GIF", duration=0.2),
+    )
     fig, ax = plt.subplots(figsize=(6, 3.5))
     steps, values = zip(*curve.curve, strict=True)
     ax.plot(steps, values, marker="o", label="PPO (eMDP), training log")

@@ -484,7 +484,10 @@ class DrivingTask:
         steer = self.kernel.inverse(sim.responsive, target, match="position").steering
         # where this step will put the ego (explicit Euler: position uses the current speed)
         landing = self.kernel.forward(sim.responsive, np.stack([np.zeros_like(steer), steer], -1))
-        travel = np.hypot(*(following[:, :2] - landing[:, :2]).T) / self.kernel.params.dt
+        gap = following[:, :2] - landing[:, :2]
+        # only progress along the heading counts: an ego that rolled past a stopped expert waits
+        ahead = gap[:, 0] * np.cos(landing[:, 2]) + gap[:, 1] * np.sin(landing[:, 2]) > 0
+        travel = np.where(ahead, np.hypot(gap[:, 0], gap[:, 1]), 0.0) / self.kernel.params.dt
         next_speed = np.where(after > nxt, travel, target[:, 3])
         accel = (next_speed - sim.responsive[:, 3]) / self.kernel.params.dt
         return self.kernel.normalise_action(np.stack([accel, steer], -1)).astype(np.float32)
@@ -506,19 +509,21 @@ class DrivingTask:
         return ego_collides(sim.responsive[slots], size[:, 0], size[:, 1], others)
 
     def step(
-        self, physical: np.ndarray
+        self, physical: np.ndarray, active: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
         """Hold the physical action ``[B, 2]`` for ``steps_per_action`` steps.
 
-        Returns reward ``[B]``, terminated ``[B]``, truncated ``[B]`` and every term by name
-        (rewards summed over the held steps, flags or-ed).
+        ``active`` [B] bool restricts the step to some slots (the others keep their state and
+        report zeros). Returns reward ``[B]``, terminated ``[B]``, truncated ``[B]`` and every
+        term by name (rewards summed over the held steps, flags or-ed).
         """
         batch = self.num_slots
         reward = np.zeros(batch)
         terminated = np.zeros(batch, bool)
         truncated = np.zeros(batch, bool)
         terms: dict[str, np.ndarray] = {}
-        active = None
+        if active is not None:
+            active = np.asarray(active, bool)
         fused = self.backend == "numba"
         for repeat in range(self.steps_per_action):
             if fused:
@@ -550,7 +555,7 @@ class DrivingTask:
             if repeat + 1 < self.steps_per_action:
                 if done.all():
                     break
-                active = ~done
+                active = ~done if active is None else active & ~done
         if not fused:
             self._collided[:] = self._collides(np.arange(batch))
         self._obs_fresh = fused

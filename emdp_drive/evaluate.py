@@ -775,6 +775,7 @@ def _run_batch(
     done = np.zeros(batch, bool)
     reason = np.array(["end"] * batch, dtype=object)
     context_index = np.asarray(indices, np.int64)
+    flag_names = [term.name for term in sim.termination_terms]
     action = None
     for t in range(steps - 1):
         if done.all():
@@ -783,13 +784,17 @@ def _run_batch(
         if action is None or t % settings.steps_per_action == 0:
             context = EvalContext(task, context_index, np.full(batch, t, np.int64))
             action = actor(context)
-        physical = task.physical_action(action)
-        result = sim.step(physical, active=active)
+        _, terminated, truncated, terms = task.step(task.physical_action(action))
         ego[active, t + 1] = sim.responsive[active]
         valid[:, t + 1] = active
-        for name, flag in result.termination_terms.items():
-            reason[flag & active & ~done] = name
-        done |= result.terminated | result.truncated
+        for name in flag_names:
+            reason[np.asarray(terms[name], bool) & active] = name
+        ended = terminated | truncated
+        done |= ended & active
+        if ended.any() and not done.all():
+            # DrivingTask.step steps every slot: restart the ended ones in place; the states of
+            # done slots are no longer recorded (valid stays False), they only keep it running
+            task.reset(ended, episode=episodes[ended], start=0)
 
     grid = np.arange(steps)
     # after a rollout ends its ego holds its last state (finite padding, the same for any batch)

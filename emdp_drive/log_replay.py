@@ -225,7 +225,7 @@ class DrivingLog:
         if sizes_bad.any():
             t, n = (int(i) for i in np.argwhere(sizes_bad)[0])
             raise LogFormatError(
-                f"{where(source, 'length/width')}vehicle {self.ids[n]!r} has a non-positive box "
+                f"{where(source, 'length/width')}vehicle {str(self.ids[n])!r} has a non-positive box "
                 f"size at step {t}; give its vehicle type a length and width"
             )
         if not (np.isfinite(self.dt) and self.dt > 0):
@@ -249,7 +249,7 @@ class DrivingLog:
                 )
             if not self.valid[:, self.ego].any():
                 raise LogFormatError(
-                    f"{where(source, 'ego')}the ego {self.ids[self.ego]!r} is never valid; pick a "
+                    f"{where(source, 'ego')}the ego {str(self.ids[self.ego])!r} is never valid; pick a "
                     "vehicle that appears in the log"
                 )
         try:
@@ -330,7 +330,7 @@ class DrivingLog:
             array = unwrapped if name == "heading" else getattr(self, name).astype(np.float64)
             out[name] = array[lower] * (1.0 - frac) + array[upper] * frac
         return DrivingLog.create(
-            **out,
+            **out,  # type: ignore[arg-type]
             valid=valid,
             ids=self.ids,
             dt=dt,
@@ -395,6 +395,7 @@ def atomic_savez(path: Path, arrays: Mapping[str, Any]) -> Path:
     try:
         with os.fdopen(handle, "wb") as tmp:
             np.savez_compressed(tmp, **arrays)
+        os.chmod(tmp_name, 0o644)  # mkstemp creates 0600; a saved log is an ordinary file
         os.replace(tmp_name, path)
     except BaseException:
         Path(tmp_name).unlink(missing_ok=True)
@@ -413,7 +414,7 @@ def _resolve_vehicle(
         return int(vehicle)
     matches = np.flatnonzero(ids == str(vehicle))
     if matches.size == 0:
-        sample = ", ".join(repr(i) for i in ids[:8])
+        sample = ", ".join(repr(str(i)) for i in ids[:8])
         raise error(
             f"{where(source, 'ego')}unknown vehicle id {vehicle!r}; the log has {ids.shape[0]} "
             f"vehicles, e.g. {sample}"
@@ -512,10 +513,9 @@ def to_demonstrations(
     by ``self_index``; the float fields are float64 views of one ``[S, T_max, N_max, 6]`` block; ``episode_info``: ``ego_length`` [E] [m], ``ego_width`` [E] [m],
     ``log_index`` [E], ``ego_column`` [E], ``start_step`` [E] (the log step of episode step 0).
     """
-    if isinstance(logs, (DrivingLog, str, os.PathLike)):
-        logs = [logs]
-    logs = [_as_log(item) for item in logs]
-    if not logs:
+    items = [logs] if isinstance(logs, (DrivingLog, str, os.PathLike)) else list(logs)
+    loaded: list[DrivingLog] = [_as_log(item) for item in items]
+    if not loaded:
         raise ConfigError(
             "to_demonstrations: 'logs' is empty; pass at least one DrivingLog or path"
         )
@@ -526,7 +526,7 @@ def to_demonstrations(
     stride = window if stride is None else stride
     if stride is not None and stride < 1:
         raise ConfigError(f"to_demonstrations: 'stride' must be >= 1, got {stride}")
-    dts = {round(log.dt, 9) for log in logs}
+    dts = {round(log.dt, 9) for log in loaded}
     if len(dts) > 1:
         raise ConfigError(
             f"to_demonstrations: logs have different dt {sorted(dts)}; resample them to one dt "
@@ -534,7 +534,7 @@ def to_demonstrations(
         )
 
     episodes: list[tuple[int, int, int, int]] = []  # (log, column, start, stop)
-    for log_index, log in enumerate(logs):
+    for log_index, log in enumerate(loaded):
         if ego is None:
             columns = [0 if log.ego is None else log.ego]
         elif isinstance(ego, str) and ego == "all":
@@ -557,14 +557,14 @@ def to_demonstrations(
             f"(ego={ego!r}); a one-step log or a vehicle seen once cannot make an episode"
         )
 
-    num_steps = max(log.num_steps for log in logs)
-    num_vehicles = max(log.num_vehicles for log in logs)
+    num_steps = max(log.num_steps for log in loaded)
+    num_vehicles = max(log.num_vehicles for log in loaded)
     # one packed float64 [S, T, N, 6] block (x, y, heading, speed, length, width) whose fields
     # are exposed as views, so the compiled step reads a vehicle's pose from one cache line
-    packed = np.zeros((len(logs), num_steps, num_vehicles, len(REPLAY_FIELDS) - 1), np.float64)
+    packed = np.zeros((len(loaded), num_steps, num_vehicles, len(REPLAY_FIELDS) - 1), np.float64)
     packed[..., 4:] = 1.0  # finite box sizes for padding vehicles
-    valid = np.zeros((len(logs), num_steps, num_vehicles), bool)
-    for index, log in enumerate(logs):
+    valid = np.zeros((len(loaded), num_steps, num_vehicles), bool)
+    for index, log in enumerate(loaded):
         for k, name in enumerate(REPLAY_FIELDS[:-1]):
             packed[index, : log.num_steps, : log.num_vehicles, k] = getattr(log, name)
         valid[index, : log.num_steps, : log.num_vehicles] = log.valid
@@ -585,7 +585,7 @@ def to_demonstrations(
         )
     }
     for e, (log_index, column, start, stop) in enumerate(episodes):
-        log = logs[log_index]
+        log = loaded[log_index]
         span = slice(start, stop)
         n = stop - start
         for k, name in enumerate(RESPONSIVE_FIELDS):

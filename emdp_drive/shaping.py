@@ -9,7 +9,7 @@ driving layout of :func:`emdp_drive.log_replay.to_demonstrations`: responsive ``
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,7 +41,7 @@ def position_log_distance(scale: float = 1.0, heading_weight: float = 0.0) -> Lo
 
 
 def ego_collides(
-    ego: np.ndarray, ego_length: np.ndarray, ego_width: np.ndarray, others: dict[str, np.ndarray]
+    ego: np.ndarray, ego_length: np.ndarray, ego_width: np.ndarray, others: Mapping[str, np.ndarray]
 ) -> np.ndarray:
     """``[B]`` bool: the ego box (``ego`` [B, 4]) overlaps any valid replayed box ([B, N])."""
     overlap = boxes_overlap(
@@ -146,7 +146,7 @@ class ProximityCost:
         longitudinal = np.where(ahead, np.clip((safe - gap) / np.maximum(safe, 1e-6), 0, 1), 0)
         beside = valid & (np.abs(rel_x) < half_len)
         side_gap = np.abs(rel_y) - half_wid
-        lateral = 0.0
+        lateral: np.ndarray | float = 0.0
         if self.min_lateral_gap > 0:
             lateral = np.where(
                 beside, np.clip((self.min_lateral_gap - side_gap) / self.min_lateral_gap, 0, 1), 0

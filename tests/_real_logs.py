@@ -63,7 +63,9 @@ def raw_fcd(path: Path) -> dict[str, np.ndarray]:
 
 
 @functools.cache
-def highway_env_log(env_id: str = "highway-v0", seed: int = 0, seconds: float = HIGHWAY_ENV_SECONDS) -> DrivingLog:
+def highway_env_log(
+    env_id: str = "highway-v0", seed: int = 0, seconds: float = HIGHWAY_ENV_SECONDS
+) -> DrivingLog:
     from emdp_drive.sources.highway_env import record_highway_env
 
     config = HIGHWAY_ENV_CONFIG if env_id == "highway-v0" else {}
@@ -151,7 +153,9 @@ def closed_loop_replay(log: DrivingLog, column: int) -> np.ndarray:
 
 def box_corners(x, y, heading, length, width) -> np.ndarray:
     """``[..., 4, 2]`` corners [m] of oriented boxes centred at (x, y)."""
-    x, y, heading, length, width = (np.asarray(a, np.float64) for a in (x, y, heading, length, width))
+    x, y, heading, length, width = (
+        np.asarray(a, np.float64) for a in (x, y, heading, length, width)
+    )
     cos, sin = np.cos(heading)[..., None], np.sin(heading)[..., None]
     along = np.array([0.5, 0.5, -0.5, -0.5]) * length[..., None]
     across = np.array([0.5, -0.5, -0.5, 0.5]) * width[..., None]
@@ -175,11 +179,19 @@ def boxes_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return ~separated
 
 
-def overlapping_pairs(log: DrivingLog) -> np.ndarray:
-    """``[K, 3]`` (step, i, j) of every pair of valid vehicles whose boxes overlap."""
-    corners = box_corners(log.x, log.y, log.heading, log.length, log.width)  # [T, N, 4, 2]
+def overlapping_pairs(log: DrivingLog, *, reference: bool = False) -> np.ndarray:
+    """``[K, 3]`` (step, i, j) of every pair of valid vehicles whose boxes overlap, by
+    :func:`emdp_drive.geometry.boxes_overlap` (``reference=True``: by the corner-projection
+    test above, written independently)."""
     i, j = np.triu_indices(log.num_vehicles, 1)
     both = log.valid[:, i] & log.valid[:, j]
-    hit = boxes_overlap(corners[:, i], corners[:, j]) & both
-    steps, pairs = np.nonzero(hit)
+    if reference:
+        corners = box_corners(log.x, log.y, log.heading, log.length, log.width)  # [T, N, 4, 2]
+        hit = boxes_overlap(corners[:, i], corners[:, j])
+    else:
+        from emdp_drive.geometry import boxes_overlap as project_overlap
+
+        pose = [log.x, log.y, log.heading.astype(np.float64), log.length, log.width]
+        hit = project_overlap(*(a[:, i] for a in pose), *(a[:, j] for a in pose))
+    steps, pairs = np.nonzero(hit & both)
     return np.stack([steps, i[pairs], j[pairs]], axis=-1)

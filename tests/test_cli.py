@@ -23,7 +23,9 @@ def _run(capsys, *argv: str) -> tuple[int, str, str]:
 
 def test_parser_has_the_subcommands():
     parser = cli.build_parser()
-    args = parser.parse_args(["record", "sumo", "--scenario", "highway", "--duration", "5", "--out", "a.npz"])
+    args = parser.parse_args(
+        ["record", "sumo", "--scenario", "highway", "--duration", "5", "--out", "a.npz"]
+    )
     assert args.func is cli.cmd_record_sumo and args.duration == 5.0 and args.seed == 0
     args = parser.parse_args(["record", "highway-env", "--duration", "2", "--out", "a.npz"])
     assert args.func is cli.cmd_record_highway_env and args.env == "highway-v0"
@@ -42,7 +44,13 @@ def test_record_sumo_then_info(tmp_path, capsys):
     assert log.num_steps == 61 and log.metadata["seed"] == 2 and log.ids[log.ego] == "ego"
     code, stdout, _ = _run(capsys, "info", str(out))
     assert code == 0
-    for needle in ("vehicles:", "duration:       6.00 s", "dt:             0.1 s", "lane changes:", "ego candidates: ego"):
+    for needle in (
+        "vehicles:",
+        "duration:       6.00 s",
+        "dt:             0.1 s",
+        "lane changes:",
+        "ego candidates: ego",
+    ):
         assert needle in stdout
     code, stdout, _ = _run(capsys, "info", str(out), "--json")
     facts = json.loads(stdout)
@@ -55,6 +63,7 @@ def test_info_counts_lane_changes_of_a_real_log(tmp_path, capsys):
     log = _real_logs.sumo_log("highway")
     path = log.save(tmp_path / "highway.npz")
     code, stdout, _ = _run(capsys, "info", str(path), "--json")
+    assert code == 0
     facts = json.loads(stdout)
     recorded = {k: v for k, v in log.metadata["lane_changes"].items() if v > 0}
     assert facts["lane_changes"] == recorded
@@ -94,9 +103,27 @@ def test_convert_fcd_to_csv_to_npz(tmp_path, capsys):
         (["info", "{tmp}/missing.npz"], "no such file"),
         (["info", "{tmp}/broken.xml"], "broken.xml:3"),
         (["info", "{tmp}/notes.txt"], "unknown log format"),
-        (["record", "sumo", "--scenario", "atlantis", "--duration", "1", "--out", "{tmp}/a.npz"], "unknown SUMO scenario"),
-        (["record", "highway-env", "--env", "nope-v0", "--duration", "1", "--out", "{tmp}/a.npz"], "unknown env"),
-        (["record", "highway-env", "--duration", "1", "--config", "{{", "--out", "{tmp}/a.npz"], "--config"),
+        (
+            ["record", "sumo", "--scenario", "atlantis", "--duration", "1", "--out", "{tmp}/a.npz"],
+            "unknown SUMO scenario",
+        ),
+        (
+            [
+                "record",
+                "highway-env",
+                "--env",
+                "nope-v0",
+                "--duration",
+                "1",
+                "--out",
+                "{tmp}/a.npz",
+            ],
+            "unknown env",
+        ),
+        (
+            ["record", "highway-env", "--duration", "1", "--config", "{{", "--out", "{tmp}/a.npz"],
+            "--config",
+        ),
         (["convert", "{tmp}/broken.xml", "--out", "{tmp}/a.npz"], "broken.xml:3"),
     ],
 )
@@ -104,13 +131,15 @@ def test_errors_print_one_line_and_exit_2(tmp_path, capsys, argv, needle):
     (tmp_path / "broken.xml").write_text('<fcd-export>\n<timestep time="0">\n<vehicle id="a"/>\n')
     (tmp_path / "notes.txt").write_text("hello")
     code, stdout, stderr = _run(capsys, *[a.format(tmp=tmp_path) for a in argv])
-    assert code == 2
+    assert code == 2 and stdout == ""
     assert stderr.startswith("emdp-drive: error: ") and stderr.count("\n") == 1
     assert needle in stderr and "Traceback" not in stderr
 
 
 def test_bad_arguments_exit_2_via_argparse(capsys):
-    code, _, stderr = _run(capsys, "record", "sumo", "--scenario", "highway", "--duration", "-3", "--out", "a.npz")
+    code, _, stderr = _run(
+        capsys, "record", "sumo", "--scenario", "highway", "--duration", "-3", "--out", "a.npz"
+    )
     assert code == 2 and "must be a positive number" in stderr
     code, _, _ = _run(capsys, "frobnicate")
     assert code == 2

@@ -17,7 +17,9 @@ from emdp_drive.errors import ConfigError
 from emdp_drive.log_replay import DrivingLog
 
 
-def straight_log(num_steps: int, num_vehicles: int, dt: float = 0.1, speed: float = 10.0) -> DrivingLog:
+def straight_log(
+    num_steps: int, num_vehicles: int, dt: float = 0.1, speed: float = 10.0
+) -> DrivingLog:
     """Vehicles at constant speed along +x, 4 m apart sideways: exactly what the kernel makes."""
     t = np.arange(num_steps)[:, None] * dt
     zeros = np.zeros((num_steps, num_vehicles))

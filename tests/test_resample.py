@@ -75,7 +75,9 @@ def _assert_matches_reference(log: DrivingLog, dt: float) -> DrivingLog:
     np.testing.assert_array_equal(fast.valid, slow["valid"])
     valid = fast.valid
     for name in ("x", "y", "speed"):
-        np.testing.assert_allclose(getattr(fast, name)[valid], slow[name][valid], rtol=1e-5, atol=1e-4)
+        np.testing.assert_allclose(
+            getattr(fast, name)[valid], slow[name][valid], rtol=1e-5, atol=1e-4
+        )
     assert _angle_error(fast.heading[valid], slow["heading"][valid]).max(initial=0.0) < 1e-5
     return fast
 
@@ -146,7 +148,9 @@ def test_rejects_a_bad_step():
 )
 def test_matches_the_slow_reference_on_random_logs(data, steps, vehicles, new_dt):
     heading = data.draw(
-        st.lists(st.floats(-np.pi, np.pi - 1e-6), min_size=steps * vehicles, max_size=steps * vehicles)
+        st.lists(
+            st.floats(-np.pi, np.pi - 1e-6), min_size=steps * vehicles, max_size=steps * vehicles
+        )
     )
     valid = data.draw(st.lists(st.booleans(), min_size=steps * vehicles, max_size=steps * vehicles))
     valid = np.array(valid).reshape(steps, vehicles)

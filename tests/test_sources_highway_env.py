@@ -59,7 +59,10 @@ def test_positions_follow_highway_envs_own_kinematics(highway):
     assert worst < 1e-5  # [m]; float32 headings limit it
     coarse = highway.slice_steps(0, highway.num_steps)
     skipped = DrivingLog.create(
-        **{name: getattr(coarse, name)[::15] for name in ("x", "y", "heading", "speed", "length", "width", "valid")},
+        **{
+            name: getattr(coarse, name)[::15]
+            for name in ("x", "y", "heading", "speed", "length", "width", "valid")
+        },
         ids=coarse.ids,
         dt=1.0,
     )

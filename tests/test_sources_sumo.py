@@ -86,7 +86,7 @@ def test_highway_recording_shape_ego_and_lane_changes(highway):
 
 
 def test_onramp_ego_merges_from_the_ramp(onramp):
-    log, fcd = onramp
+    log, _ = onramp
     ego = log.ego
     assert log.metadata["lane_changes"]["ego"] >= 1
     first = np.flatnonzero(log.valid[:, ego])[0]
@@ -258,7 +258,9 @@ def test_inverse_then_forward_on_every_highway_vehicle(highway):
         if log.valid[:, column].sum() < 3:
             continue
         replay = _real_logs.one_step_replay(log, column)
-        worst = max(worst, float((replay["position_error"] - replay["speed_change"] * log.dt).max()))
+        worst = max(
+            worst, float((replay["position_error"] - replay["speed_change"] * log.dt).max())
+        )
     assert worst < 0.005
 
 
@@ -275,6 +277,16 @@ def test_replayed_vehicles_never_overlap(scenario):
     assert len(_real_logs.overlapping_pairs(log)) == 0
 
 
+def test_project_and_reference_overlap_tests_agree_on_a_junction_queue():
+    """The grid log has rigid-box artefacts (a car stopped inside a tight turn pokes into the
+    queue behind it): both separating-axis implementations must flag the same pairs."""
+    log = record_sumo("grid", 45.0, 0)  # with seed 0 a left-turner waits in the junction at 37 s
+    project = {tuple(p) for p in _real_logs.overlapping_pairs(log)}
+    reference = {tuple(p) for p in _real_logs.overlapping_pairs(log, reference=True)}
+    assert project == reference
+    assert len(project) > 0
+
+
 def test_overlap_check_detects_an_injected_collision(highway):
     log, _ = highway
     x = log.x.copy()
@@ -283,8 +295,10 @@ def test_overlap_check_detects_an_injected_collision(highway):
     x[step, other], y = log.x[step, log.ego] + 1.0, log.y.copy()
     y[step, other] = log.y[step, log.ego]
     moved = dataclasses.replace(log, x=x, y=y)
-    pairs = _real_logs.overlapping_pairs(moved)
-    assert {(step, min(other, log.ego), max(other, log.ego))} <= {tuple(p) for p in pairs}
+    expected = (step, min(other, log.ego), max(other, log.ego))
+    for reference in (False, True):
+        pairs = _real_logs.overlapping_pairs(moved, reference=reference)
+        assert expected in {tuple(p) for p in pairs}
 
 
 @pytest.mark.parametrize("scenario", ["highway", "onramp", "grid"])
@@ -293,7 +307,9 @@ def test_expert_replay_of_the_ego_is_collision_free(scenario):
     ego = log.ego
     simulated = _real_logs.closed_loop_replay(log, ego)
     valid = log.valid[:, ego]
-    drift = np.hypot(simulated[valid, 0] - log.x[valid, ego], simulated[valid, 1] - log.y[valid, ego])
+    drift = np.hypot(
+        simulated[valid, 0] - log.x[valid, ego], simulated[valid, 1] - log.y[valid, ego]
+    )
     assert drift.max() < 0.01
     x, y, heading = log.x.copy(), log.y.copy(), log.heading.copy()
     x[:, ego], y[:, ego], heading[:, ego] = simulated[:, 0], simulated[:, 1], simulated[:, 2]
@@ -344,7 +360,10 @@ def test_memory_stays_proportional_to_the_arrays(tmp_path):
     finally:
         tracemalloc.stop()
     assert log.valid.shape == (steps, vehicles) and log.valid.all()
-    log_bytes = sum(getattr(log, name).nbytes for name in ("x", "y", "heading", "speed", "length", "width", "valid"))
+    log_bytes = sum(
+        getattr(log, name).nbytes
+        for name in ("x", "y", "heading", "speed", "length", "width", "valid")
+    )
     assert peak < 2 * size
     assert peak < 16 * log_bytes  # parse buffers + DrivingLog.create's working copies
 
@@ -484,7 +503,21 @@ def test_error_in_net_file_names_the_line(tmp_path):
 
 _GOOD_LINES = GOOD_FCD.splitlines(keepends=True)
 _GARBAGE = st.sampled_from(
-    ["", "abc", "nan", "inf", "-inf", "1e400", "-1e308", "1e12", "0x10", "1,5", "  7 ", "&amp;", "é"]
+    [
+        "",
+        "abc",
+        "nan",
+        "inf",
+        "-inf",
+        "1e400",
+        "-1e308",
+        "1e12",
+        "0x10",
+        "1,5",
+        "  7 ",
+        "&amp;",
+        "é",
+    ]
 )
 
 
@@ -511,11 +544,15 @@ def mutated_fcd(draw) -> str:
             if values:
                 key, _ = values[draw(st.integers(0, len(values) - 1))]
                 garbage = draw(_GARBAGE)
-                lines[index] = re.sub(rf'{key}="[^"]*"', f'{key}="{garbage}"', lines[index], count=1)
+                lines[index] = re.sub(
+                    rf'{key}="[^"]*"', f'{key}="{garbage}"', lines[index], count=1
+                )
     return "".join(lines)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(text=mutated_fcd())
 def test_fuzz_fcd_reader_loads_or_raises_log_format_error(tmp_path, text):
     path = tmp_path / "fuzz.xml"

@@ -222,7 +222,7 @@ def test_parquet_errors_name_row_and_column(tmp_path):
 
 
 def _fuzz_source() -> list[str]:
-    lines = ["# emdp_drive: {\"dt\": 0.1, \"t0\": 0.0}\n", HEADER]
+    lines = ['# emdp_drive: {"dt": 0.1, "t0": 0.0}\n', HEADER]
     for step in range(4):
         for vehicle, y in (("a", 0.0), ("b", 3.5)):
             lines.append(f"{step * 0.1!r},{vehicle},{step * 1.5},{y},0.01,15.0,4.5,1.8\n")
@@ -260,7 +260,9 @@ def mutated_csv(draw) -> str:
     return "".join(lines)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(text=mutated_csv())
 def test_fuzz_csv_reader_loads_or_raises_log_format_error(tmp_path, text):
     path = tmp_path / "fuzz.csv"
@@ -275,7 +277,9 @@ def test_fuzz_csv_reader_loads_or_raises_log_format_error(tmp_path, text):
     log.validate()
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(data=st.data())
 def test_fuzz_parquet_bytes_load_or_raise_log_format_error(tmp_path, data):
     import pyarrow as pa

@@ -78,14 +78,22 @@ class BCConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
         if any(h < 1 for h in self.hidden):
-            raise ConfigError(f"BCConfig: field 'hidden' must hold positive widths, got {self.hidden}")
+            raise ConfigError(
+                f"BCConfig: field 'hidden' must hold positive widths, got {self.hidden}"
+            )
         for name in ("epochs", "batch_size"):
             if int(getattr(self, name)) < 1:
-                raise ConfigError(f"BCConfig: field {name!r} must be >= 1, got {getattr(self, name)}")
+                raise ConfigError(
+                    f"BCConfig: field {name!r} must be >= 1, got {getattr(self, name)}"
+                )
         if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
-            raise ConfigError(f"BCConfig: field 'learning_rate' must be > 0, got {self.learning_rate}")
+            raise ConfigError(
+                f"BCConfig: field 'learning_rate' must be > 0, got {self.learning_rate}"
+            )
         if not (math.isfinite(self.weight_decay) and self.weight_decay >= 0):
-            raise ConfigError(f"BCConfig: field 'weight_decay' must be >= 0, got {self.weight_decay}")
+            raise ConfigError(
+                f"BCConfig: field 'weight_decay' must be >= 0, got {self.weight_decay}"
+            )
 
 
 def _is_image(shape: tuple[int, ...]) -> bool:
@@ -119,7 +127,9 @@ def _build_network(obs_shape: tuple[int, ...], num_outputs: int, config: BCConfi
             width = trunk(torch.zeros((1, *obs_shape))).shape[1]
         return nn.Sequential(trunk, nn.Linear(width, 512), nn.ReLU(), nn.Linear(512, num_outputs))
     if len(obs_shape) != 1:
-        raise ConfigError(f"BehaviourCloning: observations must be [F] or [C, H, W], got {obs_shape}")
+        raise ConfigError(
+            f"BehaviourCloning: observations must be [F] or [C, H, W], got {obs_shape}"
+        )
     layers: list[Any] = []
     width = obs_shape[0]
     for hidden in config.hidden:
@@ -158,7 +168,9 @@ class BehaviourCloning:
                 f"BehaviourCloning: 'action_kind' must be 'continuous' or 'discrete', got {self.action_kind!r}"
             )
         if int(self.num_actions) < 1:
-            raise ConfigError(f"BehaviourCloning: 'num_actions' must be >= 1, got {self.num_actions}")
+            raise ConfigError(
+                f"BehaviourCloning: 'num_actions' must be >= 1, got {self.num_actions}"
+            )
         if self.action_map is not None:
             self.action_map = tuple(int(a) for a in self.action_map)
             if len(self.action_map) != self.num_actions:
@@ -180,7 +192,9 @@ class BehaviourCloning:
             return torch.as_tensor(array, dtype=torch.float32, device=self.config.device) / 255.0
         return torch.as_tensor(array, dtype=torch.float32, device=self.config.device)
 
-    def fit(self, observations: np.ndarray, actions: np.ndarray, progress: bool = False) -> list[float]:
+    def fit(
+        self, observations: np.ndarray, actions: np.ndarray, progress: bool = False
+    ) -> list[float]:
         """Fit on ``observations`` ``[P, *obs]`` and expert ``actions`` (``[P, A]`` in [-1, 1] or
         ``[P]`` class indices). Returns the mean loss of every epoch (also kept in ``history``)."""
         torch = _torch()
@@ -203,7 +217,9 @@ class BehaviourCloning:
                 )
             targets = torch.as_tensor(actions, dtype=torch.int64, device=self.config.device)
         else:
-            if actions.shape != (len(actions), self.num_actions) or not np.all(np.isfinite(actions)):
+            if actions.shape != (len(actions), self.num_actions) or not np.all(
+                np.isfinite(actions)
+            ):
                 raise ConfigError(
                     f"BehaviourCloning.fit: continuous actions must be finite [P, {self.num_actions}]"
                 )
@@ -215,7 +231,9 @@ class BehaviourCloning:
         )
         batches_per_epoch = math.ceil(len(actions) / config.batch_size)
         total = config.epochs * batches_per_epoch
-        scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda k: max(0.0, 1.0 - k / total))
+        scheduler = torch.optim.lr_scheduler.LambdaLR(
+            optimizer, lambda k: max(0.0, 1.0 - k / total)
+        )
         epochs = range(config.epochs)
         if progress:
             from tqdm.auto import tqdm
@@ -313,11 +331,15 @@ class BehaviourCloning:
         torch = _torch()
         path = Path(path)
         if not path.exists():
-            raise ConfigError(f"{path}: no such BC policy file; train one and save it with .save(path)")
+            raise ConfigError(
+                f"{path}: no such BC policy file; train one and save it with .save(path)"
+            )
         try:
             payload = torch.load(path, map_location="cpu", weights_only=True)
         except Exception as exc:
-            raise ConfigError(f"{path}: not a BC policy file ({type(exc).__name__}: {exc})") from None
+            raise ConfigError(
+                f"{path}: not a BC policy file ({type(exc).__name__}: {exc})"
+            ) from None
         if not isinstance(payload, dict) or payload.get("format") != FORMAT:
             raise ConfigError(
                 f"{path}: field 'format' is not {FORMAT!r}; this file was not written by "

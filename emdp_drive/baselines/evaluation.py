@@ -100,7 +100,9 @@ class EpisodeResult:
     diverged: bool
 
 
-def evaluation_pins(env: Any, window: int | None = None, limit: int | None = None) -> list[tuple[int, int]]:
+def evaluation_pins(
+    env: Any, window: int | None = None, limit: int | None = None
+) -> list[tuple[int, int]]:
     """(episode, start) pairs that cover the env's demonstrations: each episode from step 0, or
     from every ``window``-th step when ``window`` is given (with at least one step left); the
     first ``limit`` pairs when given."""
@@ -125,7 +127,9 @@ def run_episodes(
     """Roll ``policy.predict(obs)`` from each pinned (episode, start) until the episode ends or
     ``max_steps`` steps were taken. ``frames``, when a list, receives ``env.render()`` output."""
     if not (np.isfinite(divergence_distance) and divergence_distance > 0):
-        raise ConfigError(f"run_episodes: 'divergence_distance' must be > 0 m, got {divergence_distance}")
+        raise ConfigError(
+            f"run_episodes: 'divergence_distance' must be > 0 m, got {divergence_distance}"
+        )
     results = []
     for episode, start in pins:
         obs, info = env.reset(options={"episode": int(episode), "start": int(start)})

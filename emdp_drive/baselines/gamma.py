@@ -73,7 +73,9 @@ def gamma_schedule(
     be at 0.495, h ≈ 2, and spend the whole run in the short-horizon regime but the end).
     """
     if shape not in ("linear", "log_horizon"):
-        raise ConfigError(f"gamma_schedule: 'shape' must be 'linear' or 'log_horizon', got {shape!r}")
+        raise ConfigError(
+            f"gamma_schedule: 'shape' must be 'linear' or 'log_horizon', got {shape!r}"
+        )
     u = 1.0 if fraction <= 0 else min(max(progress / fraction, 0.0), 1.0)
     if shape == "linear":
         return start + (end - start) * u
@@ -116,11 +118,20 @@ class GammaAnnealingCallback(_base_callback()):  # type: ignore[misc]
         super().__init__(verbose)
         for name, value in (("start", start), ("end", end)):
             if not (math.isfinite(value) and 0.0 <= value < 1.0):
-                raise ConfigError(f"GammaAnnealingCallback: field {name!r} must be in [0, 1), got {value}")
+                raise ConfigError(
+                    f"GammaAnnealingCallback: field {name!r} must be in [0, 1), got {value}"
+                )
         if not (math.isfinite(fraction) and 0.0 <= fraction <= 1.0):
-            raise ConfigError(f"GammaAnnealingCallback: field 'fraction' must be in [0, 1], got {fraction}")
+            raise ConfigError(
+                f"GammaAnnealingCallback: field 'fraction' must be in [0, 1], got {fraction}"
+            )
         gamma_schedule(0.0, start, end, fraction, shape)  # validates 'shape'
-        self.start, self.end, self.fraction, self.shape = float(start), float(end), float(fraction), shape
+        self.start, self.end, self.fraction, self.shape = (
+            float(start),
+            float(end),
+            float(fraction),
+            shape,
+        )
         self.history: list[tuple[int, float]] = []
         self._total = 1
 
@@ -137,7 +148,9 @@ class GammaAnnealingCallback(_base_callback()):  # type: ignore[misc]
         self.logger.record("train/gamma", gamma)
 
     def _on_training_start(self) -> None:
-        self._total = int(getattr(self.model, "_total_timesteps", 0) or self.locals.get("total_timesteps", 1))
+        self._total = int(
+            getattr(self.model, "_total_timesteps", 0) or self.locals.get("total_timesteps", 1)
+        )
         self._apply()
 
     def _on_rollout_start(self) -> None:

@@ -69,10 +69,14 @@ def kernel_log(
     actions = []
     for _ in range(num_steps - 1):
         action = controller_actions(state, target_speed, gain_speed, gain_heading)
-        if np.any(np.abs(action[:, 1]) > params.max_steer) or np.any(action[:, 0] > params.max_accel) or np.any(
-            -action[:, 0] > params.max_brake
+        if (
+            np.any(np.abs(action[:, 1]) > params.max_steer)
+            or np.any(action[:, 0] > params.max_accel)
+            or np.any(-action[:, 0] > params.max_brake)
         ):
-            raise ConfigError("kernel_log: the controller left the kernel's limits; lower the gains")
+            raise ConfigError(
+                "kernel_log: the controller left the kernel's limits; lower the gains"
+            )
         state = kernel.forward(state, action)
         states.append(state)
         actions.append(action)

@@ -62,7 +62,7 @@ def driving_logs(
     logs = []
     for seed in seeds:
         log = record_sumo(scenario, duration=duration + warmup, seed=int(seed))
-        start = int(round(warmup / log.dt))
+        start = round(warmup / log.dt)
         logs.append(log.slice_steps(start, log.num_steps))
     return logs, f"SUMO scenario {scenario!r} (seeds {list(seeds)}, first {warmup:g} s cut)"
 
@@ -82,7 +82,9 @@ def highway_kernel(logs: Any, max_steer: float = 0.1) -> Any:
     items = _as_logs(logs)
     lengths = np.concatenate([log.length[log.valid] for log in items])
     half = float(np.median(lengths)) / 2 if lengths.size else 2.5
-    return KinematicBicycle(BicycleParams(lf=half, lr=half, dt=items[0].dt, max_steer=float(max_steer)))
+    return KinematicBicycle(
+        BicycleParams(lf=half, lr=half, dt=items[0].dt, max_steer=float(max_steer))
+    )
 
 
 def longest_present(log: DrivingLog, count: int, min_steps: int = 20) -> list[str]:
@@ -157,12 +159,16 @@ def driving_vec_env(
     return _normalised(VecMonitor(DummyVecEnv(fns)), normalize_reward, gamma)
 
 
-def game_env(game: str, recording: Any = None, *, seed: int = 0, obs: str = "objects", **kwargs: Any) -> gym.Env:
+def game_env(
+    game: str, recording: Any = None, *, seed: int = 0, obs: str = "objects", **kwargs: Any
+) -> gym.Env:
     """A :class:`~emdp_drive.games.env.GameEnv` wrapped in :class:`TerminationPenalty` and
     :class:`DemoEpisodeInfo`."""
     from ..games.env import GameEnv
 
-    return DemoEpisodeInfo(TerminationPenalty(GameEnv(game, recording, seed=seed, obs=obs, **kwargs)))
+    return DemoEpisodeInfo(
+        TerminationPenalty(GameEnv(game, recording, seed=seed, obs=obs, **kwargs))
+    )
 
 
 def game_vec_env(
@@ -206,7 +212,9 @@ def make_ppo(env: Any, *, seed: int = 0, frames: bool = False, **overrides: Any)
         from ..games.cnn import PaperCNN
 
         policy = "CnnPolicy"
-        policy_kwargs.update(features_extractor_class=PaperCNN, features_extractor_kwargs={"features_dim": 512})
+        policy_kwargs.update(
+            features_extractor_class=PaperCNN, features_extractor_kwargs={"features_dim": 512}
+        )
     else:
         policy = "MlpPolicy"
         policy_kwargs["net_arch"] = {"pi": [64, 64], "vf": [64, 64]}
@@ -281,7 +289,7 @@ class ProgressBar(_base_callback()):  # type: ignore[misc]
         from tqdm.auto import tqdm
 
         total = int(self.locals["total_timesteps"]) - int(self.model.num_timesteps)
-        self.bar = tqdm(total=total, desc=self.desc, unit="step")
+        self.bar = tqdm(total=total, desc=self.desc, unit="step", mininterval=2.0)
 
     def _on_step(self) -> bool:
         self.bar.update(self.training_env.num_envs)

@@ -27,6 +27,9 @@ __all__ = [
     "OBS_MODES",
     "GameEnv",
     "expert_overlay",
+    "load_recording",
+    "make_sim",
+    "observation_space",
     "observe",
     "push_frames",
     "render_frames",
@@ -93,6 +96,64 @@ def expert_overlay(
     return upscale(overlay_rgb(grey, layer, alpha=alpha), scale)
 
 
+def load_recording(
+    game: GamePort,
+    demonstrations: GameRecording | str | os.PathLike[str] | None,
+    num_demos: int,
+    max_len: int,
+    seed: int,
+    owner: str = "GameEnv",
+) -> GameRecording:
+    """The recording an env of ``game`` runs on: ``demonstrations`` itself, the file it names,
+    or (None) ``num_demos`` fresh games of ``max_len`` steps played with ``seed``. ``owner``
+    prefixes the :class:`ConfigError` raised for a wrong type or another game's recording."""
+    if demonstrations is None:
+        recording = game.play(int(num_demos), int(max_len), int(seed))
+    elif isinstance(demonstrations, GameRecording):
+        recording = demonstrations
+    elif isinstance(demonstrations, (str, os.PathLike)):
+        recording = GameRecording.load(demonstrations)
+    else:
+        raise ConfigError(
+            f"{owner}: 'demonstrations' must be a GameRecording, a path or None, got "
+            f"{type(demonstrations).__name__}"
+        )
+    if recording.game != game.name:
+        raise ConfigError(
+            f"{owner}: the demonstrations are of game {recording.game!r}, not {game.name!r}"
+        )
+    return recording
+
+
+def make_sim(
+    game: GamePort, demos: core.Demonstrations, num_slots: int, seed: int | None
+) -> core.StitchedSim:
+    """The eMDP of ``game`` over ``num_slots`` slots: the port's kernel, Eq. 5's distance with
+    its ``distance_weights`` plus its ``reward_terms()``, and its ``termination_terms()``."""
+    reward_terms = [core.LogDistance(weights=tuple(game.distance_weights))]
+    reward_terms += list(game.reward_terms())
+    return core.StitchedSim(
+        demos,
+        game.kernel(),
+        num_slots=num_slots,
+        reward_terms=reward_terms,
+        termination_terms=list(game.termination_terms()),
+        seed=seed,
+    )
+
+
+def observation_space(
+    game: GamePort, demos: core.Demonstrations, mode: str, frame_stack: int
+) -> spaces.Box:
+    """One env's observation space: ``[frame_stack, 80, 80]`` uint8 frames or ``[F]`` float32
+    object features (F read off the first recorded state)."""
+    if mode == "frames":
+        return spaces.Box(0, 255, (frame_stack, FRAME_SIZE, FRAME_SIZE), np.uint8)
+    first = demos.gather_unresponsive(np.zeros(1, np.int64), np.zeros(1, np.int64))
+    width = game.object_features(demos.responsive[:1, 0], first).shape[1]
+    return spaces.Box(-np.inf, np.inf, (width,), np.float32)
+
+
 def _as_action(action: Any, num_actions: int, names: tuple[str, ...]) -> int:
     array = np.asarray(action)
     meaning = ", ".join(f"{i}={n}" for i, n in enumerate(names))
@@ -157,21 +218,7 @@ class GameEnv(gymnasium.Env):
             )
         if int(render_scale) < 1:
             raise ConfigError(f"GameEnv: 'render_scale' must be >= 1, got {render_scale}")
-        if demonstrations is None:
-            recording = self.game.play(int(num_demos), int(max_len), int(seed))
-        elif isinstance(demonstrations, GameRecording):
-            recording = demonstrations
-        elif isinstance(demonstrations, (str, os.PathLike)):
-            recording = GameRecording.load(demonstrations)
-        else:
-            raise ConfigError(
-                "GameEnv: 'demonstrations' must be a GameRecording, a path or None, got "
-                f"{type(demonstrations).__name__}"
-            )
-        if recording.game != self.game.name:
-            raise ConfigError(
-                f"GameEnv: the demonstrations are of game {recording.game!r}, not {self.game.name!r}"
-            )
+        recording = load_recording(self.game, demonstrations, num_demos, max_len, seed)
         self.recording = recording
         self.demos = recording.to_demonstrations()
         self.obs_mode = obs
@@ -182,25 +229,11 @@ class GameEnv(gymnasium.Env):
         self.action_space = spaces.Discrete(len(self.game.agent_actions))
         self._canvas = Canvas(1, FRAME_SIZE)
         self._stack = np.zeros((1, self.frame_stack, FRAME_SIZE, FRAME_SIZE), np.uint8)
-        if obs == "frames":
-            self.observation_space = spaces.Box(0, 255, self._stack.shape[1:], np.uint8)
-        else:
-            first = self.demos.gather_unresponsive(np.zeros(1, np.int64), np.zeros(1, np.int64))
-            width = self.game.object_features(self.demos.responsive[:1, 0], first).shape[1]
-            self.observation_space = spaces.Box(-np.inf, np.inf, (width,), np.float32)
+        self.observation_space = observation_space(self.game, self.demos, obs, self.frame_stack)
         self.sim = self._make_sim(self._seed)
 
     def _make_sim(self, seed: int) -> core.StitchedSim:
-        reward_terms = [core.LogDistance(weights=tuple(self.game.distance_weights))]
-        reward_terms += list(self.game.reward_terms())
-        return core.StitchedSim(
-            self.demos,
-            self.game.kernel(),
-            num_slots=1,
-            reward_terms=reward_terms,
-            termination_terms=list(self.game.termination_terms()),
-            seed=seed,
-        )
+        return make_sim(self.game, self.demos, num_slots=1, seed=seed)
 
     def _observation(self, fresh: bool) -> np.ndarray:
         fresh_mask = np.array([fresh])

@@ -59,7 +59,8 @@ def stream_xml(
 
     Malformed or truncated XML and unreadable gzip data raise :class:`LogFormatError` naming the
     file and line; ``what`` names the expected content in the fix (e.g. ``"SUMO FCD output"``).
-    ``on_chunk(bytes_read)`` is called after every chunk (for progress bars).
+    ``on_chunk(offset)`` is called after every chunk with the bytes consumed from the file on
+    disk so far (compressed bytes for gzip), for progress bars.
     """
     name = str(path)
     parser = expat.ParserCreate()
@@ -93,7 +94,8 @@ def stream_xml(
                 at_end = not chunk
                 parser.Parse(chunk, at_end)
                 if on_chunk is not None:
-                    on_chunk(len(chunk))
+                    raw = getattr(handle, "fileobj", handle)  # compressed offset for gzip
+                    on_chunk(raw.tell())
                 if not chunk:
                     break
         except expat.ExpatError as exc:

@@ -225,8 +225,8 @@ def record_highway_env(
     overrides = dict(config or {})
     with _class_constants_restored():  # the env's constructor already resets (and may tune)
         try:
-            env = gymnasium.make(env_id)
-        except gymnasium.error.Error as exc:
+            env = gymnasium.make(env_id, config=overrides)
+        except (gymnasium.error.Error, TypeError) as exc:  # TypeError: env takes no config
             raise ConfigError(
                 f"record_highway_env: unknown env {env_id!r} ({exc}); use a highway-env id such "
                 "as 'highway-v0', 'merge-v0', 'roundabout-v0', 'intersection-v0'"

@@ -70,9 +70,7 @@ def _lane_changes(log: DrivingLog) -> dict[str, int] | None:
     return {str(k): int(v) for k, v in recorded.items() if isinstance(v, (int, float)) and v > 0}
 
 
-def ego_candidates(
-    log: DrivingLog, *, min_duration: float = 10.0, limit: int = 5
-) -> list[str]:
+def ego_candidates(log: DrivingLog, *, min_duration: float = 10.0, limit: int = 5) -> list[str]:
     """Vehicles that make good egos: present for a run of at least ``min(min_duration [s],
     half the log)``, ranked by lane changes (when recorded), then by presence; the log's own
     ego comes first when it qualifies. At most ``limit`` ids."""

@@ -527,7 +527,7 @@ def read_fcd(
             parser.start,
             parser.end,
             what="SUMO FCD output (<fcd-export><timestep><vehicle .../>)",
-            on_chunk=None if bar is None else bar.update,
+            on_chunk=None if bar is None else (lambda offset: bar.update(offset - bar.n)),
         )
     finally:
         if bar is not None:

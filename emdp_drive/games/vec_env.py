@@ -1,0 +1,500 @@
+"""Batched game eMDPs: one task over B slots, an SB3 ``VecEnv`` and a gymnasium ``VectorEnv``.
+
+:class:`GameTask` is B slots of one :class:`emdp_drive.core.StitchedSim` with the port's
+kernel and terms (the same ones :class:`~emdp_drive.games.env.GameEnv` uses at B=1), plus the
+observation buffers it owns. A step is one batched kernel call, one batched replay gather and
+one batched render of all B frames; finished slots are then reset by mask and only their frames
+are redrawn. The adapters :class:`GameVecEnv` (Stable-Baselines3) and :class:`GameVectorEnv`
+(gymnasium, same-step auto-reset) differ only in how they report finished episodes.
+
+Frame stacks live in a preallocated ring ``[B, K, 80, 80]`` uint8: a step writes one new frame
+per slot in place, at the ring position ``head``, and a reset writes K copies of the start
+frame, so that every slot's oldest-first stack is ``ring[:, (head + 1 + k) % K]`` for
+``k = 0..K-1``. Assembling that order is the one copy a step needs anyway (the caller gets an
+array the env never writes again; SB3's PPO keeps the previous observation across a step), and
+it costs half of shifting a stack in place and then copying it.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
+
+from ..errors import ActionError, ConfigError
+from . import make_game
+from .base import FRAME_SIZE, GamePort, GameRecording
+from .env import (
+    OBS_MODES,
+    expert_overlay,
+    load_recording,
+    make_sim,
+    observation_space,
+    observe,
+    render_frames,
+)
+from .render import Canvas
+
+__all__ = ["GameStep", "GameTask", "GameVecEnv", "GameVectorEnv", "autoreset_step"]
+
+
+class GameTask:
+    """B game eMDP slots stepped together, with their observation buffers.
+
+    Args:
+        game: a name from :data:`emdp_drive.games.GAMES` or a :class:`GamePort`.
+        num_slots: B, the number of slots.
+        demonstrations: a :class:`GameRecording`, a path to one, or None to record
+            ``num_demos`` games of ``max_len`` steps with ``seed``.
+        num_demos: games to record when ``demonstrations`` is None.
+        max_len: length of each recorded game [steps].
+        seed: seed of the recording and of every slot's start sampling.
+        obs: ``"frames"`` (``[B, frame_stack, 80, 80]`` uint8) or ``"objects"`` (``[B, F]``
+            float32).
+        frame_stack: K, frames per observation.
+
+    Attributes:
+        sim: the :class:`~emdp_drive.core.StitchedSim` over B slots.
+        single_observation_space / single_action_space: one slot's spaces, those of
+            :class:`~emdp_drive.games.env.GameEnv`.
+    """
+
+    def __init__(
+        self,
+        game: str | GamePort,
+        num_slots: int,
+        demonstrations: GameRecording | str | os.PathLike[str] | None = None,
+        *,
+        num_demos: int = 10,
+        max_len: int = 500,
+        seed: int | None = 0,
+        obs: str = "frames",
+        frame_stack: int = 4,
+        owner: str = "GameTask",
+    ) -> None:
+        self.game = make_game(game)
+        if obs not in OBS_MODES:
+            raise ConfigError(f"{owner}: 'obs' must be one of {OBS_MODES}, got {obs!r}")
+        if int(frame_stack) < 1:
+            raise ConfigError(f"{owner}: 'frame_stack' must be >= 1, got {frame_stack}")
+        if int(num_slots) < 1:
+            raise ConfigError(f"{owner}: 'num_envs' must be >= 1, got {num_slots}")
+        record_seed = 0 if seed is None else int(seed)
+        self.recording = load_recording(
+            self.game, demonstrations, num_demos, max_len, record_seed, owner=owner
+        )
+        self.demos = self.recording.to_demonstrations()
+        self.num_slots = int(num_slots)
+        self.obs_mode = obs
+        self.frame_stack = int(frame_stack)
+        self.owner = owner
+        self.sim = make_sim(self.game, self.demos, num_slots=self.num_slots, seed=seed)
+        self.single_observation_space = observation_space(
+            self.game, self.demos, obs, self.frame_stack
+        )
+        self.single_action_space = spaces.Discrete(len(self.game.agent_actions))
+        # the buffers this task owns and writes in place (only the one of the chosen mode)
+        batch, stack = self.num_slots, self.frame_stack
+        self._canvas = Canvas(batch, FRAME_SIZE)
+        ring_shape = (batch, stack, FRAME_SIZE, FRAME_SIZE) if obs == "frames" else (0, stack, 0, 0)
+        self._ring = np.zeros(ring_shape, np.uint8)
+        self._head = stack - 1
+        width = self.single_observation_space.shape[0] if obs == "objects" else 0
+        self._features = np.zeros((batch if width else 0, width), np.float32)
+
+    # -- actions -------------------------------------------------------------------------------
+
+    def check_actions(self, actions: Any) -> np.ndarray:
+        """``actions`` as ``[B]`` int64 agent action indices; :class:`ActionError` otherwise."""
+        array = np.asarray(actions)
+        count = len(self.game.agent_actions)
+        if array.dtype.kind not in "iu" or array.shape != (self.num_slots,):
+            raise ActionError(
+                f"{self.owner}.step: actions must be [B]=({self.num_slots},) integers in "
+                f"0..{count - 1} ({', '.join(self.game.agent_actions)}), got dtype {array.dtype}, "
+                f"shape {array.shape}"
+            )
+        bad = (array < 0) | (array >= count)
+        if np.any(bad):
+            env = int(np.flatnonzero(bad)[0])
+            raise ActionError(
+                f"{self.owner}.step: env {env} has action {int(array[env])}, out of range "
+                f"0..{count - 1} ({', '.join(self.game.agent_actions)})"
+            )
+        return array.astype(np.int64, copy=False)
+
+    def expert_action(self) -> np.ndarray:
+        """``[B]`` int64: the agent action equal to the demonstrator's next move in each slot
+        (replaying it tracks the expert exactly)."""
+        sim = self.sim
+        demo = self.recording.demo_actions[sim.episode, sim.step_index]
+        return self.game.demo_to_agent(np.maximum(demo, 0))
+
+    # -- reset and step ------------------------------------------------------------------------
+
+    def reset(
+        self,
+        mask: np.ndarray | None = None,
+        *,
+        episode: np.ndarray | int | None = None,
+        start: np.ndarray | int | None = None,
+    ) -> np.ndarray:
+        """Start new episodes in the slots of ``mask`` [B] bool (all when None), at the pinned
+        ``episode`` / ``start`` (broadcast over the reset slots) or drawn from rho_0; their
+        observations restart from the start state (K copies of its frame). Returns the slots."""
+        slots = self.sim.reset(mask, episode=episode, start=start)
+        if slots.size:
+            self._refresh(slots)
+        return slots
+
+    def step(self, actions: np.ndarray) -> Any:
+        """Advance every slot by ``actions`` [B] int64 (already checked) and draw the new
+        observations; returns the :class:`~emdp_drive.core.StepResult`. Does not reset."""
+        result = self.sim.step(actions)
+        sim = self.sim
+        if self.obs_mode == "frames":
+            frames = render_frames(self.game, sim.responsive, sim.unresponsive, self._canvas)
+            self._head = (self._head + 1) % self.frame_stack
+            self._ring[:, self._head] = frames
+        else:
+            self._features[...] = observe(self.game, "objects", sim.responsive, sim.unresponsive)
+        return result
+
+    def _refresh(self, slots: np.ndarray) -> None:
+        """Redraw the observation of ``slots`` [D] from their current (just reset) state."""
+        sim = self.sim
+        responsive = sim.responsive[slots]
+        unresponsive = {key: value[slots] for key, value in sim.unresponsive.items()}
+        if self.obs_mode == "frames":
+            canvas = self._canvas if slots.size == self.num_slots else None
+            frames = render_frames(self.game, responsive, unresponsive, canvas)
+            self._ring[slots] = frames[:, None]  # a fresh stack: K copies, like push_frames
+        else:
+            self._features[slots] = observe(self.game, "objects", responsive, unresponsive)
+
+    # -- observations --------------------------------------------------------------------------
+
+    def _order(self) -> np.ndarray:
+        """``[K]`` ring positions of the stack, oldest frame first."""
+        return (self._head + 1 + np.arange(self.frame_stack)) % self.frame_stack
+
+    def observe(self) -> np.ndarray:
+        """A fresh copy of every slot's observation: ``[B, K, 80, 80]`` uint8 (oldest frame
+        first) or ``[B, F]`` float32."""
+        if self.obs_mode == "frames":
+            return self._ring[:, self._order()]
+        return self._features.copy()
+
+    def observe_slots(self, slots: np.ndarray) -> np.ndarray:
+        """A fresh copy of the observations of ``slots`` [D]: ``[D, K, 80, 80]`` or ``[D, F]``."""
+        if self.obs_mode == "frames":
+            return self._ring[slots[:, None], self._order()[None, :]]
+        return self._features[slots]
+
+    def render(self, scale: int = 4) -> np.ndarray:
+        """``[B, 80*scale, 80*scale, 3]`` uint8, each slot with the expert's player 1 in red."""
+        sim = self.sim
+        return expert_overlay(self.game, sim.responsive, sim.expert, sim.unresponsive, scale)
+
+
+@dataclass(frozen=True, slots=True)
+class GameStep:
+    """One batched step with auto-reset; every array is a fresh copy the caller may keep.
+
+    Attributes:
+        observation: ``[B, ...]``; for finished slots the *first* observation of the next
+            episode (a fresh stack of the expert's start frame).
+        reward: ``[B]`` float64, Eq. 5's distance plus the port's terms.
+        terminated: ``[B]`` bool, a termination term (App. D) fired.
+        truncated: ``[B]`` bool, the demonstration ended (may be set with ``terminated``).
+        final_observation: ``[D, ...]`` last observations of the D finished slots, slot order.
+        done_slots: ``[D]`` int64 indices of the finished slots.
+        terms: term name -> ``[B]`` value of each reward and termination term.
+    """
+
+    observation: np.ndarray
+    reward: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    final_observation: np.ndarray
+    done_slots: np.ndarray
+    terms: dict[str, np.ndarray]
+
+
+def autoreset_step(task: GameTask, actions: Any) -> GameStep:
+    """Check ``actions`` ([B] ints), step every slot, keep the finished slots' last
+    observations, reset those slots by mask and return the observations after the reset."""
+    result = task.step(task.check_actions(actions))
+    done = result.terminated | result.truncated
+    done_slots = np.flatnonzero(done)
+    final = task.observe_slots(done_slots)
+    if done_slots.size:
+        task.reset(done)
+    return GameStep(
+        observation=task.observe(),
+        reward=result.reward,
+        terminated=result.terminated,
+        truncated=result.truncated,
+        final_observation=final,
+        done_slots=done_slots,
+        terms={**result.reward_terms, **result.termination_terms},
+    )
+
+
+def _render_mode(render_mode: str | None, owner: str) -> str | None:
+    if render_mode not in (None, "rgb_array"):
+        raise ConfigError(
+            f"{owner}: 'render_mode' must be None or 'rgb_array', got {render_mode!r}"
+        )
+    return render_mode
+
+
+class GameVecEnv(VecEnv):
+    """``num_envs`` eMDPs of one game as a Stable-Baselines3 ``VecEnv``, stepped in one call.
+
+    Args:
+        game: a name from :data:`emdp_drive.games.GAMES` or a :class:`GamePort`.
+        num_envs: B.
+        demonstrations: a :class:`GameRecording`, a path, or None to record ``num_demos`` games
+            of ``max_len`` steps with ``seed`` (as :class:`~emdp_drive.games.env.GameEnv`).
+        seed: seed of the recording and of the start sampling; ``seed(s)`` then ``reset()``
+            restarts the start sampling from ``s`` (SB3's rule: seeds are used once).
+        obs: ``"frames"`` (``[B, 4, 80, 80]`` uint8, the space of ``GameEnv`` so ``CnnPolicy``
+            and ``PaperCNN`` accept it) or ``"objects"`` (``[B, F]`` float32).
+        frame_stack: frames per observation.
+        render_mode: None or ``"rgb_array"`` (``get_images`` gives each env's overlay frame).
+        render_scale: upscaling of those frames.
+        info_terms: also put every reward/termination term into each env's info dict (a Python
+            dict per env per step: leave off for speed).
+
+    The SB3 contract, as in ``DummyVecEnv``: ``dones = terminated | truncated``; for a finished
+    env ``infos[i]["terminal_observation"]`` is the last observation of the finished episode
+    (the final stack), the returned observation is the first of the next, and
+    ``infos[i]["TimeLimit.truncated"] = truncated and not terminated``.
+    """
+
+    def __init__(
+        self,
+        game: str | GamePort,
+        num_envs: int,
+        demonstrations: GameRecording | str | os.PathLike[str] | None = None,
+        *,
+        num_demos: int = 10,
+        max_len: int = 500,
+        seed: int | None = 0,
+        obs: str = "frames",
+        frame_stack: int = 4,
+        render_mode: str | None = None,
+        render_scale: int = 4,
+        info_terms: bool = False,
+    ) -> None:
+        self._render = _render_mode(render_mode, "GameVecEnv")
+        self.task = GameTask(
+            game,
+            num_envs,
+            demonstrations,
+            num_demos=num_demos,
+            max_len=max_len,
+            seed=seed,
+            obs=obs,
+            frame_stack=frame_stack,
+            owner="GameVecEnv",
+        )
+        self.render_scale = int(render_scale)
+        self.info_terms = bool(info_terms)
+        super().__init__(
+            self.task.num_slots, self.task.single_observation_space, self.task.single_action_space
+        )
+        self.render_mode = render_mode
+        self._actions: np.ndarray | None = None
+
+    # -- the VecEnv contract ------------------------------------------------------------------
+
+    def reset(self) -> np.ndarray:
+        # SB3 passes seeds through seed() -> self._seeds; the batch has one start stream per
+        # slot derived from a single seed, so the first one reseeds them all
+        seeds = [s for s in self._seeds if s is not None]
+        if seeds:
+            self.task.sim.reseed(seeds[0])
+        self._reset_seeds()
+        self._reset_options()
+        self.task.reset(None)
+        return self.task.observe()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self) -> VecEnvStepReturn:
+        if self._actions is None:
+            raise ConfigError("GameVecEnv.step_wait: call step_async (or step) first")
+        actions, self._actions = self._actions, None
+        result = autoreset_step(self.task, actions)
+        dones = result.terminated | result.truncated
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        if self.info_terms:
+            for name, value in result.terms.items():
+                for i, info in enumerate(infos):
+                    info[name] = value[i].item()
+        time_limit = result.truncated & ~result.terminated
+        for row, slot in enumerate(result.done_slots):  # finished envs only
+            info = infos[slot]
+            info["terminal_observation"] = result.final_observation[row]
+            info["TimeLimit.truncated"] = bool(time_limit[slot])
+        return result.observation, result.reward.astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        """Nothing to release: the envs live in this process's arrays."""
+
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
+        if seed is None:
+            seed = int(np.random.default_rng().integers(2**31))  # fresh OS entropy
+        self._seeds = [seed + i for i in range(self.num_envs)]
+        return self._seeds
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        if self._render != "rgb_array":
+            return [None for _ in range(self.num_envs)]
+        return list(self.task.render(self.render_scale))
+
+    # -- attribute plumbing SB3 expects -------------------------------------------------------
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        indices = list(self._get_indices(indices))
+        if attr_name == "render_mode":
+            return [self._render for _ in indices]
+        value = getattr(self.task, attr_name)
+        return [value for _ in indices]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise ConfigError(
+            f"GameVecEnv.set_attr({attr_name!r}): the envs share one batched task; set options "
+            "when constructing the vec env"
+        )
+
+    def env_method(
+        self,
+        method_name: str,
+        *method_args: Any,
+        indices: VecEnvIndices = None,
+        **method_kwargs: Any,
+    ) -> list[Any]:
+        indices = list(self._get_indices(indices))
+        if method_name == "expert_action":
+            actions = self.task.expert_action()
+            return [int(actions[i]) for i in indices]
+        raise ConfigError(
+            f"GameVecEnv.env_method({method_name!r}): only 'expert_action' is per env"
+        )
+
+    def env_is_wrapped(
+        self, wrapper_class: type[gymnasium.Wrapper], indices: VecEnvIndices = None
+    ) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def expert_action(self) -> np.ndarray:
+        """``[B]`` int64 actions that replay the demonstrator in every env."""
+        return self.task.expert_action()
+
+
+class GameVectorEnv(VectorEnv):
+    """``num_envs`` eMDPs of one game as a gymnasium ``VectorEnv`` with same-step auto-reset.
+
+    Keywords are those of :class:`GameVecEnv` (less the SB3-only ones). When an env finishes,
+    its returned observation is the first of the next episode and ``infos["final_obs"][i]``
+    (mask ``infos["_final_obs"]``) holds the last one; ``infos["final_info"]`` holds the
+    finished envs' term values. Every reward/termination term is in ``infos`` by name with its
+    ``_name`` mask. ``reset(seed=s)`` restarts the start sampling from ``s`` (a sequence uses its
+    first seed); ``reset(options={"episode": e, "start": t})`` pins the starts ([B] or scalars).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": ["rgb_array"]}  # noqa: RUF012
+
+    def __init__(
+        self,
+        game: str | GamePort,
+        num_envs: int,
+        demonstrations: GameRecording | str | os.PathLike[str] | None = None,
+        *,
+        num_demos: int = 10,
+        max_len: int = 500,
+        seed: int | None = 0,
+        obs: str = "frames",
+        frame_stack: int = 4,
+        render_mode: str | None = None,
+        render_scale: int = 4,
+    ) -> None:
+        self.render_mode = _render_mode(render_mode, "GameVectorEnv")
+        self.task = GameTask(
+            game,
+            num_envs,
+            demonstrations,
+            num_demos=num_demos,
+            max_len=max_len,
+            seed=seed,
+            obs=obs,
+            frame_stack=frame_stack,
+            owner="GameVectorEnv",
+        )
+        self.render_scale = int(render_scale)
+        self.num_envs = self.task.num_slots
+        self.single_action_space = self.task.single_action_space
+        self.single_observation_space = self.task.single_observation_space
+        self.action_space = gymnasium.vector.utils.batch_space(
+            self.single_action_space, self.num_envs
+        )
+        self.observation_space = gymnasium.vector.utils.batch_space(
+            self.single_observation_space, self.num_envs
+        )
+
+    def reset(
+        self, *, seed: int | Sequence[int] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is not None:
+            first = seed if isinstance(seed, (int, np.integer)) else next(iter(seed))
+            self.task.sim.reseed(int(first))
+        options = dict(options or {})
+        unknown = set(options) - {"episode", "start"}
+        if unknown:
+            raise ConfigError(
+                f"GameVectorEnv.reset: unknown options {sorted(unknown)}; use episode/start"
+            )
+        self.task.reset(None, episode=options.get("episode"), start=options.get("start"))
+        return self.task.observe(), {}
+
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        result = autoreset_step(self.task, actions)
+        infos: dict[str, Any] = {}
+        every = np.ones(self.num_envs, bool)
+        for name, value in result.terms.items():
+            infos[name], infos[f"_{name}"] = value, every
+        if result.done_slots.size:
+            done = np.zeros(self.num_envs, bool)
+            done[result.done_slots] = True
+            final_obs = np.empty(self.num_envs, dtype=object)
+            for row, slot in enumerate(result.done_slots):  # only the finished envs
+                final_obs[slot] = result.final_observation[row]
+            infos["final_obs"], infos["_final_obs"] = final_obs, done
+            final_info: dict[str, Any] = {}
+            for name, value in result.terms.items():
+                final_info[name], final_info[f"_{name}"] = value, done
+            infos["final_info"], infos["_final_info"] = final_info, done
+        return result.observation, result.reward, result.terminated, result.truncated, infos
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """One ``[80k, 80k, 3]`` uint8 overlay frame per env (``render_mode="rgb_array"``)."""
+        if self.render_mode is None:
+            gymnasium.logger.warn(
+                "GameVectorEnv.render: no render_mode was set; pass render_mode='rgb_array'"
+            )
+            return None
+        return tuple(self.task.render(self.render_scale))

@@ -1,0 +1,78 @@
+"""PPO on the driving eMDP of a SUMO log (synthetic log when SUMO is missing).
+
+    python examples/train_ppo_driving.py --total-steps 50000 --out runs/ppo_driving
+
+Writes ``progress.csv`` (SB3's logger) and ``model.zip`` to ``--out``; load it back with
+``PPO.load(out / "model.zip")`` and evaluate with ``examples/evaluate.py``.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import torch
+from _common import parse_args
+
+from emdp_drive.baselines import training as tr
+from emdp_drive.baselines.gamma import GammaAnnealingCallback
+
+
+@dataclass
+class Args:
+    scenario: str = "highway"
+    """SUMO scenario to record."""
+    seed: int = 0
+    """Seed of the recording, the envs and PPO."""
+    duration: float = 50.0
+    """Seconds of traffic to record (after 10 s of warm-up)."""
+    num_demos: int = 10
+    """Demonstrations: the vehicles present the longest."""
+    total_steps: int = 50_000
+    """PPO timesteps."""
+    num_envs: int = 4
+    """Parallel envs."""
+    window: int = 20
+    """Training episodes are windows of this many steps."""
+    gamma: float = 0.95
+    """Discount (end value when annealing)."""
+    anneal_gamma: bool = False
+    """Anneal γ from 0 (BC regime) to ``gamma`` (Sec. 4)."""
+    out: str = "runs/ppo_driving"
+    """Output folder."""
+    progress: bool = True
+    """Show a progress bar."""
+
+
+def main(argv: list[str] | None = None) -> Path:
+    args = parse_args(Args, argv, __doc__)
+    torch.set_num_threads(1)
+    (log,), source = tr.driving_logs(args.scenario, [args.seed], duration=args.duration)
+    print(f"logs: {source}")
+    egos = tr.longest_present(log, args.num_demos, min_steps=2 * args.window)
+    venv = tr.driving_vec_env(
+        log,
+        args.num_envs,
+        seed=args.seed,
+        gamma=args.gamma,
+        ego=egos,
+        kernel=tr.highway_kernel(log),
+        window=args.window,
+    )
+    model = tr.make_ppo(venv, seed=args.seed, gamma=args.gamma)
+    tr.configure_csv_logger(model, args.out)
+    callbacks = [GammaAnnealingCallback(0.0, args.gamma)] if args.anneal_gamma else []
+    if args.progress:
+        callbacks.append(tr.ProgressBar("PPO driving"))
+    model.learn(args.total_steps, callback=callbacks)
+    log.save(Path(args.out) / "train_log.npz")
+    path = tr.save_model(model, Path(args.out) / "model.zip")
+    print(f"saved {path}")
+    return path
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,160 @@
+"""`emdp-drive eval`: reports, plots, clips, exit codes, atomic writes, parser wiring."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+import pytest
+from PIL import Image
+
+from emdp_drive import cli_eval
+from emdp_drive.cli_eval import add_eval_parser, add_fidelity_parser, main, write_report
+from emdp_drive.evaluate import evaluate, load_suite
+
+SUITE = Path(__file__).resolve().parents[1] / "emdp_drive" / "suites" / "basic" / "suite.toml"
+
+
+def test_failing_policy_exits_1_and_writes_the_report_with_clips(tmp_path, capsys):
+    out = tmp_path / "report"
+    code = main(
+        [
+            "eval",
+            "--policy",
+            "constant-velocity",
+            "--suite",
+            str(SUITE),
+            "--report",
+            str(out),
+            "--no-progress",
+        ]
+    )
+    assert code == 1
+    assert "FAIL cut_in" in capsys.readouterr().out
+    markdown = (out / "report.md").read_text()
+    for name in ("car_following", "cut_in", "merge", "stop_and_go"):
+        assert f"| {name} | **FAIL** |" in markdown
+        assert (out / "plots" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+        with Image.open(out / "clips" / f"{name}.gif") as clip:
+            assert clip.format == "GIF" and clip.n_frames > 10
+    assert "![cut_in clip](clips/cut_in.gif)" in markdown
+    html = (out / "report.html").read_text()
+    assert html.startswith("<!DOCTYPE html>") and 'src="clips/stop_and_go.gif"' in html
+    data = json.loads((out / "report.json").read_text())
+    assert data["passed"] is False
+    assert data["scenarios"][1]["metrics"]["collided"] == 1.0
+    assert not list(out.rglob("*.tmp"))
+
+
+def test_passing_policy_exits_0_without_clips(tmp_path):
+    out = tmp_path / "ok"
+    assert (
+        main(
+            [
+                "eval",
+                "--policy",
+                "expert",
+                "--suite",
+                str(SUITE),
+                "--report",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    assert "**PASS**" in (out / "report.md").read_text()
+    assert not (out / "clips").exists()
+    assert len(list((out / "plots").glob("*.png"))) == 4
+
+
+def test_bad_inputs_exit_2_with_the_reason(tmp_path, capsys):
+    assert (
+        main(
+            [
+                "eval",
+                "--policy",
+                "expert",
+                "--suite",
+                str(tmp_path / "none.toml"),
+                "--report",
+                str(tmp_path),
+            ]
+        )
+        == 2
+    )
+    assert "no such suite file" in capsys.readouterr().err
+    assert (
+        main(["eval", "--policy", "planner.pkl", "--suite", str(SUITE), "--report", str(tmp_path)])
+        == 2
+    )
+    assert "saved SB3 model (.zip)" in capsys.readouterr().err
+
+
+def test_report_writes_are_atomic(tmp_path, monkeypatch):
+    cut_in = load_suite(SUITE)["cut_in"]
+    write_report(evaluate("expert", [cut_in]), tmp_path, plots=False)
+    before = (tmp_path / "report.md").read_bytes()
+
+    def broken_replace(src, dst):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(cli_eval.os, "replace", broken_replace)
+    with pytest.raises(OSError, match="disk full"):
+        write_report(evaluate("constant-velocity", [cut_in]), tmp_path, plots=False, clips=False)
+    assert (tmp_path / "report.md").read_bytes() == before  # the old report is intact
+    assert not [p for p in os.listdir(tmp_path) if p.endswith(".tmp")]
+
+
+def test_parsers_plug_into_another_cli(tmp_path):
+    parser = argparse.ArgumentParser(prog="emdp-drive")
+    subparsers = parser.add_subparsers(dest="command")
+    subparsers.add_parser("record")
+    add_eval_parser(subparsers)
+    add_fidelity_parser(subparsers)
+    args = parser.parse_args(
+        [
+            "eval",
+            "--policy",
+            "expert",
+            "--suite",
+            str(SUITE),
+            "--report",
+            str(tmp_path),
+            "--no-progress",
+            "--no-clips",
+        ]
+    )
+    assert args.func is cli_eval.run_eval and args.handler is cli_eval.run_eval
+    assert args.func(args) == 0
+    fidelity = parser.parse_args(["fidelity", str(SUITE.parent / "merge.npz")])
+    assert fidelity.gamma == 0.95 and fidelity.func is cli_eval.run_fidelity
+
+
+def test_saved_sb3_model_runs_from_the_command_line(tmp_path):
+    from stable_baselines3 import PPO
+
+    from emdp_drive.env import EgoReplayEnv
+
+    env = EgoReplayEnv(SUITE.parent / "cut_in.npz")
+    model = PPO("MlpPolicy", env, n_steps=16, batch_size=16, seed=0, device="cpu")
+    model.save(tmp_path / "model.zip")
+    out = tmp_path / "sb3"
+    code = main(
+        [
+            "eval",
+            "--policy",
+            str(tmp_path / "model.zip"),
+            "--suite",
+            str(SUITE),
+            "--report",
+            str(out),
+            "--no-progress",
+            "--no-clips",
+        ]
+    )
+    assert code in (0, 1)
+    data = json.loads((out / "report.json").read_text())
+    assert data["policy"] == "PPO" and len(data["scenarios"]) == 4

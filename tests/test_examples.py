@@ -1,0 +1,95 @@
+"""The examples run end to end with tiny budgets and their models load back."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+torch.set_num_threads(1)
+
+
+def _load(name: str):
+    sys.path.insert(0, str(EXAMPLES))
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses look their module up while the file executes
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.slow
+def test_driving_examples(tmp_path):
+    ppo_path = _load("train_ppo_driving").main(
+        [
+            "--total-steps",
+            "512",
+            "--duration",
+            "12",
+            "--out",
+            str(tmp_path / "ppo"),
+            "--no-progress",
+            "--window",
+            "10",
+        ]
+    )
+    assert (tmp_path / "ppo" / "progress.csv").read_text().count("\n") >= 1
+    bc_path = _load("train_bc").main(
+        ["--duration", "12", "--epochs", "2", "--out", str(tmp_path / "bc"), "--no-progress"]
+    )
+    rows = _load("evaluate").main(
+        [
+            "--log",
+            str(tmp_path / "ppo" / "train_log.npz"),
+            "--models",
+            f"{ppo_path},{bc_path}",
+            "--window",
+            "20",
+            "--limit",
+            "5",
+        ]
+    )
+    assert {"model.zip", "bc.pt", "expert-replay"} <= set(rows)
+    assert rows["expert-replay"]["return"] > rows["random"]["return"]
+
+
+@pytest.mark.slow
+def test_game_examples(tmp_path):
+    from stable_baselines3 import PPO
+
+    path = _load("train_ppo_game").main(
+        [
+            "--obs",
+            "objects",
+            "--num-demos",
+            "2",
+            "--max-len",
+            "30",
+            "--total-steps",
+            "512",
+            "--out",
+            str(tmp_path / "game"),
+            "--no-progress",
+        ]
+    )
+    assert PPO.load(path, device="cpu").action_space.n == 5
+    bc = _load("train_bc").main(
+        [
+            "--task",
+            "pong",
+            "--num-demos",
+            "2",
+            "--max-len",
+            "30",
+            "--epochs",
+            "1",
+            "--out",
+            str(tmp_path / "bc"),
+            "--no-progress",
+        ]
+    )
+    assert bc.exists()

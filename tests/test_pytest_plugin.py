@@ -1,0 +1,62 @@
+"""The pytest plugin: one test per scenario, suite from option, ini or marker."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+pytest_plugins = ["pytester"]
+
+SUITE = Path(__file__).resolve().parents[1] / "emdp_drive" / "suites" / "basic" / "suite.toml"
+
+TESTS = """
+def test_expert(scenario):
+    assert scenario.run("expert").passed
+
+def test_constant_velocity(scenario):
+    assert scenario.run("constant-velocity").passed
+"""
+
+
+def test_suite_from_the_command_line_parametrises_scenario(pytester):
+    pytester.makepyfile(test_user=TESTS)
+    result = pytester.runpytest("--emdp-suite", str(SUITE), "-v")
+    result.assert_outcomes(passed=4, failed=4)
+    result.stdout.fnmatch_lines(
+        ["*test_expert?cut_in? PASSED*", "*test_constant_velocity?stop_and_go? FAILED*"]
+    )
+    result.stdout.fnmatch_lines(
+        ["*ScenarioResult cut_in: FAIL allow_collision*ended by collision*"]
+    )
+
+
+def test_suite_from_the_ini_file_and_from_a_marker(pytester):
+    suite_dir = pytester.mkdir("suites")
+    for source in SUITE.parent.iterdir():
+        (suite_dir / source.name).write_bytes(source.read_bytes())
+    pytester.makeini("[pytest]\nemdp_suite = suites/suite.toml\n")
+    pytester.makepyfile(
+        test_ini="def test_expert(scenario):\n    assert scenario.run('expert').passed\n"
+    )
+    result = pytester.runpytest()
+    result.assert_outcomes(passed=4)
+    pytester.makepyfile(
+        test_marker=(
+            "import pytest\n"
+            "@pytest.mark.emdp_suite('suites/suite.toml')\n"
+            "def test_names(scenario):\n"
+            "    assert scenario.name in {'car_following', 'cut_in', 'merge', 'stop_and_go'}\n"
+        )
+    )
+    result = pytester.runpytest("test_marker.py")
+    result.assert_outcomes(passed=4)
+
+
+def test_missing_suite_is_a_clear_usage_error(pytester):
+    pytester.makepyfile(test_user="def test_x(scenario):\n    pass\n")
+    result = pytester.runpytest()
+    assert result.ret != 0
+    assert "no suite is set; pass --emdp-suite PATH" in result.stdout.str() + result.stderr.str()
+    bad = pytester.makefile(".toml", bad="[[scenario]]\nname = 'a'\n")
+    result = pytester.runpytest("--emdp-suite", str(bad))
+    assert result.ret != 0
+    assert "missing key 'log'" in result.stdout.str() + result.stderr.str()

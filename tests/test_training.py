@@ -1,0 +1,108 @@
+"""PPO learns the eMDP within a small budget, and saved models reload with the same actions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from emdp_drive.baselines import evaluation as ev
+from emdp_drive.baselines import training as tr
+from emdp_drive.baselines.reference import ConstantVelocityPolicy, RandomPolicy
+from emdp_drive.baselines.toy import kernel_log
+
+torch.set_num_threads(1)
+
+
+def _returns(policies, env, pins, max_steps=None):
+    return {
+        name: ev.summarise(ev.run_episodes(p, env, pins, max_steps=max_steps))["return"]
+        for name, p in policies.items()
+    }
+
+
+@pytest.mark.slow
+def test_ppo_beats_references_on_driving():
+    log, _ = kernel_log(num_vehicles=8, num_steps=80, seed=0)
+    env = tr.driving_env(log, ego="all", seed=0)
+    venv = tr.driving_vec_env(log, 4, seed=0, ego="all", window=20)
+    model = tr.make_ppo(venv, seed=0, n_steps=128, batch_size=128)
+    model.learn(16_000)
+    pins = ev.evaluation_pins(env)
+    returns = _returns(
+        {"ppo": model, "constant": ConstantVelocityPolicy(env), "random": RandomPolicy(env, 0)},
+        env,
+        pins,
+    )
+    # returns are negative distances summed over 79 steps: ppo must be at least 2x closer
+    assert returns["ppo"] > 0.5 * returns["constant"], returns
+    assert returns["ppo"] > 0.2 * returns["random"], returns
+
+
+@pytest.mark.slow
+def test_ppo_beats_references_on_pong():
+    from emdp_drive.games import record_demonstrations
+
+    recording = record_demonstrations("pong", n=10, max_len=100, seed=0)
+    env = tr.game_env("pong", recording, seed=0, obs="objects")
+    venv = tr.game_vec_env("pong", recording, 4, seed=0, obs="objects")
+    model = tr.make_ppo(venv, seed=0)
+    model.learn(16_000)
+    pins = ev.evaluation_pins(env)
+    returns = _returns(
+        {"ppo": model, "idle": ConstantVelocityPolicy(env), "random": RandomPolicy(env, 0)},
+        env,
+        pins,
+    )
+    assert returns["ppo"] > 0.6 * returns["idle"], returns
+    assert returns["ppo"] > 0.6 * returns["random"], returns
+
+
+def test_ppo_save_load_same_actions(tmp_path):
+    from stable_baselines3 import PPO
+
+    log, _ = kernel_log(num_vehicles=3, num_steps=30, seed=1)
+    venv = tr.driving_vec_env(log, 2, seed=0, ego="all")
+    model = tr.make_ppo(venv, seed=0, n_steps=32, batch_size=32, n_epochs=1)
+    model.learn(64)
+    path = tr.save_model(model, tmp_path / "ppo")
+    assert path.name == "ppo.zip" and sorted(p.name for p in tmp_path.iterdir()) == ["ppo.zip"]
+    loaded = PPO.load(path, device="cpu")
+    obs = (
+        np.random.default_rng(0)
+        .normal(size=(16, venv.observation_space.shape[0]))
+        .astype(np.float32)
+    )
+    np.testing.assert_allclose(
+        loaded.predict(obs, deterministic=True)[0],
+        model.predict(obs, deterministic=True)[0],
+        atol=1e-6,
+    )
+
+
+def test_learning_curve_and_termination_penalty():
+    from emdp_drive.shaping import DivergenceTermination
+
+    log, _ = kernel_log(num_vehicles=3, num_steps=40, seed=2)
+    env = tr.driving_env(
+        log, ego="all", seed=0, terminations=(DivergenceTermination(max_distance=0.5),)
+    )
+    pins = ev.evaluation_pins(env)
+    results = ev.run_episodes(RandomPolicy(env, 0), env, pins)
+    assert all(r.terminated for r in results)
+    # the penalty charges the terminal distance for every step left: worse than the raw sum
+    env.reset(options={"episode": 0, "start": 0})
+    total, raw = 0.0, 0.0
+    while True:
+        _obs, reward, terminated, truncated, info = env.step(np.array([1.0, 1.0], np.float32))
+        total += reward
+        raw += info["reward_terms"]["log_distance"]
+        if terminated or truncated:
+            break
+    assert terminated and "termination_penalty" in info and total < raw
+    venv = tr.driving_vec_env(log, 2, seed=0, ego="all")
+    model = tr.make_ppo(venv, seed=0, n_steps=32, batch_size=32, n_epochs=1)
+    curve = tr.LearningCurveCallback(lambda m: float(m.num_timesteps), every=64)
+    model.learn(192, callback=curve)
+    steps = [s for s, _ in curve.curve]
+    assert steps[0] == 0 and steps[-1] == model.num_timesteps and steps == sorted(steps)
