@@ -255,3 +255,30 @@ def test_tennis_frame_pixel_exact():
     _digit(expected, 6, 1, ZERO, 75)  # player 2: 0 (ones digit of 2 at x = 2)
     _digit(expected, 74, 1, ONE, 170)  # player 1: 1 at x = 70 + 4
     np.testing.assert_array_equal(canvas.pixels[0], expected)
+
+
+@settings(max_examples=40, deadline=None)
+@given(data=st.data(), batch=st.integers(1, 3), count=st.integers(1, 6))
+def test_compiled_and_numpy_painters_agree(data, batch, count):
+    size = 12
+    ints = st.integers(-4, size + 2)
+    n = batch * count
+
+    def draw(strategy):
+        return np.array(data.draw(st.lists(strategy, min_size=n, max_size=n))).reshape(batch, count)
+
+    x0, y0 = draw(ints), draw(ints)
+    x1, y1 = x0 + draw(st.integers(-1, 20)), y0 + draw(st.integers(-1, 20))
+    mask = draw(st.booleans())
+    values = np.arange(1, count + 1, dtype=np.uint8) * 10
+    grid = np.array(data.draw(st.lists(st.booleans(), min_size=batch * 12, max_size=batch * 12)))
+    grid = grid.reshape(batch, 3, 4)
+    origin = (data.draw(st.integers(-5, 8)), data.draw(st.integers(-5, 8)))
+    frames = []
+    for backend in ("numba", "numpy"):
+        canvas = Canvas(batch, size, backend=backend)
+        assert canvas.compiled == (backend == "numba")
+        canvas.fill_rects(x0, y0, x1, y1, values, mask=mask)
+        canvas.fill_cells(grid, (2, 3), origin, np.array([[7], [8], [9]], np.uint8))
+        frames.append(canvas.pixels.copy())
+    np.testing.assert_array_equal(frames[0], frames[1])

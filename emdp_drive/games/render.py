@@ -18,6 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..errors import ConfigError
+from . import _paint
 
 __all__ = [
     "DIGIT_FONT",
@@ -62,9 +63,17 @@ class Canvas:
         pixels: ``[B, size, size]`` uint8 grey levels, row-major (``pixels[b, y, x]``).
     """
 
-    def __init__(self, batch_size: int, size: int = FRAME) -> None:
+    def __init__(self, batch_size: int, size: int = FRAME, backend: str = "auto") -> None:
         if int(batch_size) < 1 or int(size) < 1:
             raise ConfigError(f"Canvas: batch_size and size must be >= 1, got {batch_size}, {size}")
+        if backend not in ("auto", "numba", "numpy"):
+            raise ConfigError(
+                f"Canvas: 'backend' must be 'auto', 'numba' or 'numpy', got {backend!r}"
+            )
+        if backend == "numba" and not _paint.AVAILABLE:
+            raise ConfigError("Canvas: backend='numba' needs numba: pip install 'emdp_drive[fast]'")
+        # the compiled painters (numba) when available; the NumPy paths paint the same pixels
+        self.compiled = backend != "numpy" and _paint.AVAILABLE
         self.size = int(size)
         self.pixels = np.zeros((int(batch_size), self.size, self.size), np.uint8)
         self._axis = np.arange(self.size)
@@ -124,6 +133,17 @@ class Canvas:
         width, height = right - left, bottom - top
         drawn &= (width > 0) & (height > 0)
         if not np.any(drawn):
+            return
+        if self.compiled:
+            _paint.paint_rects(
+                self.pixels,
+                np.ascontiguousarray(left),
+                np.ascontiguousarray(top),
+                np.ascontiguousarray(right),
+                np.ascontiguousarray(bottom),
+                np.ascontiguousarray(drawn),
+                np.ascontiguousarray(values),
+            )
             return
         max_w, max_h = int(width[drawn].max()), int(height[drawn].max())
         if num_rects * max_w * max_h * 4 <= size * size:
@@ -209,8 +229,11 @@ class Canvas:
             return
         cell_cols = (np.arange(x_lo, x_hi) - origin_x) // cell_w
         cell_rows = (np.arange(y_lo, y_hi) - origin_y) // cell_h
-        lit = grid[:, cell_rows[:, None], cell_cols[None, :]]
         levels = np.broadcast_to(np.asarray(value, np.uint8), grid.shape)
+        if self.compiled:
+            _paint.paint_cells(self.pixels, grid, levels, cell_rows, cell_cols, y_lo, x_lo)
+            return
+        lit = grid[:, cell_rows[:, None], cell_cols[None, :]]
         levels = levels[:, cell_rows[:, None], cell_cols[None, :]]
         window = self.pixels[:, y_lo:y_hi, x_lo:x_hi]
         np.copyto(window, levels, where=lit)
