@@ -57,7 +57,7 @@ def time_batched(log, batch: int, backend: str, seconds: float) -> float:
     task.reset()
 
     def one(k: int) -> None:
-        reward, terminated, truncated, _ = task.step(task.physical_action(actions[k % 16]))
+        _reward, terminated, truncated, _ = task.step(task.physical_action(actions[k % 16]))
         task.observe()
         task.reset(terminated | truncated)
 
@@ -145,11 +145,11 @@ def memory_check(log, total_steps: int) -> dict[str, float]:
     actions = np.random.default_rng(0).uniform(-1, 1, (batch, 2))
     task.reset()
     for _ in range(20):
-        r, te, tr, _ = task.step(task.physical_action(actions))
+        _, te, tr, _ = task.step(task.physical_action(actions))
         task.reset(te | tr)
     start_rss = rss_mib()
     for _ in range(max(1, total_steps // batch)):
-        r, te, tr, _ = task.step(task.physical_action(actions))
+        _r, te, tr, _ = task.step(task.physical_action(actions))
         task.observe()
         task.reset(te | tr)
     return {

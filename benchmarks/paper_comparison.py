@@ -291,7 +291,7 @@ def markdown(report: dict[str, Any]) -> str:
         "kernel; games: the demonstrator's own, smaller action set, mapped to the agent's set only "
         "to act in the eMDP). PPO's x-axis is environment steps (= processed frames); BC is drawn "
         "as a line at its final return. Returns include the termination penalty of "
-        "`TerminationPenalty` (early termination costs the current distance for every step left).",
+        "the core (early termination costs the current distance for every step left).",
         "",
     ]
     return "\n".join(lines)

@@ -57,6 +57,7 @@ TERM = {
             "log_on",
             "collision_on",
             "divergence_on",
+            "penalty_on",
         )
     )
 }
@@ -158,13 +159,14 @@ def _fused_step(
     total, flags, collided_now, obs, near_index, near_dist,
 ):  # fmt: skip
     """One batched step in place; returns the number of active slots that needed a reset first
-    (then nothing was changed). ``rewards`` [B, 2] = (log distance, proximity), ``total`` [B]
-    their sum over the enabled terms; ``flags`` [B, 4] = (collided, diverged, truncated,
+    (then nothing was changed). ``rewards`` [B, 3] = (log distance, proximity, termination
+    penalty), ``total`` [B] their sum over the enabled terms; ``flags`` [B, 4] = (collided, diverged, truncated,
     terminated by an enabled term); ``collided_now`` [B] is updated for the stepped slots."""
     for b in range(ego.shape[0]):
         if active[b] and needs_reset[b]:
             return 1
     log_on, coll_on, div_on = terms[17] > 0.5, terms[18] > 0.5, terms[19] > 0.5
+    penalty_on = terms[20] > 0.5
     lf, lr = params[0], params[1]
     max_steer, max_accel, max_brake = params[2], params[3], params[4]
     vmin, vmax, dt = params[5], params[6], params[7]
@@ -183,6 +185,7 @@ def _fused_step(
         if not active[b]:
             rewards[b, 0] = 0.0
             rewards[b, 1] = 0.0
+            rewards[b, 2] = 0.0
             total[b] = 0.0
             for f in range(4):
                 flags[b, f] = False
@@ -262,6 +265,9 @@ def _fused_step(
         flags[b, 2] = truncated
         flags[b, 3] = terminated
         total[b] = (rewards[b, 0] if log_on else 0.0) + (rewards[b, 1] if prox_on else 0.0)
+        # core.StitchedSim's penalize_termination: charge the skipped steps at this reward
+        rewards[b, 2] = total[b] * (lengths[e] - 1 - t) if (penalty_on and terminated) else 0.0
+        total[b] += rewards[b, 2]
         collided_now[b] = collided
         if terminated or truncated:
             needs_reset[b] = True

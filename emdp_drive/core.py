@@ -29,6 +29,7 @@ import numpy as np
 from .errors import ConfigError
 
 __all__ = [
+    "TERMINATION_PENALTY",
     "Demonstrations",
     "Kernel",
     "LogDistance",
@@ -42,6 +43,9 @@ __all__ = [
 ]
 
 ArrayTree = Mapping[str, np.ndarray]
+
+TERMINATION_PENALTY = "termination_penalty"
+"""Name of the reward term that charges a terminated episode for the steps it skipped."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -367,6 +371,12 @@ class StitchedSim:
     After :meth:`reset`, the state of slot ``b`` is ``responsive[b]`` (simulated) stitched with
     ``unresponsive`` (replayed, name -> [B, ...]) at episode ``episode[b]``, step ``step[b]``.
     :meth:`step` never resets by itself: call ``reset(mask)`` on the slots that finished.
+
+    ``penalize_termination`` (on by default when there are termination terms): eMDP rewards
+    are minus distances, so an episode that a termination term ends early would simply stop
+    paying them, and crashing would pay. A terminated slot is therefore charged the reward of
+    its last step once for every step it skipped (``r * steps_left``), reported as the reward
+    term ``"termination_penalty"``. Turn it off when rewards can be positive.
     """
 
     def __init__(
@@ -378,6 +388,7 @@ class StitchedSim:
         reward_terms: Sequence[RewardTerm] | None = None,
         termination_terms: Sequence[TerminationTerm] = (),
         seed: int | np.random.SeedSequence | None = None,
+        penalize_termination: bool = True,
     ) -> None:
         if not isinstance(demos, Demonstrations):
             raise ConfigError(
@@ -398,6 +409,9 @@ class StitchedSim:
         duplicates = sorted({n for n in names if names.count(n) > 1})
         if duplicates:
             raise ConfigError(f"StitchedSim: term names must be unique, repeated: {duplicates}")
+        self.penalize_termination = bool(penalize_termination) and bool(self.termination_terms)
+        if self.penalize_termination and TERMINATION_PENALTY in names:
+            raise ConfigError(f"StitchedSim: the term name {TERMINATION_PENALTY!r} is reserved")
 
         cumulative = np.cumsum(demos.lengths - 1)
         self._start_cumsum = cumulative
@@ -581,9 +595,14 @@ class StitchedSim:
         terminated = np.zeros(self.num_slots, bool)
         for flag in termination_terms.values():
             terminated |= flag
-        truncated = self.step_index >= self.demos.lengths[self.episode] - 1
+        steps_left = self.demos.lengths[self.episode] - 1 - self.step_index
+        truncated = steps_left <= 0
         if active_mask is not None:
             truncated &= active_mask
+        if self.penalize_termination:
+            penalty = np.where(terminated, reward * steps_left, 0.0)
+            reward_terms[TERMINATION_PENALTY] = penalty
+            reward = reward + penalty
         self._needs_reset |= terminated | truncated
         return StepResult(
             reward, terminated, truncated, reward_terms, termination_terms, transition

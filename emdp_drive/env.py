@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 from . import _fused
-from .core import LogDistance, RewardTerm, StitchedSim, TerminationTerm
+from .core import TERMINATION_PENALTY, LogDistance, RewardTerm, StitchedSim, TerminationTerm
 from .ego_kernel import META_ACTIONS, BicycleParams, KinematicBicycle
 from .errors import ActionError, ConfigError
 from .geometry import to_frame, wrap_angle
@@ -181,6 +181,8 @@ class DrivingTask:
         window, stride: split long presences into episodes of ``window`` steps.
         num_slots: B.
         seed: the slots' random streams (rho_0 draws).
+        penalize_termination: charge a terminated episode its last reward for every step it
+            skipped (see :class:`~emdp_drive.core.StitchedSim`), so crashing never pays.
         backend: ``"auto"`` (compiled when numba is installed and every term is a built-in one),
             ``"numba"`` (require it) or ``"numpy"``. Both give the same numbers; ``backend``
             on the instance says which one runs.
@@ -203,6 +205,7 @@ class DrivingTask:
         num_slots: int = 1,
         seed: int | None = None,
         backend: str = "auto",
+        penalize_termination: bool = True,
     ) -> None:
         self.logs = _as_logs(logs)
         self.demos = to_demonstrations(self.logs, ego=ego, window=window, stride=stride)
@@ -247,6 +250,7 @@ class DrivingTask:
             reward_terms=(position_log_distance(),) if reward_terms is None else reward_terms,
             termination_terms=(CollisionTermination(),) if terminations is None else terminations,
             seed=seed,
+            penalize_termination=penalize_termination,
         )
         self.num_slots = self.sim.num_slots
         self.backend = self._choose_backend(backend)
@@ -345,6 +349,7 @@ class DrivingTask:
         terms[17] = float(log is not None)
         terms[18] = float("collision" in roles)
         terms[19] = float("divergence" in roles)
+        terms[20] = float(self.sim.penalize_termination)
         prox = roles.get("proximity")
         if prox is not None:
             terms[5:11] = (
@@ -371,7 +376,7 @@ class DrivingTask:
         self._replay = demos.unresponsive["x"].base  # the packed [S, T, N, 6] block
         if self._replay is None or self._replay.shape[-1] != 6:
             raise ConfigError("DrivingTask: demonstrations are not in the packed driving layout")
-        self._rewards = np.zeros((batch, 2))
+        self._rewards = np.zeros((batch, 3))
         self._total = np.zeros(batch)
         self._flags = np.zeros((batch, 4), bool)
         k = max(cfg.num_neighbors, 1)
@@ -380,9 +385,16 @@ class DrivingTask:
         self._all_active = np.ones(batch, bool)
         parallel = batch >= _fused.PARALLEL_MIN_SLOTS and _fused.threads() > 1
         self._fused_kernel = _fused.fused_step_parallel if parallel else _fused.fused_step
-        # (term name, column): 0, 1 index rewards (log, proximity), 2, 3 flags (collided, diverged)
-        columns = {"log": 0, "proximity": 1, "collision": 2, "divergence": 3}
-        self._term_columns = [(term.name, columns[role]) for role, term in roles.items()]
+        # (term name, output buffer, column) of every term the step reports
+        columns = {
+            "log": (self._rewards, 0),
+            "proximity": (self._rewards, 1),
+            "collision": (self._flags, 0),
+            "divergence": (self._flags, 1),
+        }
+        self._term_columns = [(term.name, *columns[role]) for role, term in roles.items()]
+        if self.sim.penalize_termination:
+            self._term_columns.append((TERMINATION_PENALTY, self._rewards, 2))
 
     def _step_fused(
         self, physical: np.ndarray, active: np.ndarray | None
@@ -422,9 +434,8 @@ class DrivingTask:
                 "them before stepping"
             )
         terms = {}
-        for role, column in self._term_columns:
-            source = self._rewards if column < 2 else self._flags
-            terms[role] = source[:, column % 2].copy()
+        for name, source, column in self._term_columns:
+            terms[name] = source[:, column].copy()
         return self._total.copy(), self._flags[:, 3].copy(), self._flags[:, 2].copy(), terms
 
     # -- actions ---------------------------------------------------------------------------------
@@ -642,6 +653,7 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
         view: TopDownView | None = None,
         seed: int | None = None,
         backend: str = "auto",
+        penalize_termination: bool = True,
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(
@@ -662,12 +674,15 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
             num_slots=1,
             seed=seed,
             backend=backend,
+            penalize_termination=penalize_termination,
         )
         self.action_space = self.task.single_action_space
         self.observation_space = self.task.single_observation_space
         self.render_mode = render_mode
         self.view = view or TopDownView()
         self._reward_names = [term.name for term in self.task.sim.reward_terms]
+        if self.task.sim.penalize_termination:
+            self._reward_names.append(TERMINATION_PENALTY)
         self._termination_names = [term.name for term in self.task.sim.termination_terms]
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.task.kernel.params.dt)}
         self._started = False
@@ -724,7 +739,7 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
             "collision": bool(task._collided[0]),
             "log_time": float(task._episode_t0[episode] + step * task.kernel.params.dt),
             "ego_id": task._episode_ids[episode],
-            "episode": episode,
+            "demo_episode": episode,
             "step": step,
         }
 

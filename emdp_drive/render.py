@@ -12,6 +12,7 @@ __all__ = ["TopDownView", "render_topdown"]
 
 _BACKGROUND = np.array([34, 34, 38], np.float64)
 _ROAD = np.array([90, 90, 96], np.float64)
+_LANE_EDGE = np.array([150, 150, 150], np.float64)
 _OTHER = np.array([70, 130, 220], np.float64)
 _EGO = np.array([60, 200, 90], np.float64)
 _GHOST = np.array([235, 60, 60], np.float64)
@@ -77,13 +78,16 @@ def render_topdown(
             np.minimum(np.hypot(*(start - ego[:2]).T), np.hypot(*(end - ego[:2]).T)) < reach
         ) | (np.hypot(*(end - start).T) > reach)
         on_road = np.zeros(px.shape, bool)
-        for s, e, h in zip(
-            start[near], end[near], half[near], strict=True
-        ):  # segments, not vehicles
+        edge = np.zeros(px.shape, bool)
+        line = 0.6 / view.pixels_per_metre  # lane edges about one pixel wide
+        for s, e, h in zip(start[near], end[near], half[near], strict=True):  # segments, not cars
             seg = e - s
             u = np.clip(((px - s[0]) * seg[0] + (py - s[1]) * seg[1]) / max(seg @ seg, 1e-12), 0, 1)
-            on_road |= np.hypot(px - s[0] - u * seg[0], py - s[1] - u * seg[1]) <= h
+            dist = np.hypot(px - s[0] - u * seg[0], py - s[1] - u * seg[1])
+            on_road |= dist <= h
+            edge |= (np.abs(dist - h) <= line) & (u > 0) & (u < 1)  # no end caps
         image[on_road] = _ROAD
+        image[edge & on_road] = _LANE_EDGE
 
     valid = np.asarray(others["valid"], bool)
     boxes = np.stack(

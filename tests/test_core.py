@@ -188,9 +188,24 @@ def test_terms_are_named_summed_and_terminate():
     )
     sim.reset(episode=0, start=0)
     result = sim.step(np.array([[100.0, 0.0], [0.0, 0.0]]))
-    np.testing.assert_allclose(result.reward, result.reward_terms["log_distance"] + 0.5)
+    step_reward = result.reward_terms["log_distance"] + 0.5
     assert result.termination_terms["far"].tolist() == [True, False]
     assert result.terminated.tolist() == [True, False]
+    # the terminated slot pays its last reward for each of the 8 steps it skipped (10 - 1 - 1)
+    np.testing.assert_allclose(result.reward_terms["termination_penalty"], [8 * step_reward[0], 0])
+    np.testing.assert_allclose(result.reward, [9 * step_reward[0], step_reward[1]])
+    plain = StitchedSim(
+        demos,
+        ShiftKernel(),
+        num_slots=2,
+        reward_terms=(LogDistance(), Bonus()),
+        termination_terms=(Flag(),),
+        penalize_termination=False,
+    )
+    plain.reset(episode=0, start=0)
+    unpenalised = plain.step(np.array([[100.0, 0.0], [0.0, 0.0]]))
+    np.testing.assert_allclose(unpenalised.reward, step_reward)
+    assert "termination_penalty" not in unpenalised.reward_terms
     with pytest.raises(ConfigError, match="unique"):
         StitchedSim(demos, ShiftKernel(), reward_terms=(Bonus(), Bonus()))
 

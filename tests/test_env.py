@@ -213,7 +213,7 @@ def test_info_and_terms(log):
     assert info["termination_terms"] == {"divergence": False}
     shaped = EgoReplayEnv(log, reward_terms=(ProximityCost(),), seed=0)
     shaped.reset()
-    assert set(shaped.step(np.zeros(2))[4]["reward_terms"]) == {"proximity"}
+    assert set(shaped.step(np.zeros(2))[4]["reward_terms"]) == {"proximity", "termination_penalty"}
 
 
 def test_collision_terminates(log):
@@ -225,6 +225,11 @@ def test_collision_terminates(log):
         if terminated or truncated:
             break
     assert terminated and info["collision"] and info["termination_terms"]["collision"]
+    # crashing does not pay: the skipped steps are charged at the crash step's distance
+    terms = info["reward_terms"]
+    skipped = env.task.demos.lengths[0] - 1 - info["step"]
+    assert skipped > 0
+    assert terms["termination_penalty"] == pytest.approx(terms["log_distance"] * skipped)
 
 
 def test_steps_per_action_holds_the_action(log):

@@ -159,7 +159,7 @@ def test_env_rollout_is_deterministic_per_reset_seed(name):
     def rollout(seed):
         env = GameEnv(name, recording, obs="objects")
         obs, info = env.reset(seed=seed)
-        trace = [obs, info["episode"], info["start"]]
+        trace = [obs, info["demo_episode"], info["start"]]
         rng = np.random.default_rng(0)
         for _ in range(15):
             obs, reward, terminated, truncated, info = env.step(
@@ -168,7 +168,7 @@ def test_env_rollout_is_deterministic_per_reset_seed(name):
             trace += [obs, reward]
             if terminated or truncated:
                 obs, info = env.reset()
-                trace += [obs, info["episode"], info["start"]]
+                trace += [obs, info["demo_episode"], info["start"]]
         return trace
 
     first, second = rollout(4), rollout(4)

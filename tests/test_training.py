@@ -99,7 +99,7 @@ def test_learning_curve_and_termination_penalty():
         raw += info["reward_terms"]["log_distance"]
         if terminated or truncated:
             break
-    assert terminated and "termination_penalty" in info and total < raw
+    assert terminated and info["reward_terms"]["termination_penalty"] < 0 and total < raw
     venv = tr.driving_vec_env(log, 2, seed=0, ego="all")
     model = tr.make_ppo(venv, seed=0, n_steps=32, batch_size=32, n_epochs=1)
     curve = tr.LearningCurveCallback(lambda m: float(m.num_timesteps), every=64)

@@ -184,7 +184,7 @@ def test_same_seed_same_batched_rollout(logs):
         out = [env.reset()]
         rng = np.random.default_rng(0)
         for _ in range(80):
-            obs, rewards, dones, _ = env.step(rng.uniform(-1, 1, (5, 2)))
+            obs, rewards, _dones, _ = env.step(rng.uniform(-1, 1, (5, 2)))
             out += [obs.ravel(), rewards]
         return np.concatenate([np.asarray(a, np.float64).ravel() for a in out]).tobytes()
 
@@ -207,7 +207,7 @@ def test_gymnasium_vector_env_same_step_autoreset(logs):
     assert env.observation_space.shape == (3, env.single_observation_space.shape[0])
     finished = 0
     for _ in range(300):
-        obs, rewards, terminated, truncated, infos = env.step(env.task.expert_action())
+        obs, _rewards, terminated, truncated, infos = env.step(env.task.expert_action())
         done = terminated | truncated
         if done.any():
             finished += int(done.sum())

@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from .evaluation import EpisodeResult, TerminationPenalty, evaluation_pins, run_episodes, summarise
+from .evaluation import EpisodeResult, evaluation_pins, run_episodes, summarise
 from .reference import (
     ConstantVelocityPolicy,
     ExpertReplayPolicy,
@@ -28,7 +28,6 @@ __all__ = [
     "ExpertReplayPolicy",
     "GammaAnnealingCallback",
     "RandomPolicy",
-    "TerminationPenalty",
     "driving_expert_pairs",
     "evaluation_pins",
     "expert_pairs",

@@ -7,9 +7,9 @@ expert (average displacement error, ADE, and final displacement, FDE, in metres)
 ego's box ever overlapped a replayed vehicle (collision) and whether it ever drifted farther
 than ``divergence_distance`` from the expert (divergence).
 
-:class:`TerminationPenalty` is the wrapper that keeps early termination from paying: rewards are
-negative distances, so without it ending an episode early (a collision, a missed ball) would
-*raise* the return.
+Early termination never pays: the core charges a terminated episode its last reward for every
+step it skipped (``StitchedSim(penalize_termination=True)``, the reward term
+``"termination_penalty"``), so returns here include it.
 """
 
 from __future__ import annotations
@@ -24,51 +24,11 @@ import numpy as np
 from ..errors import ConfigError
 
 __all__ = [
-    "DemoEpisodeInfo",
     "EpisodeResult",
-    "TerminationPenalty",
     "evaluation_pins",
     "run_episodes",
     "summarise",
 ]
-
-
-class TerminationPenalty(gym.Wrapper):
-    """On ``terminated``, add ``reward * steps_left``: the return of staying as far from the
-    expert as at the terminal step for the rest of the demonstration (App. D terminations
-    without a reward loophole). ``info["termination_penalty"]`` holds the added amount."""
-
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        if terminated:
-            sim = self.env.unwrapped.sim
-            penalty = float(reward) * float(sim.steps_left[0])
-            info = {**info, "termination_penalty": penalty}
-            reward = float(reward) + penalty
-        return obs, reward, terminated, truncated, info
-
-
-class DemoEpisodeInfo(gym.Wrapper):
-    """Move the env's ``info["episode"]`` (the demonstration index) to ``info["demo_episode"]``.
-
-    Stable-Baselines3 reads ``info["episode"]`` as the Monitor's episode statistics (a dict
-    ``{"r", "l", "t"}``) at every step, and an int there breaks its logging.
-    """
-
-    @staticmethod
-    def _move(info: dict[str, Any]) -> dict[str, Any]:
-        if "episode" in info and not isinstance(info["episode"], dict):
-            info = dict(info)
-            info["demo_episode"] = info.pop("episode")
-        return info
-
-    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        obs, info = self.env.reset(**kwargs)
-        return obs, self._move(info)
-
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        return obs, reward, terminated, truncated, self._move(info)
 
 
 @dataclass(frozen=True, slots=True)

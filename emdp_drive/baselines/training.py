@@ -20,7 +20,6 @@ import numpy as np
 from ..env import EgoReplayEnv
 from ..errors import ConfigError
 from ..log_replay import DrivingLog
-from .evaluation import DemoEpisodeInfo, TerminationPenalty
 
 __all__ = [
     "LearningCurveCallback",
@@ -102,15 +101,14 @@ def longest_present(log: DrivingLog, count: int, min_steps: int = 20) -> list[st
 
 
 def driving_env(logs: Any, *, seed: int = 0, **task_kwargs: Any) -> gym.Env:
-    """An :class:`EgoReplayEnv` wrapped in :class:`TerminationPenalty` and
-    :class:`DemoEpisodeInfo` (SB3 reserves ``info["episode"]``).
+    """An :class:`EgoReplayEnv` for training.
 
-    Defaults differ from the env's in one place: ``terminations=()``. Rewards are negative
-    distances, so a termination without a penalty is a way out; evaluation counts collisions
-    and divergence as metrics instead (pass ``terminations=`` to change it).
+    Defaults differ from the env's in one place: ``terminations=()``, so episodes run to the
+    log's end and evaluation counts collisions and divergence as metrics (pass
+    ``terminations=`` to change it; terminated episodes are charged for the skipped steps).
     """
     task_kwargs.setdefault("terminations", ())
-    return DemoEpisodeInfo(TerminationPenalty(EgoReplayEnv(logs, seed=seed, **task_kwargs)))
+    return EgoReplayEnv(logs, seed=seed, **task_kwargs)
 
 
 def _normalised(venv: Any, normalize_reward: bool, gamma: float) -> Any:
@@ -138,37 +136,24 @@ def driving_vec_env(
     learn several times faster (``gamma`` is its return estimate's discount; γ-annealing
     updates it). Episode statistics stay in metres.
 
-    Uses the batched :class:`emdp_drive.vec_env.EgoReplayVecEnv` when it exists and no
-    termination term is set (it has no :class:`TerminationPenalty`); otherwise a
-    ``DummyVecEnv`` of :func:`driving_env` with seeds ``seed, seed + 1, ...``.
+    All envs step in one batched call of :class:`emdp_drive.vec_env.EgoReplayVecEnv`.
     """
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from ..vec_env import EgoReplayVecEnv
 
     task_kwargs.setdefault("terminations", ())
-    if not task_kwargs["terminations"]:
-        try:
-            from ..vec_env import EgoReplayVecEnv
-        except ImportError:
-            EgoReplayVecEnv = None
-        if EgoReplayVecEnv is not None:
-            venv = EgoReplayVecEnv(logs, int(num_envs), seed=seed, **task_kwargs)
-            return _normalised(VecMonitor(venv), normalize_reward, gamma)
-    fns = [
-        (lambda i=i: driving_env(logs, seed=seed + i, **task_kwargs)) for i in range(int(num_envs))
-    ]
-    return _normalised(VecMonitor(DummyVecEnv(fns)), normalize_reward, gamma)
+    venv = EgoReplayVecEnv(logs, int(num_envs), seed=seed, **task_kwargs)
+    return _normalised(VecMonitor(venv), normalize_reward, gamma)
 
 
 def game_env(
     game: str, recording: Any = None, *, seed: int = 0, obs: str = "objects", **kwargs: Any
 ) -> gym.Env:
-    """A :class:`~emdp_drive.games.env.GameEnv` wrapped in :class:`TerminationPenalty` and
-    :class:`DemoEpisodeInfo`."""
+    """A :class:`~emdp_drive.games.env.GameEnv` (object observations by default)."""
     from ..games.env import GameEnv
 
-    return DemoEpisodeInfo(
-        TerminationPenalty(GameEnv(game, recording, seed=seed, obs=obs, **kwargs))
-    )
+    return GameEnv(game, recording, seed=seed, obs=obs, **kwargs)
 
 
 def game_vec_env(
@@ -182,15 +167,15 @@ def game_vec_env(
     gamma: float = 0.95,
     **kwargs: Any,
 ) -> Any:
-    """``num_envs`` copies of :func:`game_env` (same demonstrations, seeds ``seed + i``);
-    ``normalize_reward`` as in :func:`driving_vec_env`."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
+    """``num_envs`` game eMDPs on the same demonstrations, stepped in one batched call of
+    :class:`~emdp_drive.games.vec_env.GameVecEnv`; ``normalize_reward`` as in
+    :func:`driving_vec_env`."""
+    from stable_baselines3.common.vec_env import VecMonitor
 
-    fns = [
-        (lambda i=i: game_env(game, recording, seed=seed + i, obs=obs, **kwargs))
-        for i in range(int(num_envs))
-    ]
-    return _normalised(VecMonitor(DummyVecEnv(fns)), normalize_reward, gamma)
+    from ..games.vec_env import GameVecEnv
+
+    venv = GameVecEnv(game, int(num_envs), recording, seed=seed, obs=obs, **kwargs)
+    return _normalised(VecMonitor(venv), normalize_reward, gamma)
 
 
 # -- models ----------------------------------------------------------------------------------------

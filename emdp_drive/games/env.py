@@ -253,7 +253,7 @@ class GameEnv(gymnasium.Env):
         return {
             "expert": sim.expert[0].copy(),
             "step": int(sim.step_index[0]),
-            "episode": int(sim.episode[0]),
+            "demo_episode": int(sim.episode[0]),
             "start": int(sim.start[0]),
         }
 
