@@ -66,7 +66,8 @@ _TWO_PI = 2.0 * math.pi
 
 
 def _wrap(angle: float) -> float:
-    return (angle + math.pi) % _TWO_PI - math.pi
+    """Angle [rad] into [-pi, pi) by one floor (cheaper than the floating-point modulo)."""
+    return angle - _TWO_PI * math.floor((angle + math.pi) / _TWO_PI)
 
 
 def _overlap(
@@ -84,21 +85,44 @@ def _overlap(
     return not abs(-dx * s2 + dy * c2) >= hw2 + hl1 * sin_rel + hw1 * cos_rel
 
 
-def _observe_slot(
+def _insert_nearest(
+    b: int, n: int, dist: float, count: int, k: int, near_index: np.ndarray, near_dist: np.ndarray
+) -> int:
+    """Keep vehicle ``n`` among slot b's ``k`` nearest (sorted, ties by column); returns the
+    new count."""
+    if count < k:
+        pos = count
+        count += 1
+    elif dist < near_dist[b, k - 1]:
+        pos = k - 1
+    else:
+        return count
+    while pos > 0 and near_dist[b, pos - 1] > dist:
+        near_dist[b, pos] = near_dist[b, pos - 1]
+        near_index[b, pos] = near_index[b, pos - 1]
+        pos -= 1
+    near_dist[b, pos] = dist
+    near_index[b, pos] = n
+    return count
+
+
+def _write_observation(
     b: int,
     ego: np.ndarray,
     ego_length: float,
     ego_width: float,
-    others: np.ndarray,
-    others_valid: np.ndarray,
+    replay: np.ndarray,
+    row: int,
+    col: int,
     terms: np.ndarray,
     obs: np.ndarray,
     near_index: np.ndarray,
-    near_dist: np.ndarray,
+    count: int,
 ) -> None:
-    """Observation of slot b (same layout as :func:`emdp_drive.env.observe`)."""
+    """Observation of slot b from its ``count`` nearest vehicles (layout of env.observe);
+    vehicle states come from the packed replay row ``replay[row, col]`` (with cos/sin of each
+    heading precomputed in channels 6, 7)."""
     k = int(terms[12])
-    max_range_sq = terms[13] * terms[13]
     pos_scale, speed_scale, size_scale = terms[14], terms[15], terms[16]
     x, y, heading, speed = ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3]
     cos_h, sin_h = math.cos(heading), math.sin(heading)
@@ -107,31 +131,6 @@ def _observe_slot(
     obs[b, 2] = sin_h
     obs[b, 3] = ego_length / size_scale
     obs[b, 4] = ego_width / size_scale
-    if k == 0:
-        return
-    count = 0
-    num = others.shape[1]
-    for n in range(num):
-        if not others_valid[b, n]:
-            continue
-        dx = others[b, n, 0] - x
-        dy = others[b, n, 1] - y
-        dist = dx * dx + dy * dy  # squared: the ordering is the same and no sqrt is needed
-        if dist > max_range_sq:
-            continue
-        if count < k:
-            pos = count
-            count += 1
-        elif dist < near_dist[b, k - 1]:
-            pos = k - 1
-        else:
-            continue
-        while pos > 0 and near_dist[b, pos - 1] > dist:
-            near_dist[b, pos] = near_dist[b, pos - 1]
-            near_index[b, pos] = near_index[b, pos - 1]
-            pos -= 1
-        near_dist[b, pos] = dist
-        near_index[b, pos] = n
     for j in range(k):
         base = 5 + 8 * j
         if j >= count:
@@ -139,18 +138,54 @@ def _observe_slot(
                 obs[b, base + f] = 0.0
             continue
         n = near_index[b, j]
-        dx = others[b, n, 0] - x
-        dy = others[b, n, 1] - y
-        rel_heading = _wrap(others[b, n, 2] - heading)
-        other_speed = others[b, n, 3]
+        dx = replay[row, col, n, 0] - x
+        dy = replay[row, col, n, 1] - y
+        other_speed = replay[row, col, n, 3]
+        cos_o, sin_o = replay[row, col, n, 6], replay[row, col, n, 7]
+        # cos and sin of (other heading - ego heading) by the angle-difference identities
+        cos_rel = cos_o * cos_h + sin_o * sin_h
+        sin_rel = sin_o * cos_h - cos_o * sin_h
         obs[b, base + 0] = (dx * cos_h + dy * sin_h) / pos_scale
         obs[b, base + 1] = (-dx * sin_h + dy * cos_h) / pos_scale
-        obs[b, base + 2] = (other_speed * math.cos(rel_heading) - speed) / speed_scale
-        obs[b, base + 3] = other_speed * math.sin(rel_heading) / speed_scale
-        obs[b, base + 4] = rel_heading
-        obs[b, base + 5] = others[b, n, 4] / size_scale
-        obs[b, base + 6] = others[b, n, 5] / size_scale
+        obs[b, base + 2] = (other_speed * cos_rel - speed) / speed_scale
+        obs[b, base + 3] = other_speed * sin_rel / speed_scale
+        obs[b, base + 4] = _wrap(replay[row, col, n, 2] - heading)
+        obs[b, base + 5] = replay[row, col, n, 4] / size_scale
+        obs[b, base + 6] = replay[row, col, n, 5] / size_scale
         obs[b, base + 7] = 1.0
+
+
+def _observe_slot(
+    b: int,
+    ego: np.ndarray,
+    ego_length: float,
+    ego_width: float,
+    replay: np.ndarray,
+    row: int,
+    col: int,
+    others_valid: np.ndarray,
+    terms: np.ndarray,
+    obs: np.ndarray,
+    near_index: np.ndarray,
+    near_dist: np.ndarray,
+) -> None:
+    """Observation of slot b at replay row (row, col) with presence ``others_valid[b]``."""
+    k = int(terms[12])
+    max_range_sq = terms[13] * terms[13]
+    x, y = ego[b, 0], ego[b, 1]
+    count = 0
+    if k > 0:
+        for n in range(others_valid.shape[1]):
+            if not others_valid[b, n]:
+                continue
+            dx = replay[row, col, n, 0] - x
+            dy = replay[row, col, n, 1] - y
+            dist = dx * dx + dy * dy  # squared: the same ordering, no sqrt
+            if dist <= max_range_sq:
+                count = _insert_nearest(b, n, dist, count, k, near_index, near_dist)
+    _write_observation(
+        b, ego, ego_length, ego_width, replay, row, col, terms, obs, near_index, count
+    )
 
 
 def _fused_step(
@@ -180,6 +215,8 @@ def _fused_step(
         terms[10],
     )
     div_max = terms[11]
+    k = int(terms[12])
+    max_range_sq = terms[13] * terms[13]
     num = others.shape[1]
     for b in _prange(ego.shape[0]):  # slots are independent: safe to run in parallel
         if not active[b]:
@@ -203,47 +240,43 @@ def _fused_step(
         e = episode[b]
         t = step_index[b] + 1
         step_index[b] = t
-        # replay the others from the log (core.Demonstrations.gather_unresponsive)
-        row, col, own = source[e], offset[e] + t, self_index[e]
-        for n in range(num):
-            for f in range(6):
-                others[b, n, f] = replay[row, col, n, f]
-            others_valid[b, n] = replay_valid[row, col, n] and n != own
-        # Eq. 5 (core.LogDistance with angular heading)
         ex, ey, eh, ev = demo_ego[e, t, 0], demo_ego[e, t, 1], demo_ego[e, t, 2], demo_ego[e, t, 3]
+        # Eq. 5 (core.LogDistance with angular heading)
         d0, d1 = (x - ex) * wx, (y - ey) * wy
         d2, d3 = _wrap(heading - eh) * wh, (speed - ev) * wv
         rewards[b, 0] = -scale * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3)
-        # collision (SAT) and proximity (shaping.ProximityCost) in one pass over vehicles
+        # one pass over the vehicles: replay them (core.Demonstrations.gather_unresponsive),
+        # test collision (SAT), proximity (shaping.ProximityCost) and keep the K nearest
         length, width = ego_size[e, 0], ego_size[e, 1]
+        ego_reach = 0.5 * math.sqrt(length * length + width * width)
         cos_h, sin_h = math.cos(heading), math.sin(heading)
         collided = False
         worst = 0.0
         safe = min_gap + headway * max(speed, 0.0)
+        count = 0
+        row, col, own = source[e], offset[e] + t, self_index[e]
         for n in range(num):
-            if not others_valid[b, n]:
+            ox, oy = replay[row, col, n, 0], replay[row, col, n, 1]
+            ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
+            others[b, n, 0], others[b, n, 1] = ox, oy
+            others[b, n, 2], others[b, n, 3] = replay[row, col, n, 2], replay[row, col, n, 3]
+            others[b, n, 4], others[b, n, 5] = ol, ow
+            present = replay_valid[row, col, n] and n != own
+            others_valid[b, n] = present
+            if not present:
                 continue
-            dx = others[b, n, 0] - x
-            dy = others[b, n, 1] - y
-            ol, ow = others[b, n, 4], others[b, n, 5]
-            # bounding circles first: the separating-axis test only for boxes that may touch
-            reach = 0.5 * (
-                math.sqrt(length * length + width * width) + math.sqrt(ol * ol + ow * ow)
-            )
-            if not collided and dx * dx + dy * dy < reach * reach:
-                oh = others[b, n, 2]
+            dx = ox - x
+            dy = oy - y
+            dist = dx * dx + dy * dy
+            if k > 0 and dist <= max_range_sq:
+                count = _insert_nearest(b, n, dist, count, k, near_index, near_dist)
+            # bounding circles first (0.5 (l + w) bounds the half diagonal): SAT only when close
+            reach = ego_reach + 0.5 * (ol + ow)
+            if not collided and dist < reach * reach:
+                cos_o, sin_o = replay[row, col, n, 6], replay[row, col, n, 7]
                 if _overlap(
-                    dx,
-                    dy,
-                    cos_h,
-                    sin_h,
-                    length / 2,
-                    width / 2,
-                    math.cos(oh),
-                    math.sin(oh),
-                    ol / 2,
-                    ow / 2,
-                ):
+                    dx, dy, cos_h, sin_h, length / 2, width / 2, cos_o, sin_o, ol / 2, ow / 2
+                ):  # fmt: skip
                     collided = True
             if prox_on:
                 rel_x = dx * cos_h + dy * sin_h
@@ -271,36 +304,37 @@ def _fused_step(
         collided_now[b] = collided
         if terminated or truncated:
             needs_reset[b] = True
-        _observe_slot(
-            b, ego, length, width, others, others_valid, terms, obs, near_index, near_dist
-        )
+        _write_observation(
+            b, ego, length, width, replay, row, col, terms, obs, near_index, count
+        )  # fmt: skip
 
 
 def _fused_observe(
-    ego, ego_length, ego_width, others, others_valid, terms, obs, near_index, near_dist
-):
-    for b in range(ego.shape[0]):
+    slots, ego, ego_size, episode, step_index, source, offset, replay, others_valid, terms, obs,
+    near_index, near_dist,
+):  # fmt: skip
+    """Observations ``obs[slots]`` of the slots ``slots`` [D] from the current state."""
+    for i in range(slots.shape[0]):
+        b = slots[i]
+        e = episode[b]
         _observe_slot(
-            b,
-            ego,
-            ego_length[b],
-            ego_width[b],
-            others,
-            others_valid,
-            terms,
-            obs,
-            near_index,
-            near_dist,
-        )
+            b, ego, ego_size[e, 0], ego_size[e, 1], replay, source[e], offset[e] + step_index[b],
+            others_valid, terms, obs, near_index, near_dist,
+        )  # fmt: skip
 
 
 if AVAILABLE:
-    _wrap = numba.njit(cache=True, inline="always")(_wrap)
-    _overlap = numba.njit(cache=True, inline="always")(_overlap)
-    _observe_slot = numba.njit(cache=True)(_observe_slot)
-    fused_step = numba.njit(cache=True)(_fused_step)
-    fused_step_parallel = numba.njit(cache=True, parallel=True)(_fused_step)
-    fused_observe = numba.njit(cache=True)(_fused_observe)
+    # error_model="numpy": divisions need no Python ZeroDivisionError checks (no divisor here
+    # can be 0: scales are validated > 0 and max(safe, 1e-6) guards the headway ratio)
+    _jit = {"cache": True, "error_model": "numpy"}
+    _wrap = numba.njit(inline="always", **_jit)(_wrap)
+    _overlap = numba.njit(inline="always", **_jit)(_overlap)
+    _insert_nearest = numba.njit(inline="always", **_jit)(_insert_nearest)
+    _write_observation = numba.njit(**_jit)(_write_observation)
+    _observe_slot = numba.njit(**_jit)(_observe_slot)
+    fused_step = numba.njit(**_jit)(_fused_step)
+    fused_step_parallel = numba.njit(parallel=True, **_jit)(_fused_step)
+    fused_observe = numba.njit(**_jit)(_fused_observe)
 else:  # pragma: no cover
     fused_step = None
     fused_step_parallel = None

@@ -373,8 +373,8 @@ class DrivingTask:
         self._terms = terms
         batch = self.num_slots
         demos = self.demos
-        self._replay = demos.unresponsive["x"].base  # the packed [S, T, N, 6] block
-        if self._replay is None or self._replay.shape[-1] != 6:
+        self._replay = demos.unresponsive["x"].base  # the packed [S, T, N, 8] block
+        if self._replay is None or self._replay.shape[-1] != 8:
             raise ConfigError("DrivingTask: demonstrations are not in the packed driving layout")
         self._rewards = np.zeros((batch, 3))
         self._total = np.zeros(batch)
@@ -509,9 +509,30 @@ class DrivingTask:
         """Reset the slots in ``mask`` (all when None); ``episode=``/``start=`` pin rho_0."""
         slots = self.sim.reset(mask, **pin)
         if slots.size:
-            self._obs_fresh = False
             self._collided[slots] = self._collides(slots)
+            if self.backend == "numba" and self._obs_fresh:
+                self._observe_fused(slots)  # only the new episodes' first observations
+            else:
+                self._obs_fresh = False
         return slots
+
+    def _observe_fused(self, slots: np.ndarray) -> None:
+        sim, demos = self.sim, self.demos
+        _fused.fused_observe(
+            slots,
+            sim.responsive,
+            self._ego_size,
+            sim.episode,
+            sim.step_index,
+            demos.source,
+            demos.offset,
+            self._replay,
+            sim.unresponsive["valid"],
+            self._terms,
+            self._obs,
+            self._near_index,
+            self._near_dist,
+        )
 
     def _collides(self, slots: np.ndarray) -> np.ndarray:
         sim = self.sim
@@ -579,17 +600,7 @@ class DrivingTask:
         sim = self.sim
         size = self._ego_size[sim.episode]
         if self.backend == "numba":
-            _fused.fused_observe(
-                sim.responsive,
-                size[:, 0],
-                size[:, 1],
-                self._others,
-                sim.unresponsive["valid"],
-                self._terms,
-                self._obs,
-                self._near_index,
-                self._near_dist,
-            )
+            self._observe_fused(np.arange(self.num_slots))
         else:
             observe(
                 sim.responsive,

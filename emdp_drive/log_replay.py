@@ -510,7 +510,7 @@ def to_demonstrations(
     Layout: responsive ``[E, T, 4]`` float64 = (x [m], y [m], heading [rad], speed [m/s]) of the
     ego; unresponsive = the logs' ``[T, N]`` arrays (:data:`REPLAY_FIELDS`), padded to a common
     ``[S, T_max, N_max]`` and shared by every episode of a log, with the ego's own column hidden
-    by ``self_index``; the float fields are float64 views of one ``[S, T_max, N_max, 6]`` block; ``episode_info``: ``ego_length`` [E] [m], ``ego_width`` [E] [m],
+    by ``self_index``; the float fields are float64 views of one ``[S, T_max, N_max, 8]`` block; ``episode_info``: ``ego_length`` [E] [m], ``ego_width`` [E] [m],
     ``log_index`` [E], ``ego_column`` [E], ``start_step`` [E] (the log step of episode step 0).
     """
     items = [logs] if isinstance(logs, (DrivingLog, str, os.PathLike)) else list(logs)
@@ -559,15 +559,18 @@ def to_demonstrations(
 
     num_steps = max(log.num_steps for log in loaded)
     num_vehicles = max(log.num_vehicles for log in loaded)
-    # one packed float64 [S, T, N, 6] block (x, y, heading, speed, length, width) whose fields
-    # are exposed as views, so the compiled step reads a vehicle's pose from one cache line
-    packed = np.zeros((len(loaded), num_steps, num_vehicles, len(REPLAY_FIELDS) - 1), np.float64)
-    packed[..., 4:] = 1.0  # finite box sizes for padding vehicles
+    # one packed float64 [S, T, N, 8] block (x, y, heading, speed, length, width, then cos and
+    # sin of the heading for the compiled step) whose first six fields are exposed as views,
+    # so the compiled step reads a vehicle from one or two cache lines
+    packed = np.zeros((len(loaded), num_steps, num_vehicles, len(REPLAY_FIELDS) + 1), np.float64)
+    packed[..., 4:6] = 1.0  # finite box sizes for padding vehicles
     valid = np.zeros((len(loaded), num_steps, num_vehicles), bool)
     for index, log in enumerate(loaded):
         for k, name in enumerate(REPLAY_FIELDS[:-1]):
             packed[index, : log.num_steps, : log.num_vehicles, k] = getattr(log, name)
         valid[index, : log.num_steps, : log.num_vehicles] = log.valid
+    packed[..., 6] = np.cos(packed[..., 2])
+    packed[..., 7] = np.sin(packed[..., 2])
     unresponsive = {name: packed[..., k] for k, name in enumerate(REPLAY_FIELDS[:-1])}
     unresponsive["valid"] = valid
 

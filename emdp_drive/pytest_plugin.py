@@ -69,8 +69,22 @@ def _suite_path(metafunc: pytest.Metafunc) -> Path | None:
     return None
 
 
+def _scenario_provided_elsewhere(metafunc: pytest.Metafunc) -> bool:
+    """True when the test parametrizes ``scenario`` itself or a fixture of that name exists:
+    the plugin is installed for every project in the environment and must not take over an
+    unrelated argument that happens to share the name."""
+    for marker in metafunc.definition.iter_markers("parametrize"):
+        names = marker.args[0] if marker.args else marker.kwargs.get("argnames", ())
+        if isinstance(names, str):
+            names = [name.strip() for name in names.split(",")]
+        if "scenario" in names:
+            return True
+    fixture_defs = getattr(metafunc, "_arg2fixturedefs", {}) or {}
+    return "scenario" in fixture_defs
+
+
 def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
-    if "scenario" not in metafunc.fixturenames:
+    if "scenario" not in metafunc.fixturenames or _scenario_provided_elsewhere(metafunc):
         return
     path = _suite_path(metafunc)
     if path is None:

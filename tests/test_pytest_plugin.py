@@ -60,3 +60,29 @@ def test_missing_suite_is_a_clear_usage_error(pytester):
     result = pytester.runpytest("--emdp-suite", str(bad))
     assert result.ret != 0
     assert "missing key 'log'" in result.stdout.str() + result.stderr.str()
+
+
+def test_leaves_other_scenario_arguments_alone(pytester):
+    pytester.makeconftest(
+        """
+import pytest
+
+@pytest.fixture
+def scenario():
+    return "their own fixture"
+"""
+    )
+    pytester.makepyfile(
+        test_other="""
+import pytest
+
+def test_fixture(scenario):
+    assert scenario == "their own fixture"
+
+@pytest.mark.parametrize("scenario", ["a", "b"])
+def test_parametrized(scenario):
+    assert scenario in "ab"
+"""
+    )
+    result = pytester.runpytest()
+    result.assert_outcomes(passed=3)
