@@ -29,15 +29,26 @@ def _paint_rects(pixels, left, top, right, bottom, drawn, values):
                     pixels[b, y, x] = value
 
 
-def _paint_cells(pixels, grid, levels, cell_rows, cell_cols, y_lo, x_lo):
-    """Paint lit cells: pixel (y_lo + i, x_lo + j) takes cell (cell_rows[i], cell_cols[j])."""
+def _paint_cells(pixels, grid, levels, origin_y, origin_x, cell_h, cell_w, y_lo, y_hi, x_lo, x_hi):
+    """Paint each lit cell of ``grid`` [B, H, W] as a ``cell_h`` x ``cell_w`` block whose
+    top-left pixel is ``(origin_y + r cell_h, origin_x + c cell_w)``, clipped to the window
+    ``[y_lo, y_hi) x [x_lo, x_hi)``; visits cells, not pixels, so sparse grids are cheap."""
+    height, width = grid.shape[1], grid.shape[2]
     for b in range(pixels.shape[0]):
-        for i in range(cell_rows.shape[0]):
-            r = cell_rows[i]
-            for j in range(cell_cols.shape[0]):
-                c = cell_cols[j]
-                if grid[b, r, c]:
-                    pixels[b, y_lo + i, x_lo + j] = levels[b, r, c]
+        for r in range(height):
+            top = max(origin_y + r * cell_h, y_lo)
+            bottom = min(origin_y + (r + 1) * cell_h, y_hi)
+            if top >= bottom:
+                continue
+            for c in range(width):
+                if not grid[b, r, c]:
+                    continue
+                left = max(origin_x + c * cell_w, x_lo)
+                right = min(origin_x + (c + 1) * cell_w, x_hi)
+                value = levels[b, r, c]
+                for y in range(top, bottom):
+                    for x in range(left, right):
+                        pixels[b, y, x] = value
 
 
 if AVAILABLE:

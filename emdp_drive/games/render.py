@@ -231,7 +231,19 @@ class Canvas:
         cell_rows = (np.arange(y_lo, y_hi) - origin_y) // cell_h
         levels = np.broadcast_to(np.asarray(value, np.uint8), grid.shape)
         if self.compiled:
-            _paint.paint_cells(self.pixels, grid, levels, cell_rows, cell_cols, y_lo, x_lo)
+            _paint.paint_cells(
+                self.pixels,
+                grid,
+                levels,
+                origin_y,
+                origin_x,
+                cell_h,
+                cell_w,
+                y_lo,
+                y_hi,
+                x_lo,
+                x_hi,
+            )
             return
         lit = grid[:, cell_rows[:, None], cell_cols[None, :]]
         levels = levels[:, cell_rows[:, None], cell_cols[None, :]]

@@ -26,10 +26,10 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
-from stable_baselines3.common.vec_env import VecEnv
-from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from ..errors import ActionError, ConfigError
+from ..vec_env import BatchedVecEnv
 from . import make_game
 from .base import FRAME_SIZE, GamePort, GameRecording
 from .env import (
@@ -257,7 +257,7 @@ def _render_mode(render_mode: str | None, owner: str) -> str | None:
     return render_mode
 
 
-class GameVecEnv(VecEnv):
+class GameVecEnv(BatchedVecEnv):
     """``num_envs`` eMDPs of one game as a Stable-Baselines3 ``VecEnv``, stepped in one call.
 
     Args:
@@ -318,17 +318,6 @@ class GameVecEnv(VecEnv):
 
     # -- the VecEnv contract ------------------------------------------------------------------
 
-    def reset(self) -> np.ndarray:
-        # SB3 passes seeds through seed() -> self._seeds; the batch has one start stream per
-        # slot derived from a single seed, so the first one reseeds them all
-        seeds = [s for s in self._seeds if s is not None]
-        if seeds:
-            self.task.sim.reseed(seeds[0])
-        self._reset_seeds()
-        self._reset_options()
-        self.task.reset(None)
-        return self.task.observe()
-
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = actions
 
@@ -350,58 +339,10 @@ class GameVecEnv(VecEnv):
             info["TimeLimit.truncated"] = bool(time_limit[slot])
         return result.observation, result.reward.astype(np.float32), dones, infos
 
-    def close(self) -> None:
-        """Nothing to release: the envs live in this process's arrays."""
-
-    def seed(self, seed: int | None = None) -> Sequence[int | None]:
-        if seed is None:
-            seed = int(np.random.default_rng().integers(2**31))  # fresh OS entropy
-        self._seeds = [seed + i for i in range(self.num_envs)]
-        return self._seeds
-
     def get_images(self) -> Sequence[np.ndarray | None]:
         if self._render != "rgb_array":
             return [None for _ in range(self.num_envs)]
         return list(self.task.render(self.render_scale))
-
-    # -- attribute plumbing SB3 expects -------------------------------------------------------
-
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        indices = list(self._get_indices(indices))
-        if attr_name == "render_mode":
-            return [self._render for _ in indices]
-        value = getattr(self.task, attr_name)
-        return [value for _ in indices]
-
-    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        raise ConfigError(
-            f"GameVecEnv.set_attr({attr_name!r}): the envs share one batched task; set options "
-            "when constructing the vec env"
-        )
-
-    def env_method(
-        self,
-        method_name: str,
-        *method_args: Any,
-        indices: VecEnvIndices = None,
-        **method_kwargs: Any,
-    ) -> list[Any]:
-        indices = list(self._get_indices(indices))
-        if method_name == "expert_action":
-            actions = self.task.expert_action()
-            return [int(actions[i]) for i in indices]
-        raise ConfigError(
-            f"GameVecEnv.env_method({method_name!r}): only 'expert_action' is per env"
-        )
-
-    def env_is_wrapped(
-        self, wrapper_class: type[gymnasium.Wrapper], indices: VecEnvIndices = None
-    ) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]
-
-    def expert_action(self) -> np.ndarray:
-        """``[B]`` int64 actions that replay the demonstrator in every env."""
-        return self.task.expert_action()
 
 
 class GameVectorEnv(VectorEnv):
