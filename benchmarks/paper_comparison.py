@@ -412,7 +412,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"driving logs: {run['source']}", flush=True)
         report["tasks"][task] = runs
     report["seconds"] = time.perf_counter() - started
-    report["command"] = "python benchmarks/paper_comparison.py" + (" --quick" if args.quick else "")
+    flags = " ".join(sys.argv[1:]) if argv is None else " ".join(argv)
+    report["command"] = ("python benchmarks/paper_comparison.py " + flags).strip()
     report["machine"] = {
         "python": platform.python_version(),
         "cpus": os.cpu_count(),
