@@ -565,3 +565,14 @@ def test_fuzz_fcd_reader_loads_or_raises_log_format_error(tmp_path, text):
     for name in ("x", "y", "heading", "speed", "length", "width"):
         assert np.all(np.isfinite(getattr(log, name)[log.valid]))
     log.validate()
+
+
+def test_unknown_xml_encoding_is_a_log_format_error(tmp_path):
+    path = tmp_path / "fcd.xml"
+    path.write_text(
+        '<?xml version="1.0" encoding="abc"?>\n<fcd-export>\n  <timestep time="0.00">\n'
+        '    <vehicle id="a" x="10.0" y="0.0" angle="90.0" type="DEFAULT_VEHTYPE" speed="10.0"/>\n'
+        "  </timestep>\n</fcd-export>\n"
+    )
+    with pytest.raises(LogFormatError, match=r"fcd\.xml:\d+.*cannot decode the file"):
+        read_fcd(path)

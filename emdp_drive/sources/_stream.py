@@ -111,6 +111,11 @@ def stream_xml(
             raise LogFormatError(
                 f"{where(name, line=exc.lineno)}{reason} (column {exc.offset}); {fix}"
             ) from None
+        except (LookupError, UnicodeError) as exc:  # e.g. encoding="abc" in the XML declaration
+            raise LogFormatError(
+                f"{where(name, line=parser.CurrentLineNumber)}cannot decode the file ({exc}); "
+                "declare a real encoding (SUMO writes UTF-8) or remove the encoding attribute"
+            ) from None
     return int(parser.CurrentLineNumber)
 
 
