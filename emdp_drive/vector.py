@@ -16,7 +16,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 
 from .env import DrivingTask, LogsArg
 
-__all__ = ["AutoresetStep", "EgoReplayVectorEnv", "autoreset_step"]
+__all__ = ["AutoresetStep", "EgoReplayVectorEnv", "autoreset_step", "same_step_infos"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,12 +70,41 @@ def autoreset_step(task: DrivingTask, actions: Any) -> AutoresetStep:
     )
 
 
+def same_step_infos(
+    num_envs: int,
+    terms: dict[str, np.ndarray],
+    done_slots: np.ndarray,
+    final_observation: np.ndarray,
+    final_values: dict[str, np.ndarray],
+) -> dict[str, Any]:
+    """gymnasium's vector ``infos`` for same-step auto-reset: every term ``[B]`` with an
+    all-True ``_name`` mask; for the finished slots ``done_slots`` [D], ``final_obs`` (an
+    object array holding their last observations ``[D, ...]``) and ``final_info`` (the
+    ``final_values`` by name), each masked by ``_final_obs`` / ``_final_info``."""
+    infos: dict[str, Any] = {}
+    every = np.ones(num_envs, bool)
+    for name, value in terms.items():
+        infos[name], infos[f"_{name}"] = value, every
+    if done_slots.size:
+        done = np.zeros(num_envs, bool)
+        done[done_slots] = True
+        final_obs = np.empty(num_envs, dtype=object)
+        for row, slot in enumerate(done_slots):  # only the finished slots
+            final_obs[slot] = final_observation[row]
+        infos["final_obs"], infos["_final_obs"] = final_obs, done
+        final_info: dict[str, Any] = {}
+        for name, value in final_values.items():
+            final_info[name], final_info[f"_{name}"] = value, done
+        infos["final_info"], infos["_final_info"] = final_info, done
+    return infos
+
+
 class EgoReplayVectorEnv(VectorEnv):
     """``num_envs`` driving eMDPs as one gymnasium ``VectorEnv`` (same-step auto-reset).
 
     When a slot finishes, the observation returned for it is the first of its next episode and
     ``infos["final_obs"][i]`` (with mask ``infos["_final_obs"]``) holds the last one;
-    ``infos["final_info"]`` carries ``collision`` for those slots. Every term's value is in
+    ``infos["final_info"]`` carries every term and ``collision`` for those slots. Every term's value is in
     ``infos`` by name with its ``_name`` mask. Constructor keywords are those of
     :class:`~emdp_drive.env.DrivingTask`.
     """
@@ -107,17 +136,11 @@ class EgoReplayVectorEnv(VectorEnv):
         self, actions: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         result = autoreset_step(self.task, actions)
-        infos: dict[str, Any] = {}
-        every = np.ones(self.num_envs, bool)
-        for name, value in result.terms.items():
-            infos[name], infos[f"_{name}"] = value, every
-        if result.done_slots.size:
-            done = np.zeros(self.num_envs, bool)
-            done[result.done_slots] = True
-            final_obs = np.empty(self.num_envs, dtype=object)
-            for row, slot in enumerate(result.done_slots):  # only the finished slots
-                final_obs[slot] = result.final_observation[row]
-            infos["final_obs"], infos["_final_obs"] = final_obs, done
-            infos["final_info"] = {"collision": result.collided, "_collision": done}
-            infos["_final_info"] = done
+        infos = same_step_infos(
+            self.num_envs,
+            result.terms,
+            result.done_slots,
+            result.final_observation,
+            {**result.terms, "collision": result.collided},
+        )
         return result.observation, result.reward, result.terminated, result.truncated, infos

@@ -30,6 +30,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from ..errors import ActionError, ConfigError
 from ..vec_env import BatchedVecEnv
+from ..vector import same_step_infos
 from . import make_game
 from .base import FRAME_SIZE, GamePort, GameRecording
 from .env import (
@@ -414,21 +415,9 @@ class GameVectorEnv(VectorEnv):
         self, actions: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         result = autoreset_step(self.task, actions)
-        infos: dict[str, Any] = {}
-        every = np.ones(self.num_envs, bool)
-        for name, value in result.terms.items():
-            infos[name], infos[f"_{name}"] = value, every
-        if result.done_slots.size:
-            done = np.zeros(self.num_envs, bool)
-            done[result.done_slots] = True
-            final_obs = np.empty(self.num_envs, dtype=object)
-            for row, slot in enumerate(result.done_slots):  # only the finished envs
-                final_obs[slot] = result.final_observation[row]
-            infos["final_obs"], infos["_final_obs"] = final_obs, done
-            final_info: dict[str, Any] = {}
-            for name, value in result.terms.items():
-                final_info[name], final_info[f"_{name}"] = value, done
-            infos["final_info"], infos["_final_info"] = final_info, done
+        infos = same_step_infos(
+            self.num_envs, result.terms, result.done_slots, result.final_observation, result.terms
+        )
         return result.observation, result.reward, result.terminated, result.truncated, infos
 
     def render(self) -> tuple[np.ndarray, ...] | None:
