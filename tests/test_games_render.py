@@ -282,3 +282,12 @@ def test_compiled_and_numpy_painters_agree(data, batch, count):
         canvas.fill_cells(grid, (2, 3), origin, np.array([[7], [8], [9]], np.uint8))
         frames.append(canvas.pixels.copy())
     np.testing.assert_array_equal(frames[0], frames[1])
+
+
+def test_canvas_without_numba_uses_the_numpy_painters(monkeypatch):
+    from emdp_drive.games import _paint
+
+    monkeypatch.setattr(_paint, "AVAILABLE", False)
+    assert not Canvas(2).compiled
+    with pytest.raises(ConfigError, match="needs numba"):
+        Canvas(2, backend="numba")

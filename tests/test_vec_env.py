@@ -217,3 +217,10 @@ def test_gymnasium_vector_env_same_step_autoreset(logs):
         assert "log_distance" in infos and infos["log_distance"].shape == (3,)
         assert env.observation_space.contains(obs.astype(np.float32))
     assert finished > 0
+
+
+def test_without_numba_auto_falls_back_to_numpy(logs, monkeypatch):
+    monkeypatch.setattr(_fused, "AVAILABLE", False)
+    assert DrivingTask(logs, **TERMS).backend == "numpy"
+    with pytest.raises(ConfigError, match="needs numba"):
+        DrivingTask(logs, backend="numba", **TERMS)
