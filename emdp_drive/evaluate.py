@@ -432,25 +432,7 @@ class ExpertReplay:
             raise ConfigError(
                 "ExpertReplay: needs action='continuous' (it outputs continuous actions)"
             )
-        action = np.array(task.expert_action(), np.float32)
-        # DrivingTask.expert_action aims the next speed at the *distance* to the logged position
-        # two steps ahead; once the ego has rolled past a stopped expert that distance points
-        # backwards and the ego accelerates away. Stop instead where the target lies behind.
-        sim, kernel = task.sim, task.kernel
-        lengths = task.demos.lengths[sim.episode]
-        after = np.minimum(sim.step_index + 2, lengths - 1)
-        following = task.demos.responsive[sim.episode, after]
-        landing = kernel.forward(sim.responsive, kernel.scale_action(action * [0.0, 1.0]))
-        ahead = (following[:, 0] - landing[:, 0]) * np.cos(landing[:, 2]) + (
-            following[:, 1] - landing[:, 1]
-        ) * np.sin(landing[:, 2])
-        behind = ahead < 0.0
-        if np.any(behind):
-            stop = kernel.normalise_action(
-                np.stack([-sim.responsive[:, 3] / kernel.params.dt, np.zeros(task.num_slots)], -1)
-            )
-            action[behind] = stop[behind]
-        return action
+        return np.array(task.expert_action(), np.float32)
 
 
 @dataclass(frozen=True)

@@ -46,6 +46,13 @@ def _unwrap(env: Any) -> Any:
     return env.unwrapped if isinstance(env, gym.Env) else env
 
 
+def _spaces(base: Any) -> tuple[gym.Space, tuple[int, ...]]:
+    """(action space, observation shape) of one env or of a vector env's single env."""
+    action_space = getattr(base, "action_space", None) or base.single_action_space
+    observation_space = getattr(base, "observation_space", None) or base.single_observation_space
+    return action_space, tuple(observation_space.shape)
+
+
 def idle_action(env: Any) -> np.ndarray | int:
     """The action that keeps the current motion: ``(0, 0)`` (no acceleration, straight wheels)
     for continuous driving, the meta-action closest to it for discrete driving, and the agent
@@ -71,10 +78,7 @@ class ConstantVelocityPolicy:
 
     def __init__(self, env: Any) -> None:
         base = _unwrap(env)
-        self.action_space = getattr(base, "action_space", None) or base.single_action_space
-        self.observation_shape = tuple(
-            (getattr(base, "observation_space", None) or base.single_observation_space).shape
-        )
+        self.action_space, self.observation_shape = _spaces(base)
         self._idle = idle_action(base)
 
     def predict(
@@ -96,10 +100,7 @@ class RandomPolicy:
 
     def __init__(self, env: Any, seed: int = 0) -> None:
         base = _unwrap(env)
-        self.action_space = getattr(base, "action_space", None) or base.single_action_space
-        self.observation_shape = tuple(
-            (getattr(base, "observation_space", None) or base.single_observation_space).shape
-        )
+        self.action_space, self.observation_shape = _spaces(base)
         self.rng = np.random.default_rng(seed)
 
     def _draw(self, batch: int) -> np.ndarray:
