@@ -50,8 +50,12 @@ TERMS = dict(
 )
 
 
-def time_batched(log, batch: int, backend: str, seconds: float) -> float:
-    task = DrivingTask(log, ego="all", num_slots=batch, seed=0, backend=backend, **TERMS)
+def time_batched(
+    log, batch: int, backend: str, seconds: float, threads: int | None = None
+) -> float:
+    task = DrivingTask(
+        log, ego="all", num_slots=batch, seed=0, backend=backend, threads=threads, **TERMS
+    )
     rng = np.random.default_rng(0)
     actions = [rng.uniform(-1, 1, (batch, 2)).astype(np.float32) for _ in range(16)]
     task.reset()
@@ -179,19 +183,17 @@ def main(argv: list[str] | None = None) -> int:
     log = benchmark_log()
     rows: list[Row] = []
     backends = ["numpy"] + (["numba"] if _fused.AVAILABLE else [])
-    for backend in backends:
-        note = (
-            f"{_fused.threads()} threads"
-            if backend == "numba" and args.batch >= _fused.PARALLEL_MIN_SLOTS
-            else ""
-        )
+    runs = [("numpy", 1)]
+    if _fused.AVAILABLE:
+        runs += [("numba", 1)] + ([("numba", _fused.threads())] if _fused.threads() > 1 else [])
+    for backend, threads in runs:
         rows.append(
             Row(
                 "DrivingTask.step (batched core)",
                 backend,
                 args.batch,
-                time_batched(log, args.batch, backend, seconds),
-                note,
+                time_batched(log, args.batch, backend, seconds, threads),
+                f"{threads} thread{'s' if threads > 1 else ''}",
             )
         )
     rows.append(
@@ -200,6 +202,7 @@ def main(argv: list[str] | None = None) -> int:
             backends[-1],
             args.batch,
             time_vec_env(log, args.batch, seconds),
+            "default threads",
         )
     )
     for backend in backends:

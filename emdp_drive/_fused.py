@@ -11,6 +11,8 @@ temporaries. It needs numba; :data:`AVAILABLE` says whether it imported.
 from __future__ import annotations
 
 import math
+import os
+import types
 
 import numpy as np
 
@@ -24,7 +26,15 @@ except ImportError:  # pragma: no cover - exercised only on machines without num
     AVAILABLE = False
     _prange = range
 
-__all__ = ["AVAILABLE", "PARAM", "TERM", "fused_observe", "fused_step"]
+__all__ = [
+    "AVAILABLE",
+    "PARAM",
+    "TERM",
+    "fused_observe",
+    "fused_reset",
+    "fused_step",
+    "scale_actions",
+]
 
 # indices into the float64 parameter vector
 PARAM = {
@@ -161,42 +171,56 @@ def _observe_slot(
     ego_length: float,
     ego_width: float,
     replay: np.ndarray,
+    replay_valid: np.ndarray,
     row: int,
     col: int,
-    others_valid: np.ndarray,
+    own: int,
     terms: np.ndarray,
     obs: np.ndarray,
     near_index: np.ndarray,
     near_dist: np.ndarray,
-) -> None:
-    """Observation of slot b at replay row (row, col) with presence ``others_valid[b]``."""
+) -> bool:
+    """Observation of slot b at replay row (row, col), the ego's own column ``own`` (-1 for
+    none) hidden; returns whether the ego's box overlaps a replayed one (App. D)."""
     k = int(terms[12])
     max_range_sq = terms[13] * terms[13]
     x, y = ego[b, 0], ego[b, 1]
+    cos_h, sin_h = math.cos(ego[b, 2]), math.sin(ego[b, 2])
+    ego_reach = 0.5 * math.sqrt(ego_length * ego_length + ego_width * ego_width)
+    collided = False
     count = 0
-    if k > 0:
-        for n in range(others_valid.shape[1]):
-            if not others_valid[b, n]:
-                continue
-            dx = replay[row, col, n, 0] - x
-            dy = replay[row, col, n, 1] - y
-            dist = dx * dx + dy * dy  # squared: the same ordering, no sqrt
-            if dist <= max_range_sq:
-                count = _insert_nearest(b, n, dist, count, k, near_index, near_dist)
+    for n in range(replay.shape[2]):
+        if not replay_valid[row, col, n] or n == own:
+            continue
+        dx = replay[row, col, n, 0] - x
+        dy = replay[row, col, n, 1] - y
+        dist = dx * dx + dy * dy  # squared: the same ordering, no sqrt
+        if k > 0 and dist <= max_range_sq:
+            count = _insert_nearest(b, n, dist, count, k, near_index, near_dist)
+        ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
+        reach = ego_reach + 0.5 * (ol + ow)
+        if not collided and dist < reach * reach:
+            cos_o, sin_o = replay[row, col, n, 6], replay[row, col, n, 7]
+            collided = _overlap(
+                dx, dy, cos_h, sin_h, ego_length / 2, ego_width / 2, cos_o, sin_o, ol / 2, ow / 2
+            )  # fmt: skip
     _write_observation(
         b, ego, ego_length, ego_width, replay, row, col, terms, obs, near_index, count
     )
+    return collided
 
 
 def _fused_step(
     action, active, ego, episode, step_index, needs_reset, demo_ego, lengths, source, offset,
-    self_index, ego_size, replay, replay_valid, others, others_valid, params, terms, rewards,
-    total, flags, collided_now, obs, near_index, near_dist,
+    self_index, ego_size, replay, replay_valid, params, terms, rewards, total, flags,
+    collided_now, obs, near_index, near_dist,
 ):  # fmt: skip
     """One batched step in place; returns the number of active slots that needed a reset first
     (then nothing was changed). ``rewards`` [B, 3] = (log distance, proximity, termination
-    penalty), ``total`` [B] their sum over the enabled terms; ``flags`` [B, 4] = (collided, diverged, truncated,
-    terminated by an enabled term); ``collided_now`` [B] is updated for the stepped slots."""
+    penalty), ``total`` [B] their sum over the enabled terms; ``flags`` [B, 4] = (collided,
+    diverged, truncated, terminated by an enabled term); ``collided_now`` [B] is updated for the
+    stepped slots. The replayed vehicles are read from ``replay`` and not copied out: the
+    caller marks the simulation's replay buffers stale (``StitchedSim.mark_unresponsive_stale``)."""
     for b in range(ego.shape[0]):
         if active[b] and needs_reset[b]:
             return 1
@@ -217,7 +241,7 @@ def _fused_step(
     div_max = terms[11]
     k = int(terms[12])
     max_range_sq = terms[13] * terms[13]
-    num = others.shape[1]
+    num = replay.shape[2]
     for b in _prange(ego.shape[0]):  # slots are independent: safe to run in parallel
         if not active[b]:
             rewards[b, 0] = 0.0
@@ -257,14 +281,9 @@ def _fused_step(
         row, col, own = source[e], offset[e] + t, self_index[e]
         for n in range(num):
             ox, oy = replay[row, col, n, 0], replay[row, col, n, 1]
-            ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
-            others[b, n, 0], others[b, n, 1] = ox, oy
-            others[b, n, 2], others[b, n, 3] = replay[row, col, n, 2], replay[row, col, n, 3]
-            others[b, n, 4], others[b, n, 5] = ol, ow
-            present = replay_valid[row, col, n] and n != own
-            others_valid[b, n] = present
-            if not present:
+            if not replay_valid[row, col, n] or n == own:
                 continue
+            ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
             dx = ox - x
             dy = oy - y
             dist = dx * dx + dy * dy
@@ -310,17 +329,106 @@ def _fused_step(
 
 
 def _fused_observe(
-    slots, ego, ego_size, episode, step_index, source, offset, replay, others_valid, terms, obs,
-    near_index, near_dist,
+    slots, ego, ego_size, episode, step_index, source, offset, self_index, replay, replay_valid,
+    terms, obs, collided, near_index, near_dist,
 ):  # fmt: skip
-    """Observations ``obs[slots]`` of the slots ``slots`` [D] from the current state."""
+    """Observations ``obs[slots]`` and collision flags ``collided[slots]`` of the slots
+    ``slots`` [D] from the current state."""
     for i in range(slots.shape[0]):
         b = slots[i]
         e = episode[b]
-        _observe_slot(
-            b, ego, ego_size[e, 0], ego_size[e, 1], replay, source[e], offset[e] + step_index[b],
-            others_valid, terms, obs, near_index, near_dist,
+        collided[b] = _observe_slot(
+            b, ego, ego_size[e, 0], ego_size[e, 1], replay, replay_valid, source[e],
+            offset[e] + step_index[b], self_index[e], terms, obs, near_index, near_dist,
         )  # fmt: skip
+
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
+_ONE = np.uint64(1)
+
+
+def _counter_uniform(key, counter):
+    """The ``counter``-th uniform in [0, 1) of the stream ``key`` (``core.counter_uniform``)."""
+    z = key + counter * _GOLDEN
+    z = (z ^ (z >> _S30)) * _MIX1
+    z = (z ^ (z >> _S27)) * _MIX2
+    z = z ^ (z >> _S31)
+    return np.float64(z >> _S11) * (1.0 / 9007199254740992.0)
+
+
+def _fused_reset(
+    slots, draw, new_episode, new_start, keys, draws, start_cumsum, start_total, lengths,
+    episode, start, step_index, needs_reset, ego, demo_ego, source, offset, self_index,
+    ego_size, replay, replay_valid, terms, obs, collided, near_index, near_dist, write_obs,
+):  # fmt: skip
+    """Begin new episodes in ``slots`` [D] (``core.StitchedSim.reset``): with ``draw``, the
+    (episode, start) pairs come from each slot's counter stream (as
+    ``StitchedSim.sample_starts``) and are written to ``new_episode``/``new_start`` [D];
+    otherwise they are read from there. Writes the ego state, the collision flag and, with
+    ``write_obs``, the first observation."""
+    for i in range(slots.shape[0]):
+        b = slots[i]
+        if draw:
+            u = _counter_uniform(keys[b], draws[b])
+            draws[b] += _ONE
+            flat = min(np.int64(u * start_total), start_total - 1)
+            e = np.searchsorted(start_cumsum, flat, side="right")
+            new_episode[i] = e
+            new_start[i] = flat - (start_cumsum[e] - (lengths[e] - 1))
+        e = new_episode[i]
+        s = new_start[i]
+        episode[b] = e
+        start[b] = s
+        step_index[b] = s
+        needs_reset[b] = False
+        for f in range(ego.shape[1]):
+            ego[b, f] = demo_ego[e, s, f]
+        if write_obs:
+            collided[b] = _observe_slot(
+                b, ego, ego_size[e, 0], ego_size[e, 1], replay, replay_valid, source[e],
+                offset[e] + s, self_index[e], terms, obs, near_index, near_dist,
+            )  # fmt: skip
+        else:
+            collided[b] = _collides_slot(
+                b, ego, ego_size[e, 0], ego_size[e, 1], replay, replay_valid, source[e],
+                offset[e] + s, self_index[e],
+            )  # fmt: skip
+
+
+def _collides_slot(b, ego, ego_length, ego_width, replay, replay_valid, row, col, own):
+    """Whether slot b's ego box overlaps a replayed box at replay row (row, col)."""
+    x, y = ego[b, 0], ego[b, 1]
+    cos_h, sin_h = math.cos(ego[b, 2]), math.sin(ego[b, 2])
+    ego_reach = 0.5 * math.sqrt(ego_length * ego_length + ego_width * ego_width)
+    for n in range(replay.shape[2]):
+        if not replay_valid[row, col, n] or n == own:
+            continue
+        dx = replay[row, col, n, 0] - x
+        dy = replay[row, col, n, 1] - y
+        ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
+        reach = ego_reach + 0.5 * (ol + ow)
+        if dx * dx + dy * dy < reach * reach and _overlap(
+            dx, dy, cos_h, sin_h, ego_length / 2, ego_width / 2,
+            replay[row, col, n, 6], replay[row, col, n, 7], ol / 2, ow / 2,
+        ):  # fmt: skip
+            return True
+    return False
+
+
+def _scale_actions(action, scale_pos, scale_neg, out):
+    """Clip normalised actions ``action`` [B, 2] to [-1, 1] and scale them to physical units
+    into ``out`` [B, 2] (``KinematicBicycle.scale_action``); False when one is NaN or inf."""
+    for b in range(action.shape[0]):
+        for j in range(2):
+            a = np.float64(action[b, j])
+            if not math.isfinite(a):
+                return False
+            a = min(max(a, -1.0), 1.0)
+            out[b, j] = a * (scale_pos[j] if a >= 0 else scale_neg[j])
+    return True
 
 
 if AVAILABLE:
@@ -333,17 +441,47 @@ if AVAILABLE:
     _write_observation = numba.njit(**_jit)(_write_observation)
     _observe_slot = numba.njit(**_jit)(_observe_slot)
     fused_step = numba.njit(**_jit)(_fused_step)
-    fused_step_parallel = numba.njit(parallel=True, **_jit)(_fused_step)
+    # numba's cache is keyed by the function's qualified name and line, not by its options: the
+    # parallel build needs a function of its own name, or it would load the serial build
+    _fused_step_parallel = types.FunctionType(
+        _fused_step.__code__.replace(
+            co_name="_fused_step_parallel", co_qualname="_fused_step_parallel"
+        ),
+        _fused_step.__globals__,
+        "_fused_step_parallel",
+    )
+    fused_step_parallel = numba.njit(parallel=True, **_jit)(_fused_step_parallel)
     fused_observe = numba.njit(**_jit)(_fused_observe)
+    _counter_uniform = numba.njit(inline="always", **_jit)(_counter_uniform)
+    _collides_slot = numba.njit(**_jit)(_collides_slot)
+    fused_reset = numba.njit(**_jit)(_fused_reset)
+    scale_actions = numba.njit(**_jit)(_scale_actions)
 else:  # pragma: no cover
     fused_step = None
     fused_step_parallel = None
     fused_observe = None
+    fused_reset = None
+    scale_actions = None
 
 PARALLEL_MIN_SLOTS = 256
-"""From this many slots on, the step runs on all of numba's threads (``NUMBA_NUM_THREADS``)."""
+"""From this many slots on, the step runs on all of numba's threads by default."""
 
 
 def threads() -> int:
-    """Threads the parallel step uses (1 without numba)."""
+    """Threads the parallel step can use (``NUMBA_NUM_THREADS``; 1 without numba)."""
     return int(numba.config.NUMBA_NUM_THREADS) if AVAILABLE else 1
+
+
+def prefer_passive_waiting() -> None:
+    """Ask OpenMP threads to sleep, not spin, while they wait (``OMP_WAIT_POLICY=PASSIVE``,
+    unless the variable is set already). Call it before the first parallel step starts numba's
+    threads. On a 2-core machine with one core busy elsewhere, spinning made the 2-thread step
+    10-15x slower than the serial one; passive waiting keeps it ahead of serial. It applies to
+    OpenMP runtimes loaded from then on (numba's, and torch's if torch is imported later)."""
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+
+def set_threads(count: int) -> None:
+    """Run the next parallel steps of this Python thread on ``count`` threads."""
+    if AVAILABLE and numba.get_num_threads() != count:
+        numba.set_num_threads(count)

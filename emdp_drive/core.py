@@ -424,9 +424,29 @@ class StitchedSim:
         self.step_index = np.zeros(batch, np.int64)
         self.start = np.zeros(batch, np.int64)
         self.responsive = np.zeros((batch,) + demos.responsive.shape[2:], demos.responsive.dtype)
-        self.unresponsive: dict[str, np.ndarray] = {}
+        self._unresponsive: dict[str, np.ndarray] = {}
+        self._unresponsive_stale = False
         self.episode_info: dict[str, np.ndarray] = {}
         self._needs_reset = np.ones(batch, bool)
+
+    @property
+    def unresponsive(self) -> dict[str, np.ndarray]:
+        """The replayed state of every slot at its current step: name -> ``[B, ...]``.
+
+        A compiled caller may advance ``episode``/``step_index`` without writing these buffers
+        (:meth:`mark_unresponsive_stale`); they are then gathered here, on first access."""
+        if self._unresponsive_stale:
+            self._unresponsive_stale = False
+            fresh = self.demos.gather_unresponsive(self.episode, self.step_index)
+            for key, value in fresh.items():
+                self._unresponsive[key][...] = value
+        return self._unresponsive
+
+    def mark_unresponsive_stale(self) -> None:
+        """Say that ``episode``/``step_index`` moved on and the replay buffers were not written."""
+        if not self._unresponsive:
+            raise ConfigError("StitchedSim: provide_buffers or reset before using the buffers")
+        self._unresponsive_stale = True
 
     # -- reset ---------------------------------------------------------------------------------
 
@@ -453,12 +473,38 @@ class StitchedSim:
         rho_0 (for evaluation on chosen scenarios); they broadcast over the reset slots.
         Returns the indices of the reset slots.
         """
+        slots, new_episode, new_start = self.pick_starts(mask, episode=episode, start=start)
+        if slots.size == 0:
+            return slots
+        self.episode[slots] = new_episode
+        self.start[slots] = new_start
+        self.step_index[slots] = new_start
+        self.responsive[slots] = self.demos.responsive[new_episode, new_start]
+        self._write_unresponsive(slots)
+        self.write_episode_info(slots)
+        self._needs_reset[slots] = False
+        return slots
+
+    def reset_mask(self, mask: np.ndarray | None) -> np.ndarray:
+        """``mask`` [B] bool validated (all slots when None)."""
         mask = np.ones(self.num_slots, bool) if mask is None else np.asarray(mask, bool)
         if mask.shape != (self.num_slots,):
             raise ConfigError(f"StitchedSim.reset: 'mask' must have shape [B]=({self.num_slots},)")
+        return mask
+
+    def pick_starts(
+        self,
+        mask: np.ndarray | None,
+        *,
+        episode: np.ndarray | int | None = None,
+        start: np.ndarray | int | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The (slots [D], episode [D], start step [D]) that :meth:`reset` would begin: drawn
+        from rho_0 (advancing the slots' streams), or the validated pins."""
+        mask = self.reset_mask(mask)
         slots = np.flatnonzero(mask)
         if slots.size == 0:
-            return slots
+            return slots, slots, slots
         if episode is None and start is None:
             new_episode, new_start = self.sample_starts(mask)
         else:
@@ -478,18 +524,12 @@ class StitchedSim:
                     "StitchedSim.reset: 'start' must leave at least one step: 0 <= start <= "
                     "lengths[episode] - 2"
                 )
-        self.episode[slots] = new_episode
-        self.start[slots] = new_start
-        self.step_index[slots] = new_start
-        self.responsive[slots] = self.demos.responsive[new_episode, new_start]
-        self._write_unresponsive(slots)
-        self._needs_reset[slots] = False
-        return slots
+        return slots, new_episode, new_start
 
     def provide_buffers(self, buffers: Mapping[str, np.ndarray]) -> None:
         """Use caller-owned ``[B, ...]`` arrays (e.g. views of one packed block) as the replayed
         state buffers; must be called before the first reset and cover every unresponsive key."""
-        if self.unresponsive:
+        if self._unresponsive:
             raise ConfigError("StitchedSim.provide_buffers: call it before the first reset")
         missing = set(self.demos.unresponsive) - set(buffers)
         if missing:
@@ -500,20 +540,24 @@ class StitchedSim:
                 raise ConfigError(
                     f"StitchedSim.provide_buffers: buffer {key!r} must be {want} {array.dtype}"
                 )
-        self.unresponsive = dict(buffers)
+        self._unresponsive = dict(buffers)
 
     def _write_unresponsive(self, slots: np.ndarray) -> None:
+        buffers = self.unresponsive  # gathers first if a compiled caller left them stale
         fresh = self.demos.gather_unresponsive(self.episode[slots], self.step_index[slots])
-        if not self.unresponsive:
+        if not buffers:
             # first reset: allocate the full [B, ...] buffers once
             for key, value in fresh.items():
-                self.unresponsive[key] = np.zeros((self.num_slots,) + value.shape[1:], value.dtype)
+                buffers[key] = np.zeros((self.num_slots,) + value.shape[1:], value.dtype)
+        for key, value in fresh.items():
+            buffers[key][slots] = value
+
+    def write_episode_info(self, slots: np.ndarray) -> None:
+        """Copy the per-episode facts of the slots' (new) episodes into ``episode_info``."""
         if not self.episode_info:
             for key, value in self.demos.episode_info.items():
                 value = np.asarray(value)
                 self.episode_info[key] = np.zeros((self.num_slots,) + value.shape[1:], value.dtype)
-        for key, value in fresh.items():
-            self.unresponsive[key][slots] = value
         for key, value in self.demos.episode_info.items():
             self.episode_info[key][slots] = np.asarray(value)[self.episode[slots]]
 

@@ -186,6 +186,12 @@ class DrivingTask:
         backend: ``"auto"`` (compiled when numba is installed and every term is a built-in one),
             ``"numba"`` (require it) or ``"numpy"``. Both give the same numbers; ``backend``
             on the instance says which one runs.
+        threads: threads of the compiled step. None (default): numba's thread count
+            (``NUMBA_NUM_THREADS``, all cores) from :data:`~emdp_drive._fused.PARALLEL_MIN_SLOTS`
+            slots on, else 1; 1 runs serially. A parallel step waits for its slowest thread, so
+            it sets ``OMP_WAIT_POLICY=PASSIVE`` unless set (see
+            :func:`~emdp_drive._fused.prefer_passive_waiting`). ``threads`` on the instance
+            says how many run.
     """
 
     def __init__(
@@ -206,6 +212,7 @@ class DrivingTask:
         seed: int | None = None,
         backend: str = "auto",
         penalize_termination: bool = True,
+        threads: int | None = None,
     ) -> None:
         self.logs = _as_logs(logs)
         self.demos = to_demonstrations(self.logs, ego=ego, window=window, stride=stride)
@@ -254,6 +261,7 @@ class DrivingTask:
         )
         self.num_slots = self.sim.num_slots
         self.backend = self._choose_backend(backend)
+        self.threads = self._choose_threads(threads)
         batch = self.num_slots
         info = self.demos.episode_info
         self._ego_size = np.stack([info["ego_length"], info["ego_width"]], -1).astype(np.float64)
@@ -333,6 +341,27 @@ class DrivingTask:
             return "numba"
         return "numpy"
 
+    def _choose_threads(self, threads: int | None) -> int:
+        available = _fused.threads()
+        if threads is not None:
+            if isinstance(threads, bool) or not isinstance(threads, int | np.integer):
+                raise ConfigError(
+                    f"EgoReplayEnv: 'threads' must be an int or None, got {threads!r}"
+                )
+            if not 1 <= int(threads) <= available:
+                raise ConfigError(
+                    f"EgoReplayEnv: 'threads' must be in 1..{available} (NUMBA_NUM_THREADS), "
+                    f"got {threads}"
+                )
+            count = int(threads) if self.backend == "numba" else 1
+        elif self.backend == "numba" and self.num_slots >= _fused.PARALLEL_MIN_SLOTS:
+            count = available
+        else:
+            count = 1
+        if count > 1:
+            _fused.prefer_passive_waiting()
+        return count
+
     def _setup_fused(self) -> None:
         roles = self._fused_terms()
         assert roles is not None
@@ -383,8 +412,7 @@ class DrivingTask:
         self._near_index = np.zeros((batch, k), np.int64)
         self._near_dist = np.zeros((batch, k))
         self._all_active = np.ones(batch, bool)
-        parallel = batch >= _fused.PARALLEL_MIN_SLOTS and _fused.threads() > 1
-        self._fused_kernel = _fused.fused_step_parallel if parallel else _fused.fused_step
+        self._fused_kernel = _fused.fused_step_parallel if self.threads > 1 else _fused.fused_step
         # (term name, output buffer, column) of every term the step reports
         columns = {
             "log": (self._rewards, 0),
@@ -401,6 +429,8 @@ class DrivingTask:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
         sim = self.sim
         demos = self.demos
+        if self.threads > 1:
+            _fused.set_threads(self.threads)  # numba's count is per calling thread
         pending = self._fused_kernel(
             physical,
             self._all_active if active is None else active,
@@ -416,8 +446,6 @@ class DrivingTask:
             self._ego_size,
             self._replay,
             demos.unresponsive["valid"],
-            self._others,
-            sim.unresponsive["valid"],
             self._params,
             self._terms,
             self._rewards,
@@ -433,6 +461,7 @@ class DrivingTask:
                 "StitchedSim.step: some slots finished (or were never reset); call reset(mask) on "
                 "them before stepping"
             )
+        sim.mark_unresponsive_stale()  # the kernel read the replay in place
         terms = {}
         for name, source, column in self._term_columns:
             terms[name] = source[:, column].copy()
@@ -457,6 +486,10 @@ class DrivingTask:
                     f"action must have shape {(2,) if batch == 1 else (batch, 2)} "
                     f"(acceleration, steering) in [-1, 1], got shape {array.shape}"
                 )
+            if self.backend == "numba":
+                out = np.empty((batch, 2))
+                if _fused.scale_actions(array, self._scale_pos, self._scale_neg, out):
+                    return out
             if not np.isfinite(array).all():
                 raise ActionError(f"action holds NaN or inf: {array.tolist()}; pass finite values")
             # KinematicBicycle.scale_action, written for speed at small B
@@ -507,13 +540,59 @@ class DrivingTask:
 
     def reset(self, mask: np.ndarray | None = None, **pin: Any) -> np.ndarray:
         """Reset the slots in ``mask`` (all when None); ``episode=``/``start=`` pin rho_0."""
+        if self.backend == "numba":
+            return self._reset_fused(mask, **pin)
         slots = self.sim.reset(mask, **pin)
         if slots.size:
             self._collided[slots] = self._collides(slots)
-            if self.backend == "numba" and self._obs_fresh:
-                self._observe_fused(slots)  # only the new episodes' first observations
-            else:
-                self._obs_fresh = False
+            self._obs_fresh = False
+        return slots
+
+    def _reset_fused(self, mask: np.ndarray | None, **pin: Any) -> np.ndarray:
+        """``StitchedSim.reset`` in one compiled pass (draw, begin, collide, observe); the same
+        draws and state as the NumPy path."""
+        sim, demos = self.sim, self.demos
+        if pin:
+            slots, episode, start = sim.pick_starts(mask, **pin)
+            episode = np.array(episode, np.int64)  # writable: the kernel types one signature
+            start = np.array(start, np.int64)
+        else:
+            slots = np.flatnonzero(sim.reset_mask(mask))
+            episode = np.empty(slots.size, np.int64)
+            start = np.empty(slots.size, np.int64)
+        if slots.size == 0:
+            return slots
+        _fused.fused_reset(
+            slots,
+            not pin,
+            episode,
+            start,
+            sim._keys,
+            sim._draws,
+            sim._start_cumsum,
+            sim._start_total,
+            demos.lengths,
+            sim.episode,
+            sim.start,
+            sim.step_index,
+            sim._needs_reset,
+            sim.responsive,
+            demos.responsive,
+            demos.source,
+            demos.offset,
+            demos.self_index,
+            self._ego_size,
+            self._replay,
+            demos.unresponsive["valid"],
+            self._terms,
+            self._obs,
+            self._collided,
+            self._near_index,
+            self._near_dist,
+            self._obs_fresh,  # else observe() computes every slot anyway
+        )
+        sim.write_episode_info(slots)
+        sim.mark_unresponsive_stale()
         return slots
 
     def _observe_fused(self, slots: np.ndarray) -> None:
@@ -526,10 +605,12 @@ class DrivingTask:
             sim.step_index,
             demos.source,
             demos.offset,
+            demos.self_index,
             self._replay,
-            sim.unresponsive["valid"],
+            demos.unresponsive["valid"],
             self._terms,
             self._obs,
+            self._collided,
             self._near_index,
             self._near_dist,
         )

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -106,6 +109,114 @@ def test_compiled_path_equals_numpy_path_on_a_large_batch(logs):
         done = a[1] | a[2]
         numpy_task.reset(done)
         numba_task.reset(done)
+        assert_same_state(numpy_task, numba_task)
+
+
+def assert_same_state(numpy_task, numba_task):
+    """The compiled step and reset leave the simulation exactly where the NumPy path does: the
+    same rho_0 draws, ego states, replay buffers (gathered lazily), episode facts and flags."""
+    one, two = numpy_task.sim, numba_task.sim
+    for name in ("episode", "start", "step_index", "_draws", "_needs_reset"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(two, name), err_msg=name)
+    np.testing.assert_allclose(one.responsive, two.responsive, atol=1e-9)
+    assert one.unresponsive.keys() == two.unresponsive.keys()
+    for key, value in one.unresponsive.items():
+        np.testing.assert_array_equal(value, two.unresponsive[key], err_msg=key)
+    for key, value in one.episode_info.items():
+        np.testing.assert_array_equal(value, two.episode_info[key], err_msg=key)
+    np.testing.assert_array_equal(numpy_task.collided(), numba_task.collided())
+    np.testing.assert_allclose(numpy_task.observe(), numba_task.observe(), atol=1e-6)
+
+
+def test_compiled_reset_equals_numpy_reset_drawn_and_pinned(logs):
+    numpy_task = DrivingTask(logs, ego="all", num_slots=64, backend="numpy", seed=9, **TERMS)
+    numba_task = DrivingTask(logs, ego="all", num_slots=64, backend="numba", seed=9, **TERMS)
+    rng = np.random.default_rng(3)
+    for task in (numpy_task, numba_task):
+        task.reset()
+    assert_same_state(numpy_task, numba_task)
+    for _ in range(20):  # masked draws, before and after observe() made the buffer fresh
+        mask = rng.random(64) < 0.3
+        numpy_slots = numpy_task.reset(mask)
+        numba_slots = numba_task.reset(mask)
+        np.testing.assert_array_equal(numpy_slots, numba_slots)
+        assert_same_state(numpy_task, numba_task)
+    episodes = rng.integers(0, numpy_task.demos.num_episodes, 10)
+    starts = np.minimum(rng.integers(0, 30, 10), numpy_task.demos.lengths[episodes] - 2)
+    mask = np.zeros(64, bool)
+    mask[rng.choice(64, 10, replace=False)] = True
+    for task in (numpy_task, numba_task):  # pinned starts, as evaluation uses them
+        task.reset(mask, episode=episodes, start=starts)
+    assert_same_state(numpy_task, numba_task)
+    for task in (numpy_task, numba_task):
+        with pytest.raises(ConfigError, match="'episode' must be in"):
+            task.reset(mask, episode=10**6, start=0)
+        with pytest.raises(ConfigError, match="'mask' must have shape"):
+            task.reset(np.ones(3, bool))
+
+
+def test_parallel_step_equals_serial_step_and_threads_are_checked(logs):
+    kwargs = dict(ego="all", num_slots=300, backend="numba", seed=2, **TERMS)
+    serial = DrivingTask(logs, threads=1, **kwargs)
+    parallel = DrivingTask(logs, threads=_fused.threads(), **kwargs)
+    default = DrivingTask(logs, **kwargs)
+    assert serial.threads == 1 and default.threads == parallel.threads == _fused.threads()
+    assert DrivingTask(logs, num_slots=8, backend="numba", **TERMS).threads == 1
+    rng = np.random.default_rng(5)
+    for task in (serial, parallel):
+        task.reset()
+    for _ in range(30):
+        actions = rng.uniform(-1, 1, (300, 2))
+        a = serial.step(serial.physical_action(actions))
+        b = parallel.step(parallel.physical_action(actions))
+        for x, y in zip(a[:3], b[:3], strict=True):
+            np.testing.assert_array_equal(x, y)
+        np.testing.assert_array_equal(serial.observe(), parallel.observe())
+        for task in (serial, parallel):
+            task.reset(a[1] | a[2])
+    for bad in (0, _fused.threads() + 1, 1.5, True):
+        with pytest.raises(ConfigError, match="'threads' must be"):
+            DrivingTask(logs, threads=bad, **TERMS)
+
+
+def test_parallel_step_really_starts_threads(tmp_path):
+    """numba caches by function name, not options: a parallel build that shared the serial
+    build's name would silently load the serial one from the cache and never start a thread."""
+    assert _fused.fused_step_parallel.py_func.__name__ != _fused.fused_step.py_func.__name__
+    script = (
+        "import numba, numpy as np\n"
+        "from emdp_drive.env import DrivingTask\n"
+        "from emdp_drive.synthetic import lane_change_log\n"
+        "log = lane_change_log(duration=5.0)\n"
+        "for slots in (8, 300):  # the serial build first, so that it is in the cache\n"
+        "    task = DrivingTask(log, ego='all', num_slots=slots, threads=1 if slots < 300 else 2)\n"
+        "    task.reset()\n"
+        "    task.step(task.physical_action(np.zeros((slots, 2))))\n"
+        "print(numba.threading_layer())\n"
+    )
+    for _ in range(2):  # the second run loads the builds from numba's cache
+        done = subprocess.run(
+            [sys.executable, "-c", script], capture_output=True, text=True, timeout=300
+        )
+        assert done.returncode == 0, done.stderr
+        assert done.stdout.strip() in ("omp", "tbb", "workqueue")
+
+
+def test_compiled_action_scaling_equals_numpy(logs):
+    numpy_task = DrivingTask(logs, num_slots=5, backend="numpy", **TERMS)
+    numba_task = DrivingTask(logs, num_slots=5, backend="numba", **TERMS)
+    rng = np.random.default_rng(0)
+    for dtype in (np.float32, np.float64, np.int64):
+        action = (rng.uniform(-2, 2, (5, 2)) * (3 if dtype == np.int64 else 1)).astype(dtype)
+        np.testing.assert_array_equal(
+            numpy_task.physical_action(action), numba_task.physical_action(action)
+        )
+    for bad in (np.nan, np.inf, -np.inf):
+        action = np.zeros((5, 2))
+        action[3, 1] = bad
+        for task in (numpy_task, numba_task):
+            with pytest.raises(ActionError, match="NaN or inf"):
+                task.physical_action(action)
 
 
 def test_auto_backend_falls_back_for_custom_terms(logs):
