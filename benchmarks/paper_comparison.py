@@ -42,6 +42,7 @@ from emdp_drive.baselines import reference  # noqa: E402
 from emdp_drive.baselines import training as tr  # noqa: E402
 from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs  # noqa: E402
 from emdp_drive.baselines.gamma import GammaAnnealingCallback  # noqa: E402
+from emdp_drive.env import ObservationConfig  # noqa: E402
 
 METHODS = ("ppo", "bc", "expert-replay", "constant-velocity", "random")
 
@@ -90,6 +91,9 @@ class Args:
     """Steering range of the driving agent's bicycle [rad] (see ``highway_kernel``)."""
     divergence_distance: float = 5.0
     """A driving episode diverged when the ego got farther than this from the expert [m]."""
+    lane_features: bool = True
+    """Driving observations carry the ego's offset and heading to the nearest lane
+    (``ObservationConfig(lane_features=True)``); off = neighbours and the ego's own state only."""
 
     @classmethod
     def quick_mode(cls, **changes: Any) -> Args:
@@ -148,7 +152,12 @@ def run_driving(args: Args, seed: int) -> dict[str, Any]:
     )
     train_log = train_logs[0]
     egos = tr.longest_present(train_log, args.num_demos, min_steps=2 * args.train_window)
-    task = {"ego": egos, "kernel": tr.highway_kernel(train_log, args.max_steer)}
+    observation = ObservationConfig(lane_features=args.lane_features)
+    task = {
+        "ego": egos,
+        "kernel": tr.highway_kernel(train_log, args.max_steer),
+        "observation": observation,
+    }
     demo_env = tr.driving_env(train_log, seed=seed, window=args.max_len, **task)
     train_pins = ev.evaluation_pins(demo_env, window=args.eval_window)
 
@@ -171,6 +180,7 @@ def run_driving(args: Args, seed: int) -> dict[str, Any]:
         seed=seed,
         ego=[e for log in held_logs for e in tr.longest_present(log, 10**6, 20)],
         kernel=tr.highway_kernel(train_log, args.max_steer),
+        observation=observation,
     )
     held_pins = ev.evaluation_pins(held_env, window=args.eval_window)
     policies = {"ppo": ppo, "bc": bc, **reference.reference_policies(held_env, seed)}
@@ -369,6 +379,9 @@ def parse(argv: list[str] | None) -> Args:
     parser.add_argument("--ppo-steps", type=int, help="PPO frames per task and seed")
     parser.add_argument("--game-obs", choices=("frames", "objects"))
     parser.add_argument("--anneal-gamma", action="store_true", help="γ-annealing from 0 (Sec. 4)")
+    parser.add_argument(
+        "--no-lane-features", action="store_true", help="driving observations without lane features"
+    )
     ns = parser.parse_args(argv)
     changes = {
         key: value
@@ -379,6 +392,7 @@ def parse(argv: list[str] | None) -> Args:
             ("ppo_steps", ns.ppo_steps),
             ("game_obs", ns.game_obs),
             ("anneal_gamma", ns.anneal_gamma or None),
+            ("lane_features", False if ns.no_lane_features else None),
         )
         if value is not None
     }

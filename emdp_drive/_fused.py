@@ -68,6 +68,7 @@ TERM = {
             "collision_on",
             "divergence_on",
             "penalty_on",
+            "lane_on",
         )
     )
 }
@@ -128,11 +129,17 @@ def _write_observation(
     obs: np.ndarray,
     near_index: np.ndarray,
     count: int,
+    lanes: np.ndarray,
+    lane_count: np.ndarray,
+    road: int,
 ) -> None:
     """Observation of slot b from its ``count`` nearest vehicles (layout of env.observe);
     vehicle states come from the packed replay row ``replay[row, col]`` (with cos/sin of each
-    heading precomputed in channels 6, 7)."""
+    heading precomputed in channels 6, 7); lane features from the segments ``lanes[road]``
+    (``road.LaneSegments.packed``) when enabled."""
     k = int(terms[12])
+    if terms[21] > 0.5:
+        _write_lane_features(b, ego, lanes, lane_count, road, 5 + 8 * k, terms[16], obs)
     pos_scale, speed_scale, size_scale = terms[14], terms[15], terms[16]
     x, y, heading, speed = ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3]
     cos_h, sin_h = math.cos(heading), math.sin(heading)
@@ -165,6 +172,24 @@ def _write_observation(
         obs[b, base + 7] = 1.0
 
 
+def _write_lane_features(b, ego, lanes, lane_count, road, base, size_scale, obs):
+    """``road.lane_features`` of slot b into ``obs[b, base:base + 3]``."""
+    x, y = ego[b, 0], ego[b, 1]
+    best, best_sq, best_cross = 0, math.inf, 0.0
+    for g in range(lane_count[road]):
+        px, py = x - lanes[road, g, 0], y - lanes[road, g, 1]
+        dx, dy = lanes[road, g, 2], lanes[road, g, 3]
+        u = min(max((px * dx + py * dy) * lanes[road, g, 4], 0.0), 1.0)
+        ox, oy = px - u * dx, py - u * dy
+        dist_sq = ox * ox + oy * oy
+        if dist_sq < best_sq:
+            best, best_sq, best_cross = g, dist_sq, dx * py - dy * px
+    offset = math.sqrt(best_sq) if best_cross > 0 else -math.sqrt(best_sq)
+    obs[b, base] = offset / size_scale
+    obs[b, base + 1] = _wrap(lanes[road, best, 6] - ego[b, 2])
+    obs[b, base + 2] = lanes[road, best, 5] / size_scale
+
+
 def _observe_slot(
     b: int,
     ego: np.ndarray,
@@ -179,6 +204,9 @@ def _observe_slot(
     obs: np.ndarray,
     near_index: np.ndarray,
     near_dist: np.ndarray,
+    lanes: np.ndarray,
+    lane_count: np.ndarray,
+    road: int,
 ) -> bool:
     """Observation of slot b at replay row (row, col), the ego's own column ``own`` (-1 for
     none) hidden; returns whether the ego's box overlaps a replayed one (App. D)."""
@@ -205,15 +233,16 @@ def _observe_slot(
                 dx, dy, cos_h, sin_h, ego_length / 2, ego_width / 2, cos_o, sin_o, ol / 2, ow / 2
             )  # fmt: skip
     _write_observation(
-        b, ego, ego_length, ego_width, replay, row, col, terms, obs, near_index, count
-    )
+        b, ego, ego_length, ego_width, replay, row, col, terms, obs, near_index, count, lanes,
+        lane_count, road,
+    )  # fmt: skip
     return collided
 
 
 def _fused_step(
     action, active, ego, episode, step_index, needs_reset, demo_ego, lengths, source, offset,
     self_index, ego_size, replay, replay_valid, params, terms, rewards, total, flags,
-    collided_now, obs, near_index, near_dist,
+    collided_now, obs, near_index, near_dist, lanes, lane_count, episode_road,
 ):  # fmt: skip
     """One batched step in place; returns the number of active slots that needed a reset first
     (then nothing was changed). ``rewards`` [B, 3] = (log distance, proximity, termination
@@ -324,13 +353,14 @@ def _fused_step(
         if terminated or truncated:
             needs_reset[b] = True
         _write_observation(
-            b, ego, length, width, replay, row, col, terms, obs, near_index, count
+            b, ego, length, width, replay, row, col, terms, obs, near_index, count, lanes,
+            lane_count, episode_road[e],
         )  # fmt: skip
 
 
 def _fused_observe(
     slots, ego, ego_size, episode, step_index, source, offset, self_index, replay, replay_valid,
-    terms, obs, collided, near_index, near_dist,
+    terms, obs, collided, near_index, near_dist, lanes, lane_count, episode_road,
 ):  # fmt: skip
     """Observations ``obs[slots]`` and collision flags ``collided[slots]`` of the slots
     ``slots`` [D] from the current state."""
@@ -339,7 +369,8 @@ def _fused_observe(
         e = episode[b]
         collided[b] = _observe_slot(
             b, ego, ego_size[e, 0], ego_size[e, 1], replay, replay_valid, source[e],
-            offset[e] + step_index[b], self_index[e], terms, obs, near_index, near_dist,
+            offset[e] + step_index[b], self_index[e], terms, obs, near_index, near_dist, lanes,
+            lane_count, episode_road[e],
         )  # fmt: skip
 
 
@@ -362,7 +393,8 @@ def _counter_uniform(key, counter):
 def _fused_reset(
     slots, draw, new_episode, new_start, keys, draws, start_cumsum, start_total, lengths,
     episode, start, step_index, needs_reset, ego, demo_ego, source, offset, self_index,
-    ego_size, replay, replay_valid, terms, obs, collided, near_index, near_dist, write_obs,
+    ego_size, replay, replay_valid, terms, obs, collided, near_index, near_dist, lanes,
+    lane_count, episode_road, write_obs,
 ):  # fmt: skip
     """Begin new episodes in ``slots`` [D] (``core.StitchedSim.reset``): with ``draw``, the
     (episode, start) pairs come from each slot's counter stream (as
@@ -389,7 +421,8 @@ def _fused_reset(
         if write_obs:
             collided[b] = _observe_slot(
                 b, ego, ego_size[e, 0], ego_size[e, 1], replay, replay_valid, source[e],
-                offset[e] + s, self_index[e], terms, obs, near_index, near_dist,
+                offset[e] + s, self_index[e], terms, obs, near_index, near_dist, lanes,
+                lane_count, episode_road[e],
             )  # fmt: skip
         else:
             collided[b] = _collides_slot(
@@ -439,6 +472,7 @@ if AVAILABLE:
     _overlap = numba.njit(inline="always", **_jit)(_overlap)
     _insert_nearest = numba.njit(inline="always", **_jit)(_insert_nearest)
     _write_observation = numba.njit(**_jit)(_write_observation)
+    _write_lane_features = numba.njit(inline="always", **_jit)(_write_lane_features)
     _observe_slot = numba.njit(**_jit)(_observe_slot)
     fused_step = numba.njit(**_jit)(_fused_step)
     # numba's cache is keyed by the function's qualified name and line, not by its options: the

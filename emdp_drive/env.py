@@ -22,6 +22,7 @@ from .errors import ActionError, ConfigError
 from .geometry import to_frame, wrap_angle
 from .log_replay import REPLAY_FIELDS, DrivingLog, load_log, to_demonstrations
 from .render import TopDownView, render_topdown
+from .road import LaneSegments, lane_features
 from .shaping import (
     CollisionTermination,
     DivergenceTermination,
@@ -45,6 +46,7 @@ LogsArg = DrivingLog | str | os.PathLike[str] | Sequence[DrivingLog | str | os.P
 
 EGO_FEATURES = ("speed", "cos_heading", "sin_heading", "length", "width")
 NEIGHBOR_FEATURES = ("x", "y", "vx", "vy", "heading", "length", "width", "present")
+LANE_FEATURES = ("lane_offset", "lane_heading", "lane_half_width")
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,14 +57,18 @@ class ObservationConfig:
     length, width), then the K nearest valid replayed vehicles within ``max_range``, nearest
     first, each as (x, y, vx, vy, heading, length, width, present) in the ego frame (+x ahead,
     +y left; velocities relative to the ego's; heading relative to the ego's, wrapped). Empty
-    neighbour rows are all zero (present = 0).
+    neighbour rows are all zero (present = 0). With ``lane_features``, three more follow: the
+    ego's signed offset from the nearest lane centre line of the log's road (+ left of the
+    lane's direction), the lane's direction there relative to the ego's heading [rad], and the
+    lane's half width (see :func:`~emdp_drive.road.lane_features`); every log then needs a road.
 
     Attributes:
         num_neighbors: K.
         max_range: neighbours farther than this [m] are not observed.
         position_scale: divisor of positions [m].
         speed_scale: divisor of speeds and velocities [m/s].
-        size_scale: divisor of lengths and widths [m].
+        size_scale: divisor of lengths, widths, lane offsets and lane half widths [m].
+        lane_features: append the three lane features.
     """
 
     num_neighbors: int = 8
@@ -70,6 +76,7 @@ class ObservationConfig:
     position_scale: float = 50.0
     speed_scale: float = 30.0
     size_scale: float = 5.0
+    lane_features: bool = False
 
     def __post_init__(self) -> None:
         if int(self.num_neighbors) < 0:
@@ -84,7 +91,8 @@ class ObservationConfig:
     @property
     def size(self) -> int:
         """Length of the observation vector."""
-        return len(EGO_FEATURES) + len(NEIGHBOR_FEATURES) * self.num_neighbors
+        lanes = len(LANE_FEATURES) if self.lane_features else 0
+        return len(EGO_FEATURES) + len(NEIGHBOR_FEATURES) * self.num_neighbors + lanes
 
 
 def observe(
@@ -94,8 +102,11 @@ def observe(
     others: dict[str, np.ndarray],
     config: ObservationConfig,
     out: np.ndarray | None = None,
+    lanes: tuple[LaneSegments, np.ndarray] | None = None,
 ) -> np.ndarray:
-    """Batched observation ``[B, 5 + 8K]`` float32 of ego ``[B, 4]`` among ``others`` ``[B, N]``."""
+    """Batched observation ``[B, config.size]`` float32 of ego ``[B, 4]`` among ``others``
+    ``[B, N]``; ``lanes`` = (the roads' segments, each slot's road index ``[B]``) is needed
+    for ``config.lane_features``."""
     batch = ego.shape[0]
     k = config.num_neighbors
     if out is None:
@@ -106,6 +117,13 @@ def observe(
     out[:, 2] = np.sin(heading)
     out[:, 3] = np.asarray(ego_length) / config.size_scale
     out[:, 4] = np.asarray(ego_width) / config.size_scale
+    if config.lane_features:
+        if lanes is None:
+            raise ConfigError("observe: ObservationConfig(lane_features=True) needs 'lanes'")
+        lane = lane_features(ego, lanes[0], np.asarray(lanes[1]))
+        lane[:, 0] /= config.size_scale
+        lane[:, 2] /= config.size_scale
+        out[:, config.size - len(LANE_FEATURES) :] = lane
     if k == 0:
         return out
     rel_x, rel_y = to_frame(ego[:, 0:1], ego[:, 1:2], heading[:, None], others["x"], others["y"])
@@ -139,9 +157,9 @@ def observe(
         axis=-1,
     )
     features *= present[..., None]
-    block = out[:, len(EGO_FEATURES) :].reshape(batch, k, len(NEIGHBOR_FEATURES))
-    block[:] = 0.0
+    block = np.zeros((batch, k, len(NEIGHBOR_FEATURES)), np.float32)
     block[:, : features.shape[1]] = features
+    out[:, len(EGO_FEATURES) : len(EGO_FEATURES) + block[0].size] = block.reshape(batch, -1)
     return out
 
 
@@ -250,6 +268,12 @@ class DrivingTask:
             raise ConfigError("EgoReplayEnv: 'meta_actions' must be [M, 2] in [-1, 1]")
         self.steps_per_action = int(steps_per_action)
         self.observation_config = observation or ObservationConfig()
+        if not isinstance(self.observation_config, ObservationConfig):
+            raise ConfigError(
+                "EgoReplayEnv: 'observation' must be an ObservationConfig, got "
+                f"{type(self.observation_config).__name__}"
+            )
+        self.lanes = self._lane_segments()
         self.sim = StitchedSim(
             self.demos,
             kernel,
@@ -290,6 +314,28 @@ class DrivingTask:
         size = self.observation_config.size
         self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
         self._obs = np.zeros((self.num_slots, size), np.float32)
+
+    def _lane_segments(self) -> LaneSegments | None:
+        if not self.observation_config.lane_features:
+            return None
+        missing = [
+            str(log.metadata.get("path", log.metadata.get("source", f"log {i}")))
+            for i, log in enumerate(self.logs)
+            if log.road is None
+        ]
+        if missing:
+            raise ConfigError(
+                f"EgoReplayEnv: ObservationConfig(lane_features=True) needs road geometry, but "
+                f"{', '.join(missing)} has none (field 'road'); record SUMO logs with their net "
+                "(emdp_drive.sources.sumo reads it) or turn lane_features off"
+            )
+        return LaneSegments.from_roads([log.road for log in self.logs if log.road is not None])
+
+    def lane_inputs(self, episode: np.ndarray) -> tuple[LaneSegments, np.ndarray] | None:
+        """The ``lanes`` argument of :func:`observe` for slots in episodes ``episode`` [B]."""
+        if self.lanes is None:
+            return None
+        return self.lanes, self.demos.episode_info["log_index"][episode]
 
     # -- backends ------------------------------------------------------------------------------
 
@@ -379,6 +425,7 @@ class DrivingTask:
         terms[18] = float("collision" in roles)
         terms[19] = float("divergence" in roles)
         terms[20] = float(self.sim.penalize_termination)
+        terms[21] = float(self.lanes is not None)
         prox = roles.get("proximity")
         if prox is not None:
             terms[5:11] = (
@@ -400,6 +447,11 @@ class DrivingTask:
             cfg.size_scale,
         )
         self._terms = terms
+        if self.lanes is None:  # the kernels take the arrays either way
+            self._lane_arrays = (np.zeros((1, 1, 7)), np.ones(1, np.int64))
+        else:
+            self._lane_arrays = (self.lanes.packed, self.lanes.count)
+        self._episode_road = np.ascontiguousarray(self.demos.episode_info["log_index"], np.int64)
         batch = self.num_slots
         demos = self.demos
         self._replay = demos.unresponsive["x"].base  # the packed [S, T, N, 8] block
@@ -455,6 +507,8 @@ class DrivingTask:
             self._obs,
             self._near_index,
             self._near_dist,
+            *self._lane_arrays,
+            self._episode_road,
         )
         if pending:
             raise ConfigError(
@@ -589,6 +643,8 @@ class DrivingTask:
             self._collided,
             self._near_index,
             self._near_dist,
+            *self._lane_arrays,
+            self._episode_road,
             self._obs_fresh,  # else observe() computes every slot anyway
         )
         sim.write_episode_info(slots)
@@ -613,6 +669,8 @@ class DrivingTask:
             self._collided,
             self._near_index,
             self._near_dist,
+            *self._lane_arrays,
+            self._episode_road,
         )
 
     def _collides(self, slots: np.ndarray) -> np.ndarray:
@@ -690,6 +748,7 @@ class DrivingTask:
                 sim.unresponsive,
                 self.observation_config,
                 out=self._obs,
+                lanes=self.lane_inputs(sim.episode),
             )
         self._obs_fresh = True
         return self._obs

@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import LogFormatError, where
 
-__all__ = ["RoadGeometry"]
+__all__ = ["LANE_FIELDS", "LaneSegments", "RoadGeometry", "lane_features"]
+
+LANE_FIELDS = ("x0", "y0", "dx", "dy", "inv_len_sq", "half_width", "heading")
+"""Channels of :attr:`LaneSegments.packed`: segment start [m], direction (end - start) [m],
+1 / squared length [1/m^2], half the lane width [m], direction [rad, CCW from +x]."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,3 +87,78 @@ class RoadGeometry:
         closest = start + u[..., None] * seg
         dist = np.linalg.norm(pts - closest, axis=-1) - half
         return np.maximum(dist.min(axis=-1), 0.0)
+
+
+@dataclass(frozen=True, slots=True)
+class LaneSegments:
+    """The lane centre-line segments of R roads, packed for the observation's lane features.
+
+    Attributes:
+        packed: ``[R, G, 7]`` float64, the channels of :data:`LANE_FIELDS` of each road's
+            segments (rows past ``count[r]`` repeat the road's first segment).
+        count: ``[R]`` int64 number of segments of each road (>= 1).
+    """
+
+    packed: np.ndarray
+    count: np.ndarray
+
+    @classmethod
+    def from_roads(cls, roads: Sequence[RoadGeometry]) -> LaneSegments:
+        """Pack the valid segments of every road (zero-length segments are dropped)."""
+        per_road = []
+        for road in roads:
+            start, end, half = road.segments()
+            step = end - start
+            length_sq = np.einsum("sd,sd->s", step, step)
+            keep = length_sq > 1e-12
+            per_road.append(
+                np.stack(
+                    [
+                        start[keep, 0],
+                        start[keep, 1],
+                        step[keep, 0],
+                        step[keep, 1],
+                        1.0 / length_sq[keep],
+                        half[keep],
+                        np.arctan2(step[keep, 1], step[keep, 0]),
+                    ],
+                    axis=-1,
+                )
+            )
+        if not per_road or any(len(rows) == 0 for rows in per_road):
+            raise LogFormatError("road: every road needs a lane segment of non-zero length")
+        count = np.array([len(rows) for rows in per_road], np.int64)
+        packed = np.empty((len(per_road), int(count.max()), len(LANE_FIELDS)))
+        for r, rows in enumerate(per_road):  # construction, once per task
+            packed[r] = rows[0]
+            packed[r, : len(rows)] = rows
+        return cls(packed, count)
+
+
+def lane_features(ego: np.ndarray, lanes: LaneSegments, road: np.ndarray) -> np.ndarray:
+    """``[B, 3]`` float64 (offset [m], heading [rad], half width [m]) of the ego ``[B, 4]`` on
+    the nearest lane centre line of its road ``road`` [B] (indices into ``lanes``).
+
+    The offset is the distance to the nearest point of any segment, positive when the ego is
+    left of the lane's direction; the heading is the lane's direction there minus the ego's,
+    wrapped to [-pi, pi); the first nearest segment wins ties.
+    """
+    seg = lanes.packed[road]  # [B, G, 7]
+    px = ego[:, 0:1] - seg[..., 0]
+    py = ego[:, 1:2] - seg[..., 1]
+    dx, dy = seg[..., 2], seg[..., 3]
+    u = np.clip((px * dx + py * dy) * seg[..., 4], 0.0, 1.0)
+    ox, oy = px - u * dx, py - u * dy
+    dist_sq = ox * ox + oy * oy
+    columns = np.arange(seg.shape[1])
+    dist_sq = np.where(columns < lanes.count[road][:, None], dist_sq, np.inf)
+    best = np.argmin(dist_sq, axis=1)[:, None]  # the first minimum
+
+    def pick(array: np.ndarray) -> np.ndarray:
+        return np.take_along_axis(array, best, axis=1)[:, 0]
+
+    cross = pick(dx) * pick(py) - pick(dy) * pick(px)
+    offset = np.where(cross > 0, 1.0, -1.0) * np.sqrt(pick(dist_sq))
+    heading = pick(seg[..., 6]) - ego[:, 2]
+    heading = heading - 2 * np.pi * np.floor((heading + np.pi) / (2 * np.pi))
+    return np.stack([offset, heading, pick(seg[..., 5])], axis=-1)

@@ -13,6 +13,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .log_replay import DrivingLog
+from .road import RoadGeometry
 
 __all__ = ["lane_change_log"]
 
@@ -34,7 +35,8 @@ def lane_change_log(
     lane_change_time: float = 4.0,
     seed: int = 0,
 ) -> DrivingLog:
-    """A straight ``num_lanes`` road with staggered traffic; ``"ego"`` changes lanes twice.
+    """A straight ``num_lanes`` road (its lanes in ``road``) with staggered traffic; ``"ego"``
+    changes lanes twice.
 
     Vehicles in one lane are 45 m apart and lanes are staggered by 15 m, every vehicle's speed
     oscillates by at most 0.25 m/s around a shared profile, and lane changers move into the
@@ -110,6 +112,16 @@ def lane_change_log(
         else:
             valid[cut:, col] = False  # leaves early
     ids = ["ego"] + [f"veh{i}" for i in range(1, num)]
+    # straight lanes along +x covering every position of the log, 50 m to spare
+    ends = np.array([x.min() - 50.0, x.max() + 50.0])
+    road = RoadGeometry(
+        centerline=np.stack(
+            [np.stack([ends, np.full(2, lane * lane_width)], -1) for lane in range(num_lanes)]
+        ),
+        point_valid=np.ones((num_lanes, 2), bool),
+        width=np.full(num_lanes, lane_width),
+        lane_ids=[f"lane_{lane}" for lane in range(num_lanes)],
+    )
     return DrivingLog.create(
         x=x,
         y=y,
@@ -122,4 +134,5 @@ def lane_change_log(
         dt=dt,
         ego="ego",
         metadata={"source": "synthetic.lane_change_log", "seed": seed, "units": "SI"},
+        road=road,
     )

@@ -9,7 +9,10 @@ from _logs import straight_log
 
 from emdp_drive import EgoReplayEnv, ObservationConfig
 from emdp_drive.ego_kernel import BicycleParams, KinematicBicycle
+from emdp_drive.env import DrivingTask
 from emdp_drive.errors import ActionError, ConfigError
+from emdp_drive.log_replay import DrivingLog
+from emdp_drive.road import LaneSegments, RoadGeometry, lane_features
 from emdp_drive.shaping import DivergenceTermination, ProximityCost
 from emdp_drive.synthetic import lane_change_log
 
@@ -256,3 +259,78 @@ def test_render_draws_ego_others_and_expert_ghost(log):
     reds = (frame[..., 0] > frame[..., 1] + 40) & (frame[..., 0] > frame[..., 2] + 40)
     assert reds.any(), "the expert ghost is drawn"
     assert (frame[..., 2] > 180).any(), "replayed vehicles are drawn"
+
+
+# -- lane features -------------------------------------------------------------------------------
+
+
+def _one_lane_road(points, width=4.0):
+    points = np.asarray(points, np.float64)
+    return RoadGeometry(
+        centerline=points[None],
+        point_valid=np.ones((1, len(points)), bool),
+        width=np.array([width]),
+        lane_ids=["a"],
+    )
+
+
+def test_lane_features_by_hand():
+    # an L-shaped lane: east along y = 0 to x = 10, then north along x = 10
+    lanes = LaneSegments.from_roads([_one_lane_road([[0, 0], [10, 0], [10, 10]])])
+    ego = np.array(
+        [
+            [5.0, 1.0, 0.0, 10.0],  # 1 m left of the first leg, aligned
+            [5.0, -0.5, 0.3, 10.0],  # 0.5 m right, heading 0.3 rad left of the lane
+            [11.0, 6.0, np.pi / 2, 10.0],  # 1 m right of the northbound leg
+            [-3.0, 4.0, 0.0, 10.0],  # before the start: 5 m from the first point, to the left
+        ]
+    )
+    got = lane_features(ego, lanes, np.zeros(4, np.int64))
+    np.testing.assert_allclose(got[:, 0], [1.0, -0.5, -1.0, 5.0], atol=1e-12)
+    np.testing.assert_allclose(got[:, 1], [0.0, -0.3, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(got[:, 2], 2.0)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_lane_features_in_the_observation_follow_the_ego(backend):
+    log = lane_change_log(seed=0, duration=12.0)
+    config = ObservationConfig(num_neighbors=2, lane_features=True)
+    env = EgoReplayEnv(log, observation=config, backend=backend, terminations=())
+    assert env.observation_space.shape == (5 + 16 + 3,)
+    obs, _ = env.reset(options={"episode": 0, "start": 0})
+    # the synthetic ego starts on lane 0's centre line (y = 0), aligned with it
+    np.testing.assert_allclose(obs[-3:], [0.0, 0.0, 3.5 / 2 / config.size_scale], atol=1e-4)
+    for _ in range(5):  # steer left: the ego moves left of the lane and turns away from it
+        obs, *_ = env.step(np.array([0.0, 1.0], np.float32))
+    assert obs[-3] > 0.0 and obs[-2] < 0.0
+
+
+def test_lane_features_compiled_equal_numpy():
+    logs = [lane_change_log(seed=s, duration=10.0, num_lanes=2 + s) for s in range(3)]
+    config = ObservationConfig(num_neighbors=3, lane_features=True)
+    tasks = [
+        DrivingTask(logs, ego="all", num_slots=40, seed=1, observation=config, backend=b)
+        for b in ("numpy", "numba")
+    ]
+    rng = np.random.default_rng(0)
+    for task in tasks:
+        task.reset()
+    for _ in range(30):
+        actions = rng.uniform(-1, 1, (40, 2))
+        results = [task.step(task.physical_action(actions)) for task in tasks]
+        np.testing.assert_allclose(tasks[0].observe(), tasks[1].observe(), atol=1e-6)
+        for task in tasks:
+            task.reset(results[0][1] | results[0][2])
+    assert np.abs(tasks[0].observe()[:, -3]).max() > 0  # the feature is not trivially zero
+
+
+def test_lane_features_need_a_road():
+    log = lane_change_log(seed=0, duration=5.0)
+    bare = DrivingLog.create(
+        x=log.x, y=log.y, heading=log.heading, speed=log.speed, length=log.length,
+        width=log.width, valid=log.valid, ids=list(log.ids), dt=log.dt,
+        metadata={"source": "bare-test-log"},
+    )  # fmt: skip
+    with pytest.raises(ConfigError, match=r"bare-test-log has no.*field 'road'"):
+        EgoReplayEnv(bare, observation=ObservationConfig(lane_features=True))
+    EgoReplayEnv(bare)  # without lane features a road is not needed

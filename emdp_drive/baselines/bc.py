@@ -429,6 +429,7 @@ def driving_expert_pairs(env: Any, chunk: int = 4096) -> tuple[np.ndarray, np.nd
             sim.episode_info["ego_width"],
             sim.unresponsive,
             task.observation_config,
+            lanes=task.lane_inputs(sim.episode),
         )
         observations[start:stop] = obs[: stop - start]
     return observations, actions
