@@ -63,12 +63,13 @@ class Args:
     """Demonstrations per task (paper: 10)."""
     max_len: int = 500
     """Longest demonstration [steps] (paper: 500)."""
-    ppo_steps: int = 200_000
+    ppo_steps: int = 100_000
     """PPO timesteps per task and seed (= processed frames)."""
     curve_points: int = 8
     """Evaluations along PPO's training (the learning curve)."""
-    game_obs: str = "frames"
-    """Game observations for PPO and BC: "frames" (paper, PaperCNN) or "objects" (MLP)."""
+    game_obs: str = "objects"
+    """Game observations for PPO and BC: "objects" (MLP on the object state) or "frames" (the
+    paper's 80x80x4 frames and PaperCNN; about 200 PPO steps/s on 2 CPU cores)."""
     num_envs: int = 4
     """Parallel envs of PPO."""
     bc_epochs: int = 30
@@ -91,6 +92,11 @@ class Args:
     """Steering range of the driving agent's bicycle [rad] (see ``highway_kernel``)."""
     divergence_distance: float = 5.0
     """A driving episode diverged when the ego got farther than this from the expert [m]."""
+    drive_log_std: float = -2.5
+    """PPO's initial log standard deviation of the driving actions (normalised units). The
+    project default e^-1 = 0.37 explores so widely that PPO's mean action ends up biased
+    (0.17 of full throttle after 10k steps, with the expert's mean acceleration at 0.05 m/s^2);
+    e^-2.5 = 0.08 halved the training-log ADE at 30k steps."""
     lane_features: bool = True
     """Driving observations carry the ego's offset and heading to the nearest lane
     (``ObservationConfig(lane_features=True)``); off = neighbours and the ego's own state only."""
@@ -129,9 +135,11 @@ def _evaluate(
     return ev.summarise(results)
 
 
-def _train_ppo(venv: Any, curve_eval: Any, args: Args, seed: int, frames: bool) -> tuple[Any, list]:
+def _train_ppo(
+    venv: Any, curve_eval: Any, args: Args, seed: int, frames: bool, **overrides: Any
+) -> tuple[Any, list]:
     model = tr.make_ppo(
-        venv, seed=seed, frames=frames, gamma=args.gamma, n_steps=256, batch_size=256
+        venv, seed=seed, frames=frames, gamma=args.gamma, n_steps=256, batch_size=256, **overrides
     )
     every = max(args.ppo_steps // args.curve_points, 1)
     curve = tr.LearningCurveCallback(curve_eval, every=every)
@@ -168,7 +176,14 @@ def run_driving(args: Args, seed: int) -> dict[str, Any]:
         train_log, args.num_envs, seed=seed, gamma=args.gamma, window=args.train_window, **task
     )
     started = time.perf_counter()
-    ppo, curve = _train_ppo(venv, curve_eval, args, seed, frames=False)
+    ppo, curve = _train_ppo(
+        venv,
+        curve_eval,
+        args,
+        seed,
+        frames=False,
+        policy_kwargs={"log_std_init": args.drive_log_std},
+    )
     ppo_seconds = time.perf_counter() - started
 
     observations, actions = expert_pairs(demo_env)

@@ -359,11 +359,12 @@ def _fused_step(
 
 
 def _fused_observe(
-    slots, ego, ego_size, episode, step_index, source, offset, self_index, replay, replay_valid,
+    slots, ego, episode, step_index, source, offset, self_index, ego_size, replay, replay_valid,
     terms, obs, collided, near_index, near_dist, lanes, lane_count, episode_road,
 ):  # fmt: skip
     """Observations ``obs[slots]`` and collision flags ``collided[slots]`` of the slots
-    ``slots`` [D] from the current state."""
+    ``slots`` [D] from the current state. The arguments from ``source`` on (the scene) are
+    the same for every call of a task, in the order :func:`fused_reset` takes them too."""
     for i in range(slots.shape[0]):
         b = slots[i]
         e = episode[b]

@@ -300,6 +300,7 @@ class DrivingTask:
         buffers["valid"] = np.zeros(self._others.shape[:2], bool)
         self.sim.provide_buffers(buffers)
         self._collided = np.zeros(batch, bool)
+        self._obs = np.zeros((batch, self.observation_config.size), np.float32)
         self._obs_fresh = False
         p = kernel.params
         self._scale_pos = np.array([p.max_accel, p.max_steer])
@@ -313,7 +314,6 @@ class DrivingTask:
             self.single_action_space = gym.spaces.Discrete(len(self.meta_actions))
         size = self.observation_config.size
         self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
-        self._obs = np.zeros((self.num_slots, size), np.float32)
 
     def _lane_segments(self) -> LaneSegments | None:
         if not self.observation_config.lane_features:
@@ -475,6 +475,22 @@ class DrivingTask:
         self._term_columns = [(term.name, *columns[role]) for role, term in roles.items()]
         if self.sim.penalize_termination:
             self._term_columns.append((TERMINATION_PENALTY, self._rewards, 2))
+        # what the compiled observe and reset read and write besides the slots' state
+        self._scene = (
+            demos.source,
+            demos.offset,
+            demos.self_index,
+            self._ego_size,
+            self._replay,
+            demos.unresponsive["valid"],
+            self._terms,
+            self._obs,
+            self._collided,
+            self._near_index,
+            self._near_dist,
+            *self._lane_arrays,
+            self._episode_road,
+        )
 
     def _step_fused(
         self, physical: np.ndarray, active: np.ndarray | None
@@ -632,19 +648,7 @@ class DrivingTask:
             sim._needs_reset,
             sim.responsive,
             demos.responsive,
-            demos.source,
-            demos.offset,
-            demos.self_index,
-            self._ego_size,
-            self._replay,
-            demos.unresponsive["valid"],
-            self._terms,
-            self._obs,
-            self._collided,
-            self._near_index,
-            self._near_dist,
-            *self._lane_arrays,
-            self._episode_road,
+            *self._scene,
             self._obs_fresh,  # else observe() computes every slot anyway
         )
         sim.write_episode_info(slots)
@@ -652,26 +656,8 @@ class DrivingTask:
         return slots
 
     def _observe_fused(self, slots: np.ndarray) -> None:
-        sim, demos = self.sim, self.demos
-        _fused.fused_observe(
-            slots,
-            sim.responsive,
-            self._ego_size,
-            sim.episode,
-            sim.step_index,
-            demos.source,
-            demos.offset,
-            demos.self_index,
-            self._replay,
-            demos.unresponsive["valid"],
-            self._terms,
-            self._obs,
-            self._collided,
-            self._near_index,
-            self._near_dist,
-            *self._lane_arrays,
-            self._episode_road,
-        )
+        sim = self.sim
+        _fused.fused_observe(slots, sim.responsive, sim.episode, sim.step_index, *self._scene)
 
     def _collides(self, slots: np.ndarray) -> np.ndarray:
         sim = self.sim
