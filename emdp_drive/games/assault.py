@@ -31,8 +31,10 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import ConfigError
+from . import _paint
+from ._paint import fill_sized, paint_digits
 from .base import GamePort, GameRecording
-from .render import Canvas
+from .render import DIGIT_FONT, Canvas
 
 __all__ = [
     "SHOOTER_ACTIONS",
@@ -110,6 +112,77 @@ def draw_turret(
     canvas.fill_rects(0, y + half_h + 2, 80, y + half_h + 3, GROUND)
 
 
+def _paint_turret(pixels, b, x, frozen, y, half_w, half_h, barrel, level, level_frozen):
+    """:func:`draw_turret` for frame ``b`` of ``pixels`` [B, 80, 80] (compiled kernels): the
+    gun at pixel column ``x`` in ``level`` (``level_frozen`` when ``frozen``), then the
+    ground."""
+    value = level_frozen if frozen else level
+    fill_sized(pixels, b, x - half_w, y - half_h, 2 * half_w + 1, 2 * half_h + 1, value)
+    fill_sized(pixels, b, x, y - half_h - barrel, 1, 2 * half_h + 1 + barrel, value)
+    fill_sized(pixels, b, 0, y + half_h + 2, 80, 1, np.uint8(GROUND))
+
+
+paint_turret = _paint.jit(_paint_turret, inline=True)
+
+
+def _draw_frames(pixels, player, mothership, enemies, enemy_shots, score, font):
+    """:meth:`Assault.draw` in one compiled pass over the batch, onto the cleared ``pixels``
+    [B, 80, 80] uint8: ``player`` [B, 12], ``mothership`` [B, 2] (x first), ``enemies`` [B, N, 4],
+    ``enemy_shots`` [B, M, 3] (pixels), ``score`` [B] int64, ``font`` the digit glyphs; the
+    same pixels as the Canvas calls (truncating casts included)."""
+    paint_digits(pixels, np.clip(score, 0, 999), font, 2, 1, np.uint8(SHOT), 3, 1)
+    for b in range(pixels.shape[0]):
+        cx = int(mothership[b, 0])
+        fill_sized(
+            pixels,
+            b,
+            cx - MOTHERSHIP_HW,
+            MOTHERSHIP_Y - 2,
+            2 * MOTHERSHIP_HW + 1,
+            5,
+            np.uint8(MOTHERSHIP),
+        )
+        for k in range(enemies.shape[1]):
+            if enemies[b, k, 3] > 0.5:
+                cx, cy = int(enemies[b, k, 0]), int(enemies[b, k, 1])
+                fill_sized(
+                    pixels,
+                    b,
+                    cx - ENEMY_HW,
+                    cy - ENEMY_HH,
+                    2 * ENEMY_HW + 1,
+                    2 * ENEMY_HH + 1,
+                    np.uint8(ENEMY),
+                )
+        for k in range(enemy_shots.shape[1]):
+            if enemy_shots[b, k, 2] > 0.5:
+                bx, by = int(enemy_shots[b, k, 0]), int(enemy_shots[b, k, 1])
+                fill_sized(pixels, b, bx, by, 1, 3, np.uint8(ENEMY_SHOT))
+        for k in range(NUM_SHOTS):
+            base = SHOTS + 3 * k
+            if player[b, base + 2] > 0.5:
+                bx, by = int(player[b, base]), int(player[b, base + 1])
+                fill_sized(pixels, b, bx, by, 1, 3, np.uint8(SHOT))
+        paint_turret(
+            pixels,
+            b,
+            int(player[b, X]),
+            player[b, FROZEN] > 0,
+            CANNON_Y,
+            CANNON_HW,
+            CANNON_HH,
+            3,
+            np.uint8(CANNON),
+            np.uint8(CANNON_FROZEN),
+        )
+        for life in range(LIVES):
+            if life < player[b, LIVES_LEFT]:
+                fill_sized(pixels, b, 2 + 4 * life, 77, 2, 2, np.uint8(CANNON))
+
+
+_draw_compiled = _paint.jit(_draw_frames)
+
+
 def _player_step(
     player: np.ndarray, enemies: np.ndarray, enemy_shots: np.ndarray, action: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -164,6 +237,77 @@ def _player_step(
     out[:, TAKEN] += hit
     out[:, SHOTS:] = new_shots.reshape(batch, NUM_SHOTS * 3)
     return out, strike.any(axis=1), on_cannon
+
+
+def _player_step_frames(player, enemies, enemy_shots, action):
+    """The ``player`` output of :func:`_player_step` in one compiled pass over the batch, with
+    the same float operations in the same order: ``player`` [B, 12], ``enemies`` [B, N, 4],
+    ``enemy_shots`` [B, M, 3], ``action`` [B] int64 -> [B, 12]."""
+    out = player.copy()
+    still = np.zeros(NUM_SHOTS, np.bool_)
+    for b in range(player.shape[0]):
+        frozen = player[b, FROZEN] > 0
+        x = player[b, X]
+        if not frozen:
+            x = x + SHOOTER_SPEEDS[action[b]]
+            x = x if x >= X_MIN else float(X_MIN)  # np.clip = minimum(maximum(x, lo), hi)
+            x = x if x <= X_MAX else float(X_MAX)
+        hit = False
+        for m in range(enemy_shots.shape[1]):
+            shot_y = enemy_shots[b, m, 1]
+            if (
+                enemy_shots[b, m, 2] > 0.5
+                and not frozen
+                and abs(enemy_shots[b, m, 0] - x) <= CANNON_HW
+                and CANNON_Y - CANNON_HH <= shot_y + ENEMY_SHOT_SPEED
+                and CANNON_Y + CANNON_HH >= shot_y
+            ):
+                hit = True
+        landed_count = 0
+        all_still = True
+        free_slot = -1
+        for k in range(NUM_SHOTS):
+            base = SHOTS + 3 * k
+            shot_x, y_old = player[b, base], player[b, base + 1]
+            flying = player[b, base + 2] > 0.5
+            y_new = y_old - SHOT_SPEED
+            landed = False
+            if flying:
+                for n in range(enemies.shape[1]):
+                    ship_y = enemies[b, n, 1]
+                    if (
+                        enemies[b, n, 3] > 0.5
+                        and abs(shot_x - enemies[b, n, 0]) <= ENEMY_HW
+                        and ship_y - ENEMY_HH <= y_old
+                        and ship_y + ENEMY_HH >= y_new
+                    ):
+                        landed = True
+            landed_count += 1 if landed else 0
+            still[k] = flying and not landed and y_new >= TOP_Y
+            if still[k]:
+                out[b, base], out[b, base + 1], out[b, base + 2] = shot_x, y_new, 1.0
+            else:
+                out[b, base], out[b, base + 1], out[b, base + 2] = 0.0, 0.0, 0.0
+                all_still = False
+                if free_slot < 0:
+                    free_slot = k
+        cool = player[b, COOL]
+        fire = action[b] == SHOOT and cool == 0 and not frozen and not hit and not all_still
+        if fire:
+            base = SHOTS + 3 * free_slot
+            out[b, base], out[b, base + 1], out[b, base + 2] = x, float(SHOT_SPAWN_Y), 1.0
+        out[b, X] = x
+        cool = cool - 1
+        out[b, COOL] = float(FIRE_COOLDOWN) if fire else (cool if cool >= 0 else 0.0)
+        cooling = player[b, FROZEN] - 1
+        out[b, FROZEN] = float(FREEZE) if hit else (cooling if cooling >= 0 else 0.0)
+        out[b, LIVES_LEFT] -= 1.0 if hit else 0.0
+        out[b, SCORE] += landed_count
+        out[b, TAKEN] += 1.0 if hit else 0.0
+    return out
+
+
+_step_compiled = _paint.jit(_player_step_frames)
 
 
 @dataclass(frozen=True, slots=True)
@@ -306,6 +450,13 @@ class Assault(GamePort):
         """The cannon's step: ``[B, 12]`` at t, replayed ``enemies`` / ``enemy_shots`` at t,
         ``action`` [B] -> ``[B, 12]`` at t+1."""
         action = self.check_agent_action(action)
+        if _paint.AVAILABLE and _step_compiled is not None:
+            return _step_compiled(
+                np.ascontiguousarray(responsive, np.float64),
+                np.ascontiguousarray(unresponsive["enemies"], np.float64),
+                np.ascontiguousarray(unresponsive["enemy_shots"], np.float64),
+                np.ascontiguousarray(action),
+            )
         out, _, _ = _player_step(
             np.asarray(responsive, np.float64),
             np.asarray(unresponsive["enemies"], np.float64),
@@ -405,6 +556,17 @@ class Assault(GamePort):
         player = np.asarray(responsive, np.float64)
         batch = len(player)
         canvas.clear(0)
+        if canvas.compiled and _draw_compiled is not None:
+            _draw_compiled(
+                canvas.pixels,
+                player,
+                np.ascontiguousarray(unresponsive["mothership"]),
+                np.ascontiguousarray(unresponsive["enemies"]),
+                np.ascontiguousarray(unresponsive["enemy_shots"]),
+                np.ascontiguousarray(player[:, SCORE], np.int64),
+                DIGIT_FONT,
+            )
+            return
         canvas.draw_digits(player[:, SCORE], 2, 1, SHOT, num_digits=3)
         mothership_x = np.asarray(unresponsive["mothership"])[:, 0]
         fill_boxes(canvas, mothership_x, MOTHERSHIP_Y, MOTHERSHIP_HW, 2, MOTHERSHIP)

@@ -331,7 +331,7 @@ class GamePort(abc.ABC):
                 f"dtype {action.dtype}"
             )
         action = action.astype(np.int64, copy=False).reshape(-1)
-        if np.any(action < 0) or np.any(action >= len(self.agent_actions)):
+        if action.size and (action.min() < 0 or action.max() >= len(self.agent_actions)):
             raise ConfigError(
                 f"{type(self).__name__}.step_responsive: actions must be in 0.."
                 f"{len(self.agent_actions) - 1} ({', '.join(self.agent_actions)})"

@@ -32,8 +32,10 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import ConfigError
-from .base import GamePort, GameRecording
-from .render import Canvas
+from . import _paint
+from ._paint import fill_sized, paint_digits
+from .base import FRAME_SIZE, GamePort, GameRecording
+from .render import DIGIT_FONT, Canvas
 
 __all__ = ["Boxing", "PunchedCost", "SpacingCost"]
 
@@ -197,6 +199,56 @@ def _policy(
     return np.where(random, rng.integers(0, 7, batch), action).astype(np.int64)
 
 
+def _floor_and_ropes() -> np.ndarray:
+    """``[80, 80]`` uint8: the ring floor inside the ropes, the static part of every frame."""
+    canvas = Canvas(1, backend="numpy")
+    canvas.clear(BACKGROUND)
+    x0, y0 = ORIGIN
+    canvas.fill_rects(
+        np.array([[x0 - 1, x0]]),
+        np.array([[y0 - 1, y0]]),
+        np.array([[x0 + RING + 1, x0 + RING]]),
+        np.array([[y0 + RING + 1, y0 + RING]]),
+        np.array([ROPE, BACKGROUND]),
+    )
+    return canvas.pixels[0].copy()
+
+
+def _paint_boxer(pixels, b, boxer, rival, level):
+    """One boxer of :meth:`Boxing.draw` in frame ``b`` (compiled): body, then the upper and the
+    lower arm (extended while that punch is out), from the states ``boxer``, ``rival`` [B, 7]."""
+    x0, y0 = ORIGIN
+    facing = 1 if rival[b, X] >= boxer[b, X] else -1
+    cx, cy = int(x0 + boxer[b, X]), int(y0 + boxer[b, Y])
+    fill_sized(pixels, b, cx - HALF_W, cy - HALF_H, 2 * HALF_W + 1, 2 * HALF_H + 1, level)
+    for side in (-1, 1):
+        out = boxer[b, TIMER] > 0 and boxer[b, ARM] == side
+        length = HALF_W + REACH if out else HALF_W + 2
+        near, far = cx + facing * HALF_W, cx + facing * length
+        left = min(near, far)
+        fill_sized(pixels, b, left, cy + side * ARM_DY - 1, max(near, far) + 1 - left, 2, level)
+
+
+paint_boxer = _paint.jit(_paint_boxer, inline=True)
+
+
+def _draw_frames(pixels, me, other, font):
+    """The scores and boxers of :meth:`Boxing.draw` in one compiled pass over the batch, onto
+    ``pixels`` [B, 80, 80] uint8 cleared to the floor and ropes; ``me``, ``other`` [B, 7]."""
+    x0 = ORIGIN[0]
+    score1 = np.clip(me[:, SCORE].astype(np.int64), 0, 999)
+    score2 = np.clip(other[:, SCORE].astype(np.int64), 0, 999)
+    paint_digits(pixels, score1, font, x0 + 2, 3, np.uint8(BOXER1), 3, 1)
+    paint_digits(pixels, score2, font, x0 + RING - 13, 3, np.uint8(BOXER2), 3, 1)
+    for b in range(pixels.shape[0]):
+        paint_boxer(pixels, b, other, me, np.uint8(BOXER2))
+        paint_boxer(pixels, b, me, other, np.uint8(BOXER1))
+
+
+_draw_compiled = _paint.jit(_draw_frames)
+_FLOOR = _floor_and_ropes()
+
+
 class Boxing(GamePort):
     """Boxing as an eMDP: boxer 1 simulated, boxer 2 replayed (Sec. 6)."""
 
@@ -294,9 +346,13 @@ class Boxing(GamePort):
     ) -> None:
         """Floor, ropes, scores (boxer 1 left, boxer 2 right), then per boxer its body, a short
         resting arm per side and the extended punching arm."""
-        me = np.asarray(responsive, np.float64)
-        other = np.asarray(unresponsive["opponent"], np.float64)
+        me = np.ascontiguousarray(responsive, np.float64)
+        other = np.ascontiguousarray(unresponsive["opponent"], np.float64)
         batch = len(me)
+        if canvas.compiled and _draw_compiled is not None and canvas.size == FRAME_SIZE:
+            canvas.clear(_FLOOR)
+            _draw_compiled(canvas.pixels, me, other, DIGIT_FONT)
+            return
         canvas.clear(BACKGROUND)
         x0, y0 = ORIGIN
         canvas.fill_rects(

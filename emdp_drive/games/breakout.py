@@ -31,8 +31,10 @@ import numpy as np
 
 from .. import core
 from ..errors import ConfigError
+from . import _paint
+from ._paint import fill_sized, paint_digits
 from .base import GamePort, GameRecording
-from .render import Canvas
+from .render import DIGIT_FONT, Canvas
 
 __all__ = ["Breakout", "MissedBall", "ball_step", "racket_step"]
 
@@ -132,6 +134,40 @@ class MissedBall:
         racket_x = transition.responsive[:, 0]
         covered = (ball_x + BALL > racket_x) & (ball_x < racket_x + RACKET_W)
         return np.asarray(transition.unresponsive["racket_hit"], bool) & ~covered
+
+
+def _draw_frames(pixels, racket, bricks, ball, score, lives, font):
+    """The objects of :meth:`Breakout.draw` in one compiled pass over the batch, onto the
+    cleared ``pixels`` [B, 80, 80] uint8: ``racket`` [B, 2], ``bricks`` [B, ROWS, COLS] bool,
+    ``ball`` [B, 5] [units], ``score`` and ``lives`` [B] int64, ``font`` the digit glyphs; the
+    same pixels as the Canvas calls."""
+    left, top = int(LEFT / UNITS_PER_PIXEL), int(BRICK_TOP / UNITS_PER_PIXEL)
+    cell_h, cell_w = int(BRICK_H / UNITS_PER_PIXEL), int(BRICK_W / UNITS_PER_PIXEL)
+    racket_y, racket_w = int(RACKET_Y / UNITS_PER_PIXEL), int(RACKET_W / UNITS_PER_PIXEL)
+    racket_h, size = int(RACKET_H / UNITS_PER_PIXEL), int(BALL / UNITS_PER_PIXEL)
+    greys = ROW_GREYS
+    for b in range(pixels.shape[0]):
+        # the brick wall lies inside the frame: no clipping, constant loop bounds
+        for r in range(ROWS):
+            y0 = top + r * cell_h
+            grey = greys[r]
+            for c in range(COLS):
+                if bricks[b, r, c]:
+                    x0 = left + c * cell_w
+                    for y in range(y0, y0 + cell_h):
+                        for x in range(x0, x0 + cell_w):
+                            pixels[b, y, x] = grey
+        rx0 = int(np.floor(racket[b, 0] / UNITS_PER_PIXEL))
+        fill_sized(pixels, b, rx0, racket_y, racket_w, racket_h, np.uint8(RACKET_GREY))
+        if ball[b, 4] > 0:
+            bx0 = int(np.floor(ball[b, 0] / UNITS_PER_PIXEL))
+            by0 = int(np.floor(ball[b, 1] / UNITS_PER_PIXEL))
+            fill_sized(pixels, b, bx0, by0, size, size, np.uint8(BALL_GREY))
+    paint_digits(pixels, np.clip(score, 0, 999), font, 8, 1, np.uint8(SCORE_GREY), 3, 1)
+    paint_digits(pixels, np.clip(lives, 0, 9), font, 60, 1, np.uint8(SCORE_GREY), 1, 1)
+
+
+_draw_compiled = _paint.jit(_draw_frames)
 
 
 class Breakout(GamePort):
@@ -308,6 +344,17 @@ class Breakout(GamePort):
         """Walls, bricks (a grey level per row), the racket, the ball (if in play), score and
         lives."""
         canvas.clear(self.background)
+        if canvas.compiled and _draw_compiled is not None:
+            _draw_compiled(
+                canvas.pixels,
+                np.ascontiguousarray(responsive, np.float64),
+                np.ascontiguousarray(unresponsive["bricks"], bool),
+                np.ascontiguousarray(unresponsive["ball"], np.float64),
+                np.ascontiguousarray(unresponsive["score"], np.int64),
+                np.ascontiguousarray(unresponsive["lives"], np.int64),
+                DIGIT_FONT,
+            )
+            return
         origin = (int(LEFT / UNITS_PER_PIXEL), int(BRICK_TOP / UNITS_PER_PIXEL))
         cell = (int(BRICK_H / UNITS_PER_PIXEL), int(BRICK_W / UNITS_PER_PIXEL))
         canvas.fill_cells(unresponsive["bricks"], cell, origin, ROW_GREYS[:, None])

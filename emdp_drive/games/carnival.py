@@ -34,6 +34,8 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import ConfigError
+from . import _paint
+from ._paint import fill_sized, paint_digits
 from .assault import (
     SHOOT,
     SHOOTER_ACTIONS,
@@ -43,9 +45,10 @@ from .assault import (
     demo_to_shooter,
     draw_turret,
     fill_boxes,
+    paint_turret,
 )
 from .base import GamePort, GameRecording
-from .render import Canvas
+from .render import DIGIT_FONT, Canvas
 
 __all__ = ["BulletsEaten", "Carnival"]
 
@@ -70,6 +73,77 @@ X, AMMO_LEFT, SCORE, FROZEN, TAKEN, BULLET_X, BULLET_Y, BULLET_ON = range(8)
 def target_x(phase: np.ndarray) -> np.ndarray:
     """``[B, 3, SLOTS]`` target centres [px] from the row phases ``[B, 3]`` (wrap included)."""
     return (phase[..., None] + SPACING * np.arange(SLOTS)) % PERIOD - MARGIN
+
+
+def _target_cx_py(phase: float, slot: int) -> float:
+    """:func:`target_x` of one target (compiled kernels): ``(phase + SPACING slot) % PERIOD -
+    MARGIN`` [px]. Over ``[0, 2 PERIOD)`` the remainder is taken by a subtraction, which is
+    exact there (as ``fmod`` is), so the result equals NumPy's bit for bit."""
+    value = phase + SPACING * slot
+    if 0.0 <= value < PERIOD:
+        return value - MARGIN
+    if PERIOD <= value < 2 * PERIOD:
+        return (value - PERIOD) - MARGIN
+    return value % PERIOD - MARGIN
+
+
+_target_cx = _paint.jit(_target_cx_py, inline=True)
+
+
+def _draw_frames(pixels, player, phase, alive, divers, score, ammo, font):
+    """:meth:`Carnival.draw` in one compiled pass over the batch, onto the cleared ``pixels``
+    [B, 80, 80] uint8: ``player`` [B, 8], row phases ``phase`` [B, 3] (:func:`target_x`, the
+    same float remainder) and ``alive`` [B, 3, SLOTS] bool, ``divers`` [B, D, 3], ``score``
+    and ``ammo`` [B] int64, ``font`` the digit glyphs; the same pixels as the Canvas calls
+    (truncating casts included)."""
+    paint_digits(pixels, np.clip(score, 0, 999), font, 2, 1, np.uint8(BULLET), 3, 1)
+    paint_digits(pixels, np.clip(ammo, 0, 99), font, 68, 1, np.uint8(GUN), 2, 1)
+    for b in range(pixels.shape[0]):
+        for r in range(NUM_ROWS):
+            cy = int(ROW_Y[r])
+            level = np.uint8(ROW_LEVELS[r])
+            for k in range(SLOTS):
+                if alive[b, r, k]:
+                    cx = int(_target_cx(phase[b, r], k))
+                    fill_sized(
+                        pixels,
+                        b,
+                        cx - TARGET_HW,
+                        cy - TARGET_HH,
+                        2 * TARGET_HW + 1,
+                        2 * TARGET_HH + 1,
+                        level,
+                    )
+        for k in range(divers.shape[1]):
+            if divers[b, k, 2] > 0.5:
+                cx, cy = int(divers[b, k, 0]), int(divers[b, k, 1])
+                fill_sized(
+                    pixels,
+                    b,
+                    cx - TARGET_HW,
+                    cy - TARGET_HH,
+                    2 * TARGET_HW + 1,
+                    2 * TARGET_HH + 1,
+                    np.uint8(DIVER),
+                )
+        if player[b, BULLET_ON] > 0.5:
+            bx, by = int(player[b, BULLET_X]), int(player[b, BULLET_Y])
+            fill_sized(pixels, b, bx, by, 1, 3, np.uint8(BULLET))
+        paint_turret(
+            pixels,
+            b,
+            int(player[b, X]),
+            player[b, FROZEN] > 0,
+            GUN_Y,
+            GUN_HW,
+            GUN_HH,
+            4,
+            np.uint8(GUN),
+            np.uint8(GUN_FROZEN),
+        )
+
+
+_draw_compiled = _paint.jit(_draw_frames)
 
 
 def _player_step(
@@ -130,6 +204,84 @@ def _player_step(
     out[:, BULLET_ON] = fire | still
     split = NUM_ROWS * SLOTS
     return out, struck[:, :split].reshape(targets.shape), struck[:, split:], eaten
+
+
+def _player_step_frames(player, phase, targets, divers, action):
+    """The ``player`` output of :func:`_player_step` in one compiled pass over the batch, with
+    the same float operations in the same order: ``player`` [B, 8], ``phase`` [B, 3],
+    ``targets`` [B, 3, SLOTS] bool, ``divers`` [B, D, 3], ``action`` [B] int64 -> [B, 8]."""
+    out = player.copy()
+    for b in range(player.shape[0]):
+        frozen = player[b, FROZEN] > 0
+        x = player[b, X]
+        if not frozen:
+            x = x + SHOOTER_SPEEDS[action[b]]
+            x = x if x >= X_MIN else float(X_MIN)  # np.clip = minimum(maximum(x, lo), hi)
+            x = x if x <= X_MAX else float(X_MAX)
+        hit = False
+        for d in range(divers.shape[1]):
+            dx, dy = divers[b, d, 0], divers[b, d, 1]
+            if (
+                divers[b, d, 2] > 0.5
+                and not frozen
+                and abs(dx - x) <= GUN_HW + TARGET_HW
+                and dy - TARGET_HH <= GUN_Y + GUN_HH
+                and dy + DIVE_SPEED + TARGET_HH >= GUN_Y - GUN_HH
+            ):
+                hit = True
+        # the bullet against the targets (row-major) then the divers: the highest one wins,
+        # the first of equals (np.argmax)
+        flying = player[b, BULLET_ON] > 0.5
+        y_old = player[b, BULLET_Y]
+        y_new = y_old - BULLET_SPEED
+        bullet_x = player[b, BULLET_X]
+        landed = False
+        best_y, best_points = -np.inf, 0.0
+        if flying:
+            for r in range(NUM_ROWS):
+                cy = ROW_Y[r]
+                for k in range(SLOTS):
+                    cx = _target_cx(phase[b, r], k)
+                    if (
+                        targets[b, r, k]
+                        and abs(bullet_x - cx) <= TARGET_HW
+                        and cy - TARGET_HH <= y_old
+                        and cy + TARGET_HH >= y_new
+                        and (not landed or cy > best_y)
+                    ):
+                        landed, best_y, best_points = True, cy, ROW_POINTS[r]
+            for d in range(divers.shape[1]):
+                cx, cy = divers[b, d, 0], divers[b, d, 1]
+                if (
+                    divers[b, d, 2] > 0.5
+                    and abs(bullet_x - cx) <= TARGET_HW
+                    and cy - TARGET_HH <= y_old
+                    and cy + TARGET_HH >= y_new
+                    and (not landed or cy > best_y)
+                ):
+                    landed, best_y, best_points = True, cy, 1.0
+        still = flying and not landed and y_new >= TOP_Y
+        ammo = player[b, AMMO_LEFT]
+        fire = action[b] == SHOOT and not still and ammo > 0 and not frozen and not hit
+        ammo = ammo - (EAT if hit else 0)
+        ammo = ammo if ammo >= 0 else 0.0
+        out[b, X] = x
+        out[b, AMMO_LEFT] = ammo - (1.0 if fire else 0.0)
+        out[b, SCORE] += best_points if landed else 0.0
+        cooling = player[b, FROZEN] - 1
+        out[b, FROZEN] = float(FREEZE) if hit else (cooling if cooling >= 0 else 0.0)
+        out[b, TAKEN] += 1.0 if hit else 0.0
+        if fire:
+            out[b, BULLET_X], out[b, BULLET_Y] = x, float(BULLET_SPAWN_Y)
+        elif still:
+            out[b, BULLET_X], out[b, BULLET_Y] = bullet_x, y_new
+        else:
+            out[b, BULLET_X], out[b, BULLET_Y] = 0.0, 0.0
+        out[b, BULLET_ON] = 1.0 if fire or still else 0.0
+    return out
+
+
+_step_compiled = _paint.jit(_player_step_frames)
 
 
 @dataclass(frozen=True, slots=True)
@@ -257,6 +409,14 @@ class Carnival(GamePort):
     ) -> np.ndarray:
         """The gun's step: ``[B, 8]`` at t, the replayed gallery at t, ``action`` [B]."""
         action = self.check_agent_action(action)
+        if _paint.AVAILABLE and _step_compiled is not None:
+            return _step_compiled(
+                np.ascontiguousarray(responsive, np.float64),
+                np.ascontiguousarray(unresponsive["row_phase"], np.float64),
+                np.ascontiguousarray(unresponsive["targets"], bool),
+                np.ascontiguousarray(unresponsive["divers"], np.float64),
+                np.ascontiguousarray(action),
+            )
         out, _, _, _ = _player_step(
             np.asarray(responsive, np.float64),
             np.asarray(unresponsive["row_phase"], np.float64),
@@ -345,6 +505,18 @@ class Carnival(GamePort):
         player = np.asarray(responsive, np.float64)
         batch = len(player)
         canvas.clear(0)
+        if canvas.compiled and _draw_compiled is not None:
+            _draw_compiled(
+                canvas.pixels,
+                player,
+                np.ascontiguousarray(unresponsive["row_phase"], np.float64),
+                np.ascontiguousarray(unresponsive["targets"], bool),
+                np.ascontiguousarray(unresponsive["divers"], np.float64),
+                np.ascontiguousarray(player[:, SCORE], np.int64),
+                np.ascontiguousarray(player[:, AMMO_LEFT], np.int64),
+                DIGIT_FONT,
+            )
+            return
         canvas.draw_digits(player[:, SCORE], 2, 1, BULLET, num_digits=3)
         canvas.draw_digits(player[:, AMMO_LEFT], 68, 1, GUN, num_digits=2)
         tx = target_x(np.asarray(unresponsive["row_phase"], np.float64)).reshape(batch, -1)

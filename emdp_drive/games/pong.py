@@ -31,8 +31,10 @@ import numpy as np
 
 from .. import core
 from ..errors import ConfigError
+from . import _paint
+from ._paint import fill_sized, paint_digits
 from .base import GamePort, GameRecording
-from .render import Canvas
+from .render import DIGIT_FONT, Canvas
 
 __all__ = ["MissedBall", "Pong", "ball_step", "paddle_step"]
 
@@ -114,6 +116,44 @@ def ball_step(
     return np.stack([x, y, vx, vy], axis=1), p1_hit, p2_hit, scorer
 
 
+def _paddle_frames(paddle: np.ndarray, action: np.ndarray) -> np.ndarray:
+    """:func:`paddle_step` with the agent's commands ``AGENT_COMMANDS[action]`` in one compiled
+    pass (the same float operations): ``paddle`` [B, 2], ``action`` [B] int64 -> [B, 2]."""
+    out = np.empty_like(paddle)
+    for b in range(paddle.shape[0]):
+        velocity = FRICTION * paddle[b, 1] + ACCEL * AGENT_COMMANDS[action[b]]
+        raw = paddle[b, 0] + velocity
+        y = raw if raw >= TOP else TOP  # np.clip = minimum(maximum(raw, lo), hi)
+        y = y if y <= BOTTOM - PADDLE_H else BOTTOM - PADDLE_H
+        out[b, 0] = y
+        out[b, 1] = 0.0 if y != raw else velocity
+    return out
+
+
+_paddle_compiled = _paint.jit(_paddle_frames)
+
+
+def _draw_frames(pixels, paddle1, paddle2, ball, score, font):
+    """The objects of :meth:`Pong.draw` in one pass over the batch (compiled), onto the cleared
+    ``pixels`` [B, 80, 80] uint8: paddles ``[B, 2]`` (y, vy) and ``ball`` [B, 4] [units], ``score``
+    [B, 2] int64, ``font`` the digit glyphs; the same pixels as the Canvas calls."""
+    half = 1.0 / UNITS_PER_PIXEL
+    p2_x, p1_x = int(P2_X * half), int(P1_X * half)
+    paddle_w, paddle_h, ball_px = int(PADDLE_W * half), int(PADDLE_H * half), int(BALL * half)
+    for b in range(pixels.shape[0]):
+        p2_top = int(np.floor(paddle2[b, 0] * half))
+        p1_top = int(np.floor(paddle1[b, 0] * half))
+        fill_sized(pixels, b, p2_x, p2_top, paddle_w, paddle_h, np.uint8(P2_GREY))
+        fill_sized(pixels, b, p1_x, p1_top, paddle_w, paddle_h, np.uint8(P1_GREY))
+        ball_x, ball_y = int(np.floor(ball[b, 0] * half)), int(np.floor(ball[b, 1] * half))
+        fill_sized(pixels, b, ball_x, ball_y, ball_px, ball_px, np.uint8(BALL_GREY))
+    paint_digits(pixels, np.clip(score[:, 1], 0, 99), font, 12, 1, np.uint8(P2_GREY), 2, 1)
+    paint_digits(pixels, np.clip(score[:, 0], 0, 99), font, 60, 1, np.uint8(P1_GREY), 2, 1)
+
+
+_draw_compiled = _paint.jit(_draw_frames)
+
+
 def _fold(y: np.ndarray) -> np.ndarray:
     """Where a ball top ``y`` ends up after mirroring off the walls (for the demonstrators)."""
     span = BOTTOM - BALL - TOP
@@ -171,6 +211,8 @@ class Pong(GamePort):
     ) -> np.ndarray:
         """Player 1's paddle ``[B, 2]`` (y, vy) after the agent's commands ``[B]`` (0..4)."""
         action = self.check_agent_action(action)
+        if _paint.AVAILABLE and _paddle_compiled is not None:
+            return _paddle_compiled(np.ascontiguousarray(responsive, np.float64), action)
         return paddle_step(np.asarray(responsive, np.float64), AGENT_COMMANDS[action])
 
     def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
@@ -309,6 +351,18 @@ class Pong(GamePort):
         self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
     ) -> None:
         """Walls, player 2 (left), player 1 (right), the ball on top, and both scores."""
+        if canvas.compiled and _draw_compiled is not None:
+            ball, score = unresponsive["ball"], unresponsive["score"]
+            canvas.clear(self.background)
+            _draw_compiled(
+                canvas.pixels,
+                np.ascontiguousarray(responsive, np.float64),
+                np.ascontiguousarray(unresponsive["paddle2"], np.float64),
+                np.ascontiguousarray(ball, np.float64),
+                np.ascontiguousarray(score, np.int64),
+                DIGIT_FONT,
+            )
+            return
         canvas.clear(self.background)
         x0, y0, x1, y1 = self._rects(responsive, unresponsive["paddle2"], unresponsive["ball"])
         canvas.fill_rects(x0, y0, x1, y1, np.array([P2_GREY, P1_GREY, BALL_GREY], np.uint8))

@@ -5,7 +5,10 @@ rectangles. Painting order is "later rectangle wins", exactly like drawing them 
 other. Small rectangles (paddles, balls, players) are painted sparsely: each one's pixels are
 enumerated in a fixed window and scattered, overlaps resolved by sorting on (pixel, rectangle).
 Large ones use a row interval mask ``[B, K, S]`` times a column interval mask ``[B, K, S]``,
-broadcast to ``[B, K, S, S]`` and reduced to the topmost rectangle per pixel.
+broadcast to ``[B, K, S, S]`` and reduced to the topmost rectangle per pixel. With numba (the
+"fast" extra) the primitives run compiled instead (:mod:`emdp_drive.games._paint`), and each
+port's ``draw`` takes a fused compiled kernel when its canvas is compiled; both paint exactly
+the pixels of these NumPy paths (``tests/test_games_compiled.py``).
 
 Pixel convention: ``pixels[b, y, x]``, ``y`` down the rows, ``x`` along the columns, bounds
 half-open (``x0 <= x < x1``). Games map their own object coordinates to pixels.
@@ -47,6 +50,9 @@ DIGIT_FONT = np.array([[[c == "#" for c in row] for row in glyph] for glyph in _
 """``[10, 5, 3]`` bool: the lit pixels of each decimal digit (rows, columns)."""
 
 
+_TRUE = np.ones((1, 1), bool)
+
+
 def _as_bk(value: np.ndarray, batch: int) -> np.ndarray:
     array = np.asarray(value)
     if array.ndim == 0:
@@ -59,11 +65,25 @@ def _as_bk(value: np.ndarray, batch: int) -> np.ndarray:
 class Canvas:
     """B grey frames of ``size × size`` pixels that games draw their state into.
 
+    Args:
+        batch_size: B.
+        size: side of each frame [pixels].
+        backend: ``"auto"`` (numba when installed), ``"numba"`` or ``"numpy"``; both paint the
+            same pixels.
+        out: a C-contiguous ``[B, size, size]`` uint8 array to draw into (e.g. one slot of a
+            frame-stack ring), kept as ``pixels``; None allocates one.
+
     Attributes:
         pixels: ``[B, size, size]`` uint8 grey levels, row-major (``pixels[b, y, x]``).
     """
 
-    def __init__(self, batch_size: int, size: int = FRAME, backend: str = "auto") -> None:
+    def __init__(
+        self,
+        batch_size: int,
+        size: int = FRAME,
+        backend: str = "auto",
+        out: np.ndarray | None = None,
+    ) -> None:
         if int(batch_size) < 1 or int(size) < 1:
             raise ConfigError(f"Canvas: batch_size and size must be >= 1, got {batch_size}, {size}")
         if backend not in ("auto", "numba", "numpy"):
@@ -75,7 +95,16 @@ class Canvas:
         # the compiled painters (numba) when available; the NumPy paths paint the same pixels
         self.compiled = backend != "numpy" and _paint.AVAILABLE
         self.size = int(size)
-        self.pixels = np.zeros((int(batch_size), self.size, self.size), np.uint8)
+        shape = (int(batch_size), self.size, self.size)
+        if out is None:
+            self.pixels = np.zeros(shape, np.uint8)
+        else:
+            if out.shape != shape or out.dtype != np.uint8 or not out.flags.c_contiguous:
+                raise ConfigError(
+                    f"Canvas: 'out' must be a C-contiguous {shape} uint8 array, got "
+                    f"{out.shape} {out.dtype}"
+                )
+            self.pixels = out
         self._axis = np.arange(self.size)
 
     @property
@@ -110,7 +139,8 @@ class Canvas:
         if mask is not None:
             bounds.append(_as_bk(mask, batch))
         try:
-            arrays = np.broadcast_arrays(*bounds)
+            shape = np.broadcast_shapes(*(b.shape for b in bounds))
+            arrays = [np.broadcast_to(b, shape) for b in bounds]  # read-only views
         except ValueError:
             raise ConfigError(
                 "Canvas.fill_rects: x0, y0, x1, y1 (and mask) must broadcast to [B, K]; got "
@@ -119,7 +149,6 @@ class Canvas:
         if arrays[0].shape[0] != batch:
             raise ConfigError(f"Canvas.fill_rects: leading axis must be B={batch}")
         left, top, right, bottom = (np.asarray(a, np.int64) for a in arrays[:4])
-        drawn = arrays[4].astype(bool) if mask is not None else np.ones(left.shape, bool)
         num_rects = left.shape[1]
         values = np.asarray(value)
         if values.ndim > 1 or (values.ndim == 1 and values.shape[0] != num_rects):
@@ -127,23 +156,25 @@ class Canvas:
                 f"Canvas.fill_rects: 'value' must be a scalar or [K]={num_rects}, got {values.shape}"
             )
         values = np.broadcast_to(values.astype(np.uint8), (num_rects,))
+        if self.compiled:  # clipping included: no NumPy pre-pass over the bounds
+            drawn = arrays[4].astype(bool, copy=False) if mask is not None else _TRUE
+            _paint.paint_rects_clipped(
+                self.pixels,
+                left,
+                top,
+                right,
+                bottom,
+                np.broadcast_to(drawn, shape),
+                np.ascontiguousarray(values),
+            )
+            return
+        drawn = arrays[4].astype(bool) if mask is not None else np.ones(left.shape, bool)
         size = self.size
         left, right = np.clip(left, 0, size), np.clip(right, 0, size)
         top, bottom = np.clip(top, 0, size), np.clip(bottom, 0, size)
         width, height = right - left, bottom - top
         drawn &= (width > 0) & (height > 0)
         if not np.any(drawn):
-            return
-        if self.compiled:
-            _paint.paint_rects(
-                self.pixels,
-                np.ascontiguousarray(left),
-                np.ascontiguousarray(top),
-                np.ascontiguousarray(right),
-                np.ascontiguousarray(bottom),
-                np.ascontiguousarray(drawn),
-                np.ascontiguousarray(values),
-            )
             return
         max_w, max_h = int(width[drawn].max()), int(height[drawn].max())
         if num_rects * max_w * max_h * 4 <= size * size:
@@ -262,6 +293,24 @@ class Canvas:
         """Draw the non-negative integers ``numbers`` [B] right-aligned in ``num_digits`` 3×5
         glyphs (1 pixel apart, leading zeros blank) with the top-left corner at pixel (x, y)."""
         numbers = np.clip(np.asarray(numbers, np.int64), 0, 10**num_digits - 1)
+        level = np.asarray(value)
+        if (
+            self.compiled
+            and level.ndim == 0
+            and numbers.shape == (self.batch_size,)
+            and int(scale) >= 1
+        ):
+            _paint.paint_digits(
+                self.pixels,
+                numbers,
+                DIGIT_FONT,
+                int(x),
+                int(y),
+                np.asarray(value, np.uint8)[()],
+                int(num_digits),
+                int(scale),
+            )
+            return
         powers = 10 ** np.arange(num_digits - 1, -1, -1)
         digits = (numbers[:, None] // powers) % 10  # [B, D], most significant first
         shown = (numbers[:, None] >= powers) | (powers == 1)

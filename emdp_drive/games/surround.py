@@ -31,7 +31,9 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import ConfigError
-from .base import GamePort, GameRecording
+from . import _paint
+from ._paint import fill_sized
+from .base import FRAME_SIZE, GamePort, GameRecording
 from .render import Canvas
 
 __all__ = ["GRID_H", "GRID_W", "SnakeCrash", "Surround"]
@@ -92,6 +94,41 @@ def _advance(
     rows = np.flatnonzero(moved)
     trail[rows, new_y[rows], new_x[rows]] = True
     return out, trail
+
+
+def _step_frames(responsive, opponent_trail, action):
+    """:meth:`Surround.step_responsive` in one compiled pass over the batch (same results as
+    :func:`_advance`): ``responsive`` [B, 5 + H W], ``opponent_trail`` [B, H, W] bool,
+    ``action`` [B] int64 -> [B, 5 + H W] (the trail as 0.0 / 1.0)."""
+    out = np.empty_like(responsive)
+    for b in range(responsive.shape[0]):
+        alive = responsive[b, ALIVE] > 0.5
+        heading_x, heading_y = responsive[b, HEADING_X], responsive[b, HEADING_Y]
+        if action[b] == 1:
+            turn_x, turn_y = heading_y, -heading_x
+        elif action[b] == 2:
+            turn_x, turn_y = -heading_y, heading_x
+        else:
+            turn_x, turn_y = heading_x, heading_y
+        new_x = int(responsive[b, HEAD_X]) + int(turn_x)
+        new_y = int(responsive[b, HEAD_Y]) + int(turn_y)
+        for cell in range(NUM_CELLS):
+            out[b, TRAIL + cell] = 1.0 if responsive[b, TRAIL + cell] > 0.5 else 0.0
+        moved = alive and 0 <= new_x < GRID_W and 0 <= new_y < GRID_H
+        if moved:
+            cell = new_y * GRID_W + new_x
+            moved = not (out[b, TRAIL + cell] > 0.5 or opponent_trail[b, new_y, new_x])
+        out[b, HEADING_X] = turn_x if alive else heading_x
+        out[b, HEADING_Y] = turn_y if alive else heading_y
+        out[b, HEAD_X] = float(new_x) if moved else responsive[b, HEAD_X]
+        out[b, HEAD_Y] = float(new_y) if moved else responsive[b, HEAD_Y]
+        out[b, ALIVE] = 1.0 if moved else 0.0
+        if moved:
+            out[b, TRAIL + new_y * GRID_W + new_x] = 1.0
+    return out
+
+
+_step_compiled = _paint.jit(_step_frames)
 
 
 @dataclass(frozen=True, slots=True)
@@ -162,6 +199,46 @@ def _policy(
     return np.where(careless, rng.integers(0, 3, batch), choice).astype(np.int64)
 
 
+def _wall() -> np.ndarray:
+    """``[80, 80]`` uint8: the wall around the empty grid, the static part of every frame."""
+    canvas = Canvas(1, backend="numpy")
+    x0, y0 = ORIGIN
+    width, height = GRID_W * CELL_PX, GRID_H * CELL_PX
+    canvas.fill_rects(x0 - 2, y0 - 2, x0 + width + 2, y0 + height + 2, WALL)
+    canvas.fill_rects(x0, y0, x0 + width, y0 + height, 0)
+    return canvas.pixels[0].copy()
+
+
+def _draw_frames(pixels, responsive, opponent, opponent_trail):
+    """The trails and heads of :meth:`Surround.draw` in one compiled pass over the batch, onto
+    ``pixels`` [B, 80, 80] uint8 cleared to the wall: ``responsive`` [B, 5 + H W] (player 1's
+    trail lit where > 0.5), ``opponent`` [B, 5], ``opponent_trail`` [B, H, W] bool."""
+    x0, y0 = ORIGIN
+    p1_trail, p2_trail = np.uint8(P1_TRAIL), np.uint8(P2_TRAIL)
+    for b in range(pixels.shape[0]):
+        # the grid lies inside the frame: fixed-size cells, no clipping
+        for r in range(GRID_H):
+            top = y0 + r * CELL_PX
+            for c in range(GRID_W):
+                own = responsive[b, TRAIL + r * GRID_W + c] > 0.5
+                if own or opponent_trail[b, r, c]:
+                    level = p1_trail if own else p2_trail
+                    left = x0 + c * CELL_PX
+                    for dy in range(CELL_PX):
+                        for dx in range(CELL_PX):
+                            pixels[b, top + dy, left + dx] = level
+        for player in range(2):
+            state = opponent if player == 0 else responsive
+            level = np.uint8(P2_HEAD if player == 0 else P1_HEAD)
+            left = x0 + int(state[b, HEAD_X]) * CELL_PX
+            top = y0 + int(state[b, HEAD_Y]) * CELL_PX
+            fill_sized(pixels, b, left, top, CELL_PX, CELL_PX, level)
+
+
+_draw_compiled = _paint.jit(_draw_frames)
+_WALL = _wall()
+
+
 class Surround(GamePort):
     """Surround as an eMDP: player 1's snake simulated, player 2's snake replayed (Sec. 6)."""
 
@@ -186,6 +263,12 @@ class Surround(GamePort):
         """Player 1's step (module docstring): ``[B, R]`` at t, ``opponent_trail`` [B, H, W] at
         t, ``action`` [B] -> ``[B, R]`` at t+1."""
         action = self.check_agent_action(action)
+        if _paint.AVAILABLE and _step_compiled is not None:
+            return _step_compiled(
+                np.ascontiguousarray(responsive, np.float64),
+                np.ascontiguousarray(unresponsive["opponent_trail"], bool),
+                np.ascontiguousarray(action),
+            )
         responsive = np.asarray(responsive, np.float64)
         trail = responsive[:, TRAIL:].reshape(-1, GRID_H, GRID_W) > 0.5
         blocked = trail | np.asarray(unresponsive["opponent_trail"], bool)
@@ -270,6 +353,15 @@ class Surround(GamePort):
         """Wall, player 2's trail and head, then player 1's on top (grey levels above)."""
         responsive = np.asarray(responsive)
         batch = len(responsive)
+        if canvas.compiled and _draw_compiled is not None and canvas.size == FRAME_SIZE:
+            canvas.clear(_WALL)
+            _draw_compiled(
+                canvas.pixels,
+                np.ascontiguousarray(responsive, np.float64),
+                np.ascontiguousarray(unresponsive["opponent"], np.float64),
+                np.ascontiguousarray(unresponsive["opponent_trail"], bool),
+            )
+            return
         x0, y0 = ORIGIN
         width, height = GRID_W * CELL_PX, GRID_H * CELL_PX
         canvas.clear(0)

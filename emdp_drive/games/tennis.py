@@ -33,8 +33,10 @@ import numpy as np
 
 from .. import core
 from ..errors import ConfigError
+from . import _paint
+from ._paint import fill_sized, paint_digits
 from .base import GamePort, GameRecording
-from .render import Canvas
+from .render import DIGIT_FONT, Canvas
 
 __all__ = ["MissedReturn", "Tennis", "ball_flight", "in_reach", "player_step"]
 
@@ -120,6 +122,34 @@ class MissedReturn:
         agent = transition.responsive
         hit = (agent[:, 2] > 0) & in_reach(agent, transition.unresponsive["ball"])
         return np.asarray(transition.unresponsive["p1_hit"], bool) & ~hit
+
+
+def _draw_frames(pixels, player1, player2, ball, score, font):
+    """The objects of :meth:`Tennis.draw` in one compiled pass over the batch, onto the cleared
+    ``pixels`` [B, 80, 80] uint8: players ``[B, 3]`` (x, y, swing) and ``ball`` [B, 7] [units],
+    ``score`` [B, 2] int64, ``font`` the digit glyphs; the same pixels as the Canvas calls."""
+    px = 1.0 / UNITS_PER_PIXEL
+    w, h = int(PLAYER_W * px), int(PLAYER_H * px)
+    for b in range(pixels.shape[0]):
+        visible = ball[b, 6] > 0
+        bx = int(np.floor((ball[b, 0] - 2.0) * px))
+        if visible:
+            shadow_y = int(np.floor(ball[b, 1] * px))
+            fill_sized(pixels, b, bx, shadow_y, 2, 1, np.uint8(SHADOW_GREY))
+        for player, grey in ((player2, np.uint8(P2_GREY)), (player1, np.uint8(P1_GREY))):
+            x0 = int(np.floor(player[b, 0] * px))
+            y0 = int(np.floor(player[b, 1] * px))
+            racket_y = y0 if player[b, 2] > 0 else y0 + 2
+            fill_sized(pixels, b, x0, y0, w, h, grey)
+            fill_sized(pixels, b, x0 + w, racket_y, 1, 2, np.uint8(RACKET_GREY))
+        if visible:
+            ball_y = int(np.floor((ball[b, 1] - ball[b, 2] - 2.0) * px))
+            fill_sized(pixels, b, bx, ball_y, 2, 2, np.uint8(BALL_GREY))
+    paint_digits(pixels, np.clip(score[:, 1], 0, 99), font, 2, 1, np.uint8(P2_GREY), 2, 1)
+    paint_digits(pixels, np.clip(score[:, 0], 0, 99), font, 70, 1, np.uint8(P1_GREY), 2, 1)
+
+
+_draw_compiled = _paint.jit(_draw_frames)
 
 
 class Tennis(GamePort):
@@ -412,6 +442,16 @@ class Tennis(GamePort):
         above its shadow) and the points of player 2 (left) and player 1 (right)."""
         canvas.clear(self.background)
         ball = unresponsive["ball"]
+        if canvas.compiled and _draw_compiled is not None:
+            _draw_compiled(
+                canvas.pixels,
+                np.ascontiguousarray(responsive, np.float64),
+                np.ascontiguousarray(unresponsive["player2"], np.float64),
+                np.ascontiguousarray(ball, np.float64),
+                np.ascontiguousarray(unresponsive["score"], np.int64),
+                DIGIT_FONT,
+            )
+            return
         x0, y0, x1, y1 = self._rects(responsive, unresponsive["player2"], ball)
         visible = ball[:, 6] > 0
         on = np.ones(len(ball), bool)

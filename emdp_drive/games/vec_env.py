@@ -7,12 +7,13 @@ one batched render of all B frames; finished slots are then reset by mask and on
 are redrawn. The adapters :class:`GameVecEnv` (Stable-Baselines3) and :class:`GameVectorEnv`
 (gymnasium, same-step auto-reset) differ only in how they report finished episodes.
 
-Frame stacks live in a preallocated ring ``[B, K, 80, 80]`` uint8: a step writes one new frame
-per slot in place, at the ring position ``head``, and a reset writes K copies of the start
-frame, so that every slot's oldest-first stack is ``ring[:, (head + 1 + k) % K]`` for
-``k = 0..K-1``. Assembling that order is the one copy a step needs anyway (the caller gets an
-array the env never writes again; SB3's PPO keeps the previous observation across a step), and
-it costs half of shifting a stack in place and then copying it.
+Frame stacks live in a preallocated ring ``[K, B, 80, 80]`` uint8: a step draws the B new frames
+straight into the ring position ``head`` (a contiguous ``[B, 80, 80]`` block that a
+:class:`~emdp_drive.games.render.Canvas` wraps, so no frame is copied after drawing), and a
+reset writes K copies of the start frame, so that every slot's oldest-first stack is
+``ring[(head + 1 + k) % K, b]`` for ``k = 0..K-1``. Assembling that order into a fresh
+``[B, K, 80, 80]`` array is the one copy a step needs anyway (the caller gets an array the env
+never writes again; SB3's PPO keeps the previous observation across a step).
 """
 
 from __future__ import annotations
@@ -104,9 +105,12 @@ class GameTask:
         self.single_action_space = spaces.Discrete(len(self.game.agent_actions))
         # the buffers this task owns and writes in place (only the one of the chosen mode)
         batch, stack = self.num_slots, self.frame_stack
-        self._canvas = Canvas(batch, FRAME_SIZE)
-        ring_shape = (batch, stack, FRAME_SIZE, FRAME_SIZE) if obs == "frames" else (0, stack, 0, 0)
+        frames = obs == "frames"
+        ring_shape = (stack, batch, FRAME_SIZE, FRAME_SIZE) if frames else (stack, 0, 0, 0)
         self._ring = np.zeros(ring_shape, np.uint8)
+        # one canvas per ring position, drawing in place
+        positions = range(stack) if frames else range(0)
+        self._canvases = [Canvas(batch, FRAME_SIZE, out=self._ring[k]) for k in positions]
         self._head = stack - 1
         width = self.single_observation_space.shape[0] if obs == "objects" else 0
         self._features = np.zeros((batch if width else 0, width), np.float32)
@@ -123,9 +127,8 @@ class GameTask:
                 f"0..{count - 1} ({', '.join(self.game.agent_actions)}), got dtype {array.dtype}, "
                 f"shape {array.shape}"
             )
-        bad = (array < 0) | (array >= count)
-        if np.any(bad):
-            env = int(np.flatnonzero(bad)[0])
+        if array.min() < 0 or array.max() >= count:  # two reductions; the mask only to report
+            env = int(np.flatnonzero((array < 0) | (array >= count))[0])
             raise ActionError(
                 f"{self.owner}.step: env {env} has action {int(array[env])}, out of range "
                 f"0..{count - 1} ({', '.join(self.game.agent_actions)})"
@@ -162,9 +165,8 @@ class GameTask:
         result = self.sim.step(actions)
         sim = self.sim
         if self.obs_mode == "frames":
-            frames = render_frames(self.game, sim.responsive, sim.unresponsive, self._canvas)
             self._head = (self._head + 1) % self.frame_stack
-            self._ring[:, self._head] = frames
+            render_frames(self.game, sim.responsive, sim.unresponsive, self._canvases[self._head])
         else:
             self._features[...] = observe(self.game, "objects", sim.responsive, sim.unresponsive)
         return result
@@ -175,9 +177,16 @@ class GameTask:
         responsive = sim.responsive[slots]
         unresponsive = {key: value[slots] for key, value in sim.unresponsive.items()}
         if self.obs_mode == "frames":
-            canvas = self._canvas if slots.size == self.num_slots else None
-            frames = render_frames(self.game, responsive, unresponsive, canvas)
-            self._ring[slots] = frames[:, None]  # a fresh stack: K copies, like push_frames
+            # a fresh stack: K copies of the start frame, like push_frames
+            if slots.size == self.num_slots:
+                head = self._ring[self._head]
+                render_frames(self.game, responsive, unresponsive, self._canvases[self._head])
+                for position in range(self.frame_stack):
+                    if position != self._head:
+                        self._ring[position] = head
+            else:
+                frames = render_frames(self.game, responsive, unresponsive)
+                self._ring[:, slots] = frames[None]
         else:
             self._features[slots] = observe(self.game, "objects", responsive, unresponsive)
 
@@ -191,13 +200,21 @@ class GameTask:
         """A fresh copy of every slot's observation: ``[B, K, 80, 80]`` uint8 (oldest frame
         first) or ``[B, F]`` float32."""
         if self.obs_mode == "frames":
-            return self._ring[:, self._order()]
+            ring = self._ring
+            out = np.empty((ring.shape[1], self.frame_stack) + ring.shape[2:], np.uint8)
+            for k, position in enumerate(self._order()):
+                out[:, k] = ring[position]
+            return out
         return self._features.copy()
 
     def observe_slots(self, slots: np.ndarray) -> np.ndarray:
         """A fresh copy of the observations of ``slots`` [D]: ``[D, K, 80, 80]`` or ``[D, F]``."""
         if self.obs_mode == "frames":
-            return self._ring[slots[:, None], self._order()[None, :]]
+            ring = self._ring
+            out = np.empty((len(slots), self.frame_stack) + ring.shape[2:], np.uint8)
+            for k, position in enumerate(self._order()):
+                out[:, k] = ring[position, slots]
+            return out
         return self._features[slots]
 
     def render(self, scale: int = 4) -> np.ndarray:
