@@ -299,12 +299,22 @@ class LogDistance:
 
     def distance(self, simulated: np.ndarray, expert: np.ndarray) -> np.ndarray:
         """Weighted L2 distance [B] between two responsive states [B, R]."""
-        diff = np.asarray(simulated, np.float64) - expert
-        if self.angular is not None:
-            mask = np.asarray(self.angular, bool)
-            diff[:, mask] = (diff[:, mask] + np.pi) % (2 * np.pi) - np.pi
+        simulated = np.asarray(simulated, np.float64)
+        expert = np.asarray(expert, np.float64)
+        angular = None if self.angular is None else np.asarray(self.angular, bool)
         if self.weights is not None:
-            diff = diff * np.asarray(self.weights, np.float64)
+            # only the weighted components: a state of hundreds of components (a game grid)
+            # often weighs a few, and the zero-weight ones add exact zeros to the sum
+            weights = np.asarray(self.weights, np.float64)
+            keep = np.flatnonzero(weights)
+            if keep.size < weights.size:
+                simulated, expert, weights = simulated[:, keep], expert[:, keep], weights[keep]
+                angular = None if angular is None else angular[keep]
+        diff = simulated - expert
+        if angular is not None and angular.any():
+            diff[:, angular] = (diff[:, angular] + np.pi) % (2 * np.pi) - np.pi
+        if self.weights is not None:
+            diff = diff * weights
         return np.sqrt(np.einsum("br,br->b", diff, diff))
 
     def __call__(self, transition: Transition) -> np.ndarray:
@@ -426,6 +436,15 @@ class StitchedSim:
         self.responsive = np.zeros((batch,) + demos.responsive.shape[2:], demos.responsive.dtype)
         self._unresponsive: dict[str, np.ndarray] = {}
         self._unresponsive_stale = False
+        # each replayed array as a [S * T_s, ...] view, so a step gathers into the buffers
+        self._source_len = next(iter(demos.unresponsive.values())).shape[1]
+        self._flat_unresponsive: dict[str, np.ndarray | None] = {}
+        for key, array in demos.unresponsive.items():
+            try:
+                flat = np.reshape(array, (-1,) + array.shape[2:], copy=False)
+            except ValueError:  # not viewable flat: fancy indexing instead
+                flat = None
+            self._flat_unresponsive[key] = flat
         self.episode_info: dict[str, np.ndarray] = {}
         self._needs_reset = np.ones(batch, bool)
 
@@ -437,10 +456,27 @@ class StitchedSim:
         (:meth:`mark_unresponsive_stale`); they are then gathered here, on first access."""
         if self._unresponsive_stale:
             self._unresponsive_stale = False
-            fresh = self.demos.gather_unresponsive(self.episode, self.step_index)
-            for key, value in fresh.items():
-                self._unresponsive[key][...] = value
+            self._gather_all()
         return self._unresponsive
+
+    def _gather_all(self) -> None:
+        """Write every slot's replayed state at its current step into the buffers, in place
+        (``Demonstrations.gather_unresponsive`` without the temporaries)."""
+        demos = self.demos
+        assert demos.source is not None and demos.offset is not None
+        episode = self.episode
+        index = demos.source[episode] * self._source_len + demos.offset[episode] + self.step_index
+        for key, flat in self._flat_unresponsive.items():
+            buffer = self._unresponsive[key]
+            if flat is None:
+                buffer[...] = demos.unresponsive[key][
+                    demos.source[episode], index % self._source_len
+                ]
+            else:
+                np.take(flat, index, axis=0, out=buffer, mode="clip")  # indices are in range
+        if demos.self_index is not None:
+            buffer = self._unresponsive[demos.self_mask_key]
+            buffer[np.arange(self.num_slots), demos.self_index[episode]] = False
 
     def mark_unresponsive_stale(self) -> None:
         """Say that ``episode``/``step_index`` moved on and the replay buffers were not written."""
@@ -611,9 +647,8 @@ class StitchedSim:
             responsive = np.where(active_mask[:, None], responsive, previous)
             self.step_index += active_mask
         self.responsive = responsive
-        replayed = self.demos.gather_unresponsive(self.episode, self.step_index)
-        for key, value in replayed.items():
-            self.unresponsive[key][...] = value
+        self._gather_all()
+        self._unresponsive_stale = False
         transition = Transition(
             previous=previous,
             responsive=self.responsive,

@@ -259,3 +259,20 @@ def test_self_index_hides_the_responsive_object_in_a_shared_source():
     out = demos.gather_unresponsive(np.array([0, 1]), np.array([1, 3]))
     assert out["valid"].tolist() == [[False, True, True], [True, True, False]]
     assert valid.all(), "the stored demonstration is never modified"
+
+
+def test_log_distance_skips_zero_weights_without_changing_the_value():
+    rng = np.random.default_rng(0)
+    simulated = rng.normal(size=(64, 40)) * 10
+    expert = rng.normal(size=(64, 40)) * 10
+    weights = np.zeros(40)
+    weights[[0, 3, 7, 39]] = [1.0, 0.5, 2.0, 1.0]
+    angular = np.zeros(40, bool)
+    angular[[7, 8]] = True  # one weighted angle, one ignored
+    term = LogDistance(weights=tuple(weights), angular=tuple(angular))
+    diff = simulated - expert
+    diff[:, angular] = (diff[:, angular] + np.pi) % (2 * np.pi) - np.pi
+    expected = np.sqrt(((diff * weights) ** 2).sum(axis=1))
+    before = simulated.copy()
+    np.testing.assert_allclose(term.distance(simulated, expert), expected, rtol=1e-13)
+    np.testing.assert_array_equal(simulated, before)  # the inputs are not modified
