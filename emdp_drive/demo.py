@@ -26,6 +26,7 @@ import numpy as np
 
 from .baselines import evaluation as ev
 from .baselines.reference import reference_policies
+from .env import ObservationConfig
 from .log_replay import DrivingLog
 
 DEFAULT_OUT = Path("out/demo")
@@ -98,7 +99,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     egos = tr.longest_present(train_log, 10**6, min_steps=40)
     kernel = tr.highway_kernel(train_log)
-    env = tr.driving_env(train_log, ego=egos, kernel=kernel, seed=args.seed)
+    observation = ObservationConfig(lane_features=True)  # SUMO logs carry their lanes
+    env = tr.driving_env(
+        train_log, ego=egos, kernel=kernel, seed=args.seed, observation=observation
+    )
     demos = env.unwrapped.task.demos
     print(
         f"eMDP: {demos.num_episodes} demonstrations, {demos.num_start_pairs()} start states; "
@@ -127,8 +131,11 @@ def main(argv: list[str] | None = None) -> int:
             "return"
         ]
 
-    venv = tr.driving_vec_env(train_log, 4, seed=args.seed, ego=egos, kernel=kernel, window=20)
-    ppo = tr.make_ppo(venv, seed=args.seed)
+    venv = tr.driving_vec_env(
+        train_log, 4, seed=args.seed, ego=egos, kernel=kernel, window=20, observation=observation
+    )
+    # narrow exploration: with e^-1 the learned mean action drifts (benchmarks/paper_comparison.py)
+    ppo = tr.make_ppo(venv, seed=args.seed, policy_kwargs={"log_std_init": -2.5})
     curve = tr.LearningCurveCallback(curve_eval, every=max(args.ppo_steps // 5, 1))
     ppo.learn(args.ppo_steps, callback=[curve, tr.ProgressBar("PPO (eMDP)")])
     observations, actions = expert_pairs(env)
@@ -144,6 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         kernel=kernel,
         seed=args.seed,
         render_mode="rgb_array",
+        observation=observation,
     )
     held_pins = ev.evaluation_pins(held_env, window=args.window, limit=40)
     policies = {"PPO (eMDP)": ppo, "BC": bc, **reference_policies(held_env, args.seed)}

@@ -21,6 +21,7 @@ from emdp_drive.baselines import evaluation as ev
 from emdp_drive.baselines import training as tr
 from emdp_drive.baselines.bc import BehaviourCloning
 from emdp_drive.baselines.reference import reference_policies
+from emdp_drive.env import ObservationConfig
 from emdp_drive.log_replay import load_log
 
 
@@ -36,13 +37,21 @@ class Args:
     """At most this many episodes."""
     seed: int = 0
     """Seed of the random reference policy."""
+    lane_features: bool = True
+    """Observe the offset and heading to the nearest lane
+    (``ObservationConfig(lane_features=True)``); train and evaluate a model the same way."""
 
 
 def main(argv: list[str] | None = None) -> dict:
     args = parse_args(Args, argv, __doc__)
     torch.set_num_threads(1)
     log = load_log(args.log)
-    env = tr.driving_env(log, ego=tr.longest_present(log, 10**6, 20), kernel=tr.highway_kernel(log))
+    env = tr.driving_env(
+        log,
+        ego=tr.longest_present(log, 10**6, 20),
+        kernel=tr.highway_kernel(log),
+        observation=ObservationConfig(lane_features=args.lane_features),
+    )
     pins = ev.evaluation_pins(env, window=args.window, limit=args.limit)
     policies = dict(reference_policies(env, args.seed))
     for path in filter(None, args.models.split(",")):

@@ -20,6 +20,7 @@ from _common import parse_args
 
 from emdp_drive.baselines import training as tr
 from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs
+from emdp_drive.env import ObservationConfig
 
 
 @dataclass
@@ -40,6 +41,9 @@ class Args:
     """Seed of the data and the fit."""
     epochs: int = 30
     """BC epochs."""
+    lane_features: bool = True
+    """Driving: observe the offset and heading to the nearest lane
+    (``ObservationConfig(lane_features=True)``); train and evaluate a model the same way."""
     out: str = "runs/bc"
     """Output folder."""
     progress: bool = True
@@ -55,7 +59,10 @@ def main(argv: list[str] | None = None) -> Path:
         print(f"logs: {source}")
         log.save(out / "train_log.npz")
         env = tr.driving_env(
-            log, ego=tr.longest_present(log, args.num_demos), kernel=tr.highway_kernel(log)
+            log,
+            ego=tr.longest_present(log, args.num_demos),
+            kernel=tr.highway_kernel(log),
+            observation=ObservationConfig(lane_features=args.lane_features),
         )
     else:
         from emdp_drive.games import record_demonstrations

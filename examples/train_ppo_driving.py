@@ -19,6 +19,7 @@ from _common import parse_args
 
 from emdp_drive.baselines import training as tr
 from emdp_drive.baselines.gamma import GammaAnnealingCallback
+from emdp_drive.env import ObservationConfig
 
 
 @dataclass
@@ -41,6 +42,12 @@ class Args:
     """Discount (end value when annealing)."""
     anneal_gamma: bool = False
     """Anneal γ from 0 (BC regime) to ``gamma`` (Sec. 4)."""
+    log_std_init: float = -2.5
+    """Initial log standard deviation of the actions (normalised units; see
+    ``benchmarks/paper_comparison.py``: wide exploration biases the learned mean)."""
+    lane_features: bool = True
+    """Observe the offset and heading to the nearest lane
+    (``ObservationConfig(lane_features=True)``); train and evaluate a model the same way."""
     out: str = "runs/ppo_driving"
     """Output folder."""
     progress: bool = True
@@ -61,8 +68,11 @@ def main(argv: list[str] | None = None) -> Path:
         ego=egos,
         kernel=tr.highway_kernel(log),
         window=args.window,
+        observation=ObservationConfig(lane_features=args.lane_features),
     )
-    model = tr.make_ppo(venv, seed=args.seed, gamma=args.gamma)
+    model = tr.make_ppo(
+        venv, seed=args.seed, gamma=args.gamma, policy_kwargs={"log_std_init": args.log_std_init}
+    )
     tr.configure_csv_logger(model, args.out)
     callbacks = [GammaAnnealingCallback(0.0, args.gamma)] if args.anneal_gamma else []
     if args.progress:
