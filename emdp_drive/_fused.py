@@ -240,15 +240,16 @@ def _observe_slot(
 
 
 def _fused_step(
-    action, active, ego, episode, step_index, needs_reset, demo_ego, lengths, source, offset,
-    self_index, ego_size, replay, replay_valid, params, terms, rewards, total, flags,
-    collided_now, obs, near_index, near_dist, lanes, lane_count, episode_road,
+    action, active, ego, episode, step_index, needs_reset, demo_ego, lengths, params, rewards,
+    total, flags, source, offset, self_index, ego_size, replay, replay_valid, terms, obs,
+    collided_now, near_index, near_dist, lanes, lane_count, episode_road,
 ):  # fmt: skip
     """One batched step in place; returns the number of active slots that needed a reset first
     (then nothing was changed). ``rewards`` [B, 3] = (log distance, proximity, termination
     penalty), ``total`` [B] their sum over the enabled terms; ``flags`` [B, 4] = (collided,
     diverged, truncated, terminated by an enabled term); ``collided_now`` [B] is updated for the
-    stepped slots. The replayed vehicles are read from ``replay`` and not copied out: the
+    stepped slots. The arguments from ``source`` on are the task's scene, as for
+    :func:`fused_observe`. The replayed vehicles are read from ``replay`` and not copied out: the
     caller marks the simulation's replay buffers stale (``StitchedSim.mark_unresponsive_stale``)."""
     for b in range(ego.shape[0]):
         if active[b] and needs_reset[b]:
