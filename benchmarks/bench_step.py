@@ -1,7 +1,8 @@
 """Driving step rates: batched core, SB3 vec env, single gymnasium env, and highway-env beside us.
 
 Setting (issue 6): N = 32 replayed vehicles, K = 8 observed neighbours, collision termination
-and proximity shaping on, random actions, auto-reset of finished slots. Every row is measured
+and proximity shaping on, random actions, auto-reset of finished slots. Every row is timed
+``--repeats`` times (interleaved with the other rows; the table shows the median) and measured
 in this one run, so the ratios compare like with like on the same (noisy) machine.
 
     python benchmarks/bench_step.py            # full table
@@ -37,6 +38,7 @@ class Row:
     batch: int
     steps_per_s: float
     note: str = ""
+    samples: list[float] | None = None
 
 
 def benchmark_log():
@@ -50,9 +52,7 @@ TERMS = dict(
 )
 
 
-def time_batched(
-    log, batch: int, backend: str, seconds: float, threads: int | None = None
-) -> float:
+def time_batched(log, batch: int, backend: str, seconds: float, threads: int = 1) -> float:
     task = DrivingTask(
         log, ego="all", num_slots=batch, seed=0, backend=backend, threads=threads, **TERMS
     )
@@ -178,39 +178,54 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, help="also write the results here")
     parser.add_argument("--batch", type=int, default=1024)
     parser.add_argument("--no-highway", action="store_true", help="skip the highway-env row")
+    parser.add_argument("--repeats", type=int, default=3, help="timings per row (median shown)")
     args = parser.parse_args(argv)
-    seconds = 1.0 if args.quick else 4.0
+    seconds = 1.0 if args.quick else 2.0
+    repeats = 1 if args.quick else args.repeats
     log = benchmark_log()
-    rows: list[Row] = []
     backends = ["numpy"] + (["numba"] if _fused.AVAILABLE else [])
     runs = [("numpy", 1)]
     if _fused.AVAILABLE:
         runs += [("numba", 1)] + ([("numba", _fused.threads())] if _fused.threads() > 1 else [])
-    for backend, threads in runs:
-        rows.append(
-            Row(
-                "DrivingTask.step (batched core)",
-                backend,
-                args.batch,
-                time_batched(log, args.batch, backend, seconds, threads),
-                f"{threads} thread{'s' if threads > 1 else ''}",
-            )
+    # (name, backend, B, timer, note); every timer runs once per repeat, interleaved, so that a
+    # busy spell of the machine spreads over all rows; the table gives each row's median
+    plan = [
+        (
+            "DrivingTask.step (batched core)",
+            backend,
+            args.batch,
+            lambda b=backend, t=threads: time_batched(log, args.batch, b, seconds, t),
+            f"{threads} thread{'s' if threads > 1 else ''}",
         )
-    rows.append(
-        Row(
+        for backend, threads in runs
+    ]
+    plan.append(
+        (
             "EgoReplayVecEnv.step (SB3 VecEnv)",
             backends[-1],
             args.batch,
-            time_vec_env(log, args.batch, seconds),
-            "default threads",
+            lambda: time_vec_env(log, args.batch, seconds),
+            "1 thread (default)",
         )
     )
-    for backend in backends:
-        rows.append(
-            Row(
-                "EgoReplayEnv.step (gymnasium, B=1)", backend, 1, time_single(log, backend, seconds)
-            )
+    plan += [
+        (
+            "EgoReplayEnv.step (gymnasium, B=1)",
+            backend,
+            1,
+            lambda b=backend: time_single(log, b, seconds),
+            "",
         )
+        for backend in backends
+    ]
+    samples: list[list[float]] = [[] for _ in plan]
+    for _ in range(repeats):
+        for k, (*_, timer, _note) in enumerate(plan):
+            samples[k].append(timer())
+    rows = [
+        Row(name, backend, batch, float(np.median(values)), note, values)
+        for (name, backend, batch, _, note), values in zip(plan, samples, strict=True)
+    ]
     if not args.no_highway:
         rows.append(
             Row(

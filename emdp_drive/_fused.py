@@ -11,7 +11,6 @@ temporaries. It needs numba; :data:`AVAILABLE` says whether it imported.
 from __future__ import annotations
 
 import math
-import os
 import types
 
 import numpy as np
@@ -140,14 +139,15 @@ def _write_observation(
     k = int(terms[12])
     if terms[21] > 0.5:
         _write_lane_features(b, ego, lanes, lane_count, road, 5 + 8 * k, terms[16], obs)
-    pos_scale, speed_scale, size_scale = terms[14], terms[15], terms[16]
+    # reciprocals: one division per scale, not per feature (env.observe multiplies alike)
+    inv_pos, inv_speed, inv_size = 1.0 / terms[14], 1.0 / terms[15], 1.0 / terms[16]
     x, y, heading, speed = ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3]
     cos_h, sin_h = math.cos(heading), math.sin(heading)
-    obs[b, 0] = speed / speed_scale
+    obs[b, 0] = speed * inv_speed
     obs[b, 1] = cos_h
     obs[b, 2] = sin_h
-    obs[b, 3] = ego_length / size_scale
-    obs[b, 4] = ego_width / size_scale
+    obs[b, 3] = ego_length * inv_size
+    obs[b, 4] = ego_width * inv_size
     for j in range(k):
         base = 5 + 8 * j
         if j >= count:
@@ -162,13 +162,13 @@ def _write_observation(
         # cos and sin of (other heading - ego heading) by the angle-difference identities
         cos_rel = cos_o * cos_h + sin_o * sin_h
         sin_rel = sin_o * cos_h - cos_o * sin_h
-        obs[b, base + 0] = (dx * cos_h + dy * sin_h) / pos_scale
-        obs[b, base + 1] = (-dx * sin_h + dy * cos_h) / pos_scale
-        obs[b, base + 2] = (other_speed * cos_rel - speed) / speed_scale
-        obs[b, base + 3] = other_speed * sin_rel / speed_scale
+        obs[b, base + 0] = (dx * cos_h + dy * sin_h) * inv_pos
+        obs[b, base + 1] = (-dx * sin_h + dy * cos_h) * inv_pos
+        obs[b, base + 2] = (other_speed * cos_rel - speed) * inv_speed
+        obs[b, base + 3] = other_speed * sin_rel * inv_speed
         obs[b, base + 4] = _wrap(replay[row, col, n, 2] - heading)
-        obs[b, base + 5] = replay[row, col, n, 4] / size_scale
-        obs[b, base + 6] = replay[row, col, n, 5] / size_scale
+        obs[b, base + 5] = replay[row, col, n, 4] * inv_size
+        obs[b, base + 6] = replay[row, col, n, 5] * inv_size
         obs[b, base + 7] = 1.0
 
 
@@ -185,9 +185,9 @@ def _write_lane_features(b, ego, lanes, lane_count, road, base, size_scale, obs)
         if dist_sq < best_sq:
             best, best_sq, best_cross = g, dist_sq, dx * py - dy * px
     offset = math.sqrt(best_sq) if best_cross > 0 else -math.sqrt(best_sq)
-    obs[b, base] = offset / size_scale
+    obs[b, base] = offset * (1.0 / size_scale)
     obs[b, base + 1] = _wrap(lanes[road, best, 6] - ego[b, 2])
-    obs[b, base + 2] = lanes[road, best, 5] / size_scale
+    obs[b, base + 2] = lanes[road, best, 5] * (1.0 / size_scale)
 
 
 def _observe_slot(
@@ -285,10 +285,16 @@ def _fused_step(
         accel = min(max(action[b, 0], -max_brake), max_accel)
         steer = min(max(action[b, 1], -max_steer), max_steer)
         x, y, heading, speed = ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3]
-        beta = math.atan(lr / (lf + lr) * math.tan(steer))
-        x = x + speed * math.cos(heading + beta) * dt
-        y = y + speed * math.sin(heading + beta) * dt
-        heading = _wrap(heading + speed / lr * math.sin(beta) * dt)
+        # beta = atan(lr / (lf + lr) tan(steer)), through its tangent: cos(beta) =
+        # 1 / sqrt(1 + tan^2) and sin(beta) = tan cos(beta) (|beta| < pi/2), and the angle-sum
+        # identities for cos/sin(heading + beta): two sin/cos calls and no atan
+        tan_beta = lr / (lf + lr) * math.tan(steer)
+        cos_beta = 1.0 / math.sqrt(1.0 + tan_beta * tan_beta)
+        sin_beta = tan_beta * cos_beta
+        cos_h0, sin_h0 = math.cos(heading), math.sin(heading)
+        x = x + speed * (cos_h0 * cos_beta - sin_h0 * sin_beta) * dt
+        y = y + speed * (sin_h0 * cos_beta + cos_h0 * sin_beta) * dt
+        heading = _wrap(heading + speed / lr * sin_beta * dt)
         speed = min(max(speed + accel * dt, vmin), vmax)
         ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3] = x, y, heading, speed
         e = episode[b]
@@ -499,22 +505,10 @@ else:  # pragma: no cover
     fused_reset = None
     scale_actions = None
 
-PARALLEL_MIN_SLOTS = 256
-"""From this many slots on, the step runs on all of numba's threads by default."""
-
 
 def threads() -> int:
     """Threads the parallel step can use (``NUMBA_NUM_THREADS``; 1 without numba)."""
     return int(numba.config.NUMBA_NUM_THREADS) if AVAILABLE else 1
-
-
-def prefer_passive_waiting() -> None:
-    """Ask OpenMP threads to sleep, not spin, while they wait (``OMP_WAIT_POLICY=PASSIVE``,
-    unless the variable is set already). Call it before the first parallel step starts numba's
-    threads. On a 2-core machine with one core busy elsewhere, spinning made the 2-thread step
-    10-15x slower than the serial one; passive waiting keeps it ahead of serial. It applies to
-    OpenMP runtimes loaded from then on (numba's, and torch's if torch is imported later)."""
-    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
 def set_threads(count: int) -> None:

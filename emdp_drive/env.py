@@ -112,17 +112,20 @@ def observe(
     if out is None:
         out = np.zeros((batch, config.size), np.float32)
     heading = ego[:, 2]
-    out[:, 0] = ego[:, 3] / config.speed_scale
+    # multiplied by reciprocals, as the compiled path does (the same float64 numbers)
+    inv_pos, inv_speed = 1.0 / config.position_scale, 1.0 / config.speed_scale
+    inv_size = 1.0 / config.size_scale
+    out[:, 0] = ego[:, 3] * inv_speed
     out[:, 1] = np.cos(heading)
     out[:, 2] = np.sin(heading)
-    out[:, 3] = np.asarray(ego_length) / config.size_scale
-    out[:, 4] = np.asarray(ego_width) / config.size_scale
+    out[:, 3] = np.asarray(ego_length) * inv_size
+    out[:, 4] = np.asarray(ego_width) * inv_size
     if config.lane_features:
         if lanes is None:
             raise ConfigError("observe: ObservationConfig(lane_features=True) needs 'lanes'")
         lane = lane_features(ego, lanes[0], np.asarray(lanes[1]))
-        lane[:, 0] /= config.size_scale
-        lane[:, 2] /= config.size_scale
+        lane[:, 0] *= inv_size
+        lane[:, 2] *= inv_size
         out[:, config.size - len(LANE_FEATURES) :] = lane
     if k == 0:
         return out
@@ -145,13 +148,13 @@ def observe(
     vy = speed * np.sin(rel_heading)
     features = np.stack(
         [
-            pick(rel_x) / config.position_scale,
-            pick(rel_y) / config.position_scale,
-            vx / config.speed_scale,
-            vy / config.speed_scale,
+            pick(rel_x) * inv_pos,
+            pick(rel_y) * inv_pos,
+            vx * inv_speed,
+            vy * inv_speed,
             rel_heading,
-            pick(np.asarray(others["length"], np.float64)) / config.size_scale,
-            pick(np.asarray(others["width"], np.float64)) / config.size_scale,
+            pick(np.asarray(others["length"], np.float64)) * inv_size,
+            pick(np.asarray(others["width"], np.float64)) * inv_size,
             np.ones_like(rel_heading),
         ],
         axis=-1,
@@ -204,12 +207,9 @@ class DrivingTask:
         backend: ``"auto"`` (compiled when numba is installed and every term is a built-in one),
             ``"numba"`` (require it) or ``"numpy"``. Both give the same numbers; ``backend``
             on the instance says which one runs.
-        threads: threads of the compiled step. None (default): numba's thread count
-            (``NUMBA_NUM_THREADS``, all cores) from :data:`~emdp_drive._fused.PARALLEL_MIN_SLOTS`
-            slots on, else 1; 1 runs serially. A parallel step waits for its slowest thread, so
-            it sets ``OMP_WAIT_POLICY=PASSIVE`` unless set (see
-            :func:`~emdp_drive._fused.prefer_passive_waiting`). ``threads`` on the instance
-            says how many run.
+        threads: threads of the compiled step (default 1, serial; at most
+            ``NUMBA_NUM_THREADS``). More threads pay off only on cores nothing else uses: a
+            parallel step waits for its slowest thread (see ``docs/driving_env.md``).
     """
 
     def __init__(
@@ -230,7 +230,7 @@ class DrivingTask:
         seed: int | None = None,
         backend: str = "auto",
         penalize_termination: bool = True,
-        threads: int | None = None,
+        threads: int = 1,
     ) -> None:
         self.logs = _as_logs(logs)
         self.demos = to_demonstrations(self.logs, ego=ego, window=window, stride=stride)
@@ -387,26 +387,16 @@ class DrivingTask:
             return "numba"
         return "numpy"
 
-    def _choose_threads(self, threads: int | None) -> int:
+    def _choose_threads(self, threads: int) -> int:
         available = _fused.threads()
-        if threads is not None:
-            if isinstance(threads, bool) or not isinstance(threads, int | np.integer):
-                raise ConfigError(
-                    f"EgoReplayEnv: 'threads' must be an int or None, got {threads!r}"
-                )
-            if not 1 <= int(threads) <= available:
-                raise ConfigError(
-                    f"EgoReplayEnv: 'threads' must be in 1..{available} (NUMBA_NUM_THREADS), "
-                    f"got {threads}"
-                )
-            count = int(threads) if self.backend == "numba" else 1
-        elif self.backend == "numba" and self.num_slots >= _fused.PARALLEL_MIN_SLOTS:
-            count = available
-        else:
-            count = 1
-        if count > 1:
-            _fused.prefer_passive_waiting()
-        return count
+        if isinstance(threads, bool) or not isinstance(threads, int | np.integer):
+            raise ConfigError(f"EgoReplayEnv: 'threads' must be an int, got {threads!r}")
+        if not 1 <= int(threads) <= available:
+            raise ConfigError(
+                f"EgoReplayEnv: 'threads' must be in 1..{available} (NUMBA_NUM_THREADS), "
+                f"got {threads}"
+            )
+        return int(threads) if self.backend == "numba" else 1
 
     def _setup_fused(self) -> None:
         roles = self._fused_terms()

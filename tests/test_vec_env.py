@@ -160,8 +160,8 @@ def test_parallel_step_equals_serial_step_and_threads_are_checked(logs):
     serial = DrivingTask(logs, threads=1, **kwargs)
     parallel = DrivingTask(logs, threads=_fused.threads(), **kwargs)
     default = DrivingTask(logs, **kwargs)
-    assert serial.threads == 1 and default.threads == parallel.threads == _fused.threads()
-    assert DrivingTask(logs, num_slots=8, backend="numba", **TERMS).threads == 1
+    assert default.threads == serial.threads == 1 and parallel.threads == _fused.threads()
+    assert DrivingTask(logs, num_slots=8, backend="numpy", threads=2, **TERMS).threads == 1
     rng = np.random.default_rng(5)
     for task in (serial, parallel):
         task.reset()
@@ -174,7 +174,7 @@ def test_parallel_step_equals_serial_step_and_threads_are_checked(logs):
         np.testing.assert_array_equal(serial.observe(), parallel.observe())
         for task in (serial, parallel):
             task.reset(a[1] | a[2])
-    for bad in (0, _fused.threads() + 1, 1.5, True):
+    for bad in (0, _fused.threads() + 1, 1.5, True, None):
         with pytest.raises(ConfigError, match="'threads' must be"):
             DrivingTask(logs, threads=bad, **TERMS)
 
