@@ -1,4 +1,4 @@
-"""Oriented-box overlap (SAT) against hand cases and a slow polygon reference."""
+"""Oriented-box overlap (SAT) against hand cases and a polygon-clipping reference."""
 
 from __future__ import annotations
 
@@ -27,42 +27,40 @@ def test_broadcasts_ego_against_many():
     assert out.tolist() == [[True, False, True]]
 
 
-def _segments_intersect(p1, p2, q1, q2):
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+def _clip(polygon, a, b):
+    """The part of a convex ``polygon`` (list of points) left of the directed line a -> b."""
 
-    d1, d2 = cross(q1, q2, p1), cross(q1, q2, p2)
-    d3, d4 = cross(p1, p2, q1), cross(p1, p2, q2)
-    return (d1 * d2 < 0) and (d3 * d4 < 0)
+    def side(p):
+        return (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
+
+    out = []
+    for k, p in enumerate(polygon):
+        q = polygon[(k + 1) % len(polygon)]
+        sp, sq = side(p), side(q)
+        if sp >= 0:
+            out.append(p)
+        if sp * sq < 0:  # the edge crosses the line: add the crossing point
+            t = sp / (sp - sq)
+            out.append((p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])))
+    return out
 
 
-def _inside(point, corners):
-    signs = []
-    for i in range(4):
-        a, b = corners[i], corners[(i + 1) % 4]
-        signs.append((b[0] - a[0]) * (point[1] - a[1]) - (b[1] - a[1]) * (point[0] - a[0]))
-    return all(s > 0 for s in signs)
+def intersection_area(box1, box2):
+    """Slow reference [m^2]: the area of the two boxes' intersection (Sutherland-Hodgman)."""
+    polygon = [tuple(p) for p in box_corners(*box1)]  # counter-clockwise
+    corners = box_corners(*box2)
+    for k in range(4):
+        polygon = _clip(polygon, corners[k], corners[(k + 1) % 4])
+        if not polygon:
+            return 0.0
+    xs, ys = np.array(polygon).T
+    return 0.5 * abs(float(np.dot(xs, np.roll(ys, -1)) - np.dot(ys, np.roll(xs, -1))))
 
 
-def reference_overlap(box1, box2):
-    """Slow reference: corners inside the other polygon or crossing edges."""
-    c1, c2 = box_corners(*box1), box_corners(*box2)
-    grid = np.linspace(-0.95, 0.95, 9)
-    for inner, outer in ((box1, c2), (box2, c1)):
-        x, y, h, length, width = inner
-        for a in grid:
-            for b in grid:
-                px = x + a * length / 2 * np.cos(h) - b * width / 2 * np.sin(h)
-                py = y + a * length / 2 * np.sin(h) + b * width / 2 * np.cos(h)
-                if _inside((px, py), outer):
-                    return True
-    if any(_inside(p, c2) for p in c1) or any(_inside(p, c1) for p in c2):
-        return True
-    return any(
-        _segments_intersect(c1[i], c1[(i + 1) % 4], c2[j], c2[(j + 1) % 4])
-        for i in range(4)
-        for j in range(4)
-    )
+def test_intersection_area_reference_by_hand():
+    assert intersection_area((0, 0, 0, 2, 2), (1, 1, 0, 2, 2)) == 1.0  # a quarter each way
+    assert intersection_area((0, 0, 0, 2, 2), (3, 0, 0, 2, 2)) == 0.0
+    np.testing.assert_allclose(intersection_area((0, 0, 0.3, 4, 2), (0, 0, 0.3, 4, 2)), 8.0)
 
 
 box = st.tuples(
@@ -74,12 +72,14 @@ box = st.tuples(
 @given(box, box)
 def test_matches_polygon_reference(b1, b2):
     fast = bool(boxes_overlap(*b1, *b2))
-    slow = reference_overlap(b1, b2)
-    if fast != slow:
-        # only boxes within rounding of touching may disagree
-        shrunk = (*b2[:3], b2[3] * 0.999, b2[4] * 0.999)
-        grown = (*b2[:3], b2[3] * 1.001, b2[4] * 1.001)
-        assert reference_overlap(b1, grown) != reference_overlap(b1, shrunk)
+    area = intersection_area(b1, b2)
+    # positive-depth overlap <=> an intersection of positive area; boxes within rounding of
+    # touching (area ~ 0) may go either way
+    if area > 1e-9:
+        assert fast, (b1, b2, area)
+    elif fast:  # an overlap of no area: only within rounding of touching
+        shrunk = (*b2[:3], b2[3] * (1 - 1e-6), b2[4] * (1 - 1e-6))
+        assert not boxes_overlap(*b1, *shrunk), (b1, b2)
 
 
 def test_to_frame():
