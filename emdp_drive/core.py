@@ -229,29 +229,112 @@ class Kernel(Protocol):
         ...
 
 
-@dataclass(frozen=True, slots=True)
 class Transition:
-    """One batched transition, the input of every reward and termination term.
+    """One batched transition, the input of every reward and termination term (read-only).
 
     Attributes:
         previous: ``[B, R]`` simulated responsive state before the step, ``s_r[t]``.
         responsive: ``[B, R]`` simulated responsive state after the step, ``s_r[t+1]``.
         expert: ``[B, R]`` the expert's responsive state at the same step, ``s_r,e[t+1]``.
+            Given directly, or gathered on first access (then kept) from ``expert_rows``.
         unresponsive: name -> ``[B, ...]`` the replayed state at ``t+1``.
         action: the action ``[B, A]`` or ``[B]`` that was applied.
         episode: ``[B]`` int64 episode index of each slot.
         step: ``[B]`` int64 episode step after the transition (``t+1``).
         episode_info: name -> ``[B, ...]`` per-episode constants of each slot.
+
+    Instead of ``expert``, a stepping simulation may pass ``expert_rows`` ``[E * T, R]`` (the
+    demonstrations' responsive states, row ``e * T + t`` for episode ``e`` at step ``t``) and
+    ``expert_index`` ``[B]`` int64 (each slot's row at ``t+1``, a snapshot taken at the step):
+    then a term that reads a few components (:meth:`expert_columns`) gathers only those, and
+    the full ``[B, R]`` row is gathered only when ``expert`` is read. A wide responsive state
+    (a game's occupancy grid) makes that gather a large part of a step.
     """
+
+    __slots__ = (
+        "_expert",
+        "_expert_index",
+        "_expert_rows",
+        "action",
+        "episode",
+        "episode_info",
+        "previous",
+        "responsive",
+        "step",
+        "unresponsive",
+    )
 
     previous: np.ndarray
     responsive: np.ndarray
-    expert: np.ndarray
     unresponsive: Mapping[str, np.ndarray]
     action: np.ndarray
     episode: np.ndarray
     step: np.ndarray
     episode_info: Mapping[str, np.ndarray]
+    _expert: np.ndarray | None
+    _expert_rows: np.ndarray | None
+    _expert_index: np.ndarray | None
+
+    def __init__(
+        self,
+        previous: np.ndarray,
+        responsive: np.ndarray,
+        expert: np.ndarray | None,
+        unresponsive: Mapping[str, np.ndarray],
+        action: np.ndarray,
+        episode: np.ndarray,
+        step: np.ndarray,
+        episode_info: Mapping[str, np.ndarray],
+        *,
+        expert_rows: np.ndarray | None = None,
+        expert_index: np.ndarray | None = None,
+    ) -> None:
+        if expert is None and (expert_rows is None or expert_index is None):
+            raise ConfigError(
+                "Transition: give 'expert', or expert=None with 'expert_rows' and 'expert_index'"
+            )
+        set_ = object.__setattr__
+        set_(self, "previous", previous)
+        set_(self, "responsive", responsive)
+        set_(self, "unresponsive", unresponsive)
+        set_(self, "action", action)
+        set_(self, "episode", episode)
+        set_(self, "step", step)
+        set_(self, "episode_info", episode_info)
+        set_(self, "_expert", expert)
+        set_(self, "_expert_rows", expert_rows)
+        set_(self, "_expert_index", expert_index)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"Transition is read-only: cannot set {name!r}")
+
+    def __getstate__(self) -> dict[str, object]:
+        return {name: getattr(self, name) for name in self.__slots__}
+
+    def __setstate__(self, state: dict[str, object]) -> None:  # pickle and copy
+        for name, value in state.items():
+            object.__setattr__(self, name, value)
+
+    def __repr__(self) -> str:
+        return f"Transition(B={len(self.responsive)}, R={np.shape(self.responsive)[1:]})"
+
+    @property
+    def expert(self) -> np.ndarray:
+        """``[B, R]`` the expert's responsive state at ``t+1`` (gathered once, then kept)."""
+        if self._expert is None:
+            assert self._expert_rows is not None and self._expert_index is not None
+            object.__setattr__(self, "_expert", np.take(self._expert_rows, self._expert_index, 0))
+        assert self._expert is not None
+        return self._expert
+
+    def expert_columns(self, columns: np.ndarray) -> np.ndarray:
+        """``[B, C]`` the components ``columns`` [C] int64 of ``expert``, without gathering the
+        other components when ``expert`` was not read yet (same values as
+        ``expert[:, columns]``)."""
+        if self._expert is not None or self._expert_rows is None:
+            return self.expert[:, columns]
+        assert self._expert_index is not None
+        return self._expert_rows[self._expert_index[:, None], columns[None, :]]
 
 
 @runtime_checkable
@@ -288,6 +371,13 @@ class LogDistance:
     angular: tuple[bool, ...] | None = None
     scale: float = 1.0
     name: str = "log_distance"
+    _keep: np.ndarray | None = field(init=False, repr=False, compare=False, default=None)
+    """``[C]`` int64 the nonzero-weight components when some weights are 0 (else None)."""
+    _kept_weights: np.ndarray | None = field(init=False, repr=False, compare=False, default=None)
+    """``[C]`` float64 the weights of those components (``[R]`` when none is 0; None: no
+    weights)."""
+    _kept_angular: np.ndarray | None = field(init=False, repr=False, compare=False, default=None)
+    """``[C]`` bool the angular flags of those components (None: none is angular)."""
 
     def __post_init__(self) -> None:
         if self.weights is not None and not all(np.isfinite(w) and w >= 0 for w in self.weights):
@@ -296,29 +386,50 @@ class LogDistance:
             )
         if not (np.isfinite(self.scale) and self.scale > 0):
             raise ConfigError(f"LogDistance: field 'scale' must be > 0, got {self.scale}")
+        keep, weights, angular = self._columns()
+        object.__setattr__(self, "_keep", keep)
+        object.__setattr__(self, "_kept_weights", weights)
+        object.__setattr__(self, "_kept_angular", angular)
+
+    def _columns(self) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+        """(kept components [C] or None, their weights or None, their angular flags or None)."""
+        angular = None if self.angular is None else np.asarray(self.angular, bool)
+        if self.weights is None:
+            return None, None, angular
+        # only the weighted components: a state of hundreds of components (a game grid)
+        # often weighs a few, and the zero-weight ones add exact zeros to the sum
+        weights = np.asarray(self.weights, np.float64)
+        keep = np.flatnonzero(weights)
+        if keep.size == weights.size:
+            return None, weights, angular
+        return keep, weights[keep], None if angular is None else angular[keep]
 
     def distance(self, simulated: np.ndarray, expert: np.ndarray) -> np.ndarray:
         """Weighted L2 distance [B] between two responsive states [B, R]."""
         simulated = np.asarray(simulated, np.float64)
         expert = np.asarray(expert, np.float64)
-        angular = None if self.angular is None else np.asarray(self.angular, bool)
-        if self.weights is not None:
-            # only the weighted components: a state of hundreds of components (a game grid)
-            # often weighs a few, and the zero-weight ones add exact zeros to the sum
-            weights = np.asarray(self.weights, np.float64)
-            keep = np.flatnonzero(weights)
-            if keep.size < weights.size:
-                simulated, expert, weights = simulated[:, keep], expert[:, keep], weights[keep]
-                angular = None if angular is None else angular[keep]
+        if self._keep is not None:
+            simulated, expert = simulated[:, self._keep], expert[:, self._keep]
+        return self._kept_distance(simulated, expert)
+
+    def _kept_distance(self, simulated: np.ndarray, expert: np.ndarray) -> np.ndarray:
+        """:meth:`distance` of states already cut to the kept components [B, C]."""
+        simulated = np.asarray(simulated, np.float64)
+        expert = np.asarray(expert, np.float64)
+        angular = self._kept_angular
         diff = simulated - expert
         if angular is not None and angular.any():
             diff[:, angular] = (diff[:, angular] + np.pi) % (2 * np.pi) - np.pi
-        if self.weights is not None:
-            diff = diff * weights
+        if self._kept_weights is not None:
+            diff = diff * self._kept_weights
         return np.sqrt(np.einsum("br,br->b", diff, diff))
 
     def __call__(self, transition: Transition) -> np.ndarray:
-        return -self.scale * self.distance(transition.responsive, transition.expert)
+        if self._keep is None:
+            return -self.scale * self.distance(transition.responsive, transition.expert)
+        # gather only the weighted components of the expert's state
+        simulated = np.asarray(transition.responsive)[:, self._keep]
+        return -self.scale * self._kept_distance(simulated, transition.expert_columns(self._keep))
 
 
 # --------------------------------------------------------------------------------------------
@@ -387,6 +498,10 @@ class StitchedSim:
     paying them, and crashing would pay. A terminated slot is therefore charged the reward of
     its last step once for every step it skipped (``r * steps_left``), reported as the reward
     term ``"termination_penalty"``. Turn it off when rewards can be positive.
+
+    The transitions handed to the terms gather the expert's state lazily: ``_expert_rows``
+    ``[E * T, R]`` is ``demos.responsive`` viewed as rows (row ``e * T + t``), and each step
+    passes the slots' rows ``[B]`` so a term reading a few components gathers only those.
     """
 
     def __init__(
@@ -440,13 +555,16 @@ class StitchedSim:
         self._source_len = next(iter(demos.unresponsive.values())).shape[1]
         self._flat_unresponsive: dict[str, np.ndarray | None] = {}
         for key, array in demos.unresponsive.items():
-            try:
-                flat = np.reshape(array, (-1,) + array.shape[2:], copy=False)
-            except ValueError:  # not viewable flat: fancy indexing instead
-                flat = None
+            # np.take copies a strided input whole first: only contiguous arrays go flat
+            # (the driving replay fields are strided views of one packed block)
+            contiguous = isinstance(array, np.ndarray) and array.flags.c_contiguous
+            flat = array.reshape((-1,) + array.shape[2:]) if contiguous else None
             self._flat_unresponsive[key] = flat
         self.episode_info: dict[str, np.ndarray] = {}
         self._needs_reset = np.ones(batch, bool)
+        # the expert's states as [E * T, R] rows (a view when contiguous): row e * T + t
+        self._expert_rows = np.reshape(demos.responsive, (-1,) + demos.responsive.shape[2:])
+        self._max_length = demos.max_length
 
     @property
     def unresponsive(self) -> dict[str, np.ndarray]:
@@ -515,7 +633,9 @@ class StitchedSim:
         self.episode[slots] = new_episode
         self.start[slots] = new_start
         self.step_index[slots] = new_start
-        self.responsive[slots] = self.demos.responsive[new_episode, new_start]
+        self.responsive[slots] = np.take(
+            self._expert_rows, new_episode * self._max_length + new_start, axis=0
+        )
         self._write_unresponsive(slots)
         self.write_episode_info(slots)
         self._needs_reset[slots] = False
@@ -580,6 +700,18 @@ class StitchedSim:
 
     def _write_unresponsive(self, slots: np.ndarray) -> None:
         buffers = self.unresponsive  # gathers first if a compiled caller left them stale
+        demos = self.demos
+        flats = self._flat_unresponsive
+        if buffers and demos.self_index is None and all(f is not None for f in flats.values()):
+            # the flat [S * T_s, ...] views, as in _gather_all
+            assert demos.source is not None and demos.offset is not None
+            episode = self.episode[slots]
+            index = demos.source[episode] * self._source_len + demos.offset[episode]
+            index += self.step_index[slots]
+            for key, flat in flats.items():
+                assert flat is not None
+                buffers[key][slots] = np.take(flat, index, axis=0)
+            return
         fresh = self.demos.gather_unresponsive(self.episode[slots], self.step_index[slots])
         if not buffers:
             # first reset: allocate the full [B, ...] buffers once
@@ -602,7 +734,13 @@ class StitchedSim:
     @property
     def expert(self) -> np.ndarray:
         """``[B, R]`` the expert's responsive state at each slot's current step."""
-        return self.demos.responsive[self.episode, self.step_index]
+        return np.take(self._expert_rows, self._expert_index(), axis=0)
+
+    def _expert_index(self) -> np.ndarray:
+        """``[B]`` int64 (fresh): each slot's row of ``_expert_rows``, ``episode * T + step``."""
+        index = self.episode * self._max_length
+        index += self.step_index
+        return index
 
     @property
     def needs_reset(self) -> np.ndarray:
@@ -652,12 +790,14 @@ class StitchedSim:
         transition = Transition(
             previous=previous,
             responsive=self.responsive,
-            expert=self.expert,
+            expert=None,  # gathered when a term reads it; LogDistance reads a few columns
             unresponsive=self.unresponsive,
             action=action,
             episode=self.episode,
             step=self.step_index,
             episode_info=self.episode_info,
+            expert_rows=self._expert_rows,
+            expert_index=self._expert_index(),
         )
         reward_terms = {t.name: np.asarray(t(transition), np.float64) for t in self.reward_terms}
         termination_terms = {

@@ -287,6 +287,21 @@ class GamePort(abc.ABC):
     ) -> np.ndarray:
         """``[B, F]`` float32 object-state observation, each feature roughly in [-1, 1]."""
 
+    def draw_step(
+        self,
+        canvas: Canvas,
+        previous_pixels: np.ndarray,
+        sim: core.StitchedSim,
+        previous: np.ndarray,
+    ) -> bool:
+        """Optionally draw the frames after one step of every slot of ``sim`` (a
+        ``sim.step(action)`` without ``active``) into ``canvas`` incrementally, from
+        ``previous_pixels`` [B, 80, 80] uint8, the frames :meth:`draw` gives for the states
+        before the step (player 1 was ``previous`` [B, R]; it may be ``canvas.pixels`` itself).
+        The result must equal :meth:`draw` of the states after the step. Returns False (the
+        default) when not done; the caller then calls :meth:`draw`."""
+        return False
+
     def reward_terms(self) -> list:
         """Extra shaping terms (App. C) that follow :class:`core.RewardTerm`."""
         return []

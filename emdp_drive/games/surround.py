@@ -30,6 +30,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from .. import core
 from ..errors import ConfigError
 from . import _paint
 from ._paint import fill_sized
@@ -209,34 +210,170 @@ def _wall() -> np.ndarray:
     return canvas.pixels[0].copy()
 
 
+def _draw_slot(pixels, b, responsive, opponent, opponent_trail):
+    """Frame ``b`` of :func:`_draw_frames` (the trails and heads onto the wall)."""
+    x0, y0 = ORIGIN
+    p1_trail, p2_trail = np.uint8(P1_TRAIL), np.uint8(P2_TRAIL)
+    # the grid lies inside the frame: fixed-size cells, no clipping
+    for r in range(GRID_H):
+        top = y0 + r * CELL_PX
+        for c in range(GRID_W):
+            own = responsive[b, TRAIL + r * GRID_W + c] > 0.5
+            if own or opponent_trail[b, r, c]:
+                level = p1_trail if own else p2_trail
+                left = x0 + c * CELL_PX
+                for dy in range(CELL_PX):
+                    for dx in range(CELL_PX):
+                        pixels[b, top + dy, left + dx] = level
+    for player in range(2):
+        state = opponent if player == 0 else responsive
+        level = np.uint8(P2_HEAD if player == 0 else P1_HEAD)
+        left = x0 + int(state[b, HEAD_X]) * CELL_PX
+        top = y0 + int(state[b, HEAD_Y]) * CELL_PX
+        fill_sized(pixels, b, left, top, CELL_PX, CELL_PX, level)
+
+
+_draw_slot_compiled = _paint.jit(_draw_slot, inline=True)
+
+
 def _draw_frames(pixels, responsive, opponent, opponent_trail):
     """The trails and heads of :meth:`Surround.draw` in one compiled pass over the batch, onto
     ``pixels`` [B, 80, 80] uint8 cleared to the wall: ``responsive`` [B, 5 + H W] (player 1's
     trail lit where > 0.5), ``opponent`` [B, 5], ``opponent_trail`` [B, H, W] bool."""
-    x0, y0 = ORIGIN
-    p1_trail, p2_trail = np.uint8(P1_TRAIL), np.uint8(P2_TRAIL)
     for b in range(pixels.shape[0]):
-        # the grid lies inside the frame: fixed-size cells, no clipping
-        for r in range(GRID_H):
-            top = y0 + r * CELL_PX
-            for c in range(GRID_W):
-                own = responsive[b, TRAIL + r * GRID_W + c] > 0.5
-                if own or opponent_trail[b, r, c]:
-                    level = p1_trail if own else p2_trail
-                    left = x0 + c * CELL_PX
-                    for dy in range(CELL_PX):
-                        for dx in range(CELL_PX):
-                            pixels[b, top + dy, left + dx] = level
-        for player in range(2):
-            state = opponent if player == 0 else responsive
-            level = np.uint8(P2_HEAD if player == 0 else P1_HEAD)
-            left = x0 + int(state[b, HEAD_X]) * CELL_PX
-            top = y0 + int(state[b, HEAD_Y]) * CELL_PX
-            fill_sized(pixels, b, left, top, CELL_PX, CELL_PX, level)
+        _draw_slot_compiled(pixels, b, responsive, opponent, opponent_trail)
 
 
 _draw_compiled = _paint.jit(_draw_frames)
+
+
+def _in_grid(x, y):
+    """True where the cell ``(x, y)`` [cells] lies on the grid."""
+    return 0 <= x < GRID_W and 0 <= y < GRID_H
+
+
+_in_grid_compiled = _paint.jit(_in_grid, inline=True)
+
+
+def _repaint_cell(frames, b, x, y, responsive, opponent, opponent_trail):
+    """Paint grid cell ``(x, y)`` of frame ``b`` of ``frames`` [B, 80 * 80] (flat rows) with
+    the level the full draw leaves there: player 1's head over player 2's head over player
+    1's trail over player 2's trail."""
+    if int(responsive[b, HEAD_X]) == x and int(responsive[b, HEAD_Y]) == y:
+        level = P1_HEAD
+    elif int(opponent[b, HEAD_X]) == x and int(opponent[b, HEAD_Y]) == y:
+        level = P2_HEAD
+    elif responsive[b, TRAIL + y * GRID_W + x] > 0.5:
+        level = P1_TRAIL
+    elif opponent_trail[b, y, x]:
+        level = P2_TRAIL
+    else:
+        level = 0
+    value = np.uint8(level)
+    first = (ORIGIN[1] + y * CELL_PX) * FRAME_SIZE + ORIGIN[0] + x * CELL_PX
+    for dy in range(CELL_PX):
+        for dx in range(CELL_PX):
+            frames[b, first + dy * FRAME_SIZE + dx] = value
+
+
+_repaint_cell_compiled = _paint.jit(_repaint_cell, inline=True)
+
+_WORD_CELLS = 8
+"""Trail cells compared at once (one uint64 of the bool grid)."""
+
+
+def _redraw_frames(
+    pixels,
+    frames,
+    previous_frames,
+    wall,
+    previous,
+    responsive,
+    opponent,
+    opponent_trail,
+    demo_opponent,
+    demo_trail,
+    demo_words,
+    rows,
+):
+    """:meth:`Surround.draw_step`: the frames after one kernel step, from the frames before.
+
+    ``pixels`` [B, 80, 80] uint8 is written (``frames`` [B, 80 * 80] is the same memory),
+    ``previous_frames`` [B, 80 * 80] the frames of the states before the step (possibly the
+    same memory), ``wall`` [80, 80] the empty frame, ``previous`` / ``responsive``
+    [B, 5 + H W] player 1 before and after, ``opponent`` [B, 5] and ``opponent_trail``
+    [B, H, W] bool the replayed state after, ``demo_opponent`` [N, 5], ``demo_trail``
+    [N, H W] bool and ``demo_words`` [N, H W / 8] uint64 (the same grids, 8 cells a word) the
+    recorded rows, ``rows`` [B] int64 each slot's row after the step (the row before is
+    ``rows - 1``). Player 1's trail gains at most its new head cell in a step (the kernel),
+    player 2's trail changes where the two recorded rows differ, and the heads move: only
+    those cells are repainted. A slot with a head off the grid is drawn in full."""
+    words = demo_words.shape[1]
+    size = frames.shape[1]
+    for b in range(pixels.shape[0]):
+        row = rows[b]
+        new_x, new_y = int(responsive[b, HEAD_X]), int(responsive[b, HEAD_Y])
+        old_x, old_y = int(previous[b, HEAD_X]), int(previous[b, HEAD_Y])
+        their_x, their_y = int(opponent[b, HEAD_X]), int(opponent[b, HEAD_Y])
+        was_x, was_y = int(demo_opponent[row - 1, HEAD_X]), int(demo_opponent[row - 1, HEAD_Y])
+        if not (
+            _in_grid_compiled(new_x, new_y)
+            and _in_grid_compiled(old_x, old_y)
+            and _in_grid_compiled(their_x, their_y)
+            and _in_grid_compiled(was_x, was_y)
+        ):
+            for y in range(wall.shape[0]):
+                for x in range(wall.shape[1]):
+                    pixels[b, y, x] = wall[y, x]
+            _draw_slot_compiled(pixels, b, responsive, opponent, opponent_trail)
+            continue
+        # the rows above and below the grid are the wall's; the grid rows come from before
+        for p in range(size):
+            frames[b, p] = previous_frames[b, p]
+        for word in range(words):
+            if demo_words[row, word] != demo_words[row - 1, word]:
+                for cell in range(word * _WORD_CELLS, (word + 1) * _WORD_CELLS):
+                    if demo_trail[row, cell] != demo_trail[row - 1, cell]:
+                        y = cell // GRID_W
+                        _repaint_cell_compiled(
+                            frames, b, cell - y * GRID_W, y, responsive, opponent, opponent_trail
+                        )
+        _repaint_cell_compiled(frames, b, old_x, old_y, responsive, opponent, opponent_trail)
+        _repaint_cell_compiled(frames, b, was_x, was_y, responsive, opponent, opponent_trail)
+        _repaint_cell_compiled(frames, b, their_x, their_y, responsive, opponent, opponent_trail)
+        _repaint_cell_compiled(frames, b, new_x, new_y, responsive, opponent, opponent_trail)
+
+
+_redraw_compiled = _paint.jit(_redraw_frames)
 _WALL = _wall()
+
+
+def _recorded_rows(
+    demos: core.Demonstrations,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The recorded player 2 as flat rows for :func:`_redraw_frames`: ``opponent`` [N, 5],
+    ``opponent_trail`` [N, H W] bool and the same as [N, H W / 8] uint64 (N = S T_s, row
+    ``source * T_s + offset + step``), views of the recording; None for a layout it cannot
+    read that way (then every step is drawn in full)."""
+    trail = demos.unresponsive.get("opponent_trail")
+    opponent = demos.unresponsive.get("opponent")
+    if (
+        demos.self_index is not None
+        or trail is None
+        or opponent is None
+        or trail.dtype != bool
+        or trail.shape[2:] != (GRID_H, GRID_W)
+        or opponent.dtype != np.float64
+        or opponent.shape[2:] != (ALIVE + 1,)
+        or not trail.flags.c_contiguous
+        or not opponent.flags.c_contiguous
+    ):
+        return None
+    flat_trail = trail.reshape(-1, NUM_CELLS)
+    words = flat_trail.view(np.uint64)  # 8 cells a word
+    if not words.flags.aligned:
+        return None
+    return opponent.reshape(-1, ALIVE + 1), flat_trail, words
 
 
 class Surround(GamePort):
@@ -382,6 +519,58 @@ class Surround(GamePort):
         left = x0 + heads[..., 0] * CELL_PX
         top = y0 + heads[..., 1] * CELL_PX
         canvas.fill_rects(left, top, left + CELL_PX, top + CELL_PX, np.array([P2_HEAD, P1_HEAD]))
+
+    def draw_step(
+        self,
+        canvas: Canvas,
+        previous_pixels: np.ndarray,
+        sim: core.StitchedSim,
+        previous: np.ndarray,
+    ) -> bool:
+        """Redraw only the cells a step changed (compiled; see :func:`_redraw_frames`): player
+        1's trail gains at most the new head cell under this port's kernel, so the frame before
+        plus the moved heads and the recorded changes of player 2's trail is the frame after.
+        Falls back (False) without numba, for another kernel or an unusual recording layout."""
+        if not (
+            _paint.AVAILABLE
+            and _redraw_compiled is not None
+            and canvas.compiled
+            and canvas.size == FRAME_SIZE
+            and type(self).step_responsive is Surround.step_responsive
+        ):
+            return False
+        demos = sim.demos
+        cached = getattr(self, "_redraw_rows", None)
+        if cached is None or cached[0] is not demos:
+            cached = (demos, _recorded_rows(demos))
+            self._redraw_rows = cached
+        recorded = cached[1]
+        if recorded is None:
+            return False
+        demo_opponent, demo_trail, words = recorded
+        assert demos.source is not None and demos.offset is not None
+        episode = sim.episode
+        rows = demos.source[episode] * demos.unresponsive["opponent"].shape[1]
+        rows += demos.offset[episode]
+        rows += sim.step_index
+        replay = sim.unresponsive
+        pixels = canvas.pixels
+        batch = len(pixels)
+        _redraw_compiled(
+            pixels,
+            pixels.reshape(batch, -1),
+            np.ascontiguousarray(previous_pixels).reshape(batch, -1),
+            _WALL,
+            np.ascontiguousarray(previous, np.float64),
+            np.ascontiguousarray(sim.responsive, np.float64),
+            np.ascontiguousarray(replay["opponent"], np.float64),
+            np.ascontiguousarray(replay["opponent_trail"], bool),
+            demo_opponent,
+            demo_trail,
+            words,
+            rows,
+        )
+        return True
 
     def object_features(
         self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]

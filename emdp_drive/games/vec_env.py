@@ -10,10 +10,13 @@ are redrawn. The adapters :class:`GameVecEnv` (Stable-Baselines3) and :class:`Ga
 Frame stacks live in a preallocated ring ``[K, B, 80, 80]`` uint8: a step draws the B new frames
 straight into the ring position ``head`` (a contiguous ``[B, 80, 80]`` block that a
 :class:`~emdp_drive.games.render.Canvas` wraps, so no frame is copied after drawing), and a
-reset writes K copies of the start frame, so that every slot's oldest-first stack is
-``ring[(head + 1 + k) % K, b]`` for ``k = 0..K-1``. Assembling that order into a fresh
-``[B, K, 80, 80]`` array is the one copy a step needs anyway (the caller gets an array the env
-never writes again; SB3's PPO keeps the previous observation across a step).
+reset writes the start frame at ``head`` only and sets the slot's ``age`` (frames drawn since,
+at most K-1) to 0: every slot's oldest-first stack is ``ring[(head - min(K-1-k, age[b])) % K,
+b]`` for ``k = 0..K-1``, the start frame standing in for the frames before it. Assembling that
+order into a fresh ``[B, K, 80, 80]`` array is the one copy a step needs anyway (the caller gets
+an array the env never writes again; SB3's PPO keeps the previous observation across a step).
+A slot's first frame depends only on its (episode, start step), so the frames of the starts
+seen so far are kept (``START_CACHE_BYTES``) and a reset draws nothing for them.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from ..errors import ActionError, ConfigError
 from ..vec_env import BatchedVecEnv
 from ..vector import same_step_infos
-from . import make_game
+from . import _paint, make_game
 from .base import FRAME_SIZE, GamePort, GameRecording
 from .env import (
     OBS_MODES,
@@ -46,6 +49,40 @@ from .env import (
 from .render import Canvas
 
 __all__ = ["GameStep", "GameTask", "GameVecEnv", "GameVectorEnv", "autoreset_step"]
+
+START_CACHE_BYTES = 64 << 20
+"""Largest start-frame cache a :class:`GameTask` keeps [bytes]: one 80×80 frame per (episode,
+start step) pair of the demonstrations; above it, every reset draws its frames."""
+
+
+def _finish_frames(ring, head, age, done_slots, frames, start_rows, final, out):
+    """The frame part of :meth:`GameTask.finish_step` in one compiled pass, same results as
+    its NumPy path. ``ring`` [K, B, P] uint8 (P = 80 * 80, a flat view of the frame ring),
+    ``head`` the newest position, ``age`` [B] int64 each slot's frames since its start (at
+    most K-1; set to 0 for the finished slots), ``done_slots`` [D] int64 the finished slots,
+    whose new episodes' first frames are ``frames[start_rows[d]]`` (``frames`` [N, P] uint8,
+    ``start_rows`` [D] int64). Writes ``final`` [D, K, P] (the finished stacks, read before the
+    reset), the start frames at ``head`` and ``out`` [B, K, P] (every slot's stack, oldest
+    first)."""
+    stack, batch, size = ring.shape
+    for d in range(done_slots.shape[0]):
+        b = done_slots[d]
+        for k in range(stack):
+            position = (head - min(stack - 1 - k, age[b])) % stack
+            for p in range(size):
+                final[d, k, p] = ring[position, b, p]
+        row = start_rows[d]
+        for p in range(size):
+            ring[head, b, p] = frames[row, p]
+        age[b] = 0
+    for b in range(batch):
+        for k in range(stack):
+            position = (head - min(stack - 1 - k, age[b])) % stack
+            for p in range(size):
+                out[b, k, p] = ring[position, b, p]
+
+
+_finish_compiled = _paint.jit(_finish_frames)
 
 
 class GameTask:
@@ -112,8 +149,21 @@ class GameTask:
         positions = range(stack) if frames else range(0)
         self._canvases = [Canvas(batch, FRAME_SIZE, out=self._ring[k]) for k in positions]
         self._head = stack - 1
+        # [B] int64 frames drawn since each slot's start frame, at most K-1 (module docstring)
+        self._age = np.zeros(batch if frames else 0, np.int64)
         width = self.single_observation_space.shape[0] if obs == "objects" else 0
         self._features = np.zeros((batch if width else 0, width), np.float32)
+        # a slot's first frame depends only on its (episode, start step): the frames of the
+        # starts drawn so far are kept, pair p = _pair_base[episode] + start, [P, 80, 80] uint8
+        # (allocated zeroed, so pages of never-drawn pairs take no memory)
+        lengths = self.demos.lengths
+        self._pair_base = np.concatenate(([0], np.cumsum(lengths - 1)[:-1])).astype(np.int64)
+        pairs = int(np.sum(lengths - 1))
+        cached = frames and pairs * FRAME_SIZE * FRAME_SIZE <= START_CACHE_BYTES
+        self._start_frames = np.zeros(
+            (pairs if cached else 0, FRAME_SIZE, FRAME_SIZE) if frames else (0, 0, 0), np.uint8
+        )
+        self._start_known = np.zeros(pairs if cached else 0, bool)
 
     # -- actions -------------------------------------------------------------------------------
 
@@ -165,56 +215,122 @@ class GameTask:
         result = self.sim.step(actions)
         sim = self.sim
         if self.obs_mode == "frames":
+            before = self._ring[self._head]  # the frames of the states before the step
             self._head = (self._head + 1) % self.frame_stack
-            render_frames(self.game, sim.responsive, sim.unresponsive, self._canvases[self._head])
+            canvas = self._canvases[self._head]
+            if not self.game.draw_step(canvas, before, sim, result.transition.previous):
+                render_frames(self.game, sim.responsive, sim.unresponsive, canvas)
+            np.minimum(self._age + 1, self.frame_stack - 1, out=self._age)
         else:
             self._features[...] = observe(self.game, "objects", sim.responsive, sim.unresponsive)
         return result
 
+    def finish_step(self, done: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """After :meth:`step`: keep the last observations of the finished slots (``done`` [B]
+        bool), start new episodes there and observe. Returns (the finished slots [D] int64,
+        their last observations [D, ...], every slot's observation [B, ...] after the resets),
+        all fresh copies."""
+        done_slots = np.flatnonzero(done)
+        if self.obs_mode != "frames":
+            final = self.observe_slots(done_slots)
+            if done_slots.size:
+                self.reset(done)
+            return done_slots, final, self.observe()
+        ring = self._ring
+        stack, batch = ring.shape[:2]
+        if done_slots.size:
+            self.sim.reset(done)
+            frames, rows = self._start_rows(done_slots)
+        else:
+            frames, rows = self._start_frames, done_slots
+        if _paint.AVAILABLE and _finish_compiled is not None:
+            pixels = ring.shape[2] * ring.shape[3]
+            final = np.empty((done_slots.size, stack) + ring.shape[2:], np.uint8)
+            out = np.empty((batch, stack) + ring.shape[2:], np.uint8)
+            _finish_compiled(
+                ring.reshape(stack, batch, pixels),
+                self._head,
+                self._age,
+                done_slots,
+                frames.reshape(len(frames), pixels),
+                rows,
+                final.reshape(done_slots.size, stack, pixels),
+                out.reshape(batch, stack, pixels),
+            )
+            return done_slots, final, out
+        final = self.observe_slots(done_slots)
+        if done_slots.size:
+            ring[self._head, done_slots] = frames[rows]
+            self._age[done_slots] = 0
+        return done_slots, final, self.observe()
+
+    def _start_rows(self, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The first frames of the just-reset ``slots`` [D] as (frames [N, 80, 80] uint8, rows
+        [D] int64): slot ``slots[d]`` starts with ``frames[rows[d]]``. The frames are the start
+        cache, where those of starts not seen before are drawn (and kept) first; without a
+        cache, the D frames drawn now."""
+        sim = self.sim
+        if not self._start_known.size:
+            unresponsive = {key: value[slots] for key, value in sim.unresponsive.items()}
+            frames = render_frames(self.game, sim.responsive[slots], unresponsive)
+            return frames, np.arange(len(slots))
+        pairs = self._pair_base[sim.episode[slots]] + sim.start[slots]
+        missing = ~self._start_known[pairs]
+        if missing.any():
+            new = slots[missing]
+            unresponsive = {key: value[new] for key, value in sim.unresponsive.items()}
+            self._start_frames[pairs[missing]] = render_frames(
+                self.game, sim.responsive[new], unresponsive
+            )
+            self._start_known[pairs[missing]] = True
+        return self._start_frames, pairs
+
     def _refresh(self, slots: np.ndarray) -> None:
         """Redraw the observation of ``slots`` [D] from their current (just reset) state."""
-        sim = self.sim
-        responsive = sim.responsive[slots]
-        unresponsive = {key: value[slots] for key, value in sim.unresponsive.items()}
         if self.obs_mode == "frames":
-            # a fresh stack: K copies of the start frame, like push_frames
-            if slots.size == self.num_slots:
-                head = self._ring[self._head]
-                render_frames(self.game, responsive, unresponsive, self._canvases[self._head])
-                for position in range(self.frame_stack):
-                    if position != self._head:
-                        self._ring[position] = head
-            else:
-                frames = render_frames(self.game, responsive, unresponsive)
-                self._ring[:, slots] = frames[None]
+            # a fresh stack: the start frame stands for all K (age 0), like push_frames
+            frames, rows = self._start_rows(slots)
+            self._ring[self._head, slots] = frames[rows]
+            self._age[slots] = 0
         else:
+            sim = self.sim
+            unresponsive = {key: value[slots] for key, value in sim.unresponsive.items()}
+            responsive = sim.responsive[slots]
             self._features[slots] = observe(self.game, "objects", responsive, unresponsive)
 
     # -- observations --------------------------------------------------------------------------
 
-    def _order(self) -> np.ndarray:
-        """``[K]`` ring positions of the stack, oldest frame first."""
-        return (self._head + 1 + np.arange(self.frame_stack)) % self.frame_stack
+    def _positions(self, slots: np.ndarray | slice) -> np.ndarray:
+        """``[D, K]`` ring positions of the stacks of ``slots``, oldest frame first."""
+        stack = self.frame_stack
+        behind = np.minimum(np.arange(stack - 1, -1, -1), self._age[slots, None])
+        return (self._head - behind) % stack
+
+    def _gather_stacks(self, slots: np.ndarray | slice, count: int) -> np.ndarray:
+        """A fresh ``[count, K, 80, 80]`` copy of the stacks of ``slots`` (``count`` of them)."""
+        ring = self._ring
+        out = np.empty((count, self.frame_stack) + ring.shape[2:], np.uint8)
+        positions = self._positions(slots)
+        rows = np.arange(ring.shape[1])[slots]
+        for k in range(self.frame_stack):
+            newest = (self._head - (self.frame_stack - 1 - k)) % self.frame_stack
+            out[:, k] = ring[newest, slots]
+            stale = np.flatnonzero(positions[:, k] != newest)  # slots younger than the stack
+            if stale.size:
+                out[stale, k] = ring[positions[stale, k], rows[stale]]
+        return out
 
     def observe(self) -> np.ndarray:
         """A fresh copy of every slot's observation: ``[B, K, 80, 80]`` uint8 (oldest frame
         first) or ``[B, F]`` float32."""
         if self.obs_mode == "frames":
-            ring = self._ring
-            out = np.empty((ring.shape[1], self.frame_stack) + ring.shape[2:], np.uint8)
-            for k, position in enumerate(self._order()):
-                out[:, k] = ring[position]
-            return out
+            return self._gather_stacks(slice(None), self.num_slots)
         return self._features.copy()
 
     def observe_slots(self, slots: np.ndarray) -> np.ndarray:
         """A fresh copy of the observations of ``slots`` [D]: ``[D, K, 80, 80]`` or ``[D, F]``."""
         if self.obs_mode == "frames":
-            ring = self._ring
-            out = np.empty((len(slots), self.frame_stack) + ring.shape[2:], np.uint8)
-            for k, position in enumerate(self._order()):
-                out[:, k] = ring[position, slots]
-            return out
+            return self._gather_stacks(slots, len(slots))
         return self._features[slots]
 
     def render(self, scale: int = 4) -> np.ndarray:
@@ -251,13 +367,9 @@ def autoreset_step(task: GameTask, actions: Any) -> GameStep:
     """Check ``actions`` ([B] ints), step every slot, keep the finished slots' last
     observations, reset those slots by mask and return the observations after the reset."""
     result = task.step(task.check_actions(actions))
-    done = result.terminated | result.truncated
-    done_slots = np.flatnonzero(done)
-    final = task.observe_slots(done_slots)
-    if done_slots.size:
-        task.reset(done)
+    done_slots, final, observation = task.finish_step(result.terminated | result.truncated)
     return GameStep(
-        observation=task.observe(),
+        observation=observation,
         reward=result.reward,
         terminated=result.terminated,
         truncated=result.truncated,
@@ -350,11 +462,13 @@ class GameVecEnv(BatchedVecEnv):
             for name, value in result.terms.items():
                 for i, info in enumerate(infos):
                     info[name] = value[i].item()
-        time_limit = result.truncated & ~result.terminated
-        for row, slot in enumerate(result.done_slots):  # finished envs only
-            info = infos[slot]
-            info["terminal_observation"] = result.final_observation[row]
-            info["TimeLimit.truncated"] = bool(time_limit[slot])
+        done_slots = result.done_slots
+        time_limit = (result.truncated[done_slots] & ~result.terminated[done_slots]).tolist()
+        finals = list(result.final_observation)  # one [K, 80, 80] view per finished env
+        for slot, final, limited in zip(done_slots.tolist(), finals, time_limit, strict=True):
+            info = infos[slot]  # finished envs only
+            info["terminal_observation"] = final
+            info["TimeLimit.truncated"] = limited
         return result.observation, result.reward.astype(np.float32), dones, infos
 
     def get_images(self) -> Sequence[np.ndarray | None]:
