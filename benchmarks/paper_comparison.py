@@ -96,7 +96,7 @@ class Args:
     """PPO's initial log standard deviation of the driving actions (normalised units). The
     project default e^-1 = 0.37 explores so widely that PPO's mean action ends up biased
     (0.17 of full throttle after 10k steps, with the expert's mean acceleration at 0.05 m/s^2);
-    e^-2.5 = 0.08 halved the training-log ADE at 30k steps."""
+    e^-2.5 = 0.08 cut the training-log ADE at 10k steps from 8.9 m to 5.3 m."""
     lane_features: bool = True
     """Driving observations carry the ego's offset and heading to the nearest lane
     (``ObservationConfig(lane_features=True)``); off = neighbours and the ego's own state only."""
