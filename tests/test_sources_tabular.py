@@ -305,3 +305,20 @@ def test_fuzz_parquet_bytes_load_or_raise_log_format_error(tmp_path, data):
         return
     for name in ("x", "y", "heading", "speed", "length", "width"):
         assert np.all(np.isfinite(getattr(log, name)[log.valid]))
+
+
+def test_parquet_with_a_name_that_is_not_utf8_raises_log_format_error(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    rows = [line.rstrip("\n").split(",") for line in _LINES[2:]]
+    columns = {name: [r[i] for r in rows] for i, name in enumerate(COLUMNS)}
+    table = pa.table({k: v if k == "id" else [float(x) for x in v] for k, v in columns.items()})
+    table = table.append_column("zqzqzq", pa.array([0.0] * table.num_rows))
+    path = tmp_path / "names.parquet"
+    pq.write_table(table, path, store_schema=False)  # the names live only in the footer
+    raw = path.read_bytes()
+    assert b"zqzqzq" in raw  # in the schema and the column chunk's path
+    path.write_bytes(raw.replace(b"zqzqzq", b"\x80qzqzq"))  # a lone continuation byte
+    with pytest.raises(LogFormatError, match=r"names\.parquet: .*not valid UTF-8"):
+        read_table(path)

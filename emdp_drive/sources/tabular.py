@@ -202,6 +202,17 @@ def read_parquet(
         table = pq.read_table(path)
     except (pa.ArrowException, OSError, ValueError) as exc:
         raise LogFormatError(f"{source}: not a readable Parquet file ({exc})") from None
+    try:
+        return _parquet_log(table, pa, source, dt, ego)
+    except UnicodeDecodeError as exc:  # pyarrow decodes names and strings when asked for them
+        raise LogFormatError(
+            f"{source}: a column name or id is not valid UTF-8 ({exc.reason} at byte "
+            f"{exc.start}); re-export the file"
+        ) from None
+
+
+def _parquet_log(table: Any, pa: Any, source: str, dt: float | None, ego: str | None) -> DrivingLog:
+    """The log of a Parquet table read by :func:`read_parquet` (validated like the CSV)."""
     header: dict[str, Any] = {}
     schema_meta = table.schema.metadata or {}
     if _PARQUET_KEY in schema_meta:
