@@ -583,13 +583,13 @@ class StitchedSim:
         demos = self.demos
         assert demos.source is not None and demos.offset is not None
         episode = self.episode
-        index = demos.source[episode] * self._source_len + demos.offset[episode] + self.step_index
+        rows = demos.source[episode]
+        cols = demos.offset[episode] + self.step_index
+        index = rows * self._source_len + cols  # the row of (rows, cols) in a flat view
         for key, flat in self._flat_unresponsive.items():
             buffer = self._unresponsive[key]
             if flat is None:
-                buffer[...] = demos.unresponsive[key][
-                    demos.source[episode], index % self._source_len
-                ]
+                buffer[...] = demos.unresponsive[key][rows, cols]
             else:
                 np.take(flat, index, axis=0, out=buffer, mode="clip")  # indices are in range
         if demos.self_index is not None:

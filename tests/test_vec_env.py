@@ -179,7 +179,7 @@ def test_parallel_step_equals_serial_step_and_threads_are_checked(logs):
             DrivingTask(logs, threads=bad, **TERMS)
 
 
-def test_parallel_step_really_starts_threads(tmp_path):
+def test_parallel_step_really_starts_threads():
     """numba caches by function name, not options: a parallel build that shared the serial
     build's name would silently load the serial one from the cache and never start a thread."""
     assert _fused.fused_step_parallel.py_func.__name__ != _fused.fused_step.py_func.__name__
