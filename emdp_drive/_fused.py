@@ -68,6 +68,8 @@ TERM = {
             "divergence_on",
             "penalty_on",
             "lane_on",
+            "other_max_length",
+            "other_max_width",
         )
     )
 }
@@ -95,25 +97,107 @@ def _overlap(
     return not abs(-dx * s2 + dy * c2) >= hw2 + hl1 * sin_rel + hw1 * cos_rel
 
 
-def _insert_nearest(
-    b: int, n: int, dist: float, count: int, k: int, near_index: np.ndarray, near_dist: np.ndarray
-) -> int:
-    """Keep vehicle ``n`` among slot b's ``k`` nearest (sorted, ties by column); returns the
-    new count."""
-    if count < k:
-        pos = count
-        count += 1
-    elif dist < near_dist[b, k - 1]:
-        pos = k - 1
+def _scan_vehicles(
+    b, x, y, cos_h, sin_h, length, width, speed, replay, replay_valid, row, col, own, terms,
+    prox_on, near_index, scratch_dist, scratch_index,
+):  # fmt: skip
+    """Slot b's pass over the vehicles of replay row ``replay[row, col]`` (column ``own``, the
+    ego's, hidden; -1 for none) for an ego at (x [m], y [m]) with heading cos/sin, box
+    length x width [m] and speed [m/s]. Returns (collided, worst, count): whether the ego's box
+    overlaps a replayed one (SAT, App. D), the worst proximity cost in [0, 1]
+    (``shaping.ProximityCost``, only with ``prox_on``; else 0) and how many of the K nearest
+    within max_range it wrote to ``near_index[b]`` (sorted by squared distance, ties by column;
+    -1 after the last).
+
+    ``near_index[b]`` on entry is a hint: distinct columns (or -1), the slot's previous K
+    nearest. Their current distances bound the K-th nearest one, so only vehicles within that
+    bound are ranked; any hint gives the same result, a good one just fewer candidates.
+    ``scratch_dist`` and ``scratch_index`` [B, N] (parallel) or [1, N] (serial) are work space."""
+    k = int(terms[12])
+    num = replay.shape[2]
+    # the work-space row: one per slot (parallel) or one shared (serial); int64 either way
+    w = np.int64(b) if scratch_dist.shape[0] > 1 else np.int64(0)
+    bound = terms[13] * terms[13]  # max_range squared
+    if k > 0:
+        hinted = 0.0
+        for j in range(k):
+            n = near_index[b, j]
+            if n < 0 or n == own or not replay_valid[row, col, n]:
+                hinted = math.inf
+                break
+            dx = replay[row, col, n, 0] - x
+            dy = replay[row, col, n, 1] - y
+            hinted = max(hinted, dx * dx + dy * dy)
+        bound = min(bound, hinted)
     else:
-        return count
-    while pos > 0 and near_dist[b, pos - 1] > dist:
-        near_dist[b, pos] = near_dist[b, pos - 1]
-        near_index[b, pos] = near_index[b, pos - 1]
-        pos -= 1
-    near_dist[b, pos] = dist
-    near_index[b, pos] = n
-    return count
+        bound = -1.0  # no candidates
+    min_gap, headway, min_lat, lat_margin = terms[6], terms[7], terms[8], terms[9]
+    safe = min_gap + headway * max(speed, 0.0)
+    ego_reach = 0.5 * math.sqrt(length * length + width * width)
+    half_length, half_width = length / 2, width / 2
+    # a squared distance beyond which no replayed vehicle (at most terms[22] x terms[23] [m])
+    # can touch the ego's box or cost proximity: the rest of the loop runs for near ones only
+    pair_len, pair_wid = (length + terms[22]) / 2, (width + terms[23]) / 2
+    near_sq = ego_reach + 0.5 * (terms[22] + terms[23])
+    near_sq *= near_sq
+    if prox_on:
+        front = (safe + pair_len) ** 2 + (pair_wid + lat_margin) ** 2
+        side = pair_len**2 + (pair_wid + max(min_lat, 0.0)) ** 2
+        near_sq = max(near_sq, front, side)
+    near_sq = near_sq * (1.0 + 1e-9) + 1e-9  # slack for rounding: never cuts a near one
+    # proximity: the cost is monotone in the gap, so the worst cost is the cost of the
+    # smallest gap; tracking gaps needs no division per vehicle
+    ahead_gap, side_gap = math.inf, math.inf
+    collided = False
+    m = 0
+    for n in range(num):
+        if not replay_valid[row, col, n] or n == own:
+            continue
+        dx = replay[row, col, n, 0] - x
+        dy = replay[row, col, n, 1] - y
+        dist = dx * dx + dy * dy  # squared: the same ordering, no sqrt
+        # candidates for the K nearest, in column order, kept without a branch
+        scratch_dist[w, m] = dist
+        scratch_index[w, m] = n
+        m += dist <= bound
+        if dist >= near_sq:
+            continue
+        ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
+        # bounding circles (0.5 (l + w) bounds the half diagonal): SAT only when close
+        reach = ego_reach + 0.5 * (ol + ow)
+        if dist < reach * reach and not collided:
+            collided = _overlap(
+                dx, dy, cos_h, sin_h, half_length, half_width, replay[row, col, n, 6],
+                replay[row, col, n, 7], ol / 2, ow / 2,
+            )  # fmt: skip
+        if prox_on:
+            rel_x = dx * cos_h + dy * sin_h
+            rel_y = abs(-dx * sin_h + dy * cos_h)
+            half_len = (length + ol) / 2
+            half_wid = (width + ow) / 2
+            gap = rel_x - half_len
+            ahead = (rel_x > 0) & (rel_y < half_wid + lat_margin)
+            ahead_gap = min(ahead_gap, gap if ahead else math.inf)
+            lateral = rel_y - half_wid
+            side_gap = min(side_gap, lateral if abs(rel_x) < half_len else math.inf)
+    worst = 0.0
+    if prox_on:
+        worst = min(max((safe - ahead_gap) / max(safe, 1e-6), 0.0), 1.0)
+        if min_lat > 0:
+            worst = max(worst, min(max((min_lat - side_gap) / min_lat, 0.0), 1.0))
+    # rank the m candidates by counting (ties by column: j < i is the earlier column)
+    for i in range(m):
+        di = scratch_dist[w, i]
+        rank = 0
+        for j in range(m):
+            dj = scratch_dist[w, j]
+            rank += (dj < di) | ((dj == di) & (j < i))
+        if rank < k:
+            near_index[b, rank] = scratch_index[w, i]
+    count = min(m, k)
+    for j in range(count, k):
+        near_index[b, j] = -1
+    return collided, worst, count
 
 
 def _write_observation(
@@ -121,6 +205,8 @@ def _write_observation(
     ego: np.ndarray,
     ego_length: float,
     ego_width: float,
+    cos_h: float,
+    sin_h: float,
     replay: np.ndarray,
     row: int,
     col: int,
@@ -142,7 +228,6 @@ def _write_observation(
     # reciprocals: one division per scale, not per feature (env.observe multiplies alike)
     inv_pos, inv_speed, inv_size = 1.0 / terms[14], 1.0 / terms[15], 1.0 / terms[16]
     x, y, heading, speed = ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3]
-    cos_h, sin_h = math.cos(heading), math.sin(heading)
     obs[b, 0] = speed * inv_speed
     obs[b, 1] = cos_h
     obs[b, 2] = sin_h
@@ -203,38 +288,22 @@ def _observe_slot(
     terms: np.ndarray,
     obs: np.ndarray,
     near_index: np.ndarray,
-    near_dist: np.ndarray,
+    scratch_dist: np.ndarray,
+    scratch_index: np.ndarray,
     lanes: np.ndarray,
     lane_count: np.ndarray,
     road: int,
 ) -> bool:
     """Observation of slot b at replay row (row, col), the ego's own column ``own`` (-1 for
     none) hidden; returns whether the ego's box overlaps a replayed one (App. D)."""
-    k = int(terms[12])
-    max_range_sq = terms[13] * terms[13]
-    x, y = ego[b, 0], ego[b, 1]
     cos_h, sin_h = math.cos(ego[b, 2]), math.sin(ego[b, 2])
-    ego_reach = 0.5 * math.sqrt(ego_length * ego_length + ego_width * ego_width)
-    collided = False
-    count = 0
-    for n in range(replay.shape[2]):
-        if not replay_valid[row, col, n] or n == own:
-            continue
-        dx = replay[row, col, n, 0] - x
-        dy = replay[row, col, n, 1] - y
-        dist = dx * dx + dy * dy  # squared: the same ordering, no sqrt
-        if k > 0 and dist <= max_range_sq:
-            count = _insert_nearest(b, n, dist, count, k, near_index, near_dist)
-        ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
-        reach = ego_reach + 0.5 * (ol + ow)
-        if not collided and dist < reach * reach:
-            cos_o, sin_o = replay[row, col, n, 6], replay[row, col, n, 7]
-            collided = _overlap(
-                dx, dy, cos_h, sin_h, ego_length / 2, ego_width / 2, cos_o, sin_o, ol / 2, ow / 2
-            )  # fmt: skip
+    collided, _worst, count = _scan_vehicles(
+        b, ego[b, 0], ego[b, 1], cos_h, sin_h, ego_length, ego_width, ego[b, 3], replay,
+        replay_valid, row, col, own, terms, False, near_index, scratch_dist, scratch_index,
+    )  # fmt: skip
     _write_observation(
-        b, ego, ego_length, ego_width, replay, row, col, terms, obs, near_index, count, lanes,
-        lane_count, road,
+        b, ego, ego_length, ego_width, cos_h, sin_h, replay, row, col, terms, obs, near_index,
+        count, lanes, lane_count, road,
     )  # fmt: skip
     return collided
 
@@ -242,7 +311,7 @@ def _observe_slot(
 def _fused_step(
     action, active, ego, episode, step_index, needs_reset, demo_ego, lengths, params, rewards,
     total, flags, source, offset, self_index, ego_size, replay, replay_valid, terms, obs,
-    collided_now, near_index, near_dist, lanes, lane_count, episode_road,
+    collided_now, near_index, scratch_dist, scratch_index, lanes, lane_count, episode_road,
 ):  # fmt: skip
     """One batched step in place; returns the number of active slots that needed a reset first
     (then nothing was changed). ``rewards`` [B, 3] = (log distance, proximity, termination
@@ -261,17 +330,8 @@ def _fused_step(
     vmin, vmax, dt = params[5], params[6], params[7]
     wx, wy, wh, wv, scale = terms[0], terms[1], terms[2], terms[3], terms[4]
     prox_on = terms[5] > 0.5
-    min_gap, headway, min_lat, lat_margin, prox_weight = (
-        terms[6],
-        terms[7],
-        terms[8],
-        terms[9],
-        terms[10],
-    )
+    prox_weight = terms[10]
     div_max = terms[11]
-    k = int(terms[12])
-    max_range_sq = terms[13] * terms[13]
-    num = replay.shape[2]
     for b in _prange(ego.shape[0]):  # slots are independent: safe to run in parallel
         if not active[b]:
             rewards[b, 0] = 0.0
@@ -305,47 +365,17 @@ def _fused_step(
         d0, d1 = (x - ex) * wx, (y - ey) * wy
         d2, d3 = _wrap(heading - eh) * wh, (speed - ev) * wv
         rewards[b, 0] = -scale * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3)
-        # one pass over the vehicles: replay them (core.Demonstrations.gather_unresponsive),
-        # test collision (SAT), proximity (shaping.ProximityCost) and keep the K nearest
+        # one pass over the vehicles, read in place from the packed replay
+        # (core.Demonstrations.gather_unresponsive): collision, proximity, the K nearest
         length, width = ego_size[e, 0], ego_size[e, 1]
-        ego_reach = 0.5 * math.sqrt(length * length + width * width)
-        cos_h, sin_h = math.cos(heading), math.sin(heading)
-        collided = False
-        worst = 0.0
-        safe = min_gap + headway * max(speed, 0.0)
-        count = 0
         row, col, own = source[e], offset[e] + t, self_index[e]
-        for n in range(num):
-            ox, oy = replay[row, col, n, 0], replay[row, col, n, 1]
-            if not replay_valid[row, col, n] or n == own:
-                continue
-            ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
-            dx = ox - x
-            dy = oy - y
-            dist = dx * dx + dy * dy
-            if k > 0 and dist <= max_range_sq:
-                count = _insert_nearest(b, n, dist, count, k, near_index, near_dist)
-            # bounding circles first (0.5 (l + w) bounds the half diagonal): SAT only when close
-            reach = ego_reach + 0.5 * (ol + ow)
-            if not collided and dist < reach * reach:
-                cos_o, sin_o = replay[row, col, n, 6], replay[row, col, n, 7]
-                if _overlap(
-                    dx, dy, cos_h, sin_h, length / 2, width / 2, cos_o, sin_o, ol / 2, ow / 2
-                ):  # fmt: skip
-                    collided = True
-            if prox_on:
-                rel_x = dx * cos_h + dy * sin_h
-                rel_y = -dx * sin_h + dy * cos_h
-                half_len = (length + ol) / 2
-                half_wid = (width + ow) / 2
-                if rel_x > 0 and abs(rel_y) < half_wid + lat_margin:
-                    gap = rel_x - half_len
-                    worst = max(worst, min(max((safe - gap) / max(safe, 1e-6), 0.0), 1.0))
-                if min_lat > 0 and abs(rel_x) < half_len:
-                    side_gap = abs(rel_y) - half_wid
-                    worst = max(worst, min(max((min_lat - side_gap) / min_lat, 0.0), 1.0))
+        cos_h, sin_h = math.cos(heading), math.sin(heading)
+        collided, worst, count = _scan_vehicles(
+            b, x, y, cos_h, sin_h, length, width, speed, replay, replay_valid, row, col, own,
+            terms, prox_on, near_index, scratch_dist, scratch_index,
+        )  # fmt: skip
         rewards[b, 1] = -prox_weight * worst
-        diverged = math.hypot(x - ex, y - ey) > div_max
+        diverged = div_on and math.hypot(x - ex, y - ey) > div_max  # flag read only then
         truncated = t >= lengths[e] - 1
         terminated = (coll_on and collided) or (div_on and diverged)
         flags[b, 0] = collided
@@ -360,14 +390,15 @@ def _fused_step(
         if terminated or truncated:
             needs_reset[b] = True
         _write_observation(
-            b, ego, length, width, replay, row, col, terms, obs, near_index, count, lanes,
-            lane_count, episode_road[e],
+            b, ego, length, width, cos_h, sin_h, replay, row, col, terms, obs, near_index, count,
+            lanes, lane_count, episode_road[e],
         )  # fmt: skip
 
 
 def _fused_observe(
     slots, ego, episode, step_index, source, offset, self_index, ego_size, replay, replay_valid,
-    terms, obs, collided, near_index, near_dist, lanes, lane_count, episode_road,
+    terms, obs, collided, near_index, scratch_dist, scratch_index, lanes, lane_count,
+    episode_road,
 ):  # fmt: skip
     """Observations ``obs[slots]`` and collision flags ``collided[slots]`` of the slots
     ``slots`` [D] from the current state. The arguments from ``source`` on (the scene) are
@@ -377,8 +408,8 @@ def _fused_observe(
         e = episode[b]
         collided[b] = _observe_slot(
             b, ego, ego_size[e, 0], ego_size[e, 1], replay, replay_valid, source[e],
-            offset[e] + step_index[b], self_index[e], terms, obs, near_index, near_dist, lanes,
-            lane_count, episode_road[e],
+            offset[e] + step_index[b], self_index[e], terms, obs, near_index, scratch_dist,
+            scratch_index, lanes, lane_count, episode_road[e],
         )  # fmt: skip
 
 
@@ -401,8 +432,8 @@ def _counter_uniform(key, counter):
 def _fused_reset(
     slots, draw, new_episode, new_start, keys, draws, start_cumsum, start_total, lengths,
     episode, start, step_index, needs_reset, ego, demo_ego, source, offset, self_index,
-    ego_size, replay, replay_valid, terms, obs, collided, near_index, near_dist, lanes,
-    lane_count, episode_road, write_obs,
+    ego_size, replay, replay_valid, terms, obs, collided, near_index, scratch_dist,
+    scratch_index, lanes, lane_count, episode_road, write_obs,
 ):  # fmt: skip
     """Begin new episodes in ``slots`` [D] (``core.StitchedSim.reset``): with ``draw``, the
     (episode, start) pairs come from each slot's counter stream (as
@@ -429,8 +460,8 @@ def _fused_reset(
         if write_obs:
             collided[b] = _observe_slot(
                 b, ego, ego_size[e, 0], ego_size[e, 1], replay, replay_valid, source[e],
-                offset[e] + s, self_index[e], terms, obs, near_index, near_dist, lanes,
-                lane_count, episode_road[e],
+                offset[e] + s, self_index[e], terms, obs, near_index, scratch_dist,
+                scratch_index, lanes, lane_count, episode_road[e],
             )  # fmt: skip
         else:
             collided[b] = _collides_slot(
@@ -478,7 +509,7 @@ if AVAILABLE:
     _jit = {"cache": True, "error_model": "numpy"}
     _wrap = numba.njit(inline="always", **_jit)(_wrap)
     _overlap = numba.njit(inline="always", **_jit)(_overlap)
-    _insert_nearest = numba.njit(inline="always", **_jit)(_insert_nearest)
+    _scan_vehicles = numba.njit(inline="always", **_jit)(_scan_vehicles)
     _write_observation = numba.njit(**_jit)(_write_observation)
     _write_lane_features = numba.njit(inline="always", **_jit)(_write_lane_features)
     _observe_slot = numba.njit(**_jit)(_observe_slot)

@@ -41,6 +41,7 @@ __all__ = [
 ]
 
 ENV_ID = "emdp_drive/EgoReplay-v0"
+_FLOAT_TYPES = (np.dtype(np.float32), np.dtype(np.float64))  # actions taken without a copy
 
 LogsArg = DrivingLog | str | os.PathLike[str] | Sequence[DrivingLog | str | os.PathLike[str]]
 
@@ -447,12 +448,19 @@ class DrivingTask:
         self._replay = demos.unresponsive["x"].base  # the packed [S, T, N, 8] block
         if self._replay is None or self._replay.shape[-1] != 8:
             raise ConfigError("DrivingTask: demonstrations are not in the packed driving layout")
+        # the largest replayed box (padding holds 1 m): the kernels' bound on who is near
+        terms[22] = float(self._replay[..., 4].max(initial=0.0))
+        terms[23] = float(self._replay[..., 5].max(initial=0.0))
         self._rewards = np.zeros((batch, 3))
         self._total = np.zeros(batch)
         self._flags = np.zeros((batch, 4), bool)
         k = max(cfg.num_neighbors, 1)
-        self._near_index = np.zeros((batch, k), np.int64)
-        self._near_dist = np.zeros((batch, k))
+        # the K nearest of each slot, also the kernels' hint for the next scan: distinct
+        # columns or -1 (_fused._scan_vehicles); and their [B, N] work space
+        self._near_index = np.full((batch, k), -1, np.int64)
+        rows = batch if self.threads > 1 else 1  # a row per slot only when slots run at once
+        self._scratch_dist = np.zeros((rows, self._replay.shape[2]))
+        self._scratch_index = np.zeros((rows, self._replay.shape[2]), np.int64)
         self._all_active = np.ones(batch, bool)
         self._fused_kernel = _fused.fused_step_parallel if self.threads > 1 else _fused.fused_step
         # (term name, output buffer, column) of every term the step reports
@@ -477,7 +485,8 @@ class DrivingTask:
             self._obs,
             self._collided,
             self._near_index,
-            self._near_dist,
+            self._scratch_dist,
+            self._scratch_index,
             *self._lane_arrays,
             self._episode_road,
         )
@@ -523,8 +532,9 @@ class DrivingTask:
         [-1, 1] are clipped; NaN, inf, wrong shapes and out-of-range indices raise ActionError."""
         batch = self.num_slots
         if self.action_kind == "continuous":
-            try:
-                array = np.asarray(action, dtype=np.float64)
+            try:  # float32 (what policies give) goes to the compiled scaling as it is
+                floating = isinstance(action, np.ndarray) and action.dtype in _FLOAT_TYPES
+                array = action if floating else np.asarray(action, dtype=np.float64)
             except (TypeError, ValueError):
                 raise ActionError(
                     f"action must be numeric (acceleration, steering) in [-1, 1], got {action!r}"
@@ -541,7 +551,7 @@ class DrivingTask:
             if not np.isfinite(array).all():
                 raise ActionError(f"action holds NaN or inf: {array.tolist()}; pass finite values")
             # KinematicBicycle.scale_action, written for speed at small B
-            clipped = np.clip(array, -1.0, 1.0)
+            clipped = np.clip(array.astype(np.float64, copy=False), -1.0, 1.0)
             return clipped * np.where(clipped >= 0, self._scale_pos, self._scale_neg)
         array = np.asarray(action)
         if array.shape != (batch,) or not (
@@ -653,9 +663,12 @@ class DrivingTask:
         term by name (rewards summed over the held steps, flags or-ed).
         """
         batch = self.num_slots
-        reward = np.zeros(batch)
-        terminated = np.zeros(batch, bool)
-        truncated = np.zeros(batch, bool)
+        if self.steps_per_action == 1:  # the sums below start from the first step's arrays
+            reward = terminated = truncated = np.empty(0)
+        else:
+            reward = np.zeros(batch)
+            terminated = np.zeros(batch, bool)
+            truncated = np.zeros(batch, bool)
         terms: dict[str, np.ndarray] = {}
         if active is not None:
             active = np.asarray(active, bool)
