@@ -460,6 +460,40 @@ def counter_uniform(keys: np.ndarray, counters: np.ndarray) -> np.ndarray:
     return (bits >> np.uint64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)
 
 
+_MIX1, _MIX2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
+_SHIFTS = (np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11))
+_ONE = np.uint64(1)
+
+
+def _draw_starts(slots, keys, draws, start_cumsum, start_total, lengths, episode, start):
+    """:meth:`StitchedSim.sample_starts` as one loop (compiled with numba when installed;
+    the same uint64 and float64 operations as :func:`counter_uniform`, so the same draws):
+    for each of ``slots`` [D] int64, the ``draws[b]``-th uniform of stream ``keys[b]``
+    ([B] uint64 each; ``draws`` advanced) picks the flat pair; writes ``episode`` / ``start``
+    [D] int64. ``start_cumsum`` [E] int64 is ``cumsum(lengths - 1)``, ``start_total`` its
+    last value."""
+    for i in range(slots.shape[0]):
+        b = slots[i]
+        z = keys[b] + draws[b] * _GOLDEN
+        z = (z ^ (z >> _SHIFTS[0])) * _MIX1
+        z = (z ^ (z >> _SHIFTS[1])) * _MIX2
+        z = z ^ (z >> _SHIFTS[2])
+        uniform = np.float64(z >> _SHIFTS[3]) * (1.0 / 9007199254740992.0)
+        draws[b] += _ONE
+        flat = min(np.int64(uniform * start_total), start_total - 1)
+        e = np.searchsorted(start_cumsum, flat, side="right")
+        episode[i] = e
+        start[i] = flat - (start_cumsum[e] - (lengths[e] - 1))
+
+
+try:  # the compiled form is optional; the NumPy path draws the same starts
+    import numba as _numba
+except ImportError:  # pragma: no cover - only without the "fast" extra
+    _draw_starts_compiled = None
+else:
+    _draw_starts_compiled = _numba.njit(cache=True)(_draw_starts)
+
+
 # --------------------------------------------------------------------------------------------
 # The batched stitched simulation
 # --------------------------------------------------------------------------------------------
@@ -607,6 +641,19 @@ class StitchedSim:
     def sample_starts(self, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Draw (episode, start step) for the slots in ``mask`` [B] bool, uniform over all pairs."""
         slots = np.flatnonzero(mask)
+        if _draw_starts_compiled is not None:
+            episode, start = np.empty((2, slots.size), np.int64)
+            _draw_starts_compiled(
+                slots,
+                self._keys,
+                self._draws,
+                self._start_cumsum,
+                self._start_total,
+                self.demos.lengths,
+                episode,
+                start,
+            )
+            return episode, start
         uniform = counter_uniform(self._keys[slots], self._draws[slots])
         self._draws[slots] += np.uint64(1)
         flat = np.minimum((uniform * self._start_total).astype(np.int64), self._start_total - 1)

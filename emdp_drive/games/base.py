@@ -287,19 +287,34 @@ class GamePort(abc.ABC):
     ) -> np.ndarray:
         """``[B, F]`` float32 object-state observation, each feature roughly in [-1, 1]."""
 
+    undo_block: ClassVar[tuple[int, int]] = (1, 1)
+    """(height, width) [pixels] of the blocks a :meth:`draw_step` undo log names."""
+
     def draw_step(
         self,
-        canvas: Canvas,
-        previous_pixels: np.ndarray,
+        ring: np.ndarray,
+        head: np.ndarray,
         sim: core.StitchedSim,
         previous: np.ndarray,
+        undo: tuple[np.ndarray, np.ndarray, np.ndarray],
     ) -> bool:
         """Optionally draw the frames after one step of every slot of ``sim`` (a
-        ``sim.step(action)`` without ``active``) into ``canvas`` incrementally, from
-        ``previous_pixels`` [B, 80, 80] uint8, the frames :meth:`draw` gives for the states
-        before the step (player 1 was ``previous`` [B, R]; it may be ``canvas.pixels`` itself).
-        The result must equal :meth:`draw` of the states after the step. Returns False (the
-        default) when not done; the caller then calls :meth:`draw`."""
+        ``sim.step(action)`` without ``active``; player 1 was ``previous`` [B, R] before it)
+        incrementally. ``ring`` [K, B, 80, 80] uint8 holds slot ``b``'s frame of the state
+        before the step, as :meth:`draw` gives it, at ``ring[head[b], b]`` (``head`` [B]
+        int64). The port repaints that frame in place into the frame after the step, or, for a
+        slot it draws in full, sets ``head[b]`` to ``(head[b] + 1) % K`` and draws it there
+        (leaving the frame before as it was). Either way ``ring[head[b], b]`` must then equal
+        :meth:`draw` of the state after the step. Returns False (the default), having written
+        nothing, when not done; the caller then draws every frame in full.
+
+        ``undo`` = (count [B] int64, first [B, M] int64, level [B, M] uint8) is the undo log
+        to fill for the slots repainted in place: slot ``b``'s frame before the step is its
+        frame after with the ``undo_block``-sized blocks whose top-left flat pixel index
+        (``y * 80 + x``) is ``first[b, i]`` painted ``level[b, i]``, for ``i = count[b] - 1``
+        down to 0. At most M - 1 entries count (a port may write entry M - 1 as scratch);
+        ``count[b] = -1`` (how the caller hands it over, and required for a slot drawn in
+        full) says there is no log for the slot."""
         return False
 
     def reward_terms(self) -> list:

@@ -255,37 +255,46 @@ def _in_grid(x, y):
 _in_grid_compiled = _paint.jit(_in_grid, inline=True)
 
 
-def _repaint_cell(frames, b, x, y, responsive, opponent, opponent_trail):
+def _repaint_cell(frames, b, x, y, heads, responsive, opponent_trail, entries, first, level):
     """Paint grid cell ``(x, y)`` of frame ``b`` of ``frames`` [B, 80 * 80] (flat rows) with
     the level the full draw leaves there: player 1's head over player 2's head over player
-    1's trail over player 2's trail."""
-    if int(responsive[b, HEAD_X]) == x and int(responsive[b, HEAD_Y]) == y:
-        level = P1_HEAD
-    elif int(opponent[b, HEAD_X]) == x and int(opponent[b, HEAD_Y]) == y:
-        level = P2_HEAD
+    1's trail over player 2's trail (``heads`` = the head cells (x1, y1, x2, y2), the trails
+    ``responsive`` [B, 5 + H W] and ``opponent_trail`` [B, H, W]). Writes the cell's level
+    before to entry ``min(entries, M - 1)`` of the slot's undo log (``first`` [B, M] int64,
+    ``level`` [B, M] uint8) and returns ``entries`` plus 1 where the level changed (no
+    branch: the entry past the last counted one is scratch)."""
+    if heads[0] == x and heads[1] == y:
+        grey = P1_HEAD
+    elif heads[2] == x and heads[3] == y:
+        grey = P2_HEAD
     elif responsive[b, TRAIL + y * GRID_W + x] > 0.5:
-        level = P1_TRAIL
+        grey = P1_TRAIL
     elif opponent_trail[b, y, x]:
-        level = P2_TRAIL
+        grey = P2_TRAIL
     else:
-        level = 0
-    value = np.uint8(level)
-    first = (ORIGIN[1] + y * CELL_PX) * FRAME_SIZE + ORIGIN[0] + x * CELL_PX
+        grey = 0
+    value = np.uint8(grey)
+    top_left = (ORIGIN[1] + y * CELL_PX) * FRAME_SIZE + ORIGIN[0] + x * CELL_PX
+    before = frames[b, top_left]  # a cell is drawn whole: one pixel gives its level
+    entry = min(entries, first.shape[1] - 1)
+    first[b, entry] = top_left
+    level[b, entry] = before
     for dy in range(CELL_PX):
         for dx in range(CELL_PX):
-            frames[b, first + dy * FRAME_SIZE + dx] = value
+            frames[b, top_left + dy * FRAME_SIZE + dx] = value
+    return entries + (before != value)
 
 
 _repaint_cell_compiled = _paint.jit(_repaint_cell, inline=True)
 
-_WORD_CELLS = 8
-"""Trail cells compared at once (one uint64 of the bool grid)."""
+_LISTED = 4
+"""Changed cells of the recorded trail listed per row (:func:`_recorded_rows`)."""
 
 
 def _redraw_frames(
-    pixels,
-    frames,
-    previous_frames,
+    ring,
+    flat_ring,
+    head,
     wall,
     previous,
     responsive,
@@ -293,24 +302,35 @@ def _redraw_frames(
     opponent_trail,
     demo_opponent,
     demo_trail,
-    demo_words,
+    demo_changes,
     rows,
+    count,
+    first,
+    level,
 ):
     """:meth:`Surround.draw_step`: the frames after one kernel step, from the frames before.
 
-    ``pixels`` [B, 80, 80] uint8 is written (``frames`` [B, 80 * 80] is the same memory),
-    ``previous_frames`` [B, 80 * 80] the frames of the states before the step (possibly the
-    same memory), ``wall`` [80, 80] the empty frame, ``previous`` / ``responsive``
-    [B, 5 + H W] player 1 before and after, ``opponent`` [B, 5] and ``opponent_trail``
-    [B, H, W] bool the replayed state after, ``demo_opponent`` [N, 5], ``demo_trail``
-    [N, H W] bool and ``demo_words`` [N, H W / 8] uint64 (the same grids, 8 cells a word) the
-    recorded rows, ``rows`` [B] int64 each slot's row after the step (the row before is
-    ``rows - 1``). Player 1's trail gains at most its new head cell in a step (the kernel),
-    player 2's trail changes where the two recorded rows differ, and the heads move: only
-    those cells are repainted. A slot with a head off the grid is drawn in full."""
-    words = demo_words.shape[1]
-    size = frames.shape[1]
-    for b in range(pixels.shape[0]):
+    ``ring`` [K, B, 80, 80] uint8 (``flat_ring`` [K, B, 80 * 80] is the same memory) holds
+    slot ``b``'s frame of the state before the step at position ``head[b]`` ([B] int64),
+    ``wall`` [80, 80] is the empty frame, ``previous`` / ``responsive`` [B, 5 + H W] player 1
+    before and after, ``opponent`` [B, 5] and ``opponent_trail`` [B, H, W] bool the replayed
+    state after, ``demo_opponent`` [N, 5] and ``demo_trail`` [N, H W] bool the recorded rows
+    with ``demo_changes`` [N, 1 + L] int16 the cells where each row's trail differs from the
+    row before (count, then the cells where at most L), ``rows`` [B] int64 each slot's row
+    after the step (the row before is ``rows - 1``). Player 1's trail gains at most its new
+    head cell in a step (the kernel), player 2's trail changes where the two recorded rows
+    differ, and the heads move: only those cells are repainted, in place. A slot with a head
+    off the grid is drawn in full at position ``head[b] + 1``.
+
+    Writes the undo log of :meth:`GamePort.draw_step`: ``count`` [B] int64 the cells whose
+    level changed, each with its level before in ``first`` [B, M] int64 / ``level`` [B, M]
+    uint8. Undone last first, the entries give the frame before even where a cell was
+    repainted twice. A slot that might repaint more than M - 1 cells is repainted on a copy
+    at position ``head[b] + 1`` instead, and a slot drawn in full keeps no log either
+    (``count`` -1)."""
+    stack = ring.shape[0]
+    capacity = first.shape[1] - 1
+    for b in range(ring.shape[1]):
         row = rows[b]
         new_x, new_y = int(responsive[b, HEAD_X]), int(responsive[b, HEAD_Y])
         old_x, old_y = int(previous[b, HEAD_X]), int(previous[b, HEAD_Y])
@@ -322,26 +342,55 @@ def _redraw_frames(
             and _in_grid_compiled(their_x, their_y)
             and _in_grid_compiled(was_x, was_y)
         ):
+            position = (head[b] + 1) % stack
+            head[b] = position
+            pixels = ring[position]
             for y in range(wall.shape[0]):
                 for x in range(wall.shape[1]):
                     pixels[b, y, x] = wall[y, x]
             _draw_slot_compiled(pixels, b, responsive, opponent, opponent_trail)
+            count[b] = -1
             continue
-        # the rows above and below the grid are the wall's; the grid rows come from before
-        for p in range(size):
-            frames[b, p] = previous_frames[b, p]
-        for word in range(words):
-            if demo_words[row, word] != demo_words[row - 1, word]:
-                for cell in range(word * _WORD_CELLS, (word + 1) * _WORD_CELLS):
-                    if demo_trail[row, cell] != demo_trail[row - 1, cell]:
-                        y = cell // GRID_W
-                        _repaint_cell_compiled(
-                            frames, b, cell - y * GRID_W, y, responsive, opponent, opponent_trail
-                        )
-        _repaint_cell_compiled(frames, b, old_x, old_y, responsive, opponent, opponent_trail)
-        _repaint_cell_compiled(frames, b, was_x, was_y, responsive, opponent, opponent_trail)
-        _repaint_cell_compiled(frames, b, their_x, their_y, responsive, opponent, opponent_trail)
-        _repaint_cell_compiled(frames, b, new_x, new_y, responsive, opponent, opponent_trail)
+        changed = demo_changes[row, 0]  # cells of the recorded trail
+        in_place = changed + 4 <= capacity
+        if not in_place:  # too many for the log: repaint a copy at the next position
+            position = (head[b] + 1) % stack
+            for p in range(flat_ring.shape[2]):
+                flat_ring[position, b, p] = flat_ring[head[b], b, p]
+            head[b] = position
+        frames = flat_ring[head[b]]
+        heads = (new_x, new_y, their_x, their_y)
+        entries = 0
+        if changed <= _LISTED:
+            for i in range(changed):
+                cell = demo_changes[row, 1 + i]
+                y = cell // GRID_W
+                entries = _repaint_cell_compiled(
+                    frames, b, cell - y * GRID_W, y, heads, responsive, opponent_trail,
+                    entries, first, level,
+                )  # fmt: skip
+        else:
+            for cell in range(NUM_CELLS):
+                if demo_trail[row, cell] != demo_trail[row - 1, cell]:
+                    y = cell // GRID_W
+                    entries = _repaint_cell_compiled(
+                        frames, b, cell - y * GRID_W, y, heads, responsive, opponent_trail,
+                        entries, first, level,
+                    )  # fmt: skip
+        # the head cells, one call each (a loop over a tuple of them compiles slower)
+        entries = _repaint_cell_compiled(
+            frames, b, old_x, old_y, heads, responsive, opponent_trail, entries, first, level
+        )
+        entries = _repaint_cell_compiled(
+            frames, b, was_x, was_y, heads, responsive, opponent_trail, entries, first, level
+        )
+        entries = _repaint_cell_compiled(
+            frames, b, their_x, their_y, heads, responsive, opponent_trail, entries, first, level
+        )
+        entries = _repaint_cell_compiled(
+            frames, b, new_x, new_y, heads, responsive, opponent_trail, entries, first, level
+        )
+        count[b] = entries if in_place else -1
 
 
 _redraw_compiled = _paint.jit(_redraw_frames)
@@ -351,10 +400,12 @@ _WALL = _wall()
 def _recorded_rows(
     demos: core.Demonstrations,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """The recorded player 2 as flat rows for :func:`_redraw_frames`: ``opponent`` [N, 5],
-    ``opponent_trail`` [N, H W] bool and the same as [N, H W / 8] uint64 (N = S T_s, row
-    ``source * T_s + offset + step``), views of the recording; None for a layout it cannot
-    read that way (then every step is drawn in full)."""
+    """The recorded player 2 as flat rows for :func:`_redraw_frames`: ``opponent`` [N, 5] and
+    ``opponent_trail`` [N, H W] bool (N = S T_s, row ``source * T_s + offset + step``, views
+    of the recording), and ``changes`` [N, 1 + L] int16: the number of cells where row n's
+    trail differs from row n - 1's (0 for n = 0), then those cells in order where at most L
+    (:data:`_LISTED`). None for a layout it cannot read that way (then every step is drawn in
+    full)."""
     trail = demos.unresponsive.get("opponent_trail")
     opponent = demos.unresponsive.get("opponent")
     if (
@@ -370,10 +421,48 @@ def _recorded_rows(
     ):
         return None
     flat_trail = trail.reshape(-1, NUM_CELLS)
-    words = flat_trail.view(np.uint64)  # 8 cells a word
-    if not words.flags.aligned:
-        return None
-    return opponent.reshape(-1, ALIVE + 1), flat_trail, words
+    differs = np.zeros(flat_trail.shape, bool)
+    np.not_equal(flat_trail[1:], flat_trail[:-1], out=differs[1:])
+    number = differs.sum(axis=1)
+    changes = np.zeros((len(flat_trail), 1 + _LISTED), np.int16)
+    changes[:, 0] = number
+    row, cell = np.nonzero(differs)  # row-major: by row, then cell
+    rank = np.arange(row.size) - (np.cumsum(number) - number)[row]
+    listed = number[row] <= _LISTED
+    changes[row[listed], 1 + rank[listed]] = cell[listed]
+    return opponent.reshape(-1, ALIVE + 1), flat_trail, changes
+
+
+def _check_frame_buffers(
+    ring: np.ndarray,
+    head: np.ndarray,
+    undo: tuple[np.ndarray, np.ndarray, np.ndarray],
+    batch: int,
+) -> None:
+    """:class:`ConfigError` unless ``ring`` [K, B, 80, 80], ``head`` [B] int64 and ``undo``
+    ([B] int64, [B, M] int64, [B, M] uint8, M >= 1) are the buffers of B slots that
+    :meth:`Surround.draw_step` may write (the compiled kernel does not check bounds)."""
+    count, first, level = undo
+    entries = first.shape[1] if first.ndim == 2 else 0
+    if not (
+        ring.shape[1] == batch
+        and head.shape == (batch,)
+        and head.dtype == np.int64
+        and count.shape == (batch,)
+        and count.dtype == np.int64
+        and first.shape == (batch, entries)
+        and entries >= 1
+        and first.dtype == np.int64
+        and level.shape == (batch, entries)
+        and level.dtype == np.uint8
+        and all(a.flags.c_contiguous for a in (head, count, first, level))
+    ):
+        raise ConfigError(
+            f"Surround.draw_step: need ring [K, {batch}, 80, 80], head [{batch}] int64 and an "
+            f"undo log ([{batch}] int64, [{batch}, M] int64, [{batch}, M] uint8), got "
+            f"{ring.shape}, {head.shape} {head.dtype}, "
+            f"{[(a.shape, str(a.dtype)) for a in undo]}"
+        )
 
 
 class Surround(GamePort):
@@ -391,6 +480,7 @@ class Surround(GamePort):
         *(f"trail_{row}_{col}" for row in range(GRID_H) for col in range(GRID_W)),
     )
     distance_weights: ClassVar[tuple[float, ...]] = (1.0, 1.0, 1.0, 1.0, 0.0) + (0.0,) * NUM_CELLS
+    undo_block: ClassVar[tuple[int, int]] = (CELL_PX, CELL_PX)
 
     # -- kernel --------------------------------------------------------------------------------
 
@@ -522,20 +612,25 @@ class Surround(GamePort):
 
     def draw_step(
         self,
-        canvas: Canvas,
-        previous_pixels: np.ndarray,
+        ring: np.ndarray,
+        head: np.ndarray,
         sim: core.StitchedSim,
         previous: np.ndarray,
+        undo: tuple[np.ndarray, np.ndarray, np.ndarray],
     ) -> bool:
-        """Redraw only the cells a step changed (compiled; see :func:`_redraw_frames`): player
-        1's trail gains at most the new head cell under this port's kernel, so the frame before
-        plus the moved heads and the recorded changes of player 2's trail is the frame after.
-        Falls back (False) without numba, for another kernel or an unusual recording layout."""
+        """Repaint only the cells a step changed, in place (compiled; see
+        :func:`_redraw_frames`): player 1's trail gains at most the new head cell under this
+        port's kernel, so the frame before plus the moved heads and the recorded changes of
+        player 2's trail is the frame after. The repainted cells go to the ``undo`` log
+        (blocks of ``undo_block``). Falls back (False) without numba, for another kernel or an
+        unusual recording layout."""
         if not (
             _paint.AVAILABLE
             and _redraw_compiled is not None
-            and canvas.compiled
-            and canvas.size == FRAME_SIZE
+            and ring.ndim == 4
+            and ring.shape[2:] == (FRAME_SIZE, FRAME_SIZE)
+            and ring.dtype == np.uint8
+            and ring.flags.c_contiguous
             and type(self).step_responsive is Surround.step_responsive
         ):
             return False
@@ -547,19 +642,19 @@ class Surround(GamePort):
         recorded = cached[1]
         if recorded is None:
             return False
-        demo_opponent, demo_trail, words = recorded
+        _check_frame_buffers(ring, head, undo, len(sim.responsive))
+        demo_opponent, demo_trail, changes = recorded
         assert demos.source is not None and demos.offset is not None
         episode = sim.episode
         rows = demos.source[episode] * demos.unresponsive["opponent"].shape[1]
         rows += demos.offset[episode]
         rows += sim.step_index
         replay = sim.unresponsive
-        pixels = canvas.pixels
-        batch = len(pixels)
+        stack, batch = ring.shape[:2]
         _redraw_compiled(
-            pixels,
-            pixels.reshape(batch, -1),
-            np.ascontiguousarray(previous_pixels).reshape(batch, -1),
+            ring,
+            ring.reshape(stack, batch, -1),
+            head,
             _WALL,
             np.ascontiguousarray(previous, np.float64),
             np.ascontiguousarray(sim.responsive, np.float64),
@@ -567,8 +662,9 @@ class Surround(GamePort):
             np.ascontiguousarray(replay["opponent_trail"], bool),
             demo_opponent,
             demo_trail,
-            words,
+            changes,
             rows,
+            *undo,
         )
         return True
 

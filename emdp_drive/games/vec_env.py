@@ -7,14 +7,20 @@ one batched render of all B frames; finished slots are then reset by mask and on
 are redrawn. The adapters :class:`GameVecEnv` (Stable-Baselines3) and :class:`GameVectorEnv`
 (gymnasium, same-step auto-reset) differ only in how they report finished episodes.
 
-Frame stacks live in a preallocated ring ``[K, B, 80, 80]`` uint8: a step draws the B new frames
-straight into the ring position ``head`` (a contiguous ``[B, 80, 80]`` block that a
-:class:`~emdp_drive.games.render.Canvas` wraps, so no frame is copied after drawing), and a
-reset writes the start frame at ``head`` only and sets the slot's ``age`` (frames drawn since,
-at most K-1) to 0: every slot's oldest-first stack is ``ring[(head - min(K-1-k, age[b])) % K,
-b]`` for ``k = 0..K-1``, the start frame standing in for the frames before it. Assembling that
-order into a fresh ``[B, K, 80, 80]`` array is the one copy a step needs anyway (the caller gets
-an array the env never writes again; SB3's PPO keeps the previous observation across a step).
+Frame stacks live in a preallocated ring ``[K, B, 80, 80]`` uint8 with a position per slot:
+slot ``b``'s newest frame is ``ring[head[b], b]``. A step draws the new frame in full at the next
+position ``head[b] + 1`` (for a port without :meth:`~emdp_drive.games.base.GamePort.draw_step`
+the B frames are the contiguous block ``ring[head + 1]`` that a
+:class:`~emdp_drive.games.render.Canvas` wraps, so no frame is copied after drawing), or, with
+``draw_step``, repaints the few blocks that changed in place and keeps an *undo log* of them
+(their levels before). A slot's frames, newest first, are then ``F_0 = ring[head[b], b]`` and
+``F_i`` = ``F_{i-1}`` with the undo log of the step that drew ``F_{i-1}`` applied, or, where that
+step kept none, the ring frame one position before ``F_{i-1}``'s. A reset writes the start frame
+at ``head[b]`` and sets the slot's ``age`` (frames drawn since, at most K-1) to 0; the start
+frame stands in for the frames before it. Assembling the oldest-first stacks into a fresh
+``[B, K, 80, 80]`` array is the one copy a step needs anyway (the caller gets an array the env
+never writes again; SB3's PPO keeps the previous observation across a step); with undo logs it
+reads one ring frame per slot and builds the older ones from it in cache.
 A slot's first frame depends only on its (episode, start step), so the frames of the starts
 seen so far are kept (``START_CACHE_BYTES``) and a reset draws nothing for them.
 """
@@ -50,36 +56,91 @@ from .render import Canvas
 
 __all__ = ["GameStep", "GameTask", "GameVecEnv", "GameVectorEnv", "autoreset_step"]
 
+UNDO_ENTRIES = 8
+"""Blocks the undo log of one ring frame holds; a step that repaints more keeps none. The log
+arrays have one entry more, scratch for a port that writes without a branch."""
+
 START_CACHE_BYTES = 64 << 20
 """Largest start-frame cache a :class:`GameTask` keeps [bytes]: one 80×80 frame per (episode,
 start step) pair of the demonstrations; above it, every reset draws its frames."""
 
 
-def _finish_frames(ring, head, age, done_slots, frames, start_rows, final, out):
+def _copy_frame(dst, i, k, src, j, m):
+    """``dst[i, k] = src[j, m]`` for frames stored as flat rows (``[.., .., P]`` uint8)."""
+    for p in range(dst.shape[2]):
+        dst[i, k, p] = src[j, m, p]
+
+
+_copy_frame_compiled = _paint.jit(_copy_frame, inline=True)
+
+
+def _gather_stack(dst, i, ring, head, log_head, age, b, count, first, level, block_h, block_w):
+    """Write slot ``b``'s stack, oldest frame first, to ``dst[i]`` [K, P] uint8 (module
+    docstring): the newest frame from ``ring[head, b]`` ([K, B, P] uint8), each older one from
+    the frame after it and the undo log of the step that drew that one, or from the ring where
+    that step kept none. The logs are ``count`` [K, B] int64 (-1: none), ``first`` [K, B, M]
+    int64 and ``level`` [K, B, M] uint8 (:meth:`GamePort.draw_step`), position ``log_head``
+    the newest step's, with blocks of ``block_h × block_w`` pixels. ``age`` is the slot's."""
+    stack = ring.shape[0]
+    position = head
+    _copy_frame_compiled(dst, i, stack - 1, ring, position, b)
+    for behind in range(1, stack):
+        k = stack - 1 - behind
+        if behind > age:  # before the start frame: the start frame itself
+            _copy_frame_compiled(dst, i, k, dst, i, k + 1)
+            continue
+        log = (log_head - behind + 1) % stack
+        entries = count[log, b]
+        if entries < 0:
+            position = (position - 1) % stack
+            _copy_frame_compiled(dst, i, k, ring, position, b)
+            continue
+        _copy_frame_compiled(dst, i, k, dst, i, k + 1)
+        for e in range(entries - 1, -1, -1):
+            top_left = first[log, b, e]
+            value = level[log, b, e]
+            for dy in range(block_h):
+                for dx in range(block_w):
+                    dst[i, k, top_left + dy * FRAME_SIZE + dx] = value
+
+
+_gather_stack_compiled = _paint.jit(_gather_stack, inline=True)
+
+
+def _finish_frames(
+    ring, head, log_head, age, done_slots, frames, start_rows, final, out, count, first, level,
+    block,
+):  # fmt: skip
     """The frame part of :meth:`GameTask.finish_step` in one compiled pass, same results as
     its NumPy path. ``ring`` [K, B, P] uint8 (P = 80 * 80, a flat view of the frame ring),
-    ``head`` the newest position, ``age`` [B] int64 each slot's frames since its start (at
-    most K-1; set to 0 for the finished slots), ``done_slots`` [D] int64 the finished slots,
-    whose new episodes' first frames are ``frames[start_rows[d]]`` (``frames`` [N, P] uint8,
-    ``start_rows`` [D] int64). Writes ``final`` [D, K, P] (the finished stacks, read before the
-    reset), the start frames at ``head`` and ``out`` [B, K, P] (every slot's stack, oldest
-    first)."""
+    ``head`` [B] int64 each slot's newest position, ``log_head`` the newest step's log,
+    ``age`` [B] int64 each slot's frames since its start (at most K-1; set to 0 for the
+    finished slots), ``done_slots`` [D] int64 the finished slots in ascending order, whose new
+    episodes' first frames are ``frames[start_rows[d]]`` (``frames`` [N, P] uint8,
+    ``start_rows`` [D] int64), ``count`` / ``first`` / ``level`` the undo logs
+    (:func:`_gather_stack`) and ``block`` (height, width) [pixels] their blocks. Writes
+    ``final`` [D, K, P] (the finished stacks, read before the reset), the start frames at
+    ``head`` and ``out`` [B, K, P] (every slot's stack, oldest first)."""
     stack, batch, size = ring.shape
-    for d in range(done_slots.shape[0]):
-        b = done_slots[d]
-        for k in range(stack):
-            position = (head - min(stack - 1 - k, age[b])) % stack
-            for p in range(size):
-                final[d, k, p] = ring[position, b, p]
-        row = start_rows[d]
-        for p in range(size):
-            ring[head, b, p] = frames[row, p]
-        age[b] = 0
+    block_h, block_w = block[0], block[1]
+    d = 0
     for b in range(batch):
-        for k in range(stack):
-            position = (head - min(stack - 1 - k, age[b])) % stack
+        h = head[b]
+        if d < done_slots.shape[0] and done_slots[d] == b:
+            _gather_stack_compiled(
+                final, d, ring, h, log_head, age[b], b, count, first, level, block_h, block_w
+            )
+            row = start_rows[d]
             for p in range(size):
-                out[b, k, p] = ring[position, b, p]
+                ring[h, b, p] = frames[row, p]
+            age[b] = 0
+            for k in range(stack):
+                _copy_frame_compiled(out, b, k, ring, h, b)
+            d += 1
+        else:
+            _gather_stack_compiled(
+                out, b, ring, h, log_head, age[b], b, count, first, level, block_h, block_w
+            )
 
 
 _finish_compiled = _paint.jit(_finish_frames)
@@ -148,9 +209,19 @@ class GameTask:
         # one canvas per ring position, drawing in place
         positions = range(stack) if frames else range(0)
         self._canvases = [Canvas(batch, FRAME_SIZE, out=self._ring[k]) for k in positions]
-        self._head = stack - 1
-        # [B] int64 frames drawn since each slot's start frame, at most K-1 (module docstring)
-        self._age = np.zeros(batch if frames else 0, np.int64)
+        slots = batch if frames else 0
+        # [B] int64 each slot's newest ring position, and the frames drawn since its start
+        # frame, at most K-1 (module docstring)
+        self._head = np.full(slots, stack - 1, np.int64)
+        self._age = np.zeros(slots, np.int64)
+        # the undo logs of the last K steps (GamePort.draw_step), position _log_head the
+        # newest: each slot's frame before the step is its frame after with a few blocks
+        # repainted; count -1 where a step kept none (it drew the frame in full)
+        self._log_head = stack - 1
+        self._undo_count = np.full((stack, slots), -1, np.int64)
+        self._undo_first = np.zeros((stack, slots, UNDO_ENTRIES + 1), np.int64)
+        self._undo_level = np.zeros((stack, slots, UNDO_ENTRIES + 1), np.uint8)
+        self._undo_block = tuple(int(side) for side in self.game.undo_block)
         width = self.single_observation_space.shape[0] if obs == "objects" else 0
         self._features = np.zeros((batch if width else 0, width), np.float32)
         # a slot's first frame depends only on its (episode, start step): the frames of the
@@ -215,15 +286,36 @@ class GameTask:
         result = self.sim.step(actions)
         sim = self.sim
         if self.obs_mode == "frames":
-            before = self._ring[self._head]  # the frames of the states before the step
-            self._head = (self._head + 1) % self.frame_stack
-            canvas = self._canvases[self._head]
-            if not self.game.draw_step(canvas, before, sim, result.transition.previous):
-                render_frames(self.game, sim.responsive, sim.unresponsive, canvas)
+            log = self._log_head = (self._log_head + 1) % self.frame_stack
+            count = self._undo_count[log]
+            count.fill(-1)
+            undo = (count, self._undo_first[log], self._undo_level[log])
+            previous = result.transition.previous
+            if not self.game.draw_step(self._ring, self._head, sim, previous, undo):
+                count.fill(-1)
+                self._draw_all()
             np.minimum(self._age + 1, self.frame_stack - 1, out=self._age)
         else:
             self._features[...] = observe(self.game, "objects", sim.responsive, sim.unresponsive)
         return result
+
+    def _draw_all(self) -> None:
+        """Draw every slot's frame of its current state in full at the ring position after its
+        newest (straight into the ring when all slots are at the same position)."""
+        sim, head = self.sim, self._head
+        position = (int(head[0]) + 1) % self.frame_stack
+        if np.all(head == head[0]):
+            render_frames(self.game, sim.responsive, sim.unresponsive, self._canvases[position])
+            head.fill(position)
+            return
+        frames = render_frames(self.game, sim.responsive, sim.unresponsive)
+        head += 1
+        head %= self.frame_stack
+        self._ring[head, np.arange(self.num_slots)] = frames
+
+    def newest_frames(self) -> np.ndarray:
+        """``[B, 80, 80]`` uint8, a copy of every slot's newest frame (frames mode)."""
+        return self._ring[self._head, np.arange(self._head.size)]
 
     def finish_step(self, done: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """After :meth:`step`: keep the last observations of the finished slots (``done`` [B]
@@ -250,17 +342,22 @@ class GameTask:
             _finish_compiled(
                 ring.reshape(stack, batch, pixels),
                 self._head,
+                self._log_head,
                 self._age,
                 done_slots,
                 frames.reshape(len(frames), pixels),
                 rows,
                 final.reshape(done_slots.size, stack, pixels),
                 out.reshape(batch, stack, pixels),
+                self._undo_count,
+                self._undo_first,
+                self._undo_level,
+                self._undo_block,
             )
             return done_slots, final, out
         final = self.observe_slots(done_slots)
         if done_slots.size:
-            ring[self._head, done_slots] = frames[rows]
+            ring[self._head[done_slots], done_slots] = frames[rows]
             self._age[done_slots] = 0
         return done_slots, final, self.observe()
 
@@ -290,7 +387,9 @@ class GameTask:
         if self.obs_mode == "frames":
             # a fresh stack: the start frame stands for all K (age 0), like push_frames
             frames, rows = self._start_rows(slots)
-            self._ring[self._head, slots] = frames[rows]
+            if slots.size == self.num_slots:  # no slot has older frames: one position again
+                self._head.fill(self._head[0])
+            self._ring[self._head[slots], slots] = frames[rows]
             self._age[slots] = 0
         else:
             sim = self.sim
@@ -300,25 +399,39 @@ class GameTask:
 
     # -- observations --------------------------------------------------------------------------
 
-    def _positions(self, slots: np.ndarray | slice) -> np.ndarray:
-        """``[D, K]`` ring positions of the stacks of ``slots``, oldest frame first."""
-        stack = self.frame_stack
-        behind = np.minimum(np.arange(stack - 1, -1, -1), self._age[slots, None])
-        return (self._head - behind) % stack
-
     def _gather_stacks(self, slots: np.ndarray | slice, count: int) -> np.ndarray:
-        """A fresh ``[count, K, 80, 80]`` copy of the stacks of ``slots`` (``count`` of them)."""
+        """A fresh ``[count, K, 80, 80]`` copy of the stacks of ``slots`` (``count`` of them),
+        oldest frame first: the NumPy form of :func:`_gather_stack`, slots batched."""
         ring = self._ring
-        out = np.empty((count, self.frame_stack) + ring.shape[2:], np.uint8)
-        positions = self._positions(slots)
+        stack = self.frame_stack
+        size = ring.shape[2] * ring.shape[3]
+        flat_ring = ring.reshape(stack, -1, size)
+        out = np.empty((count, stack, size), np.uint8)
         rows = np.arange(ring.shape[1])[slots]
-        for k in range(self.frame_stack):
-            newest = (self._head - (self.frame_stack - 1 - k)) % self.frame_stack
-            out[:, k] = ring[newest, slots]
-            stale = np.flatnonzero(positions[:, k] != newest)  # slots younger than the stack
-            if stale.size:
-                out[stale, k] = ring[positions[stale, k], rows[stale]]
-        return out
+        position = self._head[rows]
+        age = self._age[rows]
+        out[:, stack - 1] = flat_ring[position, rows]
+        block_h, block_w = self._undo_block
+        block = (np.arange(block_h)[:, None] * ring.shape[3] + np.arange(block_w)).ravel()
+        flat_out = out.reshape(-1)
+        for behind in range(1, stack):
+            k = stack - 1 - behind
+            out[:, k] = out[:, k + 1]
+            log = (self._log_head - behind + 1) % stack
+            entries = self._undo_count[log, rows]
+            live = behind <= age
+            drawn = np.flatnonzero(live & (entries < 0))
+            if drawn.size:  # that step drew the frame after in full: one position back
+                position[drawn] = (position[drawn] - 1) % stack
+                out[drawn, k] = flat_ring[position[drawn], rows[drawn]]
+            for e in range(self._undo_first.shape[2] - 1, -1, -1):  # last entry first
+                undone = np.flatnonzero(live & (e < entries))
+                if undone.size:
+                    top_left = self._undo_first[log, rows[undone], e]
+                    start = (undone * stack + k) * size + top_left
+                    level = self._undo_level[log, rows[undone], e]
+                    flat_out[start[:, None] + block] = level[:, None]
+        return out.reshape((count, stack) + ring.shape[2:])
 
     def observe(self) -> np.ndarray:
         """A fresh copy of every slot's observation: ``[B, K, 80, 80]`` uint8 (oldest frame
