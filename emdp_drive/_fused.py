@@ -413,42 +413,16 @@ def _fused_observe(
         )  # fmt: skip
 
 
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
-_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
-_MIX2 = np.uint64(0x94D049BB133111EB)
-_S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
-_ONE = np.uint64(1)
-
-
-def _counter_uniform(key, counter):
-    """The ``counter``-th uniform in [0, 1) of the stream ``key`` (``core.counter_uniform``)."""
-    z = key + counter * _GOLDEN
-    z = (z ^ (z >> _S30)) * _MIX1
-    z = (z ^ (z >> _S27)) * _MIX2
-    z = z ^ (z >> _S31)
-    return np.float64(z >> _S11) * (1.0 / 9007199254740992.0)
-
-
 def _fused_reset(
-    slots, draw, new_episode, new_start, keys, draws, start_cumsum, start_total, lengths,
-    episode, start, step_index, needs_reset, ego, demo_ego, source, offset, self_index,
-    ego_size, replay, replay_valid, terms, obs, collided, near_index, scratch_dist,
-    scratch_index, lanes, lane_count, episode_road, write_obs,
+    slots, new_episode, new_start, episode, start, step_index, needs_reset, ego, demo_ego, source,
+    offset, self_index, ego_size, replay, replay_valid, terms, obs, collided, near_index,
+    scratch_dist, scratch_index, lanes, lane_count, episode_road, write_obs,
 ):  # fmt: skip
-    """Begin new episodes in ``slots`` [D] (``core.StitchedSim.reset``): with ``draw``, the
-    (episode, start) pairs come from each slot's counter stream (as
-    ``StitchedSim.sample_starts``) and are written to ``new_episode``/``new_start`` [D];
-    otherwise they are read from there. Writes the ego state, the collision flag and, with
-    ``write_obs``, the first observation."""
+    """Begin the episodes ``new_episode`` [D] at steps ``new_start`` [D] in ``slots`` [D]
+    (``core.StitchedSim.reset`` after ``pick_starts``): writes the ego state, the collision flag
+    and, with ``write_obs``, the first observation."""
     for i in range(slots.shape[0]):
         b = slots[i]
-        if draw:
-            u = _counter_uniform(keys[b], draws[b])
-            draws[b] += _ONE
-            flat = min(np.int64(u * start_total), start_total - 1)
-            e = np.searchsorted(start_cumsum, flat, side="right")
-            new_episode[i] = e
-            new_start[i] = flat - (start_cumsum[e] - (lengths[e] - 1))
         e = new_episode[i]
         s = new_start[i]
         episode[b] = e
@@ -525,7 +499,6 @@ if AVAILABLE:
     )
     fused_step_parallel = numba.njit(parallel=True, **_jit)(_fused_step_parallel)
     fused_observe = numba.njit(**_jit)(_fused_observe)
-    _counter_uniform = numba.njit(inline="always", **_jit)(_counter_uniform)
     _collides_slot = numba.njit(**_jit)(_collides_slot)
     fused_reset = numba.njit(**_jit)(_fused_reset)
     scale_actions = numba.njit(**_jit)(_scale_actions)

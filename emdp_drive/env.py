@@ -607,29 +607,19 @@ class DrivingTask:
         return slots
 
     def _reset_fused(self, mask: np.ndarray | None, **pin: Any) -> np.ndarray:
-        """``StitchedSim.reset`` in one compiled pass (draw, begin, collide, observe); the same
-        draws and state as the NumPy path."""
+        """``StitchedSim.reset`` with one compiled pass (begin, collide, observe) after the
+        starts are drawn (``StitchedSim.pick_starts``); the same state as the NumPy path."""
         sim, demos = self.sim, self.demos
-        if pin:
-            slots, episode, start = sim.pick_starts(mask, **pin)
-            episode = np.array(episode, np.int64)  # writable: the kernel types one signature
-            start = np.array(start, np.int64)
-        else:
-            slots = np.flatnonzero(sim.reset_mask(mask))
-            episode = np.empty(slots.size, np.int64)
-            start = np.empty(slots.size, np.int64)
+        slots, episode, start = sim.pick_starts(mask, **pin)  # drawn (compiled) or pinned
         if slots.size == 0:
             return slots
+        if pin:  # pins broadcast read-only: the kernel is compiled for writable int64 arrays
+            episode = np.array(episode, np.int64)
+            start = np.array(start, np.int64)
         _fused.fused_reset(
             slots,
-            not pin,
             episode,
             start,
-            sim._keys,
-            sim._draws,
-            sim._start_cumsum,
-            sim._start_total,
-            demos.lengths,
             sim.episode,
             sim.start,
             sim.step_index,
