@@ -23,10 +23,16 @@ def log():
 
 
 def test_gymnasium_check_env(log):
+    import gymnasium as gym
     from gymnasium.utils.env_checker import check_env
 
-    check_env(EgoReplayEnv(log, seed=0), skip_render_check=False)
-    check_env(EgoReplayEnv(log, action="discrete", render_mode="rgb_array", seed=0))
+    from emdp_drive.env import ENV_ID, register
+
+    register()  # made through the registry the env has a spec, so the checker can re-make it
+    # in every render mode it declares
+    check_env(gym.make(ENV_ID, log=log, seed=0).unwrapped, skip_render_check=False)
+    discrete = gym.make(ENV_ID, log=log, action="discrete", render_mode="rgb_array", seed=0)
+    check_env(discrete.unwrapped)
 
 
 def test_sb3_check_env(log):
