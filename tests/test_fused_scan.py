@@ -95,6 +95,7 @@ def test_mixed_sizes_and_dense_traffic_equal_the_numpy_path(seed):
 def test_few_neighbours_and_a_short_range_equal_the_numpy_path():
     rng = np.random.default_rng(7)
     for config in (
+        ObservationConfig(num_neighbors=0),  # the ego's own features only
         ObservationConfig(num_neighbors=1, max_range=15.0),
         ObservationConfig(num_neighbors=3, max_range=40.0),
         ObservationConfig(num_neighbors=30, max_range=500.0),  # more than there are vehicles
