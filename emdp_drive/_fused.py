@@ -4,8 +4,10 @@ This is the fast path of :class:`emdp_drive.env.DrivingTask` for its built-in te
 (:class:`~emdp_drive.core.LogDistance`, :class:`~emdp_drive.shaping.ProximityCost`,
 :class:`~emdp_drive.shaping.CollisionTermination`,
 :class:`~emdp_drive.shaping.DivergenceTermination`). It computes exactly what the NumPy path
-computes (the tests compare them to 1e-6) but in one pass over slots and vehicles with no
-temporaries. It needs numba; :data:`AVAILABLE` says whether it imported.
+computes (the tests compare them to 1e-6) but in one loop over slots with no temporaries:
+per slot one scan of the replayed vehicles (:func:`_scan_vehicles`: collision, proximity and
+the candidates for the K nearest) and a small ranking. It needs numba; :data:`AVAILABLE` says
+whether it imported.
 """
 
 from __future__ import annotations
