@@ -436,15 +436,20 @@ class LogDistance:
 # Counter-based per-slot randomness
 # --------------------------------------------------------------------------------------------
 
+# splitmix64's increment, multipliers and shifts (the last one keeps 53 bits for a float64),
+# shared by the NumPy form below and the compiled loop of _draw_starts
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1, _MIX2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
+_SHIFTS = (np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11))
+_ONE = np.uint64(1)
 
 
 def _splitmix64(z: np.ndarray) -> np.ndarray:
     z = z.astype(np.uint64, copy=True)
     with np.errstate(over="ignore"):
-        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return z ^ (z >> np.uint64(31))
+        z = (z ^ (z >> _SHIFTS[0])) * _MIX1
+        z = (z ^ (z >> _SHIFTS[1])) * _MIX2
+    return z ^ (z >> _SHIFTS[2])
 
 
 def slot_keys(seed: int | np.random.SeedSequence | None, num_slots: int) -> np.ndarray:
@@ -457,12 +462,7 @@ def counter_uniform(keys: np.ndarray, counters: np.ndarray) -> np.ndarray:
     """Uniform floats in [0, 1) [B]: the ``counters[b]``-th draw of the stream keyed ``keys[b]``."""
     with np.errstate(over="ignore"):
         bits = _splitmix64(keys + counters.astype(np.uint64) * _GOLDEN)
-    return (bits >> np.uint64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)
-
-
-_MIX1, _MIX2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
-_SHIFTS = (np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11))
-_ONE = np.uint64(1)
+    return (bits >> _SHIFTS[3]).astype(np.float64) * (1.0 / 9007199254740992.0)
 
 
 def _draw_starts(slots, keys, draws, start_cumsum, start_total, lengths, episode, start):
