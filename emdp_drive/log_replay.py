@@ -362,6 +362,7 @@ class DrivingLog:
                 road_point_valid=self.road.point_valid,
                 road_width=self.road.width,
                 road_lane_ids=self.road.lane_ids.astype(str),
+                road_speed_limit=np.asarray(self.road.speed_limit, np.float32),
             )
         return atomic_savez(path, arrays)
 
@@ -461,6 +462,7 @@ def load_log(path: str | os.PathLike[str]) -> DrivingLog:
                     point_valid=npz["road_point_valid"],
                     width=npz["road_width"],
                     lane_ids=npz["road_lane_ids"],
+                    speed_limit=npz["road_speed_limit"] if "road_speed_limit" in keys else None,
                 )
             ego = int(npz["ego"])
             metadata = json.loads(str(npz["metadata"]))

@@ -26,18 +26,25 @@ class RoadGeometry:
         point_valid: ``[L, P]`` bool, which points of each lane exist (a prefix of each row).
         width: ``[L]`` float32 lane width [m].
         lane_ids: ``[L]`` str lane names from the source (e.g. SUMO lane ids).
+        speed_limit: ``[L]`` float32 legal speed of each lane [m/s]; 0 where the source does
+            not say (None when built means unknown everywhere).
     """
 
     centerline: np.ndarray
     point_valid: np.ndarray
     width: np.ndarray
     lane_ids: np.ndarray
+    speed_limit: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "centerline", np.asarray(self.centerline, np.float64))
         object.__setattr__(self, "point_valid", np.asarray(self.point_valid, bool))
         object.__setattr__(self, "width", np.asarray(self.width, np.float32))
         object.__setattr__(self, "lane_ids", np.asarray(self.lane_ids, dtype=str))
+        limit = (
+            np.zeros(self.width.shape, np.float32) if self.speed_limit is None else self.speed_limit
+        )
+        object.__setattr__(self, "speed_limit", np.asarray(limit, np.float32))
         self.validate()
 
     @property
@@ -64,6 +71,15 @@ class RoadGeometry:
             raise LogFormatError(f"{where(source, 'road.point_valid')}every lane needs >= 2 points")
         if np.any(self.width <= 0):
             raise LogFormatError(f"{where(source, 'road.width')}lane widths must be > 0")
+        limit = self.speed_limit
+        assert limit is not None  # set in __post_init__
+        if limit.shape != (lanes,):
+            raise LogFormatError(f"{where(source, 'road.speed_limit')}must have shape [L]")
+        if not np.all(np.isfinite(limit)) or np.any(limit < 0) or np.any(limit > 150):
+            raise LogFormatError(
+                f"{where(source, 'road.speed_limit')}lane speed limits must be in [0, 150] m/s "
+                "(0 = unknown)"
+            )
 
     def segments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """All valid lane segments: start ``[S, 2]``, end ``[S, 2]`` [m] and half width ``[S]`` [m]."""

@@ -181,13 +181,15 @@ def read_sumo_net(path: str | os.PathLike[str], *, internal: bool = True) -> Roa
     """The lanes of a SUMO ``net.xml`` (streamed) as a :class:`RoadGeometry`.
 
     Every ``<lane>`` of a vehicle edge becomes one polyline from its ``shape`` (x, y [m], z
-    dropped) with its ``width`` [m] (:data:`DEFAULT_LANE_WIDTH` when absent). Junction-internal
+    dropped) with its ``width`` [m] (:data:`DEFAULT_LANE_WIDTH` when absent) and its ``speed``
+    limit [m/s] (0 = unknown when absent). Junction-internal
     lanes (``function="internal"``) are kept when ``internal`` (vehicles drive on them inside
     intersections); pedestrian crossings, walking areas and pedestrian-only lanes are dropped.
     """
     source = str(path)
     lanes: list[np.ndarray] = []
     widths: list[float] = []
+    speeds: list[float] = []
     lane_ids: list[str] = []
     state = {"root": False, "edge_function": ""}
 
@@ -248,8 +250,19 @@ def read_sumo_net(path: str | os.PathLike[str], *, internal: bool = True) -> Roa
         )
         if width <= 0:
             raise LogFormatError(f"{where(source, 'width', line)}lane width must be > 0")
+        speed = parse_float(
+            attrs,
+            "speed",
+            source=source,
+            line=line,
+            element="lane",
+            limit=150.0,
+            fix="lane speeds are non-negative numbers in m/s",
+            default=0.0,
+        )
         lanes.append(points)
         widths.append(width)
+        speeds.append(max(speed, 0.0))
         lane_ids.append(lane_id)
 
     def end(tag: str, line: int) -> None:
@@ -268,7 +281,11 @@ def read_sumo_net(path: str | os.PathLike[str], *, internal: bool = True) -> Roa
         centerline[index, count:] = points[-1]
         point_valid[index, :count] = True
     return RoadGeometry(
-        centerline=centerline, point_valid=point_valid, width=widths, lane_ids=lane_ids
+        centerline=centerline,
+        point_valid=point_valid,
+        width=widths,
+        lane_ids=lane_ids,
+        speed_limit=speeds,
     )
 
 
