@@ -44,6 +44,13 @@ class BicycleParams:
         dt: step [s]; must equal the log's dt when used in an eMDP.
         inverse_min_speed: below this speed [m/s] the inverse cannot tell the steering from the
             motion and returns steering 0 (Waymax uses 0.6 m/s for the same reason).
+        action_accel: the policy's normalised acceleration ±1 means ±action_accel [m/s^2].
+            Symmetric on purpose: with +1 = max_accel and -1 = -max_brake, zero-mean
+            exploration noise brakes on average and a Gaussian policy learns a biased mean.
+            The physical limits above still clip the result. Default 5 m/s^2 (= the default
+            max_accel; SUMO and highway-env drivers rarely exceed 4.5 m/s^2).
+        action_steer: the policy's normalised steering ±1 means ±action_steer [rad]; None =
+            ``max_steer``.
     """
 
     lf: float = 2.5
@@ -55,9 +62,11 @@ class BicycleParams:
     max_speed: float = 40.0
     dt: float = 0.1
     inverse_min_speed: float = 0.5
+    action_accel: float = 5.0
+    action_steer: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("lf", "lr", "max_accel", "max_brake", "dt"):
+        for name in ("lf", "lr", "max_accel", "max_brake", "dt", "action_accel"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ConfigError(
@@ -75,6 +84,19 @@ class BicycleParams:
             )
         if not (np.isfinite(self.inverse_min_speed) and self.inverse_min_speed >= 0):
             raise ConfigError("BicycleParams: field 'inverse_min_speed' must be >= 0")
+        if self.action_steer is not None and not (
+            np.isfinite(self.action_steer) and 0 < self.action_steer <= self.max_steer
+        ):
+            raise ConfigError(
+                f"BicycleParams: field 'action_steer' must be in (0, max_steer = {self.max_steer}] "
+                f"rad or None, got {self.action_steer}"
+            )
+
+    @property
+    def action_scale(self) -> tuple[float, float]:
+        """(acceleration [m/s^2], steering [rad]) that the normalised action ±1 stands for."""
+        steer = self.max_steer if self.action_steer is None else self.action_steer
+        return (float(self.action_accel), float(steer))
 
     @classmethod
     def highway_env(cls, length: float = 5.0, dt: float = 1 / 15) -> BicycleParams:
@@ -151,19 +173,18 @@ class KinematicBicycle:
     def scale_action(self, normalised: np.ndarray) -> np.ndarray:
         """``[B, 2]`` in [-1, 1] -> physical (acceleration [m/s^2], steering [rad]).
 
-        Acceleration is asymmetric: +1 is ``max_accel``, -1 is ``-max_brake``.
+        Symmetric: ±1 is ± :attr:`BicycleParams.action_scale`; :meth:`forward` then clips to
+        the physical limits (``max_brake`` / ``max_accel`` / ``max_steer``).
         """
-        p = self.params
+        accel_scale, steer_scale = self.params.action_scale
         u = np.clip(np.asarray(normalised, np.float64), -1.0, 1.0)
-        accel = np.where(u[..., 0] >= 0, u[..., 0] * p.max_accel, u[..., 0] * p.max_brake)
-        return np.stack([accel, u[..., 1] * p.max_steer], axis=-1)
+        return np.stack([u[..., 0] * accel_scale, u[..., 1] * steer_scale], axis=-1)
 
     def normalise_action(self, physical: np.ndarray) -> np.ndarray:
         """Inverse of :meth:`scale_action` (values outside the limits are clipped to [-1, 1])."""
-        p = self.params
+        accel_scale, steer_scale = self.params.action_scale
         a = np.asarray(physical, np.float64)
-        accel = np.where(a[..., 0] >= 0, a[..., 0] / p.max_accel, a[..., 0] / p.max_brake)
-        return np.clip(np.stack([accel, a[..., 1] / p.max_steer], axis=-1), -1.0, 1.0)
+        return np.clip(np.stack([a[..., 0] / accel_scale, a[..., 1] / steer_scale], -1), -1.0, 1.0)
 
     # -- forward ----------------------------------------------------------------------------------
 

@@ -303,9 +303,8 @@ class DrivingTask:
         self._collided = np.zeros(batch, bool)
         self._obs = np.zeros((batch, self.observation_config.size), np.float32)
         self._obs_fresh = False
-        p = kernel.params
-        self._scale_pos = np.array([p.max_accel, p.max_steer])
-        self._scale_neg = np.array([p.max_brake, p.max_steer])
+        self._scale_pos = np.array(kernel.params.action_scale)  # symmetric: the same both ways
+        self._scale_neg = self._scale_pos
         self._meta_physical = kernel.scale_action(self.meta_actions)
         if self.backend == "numba":
             self._setup_fused()

@@ -46,7 +46,7 @@ def test_constant_steering_turns_on_the_bicycle_radius():
 
 
 def test_braking_to_a_stop_and_no_reversing():
-    params = BicycleParams(dt=0.1, max_brake=6.0, min_speed=0.0)
+    params = BicycleParams(dt=0.1, max_brake=6.0, min_speed=0.0, action_accel=6.0)
     kernel = KinematicBicycle(params)
     states = run(kernel, [0.0, 0.0, 0.0, 15.0], kernel.scale_action(np.array([-1.0, 0.0])), 40)
     # v = 15 - 6 t reaches 0 at t = 2.5 s (step 25) and stays there
@@ -69,8 +69,24 @@ def test_limits_are_respected():
     np.testing.assert_allclose(nxt[1, 3], 19.9 - 0.4)  # braking capped at 4 m/s^2
     beta_max = np.arctan(0.5 * np.tan(0.5))
     np.testing.assert_allclose(nxt[0, 2], 19.9 / params.lr * np.sin(beta_max) * 0.1)
-    np.testing.assert_allclose(kernel.scale_action(np.array([1.0, -1.0])), [3.0, -0.5])
-    np.testing.assert_allclose(kernel.scale_action(np.array([-1.0, 2.0])), [-4.0, 0.5])
+    # the policy's range is symmetric (action_accel, default 5 m/s^2), not the physical limits
+    np.testing.assert_allclose(kernel.scale_action(np.array([1.0, -1.0])), [5.0, -0.5])
+    np.testing.assert_allclose(kernel.scale_action(np.array([-1.0, 2.0])), [-5.0, 0.5])
+
+
+def test_policy_action_range_is_symmetric_and_separate_from_the_limits():
+    params = BicycleParams(max_accel=5.0, max_brake=8.0, max_steer=0.5, action_accel=2.0)
+    kernel = KinematicBicycle(params)
+    scaled = kernel.scale_action(np.array([[0.5, 0.2], [-0.5, -0.2]]))
+    np.testing.assert_allclose(scaled, [[1.0, 0.1], [-1.0, -0.1]])  # zero-mean noise: no bias
+    np.testing.assert_allclose(kernel.normalise_action(scaled), [[0.5, 0.2], [-0.5, -0.2]])
+    narrow = KinematicBicycle(BicycleParams(max_steer=0.5, action_steer=0.1))
+    assert narrow.params.action_scale == (5.0, 0.1)
+    np.testing.assert_allclose(narrow.scale_action(np.array([0.0, -1.0])), [0.0, -0.1])
+    with pytest.raises(ConfigError, match="action_steer"):
+        BicycleParams(max_steer=0.5, action_steer=0.6)
+    with pytest.raises(ConfigError, match="action_accel"):
+        BicycleParams(action_accel=0.0)
 
 
 @pytest.mark.parametrize(
