@@ -28,7 +28,7 @@ from .shaping import (
     DivergenceTermination,
     ProximityCost,
     ego_collides,
-    position_log_distance,
+    state_log_distance,
 )
 
 __all__ = [
@@ -192,7 +192,8 @@ class DrivingTask:
         ego: which vehicle(s) are the ego (see :func:`~emdp_drive.log_replay.to_demonstrations`).
         kernel: the ego kernel; default a :class:`KinematicBicycle` with ``lf = lr`` = half the
             median ego length and the log's dt. Its dt must equal the logs' dt.
-        reward_terms: default ``(position_log_distance(),)`` = Eq. 5 on (x, y).
+        reward_terms: default ``(state_log_distance(),)`` = Eq. 5 on (x, y, 20 heading,
+            speed); ``(position_log_distance(),)`` for the paper's position-only distance.
         terminations: default ``(CollisionTermination(),)`` (App. D); ``()`` for none.
         action: ``"continuous"`` (``Box([-1, 1]^2)`` -> acceleration, steering) or ``"discrete"``
             (indices into ``meta_actions``).
@@ -279,7 +280,7 @@ class DrivingTask:
             self.demos,
             kernel,
             num_slots=num_slots,
-            reward_terms=(position_log_distance(),) if reward_terms is None else reward_terms,
+            reward_terms=(state_log_distance(),) if reward_terms is None else reward_terms,
             termination_terms=(CollisionTermination(),) if terminations is None else terminations,
             seed=seed,
             penalize_termination=penalize_termination,

@@ -27,13 +27,40 @@ __all__ = [
     "ProximityCost",
     "ego_collides",
     "position_log_distance",
+    "state_log_distance",
 ]
+
+STATE_DISTANCE_WEIGHTS = (1.0, 1.0, 20.0, 1.0)
+"""Default weights of :func:`state_log_distance` on (x [m], y [m], heading [rad], speed [m/s]):
+a heading error of 0.05 rad (3 degrees) weighs as much as 1 m, a speed error of 1 m/s as 1 m."""
 
 
 def position_log_distance(scale: float = 1.0, heading_weight: float = 0.0) -> LogDistance:
     """Eq. 5 on the driving state: ``-scale * ||(dx, dy, heading_weight * dpsi)||`` [m]."""
     return LogDistance(
         weights=(1.0, 1.0, float(heading_weight), 0.0),
+        angular=(False, False, True, False),
+        scale=scale,
+        name="log_distance",
+    )
+
+
+def state_log_distance(
+    scale: float = 1.0, weights: Sequence[float] = STATE_DISTANCE_WEIGHTS
+) -> LogDistance:
+    """Eq. 5 on the whole responsive state, the driving default:
+    ``-scale * ||(dx, dy, w_psi dpsi, w_v dv)||`` with ``weights`` = (w_x, w_y, w_psi [m/rad],
+    w_v [s]); the heading difference is wrapped.
+
+    A position-only distance sees the policy's acceleration only through a double integral
+    (speed, then position): a wrong acceleration costs nothing on the step it is taken. The
+    speed term pays for it at once, the heading term for steering likewise, which gives PPO a
+    much less delayed credit signal. ADE/FDE stay the reported metrics (position only).
+    """
+    if len(tuple(weights)) != 4:
+        raise ConfigError(f"state_log_distance: 'weights' must have 4 entries, got {weights}")
+    return LogDistance(
+        weights=tuple(float(w) for w in weights),
         angular=(False, False, True, False),
         scale=scale,
         name="log_distance",
