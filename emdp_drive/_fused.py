@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import math
 import types
+from collections import namedtuple
+from enum import IntEnum
 
 import numpy as np
 
@@ -31,50 +33,67 @@ __all__ = [
     "AVAILABLE",
     "PARAM",
     "TERM",
+    "Param",
+    "Scene",
+    "Term",
     "fused_observe",
     "fused_reset",
     "fused_step",
     "scale_actions",
 ]
 
-# indices into the float64 parameter vector
-PARAM = {
-    name: i
-    for i, name in enumerate(
-        ("lf", "lr", "max_steer", "max_accel", "max_brake", "vmin", "vmax", "dt")
-    )
-}
-TERM = {
-    name: i
-    for i, name in enumerate(
-        (
-            "log_wx",
-            "log_wy",
-            "log_wh",
-            "log_wv",
-            "log_scale",
-            "prox_on",
-            "prox_min_gap",
-            "prox_headway",
-            "prox_min_lat",
-            "prox_lat_margin",
-            "prox_weight",
-            "div_max",
-            "k",
-            "max_range",
-            "pos_scale",
-            "speed_scale",
-            "size_scale",
-            "log_on",
-            "collision_on",
-            "divergence_on",
-            "penalty_on",
-            "lane_on",
-            "other_max_length",
-            "other_max_width",
-        )
-    )
-}
+
+class Param(IntEnum):
+    """Slots of the float64 kernel-parameter vector (``ego_kernel.BicycleParams``)."""
+
+    LF = 0
+    LR = 1
+    MAX_STEER = 2
+    MAX_ACCEL = 3
+    MAX_BRAKE = 4
+    VMIN = 5
+    VMAX = 6
+    DT = 7
+
+
+class Term(IntEnum):
+    """Slots of the float64 term vector: reward/termination terms and the observation layout.
+
+    The compiled functions index it by these names only (numba reads IntEnum members as
+    constants), so a new entry is one line here and one where ``DrivingTask`` fills it."""
+
+    LOG_WX = 0  # LogDistance weights (x, y, heading, speed) and scale
+    LOG_WY = 1
+    LOG_WH = 2
+    LOG_WV = 3
+    LOG_SCALE = 4
+    PROX_ON = 5  # ProximityCost
+    PROX_MIN_GAP = 6
+    PROX_HEADWAY = 7
+    PROX_MIN_LAT = 8
+    PROX_LAT_MARGIN = 9
+    PROX_WEIGHT = 10
+    DIV_MAX = 11  # DivergenceTermination distance [m]
+    K = 12  # ObservationConfig
+    MAX_RANGE = 13
+    POS_SCALE = 14
+    SPEED_SCALE = 15
+    SIZE_SCALE = 16
+    LOG_ON = 17  # which terms are enabled
+    COLLISION_ON = 18
+    DIVERGENCE_ON = 19
+    PENALTY_ON = 20
+    LANE_ON = 21  # observation groups and where they start in the vector
+    OTHER_MAX_LENGTH = 22  # the log's largest replayed box [m]
+    OTHER_MAX_WIDTH = 23
+    LEADER_ON = 24
+    LEADER_BASE = 25
+    LANE_BASE = 26
+    LANE_WIDTH = 27  # lane width [m] of the leader bands when the road is unknown
+
+
+PARAM = {member.name.lower(): int(member) for member in Param}
+TERM = {member.name.lower(): int(member) for member in Term}
 
 _TWO_PI = 2.0 * math.pi
 
@@ -99,27 +118,62 @@ def _overlap(
     return not abs(-dx * s2 + dy * c2) >= hw2 + hl1 * sin_rel + hw1 * cos_rel
 
 
+Scene = namedtuple(
+    "Scene",
+    [
+        "source",  # [E] int64 replay block of each episode
+        "offset",  # [E] int64 its first step in that block
+        "self_index",  # [E] int64 the ego's own column in the block (-1 for none)
+        "ego_size",  # [E, 2] float64 ego (length, width) [m]
+        "replay",  # [S, T, N, 8] float64 packed replay (log_replay.REPLAY_FIELDS, cos, sin)
+        "replay_valid",  # [S, T, N] bool
+        "terms",  # [len(Term)] float64
+        "obs",  # [B, F] float32 observation buffer
+        "collided",  # [B] bool the ego overlaps a replayed box now
+        "near_index",  # [B, K] int64 each slot's K nearest (also the next scan's hint)
+        "scratch_dist",  # [B or 1, N] float64 work space
+        "scratch_index",  # [B or 1, N] int64 work space
+        "scratch_leader",  # [B or 1, 12] float64 work space of the leader bands
+        "lanes",  # [R, G, 8] float64 road.LaneSegments.packed
+        "lane_count",  # [R] int64 segments per road
+        "episode_road",  # [E] int64 road of each episode
+    ],
+)
+"""What the compiled step, observe and reset read besides the slots' state: named, so no call
+site depends on an argument's position (:meth:`DrivingTask._setup_fused` builds it)."""
+
+
 def _scan_vehicles(
-    b, x, y, cos_h, sin_h, length, width, speed, replay, replay_valid, row, col, own, terms,
-    prox_on, near_index, scratch_dist, scratch_index,
+    b, x, y, cos_h, sin_h, length, width, speed, scene, row, col, own, prox_on, lat_ref, band,
 ):  # fmt: skip
-    """Slot b's pass over the vehicles of replay row ``replay[row, col]`` (column ``own``, the
-    ego's, hidden; -1 for none) for an ego at (x [m], y [m]) with heading cos/sin, box
+    """Slot b's pass over the vehicles of replay row ``scene.replay[row, col]`` (column ``own``,
+    the ego's, hidden; -1 for none) for an ego at (x [m], y [m]) with heading cos/sin, box
     length x width [m] and speed [m/s]. Returns (collided, worst, count): whether the ego's box
     overlaps a replayed one (SAT, App. D), the worst proximity cost in [0, 1]
     (``shaping.ProximityCost``, only with ``prox_on``; else 0) and how many of the K nearest
     within max_range it wrote to ``near_index[b]`` (sorted by squared distance, ties by column;
     -1 after the last).
 
+    With the leader group on, it also writes the nearest vehicle ahead in the ego's lane band
+    and the bands left and right of it (``env.leader_features``: bands of width ``band`` [m]
+    centred ``lat_ref`` [m] right of the ego) to the slot's ``scratch_leader`` row as (gap,
+    closing speed) pairs in columns 0-5, gap = inf when there is none.
+
     ``near_index[b]`` on entry is a hint: distinct columns (or -1), the slot's previous K
     nearest. Their current distances bound the K-th nearest one, so only vehicles within that
-    bound are ranked; any hint gives the same result, a good one just fewer candidates.
-    ``scratch_dist`` and ``scratch_index`` [B, N] (parallel) or [1, N] (serial) are work space."""
-    k = int(terms[12])
+    bound are ranked; any hint gives the same result, a good one just fewer candidates."""
+    replay, replay_valid, terms = scene.replay, scene.replay_valid, scene.terms
+    near_index, scratch_dist, scratch_index = (
+        scene.near_index,
+        scene.scratch_dist,
+        scene.scratch_index,
+    )
+    k = int(terms[Term.K])
     num = replay.shape[2]
     # the work-space row: one per slot (parallel) or one shared (serial); int64 either way
     w = np.int64(b) if scratch_dist.shape[0] > 1 else np.int64(0)
-    bound = terms[13] * terms[13]  # max_range squared
+    range_sq = terms[Term.MAX_RANGE] * terms[Term.MAX_RANGE]
+    bound = range_sq
     if k > 0:
         hinted = 0.0
         for j in range(k):
@@ -133,14 +187,25 @@ def _scan_vehicles(
         bound = min(bound, hinted)
     else:
         bound = -1.0  # no candidates
-    min_gap, headway, min_lat, lat_margin = terms[6], terms[7], terms[8], terms[9]
+    leader_on = terms[Term.LEADER_ON] > 0.5
+    # the nearest centre ahead in each band (ego lane, left, right) is tracked in the slot's
+    # work row: distance ahead [m] in columns 6-8, its column in 9-11 (kept in memory, not in
+    # scalars, which numba's parallel build mishandled)
+    leader = scene.scratch_leader
+    if leader_on:
+        for j in range(3):
+            leader[w, 6 + j] = math.inf
+            leader[w, 9 + j] = -1.0
+    min_gap, headway = terms[Term.PROX_MIN_GAP], terms[Term.PROX_HEADWAY]
+    min_lat, lat_margin = terms[Term.PROX_MIN_LAT], terms[Term.PROX_LAT_MARGIN]
+    other_length, other_width = terms[Term.OTHER_MAX_LENGTH], terms[Term.OTHER_MAX_WIDTH]
     safe = min_gap + headway * max(speed, 0.0)
     ego_reach = 0.5 * math.sqrt(length * length + width * width)
     half_length, half_width = length / 2, width / 2
-    # a squared distance beyond which no replayed vehicle (at most terms[22] x terms[23] [m])
+    # a squared distance beyond which no replayed vehicle (at most other_length x other_width)
     # can touch the ego's box or cost proximity: the rest of the loop runs for near ones only
-    pair_len, pair_wid = (length + terms[22]) / 2, (width + terms[23]) / 2
-    near_sq = ego_reach + 0.5 * (terms[22] + terms[23])
+    pair_len, pair_wid = (length + other_length) / 2, (width + other_width) / 2
+    near_sq = ego_reach + 0.5 * (other_length + other_width)
     near_sq *= near_sq
     if prox_on:
         front = (safe + pair_len) ** 2 + (pair_wid + lat_margin) ** 2
@@ -162,6 +227,15 @@ def _scan_vehicles(
         scratch_dist[w, m] = dist
         scratch_index[w, m] = n
         m += dist <= bound
+        if leader_on and dist <= range_sq:
+            along = dx * cos_h + dy * sin_h
+            if along > 0:
+                band_index = math.floor((-dx * sin_h + dy * cos_h + lat_ref) / band + 0.5)
+                if -1 <= band_index <= 1:
+                    j = 6 + (band_index if band_index >= 0 else 2)
+                    if along < leader[w, j]:
+                        leader[w, j] = along
+                        leader[w, j + 3] = n
         if dist >= near_sq:
             continue
         ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
@@ -187,6 +261,9 @@ def _scan_vehicles(
         worst = min(max((safe - ahead_gap) / max(safe, 1e-6), 0.0), 1.0)
         if min_lat > 0:
             worst = max(worst, min(max((min_lat - side_gap) / min_lat, 0.0), 1.0))
+    if leader_on:
+        for j in range(3):
+            _leader_pair(leader, w, j, length, speed, cos_h, sin_h, replay, row, col)
     # rank the m candidates by counting (ties by column: j < i is the earlier column)
     for i in range(m):
         di = scratch_dist[w, i]
@@ -202,33 +279,83 @@ def _scan_vehicles(
     return collided, worst, count
 
 
-def _write_observation(
-    b: int,
-    ego: np.ndarray,
-    ego_length: float,
-    ego_width: float,
-    cos_h: float,
-    sin_h: float,
-    replay: np.ndarray,
-    row: int,
-    col: int,
-    terms: np.ndarray,
-    obs: np.ndarray,
-    near_index: np.ndarray,
-    count: int,
-    lanes: np.ndarray,
-    lane_count: np.ndarray,
-    road: int,
-) -> None:
+def _leader_pair(leader, w, j, length, speed, cos_h, sin_h, replay, row, col):
+    """(bumper gap [m], closing speed [m/s]) of band j's leader (distance ahead
+    ``leader[w, 6 + j]`` [m], column ``leader[w, 9 + j]``, -1: none -> gap inf) into
+    ``leader[w, 2 j: 2 j + 2]``."""
+    n = np.int64(leader[w, 9 + j])
+    if n < 0:
+        leader[w, 2 * j] = math.inf
+        leader[w, 2 * j + 1] = 0.0
+        return
+    cos_rel = replay[row, col, n, 6] * cos_h + replay[row, col, n, 7] * sin_h
+    leader[w, 2 * j] = leader[w, 6 + j] - 0.5 * (length + replay[row, col, n, 4])
+    leader[w, 2 * j + 1] = speed - replay[row, col, n, 3] * cos_rel
+
+
+def _lane_nearest(x, y, lanes, lane_count, road):
+    """(offset [m], segment) of (x, y) on the nearest lane centre line of road ``road``
+    (``road.lane_features``): the offset is positive left of the lane's direction."""
+    best, best_sq, best_cross = 0, math.inf, 0.0
+    for g in range(lane_count[road]):
+        px, py = x - lanes[road, g, 0], y - lanes[road, g, 1]
+        dx, dy = lanes[road, g, 2], lanes[road, g, 3]
+        u = min(max((px * dx + py * dy) * lanes[road, g, 4], 0.0), 1.0)
+        ox, oy = px - u * dx, py - u * dy
+        dist_sq = ox * ox + oy * oy
+        if dist_sq < best_sq:
+            best, best_sq, best_cross = g, dist_sq, dx * py - dy * px
+    offset = math.sqrt(best_sq) if best_cross > 0 else -math.sqrt(best_sq)
+    return offset, best
+
+
+def _lane_context(b, ego, scene, road):
+    """(offset [m], segment, band width [m]) of slot b's ego: its lane (when the lane group is
+    on) and the leader bands' width (the lane's, else ``Term.LANE_WIDTH``)."""
+    terms = scene.terms
+    if terms[Term.LANE_ON] > 0.5:
+        offset, segment = _lane_nearest(ego[b, 0], ego[b, 1], scene.lanes, scene.lane_count, road)
+        return offset, segment, 2.0 * scene.lanes[road, segment, 5]
+    return 0.0, 0, terms[Term.LANE_WIDTH]
+
+
+def _write_observation(b, ego, ego_length, ego_width, cos_h, sin_h, scene, row, col, count,
+                       road, offset, segment):  # fmt: skip
     """Observation of slot b from its ``count`` nearest vehicles (layout of env.observe);
     vehicle states come from the packed replay row ``replay[row, col]`` (with cos/sin of each
-    heading precomputed in channels 6, 7); lane features from the segments ``lanes[road]``
-    (``road.LaneSegments.packed``) when enabled."""
-    k = int(terms[12])
-    if terms[21] > 0.5:
-        _write_lane_features(b, ego, lanes, lane_count, road, 5 + 8 * k, terms[16], obs)
+    heading precomputed in channels 6, 7); the leader group from the slot's
+    ``scratch_leader`` row; the lane group from the nearest segment ``segment`` of road
+    ``road`` and the ego's ``offset`` [m] from it."""
+    terms, obs, replay, near_index = scene.terms, scene.obs, scene.replay, scene.near_index
+    k = int(terms[Term.K])
     # reciprocals: one division per scale, not per feature (env.observe multiplies alike)
-    inv_pos, inv_speed, inv_size = 1.0 / terms[14], 1.0 / terms[15], 1.0 / terms[16]
+    inv_pos = 1.0 / terms[Term.POS_SCALE]
+    inv_speed = 1.0 / terms[Term.SPEED_SCALE]
+    inv_size = 1.0 / terms[Term.SIZE_SCALE]
+    if terms[Term.LANE_ON] > 0.5:
+        base = int(terms[Term.LANE_BASE])
+        lanes = scene.lanes
+        obs[b, base] = offset * inv_size
+        obs[b, base + 1] = _wrap(lanes[road, segment, 6] - ego[b, 2])
+        obs[b, base + 2] = lanes[road, segment, 5] * inv_size
+        obs[b, base + 3] = lanes[road, segment, 7] * inv_speed
+    if terms[Term.LEADER_ON] > 0.5:
+        base = int(terms[Term.LEADER_BASE])
+        leader = scene.scratch_leader
+        w = np.int64(b) if leader.shape[0] > 1 else np.int64(0)
+        capped = terms[Term.MAX_RANGE] * inv_pos
+        for lane in range(3):
+            gap, closing = leader[w, 2 * lane], leader[w, 2 * lane + 1]
+            present = gap < math.inf
+            obs[b, base + 3 * lane] = min(gap * inv_pos, capped) if present else capped
+            obs[b, base + 3 * lane + 1] = closing * inv_speed
+            obs[b, base + 3 * lane + 2] = 1.0 if present else 0.0
+        gap, closing = leader[w, 0], leader[w, 1]
+        # inverse time to collision [1/s] with the leader in the ego's lane, in [0, 5]
+        inverse_ttc = 0.0
+        if gap < math.inf:
+            inverse_ttc = min(max(closing / max(gap, 0.5), 0.0), 5.0)
+        obs[b, base + 9] = inverse_ttc
     x, y, heading, speed = ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3]
     obs[b, 0] = speed * inv_speed
     obs[b, 1] = cos_h
@@ -259,81 +386,50 @@ def _write_observation(
         obs[b, base + 7] = 1.0
 
 
-def _write_lane_features(b, ego, lanes, lane_count, road, base, size_scale, obs):
-    """``road.lane_features`` of slot b into ``obs[b, base:base + 3]``."""
-    x, y = ego[b, 0], ego[b, 1]
-    best, best_sq, best_cross = 0, math.inf, 0.0
-    for g in range(lane_count[road]):
-        px, py = x - lanes[road, g, 0], y - lanes[road, g, 1]
-        dx, dy = lanes[road, g, 2], lanes[road, g, 3]
-        u = min(max((px * dx + py * dy) * lanes[road, g, 4], 0.0), 1.0)
-        ox, oy = px - u * dx, py - u * dy
-        dist_sq = ox * ox + oy * oy
-        if dist_sq < best_sq:
-            best, best_sq, best_cross = g, dist_sq, dx * py - dy * px
-    offset = math.sqrt(best_sq) if best_cross > 0 else -math.sqrt(best_sq)
-    obs[b, base] = offset * (1.0 / size_scale)
-    obs[b, base + 1] = _wrap(lanes[road, best, 6] - ego[b, 2])
-    obs[b, base + 2] = lanes[road, best, 5] * (1.0 / size_scale)
-
-
-def _observe_slot(
-    b: int,
-    ego: np.ndarray,
-    ego_length: float,
-    ego_width: float,
-    replay: np.ndarray,
-    replay_valid: np.ndarray,
-    row: int,
-    col: int,
-    own: int,
-    terms: np.ndarray,
-    obs: np.ndarray,
-    near_index: np.ndarray,
-    scratch_dist: np.ndarray,
-    scratch_index: np.ndarray,
-    lanes: np.ndarray,
-    lane_count: np.ndarray,
-    road: int,
-) -> bool:
+def _observe_slot(b, ego, ego_length, ego_width, scene, row, col, own, road):
     """Observation of slot b at replay row (row, col), the ego's own column ``own`` (-1 for
     none) hidden; returns whether the ego's box overlaps a replayed one (App. D)."""
     cos_h, sin_h = math.cos(ego[b, 2]), math.sin(ego[b, 2])
+    offset, segment, band = _lane_context(b, ego, scene, road)
     collided, _worst, count = _scan_vehicles(
-        b, ego[b, 0], ego[b, 1], cos_h, sin_h, ego_length, ego_width, ego[b, 3], replay,
-        replay_valid, row, col, own, terms, False, near_index, scratch_dist, scratch_index,
+        b, ego[b, 0], ego[b, 1], cos_h, sin_h, ego_length, ego_width, ego[b, 3], scene, row,
+        col, own, False, offset, band,
     )  # fmt: skip
     _write_observation(
-        b, ego, ego_length, ego_width, cos_h, sin_h, replay, row, col, terms, obs, near_index,
-        count, lanes, lane_count, road,
+        b, ego, ego_length, ego_width, cos_h, sin_h, scene, row, col, count, road, offset,
+        segment,
     )  # fmt: skip
     return collided
 
 
 def _fused_step(
     action, active, ego, episode, step_index, needs_reset, demo_ego, lengths, params, rewards,
-    total, flags, source, offset, self_index, ego_size, replay, replay_valid, terms, obs,
-    collided_now, near_index, scratch_dist, scratch_index, lanes, lane_count, episode_road,
+    total, flags, scene,
 ):  # fmt: skip
     """One batched step in place; returns the number of active slots that needed a reset first
     (then nothing was changed). ``rewards`` [B, 3] = (log distance, proximity, termination
     penalty), ``total`` [B] their sum over the enabled terms; ``flags`` [B, 4] = (collided,
-    diverged, truncated, terminated by an enabled term); ``collided_now`` [B] is updated for the
-    stepped slots. The arguments from ``source`` on are the task's scene, as for
-    :func:`fused_observe`. The replayed vehicles are read from ``replay`` and not copied out: the
-    caller marks the simulation's replay buffers stale (``StitchedSim.mark_unresponsive_stale``)."""
+    diverged, truncated, terminated by an enabled term); ``scene.collided`` [B] is updated for
+    the stepped slots. The replayed vehicles are read from ``scene.replay`` and not copied out:
+    the caller marks the simulation's replay buffers stale
+    (``StitchedSim.mark_unresponsive_stale``)."""
     for b in range(ego.shape[0]):
         if active[b] and needs_reset[b]:
             return 1
-    log_on, coll_on, div_on = terms[17] > 0.5, terms[18] > 0.5, terms[19] > 0.5
-    penalty_on = terms[20] > 0.5
-    lf, lr = params[0], params[1]
-    max_steer, max_accel, max_brake = params[2], params[3], params[4]
-    vmin, vmax, dt = params[5], params[6], params[7]
-    wx, wy, wh, wv, scale = terms[0], terms[1], terms[2], terms[3], terms[4]
-    prox_on = terms[5] > 0.5
-    prox_weight = terms[10]
-    div_max = terms[11]
+    terms = scene.terms
+    log_on = terms[Term.LOG_ON] > 0.5
+    coll_on = terms[Term.COLLISION_ON] > 0.5
+    div_on = terms[Term.DIVERGENCE_ON] > 0.5
+    penalty_on = terms[Term.PENALTY_ON] > 0.5
+    lf, lr = params[Param.LF], params[Param.LR]
+    max_steer, max_accel = params[Param.MAX_STEER], params[Param.MAX_ACCEL]
+    max_brake = params[Param.MAX_BRAKE]
+    vmin, vmax, dt = params[Param.VMIN], params[Param.VMAX], params[Param.DT]
+    wx, wy = terms[Term.LOG_WX], terms[Term.LOG_WY]
+    wh, wv, scale = terms[Term.LOG_WH], terms[Term.LOG_WV], terms[Term.LOG_SCALE]
+    prox_on = terms[Term.PROX_ON] > 0.5
+    prox_weight = terms[Term.PROX_WEIGHT]
+    div_max = terms[Term.DIV_MAX]
     for b in _prange(ego.shape[0]):  # slots are independent: safe to run in parallel
         if not active[b]:
             rewards[b, 0] = 0.0
@@ -369,12 +465,14 @@ def _fused_step(
         rewards[b, 0] = -scale * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3)
         # one pass over the vehicles, read in place from the packed replay
         # (core.Demonstrations.gather_unresponsive): collision, proximity, the K nearest
-        length, width = ego_size[e, 0], ego_size[e, 1]
-        row, col, own = source[e], offset[e] + t, self_index[e]
+        length, width = scene.ego_size[e, 0], scene.ego_size[e, 1]
+        row, col, own = scene.source[e], scene.offset[e] + t, scene.self_index[e]
+        road = scene.episode_road[e]
         cos_h, sin_h = math.cos(heading), math.sin(heading)
+        offset, segment, band = _lane_context(b, ego, scene, road)
         collided, worst, count = _scan_vehicles(
-            b, x, y, cos_h, sin_h, length, width, speed, replay, replay_valid, row, col, own,
-            terms, prox_on, near_index, scratch_dist, scratch_index,
+            b, x, y, cos_h, sin_h, length, width, speed, scene, row, col, own, prox_on, offset,
+            band,
         )  # fmt: skip
         rewards[b, 1] = -prox_weight * worst
         diverged = div_on and math.hypot(x - ex, y - ey) > div_max  # flag read only then
@@ -388,37 +486,29 @@ def _fused_step(
         # core.StitchedSim's penalize_termination: charge the skipped steps at this reward
         rewards[b, 2] = total[b] * (lengths[e] - 1 - t) if (penalty_on and terminated) else 0.0
         total[b] += rewards[b, 2]
-        collided_now[b] = collided
+        scene.collided[b] = collided
         if terminated or truncated:
             needs_reset[b] = True
         _write_observation(
-            b, ego, length, width, cos_h, sin_h, replay, row, col, terms, obs, near_index, count,
-            lanes, lane_count, episode_road[e],
+            b, ego, length, width, cos_h, sin_h, scene, row, col, count, road, offset, segment,
         )  # fmt: skip
 
 
-def _fused_observe(
-    slots, ego, episode, step_index, source, offset, self_index, ego_size, replay, replay_valid,
-    terms, obs, collided, near_index, scratch_dist, scratch_index, lanes, lane_count,
-    episode_road,
-):  # fmt: skip
-    """Observations ``obs[slots]`` and collision flags ``collided[slots]`` of the slots
-    ``slots`` [D] from the current state. The arguments from ``source`` on (the scene) are
-    the same for every call of a task, in the order :func:`fused_reset` takes them too."""
+def _fused_observe(slots, ego, episode, step_index, scene):
+    """Observations ``scene.obs[slots]`` and collision flags ``scene.collided[slots]`` of the
+    slots ``slots`` [D] from the current state."""
     for i in range(slots.shape[0]):
         b = slots[i]
         e = episode[b]
-        collided[b] = _observe_slot(
-            b, ego, ego_size[e, 0], ego_size[e, 1], replay, replay_valid, source[e],
-            offset[e] + step_index[b], self_index[e], terms, obs, near_index, scratch_dist,
-            scratch_index, lanes, lane_count, episode_road[e],
+        scene.collided[b] = _observe_slot(
+            b, ego, scene.ego_size[e, 0], scene.ego_size[e, 1], scene, scene.source[e],
+            scene.offset[e] + step_index[b], scene.self_index[e], scene.episode_road[e],
         )  # fmt: skip
 
 
 def _fused_reset(
-    slots, new_episode, new_start, episode, start, step_index, needs_reset, ego, demo_ego, source,
-    offset, self_index, ego_size, replay, replay_valid, terms, obs, collided, near_index,
-    scratch_dist, scratch_index, lanes, lane_count, episode_road, write_obs,
+    slots, new_episode, new_start, episode, start, step_index, needs_reset, ego, demo_ego, scene,
+    write_obs,
 ):  # fmt: skip
     """Begin the episodes ``new_episode`` [D] at steps ``new_start`` [D] in ``slots`` [D]
     (``core.StitchedSim.reset`` after ``pick_starts``): writes the ego state, the collision flag
@@ -433,17 +523,16 @@ def _fused_reset(
         needs_reset[b] = False
         for f in range(ego.shape[1]):
             ego[b, f] = demo_ego[e, s, f]
+        length, width = scene.ego_size[e, 0], scene.ego_size[e, 1]
+        row, col, own = scene.source[e], scene.offset[e] + s, scene.self_index[e]
         if write_obs:
-            collided[b] = _observe_slot(
-                b, ego, ego_size[e, 0], ego_size[e, 1], replay, replay_valid, source[e],
-                offset[e] + s, self_index[e], terms, obs, near_index, scratch_dist,
-                scratch_index, lanes, lane_count, episode_road[e],
-            )  # fmt: skip
+            scene.collided[b] = _observe_slot(
+                b, ego, length, width, scene, row, col, own, scene.episode_road[e]
+            )
         else:
-            collided[b] = _collides_slot(
-                b, ego, ego_size[e, 0], ego_size[e, 1], replay, replay_valid, source[e],
-                offset[e] + s, self_index[e],
-            )  # fmt: skip
+            scene.collided[b] = _collides_slot(
+                b, ego, length, width, scene.replay, scene.replay_valid, row, col, own
+            )
 
 
 def _collides_slot(b, ego, ego_length, ego_width, replay, replay_valid, row, col, own):
@@ -487,7 +576,9 @@ if AVAILABLE:
     _overlap = numba.njit(inline="always", **_jit)(_overlap)
     _scan_vehicles = numba.njit(inline="always", **_jit)(_scan_vehicles)
     _write_observation = numba.njit(**_jit)(_write_observation)
-    _write_lane_features = numba.njit(inline="always", **_jit)(_write_lane_features)
+    _leader_pair = numba.njit(inline="always", **_jit)(_leader_pair)
+    _lane_nearest = numba.njit(inline="always", **_jit)(_lane_nearest)
+    _lane_context = numba.njit(inline="always", **_jit)(_lane_context)
     _observe_slot = numba.njit(**_jit)(_observe_slot)
     fused_step = numba.njit(**_jit)(_fused_step)
     # numba's cache is keyed by the function's qualified name and line, not by its options: the

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -19,10 +18,10 @@ from . import _fused
 from .core import TERMINATION_PENALTY, LogDistance, RewardTerm, StitchedSim, TerminationTerm
 from .ego_kernel import META_ACTIONS, BicycleParams, KinematicBicycle
 from .errors import ActionError, ConfigError
-from .geometry import to_frame, wrap_angle
 from .log_replay import REPLAY_FIELDS, DrivingLog, load_log, to_demonstrations
+from .observation import ObservationConfig, observe
 from .render import TopDownView, render_topdown
-from .road import LaneSegments, lane_features
+from .road import LaneSegments
 from .shaping import (
     CollisionTermination,
     DivergenceTermination,
@@ -44,127 +43,6 @@ ENV_ID = "emdp_drive/EgoReplay-v0"
 _FLOAT_TYPES = (np.dtype(np.float32), np.dtype(np.float64))  # actions taken without a copy
 
 LogsArg = DrivingLog | str | os.PathLike[str] | Sequence[DrivingLog | str | os.PathLike[str]]
-
-EGO_FEATURES = ("speed", "cos_heading", "sin_heading", "length", "width")
-NEIGHBOR_FEATURES = ("x", "y", "vx", "vy", "heading", "length", "width", "present")
-LANE_FEATURES = ("lane_offset", "lane_heading", "lane_half_width")
-
-
-@dataclass(frozen=True, slots=True)
-class ObservationConfig:
-    """What the policy sees; all features are divided by the scales below (set 1 for SI units).
-
-    The observation is ``[5 + 8 K]`` float32: the ego's (speed, cos heading, sin heading,
-    length, width), then the K nearest valid replayed vehicles within ``max_range``, nearest
-    first, each as (x, y, vx, vy, heading, length, width, present) in the ego frame (+x ahead,
-    +y left; velocities relative to the ego's; heading relative to the ego's, wrapped). Empty
-    neighbour rows are all zero (present = 0). With ``lane_features``, three more follow: the
-    ego's signed offset from the nearest lane centre line of the log's road (+ left of the
-    lane's direction), the lane's direction there relative to the ego's heading [rad], and the
-    lane's half width (see :func:`~emdp_drive.road.lane_features`); every log then needs a road.
-
-    Attributes:
-        num_neighbors: K.
-        max_range: neighbours farther than this [m] are not observed.
-        position_scale: divisor of positions [m].
-        speed_scale: divisor of speeds and velocities [m/s].
-        size_scale: divisor of lengths, widths, lane offsets and lane half widths [m].
-        lane_features: append the three lane features.
-    """
-
-    num_neighbors: int = 8
-    max_range: float = 100.0
-    position_scale: float = 50.0
-    speed_scale: float = 30.0
-    size_scale: float = 5.0
-    lane_features: bool = False
-
-    def __post_init__(self) -> None:
-        if int(self.num_neighbors) < 0:
-            raise ConfigError(
-                f"ObservationConfig: 'num_neighbors' must be >= 0, got {self.num_neighbors}"
-            )
-        for name in ("max_range", "position_scale", "speed_scale", "size_scale"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ConfigError(f"ObservationConfig: field {name!r} must be > 0, got {value}")
-
-    @property
-    def size(self) -> int:
-        """Length of the observation vector."""
-        lanes = len(LANE_FEATURES) if self.lane_features else 0
-        return len(EGO_FEATURES) + len(NEIGHBOR_FEATURES) * self.num_neighbors + lanes
-
-
-def observe(
-    ego: np.ndarray,
-    ego_length: np.ndarray,
-    ego_width: np.ndarray,
-    others: dict[str, np.ndarray],
-    config: ObservationConfig,
-    out: np.ndarray | None = None,
-    lanes: tuple[LaneSegments, np.ndarray] | None = None,
-) -> np.ndarray:
-    """Batched observation ``[B, config.size]`` float32 of ego ``[B, 4]`` among ``others``
-    ``[B, N]``; ``lanes`` = (the roads' segments, each slot's road index ``[B]``) is needed
-    for ``config.lane_features``."""
-    batch = ego.shape[0]
-    k = config.num_neighbors
-    if out is None:
-        out = np.zeros((batch, config.size), np.float32)
-    heading = ego[:, 2]
-    # multiplied by reciprocals, as the compiled path does (the same float64 numbers)
-    inv_pos, inv_speed = 1.0 / config.position_scale, 1.0 / config.speed_scale
-    inv_size = 1.0 / config.size_scale
-    out[:, 0] = ego[:, 3] * inv_speed
-    out[:, 1] = np.cos(heading)
-    out[:, 2] = np.sin(heading)
-    out[:, 3] = np.asarray(ego_length) * inv_size
-    out[:, 4] = np.asarray(ego_width) * inv_size
-    if config.lane_features:
-        if lanes is None:
-            raise ConfigError("observe: ObservationConfig(lane_features=True) needs 'lanes'")
-        lane = lane_features(ego, lanes[0], np.asarray(lanes[1]))
-        lane[:, 0] *= inv_size
-        lane[:, 2] *= inv_size
-        out[:, config.size - len(LANE_FEATURES) :] = lane
-    if k == 0:
-        return out
-    rel_x, rel_y = to_frame(ego[:, 0:1], ego[:, 1:2], heading[:, None], others["x"], others["y"])
-    # squared world-frame distance: the same ordering and rounding as the compiled path
-    dist_sq = (others["x"] - ego[:, 0:1]) ** 2 + (others["y"] - ego[:, 1:2]) ** 2
-    visible = others["valid"] & (dist_sq <= config.max_range**2)
-    key = np.where(visible, dist_sq, np.inf)
-    # nearest first, ties by vehicle column (a stable sort)
-    nearest = np.argsort(key, axis=1, kind="stable")[:, :k]  # [B, min(K, N)]
-
-    def pick(array: np.ndarray) -> np.ndarray:
-        return np.take_along_axis(array, nearest, axis=1)
-
-    present = pick(visible)
-    rel_heading = wrap_angle(pick(np.asarray(others["heading"], np.float64)) - heading[:, None])
-    speed = pick(np.asarray(others["speed"], np.float64))
-    # other velocity in the ego frame minus the ego's own velocity (v_ego, 0)
-    vx = speed * np.cos(rel_heading) - ego[:, 3:4]
-    vy = speed * np.sin(rel_heading)
-    features = np.stack(
-        [
-            pick(rel_x) * inv_pos,
-            pick(rel_y) * inv_pos,
-            vx * inv_speed,
-            vy * inv_speed,
-            rel_heading,
-            pick(np.asarray(others["length"], np.float64)) * inv_size,
-            pick(np.asarray(others["width"], np.float64)) * inv_size,
-            np.ones_like(rel_heading),
-        ],
-        axis=-1,
-    )
-    features *= present[..., None]
-    block = np.zeros((batch, k, len(NEIGHBOR_FEATURES)), np.float32)
-    block[:, : features.shape[1]] = features
-    out[:, len(EGO_FEATURES) : len(EGO_FEATURES) + block[0].size] = block.reshape(batch, -1)
-    return out
 
 
 def _as_logs(log: LogsArg) -> list[DrivingLog]:
@@ -269,12 +147,14 @@ class DrivingTask:
         ):
             raise ConfigError("EgoReplayEnv: 'meta_actions' must be [M, 2] in [-1, 1]")
         self.steps_per_action = int(steps_per_action)
-        self.observation_config = observation or ObservationConfig()
-        if not isinstance(self.observation_config, ObservationConfig):
+        config = ObservationConfig() if observation is None else observation
+        if not isinstance(config, ObservationConfig):
             raise ConfigError(
                 "EgoReplayEnv: 'observation' must be an ObservationConfig, got "
-                f"{type(self.observation_config).__name__}"
+                f"{type(config).__name__}"
             )
+        # lane_features=None: the lane group when every log carries its road
+        self.observation_config = config.resolved(all(log.road is not None for log in self.logs))
         self.lanes = self._lane_segments()
         self.sim = StitchedSim(
             self.demos,
@@ -404,63 +284,69 @@ class DrivingTask:
         assert roles is not None
         self._roles = roles
         p = self.kernel.params
-        self._params = np.array(
-            [p.lf, p.lr, p.max_steer, p.max_accel, p.max_brake, p.min_speed, p.max_speed, p.dt]
-        )
-        terms = np.zeros(len(_fused.TERM))
+        P = _fused.Param
+        self._params = np.zeros(len(P))
+        for slot, value in (
+            (P.LF, p.lf),
+            (P.LR, p.lr),
+            (P.MAX_STEER, p.max_steer),
+            (P.MAX_ACCEL, p.max_accel),
+            (P.MAX_BRAKE, p.max_brake),
+            (P.VMIN, p.min_speed),
+            (P.VMAX, p.max_speed),
+            (P.DT, p.dt),
+        ):
+            self._params[slot] = value
+        T = _fused.Term
+        terms = np.zeros(len(T))
         log = roles.get("log")
         weights = (1.0, 1.0, 1.0, 1.0) if log is None or log.weights is None else log.weights
-        terms[0:4] = weights
-        terms[4] = 0.0 if log is None else log.scale
-        terms[17] = float(log is not None)
-        terms[18] = float("collision" in roles)
-        terms[19] = float("divergence" in roles)
-        terms[20] = float(self.sim.penalize_termination)
-        terms[21] = float(self.lanes is not None)
+        terms[[T.LOG_WX, T.LOG_WY, T.LOG_WH, T.LOG_WV]] = weights
+        terms[T.LOG_SCALE] = 0.0 if log is None else log.scale
+        terms[T.LOG_ON] = float(log is not None)
+        terms[T.COLLISION_ON] = float("collision" in roles)
+        terms[T.DIVERGENCE_ON] = float("divergence" in roles)
+        terms[T.PENALTY_ON] = float(self.sim.penalize_termination)
         prox = roles.get("proximity")
         if prox is not None:
-            terms[5:11] = (
-                1.0,
-                prox.min_gap,
-                prox.time_headway,
-                prox.min_lateral_gap,
-                prox.lateral_margin,
-                prox.weight,
-            )
+            terms[T.PROX_ON] = 1.0
+            terms[T.PROX_MIN_GAP] = prox.min_gap
+            terms[T.PROX_HEADWAY] = prox.time_headway
+            terms[T.PROX_MIN_LAT] = prox.min_lateral_gap
+            terms[T.PROX_LAT_MARGIN] = prox.lateral_margin
+            terms[T.PROX_WEIGHT] = prox.weight
         div = roles.get("divergence")
-        terms[11] = np.inf if div is None else div.max_distance
+        terms[T.DIV_MAX] = np.inf if div is None else div.max_distance
         cfg = self.observation_config
-        terms[12:17] = (
-            cfg.num_neighbors,
-            cfg.max_range,
-            cfg.position_scale,
-            cfg.speed_scale,
-            cfg.size_scale,
-        )
+        layout = cfg.layout()
+        terms[T.K] = cfg.num_neighbors
+        terms[T.MAX_RANGE] = cfg.max_range
+        terms[T.POS_SCALE] = cfg.position_scale
+        terms[T.SPEED_SCALE] = cfg.speed_scale
+        terms[T.SIZE_SCALE] = cfg.size_scale
+        terms[T.LANE_ON] = float(self.lanes is not None)
+        terms[T.LANE_BASE] = layout["lane"].start if "lane" in layout else -1
+        terms[T.LEADER_ON] = float(bool(cfg.leader_features))
+        terms[T.LEADER_BASE] = layout["leaders"].start if "leaders" in layout else -1
+        terms[T.LANE_WIDTH] = cfg.lane_width
         self._terms = terms
         if self.lanes is None:  # the kernels take the arrays either way
-            self._lane_arrays = (np.zeros((1, 1, 7)), np.ones(1, np.int64))
+            lane_arrays = (np.zeros((1, 1, 8)), np.ones(1, np.int64))
         else:
-            self._lane_arrays = (self.lanes.packed, self.lanes.count)
-        self._episode_road = np.ascontiguousarray(self.demos.episode_info["log_index"], np.int64)
+            lane_arrays = (self.lanes.packed, self.lanes.count)
         batch = self.num_slots
         demos = self.demos
         self._replay = demos.unresponsive["x"].base  # the packed [S, T, N, 8] block
         if self._replay is None or self._replay.shape[-1] != 8:
             raise ConfigError("DrivingTask: demonstrations are not in the packed driving layout")
         # the largest replayed box (padding holds 1 m): the kernels' bound on who is near
-        terms[22] = float(self._replay[..., 4].max(initial=0.0))
-        terms[23] = float(self._replay[..., 5].max(initial=0.0))
+        terms[T.OTHER_MAX_LENGTH] = float(self._replay[..., 4].max(initial=0.0))
+        terms[T.OTHER_MAX_WIDTH] = float(self._replay[..., 5].max(initial=0.0))
         self._rewards = np.zeros((batch, 3))
         self._total = np.zeros(batch)
         self._flags = np.zeros((batch, 4), bool)
         k = max(cfg.num_neighbors, 1)
-        # the K nearest of each slot, also the kernels' hint for the next scan: distinct
-        # columns or -1 (_fused._scan_vehicles); and their [B, N] work space
-        self._near_index = np.full((batch, k), -1, np.int64)
         rows = batch if self.threads > 1 else 1  # a row per slot only when slots run at once
-        self._scratch_dist = np.zeros((rows, self._replay.shape[2]))
-        self._scratch_index = np.zeros((rows, self._replay.shape[2]), np.int64)
         self._all_active = np.ones(batch, bool)
         self._fused_kernel = _fused.fused_step_parallel if self.threads > 1 else _fused.fused_step
         # (term name, output buffer, column) of every term the step reports
@@ -473,22 +359,26 @@ class DrivingTask:
         self._term_columns = [(term.name, *columns[role]) for role, term in roles.items()]
         if self.sim.penalize_termination:
             self._term_columns.append((TERMINATION_PENALTY, self._rewards, 2))
-        # what the compiled observe and reset read and write besides the slots' state
-        self._scene = (
-            demos.source,
-            demos.offset,
-            demos.self_index,
-            self._ego_size,
-            self._replay,
-            demos.unresponsive["valid"],
-            self._terms,
-            self._obs,
-            self._collided,
-            self._near_index,
-            self._scratch_dist,
-            self._scratch_index,
-            *self._lane_arrays,
-            self._episode_road,
+        # what the compiled step, observe and reset read and write besides the slots' state
+        self._scene = _fused.Scene(
+            source=demos.source,
+            offset=demos.offset,
+            self_index=demos.self_index,
+            ego_size=self._ego_size,
+            replay=self._replay,
+            replay_valid=demos.unresponsive["valid"],
+            terms=self._terms,
+            obs=self._obs,
+            collided=self._collided,
+            # the K nearest of each slot, also the kernels' hint for the next scan: distinct
+            # columns or -1 (_fused._scan_vehicles)
+            near_index=np.full((batch, k), -1, np.int64),
+            scratch_dist=np.zeros((rows, self._replay.shape[2])),
+            scratch_index=np.zeros((rows, self._replay.shape[2]), np.int64),
+            scratch_leader=np.zeros((rows, 12)),
+            lanes=lane_arrays[0],
+            lane_count=lane_arrays[1],
+            episode_road=np.ascontiguousarray(self.demos.episode_info["log_index"], np.int64),
         )
 
     def _step_fused(
@@ -511,7 +401,7 @@ class DrivingTask:
             self._rewards,
             self._total,
             self._flags,
-            *self._scene,
+            self._scene,
         )
         if pending:
             raise ConfigError(
@@ -626,7 +516,7 @@ class DrivingTask:
             sim._needs_reset,
             sim.responsive,
             demos.responsive,
-            *self._scene,
+            self._scene,
             self._obs_fresh,  # else observe() computes every slot anyway
         )
         sim.write_episode_info(slots)
@@ -635,7 +525,7 @@ class DrivingTask:
 
     def _observe_fused(self, slots: np.ndarray) -> None:
         sim = self.sim
-        _fused.fused_observe(slots, sim.responsive, sim.episode, sim.step_index, *self._scene)
+        _fused.fused_observe(slots, sim.responsive, sim.episode, sim.step_index, self._scene)
 
     def _collides(self, slots: np.ndarray) -> np.ndarray:
         sim = self.sim

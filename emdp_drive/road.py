@@ -11,9 +11,10 @@ from .errors import LogFormatError, where
 
 __all__ = ["LANE_FIELDS", "LaneSegments", "RoadGeometry", "lane_features"]
 
-LANE_FIELDS = ("x0", "y0", "dx", "dy", "inv_len_sq", "half_width", "heading")
+LANE_FIELDS = ("x0", "y0", "dx", "dy", "inv_len_sq", "half_width", "heading", "speed_limit")
 """Channels of :attr:`LaneSegments.packed`: segment start [m], direction (end - start) [m],
-1 / squared length [1/m^2], half the lane width [m], direction [rad, CCW from +x]."""
+1 / squared length [1/m^2], half the lane width [m], direction [rad, CCW from +x], the lane's
+speed limit [m/s] (0 = unknown)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -83,11 +84,18 @@ class RoadGeometry:
 
     def segments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """All valid lane segments: start ``[S, 2]``, end ``[S, 2]`` [m] and half width ``[S]`` [m]."""
+        start, end, half, _limit = self._segments()
+        return start, end, half
+
+    def _segments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`segments` and each segment's lane speed limit ``[S]`` [m/s]."""
         seg_valid = self.point_valid[:, 1:] & self.point_valid[:, :-1]
         start = self.centerline[:, :-1][seg_valid]
         end = self.centerline[:, 1:][seg_valid]
         half = np.broadcast_to(self.width[:, None] / 2, seg_valid.shape)[seg_valid]
-        return start, end, half.astype(np.float64)
+        limit = np.asarray(self.speed_limit, np.float64)
+        per_segment = np.broadcast_to(limit[:, None], seg_valid.shape)[seg_valid]
+        return start, end, half.astype(np.float64), per_segment
 
     def distance_outside(self, points: np.ndarray) -> np.ndarray:
         """How far each point ``[..., 2]`` [m] lies outside every lane (0 inside some lane).
@@ -110,7 +118,7 @@ class LaneSegments:
     """The lane centre-line segments of R roads, packed for the observation's lane features.
 
     Attributes:
-        packed: ``[R, G, 7]`` float64, the channels of :data:`LANE_FIELDS` of each road's
+        packed: ``[R, G, 8]`` float64, the channels of :data:`LANE_FIELDS` of each road's
             segments (rows past ``count[r]`` repeat the road's first segment).
         count: ``[R]`` int64 number of segments of each road (>= 1).
     """
@@ -123,7 +131,7 @@ class LaneSegments:
         """Pack the valid segments of every road (zero-length segments are dropped)."""
         per_road = []
         for road in roads:
-            start, end, half = road.segments()
+            start, end, half, limit = road._segments()
             step = end - start
             length_sq = np.einsum("sd,sd->s", step, step)
             keep = length_sq > 1e-12
@@ -137,6 +145,7 @@ class LaneSegments:
                         1.0 / length_sq[keep],
                         half[keep],
                         np.arctan2(step[keep, 1], step[keep, 0]),
+                        limit[keep],
                     ],
                     axis=-1,
                 )
@@ -152,8 +161,9 @@ class LaneSegments:
 
 
 def lane_features(ego: np.ndarray, lanes: LaneSegments, road: np.ndarray) -> np.ndarray:
-    """``[B, 3]`` float64 (offset [m], heading [rad], half width [m]) of the ego ``[B, 4]`` on
-    the nearest lane centre line of its road ``road`` [B] (indices into ``lanes``).
+    """``[B, 4]`` float64 (offset [m], heading [rad], half width [m], speed limit [m/s], 0 =
+    unknown) of the ego ``[B, 4]`` on the nearest lane centre line of its road ``road`` [B]
+    (indices into ``lanes``).
 
     The offset is the distance to the nearest point of any segment, positive when the ego is
     left of the lane's direction; the heading is the lane's direction there minus the ego's,
@@ -177,4 +187,4 @@ def lane_features(ego: np.ndarray, lanes: LaneSegments, road: np.ndarray) -> np.
     offset = np.where(cross > 0, 1.0, -1.0) * np.sqrt(pick(dist_sq))
     heading = pick(seg[..., 6]) - ego[:, 2]
     heading = heading - 2 * np.pi * np.floor((heading + np.pi) / (2 * np.pi))
-    return np.stack([offset, heading, pick(seg[..., 5])], axis=-1)
+    return np.stack([offset, heading, pick(seg[..., 5]), pick(seg[..., 7])], axis=-1)

@@ -304,13 +304,14 @@ def test_lane_features_in_the_observation_follow_the_ego(backend):
     log = lane_change_log(seed=0, duration=12.0)
     config = ObservationConfig(num_neighbors=2, lane_features=True)
     env = EgoReplayEnv(log, observation=config, backend=backend, terminations=())
-    assert env.observation_space.shape == (5 + 16 + 3,)
+    assert env.observation_space.shape == (5 + 16 + 10 + 4,)
+    lane = config.layout()["lane"]
     obs, _ = env.reset(options={"episode": 0, "start": 0})
-    # the synthetic ego starts on lane 0's centre line (y = 0), aligned with it
-    np.testing.assert_allclose(obs[-3:], [0.0, 0.0, 3.5 / 2 / config.size_scale], atol=1e-4)
+    # the synthetic ego starts on lane 0's centre line (y = 0), aligned with it (no speed limit)
+    np.testing.assert_allclose(obs[lane], [0.0, 0.0, 3.5 / 2 / config.size_scale, 0.0], atol=1e-4)
     for _ in range(5):  # steer left: the ego moves left of the lane and turns away from it
         obs, *_ = env.step(np.array([0.0, 1.0], np.float32))
-    assert obs[-3] > 0.0 and obs[-2] < 0.0
+    assert obs[lane][0] > 0.0 and obs[lane][1] < 0.0
 
 
 def test_lane_features_compiled_equal_numpy():
@@ -329,7 +330,8 @@ def test_lane_features_compiled_equal_numpy():
         np.testing.assert_allclose(tasks[0].observe(), tasks[1].observe(), atol=1e-6)
         for task in tasks:
             task.reset(results[0][1] | results[0][2])
-    assert np.abs(tasks[0].observe()[:, -3]).max() > 0  # the feature is not trivially zero
+    offset = config.layout()["lane"].start
+    assert np.abs(tasks[0].observe()[:, offset]).max() > 0  # the feature is not trivially zero
 
 
 def test_lane_features_need_a_road():

@@ -149,7 +149,8 @@ def test_observation_callables_and_predict_objects_are_adapted(synthetic_scenari
         results = evaluate(policy, synthetic_scenarios).results
         for a, b in zip(results, reference, strict=True):
             assert a.metrics == pytest.approx(b.metrics)
-    assert (3, 69) in shapes and (69,) in shapes  # 5 + 8 x 8 features
+    size = 5 + 8 * 8 + 10 + 4  # ego, 8 neighbours, leaders, lane (the synthetic logs have roads)
+    assert (3, size) in shapes and (size,) in shapes
 
 
 def test_discrete_tasks_and_reference_policy_errors(synthetic_scenarios):

@@ -148,7 +148,7 @@ def test_ties_in_distance_are_broken_by_column_as_in_numpy():
     numpy_obs, numba_obs = tasks[0].observe(), tasks[1].observe()
     np.testing.assert_array_equal(numpy_obs, numba_obs)
     # the four observed are the first four equidistant columns: (5, 0), (3, 4), (-3, 4), (-5, 0)
-    first = numba_obs[0, 5:].reshape(4, 8)
+    first = numba_obs[0, config.layout()["neighbors"]].reshape(4, 8)
     np.testing.assert_allclose(
         first[:, :2] * config.position_scale, [[5, 0], [3, 4], [-3, 4], [-5, 0]], atol=1e-5
     )
@@ -164,23 +164,23 @@ def test_any_hint_gives_the_same_neighbours():
     for task in (fresh, hinted):
         task.reset()
     num = hinted._replay.shape[2]
-    k = hinted._near_index.shape[1]
+    k = hinted._scene.near_index.shape[1]
     slots = np.arange(48)
     for step in range(30):
         if step % 2:  # distinct columns per slot, with -1 mixed in (the documented invariant)
             hints = np.stack([rng.permutation(num)[:k] for _ in slots])
             hints[rng.random(hints.shape) < 0.2] = -1
         else:  # the true nearest but the farthest swapped for the ego's own (hidden) column
-            hints = fresh._near_index.copy()
+            hints = fresh._scene.near_index.copy()
             last = np.maximum((hints >= 0).sum(1) - 1, 0)
             own = hinted.demos.self_index[hinted.sim.episode]
             hints[slots, last] = np.where((hints == own[:, None]).any(1), hints[slots, last], own)
-        hinted._near_index[:] = hints
-        fresh._near_index[:] = -1
+        hinted._scene.near_index[:] = hints
+        fresh._scene.near_index[:] = -1
         actions = rng.uniform(-1, 1, (48, 2))
         out = [task.step(task.physical_action(actions)) for task in (fresh, hinted)]
         np.testing.assert_array_equal(fresh.observe(), hinted.observe())
-        np.testing.assert_array_equal(fresh._near_index, hinted._near_index)
+        np.testing.assert_array_equal(fresh._scene.near_index, hinted._scene.near_index)
         np.testing.assert_array_equal(out[0][0], out[1][0])
         done = out[0][1] | out[0][2]
         for task in (fresh, hinted):
@@ -190,9 +190,9 @@ def test_any_hint_gives_the_same_neighbours():
 def test_serial_work_space_is_one_row_and_parallel_has_one_per_slot():
     log = dense_mixed_log(5)
     serial = DrivingTask(log, ego="all", num_slots=16, backend="numba", threads=1, **TERMS)
-    assert serial._scratch_dist.shape == (1, serial._replay.shape[2])
+    assert serial._scene.scratch_dist.shape == (1, serial._replay.shape[2])
     if _fused.threads() > 1:
         parallel = DrivingTask(
             log, ego="all", num_slots=16, backend="numba", threads=_fused.threads(), **TERMS
         )
-        assert parallel._scratch_dist.shape == (16, parallel._replay.shape[2])
+        assert parallel._scene.scratch_dist.shape == (16, parallel._replay.shape[2])
