@@ -10,10 +10,14 @@ files, or by ``netgenerate``), ``rou.xml`` (vehicle types, flows and the ego-can
 Scenarios:
     highway: a straight 3-lane, 1.6 km motorway with dense car and truck traffic; ``ego`` departs
         in the right lane behind slow trucks, faster than them, and overtakes (lane changes).
+        Drivers are SUMO Krauss drivers with imperfection sigma 0.5 (cars) / 0.3 (trucks):
+        much of their speed variation is random, the hard case for imitation.
+    highway_calm: the same road and traffic with sigma 0.05 for every driver (the learnable
+        case: speed changes follow the traffic).
     onramp: a 2-lane motorway with an on-ramp and a 200 m acceleration lane that ends; ``ego``
-        departs on the ramp and must merge left into the motorway.
+        departs on the ramp and must merge left into the motorway (sigma 0.5).
     grid: a 3 x 3 urban grid with traffic lights, 2 lanes per direction, 120 m
-        blocks; ``ego`` crosses the grid with a left turn.
+        blocks; ``ego`` crosses the grid with a left turn (sigma 0.5).
 
 Needs the ``eclipse-sumo`` wheel (``pip install emdp_drive[sumo]``).
 """
@@ -102,7 +106,7 @@ def build_plain(folder: Path, nodes: str, edges: str, connections: str | None) -
         run([*args, *NETCONVERT_FLAGS, "--output-file", str(folder / "net.xml")])
 
 
-def make_highway(folder: Path) -> None:
+def make_highway(folder: Path, car_sigma: float = 0.5, truck_sigma: float = 0.3) -> None:
     build_plain(
         folder,
         nodes="""
@@ -121,9 +125,9 @@ def make_highway(folder: Path) -> None:
         """
 <routes>
     <vType id="car" vClass="passenger" length="4.8" width="1.8" accel="2.6" decel="4.5"
-           sigma="0.5" speedFactor="normc(1,0.1,0.6,1.3)" lcSpeedGain="1.5"/>
+           sigma="CAR_SIGMA" speedFactor="normc(1,0.1,0.6,1.3)" lcSpeedGain="1.5"/>
     <vType id="truck" vClass="truck" length="12.0" width="2.5" accel="1.2" decel="4.0"
-           sigma="0.3" maxSpeed="23" speedFactor="normc(0.7,0.05,0.6,0.8)"/>
+           sigma="TRUCK_SIGMA" maxSpeed="23" speedFactor="normc(0.7,0.05,0.6,0.8)"/>
     <vType id="ego_type" vClass="passenger" length="4.6" width="1.8" accel="2.6" decel="4.5"
            sigma="0.0" speedFactor="1.15" speedDev="0" lcSpeedGain="3" lcKeepRight="0.2"/>
     <route id="main" edges="highway"/>
@@ -133,8 +137,14 @@ def make_highway(folder: Path) -> None:
           departLane="random" departSpeed="desired"/>
     <vehicle id="ego" type="ego_type" route="main" depart="3" departLane="0"
              departSpeed="20" color="1,0,0"/>
-</routes>""",
+</routes>""".replace("CAR_SIGMA", f"{car_sigma:g}").replace("TRUCK_SIGMA", f"{truck_sigma:g}"),
     )
+
+
+def make_highway_calm(folder: Path) -> None:
+    """The highway with attentive drivers: SUMO's driver imperfection sigma 0.05 (cars and
+    trucks) instead of 0.5 / 0.3, so speed changes follow the traffic rather than noise."""
+    make_highway(folder, car_sigma=0.05, truck_sigma=0.05)
 
 
 def make_onramp(folder: Path) -> None:
@@ -247,7 +257,12 @@ def make_grid(folder: Path) -> None:
     )
 
 
-BUILDERS = {"highway": make_highway, "onramp": make_onramp, "grid": make_grid}
+BUILDERS = {
+    "highway": make_highway,
+    "highway_calm": make_highway_calm,
+    "onramp": make_onramp,
+    "grid": make_grid,
+}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,10 +17,12 @@ from emdp_drive.baselines.bc import (
 from emdp_drive.baselines.reference import (
     ConstantVelocityPolicy,
     ExpertReplayPolicy,
+    IDMPolicy,
     RandomPolicy,
     reference_policies,
 )
 from emdp_drive.baselines.toy import kernel_log
+from emdp_drive.env import DrivingTask
 from emdp_drive.errors import ConfigError
 
 torch.set_num_threads(1)
@@ -133,3 +135,90 @@ def test_game_pairs_use_demonstrator_actions():
     assert bc.num_actions == len(env.unwrapped.game.demo_actions)
     played, _ = bc.predict(observations[:5])
     assert set(played.tolist()) <= set(env.unwrapped.game.demo_to_agent(np.arange(3)).tolist())
+
+
+def test_batched_evaluation_equals_the_episode_loop(toy):
+    log, _, env = toy
+    pins = ev.evaluation_pins(env, window=15)
+    task = DrivingTask(log, ego="all", num_slots=len(pins), terminations=())
+    observations, actions = driving_expert_pairs(env)
+    bc = BehaviourCloning.for_env(env, BCConfig(epochs=2, seed=0))
+    bc.fit(observations, actions)
+    for policy in (ConstantVelocityPolicy(env), IDMPolicy(env), bc):
+        loop = ev.run_episodes(policy, env, pins, max_steps=25)
+        batched = ev.run_episodes_batched(policy, task, pins, max_steps=25)
+        assert [r.length for r in loop] == [r.length for r in batched]
+        for a, b in zip(loop, batched, strict=True):
+            assert (a.episode, a.start, a.terminated, a.collided) == (
+                b.episode,
+                b.start,
+                b.terminated,
+                b.collided,
+            )
+            np.testing.assert_allclose([a.ret, a.ade, a.fde], [b.ret, b.ade, b.fde], rtol=1e-5)
+    with pytest.raises(ConfigError, match="num_slots=len"):
+        ev.run_episodes_batched(bc, task, pins[:-1])
+
+
+def _hand_observation(config, **features):
+    obs = np.zeros(config.size, np.float32)
+    for name, value in features.items():
+        obs[config.column(name)] = value
+    return obs
+
+
+def test_idm_brakes_for_a_closing_leader_and_keeps_its_lane(toy):
+    _, _, env = toy
+    idm = IDMPolicy(env, time_headway=1.0, min_gap=2.0, max_accel=1.5, comfort_brake=3.0)
+    config = env.unwrapped.task.observation_config
+    p, v = config.position_scale, config.speed_scale
+    free = _hand_observation(config, speed=20 / v, lead_gap=config.max_range / p)
+    held = idm.physical(free[None])[0]
+    np.testing.assert_allclose(held, [0.0, 0.0], atol=1e-12)  # no limit known: hold the speed
+    # 20 m/s, a leader 15 m ahead closing at 5 m/s: s* = 2 + 20 + 20*5/(2*sqrt(4.5))
+    close = _hand_observation(
+        config, speed=20 / v, lead_gap=15 / p, lead_closing=5 / v, lead_present=1.0
+    )
+    wanted = 2.0 + 20.0 + 100.0 / (2 * np.sqrt(4.5))
+    accel = idm.physical(close[None])[0, 0]
+    np.testing.assert_allclose(accel, 1.5 * (0.0 - (wanted / 15.0) ** 2))
+    action = idm.predict(close)[0]
+    assert action.shape == (2,) and action[0] == -1.0  # clipped to the policy's range
+
+
+def test_idm_accelerates_to_the_limit_and_steers_back_to_the_lane():
+    from emdp_drive.synthetic import lane_change_log
+
+    env = tr.driving_env(lane_change_log(seed=0, duration=5.0), seed=0)
+    config = env.unwrapped.task.observation_config
+    idm = IDMPolicy(env)
+    v, size = config.speed_scale, config.size_scale
+    obs = _hand_observation(
+        config, speed=20 / v, lane_speed_limit=30 / v, lane_offset=1.0 / size, lead_gap=2.0
+    )
+    accel, steer = idm.physical(obs[None])[0]
+    np.testing.assert_allclose(accel, 1.5 * (1 - (20 / 30) ** 4), rtol=1e-6)
+    assert steer < 0  # 1 m left of the centre line: turn right
+    obs[config.column("lane_offset")] = -1.0 / size
+    assert idm.physical(obs[None])[0, 1] > 0
+
+
+def test_ppo_starts_at_constant_velocity_or_at_bc(toy):
+    log, _, env = toy
+    venv = tr.driving_vec_env(log, 4, ego="all", seed=0)
+    model = tr.make_ppo(venv, seed=0)
+    obs = np.stack([env.reset(seed=s)[0] for s in range(5)])
+    tr.zero_action_mean(model)
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], 0.0)
+    observations, actions = driving_expert_pairs(env)
+    bc = BehaviourCloning.for_env(env, BCConfig(epochs=3, seed=0))
+    bc.fit(observations, actions)
+    tr.init_actor_from_bc(model, bc)
+    with torch.no_grad():
+        raw = bc.network(torch.as_tensor(obs)).numpy()
+    np.testing.assert_allclose(
+        model.predict(obs, deterministic=True)[0], np.clip(raw, -1, 1), atol=1e-6
+    )
+    wide = tr.make_ppo(venv, seed=0, policy_kwargs={"net_arch": {"pi": [32], "vf": [32]}})
+    with pytest.raises(ConfigError, match="differ from PPO"):
+        tr.init_actor_from_bc(wide, bc)

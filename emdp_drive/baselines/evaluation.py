@@ -27,6 +27,7 @@ __all__ = [
     "EpisodeResult",
     "evaluation_pins",
     "run_episodes",
+    "run_episodes_batched",
     "summarise",
 ]
 
@@ -128,6 +129,75 @@ def run_episodes(
             )
         )
     return results
+
+
+def run_episodes_batched(
+    policy: Any,
+    task: Any,
+    pins: Sequence[tuple[int, int]],
+    *,
+    max_steps: int | None = None,
+    divergence_distance: float = 5.0,
+    deterministic: bool = True,
+) -> list[EpisodeResult]:
+    """:func:`run_episodes` for every pin at once: one slot per pinned (episode, start) of a
+    :class:`~emdp_drive.env.DrivingTask` with ``num_slots == len(pins)`` (build it with the
+    same arguments as the single env), stepped in one batched call per step and one
+    ``policy.predict`` on the ``[B, F]`` observations. Gives the results :func:`run_episodes`
+    gives (tested), about a hundred times faster for SB3 models."""
+    if not (np.isfinite(divergence_distance) and divergence_distance > 0):
+        raise ConfigError(
+            f"run_episodes_batched: 'divergence_distance' must be > 0 m, got {divergence_distance}"
+        )
+    pins = list(pins)
+    if task.num_slots != len(pins):
+        raise ConfigError(
+            f"run_episodes_batched: the task has {task.num_slots} slots for {len(pins)} pins; "
+            "build it with num_slots=len(pins)"
+        )
+    episode = np.array([p[0] for p in pins], np.int64)
+    start = np.array([p[1] for p in pins], np.int64)
+    task.reset(None, episode=episode, start=start)
+    sim, demos = task.sim, task.demos
+    batch = len(pins)
+    active = np.ones(batch, bool)
+    total = np.zeros(batch)
+    steps = np.zeros(batch, np.int64)
+    terminated = np.zeros(batch, bool)
+    distance_sum = np.zeros(batch)
+    last = np.zeros(batch)
+    worst = np.zeros(batch)
+    collided = np.zeros(batch, bool)
+    limit = np.iinfo(np.int64).max if max_steps is None else int(max_steps)
+    while active.any() and steps.max(initial=0) < limit:
+        action, _ = policy.predict(task.observe(), deterministic=deterministic)
+        reward, term, trunc, _terms = task.step(task.physical_action(action), active=active)
+        expert = demos.responsive[sim.episode, sim.step_index]
+        distance = np.hypot(*(sim.responsive[:, :2] - expert[:, :2]).T)
+        total += np.where(active, reward, 0.0)
+        distance_sum += np.where(active, distance, 0.0)
+        last = np.where(active, distance, last)
+        worst = np.where(active, np.maximum(worst, distance), worst)
+        collided |= active & task.collided()
+        terminated |= active & term
+        steps += active
+        active &= ~(term | trunc) & (steps < limit)
+    ade = distance_sum / np.maximum(steps, 1)
+    return [
+        EpisodeResult(
+            episode=int(episode[b]),
+            start=int(start[b]),
+            ret=float(total[b]),
+            length=int(steps[b]),
+            terminated=bool(terminated[b]),
+            ade=float(ade[b]),
+            fde=float(last[b]),
+            max_displacement=float(worst[b]),
+            collided=bool(collided[b]),
+            diverged=bool(worst[b] > divergence_distance),
+        )
+        for b in range(batch)
+    ]
 
 
 def summarise(results: Sequence[EpisodeResult]) -> dict[str, float]:

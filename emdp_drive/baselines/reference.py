@@ -1,4 +1,5 @@
-"""Reference policies of the eMDP: expert replay (the upper bound), constant velocity, random.
+"""Reference policies of the eMDP: expert replay (the upper bound), IDM car following with lane
+keeping (the bar a learner should clear), constant velocity, random.
 
 They follow Stable-Baselines3's ``predict(observation, state=None, episode_start=None,
 deterministic=True) -> (action, None)``, so one evaluation loop serves them, behaviour cloning
@@ -19,10 +20,12 @@ import gymnasium as gym
 import numpy as np
 
 from ..errors import ConfigError
+from ..observation import ObservationConfig
 
 __all__ = [
     "ConstantVelocityPolicy",
     "ExpertReplayPolicy",
+    "IDMPolicy",
     "RandomPolicy",
     "idle_action",
     "reference_policies",
@@ -179,10 +182,131 @@ class ExpertReplayPolicy:
         return (actions[0] if batch is None else actions), None
 
 
+class IDMPolicy:
+    """The Intelligent Driver Model for acceleration and a lane-keeping steering law, computed
+    from the observation alone (its ``leaders`` and ``lane`` groups; batched, no env state).
+
+    Acceleration (Treiber et al. 2000), with ``v`` the ego speed, ``s`` the bumper gap to the
+    leader in the ego's lane band and ``dv`` the closing speed::
+
+        a = a_max * (1 - (v / v0)^4 - (s* / s)^2),   s* = s0 + v T + v dv / (2 sqrt(a_max b))
+
+    where there is no leader the last term is 0. ``v0`` is the lane's speed limit times
+    ``speed_factor`` when the road knows it, else the current speed (then IDM only brakes for
+    leaders and otherwise holds its speed, like constant velocity). Steering turns the ego
+    towards a point ``lookahead`` seconds ahead on its lane's centre line (pure pursuit on the
+    ``lane_offset`` and ``lane_heading`` features); without the lane group it keeps the wheels
+    straight. Actions are normalised by the kernel's action scale.
+
+    Args:
+        env: an :class:`~emdp_drive.env.EgoReplayEnv`, a vector env over driving tasks or a
+            :class:`~emdp_drive.env.DrivingTask` (read once for the layout and the scales).
+        time_headway: T [s]. min_gap: s0 [m]. max_accel: a_max [m/s^2]. comfort_brake: b [m/s^2].
+        speed_factor: multiplier on the speed limit for v0.
+        lookahead: pure-pursuit preview [s] (at least 10 m).
+    """
+
+    def __init__(
+        self,
+        env: Any,
+        *,
+        time_headway: float = 1.2,
+        min_gap: float = 2.5,
+        max_accel: float = 1.5,
+        comfort_brake: float = 3.0,
+        speed_factor: float = 1.0,
+        lookahead: float = 2.0,
+    ) -> None:
+        base = _unwrap(env)
+        if not hasattr(base, "task") and hasattr(base, "unwrapped"):  # an SB3 VecEnvWrapper
+            base = base.unwrapped
+        task = getattr(base, "task", base)
+        config = getattr(task, "observation_config", None)
+        kernel = getattr(task, "kernel", None)
+        if not isinstance(config, ObservationConfig) or kernel is None:
+            raise ConfigError(
+                f"IDMPolicy: {type(base).__name__} is not a driving env; pass an EgoReplayEnv, "
+                "a driving vector env or a DrivingTask"
+            )
+        if not config.leader_features:
+            raise ConfigError(
+                "IDMPolicy: needs the observation's leader group; build the env with "
+                "ObservationConfig(leader_features=True)"
+            )
+        for name, value in (
+            ("time_headway", time_headway),
+            ("min_gap", min_gap),
+            ("max_accel", max_accel),
+            ("comfort_brake", comfort_brake),
+            ("speed_factor", speed_factor),
+            ("lookahead", lookahead),
+        ):
+            if not (np.isfinite(value) and value > 0):
+                raise ConfigError(f"IDMPolicy: {name!r} must be > 0, got {value}")
+        self.observation_shape = (config.size,)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.time_headway, self.min_gap = float(time_headway), float(min_gap)
+        self.max_accel, self.comfort_brake = float(max_accel), float(comfort_brake)
+        self.speed_factor, self.lookahead = float(speed_factor), float(lookahead)
+        self._config = config
+        self._column = {name: config.column(name) for name in config.feature_names()}
+        self._lanes = bool(config.lane_features)
+        self._scale = np.array(kernel.params.action_scale)
+        self._wheelbase = float(kernel.params.lf + kernel.params.lr)
+
+    def physical(self, observation: np.ndarray) -> np.ndarray:
+        """``[B, 2]`` (acceleration [m/s^2], steering [rad]) for observations ``[B, F]``."""
+        obs = np.asarray(observation, np.float64)
+        cfg, col = self._config, self._column
+        speed = np.maximum(obs[:, col["speed"]] * cfg.speed_scale, 0.0)
+        gap = np.maximum(obs[:, col["lead_gap"]] * cfg.position_scale, 0.1)
+        closing = obs[:, col["lead_closing"]] * cfg.speed_scale
+        present = obs[:, col["lead_present"]] > 0.5
+        desired = speed
+        if self._lanes:
+            limit = obs[:, col["lane_speed_limit"]] * cfg.speed_scale
+            desired = np.where(limit > 0, limit * self.speed_factor, speed)
+        free = 1.0 - (speed / np.maximum(desired, 0.1)) ** 4
+        free = np.where(desired > 0.1, free, 0.0)
+        wanted = (
+            self.min_gap
+            + speed * self.time_headway
+            + speed * closing / (2.0 * np.sqrt(self.max_accel * self.comfort_brake))
+        )
+        interaction = np.where(present, (np.maximum(wanted, 0.0) / gap) ** 2, 0.0)
+        accel = self.max_accel * (free - interaction)
+        steer = np.zeros_like(accel)
+        if self._lanes:
+            offset = obs[:, col["lane_offset"]] * cfg.size_scale
+            lane_heading = obs[:, col["lane_heading"]]
+            preview = np.maximum(speed * self.lookahead, 10.0)
+            # the direction to the centre-line point `preview` ahead, relative to the heading
+            alpha = lane_heading + np.arctan2(-offset, preview)
+            # pure pursuit: curvature 2 sin(alpha) / preview; bicycle: tan(delta) = L kappa
+            steer = np.arctan(self._wheelbase * 2.0 * np.sin(alpha) / preview)
+        return np.stack([accel, steer], axis=-1)
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        batch = _batch_size(observation, self.observation_shape)
+        batched = np.asarray(observation)[None] if batch is None else np.asarray(observation)
+        action = np.clip(self.physical(batched) / self._scale, -1.0, 1.0).astype(np.float32)
+        return (action[0] if batch is None else action), None
+
+
 def reference_policies(env: Any, seed: int = 0) -> dict[str, Any]:
-    """``{"expert-replay", "constant-velocity", "random"}`` policies bound to ``env``."""
-    return {
-        "expert-replay": ExpertReplayPolicy(env),
-        "constant-velocity": ConstantVelocityPolicy(env),
-        "random": RandomPolicy(env, seed=seed),
-    }
+    """``{"expert-replay", "idm", "constant-velocity", "random"}`` policies bound to ``env``
+    (``idm`` only for driving envs whose observation has the leader group)."""
+    policies: dict[str, Any] = {"expert-replay": ExpertReplayPolicy(env)}
+    config = getattr(getattr(_unwrap(env), "task", None), "observation_config", None)
+    if isinstance(config, ObservationConfig) and config.leader_features:
+        if getattr(_unwrap(env).task, "action_kind", "continuous") == "continuous":
+            policies["idm"] = IDMPolicy(env)
+    policies["constant-velocity"] = ConstantVelocityPolicy(env)
+    policies["random"] = RandomPolicy(env, seed=seed)
+    return policies

@@ -31,8 +31,10 @@ __all__ = [
     "game_env",
     "game_vec_env",
     "highway_kernel",
+    "init_actor_from_bc",
     "longest_present",
     "make_ppo",
+    "zero_action_mean",
     "save_model",
 ]
 
@@ -219,6 +221,45 @@ def make_ppo(env: Any, *, seed: int = 0, frames: bool = False, **overrides: Any)
     }
     settings.update(overrides)
     return PPO(policy, env, seed=seed, policy_kwargs=policy_kwargs, **settings)
+
+
+def zero_action_mean(model: Any) -> None:
+    """Zero the weights and bias of a PPO actor's output layer, so its mean action is 0 for
+    every observation: on driving, 0 is constant velocity (no acceleration, straight wheels).
+
+    PPO then starts *at* the simulation-free baseline and every update has to pay for itself
+    in the eMDP's return; as a residual on top of a reference policy (CV here) it needs no
+    other change to SB3. The hidden layers keep their random weights, so gradients flow."""
+    import torch
+
+    with torch.no_grad():
+        model.policy.action_net.weight.zero_()
+        model.policy.action_net.bias.zero_()
+
+
+def init_actor_from_bc(model: Any, bc: Any) -> None:
+    """Copy a :class:`~emdp_drive.baselines.bc.BehaviourCloning` MLP into a PPO actor of the
+    same shape (``net_arch["pi"] == bc.config.hidden``, tanh activations): PPO's mean action
+    starts at BC's pre-tanh output (equal to BC's action where |action| << 1). The value
+    network is left as it is."""
+    import torch
+
+    bc_layers = [m for m in bc.network if isinstance(m, torch.nn.Linear)]
+    ppo_layers = [
+        m for m in model.policy.mlp_extractor.policy_net if isinstance(m, torch.nn.Linear)
+    ]
+    ppo_layers.append(model.policy.action_net)
+    shapes = [tuple(m.weight.shape) for m in bc_layers]
+    if shapes != [tuple(m.weight.shape) for m in ppo_layers]:
+        raise ConfigError(
+            f"init_actor_from_bc: BC layers {shapes} differ from PPO's actor "
+            f"{[tuple(m.weight.shape) for m in ppo_layers]}; build PPO with "
+            "policy_kwargs={'net_arch': {'pi': list(bc.config.hidden), ...}}"
+        )
+    with torch.no_grad():
+        for source, target in zip(bc_layers, ppo_layers, strict=True):
+            target.weight.copy_(source.weight)
+            target.bias.copy_(source.bias)
 
 
 def save_model(model: Any, path: str | os.PathLike[str]) -> Path:
