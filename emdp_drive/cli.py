@@ -8,18 +8,24 @@
 Adding a subcommand: write ``_add_<name>(subparsers)`` that builds its parser and sets
 ``func=<handler>``, where the handler takes the parsed ``argparse.Namespace`` and returns an exit
 code; call it from :func:`build_parser`. Handlers raise :class:`~emdp_drive.errors.EmdpError`
-for user mistakes; :func:`main` prints those as one line and returns 2.
+for user mistakes; :func:`main` prints those as one line and returns 2. Any other exception is a
+bug: :func:`main` prints its traceback and returns 3, so it never looks like a result (``eval``
+uses 1 for "a threshold failed"). SIGTERM stops a command cleanly (temp files removed, a
+simulator child stopped) and returns 143.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ._process import Terminated, sigterm_raises
 from .cli_eval import add_eval_parser, add_fidelity_parser
 from .errors import ConfigError, EmdpError
 from .log_replay import DrivingLog, load_log
@@ -35,6 +41,9 @@ __all__ = [
 
 EXIT_USAGE = 2
 """Exit code for user errors (bad arguments, malformed files), like argparse's own."""
+EXIT_INTERNAL = 3
+"""Exit code for an unexpected exception (a bug): never 1, which ``eval`` uses for a failure."""
+_OUT_SUFFIXES = (".npz", ".csv", ".parquet", ".pq")
 
 
 # -- helpers --------------------------------------------------------------------------------------
@@ -68,15 +77,28 @@ def _load_any(path: str, args: argparse.Namespace) -> DrivingLog:
     )
 
 
+def _check_out(out: str, *others: tuple[str, str | None]) -> None:
+    """Refuse an output path before any work: a suffix we cannot write, a folder, or the same
+    file as another of the command's paths (``others``: (option, path) pairs)."""
+    if not out.lower().endswith(_OUT_SUFFIXES):
+        raise ConfigError(f"--out {out}: output must end in .npz, .csv or .parquet")
+    if Path(out).is_dir():
+        raise ConfigError(f"--out {out}: is a folder; give a file name ending in .npz")
+    for option, other in others:
+        if other is not None and os.path.abspath(other) == os.path.abspath(out):
+            raise ConfigError(
+                f"--out {out}: is also {option}; the log would overwrite it, give another name"
+            )
+
+
 def _write_any(log: DrivingLog, out: str) -> Path:
+    _check_out(out)
     name = out.lower()
     if name.endswith(".npz"):
         return log.save(out)
-    if name.endswith((".csv", ".parquet", ".pq")):
-        from .sources.tabular import write_table
+    from .sources.tabular import write_table
 
-        return write_table(log, out)
-    raise ConfigError(f"{out}: output must end in .npz, .csv or .parquet")
+    return write_table(log, out)
 
 
 def _report_written(log: DrivingLog, path: Path) -> None:
@@ -93,6 +115,7 @@ def cmd_record_sumo(args: argparse.Namespace) -> int:
     """``record sumo``: run SUMO on a scenario and save the log."""
     from .sources.sumo import record_sumo
 
+    _check_out(args.out, ("--fcd-out", args.fcd_out))
     if args.sublane is not None:
         lanechange_duration, lateral_resolution = None, args.sublane
     else:
@@ -116,6 +139,7 @@ def cmd_record_highway_env(args: argparse.Namespace) -> int:
     """``record highway-env``: run a highway-env env and save the log."""
     from .sources.highway_env import record_highway_env
 
+    _check_out(args.out)
     config: dict[str, Any] = {}
     if args.config:
         try:
@@ -148,6 +172,21 @@ def _positive_float(text: str) -> float:
     if not value > 0 or value == float("inf"):
         raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
     return value
+
+
+def _count(minimum: int) -> Any:
+    """An argparse type: an integer >= ``minimum``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"{text!r} must be >= {minimum}")
+        return value
+
+    return parse
 
 
 def _seed(text: str) -> int:
@@ -209,9 +248,12 @@ def _add_record(subparsers: Any) -> None:
         "--duration", type=_positive_float, required=True, help="seconds to record"
     )
     highway.add_argument("--seed", type=_seed, default=0, help="env.reset seed (default 0)")
-    highway.add_argument("--vehicles", type=int, default=None, help="config vehicles_count")
+    highway.add_argument("--vehicles", type=_count(0), default=None, help="config vehicles_count")
     highway.add_argument(
-        "--simulation-frequency", type=int, default=None, help="config simulation_frequency [Hz]"
+        "--simulation-frequency",
+        type=_count(1),
+        default=None,
+        help="config simulation_frequency [Hz]",
     )
     highway.add_argument("--config", default=None, help="more env config as a JSON object")
     highway.add_argument(
@@ -230,6 +272,7 @@ def _add_record(subparsers: Any) -> None:
 
 def cmd_convert(args: argparse.Namespace) -> int:
     """``convert``: read any supported log format and write another."""
+    _check_out(args.out)
     log = _load_any(args.input, args)
     _report_written(log, _write_any(log, args.out))
     return 0
@@ -272,7 +315,7 @@ def _add_info(subparsers: Any) -> None:
     info = subparsers.add_parser("info", help="vehicles, duration, dt, lane changes, egos")
     info.add_argument("log", help="a log (.npz, FCD .xml[.gz], .csv[.gz], .parquet)")
     info.add_argument("--json", action="store_true", help="print JSON instead of text")
-    info.add_argument("--candidates", type=int, default=5, help="ego candidates to list (5)")
+    info.add_argument("--candidates", type=_count(0), default=5, help="ego candidates to list (5)")
     info.set_defaults(func=cmd_info, progress=False)
 
 
@@ -302,14 +345,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # argparse already printed usage and the error
         return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
     try:
-        return int(args.func(args))
+        with sigterm_raises():
+            return int(args.func(args))
+    except Terminated:
+        print("emdp-drive: terminated", file=sys.stderr)
+        return 128 + 15
     except EmdpError as exc:
         message = " ".join(str(exc).split())  # one line, whatever the message held
         print(f"emdp-drive: error: {message}", file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:  # e.g. `emdp-drive info log.npz | head`
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except OSError as exc:
@@ -318,6 +363,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("emdp-drive: interrupted", file=sys.stderr)
         return 130
+    except Exception:  # a bug, not a user error nor a result: say so, never exit 1
+        traceback.print_exc()
+        print(
+            "emdp-drive: internal error (the traceback above is a bug; please report it)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -4,8 +4,8 @@
 --report out/`` runs :func:`emdp_drive.evaluate.evaluate`, writes ``report.md``,
 ``report.html`` and ``report.json`` with a metrics table, per-scenario plots (ego vs expert
 path, gap and distance over time) and GIF clips of the failing scenarios (ego, replayed traffic
-and the expert ghost), and exits 1 when a threshold fails (0 when all pass, 2 on bad input), so
-it can gate CI.
+and the expert ghost), and exits 1 when a threshold fails (0 when all pass, 2 on bad input, 3 on an internal error,
+never 1 for a crash), so it can gate CI.
 
 ``emdp-drive fidelity log.npz`` prints the kernel-vs-log one-step divergence ``K_bar`` and the
 Lemma 5.2 value-error bound.
@@ -23,13 +23,14 @@ import io
 import json
 import os
 import sys
-import tempfile
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ._atomic import atomic_write_bytes
 from .errors import EmdpError
 from .evaluate import REFERENCE_POLICIES, Report, ScenarioResult, evaluate
 
@@ -45,6 +46,7 @@ __all__ = [
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_USAGE = 2
+EXIT_INTERNAL = 3
 
 SB3_ALGORITHMS = ("ppo", "a2c", "sac", "td3", "dqn")
 
@@ -69,18 +71,8 @@ _COLUMNS = (
 
 
 def _atomic_write(path: Path, data: bytes) -> Path:
-    """Write ``data`` to a temp file beside ``path`` and rename it over ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(handle, "wb") as tmp:
-            tmp.write(data)
-        os.chmod(tmp_name, 0o644)
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
-    return path
+    """Write ``data`` atomically (:func:`emdp_drive._atomic.atomic_write_bytes`)."""
+    return atomic_write_bytes(path, data)
 
 
 # --------------------------------------------------------------------------------------------
@@ -335,8 +327,15 @@ def run_eval(args: argparse.Namespace) -> int:
         )
         paths = write_report(report, args.report, clips=not args.no_clips)
     except EmdpError as exc:
-        print(f"emdp-drive eval: error: {exc}", file=sys.stderr)
+        print(f"emdp-drive eval: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_USAGE
+    except Exception:  # a crash must never read as "a threshold failed" (exit 1)
+        traceback.print_exc()
+        print(
+            "emdp-drive eval: internal error (the traceback above is a bug; please report it)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL
     print(report.summary())
     print(f"report: {paths['markdown']} and {paths['html']}")
     return EXIT_OK if report.passed else EXIT_FAILED

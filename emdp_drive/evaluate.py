@@ -135,8 +135,8 @@ class Scenario:
             return 0 if self.log.ego is None else int(self.log.ego)
         try:
             return self.log.index_of(self.ego)
-        except ConfigError as exc:
-            raise ConfigError(f"{where}: field 'ego': {exc}") from None
+        except ConfigError as exc:  # its message starts with "field 'ego': "
+            raise ConfigError(f"{where}: {exc}") from None
 
     def _presence_text(self, column: int) -> str:
         times = self.log.times
@@ -188,6 +188,11 @@ class Suite:
 def _number(value: Any, where: str, key: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"{where}: field {key!r} must be a number of seconds, got {value!r}")
+    if not np.isfinite(float(value)):
+        raise ConfigError(
+            f"{where}: field {key!r} must be a finite number of seconds, got {value!r}; give a "
+            "time in the log's clock or leave the key out"
+        )
     return float(value)
 
 

@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
+import zipfile
+import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -22,8 +23,10 @@ from typing import Any
 
 import numpy as np
 
+from ._atomic import atomic_write
 from .core import Demonstrations
 from .errors import ConfigError, LogFormatError, where
+from .limits import DEFAULT_LIMITS, Limits
 from .road import RoadGeometry
 
 __all__ = [
@@ -116,10 +119,11 @@ class DrivingLog:
         metadata: Mapping[str, Any] | None = None,
         road: RoadGeometry | None = None,
         source: str | None = None,
+        limits: Limits = DEFAULT_LIMITS,
     ) -> DrivingLog:
         """Build a log from array-likes: converts dtypes, wraps headings, fills invalid slots with
-        finite placeholders, then :meth:`validate`. ``length`` and ``width`` may be ``[N]``.
-        ``source`` names the file or object in error messages."""
+        finite placeholders, then :meth:`validate` with ``limits``. ``length`` and ``width`` may
+        be ``[N]``. ``source`` names the file or object in error messages."""
         valid_arr = np.asarray(valid)
         if valid_arr.ndim != 2:
             raise LogFormatError(
@@ -156,6 +160,14 @@ class DrivingLog:
                     f"column {n} where the vehicle is valid; fix the source or mark it invalid"
                 )
             if name == "heading":
+                huge = valid_arr & ~(np.abs(array) <= limits.max_abs_heading)
+                if huge.any():
+                    t, n = (int(i) for i in np.argwhere(huge)[0])
+                    raise LogFormatError(
+                        f"{where(source, name)}{float(array[t, n])!r} rad at step {t}, vehicle "
+                        f"column {n} is beyond Limits.max_abs_heading="
+                        f"{limits.max_abs_heading:g}; fix the value"
+                    )
                 array = _wrap(array)
             arrays[name] = array
         # finite placeholders in invalid slots: poses 0, box sizes from the vehicle's mean size
@@ -196,12 +208,14 @@ class DrivingLog:
             metadata=dict(metadata or {}),
             road=road,
         )
-        log.validate(source)
+        log.validate(source, limits=limits)
         return log
 
-    def validate(self, source: str | None = None) -> None:
+    def validate(self, source: str | None = None, *, limits: Limits = DEFAULT_LIMITS) -> None:
         """Raise :class:`LogFormatError` (naming ``source``, the field and the fix) when the log
-        breaks the contract: shapes, dtypes, finiteness, dt, ids, ego, box sizes."""
+        breaks the contract: shapes, dtypes, finiteness, dt, ids, ego, box sizes, and the value
+        limits the readers apply (:class:`~emdp_drive.limits.Limits`: positions, speeds, sizes,
+        times, dt; headings wrapped to [-pi, pi])."""
         if self.valid.ndim != 2 or self.valid.dtype != bool:
             raise LogFormatError(f"{where(source, 'valid')}must be a bool [T, N] array")
         shape = self.valid.shape
@@ -221,6 +235,7 @@ class DrivingLog:
                     f"{where(source, name)}holds NaN or inf; invalid slots must hold finite "
                     "placeholders (DrivingLog.create fills them)"
                 )
+            _check_magnitude(source, name, array, limits)
         sizes_bad = self.valid & ((self.length <= 0) | (self.width <= 0))
         if sizes_bad.any():
             t, n = (int(i) for i in np.argwhere(sizes_bad)[0])
@@ -232,8 +247,18 @@ class DrivingLog:
             raise LogFormatError(
                 f"{where(source, 'dt')}must be a positive number of seconds, got {self.dt}"
             )
+        if not limits.min_dt <= self.dt <= limits.max_dt:
+            raise LogFormatError(
+                f"{where(source, 'dt')}{self.dt:g} s is outside Limits.min_dt..max_dt = "
+                f"{limits.min_dt:g}..{limits.max_dt:g} s; fix the step"
+            )
         if not np.isfinite(self.t0):
             raise LogFormatError(f"{where(source, 't0')}must be finite, got {self.t0}")
+        if not abs(self.t0) <= limits.max_abs_time:
+            raise LogFormatError(
+                f"{where(source, 't0')}{self.t0:g} s is beyond Limits.max_abs_time="
+                f"{limits.max_abs_time:g} s; fix the start time"
+            )
         if self.ids.shape != (shape[1],):
             raise LogFormatError(f"{where(source, 'ids')}must have shape [N] = ({shape[1]},)")
         unique, counts = np.unique(self.ids, return_counts=True)
@@ -366,9 +391,9 @@ class DrivingLog:
         return atomic_savez(path, arrays)
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> DrivingLog:
+    def load(cls, path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -> DrivingLog:
         """Read a log written by :meth:`save`; :class:`LogFormatError` names the file and field."""
-        return load_log(path)
+        return load_log(path, limits=limits)
 
     # -- demonstrations ------------------------------------------------------------------------
 
@@ -388,19 +413,39 @@ class DrivingLog:
 
 
 def atomic_savez(path: Path, arrays: Mapping[str, Any]) -> Path:
-    """``np.savez_compressed`` into a temp file beside ``path``, then rename it over ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(handle, "wb") as tmp:
-            np.savez_compressed(tmp, **arrays)
-        os.chmod(tmp_name, 0o644)  # mkstemp creates 0600; a saved log is an ordinary file
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
-    return path
+    """``np.savez_compressed`` written atomically (:func:`emdp_drive._atomic.atomic_write`):
+    a temp file beside ``path`` renamed over it; the mode follows the umask."""
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as handle:
+            np.savez_compressed(handle, **arrays)
+
+    return atomic_write(path, write)
+
+
+def _check_magnitude(source: str | None, name: str, array: np.ndarray, limits: Limits) -> None:
+    """The shared value limits (:class:`Limits`) on one ``[T, N]`` field of a log."""
+    if name == "heading":
+        bound, what = np.pi + 1e-5, "pi (headings are stored wrapped to [-pi, pi))"
+    else:
+        bound = limits.value_limit(name)
+        what = f"Limits.{_LIMIT_NAMES[name]}={bound:g}"
+    bad = ~(np.abs(array) <= bound)
+    if bad.any():
+        t, n = (int(i) for i in np.argwhere(bad)[0])
+        raise LogFormatError(
+            f"{where(source, name)}{float(array[t, n])!r} at step {t}, vehicle column {n} is "
+            f"beyond {what}; fix the value (DrivingLog.create wraps headings)"
+        )
+
+
+_LIMIT_NAMES = {
+    "x": "max_abs_position",
+    "y": "max_abs_position",
+    "speed": "max_abs_speed",
+    "length": "max_size",
+    "width": "max_size",
+}
 
 
 def _resolve_vehicle(
@@ -422,64 +467,183 @@ def _resolve_vehicle(
     return int(matches[0])
 
 
-def load_log(path: str | os.PathLike[str]) -> DrivingLog:
-    """Read a ``.npz`` written by :meth:`DrivingLog.save`."""
+_GRID_KEYS = (*_FLOAT_FIELDS, "valid")
+_SCALAR_KEYS = ("dt", "t0", "ego", "format_version")
+_TEXT_KEYS = ("metadata", "kind")
+_ROAD_KEYS = ("road_centerline", "road_point_valid", "road_width", "road_lane_ids")
+_READ_ERRORS = (
+    zipfile.BadZipFile,
+    zlib.error,
+    OSError,
+    EOFError,
+    ValueError,
+    TypeError,
+    KeyError,
+    NotImplementedError,
+    RuntimeError,
+    OverflowError,
+    IndexError,
+    AttributeError,
+)
+"""What zipfile, zlib and ``numpy.lib.format`` raise on a damaged ``.npz`` member (bad CRC,
+truncated deflate stream, unsupported compression, bad header...)."""
+
+
+def _member_header(zf: zipfile.ZipFile, member: str) -> tuple[tuple[int, ...], np.dtype]:
+    """Shape and dtype from a ``.npy`` member's header, without reading its data."""
+    with zf.open(member) as handle:
+        version = np.lib.format.read_magic(handle)
+        if version == (1, 0):
+            shape, _, dtype = np.lib.format.read_array_header_1_0(handle)
+        elif version == (2, 0):
+            shape, _, dtype = np.lib.format.read_array_header_2_0(handle)
+        else:
+            raise ValueError(f"unsupported .npy version {version}")
+    return tuple(int(n) for n in shape), np.dtype(dtype)
+
+
+def _read_npz(name: str, limits: Limits) -> dict[str, np.ndarray]:
+    """Every member of the ``.npz`` at ``name`` as an array, each header checked against
+    ``limits`` before its data is read; LogFormatError on anything damaged."""
+    member = "(the zip directory)"
+    try:
+        with zipfile.ZipFile(name) as zf:
+            members = {m[: -len(".npy")]: m for m in zf.namelist() if m.endswith(".npy")}
+            headers = {}
+            for key, member in members.items():
+                headers[key] = _member_header(zf, member)
+            if "valid" in headers:
+                valid_shape = headers["valid"][0]
+                if len(valid_shape) != 2:
+                    raise LogFormatError(
+                        f"{where(name, 'valid')}has shape {valid_shape}, expected [T, N]"
+                    )
+                limits.check_grid(name, *valid_shape)
+            for key, (shape, dtype) in headers.items():
+                _check_member(name, key, shape, dtype, headers, limits)
+            arrays = {}
+            for key, member in members.items():
+                with zf.open(member) as handle:
+                    arrays[key] = np.lib.format.read_array(handle, allow_pickle=False)
+            return arrays
+    except LogFormatError:
+        raise
+    except _READ_ERRORS as exc:
+        raise LogFormatError(
+            f"{name}: not a readable .npz log, member {member!r} is damaged "
+            f"({type(exc).__name__}: {exc}); re-save or re-record the log"
+        ) from None
+
+
+def _check_member(
+    name: str,
+    key: str,
+    shape: tuple[int, ...],
+    dtype: np.dtype,
+    headers: Mapping[str, tuple[tuple[int, ...], np.dtype]],
+    limits: Limits,
+) -> None:
+    """A member's claimed shape and dtype are what :meth:`DrivingLog.save` writes."""
+    grid = headers["valid"][0] if "valid" in headers else None
+    if dtype.hasobject:
+        raise LogFormatError(f"{where(name, key)}holds Python objects; a log holds only arrays")
+    if key in _GRID_KEYS and grid is not None and shape != grid:
+        raise LogFormatError(
+            f"{where(name, key)}has shape {shape}, expected [T, N] = {grid} like 'valid'"
+        )
+    if key in _SCALAR_KEYS and shape != ():
+        raise LogFormatError(f"{where(name, key)}must be a single number, has shape {shape}")
+    if key in ("ids", "road_lane_ids", *_TEXT_KEYS):
+        if dtype.kind not in "US":
+            raise LogFormatError(f"{where(name, key)}must be text, has dtype {dtype}")
+    if key == "ids" and grid is not None and shape != (grid[1],):
+        raise LogFormatError(f"{where(name, key)}has shape {shape}, expected [N] = ({grid[1]},)")
+    if key in ("ids", "road_lane_ids") and dtype.itemsize > 4 * limits.max_id_length:
+        raise LogFormatError(
+            f"{where(name, key)}ids of {dtype.itemsize // 4} characters, beyond "
+            f"Limits.max_id_length={limits.max_id_length}"
+        )
+    elements = 1
+    for size in shape:
+        elements *= size
+    if elements * max(dtype.itemsize, 1) > 8 * limits.max_cells + (1 << 24):
+        raise LogFormatError(
+            f"{where(name, key)}claims shape {shape} of {dtype} "
+            f"({elements * dtype.itemsize / 2**30:.1f} GiB), beyond Limits.max_cells="
+            f"{limits.max_cells}; the file is corrupt"
+        )
+
+
+def load_log(path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -> DrivingLog:
+    """Read a ``.npz`` written by :meth:`DrivingLog.save`.
+
+    Every member's header is checked against ``limits`` before its data is read, and any damage
+    (bad CRC, truncated or foreign file, wrong shapes, dtypes or values) raises
+    :class:`LogFormatError` naming the file and the field.
+    """
     path = Path(path)
     name = str(path)
     if not path.exists():
         raise LogFormatError(
             f"{name}: no such file; record one with `emdp-drive record` or check the path"
         )
-    try:
-        npz = np.load(path, allow_pickle=False)
-    except Exception as exc:  # zipfile/pickle errors: the file is not an npz we wrote
+    if path.is_dir():
+        raise LogFormatError(f"{name}: is a folder, not a .npz log")
+    npz = _read_npz(name, limits)
+    keys = set(npz)
+    if "format_version" not in keys:
         raise LogFormatError(
-            f"{name}: not a readable .npz log ({type(exc).__name__}: {exc})"
+            f"{where(name, 'format_version')}missing; this .npz was not written by DrivingLog.save"
+        )
+    raw_version = npz["format_version"]
+    if raw_version.dtype.kind not in "iu" or int(raw_version) != FORMAT_VERSION:
+        raise LogFormatError(
+            f"{where(name, 'format_version')}is {raw_version!s}, this emdp_drive reads version "
+            f"{FORMAT_VERSION}; re-record the log or upgrade emdp_drive"
+        )
+    required = (*_FLOAT_FIELDS, "valid", "ids", "dt", "t0", "ego", "metadata")
+    for key in required:
+        if key not in keys:
+            raise LogFormatError(f"{where(name, key)}missing from the log file")
+    key = "road"
+    try:
+        road = None
+        if "road_centerline" in keys:
+            road = RoadGeometry(
+                centerline=npz["road_centerline"],
+                point_valid=npz["road_point_valid"],
+                width=npz["road_width"],
+                lane_ids=npz["road_lane_ids"],
+            )
+        key = "ego"
+        ego = int(npz["ego"])
+        key = "metadata"
+        metadata = json.loads(str(npz["metadata"]))
+        if not isinstance(metadata, dict):
+            raise LogFormatError(f"{where(name, 'metadata')}must be a JSON object")
+        key = "valid"
+        if npz["valid"].dtype != bool:
+            raise LogFormatError(f"{where(name, 'valid')}must be boolean, has {npz['valid'].dtype}")
+        key = "fields"
+        log = DrivingLog(
+            **{item: npz[item].astype(getattr(np, dtype)) for item, dtype in _DTYPES.items()},
+            ids=npz["ids"].astype(str),
+            dt=float(npz["dt"]),
+            t0=float(npz["t0"]),
+            ego=None if ego < 0 else ego,
+            metadata=metadata,
+            road=road,
+        )
+    except LogFormatError as exc:
+        message = str(exc)
+        raise LogFormatError(
+            message if message.startswith(name) else f"{name}: {message}"
         ) from None
-    with npz:
-        keys = set(npz.files)
-        if "format_version" not in keys:
-            raise LogFormatError(
-                f"{where(name, 'format_version')}missing; this .npz was not written by "
-                "DrivingLog.save"
-            )
-        version = int(npz["format_version"])
-        if version != FORMAT_VERSION:
-            raise LogFormatError(
-                f"{where(name, 'format_version')}is {version}, this emdp_drive reads version "
-                f"{FORMAT_VERSION}; re-record the log or upgrade emdp_drive"
-            )
-        required = (*_FLOAT_FIELDS, "valid", "ids", "dt", "t0", "ego", "metadata")
-        for key in required:
-            if key not in keys:
-                raise LogFormatError(f"{where(name, key)}missing from the log file")
-        try:
-            road = None
-            if "road_centerline" in keys:
-                road = RoadGeometry(
-                    centerline=npz["road_centerline"],
-                    point_valid=npz["road_point_valid"],
-                    width=npz["road_width"],
-                    lane_ids=npz["road_lane_ids"],
-                )
-            ego = int(npz["ego"])
-            metadata = json.loads(str(npz["metadata"]))
-            log = DrivingLog(
-                **{key: npz[key].astype(getattr(np, dtype)) for key, dtype in _DTYPES.items()},
-                ids=npz["ids"].astype(str),
-                dt=float(npz["dt"]),
-                t0=float(npz["t0"]),
-                ego=None if ego < 0 else ego,
-                metadata=metadata,
-                road=road,
-            )
-        except LogFormatError as exc:
-            raise LogFormatError(f"{name}: {exc}") from None
-        except (KeyError, ValueError, TypeError) as exc:
-            raise LogFormatError(
-                f"{name}: corrupt log file ({type(exc).__name__}: {exc})"
-            ) from None
-    log.validate(name)
+    except (KeyError, ValueError, TypeError, OverflowError, RecursionError) as exc:
+        raise LogFormatError(
+            f"{where(name, key)}corrupt log file ({type(exc).__name__}: {exc})"
+        ) from None
+    log.validate(name, limits=limits)
     return log
 
 

@@ -30,12 +30,14 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 from collections.abc import Iterator, Mapping
 from typing import Any
 
 import numpy as np
 
 from ..errors import ConfigError
+from ..limits import DEFAULT_LIMITS
 from ..log_replay import DrivingLog
 from ..road import RoadGeometry
 
@@ -45,6 +47,44 @@ LANE_SAMPLE_SPACING = 2.0
 """Distance [m] between the points sampled along curved lanes."""
 MAX_LANE_POINTS = 2000
 """Cap on the points per sampled lane."""
+
+CONFIG_CHECKS: dict[str, tuple[str, float, float]] = {
+    "simulation_frequency": ("int", 1, 1000),
+    "policy_frequency": ("number", 1e-3, 1000),
+    "vehicles_count": ("int", 0, 10_000),
+    "controlled_vehicles": ("int", 1, 1),
+    "lanes_count": ("int", 1, 100),
+    "duration": ("number", 1e-3, 1e7),
+    "vehicles_density": ("number", 1e-6, 1e3),
+}
+"""Config keys checked before highway-env sees them: (kind, smallest, largest). highway-env
+divides by the frequencies and loops over the counts without checking them; the recorder
+follows the first controlled vehicle only."""
+
+
+def check_config(config: Mapping[str, Any], source: str = "record_highway_env") -> None:
+    """Raise :class:`ConfigError` naming the key when a known option of :data:`CONFIG_CHECKS`
+    has the wrong type or range, or ``policy_frequency`` exceeds ``simulation_frequency``."""
+    for key, (kind, smallest, largest) in CONFIG_CHECKS.items():
+        if key not in config:
+            continue
+        value = config[key]
+        is_int = isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+        is_number = is_int or (isinstance(value, (float, np.floating)) and math.isfinite(value))
+        if (kind == "int" and not is_int) or not is_number:
+            expected = "an integer" if kind == "int" else "a finite number"
+            raise ConfigError(f"{source}: config {key!r} must be {expected}, got {value!r}")
+        if not smallest <= value <= largest:
+            raise ConfigError(
+                f"{source}: config {key!r} = {value!r} is outside {smallest:g}..{largest:g}"
+            )
+    if "simulation_frequency" in config and "policy_frequency" in config:
+        if config["policy_frequency"] > config["simulation_frequency"]:
+            raise ConfigError(
+                f"{source}: config 'policy_frequency' = {config['policy_frequency']!r} exceeds "
+                f"'simulation_frequency' = {config['simulation_frequency']!r}; highway-env "
+                "would simulate no step per action"
+            )
 
 
 def _import_highway_env() -> Any:
@@ -222,14 +262,22 @@ def record_highway_env(
         raise ConfigError(f"record_highway_env: 'duration' must be > 0 s, got {duration}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ConfigError(f"record_highway_env: 'seed' must be a non-negative int, got {seed!r}")
+    if config is not None and not isinstance(config, Mapping):
+        raise ConfigError(f"record_highway_env: 'config' must be a mapping, got {config!r}")
     overrides = dict(config or {})
+    check_config(overrides)
+    if not isinstance(env_id, str) or env_id not in gymnasium.registry:
+        raise ConfigError(
+            f"record_highway_env: unknown env {env_id!r}; use a highway-env id such as "
+            "'highway-v0', 'merge-v0', 'roundabout-v0', 'intersection-v0'"
+        )
     with _class_constants_restored():  # the env's constructor already resets (and may tune)
         try:
             env = gymnasium.make(env_id, config=overrides)
-        except (gymnasium.error.Error, TypeError) as exc:  # TypeError: env takes no config
+        except Exception as exc:  # highway-env checks nothing: name the config it choked on
             raise ConfigError(
-                f"record_highway_env: unknown env {env_id!r} ({exc}); use a highway-env id such "
-                "as 'highway-v0', 'merge-v0', 'roundabout-v0', 'intersection-v0'"
+                f"record_highway_env: {env_id!r} rejected the config {_jsonable(overrides)} "
+                f"({type(exc).__name__}: {exc}); fix or drop the offending key"
             ) from None
         try:
             base = env.unwrapped
@@ -243,6 +291,7 @@ def record_highway_env(
             else:
                 overrides_for_env = overrides
             base.configure(overrides_for_env)
+            check_config(base.config, f"record_highway_env: {env_id!r}")
             return _record(
                 env, env_id, duration, int(seed), overrides, ego_driver, include_objects,
                 with_road, progress,
@@ -264,11 +313,22 @@ def _record(
 ) -> DrivingLog:
     from highway_env.vehicle.behavior import IDMVehicle
 
-    env.reset(seed=seed)
+    try:
+        env.reset(seed=seed)
+    except (TypeError, ValueError, KeyError, IndexError, ZeroDivisionError, AttributeError) as exc:
+        raise ConfigError(
+            f"record_highway_env: {env_id!r} could not start with the config "
+            f"{_jsonable(overrides)} ({type(exc).__name__}: {exc}); fix or drop the offending key"
+        ) from None
     base = env.unwrapped
     frequency = float(base.config["simulation_frequency"])
     policy_frequency = float(base.config["policy_frequency"])
     steps_needed = round(duration * frequency)
+    if steps_needed + 1 > DEFAULT_LIMITS.max_steps:
+        raise ConfigError(
+            f"record_highway_env: 'duration' = {duration:g} s at {frequency:g} Hz is "
+            f"{steps_needed} steps, beyond Limits.max_steps={DEFAULT_LIMITS.max_steps}"
+        )
     road = base.road
     ego = base.vehicle
     if ego_driver == "idm":

@@ -36,7 +36,10 @@ from typing import Any
 
 import numpy as np
 
+from .._atomic import atomic_path
+from .._process import sigterm_raises, start_child, stop_child
 from ..errors import ConfigError, LogFormatError, where
+from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import DrivingLog
 from ..road import RoadGeometry
 from ._stream import as_buffer, parse_float, scatter, stream_xml
@@ -111,11 +114,11 @@ SUMO_DEFAULT_TYPES: dict[str, str] = {
 }
 """SUMO's built-in vType ids and their vClass."""
 
-COORDINATE_LIMIT = 1e8
+COORDINATE_LIMIT = DEFAULT_LIMITS.max_abs_position
 """|x|, |y| beyond this [m] are rejected as corrupt (Earth-sized maps stay far below)."""
-SPEED_LIMIT = 1e3
+SPEED_LIMIT = DEFAULT_LIMITS.max_abs_speed
 """|speed| beyond this [m/s] is rejected as corrupt."""
-ANGLE_LIMIT = 1e6
+ANGLE_LIMIT = DEFAULT_LIMITS.max_abs_heading
 """|angle| beyond this [deg] is rejected as corrupt."""
 
 _FCD_FIX = (
@@ -158,7 +161,7 @@ def read_vtypes(paths: Iterable[str | os.PathLike[str]]) -> dict[str, tuple[floa
                     source=source,
                     line=line,
                     element="vType",
-                    limit=1e4,
+                    limit=DEFAULT_LIMITS.max_size,
                     fix=fix,
                     default=default,
                 )
@@ -278,9 +281,12 @@ def read_sumo_net(path: str | os.PathLike[str], *, internal: bool = True) -> Roa
 class _FcdParser:
     """Streaming state of :func:`read_fcd`: one record per ``<vehicle>`` in compact arrays."""
 
-    def __init__(self, source: str, step_length: float | None) -> None:
+    def __init__(
+        self, source: str, step_length: float | None, limits: Limits = DEFAULT_LIMITS
+    ) -> None:
         self.source = source
         self.step_length = step_length
+        self.limits = limits
         self.root_seen = False
         self.in_timestep = False
         self.in_vehicle = False
@@ -340,7 +346,7 @@ class _FcdParser:
             source=source,
             line=line,
             element="timestep",
-            limit=1e9,
+            limit=self.limits.max_abs_time,
             fix="every <timestep> of SUMO FCD output carries its time [s]",
         )
         times = self.times
@@ -386,6 +392,11 @@ class _FcdParser:
         vehicle_id = attrs.get("id")
         if not vehicle_id:
             raise LogFormatError(f"{where(source, 'id', line)}<vehicle> has no 'id'; {_FCD_FIX}")
+        if len(vehicle_id) > self.limits.max_id_length:
+            raise LogFormatError(
+                f"{where(source, 'id', line)}vehicle id of {len(vehicle_id)} characters, beyond "
+                f"Limits.max_id_length={self.limits.max_id_length}; repair the file"
+            )
         if vehicle_id in self.present:
             raise LogFormatError(
                 f"{where(source, 'id', line)}vehicle {vehicle_id!r} appears twice in the "
@@ -399,7 +410,7 @@ class _FcdParser:
             source=source,
             line=line,
             element="vehicle",
-            limit=COORDINATE_LIMIT,
+            limit=self.limits.max_abs_position,
             fix=_FCD_FIX,
         )
         y = parse_float(
@@ -408,7 +419,7 @@ class _FcdParser:
             source=source,
             line=line,
             element="vehicle",
-            limit=COORDINATE_LIMIT,
+            limit=self.limits.max_abs_position,
             fix=_FCD_FIX,
         )
         angle = parse_float(
@@ -417,7 +428,7 @@ class _FcdParser:
             source=source,
             line=line,
             element="vehicle",
-            limit=ANGLE_LIMIT,
+            limit=self.limits.max_abs_heading,
             fix=_FCD_FIX,
         )
         speed = parse_float(
@@ -426,7 +437,7 @@ class _FcdParser:
             source=source,
             line=line,
             element="vehicle",
-            limit=SPEED_LIMIT,
+            limit=self.limits.max_abs_speed,
             fix=_FCD_FIX,
         )
         column = self.ids.setdefault(vehicle_id, len(self.ids))
@@ -490,6 +501,7 @@ def read_fcd(
     default_size: tuple[float, float] = DEFAULT_VEHICLE_SIZE,
     metadata: Mapping[str, Any] | None = None,
     progress: bool = False,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> DrivingLog:
     """Stream-parse SUMO ``--fcd-output`` XML (plain or gzipped) into a :class:`DrivingLog`.
 
@@ -504,6 +516,8 @@ def read_fcd(
         default_size: (length [m], width [m]) for types found nowhere (SUMO's passenger car).
         metadata: extra JSON facts merged into ``log.metadata``.
         progress: show a tqdm progress bar over the file's bytes (if tqdm is installed).
+        limits: value and size limits (:class:`~emdp_drive.limits.Limits`); the grid's size is
+            checked against them before it is allocated.
 
     Returns a log of T timesteps x N vehicles (columns in order of first appearance) with box
     centres and headings per the module docstring; ``metadata["lane_changes"]`` counts, per
@@ -515,9 +529,14 @@ def read_fcd(
     non-finite or absurd values, and timesteps that are not a regular, increasing grid.
     """
     source = str(path)
-    if step_length is not None and not (np.isfinite(step_length) and step_length > 0):
-        raise ConfigError(f"read_fcd: 'step_length' must be > 0 s, got {step_length}")
-    parser = _FcdParser(source, step_length)
+    if step_length is not None and not (
+        np.isfinite(step_length) and limits.min_dt <= step_length <= limits.max_dt
+    ):
+        raise ConfigError(
+            f"read_fcd: 'step_length' must lie in Limits.min_dt..max_dt = {limits.min_dt:g}.."
+            f"{limits.max_dt:g} s, got {step_length}"
+        )
+    parser = _FcdParser(source, step_length, limits)
     bar = _progress_bar(
         progress, total=_file_size(path), unit="B", desc=f"reading {Path(path).name}"
     )
@@ -558,6 +577,7 @@ def read_fcd(
         type_length[index], type_width[index] = size
 
     shape = (len(parser.times), len(parser.ids))
+    limits.check_grid(source, *shape, records=len(parser.step) + len(parser.times))
     step = as_buffer(parser.step, np.int64)
     column = as_buffer(parser.column, np.int64)
     kind = as_buffer(parser.type_index, np.int64)
@@ -597,6 +617,7 @@ def read_fcd(
         metadata=meta,
         road=road,
         source=source,
+        limits=limits,
     )
 
 
@@ -730,6 +751,12 @@ def record_sumo(
     ``--seed seed`` and ``--fcd-output`` into a temporary folder (or ``fcd_out`` to keep it;
     a ``.gz`` suffix makes SUMO gzip it). Positions are written with 6 decimals.
 
+    Crash safety: ``fcd_out`` is written to a temp file beside it and renamed over it only when
+    SUMO succeeded, so an existing ``fcd_out`` is never replaced by a truncated one. SUMO runs
+    in its own process group and (Linux) dies with this process, even on SIGKILL; SIGTERM
+    during the run raises :class:`~emdp_drive._process.Terminated` (exit 143) after SUMO is
+    stopped and the temp folder and temp file are removed.
+
     Lane changes: ``lanechange_duration`` [s] (default 3) makes SUMO move laterally over that
     time, so the bicycle kernel can follow a lane change; ``lateral_resolution`` [m] selects the
     sublane model instead (set ``lanechange_duration=None`` with it). With neither, SUMO jumps a
@@ -752,9 +779,8 @@ def record_sumo(
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ConfigError(f"record_sumo: 'seed' must be a non-negative int, got {seed!r}")
     binary = find_sumo_binary("sumo")
-    with tempfile.TemporaryDirectory(prefix="emdp_sumo_") as tmp:
-        fcd_path = Path(fcd_out) if fcd_out is not None else Path(tmp) / "fcd.xml"
-        fcd_path.parent.mkdir(parents=True, exist_ok=True)
+    keep = Path(fcd_out) if fcd_out is not None else None
+    with sigterm_raises(), tempfile.TemporaryDirectory(prefix="emdp_sumo_") as tmp:
         args = [binary]
         if files.config_file is not None:
             args += ["-c", str(files.config_file)]
@@ -768,7 +794,7 @@ def record_sumo(
             "--end", f"{end:.6f}",
             "--step-length", f"{step_length:.6f}",
             "--seed", str(int(seed)),
-            "--fcd-output", str(fcd_path),
+            "--fcd-output", "",  # set below: the temp folder's file or a temp beside fcd_out
             "--precision", "6",
             "--xml-validation", "never",
             "--duration-log.disable", "true",
@@ -792,18 +818,32 @@ def record_sumo(
         args += list(sumo_args)
         env = {**os.environ, "SUMO_HOME": _sumo_home(binary)}
         log_path = Path(tmp) / "sumo.log"
-        try:
-            returncode = _run_sumo(args, env, log_path, bar, begin, timeout)
-        finally:
-            if bar is not None:
-                bar.close()
-        if returncode != 0:
-            tail = log_path.read_text(errors="replace").strip().splitlines()[-6:]
-            raise ConfigError(
-                f"SUMO failed on scenario {files.name!r} (exit {returncode}): "
-                + " | ".join(tail)
-                + "; check the scenario files and sumo_args"
-            )
+
+        def simulate(fcd_path: Path) -> None:
+            args[args.index("--fcd-output") + 1] = str(fcd_path)
+            try:
+                returncode = _run_sumo(args, env, log_path, bar, begin, timeout)
+            finally:
+                if bar is not None:
+                    bar.close()
+            if returncode != 0:
+                tail = log_path.read_text(errors="replace").strip().splitlines()[-6:]
+                if keep is not None:  # SUMO names the temp file; the user knows the target
+                    tail = [line.replace(str(fcd_path), str(keep)) for line in tail]
+                raise ConfigError(
+                    f"SUMO failed on scenario {files.name!r} (exit {returncode}): "
+                    + " | ".join(tail)
+                    + "; check the scenario files and sumo_args"
+                )
+
+        if keep is None:
+            fcd_path = Path(tmp) / "fcd.xml"
+            simulate(fcd_path)
+        else:  # a temp file beside fcd_out, renamed over it only when SUMO succeeded
+            gz = keep.name.lower().endswith(".gz")
+            with atomic_path(keep, suffix=".tmp.gz" if gz else ".tmp") as temp_fcd:
+                simulate(temp_fcd)
+            fcd_path = keep
         version = _sumo_version(binary)
         metadata = {
             "source": "sumo",
@@ -841,39 +881,35 @@ def _run_sumo(
     begin: float,
     timeout: float | None,
 ) -> int:
+    """Run SUMO to its end and return its exit code; SUMO is stopped (its whole process group)
+    on any exception here, KeyboardInterrupt and :class:`~emdp_drive._process.Terminated`
+    included, and dies with this process on Linux (:func:`~emdp_drive._process.start_child`)."""
     with log_path.open("wb") as log:
         if bar is None:
+            process = start_child(args, stdout=log, stderr=subprocess.STDOUT, env=env)
+        else:
+            process = start_child(args, stdout=subprocess.PIPE, stderr=log, env=env)
+        try:
+            if bar is not None:
+                assert process.stdout is not None
+                shown = 0.0
+                for chunk in iter(lambda: process.stdout.read1(4096), b""):  # type: ignore[union-attr]
+                    matches = _STEP_PATTERN.findall(chunk)
+                    if matches:
+                        simulated = float(matches[-1]) - begin
+                        bar.update(max(0.0, simulated - shown))
+                        shown = max(shown, simulated)
+                    log.write(chunk)
             try:
-                return subprocess.run(
-                    args,
-                    stdout=log,
-                    stderr=subprocess.STDOUT,
-                    env=env,
-                    timeout=timeout,
-                    check=False,
-                ).returncode
+                return process.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
                 raise ConfigError(
                     f"SUMO ran longer than timeout={timeout} s; record a shorter duration"
                 ) from None
-        process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=log, env=env)
-        assert process.stdout is not None
-        shown = 0.0
-        for chunk in iter(lambda: process.stdout.read1(4096), b""):  # type: ignore[union-attr]
-            matches = _STEP_PATTERN.findall(chunk)
-            if matches:
-                simulated = float(matches[-1]) - begin
-                bar.update(max(0.0, simulated - shown))
-                shown = max(shown, simulated)
-            log.write(chunk)
-        try:
-            return process.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-            raise ConfigError(
-                f"SUMO ran longer than timeout={timeout} s; record a shorter duration"
-            ) from None
+        finally:
+            stop_child(process)
+            if process.stdout is not None:
+                process.stdout.close()
 
 
 @functools.lru_cache(maxsize=4)

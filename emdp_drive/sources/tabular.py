@@ -23,10 +23,11 @@ the same log back, road geometry aside (tables have no place for lanes).
 
 from __future__ import annotations
 
+import base64
 import csv
+import hashlib
 import json
 import os
-import tempfile
 from array import array
 from collections.abc import Mapping
 from pathlib import Path
@@ -34,7 +35,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError, LogFormatError, where
+from .._atomic import atomic_write
+from ..errors import ConfigError, EmdpError, LogFormatError, where
+from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import DrivingLog
 from ._stream import as_buffer, scatter, text_stream
 
@@ -44,18 +47,6 @@ COLUMNS = ("t", "id", "x", "y", "heading", "speed", "length", "width")
 """The columns of a tabular log, in the order :func:`write_table` writes them."""
 
 _NUMERIC = ("t", "x", "y", "heading", "speed", "length", "width")
-_LIMITS = {
-    "t": 1e9,
-    "x": 1e8,
-    "y": 1e8,
-    "heading": 1e6,
-    "speed": 1e3,
-    "length": 1e4,
-    "width": 1e4,
-}
-"""Largest magnitude accepted per column (values beyond are corrupt data)."""
-_MAX_STEPS = 10_000_000
-"""More steps than this in one table means a wrong time column or dt."""
 _HEADER_PREFIX = "# emdp_drive:"
 _PARQUET_KEY = b"emdp_drive"
 
@@ -82,17 +73,23 @@ def read_table(
     format: str | None = None,
     dt: float | None = None,
     ego: str | None = None,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> DrivingLog:
     """Read a CSV (``.csv``, ``.csv.gz``) or Parquet (``.parquet``) log; see the module
-    docstring for the columns. ``dt`` [s] and ``ego`` (an id) override what the file says."""
+    docstring for the columns. ``dt`` [s] and ``ego`` (an id) override what the file says;
+    ``limits`` bounds the values and the grid size (:class:`~emdp_drive.limits.Limits`)."""
     path = Path(path)
     if _format(path, format) == "parquet":
-        return read_parquet(path, dt=dt, ego=ego)
-    return read_csv(path, dt=dt, ego=ego)
+        return read_parquet(path, dt=dt, ego=ego, limits=limits)
+    return read_csv(path, dt=dt, ego=ego, limits=limits)
 
 
 def read_csv(
-    path: str | os.PathLike[str], *, dt: float | None = None, ego: str | None = None
+    path: str | os.PathLike[str],
+    *,
+    dt: float | None = None,
+    ego: str | None = None,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> DrivingLog:
     """Read a CSV log row by row (streamed; gzip detected by content).
 
@@ -105,6 +102,7 @@ def read_csv(
     columns = {name: array("d") for name in _NUMERIC}
     row_lines = array("q")
     ids: list[str] = []
+    bounds = {name: limits.value_limit(name) for name in _NUMERIC}
     try:
         with text_stream(path) as handle:
             line_no = 0
@@ -149,16 +147,21 @@ def read_csv(
                             f"{where(source, name, line)}{text[:40]!r} is not a number; write "
                             f"{name} as a decimal number"
                         ) from None
-                    if not abs(value) <= _LIMITS[name]:
+                    if not abs(value) <= bounds[name]:
                         raise LogFormatError(
                             f"{where(source, name, line)}{text[:40]!r} is non-finite or beyond "
-                            f"±{_LIMITS[name]:g}; fix the value or drop the row"
+                            f"±{bounds[name]:g}; fix the value or drop the row"
                         )
                     columns[name].append(value)
                 vehicle_id = row[index["id"]].strip()
                 if not vehicle_id:
                     raise LogFormatError(
                         f"{where(source, 'id', line)}empty vehicle id; give every row an id"
+                    )
+                if len(vehicle_id) > limits.max_id_length:
+                    raise LogFormatError(
+                        f"{where(source, 'id', line)}vehicle id of {len(vehicle_id)} characters, "
+                        f"beyond Limits.max_id_length={limits.max_id_length}"
                     )
                 ids.append(vehicle_id)
                 row_lines.append(line)
@@ -182,14 +185,23 @@ def read_csv(
         dt,
         ego,
         row_label="line",
+        limits=limits,
     )
 
 
 def read_parquet(
-    path: str | os.PathLike[str], *, dt: float | None = None, ego: str | None = None
+    path: str | os.PathLike[str],
+    *,
+    dt: float | None = None,
+    ego: str | None = None,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> DrivingLog:
     """Read a Parquet log with pyarrow; errors name the file, the row (0-based, as pandas
-    counts), the column and the fix."""
+    counts), the column and the fix.
+
+    Page checksums are verified where the file has them (:func:`write_table` writes them), so a
+    damaged data page raises :class:`LogFormatError` instead of loading altered values. The row
+    count in the footer is checked against ``limits`` before any column is read."""
     source = str(path)
     try:
         import pyarrow as pa
@@ -199,19 +211,45 @@ def read_parquet(
     if not Path(path).exists():
         raise LogFormatError(f"{source}: no such file; check the path")
     try:
-        table = pq.read_table(path)
-    except (pa.ArrowException, OSError, ValueError) as exc:
-        raise LogFormatError(f"{source}: not a readable Parquet file ({exc})") from None
-    try:
-        return _parquet_log(table, pa, source, dt, ego)
+        footer = pq.ParquetFile(path).metadata
+        rows = footer.num_rows
+        if rows > limits.max_cells:
+            raise LogFormatError(
+                f"{where(source, 't')}the footer claims {rows} rows, beyond Limits.max_cells="
+                f"{limits.max_cells}; split the table or raise the limit"
+            )
+        table = pq.read_table(path, page_checksum_verification=True)
+        key_values = footer.metadata or {}
+        arrow_header = raw_header = key_values.get(_PARQUET_KEY)
+        if b"ARROW:schema" in key_values:  # pyarrow's copy of the schema, metadata included
+            arrow_schema = pa.ipc.read_schema(
+                pa.py_buffer(base64.b64decode(key_values[b"ARROW:schema"], validate=True))
+            )
+            arrow_header = (arrow_schema.metadata or {}).get(_PARQUET_KEY)
+        if raw_header != arrow_header:
+            raise LogFormatError(
+                f"{where(source, 'emdp_drive header')}the footer's two copies of the header "
+                "(key-value metadata and the Arrow schema) disagree: the footer is damaged; "
+                "re-export the file"
+            )
+        return _parquet_log(table, pa, source, dt, ego, limits)
+    except EmdpError:
+        raise
     except UnicodeDecodeError as exc:  # pyarrow decodes names and strings when asked for them
         raise LogFormatError(
             f"{source}: a column name or id is not valid UTF-8 ({exc.reason} at byte "
             f"{exc.start}); re-export the file"
         ) from None
+    except (pa.ArrowException, OSError, ValueError, TypeError, IndexError, OverflowError) as exc:
+        raise LogFormatError(
+            f"{source}: not a readable Parquet file or damaged ({type(exc).__name__}: {exc}); "
+            "re-export it"
+        ) from None
 
 
-def _parquet_log(table: Any, pa: Any, source: str, dt: float | None, ego: str | None) -> DrivingLog:
+def _parquet_log(
+    table: Any, pa: Any, source: str, dt: float | None, ego: str | None, limits: Limits
+) -> DrivingLog:
     """The log of a Parquet table read by :func:`read_parquet` (validated like the CSV)."""
     header: dict[str, Any] = {}
     schema_meta = table.schema.metadata or {}
@@ -235,12 +273,13 @@ def _parquet_log(table: Any, pa: Any, source: str, dt: float | None, ego: str | 
             row = int(np.flatnonzero(column.is_null().to_numpy(zero_copy_only=False))[0])
             raise LogFormatError(f"{where(source, name)}row {row} is null; fill or drop it")
         values = column.to_numpy().astype(np.float64)
-        bad = ~(np.abs(values) <= _LIMITS[name])
+        bound = limits.value_limit(name)
+        bad = ~(np.abs(values) <= bound)
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
             raise LogFormatError(
-                f"{where(source, name)}row {row} holds {values[row]!r}, non-finite or beyond "
-                f"±{_LIMITS[name]:g}; fix the value or drop the row"
+                f"{where(source, name)}row {row} holds {float(values[row])!r}, non-finite or "
+                f"beyond ±{bound:g}; fix the value or drop the row"
             )
         arrays[name] = values
     id_column = table.column("id")
@@ -248,8 +287,35 @@ def _parquet_log(table: Any, pa: Any, source: str, dt: float | None, ego: str | 
         row = int(np.flatnonzero(id_column.is_null().to_numpy(zero_copy_only=False))[0])
         raise LogFormatError(f"{where(source, 'id')}row {row} is null; give every row an id")
     ids = np.asarray([str(v) for v in id_column.to_pylist()], dtype=object)
+    long_ids = [i for i, v in enumerate(ids) if len(v) > limits.max_id_length]
+    if long_ids:
+        raise LogFormatError(
+            f"{where(source, 'id')}row {long_ids[0]} holds an id of {len(ids[long_ids[0]])} "
+            f"characters, beyond Limits.max_id_length={limits.max_id_length}"
+        )
+    if "digest" in header and header["digest"] != _digest(header, {**arrays, "id": ids}):
+        raise LogFormatError(
+            f"{where(source, 'emdp_drive header')}the data digest does not match: the file was "
+            "damaged (or edited without removing 'digest' from the emdp_drive metadata); "
+            "re-export it"
+        )
     rows = np.arange(table.num_rows, dtype=np.int64)
-    return _build(source, arrays, ids, rows, header, dt, ego, row_label="row")
+    return _build(source, arrays, ids, rows, header, dt, ego, row_label="row", limits=limits)
+
+
+def _digest(header: Mapping[str, Any], values: Mapping[str, np.ndarray]) -> str:
+    """SHA-256 over the header (without its digest) and every column, as a Parquet file we
+    write carries it: the page checksums do not cover the footer, this does."""
+    digest = hashlib.sha256()
+    digest.update(
+        json.dumps({k: v for k, v in header.items() if k != "digest"}, sort_keys=True).encode()
+    )
+    for name in COLUMNS:
+        if name == "id":
+            digest.update("\x00".join(str(v) for v in values["id"]).encode("utf-8", "replace"))
+        else:
+            digest.update(np.ascontiguousarray(values[name], np.float64).tobytes())
+    return digest.hexdigest()
 
 
 def _parse_header(text: str, source: str, line: int | None) -> dict[str, Any]:
@@ -288,6 +354,7 @@ def _build(
     ego: str | None,
     *,
     row_label: str,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> DrivingLog:
     """Rows -> ``[T, N]`` arrays with every check vectorised; ``rows`` maps a record to its
     line/row number for messages."""
@@ -318,21 +385,19 @@ def _build(
                 "pass dt= or add steps"
             )
         dt = float(np.min(np.diff(unique_times)))
-    if not (np.isfinite(dt) and dt > 0):
-        raise LogFormatError(f"{where(source, 'dt')}step must be > 0 s, got {dt}")
+    if not (np.isfinite(dt) and limits.min_dt <= dt <= limits.max_dt):
+        raise LogFormatError(
+            f"{where(source, 'dt')}step must lie in Limits.min_dt..max_dt = "
+            f"{limits.min_dt:g}..{limits.max_dt:g} s, got {dt:g}; pass dt= or fix the times"
+        )
     position = (times - t0) / dt
     step = np.rint(position).astype(np.int64)
     off = np.abs(position - step) > 1e-3 + 1e-9 * np.abs(position)
     if off.any():
         i = int(np.flatnonzero(off)[0])
         raise LogFormatError(
-            f"{where(source, 't')}{at(i)}: t={times[i]!r} s is not on the grid t0 + k*dt "
+            f"{where(source, 't')}{at(i)}: t={float(times[i])!r} s is not on the grid t0 + k*dt "
             f"(t0={t0:g} s, dt={dt:g} s); resample the data to a constant step or pass dt="
-        )
-    if int(step.max()) >= _MAX_STEPS:
-        raise LogFormatError(
-            f"{where(source, 't')}the times span {int(step.max())} steps of {dt:g} s; the time "
-            "column or dt is wrong"
         )
     unique_ids, column = np.unique(ids.astype(str), return_inverse=True)
     # keep columns in order of first appearance, as the source listed them
@@ -344,15 +409,18 @@ def _build(
     column = rank[column]
     vehicle_ids = unique_ids[order]
     num_steps = int(step.max()) + 1
+    limits.check_grid(source, num_steps, int(vehicle_ids.size), records=int(rows.size))
     header_steps = _header_number(header, "num_steps", source)
-    if header_steps is not None and num_steps <= header_steps <= _MAX_STEPS:
-        num_steps = int(header_steps)  # trailing steps without any vehicle
+    if header_steps is not None and header_steps > num_steps:
+        try:  # trailing steps without any vehicle, as the writer recorded them
+            limits.check_grid(None, int(header_steps), int(vehicle_ids.size), int(rows.size))
+        except LogFormatError as exc:
+            raise LogFormatError(
+                f"{where(source, 'emdp_drive header')}num_steps={header_steps:g} is absurd for "
+                f"{num_steps} steps of data: {exc}; repair or delete the header line"
+            ) from None
+        num_steps = int(header_steps)
     shape = (num_steps, int(vehicle_ids.size))
-    if shape[0] * shape[1] > 2_000_000_000:
-        raise LogFormatError(
-            f"{source}: {shape[0]} steps x {shape[1]} vehicles is too large for one log; split "
-            "the table"
-        )
     key = step * shape[1] + column
     sorted_keys = np.sort(key, kind="stable")
     duplicate = sorted_keys[1:] == sorted_keys[:-1]
@@ -361,7 +429,7 @@ def _build(
         hits = np.flatnonzero(key == dup_key)[:2]
         raise LogFormatError(
             f"{where(source, 'id')}{at(hits[1])}: vehicle {str(vehicle_ids[column[hits[1]]])!r} "
-            f"appears twice at t={times[hits[1]]:g} s (also {at(hits[0])}); keep one row per "
+            f"appears twice at t={float(times[hits[1]]):g} s (also {at(hits[0])}); keep one row per "
             "vehicle and step"
         )
     valid = np.zeros(shape, bool)
@@ -388,6 +456,7 @@ def _build(
         ego=ego,
         metadata=metadata,
         source=source,
+        limits=limits,
     )
 
 
@@ -395,9 +464,17 @@ def write_table(
     log: DrivingLog, path: str | os.PathLike[str], *, format: str | None = None
 ) -> Path:
     """Write ``log``'s valid slots as rows (sorted by step, then column) to CSV or Parquet,
-    atomically (temp file beside ``path``, then rename). Returns the path."""
+    atomically (temp file beside ``path``, then rename; the mode follows the umask). Returns
+    the path.
+
+    Parquet gets page checksums, verified by :func:`read_parquet`. Ids that the CSV reader
+    cannot give back exactly (empty, leading or trailing whitespace, a carriage return or NUL)
+    raise :class:`ConfigError` before anything is written: rename them or write Parquet, which
+    keeps any UTF-8 id.
+    """
     path = Path(path)
     kind = _format(path, format)
+    _check_ids(log.ids, path, kind)
     step, column = np.nonzero(log.valid)
     times = log.t0 + step * log.dt
     values = {
@@ -418,19 +495,39 @@ def write_table(
         "metadata": dict(log.metadata),
         "columns": list(COLUMNS),
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(handle)
-    try:
-        if kind == "parquet":
-            _write_parquet(values, header, tmp_name)
-        else:
-            _write_csv(values, header, tmp_name)
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
-    return path
+    if kind == "parquet":
+        return atomic_write(path, lambda tmp: _write_parquet(values, header, str(tmp)))
+    return atomic_write(path, lambda tmp: _write_csv(values, header, str(tmp)))
+
+
+def _check_ids(ids: np.ndarray, path: Path, kind: str) -> None:
+    """Refuse ids the format cannot carry exactly, naming the first one and the fix."""
+    for index, text in enumerate(str(i) for i in ids):
+        try:
+            text.encode("utf-8")
+        except UnicodeEncodeError:
+            raise ConfigError(
+                f"{path}: vehicle id {text!r} (column {index}) is not encodable as UTF-8; "
+                "rename the vehicle"
+            ) from None
+        if kind != "csv":
+            continue
+        problem = (
+            "is empty"
+            if not text
+            else "has leading or trailing whitespace, which the CSV reader strips"
+            if text != text.strip()
+            else "holds a carriage return, which ends a CSV line"
+            if "\r" in text
+            else "holds a NUL character"
+            if "\x00" in text
+            else None
+        )
+        if problem is not None:
+            raise ConfigError(
+                f"{path}: vehicle id {text!r} (column {index}) {problem}, so the CSV would not "
+                "read back the same log; rename the vehicle or write Parquet (.parquet)"
+            )
 
 
 def _write_csv(values: Mapping[str, np.ndarray], header: Mapping[str, Any], target: str) -> None:
@@ -455,5 +552,6 @@ def _write_parquet(
     except ImportError:
         raise ConfigError("writing Parquet needs pyarrow: `pip install emdp_drive[data]`") from None
     table = pa.table({name: values[name] for name in COLUMNS})
+    header = {**header, "digest": _digest(header, values)}
     table = table.replace_schema_metadata({_PARQUET_KEY: json.dumps(header).encode()})
-    pq.write_table(table, target)
+    pq.write_table(table, target, write_page_checksum=True)

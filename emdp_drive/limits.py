@@ -1,0 +1,127 @@
+"""Size and value limits of a driving log: what the readers and :meth:`DrivingLog.validate`
+accept.
+
+One :class:`Limits` instance holds both kinds:
+
+* **size limits**, checked by every reader *before* it allocates the ``[T, N]`` grid (a few
+  kilobytes of file must not claim hundreds of gigabytes of memory);
+* **value limits**, checked on every value by the readers and by :meth:`DrivingLog.validate`,
+  so a log built in memory obeys the same rules as one read from a file.
+
+The defaults (:data:`DEFAULT_LIMITS`) hold any real recording we know of; a reader or
+``validate`` that refuses a file names the field, the value and the limit. To read a larger
+log, pass your own limits, e.g. ``load_log(path, limits=Limits(max_cells=10**9))`` or
+``read_table(path, limits=replace(DEFAULT_LIMITS, max_steps=10**8))``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from .errors import ConfigError, LogFormatError, where
+
+__all__ = ["DEFAULT_LIMITS", "Limits"]
+
+
+@dataclass(frozen=True, slots=True)
+class Limits:
+    """What a log may hold. Every field is a positive number.
+
+    Attributes:
+        max_steps: steps T of one log (10 million: 11.5 days at 10 Hz).
+        max_vehicles: vehicle columns N of one log.
+        max_cells: grid cells T x N of one log. A cell costs about 33 bytes in a
+            :class:`DrivingLog` and up to 90 bytes while a reader builds it, so the default
+            (100 million) peaks near 9 GB.
+        max_cells_per_record: how sparse a grid may be: a file with R records (table rows, FCD
+            vehicle entries) may span at most ``max(dense_cells, R * max_cells_per_record)``
+            cells, so a few rows with absurd times cannot make a huge, empty grid.
+        dense_cells: grid size [cells] below which sparseness is never questioned.
+        max_id_length: characters of one vehicle id.
+        max_abs_time: |t|, |t0| [s] (31 years).
+        min_dt, max_dt: the step [s].
+        max_abs_position: |x|, |y| [m] (map-projected coordinates stay below 1e7 m).
+        max_abs_heading: |heading| [rad] as a file gives it, before wrapping (a stored log's
+            headings are wrapped to [-pi, pi]).
+        max_abs_speed: |speed| [m/s].
+        max_size: box length and width [m].
+    """
+
+    max_steps: int = 10_000_000
+    max_vehicles: int = 1_000_000
+    max_cells: int = 100_000_000
+    max_cells_per_record: int = 10_000
+    dense_cells: int = 1_000_000
+    max_id_length: int = 1_000
+    max_abs_time: float = 1e9
+    min_dt: float = 1e-6
+    max_dt: float = 3600.0
+    max_abs_position: float = 1e8
+    max_abs_heading: float = 1e6
+    max_abs_speed: float = 1e3
+    max_size: float = 1e4
+
+    def __post_init__(self) -> None:
+        for item in fields(self):
+            value = getattr(self, item.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f"Limits: field {item.name!r} must be a number, got {value!r}")
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"Limits: field {item.name!r} must be > 0, got {value!r}")
+        if self.min_dt > self.max_dt:
+            raise ConfigError("Limits: 'min_dt' must not exceed 'max_dt'")
+
+    def value_limit(self, field_name: str) -> float:
+        """The largest magnitude of a log field (``x``, ``heading``, ``t``...) a file may hold."""
+        return {
+            "t": self.max_abs_time,
+            "t0": self.max_abs_time,
+            "time": self.max_abs_time,
+            "x": self.max_abs_position,
+            "y": self.max_abs_position,
+            "heading": self.max_abs_heading,
+            "angle": self.max_abs_heading,
+            "speed": self.max_abs_speed,
+            "length": self.max_size,
+            "width": self.max_size,
+        }[field_name]
+
+    def check_grid(
+        self, source: str | None, num_steps: int, num_vehicles: int, records: int | None = None
+    ) -> None:
+        """Raise :class:`LogFormatError` when a ``[num_steps, num_vehicles]`` grid (built from
+        ``records`` records, when known) is beyond these limits; call it before allocating."""
+        fix = "; if the log is real, raise the limit (limits=Limits(...), see emdp_drive.limits)"
+        if num_steps > self.max_steps:
+            raise LogFormatError(
+                f"{where(source, 't')}the times span {num_steps} steps, beyond "
+                f"Limits.max_steps={self.max_steps}: the time column, the step or a header's "
+                f"num_steps is wrong{fix}"
+            )
+        if num_vehicles > self.max_vehicles:
+            raise LogFormatError(
+                f"{where(source, 'id')}{num_vehicles} vehicles, beyond "
+                f"Limits.max_vehicles={self.max_vehicles}{fix}"
+            )
+        cells = num_steps * num_vehicles
+        if cells > self.max_cells:
+            raise LogFormatError(
+                f"{where(source, 't/id')}{num_steps} steps x {num_vehicles} vehicles = {cells} "
+                f"cells, beyond Limits.max_cells={self.max_cells}; split the log{fix}"
+            )
+        if (
+            records is not None
+            and cells > self.dense_cells
+            and cells > records * self.max_cells_per_record
+        ):
+            raise LogFormatError(
+                f"{where(source, 't')}{records} records spread over {num_steps} steps x "
+                f"{num_vehicles} vehicles ({cells} cells, more than "
+                f"Limits.max_cells_per_record={self.max_cells_per_record} per record): the times "
+                f"(or a header's num_steps) are absurd{fix}"
+            )
+
+
+DEFAULT_LIMITS = Limits()
+"""The limits every reader and :meth:`DrivingLog.validate` use unless given others."""
