@@ -88,26 +88,33 @@ class Limits:
         }[field_name]
 
     def check_grid(
-        self, source: str | None, num_steps: int, num_vehicles: int, records: int | None = None
+        self,
+        source: str | None,
+        num_steps: int,
+        num_vehicles: int,
+        records: int | None = None,
+        *,
+        field: str | None = None,
     ) -> None:
         """Raise :class:`LogFormatError` when a ``[num_steps, num_vehicles]`` grid (built from
-        ``records`` records, when known) is beyond these limits; call it before allocating."""
+        ``records`` records, when known) is beyond these limits; call it before allocating.
+        ``field`` names the field in the message (default: ``t``, ``id`` or ``t/id``)."""
         fix = "; if the log is real, raise the limit (limits=Limits(...), see emdp_drive.limits)"
         if num_steps > self.max_steps:
             raise LogFormatError(
-                f"{where(source, 't')}the times span {num_steps} steps, beyond "
+                f"{where(source, field or 't')}the times span {num_steps} steps, beyond "
                 f"Limits.max_steps={self.max_steps}: the time column, the step or a header's "
                 f"num_steps is wrong{fix}"
             )
         if num_vehicles > self.max_vehicles:
             raise LogFormatError(
-                f"{where(source, 'id')}{num_vehicles} vehicles, beyond "
+                f"{where(source, field or 'id')}{num_vehicles} vehicles, beyond "
                 f"Limits.max_vehicles={self.max_vehicles}{fix}"
             )
         cells = num_steps * num_vehicles
         if cells > self.max_cells:
             raise LogFormatError(
-                f"{where(source, 't/id')}{num_steps} steps x {num_vehicles} vehicles = {cells} "
+                f"{where(source, field or 't/id')}{num_steps} steps x {num_vehicles} vehicles = {cells} "
                 f"cells, beyond Limits.max_cells={self.max_cells}; split the log{fix}"
             )
         if (
@@ -116,7 +123,7 @@ class Limits:
             and cells > records * self.max_cells_per_record
         ):
             raise LogFormatError(
-                f"{where(source, 't')}{records} records spread over {num_steps} steps x "
+                f"{where(source, field or 't')}{records} records spread over {num_steps} steps x "
                 f"{num_vehicles} vehicles ({cells} cells, more than "
                 f"Limits.max_cells_per_record={self.max_cells_per_record} per record): the times "
                 f"(or a header's num_steps) are absurd{fix}"

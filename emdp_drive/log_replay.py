@@ -518,7 +518,7 @@ def _read_npz(name: str, limits: Limits) -> dict[str, np.ndarray]:
                     raise LogFormatError(
                         f"{where(name, 'valid')}has shape {valid_shape}, expected [T, N]"
                     )
-                limits.check_grid(name, *valid_shape)
+                limits.check_grid(name, *valid_shape, field="valid")
             for key, (shape, dtype) in headers.items():
                 _check_member(name, key, shape, dtype, headers, limits)
             arrays = {}
@@ -624,12 +624,16 @@ def load_log(path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -
         key = "valid"
         if npz["valid"].dtype != bool:
             raise LogFormatError(f"{where(name, 'valid')}must be boolean, has {npz['valid'].dtype}")
+        key = "dt"
+        dt = float(npz["dt"])
+        key = "t0"
+        t0 = float(npz["t0"])
         key = "fields"
         log = DrivingLog(
             **{item: npz[item].astype(getattr(np, dtype)) for item, dtype in _DTYPES.items()},
             ids=npz["ids"].astype(str),
-            dt=float(npz["dt"]),
-            t0=float(npz["t0"]),
+            dt=dt,
+            t0=t0,
             ego=None if ego < 0 else ego,
             metadata=metadata,
             road=road,

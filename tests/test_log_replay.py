@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
+import io
 import os
+import re
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +14,7 @@ import pytest
 from _logs import straight_log
 
 from emdp_drive.errors import ConfigError, LogFormatError
+from emdp_drive.limits import Limits
 from emdp_drive.log_replay import DrivingLog, load_log, to_demonstrations
 from emdp_drive.road import RoadGeometry
 
@@ -219,3 +224,137 @@ def test_slice_and_resample_keep_time():
     coarse = log.resample(0.2)
     assert coarse.num_steps == 21
     np.testing.assert_allclose(coarse.x[:, 0], log.x[::2, 0])
+
+
+# -- hostile and corrupt files (issue 15) ------------------------------------------------------
+
+
+def _saved_members(log: DrivingLog, path: Path) -> dict[str, np.ndarray]:
+    log.save(path)
+    with np.load(path) as npz:
+        return {key: npz[key] for key in npz.files}
+
+
+def test_every_single_byte_corruption_of_a_saved_log_is_a_log_format_error(tmp_path):
+    """Bad CRCs, broken deflate streams, bad headers: only LogFormatError escapes (before: raw
+    BadZipFile, zlib.error, OSError, NotImplementedError from reading a member)."""
+    path = straight_log(num_steps=6, num_vehicles=2).save(tmp_path / "good.npz")
+    raw = path.read_bytes()
+    rng = np.random.default_rng(0)
+    positions = rng.choice(len(raw), size=min(400, len(raw)), replace=False)
+    mutant = tmp_path / "mutant.npz"
+    kinds = set()
+    for position in positions:
+        data = bytearray(raw)
+        data[position] ^= 0xFF
+        mutant.write_bytes(bytes(data))
+        try:
+            load_log(mutant)
+        except LogFormatError as exc:
+            assert str(mutant) in str(exc)
+            kinds.add(str(exc).split("(")[-1].split(":")[0])
+    assert len(kinds) > 1  # several kinds of damage were met, each named
+
+
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        ({"format_version": np.array("x")}, "format_version"),
+        ({"format_version": np.float64(1.5)}, "format_version"),
+        ({"format_version": np.array([1, 1])}, "format_version"),
+        ({"dt": np.array("abc")}, "dt"),
+        ({"ego": np.array("abc")}, "ego"),
+        ({"metadata": np.array("[1, 2]")}, "metadata"),
+        ({"metadata": np.array("{" * 100_000)}, "metadata"),
+        ({"valid": np.ones((6, 2), np.int8)}, "valid"),
+        ({"x": np.zeros((5, 2))}, "x"),
+        ({"ids": np.array([b"\xff", b"b"])}, ""),
+    ],
+)
+def test_wrong_members_name_the_field(tmp_path, change, field):
+    members = _saved_members(straight_log(num_steps=6, num_vehicles=2), tmp_path / "a.npz")
+    members.update(change)
+    path = tmp_path / "bad.npz"
+    np.savez(path, **members)
+    with pytest.raises(LogFormatError, match=re.escape(str(path))) as caught:
+        load_log(path)
+    assert field in str(caught.value)
+
+
+def _write_member_header(zf: zipfile.ZipFile, key: str, shape: tuple[int, ...], descr: str) -> None:
+    buffer = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        buffer, {"descr": descr, "fortran_order": False, "shape": shape}
+    )
+    buffer.write(b"\0" * 64)  # a little data; the header claims far more
+    zf.writestr(f"{key}.npy", buffer.getvalue())
+
+
+@pytest.mark.parametrize("key", ["x", "valid", "ids", "metadata"])
+def test_a_header_claiming_a_huge_array_is_refused_before_allocation(tmp_path, key):
+    """An 8 KB .npz whose member header claims 200000 x 200000 float64 (298 GiB): before, a
+    MemoryError; now a LogFormatError naming the member and the limit, in milliseconds."""
+    members = _saved_members(straight_log(num_steps=6, num_vehicles=2), tmp_path / "a.npz")
+    path = tmp_path / "bomb.npz"
+    with zipfile.ZipFile(path, "w") as zf:
+        for name, array in members.items():
+            if name == key:
+                descr = {"ids": "<U100", "metadata": "<U10"}.get(name, members[name].dtype.str)
+                _write_member_header(zf, name, (200_000, 200_000), descr)
+            else:
+                buffer = io.BytesIO()
+                np.lib.format.write_array(buffer, array)
+                zf.writestr(f"{name}.npy", buffer.getvalue())
+    assert path.stat().st_size < 10_000
+    with pytest.raises(LogFormatError, match=r"Limits\.max_|shape") as caught:
+        load_log(path)
+    assert key in str(caught.value) or "valid" in str(caught.value)
+
+
+def test_limits_are_overridable_per_call(tmp_path):
+    path = straight_log(num_steps=50, num_vehicles=3).save(tmp_path / "a.npz")
+    with pytest.raises(LogFormatError, match=r"Limits\.max_steps=10"):
+        load_log(path, limits=Limits(max_steps=10))
+    with pytest.raises(LogFormatError, match=r"Limits\.max_abs_position=20"):
+        load_log(path, limits=Limits(max_abs_position=20.0))
+    assert load_log(path, limits=Limits(max_cells=150)).num_steps == 50
+    with pytest.raises(ConfigError, match="max_steps"):
+        Limits(max_steps=0)
+
+
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        ({"dt": 1e300}, "dt"),
+        ({"dt": 1e-300}, "dt"),
+        ({"t0": 1e300}, "t0"),
+        ({"x": np.full((6, 2), 1e300)}, "x"),
+        ({"y": np.full((6, 2), -1e300)}, "y"),
+        ({"speed": np.full((6, 2), 1e30, np.float32)}, "speed"),
+        ({"length": np.full((6, 2), 1e30, np.float32)}, "length"),
+        ({"heading": np.full((6, 2), 1e6, np.float32)}, "heading"),
+        ({"heading": np.full((6, 2), 4.0, np.float32)}, "heading"),
+    ],
+)
+def test_validate_applies_the_readers_limits(tmp_path, change, field):
+    """validate() shares one set of limits with the readers (before: dt = 1e300 passed and a
+    step returned reward -inf), and load() of such a file is refused the same way."""
+    log = straight_log(num_steps=6, num_vehicles=2)
+    bad = dataclasses.replace(log, **change)
+    with pytest.raises(LogFormatError, match=rf"field '{field}'"):
+        bad.validate("mem")
+    members = _saved_members(log, tmp_path / "a.npz")
+    members.update({k: np.asarray(v) for k, v in change.items()})
+    path = tmp_path / "bad.npz"
+    np.savez(path, **members)
+    with pytest.raises(LogFormatError, match=rf"field '{field}'"):
+        load_log(path)
+
+
+def test_create_refuses_absurd_headings_before_wrapping():
+    kwargs = arrays()
+    kwargs["heading"] = np.full((6, 2), 1e7)
+    with pytest.raises(LogFormatError, match=r"'heading'.*max_abs_heading"):
+        DrivingLog.create(**kwargs, source="mem")
+    kwargs["heading"] = np.full((6, 2), 7.0)  # an unwrapped but sane heading is wrapped
+    assert np.all(np.abs(DrivingLog.create(**kwargs).heading) <= np.pi)

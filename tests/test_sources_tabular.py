@@ -14,6 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from emdp_drive.errors import ConfigError, LogFormatError
+from emdp_drive.limits import Limits
 from emdp_drive.log_replay import DrivingLog
 from emdp_drive.sources import tabular
 from emdp_drive.sources.tabular import COLUMNS, read_table, write_table
@@ -322,3 +323,160 @@ def test_parquet_with_a_name_that_is_not_utf8_raises_log_format_error(tmp_path):
     path.write_bytes(raw.replace(b"zqzqzq", b"\x80qzqzq"))  # a lone continuation byte
     with pytest.raises(LogFormatError, match=r"names\.parquet: .*not valid UTF-8"):
         read_table(path)
+
+
+# -- hostile input (issue 15) -------------------------------------------------------------------
+
+
+def test_a_few_rows_with_absurd_times_are_refused_before_the_grid_is_allocated(tmp_path):
+    """8 KB of CSV, 200 ids, times 0 and 999999.9 s: before, a [1e7, 200] grid (MemoryError,
+    14.9 GiB); now a LogFormatError naming the time column and the limit."""
+    rows = [f"0.0,v{i},0,0,0,1,4,2\n" for i in range(200)]
+    rows += [f"{t},v{i},0,0,0,1,4,2\n" for i in range(3) for t in (0.1, 999999.9)]
+    path = _table(tmp_path, HEADER + "".join(rows), "wide.csv")
+    assert path.stat().st_size < 10_000
+    _expect(path, r"field 't/id'", r"Limits\.max_cells=")
+
+
+def test_a_header_num_steps_far_beyond_the_data_is_refused(tmp_path):
+    """15 rows with header ``num_steps: 9999999``: before, 3.6 GB and 8 s; now an error naming
+    the header field."""
+    header = '# emdp_drive: {"dt": 0.1, "t0": 0.0, "num_steps": 9999999}\n'
+    rows = [f"{0.1 * (k // 5)!r},v{k % 5},0,0,0,1,4,2\n" for k in range(15)]
+    path = _table(tmp_path, header + HEADER + "".join(rows), "steps.csv")
+    _expect(path, r"emdp_drive header", r"num_steps=9999999 ", r"max_cells_per_record")
+
+
+def test_sparse_limits_can_be_raised_for_a_real_log(tmp_path):
+    rows = ["0.0,a,0,0,0,1,4,2\n", "0.1,a,0,0,0,1,4,2\n", "30000.0,a,0,0,0,1,4,2\n"]
+    path = _table(tmp_path, HEADER + "".join(rows), "sparse.csv")
+    assert read_table(path).num_steps == 300_001  # under dense_cells: fine
+    with pytest.raises(LogFormatError, match="max_cells_per_record"):
+        read_table(path, limits=Limits(dense_cells=1000))
+    log = read_table(path, limits=Limits(dense_cells=1000, max_cells_per_record=10**6))
+    assert log.valid.sum() == 3
+
+
+def test_grid_error_prints_plain_numbers(tmp_path):
+    path = _table(tmp_path, HEADER + "0.0,a,0,0,0,1,4,2\n0.1,a,0,0,0,1,4,2\n0.25,a,0,0,0,1,4,2\n")
+    message = _expect(path, r"t=0\.25 s")
+    assert "np.float64" not in message
+
+
+def test_value_limits_are_shared_and_overridable(tmp_path):
+    path = _table(tmp_path, HEADER + "0,a,2e7,0,0,1,4,2\n0.1,a,2e7,0,0,1,4,2\n")
+    assert read_table(path).x[0, 0] == 2e7
+    with pytest.raises(LogFormatError, match=r"field 'x'.*beyond ±1e\+06"):
+        read_table(path, limits=Limits(max_abs_position=1e6))
+    # a limit raised above the default holds through DrivingLog.create as well
+    far = _table(tmp_path, HEADER + "0,a,2e8,0,0,1,4,2\n0.1,a,2e8,0,0,1,4,2\n", "far.csv")
+    _expect(far, r"field 'x'")
+    assert read_table(far, limits=Limits(max_abs_position=1e9)).x[0, 0] == 2e8
+
+
+def _ids_log(ids: list[str]) -> DrivingLog:
+    n = len(ids)
+    return DrivingLog.create(
+        x=np.zeros((3, n)), y=np.arange(n) * 4.0 + np.zeros((3, n)), heading=np.zeros((3, n)),
+        speed=np.ones((3, n)), length=np.full(n, 4.0), width=np.full(n, 2.0),
+        valid=np.ones((3, n), bool), ids=ids, dt=0.1,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "ids, problem",
+    [
+        ([" a", "a"], "whitespace"),
+        (["a", ""], "empty"),
+        (["a\rb", "b"], "carriage return"),
+        (["a\n", "b"], "whitespace"),
+        (["a\x00b", "b"], "NUL"),
+        (["\udc80", "b"], "UTF-8"),
+    ],
+)
+def test_write_table_refuses_ids_the_csv_cannot_give_back(tmp_path, ids, problem):
+    """Before: the CSV was written and read_table refused it (or merged ' a' and 'a')."""
+    path = tmp_path / "ids.csv"
+    with pytest.raises(ConfigError, match=problem):
+        write_table(_ids_log(ids), path)
+    assert list(tmp_path.iterdir()) == []  # nothing written, no temp file
+
+
+@pytest.mark.parametrize("ids", [[" a", "a"], ["a", ""], ["a\r", "b\n"], ["a,b", 'q"uote']])
+def test_parquet_keeps_any_utf8_id_exactly(tmp_path, ids):
+    log = _ids_log(ids)
+    back = read_table(write_table(log, tmp_path / "ids.parquet"))
+    assert list(back.ids) == ids
+
+
+@settings(
+    max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(ids=st.lists(st.text(max_size=6), min_size=1, max_size=4, unique=True))
+def test_csv_round_trip_is_exact_or_refused_at_write_time(tmp_path, ids):
+    path = tmp_path / "ids.csv"
+    path.unlink(missing_ok=True)
+    try:
+        log = _ids_log(ids)
+    except LogFormatError:
+        return  # not a valid log in the first place
+    try:
+        write_table(log, path)
+    except ConfigError:
+        assert not path.exists()
+        return
+    assert list(read_table(path).ids) == ids
+
+
+def test_parquet_is_written_with_page_checksums(tmp_path):
+    import pyarrow.parquet as pq
+
+    path = write_table(_real_logs.sumo_log("onramp"), tmp_path / "log.parquet")
+    column = pq.ParquetFile(path).metadata.row_group(0).column(2)
+    assert column.path_in_schema == "x"
+    raw = path.read_bytes()
+    # flip bytes in the x column's data pages: before, values off by up to hundreds of metres
+    start = column.data_page_offset
+    damaged = bytearray(raw)
+    for offset in range(start + 40, start + 40 + 200):
+        damaged[offset] ^= 0x5A
+    bad = tmp_path / "damaged.parquet"
+    bad.write_bytes(bytes(damaged))
+    with pytest.raises(LogFormatError, match=r"damaged\.parquet"):
+        read_table(bad)
+
+
+def test_every_single_byte_flip_of_our_parquet_raises_or_loads_the_same_data(tmp_path):
+    """No silent corruption: page checksums cover the data, a digest in the header covers the
+    footer's header (before: 702 of 5826 random mutants loaded with wrong data)."""
+    log = _ids_log(["a", "b", "c"])
+    path = write_table(log, tmp_path / "log.parquet")
+    raw = path.read_bytes()
+    mutant = tmp_path / "mutant.parquet"
+    loaded = 0
+    for position in range(0, len(raw), 2):
+        damaged = bytearray(raw)
+        damaged[position] ^= 0x10
+        mutant.write_bytes(bytes(damaged))
+        try:
+            back = read_table(mutant)
+        except LogFormatError:
+            continue
+        loaded += 1
+        assert list(back.ids) == list(log.ids)
+        for name in FIELDS:
+            np.testing.assert_array_equal(getattr(back, name), getattr(log, name))
+    assert loaded < len(raw) // 4
+
+
+def test_edited_parquet_with_a_stale_digest_is_refused(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = write_table(_ids_log(["a", "b"]), tmp_path / "log.parquet")
+    table = pq.read_table(path)
+    x = pa.array(np.asarray(table.column("x")) + 1.0)
+    edited = table.set_column(table.column_names.index("x"), "x", x)
+    pq.write_table(edited, tmp_path / "edited.parquet")  # keeps the schema metadata
+    with pytest.raises(LogFormatError, match="digest"):
+        read_table(tmp_path / "edited.parquet")

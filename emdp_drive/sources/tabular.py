@@ -416,7 +416,7 @@ def _build(
             limits.check_grid(None, int(header_steps), int(vehicle_ids.size), int(rows.size))
         except LogFormatError as exc:
             raise LogFormatError(
-                f"{where(source, 'emdp_drive header')}num_steps={header_steps:g} is absurd for "
+                f"{where(source, 'emdp_drive header')}num_steps={int(header_steps)} is absurd for "
                 f"{num_steps} steps of data: {exc}; repair or delete the header line"
             ) from None
         num_steps = int(header_steps)
