@@ -154,3 +154,109 @@ def test_console_script_has_no_traceback(tmp_path):
     )  # fmt: skip
     assert result.returncode == 2
     assert "lacks column" in result.stderr and "Traceback" not in result.stderr
+
+
+# -- hostile input (issue 15) -------------------------------------------------------------------
+
+
+def test_out_suffix_and_collisions_are_checked_before_any_simulation(tmp_path, capsys, monkeypatch):
+    """Before: a bad ``--out`` was noticed only after SUMO had run, and ``--out`` equal to
+    ``--fcd-out`` overwrote the FCD silently."""
+    import emdp_drive.sources.highway_env as highway_env
+    import emdp_drive.sources.sumo as sumo
+
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("the simulator ran before --out was checked")
+
+    monkeypatch.setattr(sumo, "record_sumo", must_not_run)
+    monkeypatch.setattr(highway_env, "record_highway_env", must_not_run)
+    base = ["record", "sumo", "--scenario", "highway", "--duration", "5"]
+    code, _, err = _run(capsys, *base, "--out", str(tmp_path / "log.txt"))
+    assert code == 2 and "--out" in err and ".npz, .csv or .parquet" in err
+    same = str(tmp_path / "run.csv")
+    code, _, err = _run(capsys, *base, "--fcd-out", same, "--out", same)
+    assert code == 2 and "is also --fcd-out" in err
+    (tmp_path / "folder.npz").mkdir()
+    code, _, err = _run(capsys, *base, "--out", str(tmp_path / "folder.npz"))
+    assert code == 2 and "is a folder" in err
+    code, _, err = _run(
+        capsys, "record", "highway-env", "--duration", "1", "--out", str(tmp_path / "a.xml")
+    )
+    assert code == 2 and "--out" in err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["info", "{tmp}/a.npz", "--candidates", "-1"],
+        [
+            "record",
+            "highway-env",
+            "--duration",
+            "1",
+            "--simulation-frequency",
+            "0",
+            "--out",
+            "a.npz",
+        ],
+        [
+            "record",
+            "highway-env",
+            "--duration",
+            "1",
+            "--simulation-frequency",
+            "-15",
+            "--out",
+            "a.npz",
+        ],
+        ["record", "highway-env", "--duration", "1", "--vehicles", "-2", "--out", "a.npz"],
+    ],
+)
+def test_negative_counts_are_refused_by_the_parser(tmp_path, capsys, argv):
+    code, _, err = _run(capsys, *[a.format(tmp=tmp_path) for a in argv])
+    assert code == 2 and "must be >=" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "config, needle",
+    [
+        ('{"policy_frequency": 0}', "'policy_frequency'"),
+        ('{"simulation_frequency": 0}', "'simulation_frequency'"),
+        ('{"simulation_frequency": -15}', "'simulation_frequency'"),
+        ('{"vehicles_count": "many"}', "'vehicles_count' must be an integer"),
+        ('{"simulation_frequency": 5, "policy_frequency": 10}', "exceeds"),
+    ],
+)
+def test_highway_env_config_errors_exit_2_naming_the_key(tmp_path, capsys, config, needle):
+    """Before: ZeroDivisionError, a numpy concatenate error, or "unknown env 'highway-v0'"."""
+    code, _, err = _run(
+        capsys, "record", "highway-env", "--duration", "1", "--config", config,
+        "--out", str(tmp_path / "a.npz"),
+    )  # fmt: skip
+    assert code == 2, err
+    assert needle in err and "unknown env" not in err and "Traceback" not in err
+
+
+def test_write_errors_name_the_target_not_the_temp_file(tmp_path, capsys, monkeypatch):
+    source = tmp_path / "in.npz"
+    _real_logs.sumo_log("highway").save(source)
+
+    def full_disk(file, **arrays):
+        raise OSError(28, "No space left on device", getattr(file, "name", str(file)))
+
+    monkeypatch.setattr(np, "savez_compressed", full_disk)
+    out = tmp_path / "out.npz"
+    code, _, err = _run(capsys, "convert", str(source), "--out", str(out), "--no-progress")
+    assert code == 2
+    assert str(out) in err and ".tmp" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.npz"]
+
+
+def test_an_unexpected_exception_exits_3_with_its_traceback(capsys, monkeypatch):
+    def broken(args):
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(cli, "cmd_info", broken)
+    code, _, err = _run(capsys, "info", "whatever.npz")
+    assert code == cli.EXIT_INTERNAL == 3
+    assert "Traceback" in err and "internal error" in err

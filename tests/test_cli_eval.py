@@ -158,3 +158,29 @@ def test_saved_sb3_model_runs_from_the_command_line(tmp_path):
     assert code in (0, 1)
     data = json.loads((out / "report.json").read_text())
     assert data["policy"] == "PPO" and len(data["scenarios"]) == 4
+
+
+def _eval_args(suite: Path, report: Path) -> list[str]:
+    return ["eval", "--policy", "expert", "--suite", str(suite), "--report", str(report),
+            "--no-progress"]  # fmt: skip
+
+
+def test_non_finite_suite_time_exits_2_with_a_message(tmp_path, capsys):
+    """Before: ``start = nan`` crashed with a raw ValueError and exit 1, the code of a failed
+    threshold."""
+    suite = tmp_path / "suite.toml"
+    suite.write_text(f'[[scenario]]\nlog = "{SUITE.parent / "car_following.npz"}"\nstart = nan\n')
+    code = main(_eval_args(suite, tmp_path / "report"))
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "field 'start' must be a finite number" in err and "Traceback" not in err
+
+
+def test_a_crash_exits_3_never_1(tmp_path, capsys, monkeypatch):
+    def broken(*args, **kwargs):
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(cli_eval, "evaluate", broken)
+    code = main(_eval_args(SUITE, tmp_path / "report"))
+    assert code == cli_eval.EXIT_INTERNAL == 3
+    assert "internal error" in capsys.readouterr().err

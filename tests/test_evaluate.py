@@ -272,3 +272,20 @@ def test_ray_executor_gives_the_local_results(synthetic_scenarios):
     for a, b in zip(remote.results, local.results, strict=True):
         assert a.metrics == pytest.approx(b.metrics)
         np.testing.assert_array_equal(a.rollout.ego, b.rollout.ego)
+
+
+@pytest.mark.parametrize("key", ["start", "end"])
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
+def test_non_finite_suite_times_are_config_errors(tmp_path, key, value):
+    """Before: ``start = nan`` raised a raw ValueError deep in the window computation."""
+    path = write_suite(tmp_path, f"[[scenario]]\nlog = 'drive.npz'\n{key} = {value}\n")
+    with pytest.raises(ConfigError, match=rf"field '{key}' must be a finite number") as info:
+        load_suite(path)
+    assert str(path) in str(info.value)
+
+
+def test_an_unknown_ego_names_its_field_once(tmp_path):
+    path = write_suite(tmp_path, "[[scenario]]\nlog = 'drive.npz'\nego = 'ghost'\n")
+    with pytest.raises(ConfigError) as info:
+        load_suite(path)
+    assert str(info.value).count("field 'ego'") == 1  # before: "field 'ego': field 'ego':"

@@ -3,6 +3,8 @@ replay fidelity (highway-env integrates the same kinematic bicycle as our kernel
 
 from __future__ import annotations
 
+import re
+
 import _real_logs
 import numpy as np
 import pytest
@@ -131,3 +133,32 @@ def test_bad_arguments_raise_config_error():
         record_highway_env("highway-v0", 1.0, 0, ego_driver="human")
     with pytest.raises(ConfigError, match="duration"):
         record_highway_env("highway-v0", 0.0, 0)
+
+
+@pytest.mark.parametrize(
+    "config, needle",
+    [
+        ({"simulation_frequency": 0}, "'simulation_frequency' = 0 is outside"),
+        ({"simulation_frequency": -15}, "'simulation_frequency' = -15 is outside"),
+        ({"simulation_frequency": 15.5}, "'simulation_frequency' must be an integer"),
+        ({"policy_frequency": 0}, "'policy_frequency' = 0 is outside"),
+        ({"policy_frequency": float("nan")}, "'policy_frequency' must be a finite number"),
+        ({"policy_frequency": 30}, "exceeds 'simulation_frequency'"),  # env default 15 Hz
+        ({"vehicles_count": "many"}, "'vehicles_count' must be an integer"),
+        ({"vehicles_count": True}, "'vehicles_count' must be an integer"),
+        ({"duration": -1}, "'duration' = -1 is outside"),
+        ({"controlled_vehicles": 2}, "'controlled_vehicles'"),
+    ],
+)
+def test_bad_config_values_are_config_errors_naming_the_key(config, needle):
+    """Before: ZeroDivisionError, a numpy concatenate error, or "unknown env 'highway-v0'"."""
+    with pytest.raises(ConfigError, match=re.escape(needle)) as info:
+        record_highway_env("highway-v0", duration=1.0, config=config, with_road=False)
+    assert "unknown env" not in str(info.value)
+
+
+def test_unknown_env_and_a_config_the_env_rejects():
+    with pytest.raises(ConfigError, match="unknown env 'nope-v0'"):
+        record_highway_env("nope-v0", duration=1.0)
+    with pytest.raises(ConfigError, match="'highway-v0' (rejected|could not start)"):
+        record_highway_env("highway-v0", duration=1.0, config={"observation": {"type": "Nope"}})
