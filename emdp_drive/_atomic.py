@@ -87,7 +87,7 @@ def sweep_stale(path: str | os.PathLike[str]) -> list[Path]:
     pattern = re.compile(
         rf"^\.{re.escape(path.name)}\.(\d+)-{_host_tag()}\.[A-Za-z0-9_]+(\.tmp(\.\w+)?)$"
     )
-    removed = []
+    removed: list[Path] = []
     try:
         entries = list(os.scandir(path.parent))
     except OSError:

@@ -196,6 +196,21 @@ def _number(value: Any, where: str, key: str) -> float:
     return float(value)
 
 
+def _threshold_table(table: Mapping[str, Any], label: str) -> dict[str, Any]:
+    """``table`` with integers as floats (TOML integers are unbounded, NumPy's checks are not);
+    ConfigError naming the key when one does not fit a float."""
+    out = dict(table)
+    for key, value in table.items():
+        if isinstance(value, int) and not isinstance(value, bool):
+            try:
+                out[key] = float(value)
+            except OverflowError:
+                raise ConfigError(
+                    f"{label}: field {key!r} = {value} is too large for a number"
+                ) from None
+    return out
+
+
 def load_suite(path: str | os.PathLike[str]) -> Suite:
     """Read a scenario suite (TOML, layout in the module docstring) and load its logs.
 
@@ -229,7 +244,10 @@ def load_suite(path: str | os.PathLike[str]) -> Suite:
     defaults_table = header.get("thresholds", {})
     if not isinstance(defaults_table, dict):
         raise ConfigError(f"{path}: [suite.thresholds] must be a table of threshold = number")
-    defaults = Thresholds.from_mapping(defaults_table, f"{path}: [suite.thresholds]")
+    defaults = Thresholds.from_mapping(
+        _threshold_table(defaults_table, f"{path}: [suite.thresholds]"),
+        f"{path}: [suite.thresholds]",
+    )
     entries = data.get("scenario")
     if not entries:
         raise ConfigError(
@@ -286,7 +304,9 @@ def load_suite(path: str | os.PathLike[str]) -> Suite:
             raise ConfigError(
                 f"{label}: [scenario.thresholds] must be a table of threshold = number"
             )
-        thresholds = defaults.merged(overrides, f"{label}: thresholds")
+        thresholds = defaults.merged(
+            _threshold_table(overrides, f"{label}: thresholds"), f"{label}: thresholds"
+        )
         scenario = Scenario(
             name=scenario_name,
             log=logs[log_path],

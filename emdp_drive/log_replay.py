@@ -551,6 +551,11 @@ def _check_member(
         raise LogFormatError(
             f"{where(name, key)}has shape {shape}, expected [T, N] = {grid} like 'valid'"
         )
+    road_ndim = {"road_centerline": 3, "road_point_valid": 2, "road_width": 1, "road_lane_ids": 1}
+    if key in road_ndim and len(shape) != road_ndim[key]:
+        raise LogFormatError(
+            f"{where(name, key)}must have {road_ndim[key]} axes, has shape {shape}; re-save the log"
+        )
     if key in _SCALAR_KEYS and shape != ():
         raise LogFormatError(f"{where(name, key)}must be a single number, has shape {shape}")
     if key in ("ids", "road_lane_ids", *_TEXT_KEYS):
@@ -615,6 +620,12 @@ def load_log(path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -
                 width=npz["road_width"],
                 lane_ids=npz["road_lane_ids"],
             )
+            far = ~(np.abs(road.centerline) <= limits.max_abs_position)
+            if far.any() or not np.all(road.width <= limits.max_size):
+                raise LogFormatError(
+                    f"{where(name, 'road')}lane points beyond Limits.max_abs_position="
+                    f"{limits.max_abs_position:g} m or widths beyond Limits.max_size; re-save the log"
+                )
         key = "ego"
         ego = int(npz["ego"])
         key = "metadata"
@@ -643,7 +654,7 @@ def load_log(path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -
         raise LogFormatError(
             message if message.startswith(name) else f"{name}: {message}"
         ) from None
-    except (KeyError, ValueError, TypeError, OverflowError, RecursionError) as exc:
+    except (KeyError, ValueError, TypeError, OverflowError, RecursionError, IndexError) as exc:
         raise LogFormatError(
             f"{where(name, key)}corrupt log file ({type(exc).__name__}: {exc})"
         ) from None

@@ -893,7 +893,7 @@ def _run_sumo(
             if bar is not None:
                 assert process.stdout is not None
                 shown = 0.0
-                for chunk in iter(lambda: process.stdout.read1(4096), b""):  # type: ignore[union-attr]
+                for chunk in iter(lambda: process.stdout.read1(4096), b""):  # type: ignore[union-attr,attr-defined]
                     matches = _STEP_PATTERN.findall(chunk)
                     if matches:
                         simulated = float(matches[-1]) - begin

@@ -28,6 +28,7 @@ import csv
 import hashlib
 import json
 import os
+import zlib
 from array import array
 from collections.abc import Mapping
 from pathlib import Path
@@ -171,7 +172,7 @@ def read_csv(
         ) from None
     except csv.Error as exc:
         raise LogFormatError(f"{source}: malformed CSV ({exc}); check quoting") from None
-    except (EOFError, OSError) as exc:
+    except (EOFError, OSError, zlib.error) as exc:  # zlib.error: a damaged gzip stream
         raise LogFormatError(
             f"{source}: unreadable or truncated ({exc}); re-write the file"
         ) from None
