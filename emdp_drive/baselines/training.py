@@ -34,8 +34,8 @@ __all__ = [
     "init_actor_from_bc",
     "longest_present",
     "make_ppo",
-    "zero_action_mean",
     "save_model",
+    "zero_action_mean",
 ]
 
 
