@@ -169,19 +169,25 @@ def _hand_observation(config, **features):
 
 def test_idm_brakes_for_a_closing_leader_and_keeps_its_lane(toy):
     _, _, env = toy
-    idm = IDMPolicy(env, time_headway=1.0, min_gap=2.0, max_accel=1.5, comfort_brake=3.0)
+    idm = IDMPolicy(
+        env, desired_speed=25.0, time_headway=1.0, min_gap=2.0, max_accel=1.5, comfort_brake=3.0
+    )
     config = env.unwrapped.task.observation_config
     p, v = config.position_scale, config.speed_scale
     free = _hand_observation(config, speed=20 / v, lead_gap=config.max_range / p)
-    held = idm.physical(free[None])[0]
-    np.testing.assert_allclose(held, [0.0, 0.0], atol=1e-12)  # no limit known: hold the speed
+    np.testing.assert_allclose(idm.physical(free[None])[0], [1.5 * (1 - (20 / 25) ** 4), 0.0])
+    hold = IDMPolicy(env)  # the default: keep the speed unless IDM brakes
+    np.testing.assert_allclose(hold.physical(free[None])[0], [0.0, 0.0], atol=1e-12)
     # 20 m/s, a leader 15 m ahead closing at 5 m/s: s* = 2 + 20 + 20*5/(2*sqrt(4.5))
     close = _hand_observation(
         config, speed=20 / v, lead_gap=15 / p, lead_closing=5 / v, lead_present=1.0
     )
     wanted = 2.0 + 20.0 + 100.0 / (2 * np.sqrt(4.5))
     accel = idm.physical(close[None])[0, 0]
-    np.testing.assert_allclose(accel, 1.5 * (0.0 - (wanted / 15.0) ** 2))
+    np.testing.assert_allclose(accel, 1.5 * (1 - (20 / 25) ** 4 - (wanted / 15.0) ** 2))
+    far = _hand_observation(config, speed=20 / v, lead_gap=60 / p, lead_present=1.0)
+    assert hold.physical(far[None])[0, 0] == 0.0  # farther than s*: hold
+    np.testing.assert_allclose(hold.physical(close[None])[0, 0], 1.5 * (1 - (wanted / 15.0) ** 2))
     action = idm.predict(close)[0]
     assert action.shape == (2,) and action[0] == -1.0  # clipped to the policy's range
 
@@ -191,7 +197,7 @@ def test_idm_accelerates_to_the_limit_and_steers_back_to_the_lane():
 
     env = tr.driving_env(lane_change_log(seed=0, duration=5.0), seed=0)
     config = env.unwrapped.task.observation_config
-    idm = IDMPolicy(env)
+    idm = IDMPolicy(env, desired_speed="limit")
     v, size = config.speed_scale, config.size_scale
     obs = _hand_observation(
         config, speed=20 / v, lane_speed_limit=30 / v, lane_offset=1.0 / size, lead_gap=2.0

@@ -189,20 +189,25 @@ class IDMPolicy:
     Acceleration (Treiber et al. 2000), with ``v`` the ego speed, ``s`` the bumper gap to the
     leader in the ego's lane band and ``dv`` the closing speed::
 
-        a = a_max * (1 - (v / v0)^4 - (s* / s)^2),   s* = s0 + v T + v dv / (2 sqrt(a_max b))
+        a_IDM = a_max * (1 - (v / v0)^4 - (s* / s)^2),   s* = s0 + v T + v dv / (2 sqrt(a_max b))
 
-    where there is no leader the last term is 0. ``v0`` is the lane's speed limit times
-    ``speed_factor`` when the road knows it, else the current speed (then IDM only brakes for
-    leaders and otherwise holds its speed, like constant velocity). Steering turns the ego
-    towards a point ``lookahead`` seconds ahead on its lane's centre line (pure pursuit on the
-    ``lane_offset`` and ``lane_heading`` features); without the lane group it keeps the wheels
-    straight. Actions are normalised by the kernel's action scale.
+    (no leader: the last term is 0). A driver's desired speed ``v0`` is not observable, so by
+    default (``desired_speed="hold"``) the ego keeps its speed unless IDM asks it to brake:
+    ``a = min(0, a_max (1 - (s*/s)^2))``, constant velocity with IDM's braking. On the shipped
+    SUMO highways this is the best of the variants we measured (``docs/training.md``).
+    ``desired_speed="limit"`` is textbook IDM with ``v0`` = the lane's speed limit times
+    ``speed_factor`` (the current speed where the limit is unknown); a number is ``v0`` [m/s].
+
+    Steering turns the ego towards a point ``lookahead`` seconds ahead on its lane's centre line
+    (pure pursuit on the ``lane_offset`` and ``lane_heading`` features); without the lane group
+    it keeps the wheels straight. Actions are normalised by the kernel's action scale.
 
     Args:
         env: an :class:`~emdp_drive.env.EgoReplayEnv`, a vector env over driving tasks or a
             :class:`~emdp_drive.env.DrivingTask` (read once for the layout and the scales).
+        desired_speed: ``"hold"``, ``"limit"`` or v0 [m/s].
         time_headway: T [s]. min_gap: s0 [m]. max_accel: a_max [m/s^2]. comfort_brake: b [m/s^2].
-        speed_factor: multiplier on the speed limit for v0.
+        speed_factor: multiplier on the speed limit for v0 (``"limit"``).
         lookahead: pure-pursuit preview [s] (at least 10 m).
     """
 
@@ -210,8 +215,9 @@ class IDMPolicy:
         self,
         env: Any,
         *,
-        time_headway: float = 1.2,
-        min_gap: float = 2.5,
+        desired_speed: str | float = "hold",
+        time_headway: float = 1.0,
+        min_gap: float = 2.0,
         max_accel: float = 1.5,
         comfort_brake: float = 3.0,
         speed_factor: float = 1.0,
@@ -233,6 +239,18 @@ class IDMPolicy:
                 "IDMPolicy: needs the observation's leader group; build the env with "
                 "ObservationConfig(leader_features=True)"
             )
+        if isinstance(desired_speed, str):
+            if desired_speed not in ("hold", "limit"):
+                raise ConfigError(
+                    f"IDMPolicy: 'desired_speed' must be 'hold', 'limit' or a speed in m/s, got "
+                    f"{desired_speed!r}"
+                )
+        elif isinstance(desired_speed, bool) or not (
+            isinstance(desired_speed, int | float)
+            and np.isfinite(desired_speed)
+            and desired_speed > 0
+        ):
+            raise ConfigError(f"IDMPolicy: 'desired_speed' must be > 0 m/s, got {desired_speed!r}")
         for name, value in (
             ("time_headway", time_headway),
             ("min_gap", min_gap),
@@ -245,6 +263,7 @@ class IDMPolicy:
                 raise ConfigError(f"IDMPolicy: {name!r} must be > 0, got {value}")
         self.observation_shape = (config.size,)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.desired_speed = desired_speed
         self.time_headway, self.min_gap = float(time_headway), float(min_gap)
         self.max_accel, self.comfort_brake = float(max_accel), float(comfort_brake)
         self.speed_factor, self.lookahead = float(speed_factor), float(lookahead)
@@ -262,19 +281,24 @@ class IDMPolicy:
         gap = np.maximum(obs[:, col["lead_gap"]] * cfg.position_scale, 0.1)
         closing = obs[:, col["lead_closing"]] * cfg.speed_scale
         present = obs[:, col["lead_present"]] > 0.5
-        desired = speed
-        if self._lanes:
-            limit = obs[:, col["lane_speed_limit"]] * cfg.speed_scale
-            desired = np.where(limit > 0, limit * self.speed_factor, speed)
-        free = 1.0 - (speed / np.maximum(desired, 0.1)) ** 4
-        free = np.where(desired > 0.1, free, 0.0)
         wanted = (
             self.min_gap
             + speed * self.time_headway
             + speed * closing / (2.0 * np.sqrt(self.max_accel * self.comfort_brake))
         )
         interaction = np.where(present, (np.maximum(wanted, 0.0) / gap) ** 2, 0.0)
-        accel = self.max_accel * (free - interaction)
+        if self.desired_speed == "hold":
+            accel = np.minimum(self.max_accel * (1.0 - interaction), 0.0)
+        else:
+            if self.desired_speed == "limit":
+                desired = speed
+                if self._lanes:
+                    limit = obs[:, col["lane_speed_limit"]] * cfg.speed_scale
+                    desired = np.where(limit > 0, limit * self.speed_factor, speed)
+            else:
+                desired = np.full_like(speed, float(self.desired_speed))
+            free = 1.0 - (speed / np.maximum(desired, 0.1)) ** 4
+            accel = self.max_accel * (free - interaction)
         steer = np.zeros_like(accel)
         if self._lanes:
             offset = obs[:, col["lane_offset"]] * cfg.size_scale

@@ -129,6 +129,7 @@ def driving_vec_env(
     seed: int = 0,
     normalize_reward: bool = True,
     gamma: float = 0.95,
+    residual_on: Any = None,
     **task_kwargs: Any,
 ) -> Any:
     """``num_envs`` driving eMDPs as one SB3 VecEnv (with episode statistics).
@@ -138,6 +139,10 @@ def driving_vec_env(
     learn several times faster (``gamma`` is its return estimate's discount; γ-annealing
     updates it). Episode statistics stay in metres.
 
+    ``residual_on``: a callable ``venv -> reference policy`` (e.g. ``IDMPolicy``); the agent
+    then acts as a residual on that reference (:class:`~emdp_drive.baselines.residual.
+    ResidualVecEnv`); evaluate the result with ``ResidualPolicy(model, reference)``.
+
     All envs step in one batched call of :class:`emdp_drive.vec_env.EgoReplayVecEnv`.
     """
     from stable_baselines3.common.vec_env import VecMonitor
@@ -145,7 +150,11 @@ def driving_vec_env(
     from ..vec_env import EgoReplayVecEnv
 
     task_kwargs.setdefault("terminations", ())
-    venv = EgoReplayVecEnv(logs, int(num_envs), seed=seed, **task_kwargs)
+    venv: Any = EgoReplayVecEnv(logs, int(num_envs), seed=seed, **task_kwargs)
+    if residual_on is not None:
+        from .residual import ResidualVecEnv
+
+        venv = ResidualVecEnv(venv, residual_on(venv))
     return _normalised(VecMonitor(venv), normalize_reward, gamma)
 
 
