@@ -27,6 +27,7 @@ from .errors import ConfigError, LogFormatError, where
 from .road import RoadGeometry
 
 __all__ = [
+    "AGENT_TYPES",
     "FORMAT_VERSION",
     "REPLAY_FIELDS",
     "RESPONSIVE_FIELDS",
@@ -43,6 +44,9 @@ RESPONSIVE_FIELDS = ("x", "y", "heading", "speed")
 
 REPLAY_FIELDS = ("x", "y", "heading", "speed", "length", "width", "valid")
 """Arrays of the replayed part ``s_u`` of a driving demonstration (each ``[T, N]``)."""
+
+AGENT_TYPES = ("vehicle", "pedestrian", "cyclist", "other")
+"""Kinds of road user a log column may be (:attr:`DrivingLog.agent_type`)."""
 
 _FLOAT_FIELDS = ("x", "y", "heading", "speed", "length", "width")
 _DTYPES = {
@@ -80,6 +84,8 @@ class DrivingLog:
         metadata: JSON-serialisable facts about the source (``source``, ``scenario``, ``seed``,
             ``units``...).
         road: the road's lanes when the source has them, else None.
+        agent_type: ``[N]`` str, one of :data:`AGENT_TYPES` per column (None when built means
+            all ``"vehicle"``).
     """
 
     x: np.ndarray
@@ -95,6 +101,15 @@ class DrivingLog:
     ego: int | None = None
     metadata: Mapping[str, Any] = field(default_factory=dict)
     road: RoadGeometry | None = None
+    agent_type: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        kinds = (
+            np.full(np.shape(self.valid)[-1:], "vehicle")
+            if self.agent_type is None
+            else np.asarray(self.agent_type, dtype=str)
+        )
+        object.__setattr__(self, "agent_type", kinds)
 
     # -- construction --------------------------------------------------------------------------
 
@@ -116,10 +131,12 @@ class DrivingLog:
         metadata: Mapping[str, Any] | None = None,
         road: RoadGeometry | None = None,
         source: str | None = None,
+        agent_type: Sequence[str] | np.ndarray | None = None,
     ) -> DrivingLog:
         """Build a log from array-likes: converts dtypes, wraps headings, fills invalid slots with
         finite placeholders, then :meth:`validate`. ``length`` and ``width`` may be ``[N]``.
-        ``source`` names the file or object in error messages."""
+        ``source`` names the file or object in error messages; ``agent_type`` is ``[N]`` of
+        :data:`AGENT_TYPES` (default all ``"vehicle"``)."""
         valid_arr = np.asarray(valid)
         if valid_arr.ndim != 2:
             raise LogFormatError(
@@ -195,6 +212,7 @@ class DrivingLog:
             ego=ego_index,
             metadata=dict(metadata or {}),
             road=road,
+            agent_type=None if agent_type is None else np.asarray(agent_type, dtype=str),
         )
         log.validate(source)
         return log
@@ -260,6 +278,17 @@ class DrivingLog:
             ) from None
         if self.road is not None:
             self.road.validate(source)
+        kinds = self.agent_type
+        if kinds is None or kinds.shape != (shape[1],):
+            raise LogFormatError(
+                f"{where(source, 'agent_type')}must have shape [N] = ({shape[1]},)"
+            )
+        unknown = sorted(set(kinds.tolist()) - set(AGENT_TYPES))
+        if unknown:
+            raise LogFormatError(
+                f"{where(source, 'agent_type')}unknown agent types {unknown[:5]}; use one of "
+                f"{', '.join(AGENT_TYPES)}"
+            )
 
     # -- basic facts ---------------------------------------------------------------------------
 
@@ -338,6 +367,7 @@ class DrivingLog:
             ego=self.ego,
             metadata={**self.metadata, "resampled_from_dt": self.dt},
             road=self.road,
+            agent_type=self.agent_type,
         )
 
     # -- files ---------------------------------------------------------------------------------
@@ -356,6 +386,8 @@ class DrivingLog:
             format_version=np.int64(FORMAT_VERSION),
             kind=np.array("emdp_drive.DrivingLog"),
         )
+        if self.agent_type is not None and np.any(self.agent_type != "vehicle"):
+            arrays["agent_type"] = self.agent_type.astype(str)  # optional key: old files load
         if self.road is not None:
             arrays.update(
                 road_centerline=self.road.centerline,
@@ -424,13 +456,19 @@ def _resolve_vehicle(
 
 
 def load_log(path: str | os.PathLike[str]) -> DrivingLog:
-    """Read a ``.npz`` written by :meth:`DrivingLog.save`."""
+    """Read a ``.npz`` written by :meth:`DrivingLog.save`, or any file a reader of
+    :mod:`emdp_drive.sources` understands (format detected by content, see
+    :func:`emdp_drive.sources.detect.read_any`)."""
     path = Path(path)
     name = str(path)
     if not path.exists():
         raise LogFormatError(
             f"{name}: no such file; record one with `emdp-drive record` or check the path"
         )
+    if path.suffix.lower() != ".npz" and not _starts_with(path, b"PK"):
+        from .sources.detect import read_any  # lazy: the sources import this module
+
+        return read_any(path)
     try:
         npz = np.load(path, allow_pickle=False)
     except Exception as exc:  # zipfile/pickle errors: the file is not an npz we wrote
@@ -474,6 +512,7 @@ def load_log(path: str | os.PathLike[str]) -> DrivingLog:
                 ego=None if ego < 0 else ego,
                 metadata=metadata,
                 road=road,
+                agent_type=npz["agent_type"].astype(str) if "agent_type" in keys else None,
             )
         except LogFormatError as exc:
             raise LogFormatError(f"{name}: {exc}") from None
@@ -483,6 +522,15 @@ def load_log(path: str | os.PathLike[str]) -> DrivingLog:
             ) from None
     log.validate(name)
     return log
+
+
+def _starts_with(path: Path, magic: bytes) -> bool:
+    """Whether the file begins with ``magic`` (False when it cannot be read)."""
+    try:
+        with path.open("rb") as handle:
+            return handle.read(len(magic)) == magic
+    except OSError:
+        return False
 
 
 def _as_log(item: DrivingLog | str | os.PathLike[str]) -> DrivingLog:
