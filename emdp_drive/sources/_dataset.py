@@ -1,0 +1,160 @@
+"""Shared pieces of the dataset readers (Waymo, Argoverse 2, INTERACTION, levelX, NGSIM,
+CommonRoad): agent-type names, lane polylines into a :class:`RoadGeometry`, checked numeric
+columns, and per-track records into ``[T, N]`` arrays."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from ..errors import LogFormatError, where
+from ..road import RoadGeometry
+
+DEFAULT_LANE_WIDTH = 3.7
+"""Lane width [m] used where a dataset gives lane centre lines without widths (12 ft, the US
+interstate standard lane)."""
+
+COORDINATE_LIMIT = 1e8
+"""|x|, |y| beyond this [m] are corrupt data."""
+
+SPEED_LIMIT = 1e3
+"""|speed| or |velocity| beyond this [m/s] is corrupt data."""
+
+SIZE_LIMIT = 1e3
+"""Box sizes beyond this [m] are corrupt data."""
+
+_TYPE_WORDS = {
+    "vehicle": "vehicle",
+    "car": "vehicle",
+    "truck": "vehicle",
+    "bus": "vehicle",
+    "van": "vehicle",
+    "trailer": "vehicle",
+    "motorcycle": "vehicle",
+    "motorcyclist": "vehicle",
+    "motorbike": "vehicle",
+    "parkedvehicle": "vehicle",
+    "truck_bus": "vehicle",
+    "priorityvehicle": "vehicle",
+    "taxi": "vehicle",
+    "pedestrian": "pedestrian",
+    "person": "pedestrian",
+    "pedestrian/bicycle": "pedestrian",
+    "cyclist": "cyclist",
+    "bicycle": "cyclist",
+    "bicyclist": "cyclist",
+    "bike": "cyclist",
+}
+
+
+def agent_kind(name: object) -> str:
+    """The :data:`~emdp_drive.log_replay.AGENT_TYPES` word for a dataset's type name
+    (``"TYPE_VEHICLE"``, ``"car"``, ``"Pedestrian"``...); unknown names give ``"other"``."""
+    word = str(name).strip().lower()
+    word = word.removeprefix("type_").removeprefix("object_type_")
+    return _TYPE_WORDS.get(word, "other")
+
+
+def lanes_to_road(
+    polylines: Sequence[np.ndarray],
+    lane_ids: Sequence[str],
+    widths: Sequence[float] | None = None,
+    speed_limits: Sequence[float] | None = None,
+) -> RoadGeometry | None:
+    """Pad lane centre lines ``[P_i, 2]`` [m] into a :class:`RoadGeometry` (None when there
+    are none). Widths default to :data:`DEFAULT_LANE_WIDTH`."""
+    if not polylines:
+        return None
+    max_points = max(points.shape[0] for points in polylines)
+    centerline = np.zeros((len(polylines), max_points, 2), np.float64)
+    point_valid = np.zeros((len(polylines), max_points), bool)
+    for index, points in enumerate(polylines):  # once per lane at conversion time
+        count = points.shape[0]
+        centerline[index, :count] = points
+        centerline[index, count:] = points[-1]
+        point_valid[index, :count] = True
+    return RoadGeometry(
+        centerline=centerline,
+        point_valid=point_valid,
+        width=np.full(len(polylines), DEFAULT_LANE_WIDTH) if widths is None else widths,
+        lane_ids=list(lane_ids),
+        speed_limit=speed_limits,
+    )
+
+
+def check_values(
+    values: np.ndarray,
+    mask: np.ndarray | None,
+    *,
+    limit: float,
+    source: str,
+    field: str,
+    locate: Any,
+    fix: str,
+) -> None:
+    """Raise :class:`LogFormatError` when a value (where ``mask``) is non-finite or beyond
+    ``±limit``; ``locate(index)`` names the record (row, element) of the flat index."""
+    bad = ~(np.abs(values) <= limit)
+    if mask is not None:
+        bad &= mask
+    if bad.any():
+        index = int(np.flatnonzero(bad.ravel())[0])
+        raise LogFormatError(
+            f"{where(source, field)}{locate(index)}: {values.ravel()[index]!r} is non-finite or "
+            f"beyond ±{limit:g}; {fix}"
+        )
+
+
+def unique_ids(ids: Sequence[str], source: str, field: str) -> None:
+    """Raise :class:`LogFormatError` when a track id repeats."""
+    seen: set[str] = set()
+    for index, name in enumerate(ids):
+        if name in seen:
+            raise LogFormatError(
+                f"{where(source, field)}track id {name!r} (entry {index}) appears twice; every "
+                "track needs its own id"
+            )
+        seen.add(name)
+
+
+def json_number(value: Any) -> bool:
+    """Whether a parsed JSON value is a real number (not a bool)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def grid_steps(
+    times: np.ndarray, dt: float, source: str, field: str, locate: Any
+) -> tuple[np.ndarray, float]:
+    """Steps ``k`` [R] and t0 [s] of times [s] that must lie on ``t0 + k dt`` (within 1e-3 of
+    a step)."""
+    t0 = float(times.min())
+    position = (times - t0) / dt
+    step = np.rint(position).astype(np.int64)
+    off = np.abs(position - step) > 1e-3
+    if off.any():
+        index = int(np.flatnonzero(off)[0])
+        raise LogFormatError(
+            f"{where(source, field)}{locate(index)}: time {times[index]!r} is not on the grid "
+            f"t0 + k*{dt:g} s; the file mixes sampling rates or is corrupt"
+        )
+    if int(step.max()) >= 10_000_000:
+        raise LogFormatError(f"{where(source, field)}the times span more than 1e7 steps")
+    return step, t0
+
+
+def duplicates(step: np.ndarray, column: np.ndarray, num_columns: int) -> np.ndarray:
+    """Record indices ``[D]`` that repeat an earlier record's (step, column)."""
+    key = step * num_columns + column
+    order = np.argsort(key, kind="stable")
+    repeat = np.zeros(key.size, bool)
+    repeat[order[1:]] = key[order[1:]] == key[order[:-1]]
+    return np.flatnonzero(repeat)
+
+
+def track_metadata(base: Mapping[str, Any], **extra: Any) -> dict[str, Any]:
+    """``base`` with ``extra`` merged (JSON-friendly values only)."""
+    out = dict(base)
+    out.update(extra)
+    return out

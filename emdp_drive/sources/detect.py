@@ -1,0 +1,252 @@
+"""Loading by path: the format of a log file told from its content (the suffix only breaks ties),
+and the reader that goes with it.
+
+==================  =================================================================  ================
+format              how it is recognised                                               reader
+==================  =================================================================  ================
+``npz``             zip magic ``PK``                                                   ``load_log``
+``parquet``         magic ``PAR1`` and the tabular columns                             ``read_table``
+``argoverse2``      magic ``PAR1`` and ``track_id``, ``timestep``, ``position_x``      ``read_argoverse``
+``waymo-json``      a JSON object with ``objects`` or ``roads``                        ``read_waymo_json``
+``sumo-fcd``        XML root ``<fcd-export>``                                          ``read_fcd``
+``commonroad``      XML root ``<commonRoad>``                                          ``read_commonroad``
+``interaction``     CSV header with ``track_id, frame_id, timestamp_ms, agent_type``   ``read_interaction``
+``levelx``          CSV header with ``frame`` and ``id``/``trackId`` and ``xVelocity``  ``read_levelx``
+``ngsim``           CSV header with ``Vehicle_ID, Frame_ID, Local_X, Local_Y``         ``read_ngsim``
+``csv``             CSV header with ``t, id, x, y, heading, speed, length, width``     ``read_table``
+==================  =================================================================  ================
+
+Gzipped files are sniffed after decompression. Companion files (an Argoverse 2
+``log_map_archive_*.json``, a levelX ``*_tracksMeta.csv`` / ``*_recordingMeta.csv``, an
+INTERACTION ``pedestrian_tracks_*.csv`` beside its ``vehicle_tracks_*.csv``) are read with the
+file they belong to; handed in alone they get a :class:`LogFormatError` that names the file to
+pass instead.
+
+API: :func:`detect_format` (the name), :func:`read_any` (exactly one log: what
+:func:`~emdp_drive.log_replay.load_log` and ``EgoReplayEnv(path)`` use), :func:`read_logs`
+(every scenario of a file or a folder, as a list) and :func:`scenario_files` (the files of a
+folder that start a scenario).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from ..errors import ConfigError, LogFormatError
+from ..log_replay import DrivingLog
+from ._stream import open_maybe_gzip
+
+__all__ = ["FORMATS", "detect_format", "read_any", "read_logs", "scenario_files"]
+
+FORMATS = (
+    "npz",
+    "parquet",
+    "argoverse2",
+    "waymo-json",
+    "sumo-fcd",
+    "commonroad",
+    "interaction",
+    "levelx",
+    "ngsim",
+    "csv",
+)
+"""Formats :func:`detect_format` names."""
+
+_SNIFF_BYTES = 1 << 16
+_COMPANION = re.compile(
+    r"(^log_map_archive_.*\.json$)|(_tracksMeta\.csv$)|(_recordingMeta\.csv$)|"
+    r"(\.osm$)|(^pedestrian_tracks_.*\.csv$)",
+    re.IGNORECASE,
+)
+_UNKNOWN = (
+    "unknown log format; use .npz, SUMO FCD .xml, CommonRoad .xml, Waymo Open Motion .json, "
+    "Argoverse 2 scenario .parquet, INTERACTION / highD / levelX / NGSIM .csv, or our "
+    ".csv(.gz) / .parquet columns (see docs/sources.md)"
+)
+
+
+def _head(path: Path) -> bytes:
+    with open_maybe_gzip(path) as handle:
+        try:
+            return handle.read(_SNIFF_BYTES)
+        except (EOFError, OSError) as exc:
+            raise LogFormatError(f"{path}: unreadable or truncated ({exc}); re-write it") from None
+
+
+def _csv_header(head: bytes) -> list[str]:
+    """The column names of the first non-comment line (lower case, stripped)."""
+    text = head.decode("utf-8", "replace").lstrip("\ufeff")
+    for line in text.splitlines():
+        if line.strip() and not line.startswith("#"):
+            return [name.strip().strip('"').lower() for name in line.split(",")]
+    return []
+
+
+def _parquet_columns(path: Path) -> list[str]:
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise ConfigError("reading Parquet needs pyarrow: `pip install emdp_drive[data]`") from None
+    try:
+        return list(pq.read_schema(path).names)
+    except (pa.ArrowException, OSError, ValueError, UnicodeDecodeError) as exc:
+        raise LogFormatError(f"{path}: not a readable Parquet file ({exc})") from None
+
+
+def detect_format(path: str | os.PathLike[str]) -> str:
+    """The name (one of :data:`FORMATS`) of the format of the log file ``path``.
+
+    :class:`LogFormatError` when the file is missing, a companion file (named in the message
+    with the file to pass instead) or of no supported format.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise LogFormatError(
+            f"{path}: no such file" + ("; pass a file or use read_logs" if path.is_dir() else "")
+        )
+    head = _head(path)
+    name = path.name
+    if head.startswith(b"PK"):
+        return "npz"
+    if head.startswith(b"PAR1"):
+        columns = set(_parquet_columns(path))
+        if {"track_id", "timestep", "position_x", "position_y"} <= columns:
+            return "argoverse2"
+        return "parquet"
+    stripped = head.lstrip(b"\xef\xbb\xbf \t\r\n")
+    if stripped.startswith(b"{"):
+        if b'"objects"' in head or b'"roads"' in head:
+            return "waymo-json"
+        if b'"lane_segments"' in head or b'"drivable_areas"' in head:
+            raise LogFormatError(
+                f"{path}: this is an Argoverse 2 map (log_map_archive); pass the scenario's "
+                ".parquet, which reads the map beside it"
+            )
+        return _unknown(path)
+    if stripped.startswith(b"<"):
+        match = re.search(rb"<([A-Za-z_][\w.\-]*)[\s/>]", _skip_prolog(stripped))
+        root = match.group(1).decode() if match else ""
+        if root == "fcd-export":
+            return "sumo-fcd"
+        if root == "commonRoad":
+            return "commonroad"
+        if root == "osm":
+            raise LogFormatError(
+                f"{path}: this is a lanelet2 / OSM map; pass the tracks (.csv) it belongs to"
+            )
+        if not root and name.lower().endswith((".xml", ".xml.gz")):
+            return "sumo-fcd"  # let the FCD reader say what is wrong with it
+        return _unknown(path)
+    columns = set(_csv_header(head))
+    if {"track_id", "frame_id", "timestamp_ms", "x", "y"} <= columns:
+        if name.lower().startswith("pedestrian_tracks_"):
+            sibling = path.with_name("vehicle_tracks_" + name[len("pedestrian_tracks_") :])
+            if sibling.exists():
+                raise LogFormatError(
+                    f"{path}: an INTERACTION pedestrian file; pass {sibling.name}, which reads "
+                    "it too"
+                )
+        return "interaction"
+    if {"vehicle_id", "frame_id", "local_x", "local_y"} <= columns:
+        return "ngsim"
+    if "frame" in columns and ("id" in columns or "trackid" in columns) and "xvelocity" in columns:
+        return "levelx"
+    if _COMPANION.search(name) and ("numframes" in columns or "framerate" in columns):
+        tracks = re.sub(r"_(tracksMeta|recordingMeta)\.csv$", "_tracks.csv", name)
+        raise LogFormatError(
+            f"{path}: a levelX meta file; pass {tracks}, which reads its meta files too"
+        )
+    if {"t", "id", "x", "y", "heading", "speed", "length", "width"} <= columns:
+        return "csv"
+    return _unknown(path)
+
+
+def _skip_prolog(text: bytes) -> bytes:
+    """XML text after its declaration, comments and doctype."""
+    text = re.sub(rb"<\?.*?\?>", b"", text, flags=re.S)
+    text = re.sub(rb"<!--.*?-->", b"", text, flags=re.S)
+    return re.sub(rb"<!DOCTYPE[^>]*>", b"", text, flags=re.S)
+
+
+def _unknown(path: Path) -> str:
+    raise LogFormatError(f"{path}: {_UNKNOWN}")
+
+
+def _reader(kind: str) -> Callable[..., Any]:
+    """The reader of a format (imported lazily: each pulls its own dependencies)."""
+    if kind == "npz":
+        from ..log_replay import DrivingLog
+
+        return DrivingLog.load
+    if kind in ("csv", "parquet"):
+        from .tabular import read_table
+
+        return read_table
+    if kind == "sumo-fcd":
+        from .sumo import read_fcd
+
+        return read_fcd
+    if kind == "waymo-json":
+        from .waymo import read_waymo_json
+
+        return read_waymo_json
+    raise ConfigError(f"unknown format {kind!r}; use one of {', '.join(FORMATS)}")
+
+
+def read_logs(
+    path: str | os.PathLike[str], *, format: str | None = None, **options: Any
+) -> list[DrivingLog]:
+    """Every scenario in ``path`` as logs: a file gives its scenarios (one for most formats;
+    INTERACTION prediction files give one per ``case_id``), a folder the scenarios of every
+    file :func:`scenario_files` lists, in name order. ``options`` go to the reader."""
+    path = Path(path)
+    if path.is_dir():
+        logs: list[DrivingLog] = []
+        for item in scenario_files(path):
+            logs.extend(read_logs(item, format=format, **options))
+        return logs
+    kind = detect_format(path) if format is None else format
+    result = _reader(kind)(path, **options)
+    return list(result) if isinstance(result, list) else [result]
+
+
+def read_any(
+    path: str | os.PathLike[str], *, format: str | None = None, **options: Any
+) -> DrivingLog:
+    """The one scenario of the file ``path`` as a log, its format detected by content (or
+    named by ``format``, one of :data:`FORMATS`); ``options`` go to the format's reader.
+
+    A file with several scenarios (an INTERACTION prediction split) raises
+    :class:`ConfigError`: pick one with the reader's ``case_id=`` or use :func:`read_logs`.
+    """
+    logs = read_logs(path, format=format, **options) if not Path(path).is_dir() else None
+    if logs is None:
+        raise LogFormatError(f"{path}: is a folder; use read_logs for a folder of scenarios")
+    if len(logs) != 1:
+        raise ConfigError(
+            f"{path}: holds {len(logs)} scenarios; pick one (e.g. case_id=) or use read_logs"
+        )
+    return logs[0]
+
+
+def scenario_files(folder: str | os.PathLike[str]) -> list[Path]:
+    """The files directly in ``folder`` that start a scenario (companion files such as maps and
+    meta files left out), sorted by name; hidden files are skipped."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ConfigError(f"{folder}: not a folder")
+    out = []
+    for item in sorted(folder.iterdir()):
+        if not item.is_file() or item.name.startswith("."):
+            continue
+        if _COMPANION.search(item.name):
+            partner = re.sub(r"^pedestrian_tracks_", "vehicle_tracks_", item.name)
+            if partner == item.name or (folder / partner).exists():
+                continue
+        out.append(item)
+    return out
