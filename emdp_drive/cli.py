@@ -22,7 +22,7 @@ from typing import Any
 
 from .cli_eval import add_eval_parser, add_fidelity_parser
 from .errors import ConfigError, EmdpError
-from .log_replay import DrivingLog, load_log
+from .log_replay import DrivingLog
 
 __all__ = [
     "build_parser",
@@ -45,11 +45,11 @@ def _progress_default() -> bool:
 
 
 def _load_any(path: str, args: argparse.Namespace) -> DrivingLog:
-    """A log from ``.npz``, SUMO FCD (``.xml``/``.xml.gz``), CSV or Parquet."""
-    name = path.lower()
-    if name.endswith(".npz"):
-        return load_log(path)
-    if name.endswith((".xml", ".xml.gz")):
+    """A log from any file :mod:`emdp_drive.sources.detect` recognises (format by content);
+    SUMO FCD takes the ``--routes``/``--net``/``--step-length`` options."""
+    from .sources.detect import detect_format, read_any
+
+    if detect_format(path) == "sumo-fcd":
         from .sources.sumo import read_fcd
 
         return read_fcd(
@@ -59,13 +59,7 @@ def _load_any(path: str, args: argparse.Namespace) -> DrivingLog:
             step_length=getattr(args, "step_length", None),
             progress=getattr(args, "progress", False),
         )
-    if name.endswith((".csv", ".csv.gz", ".parquet", ".pq")):
-        from .sources.tabular import read_table
-
-        return read_table(path)
-    raise ConfigError(
-        f"{path}: unknown log format; use .npz, SUMO FCD .xml/.xml.gz, .csv(.gz) or .parquet"
-    )
+    return read_any(path)
 
 
 def _write_any(log: DrivingLog, out: str) -> Path:
@@ -229,7 +223,17 @@ def _add_record(subparsers: Any) -> None:
 
 
 def cmd_convert(args: argparse.Namespace) -> int:
-    """``convert``: read any supported log format and write another."""
+    """``convert``: read any supported log format and write another; a folder converts every
+    scenario in it into ``--out`` (a folder) as ``.npz``."""
+    if Path(args.input).is_dir():
+        from .sources.detect import convert_folder
+
+        for item in convert_folder(args.input, args.out):
+            if item.log is not None and item.out is not None:
+                _report_written(item.log, item.out)
+            else:
+                print(f"skipped {item.source}: {item.skipped}")
+        return 0
     log = _load_any(args.input, args)
     _report_written(log, _write_any(log, args.out))
     return 0
@@ -237,10 +241,12 @@ def cmd_convert(args: argparse.Namespace) -> int:
 
 def _add_convert(subparsers: Any) -> None:
     convert = subparsers.add_parser(
-        "convert", help="convert SUMO FCD / CSV / Parquet / .npz logs into each other"
+        "convert", help="convert any supported log (or a folder of them) into .npz / CSV / Parquet"
     )
-    convert.add_argument("input", help="input log (.xml[.gz] FCD, .csv[.gz], .parquet, .npz)")
-    convert.add_argument("--out", required=True, help="output log (.npz, .csv or .parquet)")
+    convert.add_argument("input", help="input log (any format, see docs/sources.md) or a folder")
+    convert.add_argument(
+        "--out", required=True, help="output log (.npz, .csv or .parquet); a folder for a folder"
+    )
     convert.add_argument("--net", default=None, help="SUMO net.xml for the road (FCD input)")
     convert.add_argument(
         "--routes", nargs="*", default=(), help="SUMO route files with vTypes (FCD input)"
@@ -270,7 +276,7 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 def _add_info(subparsers: Any) -> None:
     info = subparsers.add_parser("info", help="vehicles, duration, dt, lane changes, egos")
-    info.add_argument("log", help="a log (.npz, FCD .xml[.gz], .csv[.gz], .parquet)")
+    info.add_argument("log", help="a log in any supported format (see docs/sources.md)")
     info.add_argument("--json", action="store_true", help="print JSON instead of text")
     info.add_argument("--candidates", type=int, default=5, help="ego candidates to list (5)")
     info.set_defaults(func=cmd_info, progress=False)

@@ -32,15 +32,23 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..errors import ConfigError, LogFormatError
 from ..log_replay import DrivingLog
 from ._stream import open_maybe_gzip
 
-__all__ = ["FORMATS", "detect_format", "read_any", "read_logs", "scenario_files"]
+__all__ = [
+    "FORMATS",
+    "Converted",
+    "convert_folder",
+    "detect_format",
+    "read_any",
+    "read_logs",
+    "scenario_files",
+]
 
 FORMATS = (
     "npz",
@@ -139,8 +147,6 @@ def detect_format(path: str | os.PathLike[str]) -> str:
             raise LogFormatError(
                 f"{path}: this is a lanelet2 / OSM map; pass the tracks (.csv) it belongs to"
             )
-        if not root and name.lower().endswith((".xml", ".xml.gz")):
-            return "sumo-fcd"  # let the FCD reader say what is wrong with it
         return _unknown(path)
     columns = set(_csv_header(head))
     if {"track_id", "frame_id", "timestamp_ms", "x", "y"} <= columns:
@@ -173,7 +179,22 @@ def _skip_prolog(text: bytes) -> bytes:
     return re.sub(rb"<!DOCTYPE[^>]*>", b"", text, flags=re.S)
 
 
+_BY_SUFFIX = {
+    ".npz": "npz",
+    ".csv": "csv",
+    ".parquet": "parquet",
+    ".pq": "parquet",
+    ".json": "waymo-json",
+    ".xml": "sumo-fcd",
+}
+"""The suffix's format, the hint used when the content matches no format (so the reader that
+the file claims to be names what is wrong with it)."""
+
+
 def _unknown(path: Path) -> str:
+    suffixes = [s.lower() for s in path.suffixes if s.lower() != ".gz"]
+    if suffixes and suffixes[-1] in _BY_SUFFIX:
+        return _BY_SUFFIX[suffixes[-1]]
     raise LogFormatError(f"{path}: {_UNKNOWN}")
 
 
@@ -250,3 +271,44 @@ def scenario_files(folder: str | os.PathLike[str]) -> list[Path]:
                 continue
         out.append(item)
     return out
+
+
+class Converted(NamedTuple):
+    """One item of :func:`convert_folder`: the input file, the ``.npz`` written (None when the
+    file was skipped), the log (None when skipped) and why it was skipped."""
+
+    source: Path
+    out: Path | None
+    log: DrivingLog | None
+    skipped: str | None
+
+
+def convert_folder(
+    folder: str | os.PathLike[str], out: str | os.PathLike[str], **options: Any
+) -> Iterator[Converted]:
+    """Convert every scenario of ``folder`` (:func:`scenario_files`) into ``out/<name>.npz``
+    (``<name>_<scenario>.npz`` for a file with several), one file at a time so memory stays that
+    of one scenario. Files of no supported format are skipped (yielded with the reason); a
+    malformed file of a known format raises its :class:`LogFormatError`."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"{out}: --out must be a folder when converting a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    taken: set[str] = set()
+    for item in scenario_files(folder):
+        try:
+            kind = detect_format(item)
+        except LogFormatError as exc:
+            yield Converted(item, None, None, str(exc))
+            continue
+        logs = read_logs(item, format=kind, **options)
+        for log in logs:
+            stem = item.name.split(".")[0] or item.name
+            if len(logs) > 1:
+                stem += "_" + re.sub(r"[^\w.-]+", "_", str(log.metadata.get("scenario", "")))
+            name, count = stem, 1
+            while name in taken:
+                count += 1
+                name = f"{stem}_{count}"
+            taken.add(name)
+            yield Converted(item, log.save(out / f"{name}.npz"), log, None)

@@ -1,0 +1,117 @@
+"""Loading by path: formats told by content (suffix as a hint), companion files refused with the
+file to pass instead, load_log / EgoReplayEnv / the CLI on every format, folders converted."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from _datasets import scene
+from _logs import straight_log
+from test_sources_waymo import waymo_dict
+
+from emdp_drive import EgoReplayEnv, cli
+from emdp_drive.errors import ConfigError, LogFormatError
+from emdp_drive.log_replay import load_log
+from emdp_drive.sources.detect import (
+    convert_folder,
+    detect_format,
+    read_any,
+    read_logs,
+    scenario_files,
+)
+from emdp_drive.sources.tabular import write_table
+
+
+def _waymo(folder: Path, name: str = "scenario.json") -> Path:
+    path = folder / name
+    path.write_text(json.dumps(waymo_dict(scene(num_steps=20))))
+    return path
+
+
+def test_formats_are_told_by_content_not_suffix(tmp_path):
+    log = straight_log(num_steps=10)
+    npz = log.save(tmp_path / "log.npz")
+    odd = tmp_path / "no_suffix"
+    odd.write_bytes(npz.read_bytes())
+    assert detect_format(npz) == detect_format(odd) == "npz"
+    table = write_table(log, tmp_path / "log.parquet")
+    renamed = tmp_path / "log.bin"
+    renamed.write_bytes(table.read_bytes())
+    assert detect_format(renamed) == "parquet"
+    csv = write_table(log, tmp_path / "t.csv")
+    assert detect_format(csv) == "csv"
+    scenario = _waymo(tmp_path, "scenario.txt")
+    assert detect_format(scenario) == "waymo-json"
+    assert load_log(scenario).metadata["source"] == "waymo-json"
+    fcd = tmp_path / "fcd.dat"
+    fcd.write_text('<?xml version="1.0"?>\n<!-- c -->\n<fcd-export>\n</fcd-export>\n')
+    assert detect_format(fcd) == "sumo-fcd"
+
+
+def test_unknown_and_companion_files_name_the_fix(tmp_path):
+    notes = tmp_path / "notes.txt"
+    notes.write_text("hello")
+    with pytest.raises(LogFormatError, match=r"notes\.txt: unknown log format"):
+        detect_format(notes)
+    with pytest.raises(LogFormatError, match="notes.txt: unknown log format"):
+        load_log(notes)
+    archive = tmp_path / "log_map_archive_x.json"
+    archive.write_text('{"lane_segments": {}, "drivable_areas": {}}')
+    with pytest.raises(LogFormatError, match="Argoverse 2 map"):
+        load_log(archive)
+    with pytest.raises(LogFormatError, match="no such file"):
+        detect_format(tmp_path / "missing.json")
+    with pytest.raises(LogFormatError, match="folder"):
+        read_any(tmp_path)
+    # the suffix is the hint when the content matches nothing: the CSV reader says what is wrong
+    broken = tmp_path / "broken.csv"
+    broken.write_text("t,id,x\n0,a,1\n")
+    with pytest.raises(LogFormatError, match="lacks column"):
+        load_log(broken)
+
+
+def test_env_takes_a_scenario_path(tmp_path):
+    env = EgoReplayEnv(str(_waymo(tmp_path)), seed=0)
+    obs, info = env.reset(seed=0)
+    assert obs.shape == env.observation_space.shape and info["ego_id"] == "101"
+
+
+def test_read_logs_and_convert_a_folder(tmp_path, capsys):
+    data = tmp_path / "data"
+    data.mkdir()
+    _waymo(data, "a.json")
+    _waymo(data, "b.json")
+    straight_log(num_steps=10).save(data / "c.npz")
+    (data / "README.txt").write_text("not a log")
+    (data / ".hidden.json").write_text("{}")
+    assert [p.name for p in scenario_files(data)] == ["README.txt", "a.json", "b.json", "c.npz"]
+    with pytest.raises(LogFormatError, match="README"):
+        read_logs(data)
+    (data / "README.txt").unlink()
+    assert len(read_logs(data)) == 3
+    out = tmp_path / "out"
+    (data / "README.txt").write_text("not a log")
+    items = list(convert_folder(data, out))
+    assert [i.out.name if i.out else None for i in items] == [None, "a.npz", "b.npz", "c.npz"]
+    assert "unknown log format" in items[0].skipped
+    back = load_log(out / "a.npz")
+    assert list(back.agent_type) == ["vehicle", "vehicle", "pedestrian", "cyclist"]
+    assert back.road is not None
+    assert cli.main(["convert", str(data), "--out", str(tmp_path / "cli")]) == 0
+    printed = capsys.readouterr().out
+    assert "skipped" in printed and printed.count("wrote") == 3
+    with pytest.raises(ConfigError, match="must be a folder"):
+        list(convert_folder(data, out / "a.npz"))
+
+
+def test_cli_info_and_convert_on_a_dataset_file(tmp_path, capsys):
+    scenario = _waymo(tmp_path)
+    assert cli.main(["info", str(scenario), "--json"]) == 0
+    facts = json.loads(capsys.readouterr().out)
+    assert facts["num_vehicles"] == 4
+    out = tmp_path / "w.csv"
+    assert cli.main(["convert", str(scenario), "--out", str(out)]) == 0
+    assert np.isclose(load_log(out).dt, 0.1)
