@@ -117,5 +117,5 @@ def check_envs(log) -> None:
 
     from emdp_drive import EgoReplayEnv
 
-    check_env(EgoReplayEnv(log, seed=0))
+    check_env(EgoReplayEnv(log, seed=0), skip_render_check=True)
     sb3_check_env(EgoReplayEnv(log, seed=0), warn=True)

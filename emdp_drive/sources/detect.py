@@ -128,13 +128,13 @@ def detect_format(path: str | os.PathLike[str]) -> str:
         return "parquet"
     stripped = head.lstrip(b"\xef\xbb\xbf \t\r\n")
     if stripped.startswith(b"{"):
-        if b'"objects"' in head or b'"roads"' in head:
-            return "waymo-json"
         if b'"lane_segments"' in head or b'"drivable_areas"' in head:
             raise LogFormatError(
                 f"{path}: this is an Argoverse 2 map (log_map_archive); pass the scenario's "
                 ".parquet, which reads the map beside it"
             )
+        if b'"objects"' in head or b'"roads"' in head:
+            return "waymo-json"
         return _unknown(path)
     if stripped.startswith(b"<"):
         match = re.search(rb"<([A-Za-z_][\w.\-]*)[\s/>]", _skip_prolog(stripped))
@@ -216,6 +216,10 @@ def _reader(kind: str) -> Callable[..., Any]:
         from .waymo import read_waymo_json
 
         return read_waymo_json
+    if kind == "argoverse2":
+        from .argoverse import read_argoverse
+
+        return read_argoverse
     raise ConfigError(f"unknown format {kind!r}; use one of {', '.join(FORMATS)}")
 
 
