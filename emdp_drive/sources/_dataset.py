@@ -4,13 +4,15 @@ columns, and per-track records into ``[T, N]`` arrays."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import os
+from collections.abc import Collection, Sequence
 from typing import Any
 
 import numpy as np
 
-from ..errors import LogFormatError, where
+from ..errors import ConfigError, LogFormatError, where
 from ..road import RoadGeometry
+from ._stream import open_maybe_gzip
 
 DEFAULT_LANE_WIDTH = 3.7
 """Lane width [m] used where a dataset gives lane centre lines without widths (12 ft, the US
@@ -153,8 +155,99 @@ def duplicates(step: np.ndarray, column: np.ndarray, num_columns: int) -> np.nda
     return np.flatnonzero(repeat)
 
 
-def track_metadata(base: Mapping[str, Any], **extra: Any) -> dict[str, Any]:
-    """``base`` with ``extra`` merged (JSON-friendly values only)."""
-    out = dict(base)
-    out.update(extra)
-    return out
+def read_csv_columns(
+    path: str | os.PathLike[str],
+    *,
+    numeric: Sequence[str],
+    text: Sequence[str] = (),
+    optional: Collection[str] = (),
+    fix: str,
+    what: str,
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Columns of a CSV (plain or gzip) read column-wise with pyarrow.
+
+    Names are matched case-insensitively (give them in lower case). ``numeric`` columns come
+    back float64 (NaN where an ``optional`` column's cell is empty), ``text`` columns as str
+    object arrays (``""`` where empty). Also returns the file line of every row ``[R]`` for
+    messages. :class:`LogFormatError` names the file, the line, the column and ``fix`` for a
+    missing column, a malformed row, a cell that is not a number and an empty required cell;
+    ``what`` names the expected content.
+    """
+    source = str(path)
+    try:
+        import pyarrow as pa
+        import pyarrow.compute as pc
+        import pyarrow.csv as pacsv
+    except ImportError:
+        raise ConfigError(f"reading {what} needs pyarrow: `pip install emdp_drive[data]`") from None
+    with open_maybe_gzip(path) as handle:
+        try:
+            first = handle.readline().decode("utf-8").lstrip("\ufeff")
+            handle.seek(0)
+        except UnicodeDecodeError:
+            raise LogFormatError(
+                f"{source}:1: the header is not UTF-8 text; expected {what}"
+            ) from None
+        except (EOFError, OSError) as exc:
+            raise LogFormatError(f"{source}: unreadable or truncated ({exc})") from None
+        names = [name.strip().strip('"') for name in first.rstrip("\r\n").split(",")]
+        lower = {name.lower(): name for name in names}
+        wanted = [*numeric, *text]
+        missing = [name for name in wanted if name not in lower and name not in optional]
+        if missing:
+            raise LogFormatError(
+                f"{where(source, missing[0], 1)}the header lacks column(s) {missing}; expected "
+                f"{what} with {', '.join(wanted)}; {fix}"
+            )
+        try:
+            table = pacsv.read_csv(
+                handle,
+                parse_options=pacsv.ParseOptions(newlines_in_values=False),
+                read_options=pacsv.ReadOptions(column_names=names, skip_rows=1),
+                convert_options=pacsv.ConvertOptions(
+                    column_types={name: pa.string() for name in names},
+                    include_columns=[lower[name] for name in wanted if name in lower],
+                    null_values=[""],
+                    strings_can_be_null=True,
+                    quoted_strings_can_be_null=True,
+                ),
+            )
+        except (pa.ArrowInvalid, pa.ArrowKeyError, UnicodeDecodeError) as exc:
+            reason = str(exc).splitlines()[0][:200]
+            raise LogFormatError(f"{source}: malformed CSV ({reason}); {fix}") from None
+        except (EOFError, OSError) as exc:
+            raise LogFormatError(f"{source}: unreadable or truncated ({exc})") from None
+    lines = np.arange(table.num_rows, dtype=np.int64) + 2
+    out: dict[str, np.ndarray] = {}
+    for name in wanted:
+        if name not in lower:
+            out[name] = (
+                np.full(table.num_rows, np.nan) if name in numeric else np.full(table.num_rows, "")
+            )
+            continue
+        column = table.column(lower[name])
+        nulls = column.is_null().to_numpy(zero_copy_only=False)
+        if name not in optional and nulls.any():
+            line = int(lines[np.flatnonzero(nulls)[0]])
+            raise LogFormatError(
+                f"{where(source, lower[name], line)}empty cell; every row needs {name}; {fix}"
+            )
+        if name in text:
+            out[name] = np.asarray(column.fill_null("").to_pylist(), dtype=object)
+            continue
+        try:
+            out[name] = pc.cast(column, pa.float64()).to_numpy(zero_copy_only=False)
+        except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
+            # Python's float() is laxer (spaces, "1_0"): the slow path, only for odd files
+            parsed = np.empty(table.num_rows)
+            for index, cell in enumerate(column.to_pylist()):
+                try:
+                    parsed[index] = float(cell) if cell is not None else np.nan
+                except ValueError:
+                    raise LogFormatError(
+                        f"{where(source, lower[name], int(lines[index]))}{cell[:40]!r} is not a "
+                        f"number; {fix}"
+                    ) from None
+            out[name] = parsed
+        out[name] = np.asarray(out[name], np.float64)
+    return out, lines

@@ -220,6 +220,10 @@ def _reader(kind: str) -> Callable[..., Any]:
         from .argoverse import read_argoverse
 
         return read_argoverse
+    if kind == "interaction":
+        from .interaction import read_interaction_cases
+
+        return read_interaction_cases
     raise ConfigError(f"unknown format {kind!r}; use one of {', '.join(FORMATS)}")
 
 
