@@ -224,6 +224,10 @@ def _reader(kind: str) -> Callable[..., Any]:
         from .interaction import read_interaction_cases
 
         return read_interaction_cases
+    if kind == "levelx":
+        from .levelx import read_levelx
+
+        return read_levelx
     raise ConfigError(f"unknown format {kind!r}; use one of {', '.join(FORMATS)}")
 
 
