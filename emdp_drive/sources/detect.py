@@ -228,6 +228,10 @@ def _reader(kind: str) -> Callable[..., Any]:
         from .levelx import read_levelx
 
         return read_levelx
+    if kind == "ngsim":
+        from .ngsim import read_ngsim
+
+        return read_ngsim
     raise ConfigError(f"unknown format {kind!r}; use one of {', '.join(FORMATS)}")
 
 

@@ -1,0 +1,273 @@
+"""NGSIM vehicle trajectories (US-101, I-80, Lankershim, Peachtree) as
+:class:`~emdp_drive.log_replay.DrivingLog`.
+
+Spec: "Next Generation Simulation (NGSIM) Vehicle Trajectories and Supporting Data", U.S.
+DOT (data.transportation.gov, dataset 8ect-6jqj), its column descriptions. 10 Hz, US units.
+Columns read (names case-insensitive: ``v_length`` and ``v_Length`` both occur; others ignored):
+
+================  ================================================================================
+``Vehicle_ID``    the vehicle's id -> ``log.ids``
+``Frame_ID``      frame number (0.1 s)
+``Global_Time``   [ms since 1970] (optional) -> ``metadata["global_time0"]``
+``Local_X``       [ft] lateral position of the **front centre**, from the section's left edge, to
+                  the right of the direction of travel
+``Local_Y``       [ft] longitudinal position of the front centre along the direction of travel
+``v_Length``      [ft] vehicle length;  ``v_Width`` [ft] vehicle width
+``v_Vel``         [ft/s] speed
+``v_Class``       1 motorcycle, 2 auto, 3 truck (optional; all are ``"vehicle"``)
+``Location``      ``us-101``, ``i-80``, ... (optional) -> ``metadata["location"]``
+================  ================================================================================
+
+Conversion: ``(Local_X, Local_Y)`` (x right of travel, y along it) is a right-handed frame, kept
+as is; feet -> metres (x 0.3048). NGSIM has no heading: it is the direction of motion of the
+front point, ``atan2`` of the displacement over ``heading_window`` frames each side (central
+difference inside each run of consecutive frames, so the data's jitter does not turn the box),
+held while the vehicle stands (pi/2, the direction of travel, if it never moves). The box centre
+is ``front - length / 2 * (cos heading, sin heading)``. ``speed = v_Vel``.
+
+Known defects, handled and reported (never interpolated): rows repeating a (vehicle, frame)
+are dropped after the first (``metadata["duplicate_rows"]``: count and first lines;
+``duplicates="error"`` refuses them); frames whose front-point displacement implies a speed far
+from ``v_Vel`` (more than ``jump_speed`` m/s apart) are counted per vehicle in
+``metadata["jumps"]``; gaps in a vehicle's frames stay gaps (``valid``).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError, LogFormatError, where
+from ..log_replay import DrivingLog
+from ._dataset import COORDINATE_LIMIT, check_values, read_csv_columns
+from ._stream import scatter
+
+__all__ = ["FEET", "NGSIM_DT", "read_ngsim"]
+
+FEET = 0.3048
+"""Metres per foot."""
+
+NGSIM_DT = 0.1
+"""NGSIM frame step [s]."""
+
+_NUMERIC = (
+    "vehicle_id",
+    "frame_id",
+    "global_time",
+    "local_x",
+    "local_y",
+    "v_length",
+    "v_width",
+    "v_vel",
+    "v_class",
+)
+_OPTIONAL = {"global_time", "v_class"}
+_FIX = "see the NGSIM column descriptions (data.transportation.gov, 8ect-6jqj)"
+
+
+def read_ngsim(
+    path: str | os.PathLike[str],
+    *,
+    frames: tuple[int, int] | None = None,
+    heading_window: int = 2,
+    jump_speed: float = 10.0,
+    duplicates: str = "drop",
+    ego: str | None = None,
+) -> DrivingLog:
+    """Read an NGSIM trajectory CSV into a :class:`DrivingLog` (see the module docstring).
+
+    Args:
+        path: the CSV (plain or gzip).
+        frames: ``(first, stop)``: only frames ``first <= Frame_ID < stop`` (a full NGSIM file
+            is ~10^4 frames x ~6000 vehicles, too large for one dense log).
+        heading_window: frames on each side of the central difference of the heading (>= 1).
+        jump_speed: a frame whose displacement speed differs from ``v_Vel`` by more than this
+            [m/s] counts as a jump in ``metadata["jumps"]``.
+        duplicates: ``"drop"`` (keep the first row of a repeated vehicle and frame, reported)
+            or ``"error"``.
+        ego: the default ego's id.
+
+    ``metadata``: ``source`` (``"ngsim"``), ``scenario``, ``file``, ``location``,
+    ``first_frame``, ``global_time0`` [ms], ``duplicate_rows``, ``jumps``, ``ego_candidates``.
+    """
+    source = str(path)
+    if duplicates not in ("drop", "error"):
+        raise ConfigError(f"read_ngsim: 'duplicates' must be 'drop' or 'error', got {duplicates!r}")
+    if int(heading_window) < 1:
+        raise ConfigError(f"read_ngsim: 'heading_window' must be >= 1, got {heading_window}")
+    if frames is not None and not (len(frames) == 2 and frames[0] < frames[1]):
+        raise ConfigError(
+            f"read_ngsim: 'frames' must be (first, stop) with first < stop, got {frames}"
+        )
+    values, lines = read_csv_columns(
+        path,
+        numeric=_NUMERIC,
+        text=("location",),
+        optional=_OPTIONAL | {"location"},
+        fix=_FIX,
+        what="NGSIM trajectories",
+    )
+
+    def line(i: int) -> str:
+        return f"line {int(lines[i])}"
+
+    limits = {"vehicle_id": 1e12, "frame_id": 1e9, "global_time": 1e16, "local_x": COORDINATE_LIMIT}
+    limits.update(local_y=COORDINATE_LIMIT, v_length=3e3, v_width=3e3, v_vel=3e3, v_class=1e6)
+    for name, limit in limits.items():
+        present = ~np.isnan(values[name]) if name in _OPTIONAL else None
+        check_values(
+            values[name],
+            present,
+            limit=limit,
+            source=source,
+            field=name,
+            locate=line,
+            fix=f"fix the value or drop the row; {_FIX}",
+        )
+    for name in ("v_length", "v_width"):
+        bad = values[name] <= 0
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise LogFormatError(
+                f"{where(source, name, int(lines[i]))}{name}={values[name][i]} must be > 0 ft"
+            )
+    integral = (values["frame_id"] != np.rint(values["frame_id"])) | (
+        values["vehicle_id"] != np.rint(values["vehicle_id"])
+    )
+    if integral.any():
+        i = int(np.flatnonzero(integral)[0])
+        raise LogFormatError(
+            f"{where(source, 'Vehicle_ID/Frame_ID', int(lines[i]))}ids and frames must be integers"
+        )
+    if frames is not None:
+        keep = (values["frame_id"] >= frames[0]) & (values["frame_id"] < frames[1])
+        values = {name: array[keep] for name, array in values.items()}
+        lines = lines[keep]
+    if lines.size == 0:
+        raise LogFormatError(f"{source}: no rows" + (f" in frames {frames}" if frames else ""))
+    frame = values["frame_id"].astype(np.int64)
+    first_frame = int(frame.min())
+    step = frame - first_frame
+    vehicle = values["vehicle_id"].astype(np.int64)
+    unique, first, column = np.unique(vehicle, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    column = rank[column]
+    ids = [str(int(v)) for v in unique[order]]
+    shape = (int(step.max()) + 1, len(ids))
+    if shape[0] < 2:
+        raise LogFormatError(f"{where(source, 'Frame_ID')}only one frame; a log needs two")
+    if shape[0] * shape[1] > 200_000_000:
+        raise LogFormatError(
+            f"{source}: {shape[0]} frames x {shape[1]} vehicles is too large for one log; read a "
+            "window with frames=(first, stop)"
+        )
+    # rows by (vehicle, frame); a repeat of the previous row's key is a duplicate
+    rows = np.lexsort((np.arange(step.size), step, column))
+    repeat = np.zeros(rows.size, bool)
+    repeat[1:] = (column[rows[1:]] == column[rows[:-1]]) & (step[rows[1:]] == step[rows[:-1]])
+    duplicate_lines = np.sort(lines[rows[repeat]])
+    if duplicate_lines.size and duplicates == "error":
+        i = int(rows[repeat][0])
+        raise LogFormatError(
+            f"{where(source, 'Frame_ID', int(lines[i]))}vehicle {ids[column[i]]} repeats frame "
+            f"{int(frame[i])}; pass duplicates='drop' to keep the first row"
+        )
+    rows = rows[~repeat]
+    step, column = step[rows], column[rows]
+    front = np.stack([values["local_x"][rows], values["local_y"][rows]], -1) * FEET
+    length = values["v_length"][rows] * FEET
+    width = values["v_width"][rows] * FEET
+    speed = values["v_vel"][rows] * FEET
+    heading = _heading_of_motion(front, step, column, int(heading_window))
+    centre = front - 0.5 * length[:, None] * np.stack([np.cos(heading), np.sin(heading)], -1)
+    jumps = _jumps(front, speed, step, column, jump_speed)
+    valid = np.zeros(shape, bool)
+    valid[step, column] = True
+    presence = valid.sum(axis=0)
+    if ego is not None and ego not in ids:
+        raise ConfigError(f"{source}: ego {ego!r} is not a Vehicle_ID of the file")
+    location = values["location"][rows[0]] if values["location"].size else ""
+    global_time = values["global_time"]
+    metadata: dict[str, Any] = {
+        "source": "ngsim",
+        "scenario": Path(source).name.split(".")[0],
+        "file": Path(source).name,
+        "location": str(location) or None,
+        "first_frame": first_frame,
+        "global_time0": None if np.all(np.isnan(global_time)) else float(np.nanmin(global_time)),
+        "duplicate_rows": {
+            "count": int(duplicate_lines.size),
+            "lines": duplicate_lines[:10].tolist(),
+        },
+        "jumps": {
+            ids[c]: int(n)
+            for c, n in enumerate(np.bincount(column[jumps], minlength=len(ids)))
+            if n
+        },
+        "ego_candidates": [ids[c] for c in np.argsort(-presence, kind="stable")[:10]],
+        "units": "x, y [m] box centre (from feet); heading [rad, CCW from +x]; speed [m/s]",
+    }
+    return DrivingLog.create(
+        x=scatter(step, column, centre[:, 0], shape),
+        y=scatter(step, column, centre[:, 1], shape),
+        heading=scatter(step, column, heading, shape),
+        speed=scatter(step, column, speed, shape),
+        length=scatter(step, column, length, shape, fill=1.0),
+        width=scatter(step, column, width, shape, fill=1.0),
+        valid=valid,
+        ids=ids,
+        dt=NGSIM_DT,
+        t0=first_frame * NGSIM_DT,
+        ego=ego,
+        metadata=metadata,
+        source=source,
+    )
+
+
+def _runs(step: np.ndarray, column: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For rows sorted by (column, step): the index of the first and last row of each row's run
+    of consecutive frames of one vehicle."""
+    count = step.size
+    index = np.arange(count)
+    starts = np.ones(count, bool)
+    starts[1:] = (column[1:] != column[:-1]) | (step[1:] != step[:-1] + 1)
+    run_start = np.maximum.accumulate(np.where(starts, index, 0))
+    ends = np.ones(count, bool)
+    ends[:-1] = starts[1:]
+    run_end = np.minimum.accumulate(np.where(ends, index, count - 1)[::-1])[::-1]
+    return run_start, run_end
+
+
+def _heading_of_motion(
+    front: np.ndarray, step: np.ndarray, column: np.ndarray, window: int
+) -> np.ndarray:
+    """Heading [rad] of each row (sorted by vehicle, frame) from the front point's displacement
+    over ``window`` frames each side, held where the vehicle does not move."""
+    index = np.arange(step.size)
+    run_start, run_end = _runs(step, column)
+    lo = np.maximum(index - window, run_start)
+    hi = np.minimum(index + window, run_end)
+    delta = front[hi] - front[lo]
+    moving = np.hypot(delta[:, 0], delta[:, 1]) > 0.05 * (hi - lo)  # > 0.5 m/s at 10 Hz
+    direction = np.arctan2(delta[:, 1], delta[:, 0])
+    before = np.maximum.accumulate(np.where(moving, index, -1))
+    after = np.minimum.accumulate(np.where(moving, index, step.size)[::-1])[::-1]
+    source = np.where(before >= run_start, before, np.where(after <= run_end, after, -1))
+    return np.where(source >= 0, direction[np.maximum(source, 0)], np.pi / 2)
+
+
+def _jumps(
+    front: np.ndarray, speed: np.ndarray, step: np.ndarray, column: np.ndarray, limit: float
+) -> np.ndarray:
+    """Rows whose displacement from the previous frame implies a speed more than ``limit``
+    [m/s] from the reported one."""
+    follows = np.zeros(step.size, bool)
+    follows[1:] = (column[1:] == column[:-1]) & (step[1:] == step[:-1] + 1)
+    moved = np.zeros(step.size)
+    moved[1:] = np.hypot(*(front[1:] - front[:-1]).T) / NGSIM_DT
+    return np.flatnonzero(follows & (np.abs(moved - speed) > limit))
