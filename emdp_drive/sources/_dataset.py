@@ -86,6 +86,18 @@ def lanes_to_road(
     )
 
 
+def resample_polyline(points: np.ndarray, count: int) -> np.ndarray:
+    """``count`` points evenly spaced by arc length along a polyline ``[P, 2]``."""
+    step = np.hypot(*np.diff(points, axis=0).T)
+    arc = np.concatenate([[0.0], np.cumsum(step)])
+    if arc[-1] <= 0:
+        return np.repeat(points[:1], count, axis=0)
+    target = np.linspace(0.0, arc[-1], count)
+    return np.stack(
+        [np.interp(target, arc, points[:, 0]), np.interp(target, arc, points[:, 1])], -1
+    )
+
+
 def check_values(
     values: np.ndarray,
     mask: np.ndarray | None,

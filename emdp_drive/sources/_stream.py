@@ -53,9 +53,11 @@ def stream_xml(
     *,
     what: str,
     on_chunk: Callable[[int], None] | None = None,
+    text: Callable[[str], None] | None = None,
 ) -> int:
     """Parse ``path`` (plain or gzipped XML) with expat, calling ``start(name, attrs, line)`` and
-    ``end(name, line)`` per element. Returns the number of lines read.
+    ``end(name, line)`` per element, and ``text(data)`` with character data when given (expat
+    may split one element's text over several calls). Returns the number of lines read.
 
     Malformed or truncated XML and unreadable gzip data raise :class:`LogFormatError` naming the
     file and line; ``what`` names the expected content in the fix (e.g. ``"SUMO FCD output"``).
@@ -70,6 +72,9 @@ def stream_xml(
         start(tag, attrs, parser.CurrentLineNumber)
 
     parser.StartElementHandler = on_start
+    if text is not None:
+        parser.buffer_text = True
+        parser.CharacterDataHandler = text
     if end is not None:
         end_handler = end
 

@@ -53,6 +53,7 @@ from ._dataset import (
     duplicates,
     json_number,
     lanes_to_road,
+    resample_polyline,
 )
 from ._stream import scatter
 
@@ -308,18 +309,6 @@ def _boundary(value: Any, source: str, field: str) -> np.ndarray:
     return points
 
 
-def _resample(points: np.ndarray, count: int) -> np.ndarray:
-    """``count`` points evenly spaced by arc length along a polyline ``[P, 2]``."""
-    step = np.hypot(*np.diff(points, axis=0).T)
-    arc = np.concatenate([[0.0], np.cumsum(step)])
-    if arc[-1] <= 0:
-        return np.repeat(points[:1], count, axis=0)
-    target = np.linspace(0.0, arc[-1], count)
-    return np.stack(
-        [np.interp(target, arc, points[:, 0]), np.interp(target, arc, points[:, 1])], -1
-    )
-
-
 def read_argoverse_map(path: str | os.PathLike[str]) -> tuple[Any, dict[str, int]]:
     """The lane segments of an AV2 ``log_map_archive_*.json`` as a
     :class:`~emdp_drive.road.RoadGeometry` (None without lanes) and the count of each map
@@ -357,7 +346,7 @@ def read_argoverse_map(path: str | os.PathLike[str]) -> tuple[Any, dict[str, int
             segment.get("right_lane_boundary"), source, f"{label}.right_lane_boundary"
         )
         count = max(left.shape[0], right.shape[0], 2)
-        left, right = _resample(left, count), _resample(right, count)
+        left, right = resample_polyline(left, count), resample_polyline(right, count)
         width = float(np.median(np.hypot(*(left - right).T)))
         polylines.append(0.5 * (left + right))
         widths.append(max(width, 0.1))

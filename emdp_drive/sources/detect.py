@@ -232,6 +232,10 @@ def _reader(kind: str) -> Callable[..., Any]:
         from .ngsim import read_ngsim
 
         return read_ngsim
+    if kind == "commonroad":
+        from .commonroad import read_commonroad
+
+        return read_commonroad
     raise ConfigError(f"unknown format {kind!r}; use one of {', '.join(FORMATS)}")
 
 
