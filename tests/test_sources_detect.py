@@ -115,3 +115,47 @@ def test_cli_info_and_convert_on_a_dataset_file(tmp_path, capsys):
     out = tmp_path / "w.csv"
     assert cli.main(["convert", str(scenario), "--out", str(out)]) == 0
     assert np.isclose(load_log(out).dt, 0.1)
+
+
+def _every_format(folder: Path) -> dict[str, Path]:
+    """One file of every dataset format, written by the format tests' writers."""
+    import pyarrow.parquet as pq
+    import test_sources_argoverse as av2
+    import test_sources_commonroad as commonroad
+    import test_sources_interaction as interaction
+    import test_sources_levelx as levelx
+    import test_sources_ngsim as ngsim
+
+    files = {"waymo-json": _waymo(folder)}
+    truth = scene(num_steps=30)
+    pq.write_table(av2.scenario_table(truth), folder / "scenario_a.parquet")
+    files["argoverse2"] = folder / "scenario_a.parquet"
+    (folder / "log_map_archive_a.json").write_text(json.dumps(av2.map_archive()))
+    files["interaction"] = interaction.write_recording(folder, truth)
+    files["levelx"] = levelx.write_recording(folder, scene(num_steps=30, dt=0.04))
+    files["ngsim"] = ngsim.write(folder, ngsim.ngsim_rows(scene(num_steps=30, heading0=1.5)))
+    files["commonroad"] = folder / "cr.xml"
+    files["commonroad"].write_text(commonroad.commonroad_xml(truth))
+    return files
+
+
+def test_every_format_by_path_in_load_log_env_and_cli(tmp_path, capsys):
+    files = _every_format(tmp_path)
+    for kind, path in files.items():
+        assert detect_format(path) == kind, path
+        log = load_log(path)
+        assert log.metadata["source"] in (kind, "highd"), kind
+        env = EgoReplayEnv(str(path), seed=0)
+        obs, _ = env.reset(seed=0)
+        assert obs.shape == env.observation_space.shape
+        assert cli.main(["info", str(path), "--json"]) == 0, kind
+        facts = json.loads(capsys.readouterr().out)
+        assert facts["num_vehicles"] == log.num_vehicles
+    # the folder: companions (map, meta, pedestrian tracks) are read with their scenario
+    names = sorted(p.name for p in scenario_files(tmp_path))
+    assert names == sorted(p.name for p in files.values())
+    out = tmp_path / "out"
+    items = list(convert_folder(tmp_path, out))
+    assert all(item.skipped is None for item in items) and len(items) == len(files)
+    for item in items:
+        assert item.out is not None and load_log(item.out).num_vehicles == item.log.num_vehicles
