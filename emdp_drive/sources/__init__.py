@@ -1,5 +1,5 @@
 """Real traffic as :class:`~emdp_drive.log_replay.DrivingLog`: SUMO runs and FCD files,
-highway-env runs, and tabular (CSV / Parquet) logs from elsewhere.
+highway-env runs, tabular (CSV / Parquet) logs, and public driving datasets.
 
 The submodules import their simulators lazily, so ``import emdp_drive.sources`` works without
 SUMO or highway-env installed:
@@ -10,6 +10,13 @@ SUMO or highway-env installed:
   :func:`~emdp_drive.sources.highway_env.record_highway_env`.
 * :mod:`emdp_drive.sources.tabular`: :func:`~emdp_drive.sources.tabular.read_table`,
   :func:`~emdp_drive.sources.tabular.write_table`.
+* datasets of recorded human driving: :mod:`~emdp_drive.sources.waymo` (Waymo Open Motion
+  JSON), :mod:`~emdp_drive.sources.argoverse` (Argoverse 2), :mod:`~emdp_drive.sources.interaction`,
+  :mod:`~emdp_drive.sources.levelx` (highD, inD, rounD, exiD), :mod:`~emdp_drive.sources.ngsim`,
+  :mod:`~emdp_drive.sources.commonroad`.
+* :mod:`emdp_drive.sources.detect`: :func:`~emdp_drive.sources.detect.read_any` and
+  :func:`~emdp_drive.sources.detect.read_logs` load any of them by path, the format told by
+  content (what :func:`~emdp_drive.log_replay.load_log` uses for files that are not ``.npz``).
 * :mod:`emdp_drive.sources.summary`: :func:`~emdp_drive.sources.summary.summarize` (what
   ``emdp-drive info`` prints).
 """
