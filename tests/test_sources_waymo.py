@@ -201,10 +201,21 @@ def test_cut_json_names_the_line(tmp_path, truth):
         read_waymo_json(path)
 
 
+def test_huge_integer_is_a_log_format_error(tmp_path, truth):
+    path = tmp_path / "huge.json"
+    text = json.dumps(waymo_dict(scene(num_steps=4)))
+    path.write_text(text.replace('"length": 4.6', '"length": ' + "9" * 5000, 1))
+    with pytest.raises(LogFormatError, match=r"huge\.json: unreadable JSON"):
+        read_waymo_json(path)
+    path.write_text(text.replace('"length": 4.6', '"length": ' + "9" * 400, 1))
+    with pytest.raises(LogFormatError, match=r"objects\[0\].length"):
+        read_waymo_json(path)
+
+
 _SMALL = waymo_dict(scene(num_steps=8))
 _KEYS = ("x", "y", "heading", "velocity", "length", "width", "valid", "id", "type", "position")
 _VALUES = st.sampled_from(
-    [None, "", "x", True, -1, 0, 1e400, -1e300, [], {}, [1, 2], {"x": None}, float("nan")]
+    [None, "", "x", True, -1, 0, 1e400, -1e300, 10**400, [], {}, [1, 2], {"x": None}, float("nan")]
 )
 
 
@@ -218,7 +229,7 @@ def test_fuzz_waymo_reader_loads_or_raises_emdp_errors(tmp_path, data):
         for _ in range(data.draw(st.integers(1, 3))):
             item = scenario["objects"][data.draw(st.integers(0, 3))]
             key = data.draw(st.sampled_from(_KEYS))
-            value = data.draw(_VALUES)
+            value = copy.deepcopy(data.draw(_VALUES))
             if (
                 key in item
                 and isinstance(item[key], list)

@@ -326,6 +326,8 @@ def read_argoverse_map(path: str | os.PathLike[str]) -> tuple[Any, dict[str, int
         ) from None
     except RecursionError:
         raise LogFormatError(f"{source}: JSON nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer beyond Python's digit limit
+        raise LogFormatError(f"{source}: unreadable map archive ({exc})") from None
     if not isinstance(archive, dict) or not isinstance(archive.get("lane_segments", {}), dict):
         raise LogFormatError(
             f"{where(source, 'lane_segments')}the archive must be an object whose lane_segments "

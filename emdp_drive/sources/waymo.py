@@ -230,6 +230,8 @@ def _load_json(path: str | os.PathLike[str], source: str) -> Any:
         ) from None
     except RecursionError:
         raise LogFormatError(f"{source}: JSON nested too deeply; {_FIX}") from None
+    except ValueError as exc:  # e.g. an integer beyond Python's digit limit
+        raise LogFormatError(f"{source}: unreadable JSON ({exc}); {_FIX}") from None
 
 
 def _index(value: Any, count: int, source: str, field: str) -> int | None:
@@ -312,9 +314,9 @@ def _numbers(value: Any, steps: int, source: str, field: str) -> np.ndarray:
             f"{got}; {_FIX}"
         )
     for t, item in enumerate(value):
-        if not json_number(item):
+        if not json_number(item) or (isinstance(item, int) and abs(item) > 1e300):
             raise LogFormatError(
-                f"{where(source, f'{field}[{t}]')}{item!r} is not a number; {_FIX}"
+                f"{where(source, f'{field}[{t}]')}{str(item)[:40]} is not a number; {_FIX}"
             )
     return np.array(value, np.float64)
 
@@ -335,15 +337,16 @@ def _points(
         arrays = np.array(first, np.float64), np.array(second, np.float64)
         if all(json_number(v) for v in first) and all(json_number(v) for v in second):
             return arrays
-    except (TypeError, KeyError, ValueError, IndexError):
+    except (TypeError, KeyError, ValueError, IndexError, OverflowError):
         pass
     for t, point in enumerate(value):  # slow path, only to name the bad element
         if not isinstance(point, Mapping):
             raise LogFormatError(f"{where(source, f'{field}[{t}]')}{point!r} is not {{x, y}}")
         for key in keys:
-            if not json_number(point.get(key)):
+            number = point.get(key)
+            if not json_number(number) or (isinstance(number, int) and abs(number) > 1e300):
                 raise LogFormatError(
-                    f"{where(source, f'{field}[{t}].{key}')}{point.get(key)!r} is not a number; "
+                    f"{where(source, f'{field}[{t}].{key}')}{str(number)[:40]} is not a number; "
                     f"{_FIX}"
                 )
     raise LogFormatError(f"{where(source, field)}malformed points; {_FIX}")  # pragma: no cover
