@@ -112,6 +112,9 @@ def test_cli_info_and_convert_on_a_dataset_file(tmp_path, capsys):
     assert cli.main(["info", str(scenario), "--json"]) == 0
     facts = json.loads(capsys.readouterr().out)
     assert facts["num_vehicles"] == 4
+    assert facts["agent_types"] == {"cyclist": 1, "pedestrian": 1, "vehicle": 2}
+    assert cli.main(["info", str(scenario)]) == 0
+    assert "agent types:    cyclist x1, pedestrian x1, vehicle x2" in capsys.readouterr().out
     out = tmp_path / "w.csv"
     assert cli.main(["convert", str(scenario), "--out", str(out)]) == 0
     assert np.isclose(load_log(out).dt, 0.1)

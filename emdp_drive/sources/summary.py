@@ -3,7 +3,7 @@ prints (vehicles, duration, step, lane changes, ego candidates)."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -31,6 +31,7 @@ class LogSummary:
         lane_changes: ``{id: count}`` of the vehicles that changed lanes (None as above).
         ego_candidates: ids worth using as the ego, best first (see :func:`ego_candidates`).
         num_lanes: lanes in ``log.road`` (0 without road geometry).
+        agent_types: ``{type: count}`` of the columns' :attr:`DrivingLog.agent_type`.
     """
 
     source: str
@@ -45,6 +46,7 @@ class LogSummary:
     lane_changes: dict[str, int] | None
     ego_candidates: list[str]
     num_lanes: int
+    agent_types: dict[str, int] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dict of the fields."""
@@ -87,6 +89,11 @@ def ego_candidates(log: DrivingLog, *, min_duration: float = 10.0, limit: int = 
     return ranked[:limit]
 
 
+def _type_counts(log: DrivingLog) -> dict[str, int]:
+    kinds, counts = np.unique(np.asarray(log.agent_type), return_counts=True)
+    return {str(kind): int(count) for kind, count in zip(kinds, counts, strict=True)}
+
+
 def summarize(log: DrivingLog, *, limit: int = 5) -> LogSummary:
     """The :class:`LogSummary` of ``log``."""
     changes = _lane_changes(log)
@@ -103,6 +110,7 @@ def summarize(log: DrivingLog, *, limit: int = 5) -> LogSummary:
         lane_changes=changes,
         ego_candidates=ego_candidates(log, limit=limit),
         num_lanes=0 if log.road is None else log.road.num_lanes,
+        agent_types=_type_counts(log),
     )
 
 
@@ -126,5 +134,7 @@ def format_summary(summary: LogSummary, name: str = "log") -> str:
         f"  ego:            {summary.ego or 'none set'}",
         f"  ego candidates: {', '.join(summary.ego_candidates) or 'none'}",
         f"  road lanes:     {summary.num_lanes or 'none'}",
+        "  agent types:    "
+        + (", ".join(f"{k} x{v}" for k, v in sorted(summary.agent_types.items())) or "none"),
     ]
     return "\n".join(lines)
