@@ -99,6 +99,7 @@ def test_objects_become_columns_with_ids_types_ego_and_metadata(scenario_file, t
     assert meta["source"] == "waymo-json" and meta["scenario"] == "abc123"
     assert meta["sdc"] == "101" and meta["ego_candidates"] == ["7", "9"]
     assert meta["map_features"] == {"lane": 2, "road_edge": 1, "crosswalk": 1, "lane_too_short": 1}
+    assert meta["layout"] == "gpudrive"
     np.testing.assert_array_equal(log.valid, truth.valid)
     v = truth.valid
     np.testing.assert_allclose(log.x[v], truth.x[v])
@@ -119,6 +120,24 @@ def test_heading_is_kept_in_radians_and_wrapped(tmp_path, truth):
     # the speed is |velocity|: (3, 4) m/s -> 5 m/s
     data["objects"][1]["velocity"] = [{"x": 3.0, "y": -4.0}] * 91
     assert read_waymo_json(write(tmp_path, data)).speed[0, 1] == pytest.approx(5.0)
+
+
+def test_nocturne_layout_has_struct_of_lists_and_degrees(tmp_path, truth):
+    data = waymo_dict(truth)
+    for item in data["objects"]:
+        for key in ("position", "velocity"):
+            item[key] = {axis: [p[axis] for p in item[key]] for axis in ("x", "y")}
+        item["heading"] = np.degrees(item["heading"]).tolist()
+    data["objects"][1]["heading"] = [90.0] * 91  # hand-computed: 90 deg = pi/2
+    log = read_waymo_json(write(tmp_path, data))
+    assert log.metadata["layout"] == "nocturne"
+    assert log.heading[4, 1] == pytest.approx(np.pi / 2)
+    v = truth.valid
+    np.testing.assert_allclose(log.x[v], truth.x[v])
+    np.testing.assert_allclose(log.heading[:, 0], truth.heading[:, 0], atol=1e-6)
+    assert read_waymo_json(write(tmp_path, data), heading_unit="rad").heading[
+        4, 1
+    ] == pytest.approx(90.0 - 28 * np.pi)
 
 
 def test_lanes_become_road_geometry_with_the_default_width(scenario_file):
@@ -225,6 +244,10 @@ _VALUES = st.sampled_from(
 @given(data=st.data())
 def test_fuzz_waymo_reader_loads_or_raises_emdp_errors(tmp_path, data):
     scenario = copy.deepcopy(_SMALL)
+    if data.draw(st.booleans()):  # Nocturne's struct-of-lists layout
+        for item in scenario["objects"]:
+            for key in ("position", "velocity"):
+                item[key] = {axis: [p[axis] for p in item[key]] for axis in ("x", "y")}
     if data.draw(st.booleans()):  # mutate fields
         for _ in range(data.draw(st.integers(1, 3))):
             item = scenario["objects"][data.draw(st.integers(0, 3))]

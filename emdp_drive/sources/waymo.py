@@ -14,9 +14,12 @@ Keys read (anything else is ignored):
 ``objects[i].id``                       the track id (an int in WOMD) -> ``log.ids`` (text)
 ``objects[i].type``                     ``vehicle`` / ``pedestrian`` / ``cyclist`` (``TYPE_*`` also
                                         read); anything else -> ``"other"`` (``log.agent_type``)
-``objects[i].position[t]``              ``{x, y, z}`` [m] box centre at step t (z dropped)
-``objects[i].heading[t]``               [rad, CCW from +x] box heading at step t
-``objects[i].velocity[t]``              ``{x, y}`` [m/s] velocity; ``speed = |velocity|``
+``objects[i].position[t]``              ``{x, y, z}`` [m] box centre at step t (z dropped); Nocturne's
+                                        older layout: ``position = {x: [...], y: [...]}``
+``objects[i].heading[t]``               [rad, CCW from +x] box heading at step t (GPUDrive);
+                                        [deg] in Nocturne's layout (``heading_unit``)
+``objects[i].velocity[t]``              ``{x, y}`` [m/s] velocity (Nocturne: ``{x: [...], y:
+                                        [...]}``); ``speed = |velocity|``
 ``objects[i].valid[t]``                 bool: the object was observed at step t (invalid steps hold
                                         placeholders such as -10000 and are never read)
 ``objects[i].length`` / ``width``       [m] box size (one per track)
@@ -79,6 +82,7 @@ def read_waymo_json(
     lane_width: float = DEFAULT_LANE_WIDTH,
     agent_types: Collection[str] | None = None,
     with_road: bool = True,
+    heading_unit: str = "auto",
 ) -> DrivingLog:
     """Read one Waymo Open Motion scenario JSON (plain or gzipped) into a :class:`DrivingLog`.
 
@@ -91,6 +95,9 @@ def read_waymo_json(
         agent_types: keep only these of :data:`~emdp_drive.log_replay.AGENT_TYPES` (default
             all; the ego is always kept).
         with_road: read the ``lane`` features into ``log.road``.
+        heading_unit: ``"rad"``, ``"deg"`` or ``"auto"``: degrees for Nocturne's layout
+            (``position`` as ``{x: [...], y: [...]}``, headings in degrees, as Nocturne's C++
+            reads them), radians for GPUDrive's (``position`` as a list of ``{x, y, z}``).
 
     Columns are the ``objects`` in file order; ``metadata`` holds ``source``
     (``"waymo-json"``), ``scenario``, ``file``, ``sdc`` (the SDC's id), ``ego_candidates``
@@ -106,6 +113,10 @@ def read_waymo_json(
         raise ConfigError(f"read_waymo_json: 'dt' must be > 0 s, got {dt}")
     if not (np.isfinite(lane_width) and lane_width > 0):
         raise ConfigError(f"read_waymo_json: 'lane_width' must be > 0 m, got {lane_width}")
+    if heading_unit not in ("auto", "rad", "deg"):
+        raise ConfigError(
+            f"read_waymo_json: 'heading_unit' must be 'auto', 'rad' or 'deg', got {heading_unit!r}"
+        )
     if agent_types is not None and not set(agent_types) <= set(AGENT_TYPES):
         raise ConfigError(
             f"read_waymo_json: 'agent_types' must be a subset of {AGENT_TYPES}, got "
@@ -124,7 +135,7 @@ def read_waymo_json(
             f"users under 'objects'; {_FIX}"
         )
     meta = scenario.get("metadata") if isinstance(scenario.get("metadata"), dict) else {}
-    tracks = [_track(item, index, source) for index, item in enumerate(objects)]
+    tracks = [_track(item, index, source, heading_unit) for index, item in enumerate(objects)]
     num_steps = tracks[0]["valid"].shape[0]
     for index, track in enumerate(tracks):
         if track["valid"].shape[0] != num_steps:
@@ -192,6 +203,7 @@ def read_waymo_json(
         "objects_of_interest": interest,
         "track_index": keep,
         "map_features": road_counts,
+        "layout": "nocturne" if any(t["nocturne"] for t in tracks) else "gpudrive",
         "units": "x, y [m] box centre; heading [rad, CCW from +x]; speed [m/s]; dt [s]",
     }
     return DrivingLog.create(
@@ -246,7 +258,7 @@ def _index(value: Any, count: int, source: str, field: str) -> int | None:
     return int(value)
 
 
-def _track(item: Any, index: int, source: str) -> dict[str, Any]:
+def _track(item: Any, index: int, source: str, heading_unit: str) -> dict[str, Any]:
     """One ``objects`` entry as arrays, every key checked."""
     label = f"objects[{index}]"
     if not isinstance(item, dict):
@@ -258,9 +270,12 @@ def _track(item: Any, index: int, source: str) -> dict[str, Any]:
         )
     valid = np.array(valid_raw, bool)
     steps = valid.shape[0]
-    x, y = _points(item.get("position"), steps, source, f"{label}.position", ("x", "y"))
-    vx, vy = _points(item.get("velocity"), steps, source, f"{label}.velocity", ("x", "y"))
+    nocturne = isinstance(item.get("position"), dict)
+    x, y = _series(item.get("position"), steps, source, f"{label}.position")
+    vx, vy = _series(item.get("velocity"), steps, source, f"{label}.velocity")
     heading = _numbers(item.get("heading"), steps, source, f"{label}.heading")
+    if heading_unit == "deg" or (heading_unit == "auto" and nocturne):
+        heading = np.radians(heading)
     for name, values, limit in (
         ("position", x, COORDINATE_LIMIT),
         ("position", y, COORDINATE_LIMIT),
@@ -302,7 +317,18 @@ def _track(item: Any, index: int, source: str) -> dict[str, Any]:
         "heading": heading,
         "length": sizes[0],
         "width": sizes[1],
+        "nocturne": nocturne,
     }
+
+
+def _series(value: Any, steps: int, source: str, field: str) -> tuple[np.ndarray, np.ndarray]:
+    """x and y per step from GPUDrive's list of ``{x, y}`` or Nocturne's ``{x: [...], y: [...]}``."""
+    if isinstance(value, dict):
+        return (
+            _numbers(value.get("x"), steps, source, f"{field}.x"),
+            _numbers(value.get("y"), steps, source, f"{field}.y"),
+        )
+    return _points(value, steps, source, field, ("x", "y"))
 
 
 def _numbers(value: Any, steps: int, source: str, field: str) -> np.ndarray:
