@@ -162,3 +162,26 @@ def test_every_format_by_path_in_load_log_env_and_cli(tmp_path, capsys):
     assert all(item.skipped is None for item in items) and len(items) == len(files)
     for item in items:
         assert item.out is not None and load_log(item.out).num_vehicles == item.log.num_vehicles
+    again = list(convert_folder(tmp_path, out))  # the output folder inside is not re-read
+    assert len(again) == len(files)
+
+
+def test_argoverse_layout_of_one_folder_per_scenario(tmp_path):
+    import pyarrow.parquet as pq
+    import test_sources_argoverse as av2
+
+    root = tmp_path / "val"
+    for name in ("s1", "s2"):
+        (root / name).mkdir(parents=True)
+        pq.write_table(
+            av2.scenario_table(scene(num_steps=12)), root / name / f"scenario_{name}.parquet"
+        )
+        (root / name / f"log_map_archive_{name}.json").write_text(json.dumps(av2.map_archive()))
+    assert [p.name for p in scenario_files(root)] == ["scenario_s1.parquet", "scenario_s2.parquet"]
+    assert scenario_files(root, recursive=False) == []
+    written = [item.out for item in convert_folder(root, tmp_path / "npz")]
+    assert written == [
+        tmp_path / "npz" / "s1" / "scenario_s1.npz",
+        tmp_path / "npz" / "s2" / "scenario_s2.npz",
+    ]
+    assert load_log(written[0]).road is not None

@@ -275,15 +275,28 @@ def read_any(
     return logs[0]
 
 
-def scenario_files(folder: str | os.PathLike[str]) -> list[Path]:
-    """The files directly in ``folder`` that start a scenario (companion files such as maps and
-    meta files left out), sorted by name; hidden files are skipped."""
+def scenario_files(
+    folder: str | os.PathLike[str],
+    *,
+    recursive: bool = True,
+    exclude: str | os.PathLike[str] | None = None,
+) -> list[Path]:
+    """The files in ``folder`` (and its subfolders when ``recursive``: Argoverse 2 keeps one
+    folder per scenario) that start a scenario, companion files such as maps and meta files left
+    out, sorted by path; hidden files and folders and the folder ``exclude`` are skipped."""
     folder = Path(folder)
     if not folder.is_dir():
         raise ConfigError(f"{folder}: not a folder")
+    skip = Path(exclude).resolve() if exclude is not None else None
     out = []
     for item in sorted(folder.iterdir()):
-        if not item.is_file() or item.name.startswith("."):
+        if item.name.startswith("."):
+            continue
+        if item.is_dir():
+            if recursive and (skip is None or item.resolve() != skip):
+                out.extend(scenario_files(item, recursive=True, exclude=exclude))
+            continue
+        if not item.is_file():
             continue
         if _COMPANION.search(item.name):
             partner = re.sub(r"^pedestrian_tracks_", "vehicle_tracks_", item.name)
@@ -306,16 +319,19 @@ class Converted(NamedTuple):
 def convert_folder(
     folder: str | os.PathLike[str], out: str | os.PathLike[str], **options: Any
 ) -> Iterator[Converted]:
-    """Convert every scenario of ``folder`` (:func:`scenario_files`) into ``out/<name>.npz``
-    (``<name>_<scenario>.npz`` for a file with several), one file at a time so memory stays that
-    of one scenario. Files of no supported format are skipped (yielded with the reason); a
-    malformed file of a known format raises its :class:`LogFormatError`."""
+    """Convert every scenario of ``folder`` and its subfolders (:func:`scenario_files`) into
+    ``out/<subfolder>/<name>.npz`` (``<name>_<scenario>.npz`` for a file with several), one file
+    at a time so memory stays that of one scenario. Files of no supported format are skipped
+    (yielded with the reason); a malformed file of a known format raises its
+    :class:`LogFormatError`."""
     out = Path(out)
+    folder = Path(folder)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{out}: --out must be a folder when converting a folder")
     out.mkdir(parents=True, exist_ok=True)
-    taken: set[str] = set()
-    for item in scenario_files(folder):
+    taken: set[Path] = set()
+    for item in scenario_files(folder, exclude=out):
+        target = out / item.parent.relative_to(folder)
         try:
             kind = detect_format(item)
         except LogFormatError as exc:
@@ -327,8 +343,8 @@ def convert_folder(
             if len(logs) > 1:
                 stem += "_" + re.sub(r"[^\w.-]+", "_", str(log.metadata.get("scenario", "")))
             name, count = stem, 1
-            while name in taken:
+            while target / name in taken:
                 count += 1
                 name = f"{stem}_{count}"
-            taken.add(name)
-            yield Converted(item, log.save(out / f"{name}.npz"), log, None)
+            taken.add(target / name)
+            yield Converted(item, log.save(target / f"{name}.npz"), log, None)
