@@ -121,6 +121,16 @@ def test_lane_centre_is_the_mean_of_the_boundaries(scenario_file):
     assert read_argoverse(scenario_file, with_road=False).road is None
 
 
+def test_map_boundaries_as_polylines(scenario_file):
+    from emdp_drive.sources.maps import read_argoverse_polylines
+
+    lines = read_argoverse_polylines(scenario_file.with_name("log_map_archive_0a1b2c.json"))
+    assert list(lines.kind) == ["left_lane_boundary", "right_lane_boundary", "drivable_area"]
+    np.testing.assert_allclose(
+        lines.of_kind("right_lane_boundary").points[0, :2], [[0, -1.5], [30, -1.5]]
+    )
+
+
 def test_expert_replay_and_load_by_path(scenario_file):
     log = load_log(scenario_file)
     errors = expert_replay_errors(log)

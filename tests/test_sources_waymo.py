@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from emdp_drive import EgoReplayEnv
 from emdp_drive.errors import ConfigError, EmdpError, LogFormatError
 from emdp_drive.log_replay import load_log
+from emdp_drive.sources.maps import read_waymo_polylines
 from emdp_drive.sources.waymo import read_waymo_json
 
 INVALID = -10000.0  # what the converters write at unobserved steps
@@ -150,6 +151,14 @@ def test_lanes_become_road_geometry_with_the_default_width(scenario_file):
     assert read_waymo_json(scenario_file, with_road=False).road is None
 
 
+def test_every_road_feature_as_map_polylines(scenario_file):
+    roads = read_waymo_polylines(scenario_file)
+    assert list(roads.kind) == ["lane", "road_edge", "crosswalk", "lane"]
+    edges = roads.of_kind("road_edge")
+    assert edges.num_polylines == 1 and edges.point_valid.sum() == 3
+    np.testing.assert_allclose(edges.points[0, 2], [30.0, 1.0])
+
+
 def test_ego_choice_and_type_filter(scenario_file):
     assert read_waymo_json(scenario_file, ego="7").ego == 1
     assert read_waymo_json(scenario_file, ego=3).ego == 3
@@ -275,6 +284,10 @@ def test_fuzz_waymo_reader_loads_or_raises_emdp_errors(tmp_path, data):
         text = raw.decode("latin-1")
     path = tmp_path / "fuzz.json"
     path.write_bytes(text.encode("latin-1", "replace") if not text.isascii() else text.encode())
+    try:
+        read_waymo_polylines(path)
+    except EmdpError as exc:
+        assert str(path) in str(exc)
     try:
         log = read_waymo_json(path)
     except EmdpError as exc:
