@@ -244,8 +244,10 @@ def read_csv_columns(
             raise LogFormatError(
                 f"{where(source, lower[name], line)}empty cell; every row needs {name}; {fix}"
             )
-        if name in text:
-            out[name] = np.asarray(column.fill_null("").to_pylist(), dtype=object)
+        if name in text:  # via a dictionary: no Python object per row
+            encoded = column.fill_null("").combine_chunks().dictionary_encode()
+            words = np.asarray(encoded.dictionary.to_pylist() or [""], dtype=object)
+            out[name] = words[encoded.indices.to_numpy(zero_copy_only=False)]
             continue
         try:
             out[name] = pc.cast(column, pa.float64()).to_numpy(zero_copy_only=False)
