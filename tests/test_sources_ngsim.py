@@ -116,6 +116,27 @@ def test_duplicates_are_dropped_and_reported_and_jumps_counted(tmp_path, truth):
         read_ngsim(path, duplicates="error")
 
 
+def test_original_text_files_without_header(tmp_path, trajectories, truth):
+    import gzip
+
+    # the original .txt: 18 whitespace-separated columns (HEADERLESS_COLUMNS), no header
+    rows = [line.split(",") for line in ngsim_rows(truth)]
+    text = "\n".join(headerless(ngsim_rows(truth)))
+    path = tmp_path / "trajectories-0750am-0805am.txt"
+    path.write_text(text + "\n")
+    assert detect_format(path) == "ngsim"
+    log, reference = read_ngsim(path), read_ngsim(trajectories)
+    np.testing.assert_array_equal(log.valid, reference.valid)
+    np.testing.assert_allclose(log.x[log.valid], reference.x[log.valid])
+    np.testing.assert_allclose(log.heading[log.valid], reference.heading[log.valid])
+    packed = tmp_path / "packed.txt.gz"
+    packed.write_bytes(gzip.compress(path.read_bytes()))
+    np.testing.assert_allclose(read_ngsim(packed).y, log.y)
+    path.write_text(text.replace(rows[3][4], "x", 1) + "\n")
+    with pytest.raises(LogFormatError, match=r"trajectories-0750am-0805am\.txt: not an NGSIM"):
+        read_ngsim(path)
+
+
 def test_expert_replay_and_load_by_path(trajectories):
     errors = expert_replay_errors(load_log(trajectories), ego="101")
     assert len(errors) == 59 and errors.mean() < 0.01
@@ -146,7 +167,14 @@ def test_malformed_rows_name_the_line_and_column(tmp_path, truth, line, needle):
     assert str(path) in str(info.value)
 
 
+def headerless(lines: list[str]) -> list[str]:
+    """CSV rows in the original .txt layout (18 whitespace-separated columns)."""
+    rows = [line.split(",") for line in lines]
+    return ["  ".join([*r[:14], "0", "0", "0.00", "0.00"]) for r in rows]
+
+
 _LINES = [HEADER, *ngsim_rows(scene(num_steps=6, heading0=1.5))]
+_TEXT_LINES = headerless(_LINES[1:])
 _GARBAGE = st.sampled_from(["", "x", "nan", "-inf", "1e400", "-1", "0", '"', " 2 ", "1.5", "\x00"])
 
 
@@ -155,7 +183,7 @@ _GARBAGE = st.sampled_from(["", "x", "nan", "-inf", "1e400", "-1", "0", '"', " 2
 )
 @given(data=st.data())
 def test_fuzz_ngsim_reader_loads_or_raises_emdp_errors(tmp_path, data):
-    lines = list(_LINES)
+    lines = list(_LINES) if data.draw(st.booleans()) else list(_TEXT_LINES)
     for _ in range(data.draw(st.integers(1, 3))):
         index = data.draw(st.integers(0, len(lines) - 1))
         kind = data.draw(st.sampled_from(["cut", "duplicate", "delete", "field", "bytes"]))

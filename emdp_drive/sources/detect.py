@@ -12,7 +12,8 @@ format              how it is recognised                                        
 ``commonroad``      XML root ``<commonRoad>``                                          ``read_commonroad``
 ``interaction``     CSV header with ``track_id, frame_id, timestamp_ms, agent_type``   ``read_interaction``
 ``levelx``          CSV header with ``frame`` and ``id``/``trackId`` and ``xVelocity``  ``read_levelx``
-``ngsim``           CSV header with ``Vehicle_ID, Frame_ID, Local_X, Local_Y``         ``read_ngsim``
+``ngsim``           CSV header with ``Vehicle_ID, Frame_ID, Local_X, Local_Y``, or     ``read_ngsim``
+                    18 whitespace-separated numbers (the original ``.txt``)
 ``csv``             CSV header with ``t, id, x, y, heading, speed, length, width``     ``read_table``
 ==================  =================================================================  ================
 
@@ -169,6 +170,10 @@ def detect_format(path: str | os.PathLike[str]) -> str:
         )
     if {"t", "id", "x", "y", "heading", "speed", "length", "width"} <= columns:
         return "csv"
+    from .ngsim import is_ngsim_text
+
+    if is_ngsim_text(path):
+        return "ngsim"
     return _unknown(path)
 
 

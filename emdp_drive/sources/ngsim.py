@@ -18,6 +18,9 @@ Columns read (names case-insensitive: ``v_length`` and ``v_Length`` both occur; 
 ``Location``      ``us-101``, ``i-80``, ... (optional) -> ``metadata["location"]``
 ================  ================================================================================
 
+The original ``.txt`` files (no header, 18 whitespace-separated columns in the order of
+:data:`HEADERLESS_COLUMNS`) are read too.
+
 Conversion: ``(Local_X, Local_Y)`` (x right of travel, y along it) is a right-handed frame, kept
 as is; feet -> metres (x 0.3048). NGSIM has no heading: it is the direction of motion of the
 front point, ``atan2`` of the displacement over ``heading_window`` frames each side (central
@@ -45,7 +48,7 @@ from ..log_replay import DrivingLog
 from ._dataset import COORDINATE_LIMIT, check_values, read_csv_columns
 from ._stream import scatter
 
-__all__ = ["FEET", "NGSIM_DT", "read_ngsim"]
+__all__ = ["FEET", "HEADERLESS_COLUMNS", "NGSIM_DT", "is_ngsim_text", "read_ngsim"]
 
 FEET = 0.3048
 """Metres per foot."""
@@ -102,14 +105,17 @@ def read_ngsim(
         raise ConfigError(
             f"read_ngsim: 'frames' must be (first, stop) with first < stop, got {frames}"
         )
-    values, lines = read_csv_columns(
-        path,
-        numeric=_NUMERIC,
-        text=("location",),
-        optional=_OPTIONAL | {"location"},
-        fix=_FIX,
-        what="NGSIM trajectories",
-    )
+    if is_ngsim_text(path):
+        values, lines = _read_headerless(path)
+    else:
+        values, lines = read_csv_columns(
+            path,
+            numeric=_NUMERIC,
+            text=("location",),
+            optional=_OPTIONAL | {"location"},
+            fix=_FIX,
+            what="NGSIM trajectories",
+        )
 
     def line(i: int) -> str:
         return f"line {int(lines[i])}"
@@ -227,6 +233,54 @@ def read_ngsim(
         metadata=metadata,
         source=source,
     )
+
+
+HEADERLESS_COLUMNS = (
+    "vehicle_id", "frame_id", "total_frames", "global_time", "local_x", "local_y", "global_x",
+    "global_y", "v_length", "v_width", "v_class", "v_vel", "v_acc", "lane_id", "preceding",
+    "following", "space_headway", "time_headway",
+)  # fmt: skip
+"""Columns of the original NGSIM ``.txt`` files (whitespace-separated, no header)."""
+
+
+def is_ngsim_text(path: str | os.PathLike[str]) -> bool:
+    """Whether the file is an original NGSIM ``.txt``: numbers separated by spaces, no header."""
+    from ._stream import open_maybe_gzip
+
+    with open_maybe_gzip(path) as handle:
+        try:
+            first = handle.readline(4096).decode("ascii").split()
+        except (UnicodeDecodeError, EOFError, OSError):
+            return False
+    try:
+        [float(v) for v in first]
+    except ValueError:
+        return False
+    return len(first) >= len(HEADERLESS_COLUMNS)
+
+
+def _read_headerless(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The columns of an original NGSIM ``.txt`` (parsed by NumPy's C reader)."""
+    from ._stream import open_maybe_gzip
+
+    source = str(path)
+    try:
+        with open_maybe_gzip(path) as handle:
+            table = np.loadtxt(handle, ndmin=2, dtype=np.float64, comments=None)
+    except (ValueError, UnicodeDecodeError, EOFError, OSError) as exc:
+        reason = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+        raise LogFormatError(
+            f"{source}: not an NGSIM text file of {len(HEADERLESS_COLUMNS)} numbers per line "
+            f"({reason}); {_FIX}"
+        ) from None
+    if table.shape[1] < len(HEADERLESS_COLUMNS):
+        raise LogFormatError(
+            f"{source}: {table.shape[1]} columns, an NGSIM text file has "
+            f"{len(HEADERLESS_COLUMNS)}; {_FIX}"
+        )
+    values = {name: table[:, k] for k, name in enumerate(HEADERLESS_COLUMNS)}
+    values["location"] = np.full(table.shape[0], "", dtype=object)
+    return values, np.arange(1, table.shape[0] + 1, dtype=np.int64)
 
 
 def _runs(step: np.ndarray, column: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
