@@ -152,12 +152,16 @@ def test_env_checkers(recording):
 
 
 def test_ind_style_centre_and_degrees(tmp_path):
-    header = "recordingId,trackId,frame,trackLifetime,xCenter,yCenter,heading,width,length,xVelocity,yVelocity"
+    header = (
+        "recordingId,trackId,frame,trackLifetime,xCenter,yCenter,heading,width,length,"
+        "xVelocity,yVelocity"
+    )
     rows = ["7,0,0,0,10.0,-3.0,90.0,1.8,4.5,0.0,5.0", "7,0,1,1,10.0,-2.8,90.0,1.8,4.5,0.0,5.0"]
     path = tmp_path / "07_tracks.csv"
     path.write_text("\n".join([header, *rows]) + "\n")
     (tmp_path / "07_tracksMeta.csv").write_text(
-        "recordingId,trackId,initialFrame,finalFrame,numFrames,width,length,class\n7,0,0,1,2,1.8,4.5,bicycle\n"
+        "recordingId,trackId,initialFrame,finalFrame,numFrames,width,length,class\n"
+        "7,0,0,1,2,1.8,4.5,bicycle\n"
     )
     log = read_levelx(path)
     assert log.metadata["source"] == "levelx" and log.heading[0, 0] == pytest.approx(np.pi / 2)

@@ -82,7 +82,10 @@ _REQUIRED = (
     "velocity_x",
     "velocity_y",
 )
-_FIX = "re-export the scenario with the av2 package (scenario_serialization.serialize_argoverse_scenario_parquet)"
+_FIX = (
+    "re-export the scenario with the av2 package "
+    "(scenario_serialization.serialize_argoverse_scenario_parquet)"
+)
 _TYPE_KIND = {"bus": "vehicle", "motorcyclist": "vehicle", "riderless_bicycle": "cyclist"}
 
 
@@ -217,8 +220,8 @@ def _scenario(
     if repeated.size:
         index = int(repeated[0])
         raise LogFormatError(
-            f"{where(source, 'track_id')}row {index}: track {ids[column[index]]!r} appears twice at "
-            f"timestep {step[index]}; keep one row per track and step"
+            f"{where(source, 'track_id')}row {index}: track {ids[column[index]]!r} appears twice "
+            f"at timestep {step[index]}; keep one row per track and step"
         )
     types = _text(table, "object_type", source, default="vehicle")
     first_row = first[order]

@@ -1,21 +1,23 @@
 """Loading by path: the format of a log file told from its content (the suffix only breaks ties),
 and the reader that goes with it.
 
-==================  =================================================================  ================
-format              how it is recognised                                               reader
-==================  =================================================================  ================
-``npz``             zip magic ``PK``                                                   ``load_log``
-``parquet``         magic ``PAR1`` and the tabular columns                             ``read_table``
-``argoverse2``      magic ``PAR1`` and ``track_id``, ``timestep``, ``position_x``      ``read_argoverse``
-``waymo-json``      a JSON object with ``objects`` or ``roads``                        ``read_waymo_json``
-``sumo-fcd``        XML root ``<fcd-export>``                                          ``read_fcd``
-``commonroad``      XML root ``<commonRoad>``                                          ``read_commonroad``
-``interaction``     CSV header with ``track_id, frame_id, timestamp_ms, agent_type``   ``read_interaction``
-``levelx``          CSV header with ``frame`` and ``id``/``trackId`` and ``xVelocity``  ``read_levelx``
-``ngsim``           CSV header with ``Vehicle_ID, Frame_ID, Local_X, Local_Y``, or     ``read_ngsim``
-                    18 whitespace-separated numbers (the original ``.txt``)
-``csv``             CSV header with ``t, id, x, y, heading, speed, length, width``     ``read_table``
-==================  =================================================================  ================
+==============  ======================================================================
+format          recognised by (the reader in parentheses)
+==============  ======================================================================
+``npz``         zip magic ``PK`` (``load_log``)
+``parquet``     magic ``PAR1`` and the tabular columns (``tabular.read_table``)
+``argoverse2``  magic ``PAR1`` and ``track_id, timestep, position_x`` (``read_argoverse``)
+``waymo-json``  a JSON object with ``objects`` or ``roads`` (``read_waymo_json``)
+``sumo-fcd``    XML root ``<fcd-export>`` (``sumo.read_fcd``)
+``commonroad``  XML root ``<commonRoad>`` (``read_commonroad``)
+``interaction`` CSV header with ``track_id, frame_id, timestamp_ms, x, y``
+                (``read_interaction_cases``)
+``levelx``      CSV header with ``frame``, ``id``/``trackId``, ``xVelocity`` (``read_levelx``)
+``ngsim``       CSV header with ``Vehicle_ID, Frame_ID, Local_X, Local_Y``, or 18
+                whitespace-separated numbers: the original ``.txt`` (``read_ngsim``)
+``csv``         CSV header with ``t, id, x, y, heading, speed, length, width``
+                (``tabular.read_table``)
+==============  ======================================================================
 
 Gzipped files are sniffed after decompression. Companion files (an Argoverse 2
 ``log_map_archive_*.json``, a levelX ``*_tracksMeta.csv`` / ``*_recordingMeta.csv``, an

@@ -14,8 +14,8 @@ Keys read (anything else is ignored):
 ``objects[i].id``                       the track id (an int in WOMD) -> ``log.ids`` (text)
 ``objects[i].type``                     ``vehicle`` / ``pedestrian`` / ``cyclist`` (``TYPE_*`` also
                                         read); anything else -> ``"other"`` (``log.agent_type``)
-``objects[i].position[t]``              ``{x, y, z}`` [m] box centre at step t (z dropped); Nocturne's
-                                        older layout: ``position = {x: [...], y: [...]}``
+``objects[i].position[t]``              ``{x, y, z}`` [m] box centre at step t (z dropped);
+                                        Nocturne's layout: ``position = {x: [...], y: [...]}``
 ``objects[i].heading[t]``               [rad, CCW from +x] box heading at step t (GPUDrive);
                                         [deg] in Nocturne's layout (``heading_unit``)
 ``objects[i].velocity[t]``              ``{x, y}`` [m/s] velocity (Nocturne: ``{x: [...], y:
@@ -30,7 +30,8 @@ Keys read (anything else is ignored):
                                         ``metadata["map_features"]``)
 ``roads[j].geometry``                   list of ``{x, y, z}`` [m] polyline points
 ``roads[j].id`` / ``map_element_id``    the feature's id -> ``road.lane_ids``
-``metadata.sdc_track_index``            index into ``objects`` of the autonomous car: the default ego
+``metadata.sdc_track_index``            index into ``objects`` of the autonomous car (the
+                                        default ego)
 ``metadata.tracks_to_predict``          ``[{track_index, difficulty}]`` (or ints; top-level key read
                                         too): ego candidates -> ``metadata["ego_candidates"]`` (ids)
 ``metadata.objects_of_interest``        ids -> ``metadata["objects_of_interest"]``
@@ -322,7 +323,8 @@ def _track(item: Any, index: int, source: str, heading_unit: str) -> dict[str, A
 
 
 def _series(value: Any, steps: int, source: str, field: str) -> tuple[np.ndarray, np.ndarray]:
-    """x and y per step from GPUDrive's list of ``{x, y}`` or Nocturne's ``{x: [...], y: [...]}``."""
+    """x and y per step from GPUDrive's list of ``{x, y}`` or Nocturne's ``{x: [...], y: [...]}``
+    (the layout is the value's own type)."""
     if isinstance(value, dict):
         return (
             _numbers(value.get("x"), steps, source, f"{field}.x"),
