@@ -225,7 +225,7 @@ def _add_record(subparsers: Any) -> None:
 def cmd_convert(args: argparse.Namespace) -> int:
     """``convert``: read any supported log format and write another; a folder converts every
     scenario in it into ``--out`` (a folder) as ``.npz``."""
-    if Path(args.input).is_dir():
+    if Path(args.input).is_dir() or not Path(args.out).suffix:  # into a folder
         from .sources.detect import convert_folder
 
         for item in convert_folder(args.input, args.out):
@@ -245,7 +245,10 @@ def _add_convert(subparsers: Any) -> None:
     )
     convert.add_argument("input", help="input log (any format, see docs/sources.md) or a folder")
     convert.add_argument(
-        "--out", required=True, help="output log (.npz, .csv or .parquet); a folder for a folder"
+        "--out",
+        required=True,
+        help="output log (.npz, .csv or .parquet), or a folder (no suffix) for a folder or a "
+        "file of several scenarios",
     )
     convert.add_argument("--net", default=None, help="SUMO net.xml for the road (FCD input)")
     convert.add_argument(

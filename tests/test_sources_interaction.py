@@ -113,6 +113,12 @@ def test_prediction_cases_become_one_log_each(tmp_path, truth):
         read_interaction(path)
     with pytest.raises(ConfigError, match="2 scenarios"):
         load_log(path)
+    # the CLI converts a file of several cases into a folder, one .npz per case
+    from emdp_drive import cli
+
+    assert cli.main(["convert", str(path), "--out", str(tmp_path / "cases")]) == 0
+    written = sorted(p.name for p in (tmp_path / "cases").iterdir())
+    assert written == ["DR_USA_Intersection_EP0_val_1.npz", "DR_USA_Intersection_EP0_val_2.npz"]
 
 
 def test_expert_replay_and_load_by_path(recording):

@@ -326,7 +326,8 @@ class Converted(NamedTuple):
 def convert_folder(
     folder: str | os.PathLike[str], out: str | os.PathLike[str], **options: Any
 ) -> Iterator[Converted]:
-    """Convert every scenario of ``folder`` and its subfolders (:func:`scenario_files`) into
+    """Convert every scenario of ``folder`` and its subfolders (:func:`scenario_files`), or of
+    one file with several scenarios (an INTERACTION prediction split), into
     ``out/<subfolder>/<name>.npz`` (``<name>_<scenario>.npz`` for a file with several), one file
     at a time so memory stays that of one scenario. Files of no supported format are skipped
     (yielded with the reason); a malformed file of a known format raises its
@@ -335,9 +336,13 @@ def convert_folder(
     folder = Path(folder)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{out}: --out must be a folder when converting a folder")
+    items = scenario_files(folder, exclude=out) if folder.is_dir() else [folder]
+    if not folder.is_dir():
+        detect_format(folder)  # a missing or unknown file is an error, not a skip
+        folder = folder.parent
     out.mkdir(parents=True, exist_ok=True)
     taken: set[Path] = set()
-    for item in scenario_files(folder, exclude=out):
+    for item in items:
         target = out / item.parent.relative_to(folder)
         try:
             kind = detect_format(item)
@@ -347,8 +352,10 @@ def convert_folder(
         logs = read_logs(item, format=kind, **options)
         for log in logs:
             stem = item.name.split(".")[0] or item.name
-            if len(logs) > 1:
-                stem += "_" + re.sub(r"[^\w.-]+", "_", str(log.metadata.get("scenario", "")))
+            if len(logs) > 1:  # one file, several scenarios: name each by its own part of the id
+                scenario = str(log.metadata.get("scenario", ""))
+                scenario = scenario.removeprefix(stem).lstrip("#_-") or scenario
+                stem += "_" + re.sub(r"[^\w.-]+", "_", scenario)
             name, count = stem, 1
             while target / name in taken:
                 count += 1
