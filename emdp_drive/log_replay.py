@@ -30,6 +30,7 @@ from .limits import DEFAULT_LIMITS, Limits
 from .road import RoadGeometry
 
 __all__ = [
+    "AGENT_TYPES",
     "FORMAT_VERSION",
     "REPLAY_FIELDS",
     "RESPONSIVE_FIELDS",
@@ -46,6 +47,9 @@ RESPONSIVE_FIELDS = ("x", "y", "heading", "speed")
 
 REPLAY_FIELDS = ("x", "y", "heading", "speed", "length", "width", "valid")
 """Arrays of the replayed part ``s_u`` of a driving demonstration (each ``[T, N]``)."""
+
+AGENT_TYPES = ("vehicle", "pedestrian", "cyclist", "other")
+"""Kinds of road user a log column may be (:attr:`DrivingLog.agent_type`)."""
 
 _FLOAT_FIELDS = ("x", "y", "heading", "speed", "length", "width")
 _DTYPES = {
@@ -83,6 +87,8 @@ class DrivingLog:
         metadata: JSON-serialisable facts about the source (``source``, ``scenario``, ``seed``,
             ``units``...).
         road: the road's lanes when the source has them, else None.
+        agent_type: ``[N]`` str, one of :data:`AGENT_TYPES` per column (None when built means
+            all ``"vehicle"``).
     """
 
     x: np.ndarray
@@ -98,6 +104,15 @@ class DrivingLog:
     ego: int | None = None
     metadata: Mapping[str, Any] = field(default_factory=dict)
     road: RoadGeometry | None = None
+    agent_type: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        kinds = (
+            np.full(np.shape(self.valid)[-1:], "vehicle")
+            if self.agent_type is None
+            else np.asarray(self.agent_type, dtype=str)
+        )
+        object.__setattr__(self, "agent_type", kinds)
 
     # -- construction --------------------------------------------------------------------------
 
@@ -120,10 +135,12 @@ class DrivingLog:
         road: RoadGeometry | None = None,
         source: str | None = None,
         limits: Limits = DEFAULT_LIMITS,
+        agent_type: Sequence[str] | np.ndarray | None = None,
     ) -> DrivingLog:
         """Build a log from array-likes: converts dtypes, wraps headings, fills invalid slots with
         finite placeholders, then :meth:`validate` with ``limits``. ``length`` and ``width`` may
-        be ``[N]``. ``source`` names the file or object in error messages."""
+        be ``[N]``. ``source`` names the file or object in error messages; ``agent_type`` is
+        ``[N]`` of :data:`AGENT_TYPES` (default all ``"vehicle"``)."""
         valid_arr = np.asarray(valid)
         if valid_arr.ndim != 2:
             raise LogFormatError(
@@ -207,6 +224,7 @@ class DrivingLog:
             ego=ego_index,
             metadata=dict(metadata or {}),
             road=road,
+            agent_type=None if agent_type is None else np.asarray(agent_type, dtype=str),
         )
         log.validate(source, limits=limits)
         return log
@@ -285,6 +303,17 @@ class DrivingLog:
             ) from None
         if self.road is not None:
             self.road.validate(source)
+        kinds = self.agent_type
+        if kinds is None or kinds.shape != (shape[1],):
+            raise LogFormatError(
+                f"{where(source, 'agent_type')}must have shape [N] = ({shape[1]},)"
+            )
+        unknown = sorted(set(kinds.tolist()) - set(AGENT_TYPES))
+        if unknown:
+            raise LogFormatError(
+                f"{where(source, 'agent_type')}unknown agent types {unknown[:5]}; use one of "
+                f"{', '.join(AGENT_TYPES)}"
+            )
 
     # -- basic facts ---------------------------------------------------------------------------
 
@@ -363,6 +392,7 @@ class DrivingLog:
             ego=self.ego,
             metadata={**self.metadata, "resampled_from_dt": self.dt},
             road=self.road,
+            agent_type=self.agent_type,
         )
 
     # -- files ---------------------------------------------------------------------------------
@@ -381,6 +411,8 @@ class DrivingLog:
             format_version=np.int64(FORMAT_VERSION),
             kind=np.array("emdp_drive.DrivingLog"),
         )
+        if self.agent_type is not None and np.any(self.agent_type != "vehicle"):
+            arrays["agent_type"] = self.agent_type.astype(str)  # optional key: old files load
         if self.road is not None:
             arrays.update(
                 road_centerline=self.road.centerline,
@@ -471,6 +503,7 @@ def _resolve_vehicle(
 _GRID_KEYS = (*_FLOAT_FIELDS, "valid")
 _SCALAR_KEYS = ("dt", "t0", "ego", "format_version")
 _TEXT_KEYS = ("metadata", "kind")
+_TYPE_KEYS = ("agent_type",)
 _ROAD_KEYS = (
     "road_centerline",
     "road_point_valid",
@@ -571,10 +604,10 @@ def _check_member(
         )
     if key in _SCALAR_KEYS and shape != ():
         raise LogFormatError(f"{where(name, key)}must be a single number, has shape {shape}")
-    if key in ("ids", "road_lane_ids", *_TEXT_KEYS):
+    if key in ("ids", "road_lane_ids", *_TEXT_KEYS, *_TYPE_KEYS):
         if dtype.kind not in "US":
             raise LogFormatError(f"{where(name, key)}must be text, has dtype {dtype}")
-    if key == "ids" and grid is not None and shape != (grid[1],):
+    if key in ("ids", *_TYPE_KEYS) and grid is not None and shape != (grid[1],):
         raise LogFormatError(f"{where(name, key)}has shape {shape}, expected [N] = ({grid[1]},)")
     if key in ("ids", "road_lane_ids") and dtype.itemsize > 4 * limits.max_id_length:
         raise LogFormatError(
@@ -593,7 +626,9 @@ def _check_member(
 
 
 def load_log(path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -> DrivingLog:
-    """Read a ``.npz`` written by :meth:`DrivingLog.save`.
+    """Read a ``.npz`` written by :meth:`DrivingLog.save`, or any file a reader of
+    :mod:`emdp_drive.sources` understands (format detected by content, see
+    :func:`emdp_drive.sources.detect.read_any`).
 
     Every member's header is checked against ``limits`` before its data is read, and any damage
     (bad CRC, truncated or foreign file, wrong shapes, dtypes or values) raises
@@ -607,6 +642,10 @@ def load_log(path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -
         )
     if path.is_dir():
         raise LogFormatError(f"{name}: is a folder, not a .npz log")
+    if path.suffix.lower() != ".npz" and not _starts_with(path, b"PK"):
+        from .sources.detect import read_any  # lazy: the sources import this module
+
+        return read_any(path)
     npz = _read_npz(name, limits)
     keys = set(npz)
     if "format_version" not in keys:
@@ -662,6 +701,7 @@ def load_log(path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -
             ego=None if ego < 0 else ego,
             metadata=metadata,
             road=road,
+            agent_type=npz["agent_type"].astype(str) if "agent_type" in keys else None,
         )
     except LogFormatError as exc:
         message = str(exc)
@@ -674,6 +714,15 @@ def load_log(path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -
         ) from None
     log.validate(name, limits=limits)
     return log
+
+
+def _starts_with(path: Path, magic: bytes) -> bool:
+    """Whether the file begins with ``magic`` (False when it cannot be read)."""
+    try:
+        with path.open("rb") as handle:
+            return handle.read(len(magic)) == magic
+    except OSError:
+        return False
 
 
 def _as_log(item: DrivingLog | str | os.PathLike[str]) -> DrivingLog:

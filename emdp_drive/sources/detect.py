@@ -1,0 +1,364 @@
+"""Loading by path: the format of a log file told from its content (the suffix only breaks ties),
+and the reader that goes with it.
+
+==============  ======================================================================
+format          recognised by (the reader in parentheses)
+==============  ======================================================================
+``npz``         zip magic ``PK`` (``load_log``)
+``parquet``     magic ``PAR1`` and the tabular columns (``tabular.read_table``)
+``argoverse2``  magic ``PAR1`` and ``track_id, timestep, position_x`` (``read_argoverse``)
+``waymo-json``  a JSON object with ``objects`` or ``roads`` (``read_waymo_json``)
+``sumo-fcd``    XML root ``<fcd-export>`` (``sumo.read_fcd``)
+``commonroad``  XML root ``<commonRoad>`` (``read_commonroad``)
+``interaction`` CSV header with ``track_id, frame_id, timestamp_ms, x, y``
+                (``read_interaction_cases``)
+``levelx``      CSV header with ``frame``, ``id``/``trackId``, ``xVelocity`` (``read_levelx``)
+``ngsim``       CSV header with ``Vehicle_ID, Frame_ID, Local_X, Local_Y``, or 18
+                whitespace-separated numbers: the original ``.txt`` (``read_ngsim``)
+``csv``         CSV header with ``t, id, x, y, heading, speed, length, width``
+                (``tabular.read_table``)
+==============  ======================================================================
+
+Gzipped files are sniffed after decompression. Companion files (an Argoverse 2
+``log_map_archive_*.json``, a levelX ``*_tracksMeta.csv`` / ``*_recordingMeta.csv``, an
+INTERACTION ``pedestrian_tracks_*.csv`` beside its ``vehicle_tracks_*.csv``) are read with the
+file they belong to; handed in alone they get a :class:`LogFormatError` that names the file to
+pass instead.
+
+API: :func:`detect_format` (the name), :func:`read_any` (exactly one log: what
+:func:`~emdp_drive.log_replay.load_log` and ``EgoReplayEnv(path)`` use), :func:`read_logs`
+(every scenario of a file or a folder, as a list) and :func:`scenario_files` (the files of a
+folder that start a scenario).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any, NamedTuple
+
+from ..errors import ConfigError, LogFormatError
+from ..log_replay import DrivingLog
+from ._stream import open_maybe_gzip
+
+__all__ = [
+    "FORMATS",
+    "Converted",
+    "convert_folder",
+    "detect_format",
+    "read_any",
+    "read_logs",
+    "scenario_files",
+]
+
+FORMATS = (
+    "npz",
+    "parquet",
+    "argoverse2",
+    "waymo-json",
+    "sumo-fcd",
+    "commonroad",
+    "interaction",
+    "levelx",
+    "ngsim",
+    "csv",
+)
+"""Formats :func:`detect_format` names."""
+
+_SNIFF_BYTES = 1 << 16
+_COMPANION = re.compile(
+    r"(^log_map_archive_.*\.json$)|(_tracksMeta\.csv$)|(_recordingMeta\.csv$)|"
+    r"(\.osm$)|(^pedestrian_tracks_.*\.csv$)",
+    re.IGNORECASE,
+)
+_UNKNOWN = (
+    "unknown log format; use .npz, SUMO FCD .xml, CommonRoad .xml, Waymo Open Motion .json, "
+    "Argoverse 2 scenario .parquet, INTERACTION / highD / levelX / NGSIM .csv, or our "
+    ".csv(.gz) / .parquet columns (see docs/sources.md)"
+)
+
+
+def _head(path: Path) -> bytes:
+    with open_maybe_gzip(path) as handle:
+        try:
+            return handle.read(_SNIFF_BYTES)
+        except (EOFError, OSError) as exc:
+            raise LogFormatError(f"{path}: unreadable or truncated ({exc}); re-write it") from None
+
+
+def _csv_header(head: bytes) -> list[str]:
+    """The column names of the first non-comment line (lower case, stripped)."""
+    text = head.decode("utf-8", "replace").lstrip("\ufeff")
+    for line in text.splitlines():
+        if line.strip() and not line.startswith("#"):
+            return [name.strip().strip('"').lower() for name in line.split(",")]
+    return []
+
+
+def _parquet_columns(path: Path) -> list[str]:
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise ConfigError("reading Parquet needs pyarrow: `pip install emdp_drive[data]`") from None
+    try:
+        return list(pq.read_schema(path).names)
+    except (pa.ArrowException, OSError, ValueError, UnicodeDecodeError) as exc:
+        raise LogFormatError(f"{path}: not a readable Parquet file ({exc})") from None
+
+
+def detect_format(path: str | os.PathLike[str]) -> str:
+    """The name (one of :data:`FORMATS`) of the format of the log file ``path``.
+
+    :class:`LogFormatError` when the file is missing, a companion file (named in the message
+    with the file to pass instead) or of no supported format.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise LogFormatError(
+            f"{path}: no such file" + ("; pass a file or use read_logs" if path.is_dir() else "")
+        )
+    head = _head(path)
+    name = path.name
+    if head.startswith(b"PK"):
+        return "npz"
+    if head.startswith(b"PAR1"):
+        columns = set(_parquet_columns(path))
+        if {"track_id", "timestep", "position_x", "position_y"} <= columns:
+            return "argoverse2"
+        return "parquet"
+    stripped = head.lstrip(b"\xef\xbb\xbf \t\r\n")
+    if stripped.startswith(b"{"):
+        if b'"lane_segments"' in head or b'"drivable_areas"' in head:
+            raise LogFormatError(
+                f"{path}: this is an Argoverse 2 map (log_map_archive); pass the scenario's "
+                ".parquet, which reads the map beside it"
+            )
+        if b'"objects"' in head or b'"roads"' in head:
+            return "waymo-json"
+        return _unknown(path)
+    if stripped.startswith(b"<"):
+        match = re.search(rb"<([A-Za-z_][\w.\-]*)[\s/>]", _skip_prolog(stripped))
+        root = match.group(1).decode() if match else ""
+        if root == "fcd-export":
+            return "sumo-fcd"
+        if root == "commonRoad":
+            return "commonroad"
+        if root == "osm":
+            raise LogFormatError(
+                f"{path}: this is a lanelet2 / OSM map; pass the tracks (.csv) it belongs to"
+            )
+        return _unknown(path)
+    columns = set(_csv_header(head))
+    if {"track_id", "frame_id", "timestamp_ms", "x", "y"} <= columns:
+        if name.lower().startswith("pedestrian_tracks_"):
+            sibling = path.with_name("vehicle_tracks_" + name[len("pedestrian_tracks_") :])
+            if sibling.exists():
+                raise LogFormatError(
+                    f"{path}: an INTERACTION pedestrian file; pass {sibling.name}, which reads "
+                    "it too"
+                )
+        return "interaction"
+    if {"vehicle_id", "frame_id", "local_x", "local_y"} <= columns:
+        return "ngsim"
+    if "frame" in columns and ("id" in columns or "trackid" in columns) and "xvelocity" in columns:
+        return "levelx"
+    if _COMPANION.search(name) and ("numframes" in columns or "framerate" in columns):
+        tracks = re.sub(r"_(tracksMeta|recordingMeta)\.csv$", "_tracks.csv", name)
+        raise LogFormatError(
+            f"{path}: a levelX meta file; pass {tracks}, which reads its meta files too"
+        )
+    if {"t", "id", "x", "y", "heading", "speed", "length", "width"} <= columns:
+        return "csv"
+    from .ngsim import is_ngsim_text
+
+    if is_ngsim_text(path):
+        return "ngsim"
+    return _unknown(path)
+
+
+def _skip_prolog(text: bytes) -> bytes:
+    """XML text after its declaration, comments and doctype."""
+    text = re.sub(rb"<\?.*?\?>", b"", text, flags=re.S)
+    text = re.sub(rb"<!--.*?-->", b"", text, flags=re.S)
+    return re.sub(rb"<!DOCTYPE[^>]*>", b"", text, flags=re.S)
+
+
+_BY_SUFFIX = {
+    ".npz": "npz",
+    ".csv": "csv",
+    ".parquet": "parquet",
+    ".pq": "parquet",
+    ".json": "waymo-json",
+    ".xml": "sumo-fcd",
+}
+"""The suffix's format, the hint used when the content matches no format (so the reader that
+the file claims to be names what is wrong with it)."""
+
+
+def _unknown(path: Path) -> str:
+    suffixes = [s.lower() for s in path.suffixes if s.lower() != ".gz"]
+    if suffixes and suffixes[-1] in _BY_SUFFIX:
+        return _BY_SUFFIX[suffixes[-1]]
+    raise LogFormatError(f"{path}: {_UNKNOWN}")
+
+
+def _reader(kind: str) -> Callable[..., Any]:
+    """The reader of a format (imported lazily: each pulls its own dependencies)."""
+    if kind == "npz":
+        from ..log_replay import DrivingLog
+
+        return DrivingLog.load
+    if kind in ("csv", "parquet"):
+        from .tabular import read_table
+
+        return read_table
+    if kind == "sumo-fcd":
+        from .sumo import read_fcd
+
+        return read_fcd
+    if kind == "waymo-json":
+        from .waymo import read_waymo_json
+
+        return read_waymo_json
+    if kind == "argoverse2":
+        from .argoverse import read_argoverse
+
+        return read_argoverse
+    if kind == "interaction":
+        from .interaction import read_interaction_cases
+
+        return read_interaction_cases
+    if kind == "levelx":
+        from .levelx import read_levelx
+
+        return read_levelx
+    if kind == "ngsim":
+        from .ngsim import read_ngsim
+
+        return read_ngsim
+    if kind == "commonroad":
+        from .commonroad import read_commonroad
+
+        return read_commonroad
+    raise ConfigError(f"unknown format {kind!r}; use one of {', '.join(FORMATS)}")
+
+
+def read_logs(
+    path: str | os.PathLike[str], *, format: str | None = None, **options: Any
+) -> list[DrivingLog]:
+    """Every scenario in ``path`` as logs: a file gives its scenarios (one for most formats;
+    INTERACTION prediction files give one per ``case_id``), a folder the scenarios of every
+    file :func:`scenario_files` lists, in name order. ``options`` go to the reader."""
+    path = Path(path)
+    if path.is_dir():
+        logs: list[DrivingLog] = []
+        for item in scenario_files(path):
+            logs.extend(read_logs(item, format=format, **options))
+        return logs
+    kind = detect_format(path) if format is None else format
+    result = _reader(kind)(path, **options)
+    return list(result) if isinstance(result, list) else [result]
+
+
+def read_any(
+    path: str | os.PathLike[str], *, format: str | None = None, **options: Any
+) -> DrivingLog:
+    """The one scenario of the file ``path`` as a log, its format detected by content (or
+    named by ``format``, one of :data:`FORMATS`); ``options`` go to the format's reader.
+
+    A file with several scenarios (an INTERACTION prediction split) raises
+    :class:`ConfigError`: pick one with the reader's ``case_id=`` or use :func:`read_logs`.
+    """
+    logs = read_logs(path, format=format, **options) if not Path(path).is_dir() else None
+    if logs is None:
+        raise LogFormatError(f"{path}: is a folder; use read_logs for a folder of scenarios")
+    if len(logs) != 1:
+        raise ConfigError(
+            f"{path}: holds {len(logs)} scenarios; pick one (e.g. case_id=) or use read_logs"
+        )
+    return logs[0]
+
+
+def scenario_files(
+    folder: str | os.PathLike[str],
+    *,
+    recursive: bool = True,
+    exclude: str | os.PathLike[str] | None = None,
+) -> list[Path]:
+    """The files in ``folder`` (and its subfolders when ``recursive``: Argoverse 2 keeps one
+    folder per scenario) that start a scenario, companion files such as maps and meta files left
+    out, sorted by path; hidden files and folders and the folder ``exclude`` are skipped."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ConfigError(f"{folder}: not a folder")
+    skip = Path(exclude).resolve() if exclude is not None else None
+    out = []
+    for item in sorted(folder.iterdir()):
+        if item.name.startswith("."):
+            continue
+        if item.is_dir():
+            if recursive and (skip is None or item.resolve() != skip):
+                out.extend(scenario_files(item, recursive=True, exclude=exclude))
+            continue
+        if not item.is_file():
+            continue
+        if _COMPANION.search(item.name):
+            partner = re.sub(r"^pedestrian_tracks_", "vehicle_tracks_", item.name)
+            if partner == item.name or (folder / partner).exists():
+                continue
+        out.append(item)
+    return out
+
+
+class Converted(NamedTuple):
+    """One item of :func:`convert_folder`: the input file, the ``.npz`` written (None when the
+    file was skipped), the log (None when skipped) and why it was skipped."""
+
+    source: Path
+    out: Path | None
+    log: DrivingLog | None
+    skipped: str | None
+
+
+def convert_folder(
+    folder: str | os.PathLike[str], out: str | os.PathLike[str], **options: Any
+) -> Iterator[Converted]:
+    """Convert every scenario of ``folder`` and its subfolders (:func:`scenario_files`), or of
+    one file with several scenarios (an INTERACTION prediction split), into
+    ``out/<subfolder>/<name>.npz`` (``<name>_<scenario>.npz`` for a file with several), one file
+    at a time so memory stays that of one scenario. Files of no supported format are skipped
+    (yielded with the reason); a malformed file of a known format raises its
+    :class:`LogFormatError`."""
+    out = Path(out)
+    folder = Path(folder)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"{out}: --out must be a folder when converting a folder")
+    items = scenario_files(folder, exclude=out) if folder.is_dir() else [folder]
+    if not folder.is_dir():
+        detect_format(folder)  # a missing or unknown file is an error, not a skip
+        folder = folder.parent
+    out.mkdir(parents=True, exist_ok=True)
+    taken: set[Path] = set()
+    for item in items:
+        target = out / item.parent.relative_to(folder)
+        try:
+            kind = detect_format(item)
+        except LogFormatError as exc:
+            yield Converted(item, None, None, str(exc))
+            continue
+        logs = read_logs(item, format=kind, **options)
+        for log in logs:
+            stem = item.name.split(".")[0] or item.name
+            if len(logs) > 1:  # one file, several scenarios: name each by its own part of the id
+                scenario = str(log.metadata.get("scenario", ""))
+                scenario = scenario.removeprefix(stem).lstrip("#_-") or scenario
+                stem += "_" + re.sub(r"[^\w.-]+", "_", scenario)
+            name, count = stem, 1
+            while target / name in taken:
+                count += 1
+                name = f"{stem}_{count}"
+            taken.add(target / name)
+            yield Converted(item, log.save(target / f"{name}.npz"), log, None)
