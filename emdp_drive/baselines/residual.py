@@ -18,17 +18,25 @@ from ..errors import ConfigError
 __all__ = ["ResidualPolicy", "ResidualVecEnv"]
 
 
-def _check_scale(scale: float) -> float:
-    if isinstance(scale, bool) or not (np.isfinite(scale) and scale > 0):
-        raise ConfigError(f"residual: 'scale' must be a number > 0, got {scale!r}")
-    return float(scale)
+def _check_scale(scale: float | tuple[float, ...]) -> np.ndarray:
+    """The residual's scale per action component (a number applies to all)."""
+    values = np.atleast_1d(np.asarray(scale, dtype=object))
+    if values.ndim != 1 or any(
+        isinstance(v, bool) or not isinstance(v, int | float | np.number) for v in values
+    ):
+        raise ConfigError(f"residual: 'scale' must be a number or one per action, got {scale!r}")
+    out = values.astype(np.float32)
+    if not (np.all(np.isfinite(out)) and np.all(out >= 0) and np.any(out > 0)):
+        raise ConfigError(f"residual: 'scale' must be >= 0 (not all 0), got {scale!r}")
+    return out
 
 
 class ResidualPolicy:
     """``predict(obs) = clip(reference(obs) + scale * learner(obs), -1, 1)``, like SB3's
-    ``predict`` (one observation or a batch ``[B, F]``)."""
+    ``predict`` (one observation or a batch ``[B, F]``); ``scale`` is a number or one per
+    action component (0 leaves that component to the reference)."""
 
-    def __init__(self, learner: Any, reference: Any, scale: float = 1.0) -> None:
+    def __init__(self, learner: Any, reference: Any, scale: float | tuple[float, ...] = 1.0) -> None:
         self.learner, self.reference, self.scale = learner, reference, _check_scale(scale)
 
     def predict(
@@ -55,15 +63,21 @@ class ResidualVecEnv(_wrapper_base()):  # type: ignore[misc]
     ``clip(reference(obs) + scale * action, -1, 1)`` for the observations the agent saw.
 
     The reference reads the same observations as the agent (put this wrapper *inside* any
-    observation normalisation). Continuous actions only."""
+    observation normalisation). Continuous actions only; ``scale`` as for
+    :class:`ResidualPolicy`."""
 
-    def __init__(self, venv: Any, reference: Any, scale: float = 1.0) -> None:
+    def __init__(self, venv: Any, reference: Any, scale: float | tuple[float, ...] = 1.0) -> None:
         import gymnasium as gym
 
         super().__init__(venv)
         if not isinstance(venv.action_space, gym.spaces.Box):
             raise ConfigError("ResidualVecEnv: needs continuous (Box) actions")
         self.reference, self.scale = reference, _check_scale(scale)
+        if self.scale.size not in (1, venv.action_space.shape[-1]):
+            raise ConfigError(
+                f"ResidualVecEnv: 'scale' has {self.scale.size} entries for "
+                f"{venv.action_space.shape[-1]} action components"
+            )
         self._obs: np.ndarray | None = None
 
     def reset(self) -> Any:
