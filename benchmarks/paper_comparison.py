@@ -25,7 +25,6 @@ import json
 import os
 import platform
 import sys
-import tempfile
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -37,6 +36,7 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
+from emdp_drive._atomic import atomic_write  # noqa: E402
 from emdp_drive.baselines import evaluation as ev  # noqa: E402
 from emdp_drive.baselines import reference  # noqa: E402
 from emdp_drive.baselines import training as tr  # noqa: E402
@@ -365,15 +365,7 @@ def plot(report: dict[str, Any], path: Path) -> None:
 
 
 def _atomic(path: Path, write: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    os.close(handle)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    atomic_write(path, lambda tmp: write(str(tmp)))
 
 
 def _write_text(path: Path, text: str) -> None:

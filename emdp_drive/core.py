@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -39,6 +39,7 @@ __all__ = [
     "TerminationTerm",
     "Transition",
     "counter_uniform",
+    "reset_pins",
     "slot_keys",
 ]
 
@@ -452,10 +453,54 @@ def _splitmix64(z: np.ndarray) -> np.ndarray:
     return z ^ (z >> _SHIFTS[2])
 
 
+def _check_seed(seed: object) -> None:
+    """ConfigError unless ``seed`` is None, a SeedSequence or an integer >= 0."""
+    if seed is None or isinstance(seed, np.random.SeedSequence):
+        return
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or int(seed) < 0:
+        raise ConfigError(f"'seed' must be None or an integer >= 0, got {seed!r}")
+
+
 def slot_keys(seed: int | np.random.SeedSequence | None, num_slots: int) -> np.ndarray:
     """``[B]`` uint64 keys, one per slot, from ``SeedSequence(seed).spawn(B)``."""
+    _check_seed(seed)
     root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     return np.array([child.generate_state(1, np.uint64)[0] for child in root.spawn(num_slots)])
+
+
+RESET_OPTIONS = ("episode", "start")
+"""The ``reset(options=...)`` keys every env of this library takes: pin rho_0's draw."""
+
+
+def reset_pins(options: Mapping[str, Any] | None, owner: str) -> dict[str, int]:
+    """The validated pins of ``reset(options=...)`` (driving and games alike): a mapping with
+    only :data:`RESET_OPTIONS` keys, each an integer or None (= drawn). ConfigError otherwise,
+    naming ``owner``, the key and the fix; the range is checked by the simulation."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise ConfigError(
+            f"{owner}.reset: 'options' must be a dict such as {{'episode': 0, 'start': 0}}, got "
+            f"{type(options).__name__}"
+        )
+    unknown = sorted(str(key) for key in options if key not in RESET_OPTIONS)
+    if unknown:
+        raise ConfigError(
+            f"{owner}.reset: unknown options {unknown}; the options are 'episode' and 'start'"
+        )
+    pins = {}
+    for key in RESET_OPTIONS:
+        value = options.get(key)
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, int | np.integer):
+            raise ConfigError(
+                f"{owner}.reset: option {key!r} must be an integer index, got {value!r}"
+            )
+        if not 0 <= int(value) < 2**62:
+            raise ConfigError(f"{owner}.reset: option {key!r} must be >= 0, got {value}")
+        pins[key] = int(value)
+    return pins
 
 
 def counter_uniform(keys: np.ndarray, counters: np.ndarray) -> np.ndarray:

@@ -16,14 +16,13 @@ Steps (a few minutes on 2 cores):
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ._atomic import atomic_write
 from .baselines import evaluation as ev
 from .baselines.reference import reference_policies
 from .env import ObservationConfig
@@ -64,15 +63,7 @@ def _table(rows: dict[str, dict[str, float]], episodes: int) -> str:
 
 
 def _atomic(path: Path, write: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    os.close(handle)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    atomic_write(path, lambda tmp: write(str(tmp)))
 
 
 def main(argv: list[str] | None = None) -> int:

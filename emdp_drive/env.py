@@ -15,7 +15,14 @@ import gymnasium as gym
 import numpy as np
 
 from . import _fused
-from .core import TERMINATION_PENALTY, LogDistance, RewardTerm, StitchedSim, TerminationTerm
+from .core import (
+    TERMINATION_PENALTY,
+    LogDistance,
+    RewardTerm,
+    StitchedSim,
+    TerminationTerm,
+    reset_pins,
+)
 from .ego_kernel import META_ACTIONS, BicycleParams, KinematicBicycle
 from .errors import ActionError, ConfigError
 from .log_replay import REPLAY_FIELDS, DrivingLog, load_log, to_demonstrations
@@ -46,7 +53,15 @@ LogsArg = DrivingLog | str | os.PathLike[str] | Sequence[DrivingLog | str | os.P
 
 
 def _as_logs(log: LogsArg) -> list[DrivingLog]:
-    items = [log] if isinstance(log, (DrivingLog, str, os.PathLike)) else list(log)
+    if isinstance(log, (DrivingLog, str, os.PathLike)):
+        items: list[Any] = [log]
+    elif isinstance(log, Sequence):
+        items = list(log)
+    else:
+        raise ConfigError(
+            f"EgoReplayEnv: 'log' must be a DrivingLog, a path or a sequence of them, got "
+            f"{type(log).__name__}"
+        )
     if not items:
         raise ConfigError("EgoReplayEnv: 'log' is an empty sequence; pass a DrivingLog or a path")
     out = []
@@ -60,6 +75,25 @@ def _as_logs(log: LogsArg) -> list[DrivingLog]:
                 f"EgoReplayEnv: 'log' items must be DrivingLog or paths, got {type(item).__name__}"
             )
     return out
+
+
+def _check_ego(ego: Any) -> None:
+    """ConfigError unless ``ego`` is None, a vehicle id or column, "all", or a sequence of ids
+    and columns (what :func:`~emdp_drive.log_replay.to_demonstrations` takes)."""
+
+    def single(item: Any) -> bool:
+        return isinstance(item, str) or (
+            isinstance(item, int | np.integer) and not isinstance(item, bool)
+        )
+
+    if ego is None or single(ego):
+        return
+    if isinstance(ego, Sequence | np.ndarray) and len(ego) > 0 and all(single(e) for e in ego):
+        return
+    raise ConfigError(
+        f"EgoReplayEnv: 'ego' must be a vehicle id (str), a column (int), 'all', or a non-empty "
+        f"list of them, got {ego!r}"
+    )
 
 
 class DrivingTask:
@@ -113,6 +147,7 @@ class DrivingTask:
         threads: int = 1,
     ) -> None:
         self.logs = _as_logs(logs)
+        _check_ego(ego)
         self.demos = to_demonstrations(self.logs, ego=ego, window=window, stride=stride)
         dt = self.logs[0].dt
         if kernel is None:
@@ -706,10 +741,7 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
         super().reset(seed=seed)
         if seed is not None:
             self.task.sim.reseed(seed)
-        pin = {}
-        for key in ("episode", "start"):
-            if options and key in options:
-                pin[key] = int(options[key])
+        pin = reset_pins(options, "EgoReplayEnv")
         self.task.reset(None, **pin)
         self._started = True
         return self.task.observe()[0].copy(), self._info({}, {})

@@ -14,6 +14,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
+from .core import reset_pins
 from .env import DrivingTask, LogsArg
 
 __all__ = ["AutoresetStep", "EgoReplayVectorEnv", "autoreset_step", "same_step_infos"]
@@ -127,9 +128,10 @@ class EgoReplayVectorEnv(VectorEnv):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        pin = reset_pins(options, type(self).__name__)
         if seed is not None:
             self.task.sim.reseed(seed)
-        self.task.reset(None)
+        self.task.reset(None, **pin)
         return self.task.observe().copy(), {}
 
     def step(

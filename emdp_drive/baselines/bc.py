@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,6 +27,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from .._atomic import atomic_write
 from ..core import StitchedSim
 from ..errors import ConfigError
 from .reference import ExpertReplayPolicy, _batch_size
@@ -304,7 +304,6 @@ class BehaviourCloning:
         """Write the weights and config to ``path`` atomically (temp file, then rename)."""
         torch = _torch()
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         payload = {
             "format": FORMAT,
             "observation_shape": list(self.observation_shape),
@@ -315,15 +314,7 @@ class BehaviourCloning:
             "history": [float(h) for h in self.history],
             "state_dict": {k: v.detach().cpu() for k, v in self.network.state_dict().items()},
         }
-        handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-        os.close(handle)
-        try:
-            torch.save(payload, tmp)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-        return path
+        return atomic_write(path, lambda tmp: torch.save(payload, tmp))
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], device: str | None = None) -> BehaviourCloning:

@@ -36,7 +36,9 @@ class ResidualPolicy:
     ``predict`` (one observation or a batch ``[B, F]``); ``scale`` is a number or one per
     action component (0 leaves that component to the reference)."""
 
-    def __init__(self, learner: Any, reference: Any, scale: float | tuple[float, ...] = 1.0) -> None:
+    def __init__(
+        self, learner: Any, reference: Any, scale: float | tuple[float, ...] = 1.0
+    ) -> None:
         self.learner, self.reference, self.scale = learner, reference, _check_scale(scale)
 
     def predict(

@@ -9,7 +9,6 @@ return against processed frames, the paper's Fig. 2), and an atomic ``model.save
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -17,6 +16,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from .._atomic import atomic_write
 from ..env import EgoReplayEnv
 from ..errors import ConfigError
 from ..log_replay import DrivingLog
@@ -277,16 +277,7 @@ def save_model(model: Any, path: str | os.PathLike[str]) -> Path:
     path = Path(path)
     if path.suffix != ".zip":
         path = path.with_suffix(path.suffix + ".zip") if path.suffix else path.with_suffix(".zip")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp.zip")
-    os.close(handle)
-    try:
-        model.save(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    return atomic_write(path, lambda tmp: model.save(str(tmp)), suffix=".tmp.zip")
 
 
 def configure_csv_logger(model: Any, folder: str | os.PathLike[str], stdout: bool = False) -> None:

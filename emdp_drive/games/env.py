@@ -263,14 +263,9 @@ class GameEnv(gymnasium.Env):
         super().reset(seed=seed)
         if seed is not None:
             self.sim = self._make_sim(int(seed))
-        options = dict(options or {})
-        unknown = set(options) - {"episode", "start"}
-        if unknown:
-            raise ConfigError(
-                f"GameEnv.reset: unknown options {sorted(unknown)}; use episode/start"
-            )
-        if options:
-            self.sim.reset(episode=options.get("episode"), start=options.get("start"))
+        pins = core.reset_pins(options, "GameEnv")
+        if pins:
+            self.sim.reset(episode=pins.get("episode"), start=pins.get("start"))
         else:
             self.sim.reset()
         info = self._info()
