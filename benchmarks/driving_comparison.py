@@ -41,13 +41,14 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from emdp_drive._atomic import atomic_write  # noqa: E402
-from emdp_drive.baselines import evaluation as ev  # noqa: E402
 from emdp_drive.baselines import reference  # noqa: E402
 from emdp_drive.baselines import training as tr  # noqa: E402
 from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs  # noqa: E402
-from emdp_drive.baselines.gamma import GammaAnnealingCallback  # noqa: E402
-from emdp_drive.baselines.residual import ResidualPolicy  # noqa: E402
-from emdp_drive.env import DrivingTask  # noqa: E402
+from emdp_drive.baselines.recipe import (  # noqa: E402
+    DrivingRecipe,
+    ValidationScorer,
+    train_driving_ppo,
+)
 
 METHODS = ("ppo", "ppo-last", "ppo-gamma", "bc", "idm", "cv")
 STEERING = {"highway_calm": 0.1, "highway": 0.1, "onramp": 0.1, "grid": 0.5}
@@ -103,85 +104,6 @@ class Args:
         return replace(base, **changes)
 
 
-def _pins(task: DrivingTask, window: int) -> list[tuple[int, int]]:
-    lengths = task.demos.lengths
-    return [(e, s) for e, n in enumerate(lengths) for s in range(0, int(n) - 1, window)]
-
-
-class _Scorer:
-    """Batched closed-loop evaluation of policies on one set of logs."""
-
-    def __init__(self, logs: list, egos: list[str], task_kwargs: dict, window: int) -> None:
-        probe = DrivingTask(logs, ego=egos, num_slots=1, terminations=(), **task_kwargs)
-        self.pins = _pins(probe, window)
-        self.window = window
-        self.task = DrivingTask(
-            logs, ego=egos, num_slots=len(self.pins), terminations=(), **task_kwargs
-        )
-
-    def __call__(self, policy: Any) -> dict[str, float]:
-        results = ev.run_episodes_batched(policy, self.task, self.pins, max_steps=self.window)
-        return ev.summarise(results)
-
-
-def _train_ppo(
-    args: Args,
-    train_logs: list,
-    egos: list[str],
-    task_kwargs: dict,
-    idm: Any,
-    validate: _Scorer,
-    seed: int,
-    anneal: bool,
-) -> tuple[Any, Any, dict[str, Any]]:
-    """PPO as a residual on IDM; returns (best-on-validation policy, last policy, details)."""
-    import torch
-
-    venv = tr.driving_vec_env(
-        train_logs,
-        args.num_envs,
-        seed=seed,
-        gamma=0.95,
-        window=args.window,
-        ego=egos,
-        residual_on=reference.IDMPolicy,
-        **task_kwargs,
-    )
-    n_steps = max(4096 // args.num_envs, 16)
-    model = tr.make_ppo(
-        venv,
-        seed=seed,
-        gamma=0.95,
-        n_steps=n_steps,
-        batch_size=min(1024, n_steps * args.num_envs),
-        n_epochs=5,
-        learning_rate=1e-4,
-        policy_kwargs={"log_std_init": -2.5},
-    )
-    tr.zero_action_mean(model)  # the residual starts at 0: PPO starts exactly at IDM
-    policy = ResidualPolicy(model, idm)
-    callbacks = [GammaAnnealingCallback(0.0, 0.95, fraction=0.8)] if anneal else []
-    curve = [(0, validate(policy)["ade"])]
-    best_ade, best_step = curve[0][1], 0
-    best_state = {k: v.clone() for k, v in model.policy.state_dict().items()}
-    started = time.perf_counter()
-    chunk = max(args.ppo_steps // args.checkpoints, 1)
-    while model.num_timesteps < args.ppo_steps:
-        model.learn(chunk, reset_num_timesteps=False, callback=callbacks)
-        ade = validate(policy)["ade"]
-        curve.append((int(model.num_timesteps), ade))
-        if ade < best_ade:
-            best_ade, best_step = ade, int(model.num_timesteps)
-            best_state = {k: v.clone() for k, v in model.policy.state_dict().items()}
-    seconds = time.perf_counter() - started
-    last = tr.make_ppo(venv, seed=seed, policy_kwargs={"log_std_init": -2.5})
-    last.policy.load_state_dict(model.policy.state_dict())
-    with torch.no_grad():
-        model.policy.load_state_dict(best_state)
-    details = {"validation_curve": curve, "selected_step": best_step, "seconds": seconds}
-    return policy, ResidualPolicy(last, idm), details
-
-
 def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
     train_seeds = [100 + 10 * seed + k for k in range(args.train_logs)]
     held_seeds = [200 + 10 * seed + k for k in range(args.heldout_logs)]
@@ -195,8 +117,8 @@ def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
     def everyone(logs: list) -> list[str]:
         return sorted({e for log in logs for e in tr.longest_present(log, 10**6, 20)})
 
-    validate = _Scorer(val_logs, everyone(val_logs), task_kwargs, args.eval_window)
-    heldout = _Scorer(held_logs, everyone(held_logs), task_kwargs, args.eval_window)
+    validate = ValidationScorer(val_logs, everyone(val_logs), task_kwargs, args.eval_window)
+    heldout = ValidationScorer(held_logs, everyone(held_logs), task_kwargs, args.eval_window)
     demo_env = tr.driving_env(train_logs, seed=seed, ego=egos, **task_kwargs)
     idm = reference.IDMPolicy(demo_env)
     policies: dict[str, Any] = {
@@ -209,14 +131,26 @@ def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
     bc.fit(observations, actions)
     bc_seconds = time.perf_counter() - started
     policies["bc"] = bc
-    ppo, ppo_last, ppo_details = _train_ppo(
-        args, train_logs, egos, task_kwargs, idm, validate, seed, anneal=False
+    recipe = DrivingRecipe(
+        steps=args.ppo_steps,
+        num_envs=args.num_envs,
+        window=args.window,
+        checkpoints=args.checkpoints,
+        eval_window=args.eval_window,
     )
-    policies["ppo"], policies["ppo-last"] = ppo, ppo_last
-    gamma_best, _gamma_last, gamma_details = _train_ppo(
-        args, train_logs, egos, task_kwargs, idm, validate, seed, anneal=True
-    )
-    policies["ppo-gamma"] = gamma_best
+    details = {}
+    for name, variant in (("ppo", recipe), ("ppo-gamma", replace(recipe, anneal_gamma=True))):
+        trained = train_driving_ppo(
+            train_logs, validate, ego=egos, task_kwargs=task_kwargs, recipe=variant, seed=seed
+        )
+        policies[name] = trained.policy
+        if name == "ppo":
+            policies["ppo-last"] = trained.last
+        details[name] = {
+            "validation_curve": trained.curve,
+            "selected_step": trained.selected_step,
+            "seconds": trained.seconds,
+        }
     return {
         "family": family,
         "seed": seed,
@@ -227,8 +161,8 @@ def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
         "demonstrations": len(egos),
         "bc_pairs": len(actions),
         "bc_seconds": bc_seconds,
-        "ppo": ppo_details,
-        "ppo_gamma": gamma_details,
+        "ppo": details["ppo"],
+        "ppo_gamma": details["ppo-gamma"],
         "heldout_episodes": len(heldout.pins),
         "heldout": {name: heldout(policy) for name, policy in policies.items()},
     }
@@ -275,14 +209,18 @@ def markdown(report: dict[str, Any]) -> str:
                 f"{_fmt([s['collision_rate'] for s in stats], 3)} | "
                 f"{_fmt([s['divergence_rate'] for s in stats], 3)} |"
             )
-        wins = {
-            other: sum(r["heldout"]["ppo"]["ade"] < r["heldout"][other]["ade"] for r in runs)
-            for other in ("bc", "cv", "idm")
-        }
+
+        def wins(method: str, other: str) -> str:
+            count = sum(r["heldout"][method]["ade"] < r["heldout"][other]["ade"] for r in runs)
+            return f"{count}/{len(runs)}"
+
         lines += [
             "",
-            f"PPO's held-out ADE below BC's in {wins['bc']}/{len(runs)} seeds, below CV's in "
-            f"{wins['cv']}/{len(runs)}, below IDM's in {wins['idm']}/{len(runs)}.",
+            f"Held-out ADE below BC / CV / IDM in how many seeds: ppo (validation-selected) "
+            f"{wins('ppo', 'bc')} / {wins('ppo', 'cv')} / {wins('ppo', 'idm')}; ppo-last "
+            f"{wins('ppo-last', 'bc')} / {wins('ppo-last', 'cv')} / {wins('ppo-last', 'idm')}; "
+            f"ppo-gamma {wins('ppo-gamma', 'bc')} / {wins('ppo-gamma', 'cv')} / "
+            f"{wins('ppo-gamma', 'idm')}.",
             "",
         ]
     return "\n".join(lines)

@@ -1,16 +1,17 @@
-"""`make demo`: record a driving log, train PPO on its eMDP, compare it with BC and constant
-velocity on a held-out log, and write a small report to ``out/demo/``.
+"""`make demo`: record driving logs, train PPO on the eMDP by the library's recipe, compare it
+with BC, constant velocity and IDM on a held-out log, and write a report to ``out/demo/``.
 
-Steps (a few minutes on 2 cores):
+Steps (about a minute on 2 cores):
 
-1. record two SUMO ``highway`` logs (one to train on, one held out); without SUMO, two
-   synthetic ``lane_change_log`` logs (the output says so);
-2. print the reference policies' returns on the training eMDP (expert replay, constant
+1. record three SUMO ``highway`` logs (train, validation, held out); without SUMO, synthetic
+   ``lane_change_log`` logs (the output says so);
+2. print the reference policies' returns on the training eMDP (expert replay, IDM, constant
    velocity, random);
-3. train PPO for ``--ppo-steps`` steps and BC on the same demonstrations;
-4. evaluate everything on the held-out log and write ``report.md`` (table), ``returns.png``
-   (PPO's learning curve against the references) and ``ppo.gif`` (the PPO ego in green, the
-   logged expert as a red ghost).
+3. train PPO by :func:`~emdp_drive.baselines.recipe.train_driving_ppo` (a residual on IDM,
+   checkpoints scored on the validation log) and BC on the same demonstrations;
+4. evaluate everything on the held-out log and write ``report.md`` (table and what it says),
+   ``curve.png`` (PPO's validation ADE along training against BC, CV and IDM) and ``ppo.gif``
+   (the PPO ego in green, the logged expert as a red ghost).
 """
 
 from __future__ import annotations
@@ -31,22 +32,18 @@ from .log_replay import DrivingLog
 DEFAULT_OUT = Path("out/demo")
 
 
-def _logs(seed: int, duration: float) -> tuple[DrivingLog, DrivingLog, str]:
+def _logs(seed: int, duration: float) -> tuple[list[DrivingLog], str]:
+    """(train, validation, held-out) logs of SUMO seeds seed, seed + 1, seed + 2."""
     try:
         from .baselines.training import driving_logs
 
-        (train,), source = driving_logs("highway", [seed], duration=duration)
-        (held,), _ = driving_logs("highway", [seed + 1], duration=duration)
-        return train, held, source
+        logs, source = driving_logs("highway", [seed, seed + 1, seed + 2], duration=duration)
+        return logs, source
     except ImportError as exc:  # sources.sumo or SB3 missing
         from .synthetic import lane_change_log
 
         source = f"synthetic lane_change_log (emdp_drive.sources.sumo not importable: {exc})"
-        return (
-            lane_change_log(seed=seed, duration=duration),
-            lane_change_log(seed=seed + 1, duration=duration),
-            source,
-        )
+        return [lane_change_log(seed=seed + k, duration=duration) for k in range(3)], source
 
 
 def _table(rows: dict[str, dict[str, float]], episodes: int) -> str:
@@ -70,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m emdp_drive.demo", description=__doc__)
     parser.add_argument("--episodes", type=int, default=20, help="episodes per reference policy")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--ppo-steps", type=int, default=30_000, help="PPO training steps")
+    parser.add_argument("--ppo-steps", type=int, default=40_000, help="PPO training steps")
     parser.add_argument("--duration", type=float, default=40.0, help="seconds per log")
     parser.add_argument("--window", type=int, default=100, help="evaluation episode length [steps]")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="report folder")
@@ -80,26 +77,24 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     from .baselines import training as tr
     from .baselines.bc import BCConfig, BehaviourCloning, expert_pairs
+    from .baselines.recipe import DrivingRecipe, ValidationScorer, train_driving_ppo
 
     started = time.perf_counter()
-    train_log, held_log, source = _logs(args.seed, args.duration)
+    (train_log, val_log, held_log), source = _logs(args.seed, args.duration)
     print(f"logs: {source}")
     print(
         f"training log: {train_log.num_vehicles} vehicles, {train_log.duration:.1f} s at "
-        f"dt = {train_log.dt} s; every vehicle present for 4 s or more is an ego candidate"
+        f"dt = {train_log.dt} s; every vehicle present for 4 s or more is an ego"
     )
     egos = tr.longest_present(train_log, 10**6, min_steps=40)
-    kernel = tr.highway_kernel(train_log)
-    observation = ObservationConfig(lane_features=True)  # SUMO logs carry their lanes
-    env = tr.driving_env(
-        train_log, ego=egos, kernel=kernel, seed=args.seed, observation=observation
-    )
+    task = {"kernel": tr.highway_kernel(train_log), "observation": ObservationConfig()}
+    env = tr.driving_env(train_log, ego=egos, seed=args.seed, **task)
     demos = env.unwrapped.task.demos
     print(
         f"eMDP: {demos.num_episodes} demonstrations, {demos.num_start_pairs()} start states; "
-        "reward = -||ego - expert|| [m] per step\n"
+        "reward = -||(dx, dy, 20 dheading, dspeed)|| per step\n"
     )
-    print(f"{'policy':<20}{'mean return':>14}{'std':>10}{'mean length':>14}{'collisions':>12}")
+    print(f"{'policy':<20}{'mean return':>14}{'std':>10}{'ADE [m]':>10}{'collisions':>12}")
     rng = np.random.default_rng(args.seed)
     pins = [
         (int(e), int(rng.integers(0, demos.lengths[e] - 1)))
@@ -107,88 +102,111 @@ def main(argv: list[str] | None = None) -> int:
     ]
     for name, policy in reference_policies(env, args.seed).items():
         results = ev.run_episodes(policy, env, pins, max_steps=args.window)
-        returns = [r.ret for r in results]
+        summary = ev.summarise(results)
         print(
-            f"{name:<20}{np.mean(returns):>14.2f}{np.std(returns):>10.2f}"
-            f"{np.mean([r.length for r in results]):>14.1f}"
-            f"{sum(r.collided for r in results):>9}/{args.episodes}"
+            f"{name:<20}{summary['return']:>14.2f}{summary['return_std']:>10.2f}"
+            f"{summary['ade']:>10.2f}{sum(r.collided for r in results):>9}/{args.episodes}"
         )
 
-    print(f"\ntraining PPO for {args.ppo_steps} steps and BC on the same demonstrations ...")
-    curve_pins = ev.evaluation_pins(env, window=args.window)[:15]
-
-    def curve_eval(model: Any) -> float:
-        return ev.summarise(ev.run_episodes(model, env, curve_pins, max_steps=args.window))[
-            "return"
-        ]
-
-    venv = tr.driving_vec_env(
-        train_log, 4, seed=args.seed, ego=egos, kernel=kernel, window=20, observation=observation
+    print(f"\ntraining PPO for {args.ppo_steps} steps (residual on IDM) and BC ...")
+    validation = ValidationScorer(
+        [val_log], tr.longest_present(val_log, 10**6, 20), task, args.window
     )
-    # narrow exploration: with e^-1 the learned mean action drifts (benchmarks/paper_comparison.py)
-    ppo = tr.make_ppo(venv, seed=args.seed, policy_kwargs={"log_std_init": -2.5})
-    curve = tr.LearningCurveCallback(curve_eval, every=max(args.ppo_steps // 5, 1))
-    ppo.learn(args.ppo_steps, callback=[curve, tr.ProgressBar("PPO (eMDP)")])
+    recipe = DrivingRecipe(steps=args.ppo_steps, num_envs=16, checkpoints=5)
+    trained = train_driving_ppo(
+        [train_log],
+        validation,
+        ego=egos,
+        task_kwargs=task,
+        recipe=recipe,
+        seed=args.seed,
+        callbacks=[tr.ProgressBar("PPO (eMDP)")],
+    )
     observations, actions = expert_pairs(env)
     bc = BehaviourCloning.for_env(env, BCConfig(seed=args.seed))
     bc.fit(observations, actions)
     args.out.mkdir(parents=True, exist_ok=True)
-    tr.save_model(ppo, args.out / "ppo.zip")
+    tr.save_model(trained.model, args.out / "ppo.zip")
     bc.save(args.out / "bc.pt")
 
     held_env = tr.driving_env(
         held_log,
         ego=tr.longest_present(held_log, 10**6, min_steps=40),
-        kernel=kernel,
         seed=args.seed,
         render_mode="rgb_array",
-        observation=observation,
+        **task,
     )
-    held_pins = ev.evaluation_pins(held_env, window=args.window, limit=40)
-    policies = {"PPO (eMDP)": ppo, "BC": bc, **reference_policies(held_env, args.seed)}
-    rows = {
-        name: ev.summarise(ev.run_episodes(p, held_env, held_pins, max_steps=args.window))
-        for name, p in policies.items()
+    held = ValidationScorer([held_log], tr.longest_present(held_log, 10**6, 40), task, args.window)
+    references = reference_policies(held_env, args.seed)
+    policies = {
+        "PPO (eMDP, selected)": trained.policy,
+        "PPO (eMDP, last)": trained.last,
+        "BC": bc,
+        "IDM": references["idm"],
+        "constant velocity": references["constant-velocity"],
+        "random": references["random"],
     }
-    table = _table(rows, len(held_pins))
-    print("\nheld-out log:\n" + table)
+    rows = {name: held(p) for name, p in policies.items()}
+    table = _table(rows, len(held.pins))
+    ade = {name: row["ade"] for name, row in rows.items()}
+    ppo_ade, last_ade = ade["PPO (eMDP, selected)"], ade["PPO (eMDP, last)"]
+    verdict = (
+        f"On the held-out log PPO's last policy has ADE {last_ade:.2f} m against BC's "
+        f"{ade['BC']:.2f} m, constant velocity's {ade['constant velocity']:.2f} m and IDM's "
+        f"{ade['IDM']:.2f} m: {'below' if last_ade < ade['BC'] else 'above'} BC, "
+        f"{'below' if last_ade < ade['constant velocity'] else 'above'} constant velocity and "
+        f"{'below' if last_ade < ade['IDM'] else 'above'} IDM. The validation log chose the "
+        f"checkpoint at step {trained.selected_step} (0 = IDM itself; ADE {ppo_ade:.2f} m). "
+        "PPO starts at IDM and its updates have not improved on it in any run we measured "
+        "(docs/results/driving/)."
+    )
+    print("\nheld-out log:\n" + table + "\n" + verdict)
 
     frames: list[np.ndarray] = []
-    ev.run_episodes(ppo, held_env, held_pins[:1], max_steps=args.window, frames=frames)
+    held_pins = ev.evaluation_pins(held_env, window=args.window, limit=1)
+    ev.run_episodes(trained.last, held_env, held_pins, max_steps=args.window, frames=frames)
     import imageio.v2 as imageio
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    # imageio's GIF writer takes the frame duration in milliseconds; two log steps per frame
+    frame_ms = 2 * 1000.0 * train_log.dt
     _atomic(
         args.out / "ppo.gif",
-        lambda tmp: imageio.mimsave(tmp, frames[::2], format="GIF", duration=0.2),
+        lambda tmp: imageio.mimsave(tmp, frames[::2], format="GIF", duration=frame_ms, loop=0),
     )
     fig, ax = plt.subplots(figsize=(6, 3.5))
-    steps, values = zip(*curve.curve, strict=True)
-    ax.plot(steps, values, marker="o", label="PPO (eMDP), training log")
-    for name, style in (("constant-velocity", ":"), ("expert-replay", "-")):
-        level = curve_eval(reference_policies(env, args.seed)[name])
-        ax.axhline(level, linestyle=style, color="gray", label=name)
-    ax.axhline(curve_eval(bc), linestyle="--", color="tab:orange", label="BC")
+    steps, values = zip(*trained.curve, strict=True)
+    ax.plot(steps, values, marker="o", label="PPO (eMDP), residual on IDM")
+    for name, style, colour in (
+        ("BC", "--", "tab:orange"),
+        ("IDM", "-", "tab:green"),
+        ("constant velocity", ":", "gray"),
+    ):
+        ax.axhline(validation(policies[name])["ade"], linestyle=style, color=colour, label=name)
     ax.set_xlabel("PPO steps (frames)")
-    ax.set_ylabel(f"eMDP return per {args.window}-step episode")
+    ax.set_ylabel(f"validation ADE [m] ({args.window}-step episodes)")
+    ax.set_title("lower is better")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    _atomic(args.out / "returns.png", lambda tmp: fig.savefig(tmp, format="png", dpi=100))
+    _atomic(args.out / "curve.png", lambda tmp: fig.savefig(tmp, format="png", dpi=100))
     plt.close(fig)
     report = (
         "# emdp_drive demo\n\n"
         f"Logs: {source}. Trained PPO for {args.ppo_steps} steps on the eMDP of the training log "
-        f"and BC on the same demonstrations; evaluated on a held-out log in {args.window}-step "
-        "episodes (ADE = mean ego-to-expert distance; divergence = more than 5 m away).\n\n"
+        "(as a residual on IDM, checkpoints scored on a validation log) and BC on the same "
+        f"demonstrations; evaluated on a held-out log in {args.window}-step episodes (ADE = mean "
+        "ego-to-expert distance; divergence = more than 5 m away).\n\n"
         + table
-        + "\n![learning curve](returns.png)\n\n![PPO with the expert ghost](ppo.gif)\n"
+        + "\n"
+        + verdict
+        + "\n\n![validation ADE along training](curve.png)\n\n![PPO with the expert ghost](ppo.gif)\n"
         + f"\nRuntime: {time.perf_counter() - started:.0f} s.\n"
     )
     _atomic(args.out / "report.md", lambda tmp: Path(tmp).write_text(report))
-    print(f"wrote {args.out}/report.md, returns.png, ppo.gif, ppo.zip, bc.pt")
+    print(f"wrote {args.out}/report.md, curve.png, ppo.gif, ppo.zip, bc.pt")
     return 0
 
 

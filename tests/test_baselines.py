@@ -228,3 +228,41 @@ def test_ppo_starts_at_constant_velocity_or_at_bc(toy):
     wide = tr.make_ppo(venv, seed=0, policy_kwargs={"net_arch": {"pi": [32], "vf": [32]}})
     with pytest.raises(ConfigError, match="differ from PPO"):
         tr.init_actor_from_bc(wide, bc)
+
+
+def test_residual_env_adds_the_reference_and_clips(toy):
+    from emdp_drive.baselines.residual import ResidualPolicy, ResidualVecEnv
+    from emdp_drive.vec_env import EgoReplayVecEnv
+
+    log, _, env = toy
+
+    class Constant:
+        def __init__(self, value):
+            self.value = np.asarray(value, np.float32)
+
+        def predict(self, obs, deterministic=True):
+            return np.broadcast_to(self.value, (*np.shape(obs)[:-1], 2)).copy(), None
+
+    base = EgoReplayVecEnv(log, 3, ego="all", seed=0, terminations=())
+    sent = []
+    original = base.step_async
+    base.step_async = lambda actions: (sent.append(np.array(actions)), original(actions))[1]
+    venv = ResidualVecEnv(base, Constant([0.5, -0.2]), scale=(1.0, 0.5))
+    venv.reset()
+    venv.step(np.array([[0.2, 0.4], [0.9, 0.0], [-0.1, -2.0]], np.float32))
+    np.testing.assert_allclose(sent[-1], [[0.7, 0.0], [1.0, -0.2], [0.4, -1.0]], atol=1e-6)
+    policy = ResidualPolicy(Constant([0.1, 0.1]), Constant([0.5, -0.2]))
+    np.testing.assert_allclose(policy.predict(np.zeros((2, 4)))[0], [[0.6, -0.1]] * 2, atol=1e-6)
+    for bad in (0.0, -1.0, "x", (1.0, 1.0, 1.0)):
+        with pytest.raises(ConfigError, match="scale"):
+            ResidualVecEnv(base, Constant([0, 0]), scale=bad)
+
+
+def test_recipe_settings_are_checked():
+    from emdp_drive.baselines.recipe import DrivingRecipe, train_driving_ppo
+
+    for bad in ({"steps": 0}, {"num_envs": 2.5}, {"gamma": 1.5}, {"learning_rate": 0.0}):
+        with pytest.raises(ConfigError):
+            DrivingRecipe(**bad)
+    with pytest.raises(ConfigError, match="residual=False"):
+        train_driving_ppo([], None, init_from=object())

@@ -106,3 +106,51 @@ def test_learning_curve_and_termination_penalty():
     model.learn(192, callback=curve)
     steps = [s for s, _ in curve.curve]
     assert steps[0] == 0 and steps[-1] == model.num_timesteps and steps == sorted(steps)
+
+
+@pytest.mark.slow
+def test_driving_recipe_beats_constant_velocity_and_bc_on_held_out_sumo_logs():
+    """The learnability guard of the driving defaults (issue 13): on held-out SUMO logs the
+    recipe's PPO (residual on IDM, validation-selected) has a lower ADE than constant velocity
+    and BC and collides no more often than constant velocity."""
+    from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs
+    from emdp_drive.baselines.recipe import DrivingRecipe, ValidationScorer, train_driving_ppo
+
+    train, source = tr.driving_logs("highway_calm", [100], duration=30.0)
+    assert source.startswith("SUMO"), source  # the eclipse-sumo wheel is a dependency
+    validation, _ = tr.driving_logs("highway_calm", [300], duration=30.0)
+    held, _ = tr.driving_logs("highway_calm", [200], duration=30.0)
+    task = {"kernel": tr.highway_kernel(train)}
+    egos = tr.longest_present(train[0], 10**6, 40)
+    recipe = DrivingRecipe(steps=16_384, num_envs=16, checkpoints=2)
+    trained = train_driving_ppo(
+        train,
+        ValidationScorer(validation, tr.longest_present(validation[0], 10**6, 20), task),
+        ego=egos,
+        task_kwargs=task,
+        recipe=recipe,
+    )
+    assert [step for step, _ in trained.curve][0] == 0 and len(trained.curve) == 3
+    assert trained.model.num_timesteps >= recipe.steps
+    env = tr.driving_env(train, ego=egos, **task)
+    bc = BehaviourCloning.for_env(env, BCConfig(epochs=10, seed=0))
+    bc.fit(*expert_pairs(env))
+    score = ValidationScorer(held, tr.longest_present(held[0], 10**6, 20), task)
+    cv = score(ConstantVelocityPolicy(env))
+    ppo = score(trained.policy)
+    assert ppo["ade"] < cv["ade"], (ppo, cv)
+    assert ppo["ade"] < score(bc)["ade"]
+    assert ppo["collision_rate"] <= cv["collision_rate"]
+
+
+@pytest.mark.slow
+def test_demo_writes_a_report_that_compares_ppo_with_bc_cv_and_idm(tmp_path):
+    from emdp_drive import demo
+
+    assert demo.main(["--ppo-steps", "4096", "--duration", "20", "--out", str(tmp_path)]) == 0
+    report = (tmp_path / "report.md").read_text()
+    for name in ("PPO (eMDP, selected)", "PPO (eMDP, last)", "BC", "IDM", "constant velocity"):
+        assert f"| {name} |" in report
+    assert "checkpoint at step" in report and "constant velocity's" in report
+    for name in ("curve.png", "ppo.gif", "ppo.zip", "bc.pt"):
+        assert (tmp_path / name).stat().st_size > 0

@@ -1,0 +1,214 @@
+"""The driving training recipe: PPO in the eMDP that starts at a reference and keeps only what
+a validation log confirms.
+
+What the measurements behind it showed (``docs/training.md``, ``docs/results/driving/``):
+
+* a Gaussian PPO policy started anywhere but at a good controller spends most of its return
+  on its own exploration noise, and the updates move its *mean* away from the start: on every
+  shipped SUMO family the deterministic policy got worse than where it started, on the
+  training logs as well as on held-out ones;
+* IDM with lane keeping (:class:`~emdp_drive.baselines.reference.IDMPolicy`) is the strongest
+  policy we have on held-out logs (below constant velocity and BC everywhere).
+
+So the recipe trains PPO as a residual on IDM with its output layer zeroed (it starts exactly
+at IDM), scores checkpoints closed loop on held-out *validation* logs (never the test logs)
+and returns the best one next to the last one. With ``residual=False`` it is plain PPO that
+starts at constant velocity (zero mean), optionally from a BC actor (``init_from``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..errors import ConfigError
+from . import evaluation as ev
+from . import training as tr
+from .reference import ConstantVelocityPolicy, IDMPolicy
+from .residual import ResidualPolicy
+
+__all__ = ["DrivingRecipe", "TrainedDriving", "ValidationScorer", "train_driving_ppo"]
+
+
+@dataclass(frozen=True)
+class DrivingRecipe:
+    """Settings of :func:`train_driving_ppo` (the defaults are the ones measured).
+
+    Attributes:
+        steps: PPO timesteps.
+        num_envs: parallel envs (one batched task).
+        window: training episodes are windows of this many steps (uniform starts).
+        gamma: discount (the end value when annealing).
+        anneal_gamma: anneal γ from 0 to ``gamma`` over the first 80 % of training (Sec. 4).
+        learning_rate: Adam step size.
+        log_std: initial log standard deviation of the actions (normalised units).
+        checkpoints: validation evaluations along training (the start is scored too).
+        residual: act as a residual on IDM (True) or alone from zero mean = constant velocity.
+        eval_window: validation episodes: this many steps from every ``eval_window``-th step.
+    """
+
+    steps: int = 200_000
+    num_envs: int = 64
+    window: int = 20
+    gamma: float = 0.95
+    anneal_gamma: bool = False
+    learning_rate: float = 1e-4
+    log_std: float = -2.5
+    checkpoints: int = 5
+    residual: bool = True
+    eval_window: int = 100
+
+    def __post_init__(self) -> None:
+        for name in ("steps", "num_envs", "window", "checkpoints", "eval_window"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ConfigError(f"DrivingRecipe: {name!r} must be an integer >= 1, got {value!r}")
+        if not 0 <= self.gamma <= 1:
+            raise ConfigError(f"DrivingRecipe: 'gamma' must be in [0, 1], got {self.gamma}")
+        if not self.learning_rate > 0:
+            raise ConfigError(
+                f"DrivingRecipe: 'learning_rate' must be > 0, got {self.learning_rate}"
+            )
+
+
+class ValidationScorer:
+    """Closed-loop metrics of policies on a fixed set of logs: episodes of ``window`` steps
+    from every ``window``-th step of every ego's presence, all stepped at once
+    (:func:`~emdp_drive.baselines.evaluation.run_episodes_batched`)."""
+
+    def __init__(
+        self, logs: Any, ego: Any, task_kwargs: dict[str, Any] | None = None, window: int = 100
+    ) -> None:
+        from ..env import DrivingTask
+
+        kwargs = {"terminations": (), **(task_kwargs or {})}
+        probe = DrivingTask(logs, ego=ego, num_slots=1, **kwargs)
+        self.pins = [
+            (e, s)
+            for e, length in enumerate(probe.demos.lengths)
+            for s in range(0, int(length) - 1, window)
+        ]
+        self.window = int(window)
+        self.task = DrivingTask(logs, ego=ego, num_slots=len(self.pins), **kwargs)
+
+    def __call__(self, policy: Any) -> dict[str, float]:
+        results = ev.run_episodes_batched(policy, self.task, self.pins, max_steps=self.window)
+        return ev.summarise(results)
+
+
+@dataclass
+class TrainedDriving:
+    """What :func:`train_driving_ppo` returns.
+
+    Attributes:
+        policy: the checkpoint with the lowest validation ADE (step 0 = the starting policy).
+        last: the policy after the last update.
+        model: the SB3 PPO model (holding the selected weights).
+        reference: the policy the residual is added to (None without ``residual``).
+        curve: ``(timesteps, validation ADE [m])`` at every checkpoint, the start first.
+        selected_step: timesteps of the selected checkpoint.
+        seconds: wall time of training and validation.
+    """
+
+    policy: Any
+    last: Any
+    model: Any
+    reference: Any
+    curve: list[tuple[int, float]] = field(default_factory=list)
+    selected_step: int = 0
+    seconds: float = 0.0
+
+
+def train_driving_ppo(
+    train_logs: Any,
+    validation: ValidationScorer,
+    *,
+    ego: Any = "all",
+    task_kwargs: dict[str, Any] | None = None,
+    recipe: DrivingRecipe | None = None,
+    seed: int = 0,
+    init_from: Any = None,
+    callbacks: Sequence[Any] = (),
+) -> TrainedDriving:
+    """Train PPO on the eMDP of ``train_logs`` (egos ``ego``) by ``recipe``; checkpoints are
+    scored by ``validation`` (a :class:`ValidationScorer` on logs not used for training).
+
+    ``init_from``: a :class:`~emdp_drive.baselines.bc.BehaviourCloning` whose MLP becomes the
+    actor (plain PPO only, ``recipe.residual=False``). ``callbacks`` go to ``model.learn``.
+    """
+    import torch
+
+    from .gamma import GammaAnnealingCallback
+
+    recipe = recipe or DrivingRecipe()
+    if init_from is not None and recipe.residual:
+        raise ConfigError(
+            "train_driving_ppo: 'init_from' (a BC actor) needs DrivingRecipe(residual=False)"
+        )
+    task_kwargs = dict(task_kwargs or {})
+    venv = tr.driving_vec_env(
+        train_logs,
+        recipe.num_envs,
+        seed=seed,
+        gamma=recipe.gamma,
+        window=recipe.window,
+        ego=ego,
+        residual_on=IDMPolicy if recipe.residual else None,
+        **task_kwargs,
+    )
+    n_steps = max(4096 // recipe.num_envs, 16)
+
+    def make() -> Any:
+        return tr.make_ppo(
+            venv,
+            seed=seed,
+            gamma=recipe.gamma,
+            n_steps=n_steps,
+            batch_size=min(1024, n_steps * recipe.num_envs),
+            n_epochs=5,
+            learning_rate=recipe.learning_rate,
+            policy_kwargs={"log_std_init": recipe.log_std},
+        )
+
+    model = make()
+    if init_from is not None:
+        tr.init_actor_from_bc(model, init_from)
+    else:
+        tr.zero_action_mean(model)  # start exactly at the reference (IDM, or CV)
+    base = venv.unwrapped
+    reference = IDMPolicy(base) if recipe.residual else None
+
+    def wrap(learner: Any) -> Any:
+        return learner if reference is None else ResidualPolicy(learner, reference)
+
+    policy = wrap(model)
+    extra = list(callbacks)
+    if recipe.anneal_gamma:
+        extra.append(GammaAnnealingCallback(0.0, recipe.gamma, fraction=0.8))
+    started = time.perf_counter()
+    curve = [(0, validation(policy)["ade"])]
+    best_ade, best_step = curve[0][1], 0
+    best_state = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    chunk = max(recipe.steps // recipe.checkpoints, 1)
+    while model.num_timesteps < recipe.steps:
+        model.learn(chunk, reset_num_timesteps=False, callback=extra or None)
+        ade = validation(policy)["ade"]
+        curve.append((int(model.num_timesteps), ade))
+        if ade < best_ade:
+            best_ade, best_step = ade, int(model.num_timesteps)
+            best_state = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    last = make()
+    last.policy.load_state_dict(model.policy.state_dict())
+    with torch.no_grad():
+        model.policy.load_state_dict(best_state)
+    return TrainedDriving(
+        policy=policy,
+        last=wrap(last),
+        model=model,
+        reference=reference if reference is not None else ConstantVelocityPolicy(base),
+        curve=curve,
+        selected_step=best_step,
+        seconds=time.perf_counter() - started,
+    )
