@@ -210,7 +210,7 @@ def markdown(report: dict[str, Any]) -> str:
                 f"{_fmt([s['divergence_rate'] for s in stats], 3)} |"
             )
 
-        def wins(method: str, other: str) -> str:
+        def wins(method: str, other: str, runs: list = runs) -> str:
             count = sum(r["heldout"][method]["ade"] < r["heldout"][other]["ade"] for r in runs)
             return f"{count}/{len(runs)}"
 

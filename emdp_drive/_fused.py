@@ -144,9 +144,10 @@ site depends on an argument's position (:meth:`DrivingTask._setup_fused` builds 
 
 
 def _scan_vehicles(
-    b, x, y, cos_h, sin_h, length, width, speed, scene, row, col, own, prox_on, lat_ref, band,
+    b, x, y, cos_h, sin_h, length, width, speed, replay, replay_valid, terms, near_index,
+    scratch_dist, scratch_index, leader, row, col, own, prox_on, lat_ref, band,
 ):  # fmt: skip
-    """Slot b's pass over the vehicles of replay row ``scene.replay[row, col]`` (column ``own``,
+    """Slot b's pass over the vehicles of replay row ``replay[row, col]`` (column ``own``,
     the ego's, hidden; -1 for none) for an ego at (x [m], y [m]) with heading cos/sin, box
     length x width [m] and speed [m/s]. Returns (collided, worst, count): whether the ego's box
     overlaps a replayed one (SAT, App. D), the worst proximity cost in [0, 1]
@@ -162,12 +163,6 @@ def _scan_vehicles(
     ``near_index[b]`` on entry is a hint: distinct columns (or -1), the slot's previous K
     nearest. Their current distances bound the K-th nearest one, so only vehicles within that
     bound are ranked; any hint gives the same result, a good one just fewer candidates."""
-    replay, replay_valid, terms = scene.replay, scene.replay_valid, scene.terms
-    near_index, scratch_dist, scratch_index = (
-        scene.near_index,
-        scene.scratch_dist,
-        scene.scratch_index,
-    )
     k = int(terms[Term.K])
     num = replay.shape[2]
     # the work-space row: one per slot (parallel) or one shared (serial); int64 either way
@@ -191,7 +186,6 @@ def _scan_vehicles(
     # the nearest centre ahead in each band (ego lane, left, right) is tracked in the slot's
     # work row: distance ahead [m] in columns 6-8, its column in 9-11 (kept in memory, not in
     # scalars, which numba's parallel build mishandled)
-    leader = scene.scratch_leader
     if leader_on:
         for j in range(3):
             leader[w, 6 + j] = math.inf
@@ -309,24 +303,22 @@ def _lane_nearest(x, y, lanes, lane_count, road):
     return offset, best
 
 
-def _lane_context(b, ego, scene, road):
+def _lane_context(b, ego, terms, lanes, lane_count, road):
     """(offset [m], segment, band width [m]) of slot b's ego: its lane (when the lane group is
     on) and the leader bands' width (the lane's, else ``Term.LANE_WIDTH``)."""
-    terms = scene.terms
     if terms[Term.LANE_ON] > 0.5:
-        offset, segment = _lane_nearest(ego[b, 0], ego[b, 1], scene.lanes, scene.lane_count, road)
-        return offset, segment, 2.0 * scene.lanes[road, segment, 5]
+        offset, segment = _lane_nearest(ego[b, 0], ego[b, 1], lanes, lane_count, road)
+        return offset, segment, 2.0 * lanes[road, segment, 5]
     return 0.0, 0, terms[Term.LANE_WIDTH]
 
 
-def _write_observation(b, ego, ego_length, ego_width, cos_h, sin_h, scene, row, col, count,
-                       road, offset, segment):  # fmt: skip
+def _write_observation(b, ego, ego_length, ego_width, cos_h, sin_h, terms, obs, replay,
+                       near_index, lanes, leader, row, col, count, road, offset, segment):  # fmt: skip
     """Observation of slot b from its ``count`` nearest vehicles (layout of env.observe);
     vehicle states come from the packed replay row ``replay[row, col]`` (with cos/sin of each
     heading precomputed in channels 6, 7); the leader group from the slot's
     ``scratch_leader`` row; the lane group from the nearest segment ``segment`` of road
     ``road`` and the ego's ``offset`` [m] from it."""
-    terms, obs, replay, near_index = scene.terms, scene.obs, scene.replay, scene.near_index
     k = int(terms[Term.K])
     # reciprocals: one division per scale, not per feature (env.observe multiplies alike)
     inv_pos = 1.0 / terms[Term.POS_SCALE]
@@ -334,14 +326,12 @@ def _write_observation(b, ego, ego_length, ego_width, cos_h, sin_h, scene, row, 
     inv_size = 1.0 / terms[Term.SIZE_SCALE]
     if terms[Term.LANE_ON] > 0.5:
         base = int(terms[Term.LANE_BASE])
-        lanes = scene.lanes
         obs[b, base] = offset * inv_size
         obs[b, base + 1] = _wrap(lanes[road, segment, 6] - ego[b, 2])
         obs[b, base + 2] = lanes[road, segment, 5] * inv_size
         obs[b, base + 3] = lanes[road, segment, 7] * inv_speed
     if terms[Term.LEADER_ON] > 0.5:
         base = int(terms[Term.LEADER_BASE])
-        leader = scene.scratch_leader
         w = np.int64(b) if leader.shape[0] > 1 else np.int64(0)
         capped = terms[Term.MAX_RANGE] * inv_pos
         for lane in range(3):
@@ -386,18 +376,20 @@ def _write_observation(b, ego, ego_length, ego_width, cos_h, sin_h, scene, row, 
         obs[b, base + 7] = 1.0
 
 
-def _observe_slot(b, ego, ego_length, ego_width, scene, row, col, own, road):
+def _observe_slot(b, ego, ego_length, ego_width, replay, replay_valid, terms, obs, near_index,
+                  scratch_dist, scratch_index, leader, lanes, lane_count, row, col, own, road):  # fmt: skip
     """Observation of slot b at replay row (row, col), the ego's own column ``own`` (-1 for
     none) hidden; returns whether the ego's box overlaps a replayed one (App. D)."""
     cos_h, sin_h = math.cos(ego[b, 2]), math.sin(ego[b, 2])
-    offset, segment, band = _lane_context(b, ego, scene, road)
+    offset, segment, band = _lane_context(b, ego, terms, lanes, lane_count, road)
     collided, _worst, count = _scan_vehicles(
-        b, ego[b, 0], ego[b, 1], cos_h, sin_h, ego_length, ego_width, ego[b, 3], scene, row,
-        col, own, False, offset, band,
+        b, ego[b, 0], ego[b, 1], cos_h, sin_h, ego_length, ego_width, ego[b, 3], replay,
+        replay_valid, terms, near_index, scratch_dist, scratch_index, leader, row, col, own,
+        False, offset, band,
     )  # fmt: skip
     _write_observation(
-        b, ego, ego_length, ego_width, cos_h, sin_h, scene, row, col, count, road, offset,
-        segment,
+        b, ego, ego_length, ego_width, cos_h, sin_h, terms, obs, replay, near_index, lanes,
+        leader, row, col, count, road, offset, segment,
     )  # fmt: skip
     return collided
 
@@ -416,7 +408,17 @@ def _fused_step(
     for b in range(ego.shape[0]):
         if active[b] and needs_reset[b]:
             return 1
-    terms = scene.terms
+    # the scene's arrays as locals, once per call: passing the record itself to the per-slot
+    # helpers costs a reference count per member per call (3x slower at B = 1024)
+    terms, obs, replay, replay_valid = scene.terms, scene.obs, scene.replay, scene.replay_valid
+    near_index, scratch_dist, scratch_index = (
+        scene.near_index,
+        scene.scratch_dist,
+        scene.scratch_index,
+    )
+    leader, lanes, lane_count = scene.scratch_leader, scene.lanes, scene.lane_count
+    source, offsets, self_index = scene.source, scene.offset, scene.self_index
+    ego_size, episode_road, collided_now = scene.ego_size, scene.episode_road, scene.collided
     log_on = terms[Term.LOG_ON] > 0.5
     coll_on = terms[Term.COLLISION_ON] > 0.5
     div_on = terms[Term.DIVERGENCE_ON] > 0.5
@@ -465,14 +467,14 @@ def _fused_step(
         rewards[b, 0] = -scale * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3)
         # one pass over the vehicles, read in place from the packed replay
         # (core.Demonstrations.gather_unresponsive): collision, proximity, the K nearest
-        length, width = scene.ego_size[e, 0], scene.ego_size[e, 1]
-        row, col, own = scene.source[e], scene.offset[e] + t, scene.self_index[e]
-        road = scene.episode_road[e]
+        length, width = ego_size[e, 0], ego_size[e, 1]
+        row, col, own = source[e], offsets[e] + t, self_index[e]
+        road = episode_road[e]
         cos_h, sin_h = math.cos(heading), math.sin(heading)
-        offset, segment, band = _lane_context(b, ego, scene, road)
+        offset, segment, band = _lane_context(b, ego, terms, lanes, lane_count, road)
         collided, worst, count = _scan_vehicles(
-            b, x, y, cos_h, sin_h, length, width, speed, scene, row, col, own, prox_on, offset,
-            band,
+            b, x, y, cos_h, sin_h, length, width, speed, replay, replay_valid, terms, near_index,
+            scratch_dist, scratch_index, leader, row, col, own, prox_on, offset, band,
         )  # fmt: skip
         rewards[b, 1] = -prox_weight * worst
         diverged = div_on and math.hypot(x - ex, y - ey) > div_max  # flag read only then
@@ -486,22 +488,32 @@ def _fused_step(
         # core.StitchedSim's penalize_termination: charge the skipped steps at this reward
         rewards[b, 2] = total[b] * (lengths[e] - 1 - t) if (penalty_on and terminated) else 0.0
         total[b] += rewards[b, 2]
-        scene.collided[b] = collided
+        collided_now[b] = collided
         if terminated or truncated:
             needs_reset[b] = True
         _write_observation(
-            b, ego, length, width, cos_h, sin_h, scene, row, col, count, road, offset, segment,
+            b, ego, length, width, cos_h, sin_h, terms, obs, replay, near_index, lanes, leader,
+            row, col, count, road, offset, segment,
         )  # fmt: skip
 
 
 def _fused_observe(slots, ego, episode, step_index, scene):
     """Observations ``scene.obs[slots]`` and collision flags ``scene.collided[slots]`` of the
     slots ``slots`` [D] from the current state."""
+    terms, obs, replay, replay_valid = scene.terms, scene.obs, scene.replay, scene.replay_valid
+    near_index, scratch_dist, scratch_index = (
+        scene.near_index,
+        scene.scratch_dist,
+        scene.scratch_index,
+    )
+    leader, lanes, lane_count = scene.scratch_leader, scene.lanes, scene.lane_count
+    ego_size, collided = scene.ego_size, scene.collided
     for i in range(slots.shape[0]):
         b = slots[i]
         e = episode[b]
-        scene.collided[b] = _observe_slot(
-            b, ego, scene.ego_size[e, 0], scene.ego_size[e, 1], scene, scene.source[e],
+        collided[b] = _observe_slot(
+            b, ego, ego_size[e, 0], ego_size[e, 1], replay, replay_valid, terms, obs, near_index,
+            scratch_dist, scratch_index, leader, lanes, lane_count, scene.source[e],
             scene.offset[e] + step_index[b], scene.self_index[e], scene.episode_road[e],
         )  # fmt: skip
 
@@ -513,6 +525,14 @@ def _fused_reset(
     """Begin the episodes ``new_episode`` [D] at steps ``new_start`` [D] in ``slots`` [D]
     (``core.StitchedSim.reset`` after ``pick_starts``): writes the ego state, the collision flag
     and, with ``write_obs``, the first observation."""
+    terms, obs, replay, replay_valid = scene.terms, scene.obs, scene.replay, scene.replay_valid
+    near_index, scratch_dist, scratch_index = (
+        scene.near_index,
+        scene.scratch_dist,
+        scene.scratch_index,
+    )
+    leader, lanes, lane_count = scene.scratch_leader, scene.lanes, scene.lane_count
+    collided = scene.collided
     for i in range(slots.shape[0]):
         b = slots[i]
         e = new_episode[i]
@@ -526,13 +546,13 @@ def _fused_reset(
         length, width = scene.ego_size[e, 0], scene.ego_size[e, 1]
         row, col, own = scene.source[e], scene.offset[e] + s, scene.self_index[e]
         if write_obs:
-            scene.collided[b] = _observe_slot(
-                b, ego, length, width, scene, row, col, own, scene.episode_road[e]
-            )
+            collided[b] = _observe_slot(
+                b, ego, length, width, replay, replay_valid, terms, obs, near_index,
+                scratch_dist, scratch_index, leader, lanes, lane_count, row, col, own,
+                scene.episode_road[e],
+            )  # fmt: skip
         else:
-            scene.collided[b] = _collides_slot(
-                b, ego, length, width, scene.replay, scene.replay_valid, row, col, own
-            )
+            collided[b] = _collides_slot(b, ego, length, width, replay, replay_valid, row, col, own)
 
 
 def _collides_slot(b, ego, ego_length, ego_width, replay, replay_valid, row, col, own):
@@ -575,11 +595,11 @@ if AVAILABLE:
     _wrap = numba.njit(inline="always", **_jit)(_wrap)
     _overlap = numba.njit(inline="always", **_jit)(_overlap)
     _scan_vehicles = numba.njit(inline="always", **_jit)(_scan_vehicles)
-    _write_observation = numba.njit(**_jit)(_write_observation)
+    _write_observation = numba.njit(inline="always", **_jit)(_write_observation)
     _leader_pair = numba.njit(inline="always", **_jit)(_leader_pair)
     _lane_nearest = numba.njit(inline="always", **_jit)(_lane_nearest)
     _lane_context = numba.njit(inline="always", **_jit)(_lane_context)
-    _observe_slot = numba.njit(**_jit)(_observe_slot)
+    _observe_slot = numba.njit(inline="always", **_jit)(_observe_slot)
     fused_step = numba.njit(**_jit)(_fused_step)
     # numba's cache is keyed by the function's qualified name and line, not by its options: the
     # parallel build needs a function of its own name, or it would load the serial build

@@ -234,7 +234,7 @@ def test_residual_env_adds_the_reference_and_clips(toy):
     from emdp_drive.baselines.residual import ResidualPolicy, ResidualVecEnv
     from emdp_drive.vec_env import EgoReplayVecEnv
 
-    log, _, env = toy
+    log, _, _env = toy
 
     class Constant:
         def __init__(self, value):

@@ -130,7 +130,7 @@ def test_driving_recipe_beats_constant_velocity_and_bc_on_held_out_sumo_logs():
         task_kwargs=task,
         recipe=recipe,
     )
-    assert [step for step, _ in trained.curve][0] == 0 and len(trained.curve) == 3
+    assert trained.curve[0][0] == 0 and len(trained.curve) == 3
     assert trained.model.num_timesteps >= recipe.steps
     env = tr.driving_env(train, ego=egos, **task)
     bc = BehaviourCloning.for_env(env, BCConfig(epochs=10, seed=0))
