@@ -1,4 +1,5 @@
-"""`KinematicBicycle`: the ego's responsive kernel, its exact inverse and its action spaces.
+"""Ego kernels: the :class:`EgoKernel` contract, :class:`KinematicBicycle` (the default) and
+:class:`Unicycle`, each with its exact inverse and its action scaling.
 
 State ``s_r = (x [m], y [m], heading [rad, CCW from +x], speed [m/s])`` at the box centre, in
 float64 (the kernel is where rounding would accumulate). Physical action
@@ -21,12 +22,21 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["META_ACTIONS", "BicycleParams", "InverseResult", "KinematicBicycle"]
+__all__ = [
+    "META_ACTIONS",
+    "BicycleParams",
+    "EgoKernel",
+    "InverseResult",
+    "KinematicBicycle",
+    "Unicycle",
+    "UnicycleParams",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -130,13 +140,76 @@ META_ACTIONS = np.array(
 """Default discrete meta-actions as normalised (acceleration, steering) in [-1, 1]^2."""
 
 
+@runtime_checkable
+class EgoKernel(Protocol):
+    """What :class:`~emdp_drive.env.DrivingTask` needs of an ego kernel: the driving form of
+    :class:`emdp_drive.core.Kernel`. State ``[B, 4]`` = (x [m], y [m], heading [rad], speed
+    [m/s]); physical actions ``[B, 2]``; the policy's normalised actions ``[B, 2]`` in [-1, 1].
+
+    Any object with these members works (no base class); ``compiled_params`` returning None
+    means the compiled step cannot run it and the task uses the NumPy path (saying so once).
+    """
+
+    @property
+    def dt(self) -> float:
+        """Step [s]; must equal the logs' dt."""
+        ...
+
+    @property
+    def action_scale(self) -> tuple[float, float]:
+        """The physical action that the normalised action +1 stands for, per component."""
+        ...
+
+    def scale_action(self, normalised: np.ndarray) -> np.ndarray:
+        """Normalised ``[..., 2]`` -> physical ``[..., 2]``."""
+        ...
+
+    def normalise_action(self, physical: np.ndarray) -> np.ndarray:
+        """Physical ``[..., 2]`` -> normalised ``[..., 2]`` in [-1, 1]."""
+        ...
+
+    def forward(self, state: np.ndarray, action: np.ndarray) -> np.ndarray:
+        """``state`` [B, 4], physical ``action`` [B, 2] -> next state [B, 4]."""
+        ...
+
+    def step(
+        self, responsive: np.ndarray, unresponsive: Mapping[str, np.ndarray], action: np.ndarray
+    ) -> np.ndarray:
+        """The core's :class:`~emdp_drive.core.Kernel` interface."""
+        ...
+
+    def inverse(
+        self,
+        state: np.ndarray,
+        next_state: np.ndarray,
+        *,
+        match: str = "heading",
+        next_speed: np.ndarray | None = None,
+    ) -> InverseResult:
+        """The physical action that takes ``state`` to ``next_state`` (the BC labels)."""
+        ...
+
+    def track(
+        self, state: np.ndarray, target: np.ndarray, following: np.ndarray, last: np.ndarray
+    ) -> np.ndarray:
+        """Physical ``[B, 2]`` closed-loop action towards the logged ``target`` [B, 4] (next
+        step) and ``following`` [B, 4] (the step after; ``last`` [B] bool where ``target`` is
+        the log's last step): the expert replay controller."""
+        ...
+
+    def compiled_params(self) -> np.ndarray | None:
+        """The compiled step's parameter vector (``_fused.Param``), or None."""
+        ...
+
+
 @dataclass(frozen=True, slots=True)
 class InverseResult:
     """The inverse kernel's answer for B transitions.
 
     Attributes:
         acceleration: ``[B]`` float64 [m/s^2], clipped to the limits.
-        steering: ``[B]`` float64 [rad], clipped to the limits.
+        steering: ``[B]`` float64, the second action component clipped to the limits: the
+            steering angle [rad] of the bicycle, the yaw rate [rad/s] of the unicycle.
         reachable: ``[B]`` bool, True when neither value had to be clipped (and the speed was
             high enough to determine the steering).
     """
@@ -167,6 +240,45 @@ class KinematicBicycle:
 
     def __repr__(self) -> str:
         return f"KinematicBicycle({self.params})"
+
+    @property
+    def dt(self) -> float:
+        """Step [s]."""
+        return float(self.params.dt)
+
+    @property
+    def action_scale(self) -> tuple[float, float]:
+        """(acceleration [m/s^2], steering [rad]) of the normalised action +1."""
+        return self.params.action_scale
+
+    def compiled_params(self) -> np.ndarray:
+        """``_fused.Param`` order: lf, lr, max_steer, max_accel, max_brake, v_min, v_max, dt."""
+        p = self.params
+        return np.array(
+            [p.lf, p.lr, p.max_steer, p.max_accel, p.max_brake, p.min_speed, p.max_speed, p.dt],
+            np.float64,
+        )
+
+    def track(
+        self, state: np.ndarray, target: np.ndarray, following: np.ndarray, last: np.ndarray
+    ) -> np.ndarray:
+        """Steer towards the logged next position (``inverse(match="position")``) and choose
+        the acceleration whose new speed covers the logged displacement of the following step,
+        so that under the explicit-Euler step the ego lands on the logged positions; an ego
+        that rolled past a stopped expert waits. The step clips it to the kernel's limits."""
+        dt = self.params.dt
+        steer = self.inverse(state, target, match="position").steering
+        # where this step will put the ego (explicit Euler: position uses the current speed)
+        landing = self.forward(state, np.stack([np.zeros_like(steer), steer], -1))
+        gap = following[:, :2] - landing[:, :2]
+        ahead = gap[:, 0] * np.cos(landing[:, 2]) + gap[:, 1] * np.sin(landing[:, 2]) > 0
+        next_speed = np.where(ahead, np.hypot(gap[:, 0], gap[:, 1]), 0.0) / dt
+        same = np.all(following == target, axis=-1)  # the log's last step: hold its speed
+        next_speed = np.where(same, target[:, 3], next_speed)
+        accel = np.clip(
+            (next_speed - state[:, 3]) / dt, -self.params.max_brake, self.params.max_accel
+        )
+        return np.stack([accel, steer], -1)
 
     # -- actions -------------------------------------------------------------------------------
 
@@ -280,3 +392,146 @@ class KinematicBicycle:
         steer = np.clip(np.where(moving, steer, 0.0), -p.max_steer, p.max_steer)
         reachable &= moving | ~changed
         return InverseResult(acceleration=accel, steering=steer, reachable=reachable)
+
+
+@dataclass(frozen=True, slots=True)
+class UnicycleParams:
+    """Parameters of :class:`Unicycle`.
+
+    Attributes:
+        dt: step [s].
+        max_accel: largest acceleration [m/s^2]. max_brake: largest deceleration [m/s^2] (> 0).
+        max_yaw_rate: largest yaw rate magnitude [rad/s].
+        min_speed, max_speed: speed limits [m/s].
+        action_accel: the normalised acceleration ±1 means ±action_accel [m/s^2].
+        action_yaw_rate: the normalised yaw rate ±1 means ±action_yaw_rate [rad/s] (None:
+            ``max_yaw_rate``).
+    """
+
+    dt: float = 0.1
+    max_accel: float = 5.0
+    max_brake: float = 8.0
+    max_yaw_rate: float = 1.0
+    min_speed: float = 0.0
+    max_speed: float = 40.0
+    action_accel: float = 5.0
+    action_yaw_rate: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("dt", "max_accel", "max_brake", "max_yaw_rate", "action_accel"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (np.isfinite(value) and value > 0):
+                raise ConfigError(f"UnicycleParams: field {name!r} must be > 0, got {value!r}")
+        if not self.min_speed < self.max_speed:
+            raise ConfigError("UnicycleParams: need min_speed < max_speed")
+        rate = self.action_yaw_rate
+        if rate is not None and not (np.isfinite(rate) and 0 < rate <= self.max_yaw_rate):
+            raise ConfigError(
+                f"UnicycleParams: field 'action_yaw_rate' must be in (0, max_yaw_rate] or None, "
+                f"got {rate!r}"
+            )
+
+
+class Unicycle:
+    """A unicycle (point-mass with heading) ego, the delta-heading model of Waymax-style
+    simulators: physical action (acceleration [m/s^2], yaw rate [rad/s]), explicit Euler::
+
+        x' = x + v cos(psi) dt,   y' = y + v sin(psi) dt,
+        psi' = psi + omega dt,    v' = clip(v + a dt, v_min, v_max)
+
+    with ``a`` and ``omega`` clipped to the limits. The inverse is exact for any step this
+    kernel produced: ``a = (v' - v) / dt`` and ``omega = wrap(psi' - psi) / dt``. It has no
+    compiled form: a task with it runs the NumPy path (and says so)."""
+
+    def __init__(self, params: UnicycleParams | None = None) -> None:
+        if params is not None and not isinstance(params, UnicycleParams):
+            raise ConfigError(
+                f"Unicycle: 'params' must be UnicycleParams, got {type(params).__name__}"
+            )
+        self.params = params or UnicycleParams()
+
+    def __repr__(self) -> str:
+        return f"Unicycle({self.params})"
+
+    @property
+    def dt(self) -> float:
+        return float(self.params.dt)
+
+    @property
+    def action_scale(self) -> tuple[float, float]:
+        p = self.params
+        return (
+            float(p.action_accel),
+            float(p.max_yaw_rate if p.action_yaw_rate is None else p.action_yaw_rate),
+        )
+
+    def scale_action(self, normalised: np.ndarray) -> np.ndarray:
+        u = np.clip(np.asarray(normalised, np.float64), -1.0, 1.0)
+        return u * np.asarray(self.action_scale)
+
+    def normalise_action(self, physical: np.ndarray) -> np.ndarray:
+        return np.clip(np.asarray(physical, np.float64) / np.asarray(self.action_scale), -1.0, 1.0)
+
+    def forward(self, state: np.ndarray, action: np.ndarray) -> np.ndarray:
+        p = self.params
+        state = np.asarray(state, np.float64)
+        action = np.asarray(action, np.float64)
+        accel = np.clip(action[..., 0], -p.max_brake, p.max_accel)
+        rate = np.clip(action[..., 1], -p.max_yaw_rate, p.max_yaw_rate)
+        out = np.empty(np.broadcast_shapes(state.shape, action.shape[:-1] + (4,)), np.float64)
+        out[..., 0] = state[..., 0] + state[..., 3] * np.cos(state[..., 2]) * p.dt
+        out[..., 1] = state[..., 1] + state[..., 3] * np.sin(state[..., 2]) * p.dt
+        out[..., 2] = (state[..., 2] + rate * p.dt + np.pi) % (2 * np.pi) - np.pi
+        out[..., 3] = np.clip(state[..., 3] + accel * p.dt, p.min_speed, p.max_speed)
+        return out
+
+    def step(
+        self, responsive: np.ndarray, unresponsive: Mapping[str, np.ndarray], action: np.ndarray
+    ) -> np.ndarray:
+        return self.forward(responsive, action)
+
+    def inverse(
+        self,
+        state: np.ndarray,
+        next_state: np.ndarray,
+        *,
+        match: str = "heading",
+        next_speed: np.ndarray | None = None,
+    ) -> InverseResult:
+        """``match="heading"``: the yaw rate that reaches the next heading (exact for this
+        kernel's own steps); ``"position"``: the yaw rate that turns towards the next
+        position, which only the step after can reach (explicit Euler)."""
+        if match not in ("heading", "position"):
+            raise ConfigError(
+                f"Unicycle.inverse: 'match' must be 'heading' or 'position', got {match!r}"
+            )
+        p = self.params
+        state = np.asarray(state, np.float64)
+        next_state = np.asarray(next_state, np.float64)
+        target_speed = (
+            next_state[..., 3] if next_speed is None else np.asarray(next_speed, np.float64)
+        )
+        raw_accel = (target_speed - state[..., 3]) / p.dt
+        if match == "heading":
+            turn = next_state[..., 2] - state[..., 2]
+        else:
+            turn = (
+                np.arctan2(next_state[..., 1] - state[..., 1], next_state[..., 0] - state[..., 0])
+                - state[..., 2]
+            )
+        raw_rate = ((turn + np.pi) % (2 * np.pi) - np.pi) / p.dt
+        accel = np.clip(raw_accel, -p.max_brake, p.max_accel)
+        rate = np.clip(raw_rate, -p.max_yaw_rate, p.max_yaw_rate)
+        reachable = (np.abs(accel - raw_accel) < 1e-9) & (np.abs(rate - raw_rate) < 1e-9)
+        return InverseResult(acceleration=accel, steering=rate, reachable=reachable)
+
+    def track(
+        self, state: np.ndarray, target: np.ndarray, following: np.ndarray, last: np.ndarray
+    ) -> np.ndarray:
+        """Turn to the logged heading of the next step and take its speed: the logged motion
+        replays exactly where the log is a unicycle's (else within one step's error)."""
+        return self.inverse(state, target, match="heading").action
+
+    def compiled_params(self) -> None:
+        """No compiled form: tasks with a unicycle run the NumPy path."""
+        return None

@@ -8,6 +8,7 @@ adapter. Vector envs reuse :class:`DrivingTask` with B > 1.
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -23,7 +24,7 @@ from .core import (
     TerminationTerm,
     reset_pins,
 )
-from .ego_kernel import META_ACTIONS, BicycleParams, KinematicBicycle
+from .ego_kernel import META_ACTIONS, BicycleParams, EgoKernel, KinematicBicycle
 from .errors import ActionError, ConfigError
 from .log_replay import REPLAY_FIELDS, DrivingLog, load_log, to_demonstrations
 from .observation import ObservationConfig, observe
@@ -75,6 +76,16 @@ def _as_logs(log: LogsArg) -> list[DrivingLog]:
                 f"EgoReplayEnv: 'log' items must be DrivingLog or paths, got {type(item).__name__}"
             )
     return out
+
+
+_WARNED: set[str] = set()
+
+
+def _warn_once(message: str) -> None:
+    """A UserWarning the first time ``message`` comes up in this process."""
+    if message not in _WARNED:
+        _WARNED.add(message)
+        warnings.warn(message, UserWarning, stacklevel=4)
 
 
 def _check_ego(ego: Any) -> None:
@@ -131,7 +142,7 @@ class DrivingTask:
         logs: LogsArg,
         *,
         ego: Any = None,
-        kernel: KinematicBicycle | None = None,
+        kernel: EgoKernel | None = None,
         reward_terms: Sequence[RewardTerm] | None = None,
         terminations: Sequence[TerminationTerm] | None = None,
         action: str = "continuous",
@@ -153,14 +164,24 @@ class DrivingTask:
         if kernel is None:
             half = float(np.median(self.demos.episode_info["ego_length"])) / 2
             kernel = KinematicBicycle(BicycleParams(lf=half, lr=half, dt=dt))
-        if not isinstance(kernel, KinematicBicycle):
+        if not isinstance(kernel, EgoKernel):
+            missing = [
+                name
+                for name in (
+                    "dt", "action_scale", "scale_action", "normalise_action", "forward", "step",
+                    "inverse", "track", "compiled_params",
+                )
+                if not hasattr(kernel, name)
+            ]  # fmt: skip
             raise ConfigError(
-                f"EgoReplayEnv: 'kernel' must be a KinematicBicycle, got {type(kernel).__name__}"
+                f"EgoReplayEnv: 'kernel' {type(kernel).__name__} lacks {missing} of the "
+                "ego_kernel.EgoKernel contract; see KinematicBicycle or Unicycle"
             )
-        if abs(kernel.params.dt - dt) > 1e-9:
+        if abs(kernel.dt - dt) > 1e-9:
             raise ConfigError(
-                f"EgoReplayEnv: kernel dt {kernel.params.dt} s differs from the log dt {dt} s; "
-                "build the kernel with BicycleParams(dt=log.dt) or resample the log"
+                f"EgoReplayEnv: kernel dt {kernel.dt} s differs from the log dt {dt} s; "
+                "build the kernel with the log's dt (e.g. BicycleParams(dt=log.dt)) or "
+                "resample the log"
             )
         if action not in ("continuous", "discrete"):
             raise ConfigError(
@@ -219,7 +240,7 @@ class DrivingTask:
         self._collided = np.zeros(batch, bool)
         self._obs = np.zeros((batch, self.observation_config.size), np.float32)
         self._obs_fresh = False
-        self._scale_pos = np.array(kernel.params.action_scale)  # symmetric: the same both ways
+        self._scale_pos = np.array(kernel.action_scale, np.float64)  # symmetric: both ways
         self._scale_neg = self._scale_pos
         self._meta_physical = kernel.scale_action(self.meta_actions)
         if self.backend == "numba":
@@ -256,7 +277,13 @@ class DrivingTask:
     # -- backends ------------------------------------------------------------------------------
 
     def _fused_terms(self) -> dict[str, Any] | None:
-        """The built-in terms by role, or None when some term needs the generic NumPy path."""
+        """The built-in terms by role, or None when some part needs the generic NumPy path."""
+        return self._fused_plan()[0]
+
+    def _fused_plan(self) -> tuple[dict[str, Any] | None, str]:
+        """(the built-in terms by role, "") or (None, why the compiled step cannot run)."""
+        if self.kernel.compiled_params() is None:
+            return None, f"the kernel {type(self.kernel).__name__} has no compiled form"
         roles: dict[str, Any] = {}
         for term in self.sim.reward_terms:
             if isinstance(term, LogDistance) and "log" not in roles:
@@ -265,42 +292,53 @@ class DrivingTask:
                 if (weights is not None and len(weights) != 4) or (
                     angular is not None and tuple(angular) != (False, False, True, False)
                 ):
-                    return None
+                    return None, f"the reward term {term.name!r} is not on (x, y, heading, speed)"
                 if angular is None and weights is not None and weights[2] != 0:
-                    return None
+                    return None, f"the reward term {term.name!r} weighs an unwrapped heading"
                 roles["log"] = term
             elif isinstance(term, ProximityCost) and "proximity" not in roles:
                 roles["proximity"] = term
             else:
-                return None
+                return (
+                    None,
+                    f"the reward term {term.name!r} ({type(term).__name__}) is not built in",
+                )
         for term in self.sim.termination_terms:
             if isinstance(term, CollisionTermination) and "collision" not in roles:
                 roles["collision"] = term
             elif isinstance(term, DivergenceTermination) and "divergence" not in roles:
                 roles["divergence"] = term
             else:
-                return None
-        return roles
+                return None, (
+                    f"the termination term {term.name!r} ({type(term).__name__}) is not built in"
+                )
+        return roles, ""
 
     def _choose_backend(self, backend: str) -> str:
         if backend not in ("auto", "numba", "numpy"):
             raise ConfigError(
                 f"EgoReplayEnv: 'backend' must be 'auto', 'numba' or 'numpy', got {backend!r}"
             )
-        fusable = self._fused_terms() is not None
+        roles, why = self._fused_plan()
         if backend == "numba":
             if not _fused.AVAILABLE:
                 raise ConfigError(
                     "EgoReplayEnv: backend='numba' needs numba: pip install 'emdp_drive[fast]'"
                 )
-            if not fusable:
+            if roles is None:
                 raise ConfigError(
-                    "EgoReplayEnv: backend='numba' supports only the built-in terms (LogDistance, "
-                    "ProximityCost, CollisionTermination, DivergenceTermination); use 'numpy'"
+                    f"EgoReplayEnv: backend='numba' cannot run this task: {why}; the compiled "
+                    "step runs the KinematicBicycle with LogDistance, ProximityCost, "
+                    "CollisionTermination and DivergenceTermination; use backend='numpy'"
                 )
             return "numba"
-        if backend == "auto" and fusable and _fused.AVAILABLE:
-            return "numba"
+        if backend == "auto" and _fused.AVAILABLE:
+            if roles is not None:
+                return "numba"
+            _warn_once(
+                f"DrivingTask: the NumPy path runs (about 20x slower than the compiled step) "
+                f"because {why}; pass backend='numpy' to silence this"
+            )
         return "numpy"
 
     def _choose_threads(self, threads: int) -> int:
@@ -318,20 +356,9 @@ class DrivingTask:
         roles = self._fused_terms()
         assert roles is not None
         self._roles = roles
-        p = self.kernel.params
-        P = _fused.Param
-        self._params = np.zeros(len(P))
-        for slot, value in (
-            (P.LF, p.lf),
-            (P.LR, p.lr),
-            (P.MAX_STEER, p.max_steer),
-            (P.MAX_ACCEL, p.max_accel),
-            (P.MAX_BRAKE, p.max_brake),
-            (P.VMIN, p.min_speed),
-            (P.VMAX, p.max_speed),
-            (P.DT, p.dt),
-        ):
-            self._params[slot] = value
+        params = self.kernel.compiled_params()
+        assert params is not None and len(params) == len(_fused.Param)
+        self._params = np.ascontiguousarray(params, np.float64)
         T = _fused.Term
         terms = np.zeros(len(T))
         log = roles.get("log")
@@ -495,29 +522,17 @@ class DrivingTask:
         return self._meta_physical[index]
 
     def expert_action(self) -> np.ndarray:
-        """``[B, 2]`` normalised actions that make the ego track the logged expert.
-
-        Closed loop from the *simulated* state: steer towards the logged next position
-        (``inverse(match="position")``) and choose the acceleration whose new speed covers the
-        logged displacement of the following step, so that under the explicit-Euler kernel the
-        ego lands on the logged positions. Clipped to the kernel's limits.
-        """
+        """``[B, 2]`` normalised actions that make the ego track the logged expert: closed
+        loop from the *simulated* state, by the kernel's ``track``
+        (:meth:`~emdp_drive.ego_kernel.KinematicBicycle.track`)."""
         sim = self.sim
         lengths = self.demos.lengths[sim.episode]
         nxt = np.minimum(sim.step_index + 1, lengths - 1)
         after = np.minimum(sim.step_index + 2, lengths - 1)
         target = self.demos.responsive[sim.episode, nxt]
         following = self.demos.responsive[sim.episode, after]
-        steer = self.kernel.inverse(sim.responsive, target, match="position").steering
-        # where this step will put the ego (explicit Euler: position uses the current speed)
-        landing = self.kernel.forward(sim.responsive, np.stack([np.zeros_like(steer), steer], -1))
-        gap = following[:, :2] - landing[:, :2]
-        # only progress along the heading counts: an ego that rolled past a stopped expert waits
-        ahead = gap[:, 0] * np.cos(landing[:, 2]) + gap[:, 1] * np.sin(landing[:, 2]) > 0
-        travel = np.where(ahead, np.hypot(gap[:, 0], gap[:, 1]), 0.0) / self.kernel.params.dt
-        next_speed = np.where(after > nxt, travel, target[:, 3])
-        accel = (next_speed - sim.responsive[:, 3]) / self.kernel.params.dt
-        return self.kernel.normalise_action(np.stack([accel, steer], -1)).astype(np.float32)
+        physical = self.kernel.track(sim.responsive, target, following, after == nxt)
+        return self.kernel.normalise_action(physical).astype(np.float32)
 
     # -- episode control -------------------------------------------------------------------------
 
@@ -651,7 +666,7 @@ class DrivingTask:
 
     def log_time(self) -> np.ndarray:
         """``[B]`` the current time of each slot in its log's clock [s]."""
-        return self._episode_t0[self.sim.episode] + self.sim.step_index * self.kernel.params.dt
+        return self._episode_t0[self.sim.episode] + self.sim.step_index * self.kernel.dt
 
     def ego_ids(self) -> list[str]:
         """The ego vehicle id of each slot."""
@@ -683,7 +698,7 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
         log: LogsArg,
         *,
         ego: Any = None,
-        kernel: KinematicBicycle | None = None,
+        kernel: EgoKernel | None = None,
         reward_terms: Sequence[RewardTerm] | None = None,
         terminations: Sequence[TerminationTerm] | None = None,
         action: str = "continuous",
@@ -727,7 +742,7 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
         if self.task.sim.penalize_termination:
             self._reward_names.append(TERMINATION_PENALTY)
         self._termination_names = [term.name for term in self.task.sim.termination_terms]
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.task.kernel.params.dt)}
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.task.kernel.dt)}
         self._started = False
 
     @property
@@ -777,7 +792,7 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
             "expert": task.demos.responsive[episode, step].copy(),
             "ego": sim.responsive[0].copy(),
             "collision": bool(task._collided[0]),
-            "log_time": float(task._episode_t0[episode] + step * task.kernel.params.dt),
+            "log_time": float(task._episode_t0[episode] + step * task.kernel.dt),
             "ego_id": task._episode_ids[episode],
             "demo_episode": episode,
             "step": step,

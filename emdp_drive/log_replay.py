@@ -198,10 +198,17 @@ class DrivingLog:
             )
             arrays[name] = np.where(valid_arr, array, mean[None, :])
         num_vehicles = shape[1]
+        if ids is not None:
+            texts = [str(i) for i in ids]
+            if any("\x00" in text for text in texts):
+                # NumPy's text arrays drop trailing NULs: such an id would silently change
+                raise LogFormatError(
+                    f"{where(source, 'ids')}an id holds a NUL character; rename the vehicle"
+                )
         ids_arr = (
             np.array([str(i) for i in range(num_vehicles)])
             if ids is None
-            else np.asarray([str(i) for i in ids], dtype=str)
+            else np.asarray(texts, dtype=str)
         )
         if ids_arr.shape != (num_vehicles,):
             raise LogFormatError(

@@ -157,3 +157,106 @@ def test_inverse_below_min_speed_and_unreachable_steps():
     assert inv.acceleration[2] == kernel.params.max_accel and not inv.reachable[2]
     with pytest.raises(ConfigError, match="match"):
         kernel.inverse(state, nxt, match="both")
+
+
+# -- the kernel contract and the second kernel ------------------------------------------------
+
+
+def _unicycle_log(kernel, steps=80, vehicles=4, seed=0):
+    from emdp_drive.log_replay import DrivingLog
+
+    rng = np.random.default_rng(seed)
+    states = np.zeros((steps, vehicles, 4))
+    states[0] = np.stack(
+        [
+            np.arange(vehicles) * 30.0,
+            np.arange(vehicles) * 3.5,
+            np.zeros(vehicles),
+            15 + rng.uniform(0, 5, vehicles),
+        ],
+        -1,
+    )
+    for t in range(steps - 1):
+        action = np.stack(
+            [
+                0.5 * np.sin(0.1 * t + np.arange(vehicles)),
+                0.1 * np.cos(0.05 * t + np.arange(vehicles)),
+            ],
+            -1,
+        )
+        states[t + 1] = kernel.forward(states[t], action)
+    return DrivingLog.create(
+        x=states[..., 0], y=states[..., 1], heading=states[..., 2], speed=states[..., 3],
+        length=np.full(vehicles, 4.5), width=np.full(vehicles, 1.8),
+        valid=np.ones((steps, vehicles), bool), dt=kernel.dt,
+    )  # fmt: skip
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    speed=st.floats(0.5, 40.0),
+    accel=st.floats(-7.9, 4.9),
+    rate=st.floats(-0.99, 0.99),
+    heading=st.floats(-3.1, 3.1),
+)
+def test_unicycle_inverse_of_forward_is_the_identity(speed, accel, rate, heading):
+    from emdp_drive.ego_kernel import Unicycle
+
+    kernel = Unicycle()
+    state = np.array([[10.0, -5.0, heading, speed]])
+    nxt = kernel.forward(state, np.array([[accel, rate]]))
+    inverse = kernel.inverse(state, nxt)
+    if 0 < nxt[0, 3] < kernel.params.max_speed:  # the speed was not clipped
+        np.testing.assert_allclose(inverse.action, [[accel, rate]], atol=1e-9)
+        assert inverse.reachable.all()
+    np.testing.assert_allclose(kernel.forward(state, inverse.action), nxt, atol=1e-9)
+
+
+def test_both_kernels_keep_the_contract():
+    from emdp_drive.ego_kernel import EgoKernel, Unicycle, UnicycleParams
+
+    for kernel in (KinematicBicycle(), Unicycle(UnicycleParams(action_yaw_rate=0.5))):
+        assert isinstance(kernel, EgoKernel)
+        u = np.array([[0.5, -0.4], [-1.0, 1.0]])
+        np.testing.assert_allclose(kernel.normalise_action(kernel.scale_action(u)), u)
+    assert Unicycle(UnicycleParams(action_yaw_rate=0.5)).action_scale == (5.0, 0.5)
+    assert Unicycle().compiled_params() is None
+    assert KinematicBicycle().compiled_params().shape == (8,)
+    with pytest.raises(ConfigError, match="action_yaw_rate"):
+        UnicycleParams(max_yaw_rate=0.5, action_yaw_rate=1.0)
+
+
+def test_a_task_runs_any_kernel_of_the_contract_and_says_why_it_is_not_compiled():
+    from emdp_drive import _fused
+    from emdp_drive.baselines.bc import driving_expert_pairs
+    from emdp_drive.baselines.training import driving_env
+    from emdp_drive.ego_kernel import Unicycle
+    from emdp_drive.env import DrivingTask, EgoReplayEnv
+
+    kernel = Unicycle()
+    log = _unicycle_log(kernel)
+    if _fused.AVAILABLE:
+        with pytest.warns(UserWarning, match="kernel Unicycle has no compiled form"):
+            env = EgoReplayEnv(log, ego=2, kernel=kernel, terminations=())
+        with pytest.raises(ConfigError, match="kernel Unicycle has no compiled form"):
+            DrivingTask(log, kernel=kernel, backend="numba")
+    else:
+        env = EgoReplayEnv(log, ego=2, kernel=kernel, terminations=())
+    assert env.task.backend == "numpy"
+    env.reset(options={"episode": 0, "start": 0})
+    errors = []
+    while True:  # Prop. 2.1 with the unicycle: the expert replays its own log
+        _, _, terminated, truncated, info = env.step(env.expert_action())
+        errors.append(np.hypot(*(info["ego"][:2] - info["expert"][:2])))
+        if terminated or truncated:
+            break
+    assert max(errors) < 1e-6
+    # BC labels come from the same kernel's inverse (yaw rates, normalised)
+    _, actions = driving_expert_pairs(driving_env(log, ego=2, kernel=kernel, backend="numpy"))
+    assert np.abs(actions[:, 1]).max() > 0.05 and np.abs(actions).max() <= 1.0
+
+    class Incomplete:
+        dt = 0.1
+
+    with pytest.raises(ConfigError, match=r"lacks \['action_scale'.*EgoKernel contract"):
+        DrivingTask(log, kernel=Incomplete())

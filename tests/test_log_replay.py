@@ -358,3 +358,15 @@ def test_create_refuses_absurd_headings_before_wrapping():
         DrivingLog.create(**kwargs, source="mem")
     kwargs["heading"] = np.full((6, 2), 7.0)  # an unwrapped but sane heading is wrapped
     assert np.all(np.abs(DrivingLog.create(**kwargs).heading) <= np.pi)
+
+
+@pytest.mark.parametrize("bad", ["0\x00", "a\x00b"])
+def test_ids_with_nul_are_refused_before_numpy_drops_them(bad):
+    """NumPy text arrays drop trailing NULs, so '0\\x00' would silently become '0'."""
+    with pytest.raises(LogFormatError, match="NUL"):
+        DrivingLog.create(
+            x=np.zeros((2, 2)), y=np.zeros((2, 2)), heading=np.zeros((2, 2)),
+            speed=np.zeros((2, 2)), length=np.full(2, 4.0), width=np.full(2, 2.0),
+            valid=np.ones((2, 2), bool),
+            ids=[bad, "b"], dt=0.1,
+        )  # fmt: skip

@@ -390,7 +390,6 @@ def _ids_log(ids: list[str]) -> DrivingLog:
         (["a", ""], "empty"),
         (["a\rb", "b"], "carriage return"),
         (["a\n", "b"], "whitespace"),
-        (["a\x00b", "b"], "NUL"),
         (["\udc80", "b"], "UTF-8"),
     ],
 )

@@ -226,8 +226,9 @@ def test_auto_backend_falls_back_for_custom_terms(logs):
         def __call__(self, transition):
             return np.zeros(transition.responsive.shape[0])
 
-    assert DrivingTask(logs, reward_terms=(Custom(),)).backend == "numpy"
-    with pytest.raises(ConfigError, match="built-in terms"):
+    with pytest.warns(UserWarning, match=r"NumPy path runs .* reward term 'custom' \(Custom\)"):
+        assert DrivingTask(logs, reward_terms=(Custom(),)).backend == "numpy"
+    with pytest.raises(ConfigError, match="reward term 'custom' .* is not built in"):
         DrivingTask(logs, reward_terms=(Custom(),), backend="numba")
 
 
