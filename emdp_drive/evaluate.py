@@ -33,13 +33,13 @@ Suite file layout (paths are relative to the suite file; times are in the log's 
 from __future__ import annotations
 
 import os
+import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-import tomllib
 
 from .core import counter_uniform
 from .ego_kernel import BicycleParams, KinematicBicycle
