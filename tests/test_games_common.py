@@ -133,7 +133,7 @@ def test_expert_actions_in_the_env_give_zero_distance(name):
         demo = recording.demo_actions[episode, steps]
         _, _, terminated, truncated, info = env.step(int(game.demo_to_agent(demo)))
         np.testing.assert_array_equal(env.sim.responsive[0], info["expert"])
-        total += abs(info["log_distance"])
+        total += abs(info["reward_terms"]["log_distance"])
         steps += 1
         done = terminated or truncated
     assert total == 0.0 and steps >= 1

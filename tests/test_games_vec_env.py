@@ -65,7 +65,7 @@ def test_batched_equals_a_loop_of_single_game_envs(name, obs, frame_stack):
             single_obs, single_reward, single_term, single_trunc, info = env.step(actions[k, b])
             assert single_reward == reward[b]
             assert (single_term, single_trunc) == (terminated[b], truncated[b])
-            assert info["log_distance"] == infos["log_distance"][b]
+            assert info["reward_terms"]["log_distance"] == infos["log_distance"][b]
             compared += 1
             if single_term or single_trunc:
                 # the batched env auto-reset: the stack it ended on is in final_obs

@@ -269,18 +269,19 @@ class GameEnv(gymnasium.Env):
         else:
             self.sim.reset()
         info = self._info()
-        for term in (*self.sim.reward_terms, *self.sim.termination_terms):
-            info[term.name] = 0.0 if term in self.sim.reward_terms else False
+        info["reward_terms"] = {term.name: 0.0 for term in self.sim.reward_terms}
+        info["termination_terms"] = {term.name: False for term in self.sim.termination_terms}
         return self._observation(fresh=True), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         index = _as_action(action, int(self.action_space.n), self.game.agent_actions)
         result = self.sim.step(np.array([index], np.int64))
         info = self._info()
-        for name, value in result.reward_terms.items():
-            info[name] = float(value[0])
-        for name, flag in result.termination_terms.items():
-            info[name] = bool(flag[0])
+        # the layout of EgoReplayEnv: every term by name in two dicts
+        info["reward_terms"] = {name: float(v[0]) for name, v in result.reward_terms.items()}
+        info["termination_terms"] = {
+            name: bool(flag[0]) for name, flag in result.termination_terms.items()
+        }
         obs = self._observation(fresh=False)
         return (
             obs,
