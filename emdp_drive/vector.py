@@ -7,6 +7,7 @@ compiled or vectorised pass, no Python loop over envs), then resets the finished
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -15,9 +16,17 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from .core import reset_pins
+from .default_log import DEFAULT_LOG
 from .env import DrivingTask, LogsArg
+from .errors import ConfigError
 
-__all__ = ["AutoresetStep", "EgoReplayVectorEnv", "autoreset_step", "same_step_infos"]
+__all__ = [
+    "AutoresetStep",
+    "EgoReplayVectorEnv",
+    "autoreset_step",
+    "make_vector_env",
+    "same_step_infos",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,21 +109,66 @@ def same_step_infos(
     return infos
 
 
-class EgoReplayVectorEnv(VectorEnv):
-    """``num_envs`` driving eMDPs as one gymnasium ``VectorEnv`` (same-step auto-reset).
+def _autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
+    """``mode`` as an :class:`AutoresetMode`; its name in any case (``"next_step"``) or its
+    value (``"NextStep"``) work too."""
+    if isinstance(mode, AutoresetMode):
+        return mode
+    for member in AutoresetMode:
+        if str(mode).lower() in (member.name.lower(), member.value.lower()):
+            return member
+    choices = ", ".join(repr(member.name.lower()) for member in AutoresetMode)
+    raise ConfigError(
+        f"EgoReplayVectorEnv: 'autoreset_mode' must be a gymnasium AutoresetMode or one of "
+        f"{choices}, got {mode!r}"
+    )
 
-    When a slot finishes, the observation returned for it is the first of its next episode and
-    ``infos["final_obs"][i]`` (with mask ``infos["_final_obs"]``) holds the last one;
-    ``infos["final_info"]`` carries every term and ``collision`` for those slots. Every term's value is in
-    ``infos`` by name with its ``_name`` mask. Constructor keywords are those of
-    :class:`~emdp_drive.env.DrivingTask`.
+
+def _reset_mask(options: dict[str, Any], num_envs: int) -> np.ndarray:
+    """Pop and check ``options["reset_mask"]`` ([B] bool with a True), as gymnasium's envs do."""
+    mask = options.pop("reset_mask")
+    if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (num_envs,)):
+        raise ConfigError(
+            f"EgoReplayVectorEnv.reset: options['reset_mask'] must be a numpy bool array of shape "
+            f"({num_envs},), got {mask!r}"
+        )
+    if not mask.any():
+        raise ConfigError("EgoReplayVectorEnv.reset: options['reset_mask'] has no True entry")
+    return mask
+
+
+class EgoReplayVectorEnv(VectorEnv):
+    """``num_envs`` driving eMDPs as one gymnasium ``VectorEnv``.
+
+    ``autoreset_mode`` is one of gymnasium's (``metadata["autoreset_mode"]`` says which):
+
+    - ``NEXT_STEP`` (default, as gymnasium's own vector envs): a finished slot returns its last
+      observation; the *next* ``step`` resets it (its action is ignored, reward 0, no flags) and
+      returns the first observation of the new episode. gymnasium's vector wrappers
+      (``NormalizeObservation``, ``FlattenObservation``, ...) need this mode or ``DISABLED``.
+    - ``SAME_STEP``: the observation returned for a finished slot is the first of its next
+      episode and ``infos["final_obs"][i]`` (mask ``infos["_final_obs"]``) holds the last one;
+      ``infos["final_info"]`` carries every term and ``collision`` for those slots.
+    - ``DISABLED``: finished slots stay finished until ``reset(options={"reset_mask": mask})``
+      resets them; stepping one before that raises :class:`~emdp_drive.errors.ConfigError`.
+
+    Every term's value and ``collision`` are in ``infos`` by name, with a ``_name`` mask of the
+    slots that stepped. Constructor keywords are those of :class:`~emdp_drive.env.DrivingTask`.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}  # noqa: RUF012
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012
 
     def __init__(
-        self, logs: LogsArg, num_envs: int, *, seed: int | None = None, **task_kwargs: Any
+        self,
+        logs: LogsArg,
+        num_envs: int,
+        *,
+        seed: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        **task_kwargs: Any,
     ):
+        self.autoreset_mode = _autoreset_mode(autoreset_mode)
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
         self.task = DrivingTask(logs, num_slots=num_envs, seed=seed, **task_kwargs)
         self.num_envs = self.task.num_slots
         self.single_action_space = self.task.single_action_space
@@ -124,17 +178,61 @@ class EgoReplayVectorEnv(VectorEnv):
             self.single_observation_space, self.num_envs
         )
         self.render_mode = None
+        # NEXT_STEP: the slots whose episode ended in the last step, reset by the next one
+        self._autoreset = np.zeros(self.num_envs, bool)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset every slot, or those of ``options["reset_mask"]`` ([B] bool); the other
+        options pin the start (``episode``, ``start``)."""
+        mask = None
+        if isinstance(options, Mapping) and "reset_mask" in options:
+            options = dict(options)
+            mask = _reset_mask(options, self.num_envs)
         pin = reset_pins(options, type(self).__name__)
         if seed is not None:
             self.task.sim.reseed(seed)
-        self.task.reset(None, **pin)
+        self.task.reset(mask, **pin)
+        if mask is None:
+            self._autoreset[:] = False
+        else:
+            self._autoreset[mask] = False
         return self.task.observe().copy(), {}
 
     def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if self.autoreset_mode is AutoresetMode.SAME_STEP:
+            return self._step_same(actions)
+        task = self.task
+        physical = task.physical_action(actions)
+        stepped = np.ones(self.num_envs, bool)
+        if self.autoreset_mode is AutoresetMode.NEXT_STEP:
+            if self._autoreset.any():
+                task.reset(self._autoreset)
+                stepped = ~self._autoreset
+        else:
+            finished = task.sim.needs_reset
+            if finished.any():
+                raise ConfigError(
+                    f"EgoReplayVectorEnv.step: slots {np.flatnonzero(finished).tolist()} finished "
+                    "and autoreset_mode is DISABLED; reset them with "
+                    "reset(options={'reset_mask': mask}) before stepping"
+                )
+        reward, terminated, truncated, terms = task.step(
+            physical, None if stepped.all() else stepped
+        )
+        reward = np.where(stepped, reward, 0.0)
+        terminated = terminated & stepped
+        truncated = truncated & stepped
+        infos: dict[str, Any] = {}
+        for name, value in {**terms, "collision": task.collided().copy()}.items():
+            infos[name], infos[f"_{name}"] = value, stepped
+        self._autoreset = terminated | truncated
+        return task.observe().copy(), reward, terminated, truncated, infos
+
+    def _step_same(
         self, actions: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         result = autoreset_step(self.task, actions)
@@ -146,3 +244,13 @@ class EgoReplayVectorEnv(VectorEnv):
             {**result.terms, "collision": result.collided},
         )
         return result.observation, result.reward, result.terminated, result.truncated, infos
+
+
+def make_vector_env(
+    num_envs: int = 1, log: LogsArg = DEFAULT_LOG, **kwargs: Any
+) -> EgoReplayVectorEnv:
+    """The vector entry point of ``emdp_drive/EgoReplay-v0``:
+    ``gymnasium.make_vec(ENV_ID, num_envs, vectorization_mode="vector_entry_point", log=...)``
+    builds one batched :class:`EgoReplayVectorEnv` (the packaged default log when ``log`` is
+    not given); the other keywords are its own."""
+    return EgoReplayVectorEnv(log, num_envs, **kwargs)

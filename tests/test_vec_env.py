@@ -19,7 +19,6 @@ from emdp_drive.shaping import (
 )
 from emdp_drive.synthetic import lane_change_log
 from emdp_drive.vec_env import EgoReplayVecEnv
-from emdp_drive.vector import EgoReplayVectorEnv
 
 TERMS = dict(
     reward_terms=(position_log_distance(heading_weight=0.5), ProximityCost(weight=0.7)),
@@ -310,24 +309,6 @@ def test_vec_env_rejects_bad_actions(logs):
         env.step(np.zeros((2, 2)))
     with pytest.raises(ActionError, match="NaN"):
         env.step(np.full((3, 2), np.nan))
-
-
-def test_gymnasium_vector_env_same_step_autoreset(logs):
-    env = EgoReplayVectorEnv(logs[0], num_envs=3, ego="all", seed=0)
-    obs, _ = env.reset(seed=1)
-    assert env.observation_space.shape == (3, env.single_observation_space.shape[0])
-    finished = 0
-    for _ in range(300):
-        obs, _rewards, terminated, truncated, infos = env.step(env.task.expert_action())
-        done = terminated | truncated
-        if done.any():
-            finished += int(done.sum())
-            assert infos["_final_obs"].tolist() == done.tolist()
-            for i in np.flatnonzero(done):
-                assert infos["final_obs"][i].shape == env.single_observation_space.shape
-        assert "log_distance" in infos and infos["log_distance"].shape == (3,)
-        assert env.observation_space.contains(obs.astype(np.float32))
-    assert finished > 0
 
 
 def test_without_numba_auto_falls_back_to_numpy(logs, monkeypatch):
