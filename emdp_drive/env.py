@@ -23,6 +23,7 @@ from .core import (
     TerminationTerm,
     reset_pins,
 )
+from .default_log import DEFAULT_LOG
 from .ego_kernel import META_ACTIONS, BicycleParams, KinematicBicycle
 from .errors import ActionError, ConfigError
 from .log_replay import REPLAY_FIELDS, DrivingLog, load_log, to_demonstrations
@@ -680,7 +681,7 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
 
     def __init__(
         self,
-        log: LogsArg,
+        log: LogsArg = DEFAULT_LOG,
         *,
         ego: Any = None,
         kernel: KinematicBicycle | None = None,
@@ -803,4 +804,8 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
 def register() -> None:
     """Register ``emdp_drive/EgoReplay-v0`` with gymnasium (idempotent)."""
     if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point="emdp_drive.env:EgoReplayEnv")
+        gym.register(
+            id=ENV_ID,
+            entry_point="emdp_drive.env:EgoReplayEnv",
+            vector_entry_point="emdp_drive.vector:make_vector_env",
+        )
