@@ -289,28 +289,18 @@ def write_report(
 
 
 def _load_policy(spec: str, algo: str) -> Any:
+    """A reference policy name, or a saved model with its task layout
+    (:func:`emdp_drive.layout.load_policy`)."""
+    from .layout import load_policy
+
     if spec in REFERENCE_POLICIES:
         return spec
-    path = Path(spec)
-    if path.suffix != ".zip":
+    if Path(spec).suffix not in (".zip", ".pt"):
         raise EmdpError(
-            f"--policy {spec!r}: expected {', '.join(REFERENCE_POLICIES)} or a saved SB3 model (.zip)"
+            f"--policy {spec!r}: expected {', '.join(REFERENCE_POLICIES)}, a saved SB3 model "
+            "(.zip) or a BC policy (.pt)"
         )
-    if not path.is_file():
-        raise EmdpError(f"--policy {spec}: no such model file")
-    try:
-        import stable_baselines3 as sb3
-    except ImportError:
-        raise EmdpError(
-            "--policy model.zip needs stable-baselines3 (pip install emdp_drive[train])"
-        ) from None
-    model_class = getattr(sb3, algo.upper())
-    try:
-        return model_class.load(str(path), device="cpu")
-    except Exception as exc:  # SB3 raises many kinds; name the file and the algorithm
-        raise EmdpError(
-            f"--policy {spec}: could not load it as {algo.upper()} ({exc}); check --algo"
-        ) from None
+    return load_policy(spec, algo)
 
 
 def run_eval(args: argparse.Namespace) -> int:
@@ -377,14 +367,25 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument(
         "--policy",
         required=True,
-        help=f"{' | '.join(REFERENCE_POLICIES)} | path to a saved SB3 model (.zip)",
+        help=f"{' | '.join(REFERENCE_POLICIES)} | a saved SB3 model (.zip) | a BC policy (.pt); "
+        "a model is evaluated in the task layout saved with it",
     )
-    parser.add_argument("--suite", required=True, help="scenario suite (.toml)")
+    parser.add_argument(
+        "--suite",
+        required=True,
+        help="scenario suite: a .toml file or the name of a packaged suite (basic)",
+    )
     parser.add_argument("--report", required=True, help="output folder of the report")
     parser.add_argument(
         "--algo", default="ppo", choices=SB3_ALGORITHMS, help="SB3 class of a .zip model"
     )
-    parser.add_argument("--action", default="continuous", choices=("continuous", "discrete"))
+    parser.add_argument(
+        "--action",
+        default=None,
+        choices=("continuous", "discrete"),
+        help="the model's action set (default: the task layout saved with the model, else "
+        "continuous; a value that contradicts the saved layout is an error)",
+    )
     parser.add_argument("--batch-size", type=int, default=16, help="scenarios per batched task")
     parser.add_argument("--executor", default="local", choices=("local", "ray"))
     parser.add_argument(

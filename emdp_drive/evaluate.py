@@ -64,7 +64,9 @@ __all__ = [
     "as_actor",
     "evaluate",
     "load_suite",
+    "packaged_suites",
     "planner",
+    "suite_path",
 ]
 
 _SCENARIO_KEYS = ("name", "log", "ego", "start", "end", "thresholds")
@@ -184,6 +186,15 @@ class Suite:
                 return scenario
         raise KeyError(f"suite {self.name!r} has no scenario {name!r}")
 
+    @classmethod
+    def packaged(cls, name: str = "basic") -> Suite:
+        """A suite shipped with the package, by name (:func:`packaged_suites`)."""
+        if name not in packaged_suites():
+            raise ConfigError(
+                f"no packaged suite {name!r}; the packaged suites are {', '.join(packaged_suites())}"
+            )
+        return load_suite(name)
+
 
 def _number(value: Any, where: str, key: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -211,15 +222,36 @@ def _threshold_table(table: Mapping[str, Any], label: str) -> dict[str, Any]:
     return out
 
 
+PACKAGED_SUITES = Path(__file__).parent / "suites"
+"""Folder of the suites shipped with the package (``suites/NAME/suite.toml``)."""
+
+
+def packaged_suites() -> list[str]:
+    """Names of the suites shipped with the package (``"basic"``)."""
+    return sorted(p.parent.name for p in PACKAGED_SUITES.glob("*/suite.toml"))
+
+
+def suite_path(spec: str | os.PathLike[str]) -> Path:
+    """``spec`` as a suite file: an existing path, else the name of a packaged suite
+    (:func:`packaged_suites`), which works from any folder."""
+    path = Path(spec)
+    if not path.exists() and str(spec) in packaged_suites():
+        return PACKAGED_SUITES / str(spec) / "suite.toml"
+    return path
+
+
 def load_suite(path: str | os.PathLike[str]) -> Suite:
     """Read a scenario suite (TOML, layout in the module docstring) and load its logs.
 
-    Every problem raises :class:`ConfigError` naming the file, the scenario and the key, with
-    what to change.
+    ``path`` is a suite file or the name of a packaged suite (``"basic"``). Every problem
+    raises :class:`ConfigError` naming the file, the scenario and the key, with what to change.
     """
-    path = Path(path)
+    path = suite_path(path)
     if not path.is_file():
-        raise ConfigError(f"{path}: no such suite file; pass the path of a suite .toml")
+        raise ConfigError(
+            f"{path}: no such suite file; pass the path of a suite .toml or the name of a "
+            f"packaged suite ({', '.join(packaged_suites())})"
+        )
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
@@ -326,7 +358,7 @@ def _as_scenarios(target: Any, thresholds: Thresholds | None) -> tuple[list[Scen
     """Normalise the ``suite | logs`` argument of :func:`evaluate`."""
     if isinstance(target, Suite):
         return list(target.scenarios), target.name
-    if isinstance(target, (str, os.PathLike)) and Path(target).suffix == ".toml":
+    if isinstance(target, (str, os.PathLike)) and suite_path(target).suffix == ".toml":
         suite = load_suite(target)
         return list(suite.scenarios), suite.name
     items = (
@@ -599,7 +631,8 @@ def as_actor(policy: Any) -> Actor:
     ):
         return policy
     if callable(getattr(policy, "predict", None)):
-        return _Sb3Policy(policy, name=type(policy).__name__)
+        name = getattr(policy, "name", None)
+        return _Sb3Policy(policy, name=name if isinstance(name, str) else type(policy).__name__)
     if callable(policy):
         return ObservationPolicy(policy, name=getattr(policy, "__name__", type(policy).__name__))
     raise ConfigError(
@@ -744,6 +777,7 @@ class _RunSettings:
     observation: ObservationConfig | None
     steps_per_action: int
     kernel_params: BicycleParams | None
+    meta_actions: np.ndarray | None
     ttc_horizon: float
     terminate_on_collision: bool
     keep_rollouts: bool
@@ -764,9 +798,12 @@ def _run_batch(
         kernel=kernel,
         terminations=None if settings.terminate_on_collision else (),
         action=settings.action,
+        meta_actions=settings.meta_actions,
+        steps_per_action=1,  # the loop below holds actions itself
         observation=settings.observation,
         num_slots=batch,
     )
+    _check_fits(actor, task, scenarios)
     demos = task.demos
     # each window holds its ego throughout, so log b gave exactly episode b
     episodes = np.arange(batch)
@@ -900,10 +937,11 @@ def evaluate(
     thresholds: Thresholds | None = None,
     batch_size: int = 16,
     executor: str = "local",
-    action: str = "continuous",
+    action: str | None = None,
     observation: ObservationConfig | None = None,
-    steps_per_action: int = 1,
+    steps_per_action: int | None = None,
     kernel_params: BicycleParams | None = None,
+    meta_actions: np.ndarray | None = None,
     ttc_horizon: float = 3.0,
     terminate_on_collision: bool = True,
     keep_rollouts: bool = True,
@@ -919,16 +957,29 @@ def evaluate(
             default :class:`Thresholds`, i.e. only "no collision").
         batch_size: B, slots per DrivingTask; scenarios are run in batches of at most B.
         executor: ``"local"`` or ``"ray"`` (batches fan out as Ray tasks; same results).
-        action, observation, steps_per_action: the task layout the policy was trained on (see
-            :class:`DrivingTask`).
-        kernel_params: the ego kernel (its dt is set to the log's); default: lf = lr = half the
-            ego length, the other :class:`BicycleParams` defaults.
+        action, observation, steps_per_action, meta_actions: the task layout the policy was
+            trained on (see :class:`DrivingTask`). Default: the policy's ``task_layout`` (a
+            model read by :func:`emdp_drive.layout.load_policy` carries the one it was saved
+            with), else continuous actions, the default observation, 1 step per action. An
+            option that contradicts the policy's layout raises :class:`ConfigError`.
+        kernel_params: the ego kernel (its dt is set to the log's); default: the layout's, else
+            lf = lr = half the ego length and the other :class:`BicycleParams` defaults.
         ttc_horizon: look-ahead of the time-to-collision [s].
         terminate_on_collision: end a rollout at its first collision (App. D), as in training.
         keep_rollouts: keep each scenario's :class:`Rollout` in the result (for plots).
         progress: show a tqdm progress bar over scenarios.
     """
     actor = as_actor(policy)
+    layout = _resolve_layout(
+        getattr(policy, "task_layout", None),
+        action=action,
+        observation=observation,
+        steps_per_action=steps_per_action,
+        kernel_params=kernel_params,
+        meta_actions=meta_actions,
+    )
+    action = layout["action"]
+    steps_per_action = layout["steps_per_action"]
     scenario_list, suite_name = _as_scenarios(scenarios, thresholds)
     if int(batch_size) < 1:
         raise ConfigError(f"evaluate: 'batch_size' must be >= 1, got {batch_size}")
@@ -940,9 +991,10 @@ def evaluate(
     batches = _batches(scenario_list, size)
     settings = _RunSettings(
         action=action,
-        observation=observation,
+        observation=layout["observation"],
         steps_per_action=int(steps_per_action),
-        kernel_params=kernel_params,
+        kernel_params=layout["kernel_params"],
+        meta_actions=layout["meta_actions"],
         ttc_horizon=float(ttc_horizon),
         terminate_on_collision=bool(terminate_on_collision),
         keep_rollouts=bool(keep_rollouts),
@@ -965,6 +1017,87 @@ def evaluate(
     return Report(
         policy=actor.name, results=tuple(r for r in results if r is not None), suite=suite_name
     )
+
+
+def _resolve_layout(saved: Any, **given: Any) -> dict[str, Any]:
+    """The task options of one evaluate call: each given one, else the policy's saved layout's,
+    else the default; ConfigError when a given one contradicts the saved layout."""
+    defaults: dict[str, Any] = {
+        "action": "continuous",
+        "observation": None,
+        "steps_per_action": 1,
+        "kernel_params": None,
+        "meta_actions": None,
+    }
+    if saved is None:
+        return {k: (defaults[k] if v is None else v) for k, v in given.items()}
+    stored = saved.evaluate_kwargs()
+    out = {}
+    for key, value in given.items():
+        if value is None:
+            out[key] = stored[key]
+            continue
+        if not _same_option(key, value, stored[key]):
+            raise ConfigError(
+                f"evaluate: {key}={_show(value)} contradicts the policy's saved task layout "
+                f"({key}={_show(stored[key])}; the model was trained with {saved.describe()}); "
+                f"leave '{key}' out to use the saved layout"
+            )
+        out[key] = value
+    return out
+
+
+def _same_option(key: str, value: Any, stored: Any) -> bool:
+    if key == "observation":
+        return bool(value.resolved(bool(stored.lane_features)) == stored)
+    if key == "kernel_params":
+        return bool(replace(value, dt=stored.dt) == stored)
+    if key == "meta_actions":
+        return stored is not None and np.array_equal(np.asarray(value), stored)
+    return bool(value == stored)
+
+
+def _show(value: Any) -> str:
+    return repr(value.tolist() if isinstance(value, np.ndarray) else value)
+
+
+def _expected_observation_shape(model: Any) -> tuple[int, ...] | None:
+    inner = getattr(model, "model", None)
+    for candidate in (model, inner):
+        if candidate is None:
+            continue
+        space = getattr(candidate, "observation_space", None)
+        shape = getattr(space, "shape", None)
+        if shape:
+            return tuple(int(n) for n in shape)
+        shape = getattr(candidate, "observation_shape", None)
+        if shape:
+            return tuple(int(n) for n in shape)
+    return None
+
+
+def _check_fits(actor: Any, task: DrivingTask, scenarios: Sequence[Scenario]) -> None:
+    """ConfigError (not a crash deep in the model) when a model's input does not match the
+    task's observation, naming the sizes and the remedy."""
+    model = getattr(actor, "model", None)
+    if model is None:
+        return
+    expected = _expected_observation_shape(model)
+    got = task.single_observation_space.shape
+    if expected is not None and expected != got:
+        layout = getattr(model, "task_layout", None)
+        hint = (
+            "the model file carries no task layout (saved before layouts were stored): pass "
+            "the observation=, action= and kernel_params= it was trained with, or re-save it "
+            "with emdp_drive.baselines.training.save_model"
+            if layout is None
+            else f"its saved layout ({layout.describe()}) does not fit these logs"
+        )
+        raise ConfigError(
+            f"evaluate: the policy {actor.name!r} reads observations of shape {expected}, the "
+            f"task of scenario {scenarios[0].name!r} gives {got} ({task.observation_config}); "
+            + hint
+        )
 
 
 class _NoBar:

@@ -11,11 +11,24 @@ The suite is found, first match wins, from:
 2. the command line: ``pytest --emdp-suite path/suite.toml`` (relative to the working folder);
 3. the ini setting ``emdp_suite = path/suite.toml`` (relative to the ini file's folder).
 
+A suite path may also be the name of a packaged suite (``--emdp-suite basic``).
+
 Each scenario becomes one test id (the scenario's name). ``scenario`` is an
 :class:`emdp_drive.evaluate.Scenario`; ``scenario.run(policy, **options)`` returns its
 :class:`~emdp_drive.evaluate.ScenarioResult`, whose ``repr`` lists the failed checks so the
-assertion message says what broke. Enable with ``-p emdp_drive.pytest_plugin`` or the
-``pytest11`` entry point.
+assertion message says what broke.
+
+A saved model: ``pytest --emdp-policy runs/ppo/model.zip`` (or the ini setting
+``emdp_policy``; ``--emdp-algo`` names its SB3 class, default ``ppo``) gives the
+``emdp_policy`` fixture, the model read with the task layout it was saved with
+(:func:`emdp_drive.layout.load_policy`), so ``scenario.run(emdp_policy)`` scores it in the task
+it was trained for::
+
+    def test_model(scenario, emdp_policy):
+        assert scenario.run(emdp_policy).passed
+
+The plugin is loaded by the ``pytest11`` entry point once emdp_drive is installed (do not also
+pass ``-p emdp_drive.pytest_plugin``: pytest then reports it as already registered).
 """
 
 from __future__ import annotations
@@ -29,6 +42,7 @@ from .errors import ConfigError
 from .evaluate import load_suite
 
 _MARKER = "emdp_suite"
+_POLICY = "emdp_policy"
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
@@ -41,12 +55,47 @@ def pytest_addoption(parser: pytest.Parser) -> None:
         help="scenario suite (.toml) whose scenarios parametrise the 'scenario' argument",
     )
     parser.addini(_MARKER, "scenario suite (.toml) for the 'scenario' argument", default="")
+    group.addoption(
+        "--emdp-policy",
+        action="store",
+        default=None,
+        metavar="PATH",
+        help="saved model (.zip SB3, .pt BC) for the 'emdp_policy' fixture, read with its layout",
+    )
+    group.addoption(
+        "--emdp-algo", action="store", default="ppo", help="SB3 class of --emdp-policy (ppo)"
+    )
+    parser.addini(_POLICY, "saved model for the 'emdp_policy' fixture", default="")
 
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
         "markers", f"{_MARKER}(path): the scenario suite (.toml) that parametrises 'scenario'"
     )
+
+
+@pytest.fixture(scope="session")
+def emdp_policy(pytestconfig: pytest.Config) -> Any:
+    """The model of ``--emdp-policy`` (or the ``emdp_policy`` ini setting, relative to the ini
+    file), read with its task layout: a :class:`~emdp_drive.layout.SavedPolicy`."""
+    from .layout import load_policy
+
+    option = pytestconfig.getoption("--emdp-policy")
+    if option:
+        path = Path(option)
+    else:
+        ini = pytestconfig.getini(_POLICY)
+        if not ini:
+            raise pytest.UsageError(
+                "the 'emdp_policy' fixture needs a model: pass --emdp-policy PATH or set "
+                "'emdp_policy = PATH' in the ini file"
+            )
+        base = pytestconfig.inipath.parent if pytestconfig.inipath else pytestconfig.rootpath
+        path = base / str(ini)
+    try:
+        return load_policy(path, pytestconfig.getoption("--emdp-algo"))
+    except ConfigError as exc:
+        raise pytest.UsageError(f"emdp_drive policy: {exc}") from None
 
 
 def _suite_path(metafunc: pytest.Metafunc) -> Path | None:

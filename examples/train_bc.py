@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> Path:
     observations, actions = expert_pairs(env)
     bc = BehaviourCloning.for_env(env, BCConfig(epochs=args.epochs, seed=args.seed))
     bc.fit(observations, actions, progress=args.progress)
-    path = bc.save(out / "bc.pt")
+    path = bc.save(out / "bc.pt", layout=env)  # the task layout (driving; None for games)
     print(f"{len(actions)} pairs, final loss {bc.history[-1]:.4g}; saved {path}")
     return path
 

@@ -157,7 +157,7 @@ def test_saved_sb3_model_runs_from_the_command_line(tmp_path):
     )
     assert code in (0, 1)
     data = json.loads((out / "report.json").read_text())
-    assert data["policy"] == "PPO" and len(data["scenarios"]) == 4
+    assert data["policy"] == "model.zip" and len(data["scenarios"]) == 4
 
 
 def _eval_args(suite: Path, report: Path) -> list[str]:

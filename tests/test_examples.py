@@ -35,6 +35,7 @@ def test_driving_examples(tmp_path):
             "--no-progress",
             "--window",
             "10",
+            "--no-lane-features",  # evaluate.py's default is on: the saved layout must win
         ]
     )
     assert (tmp_path / "ppo" / "progress.csv").read_text().count("\n") >= 1
@@ -46,7 +47,8 @@ def test_driving_examples(tmp_path):
             "--log",
             str(tmp_path / "ppo" / "train_log.npz"),
             "--models",
-            f"{ppo_path},{bc_path}",
+            str(ppo_path),
+            str(bc_path),
             "--window",
             "20",
             "--limit",
@@ -93,3 +95,32 @@ def test_game_examples(tmp_path):
         ]
     )
     assert bc.exists()
+
+
+def test_evaluate_example_help_and_a_model_that_does_not_fit(tmp_path, capsys):
+    """``--models a.zip b.pt`` is documented in ``--help``; a model without a saved layout whose
+    input does not fit exits 2 with the reason, no traceback."""
+    import subprocess
+
+    from stable_baselines3 import PPO
+
+    from emdp_drive.env import EgoReplayEnv, ObservationConfig
+    from emdp_drive.synthetic import lane_change_log
+
+    with pytest.raises(SystemExit) as exit_info:
+        _load("evaluate").main(["--help"])
+    assert exit_info.value.code == 0
+    assert "space- (or comma-) separated" in capsys.readouterr().out
+    log = lane_change_log(seed=0, duration=6.0)
+    log.save(tmp_path / "log.npz")
+    env = EgoReplayEnv(log, observation=ObservationConfig(num_neighbors=2))
+    PPO("MlpPolicy", env, n_steps=16, batch_size=16, device="cpu").save(tmp_path / "old.zip")
+    done = subprocess.run(
+        [sys.executable, str(EXAMPLES / "evaluate.py"), "--log", str(tmp_path / "log.npz")]
+        + ["--models", str(tmp_path / "old.zip"), "--limit", "2"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2, done.stderr
+    assert "reads observations of shape" in done.stderr and "Traceback" not in done.stderr

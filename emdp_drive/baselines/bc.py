@@ -38,6 +38,7 @@ __all__ = [
     "driving_expert_pairs",
     "expert_pairs",
     "game_expert_pairs",
+    "read_bc_layout",
 ]
 
 FORMAT = "emdp_drive.BehaviourCloning/1"
@@ -300,10 +301,19 @@ class BehaviourCloning:
 
     # -- files -----------------------------------------------------------------------------------
 
-    def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write the weights and config to ``path`` atomically (temp file, then rename)."""
+    def save(self, path: str | os.PathLike[str], *, layout: Any = None) -> Path:
+        """Write the weights and config to ``path`` atomically (temp file, then rename).
+
+        ``layout``: the :class:`~emdp_drive.layout.TaskLayout` of the env the policy was fitted
+        for, or that env itself (its layout is taken); stored as the ``"layout"`` entry so
+        ``emdp-drive eval`` and :func:`~emdp_drive.layout.load_policy` rebuild that task.
+        """
+        from ..layout import TaskLayout
+
         torch = _torch()
         path = Path(path)
+        if layout is not None and not isinstance(layout, TaskLayout):
+            layout = TaskLayout.from_env(layout)
         payload = {
             "format": FORMAT,
             "observation_shape": list(self.observation_shape),
@@ -313,6 +323,7 @@ class BehaviourCloning:
             "config": {**asdict(self.config), "hidden": list(self.config.hidden)},
             "history": [float(h) for h in self.history],
             "state_dict": {k: v.detach().cpu() for k, v in self.network.state_dict().items()},
+            "layout": None if layout is None else layout.to_dict(),
         }
         return atomic_write(path, lambda tmp: torch.save(payload, tmp))
 
@@ -461,3 +472,17 @@ def expert_pairs(env: Any) -> tuple[np.ndarray, np.ndarray]:
     if hasattr(base, "recording") and hasattr(base, "game"):
         return game_expert_pairs(base)
     return driving_expert_pairs(base)
+
+
+def read_bc_layout(path: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The ``"layout"`` entry of a BC file written by :meth:`BehaviourCloning.save` (a
+    :meth:`~emdp_drive.layout.TaskLayout.to_dict` object), or None when it has none."""
+    torch = _torch()
+    try:
+        payload = torch.load(Path(path), map_location="cpu", weights_only=True)
+    except Exception as exc:
+        raise ConfigError(f"{path}: not a BC policy file ({type(exc).__name__}: {exc})") from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise ConfigError(f"{path}: field 'format' is not {FORMAT!r}; not a BC policy file")
+    layout = payload.get("layout")
+    return layout if isinstance(layout, dict) else None

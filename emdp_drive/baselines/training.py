@@ -271,13 +271,32 @@ def init_actor_from_bc(model: Any, bc: Any) -> None:
             target.bias.copy_(source.bias)
 
 
-def save_model(model: Any, path: str | os.PathLike[str]) -> Path:
+def save_model(model: Any, path: str | os.PathLike[str], *, layout: Any = None) -> Path:
     """``model.save`` to ``path`` (``.zip``) atomically: a temp file in the same folder, then a
-    rename, so a crash never leaves a half-written model."""
+    rename, so a crash never leaves a half-written model.
+
+    The task layout (:class:`~emdp_drive.layout.TaskLayout`: observation config, kernel
+    parameters, action mode, steps per action, reward terms) goes into the zip as the member
+    ``emdp_drive_layout.json``; ``emdp-drive eval`` and :func:`~emdp_drive.layout.load_policy`
+    read it back. ``layout`` defaults to that of the driving task under ``model.get_env()``
+    (an env may be passed instead of a layout); a game model is saved without one.
+    """
+    from ..layout import TaskLayout, add_layout_to_zip
+
     path = Path(path)
     if path.suffix != ".zip":
         path = path.with_suffix(path.suffix + ".zip") if path.suffix else path.with_suffix(".zip")
-    return atomic_write(path, lambda tmp: model.save(str(tmp)), suffix=".tmp.zip")
+    if layout is None:
+        layout = TaskLayout.from_env(model.get_env())
+    elif not isinstance(layout, TaskLayout):
+        layout = TaskLayout.from_env(layout)
+
+    def write(tmp: Path) -> None:
+        model.save(str(tmp))
+        if layout is not None:
+            add_layout_to_zip(tmp, layout)
+
+    return atomic_write(path, write, suffix=".tmp.zip")
 
 
 def configure_csv_logger(model: Any, folder: str | os.PathLike[str], stdout: bool = False) -> None:
