@@ -60,9 +60,14 @@ _COLUMNS = (
     ("min_gap", "min gap [m]", "{:.2f}"),
     ("progress", "progress", "{:.2f}"),
     ("max_off_road", "off-road [m]", "{:.2f}"),
-    ("max_abs_lat_accel", "max |lat. acc.|", "{:.2f}"),
-    ("max_abs_lon_jerk", "max |jerk|", "{:.1f}"),
+    ("max_abs_lat_accel", "max |lat. acc.| [m/s²]", "{:.2f}"),
+    ("max_abs_lon_jerk", "max |jerk| [m/s³]", "{:.1f}"),
 )
+
+
+def _md_cell(text: str) -> str:
+    """``text`` as one markdown table cell: a raw ``|`` would split it in two (GFM)."""
+    return text.replace("|", "\\|")
 
 
 # --------------------------------------------------------------------------------------------
@@ -192,12 +197,12 @@ def _markdown(report: Report, assets: dict[str, dict[str, str]]) -> str:
         f"Suite: {report.suite or '(ad hoc)'} — **{'PASS' if report.passed else 'FAIL'}** "
         f"({len(report.results) - len(report.failed)}/{len(report.results)} scenarios passed)",
         "",
-        "| scenario | result | " + " | ".join(h for _, h, _ in _COLUMNS) + " |",
+        "| scenario | result | " + " | ".join(_md_cell(h) for _, h, _ in _COLUMNS) + " |",
         "|---|---|" + "---|" * len(_COLUMNS),
     ]
     for r in report.results:
         cells = " | ".join(_cell(r, m, f) for m, _, f in _COLUMNS)
-        lines.append(f"| {r.name} | {'PASS' if r.passed else '**FAIL**'} | {cells} |")
+        lines.append(f"| {_md_cell(r.name)} | {'PASS' if r.passed else '**FAIL**'} | {cells} |")
     lines += ["", "✗ marks a metric that broke its threshold.", ""]
     for r in report.results:
         lines += [f"## {r.name}", ""]
@@ -277,7 +282,7 @@ def write_report(
         "markdown": _atomic_write(folder / "report.md", _markdown(report, assets).encode()),
         "html": _atomic_write(folder / "report.html", _html(report, assets).encode()),
         "json": _atomic_write(
-            folder / "report.json", json.dumps(report.to_dict(), indent=2).encode()
+            folder / "report.json", json.dumps(report.to_dict(), indent=2, allow_nan=False).encode()
         ),
     }
     return out

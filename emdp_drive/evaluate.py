@@ -720,10 +720,17 @@ class Report:
         raise KeyError(f"no scenario {name!r} in the report")
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-friendly summary (infinities as the string ``"inf"``)."""
+        """A JSON-friendly summary: every value a number, booleans and strings where named.
 
-        def clean(value: float) -> float | str:
-            return value if np.isfinite(value) else ("inf" if value > 0 else "-inf")
+        Non-finite values are JSON ``null`` (strict JSON has no infinity). The convention:
+        ``null`` stands for +inf, "never" or "nothing there": ``collision_time`` with no
+        collision, ``min_ttc`` with no conflict within the horizon, ``min_gap`` with no other
+        vehicle, and a check's ``limit`` that is not set. No metric is -inf; NaN (undefined)
+        is null as well. ``json.dumps(report.to_dict(), allow_nan=False)`` never fails.
+        """
+
+        def clean(value: float) -> float | None:
+            return float(value) if np.isfinite(value) else None
 
         return {
             "policy": self.policy,

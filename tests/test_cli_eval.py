@@ -184,3 +184,43 @@ def test_a_crash_exits_3_never_1(tmp_path, capsys, monkeypatch):
     code = main(_eval_args(SUITE, tmp_path / "report"))
     assert code == cli_eval.EXIT_INTERNAL == 3
     assert "internal error" in capsys.readouterr().err
+
+
+def _gfm_cells(row: str) -> list[str]:
+    """A GFM table row's cells: split on the pipes that are not escaped."""
+    import re
+
+    return [cell.strip() for cell in re.split(r"(?<!\\)\|", row.strip().strip("|"))]
+
+
+def test_report_table_is_a_table_and_json_holds_only_numbers(tmp_path):
+    """Before: two headers held raw ``|`` (15 header cells, 12 delimiters: no table) and
+    report.json stored infinities as the string "inf"."""
+    out = tmp_path / "report"
+    assert main(_eval_args(SUITE, out) + ["--no-clips"]) == 0  # expert: no collision -> inf
+    rows = [line for line in (out / "report.md").read_text().splitlines() if line.startswith("|")]
+    header, delimiter, *body = rows
+    assert len(_gfm_cells(header)) == len(_gfm_cells(delimiter)) == 12
+    assert all(set(cell) <= set("-:") for cell in _gfm_cells(delimiter))
+    assert all(len(_gfm_cells(row)) == 12 for row in body) and len(body) == 4
+    assert r"max \|jerk\|" in header
+
+    def refuse(constant):
+        raise AssertionError(f"non-standard JSON constant {constant}")
+
+    data = json.loads((out / "report.json").read_text(), parse_constant=refuse)
+
+    def leaves(value):
+        if isinstance(value, dict):
+            for item in value.values():
+                yield from leaves(item)
+        elif isinstance(value, list):
+            for item in value:
+                yield from leaves(item)
+        else:
+            yield value
+
+    assert not [v for v in leaves(data) if isinstance(v, str) and "inf" in v.lower()]
+    metrics = data["scenarios"][0]["metrics"]
+    assert metrics["collision_time"] is None  # +inf: never collided
+    assert isinstance(metrics["ade"], float)
