@@ -54,7 +54,7 @@ def test_write_is_atomic(tmp_path, monkeypatch):
     path = write_table(log, tmp_path / "log.csv")
     before = path.read_bytes()
 
-    def crash(values, header, target):
+    def crash(values, target):
         Path(target).write_text("half a file")
         raise RuntimeError("disk full")
 
@@ -62,7 +62,7 @@ def test_write_is_atomic(tmp_path, monkeypatch):
     with pytest.raises(RuntimeError):
         write_table(log, path)
     assert path.read_bytes() == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv", "log.csv.json"]
 
 
 def test_foreign_csv_infers_step_and_masks_absent_rows(tmp_path):
@@ -480,3 +480,31 @@ def test_edited_parquet_with_a_stale_digest_is_refused(tmp_path):
     pq.write_table(edited, tmp_path / "edited.parquet")  # keeps the schema metadata
     with pytest.raises(LogFormatError, match="digest"):
         read_table(tmp_path / "edited.parquet")
+
+
+def test_written_csv_reads_in_pandas_with_defaults_and_round_trips(tmp_path):
+    """Before: the first line ``# emdp_drive: {json}`` gave pandas 53 garbage columns."""
+    import pandas as pd
+
+    log = _real_logs.sumo_log("onramp")
+    path = write_table(log, tmp_path / "log.csv")
+    frame = pd.read_csv(path)
+    assert list(frame.columns) == list(COLUMNS)
+    assert len(frame) == int(log.valid.sum())
+    np.testing.assert_array_equal(frame["x"].to_numpy(), log.x[log.valid])
+    assert tabular.csv_sidecar(path).name == "log.csv.json"
+    _assert_same_log(log, read_table(path))
+
+
+def test_csv_with_the_old_comment_header_still_reads(tmp_path):
+    log = _real_logs.sumo_log("onramp")
+    path = write_table(log, tmp_path / "log.csv")
+    sidecar = tabular.csv_sidecar(path)
+    old = tmp_path / "old.csv"
+    old.write_text(
+        f"# emdp_drive: {sidecar.read_text().replace(chr(10), ' ')}\n" + path.read_text()
+    )
+    _assert_same_log(log, read_table(old))
+    sidecar.unlink()  # without its metadata the CSV is a foreign table: the grid is inferred
+    bare = read_table(path)
+    assert bare.num_vehicles == log.num_vehicles and bare.metadata != log.metadata

@@ -16,9 +16,16 @@ Columns (names fixed, any order, extra columns ignored):
 
 A vehicle is valid at the steps that have a row for it. ``dt`` is the smallest gap between
 distinct times unless given; every time must be ``t0 + k dt``. Files we write carry ``dt``,
-``t0``, the ego and the metadata (CSV: a first comment line ``# emdp_drive: {json}``; Parquet:
-the schema metadata key ``emdp_drive``), so :func:`write_table` then :func:`read_table` gives
-the same log back, road geometry aside (tables have no place for lanes).
+``t0``, the ego and the metadata, so :func:`write_table` then :func:`read_table` gives the same
+log back, road geometry aside (tables have no place for lanes):
+
+- CSV: a sidecar JSON file beside the table, named after it with ``.json`` appended
+  (``log.csv`` -> ``log.csv.json``, ``log.csv.gz`` -> ``log.csv.gz.json``); the CSV itself is
+  plain (header row, then data), so ``pandas.read_csv(path)`` reads it with default settings.
+  Copy both files together (a ``log.csv.gz`` gzipped by hand also finds ``log.csv.json``).
+  Files written before the sidecar, whose first line is the comment
+  ``# emdp_drive: {json}``, still read (that line wins over a sidecar).
+- Parquet: the schema metadata key ``emdp_drive``.
 """
 
 from __future__ import annotations
@@ -42,7 +49,7 @@ from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import DrivingLog
 from ._stream import as_buffer, scatter, text_stream
 
-__all__ = ["COLUMNS", "read_csv", "read_parquet", "read_table", "write_table"]
+__all__ = ["COLUMNS", "csv_sidecar", "read_csv", "read_parquet", "read_table", "write_table"]
 
 COLUMNS = ("t", "id", "x", "y", "heading", "speed", "length", "width")
 """The columns of a tabular log, in the order :func:`write_table` writes them."""
@@ -50,6 +57,12 @@ COLUMNS = ("t", "id", "x", "y", "heading", "speed", "length", "width")
 _NUMERIC = ("t", "x", "y", "heading", "speed", "length", "width")
 _HEADER_PREFIX = "# emdp_drive:"
 _PARQUET_KEY = b"emdp_drive"
+
+
+def csv_sidecar(path: str | os.PathLike[str]) -> Path:
+    """The metadata file of the CSV log at ``path``: its name with ``.json`` appended."""
+    path = Path(path)
+    return path.with_name(path.name + ".json")
 
 
 def _format(path: Path, format: str | None) -> str:
@@ -119,6 +132,8 @@ def read_csv(
                     f"{where(source, None, line_no)}no header row; the first line must name the "
                     f"columns {', '.join(COLUMNS)}"
                 )
+            if not header:
+                header = _sidecar_header(path)
             names = next(csv.reader([first]))
             names = [name.strip() for name in names]
             missing = [name for name in COLUMNS if name not in names]
@@ -332,6 +347,23 @@ def _parse_header(text: str, source: str, line: int | None) -> dict[str, Any]:
     return header
 
 
+def _sidecar_header(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The header in :func:`csv_sidecar` of ``path``, or ``{}`` when there is none."""
+    try:
+        candidates = [csv_sidecar(path)]
+        if Path(path).suffix.lower() == ".gz":  # gzipped by hand after writing: log.csv.json
+            candidates.append(csv_sidecar(Path(path).with_suffix("")))
+    except TypeError:
+        return {}
+    for sidecar in candidates:
+        try:
+            text = sidecar.read_text(encoding="utf-8")
+        except (OSError, ValueError):
+            continue
+        return _parse_header(text, str(sidecar), None)
+    return {}
+
+
 def _header_number(header: Mapping[str, Any], key: str, source: str) -> float | None:
     """A finite number from the file's emdp_drive header, None when absent."""
     if key not in header or header[key] is None:
@@ -498,7 +530,9 @@ def write_table(
     }
     if kind == "parquet":
         return atomic_write(path, lambda tmp: _write_parquet(values, header, str(tmp)))
-    return atomic_write(path, lambda tmp: _write_csv(values, header, str(tmp)))
+    sidecar = json.dumps(header, indent=2) + "\n"
+    atomic_write(csv_sidecar(path), lambda tmp: tmp.write_text(sidecar, encoding="utf-8"))
+    return atomic_write(path, lambda tmp: _write_csv(values, tmp))
 
 
 def _check_ids(ids: np.ndarray, path: Path, kind: str) -> None:
@@ -531,9 +565,8 @@ def _check_ids(ids: np.ndarray, path: Path, kind: str) -> None:
             )
 
 
-def _write_csv(values: Mapping[str, np.ndarray], header: Mapping[str, Any], target: str) -> None:
+def _write_csv(values: Mapping[str, np.ndarray], target: Path) -> None:
     with open(target, "w", encoding="utf-8", newline="") as handle:
-        handle.write(f"{_HEADER_PREFIX} {json.dumps(header)}\n")
         writer = csv.writer(handle, lineterminator="\n")
         writer.writerow(COLUMNS)
         # repr() of a float round-trips exactly; rows are written in one pass (I/O bound)
