@@ -142,9 +142,9 @@ def _series(result: ScenarioResult) -> dict[str, np.ndarray]:
 
 
 def _clip_gif(result: ScenarioResult, max_frames: int = 80) -> bytes:
-    """Top-down frames of the rollout with the expert ghost, as GIF bytes (Pillow)."""
-    from PIL import Image
-
+    """Top-down frames of the rollout with the expert ghost, as GIF bytes (real time, looping;
+    :func:`emdp_drive._media.gif_bytes`)."""
+    from ._media import frame_ms_for, gif_bytes
     from .render import TopDownView, render_topdown
 
     rollout = result.rollout
@@ -156,21 +156,17 @@ def _clip_gif(result: ScenarioResult, max_frames: int = 80) -> bytes:
     frames = []
     for t in steps[::stride]:  # frames of one clip, outside any simulation step
         others = {k: v[0, t] for k, v in rollout.others.items()}
-        image = render_topdown(
-            rollout.ego[0, t],
-            size,
-            others,
-            expert=rollout.expert[0, t],
-            road=result.road,
-            view=view,
+        frames.append(
+            render_topdown(
+                rollout.ego[0, t],
+                size,
+                others,
+                expert=rollout.expert[0, t],
+                road=result.road,
+                view=view,
+            )
         )
-        frames.append(Image.fromarray(image))
-    buffer = io.BytesIO()
-    duration_ms = round(1000 * rollout.dt * stride)
-    frames[0].save(
-        buffer, format="GIF", save_all=True, append_images=frames[1:], duration=duration_ms, loop=0
-    )
-    return buffer.getvalue()
+    return gif_bytes(frames, frame_ms=frame_ms_for(rollout.dt, stride))
 
 
 # --------------------------------------------------------------------------------------------
