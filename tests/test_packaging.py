@@ -42,7 +42,7 @@ def test_record_video_writes_an_mp4(tmp_path):
 
     env = RecordVideo(
         gym.make("emdp_drive/EgoReplay-v0", render_mode="rgb_array"),
-        str(tmp_path),
+        str(tmp_path / "videos"),
         episode_trigger=lambda episode: True,
         disable_logger=True,
     )
@@ -52,7 +52,7 @@ def test_record_video_writes_an_mp4(tmp_path):
         if terminated or truncated:
             break
     env.close()
-    videos = list(tmp_path.glob("*.mp4"))
+    videos = list((tmp_path / "videos").glob("*.mp4"))
     assert videos and videos[0].stat().st_size > 1000
 
 
