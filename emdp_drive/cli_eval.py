@@ -60,9 +60,14 @@ _COLUMNS = (
     ("min_gap", "min gap [m]", "{:.2f}"),
     ("progress", "progress", "{:.2f}"),
     ("max_off_road", "off-road [m]", "{:.2f}"),
-    ("max_abs_lat_accel", "max |lat. acc.|", "{:.2f}"),
-    ("max_abs_lon_jerk", "max |jerk|", "{:.1f}"),
+    ("max_abs_lat_accel", "max |lat. acc.| [m/s²]", "{:.2f}"),
+    ("max_abs_lon_jerk", "max |jerk| [m/s³]", "{:.1f}"),
 )
+
+
+def _md_cell(text: str) -> str:
+    """``text`` as one markdown table cell: a raw ``|`` would split it in two (GFM)."""
+    return text.replace("|", "\\|")
 
 
 # --------------------------------------------------------------------------------------------
@@ -137,9 +142,9 @@ def _series(result: ScenarioResult) -> dict[str, np.ndarray]:
 
 
 def _clip_gif(result: ScenarioResult, max_frames: int = 80) -> bytes:
-    """Top-down frames of the rollout with the expert ghost, as GIF bytes (Pillow)."""
-    from PIL import Image
-
+    """Top-down frames of the rollout with the expert ghost, as GIF bytes (real time, looping;
+    :func:`emdp_drive._media.gif_bytes`)."""
+    from ._media import frame_ms_for, gif_bytes
     from .render import TopDownView, render_topdown
 
     rollout = result.rollout
@@ -151,21 +156,17 @@ def _clip_gif(result: ScenarioResult, max_frames: int = 80) -> bytes:
     frames = []
     for t in steps[::stride]:  # frames of one clip, outside any simulation step
         others = {k: v[0, t] for k, v in rollout.others.items()}
-        image = render_topdown(
-            rollout.ego[0, t],
-            size,
-            others,
-            expert=rollout.expert[0, t],
-            road=result.road,
-            view=view,
+        frames.append(
+            render_topdown(
+                rollout.ego[0, t],
+                size,
+                others,
+                expert=rollout.expert[0, t],
+                road=result.road,
+                view=view,
+            )
         )
-        frames.append(Image.fromarray(image))
-    buffer = io.BytesIO()
-    duration_ms = round(1000 * rollout.dt * stride)
-    frames[0].save(
-        buffer, format="GIF", save_all=True, append_images=frames[1:], duration=duration_ms, loop=0
-    )
-    return buffer.getvalue()
+    return gif_bytes(frames, frame_ms=frame_ms_for(rollout.dt, stride))
 
 
 # --------------------------------------------------------------------------------------------
@@ -192,12 +193,12 @@ def _markdown(report: Report, assets: dict[str, dict[str, str]]) -> str:
         f"Suite: {report.suite or '(ad hoc)'} — **{'PASS' if report.passed else 'FAIL'}** "
         f"({len(report.results) - len(report.failed)}/{len(report.results)} scenarios passed)",
         "",
-        "| scenario | result | " + " | ".join(h for _, h, _ in _COLUMNS) + " |",
+        "| scenario | result | " + " | ".join(_md_cell(h) for _, h, _ in _COLUMNS) + " |",
         "|---|---|" + "---|" * len(_COLUMNS),
     ]
     for r in report.results:
         cells = " | ".join(_cell(r, m, f) for m, _, f in _COLUMNS)
-        lines.append(f"| {r.name} | {'PASS' if r.passed else '**FAIL**'} | {cells} |")
+        lines.append(f"| {_md_cell(r.name)} | {'PASS' if r.passed else '**FAIL**'} | {cells} |")
     lines += ["", "✗ marks a metric that broke its threshold.", ""]
     for r in report.results:
         lines += [f"## {r.name}", ""]
@@ -277,7 +278,7 @@ def write_report(
         "markdown": _atomic_write(folder / "report.md", _markdown(report, assets).encode()),
         "html": _atomic_write(folder / "report.html", _html(report, assets).encode()),
         "json": _atomic_write(
-            folder / "report.json", json.dumps(report.to_dict(), indent=2).encode()
+            folder / "report.json", json.dumps(report.to_dict(), indent=2, allow_nan=False).encode()
         ),
     }
     return out
@@ -289,28 +290,18 @@ def write_report(
 
 
 def _load_policy(spec: str, algo: str) -> Any:
+    """A reference policy name, or a saved model with its task layout
+    (:func:`emdp_drive.layout.load_policy`)."""
+    from .layout import load_policy
+
     if spec in REFERENCE_POLICIES:
         return spec
-    path = Path(spec)
-    if path.suffix != ".zip":
+    if Path(spec).suffix not in (".zip", ".pt"):
         raise EmdpError(
-            f"--policy {spec!r}: expected {', '.join(REFERENCE_POLICIES)} or a saved SB3 model (.zip)"
+            f"--policy {spec!r}: expected {', '.join(REFERENCE_POLICIES)}, a saved SB3 model "
+            "(.zip) or a BC policy (.pt)"
         )
-    if not path.is_file():
-        raise EmdpError(f"--policy {spec}: no such model file")
-    try:
-        import stable_baselines3 as sb3
-    except ImportError:
-        raise EmdpError(
-            "--policy model.zip needs stable-baselines3 (pip install emdp_drive[train])"
-        ) from None
-    model_class = getattr(sb3, algo.upper())
-    try:
-        return model_class.load(str(path), device="cpu")
-    except Exception as exc:  # SB3 raises many kinds; name the file and the algorithm
-        raise EmdpError(
-            f"--policy {spec}: could not load it as {algo.upper()} ({exc}); check --algo"
-        ) from None
+    return load_policy(spec, algo)
 
 
 def run_eval(args: argparse.Namespace) -> int:
@@ -377,14 +368,25 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument(
         "--policy",
         required=True,
-        help=f"{' | '.join(REFERENCE_POLICIES)} | path to a saved SB3 model (.zip)",
+        help=f"{' | '.join(REFERENCE_POLICIES)} | a saved SB3 model (.zip) | a BC policy (.pt); "
+        "a model is evaluated in the task layout saved with it",
     )
-    parser.add_argument("--suite", required=True, help="scenario suite (.toml)")
+    parser.add_argument(
+        "--suite",
+        required=True,
+        help="scenario suite: a .toml file or the name of a packaged suite (basic)",
+    )
     parser.add_argument("--report", required=True, help="output folder of the report")
     parser.add_argument(
         "--algo", default="ppo", choices=SB3_ALGORITHMS, help="SB3 class of a .zip model"
     )
-    parser.add_argument("--action", default="continuous", choices=("continuous", "discrete"))
+    parser.add_argument(
+        "--action",
+        default=None,
+        choices=("continuous", "discrete"),
+        help="the model's action set (default: the task layout saved with the model, else "
+        "continuous; a value that contradicts the saved layout is an error)",
+    )
     parser.add_argument("--batch-size", type=int, default=16, help="scenarios per batched task")
     parser.add_argument("--executor", default="local", choices=("local", "ray"))
     parser.add_argument(
