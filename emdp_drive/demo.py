@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ._atomic import atomic_write
+from ._media import frame_ms_for, write_gif
 from .baselines import evaluation as ev
 from .baselines.reference import reference_policies
 from .env import ObservationConfig
@@ -127,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     bc.fit(observations, actions)
     args.out.mkdir(parents=True, exist_ok=True)
     tr.save_model(trained.model, args.out / "ppo.zip")
-    bc.save(args.out / "bc.pt")
+    bc.save(args.out / "bc.pt", layout=env)
 
     held_env = tr.driving_env(
         held_log,
@@ -165,18 +166,12 @@ def main(argv: list[str] | None = None) -> int:
     frames: list[np.ndarray] = []
     held_pins = ev.evaluation_pins(held_env, window=args.window, limit=1)
     ev.run_episodes(trained.last, held_env, held_pins, max_steps=args.window, frames=frames)
-    import imageio.v2 as imageio
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    # imageio's GIF writer takes the frame duration in milliseconds; two log steps per frame
-    frame_ms = 2 * 1000.0 * train_log.dt
-    _atomic(
-        args.out / "ppo.gif",
-        lambda tmp: imageio.mimsave(tmp, frames[::2], format="GIF", duration=frame_ms, loop=0),
-    )
+    write_gif(args.out / "ppo.gif", frames[::2], frame_ms=frame_ms_for(train_log.dt, 2))
     fig, ax = plt.subplots(figsize=(6, 3.5))
     steps, values = zip(*trained.curve, strict=True)
     ax.plot(steps, values, marker="o", label="PPO (eMDP), residual on IDM")
