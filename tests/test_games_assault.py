@@ -187,3 +187,28 @@ def test_play_is_deterministic_for_a_seed(recording):
         np.testing.assert_array_equal(again.unresponsive[key], value)
     np.testing.assert_array_equal(again.demo_actions, recording.demo_actions)
     assert not np.array_equal(GAME.play(6, 300, seed=9).responsive, recording.responsive)
+
+
+def test_being_hit_does_not_end_the_episode_unless_asked():
+    """Issue 19: the demonstrations play through three lives; with the ShotDown termination
+    every episode ended at the expert's first hit. Off by default, on by request."""
+    from emdp_drive.games import record_demonstrations
+    from emdp_drive.games.env import GameEnv
+
+    assert A.Assault().termination_terms() == []
+    assert [t.name for t in A.Assault(terminate_on_hit=True).termination_terms()] == ["shot_down"]
+    recording = record_demonstrations("assault", n=2, max_len=400, seed=3)
+    taken = recording.responsive[..., A.TAKEN]
+    assert taken.max() >= 1, "the demonstrator is hit at least once"
+    env = GameEnv("assault", recording, seed=0, obs="objects")
+    env.reset(options={"episode": int(np.argmax(taken.max(axis=1))), "start": 0})
+    steps, total = 0, 0.0
+    while True:
+        demo = recording.demo_actions[env.sim.episode[0], env.sim.step_index[0]]
+        _, reward, terminated, truncated, _ = env.step(int(env.game.demo_to_agent(demo[None])[0]))
+        total += reward
+        steps += 1
+        if terminated or truncated:
+            break
+    assert not terminated and total == 0.0  # the expert replays through its hits
+    assert steps == recording.lengths[env.sim.episode[0]] - 1

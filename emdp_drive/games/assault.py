@@ -428,7 +428,22 @@ def _policy(
 
 
 class Assault(GamePort):
-    """Assault as an eMDP: the cannon and its shots simulated, ships and their shots replayed."""
+    """Assault as an eMDP: the cannon and its shots simulated, ships and their shots replayed.
+
+    Args:
+        terminate_on_hit: end the episode when an enemy shot hits the cannon (the
+            :class:`ShotDown` term, App. D). Off by default: the demonstrations play through
+            all three lives, and the port already simulates a hit (the cannon freezes for
+            ``FREEZE`` steps and loses a life, both in the responsive state). With the
+            termination on, every eMDP episode ended at the expert's first hit (147 of 417
+            steps on average) and an early hit of the agent was charged the demonstration's
+            remaining steps at its current distance, 50-70 % of every return; PPO then scored
+            below the idle policy. Without it (seed 0, 100k steps): PPO -5,822, BC -13,588,
+            idle -9,250 (``docs/results/assault-no-termination/``).
+    """
+
+    def __init__(self, terminate_on_hit: bool = False) -> None:
+        self.terminate_on_hit = bool(terminate_on_hit)
 
     name: ClassVar[str] = "assault"
     agent_actions: ClassVar[tuple[str, ...]] = SHOOTER_ACTIONS
@@ -617,5 +632,5 @@ class Assault(GamePort):
         return np.concatenate([head, objects.reshape(batch, -1)], axis=1).astype(np.float32)
 
     def termination_terms(self) -> list:
-        """Being hit by an enemy shot ends the episode (App. D)."""
-        return [ShotDown()]
+        """With ``terminate_on_hit``: being hit by an enemy shot ends the episode (App. D)."""
+        return [ShotDown()] if self.terminate_on_hit else []
