@@ -189,3 +189,9 @@ def test_play_is_deterministic_for_a_seed(recording):
         np.testing.assert_array_equal(again.unresponsive[key], value)
     np.testing.assert_array_equal(again.demo_actions, recording.demo_actions)
     assert not np.array_equal(GAME.play(6, 400, seed=3).responsive, recording.responsive)
+
+
+def test_a_diver_reaching_the_gun_does_not_end_the_episode_unless_asked():
+    assert C.Carnival().termination_terms() == []
+    terms = C.Carnival(terminate_on_hit=True).termination_terms()
+    assert [t.name for t in terms] == ["bullets_eaten"]

@@ -387,7 +387,21 @@ def _policy(
 
 
 class Carnival(GamePort):
-    """Carnival as an eMDP: the gun and its bullet simulated, the gallery replayed (Sec. 6)."""
+    """Carnival as an eMDP: the gun and its bullet simulated, the gallery replayed (Sec. 6).
+
+    Args:
+        terminate_on_hit: end the episode when a diver reaches the gun (the
+            :class:`BulletsEaten` term, App. D). Off by default, as in Assault: the
+            demonstrations go on after such a hit (the port simulates it in the responsive
+            state), and with the termination on, expert replay itself ended early in 7 of 10
+            demonstrations (231 of 409 steps on average) while an early hit of the agent was
+            charged the demonstration's remaining steps. Full comparison, 3 seeds: PPO above
+            BC in 2/3 seeds with the termination, 3/3 without
+            (``docs/results/carnival-no-termination/``).
+    """
+
+    def __init__(self, terminate_on_hit: bool = False) -> None:
+        self.terminate_on_hit = bool(terminate_on_hit)
 
     name: ClassVar[str] = "carnival"
     agent_actions: ClassVar[tuple[str, ...]] = SHOOTER_ACTIONS
@@ -575,5 +589,5 @@ class Carnival(GamePort):
         return np.concatenate(parts, axis=1).astype(np.float32)
 
     def termination_terms(self) -> list:
-        """A diver reaching the gun ends the episode (App. D)."""
-        return [BulletsEaten()]
+        """With ``terminate_on_hit``: a diver reaching the gun ends the episode (App. D)."""
+        return [BulletsEaten()] if self.terminate_on_hit else []
