@@ -1,0 +1,339 @@
+"""Running SUMO: scenarios (shipped, folders, ``.sumocfg``), the ``sumo`` binary, and
+:func:`record_sumo`, which simulates a scenario and reads its FCD back
+(:func:`~emdp_drive.sources.sumo_fcd.read_fcd`).
+
+Lane changes are continuous only when SUMO simulates them so: :func:`record_sumo` passes
+``--lanechange.duration 3`` by default (the lateral move takes 3 s instead of one step);
+``lateral_resolution`` switches to the sublane model instead.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._atomic import atomic_path
+from .._process import sigterm_raises, start_child, stop_child
+from ..errors import ConfigError
+from ..log_replay import DrivingLog
+from ._stream import stream_xml
+from .sumo_fcd import _progress_bar, read_fcd
+
+__all__ = ["SumoScenario", "find_sumo_binary", "list_scenarios", "record_sumo", "resolve_scenario"]
+
+_SCENARIOS_DIR = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+# -- scenarios and recording ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class SumoScenario:
+    """The files of a SUMO scenario.
+
+    Attributes:
+        name: scenario name (folder name, or the config's stem).
+        net_file: the ``net.xml``.
+        route_files: route files (vehicle types, flows, vehicles).
+        additional_files: additional files (may hold more vTypes).
+        config_file: the ``.sumocfg`` when there is one (SUMO reads its other options).
+    """
+
+    name: str
+    net_file: Path
+    route_files: tuple[Path, ...]
+    additional_files: tuple[Path, ...] = ()
+    config_file: Path | None = None
+
+
+def list_scenarios() -> list[str]:
+    """Names of the scenarios shipped in ``emdp_drive/scenarios/``."""
+    if not _SCENARIOS_DIR.is_dir():
+        return []
+    return sorted(p.name for p in _SCENARIOS_DIR.iterdir() if (p / "net.xml").exists())
+
+
+def _read_sumocfg(path: Path) -> SumoScenario:
+    files: dict[str, list[Path]] = {"net-file": [], "route-files": [], "additional-files": []}
+
+    def start(tag: str, attrs: dict[str, str], line: int) -> None:
+        if tag in files and "value" in attrs:
+            files[tag].extend(
+                path.parent / item for item in re.split(r"[,\s]+", attrs["value"]) if item
+            )
+
+    stream_xml(path, start, what="a SUMO configuration (.sumocfg)")
+    if len(files["net-file"]) != 1:
+        raise ConfigError(f"{path}: a SUMO config for recording needs exactly one <net-file>")
+    return SumoScenario(
+        name=path.stem,
+        net_file=files["net-file"][0],
+        route_files=tuple(files["route-files"]),
+        additional_files=tuple(files["additional-files"]),
+        config_file=path,
+    )
+
+
+def resolve_scenario(scenario: str | os.PathLike[str] | SumoScenario) -> SumoScenario:
+    """A shipped scenario name (:func:`list_scenarios`), a folder with ``*.sumocfg`` or with
+    ``net.xml`` + ``*.rou.xml``, or a ``.sumocfg`` path -> its files."""
+    if isinstance(scenario, SumoScenario):
+        return scenario
+    text = str(scenario)
+    path = Path(text)
+    if not path.exists() and (_SCENARIOS_DIR / text / "net.xml").exists():
+        path = _SCENARIOS_DIR / text
+    if path.is_file() and path.suffix == ".sumocfg":
+        return _read_sumocfg(path)
+    if path.is_dir():
+        configs = sorted(path.glob("*.sumocfg"))
+        if len(configs) == 1:
+            found = _read_sumocfg(configs[0])
+            return SumoScenario(
+                name=path.name,
+                net_file=found.net_file,
+                route_files=found.route_files,
+                additional_files=found.additional_files,
+                config_file=found.config_file,
+            )
+        nets = sorted(path.glob("*net.xml"))
+        routes = sorted(path.glob("*rou.xml"))
+        if len(nets) == 1 and routes:
+            return SumoScenario(name=path.name, net_file=nets[0], route_files=tuple(routes))
+    raise ConfigError(
+        f"unknown SUMO scenario {text!r}; use one of {list_scenarios()}, a folder with one "
+        ".sumocfg (or net.xml + *.rou.xml), or a .sumocfg file"
+    )
+
+
+def find_sumo_binary(name: str = "sumo") -> str:
+    """Path of a SUMO binary: the ``eclipse-sumo`` wheel's, then ``$SUMO_HOME/bin``, then PATH."""
+    candidates: list[Path] = []
+    with contextlib.suppress(ImportError):
+        import sumo  # the eclipse-sumo wheel
+
+        candidates.append(Path(sumo.SUMO_HOME) / "bin" / name)
+    if os.environ.get("SUMO_HOME"):
+        candidates.append(Path(os.environ["SUMO_HOME"]) / "bin" / name)
+    for candidate in candidates:
+        if candidate.is_file() and os.access(candidate, os.X_OK):
+            return str(candidate)
+    found = shutil.which(name)
+    if found is None:
+        raise ConfigError(
+            f"SUMO binary {name!r} not found; install it with `pip install emdp_drive[sumo]` "
+            "(the eclipse-sumo wheel) or set SUMO_HOME"
+        )
+    return found
+
+
+def _sumo_home(binary: str) -> str:
+    return str(Path(binary).resolve().parent.parent)
+
+
+def record_sumo(
+    scenario: str | os.PathLike[str] | SumoScenario,
+    duration: float,
+    seed: int,
+    step_length: float = 0.1,
+    *,
+    begin: float = 0.0,
+    lanechange_duration: float | None = 3.0,
+    lateral_resolution: float | None = None,
+    ego: str | None = "ego",
+    fcd_out: str | os.PathLike[str] | None = None,
+    sumo_args: Sequence[str] = (),
+    with_road: bool = True,
+    progress: bool = False,
+    timeout: float | None = None,
+) -> DrivingLog:
+    """Run SUMO on ``scenario`` and return its FCD as a :class:`DrivingLog`.
+
+    The ``sumo`` binary runs in a subprocess (not libsumo, which allows one simulation per
+    process) from ``begin`` to ``begin + duration`` [s] with ``--step-length step_length`` [s],
+    ``--seed seed`` and ``--fcd-output`` into a temporary folder (or ``fcd_out`` to keep it;
+    a ``.gz`` suffix makes SUMO gzip it). Positions are written with 6 decimals.
+
+    Crash safety: ``fcd_out`` is written to a temp file beside it and renamed over it only when
+    SUMO succeeded, so an existing ``fcd_out`` is never replaced by a truncated one. SUMO runs
+    in its own process group and (Linux) dies with this process, even on SIGKILL; SIGTERM
+    during the run raises :class:`~emdp_drive._process.Terminated` (exit 143) after SUMO is
+    stopped and the temp folder and temp file are removed.
+
+    Lane changes: ``lanechange_duration`` [s] (default 3) makes SUMO move laterally over that
+    time, so the bicycle kernel can follow a lane change; ``lateral_resolution`` [m] selects the
+    sublane model instead (set ``lanechange_duration=None`` with it). With neither, SUMO jumps a
+    whole lane in one step.
+
+    The log's ``metadata`` records the scenario, seed, step, lane-change model and SUMO version;
+    ``log.road`` holds the network's lanes when ``with_road``. ``progress`` shows a tqdm bar
+    over simulated time. SUMO failures raise :class:`ConfigError` with SUMO's own message.
+    """
+    files = resolve_scenario(scenario)
+    if not (np.isfinite(duration) and duration > 0):
+        raise ConfigError(f"record_sumo: 'duration' must be > 0 s, got {duration}")
+    if not (np.isfinite(step_length) and step_length > 0):
+        raise ConfigError(f"record_sumo: 'step_length' must be > 0 s, got {step_length}")
+    if lanechange_duration is not None and lateral_resolution is not None:
+        raise ConfigError(
+            "record_sumo: choose one lane-change model: 'lanechange_duration' (simple model) or "
+            "'lateral_resolution' (sublane model), not both"
+        )
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigError(f"record_sumo: 'seed' must be a non-negative int, got {seed!r}")
+    binary = find_sumo_binary("sumo")
+    keep = Path(fcd_out) if fcd_out is not None else None
+    with sigterm_raises(), tempfile.TemporaryDirectory(prefix="emdp_sumo_") as tmp:
+        args = [binary]
+        if files.config_file is not None:
+            args += ["-c", str(files.config_file)]
+        else:
+            args += ["-n", str(files.net_file), "-r", ",".join(str(p) for p in files.route_files)]
+            if files.additional_files:
+                args += ["-a", ",".join(str(p) for p in files.additional_files)]
+        end = begin + duration + 0.5 * step_length  # so the last step at begin + duration runs
+        args += [
+            "--begin", f"{begin:.6f}",
+            "--end", f"{end:.6f}",
+            "--step-length", f"{step_length:.6f}",
+            "--seed", str(int(seed)),
+            "--fcd-output", "",  # set below: the temp folder's file or a temp beside fcd_out
+            "--precision", "6",
+            "--xml-validation", "never",
+            "--duration-log.disable", "true",
+            "--no-warnings", "true",
+        ]  # fmt: skip
+        if lanechange_duration is not None:
+            args += ["--lanechange.duration", f"{lanechange_duration:g}"]
+        if lateral_resolution is not None:
+            args += [
+                "--lateral-resolution",
+                f"{lateral_resolution:g}",
+                "--lanechange.duration",
+                "0",
+            ]
+        bar = _progress_bar(progress, total=duration, unit="s", desc=f"sumo {files.name}")
+        if bar is not None:
+            period = max(1, round(1.0 / step_length))
+            args += ["--no-step-log", "false", "--step-log.period", str(period)]
+        else:
+            args += ["--no-step-log", "true"]
+        args += list(sumo_args)
+        env = {**os.environ, "SUMO_HOME": _sumo_home(binary)}
+        log_path = Path(tmp) / "sumo.log"
+
+        def simulate(fcd_path: Path) -> None:
+            args[args.index("--fcd-output") + 1] = str(fcd_path)
+            try:
+                returncode = _run_sumo(args, env, log_path, bar, begin, timeout)
+            finally:
+                if bar is not None:
+                    bar.close()
+            if returncode != 0:
+                tail = log_path.read_text(errors="replace").strip().splitlines()[-6:]
+                if keep is not None:  # SUMO names the temp file; the user knows the target
+                    tail = [line.replace(str(fcd_path), str(keep)) for line in tail]
+                raise ConfigError(
+                    f"SUMO failed on scenario {files.name!r} (exit {returncode}): "
+                    + " | ".join(tail)
+                    + "; check the scenario files and sumo_args"
+                )
+
+        if keep is None:
+            fcd_path = Path(tmp) / "fcd.xml"
+            simulate(fcd_path)
+        else:  # a temp file beside fcd_out, renamed over it only when SUMO succeeded
+            gz = keep.name.lower().endswith(".gz")
+            with atomic_path(keep, suffix=".tmp.gz" if gz else ".tmp") as temp_fcd:
+                simulate(temp_fcd)
+            fcd_path = keep
+        version = _sumo_version(binary)
+        metadata = {
+            "source": "sumo",
+            "scenario": files.name,
+            "seed": int(seed),
+            "step_length": float(step_length),
+            "begin": float(begin),
+            "lane_change_model": (
+                f"sublane, lateral-resolution {lateral_resolution:g} m"
+                if lateral_resolution is not None
+                else f"lanechange.duration {lanechange_duration:g} s"
+                if lanechange_duration is not None
+                else "instant"
+            ),
+            "sumo_version": version,
+        }
+        return read_fcd(
+            fcd_path,
+            route_files=[*files.route_files, *files.additional_files],
+            net_file=files.net_file if with_road else None,
+            ego=ego,
+            step_length=step_length,
+            metadata=metadata,
+        )
+
+
+_STEP_PATTERN = re.compile(rb"Step #(\d+(?:\.\d+)?)")
+
+
+def _run_sumo(
+    args: list[str],
+    env: dict[str, str],
+    log_path: Path,
+    bar: Any,
+    begin: float,
+    timeout: float | None,
+) -> int:
+    """Run SUMO to its end and return its exit code; SUMO is stopped (its whole process group)
+    on any exception here, KeyboardInterrupt and :class:`~emdp_drive._process.Terminated`
+    included, and dies with this process on Linux (:func:`~emdp_drive._process.start_child`)."""
+    with log_path.open("wb") as log:
+        if bar is None:
+            process = start_child(args, stdout=log, stderr=subprocess.STDOUT, env=env)
+        else:
+            process = start_child(args, stdout=subprocess.PIPE, stderr=log, env=env)
+        try:
+            if bar is not None:
+                assert process.stdout is not None
+                shown = 0.0
+                for chunk in iter(lambda: process.stdout.read1(4096), b""):  # type: ignore[union-attr,attr-defined]
+                    matches = _STEP_PATTERN.findall(chunk)
+                    if matches:
+                        simulated = float(matches[-1]) - begin
+                        bar.update(max(0.0, simulated - shown))
+                        shown = max(shown, simulated)
+                    log.write(chunk)
+            try:
+                return process.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                raise ConfigError(
+                    f"SUMO ran longer than timeout={timeout} s; record a shorter duration"
+                ) from None
+        finally:
+            stop_child(process)
+            if process.stdout is not None:
+                process.stdout.close()
+
+
+@functools.lru_cache(maxsize=4)
+def _sumo_version(binary: str) -> str:
+    """The version line of ``sumo --version`` (e.g. ``Eclipse SUMO sumo 1.28.0``)."""
+    try:
+        out = subprocess.run(
+            [binary, "--version"], capture_output=True, text=True, timeout=30, check=False
+        ).stdout
+    except (OSError, subprocess.TimeoutExpired):
+        return "unknown"
+    first = out.strip().splitlines()[:1]
+    return first[0].strip() if first else "unknown"
