@@ -95,9 +95,9 @@ def test_mixed_in_place_and_full_draws_give_the_full_draw_stacks(entries, monkey
     """Slots drawn in full (heads put off the grid, logs too small, steps without
     draw_step) between in-place repaints: the slots' ring positions move apart and the
     stacks still are those of full draws."""
-    from emdp_drive.games import vec_env
+    from emdp_drive.games import task as game_task
 
-    monkeypatch.setattr(vec_env, "UNDO_ENTRIES", entries)
+    monkeypatch.setattr(game_task, "UNDO_ENTRIES", entries)
     task = GameTask("surround", 16, small_recording("surround"), seed=2, frame_stack=4)
     task.reset()
     game, sim = task.game, task.sim
@@ -123,9 +123,9 @@ def test_mixed_in_place_and_full_draws_give_the_full_draw_stacks(entries, monkey
 def test_surround_redraw_of_recorded_trails_that_change_many_cells(entries, monkeypatch):
     """A recording whose player-2 trail changes by up to 9 cells a step (listed cells, the
     scan past the list, repaints on a copy when the log is too small)."""
-    from emdp_drive.games import vec_env
+    from emdp_drive.games import task as game_task
 
-    monkeypatch.setattr(vec_env, "UNDO_ENTRIES", entries)
+    monkeypatch.setattr(game_task, "UNDO_ENTRIES", entries)
     recording = small_recording("surround")
     trail = recording.unresponsive["opponent_trail"].copy()
     rng = np.random.default_rng(3)
@@ -277,9 +277,9 @@ def test_start_cache_and_fused_reset_match_fresh_draws(compiled, monkeypatch):
 
 
 def test_start_cache_is_skipped_when_too_large(monkeypatch):
-    from emdp_drive.games import vec_env
+    from emdp_drive.games import task as game_task
 
-    monkeypatch.setattr(vec_env, "START_CACHE_BYTES", 0)
+    monkeypatch.setattr(game_task, "START_CACHE_BYTES", 0)
     plain = GameVecEnv("surround", 8, small_recording("surround"), seed=1)
     monkeypatch.undo()
     cached = GameVecEnv("surround", 8, small_recording("surround"), seed=1)
