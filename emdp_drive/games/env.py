@@ -48,19 +48,27 @@ __all__ = [
 
 
 def _as_action(action: Any, num_actions: int, names: tuple[str, ...]) -> int:
-    array = np.asarray(action)
-    meaning = ", ".join(f"{i}={n}" for i, n in enumerate(names))
-    if isinstance(action, (bool, np.bool_)) or array.dtype.kind not in "iu" or array.size != 1:
-        raise ActionError(
-            f"GameEnv.step: action must be one integer in 0..{num_actions - 1} ({meaning}), got "
-            f"{action!r} (dtype {array.dtype}, shape {array.shape})"
-        )
-    value = int(array.reshape(()))
+    """``action`` (one Python or NumPy integer, or a size-1 integer array) as an index in
+    ``0..num_actions-1``; :class:`ActionError` naming the actions otherwise."""
+    if type(action) is int or isinstance(action, np.integer):  # the usual case: no array
+        value = int(action)
+    else:
+        array = np.asarray(action)
+        if isinstance(action, (bool, np.bool_)) or array.dtype.kind not in "iu" or array.size != 1:
+            raise ActionError(
+                f"GameEnv.step: action must be one integer in 0..{num_actions - 1} "
+                f"({_meanings(names)}), got {action!r} (dtype {array.dtype}, shape {array.shape})"
+            )
+        value = int(array.reshape(()))
     if not 0 <= value < num_actions:
         raise ActionError(
-            f"GameEnv.step: action {value} out of range 0..{num_actions - 1} ({meaning})"
+            f"GameEnv.step: action {value} out of range 0..{num_actions - 1} ({_meanings(names)})"
         )
     return value
+
+
+def _meanings(names: tuple[str, ...]) -> str:
+    return ", ".join(f"{i}={n}" for i, n in enumerate(names))
 
 
 class GameEnv(gymnasium.Env):
@@ -130,11 +138,19 @@ class GameEnv(gymnasium.Env):
         self.observation_space = self.task.single_observation_space
         self._reward_names = [term.name for term in self.task.sim.reward_terms]
         self._termination_names = [term.name for term in self.task.sim.termination_terms]
+        self._no_reset = np.zeros(1, bool)
 
     @property
     def sim(self) -> core.StitchedSim:
         """The underlying one-slot stitched simulation."""
         return self.task.sim
+
+    def _observe(self) -> np.ndarray:
+        """The slot's observation, a fresh array: the batched envs' finish pass with no slot
+        finished (compiled where numba is; a single env's caller resets it itself), not
+        ``task.observe()``, the NumPy gather the tests hold it to."""
+        _, _, observation = self.task.finish_step(self._no_reset)
+        return observation[0]
 
     def _info(
         self, reward_terms: dict[str, float], termination_terms: dict[str, bool]
@@ -161,7 +177,7 @@ class GameEnv(gymnasium.Env):
             {name: 0.0 for name in self._reward_names},
             {name: False for name in self._termination_names},
         )
-        return self.task.observe()[0], info
+        return self._observe(), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         index = _as_action(action, int(self.action_space.n), self.game.agent_actions)
@@ -171,7 +187,7 @@ class GameEnv(gymnasium.Env):
             {name: bool(flag[0]) for name, flag in result.termination_terms.items()},
         )
         return (
-            self.task.observe()[0],
+            self._observe(),
             float(result.reward[0]),
             bool(result.terminated[0]),
             bool(result.truncated[0]),

@@ -447,8 +447,8 @@ class GameTask:
         return self._ring[self._head, np.arange(self._head.size)]
 
     def finish_step(self, done: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """After :meth:`step`: keep the last observations of the finished slots (``done`` [B]
-        bool), start new episodes there and observe. Returns (the finished slots [D] int64,
+        """After :meth:`step` (or :meth:`reset`): keep the last observations of the finished
+        slots (``done`` [B] bool), start new episodes there and observe. Returns (the finished slots [D] int64,
         their last observations [D, ...], every slot's observation [B, ...] after the resets),
         all fresh copies."""
         done_slots = np.flatnonzero(done)
