@@ -1,11 +1,20 @@
 """The ``emdp-drive eval`` and ``emdp-drive fidelity`` subcommands and the evaluation report.
 
 ``emdp-drive eval --policy model.zip|expert|constant-velocity|random --suite scenarios.toml
---report out/`` runs :func:`emdp_drive.evaluate.evaluate`, writes ``report.md``,
-``report.html`` and ``report.json`` with a metrics table, per-scenario plots (ego vs expert
-path, gap and distance over time) and GIF clips of the failing scenarios (ego, replayed traffic
-and the expert ghost), and exits 1 when a threshold fails (0 when all pass, 2 on bad input, 3 on an internal error,
-never 1 for a crash), so it can gate CI.
+--report out/`` runs :func:`emdp_drive.evaluate.evaluate` and writes into ``out/``:
+
+- ``report.html`` and ``report.md``: provenance (package version, git commit, policy file and
+  its SHA-256, suite, date), a table of every scenario with units on every column and each
+  value's threshold, linked to a section per scenario with its checks, plot and clip;
+- ``report.json``: the same numbers (:meth:`Report.to_dict`) and the provenance;
+- ``junit.xml``: one JUnit test case per scenario (a failed threshold is a ``<failure>``), so
+  a CI system lists the scenarios as tests (``--junit PATH`` writes a copy elsewhere);
+- ``plots/<scenario>.png``: the path drawn to scale with the other road users, and distance,
+  lateral offset, gap and time-to-collision over time with their threshold lines;
+- ``clips/<scenario>.gif`` for the failing scenarios: top-down frames (:mod:`emdp_drive.render`).
+
+The exit status is 1 when a threshold fails (0 when all pass, 2 on bad input, 3 on an internal
+error, never 1 for a crash), so it can gate CI.
 
 ``emdp-drive fidelity log.npz`` prints the kernel-vs-log one-step divergence ``K_bar`` and the
 Lemma 5.2 value-error bound.
@@ -18,13 +27,18 @@ sets ``func`` (and ``handler``) on its namespace to a function ``Namespace -> in
 from __future__ import annotations
 
 import argparse
+import datetime
+import hashlib
 import html
 import io
 import json
 import os
+import subprocess
 import sys
 import traceback
-from collections.abc import Sequence
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -33,10 +47,13 @@ import numpy as np
 from ._atomic import atomic_write_bytes
 from .errors import EmdpError
 from .evaluate import REFERENCE_POLICIES, Report, ScenarioResult, evaluate
+from .metrics import Check
 
 __all__ = [
     "add_eval_parser",
     "add_fidelity_parser",
+    "collect_provenance",
+    "junit_xml",
     "main",
     "run_eval",
     "run_fidelity",
@@ -50,24 +67,68 @@ EXIT_INTERNAL = 3
 
 SB3_ALGORITHMS = ("ppo", "a2c", "sac", "td3", "dqn")
 
-# table columns: (metric, header, format)
+UNITS: dict[str, str] = {
+    "ade": "m",
+    "fde": "m",
+    "max_lateral_deviation": "m",
+    "collided": "yes/no",
+    "collision_time": "s",
+    "min_ttc": "s",
+    "min_gap": "m",
+    "progress": "ratio",
+    "max_off_road": "m",
+    "max_lon_accel": "m/s²",
+    "min_lon_accel": "m/s²",
+    "max_abs_lat_accel": "m/s²",
+    "max_abs_lon_jerk": "m/s³",
+    "max_abs_yaw_rate": "rad/s",
+    "max_abs_yaw_accel": "rad/s²",
+    "comfortable": "yes/no",
+    "duration": "s",
+}
+"""The unit of every :class:`~emdp_drive.metrics.Metrics` summary in reports (``ratio``: of the
+expert's; ``yes/no``: a flag)."""
+
+# table columns: (metric, header, format); metrics with a threshold in any scenario join them
 _COLUMNS = (
-    ("ade", "ADE [m]", "{:.2f}"),
-    ("fde", "FDE [m]", "{:.2f}"),
-    ("max_lateral_deviation", "max lat. [m]", "{:.2f}"),
-    ("collided", "collision", "{:.0f}"),
-    ("min_ttc", "min TTC [s]", "{:.2f}"),
-    ("min_gap", "min gap [m]", "{:.2f}"),
+    ("ade", "ADE", "{:.2f}"),
+    ("fde", "FDE", "{:.2f}"),
+    ("max_lateral_deviation", "max lat. dev.", "{:.2f}"),
+    ("collided", "collision", "flag"),
+    ("min_ttc", "min TTC", "{:.2f}"),
+    ("min_gap", "min gap", "{:.2f}"),
     ("progress", "progress", "{:.2f}"),
-    ("max_off_road", "off-road [m]", "{:.2f}"),
-    ("max_abs_lat_accel", "max |lat. acc.| [m/s²]", "{:.2f}"),
-    ("max_abs_lon_jerk", "max |jerk| [m/s³]", "{:.1f}"),
+    ("max_off_road", "off-road", "{:.2f}"),
+    ("max_abs_lat_accel", "max |lat. acc.|", "{:.2f}"),
+    ("max_abs_lon_jerk", "max |jerk|", "{:.1f}"),
 )
+_EXTRA_HEADERS = {
+    "max_lon_accel": "max lon. acc.",
+    "min_lon_accel": "min lon. acc.",
+    "max_abs_yaw_rate": "max |yaw rate|",
+    "max_abs_yaw_accel": "max |yaw acc.|",
+    "collision_time": "collision time",
+    "comfortable": "comfortable",
+    "duration": "duration",
+}
 
 
 def _md_cell(text: str) -> str:
     """``text`` as one markdown table cell: a raw ``|`` would split it in two (GFM)."""
     return text.replace("|", "\\|")
+
+
+def _columns(report: Report) -> list[tuple[str, str, str]]:
+    """The table's columns: the default ones, then every other metric some scenario checks;
+    each header carries its unit."""
+    chosen = list(_COLUMNS)
+    shown = {metric for metric, _, _ in chosen}
+    for r in report.results:
+        for c in r.checks:
+            if c.metric not in shown:
+                shown.add(c.metric)
+                chosen.append((c.metric, _EXTRA_HEADERS.get(c.metric, c.metric), "{:.2f}"))
+    return [(m, f"{header} [{UNITS.get(m, '-')}]", fmt) for m, header, fmt in chosen]
 
 
 # --------------------------------------------------------------------------------------------
@@ -81,16 +142,89 @@ def _atomic_write(path: Path, data: bytes) -> Path:
 
 
 # --------------------------------------------------------------------------------------------
-# Figures
+# Checks as text
 # --------------------------------------------------------------------------------------------
 
 
-def _plot_png(result: ScenarioResult) -> bytes:
-    """Path (ego vs expert) and gap / distance over time, as PNG bytes (Agg backend)."""
+def _value_text(metric: str, value: float, fmt: str = "{:.3g}") -> str:
+    if UNITS.get(metric) == "yes/no" or fmt == "flag":
+        return "yes" if value else "no"
+    return fmt.format(value) if np.isfinite(value) else "∞"
+
+
+def _limit_text(check: Check, fmt: str = "{:.3g}") -> str:
+    """``≤ 1.0`` / ``≥ 0.5`` / ``no`` (allow_collision): what the value must be."""
+    if check.name == "allow_collision":
+        return "must be no"
+    bound = "≥" if check.name.startswith("min_") else "≤"  # Thresholds: min_* lower, max_* upper
+    return f"{bound} {_value_text(check.metric, check.limit, fmt)}"
+
+
+def _check_text(check: Check) -> str:
+    """``min_ttc: 0.31 s (limit ≥ 0.5 s) FAILED``."""
+    unit = UNITS.get(check.metric, "")
+    suffix = "" if unit in ("", "yes/no", "ratio") else f" {unit}"
+    value = _value_text(check.metric, check.value, "{:.4g}") + suffix
+    limit = _limit_text(check, "{:.4g}") + ("" if check.name == "allow_collision" else suffix)
+    return f"{check.name}: {value} (limit {limit}) {'ok' if check.passed else 'FAILED'}"
+
+
+# --------------------------------------------------------------------------------------------
+# Figures
+# --------------------------------------------------------------------------------------------
+
+_TYPE_COLOURS = {
+    "vehicle": "tab:blue",
+    "pedestrian": "tab:orange",
+    "cyclist": "tab:purple",
+    "other": "tab:gray",
+}
+
+
+def _box_corners(x: Any, y: Any, heading: Any, length: Any, width: Any) -> np.ndarray:
+    """``[K, 4, 2]`` corners of oriented boxes (each argument ``[K]``)."""
+    x, y, heading, length, width = (
+        np.atleast_1d(np.asarray(v, np.float64)) for v in (x, y, heading, length, width)
+    )
+    c, s = np.cos(heading), np.sin(heading)
+    along = np.array([0.5, 0.5, -0.5, -0.5])[None, :] * length[:, None]
+    across = np.array([0.5, -0.5, -0.5, 0.5])[None, :] * width[:, None]
+    return np.stack(
+        [
+            x[:, None] + along * c[:, None] - across * s[:, None],
+            y[:, None] + along * s[:, None] + across * c[:, None],
+        ],
+        axis=-1,
+    )
+
+
+def _snapshot_step(result: ScenarioResult, series: Mapping[str, np.ndarray]) -> tuple[int, str]:
+    """The step the path plot draws every road user at, and why: the collision, else the
+    closest approach, else the last step."""
+    rollout = result.rollout
+    assert rollout is not None
+    valid = rollout.valid[0]
+    last = int(np.flatnonzero(valid)[-1])
+    if np.isfinite(result.metrics["collision_time"]):
+        step = min(last, round(result.metrics["collision_time"] / rollout.dt))
+        return step, "collision"
+    gap = np.where(valid & np.isfinite(series["gap"]), series["gap"], np.inf)
+    if np.isfinite(gap).any():
+        return int(np.argmin(gap)), "closest approach"
+    return last, "last step"
+
+
+def _plot_figure(result: ScenarioResult) -> Any:
+    """The scenario's figure (a matplotlib ``Figure``, no pyplot state): the path to scale with
+    the road and the other road users on top, and four metric panels below with their
+    threshold lines (red when broken) and labelled extremes."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
+    from matplotlib.collections import LineCollection, PolyCollection
     from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
     rollout = result.rollout
     assert rollout is not None
@@ -98,38 +232,192 @@ def _plot_png(result: ScenarioResult) -> bytes:
     scenario_steps = rollout.expert_valid[0]
     time = np.arange(rollout.num_steps) * rollout.dt
     ego, expert = rollout.ego[0], rollout.expert[0]
-    figure = Figure(figsize=(10, 3.2), dpi=90)
-    path_ax, gap_ax, dist_ax = figure.subplots(1, 3)
+    series = _series(result)
+    snap, why = _snapshot_step(result, series)
+    checks = {c.metric: c for c in result.checks}
+
+    figure = Figure(figsize=(10, 5.8), dpi=90)
+    grid = figure.add_gridspec(2, 4, height_ratios=[1.0, 1.0])
+    path_ax = figure.add_subplot(grid[0, :])
+    panels = [figure.add_subplot(grid[1, k]) for k in range(4)]
+
+    # -- the path, to scale ---------------------------------------------------------------
     if result.road is not None:
-        start, end, _ = result.road.segments()
-        for s, e in zip(start, end, strict=True):  # lane segments, drawn once per report
-            path_ax.plot(
-                [s[0], e[0]], [s[1], e[1]], color="0.85", lw=4, solid_capstyle="butt", zorder=0
+        start, end, half = result.road.segments()
+        if start.shape[0]:
+            centre = (start + end) / 2
+            direction = end - start
+            length = np.hypot(direction[:, 0], direction[:, 1])
+            heading = np.arctan2(direction[:, 1], direction[:, 0])
+            lanes = _box_corners(centre[:, 0], centre[:, 1], heading, length, 2 * half)
+            path_ax.add_collection(
+                PolyCollection(lanes, facecolor="0.88", edgecolor="0.7", lw=0.5, zorder=0),
+                autolim=False,
             )
+    others = {k: np.asarray(v[0]) for k, v in rollout.others.items()}  # [T, N]
+    kinds = np.full(others["x"].shape[1], "vehicle", dtype=object)
+    if result.agent_type is not None:
+        kinds[: len(result.agent_type)] = result.agent_type
+    tracks, track_colours = [], []
+    for n in range(others["x"].shape[1]):  # road users of one plot, outside any simulation
+        present = others["valid"][:, n] & scenario_steps
+        if present.any():
+            tracks.append(np.stack([others["x"][present, n], others["y"][present, n]], -1))
+            track_colours.append(_TYPE_COLOURS[str(kinds[n])])
+    if tracks:
+        path_ax.add_collection(
+            LineCollection(tracks, colors=track_colours, lw=0.8, alpha=0.45), autolim=False
+        )
+    now = others["valid"][snap]
+    if now.any():
+        boxes = _box_corners(
+            *(others[k][snap, now] for k in ("x", "y", "heading", "length", "width"))
+        )
+        colours = [_TYPE_COLOURS[str(k)] for k in kinds[now]]
+        path_ax.add_collection(
+            PolyCollection(boxes, facecolor=colours, edgecolor="k", lw=0.4, zorder=3),
+            autolim=False,
+        )
     path_ax.plot(
-        expert[scenario_steps, 0], expert[scenario_steps, 1], "--", color="tab:red", label="expert"
+        expert[scenario_steps, 0],
+        expert[scenario_steps, 1],
+        "--",
+        color="tab:red",
+        lw=1.2,
+        zorder=4,
     )
-    path_ax.plot(ego[valid, 0], ego[valid, 1], color="tab:green", label="ego")
-    span = np.ptp(expert[scenario_steps, :2], axis=0)
-    if span.min() > 0.1 * span.max():  # a straight road drawn to scale is a thin line
-        path_ax.set_aspect("equal", adjustable="datalim")
-    path_ax.set_title("path [m]")
-    path_ax.legend(loc="best", fontsize=7)
-    metrics_series = _series(result)
-    gap = np.where(np.isfinite(metrics_series["gap"]), metrics_series["gap"], np.nan)
-    gap_ax.plot(time[valid], gap[valid], color="tab:blue")
-    gap_ax.set_title("min gap to others [m]")
-    gap_ax.set_xlabel("t [s]")
-    dist_ax.plot(time[valid], metrics_series["displacement"][valid], color="tab:purple")
-    dist_ax.set_title("distance to expert [m]")
-    dist_ax.set_xlabel("t [s]")
-    if np.isfinite(result.metrics["collision_time"]):
-        for ax in (gap_ax, dist_ax):
-            ax.axvline(result.metrics["collision_time"], color="tab:red", lw=1, ls=":")
-    figure.suptitle(f"{result.name} ({'PASS' if result.passed else 'FAIL'})", fontsize=10)
+    path_ax.plot(ego[valid, 0], ego[valid, 1], color="tab:green", lw=1.6, zorder=5)
+    size = (float(rollout.ego_length[0]), float(rollout.ego_width[0]))
+    path_ax.add_collection(
+        PolyCollection(
+            _box_corners(expert[snap, 0], expert[snap, 1], expert[snap, 2], *size),
+            facecolor="none",
+            edgecolor="tab:red",
+            lw=1.2,
+            zorder=6,
+        )
+    )
+    path_ax.add_collection(
+        PolyCollection(
+            _box_corners(ego[snap, 0], ego[snap, 1], ego[snap, 2], *size),
+            facecolor="tab:green",
+            edgecolor="k",
+            lw=0.5,
+            zorder=6,
+        )
+    )
+    last = int(np.flatnonzero(valid)[-1])
+    expert_last = int(np.flatnonzero(scenario_steps)[-1])
+    marks = [(ego[0, :2], "o", "start", "tab:green")]
+    if not (why == "collision" and snap == last):  # else the collision mark says it
+        marks.append((ego[last, :2], "s", f"ego end ({time[last]:.1f} s)", "tab:green"))
+    marks.append((expert[expert_last, :2], "D", "expert end", "tab:red"))
+    if why == "collision":
+        marks.append((ego[snap, :2], "X", f"collision ({time[snap]:.1f} s)", "k"))
+    elif why == "closest approach":
+        gap_text = f"min gap {series['gap'][snap]:.1f} m ({time[snap]:.1f} s)"
+        marks.append((ego[snap, :2], "v", gap_text, "tab:blue"))
+    for k, (point, marker, label, colour) in enumerate(marks):
+        path_ax.plot(*point, marker=marker, color=colour, ms=6, mec="k", mew=0.5, zorder=7)
+        path_ax.annotate(
+            label,
+            point,
+            xytext=(6, 8 if k % 2 == 0 else -12),
+            textcoords="offset points",
+            fontsize=7,
+            zorder=8,
+            bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8},
+        )
+    points = np.concatenate([ego[valid, :2], expert[scenario_steps, :2]])
+    low, high = points.min(axis=0) - 8.0, points.max(axis=0) + 8.0
+    # the limits follow the ego and the expert only (the road and traffic may reach far), and
+    # equal aspect widens the shorter side: a straight road stays to scale, not a thin line
+    path_ax.update_datalim([low, high])
+    path_ax.autoscale_view()
+    path_ax.set_aspect("equal", adjustable="datalim")
+    path_ax.set_xlabel("x [m]", fontsize=8)
+    path_ax.set_ylabel("y [m]", fontsize=8)
+    path_ax.tick_params(labelsize=7)
+    path_ax.set_title(f"path to scale; road users at t = {time[snap]:.1f} s ({why})", fontsize=9)
+    handles = [
+        Line2D([], [], color="tab:green", lw=1.6, label="ego (simulated)"),
+        Line2D([], [], color="tab:red", ls="--", lw=1.2, label="expert (log)"),
+    ]
+    present = [k for k in _TYPE_COLOURS if k in set(kinds[others["valid"].any(axis=0)])]
+    handles += [Patch(facecolor=_TYPE_COLOURS[k], edgecolor="k", lw=0.4, label=k) for k in present]
+    path_ax.legend(
+        handles=handles, loc="upper left", fontsize=7, ncol=len(handles), framealpha=0.85
+    )
+
+    # -- the metrics over time, with their thresholds -------------------------------------
+    specs = [
+        (
+            "displacement",
+            "distance to expert [m]",
+            (("ade", "ADE limit"), ("fde", "FDE limit")),
+            "end",
+        ),
+        ("lateral", "lateral offset [m]", (("max_lateral_deviation", "limit"),), "absmax"),
+        ("gap", "gap to nearest road user [m]", (("min_gap", "limit"),), "min"),
+        ("ttc", "time to collision [s]", (("min_ttc", "limit"),), "min"),
+    ]
+    for ax, (key, title, limits, extreme) in zip(panels, specs, strict=True):
+        values = np.where(valid & np.isfinite(series[key]), series[key], np.nan)
+        ax.plot(time, values, color="0.2", lw=1.2)
+        for metric, label in limits:
+            check = checks.get(metric)
+            if check is None:
+                continue
+            colour = "tab:orange" if check.passed else "tab:red"
+            text = f"{label} {_limit_text(check, '{:.3g}')}"
+            ax.axhline(check.limit, color=colour, ls="--", lw=1, label=text)
+            if key == "lateral":
+                ax.axhline(-check.limit, color=colour, ls="--", lw=1)
+        finite = np.isfinite(values)
+        if finite.any():
+            index = {
+                "end": int(np.flatnonzero(finite)[-1]),
+                "absmax": int(np.nanargmax(np.abs(values))),
+                "min": int(np.nanargmin(values)),
+            }[extreme]
+            name = {"end": "final", "absmax": "max |·|", "min": "min"}[extreme]
+            ax.plot(time[index], values[index], "o", color="k", ms=4)
+            late = time[index] > 0.6 * time[valid].max()  # label inwards, not off the panel
+            ax.annotate(
+                f"{name} {values[index]:.2f}",
+                (time[index], values[index]),
+                xytext=(-4 if late else 4, 4),
+                textcoords="offset points",
+                ha="right" if late else "left",
+                fontsize=7,
+            )
+        else:
+            ax.text(
+                0.5,
+                0.5,
+                "none within the horizon" if key == "ttc" else "no road users",
+                transform=ax.transAxes,
+                ha="center",
+                fontsize=7,
+                color="0.4",
+            )
+        if why == "collision":
+            ax.axvline(time[snap], color="k", lw=1, ls=":", label="collision")
+        ax.set_title(title, fontsize=8)
+        ax.set_xlabel("t since start [s]", fontsize=7)
+        ax.tick_params(labelsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=6, loc="best")
+    verdict = "PASS" if result.passed else "FAIL"
+    figure.suptitle(f"{result.name}: {verdict} (ended by {result.termination})", fontsize=10)
     figure.tight_layout()
+    return figure
+
+
+def _plot_png(result: ScenarioResult) -> bytes:
+    """:func:`_plot_figure` as PNG bytes (Agg backend)."""
     buffer = io.BytesIO()
-    figure.savefig(buffer, format="png")
+    _plot_figure(result).savefig(buffer, format="png")
     return buffer.getvalue()
 
 
@@ -141,32 +429,140 @@ def _series(result: ScenarioResult) -> dict[str, np.ndarray]:
     return {k: v[0] for k, v in metrics.series.items()}
 
 
-def _clip_gif(result: ScenarioResult, max_frames: int = 80) -> bytes:
-    """Top-down frames of the rollout with the expert ghost, as GIF bytes (real time, looping;
-    :func:`emdp_drive._media.gif_bytes`)."""
-    from ._media import frame_ms_for, gif_bytes
-    from .render import TopDownView, render_topdown
+CLIP_WIDTH_PX = 480
+"""Width [px] of the report clips; their height (80..160 px) follows the scene's band."""
+
+
+def _clip_frames(result: ScenarioResult, max_frames: int = 80) -> tuple[list[np.ndarray], int]:
+    """Top-down frames of the rollout and the stride between them [steps].
+
+    One zoom for the whole clip (the smallest any frame wants, so the clip does not pump), and a
+    frame height that fits the widest band across the road: a single-lane road gets a letterbox
+    instead of a frame two thirds empty.
+    """
+    from .render import TopDownView, frame_camera, render_topdown
 
     rollout = result.rollout
     assert rollout is not None
     steps = np.flatnonzero(rollout.valid[0])
     stride = max(1, int(np.ceil(steps.size / max_frames)))
-    view = TopDownView(width_px=320, height_px=160, pixels_per_metre=4.0)
+    view = TopDownView(width_px=CLIP_WIDTH_PX, height_px=160, min_span_m=50.0, margin_m=1.0)
     size = (float(rollout.ego_length[0]), float(rollout.ego_width[0]))
-    frames = []
+    scenes = []
     for t in steps[::stride]:  # frames of one clip, outside any simulation step
         others = {k: v[0, t] for k, v in rollout.others.items()}
-        frames.append(
-            render_topdown(
-                rollout.ego[0, t],
-                size,
-                others,
-                expert=rollout.expert[0, t],
-                road=result.road,
-                view=view,
-            )
+        scenes.append((int(t), others))
+
+    def cameras(view: TopDownView) -> list[Any]:
+        return [
+            frame_camera(rollout.ego[0, t], size, others, rollout.expert[0, t], result.road, view)
+            for t, others in scenes
+        ]
+
+    first = cameras(view)
+    zoom = min(camera.pixels_per_metre for camera in first)
+    band = max(camera.band_m for camera in first)
+    height = int(np.clip(np.ceil(band * zoom) + view.height_px - view.scene_height_px, 80, 160))
+    view = replace(view, height_px=height, pixels_per_metre=zoom)
+    frames = [
+        render_topdown(
+            rollout.ego[0, t],
+            size,
+            others,
+            expert=rollout.expert[0, t],
+            road=result.road,
+            view=view,
+            agent_type=result.agent_type,
+            log_time=result.log_start + t * rollout.dt,
+            camera=camera,
         )
-    return gif_bytes(frames, frame_ms=frame_ms_for(rollout.dt, stride))
+        for (t, others), camera in zip(scenes, cameras(view), strict=True)
+    ]
+    return frames, stride
+
+
+def _clip_gif(result: ScenarioResult, max_frames: int = 80) -> bytes:
+    """:func:`_clip_frames` as GIF bytes (real time, looping; :func:`emdp_drive._media.gif_bytes`)."""
+    from ._media import frame_ms_for, gif_bytes
+
+    assert result.rollout is not None
+    frames, stride = _clip_frames(result, max_frames)
+    return gif_bytes(frames, frame_ms=frame_ms_for(result.rollout.dt, stride))
+
+
+# --------------------------------------------------------------------------------------------
+# Provenance
+# --------------------------------------------------------------------------------------------
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _git_commit() -> str | None:
+    """The commit of the checkout this package runs from (``+dirty`` with local changes), or
+    None when it is not a git checkout (an installed wheel) or git is missing."""
+    root = Path(__file__).resolve().parent.parent
+    if not (root / "pyproject.toml").is_file():  # a site-packages install inside another repo
+        return None
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return commit + ("+dirty" if dirty else "") if commit else None
+
+
+def collect_provenance(
+    report: Report,
+    *,
+    policy: str | os.PathLike[str] | None = None,
+    suite: str | os.PathLike[str] | None = None,
+    date: datetime.datetime | None = None,
+) -> dict[str, str]:
+    """What a report was made from, as strings (shown in the HTML and markdown, stored in
+    ``report.json`` and the JUnit ``<properties>``).
+
+    Keys: ``package`` (emdp_drive and its version), ``git_commit`` (when the package runs from
+    a git checkout), ``policy`` (the name, or the file given), ``policy_sha256`` (when the
+    policy is a file), ``suite`` (the name, and the file when given), ``suite_sha256``,
+    ``date`` (UTC, ISO 8601) and ``python``.
+    """
+    from . import __version__
+
+    out = {"package": f"emdp_drive {__version__}"}
+    commit = _git_commit()
+    if commit:
+        out["git_commit"] = commit
+    out["policy"] = report.policy if policy is None else str(policy)
+    if policy is not None and Path(policy).is_file():
+        out["policy_sha256"] = _sha256(Path(policy))
+    suite_text = report.suite or "(ad hoc)"
+    if suite is not None and str(suite) != report.suite:
+        suite_text += f" ({suite})"
+    out["suite"] = suite_text
+    if suite is not None and Path(suite).is_file():
+        out["suite_sha256"] = _sha256(Path(suite))
+    moment = date or datetime.datetime.now(datetime.UTC)
+    out["date"] = moment.astimezone(datetime.UTC).isoformat(timespec="seconds")
+    out["python"] = sys.version.split()[0]
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -174,39 +570,55 @@ def _clip_gif(result: ScenarioResult, max_frames: int = 80) -> bytes:
 # --------------------------------------------------------------------------------------------
 
 
-def _cell(result: ScenarioResult, metric: str, fmt: str) -> str:
-    value = result.metrics[metric]
-    text = fmt.format(value) if np.isfinite(value) else "inf"
-    if any(c.metric == metric for c in result.failures):
-        text += " ✗"
-    return text
+def _cell(result: ScenarioResult, metric: str, fmt: str) -> tuple[str, str, bool | None]:
+    """(value, limit, passed) of one table cell; limit "" and passed None when unchecked."""
+    value = _value_text(metric, result.metrics[metric], "{:.2f}" if fmt == "flag" else fmt)
+    check = next((c for c in result.checks if c.metric == metric), None)
+    if check is None:
+        return value, "", None
+    return value, _limit_text(check, fmt if fmt != "flag" else "{:.2f}"), check.passed
 
 
 def _slug(name: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in name)
 
 
-def _markdown(report: Report, assets: dict[str, dict[str, str]]) -> str:
+def _anchor(name: str) -> str:
+    """The HTML id of a scenario's section (also written into the markdown as ``<a id>``)."""
+    return f"scenario-{_slug(name)}"
+
+
+def _markdown(
+    report: Report, assets: dict[str, dict[str, str]], provenance: Mapping[str, str]
+) -> str:
+    columns = _columns(report)
     lines = [
         f"# Scenario regression report: {report.policy}",
         "",
         f"Suite: {report.suite or '(ad hoc)'} — **{'PASS' if report.passed else 'FAIL'}** "
         f"({len(report.results) - len(report.failed)}/{len(report.results)} scenarios passed)",
         "",
-        "| scenario | result | " + " | ".join(_md_cell(h) for _, h, _ in _COLUMNS) + " |",
-        "|---|---|" + "---|" * len(_COLUMNS),
+        *(f"- {key}: `{value}`" for key, value in provenance.items()),
+        "",
+        "| scenario | result | ended by | " + " | ".join(_md_cell(h) for _, h, _ in columns) + " |",
+        "|---|---|---|" + "---|" * len(columns),
     ]
     for r in report.results:
-        cells = " | ".join(_cell(r, m, f) for m, _, f in _COLUMNS)
-        lines.append(f"| {_md_cell(r.name)} | {'PASS' if r.passed else '**FAIL**'} | {cells} |")
-    lines += ["", "✗ marks a metric that broke its threshold.", ""]
+        cells = []
+        for metric, _, fmt in columns:
+            value, limit, passed = _cell(r, metric, fmt)
+            text = value if not limit else f"{value} ({limit})"
+            cells.append(_md_cell(text + (" ✗" if passed is False else "")))
+        name = f"[{_md_cell(r.name)}](#{_anchor(r.name)})"
+        lines.append(
+            f"| {name} | {'PASS' if r.passed else '**FAIL**'} | {r.termination} | {' | '.join(cells)} |"
+        )
+    lines += ["", "(limit) is the scenario's threshold; ✗ marks a broken one.", ""]
     for r in report.results:
-        lines += [f"## {r.name}", ""]
+        lines += [f'<a id="{_anchor(r.name)}"></a>', "", f"## {r.name}", ""]
         lines.append(f"ego `{r.ego_id}`, {r.steps} steps, ended by: {r.termination}")
         lines.append("")
-        for c in r.checks:
-            mark = "ok" if c.passed else "FAILED"
-            lines.append(f"- `{c.name}`: {c.value:.4g} (limit {c.limit:.4g}) {mark}")
+        lines += [f"- `{_check_text(c)}`" for c in r.checks]
         for key, label in (("plot", "plot"), ("clip", "clip")):
             if key in assets.get(r.name, {}):
                 lines += ["", f"![{r.name} {label}]({assets[r.name][key]})"]
@@ -214,20 +626,43 @@ def _markdown(report: Report, assets: dict[str, dict[str, str]]) -> str:
     return "\n".join(lines)
 
 
-def _html(report: Report, assets: dict[str, dict[str, str]]) -> str:
+_CSS = (
+    "body{font-family:system-ui,sans-serif;margin:2em;color:#222}"
+    "table{border-collapse:collapse;font-size:14px}"
+    "td,th{border:1px solid #ccc;padding:4px 8px;text-align:right;vertical-align:top}"
+    "th{background:#f3f3f3}td.name,th.name{text-align:left}"
+    "tr.fail td.verdict{background:#fbd5d5;font-weight:bold}tr.pass td.verdict{background:#d9f2d9}"
+    "td.broken{color:#b00;font-weight:bold;background:#fdecec}"
+    ".limit{display:block;color:#777;font-size:11px;font-weight:normal}"
+    "dl.provenance{display:grid;grid-template-columns:max-content auto;gap:2px 12px;font-size:13px}"
+    "dl.provenance dt{color:#666}dl.provenance dd{margin:0;font-family:monospace}"
+    "section{border-top:1px solid #ddd;margin-top:1.5em}img{display:block;margin:8px 0;max-width:100%}"
+    "li.failed{color:#b00}"
+)
+
+
+def _html(report: Report, assets: dict[str, dict[str, str]], provenance: Mapping[str, str]) -> str:
     esc = html.escape
-    head = "".join(f"<th>{esc(h)}</th>" for _, h, _ in _COLUMNS)
+    columns = _columns(report)
+    head = "".join(f"<th>{esc(h)}</th>" for _, h, _ in columns)
     rows = []
     for r in report.results:
         status = "PASS" if r.passed else "FAIL"
-        cells = "".join(f"<td>{esc(_cell(r, m, f))}</td>" for m, _, f in _COLUMNS)
+        cells = []
+        for metric, _, fmt in columns:
+            value, limit, passed = _cell(r, metric, fmt)
+            klass = ' class="broken"' if passed is False else ""
+            extra = f'<span class="limit">{esc(limit)}</span>' if limit else ""
+            cells.append(f"<td{klass}>{esc(value)}{extra}</td>")
         rows.append(
-            f'<tr class="{status.lower()}"><td>{esc(r.name)}</td><td>{status}</td>{cells}</tr>'
+            f'<tr class="{status.lower()}"><td class="name"><a href="#{_anchor(r.name)}">'
+            f'{esc(r.name)}</a></td><td class="verdict">{status}</td>'
+            f"<td>{esc(r.termination)}</td>{''.join(cells)}</tr>"
         )
     sections = []
     for r in report.results:
         checks = "".join(
-            f"<li>{esc(c.name)}: {c.value:.4g} (limit {c.limit:.4g}) {'ok' if c.passed else '<b>FAILED</b>'}</li>"
+            f'<li class="{"ok" if c.passed else "failed"}">{esc(_check_text(c))}</li>'
             for c in r.checks
         )
         images = "".join(
@@ -235,34 +670,100 @@ def _html(report: Report, assets: dict[str, dict[str, str]]) -> str:
             for key, path in assets.get(r.name, {}).items()
         )
         sections.append(
-            f"<h2>{esc(r.name)}</h2><p>ego <code>{esc(r.ego_id)}</code>, {r.steps} steps, "
-            f"ended by: {esc(r.termination)}</p><ul>{checks}</ul>{images}"
+            f'<section id="{_anchor(r.name)}"><h2>{esc(r.name)}: '
+            f"{'PASS' if r.passed else 'FAIL'}</h2><p>ego <code>{esc(r.ego_id)}</code>, "
+            f'{r.steps} steps, ended by: {esc(r.termination)} · <a href="#summary">back to the '
+            f"table</a></p><ul>{checks}</ul>{images}</section>"
         )
+    facts = "".join(f"<dt>{esc(k)}</dt><dd>{esc(v)}</dd>" for k, v in provenance.items())
     verdict = "PASS" if report.passed else "FAIL"
     return (
-        "<!DOCTYPE html><html><head><meta charset='utf-8'>"
-        f"<title>emdp-drive eval: {esc(report.policy)}</title><style>"
-        "body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}"
-        "td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}"
-        "tr.fail{background:#fde2e2}tr.pass{background:#e6f6e6}img{display:block;margin:8px 0}"
-        "</style></head><body>"
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+        f"<title>emdp-drive eval: {esc(report.policy)}</title><style>{_CSS}</style></head><body>"
         f"<h1>Scenario regression report: {esc(report.policy)}</h1>"
         f"<p>Suite: {esc(report.suite or '(ad hoc)')} — <b>{verdict}</b> "
         f"({len(report.results) - len(report.failed)}/{len(report.results)} passed)</p>"
-        f"<table><tr><th>scenario</th><th>result</th>{head}</tr>{''.join(rows)}</table>"
+        f'<dl class="provenance">{facts}</dl>'
+        f'<table id="summary"><caption>Each cell: the value, below it the scenario\'s threshold '
+        "(red: broken); ∞ = never / nothing within the horizon</caption>"
+        f'<tr><th class="name">scenario</th><th>result</th><th>ended by</th>{head}</tr>'
+        f"{''.join(rows)}</table>"
         f"{''.join(sections)}</body></html>"
     )
 
 
-def write_report(
-    report: Report, folder: str | os.PathLike[str], *, plots: bool = True, clips: bool = True
-) -> dict[str, Path]:
-    """Write ``report.md``, ``report.html``, ``report.json``, ``plots/*.png`` (every scenario)
-    and ``clips/*.gif`` (failing scenarios) into ``folder``; every file is written atomically.
+def junit_xml(report: Report, provenance: Mapping[str, str] | None = None) -> str:
+    """The report as JUnit XML: one ``<testsuite>`` (the suite), one ``<testcase>`` per
+    scenario (classname ``emdp_drive.<suite>``), a ``<failure type="threshold">`` listing the
+    broken checks, every check and metric in ``<system-out>``, the provenance as
+    ``<properties>``. No ``time`` attributes: scenarios run batched, not one by one."""
+    provenance = provenance or {}
+    suite_name = report.suite or "emdp_drive"
+    root = ET.Element(
+        "testsuites",
+        name=f"emdp-drive eval {report.policy}",
+        tests=str(len(report.results)),
+        failures=str(len(report.failed)),
+        errors="0",
+    )
+    suite = ET.SubElement(
+        root,
+        "testsuite",
+        name=suite_name,
+        tests=str(len(report.results)),
+        failures=str(len(report.failed)),
+        errors="0",
+        skipped="0",
+        **({"timestamp": provenance["date"]} if "date" in provenance else {}),
+    )
+    properties = ET.SubElement(suite, "properties")
+    for key, value in provenance.items():
+        ET.SubElement(properties, "property", name=key, value=value)
+    for r in report.results:
+        case = ET.SubElement(
+            suite, "testcase", classname=f"emdp_drive.{_slug(suite_name)}", name=r.name
+        )
+        if r.failures:
+            message = "; ".join(_check_text(c) for c in r.failures)
+            failure = ET.SubElement(case, "failure", type="threshold", message=message)
+            failure.text = f"{message}\nended by: {r.termination} after {r.steps} steps"
+        out = [f"ego {r.ego_id}, {r.steps} steps, ended by: {r.termination}"]
+        out += [_check_text(c) for c in r.checks]
+        out += [
+            f"{name} = {_value_text(name, value, '{:.6g}')} [{UNITS.get(name, '-')}]"
+            for name, value in r.metrics.items()
+        ]
+        ET.SubElement(case, "system-out").text = "\n".join(out)
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
-    Returns the written documents by kind (``markdown``, ``html``, ``json``).
+
+def write_report(
+    report: Report,
+    folder: str | os.PathLike[str],
+    *,
+    plots: bool = True,
+    clips: bool = True,
+    provenance: Mapping[str, str] | None = None,
+    junit: str | os.PathLike[str] | None = None,
+) -> dict[str, Path]:
+    """Write ``report.md``, ``report.html``, ``report.json``, ``junit.xml``, ``plots/*.png``
+    (every scenario) and ``clips/*.gif`` (failing scenarios) into ``folder``; every file is
+    written atomically.
+
+    Args:
+        report: what :func:`~emdp_drive.evaluate.evaluate` returned.
+        folder: the output folder (made when missing).
+        plots, clips: write the per-scenario figures / GIFs.
+        provenance: facts shown with the report; default :func:`collect_provenance` of the
+            report alone (no policy file, no suite file).
+        junit: also write the JUnit XML here (e.g. where a CI system collects test results).
+
+    Returns the written documents by kind (``markdown``, ``html``, ``json``, ``junit``, and
+    ``junit_copy`` when ``junit`` is given).
     """
     folder = Path(folder)
+    facts = dict(collect_provenance(report) if provenance is None else provenance)
     assets: dict[str, dict[str, str]] = {}
     for r in report.results:  # per scenario, outside any simulation step
         if r.rollout is None:
@@ -274,13 +775,18 @@ def write_report(
         if clips and not r.passed:
             _atomic_write(folder / "clips" / f"{slug}.gif", _clip_gif(r))
             assets.setdefault(r.name, {})["clip"] = f"clips/{slug}.gif"
+    summary = {**report.to_dict(), "provenance": facts}
+    junit_text = junit_xml(report, facts).encode()
     out = {
-        "markdown": _atomic_write(folder / "report.md", _markdown(report, assets).encode()),
-        "html": _atomic_write(folder / "report.html", _html(report, assets).encode()),
+        "markdown": _atomic_write(folder / "report.md", _markdown(report, assets, facts).encode()),
+        "html": _atomic_write(folder / "report.html", _html(report, assets, facts).encode()),
         "json": _atomic_write(
-            folder / "report.json", json.dumps(report.to_dict(), indent=2, allow_nan=False).encode()
+            folder / "report.json", json.dumps(summary, indent=2, allow_nan=False).encode()
         ),
+        "junit": _atomic_write(folder / "junit.xml", junit_text),
     }
+    if junit is not None:
+        out["junit_copy"] = _atomic_write(Path(junit), junit_text)
     return out
 
 
@@ -304,6 +810,14 @@ def _load_policy(spec: str, algo: str) -> Any:
     return load_policy(spec, algo)
 
 
+def _suite_file(spec: str) -> Path | None:
+    """The suite file ``--suite`` names (a path, or a packaged suite's name), if it exists."""
+    from .evaluate import suite_path
+
+    path = suite_path(spec)
+    return path if path.is_file() else None
+
+
 def run_eval(args: argparse.Namespace) -> int:
     """Handler of ``emdp-drive eval``: evaluate, write the report, return the exit status."""
     try:
@@ -316,7 +830,12 @@ def run_eval(args: argparse.Namespace) -> int:
             action=args.action,
             progress=not args.no_progress,
         )
-        paths = write_report(report, args.report, clips=not args.no_clips)
+        provenance = collect_provenance(
+            report, policy=args.policy, suite=_suite_file(args.suite) or args.suite
+        )
+        paths = write_report(
+            report, args.report, clips=not args.no_clips, provenance=provenance, junit=args.junit
+        )
     except EmdpError as exc:
         print(f"emdp-drive eval: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_USAGE
@@ -328,7 +847,7 @@ def run_eval(args: argparse.Namespace) -> int:
         )
         return EXIT_INTERNAL
     print(report.summary())
-    print(f"report: {paths['markdown']} and {paths['html']}")
+    print(f"report: {paths['markdown']} and {paths['html']}; JUnit XML: {paths['junit']}")
     return EXIT_OK if report.passed else EXIT_FAILED
 
 
@@ -393,6 +912,13 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--no-clips", action="store_true", help="skip the GIFs of failing scenarios"
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--junit",
+        default=None,
+        metavar="PATH",
+        help="also write the JUnit XML (one test case per scenario; always written as "
+        "REPORT/junit.xml) to PATH, where a CI system collects test results",
+    )
     parser.set_defaults(func=run_eval, handler=run_eval)
     return parser
 

@@ -661,6 +661,11 @@ class ScenarioResult:
         rollout: the B = 1 rollout (for plots and clips), or None when not kept.
         road: the log's road geometry, or None.
         log_path: where the log came from, or None.
+        agent_type: ``[N]`` the kind of each road user of the log
+            (:attr:`~emdp_drive.log_replay.DrivingLog.agent_type`), for plots and clips; None
+            means all vehicles.
+        log_start: the scenario's first step in the log's clock [s] (rollout step k is at
+            ``log_start + k * dt``).
     """
 
     name: str
@@ -673,6 +678,8 @@ class ScenarioResult:
     rollout: Rollout | None = None
     road: RoadGeometry | None = None
     log_path: Path | None = None
+    agent_type: np.ndarray | None = None
+    log_start: float = 0.0
 
     @property
     def failures(self) -> tuple[Check, ...]:
@@ -885,6 +892,8 @@ def _run_batch(
                 rollout=rollout.select([b]) if settings.keep_rollouts else None,
                 road=roads[b],
                 log_path=scenario.log_path,
+                agent_type=sub_logs[b].agent_type,
+                log_start=float(sub_logs[b].t0),
             )
         )
     return out

@@ -1,0 +1,260 @@
+"""Top-down frames: the fast raster against a full-frame reference, the camera, the ghost, the
+legend by agent type, the header text, the scale bar, bad input."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import pytest
+
+from emdp_drive.errors import ConfigError
+from emdp_drive.render import (
+    AGENT_COLOURS,
+    Camera,
+    TopDownView,
+    frame_camera,
+    render_topdown,
+    scale_bar_metres,
+)
+from emdp_drive.road import RoadGeometry
+
+EGO_SIZE = (4.5, 1.8)
+BACKGROUND = np.array([34, 34, 38])
+GHOST_RED = np.array([255, 70, 70])
+
+
+def _highway(lanes: int = 3, lane_width: float = 3.5, heading: float = 0.0) -> RoadGeometry:
+    """Straight lanes 400 m long through the origin, along ``heading``."""
+    direction = np.array([math.cos(heading), math.sin(heading)])
+    normal = np.array([-direction[1], direction[0]])
+    centre = [
+        np.stack([-200 * direction, 200 * direction]) + (k - (lanes - 1) / 2) * lane_width * normal
+        for k in range(lanes)
+    ]
+    return RoadGeometry(
+        centerline=np.stack(centre),
+        point_valid=np.ones((lanes, 2), bool),
+        width=np.full(lanes, lane_width),
+        lane_ids=[f"lane{k}" for k in range(lanes)],
+    )
+
+
+def _others(positions: list[tuple[float, float]], heading: float = 0.0) -> dict[str, np.ndarray]:
+    n = len(positions)
+    xy = np.array(positions, np.float64).reshape(n, 2)
+    return {
+        "x": xy[:, 0],
+        "y": xy[:, 1],
+        "heading": np.full(n, heading),
+        "speed": np.full(n, 20.0),
+        "length": np.full(n, 4.5),
+        "width": np.full(n, 1.8),
+        "valid": np.ones(n, bool),
+    }
+
+
+def _colour_count(image: np.ndarray, colour, tolerance: int = 6) -> int:
+    return int((np.abs(image.astype(int) - np.asarray(colour)).sum(-1) <= tolerance).sum())
+
+
+def _reference(ego, others, expert, road, view, camera):
+    """The slow reference: every pixel tested against every primitive (the pre-issue-16
+    renderer's full-frame masks, in camera coordinates)."""
+    h, w, ppm = view.height_px, view.width_px, camera.pixels_per_metre
+    px = ((np.arange(w) + 0.5 - w / 2) / ppm)[None, :].repeat(h, 0)
+    py = ((h / 2 - np.arange(h) - 0.5) / ppm)[:, None].repeat(w, 1)
+    image = np.broadcast_to(BACKGROUND.astype(np.float64), (h, w, 3)).copy()
+    if road is not None:
+        start, end, half = road.segments()
+        a0, l0 = camera.to_camera(start[:, 0], start[:, 1])
+        a1, l1 = camera.to_camera(end[:, 0], end[:, 1])
+        on_road, edge = np.zeros((h, w), bool), np.zeros((h, w), bool)
+        line = 0.6 / ppm
+        for k in range(len(half)):
+            sa, sl = a1[k] - a0[k], l1[k] - l0[k]
+            u = np.clip(((px - a0[k]) * sa + (py - l0[k]) * sl) / (sa * sa + sl * sl), 0, 1)
+            dist = np.hypot(px - a0[k] - u * sa, py - l0[k] - u * sl)
+            on_road |= dist <= half[k]
+            edge |= (np.abs(dist - half[k]) <= line) & (u > 0) & (u < 1)
+        image[on_road] = [90, 90, 96]
+        image[edge & on_road] = [150, 150, 150]
+
+    def box(x, y, heading, length, width, colour, alpha=1.0, outline_px=0.0):
+        along, left = camera.to_camera(x, y)
+        length, width = max(length, 3 / ppm), max(width, 3 / ppm)
+        c, s = math.cos(heading - camera.heading), math.sin(heading - camera.heading)
+        dx, dy = px - along, py - left
+        u = np.abs(dx * c + dy * s) - length / 2
+        v = np.abs(-dx * s + dy * c) - width / 2
+        inside = (u <= 0) & (v <= 0)
+        if outline_px:
+            inside &= np.maximum(u, v) > -outline_px / ppm
+        image[inside] = (1 - alpha) * image[inside] + alpha * np.asarray(colour, np.float64)
+
+    for k in np.flatnonzero(others["valid"]):
+        box(
+            *(others[f][k] for f in ("x", "y", "heading", "length", "width")),
+            AGENT_COLOURS["vehicle"],
+        )
+    box(expert[0], expert[1], expert[2], *EGO_SIZE, GHOST_RED, alpha=view.ghost_alpha)
+    box(ego[0], ego[1], ego[2], *EGO_SIZE, [60, 200, 90])
+    box(expert[0], expert[1], expert[2], *EGO_SIZE, GHOST_RED, outline_px=2.0)
+    return image.astype(np.uint8)
+
+
+@pytest.mark.parametrize("heading", [0.0, 0.7, -2.5])
+def test_fast_raster_matches_the_full_frame_reference(heading):
+    road = _highway(heading=heading)
+    direction = np.array([math.cos(heading), math.sin(heading)])
+    normal = np.array([-direction[1], direction[0]])
+    spots = [12 * direction + 3.5 * normal, -15 * direction, 30 * direction - 3.5 * normal]
+    others = _others([tuple(p) for p in spots], heading)
+    others["valid"][1] = False  # an absent vehicle is not drawn
+    ego = np.array([*(2 * direction + 0.8 * normal), heading + 0.1, 20.0])
+    expert = np.array([*(4 * direction), heading, 20.0])
+    view = TopDownView(annotate=False)
+    camera = frame_camera(ego, EGO_SIZE, others, expert, road, view)
+    frame = render_topdown(ego, EGO_SIZE, others, expert, road, view)
+    reference = _reference(ego, others, expert, road, view, camera)
+    assert frame.shape == (200, 400, 3) and frame.dtype == np.uint8
+    mismatch = np.abs(frame.astype(int) - reference.astype(int)).max(axis=-1) > 1
+    assert mismatch.sum() == 0, f"{mismatch.sum()} pixels differ from the reference"
+
+
+def test_camera_frames_the_road_instead_of_empty_space():
+    """Before: a fixed 4 px/m north-up camera; a 3-lane road filled ~20 % of the frame."""
+    road = _highway()
+    others = _others([(15.0, 3.5), (-12.0, -3.5)])
+    ego = np.array([0.0, 0.0, 0.0, 25.0])
+    expert = np.array([1.5, 0.0, 0.0, 25.0])
+
+    def empty(view):
+        frame = render_topdown(ego, EGO_SIZE, others, expert, road, view)
+        return _colour_count(frame, BACKGROUND) / (view.width_px * view.height_px)
+
+    before = empty(TopDownView(pixels_per_metre=4.0, follow_heading=False, annotate=False))
+    assert before > 0.75
+    assert empty(TopDownView(annotate=False)) < 0.6  # the 2:1 gymnasium frame, 50 m long
+    assert empty(TopDownView(width_px=480, height_px=120, annotate=False)) < 0.35
+    view = TopDownView(annotate=False)
+    camera = frame_camera(ego, EGO_SIZE, others, expert, road, view)
+    assert 400 / camera.pixels_per_metre >= view.min_span_m - 1e-9  # the look-ahead is kept
+    assert camera.x == pytest.approx(0.75) and camera.y == pytest.approx(0.0, abs=1e-9)
+    assert 3 * 3.5 <= camera.band_m <= 3 * 3.5 + 2, "the road and the cars beside it"
+
+
+def test_camera_keeps_a_distant_expert_in_the_frame_and_turns_with_its_heading():
+    heading = math.pi / 2  # a road going north
+    road = _highway(heading=heading)
+    ego = np.array([0.0, -40.0, heading, 20.0])
+    expert = np.array([0.0, 40.0, heading, 20.0])
+    frame = render_topdown(ego, EGO_SIZE, _others([]), expert, road, TopDownView(annotate=False))
+    assert _colour_count(frame, [60, 200, 90]) > 20, "the ego is in the frame"
+    assert _colour_count(frame, GHOST_RED) > 10, "the expert is in the frame"
+    green_cols = np.flatnonzero((np.abs(frame.astype(int) - [60, 200, 90]).sum(-1) < 6).any(0))
+    red_cols = np.flatnonzero((np.abs(frame.astype(int) - GHOST_RED).sum(-1) < 6).any(0))
+    assert green_cols.mean() < 200 < red_cols.mean(), "north (the heading) points right"
+    road_rows = (np.abs(frame.astype(int) - [90, 90, 96]).sum(-1) < 6).mean(axis=1)
+    assert road_rows.max() > 0.8, "the road runs across the frame"
+
+
+def test_ghost_outline_stays_visible_when_the_ego_covers_the_expert():
+    """Before: a 35 % tint under the ego, invisible whenever the ego tracked the expert."""
+    state = np.array([0.0, 0.0, 0.0, 10.0])
+    frame = render_topdown(state, EGO_SIZE, _others([]), state.copy(), None, TopDownView())
+    scene = frame[14:-14]
+    ghost_px = _colour_count(scene, GHOST_RED)
+    ppm = frame_camera(state, EGO_SIZE, _others([]), state, None, TopDownView()).pixels_per_metre
+    perimeter = 2 * (EGO_SIZE[0] + EGO_SIZE[1]) * ppm
+    assert ghost_px > perimeter, "an opaque outline around the whole box"
+    assert tuple(frame[100, 200]) == (60, 200, 90), "the ego's inside is the ego's colour"
+
+
+def test_legend_and_colours_follow_the_agent_types():
+    others = _others([(10.0, 0.0), (-10.0, 3.5), (20.0, -3.5)])
+    ego = np.array([0.0, 0.0, 0.0, 10.0])
+    kinds = ["vehicle", "pedestrian", "cyclist"]
+    typed = render_topdown(ego, EGO_SIZE, others, ego, _highway(), agent_type=kinds)
+    plain = render_topdown(ego, EGO_SIZE, others, ego, _highway())
+    footer = slice(-14, None)
+    for kind in ("pedestrian", "cyclist"):
+        assert _colour_count(typed[14:-14], AGENT_COLOURS[kind], 2) > 0, f"a {kind} is drawn"
+        assert _colour_count(typed[footer], AGENT_COLOURS[kind], 2) > 0, f"{kind} in the legend"
+        assert _colour_count(plain, AGENT_COLOURS[kind], 2) == 0
+    assert _colour_count(plain[footer], AGENT_COLOURS["vehicle"], 2) > 0
+    assert _colour_count(plain[footer], GHOST_RED, 2) > 0, "the expert ghost in the legend"
+    # the types of the padding columns of a batch default to vehicles
+    short = render_topdown(ego, EGO_SIZE, others, ego, None, agent_type=["pedestrian"])
+    assert _colour_count(short, AGENT_COLOURS["pedestrian"], 2) > 0
+
+
+def test_header_shows_the_time_and_the_distance():
+    ego = np.array([0.0, 0.0, 0.0, 10.0])
+    expert = np.array([3.0, 0.0, 0.0, 10.0])
+    at_one = render_topdown(ego, EGO_SIZE, _others([]), expert, None, log_time=1.0)
+    at_two = render_topdown(ego, EGO_SIZE, _others([]), expert, None, log_time=2.0)
+    changed = np.flatnonzero((at_one != at_two).any(axis=(1, 2)))
+    assert changed.size and changed.max() < 14, "only the header's text changes"
+    farther = render_topdown(
+        ego, EGO_SIZE, _others([]), expert + [1.0, 0, 0, 0], None, log_time=1.0
+    )
+    assert (farther[:14] != at_one[:14]).any(), "the distance is written"
+    assert (at_one[:14] > 200).any(), "light text on the dark bar"
+
+
+@pytest.mark.parametrize(
+    ("ppm", "target_px", "metres"),
+    [(8.0, 96, 10.0), (4.0, 80, 20.0), (10.0, 96, 5.0), (1.0, 96, 50.0)],
+)
+def test_scale_bar_is_a_round_length(ppm, target_px, metres):
+    assert scale_bar_metres(ppm, target_px) == metres
+    assert metres * ppm <= target_px < 2.5 * metres * ppm
+
+
+def test_scale_bar_is_drawn_to_scale():
+    ego = np.array([0.0, 0.0, 0.0, 10.0])
+    view = TopDownView(pixels_per_metre=8.0)
+    frame = render_topdown(ego, EGO_SIZE, _others([]), None, None, view)
+    bar_row = frame[200 - 7]
+    white = np.flatnonzero((bar_row > 200).all(axis=-1))
+    runs = np.split(white, np.flatnonzero(np.diff(white) > 1) + 1)
+    assert max(len(run) for run in runs) in (80, 81), "10 m at 8 px/m, ticks included"
+
+
+def test_without_pillow_the_scene_is_drawn_and_a_warning_says_why(monkeypatch):
+    import emdp_drive.render as render
+
+    render._warn_no_pillow.cache_clear()
+    monkeypatch.setitem(sys.modules, "PIL", None)
+    ego = np.array([0.0, 0.0, 0.0, 10.0])
+    with pytest.warns(UserWarning, match="Pillow is not installed"):
+        bare = render_topdown(ego, EGO_SIZE, _others([(10.0, 0.0)]), ego, _highway())
+    scene = render_topdown(
+        ego, EGO_SIZE, _others([(10.0, 0.0)]), ego, _highway(), TopDownView(annotate=False)
+    )
+    np.testing.assert_array_equal(bare, scene)
+    render._warn_no_pillow.cache_clear()
+
+
+def test_a_fixed_camera_is_used_as_given():
+    ego = np.array([0.0, 0.0, 0.0, 10.0])
+    camera = Camera(20.0, 0.0, 0.0, 4.0)
+    frame = render_topdown(ego, EGO_SIZE, _others([]), None, None, camera=camera)[14:-14]
+    cols = np.flatnonzero((np.abs(frame.astype(int) - [60, 200, 90]).sum(-1) < 6).any(0))
+    assert cols.mean() == pytest.approx(200 - 20 * 4, abs=1)
+
+
+def test_bad_views_and_agent_types_are_config_errors():
+    ego = np.array([0.0, 0.0, 0.0, 10.0])
+    with pytest.raises(ConfigError, match="agent_type"):
+        render_topdown(ego, EGO_SIZE, _others([(1.0, 0.0)]), agent_type=["vehicle", "vehicle"])
+    with pytest.raises(ConfigError, match="unknown agent types"):
+        render_topdown(ego, EGO_SIZE, _others([(1.0, 0.0)]), agent_type=["truck"])
+    with pytest.raises(ConfigError, match="width_px"):
+        TopDownView(width_px=0)
+    with pytest.raises(ConfigError, match="pixels_per_metre"):
+        TopDownView(pixels_per_metre=-1.0)
+    with pytest.raises(ConfigError, match="ghost_alpha"):
+        TopDownView(ghost_alpha=2.0)
