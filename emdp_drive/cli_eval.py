@@ -46,7 +46,7 @@ import numpy as np
 
 from ._atomic import atomic_write_bytes
 from .errors import EmdpError
-from .evaluate import REFERENCE_POLICIES, Report, ScenarioResult, evaluate
+from .evaluate import REFERENCE_POLICIES, Report, ScenarioResult, evaluate, suite_path
 from .metrics import Check
 
 __all__ = [
@@ -317,19 +317,21 @@ def _plot_figure(result: ScenarioResult) -> Any:
     elif why == "closest approach":
         gap_text = f"min gap {series['gap'][snap]:.1f} m ({time[snap]:.1f} s)"
         marks.append((ego[snap, :2], "v", gap_text, "tab:blue"))
+    points = np.concatenate([ego[valid, :2], expert[scenario_steps, :2]])
+    low, high = points.min(axis=0) - 8.0, points.max(axis=0) + 8.0
     for k, (point, marker, label, colour) in enumerate(marks):
         path_ax.plot(*point, marker=marker, color=colour, ms=6, mec="k", mew=0.5, zorder=7)
+        right = point[0] > low[0] + 0.7 * (high[0] - low[0])  # label inwards, not off the axes
         path_ax.annotate(
             label,
             point,
-            xytext=(6, 8 if k % 2 == 0 else -12),
+            xytext=(-6 if right else 6, 8 if k % 2 == 0 else -12),
             textcoords="offset points",
+            ha="right" if right else "left",
             fontsize=7,
             zorder=8,
             bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8},
         )
-    points = np.concatenate([ego[valid, :2], expert[scenario_steps, :2]])
-    low, high = points.min(axis=0) - 8.0, points.max(axis=0) + 8.0
     # the limits follow the ego and the expert only (the road and traffic may reach far), and
     # equal aspect widens the shorter side: a straight road stays to scale, not a thin line
     path_ax.update_datalim([low, high])
@@ -383,12 +385,14 @@ def _plot_figure(result: ScenarioResult) -> Any:
             name = {"end": "final", "absmax": "max |·|", "min": "min"}[extreme]
             ax.plot(time[index], values[index], "o", color="k", ms=4)
             late = time[index] > 0.6 * time[valid].max()  # label inwards, not off the panel
+            below = late and extreme != "min"
             ax.annotate(
                 f"{name} {values[index]:.2f}",
                 (time[index], values[index]),
-                xytext=(-4 if late else 4, 4),
+                xytext=(-6 if late else 4, -2 if below else 4),
                 textcoords="offset points",
                 ha="right" if late else "left",
+                va="top" if below else "bottom",
                 fontsize=7,
             )
         else:
@@ -541,7 +545,8 @@ def collect_provenance(
 
     Keys: ``package`` (emdp_drive and its version), ``git_commit`` (when the package runs from
     a git checkout), ``policy`` (the name, or the file given), ``policy_sha256`` (when the
-    policy is a file), ``suite`` (the name, and the file when given), ``suite_sha256``,
+    policy is a file), ``suite`` (the name, and its file when ``suite`` names one: a path or a
+    packaged suite's name), ``suite_sha256``,
     ``date`` (UTC, ISO 8601) and ``python``.
     """
     from . import __version__
@@ -553,12 +558,11 @@ def collect_provenance(
     out["policy"] = report.policy if policy is None else str(policy)
     if policy is not None and Path(policy).is_file():
         out["policy_sha256"] = _sha256(Path(policy))
-    suite_text = report.suite or "(ad hoc)"
-    if suite is not None and str(suite) != report.suite:
-        suite_text += f" ({suite})"
-    out["suite"] = suite_text
-    if suite is not None and Path(suite).is_file():
-        out["suite_sha256"] = _sha256(Path(suite))
+    suite_file = None if suite is None else suite_path(suite)  # a packaged name -> its file
+    out["suite"] = report.suite or "(ad hoc)"
+    if suite_file is not None and suite_file.is_file():
+        out["suite"] += f" ({suite_file})"
+        out["suite_sha256"] = _sha256(suite_file)
     moment = date or datetime.datetime.now(datetime.UTC)
     out["date"] = moment.astimezone(datetime.UTC).isoformat(timespec="seconds")
     out["python"] = sys.version.split()[0]
@@ -810,14 +814,6 @@ def _load_policy(spec: str, algo: str) -> Any:
     return load_policy(spec, algo)
 
 
-def _suite_file(spec: str) -> Path | None:
-    """The suite file ``--suite`` names (a path, or a packaged suite's name), if it exists."""
-    from .evaluate import suite_path
-
-    path = suite_path(spec)
-    return path if path.is_file() else None
-
-
 def run_eval(args: argparse.Namespace) -> int:
     """Handler of ``emdp-drive eval``: evaluate, write the report, return the exit status."""
     try:
@@ -830,9 +826,7 @@ def run_eval(args: argparse.Namespace) -> int:
             action=args.action,
             progress=not args.no_progress,
         )
-        provenance = collect_provenance(
-            report, policy=args.policy, suite=_suite_file(args.suite) or args.suite
-        )
+        provenance = collect_provenance(report, policy=args.policy, suite=args.suite)
         paths = write_report(
             report, args.report, clips=not args.no_clips, provenance=provenance, junit=args.junit
         )

@@ -3,10 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
+import shutil
+import subprocess
+import xml.etree.ElementTree as ET
+from html.parser import HTMLParser
 from pathlib import Path
 
+import numpy as np
 import pytest
 from PIL import Image
 
@@ -35,7 +41,8 @@ def test_failing_policy_exits_1_and_writes_the_report_with_clips(tmp_path, capsy
     assert "FAIL cut_in" in capsys.readouterr().out
     markdown = (out / "report.md").read_text()
     for name in ("car_following", "cut_in", "merge", "stop_and_go"):
-        assert f"| {name} | **FAIL** |" in markdown
+        assert f"| [{name}](#scenario-{name}) | **FAIL** |" in markdown
+        assert f'<a id="scenario-{name}"></a>' in markdown
         assert (out / "plots" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
         with Image.open(out / "clips" / f"{name}.gif") as clip:
             assert clip.format == "GIF" and clip.n_frames > 10
@@ -200,9 +207,9 @@ def test_report_table_is_a_table_and_json_holds_only_numbers(tmp_path):
     assert main(_eval_args(SUITE, out) + ["--no-clips"]) == 0  # expert: no collision -> inf
     rows = [line for line in (out / "report.md").read_text().splitlines() if line.startswith("|")]
     header, delimiter, *body = rows
-    assert len(_gfm_cells(header)) == len(_gfm_cells(delimiter)) == 12
+    assert len(_gfm_cells(header)) == len(_gfm_cells(delimiter)) == 13
     assert all(set(cell) <= set("-:") for cell in _gfm_cells(delimiter))
-    assert all(len(_gfm_cells(row)) == 12 for row in body) and len(body) == 4
+    assert all(len(_gfm_cells(row)) == 13 for row in body) and len(body) == 4
     assert r"max \|jerk\|" in header
 
     def refuse(constant):
@@ -224,3 +231,219 @@ def test_report_table_is_a_table_and_json_holds_only_numbers(tmp_path):
     metrics = data["scenarios"][0]["metrics"]
     assert metrics["collision_time"] is None  # +inf: never collided
     assert isinstance(metrics["ade"], float)
+
+
+# --------------------------------------------------------------------------------------------
+# Issue 16: the report people would rather read: units, thresholds, provenance, links, JUnit
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def failing_report(tmp_path_factory):
+    """constant-velocity on the basic suite: every scenario fails; written by the CLI."""
+    out = tmp_path_factory.mktemp("cv") / "report"
+    junit = out.parent / "ci" / "results.xml"
+    code = main(
+        [
+            "eval",
+            "--policy",
+            "constant-velocity",
+            "--suite",
+            "basic",
+            "--report",
+            str(out),
+            "--no-progress",
+            "--junit",
+            str(junit),
+        ]
+    )
+    assert code == 1
+    return out, junit
+
+
+class _Page(HTMLParser):
+    """The structure of report.html, read with the standard library's parser."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.ids: set[str] = set()
+        self.links: list[str] = []
+        self.images: list[str] = []
+        self.headers: list[str] = []
+        self.rows: list[list[str]] = []
+        self.provenance: dict[str, str] = {}
+        self._stack: list[str] = []
+        self._text: list[str] = []
+        self._term = ""
+
+    def handle_starttag(self, tag, attrs):
+        attributes = dict(attrs)
+        if "id" in attributes:
+            self.ids.add(attributes["id"])
+        if tag == "a" and "href" in attributes:
+            self.links.append(attributes["href"])
+        if tag == "img":
+            self.images.append(attributes["src"])
+        if tag == "tr":
+            self.rows.append([])
+        if tag in ("td", "th", "dt", "dd"):
+            self._text = []
+        self._stack.append(tag)
+
+    def handle_endtag(self, tag):
+        text = " ".join("".join(self._text).split())
+        if tag == "th" and len(self.rows) == 1:
+            self.headers.append(text)
+        elif tag == "td":
+            self.rows[-1].append(text)
+        elif tag == "dt":
+            self._term = text
+        elif tag == "dd":
+            self.provenance[self._term] = text
+        if self._stack:
+            self._stack.pop()
+
+    def handle_data(self, data):
+        self._text.append(data)
+
+
+def _check_in_browser(browser: str, page: Path, shot: Path) -> None:
+    """Chromium draws the page; the FAIL cells come out red and there is text."""
+    run = subprocess.run(
+        [
+            browser,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--hide-scrollbars",
+            "--window-size=1280,900",
+            f"--screenshot={shot}",
+            page.as_uri(),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode == 0 and shot.is_file(), run.stderr[-2000:]
+    with Image.open(shot) as image:
+        pixels = np.asarray(image.convert("RGB")).astype(int)
+    assert pixels.shape[:2] == (900, 1280)
+    verdict_red = np.abs(pixels - [0xFB, 0xD5, 0xD5]).sum(-1) <= 6  # tr.fail td.verdict
+    assert verdict_red.sum() > 500, "the FAIL cells are styled"
+    dark = (pixels.sum(-1) < 200).mean()
+    assert 0.005 < dark < 0.5, "text is drawn"
+
+
+def test_html_report_has_units_thresholds_links_and_provenance(failing_report, tmp_path):
+    """The page is parsed with html.parser always; where Debian's ``chromium`` is installed a
+    headless Chromium also draws it (.ci/run installs no browser, so CI never needs one)."""
+    out, _ = failing_report
+    text = (out / "report.html").read_text()
+    page = _Page()
+    page.feed(text)
+    page.close()
+    metric_headers = page.headers[3:]
+    assert len(metric_headers) >= 10
+    assert all(h.endswith("]") and "[" in h for h in metric_headers), metric_headers  # units
+    assert "ADE [m]" in metric_headers and "min TTC [s]" in metric_headers
+    body = [row for row in page.rows[1:] if row]
+    assert [row[0] for row in body] == ["car_following", "cut_in", "merge", "stop_and_go"]
+    ade = metric_headers.index("ADE [m]") + 3
+    assert all(row[ade].endswith("≤ 1.00") for row in body), "the threshold under each value"
+    assert text.count('class="broken"') >= 4
+    for name in ("car_following", "cut_in", "merge", "stop_and_go"):
+        assert f"#scenario-{name}" in page.links and f"scenario-{name}" in page.ids
+        assert f"plots/{name}.png" in page.images and f"clips/{name}.gif" in page.images
+        assert (out / "plots" / f"{name}.png").is_file()
+    assert "summary" in page.ids and "#summary" in page.links
+    facts = page.provenance
+    assert facts["package"].startswith("emdp_drive ") and facts["policy"] == "constant-velocity"
+    assert facts["suite"].startswith("basic") and len(facts["suite_sha256"]) == 64
+    assert facts["date"].endswith("+00:00")
+    if (Path(cli_eval.__file__).resolve().parents[1] / ".git").exists():
+        assert len(facts["git_commit"].split("+")[0]) == 40
+    data = json.loads((out / "report.json").read_text())
+    assert data["provenance"] == facts
+    browser = shutil.which("chromium")
+    if browser is not None:
+        _check_in_browser(browser, out / "report.html", tmp_path / "report.png")
+
+
+def test_junit_xml_lists_each_scenario_as_a_test(failing_report):
+    out, copy = failing_report
+    root = ET.parse(out / "junit.xml").getroot()
+    assert copy.read_bytes() == (out / "junit.xml").read_bytes()  # --junit PATH
+    assert root.tag == "testsuites" and root.get("tests") == "4" and root.get("failures") == "4"
+    (suite,) = root.findall("testsuite")
+    assert suite.get("name") == "basic" and suite.get("errors") == "0"
+    cases = suite.findall("testcase")
+    assert [c.get("name") for c in cases] == ["car_following", "cut_in", "merge", "stop_and_go"]
+    assert {c.get("classname") for c in cases} == {"emdp_drive.basic"}
+    messages = {c.get("name"): c.find("failure").get("message") for c in cases}
+    assert "allow_collision" in messages["cut_in"] and "max_off_road" in messages["merge"]
+    assert "min_ttc: 0 s (limit ≥ 0.5 s) FAILED" in messages["cut_in"]
+    properties = {p.get("name"): p.get("value") for p in suite.find("properties")}
+    assert properties["policy"] == "constant-velocity" and "date" in properties
+    assert "ade = " in cases[0].find("system-out").text
+
+
+def test_junit_xml_of_a_passing_run_has_no_failures(tmp_path):
+    report = evaluate("expert", "basic")
+    root = ET.fromstring(cli_eval.junit_xml(report, {"policy": "expert"}))
+    assert root.get("failures") == "0"
+    assert not root.findall(".//failure") and len(root.findall(".//testcase")) == 4
+    write_report(report, tmp_path, plots=False, clips=False)
+    assert ET.parse(tmp_path / "junit.xml").getroot().get("tests") == "4"
+
+
+def test_provenance_hashes_the_policy_file(tmp_path):
+    model = tmp_path / "model.zip"
+    model.write_bytes(b"not really a model")
+    report = evaluate("expert", [load_suite(SUITE)["merge"]], keep_rollouts=False)
+    facts = cli_eval.collect_provenance(report, policy=model, suite=SUITE)
+    assert facts["policy"] == str(model)
+    assert facts["policy_sha256"] == hashlib.sha256(b"not really a model").hexdigest()
+    assert facts["suite_sha256"] == hashlib.sha256(SUITE.read_bytes()).hexdigest()
+    bare = cli_eval.collect_provenance(report)
+    assert "policy_sha256" not in bare and bare["policy"] == "expert"
+
+
+def test_scenario_plot_is_to_scale_with_traffic_thresholds_and_labels():
+    cut_in = load_suite(SUITE)["cut_in"]
+    result = evaluate("constant-velocity", [cut_in]).results[0]
+    figure = cli_eval._plot_figure(result)
+    path_ax, *panels = figure.axes[:5]
+    assert path_ax.get_aspect() == 1.0  # equal aspect: metres are metres both ways
+    labels = [text.get_text() for text in path_ax.texts]
+    assert "start" in labels and "expert end" in labels
+    assert any(label.startswith("collision (") for label in labels)
+    legend = [t.get_text() for t in path_ax.get_legend().get_texts()]
+    assert legend[:2] == ["ego (simulated)", "expert (log)"] and "vehicle" in legend
+    assert len(path_ax.collections) >= 4, "road, other road users' tracks and boxes, ego, expert"
+    limit_lines = {
+        line.get_label(): line.get_color()
+        for ax in panels
+        for line in ax.get_lines()
+        if "limit" in str(line.get_label())
+    }
+    assert limit_lines["ADE limit ≤ 1"] == "tab:red"  # broken: drawn red
+    assert limit_lines["limit ≥ 0.5"] == "tab:red"  # min_ttc
+    assert limit_lines["limit ≤ 1"] == "tab:orange"  # max_lateral_deviation, kept
+    extremes = [[t.get_text().split()[0] for t in ax.texts] for ax in panels]
+    assert extremes == [["final"], ["max"], ["min"], ["min"]], "each panel labels its extreme"
+    png = cli_eval._plot_png(result)
+    assert png[:4] == b"\x89PNG" and len(png) < 300_000
+
+
+def test_clip_frames_carry_time_types_and_share_one_zoom():
+    cut_in = load_suite(SUITE)["cut_in"]
+    result = evaluate("constant-velocity", [cut_in]).results[0]
+    frames, _ = cli_eval._clip_frames(result)
+    assert len({frame.shape for frame in frames}) == 1
+    height, width, _ = frames[0].shape
+    assert width == cli_eval.CLIP_WIDTH_PX and 80 <= height <= 160
+    headers = np.stack([frame[:14] for frame in frames])
+    assert (np.diff(headers.astype(int), axis=0) != 0).any(axis=(1, 2, 3)).all(), (
+        "the time in the header changes every frame"
+    )
+    assert result.agent_type is not None and result.log_start == pytest.approx(cut_in.log.t0)
