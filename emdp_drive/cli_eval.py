@@ -251,7 +251,7 @@ def _plot_figure(result: ScenarioResult) -> Any:
             heading = np.arctan2(direction[:, 1], direction[:, 0])
             lanes = _box_corners(centre[:, 0], centre[:, 1], heading, length, 2 * half)
             path_ax.add_collection(
-                PolyCollection(lanes, facecolor="0.88", edgecolor="0.7", lw=0.5, zorder=0),
+                PolyCollection(list(lanes), facecolor="0.88", edgecolor="0.7", lw=0.5, zorder=0),
                 autolim=False,
             )
     others = {k: np.asarray(v[0]) for k, v in rollout.others.items()}  # [T, N]
@@ -275,7 +275,7 @@ def _plot_figure(result: ScenarioResult) -> Any:
         )
         colours = [_TYPE_COLOURS[str(k)] for k in kinds[now]]
         path_ax.add_collection(
-            PolyCollection(boxes, facecolor=colours, edgecolor="k", lw=0.4, zorder=3),
+            PolyCollection(list(boxes), facecolor=colours, edgecolor="k", lw=0.4, zorder=3),
             autolim=False,
         )
     path_ax.plot(
@@ -290,7 +290,7 @@ def _plot_figure(result: ScenarioResult) -> Any:
     size = (float(rollout.ego_length[0]), float(rollout.ego_width[0]))
     path_ax.add_collection(
         PolyCollection(
-            _box_corners(expert[snap, 0], expert[snap, 1], expert[snap, 2], *size),
+            list(_box_corners(expert[snap, 0], expert[snap, 1], expert[snap, 2], *size)),
             facecolor="none",
             edgecolor="tab:red",
             lw=1.2,
@@ -299,7 +299,7 @@ def _plot_figure(result: ScenarioResult) -> Any:
     )
     path_ax.add_collection(
         PolyCollection(
-            _box_corners(ego[snap, 0], ego[snap, 1], ego[snap, 2], *size),
+            list(_box_corners(ego[snap, 0], ego[snap, 1], ego[snap, 2], *size)),
             facecolor="tab:green",
             edgecolor="k",
             lw=0.5,
@@ -341,7 +341,7 @@ def _plot_figure(result: ScenarioResult) -> Any:
     path_ax.set_ylabel("y [m]", fontsize=8)
     path_ax.tick_params(labelsize=7)
     path_ax.set_title(f"path to scale; road users at t = {time[snap]:.1f} s ({why})", fontsize=9)
-    handles = [
+    handles: list[Any] = [
         Line2D([], [], color="tab:green", lw=1.6, label="ego (simulated)"),
         Line2D([], [], color="tab:red", ls="--", lw=1.2, label="expert (log)"),
     ]
@@ -710,16 +710,16 @@ def junit_xml(report: Report, provenance: Mapping[str, str] | None = None) -> st
         failures=str(len(report.failed)),
         errors="0",
     )
-    suite = ET.SubElement(
-        root,
-        "testsuite",
-        name=suite_name,
-        tests=str(len(report.results)),
-        failures=str(len(report.failed)),
-        errors="0",
-        skipped="0",
-        **({"timestamp": provenance["date"]} if "date" in provenance else {}),
-    )
+    attributes = {
+        "name": suite_name,
+        "tests": str(len(report.results)),
+        "failures": str(len(report.failed)),
+        "errors": "0",
+        "skipped": "0",
+    }
+    if "date" in provenance:
+        attributes["timestamp"] = provenance["date"]
+    suite = ET.SubElement(root, "testsuite", attributes)
     properties = ET.SubElement(suite, "properties")
     for key, value in provenance.items():
         ET.SubElement(properties, "property", name=key, value=value)
