@@ -813,6 +813,8 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
             expert=sim.expert[0],
             road=log.road,
             view=self.view,
+            agent_type=log.agent_type,
+            log_time=float(self.task.log_time()[0]),
         )
 
 

@@ -158,6 +158,7 @@ class EgoReplayVecEnv(BatchedVecEnv):
         if self._render != "rgb_array":
             return [None for _ in range(self.num_envs)]
         task, sim = self.task, self.task.sim
+        log_time = task.log_time()
         images = []
         for i in range(self.num_envs):  # rendering is for people, not the training loop
             episode = int(sim.episode[i])
@@ -170,6 +171,8 @@ class EgoReplayVecEnv(BatchedVecEnv):
                     expert=task.demos.responsive[episode, sim.step_index[i]],
                     road=log.road,
                     view=self.view,
+                    agent_type=log.agent_type,
+                    log_time=float(log_time[i]),
                 )
             )
         return images
