@@ -1,7 +1,7 @@
 """`make demo`: record driving logs, train PPO on the eMDP by the library's recipe, compare it
 with BC, constant velocity and IDM on a held-out log, and write a report to ``out/demo/``.
 
-Steps (about a minute on 2 cores):
+Steps (about two minutes on 2 cores):
 
 1. record three SUMO ``highway`` logs (train, validation, held out); without SUMO, synthetic
    ``lane_change_log`` logs (the output says so);
@@ -11,7 +11,9 @@ Steps (about a minute on 2 cores):
    checkpoints scored on the validation log) and BC on the same demonstrations;
 4. evaluate everything on the held-out log and write ``report.md`` (table and what it says),
    ``curve.png`` (PPO's validation ADE along training against BC, CV and IDM) and ``ppo.gif``
-   (the PPO ego in green, the logged expert as a red ghost).
+   (the PPO ego in green, the logged expert as a red ghost);
+5. Pong: PPO on the eMDP of 10 demonstrations against BC on the same demonstrations
+   (``--game-steps``, 0 skips it).
 """
 
 from __future__ import annotations
@@ -64,6 +66,38 @@ def _atomic(path: Path, write: Any) -> None:
     atomic_write(path, lambda tmp: write(str(tmp)))
 
 
+def _game_section(args: argparse.Namespace) -> str:
+    """Pong on object states: PPO on the eMDP against BC on the same 10 demonstrations (the
+    paper's Fig. 2 in miniature); prints and returns a markdown section."""
+    from .baselines import training as tr
+    from .baselines.bc import BCConfig, BehaviourCloning, expert_pairs
+    from .games import record_demonstrations
+
+    recording = record_demonstrations("pong", n=10, max_len=300, seed=args.seed)
+    env = tr.game_env("pong", recording, seed=args.seed, obs="objects")
+    venv = tr.game_vec_env("pong", recording, 4, seed=args.seed, obs="objects")
+    print(f"\nPong: PPO for {args.game_steps} steps on the eMDP of 10 demonstrations, and BC ...")
+    model = tr.make_ppo(venv, seed=args.seed)
+    model.learn(args.game_steps)
+    bc = BehaviourCloning.for_env(env, BCConfig(seed=args.seed))
+    bc.fit(*expert_pairs(env))
+    pins = ev.evaluation_pins(env)
+    policies = {"PPO (eMDP)": model, "BC": bc, **reference_policies(env, args.seed)}
+    returns = {
+        name: ev.summarise(ev.run_episodes(p, env, pins))["return"] for name, p in policies.items()
+    }
+    lines = ["| policy | eMDP return (0 = expert) |", "|---|---:|"]
+    lines += [f"| {name} | {value:.0f} |" for name, value in returns.items()]
+    verdict = (
+        f"PPO on the eMDP {'beats' if returns['PPO (eMDP)'] > returns['BC'] else 'does not beat'} "
+        f"BC on Pong ({returns['PPO (eMDP)']:.0f} against {returns['BC']:.0f}, "
+        f"{len(pins)} demonstrations)."
+    )
+    table = "\n".join(lines)
+    print(table + "\n" + verdict)
+    return f"\n## Pong\n\n{table}\n\n{verdict}\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m emdp_drive.demo", description=__doc__)
     parser.add_argument("--episodes", type=int, default=20, help="episodes per reference policy")
@@ -72,6 +106,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=40.0, help="seconds per log")
     parser.add_argument("--window", type=int, default=100, help="evaluation episode length [steps]")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="report folder")
+    parser.add_argument(
+        "--game-steps", type=int, default=20_000, help="PPO steps on Pong (0 skips the game)"
+    )
     args = parser.parse_args(argv)
     import torch
 
@@ -157,9 +194,13 @@ def main(argv: list[str] | None = None) -> int:
         f"{ade['IDM']:.2f} m: {'below' if last_ade < ade['BC'] else 'above'} BC, "
         f"{'below' if last_ade < ade['constant velocity'] else 'above'} constant velocity and "
         f"{'below' if last_ade < ade['IDM'] else 'above'} IDM. The validation log chose the "
-        f"checkpoint at step {trained.selected_step} (0 = IDM itself; ADE {ppo_ade:.2f} m). "
-        "PPO starts at IDM and its updates have not improved on it in any run we measured "
-        "(docs/results/driving/)."
+        f"checkpoint at step {trained.selected_step} (0 = IDM itself; ADE {ppo_ade:.2f} m): "
+        + (
+            "PPO starts at IDM and its updates did not improve on it here, as in every run of "
+            "docs/results/driving/."
+            if trained.selected_step == 0
+            else "PPO's updates improved on IDM on the validation log."
+        )
     )
     print("\nheld-out log:\n" + table + "\n" + verdict)
 
@@ -188,6 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     fig.tight_layout()
     _atomic(args.out / "curve.png", lambda tmp: fig.savefig(tmp, format="png", dpi=100))
     plt.close(fig)
+    game_text = _game_section(args) if args.game_steps > 0 else ""
     report = (
         "# emdp_drive demo\n\n"
         f"Logs: {source}. Trained PPO for {args.ppo_steps} steps on the eMDP of the training log "
@@ -198,6 +240,7 @@ def main(argv: list[str] | None = None) -> int:
         + "\n"
         + verdict
         + "\n\n![validation ADE along training](curve.png)\n\n![PPO with the expert ghost](ppo.gif)\n"
+        + game_text
         + f"\nRuntime: {time.perf_counter() - started:.0f} s.\n"
     )
     _atomic(args.out / "report.md", lambda tmp: Path(tmp).write_text(report))

@@ -147,8 +147,10 @@ def test_driving_recipe_beats_constant_velocity_and_bc_on_held_out_sumo_logs():
 def test_demo_writes_a_report_that_compares_ppo_with_bc_cv_and_idm(tmp_path):
     from emdp_drive import demo
 
-    assert demo.main(["--ppo-steps", "4096", "--duration", "20", "--out", str(tmp_path)]) == 0
+    args = ["--ppo-steps", "4096", "--duration", "20", "--game-steps", "2048"]
+    assert demo.main([*args, "--out", str(tmp_path)]) == 0
     report = (tmp_path / "report.md").read_text()
+    assert "## Pong" in report and "BC on Pong" in report
     for name in ("PPO (eMDP, selected)", "PPO (eMDP, last)", "BC", "IDM", "constant velocity"):
         assert f"| {name} |" in report
     assert "checkpoint at step" in report and "constant velocity's" in report
