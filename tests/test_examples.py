@@ -124,3 +124,16 @@ def test_evaluate_example_help_and_a_model_that_does_not_fit(tmp_path, capsys):
     )
     assert done.returncode == 2, done.stderr
     assert "reads observations of shape" in done.stderr and "Traceback" not in done.stderr
+
+
+@pytest.mark.slow
+def test_driving_recipe_example(tmp_path):
+    ade = _load("train_driving_recipe").main(
+        ["--steps", "4096", "--num-envs", "16", "--checkpoints", "1", "--duration", "20"]
+        + ["--out", str(tmp_path)]
+    )
+    assert set(ade) == {"ppo (selected)", "ppo (last)", "bc", "idm", "constant velocity"}
+    assert all(0 < value < 50 for value in ade.values()), ade
+    assert ade["ppo (selected)"] < ade["constant velocity"], ade  # it starts at IDM
+    assert (tmp_path / "model.zip").stat().st_size > 0
+    assert "| idm |" in (tmp_path / "heldout.md").read_text()
