@@ -4,9 +4,21 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+from pathlib import Path
 from typing import Any, TypeVar
 
 T = TypeVar("T")
+
+
+def run_folder(out: str | Path) -> Path:
+    """``out`` when it does not exist or is empty, else the first free ``out-2``, ``out-3``, ...:
+    one folder per run, so a second run never overwrites the first."""
+    base = Path(out)
+    candidate, number = base, 1
+    while candidate.exists() and any(candidate.iterdir()):
+        number += 1
+        candidate = base.with_name(f"{base.name}-{number}")
+    return candidate
 
 
 def parse_args(cls: type[T], argv: list[str] | None = None, doc: str | None = None) -> T:

@@ -16,7 +16,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import torch
-from _common import parse_args
+from _common import parse_args, run_folder
 
 from emdp_drive.baselines import training as tr
 from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs
@@ -53,7 +53,7 @@ class Args:
 def main(argv: list[str] | None = None) -> Path:
     args = parse_args(Args, argv, __doc__)
     torch.set_num_threads(1)
-    out = Path(args.out)
+    out = run_folder(args.out)
     if args.task == "driving":
         (log,), source = tr.driving_logs(args.scenario, [args.seed], duration=args.duration)
         print(f"logs: {source}")

@@ -18,7 +18,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import torch
-from _common import parse_args
+from _common import parse_args, run_folder
 
 from emdp_drive._atomic import atomic_write
 from emdp_drive.baselines import reference
@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         f"| {name} | {value:.2f} |" for name, value in ade.items()
     )
     print(table)
-    out = Path(args.out)
+    out = run_folder(args.out)
     tr.save_model(trained.model, out / "model.zip")
     atomic_write(out / "heldout.md", lambda tmp: tmp.write_text(table + "\n"))
     return ade

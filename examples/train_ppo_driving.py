@@ -15,8 +15,10 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import torch
-from _common import parse_args
+from _common import parse_args, run_folder
 
+from emdp_drive._media import frame_ms_for, write_gif
+from emdp_drive.baselines import evaluation as ev
 from emdp_drive.baselines import training as tr
 from emdp_drive.baselines.gamma import GammaAnnealingCallback
 from emdp_drive.env import ObservationConfig
@@ -52,10 +54,14 @@ class Args:
     """Output folder."""
     progress: bool = True
     """Show a progress bar."""
+    capture_video: bool = False
+    """Also write ``episode.gif``: the trained policy on one training episode (ego green, the
+    logged expert as a red ghost)."""
 
 
 def main(argv: list[str] | None = None) -> Path:
     args = parse_args(Args, argv, __doc__)
+    out = run_folder(args.out)  # one folder per run: never overwrite an earlier one
     torch.set_num_threads(1)
     (log,), source = tr.driving_logs(args.scenario, [args.seed], duration=args.duration)
     print(f"logs: {source}")
@@ -73,14 +79,26 @@ def main(argv: list[str] | None = None) -> Path:
     model = tr.make_ppo(
         venv, seed=args.seed, gamma=args.gamma, policy_kwargs={"log_std_init": args.log_std_init}
     )
-    tr.configure_csv_logger(model, args.out)
+    tr.configure_csv_logger(model, out)
     callbacks = [GammaAnnealingCallback(0.0, args.gamma)] if args.anneal_gamma else []
     if args.progress:
         callbacks.append(tr.ProgressBar("PPO driving"))
     model.learn(args.total_steps, callback=callbacks)
-    log.save(Path(args.out) / "train_log.npz")
-    path = tr.save_model(model, Path(args.out) / "model.zip")
+    log.save(out / "train_log.npz")
+    path = tr.save_model(model, out / "model.zip")
     print(f"saved {path}")
+    if args.capture_video:
+        env = tr.driving_env(
+            log,
+            ego=egos,
+            kernel=tr.highway_kernel(log),
+            observation=ObservationConfig(lane_features=args.lane_features),
+            render_mode="rgb_array",
+        )
+        frames: list = []
+        ev.run_episodes(model, env, ev.evaluation_pins(env, limit=1), max_steps=200, frames=frames)
+        gif = write_gif(out / "episode.gif", frames[::2], frame_ms=frame_ms_for(log.dt, 2))
+        print(f"saved {gif}")
     return path
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import torch
-from _common import parse_args
+from _common import parse_args, run_folder
 
 from emdp_drive.baselines import training as tr
 from emdp_drive.games import record_demonstrations
@@ -46,20 +46,21 @@ class Args:
 
 def main(argv: list[str] | None = None) -> Path:
     args = parse_args(Args, argv, __doc__)
+    out = run_folder(args.out)  # one folder per run: never overwrite an earlier one
     torch.set_num_threads(1)
     recording = record_demonstrations(
         args.game, n=args.num_demos, max_len=args.max_len, seed=args.seed
     )
-    recording.save(Path(args.out) / "demos.npz")
+    recording.save(out / "demos.npz")
     venv = tr.game_vec_env(
         args.game, recording, args.num_envs, seed=args.seed, obs=args.obs, gamma=args.gamma
     )
     model = tr.make_ppo(venv, seed=args.seed, frames=args.obs == "frames", gamma=args.gamma)
-    tr.configure_csv_logger(model, args.out)
+    tr.configure_csv_logger(model, out)
     model.learn(
         args.total_steps, callback=[tr.ProgressBar(f"PPO {args.game}")] if args.progress else []
     )
-    path = tr.save_model(model, Path(args.out) / "model.zip")
+    path = tr.save_model(model, out / "model.zip")
     print(f"saved {path}")
     return path
 

@@ -36,9 +36,11 @@ def test_driving_examples(tmp_path):
             "--window",
             "10",
             "--no-lane-features",  # evaluate.py's default is on: the saved layout must win
+            "--capture-video",
         ]
     )
     assert (tmp_path / "ppo" / "progress.csv").read_text().count("\n") >= 1
+    assert (tmp_path / "ppo" / "episode.gif").stat().st_size > 0
     bc_path = _load("train_bc").main(
         ["--duration", "12", "--epochs", "2", "--out", str(tmp_path / "bc"), "--no-progress"]
     )
@@ -137,3 +139,15 @@ def test_driving_recipe_example(tmp_path):
     assert ade["ppo (selected)"] < ade["constant velocity"], ade  # it starts at IDM
     assert (tmp_path / "model.zip").stat().st_size > 0
     assert "| idm |" in (tmp_path / "heldout.md").read_text()
+
+
+def test_every_run_gets_its_own_folder(tmp_path):
+    run_folder = _load("_common").run_folder
+    assert run_folder(tmp_path / "run") == tmp_path / "run"  # new
+    (tmp_path / "run").mkdir()
+    assert run_folder(tmp_path / "run") == tmp_path / "run"  # empty: used as it is
+    (tmp_path / "run" / "model.zip").write_bytes(b"x")
+    assert run_folder(tmp_path / "run") == tmp_path / "run-2"
+    (tmp_path / "run-2").mkdir()
+    (tmp_path / "run-2" / "model.zip").write_bytes(b"x")
+    assert run_folder(tmp_path / "run") == tmp_path / "run-3"
