@@ -18,6 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import torch
 from _common import parse_args, run_folder
 
+from emdp_drive._atomic import atomic_write
 from emdp_drive.baselines import training as tr
 from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs
 from emdp_drive.env import ObservationConfig
@@ -76,7 +77,10 @@ def main(argv: list[str] | None = None) -> Path:
     bc = BehaviourCloning.for_env(env, BCConfig(epochs=args.epochs, seed=args.seed))
     bc.fit(observations, actions, progress=args.progress)
     path = bc.save(out / "bc.pt", layout=env)  # the task layout (driving; None for games)
-    print(f"{len(actions)} pairs, final loss {bc.history[-1]:.4g}; saved {path}")
+    # the loss of every epoch, like SB3's progress.csv
+    losses = "epoch,loss\n" + "".join(f"{i + 1},{v:.6g}\n" for i, v in enumerate(bc.history))
+    atomic_write(out / "losses.csv", lambda tmp: tmp.write_text(losses))
+    print(f"{len(actions)} pairs, final loss {bc.history[-1]:.4g}; saved {path} and losses.csv")
     return path
 
 

@@ -44,6 +44,8 @@ def test_driving_examples(tmp_path):
     bc_path = _load("train_bc").main(
         ["--duration", "12", "--epochs", "2", "--out", str(tmp_path / "bc"), "--no-progress"]
     )
+    losses = (tmp_path / "bc" / "losses.csv").read_text().splitlines()
+    assert losses[0] == "epoch,loss" and len(losses) == 3
     rows = _load("evaluate").main(
         [
             "--log",
