@@ -575,16 +575,16 @@ def _collides_slot(b, ego, ego_length, ego_width, replay, replay_valid, row, col
     return False
 
 
-def _scale_actions(action, scale_pos, scale_neg, out):
-    """Clip normalised actions ``action`` [B, 2] to [-1, 1] and scale them to physical units
-    into ``out`` [B, 2] (``KinematicBicycle.scale_action``); False when one is NaN or inf."""
+def _scale_actions(action, scale, out):
+    """Clip normalised actions ``action`` [B, 2] to [-1, 1] and scale them by the kernel's
+    symmetric ``scale`` [2] to physical units into ``out`` [B, 2]
+    (``KinematicBicycle.scale_action``); False when one is NaN or inf."""
     for b in range(action.shape[0]):
         for j in range(2):
             a = np.float64(action[b, j])
             if not math.isfinite(a):
                 return False
-            a = min(max(a, -1.0), 1.0)
-            out[b, j] = a * (scale_pos[j] if a >= 0 else scale_neg[j])
+            out[b, j] = min(max(a, -1.0), 1.0) * scale[j]
     return True
 
 

@@ -241,8 +241,7 @@ class DrivingTask:
         self._collided = np.zeros(batch, bool)
         self._obs = np.zeros((batch, self.observation_config.size), np.float32)
         self._obs_fresh = False
-        self._scale_pos = np.array(kernel.action_scale, np.float64)  # symmetric: both ways
-        self._scale_neg = self._scale_pos
+        self._action_scale = np.array(kernel.action_scale, np.float64)  # symmetric, [2]
         self._meta_physical = kernel.scale_action(self.meta_actions)
         if self.backend == "numba":
             self._setup_fused()
@@ -499,13 +498,13 @@ class DrivingTask:
                 )
             if self.backend == "numba":
                 out = np.empty((batch, 2))
-                if _fused.scale_actions(array, self._scale_pos, self._scale_neg, out):
+                if _fused.scale_actions(array, self._action_scale, out):
                     return out
             if not np.isfinite(array).all():
                 raise ActionError(f"action holds NaN or inf: {array.tolist()}; pass finite values")
             # KinematicBicycle.scale_action, written for speed at small B
             clipped = np.clip(array.astype(np.float64, copy=False), -1.0, 1.0)
-            return clipped * np.where(clipped >= 0, self._scale_pos, self._scale_neg)
+            return clipped * self._action_scale
         array = np.asarray(action)
         if array.shape != (batch,) or not (
             np.issubdtype(array.dtype, np.integer)
