@@ -193,9 +193,7 @@ def leader_features(
         gap = key[rows, nearest] - 0.5 * (np.asarray(ego_length, np.float64) + length)
         rel = np.asarray(others["heading"], np.float64)[rows, nearest] - heading
         closing = speed - np.asarray(others["speed"], np.float64)[rows, nearest] * np.cos(rel)
-        out[:, 3 * j] = np.where(
-            present, np.minimum(np.where(present, gap, 0.0) * inv_pos, capped), capped
-        )
+        out[:, 3 * j] = np.minimum(gap * inv_pos, capped)  # no leader: gap = inf -> capped
         out[:, 3 * j + 1] = np.where(present, closing * inv_speed, 0.0)
         out[:, 3 * j + 2] = present
         if j == 0:
