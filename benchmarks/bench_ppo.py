@@ -43,7 +43,7 @@ def make_ours():
     sys.path.insert(0, str(Path(__file__).parent))
     from bench_step import TERMS, benchmark_log
 
-    from emdp_drive.vec_env import EgoReplayVecEnv
+    from emdp_drive.envs import EgoReplayVecEnv
 
     return EgoReplayVecEnv(benchmark_log(), num_envs=8, ego="all", seed=0, **TERMS)
 

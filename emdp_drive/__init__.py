@@ -5,7 +5,9 @@ from __future__ import annotations
 from . import games as _games
 from .core import Demonstrations, LogDistance, StitchedSim, Transition
 from .ego_kernel import BicycleParams, KinematicBicycle
-from .env import DrivingTask, EgoReplayEnv, ObservationConfig, register
+from .envs.task import DrivingTask
+from .envs.gym_env import EgoReplayEnv, register
+from .observation import ObservationConfig
 from .errors import ActionError, ConfigError, EmdpError, LogFormatError
 from .log_replay import DrivingLog, load_log, to_demonstrations
 from .road import RoadGeometry

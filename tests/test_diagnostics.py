@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.stats import wasserstein_distance
 
-from emdp_drive.cli_eval import main
-from emdp_drive.diagnostics import (
+from emdp_drive.cli.eval import main
+from emdp_drive.evaluation.diagnostics import (
     one_step_divergence,
     value_error_bound,
     wasserstein_assignment,

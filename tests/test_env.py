@@ -9,7 +9,7 @@ from _logs import straight_log
 
 from emdp_drive import EgoReplayEnv, ObservationConfig
 from emdp_drive.ego_kernel import BicycleParams, KinematicBicycle
-from emdp_drive.env import DrivingTask
+from emdp_drive.envs import DrivingTask
 from emdp_drive.errors import ActionError, ConfigError
 from emdp_drive.log_replay import DrivingLog
 from emdp_drive.road import LaneSegments, RoadGeometry, lane_features
@@ -26,7 +26,7 @@ def test_gymnasium_check_env(log):
     import gymnasium as gym
     from gymnasium.utils.env_checker import check_env
 
-    from emdp_drive.env import ENV_ID, register
+    from emdp_drive.envs import ENV_ID, register
 
     register()  # made through the registry the env has a spec, so the checker can re-make it
     # in every render mode it declares

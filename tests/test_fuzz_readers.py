@@ -24,7 +24,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from emdp_drive.errors import EmdpError
-from emdp_drive.evaluate import load_suite
+from emdp_drive.evaluation import load_suite
 from emdp_drive.log_replay import DrivingLog, load_log
 from emdp_drive.road import RoadGeometry
 from emdp_drive.sources.sumo import read_fcd, read_vtypes

@@ -7,7 +7,7 @@ import pytest
 
 from emdp_drive.errors import ConfigError
 from emdp_drive.geometry import box_corners, boxes_overlap
-from emdp_drive.metrics import (
+from emdp_drive.evaluation.metrics import (
     ComfortLimits,
     Rollout,
     Thresholds,

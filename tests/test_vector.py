@@ -13,10 +13,10 @@ from gymnasium.wrappers.vector import (
     RecordEpisodeStatistics,
 )
 
-from emdp_drive.env import EgoReplayEnv
+from emdp_drive.envs import EgoReplayEnv
 from emdp_drive.errors import ConfigError
 from emdp_drive.synthetic import lane_change_log
-from emdp_drive.vector import EgoReplayVectorEnv
+from emdp_drive.envs import EgoReplayVectorEnv
 
 MODES = [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED]
 
@@ -141,7 +141,7 @@ def test_vector_env_passes_gymnasium_make_vec_checks(log):
     """gym.make_vec's vector entry point (its metadata checks warn on a missing mode)."""
     import warnings
 
-    from emdp_drive.env import ENV_ID, register
+    from emdp_drive.envs import ENV_ID, register
 
     register()
     with warnings.catch_warnings():
