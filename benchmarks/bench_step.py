@@ -25,8 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from emdp_drive.envs import _fused
-from emdp_drive.envs import DrivingTask, EgoReplayEnv
+from emdp_drive.envs import DrivingTask, EgoReplayEnv, _fused
 from emdp_drive.shaping import CollisionTermination, ProximityCost, position_log_distance
 from emdp_drive.synthetic import lane_change_log
 

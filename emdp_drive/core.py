@@ -531,12 +531,20 @@ def _draw_starts(slots, keys, draws, start_cumsum, start_total, lengths, episode
         start[i] = flat - (start_cumsum[e] - (lengths[e] - 1))
 
 
-try:  # the compiled form is optional; the NumPy path draws the same starts
-    import numba as _numba
-except ImportError:  # pragma: no cover - only without the "fast" extra
-    _draw_starts_compiled = None
-else:
-    _draw_starts_compiled = _numba.njit(cache=True)(_draw_starts)
+_COMPILED: dict[str, Any] = {}
+
+
+def _draw_starts_compiled() -> Any:
+    """The numba-compiled :func:`_draw_starts`, or None without numba (the NumPy path then
+    draws the same starts). Compiled on first use, so importing the core does not load numba."""
+    if "draw_starts" not in _COMPILED:
+        try:  # the compiled form is optional
+            import numba
+        except ImportError:  # pragma: no cover - only without the "fast" extra
+            _COMPILED["draw_starts"] = None
+        else:
+            _COMPILED["draw_starts"] = numba.njit(cache=True)(_draw_starts)
+    return _COMPILED["draw_starts"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -686,9 +694,10 @@ class StitchedSim:
     def sample_starts(self, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Draw (episode, start step) for the slots in ``mask`` [B] bool, uniform over all pairs."""
         slots = np.flatnonzero(mask)
-        if _draw_starts_compiled is not None:
+        compiled = _draw_starts_compiled()
+        if compiled is not None:
             episode, start = np.empty((2, slots.size), np.int64)
-            _draw_starts_compiled(
+            compiled(
                 slots,
                 self._keys,
                 self._draws,

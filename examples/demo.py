@@ -29,8 +29,8 @@ from emdp_drive._atomic import atomic_write
 from emdp_drive._media import frame_ms_for, write_gif
 from emdp_drive.baselines import evaluation as ev
 from emdp_drive.baselines.reference import reference_policies
-from emdp_drive.observation import ObservationConfig
 from emdp_drive.log_replay import DrivingLog
+from emdp_drive.observation import ObservationConfig
 
 DEFAULT_OUT = Path("out/demo")
 
@@ -99,7 +99,7 @@ def _game_section(args: argparse.Namespace) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m emdp_drive.demo", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python examples/demo.py", description=__doc__)
     parser.add_argument("--episodes", type=int, default=20, help="episodes per reference policy")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--ppo-steps", type=int, default=40_000, help="PPO training steps")

@@ -6,13 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from emdp_drive.envs import EgoReplayEnv
+from emdp_drive.envs import EgoReplayEnv, EgoReplayVecEnv, EgoReplayVectorEnv
 from emdp_drive.errors import ConfigError
 from emdp_drive.games.env import GameEnv
 from emdp_drive.observation import ObservationConfig
 from emdp_drive.synthetic import lane_change_log
-from emdp_drive.envs import EgoReplayVecEnv
-from emdp_drive.envs import EgoReplayVectorEnv
 
 
 @pytest.fixture(scope="module")

@@ -7,13 +7,13 @@ import pytest
 from scipy.stats import wasserstein_distance
 
 from emdp_drive.cli.eval import main
+from emdp_drive.errors import ConfigError
 from emdp_drive.evaluation.diagnostics import (
     one_step_divergence,
     value_error_bound,
     wasserstein_assignment,
     wasserstein_lp,
 )
-from emdp_drive.errors import ConfigError
 from emdp_drive.log_replay import DrivingLog
 
 

@@ -7,10 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from emdp_drive.envs import _fused
-from emdp_drive.envs import DrivingTask
-from emdp_drive.observation import ObservationConfig
+from emdp_drive.envs import DrivingTask, _fused
 from emdp_drive.log_replay import DrivingLog
+from emdp_drive.observation import ObservationConfig
 from emdp_drive.shaping import (
     CollisionTermination,
     ProximityCost,

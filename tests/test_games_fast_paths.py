@@ -365,7 +365,7 @@ def test_compiled_start_sampling_draws_the_numpy_starts(seed, monkeypatch):
         mask = rng.random(300) < rng.uniform(0.0, 1.0)
         left = compiled.sample_starts(mask)
         with monkeypatch.context() as patch:
-            patch.setattr(core, "_draw_starts_compiled", None)
+            patch.setattr(core, "_draw_starts_compiled", lambda: None)
             right = plain.sample_starts(mask)
         for a, b in zip(left, right, strict=True):
             np.testing.assert_array_equal(a, b)

@@ -15,10 +15,10 @@ from emdp_drive.baselines.bc import BCConfig, BehaviourCloning
 from emdp_drive.cli import main
 from emdp_drive.ego_kernel import BicycleParams
 from emdp_drive.envs import EgoReplayEnv
-from emdp_drive.observation import ObservationConfig
 from emdp_drive.errors import ConfigError
 from emdp_drive.evaluation import evaluate, load_suite
 from emdp_drive.layout import LAYOUT_MEMBER, SavedPolicy, TaskLayout, load_policy, read_layout
+from emdp_drive.observation import ObservationConfig
 
 pytest_plugins = ["pytester"]
 torch.set_num_threads(1)

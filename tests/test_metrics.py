@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from emdp_drive.errors import ConfigError
-from emdp_drive.geometry import box_corners, boxes_overlap
 from emdp_drive.evaluation.metrics import (
     ComfortLimits,
     Rollout,
@@ -15,6 +14,7 @@ from emdp_drive.evaluation.metrics import (
     compute_metrics,
     time_to_collision,
 )
+from emdp_drive.geometry import box_corners, boxes_overlap
 from emdp_drive.road import RoadGeometry
 
 DT = 0.1

@@ -64,3 +64,43 @@ def test_sb3_logs_to_tensorboard(tmp_path):
     tr.configure_csv_logger(model, tmp_path)
     model.learn(32)
     assert list(tmp_path.glob("events.out.tfevents.*"))
+
+
+def _modules_after(statement: str) -> set[str]:
+    """The emdp_drive / heavy modules a fresh interpreter holds after ``statement``."""
+    import subprocess
+    import sys
+
+    code = (
+        f"{statement}\nimport sys\n"
+        "print(' '.join(m for m in sys.modules if m.startswith(('emdp_drive', 'stable_baselines3',"
+        " 'numba', 'torch'))))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return set(out.stdout.split())
+
+
+def test_import_loads_neither_the_driving_env_nor_sb3():
+    loaded = _modules_after(
+        "import emdp_drive, gymnasium; gymnasium.spec('emdp_drive/EgoReplay-v0')"
+    )
+    assert "emdp_drive.envs.task" not in loaded
+    assert not {"stable_baselines3", "numba", "torch"} & loaded
+    games = _modules_after("import emdp_drive.games; emdp_drive.games.make_game('pong')")
+    assert not {"emdp_drive.envs.task", "emdp_drive.envs._fused", "emdp_drive.evaluation"} & games
+
+
+def test_public_names_resolve_lazily():
+    import emdp_drive
+    import emdp_drive.envs
+    import emdp_drive.evaluation
+
+    for package in (emdp_drive, emdp_drive.envs, emdp_drive.evaluation):
+        for name in package.__all__:
+            assert getattr(package, name) is not None, (package.__name__, name)
+    try:
+        emdp_drive.evaluation.no_such_name  # noqa: B018
+    except AttributeError as exc:
+        assert "no_such_name" in str(exc)
+    else:
+        raise AssertionError("an unknown name must raise AttributeError")

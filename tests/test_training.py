@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -145,8 +147,13 @@ def test_driving_recipe_beats_constant_velocity_and_bc_on_held_out_sumo_logs():
 
 @pytest.mark.slow
 def test_demo_writes_a_report_that_compares_ppo_with_bc_cv_and_idm(tmp_path):
-    from emdp_drive import demo
+    import importlib.util
 
+    path = Path(__file__).resolve().parents[1] / "examples" / "demo.py"
+    spec = importlib.util.spec_from_file_location("emdp_demo", path)
+    assert spec is not None and spec.loader is not None
+    demo = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(demo)
     args = ["--ppo-steps", "4096", "--duration", "20", "--game-steps", "2048"]
     assert demo.main([*args, "--out", str(tmp_path)]) == 0
     report = (tmp_path / "report.md").read_text()

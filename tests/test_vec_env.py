@@ -8,8 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from emdp_drive.envs import _fused
-from emdp_drive.envs import DrivingTask, EgoReplayEnv
+from emdp_drive.envs import DrivingTask, EgoReplayEnv, EgoReplayVecEnv, _fused
 from emdp_drive.errors import ActionError, ConfigError
 from emdp_drive.shaping import (
     CollisionTermination,
@@ -18,7 +17,6 @@ from emdp_drive.shaping import (
     position_log_distance,
 )
 from emdp_drive.synthetic import lane_change_log
-from emdp_drive.envs import EgoReplayVecEnv
 
 TERMS = dict(
     reward_terms=(position_log_distance(heading_weight=0.5), ProximityCost(weight=0.7)),

@@ -13,10 +13,9 @@ from gymnasium.wrappers.vector import (
     RecordEpisodeStatistics,
 )
 
-from emdp_drive.envs import EgoReplayEnv
+from emdp_drive.envs import EgoReplayEnv, EgoReplayVectorEnv
 from emdp_drive.errors import ConfigError
 from emdp_drive.synthetic import lane_change_log
-from emdp_drive.envs import EgoReplayVectorEnv
 
 MODES = [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED]
 

@@ -46,11 +46,11 @@ import numpy as np
 
 from .._atomic import atomic_write_bytes
 from ..errors import EmdpError
+from ..evaluation.metrics import Check
 from ..evaluation.policies import REFERENCE_POLICIES
 from ..evaluation.report import Report, ScenarioResult
 from ..evaluation.runner import evaluate
 from ..evaluation.suite import suite_path
-from ..evaluation.metrics import Check
 
 __all__ = [
     "add_eval_parser",
@@ -513,7 +513,7 @@ def _sha256(path: Path) -> str:
 def _git_commit() -> str | None:
     """The commit of the checkout this package runs from (``+dirty`` with local changes), or
     None when it is not a git checkout (an installed wheel) or git is missing."""
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     if not (root / "pyproject.toml").is_file():  # a site-packages install inside another repo
         return None
     try:

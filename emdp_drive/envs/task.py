@@ -1,8 +1,9 @@
-"""`EgoReplayEnv`: the driving eMDP as a gymnasium env, on a batched `DrivingTask`.
+"""`DrivingTask`: the batched driving eMDP over B slots.
 
 :class:`DrivingTask` owns everything batched (the :class:`~emdp_drive.core.StitchedSim` over B
-slots, the kernel, action scaling, observations); :class:`EgoReplayEnv` is its B = 1 gymnasium
-adapter. Vector envs reuse :class:`DrivingTask` with B > 1.
+slots, the kernel, action scaling, observations, the choice between the NumPy and the compiled
+step); :class:`~emdp_drive.envs.gym_env.EgoReplayEnv` is its B = 1 gymnasium adapter and the
+vector envs (:mod:`emdp_drive.envs.sb3`, :mod:`emdp_drive.envs.vector`) reuse it with B > 1.
 """
 
 from __future__ import annotations
@@ -15,21 +16,17 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from . import _fused
 from ..core import (
     TERMINATION_PENALTY,
     LogDistance,
     RewardTerm,
     StitchedSim,
     TerminationTerm,
-    reset_pins,
 )
-from ..default_log import DEFAULT_LOG
 from ..ego_kernel import META_ACTIONS, BicycleParams, EgoKernel, KinematicBicycle
 from ..errors import ActionError, ConfigError
 from ..log_replay import REPLAY_FIELDS, DrivingLog, load_log, to_demonstrations
 from ..observation import ObservationConfig, observe
-from ..render import TopDownView, render_topdown
 from ..road import LaneSegments
 from ..shaping import (
     CollisionTermination,
@@ -38,17 +35,10 @@ from ..shaping import (
     ego_collides,
     state_log_distance,
 )
+from . import _fused
 
-__all__ = [
-    "ENV_ID",
-    "DrivingTask",
-    "EgoReplayEnv",
-    "ObservationConfig",
-    "observe",
-    "register",
-]
+__all__ = ["DrivingTask", "LogsArg"]
 
-ENV_ID = "emdp_drive/EgoReplay-v0"
 _FLOAT_TYPES = (np.dtype(np.float32), np.dtype(np.float64))  # actions taken without a copy
 
 LogsArg = DrivingLog | str | os.PathLike[str] | Sequence[DrivingLog | str | os.PathLike[str]]
@@ -671,157 +661,3 @@ class DrivingTask:
     def ego_ids(self) -> list[str]:
         """The ego vehicle id of each slot."""
         return [self._episode_ids[e] for e in self.sim.episode]
-
-
-class EgoReplayEnv(gym.Env[np.ndarray, Any]):
-    """The driving eMDP for one ego: a ``gymnasium.Env`` (registered as ``emdp_drive/EgoReplay-v0``).
-
-    Each episode starts at a uniformly drawn (episode, step) of the demonstrations (the logged
-    expert ego's state there), advances the ego with the kinematic bicycle, replays every other
-    vehicle from the log, and ends with ``truncated=True`` at the log's end (the ego's last valid
-    step) or ``terminated=True`` when a termination term fires (collision by default).
-
-    ``info`` holds ``reward_terms`` and ``termination_terms`` (name -> value), ``expert`` (the
-    logged ego [4]: x, y, heading, speed), ``ego`` (the simulated ego [4]), ``collision``,
-    ``log_time`` [s], ``ego_id``, ``episode`` and ``step``.
-
-    Args: see :class:`DrivingTask`; ``render_mode`` is None or ``"rgb_array"``; ``view`` sets the
-    camera of the top-down frames.
-
-    Reset options: ``{"episode": i, "start": t}`` pins the start instead of drawing it.
-    """
-
-    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012
-
-    def __init__(
-        self,
-        log: LogsArg = DEFAULT_LOG,
-        *,
-        ego: Any = None,
-        kernel: EgoKernel | None = None,
-        reward_terms: Sequence[RewardTerm] | None = None,
-        terminations: Sequence[TerminationTerm] | None = None,
-        action: str = "continuous",
-        meta_actions: np.ndarray | None = None,
-        steps_per_action: int = 1,
-        observation: ObservationConfig | None = None,
-        window: int | None = None,
-        stride: int | None = None,
-        render_mode: str | None = None,
-        view: TopDownView | None = None,
-        seed: int | None = None,
-        backend: str = "auto",
-        penalize_termination: bool = True,
-    ) -> None:
-        if render_mode not in (None, "rgb_array"):
-            raise ConfigError(
-                f"EgoReplayEnv: 'render_mode' must be None or 'rgb_array', got {render_mode!r}"
-            )
-        self.task = DrivingTask(
-            log,
-            ego=ego,
-            kernel=kernel,
-            reward_terms=reward_terms,
-            terminations=terminations,
-            action=action,
-            meta_actions=meta_actions,
-            steps_per_action=steps_per_action,
-            observation=observation,
-            window=window,
-            stride=stride,
-            num_slots=1,
-            seed=seed,
-            backend=backend,
-            penalize_termination=penalize_termination,
-        )
-        self.action_space = self.task.single_action_space
-        self.observation_space = self.task.single_observation_space
-        self.render_mode = render_mode
-        self.view = view or TopDownView()
-        self._reward_names = [term.name for term in self.task.sim.reward_terms]
-        if self.task.sim.penalize_termination:
-            self._reward_names.append(TERMINATION_PENALTY)
-        self._termination_names = [term.name for term in self.task.sim.termination_terms]
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.task.kernel.dt)}
-        self._started = False
-
-    @property
-    def sim(self) -> StitchedSim:
-        """The underlying one-slot stitched simulation."""
-        return self.task.sim
-
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        super().reset(seed=seed)
-        if seed is not None:
-            self.task.sim.reseed(seed)
-        pin = reset_pins(options, "EgoReplayEnv")
-        self.task.reset(None, **pin)
-        self._started = True
-        return self.task.observe()[0].copy(), self._info({}, {})
-
-    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if not self._started:
-            raise ConfigError("EgoReplayEnv.step: call reset() first")
-        task = self.task
-        physical = task.physical_action(np.asarray(action)[None] if np.ndim(action) else [action])
-        reward, terminated, truncated, terms = task.step(physical)
-        done_terminated, done_truncated = bool(terminated[0]), bool(truncated[0])
-        if done_terminated or done_truncated:
-            self._started = False
-        obs = task.observe()[0].copy()
-        reward_terms = {name: float(terms[name][0]) for name in self._reward_names}
-        termination_terms = {name: bool(terms[name][0]) for name in self._termination_names}
-        info = self._info(reward_terms, termination_terms)
-        return obs, float(reward[0]), done_terminated, done_truncated, info
-
-    def expert_action(self) -> np.ndarray:
-        """``[2]`` the normalised action that tracks the logged expert from the current state."""
-        return self.task.expert_action()[0]
-
-    def _info(
-        self, reward_terms: dict[str, float], termination_terms: dict[str, bool]
-    ) -> dict[str, Any]:
-        task = self.task
-        sim = task.sim
-        episode, step = int(sim.episode[0]), int(sim.step_index[0])
-        return {
-            "reward_terms": reward_terms,
-            "termination_terms": termination_terms,
-            "expert": task.demos.responsive[episode, step].copy(),
-            "ego": sim.responsive[0].copy(),
-            "collision": bool(task._collided[0]),
-            "log_time": float(task._episode_t0[episode] + step * task.kernel.dt),
-            "ego_id": task._episode_ids[episode],
-            "demo_episode": episode,
-            "step": step,
-        }
-
-    def render(self) -> np.ndarray | None:  # type: ignore[override]
-        if self.render_mode != "rgb_array":
-            return None
-        sim = self.task.sim
-        info = sim.episode_info
-        others = {key: value[0] for key, value in sim.unresponsive.items()}
-        log = self.task.logs[int(self.task.demos.episode_info["log_index"][sim.episode[0]])]
-        return render_topdown(
-            sim.responsive[0],
-            (float(info["ego_length"][0]), float(info["ego_width"][0])),
-            others,
-            expert=sim.expert[0],
-            road=log.road,
-            view=self.view,
-            agent_type=log.agent_type,
-            log_time=float(self.task.log_time()[0]),
-        )
-
-
-def register() -> None:
-    """Register ``emdp_drive/EgoReplay-v0`` with gymnasium (idempotent)."""
-    if ENV_ID not in gym.registry:
-        gym.register(
-            id=ENV_ID,
-            entry_point="emdp_drive.envs.gym_env:EgoReplayEnv",
-            vector_entry_point="emdp_drive.envs.vector:make_vector_env",
-        )

@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
-from ..errors import ConfigError
 from .._sb3_base import BatchedVecEnv
+from ..errors import ConfigError
 from .base import GamePort, GameRecording
 from .task import GameTask, check_render_mode
 from .vec_env import autoreset_step

@@ -26,9 +26,9 @@ from pathlib import Path
 from typing import Any
 
 from .._process import Terminated, sigterm_raises
-from .eval import add_eval_parser, add_fidelity_parser
 from ..errors import ConfigError, EmdpError
 from ..log_replay import DrivingLog
+from .eval import add_eval_parser, add_fidelity_parser
 
 __all__ = [
     "build_parser",

@@ -1,0 +1,65 @@
+"""The driving eMDP as environments.
+
+- :mod:`.task`: :class:`DrivingTask`, the batched driving eMDP over B slots (logs, kernel,
+  action scaling, terms, observation, the NumPy and the compiled step);
+- :mod:`._fused`: the numba-compiled step (kernel, replay, reward, termination and observation
+  in one loop), the NumPy path's twin;
+- adapters: :mod:`.gym_env` (:class:`EgoReplayEnv`, B = 1 ``gymnasium.Env``), :mod:`.sb3`
+  (:class:`EgoReplayVecEnv`, a native SB3 ``VecEnv``) and :mod:`.vector`
+  (:class:`EgoReplayVectorEnv`, a gymnasium ``VectorEnv``).
+
+The names below are imported on first use (SB3 is loaded only by :class:`EgoReplayVecEnv`).
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
+import gymnasium as gym
+
+if TYPE_CHECKING:
+    from .gym_env import EgoReplayEnv
+    from .sb3 import EgoReplayVecEnv
+    from .task import DrivingTask, LogsArg
+    from .vector import EgoReplayVectorEnv, make_vector_env
+
+_WHERE = {
+    "DrivingTask": "task",
+    "LogsArg": "task",
+    "EgoReplayEnv": "gym_env",
+    "EgoReplayVecEnv": "sb3",
+    "EgoReplayVectorEnv": "vector",
+    "make_vector_env": "vector",
+}
+
+__all__ = [
+    "ENV_ID",
+    "DrivingTask",
+    "EgoReplayEnv",
+    "EgoReplayVecEnv",
+    "EgoReplayVectorEnv",
+    "LogsArg",
+    "make_vector_env",
+    "register",
+]
+
+ENV_ID = "emdp_drive/EgoReplay-v0"
+
+
+def register() -> None:
+    """Register ``emdp_drive/EgoReplay-v0`` with gymnasium (idempotent; imports nothing heavy:
+    the entry points are strings)."""
+    if ENV_ID not in gym.registry:
+        gym.register(
+            id=ENV_ID,
+            entry_point="emdp_drive.envs.gym_env:EgoReplayEnv",
+            vector_entry_point="emdp_drive.envs.vector:make_vector_env",
+        )
+
+
+def __getattr__(name: str) -> Any:
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'emdp_drive.envs' has no attribute {name!r}")
+    return getattr(import_module(f".{module}", __name__), name)

@@ -1,0 +1,334 @@
+"""Scenarios and suites: the TOML suite format (see :mod:`emdp_drive.evaluation.runner` for the
+layout), its validation, and the suites shipped with the package."""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import ConfigError, EmdpError
+from ..log_replay import DrivingLog, load_log
+from .metrics import Thresholds
+
+if TYPE_CHECKING:
+    from .report import ScenarioResult
+
+_SCENARIO_KEYS = ("name", "log", "ego", "start", "end", "thresholds")
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    """One regression scenario: a window of a log with one ego and its thresholds.
+
+    Attributes:
+        name: unique name in its suite (report rows, pytest ids).
+        log: the whole recording.
+        ego: ego vehicle id (str) or column (int); None = the log's default ego (else column 0).
+        start: window start [s] in the log's clock; None = the log's first step.
+        end: window end [s] (inclusive); None = the log's last step.
+        thresholds: pass/fail limits.
+        log_path: the file the log came from (for reports), or None.
+        source: where the scenario was defined (``suite.toml: scenario[2]``), for errors.
+    """
+
+    name: str
+    log: DrivingLog
+    ego: str | int | None = None
+    start: float | None = None
+    end: float | None = None
+    thresholds: Thresholds = field(default_factory=Thresholds)
+    log_path: Path | None = None
+    source: str = ""
+
+    def window(self) -> tuple[int, int]:
+        """The log steps ``[first, stop)`` of the window; ConfigError if it is not usable."""
+        where = self.source or f"scenario {self.name!r}"
+        log = self.log
+        first = 0 if self.start is None else round((self.start - log.t0) / log.dt)
+        last = log.num_steps - 1 if self.end is None else round((self.end - log.t0) / log.dt)
+        span = f"{log.t0:g}..{log.t0 + log.duration:g} s"
+        if not 0 <= first < log.num_steps:
+            raise ConfigError(
+                f"{where}: field 'start' = {self.start} s lies outside the log ({span})"
+            )
+        if not 0 <= last < log.num_steps:
+            raise ConfigError(f"{where}: field 'end' = {self.end} s lies outside the log ({span})")
+        if last - first < 1:
+            raise ConfigError(
+                f"{where}: fields 'start'/'end' leave {last - first + 1} step(s); a scenario needs at "
+                f"least 2 steps of {log.dt:g} s (make 'end' later than 'start')"
+            )
+        column = self.ego_column()
+        present = log.valid[first : last + 1, column]
+        if not present.all():
+            gap = first + int(np.argmin(present))
+            raise ConfigError(
+                f"{where}: field 'ego' = {log.ids[column]!r} is absent at t = {log.times[gap]:g} s "
+                f"inside the window; choose 'start'/'end' within its presence "
+                f"({self._presence_text(column)})"
+            )
+        return first, last + 1
+
+    def ego_column(self) -> int:
+        """The log column of the ego."""
+        where = self.source or f"scenario {self.name!r}"
+        if self.ego is None:
+            return 0 if self.log.ego is None else int(self.log.ego)
+        try:
+            return self.log.index_of(self.ego)
+        except ConfigError as exc:  # its message starts with "field 'ego': "
+            raise ConfigError(f"{where}: {exc}") from None
+
+    def _presence_text(self, column: int) -> str:
+        times = self.log.times
+        runs = self.log.presence_intervals(column)
+        return ", ".join(f"{times[a]:g}..{times[b - 1]:g} s" for a, b in runs) or "never"
+
+    def sub_log(self) -> DrivingLog:
+        """The window as a log of its own whose default ego is the scenario's ego."""
+        first, stop = self.window()
+        return replace(self.log.slice_steps(first, stop), ego=self.ego_column())
+
+    @property
+    def ego_id(self) -> str:
+        """The ego's vehicle id."""
+        return str(self.log.ids[self.ego_column()])
+
+    def run(self, policy: Any, **options: Any) -> ScenarioResult:
+        """Evaluate ``policy`` on this scenario alone (see :func:`evaluate` for ``options``)."""
+        from .runner import evaluate  # the runner imports this module
+
+        return evaluate(policy, [self], **options).results[0]
+
+
+@dataclass(frozen=True, slots=True)
+class Suite:
+    """Scenarios read from a suite file.
+
+    Attributes:
+        name: the suite's name (``[suite] name``, else the file's folder name).
+        scenarios: the scenarios, in file order.
+        path: the suite file, or None when built in memory.
+    """
+
+    name: str
+    scenarios: tuple[Scenario, ...]
+    path: Path | None = None
+
+    def __iter__(self):
+        return iter(self.scenarios)
+
+    def __len__(self) -> int:
+        return len(self.scenarios)
+
+    def __getitem__(self, name: str) -> Scenario:
+        for scenario in self.scenarios:
+            if scenario.name == name:
+                return scenario
+        raise KeyError(f"suite {self.name!r} has no scenario {name!r}")
+
+    @classmethod
+    def packaged(cls, name: str = "basic") -> Suite:
+        """A suite shipped with the package, by name (:func:`packaged_suites`)."""
+        if name not in packaged_suites():
+            raise ConfigError(
+                f"no packaged suite {name!r}; the packaged suites are {', '.join(packaged_suites())}"
+            )
+        return load_suite(name)
+
+
+def _number(value: Any, where: str, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{where}: field {key!r} must be a number of seconds, got {value!r}")
+    if not np.isfinite(float(value)):
+        raise ConfigError(
+            f"{where}: field {key!r} must be a finite number of seconds, got {value!r}; give a "
+            "time in the log's clock or leave the key out"
+        )
+    return float(value)
+
+
+def _threshold_table(table: Mapping[str, Any], label: str) -> dict[str, Any]:
+    """``table`` with integers as floats (TOML integers are unbounded, NumPy's checks are not);
+    ConfigError naming the key when one does not fit a float."""
+    out = dict(table)
+    for key, value in table.items():
+        if isinstance(value, int) and not isinstance(value, bool):
+            try:
+                out[key] = float(value)
+            except OverflowError:
+                raise ConfigError(
+                    f"{label}: field {key!r} = {value} is too large for a number"
+                ) from None
+    return out
+
+
+PACKAGED_SUITES = Path(__file__).parent.parent / "suites"
+"""Folder of the suites shipped with the package (``suites/NAME/suite.toml``)."""
+
+
+def packaged_suites() -> list[str]:
+    """Names of the suites shipped with the package (``"basic"``)."""
+    return sorted(p.parent.name for p in PACKAGED_SUITES.glob("*/suite.toml"))
+
+
+def suite_path(spec: str | os.PathLike[str]) -> Path:
+    """``spec`` as a suite file: an existing path, else the name of a packaged suite
+    (:func:`packaged_suites`), which works from any folder."""
+    path = Path(spec)
+    if not path.exists() and str(spec) in packaged_suites():
+        return PACKAGED_SUITES / str(spec) / "suite.toml"
+    return path
+
+
+def load_suite(path: str | os.PathLike[str]) -> Suite:
+    """Read a scenario suite (TOML, layout in the module docstring) and load its logs.
+
+    ``path`` is a suite file or the name of a packaged suite (``"basic"``). Every problem
+    raises :class:`ConfigError` naming the file, the scenario and the key, with what to change.
+    """
+    path = suite_path(path)
+    if not path.is_file():
+        raise ConfigError(
+            f"{path}: no such suite file; pass the path of a suite .toml or the name of a "
+            f"packaged suite ({', '.join(packaged_suites())})"
+        )
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc}); fix the syntax there") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not a UTF-8 text file; a suite is a TOML file") from None
+    unknown = sorted(set(data) - {"suite", "scenario"})
+    if unknown:
+        raise ConfigError(
+            f"{path}: unknown top-level key {unknown[0]!r}; a suite has a [suite] table and "
+            "[[scenario]] tables"
+        )
+    header = data.get("suite", {})
+    if not isinstance(header, dict):
+        raise ConfigError(f"{path}: 'suite' must be a table ([suite])")
+    bad = sorted(set(header) - {"name", "thresholds"})
+    if bad:
+        raise ConfigError(f"{path}: [suite] has unknown key {bad[0]!r}; allowed: name, thresholds")
+    name = header.get("name", path.parent.name)
+    if not isinstance(name, str):
+        raise ConfigError(f"{path}: [suite] field 'name' must be a string")
+    defaults_table = header.get("thresholds", {})
+    if not isinstance(defaults_table, dict):
+        raise ConfigError(f"{path}: [suite.thresholds] must be a table of threshold = number")
+    defaults = Thresholds.from_mapping(
+        _threshold_table(defaults_table, f"{path}: [suite.thresholds]"),
+        f"{path}: [suite.thresholds]",
+    )
+    entries = data.get("scenario")
+    if not entries:
+        raise ConfigError(
+            f'{path}: no scenarios; add [[scenario]] tables with at least log = "file.npz"'
+        )
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise ConfigError(f"{path}: 'scenario' must be an array of tables ([[scenario]])")
+    logs: dict[Path, DrivingLog] = {}
+    scenarios: list[Scenario] = []
+    names: set[str] = set()
+    for index, entry in enumerate(entries):
+        label = f"{path}: scenario[{index}]"
+        if isinstance(entry.get("name"), str):
+            label += f" ({entry['name']!r})"
+        unknown = sorted(set(entry) - set(_SCENARIO_KEYS))
+        if unknown:
+            raise ConfigError(
+                f"{label}: unknown key {unknown[0]!r}; allowed keys are {', '.join(_SCENARIO_KEYS)}"
+            )
+        if "log" not in entry:
+            raise ConfigError(
+                f"{label}: missing key 'log'; give the log file, e.g. log = \"run.npz\""
+            )
+        if not isinstance(entry["log"], str):
+            raise ConfigError(f"{label}: field 'log' must be a path string")
+        log_path = (path.parent / entry["log"]).resolve()
+        if log_path not in logs:
+            if not log_path.is_file():
+                raise ConfigError(
+                    f"{label}: field 'log' = {entry['log']!r}: no such file {log_path} (paths are "
+                    "relative to the suite file)"
+                )
+            try:
+                logs[log_path] = load_log(log_path)
+            except EmdpError as exc:
+                raise ConfigError(f"{label}: field 'log': {exc}") from None
+        scenario_name = entry.get("name", Path(entry["log"]).stem)
+        if not isinstance(scenario_name, str) or not scenario_name:
+            raise ConfigError(f"{label}: field 'name' must be a non-empty string")
+        if scenario_name in names:
+            raise ConfigError(
+                f"{label}: duplicate scenario name {scenario_name!r}; names must be unique"
+            )
+        names.add(scenario_name)
+        ego = entry.get("ego")
+        if ego is not None and (isinstance(ego, bool) or not isinstance(ego, (str, int))):
+            raise ConfigError(
+                f"{label}: field 'ego' must be a vehicle id string or a column number"
+            )
+        start = None if "start" not in entry else _number(entry["start"], label, "start")
+        end = None if "end" not in entry else _number(entry["end"], label, "end")
+        overrides = entry.get("thresholds", {})
+        if not isinstance(overrides, dict):
+            raise ConfigError(
+                f"{label}: [scenario.thresholds] must be a table of threshold = number"
+            )
+        thresholds = defaults.merged(
+            _threshold_table(overrides, f"{label}: thresholds"), f"{label}: thresholds"
+        )
+        scenario = Scenario(
+            name=scenario_name,
+            log=logs[log_path],
+            ego=ego,
+            start=start,
+            end=end,
+            thresholds=thresholds,
+            log_path=log_path,
+            source=label,
+        )
+        scenario.window()  # fail now, naming the file, rather than mid-evaluation
+        scenarios.append(scenario)
+    return Suite(name=name, scenarios=tuple(scenarios), path=path)
+
+
+def _as_scenarios(target: Any, thresholds: Thresholds | None) -> tuple[list[Scenario], str | None]:
+    """Normalise the ``suite | logs`` argument of :func:`evaluate`."""
+    if isinstance(target, Suite):
+        return list(target.scenarios), target.name
+    if isinstance(target, (str, os.PathLike)) and suite_path(target).suffix == ".toml":
+        suite = load_suite(target)
+        return list(suite.scenarios), suite.name
+    items = (
+        [target] if isinstance(target, (Scenario, DrivingLog, str, os.PathLike)) else list(target)
+    )
+    if not items:
+        raise ConfigError("evaluate: no scenarios; pass a suite, scenarios or logs")
+    out = []
+    for index, item in enumerate(items):
+        if isinstance(item, Scenario):
+            out.append(item if thresholds is None else replace(item, thresholds=thresholds))
+            continue
+        log_path = None
+        if isinstance(item, (str, os.PathLike)):
+            log_path = Path(item)
+            item = load_log(item)
+        if not isinstance(item, DrivingLog):
+            raise ConfigError(
+                f"evaluate: item {index} is a {type(item).__name__}; pass Scenario, DrivingLog or a "
+                "path to a .npz log / .toml suite"
+            )
+        name = log_path.stem if log_path is not None else f"log{index}"
+        out.append(
+            Scenario(name=name, log=item, thresholds=thresholds or Thresholds(), log_path=log_path)
+        )
+    return out, None
