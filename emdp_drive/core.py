@@ -20,7 +20,7 @@ of resets needs no Python loop over slots.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -547,6 +547,24 @@ def _draw_starts_compiled() -> Any:
     return _COMPILED["draw_starts"]
 
 
+class _LazyUnresponsive(Mapping[str, np.ndarray]):
+    """``sim.unresponsive`` read on first access (a compiled step leaves it stale)."""
+
+    __slots__ = ("_sim",)
+
+    def __init__(self, sim: StitchedSim) -> None:
+        self._sim = sim
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self._sim.unresponsive[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._sim.unresponsive)
+
+    def __len__(self) -> int:
+        return len(self._sim.unresponsive)
+
+
 # --------------------------------------------------------------------------------------------
 # The batched stitched simulation
 # --------------------------------------------------------------------------------------------
@@ -836,6 +854,28 @@ class StitchedSim:
     def expert(self) -> np.ndarray:
         """``[B, R]`` the expert's responsive state at each slot's current step."""
         return np.take(self._expert_rows, self._expert_index(), axis=0)
+
+    def end_episodes(self, mask: np.ndarray) -> None:
+        """Mark the slots in ``mask`` [B] bool as finished (they must be reset before stepping),
+        for a caller whose own terms ended them after a compiled step."""
+        self._needs_reset |= np.asarray(mask, bool)
+
+    def transition_after(self, previous: np.ndarray, action: np.ndarray) -> Transition:
+        """The :class:`Transition` into the slots' current state from ``previous`` ``[B, R]``
+        under ``action``, for a caller that advanced the slots itself (a compiled step): the
+        replayed state is gathered only if a term reads it, the expert row likewise."""
+        return Transition(
+            previous=previous,
+            responsive=self.responsive,
+            expert=None,
+            unresponsive=_LazyUnresponsive(self),
+            action=action,
+            episode=self.episode,
+            step=self.step_index,
+            episode_info=self.episode_info,
+            expert_rows=self._expert_rows,
+            expert_index=self._expert_index(),
+        )
 
     def _expert_index(self) -> np.ndarray:
         """``[B]`` int64 (fresh): each slot's row of ``_expert_rows``, ``episode * T + step``."""

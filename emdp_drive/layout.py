@@ -88,7 +88,7 @@ class TaskLayout:
         discrete = task.action_kind == "discrete"
         return cls(
             observation=task.observation_config,
-            observation_size=int(task.observation_config.size),
+            observation_size=int(task.observation_size),
             kernel=task.kernel.params,
             action=task.action_kind,
             meta_actions=(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -216,17 +217,17 @@ def test_compiled_action_scaling_equals_numpy(logs):
                 task.physical_action(action)
 
 
-def test_auto_backend_falls_back_for_custom_terms(logs):
+def test_auto_backend_keeps_the_compiled_step_for_custom_terms(logs):
     class Custom:
         name = "custom"
 
         def __call__(self, transition):
             return np.zeros(transition.responsive.shape[0])
 
-    with pytest.warns(UserWarning, match=r"NumPy path runs .* reward term 'custom' \(Custom\)"):
-        assert DrivingTask(logs, reward_terms=(Custom(),)).backend == "numpy"
-    with pytest.raises(ConfigError, match="reward term 'custom' .* is not built in"):
-        DrivingTask(logs, reward_terms=(Custom(),), backend="numba")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no fallback warning any more
+        task = DrivingTask(logs, reward_terms=(Custom(),))
+    assert task.backend == ("numba" if _fused.AVAILABLE else "numpy")
 
 
 def test_sb3_autoreset_contract(logs):

@@ -418,7 +418,7 @@ def driving_expert_pairs(env: Any, chunk: int = 4096) -> tuple[np.ndarray, np.nd
     # a throw-away sim over the same demonstrations, pinned at each (episode, t)
     size = min(chunk, len(episode))
     sim = StitchedSim(demos, task.kernel, num_slots=size, reward_terms=(), seed=0)
-    observations = np.zeros((len(episode), task.observation_config.size), np.float32)
+    observations = np.zeros((len(episode), task.observation_size), np.float32)
     for start in range(0, len(episode), size):
         stop = min(start + size, len(episode))
         pad = size - (stop - start)
@@ -433,6 +433,11 @@ def driving_expert_pairs(env: Any, chunk: int = 4096) -> tuple[np.ndarray, np.nd
             task.observation_config,
             lanes=task.lane_inputs(sim.episode),
         )
+        if task.features:  # the task's own features after the built-in groups
+            extra = task.feature_values(
+                sim.responsive, sim.episode, sim.step_index, lambda: sim.unresponsive
+            )
+            obs = np.concatenate([obs, extra], axis=1)
         observations[start:stop] = obs[: stop - start]
     return observations, actions
 

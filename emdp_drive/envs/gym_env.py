@@ -13,6 +13,7 @@ from ..core import TERMINATION_PENALTY, RewardTerm, StitchedSim, TerminationTerm
 from ..default_log import DEFAULT_LOG
 from ..ego_kernel import EgoKernel
 from ..errors import ConfigError
+from ..features import ObservationFeature
 from ..observation import ObservationConfig
 from ..render import TopDownView, render_topdown
 from . import ENV_ID, register
@@ -60,6 +61,7 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
         seed: int | None = None,
         backend: str = "auto",
         penalize_termination: bool = True,
+        features: Sequence[ObservationFeature] | None = None,
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(
@@ -81,6 +83,7 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
             seed=seed,
             backend=backend,
             penalize_termination=penalize_termination,
+            features=features,
         )
         self.action_space = self.task.single_action_space
         self.observation_space = self.task.single_observation_space

@@ -25,6 +25,7 @@ from ..core import (
 )
 from ..ego_kernel import META_ACTIONS, BicycleParams, EgoKernel, KinematicBicycle
 from ..errors import ActionError, ConfigError
+from ..features import FeatureInputs, ObservationFeature, check_features, write_features
 from ..log_replay import REPLAY_FIELDS, DrivingLog, load_log, to_demonstrations
 from ..observation import ObservationConfig, observe
 from ..road import LaneSegments
@@ -70,6 +71,35 @@ def _as_logs(log: LogsArg) -> list[DrivingLog]:
 
 
 _WARNED: set[str] = set()
+
+
+def _log_distance_fits(term: LogDistance) -> bool:
+    """The compiled log distance weighs (x, y, heading, speed) with the heading wrapped."""
+    weights, angular = term.weights, term.angular
+    if (weights is not None and len(weights) != 4) or (
+        angular is not None and tuple(angular) != (False, False, True, False)
+    ):
+        return False
+    return not (angular is None and weights is not None and weights[2] != 0)
+
+
+COMPILED_TERMS: dict[type, tuple[str, str, Any]] = {
+    LogDistance: ("reward", "log", _log_distance_fits),
+    ProximityCost: ("reward", "proximity", None),
+    CollisionTermination: ("termination", "collision", None),
+    DivergenceTermination: ("termination", "divergence", None),
+}
+"""The terms the compiled step computes itself, in one place: class -> (kind, role in
+:mod:`._fused` (its ``Term`` slots and its code), a test an instance must pass, or None). Any
+other term runs beside the compiled step, in NumPy (``DrivingTask._fused_plan``)."""
+
+
+def _compiled_role(term: Any, kind: str) -> str | None:
+    entry = COMPILED_TERMS.get(type(term))
+    if entry is None or entry[0] != kind:
+        return None
+    fits = entry[2]
+    return entry[1] if fits is None or fits(term) else None
 
 
 def _warn_once(message: str) -> None:
@@ -120,9 +150,12 @@ class DrivingTask:
         seed: the slots' random streams (rho_0 draws).
         penalize_termination: charge a terminated episode its last reward for every step it
             skipped (see :class:`~emdp_drive.core.StitchedSim`), so crashing never pays.
-        backend: ``"auto"`` (compiled when numba is installed and every term is a built-in one),
+        backend: ``"auto"`` (compiled when numba is installed and the kernel has a compiled
+            form; terms outside :data:`COMPILED_TERMS` then run in NumPy beside it),
             ``"numba"`` (require it) or ``"numpy"``. Both give the same numbers; ``backend``
             on the instance says which one runs.
+        features: observation features of your own (:class:`~emdp_drive.features.
+            ObservationFeature`), appended after the built-in groups on either backend.
         threads: threads of the compiled step (default 1, serial; at most
             ``NUMBA_NUM_THREADS``). More threads pay off only on cores nothing else uses: a
             parallel step waits for its slowest thread (see ``docs/driving_env.md``).
@@ -147,6 +180,7 @@ class DrivingTask:
         backend: str = "auto",
         penalize_termination: bool = True,
         threads: int = 1,
+        features: Sequence[ObservationFeature] | None = None,
     ) -> None:
         self.logs = _as_logs(logs)
         _check_ego(ego)
@@ -203,6 +237,10 @@ class DrivingTask:
         # lane_features=None: the lane group when every log carries its road
         self.observation_config = config.resolved(all(log.road is not None for log in self.logs))
         self.lanes = self._lane_segments()
+        self.features = check_features(features, set(self.observation_config.layout()))
+        self._base_size = self.observation_config.size
+        self.observation_size = self._base_size + sum(int(f.size) for f in self.features)
+        """F: the built-in groups' ``observation_config.size`` plus every feature's size."""
         self.sim = StitchedSim(
             self.demos,
             kernel,
@@ -229,7 +267,7 @@ class DrivingTask:
         buffers["valid"] = np.zeros(self._others.shape[:2], bool)
         self.sim.provide_buffers(buffers)
         self._collided = np.zeros(batch, bool)
-        self._obs = np.zeros((batch, self.observation_config.size), np.float32)
+        self._obs = np.zeros((batch, self.observation_size), np.float32)
         self._obs_fresh = False
         self._action_scale = np.array(kernel.action_scale, np.float64)  # symmetric, [2]
         self._meta_physical = kernel.scale_action(self.meta_actions)
@@ -239,7 +277,7 @@ class DrivingTask:
             self.single_action_space: gym.Space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         else:
             self.single_action_space = gym.spaces.Discrete(len(self.meta_actions))
-        size = self.observation_config.size
+        size = self.observation_size
         self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
 
     def _lane_segments(self) -> LaneSegments | None:
@@ -271,37 +309,25 @@ class DrivingTask:
         return self._fused_plan()[0]
 
     def _fused_plan(self) -> tuple[dict[str, Any] | None, str]:
-        """(the built-in terms by role, "") or (None, why the compiled step cannot run)."""
+        """(the compiled step's terms by role, "") or (None, why it cannot run).
+
+        A term the compiled step computes itself is one of :data:`COMPILED_TERMS` (its first
+        instance of each role); every other term, a user's included, is an *extra*: the compiled
+        step runs and the extras are evaluated right after it, in NumPy, on the same transition
+        (``roles["extra_rewards"]`` / ``roles["extra_terminations"]``)."""
         if self.kernel.compiled_params() is None:
             return None, f"the kernel {type(self.kernel).__name__} has no compiled form"
-        roles: dict[str, Any] = {}
-        for term in self.sim.reward_terms:
-            if isinstance(term, LogDistance) and "log" not in roles:
-                weights = term.weights
-                angular = term.angular
-                if (weights is not None and len(weights) != 4) or (
-                    angular is not None and tuple(angular) != (False, False, True, False)
-                ):
-                    return None, f"the reward term {term.name!r} is not on (x, y, heading, speed)"
-                if angular is None and weights is not None and weights[2] != 0:
-                    return None, f"the reward term {term.name!r} weighs an unwrapped heading"
-                roles["log"] = term
-            elif isinstance(term, ProximityCost) and "proximity" not in roles:
-                roles["proximity"] = term
-            else:
-                return (
-                    None,
-                    f"the reward term {term.name!r} ({type(term).__name__}) is not built in",
-                )
-        for term in self.sim.termination_terms:
-            if isinstance(term, CollisionTermination) and "collision" not in roles:
-                roles["collision"] = term
-            elif isinstance(term, DivergenceTermination) and "divergence" not in roles:
-                roles["divergence"] = term
-            else:
-                return None, (
-                    f"the termination term {term.name!r} ({type(term).__name__}) is not built in"
-                )
+        roles: dict[str, Any] = {"extra_rewards": [], "extra_terminations": []}
+        for kind, terms in (
+            ("reward", self.sim.reward_terms),
+            ("termination", self.sim.termination_terms),
+        ):
+            for term in terms:
+                role = _compiled_role(term, kind)
+                if role is not None and role not in roles:
+                    roles[role] = term
+                else:
+                    roles[f"extra_{kind}s"].append(term)
         return roles, ""
 
     def _choose_backend(self, backend: str) -> str:
@@ -317,9 +343,9 @@ class DrivingTask:
                 )
             if roles is None:
                 raise ConfigError(
-                    f"EgoReplayEnv: backend='numba' cannot run this task: {why}; the compiled "
-                    "step runs the KinematicBicycle with LogDistance, ProximityCost, "
-                    "CollisionTermination and DivergenceTermination; use backend='numpy'"
+                    f"EgoReplayEnv: backend='numba' cannot run this task: {why}; a kernel runs "
+                    "compiled when its compiled_params() describes it (KinematicBicycle); use "
+                    "backend='numpy'"
                 )
             return "numba"
         if backend == "auto" and _fused.AVAILABLE:
@@ -408,7 +434,11 @@ class DrivingTask:
             "collision": (self._flags, 0),
             "divergence": (self._flags, 1),
         }
-        self._term_columns = [(term.name, *columns[role]) for role, term in roles.items()]
+        self._term_columns = [
+            (term.name, *columns[role]) for role, term in roles.items() if role in columns
+        ]
+        self._extra_rewards = tuple(roles["extra_rewards"])
+        self._extra_terminations = tuple(roles["extra_terminations"])
         if self.sim.penalize_termination:
             self._term_columns.append((TERMINATION_PENALTY, self._rewards, 2))
         # what the compiled step, observe and reset read and write besides the slots' state
@@ -438,6 +468,8 @@ class DrivingTask:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
         sim = self.sim
         demos = self.demos
+        extras = self._extra_rewards or self._extra_terminations
+        previous = sim.responsive.copy() if extras else sim.responsive
         if self.threads > 1:
             _fused.set_threads(self.threads)  # numba's count is per calling thread
         pending = self._fused_kernel(
@@ -464,7 +496,43 @@ class DrivingTask:
         terms = {}
         for name, source, column in self._term_columns:
             terms[name] = source[:, column].copy()
+        if extras:
+            return self._with_extra_terms(previous, physical, active, terms)
         return self._total.copy(), self._flags[:, 3].copy(), self._flags[:, 2].copy(), terms
+
+    def _with_extra_terms(
+        self,
+        previous: np.ndarray,
+        physical: np.ndarray,
+        active: np.ndarray | None,
+        terms: dict[str, np.ndarray],
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """The compiled step's result with the extra (non-built-in) terms evaluated in NumPy on
+        the same transition, combined as ``StitchedSim.step`` combines them: rewards summed,
+        terminations or-ed, then the termination penalty on the whole reward."""
+        sim = self.sim
+        transition = sim.transition_after(previous, physical)
+        reward = self._rewards[:, 0] + self._rewards[:, 1]  # log and proximity (0 when off)
+        terminated = self._flags[:, 3].copy()
+        for term in self._extra_rewards:
+            value = np.asarray(term(transition), np.float64)
+            if active is not None:
+                value = np.where(active, value, 0.0)
+            terms[term.name] = value
+            reward = reward + value
+        for term in self._extra_terminations:
+            flag = np.asarray(term(transition), bool)
+            if active is not None:
+                flag = flag & active
+            terms[term.name] = flag
+            terminated |= flag
+        if sim.penalize_termination:
+            steps_left = self.demos.lengths[sim.episode] - 1 - sim.step_index
+            penalty = np.where(terminated, reward * steps_left, 0.0)
+            terms[TERMINATION_PENALTY] = penalty
+            reward = reward + penalty
+        sim.end_episodes(terminated)
+        return reward, terminated, self._flags[:, 2].copy(), terms
 
     # -- actions ---------------------------------------------------------------------------------
 
@@ -561,11 +629,14 @@ class DrivingTask:
         )
         sim.write_episode_info(slots)
         sim.mark_unresponsive_stale()
+        if self._obs_fresh:  # the kernel observed the reset slots: their features too
+            self._write_features()
         return slots
 
     def _observe_fused(self, slots: np.ndarray) -> None:
         sim = self.sim
         _fused.fused_observe(slots, sim.responsive, sim.episode, sim.step_index, self._scene)
+        self._write_features()
 
     def _collides(self, slots: np.ndarray) -> np.ndarray:
         sim = self.sim
@@ -624,7 +695,9 @@ class DrivingTask:
                 if done.all():
                     break
                 active = ~done if active is None else active & ~done
-        if not fused:
+        if fused:
+            self._write_features()  # the kernel wrote the built-in columns
+        else:
             self._collided[:] = self._collides(np.arange(batch))
         self._obs_fresh = fused
         return reward, terminated, truncated & ~terminated, terms
@@ -644,11 +717,50 @@ class DrivingTask:
                 size[:, 1],
                 sim.unresponsive,
                 self.observation_config,
-                out=self._obs,
+                out=self._obs[:, : self._base_size],
                 lanes=self.lane_inputs(sim.episode),
             )
+            self._write_features()
         self._obs_fresh = True
         return self._obs
+
+    def _write_features(self) -> None:
+        """Every slot's user features (``features``) into the columns after the built-in ones."""
+        if self.features:
+            sim = self.sim
+            self.feature_values(
+                sim.responsive,
+                sim.episode,
+                sim.step_index,
+                lambda: sim.unresponsive,
+                out=self._obs[:, self._base_size :],
+            )
+
+    def feature_values(
+        self,
+        ego: np.ndarray,
+        episode: np.ndarray,
+        step: np.ndarray,
+        others: Any,
+        out: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """The user features ``[B, F - observation_config.size]`` float32 of egos ``ego``
+        ``[B, 4]`` in episodes ``episode`` [B] at steps ``step`` [B]; ``others`` is a callable
+        returning the replayed vehicles there (read only by features that need them)."""
+        if out is None:
+            out = np.zeros((len(ego), self.observation_size - self._base_size), np.float32)
+        size = self._ego_size[episode]
+        inputs = FeatureInputs(
+            ego=ego,
+            ego_length=size[:, 0],
+            ego_width=size[:, 1],
+            episode=episode,
+            step=step,
+            log_time=self._episode_t0[episode] + step * self.kernel.dt,
+            others=others,
+        )
+        write_features(self.features, inputs, out)
+        return out
 
     def collided(self) -> np.ndarray:
         """``[B]`` bool: the ego's box overlaps a replayed vehicle now."""

@@ -68,7 +68,7 @@ def autoreset_step(task: DrivingTask, actions: Any) -> AutoresetStep:
         task.reset(done)
     else:
         done_slots = np.zeros(0, np.int64)
-        final = np.zeros((0, task.observation_config.size), np.float32)
+        final = np.zeros((0, task.observation_size), np.float32)
     return AutoresetStep(
         observation=task.observe().copy(),
         reward=reward,

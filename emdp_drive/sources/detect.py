@@ -50,6 +50,7 @@ __all__ = [
     "detect_format",
     "read_any",
     "read_logs",
+    "register_format",
     "scenario_files",
 ]
 
@@ -66,6 +67,30 @@ FORMATS = (
     "csv",
 )
 """Formats :func:`detect_format` names."""
+
+_USER_FORMATS: dict[str, tuple[Callable[[Path, bytes], bool], Callable[..., Any]]] = {}
+"""Formats added by :func:`register_format`: name -> (sniff, reader)."""
+
+
+def register_format(
+    name: str,
+    reader: Callable[..., Any],
+    sniff: Callable[[Path, bytes], bool],
+) -> None:
+    """Teach :func:`detect_format` (so ``load_log``, ``EgoReplayEnv(path)``, ``emdp-drive info``
+    and ``convert``) a format of your own: ``sniff(path, head)`` gets the file and its first
+    64 KiB and says whether the file is yours; ``reader(path, **options)`` returns a
+    :class:`~emdp_drive.log_replay.DrivingLog` (or a list of them). Registered formats are
+    tried before the built-in ones, in registration order; registering a name again replaces it."""
+    if not isinstance(name, str) or not name or name in FORMATS:
+        raise ConfigError(
+            f"register_format: name {name!r} must be a new non-empty string (built in: "
+            f"{', '.join(FORMATS)})"
+        )
+    if not callable(reader) or not callable(sniff):
+        raise ConfigError("register_format: 'reader' and 'sniff' must be callables")
+    _USER_FORMATS[name] = (sniff, reader)
+
 
 _SNIFF_BYTES = 1 << 16
 _COMPANION = re.compile(
@@ -122,6 +147,9 @@ def detect_format(path: str | os.PathLike[str]) -> str:
         )
     head = _head(path)
     name = path.name
+    for kind, (sniff, _) in _USER_FORMATS.items():
+        if sniff(path, head):
+            return kind
     if head.startswith(b"PK"):
         return "npz"
     if head.startswith(b"PAR1"):
@@ -207,6 +235,8 @@ def _unknown(path: Path) -> str:
 
 def _reader(kind: str) -> Callable[..., Any]:
     """The reader of a format (imported lazily: each pulls its own dependencies)."""
+    if kind in _USER_FORMATS:
+        return _USER_FORMATS[kind][1]
     if kind == "npz":
         from ..log_replay import DrivingLog
 
@@ -243,7 +273,8 @@ def _reader(kind: str) -> Callable[..., Any]:
         from .commonroad import read_commonroad
 
         return read_commonroad
-    raise ConfigError(f"unknown format {kind!r}; use one of {', '.join(FORMATS)}")
+    known = [*FORMATS, *_USER_FORMATS]
+    raise ConfigError(f"unknown format {kind!r}; use one of {', '.join(known)}")
 
 
 def read_logs(
