@@ -884,6 +884,12 @@ class StitchedSim:
         return index
 
     @property
+    def needs_reset_flags(self) -> np.ndarray:
+        """The live ``[B]`` bool array behind :attr:`needs_reset`, for a compiled stepper that
+        ends episodes in place (``DrivingTask``'s fused step); others read :attr:`needs_reset`."""
+        return self._needs_reset
+
+    @property
     def needs_reset(self) -> np.ndarray:
         """``[B]`` bool: the slot's episode ended (or never started); reset it before stepping."""
         return self._needs_reset.copy()

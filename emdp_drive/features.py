@@ -94,24 +94,24 @@ def check_features(features: Any, builtin_names: set[str]) -> tuple[ObservationF
         return ()
     if isinstance(features, ObservationFeature) or not isinstance(features, list | tuple):
         raise ConfigError(
-            f"EgoReplayEnv: 'features' must be a tuple of observation features, got "
+            f"DrivingTask: 'features' must be a tuple of observation features, got "
             f"{type(features).__name__}; wrap one feature as (feature,)"
         )
     seen = set(builtin_names)
     for feature in features:
         if not isinstance(feature, ObservationFeature):
             raise ConfigError(
-                f"EgoReplayEnv: feature {feature!r} lacks the ObservationFeature contract "
+                f"DrivingTask: feature {feature!r} lacks the ObservationFeature contract "
                 "(name, size, __call__(inputs) -> [B, size]); see emdp_drive.features"
             )
         size = feature.size
         if isinstance(size, bool) or not isinstance(size, int | np.integer) or size < 1:
             raise ConfigError(
-                f"EgoReplayEnv: feature {feature.name!r} has size {size!r}; use a positive int"
+                f"DrivingTask: feature {feature.name!r} has size {size!r}; use a positive int"
             )
         if feature.name in seen:
             raise ConfigError(
-                f"EgoReplayEnv: feature name {feature.name!r} is used twice (or by a built-in "
+                f"DrivingTask: feature name {feature.name!r} is used twice (or by a built-in "
                 "group); give each feature its own name"
             )
         seen.add(feature.name)

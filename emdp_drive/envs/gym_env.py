@@ -142,9 +142,9 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
             "termination_terms": termination_terms,
             "expert": task.demos.responsive[episode, step].copy(),
             "ego": sim.responsive[0].copy(),
-            "collision": bool(task._collided[0]),
-            "log_time": float(task._episode_t0[episode] + step * task.kernel.dt),
-            "ego_id": task._episode_ids[episode],
+            "collision": bool(task.collided()[0]),
+            "log_time": float(task.log_time()[0]),
+            "ego_id": task.ego_ids()[0],
             "demo_episode": episode,
             "step": step,
         }

@@ -98,7 +98,7 @@ class EgoReplayVecEnv(BatchedVecEnv):
             images.append(
                 render_topdown(
                     sim.responsive[i],
-                    tuple(task._ego_size[episode]),
+                    tuple(task.ego_size[episode]),
                     {key: value[i] for key, value in sim.unresponsive.items()},
                     expert=task.demos.responsive[episode, sim.step_index[i]],
                     road=log.road,

@@ -52,11 +52,11 @@ def _as_logs(log: LogsArg) -> list[DrivingLog]:
         items = list(log)
     else:
         raise ConfigError(
-            f"EgoReplayEnv: 'log' must be a DrivingLog, a path or a sequence of them, got "
+            f"DrivingTask: 'log' must be a DrivingLog, a path or a sequence of them, got "
             f"{type(log).__name__}"
         )
     if not items:
-        raise ConfigError("EgoReplayEnv: 'log' is an empty sequence; pass a DrivingLog or a path")
+        raise ConfigError("DrivingTask: 'log' is an empty sequence; pass a DrivingLog or a path")
     out = []
     for item in items:
         if isinstance(item, DrivingLog):
@@ -65,7 +65,7 @@ def _as_logs(log: LogsArg) -> list[DrivingLog]:
             out.append(load_log(item))
         else:
             raise ConfigError(
-                f"EgoReplayEnv: 'log' items must be DrivingLog or paths, got {type(item).__name__}"
+                f"DrivingTask: 'log' items must be DrivingLog or paths, got {type(item).__name__}"
             )
     return out
 
@@ -123,7 +123,7 @@ def _check_ego(ego: Any) -> None:
     if isinstance(ego, Sequence | np.ndarray) and len(ego) > 0 and all(single(e) for e in ego):
         return
     raise ConfigError(
-        f"EgoReplayEnv: 'ego' must be a vehicle id (str), a column (int), 'all', or a non-empty "
+        f"DrivingTask: 'ego' must be a vehicle id (str), a column (int), 'all', or a non-empty "
         f"list of them, got {ego!r}"
     )
 
@@ -199,22 +199,22 @@ class DrivingTask:
                 if not hasattr(kernel, name)
             ]  # fmt: skip
             raise ConfigError(
-                f"EgoReplayEnv: 'kernel' {type(kernel).__name__} lacks {missing} of the "
+                f"DrivingTask: 'kernel' {type(kernel).__name__} lacks {missing} of the "
                 "ego_kernel.EgoKernel contract; see KinematicBicycle or Unicycle"
             )
         if abs(kernel.dt - dt) > 1e-9:
             raise ConfigError(
-                f"EgoReplayEnv: kernel dt {kernel.dt} s differs from the log dt {dt} s; "
+                f"DrivingTask: kernel dt {kernel.dt} s differs from the log dt {dt} s; "
                 "build the kernel with the log's dt (e.g. BicycleParams(dt=log.dt)) or "
                 "resample the log"
             )
         if action not in ("continuous", "discrete"):
             raise ConfigError(
-                f"EgoReplayEnv: 'action' must be 'continuous' or 'discrete', got {action!r}"
+                f"DrivingTask: 'action' must be 'continuous' or 'discrete', got {action!r}"
             )
         if int(steps_per_action) < 1:
             raise ConfigError(
-                f"EgoReplayEnv: 'steps_per_action' must be >= 1, got {steps_per_action}"
+                f"DrivingTask: 'steps_per_action' must be >= 1, got {steps_per_action}"
             )
         self.kernel = kernel
         self.action_kind = action
@@ -226,12 +226,12 @@ class DrivingTask:
             or self.meta_actions.shape[1] != 2
             or not np.all(np.abs(self.meta_actions) <= 1)
         ):
-            raise ConfigError("EgoReplayEnv: 'meta_actions' must be [M, 2] in [-1, 1]")
+            raise ConfigError("DrivingTask: 'meta_actions' must be [M, 2] in [-1, 1]")
         self.steps_per_action = int(steps_per_action)
         config = ObservationConfig() if observation is None else observation
         if not isinstance(config, ObservationConfig):
             raise ConfigError(
-                "EgoReplayEnv: 'observation' must be an ObservationConfig, got "
+                "DrivingTask: 'observation' must be an ObservationConfig, got "
                 f"{type(config).__name__}"
             )
         # lane_features=None: the lane group when every log carries its road
@@ -290,7 +290,7 @@ class DrivingTask:
         ]
         if missing:
             raise ConfigError(
-                f"EgoReplayEnv: ObservationConfig(lane_features=True) needs road geometry, but "
+                f"DrivingTask: ObservationConfig(lane_features=True) needs road geometry, but "
                 f"{', '.join(missing)} has none (field 'road'); record SUMO logs with their net "
                 "(emdp_drive.sources.sumo reads it) or turn lane_features off"
             )
@@ -333,17 +333,17 @@ class DrivingTask:
     def _choose_backend(self, backend: str) -> str:
         if backend not in ("auto", "numba", "numpy"):
             raise ConfigError(
-                f"EgoReplayEnv: 'backend' must be 'auto', 'numba' or 'numpy', got {backend!r}"
+                f"DrivingTask: 'backend' must be 'auto', 'numba' or 'numpy', got {backend!r}"
             )
         roles, why = self._fused_plan()
         if backend == "numba":
             if not _fused.AVAILABLE:
                 raise ConfigError(
-                    "EgoReplayEnv: backend='numba' needs numba: pip install 'emdp_drive[fast]'"
+                    "DrivingTask: backend='numba' needs numba: pip install 'emdp_drive[fast]'"
                 )
             if roles is None:
                 raise ConfigError(
-                    f"EgoReplayEnv: backend='numba' cannot run this task: {why}; a kernel runs "
+                    f"DrivingTask: backend='numba' cannot run this task: {why}; a kernel runs "
                     "compiled when its compiled_params() describes it (KinematicBicycle); use "
                     "backend='numpy'"
                 )
@@ -360,10 +360,10 @@ class DrivingTask:
     def _choose_threads(self, threads: int) -> int:
         available = _fused.threads()
         if isinstance(threads, bool) or not isinstance(threads, int | np.integer):
-            raise ConfigError(f"EgoReplayEnv: 'threads' must be an int, got {threads!r}")
+            raise ConfigError(f"DrivingTask: 'threads' must be an int, got {threads!r}")
         if not 1 <= int(threads) <= available:
             raise ConfigError(
-                f"EgoReplayEnv: 'threads' must be in 1..{available} (NUMBA_NUM_THREADS), "
+                f"DrivingTask: 'threads' must be in 1..{available} (NUMBA_NUM_THREADS), "
                 f"got {threads}"
             )
         return int(threads) if self.backend == "numba" else 1
@@ -478,7 +478,7 @@ class DrivingTask:
             sim.responsive,
             sim.episode,
             sim.step_index,
-            sim._needs_reset,
+            sim.needs_reset_flags,
             demos.responsive,
             demos.lengths,
             self._params,
@@ -621,7 +621,7 @@ class DrivingTask:
             sim.episode,
             sim.start,
             sim.step_index,
-            sim._needs_reset,
+            sim.needs_reset_flags,
             sim.responsive,
             demos.responsive,
             self._scene,
@@ -769,6 +769,13 @@ class DrivingTask:
     def log_time(self) -> np.ndarray:
         """``[B]`` the current time of each slot in its log's clock [s]."""
         return self._episode_t0[self.sim.episode] + self.sim.step_index * self.kernel.dt
+
+    @property
+    def ego_size(self) -> np.ndarray:
+        """``[E, 2]`` the ego's (length, width) [m] in each episode (read-only)."""
+        view = self._ego_size.view()
+        view.flags.writeable = False
+        return view
 
     def ego_ids(self) -> list[str]:
         """The ego vehicle id of each slot."""
