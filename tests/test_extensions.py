@@ -155,9 +155,9 @@ def test_a_second_distance_runs_beside_the_compiled_one(logs):
 
 
 def test_compiled_terms_are_listed_in_one_table():
-    kinds = {entry[0] for entry in COMPILED_TERMS.values()}
+    kinds = {entry.kind for entry in COMPILED_TERMS.values()}
     assert kinds == {"reward", "termination"}
-    roles = [entry[1] for entry in COMPILED_TERMS.values()]
+    roles = [entry.role for entry in COMPILED_TERMS.values()]
     assert len(roles) == len(set(roles))
 
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -83,23 +84,68 @@ def _log_distance_fits(term: LogDistance) -> bool:
     return not (angular is None and weights is not None and weights[2] != 0)
 
 
-COMPILED_TERMS: dict[type, tuple[str, str, Any]] = {
-    LogDistance: ("reward", "log", _log_distance_fits),
-    ProximityCost: ("reward", "proximity", None),
-    CollisionTermination: ("termination", "collision", None),
-    DivergenceTermination: ("termination", "divergence", None),
+def _pack_log(term: LogDistance | None, slots: np.ndarray) -> None:
+    T = _fused.Term
+    weights = (1.0, 1.0, 1.0, 1.0) if term is None or term.weights is None else term.weights
+    slots[[T.LOG_WX, T.LOG_WY, T.LOG_WH, T.LOG_WV]] = weights
+    slots[T.LOG_SCALE] = 0.0 if term is None else term.scale
+    slots[T.LOG_ON] = float(term is not None)
+
+
+def _pack_proximity(term: ProximityCost | None, slots: np.ndarray) -> None:
+    T = _fused.Term
+    slots[T.PROX_ON] = float(term is not None)
+    if term is not None:
+        slots[T.PROX_MIN_GAP] = term.min_gap
+        slots[T.PROX_HEADWAY] = term.time_headway
+        slots[T.PROX_MIN_LAT] = term.min_lateral_gap
+        slots[T.PROX_LAT_MARGIN] = term.lateral_margin
+        slots[T.PROX_WEIGHT] = term.weight
+
+
+def _pack_collision(term: CollisionTermination | None, slots: np.ndarray) -> None:
+    slots[_fused.Term.COLLISION_ON] = float(term is not None)
+
+
+def _pack_divergence(term: DivergenceTermination | None, slots: np.ndarray) -> None:
+    slots[_fused.Term.DIVERGENCE_ON] = float(term is not None)
+    slots[_fused.Term.DIV_MAX] = np.inf if term is None else term.max_distance
+
+
+@dataclass(frozen=True)
+class CompiledTerm:
+    """A term the compiled step computes itself.
+
+    Attributes:
+        kind: ``"reward"`` or ``"termination"``.
+        role: its name in the compiled step (``_fused.Term`` slots and code) and in ``roles``.
+        pack: writes its parameters into the ``_fused.Term`` vector (given None when the task
+            has no such term: the role is then off).
+        fits: whether an instance has the compiled form (None: every instance does).
+    """
+
+    kind: str
+    role: str
+    pack: Callable[[Any, np.ndarray], None]
+    fits: Callable[[Any], bool] | None = None
+
+
+COMPILED_TERMS: dict[type, CompiledTerm] = {
+    LogDistance: CompiledTerm("reward", "log", _pack_log, _log_distance_fits),
+    ProximityCost: CompiledTerm("reward", "proximity", _pack_proximity),
+    CollisionTermination: CompiledTerm("termination", "collision", _pack_collision),
+    DivergenceTermination: CompiledTerm("termination", "divergence", _pack_divergence),
 }
-"""The terms the compiled step computes itself, in one place: class -> (kind, role in
-:mod:`._fused` (its ``Term`` slots and its code), a test an instance must pass, or None). Any
-other term runs beside the compiled step, in NumPy (``DrivingTask._fused_plan``)."""
+"""The terms the compiled step computes itself, registered in one place: class ->
+:class:`CompiledTerm`. Any other term (a user's, or an instance whose ``fits`` fails) runs
+beside the compiled step, in NumPy on the same transition (``DrivingTask._fused_plan``)."""
 
 
 def _compiled_role(term: Any, kind: str) -> str | None:
     entry = COMPILED_TERMS.get(type(term))
-    if entry is None or entry[0] != kind:
+    if entry is None or entry.kind != kind:
         return None
-    fits = entry[2]
-    return entry[1] if fits is None or fits(term) else None
+    return entry.role if entry.fits is None or entry.fits(term) else None
 
 
 def _warn_once(message: str) -> None:
@@ -377,24 +423,9 @@ class DrivingTask:
         self._params = np.ascontiguousarray(params, np.float64)
         T = _fused.Term
         terms = np.zeros(len(T))
-        log = roles.get("log")
-        weights = (1.0, 1.0, 1.0, 1.0) if log is None or log.weights is None else log.weights
-        terms[[T.LOG_WX, T.LOG_WY, T.LOG_WH, T.LOG_WV]] = weights
-        terms[T.LOG_SCALE] = 0.0 if log is None else log.scale
-        terms[T.LOG_ON] = float(log is not None)
-        terms[T.COLLISION_ON] = float("collision" in roles)
-        terms[T.DIVERGENCE_ON] = float("divergence" in roles)
+        for entry in COMPILED_TERMS.values():
+            entry.pack(roles.get(entry.role), terms)
         terms[T.PENALTY_ON] = float(self.sim.penalize_termination)
-        prox = roles.get("proximity")
-        if prox is not None:
-            terms[T.PROX_ON] = 1.0
-            terms[T.PROX_MIN_GAP] = prox.min_gap
-            terms[T.PROX_HEADWAY] = prox.time_headway
-            terms[T.PROX_MIN_LAT] = prox.min_lateral_gap
-            terms[T.PROX_LAT_MARGIN] = prox.lateral_margin
-            terms[T.PROX_WEIGHT] = prox.weight
-        div = roles.get("divergence")
-        terms[T.DIV_MAX] = np.inf if div is None else div.max_distance
         cfg = self.observation_config
         layout = cfg.layout()
         terms[T.K] = cfg.num_neighbors
