@@ -8,6 +8,8 @@ format          recognised by (the reader in parentheses)
 ``parquet``     magic ``PAR1`` and the tabular columns (``tabular.read_table``)
 ``argoverse2``  magic ``PAR1`` and ``track_id, timestep, position_x`` (``read_argoverse``)
 ``waymo-json``  a JSON object with ``objects`` or ``roads`` (``read_waymo_json``)
+``waymo-       a TFRecord whose first length checksum matches (``read_waymo_tfrecord``: the
+tfrecord``      official ``Scenario`` protobufs, every scenario of the shard)
 ``sumo-fcd``    XML root ``<fcd-export>`` (``sumo.read_fcd``)
 ``commonroad``  XML root ``<commonRoad>`` (``read_commonroad``)
 ``interaction`` CSV header with ``track_id, frame_id, timestamp_ms, x, y``
@@ -59,6 +61,7 @@ FORMATS = (
     "parquet",
     "argoverse2",
     "waymo-json",
+    "waymo-tfrecord",
     "sumo-fcd",
     "commonroad",
     "interaction",
@@ -152,6 +155,10 @@ def detect_format(path: str | os.PathLike[str]) -> str:
             return kind
     if head.startswith(b"PK"):
         return "npz"
+    from .waymo_tfrecord import looks_like_tfrecord
+
+    if looks_like_tfrecord(head):
+        return "waymo-tfrecord"
     if head.startswith(b"PAR1"):
         columns = set(_parquet_columns(path))
         if {"track_id", "timestep", "position_x", "position_y"} <= columns:
@@ -253,6 +260,10 @@ def _reader(kind: str) -> Callable[..., Any]:
         from .waymo import read_waymo_json
 
         return read_waymo_json
+    if kind == "waymo-tfrecord":
+        from .waymo_tfrecord import read_waymo_tfrecord
+
+        return read_waymo_tfrecord
     if kind == "argoverse2":
         from .argoverse import read_argoverse
 

@@ -67,7 +67,7 @@ from ._dataset import (
 )
 from ._stream import open_maybe_gzip
 
-__all__ = ["WAYMO_DT", "read_waymo_json"]
+__all__ = ["WAYMO_DT", "read_waymo_json", "scenario_to_log"]
 
 WAYMO_DT = 0.1
 """Step of the Waymo Open Motion Dataset [s] (10 Hz)."""
@@ -124,6 +124,34 @@ def read_waymo_json(
             f"{sorted(agent_types)}"
         )
     scenario = _load_json(path, source)
+    return scenario_to_log(
+        scenario,
+        source,
+        ego=ego,
+        dt=dt,
+        lane_width=lane_width,
+        agent_types=agent_types,
+        with_road=with_road,
+        heading_unit=heading_unit,
+    )
+
+
+def scenario_to_log(
+    scenario: Any,
+    source: str,
+    *,
+    ego: str | int | None = None,
+    dt: float = WAYMO_DT,
+    lane_width: float = DEFAULT_LANE_WIDTH,
+    agent_types: Collection[str] | None = None,
+    with_road: bool = True,
+    heading_unit: str = "rad",
+    kind: str = "waymo-json",
+) -> DrivingLog:
+    """One scenario in the JSON layout (already parsed: dicts and lists) as a log; ``source``
+    names it in errors, ``kind`` is ``metadata["source"]``. :func:`read_waymo_json` and the
+    TFRecord reader (:mod:`.waymo_tfrecord`, which decodes the protobuf into this layout) share
+    it."""
     if not isinstance(scenario, dict):
         raise LogFormatError(
             f"{source}: the JSON root is a {type(scenario).__name__}, not an object with "
@@ -196,7 +224,7 @@ def read_waymo_json(
     road, road_counts = (None, {}) if not with_road else _road(scenario, source, lane_width)
     scenario_id = scenario.get("scenario_id", scenario.get("name", Path(source).stem))
     metadata: dict[str, Any] = {
-        "source": "waymo-json",
+        "source": kind,
         "scenario": str(scenario_id),
         "file": Path(source).name,
         "sdc": None if sdc_index is None else ids[sdc_index],
