@@ -104,6 +104,9 @@ def test_read_logs_and_convert_a_folder(tmp_path, capsys):
     assert cli.main(["convert", str(data), "--out", str(tmp_path / "cli")]) == 0
     printed = capsys.readouterr().out
     assert "skipped" in printed and printed.count("wrote") == 3
+    pool = ["--executor", "process", "--workers", "2"]
+    assert cli.main(["convert", str(data), "--out", str(tmp_path / "pool"), *pool]) == 0
+    assert capsys.readouterr().out.count("wrote") == 3
     with pytest.raises(ConfigError, match="must be a folder"):
         list(convert_folder(data, out / "a.npz"))
 
@@ -186,3 +189,31 @@ def test_argoverse_layout_of_one_folder_per_scenario(tmp_path):
         tmp_path / "npz" / "s2" / "scenario_s2.npz",
     ]
     assert load_log(written[0]).road is not None
+
+
+@pytest.mark.parametrize("executor", ["process", "ray"])
+def test_parallel_conversion_writes_what_the_serial_one_writes(tmp_path, executor):
+    data = tmp_path / "data"
+    data.mkdir()
+    _every_format(data)
+    (data / "README.txt").write_text("not a log")
+    serial = list(convert_folder(data, tmp_path / "serial"))
+    parallel = list(convert_folder(data, tmp_path / executor, executor=executor, workers=2))
+    assert [i.source for i in parallel] == [i.source for i in serial]
+    assert [i.skipped is None for i in parallel] == [i.skipped is None for i in serial]
+    for a, b in zip(serial, parallel, strict=True):
+        if a.out is None:
+            continue
+        assert b.out is not None and b.out.relative_to(tmp_path / executor) == a.out.relative_to(
+            tmp_path / "serial"
+        )
+        left, right = load_log(a.out), load_log(b.out)
+        for field in ("x", "y", "heading", "speed", "valid"):
+            np.testing.assert_array_equal(getattr(left, field), getattr(right, field))
+
+
+def test_conversion_options_are_checked(tmp_path):
+    with pytest.raises(ConfigError, match="'executor'"):
+        list(convert_folder(tmp_path, tmp_path / "o", executor="threads"))
+    with pytest.raises(ConfigError, match="'workers'"):
+        list(convert_folder(tmp_path, tmp_path / "o", executor="process", workers=0))

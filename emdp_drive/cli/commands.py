@@ -270,7 +270,8 @@ def cmd_convert(args: argparse.Namespace) -> int:
     if Path(args.input).is_dir() or not Path(args.out).suffix:  # into a folder
         from ..sources.detect import convert_folder
 
-        for item in convert_folder(args.input, args.out):
+        parallel = {"executor": args.executor, "workers": args.workers}
+        for item in convert_folder(args.input, args.out, **parallel):
             if item.log is not None and item.out is not None:
                 _report_written(item.log, item.out)
             else:
@@ -292,6 +293,15 @@ def _add_convert(subparsers: Any) -> None:
         required=True,
         help="output log (.npz, .csv or .parquet), or a folder (no suffix) for a folder or a "
         "file of several scenarios",
+    )
+    convert.add_argument(
+        "--executor",
+        choices=("local", "process", "ray"),
+        default="local",
+        help="a folder: read files one at a time (local), in a process pool, or as Ray tasks",
+    )
+    convert.add_argument(
+        "--workers", type=int, default=None, help="parallel readers (default: CPUs)"
     )
     convert.add_argument("--net", default=None, help="SUMO net.xml for the road (FCD input)")
     convert.add_argument(

@@ -365,15 +365,84 @@ class Converted(NamedTuple):
     skipped: str | None
 
 
+def _read_file(item: Path, options: dict[str, Any]) -> tuple[str | None, list[DrivingLog]]:
+    """(why it was skipped, or None; its logs): the work of one file, run in a worker."""
+    try:
+        kind = detect_format(item)
+    except LogFormatError as exc:
+        return str(exc), []
+    return None, read_logs(item, format=kind, **options)
+
+
+def _read_all(
+    items: list[Path], options: dict[str, Any], executor: str, workers: int | None
+) -> Iterator[tuple[str | None, list[DrivingLog]]]:
+    """:func:`_read_file` of every item, in item order, with at most ``2 * workers`` files in
+    flight (so memory stays that of a few scenarios)."""
+    if executor == "local":
+        for item in items:
+            yield _read_file(item, options)
+        return
+    count = max(1, int(workers or os.cpu_count() or 1))
+    window = 2 * count
+    if executor == "process":
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        context = multiprocessing.get_context("spawn")  # no forked numba / SUMO state
+        with ProcessPoolExecutor(max_workers=count, mp_context=context) as pool:
+            pending = [pool.submit(_read_file, item, options) for item in items[:window]]
+            for index in range(len(items)):
+                result = pending[index].result()
+                pending[index] = None  # type: ignore[call-overload]
+                if index + window < len(items):
+                    pending.append(pool.submit(_read_file, items[index + window], options))
+                yield result
+        return
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError(
+            "convert: executor='ray' needs the 'ray' package (the 'ray' extra); or use "
+            "executor='process'"
+        ) from None
+    if not ray.is_initialized():
+        ray.init(include_dashboard=False, log_to_driver=False, num_cpus=count)
+    remote = ray.remote(_read_file)
+    futures = [remote.remote(item, options) for item in items[:window]]
+    for index in range(len(items)):
+        result = ray.get(futures[index])
+        futures[index] = None
+        if index + window < len(items):
+            futures.append(remote.remote(items[index + window], options))
+        yield result
+
+
 def convert_folder(
-    folder: str | os.PathLike[str], out: str | os.PathLike[str], **options: Any
+    folder: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    executor: str = "local",
+    workers: int | None = None,
+    **options: Any,
 ) -> Iterator[Converted]:
     """Convert every scenario of ``folder`` and its subfolders (:func:`scenario_files`), or of
     one file with several scenarios (an INTERACTION prediction split), into
-    ``out/<subfolder>/<name>.npz`` (``<name>_<scenario>.npz`` for a file with several), one file
-    at a time so memory stays that of one scenario. Files of no supported format are skipped
-    (yielded with the reason); a malformed file of a known format raises its
-    :class:`LogFormatError`."""
+    ``out/<subfolder>/<name>.npz`` (``<name>_<scenario>.npz`` for a file with several). Files
+    of no supported format are skipped (yielded with the reason); a malformed file of a known
+    format raises its :class:`LogFormatError`.
+
+    ``executor``: ``"local"`` reads one file at a time, so memory stays that of one scenario;
+    ``"process"`` (a pool of ``workers`` processes, default one per CPU) or ``"ray"`` (Ray
+    tasks, on a running cluster when ``ray.init`` was called, else a local one) read files in
+    parallel, at most ``2 * workers`` at once. The output (names, files, order) is the same
+    for all three."""
+    if executor not in ("local", "process", "ray"):
+        raise ConfigError(
+            f"convert: 'executor' must be 'local', 'process' or 'ray', got {executor!r}"
+        )
+    if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
+        raise ConfigError(f"convert: 'workers' must be >= 1, got {workers!r}")
     out = Path(out)
     folder = Path(folder)
     if out.exists() and not out.is_dir():
@@ -384,14 +453,13 @@ def convert_folder(
         folder = folder.parent
     out.mkdir(parents=True, exist_ok=True)
     taken: set[Path] = set()
-    for item in items:
+    for item, (skipped, logs) in zip(
+        items, _read_all(items, options, executor, workers), strict=True
+    ):
         target = out / item.parent.relative_to(folder)
-        try:
-            kind = detect_format(item)
-        except LogFormatError as exc:
-            yield Converted(item, None, None, str(exc))
+        if skipped is not None:
+            yield Converted(item, None, None, skipped)
             continue
-        logs = read_logs(item, format=kind, **options)
         for log in logs:
             stem = item.name.split(".")[0] or item.name
             if len(logs) > 1:  # one file, several scenarios: name each by its own part of the id
