@@ -6,7 +6,8 @@
   in one loop), the NumPy path's twin;
 - adapters: :mod:`.gym_env` (:class:`EgoReplayEnv`, B = 1 ``gymnasium.Env``), :mod:`.sb3`
   (:class:`EgoReplayVecEnv`, a native SB3 ``VecEnv``) and :mod:`.vector`
-  (:class:`EgoReplayVectorEnv`, a gymnasium ``VectorEnv``).
+  (:class:`EgoReplayVectorEnv`, a gymnasium ``VectorEnv``); :mod:`.sharded`
+  (:class:`ShardedVecEnv`: SB3 over a dataset larger than memory, shard by shard).
 
 The names below are imported on first use (SB3 is loaded only by :class:`EgoReplayVecEnv`).
 """
@@ -21,6 +22,7 @@ import gymnasium as gym
 if TYPE_CHECKING:
     from .gym_env import EgoReplayEnv
     from .sb3 import EgoReplayVecEnv
+    from .sharded import ShardedVecEnv
     from .task import DrivingTask, LogsArg
     from .vector import EgoReplayVectorEnv, make_vector_env
 
@@ -29,6 +31,7 @@ _WHERE = {
     "LogsArg": "task",
     "EgoReplayEnv": "gym_env",
     "EgoReplayVecEnv": "sb3",
+    "ShardedVecEnv": "sharded",
     "EgoReplayVectorEnv": "vector",
     "make_vector_env": "vector",
 }
@@ -40,6 +43,7 @@ __all__ = [
     "EgoReplayVecEnv",
     "EgoReplayVectorEnv",
     "LogsArg",
+    "ShardedVecEnv",
     "make_vector_env",
     "register",
 ]

@@ -1,0 +1,142 @@
+"""Datasets larger than memory: a folder of saved logs, indexed once, trained on shard by shard.
+
+:class:`LogDataset` is a folder of ``.npz`` logs (``emdp-drive convert DIR --out DIR`` writes
+one) with a manifest (``manifest.json``: each file's path, steps, vehicles, ``dt``, road, size),
+built on first open by reading the arrays' headers only and reused after that, so opening a
+dataset of 10^4 logs reads one small file.
+
+:class:`~emdp_drive.envs.sharded.ShardedVecEnv` trains on it with bounded memory: it holds one *shard* (``shard_logs``
+logs drawn without replacement, a fresh shuffle each epoch) as a batched
+:class:`~emdp_drive.envs.sb3.EgoReplayVecEnv`, loads the next shard in a background thread, and
+every ``rotate_every`` env-steps swaps to it. At a swap every env ends its episode as
+time-limit truncated (``infos[i]["TimeLimit.truncated"]``, with its ``terminal_observation``),
+so PPO bootstraps across it correctly, and starts in the new shard. Resident memory is about
+two shards (the one stepped and the one loading), whatever the size of the dataset; rho_0 is
+uniform over the shard's (episode, start) pairs, and over an epoch every log is visited once.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._atomic import atomic_write_bytes
+from .errors import ConfigError, LogFormatError
+from .log_replay import DrivingLog, load_log
+
+__all__ = ["MANIFEST", "LogDataset"]
+
+MANIFEST = "manifest.json"
+_FORMAT = "emdp_drive.LogDataset/1"
+
+
+def _header(path: Path) -> dict[str, Any]:
+    """Steps, vehicles, dt, road and size of a saved log from its arrays' headers (no data)."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = set(archive.namelist())
+            with archive.open("x.npy") as member:
+                version = np.lib.format.read_magic(member)
+                if version == (1, 0):
+                    shape, _, _ = np.lib.format.read_array_header_1_0(member)
+                else:
+                    shape, _, _ = np.lib.format.read_array_header_2_0(member)
+            with archive.open("dt.npy") as member:
+                dt = float(np.lib.format.read_array(member, allow_pickle=False))
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+        raise LogFormatError(f"{path}: not a saved log ({exc}); convert it first") from None
+    if len(shape) != 2:
+        raise LogFormatError(f"{path}: field 'x' has shape {shape}, expected [T, N]")
+    return {
+        "num_steps": int(shape[0]),
+        "num_vehicles": int(shape[1]),
+        "dt": dt,
+        "road": "road_centerline.npy" in names,
+        "bytes": path.stat().st_size,
+    }
+
+
+class LogDataset:
+    """The saved logs (``.npz``) under ``root`` (subfolders included), in path order.
+
+    Args:
+        root: the folder.
+        rebuild: re-read every file's header even when a manifest exists.
+
+    The manifest is (re)built when missing, when ``rebuild`` is set, or when the folder's
+    file list differs from it (a file added or removed); ``len(dataset)``, ``paths``,
+    ``num_steps`` [L], ``num_vehicles`` [L], ``dt`` and ``all_have_roads`` come from it.
+    """
+
+    def __init__(self, root: str | os.PathLike[str], *, rebuild: bool = False) -> None:
+        self.root = Path(root)
+        if not self.root.is_dir():
+            raise ConfigError(f"LogDataset: {self.root} is not a folder of saved logs")
+        manifest = self.root / MANIFEST
+        entries = None if rebuild else self._read_manifest(manifest)
+        if entries is None:
+            entries = self._build(manifest)
+        self._entries = entries
+        self.paths = [self.root / e["path"] for e in entries]
+        self.num_steps = np.array([e["num_steps"] for e in entries], np.int64)
+        self.num_vehicles = np.array([e["num_vehicles"] for e in entries], np.int64)
+        steps = {round(e["dt"], 9) for e in entries}
+        if len(steps) != 1:
+            raise ConfigError(
+                f"LogDataset: {self.root} mixes steps {sorted(steps)} s; resample the logs to one "
+                "dt (DrivingLog.resample) before training on them together"
+            )
+        self.dt = float(entries[0]["dt"])
+        self.all_have_roads = all(e["road"] for e in entries)
+
+    def __len__(self) -> int:
+        return len(self.paths)
+
+    def __repr__(self) -> str:
+        return f"LogDataset({str(self.root)!r}, {len(self)} logs)"
+
+    def load(self, index: int) -> DrivingLog:
+        """Log ``index``, read from disk."""
+        return load_log(self.paths[int(index)])
+
+    def _files(self) -> list[Path]:
+        return sorted(
+            p for p in self.root.rglob("*.npz") if not any(part.startswith(".") for part in p.parts)
+        )
+
+    def _read_manifest(self, manifest: Path) -> list[dict[str, Any]] | None:
+        if not manifest.exists():
+            return None
+        try:
+            data = json.loads(manifest.read_text())
+        except (OSError, ValueError):
+            return None  # unreadable: rebuilt
+        if not isinstance(data, dict) or data.get("format") != _FORMAT:
+            return None
+        entries = data.get("logs")
+        if not isinstance(entries, list) or not entries:
+            return None
+        # the folder changed (a file added or removed): rebuild; one directory walk, no reads
+        listed = {e.get("path") for e in entries if isinstance(e, dict)}
+        if len(listed) != len(entries) or listed != {
+            p.relative_to(self.root).as_posix() for p in self._files()
+        }:
+            return None
+        return entries
+
+    def _build(self, manifest: Path) -> list[dict[str, Any]]:
+        files = self._files()
+        if not files:
+            raise ConfigError(
+                f"LogDataset: no .npz logs under {self.root}; convert a dataset into it with "
+                "`emdp-drive convert DIR --out DIR`"
+            )
+        entries = [{"path": p.relative_to(self.root).as_posix(), **_header(p)} for p in files]
+        text = json.dumps({"format": _FORMAT, "logs": entries}, indent=0)
+        atomic_write_bytes(manifest, text.encode())
+        return entries

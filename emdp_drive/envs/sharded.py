@@ -1,0 +1,170 @@
+"""`ShardedVecEnv`: SB3 training over a :class:`~emdp_drive.dataset.LogDataset` larger than
+memory, one shard of logs at a time (see :mod:`emdp_drive.dataset`)."""
+
+from __future__ import annotations
+
+import os
+import threading
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from ..dataset import LogDataset
+from ..errors import ConfigError
+from ..log_replay import DrivingLog
+from ..observation import ObservationConfig
+from .sb3 import EgoReplayVecEnv
+from .task import DrivingTask
+
+__all__ = ["ShardedVecEnv"]
+
+
+def _shard_seed(seed: int | None, shard: int) -> int:
+    """The reset seed of shard ``shard`` (>= 0); -1 seeds the shuffle of the logs."""
+    state = np.random.SeedSequence([0 if seed is None else int(seed), int(shard) + 1])
+    return int(state.generate_state(1, np.uint32)[0])
+
+
+class ShardedVecEnv(EgoReplayVecEnv):
+    """An SB3 ``VecEnv`` over a :class:`LogDataset` with bounded memory (see the module).
+
+    Args:
+        dataset: a :class:`LogDataset` or its folder.
+        num_envs: envs (slots) B.
+        shard_logs: logs per shard (resident memory is about two shards).
+        rotate_every: env-steps (summed over the envs) between shard swaps.
+        seed: the shuffle of the logs and every shard's reset streams.
+        prefetch: load the next shard in a background thread while this one is stepped.
+        **task_kwargs: :class:`~emdp_drive.envs.task.DrivingTask` keywords (``ego``, terms,
+            ``observation``...). ``observation.lane_features=None`` resolves over the whole
+            dataset, so every shard has the same observation layout.
+
+    ``shard`` (the shard's number) and ``shard_indices`` (its logs' dataset indices) say where it
+    is; ``epoch`` counts the passes over the dataset.
+    """
+
+    def __init__(
+        self,
+        dataset: LogDataset | str | os.PathLike[str],
+        num_envs: int,
+        *,
+        shard_logs: int = 64,
+        rotate_every: int = 100_000,
+        seed: int | None = None,
+        prefetch: bool = True,
+        render_mode: str | None = None,
+        info_terms: bool = False,
+        **task_kwargs: Any,
+    ) -> None:
+        self.dataset = dataset if isinstance(dataset, LogDataset) else LogDataset(dataset)
+        for name, value, low in (("shard_logs", shard_logs, 1), ("rotate_every", rotate_every, 1)):
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+                raise ConfigError(f"ShardedVecEnv: {name!r} must be an int >= {low}, got {value!r}")
+        self.shard_logs = min(int(shard_logs), len(self.dataset))
+        self.rotate_every = int(rotate_every)
+        self.prefetch = bool(prefetch)
+        config = task_kwargs.get("observation") or ObservationConfig()
+        if config.lane_features is None:  # one layout for every shard
+            config = replace(config, lane_features=self.dataset.all_have_roads)
+        task_kwargs["observation"] = config
+        self._task_kwargs = task_kwargs
+        self._base_seed = seed
+        self._rng = np.random.default_rng(_shard_seed(seed, -1))
+        self._order: np.ndarray = np.zeros(0, np.int64)
+        self._cursor = 0
+        self.epoch = -1
+        self.shard = 0
+        self.shard_indices = self._draw_indices()
+        self._steps = 0
+        self._loader: threading.Thread | None = None
+        self._loaded: tuple[np.ndarray, list[DrivingLog] | BaseException] | None = None
+        first = [self.dataset.load(i) for i in self.shard_indices]
+        super().__init__(
+            first,
+            num_envs,
+            seed=_shard_seed(seed, 0),
+            render_mode=render_mode,
+            info_terms=info_terms,
+            **task_kwargs,
+        )
+        self._start_loading()
+
+    # -- shards ----------------------------------------------------------------------------------
+
+    def _draw_indices(self) -> np.ndarray:
+        """The next ``shard_logs`` dataset indices (a new shuffle at the end of each epoch)."""
+        picked: list[int] = []
+        while len(picked) < self.shard_logs:
+            if self._cursor >= len(self._order):
+                self._order = self._rng.permutation(len(self.dataset))
+                self._cursor = 0
+                self.epoch += 1
+            take = self._order[self._cursor : self._cursor + self.shard_logs - len(picked)]
+            picked.extend(int(i) for i in take if int(i) not in picked)
+            self._cursor += len(take)
+        return np.array(picked, np.int64)
+
+    def _start_loading(self) -> None:
+        indices = self._draw_indices()
+
+        def load() -> None:
+            try:
+                self._loaded = (indices, [self.dataset.load(i) for i in indices])
+            except BaseException as exc:  # re-raised in the stepping thread
+                self._loaded = (indices, exc)
+
+        self._loaded = None
+        if self.prefetch:
+            self._loader = threading.Thread(target=load, name="emdp-shard-loader", daemon=True)
+            self._loader.start()
+        else:
+            self._loader = None
+            self._pending_load = load
+
+    def _next_logs(self) -> tuple[np.ndarray, list[DrivingLog]]:
+        if self._loader is not None:
+            self._loader.join()
+        else:
+            self._pending_load()
+        assert self._loaded is not None
+        indices, logs = self._loaded
+        self._loaded = None
+        if isinstance(logs, BaseException):
+            raise logs
+        return indices, logs
+
+    def rotate(self) -> np.ndarray:
+        """Swap to the next shard now and reset every env in it; returns the observations."""
+        indices, logs = self._next_logs()
+        self.shard += 1
+        self.shard_indices = indices
+        self.task = DrivingTask(
+            logs,
+            num_slots=self.num_envs,
+            seed=_shard_seed(self._base_seed, self.shard),
+            **self._task_kwargs,
+        )
+        del logs
+        self._start_loading()
+        self._steps = 0
+        self.task.reset(None)
+        return np.array(self.task.observe(), copy=True)
+
+    # -- the VecEnv contract ------------------------------------------------------------------------
+
+    def step_wait(self) -> Any:
+        observation, reward, dones, infos = super().step_wait()
+        self._steps += self.num_envs
+        if self._steps >= self.rotate_every:
+            for i in range(self.num_envs):  # every episode ends here: as a time limit
+                if not dones[i]:
+                    infos[i]["terminal_observation"] = observation[i].copy()
+                    infos[i]["TimeLimit.truncated"] = True
+            dones = np.ones(self.num_envs, bool)
+            observation = self.rotate()
+        return observation, reward, dones, infos
+
+    def close(self) -> None:
+        if self._loader is not None:
+            self._loader.join()
