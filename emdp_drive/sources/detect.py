@@ -183,7 +183,9 @@ def detect_format(path: str | os.PathLike[str]) -> str:
             return "commonroad"
         if root == "osm":
             raise LogFormatError(
-                f"{path}: this is a lanelet2 / OSM map; pass the tracks (.csv) it belongs to"
+                f"{path}: this is a lanelet2 / OSM map; pass the tracks (.csv) it belongs to, "
+                "with map= (read_interaction / read_levelx), or read it with "
+                "sources.lanelet2.read_lanelet2"
             )
         return _unknown(path)
     columns = set(_csv_header(head))

@@ -121,6 +121,8 @@ def read_interaction_cases(
     *,
     pedestrians: str | os.PathLike[str] | None = None,
     dt: float = INTERACTION_DT,
+    map: str | os.PathLike[str] | None = None,
+    map_origin: tuple[float, float] = (0.0, 0.0),
 ) -> list[DrivingLog]:
     """Every scenario of an INTERACTION tracks CSV as a log: one per ``case_id`` (prediction
     splits), else one for the whole recording.
@@ -129,6 +131,10 @@ def read_interaction_cases(
     ``vehicle_tracks_*.csv`` with the same suffix. ``metadata``: ``source``
     (``"interaction"``), ``scenario`` (``<file stem>`` or ``<file stem>#<case>``), ``case_id``,
     ``file``, ``pedestrian_file``, ``ego_candidates`` (vehicles by time present, longest first).
+
+    ``map``: the scenario's Lanelet2 map (``maps/<scenario>.osm``, or the ``.osm_xy`` with local
+    coordinates): its lanelets become every log's ``road``; latitude/longitude are projected as
+    INTERACTION's maps expect (UTM about ``map_origin``, default (0, 0)).
     """
     path = Path(path)
     source = str(path)
@@ -159,6 +165,18 @@ def read_interaction_cases(
     for case_value in cases:  # per case at conversion time
         rows = np.flatnonzero(np.isnan(case) if np.isnan(case_value) else case == case_value)
         logs.append(_case(values, rows, locate, source, files, case_value, dt))
+    if map is not None:
+        import dataclasses
+
+        from .lanelet2 import read_lanelet2
+
+        road = read_lanelet2(map, origin=map_origin).road
+        logs = [
+            dataclasses.replace(
+                log, road=road, metadata={**log.metadata, "map_file": Path(map).name}
+            )
+            for log in logs
+        ]
     return logs
 
 
@@ -168,10 +186,14 @@ def read_interaction(
     case_id: int | None = None,
     pedestrians: str | os.PathLike[str] | None = None,
     dt: float = INTERACTION_DT,
+    map: str | os.PathLike[str] | None = None,
+    map_origin: tuple[float, float] = (0.0, 0.0),
 ) -> DrivingLog:
     """One scenario of an INTERACTION tracks CSV (see :func:`read_interaction_cases`): the
     recording, or the case ``case_id`` of a prediction split (required when it holds several)."""
-    logs = read_interaction_cases(path, pedestrians=pedestrians, dt=dt)
+    logs = read_interaction_cases(
+        path, pedestrians=pedestrians, dt=dt, map=map, map_origin=map_origin
+    )
     if case_id is not None:
         found = [log for log in logs if log.metadata["case_id"] == case_id]
         if not found:

@@ -106,6 +106,7 @@ def read_levelx(
     dt: float | None = None,
     ego: str | None = None,
     with_road: bool = True,
+    map: str | os.PathLike[str] | None = None,
 ) -> DrivingLog:
     """Read a levelX recording (``XX_tracks.csv`` + its meta files) into a :class:`DrivingLog`.
 
@@ -116,6 +117,10 @@ def read_levelx(
             ``1 / frameRate``.
         ego: the default ego's track id (none by default: drone data has no ego car).
         with_road: build lanes from highD's lane markings.
+        map: the recording's Lanelet2 map (inD / rounD / exiD ship one per location): its
+            lanelets become ``log.road``, projected into the tracks' frame with the recording
+            meta's ``latLocation``, ``lonLocation``, ``xUtmOrigin`` and ``yUtmOrigin``
+            (:func:`~emdp_drive.sources.lanelet2.read_lanelet2`).
 
     ``metadata``: ``source`` (``"highd"`` or ``"levelx"``), ``scenario`` (file stem),
     ``recording_id``, ``location_id``, ``frame_rate``, ``first_frame``, ``speed_limit``,
@@ -240,6 +245,8 @@ def read_levelx(
     presence = valid.sum(axis=0)
     candidates = [ids[c] for c in np.argsort(-presence, kind="stable") if kinds[c] == "vehicle"]
     road = _lanes(meta, x) if highd and with_road else None
+    if map is not None and with_road:
+        road = _lanelet_road(map, meta, recording_meta)
     if ego is not None and ego not in ids:
         raise ConfigError(f"{source}: ego {ego!r} is not a track id of the recording")
     speed_limit = meta.get("speedlimit", -1.0)
@@ -301,6 +308,25 @@ def _meta_rows(path: Path) -> tuple[list[str], list[list[str]]]:
     if not rows:
         return [], []
     return [name.strip().lower() for name in rows[0]], rows[1:]
+
+
+def _lanelet_road(map_file: Any, meta: dict[str, Any], recording_meta: Path) -> Any:
+    """The lanelets of ``map_file`` in the tracks' frame (UTM minus the recording's origin)."""
+    from .lanelet2 import read_lanelet2
+
+    needed = ("latlocation", "lonlocation", "xutmorigin", "yutmorigin")
+    missing = [k for k in needed if not isinstance(meta.get(k), float)]
+    if missing:
+        raise LogFormatError(
+            f"{where(str(recording_meta), missing[0])}missing or not a number; the map needs the "
+            "recording's location and UTM origin to land in the tracks' frame"
+        )
+    lanelets = read_lanelet2(
+        map_file,
+        origin=(meta["latlocation"], meta["lonlocation"]),
+        utm_origin=(meta["xutmorigin"], meta["yutmorigin"]),
+    )
+    return lanelets.road
 
 
 def _recording_meta(path: Path) -> dict[str, Any]:
