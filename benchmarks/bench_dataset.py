@@ -55,7 +55,7 @@ def _sharded(root: str, rotations: int, queue: Any) -> None:
     from emdp_drive.envs import ShardedVecEnv
 
     start = time.perf_counter()
-    env = ShardedVecEnv(root, 64, shard_logs=64, rotate_every=64 * 200, seed=0, ego="all")
+    env = ShardedVecEnv(root, 64, shard_logs=64, rotate_every=64 * 2000, seed=0, ego="all")
     built = time.perf_counter() - start
     env.reset()
     actions = np.zeros((64, 2), np.float32)
@@ -97,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--root", type=Path, default=Path("out/dataset"))
     parser.add_argument("--logs", type=int, default=10_000)
-    parser.add_argument("--rotations", type=int, default=10, help="shard swaps to time")
+    parser.add_argument("--rotations", type=int, default=5, help="shard swaps to time")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
 

@@ -12,7 +12,6 @@ import numpy as np
 
 from ..dataset import LogDataset
 from ..errors import ConfigError
-from ..log_replay import DrivingLog
 from ..observation import ObservationConfig
 from .sb3 import EgoReplayVecEnv
 from .task import DrivingTask
@@ -78,7 +77,7 @@ class ShardedVecEnv(EgoReplayVecEnv):
         self.shard_indices = self._draw_indices()
         self._steps = 0
         self._loader: threading.Thread | None = None
-        self._loaded: tuple[np.ndarray, list[DrivingLog] | BaseException] | None = None
+        self._loaded: tuple[np.ndarray, DrivingTask | BaseException] | None = None
         first = [self.dataset.load(i) for i in self.shard_indices]
         super().__init__(
             first,
@@ -106,11 +105,21 @@ class ShardedVecEnv(EgoReplayVecEnv):
         return np.array(picked, np.int64)
 
     def _start_loading(self) -> None:
+        """Load the next shard's logs and build its task, in a background thread when
+        ``prefetch`` (the task is independent of the one being stepped)."""
         indices = self._draw_indices()
+        shard = self.shard + 1
 
         def load() -> None:
             try:
-                self._loaded = (indices, [self.dataset.load(i) for i in indices])
+                logs = [self.dataset.load(i) for i in indices]
+                task = DrivingTask(
+                    logs,
+                    num_slots=self.num_envs,
+                    seed=_shard_seed(self._base_seed, shard),
+                    **self._task_kwargs,
+                )
+                self._loaded = (indices, task)
             except BaseException as exc:  # re-raised in the stepping thread
                 self._loaded = (indices, exc)
 
@@ -122,30 +131,24 @@ class ShardedVecEnv(EgoReplayVecEnv):
             self._loader = None
             self._pending_load = load
 
-    def _next_logs(self) -> tuple[np.ndarray, list[DrivingLog]]:
+    def _next_task(self) -> tuple[np.ndarray, DrivingTask]:
         if self._loader is not None:
             self._loader.join()
         else:
             self._pending_load()
         assert self._loaded is not None
-        indices, logs = self._loaded
+        indices, task = self._loaded
         self._loaded = None
-        if isinstance(logs, BaseException):
-            raise logs
-        return indices, logs
+        if isinstance(task, BaseException):
+            raise task
+        return indices, task
 
     def rotate(self) -> np.ndarray:
         """Swap to the next shard now and reset every env in it; returns the observations."""
-        indices, logs = self._next_logs()
+        indices, task = self._next_task()
         self.shard += 1
         self.shard_indices = indices
-        self.task = DrivingTask(
-            logs,
-            num_slots=self.num_envs,
-            seed=_shard_seed(self._base_seed, self.shard),
-            **self._task_kwargs,
-        )
-        del logs
+        self.task = task
         self._start_loading()
         self._steps = 0
         self.task.reset(None)
