@@ -8,8 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from emdp_drive.errors import ConfigError, LogFormatError
+from emdp_drive.errors import ConfigError, EmdpError, LogFormatError
 from emdp_drive.sources.lanelet2 import read_lanelet2, utm, utm_zone
 
 
@@ -162,3 +164,32 @@ def test_interaction_and_levelx_take_their_maps(tmp_path):
     meta.write_text(f"{header},latLocation,lonLocation,xUtmOrigin,yUtmOrigin\n{row},0,0,0,0\n")
     log = read_levelx(recording, map=osm)
     assert log.road is not None and log.road.num_lanes == 2
+
+
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(data=st.data())
+def test_mutated_maps_load_or_are_refused(tmp_path, data):
+    """Byte-mutated Lanelet2 files: only our errors escape; what loads is finite."""
+    path = _two_lanes(tmp_path / "seed.osm_xy", lambda x, y: f'x="{x}" y="{y}"')
+    raw = bytearray(path.read_bytes())
+    for _ in range(data.draw(st.integers(1, 6))):
+        position = data.draw(st.integers(0, len(raw) - 1))
+        choice = data.draw(st.sampled_from(["set", "delete", "insert"]))
+        if choice == "set":
+            raw[position] = data.draw(st.integers(0, 255))
+        elif choice == "delete":
+            del raw[position : position + data.draw(st.integers(1, 12))]
+        else:
+            raw[position:position] = data.draw(
+                st.sampled_from([b"<", b'"', b"nan", b"1e400", b"-"])
+            )
+    path.write_bytes(bytes(raw))
+    try:
+        lanelets = read_lanelet2(path, origin=(0.0, 0.0))
+    except EmdpError:
+        return
+    assert np.isfinite(lanelets.polylines.points).all()
+    if lanelets.road is not None:
+        assert np.isfinite(lanelets.road.centerline).all() and (lanelets.road.width > 0).all()

@@ -150,14 +150,15 @@ def test_shards_are_found_by_content(shard):
         wt.read_waymo_tfrecord(shard, scenarios=["zzz"])
 
 
-def test_the_expert_replays_itself_in_the_env(shard):
-    from emdp_drive.envs import EgoReplayEnv
+def test_the_expert_replays_itself_and_the_env_checkers_pass(tmp_path):
+    from _datasets import check_envs, expert_replay_errors
 
-    log = wt.read_waymo_tfrecord(shard)[0]
-    env = EgoReplayEnv(log, terminations=())
-    env.reset(seed=0, options={"episode": 0, "start": 0})
-    rewards = [env.step(env.task.expert_action()[0])[1] for _ in range(3)]
-    assert max(abs(r) for r in rewards) < 0.05
+    path = tmp_path / "long.tfrecord"
+    lanes = [np.array([[0.0, 2.0], [50.0, 2.0]])]
+    path.write_bytes(_record(_scenario("long", _tracks(40), 0, lanes)))
+    log = wt.read_waymo_tfrecord(path)[0]
+    assert expert_replay_errors(log).mean() < 0.01  # < 1 cm per step (Prop. 2.1)
+    check_envs(log)
 
 
 def test_corrupt_shards_name_the_record_and_the_byte(shard, tmp_path):

@@ -270,7 +270,7 @@ def cmd_convert(args: argparse.Namespace) -> int:
     if Path(args.input).is_dir() or not Path(args.out).suffix:  # into a folder
         from ..sources.detect import convert_folder
 
-        parallel = {"executor": args.executor, "workers": args.workers}
+        parallel = {"executor": args.executor, "workers": args.workers, "progress": args.progress}
         for item in convert_folder(args.input, args.out, **parallel):
             if item.log is not None and item.out is not None:
                 _report_written(item.log, item.out)

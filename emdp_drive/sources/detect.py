@@ -426,6 +426,7 @@ def convert_folder(
     *,
     executor: str = "local",
     workers: int | None = None,
+    progress: bool = False,
     **options: Any,
 ) -> Iterator[Converted]:
     """Convert every scenario of ``folder`` and its subfolders (:func:`scenario_files`), or of
@@ -438,7 +439,7 @@ def convert_folder(
     ``"process"`` (a pool of ``workers`` processes, default one per CPU) or ``"ray"`` (Ray
     tasks, on a running cluster when ``ray.init`` was called, else a local one) read files in
     parallel, at most ``2 * workers`` at once. The output (names, files, order) is the same
-    for all three."""
+    for all three. ``progress`` shows a tqdm bar over the files."""
     if executor not in ("local", "process", "ray"):
         raise ConfigError(
             f"convert: 'executor' must be 'local', 'process' or 'ray', got {executor!r}"
@@ -455,9 +456,14 @@ def convert_folder(
         folder = folder.parent
     out.mkdir(parents=True, exist_ok=True)
     taken: set[Path] = set()
-    for item, (skipped, logs) in zip(
-        items, _read_all(items, options, executor, workers), strict=True
-    ):
+    results: Iterator[tuple[str | None, list[DrivingLog]]] = _read_all(
+        items, options, executor, workers
+    )
+    if progress:
+        from tqdm.auto import tqdm
+
+        results = iter(tqdm(results, total=len(items), desc="convert", unit="file"))
+    for item, (skipped, logs) in zip(items, results, strict=True):
         target = out / item.parent.relative_to(folder)
         if skipped is not None:
             yield Converted(item, None, None, skipped)
