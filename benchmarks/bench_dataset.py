@@ -100,17 +100,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rotations", type=int, default=5, help="shard swaps to time")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
+    from emdp_drive.dataset import MANIFEST
 
     start = time.perf_counter()
     write_logs(args.root, args.logs)
     written = time.perf_counter() - start
-    (args.root / "manifest.json").unlink(missing_ok=True)
+    (args.root / MANIFEST).unlink(missing_ok=True)
     tenth = args.root.parent / f"{args.root.name}_tenth"
     if not tenth.exists():  # a tenth of the dataset, as links (no copies)
         tenth.mkdir(parents=True)
         for path in sorted(args.root.rglob("*.npz"))[: args.logs // 10]:
             (tenth / path.name).symlink_to(path.resolve())
-    (tenth / "manifest.json").unlink(missing_ok=True)
+    (tenth / MANIFEST).unlink(missing_ok=True)
     results: dict[str, Any] = {"write_s": written}
     results["first_open"] = _child(_open, str(args.root))
     results["open"] = _child(_open, str(args.root))

@@ -1,7 +1,7 @@
 """Datasets larger than memory: a folder of saved logs, indexed once, trained on shard by shard.
 
 :class:`LogDataset` is a folder of ``.npz`` logs (``emdp-drive convert DIR --out DIR`` writes
-one) with a manifest (``manifest.json``: each file's path, steps, vehicles, ``dt``, road, size),
+one) with a manifest (``.emdp_drive/manifest.json``: each file's path, steps, vehicles, ``dt``, road, size),
 built on first open by reading the arrays' headers only and reused after that, so opening a
 dataset of 10^4 logs reads one small file.
 
@@ -31,7 +31,9 @@ from .log_replay import DrivingLog, load_log
 
 __all__ = ["MANIFEST", "LogDataset"]
 
-MANIFEST = "manifest.json"
+MANIFEST = ".emdp_drive/manifest.json"
+"""Where the manifest lives under a dataset's root (a hidden folder of its own, so writing it
+does not touch the root folder's modification time, which tells whether logs were added)."""
 _FORMAT = "emdp_drive.LogDataset/1"
 
 
@@ -121,13 +123,21 @@ class LogDataset:
         entries = data.get("logs")
         if not isinstance(entries, list) or not entries:
             return None
-        # the folder changed (a file added or removed): rebuild; one directory walk, no reads
-        listed = {e.get("path") for e in entries if isinstance(e, dict)}
-        if len(listed) != len(entries) or listed != {
-            p.relative_to(self.root).as_posix() for p in self._files()
-        }:
+        # a file added, removed or renamed changes its folder's mtime: one stat per folder (not
+        # per file), so opening stays fast however many logs there are
+        folders = data.get("folders")
+        if not isinstance(folders, dict) or folders != self._folder_times(folders):
             return None
         return entries
+
+    def _folder_times(self, folders: dict[str, Any]) -> dict[str, int | None]:
+        times: dict[str, int | None] = {}
+        for name in folders:
+            try:
+                times[name] = (self.root / name).stat().st_mtime_ns
+            except OSError:
+                times[name] = None
+        return times
 
     def _build(self, manifest: Path) -> list[dict[str, Any]]:
         files = self._files()
@@ -137,6 +147,11 @@ class LogDataset:
                 "`emdp-drive convert DIR --out DIR`"
             )
         entries = [{"path": p.relative_to(self.root).as_posix(), **_header(p)} for p in files]
-        text = json.dumps({"format": _FORMAT, "logs": entries}, indent=0)
+        manifest.parent.mkdir(parents=True, exist_ok=True)  # before the folder times are taken
+        names = {
+            parent.as_posix() for p in files for parent in p.relative_to(self.root).parents
+        }  # every folder holding a log, and the folders above it up to the root (".")
+        folders = self._folder_times(dict.fromkeys(sorted(names)))
+        text = json.dumps({"format": _FORMAT, "folders": folders, "logs": entries}, indent=0)
         atomic_write_bytes(manifest, text.encode())
         return entries

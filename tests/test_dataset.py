@@ -38,9 +38,13 @@ def test_the_manifest_is_built_once_and_read_after(tmp_path, monkeypatch):
     monkeypatch.setattr(ds, "_header", no_reading)
     again = LogDataset(root)  # from the manifest: no file is opened
     assert [p.name for p in again.paths] == [p.name for p in data.paths]
-    lane_change_log(seed=9, duration=4.0).save(root / "new.npz")
+    lane_change_log(seed=9, duration=4.0).save(root / "part1" / "new.npz")
     with pytest.raises(AssertionError, match="read"):
-        LogDataset(root)  # a new file: the manifest is rebuilt
+        LogDataset(root)  # a new file in a subfolder: the manifest is rebuilt
+    monkeypatch.undo()
+    assert len(LogDataset(root)) == 7
+    (root / "part0" / "log000.npz").unlink()
+    assert len(LogDataset(root)) == 6  # a removed file too
 
 
 def test_bad_datasets_are_named(tmp_path):
