@@ -8,12 +8,18 @@ in this one run, so the ratios compare like with like on the same (noisy) machin
     python benchmarks/bench_step.py            # full table
     python benchmarks/bench_step.py --quick    # a few seconds per row
     python benchmarks/bench_step.py --json out/bench_step.json
+    python benchmarks/bench_step.py --sweep    # the compiled step at N = 32 ... 2,048 (issue 17)
+
+``--sweep`` times the serial compiled step (and ``--threads`` threads beside it) on
+``synthetic.lane_change_log`` roads of 3 to 12 lanes, with highway-env in the same run as the
+ratio; each log is built once and its task set-up (the spatial index) is timed as well.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import resource
@@ -26,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from emdp_drive import _fused
+from emdp_drive._atomic import atomic_write_bytes
 from emdp_drive.env import DrivingTask, EgoReplayEnv
 from emdp_drive.shaping import CollisionTermination, ProximityCost, position_log_distance
 from emdp_drive.synthetic import lane_change_log
@@ -44,6 +51,16 @@ class Row:
 def benchmark_log():
     """33 vehicles on 3 lanes over 120 s: every ego sees 32 replayed vehicles."""
     return lane_change_log(num_lanes=3, vehicles_per_lane=11, duration=120.0, seed=0)
+
+
+SWEEP = {32: (3, 11), 128: (4, 32), 512: (8, 64), 2048: (12, 171)}
+"""Nominal N -> (lanes, vehicles per lane) of ``lane_change_log``: 45 m between vehicles in a
+lane, so traffic density stays that of the benchmark log and the road grows (10.8 km at 2,048)."""
+
+
+def sweep_log(size: int):
+    lanes, per_lane = SWEEP[size]
+    return lane_change_log(num_lanes=lanes, vehicles_per_lane=per_lane, duration=120.0, seed=0)
 
 
 TERMS = dict(
@@ -170,6 +187,91 @@ def memory_check(log, total_steps: int) -> dict[str, float]:
     }
 
 
+def index_stats(log) -> dict[str, float]:
+    """Set-up time of a compiled task [s] and its spatial index (``_fused.build_index``): build
+    time [s], memory [MiB] against the log arrays' [MiB]; index fields NaN where the code has
+    no index (a checkout from before issue 17)."""
+    start = time.perf_counter()
+    task = DrivingTask(log, ego="all", num_slots=1024, seed=0, backend="numba", **TERMS)
+    setup = time.perf_counter() - start
+    arrays = sum(
+        getattr(log, k).nbytes for k in ("x", "y", "heading", "speed", "length", "width", "valid")
+    )
+    out = {
+        "replayed": float(task.demos.unresponsive["valid"].shape[-1] - 1),
+        "vehicle_steps": float(log.valid.sum()),
+        "setup_s": setup,
+        "log_mib": arrays / 2**20,
+        "index_mib": math.nan,
+        "index_build_s": math.nan,
+    }
+    build = getattr(_fused, "build_index", None)
+    if build is not None:
+        replay, valid = task.demos.unresponsive["x"].base, task.demos.unresponsive["valid"]
+        build(replay, valid)  # compile
+        start = time.perf_counter()
+        index = build(replay, valid)
+        out["index_build_s"] = time.perf_counter() - start
+        out["index_mib"] = sum(part.nbytes for part in index) / 2**20
+    return out
+
+
+def run_sweep(args) -> int:
+    """The N sweep of issue 17: serial (and threaded) compiled step against highway-env."""
+    seconds = 1.0 if args.quick else 2.0
+    repeats = 1 if args.quick else args.repeats
+    sizes = [int(size) for size in args.sizes.split(",")]
+    logs = {size: sweep_log(size) for size in sizes}
+    threads = [1] + ([args.threads] if args.threads > 1 else [])
+    plan = [(size, count) for size in sizes for count in threads]
+    samples: dict[tuple[int, int], list[float]] = {key: [] for key in plan}
+    for _ in range(repeats):  # interleaved, so a busy spell spreads over every row
+        for size, count in plan:
+            samples[size, count].append(
+                time_batched(logs[size], args.batch, "numba", seconds, count)
+            )
+    highway = math.nan if args.no_highway else time_highway_env(seconds * 2)
+    stats = {size: index_stats(logs[size]) for size in sizes}
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {sys.version.split()[0]}; "
+        f"B = {args.batch}, K = 8, collision + proximity, default observation, random actions"
+    )
+    print(f"highway-env highway-fast-v0 env.step: {highway:,.0f} steps/s\n")
+    print(
+        "| N replayed | threads | env-steps/s (median) | all timings | x highway-env "
+        "| task set-up [s] | index [MiB] | log [MiB] | index build [s per 10^6 vehicle-steps] |"
+    )
+    print("|---:|---:|---:|---|---:|---:|---:|---:|---:|")
+    rows = []
+    for size, count in plan:
+        values = samples[size, count]
+        rate = float(np.median(values))
+        stat = stats[size]
+        per_million = stat["index_build_s"] / stat["vehicle_steps"] * 1e6
+        print(
+            f"| {stat['replayed']:,.0f} | {count} | {rate:,.0f} | "
+            f"{', '.join(f'{v / 1e6:.2f} M' for v in values)} | {rate / highway:,.0f}x | "
+            f"{stat['setup_s']:.2f} | {stat['index_mib']:.1f} | {stat['log_mib']:.1f} | "
+            f"{per_million:.3f} |"
+        )
+        rows.append({"size": size, "threads": count, "steps_per_s": rate, "samples": values})
+    if args.json:
+        payload = {
+            "date": time.strftime("%Y-%m-%d"),
+            "machine": {"arch": platform.machine(), "cores": os.cpu_count()},
+            "batch": args.batch,
+            "highway_env_steps_per_s": highway,
+            "rows": rows,
+            "index": {str(size): stat for size, stat in stats.items()},
+        }
+        write_json(args.json, payload)
+    return 0
+
+
+def write_json(path: Path, payload: dict) -> None:
+    atomic_write_bytes(path, json.dumps(payload, indent=2).encode())
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -179,7 +281,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--batch", type=int, default=1024)
     parser.add_argument("--no-highway", action="store_true", help="skip the highway-env row")
     parser.add_argument("--repeats", type=int, default=3, help="timings per row (median shown)")
+    parser.add_argument("--sweep", action="store_true", help="the N sweep (issue 17) instead")
+    parser.add_argument("--sizes", default="32,128,512,2048", help="--sweep: nominal N values")
+    parser.add_argument("--threads", type=int, default=1, help="--sweep: also time this many")
     args = parser.parse_args(argv)
+    if args.sweep:
+        return run_sweep(args)
     seconds = 1.0 if args.quick else 2.0
     repeats = 1 if args.quick else args.repeats
     log = benchmark_log()
@@ -271,9 +378,7 @@ def main(argv: list[str] | None = None) -> int:
             "rows": [asdict(row) for row in rows],
             "memory": memory,
         }
-        tmp = args.json.with_suffix(".tmp")
-        tmp.write_text(json.dumps(payload, indent=2))
-        tmp.replace(args.json)
+        write_json(args.json, payload)
     return 0
 
 

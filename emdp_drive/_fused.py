@@ -31,11 +31,17 @@ except ImportError:  # pragma: no cover - exercised only on machines without num
 
 __all__ = [
     "AVAILABLE",
+    "INDEX_CELL",
+    "INDEX_MIN_VEHICLES",
     "PARAM",
     "TERM",
+    "Grid",
     "Param",
     "Scene",
+    "SpatialIndex",
     "Term",
+    "build_index",
+    "empty_index",
     "fused_observe",
     "fused_reset",
     "fused_step",
@@ -90,6 +96,7 @@ class Term(IntEnum):
     LEADER_BASE = 25
     LANE_BASE = 26
     LANE_WIDTH = 27  # lane width [m] of the leader bands when the road is unknown
+    INDEX_ON = 28  # scan the replay through its spatial index (Scene.index_*), not all N
 
 
 PARAM = {member.name.lower(): int(member) for member in Param}
@@ -133,19 +140,210 @@ Scene = namedtuple(
         "near_index",  # [B, K] int64 each slot's K nearest (also the next scan's hint)
         "scratch_dist",  # [B or 1, N] float64 work space
         "scratch_index",  # [B or 1, N] int64 work space
-        "scratch_leader",  # [B or 1, 12] float64 work space of the leader bands
+        "scratch_leader",  # [B or 1, 16] float64 work space: leader bands, the index's box
         "lanes",  # [R, G, 8] float64 road.LaneSegments.packed
         "lane_count",  # [R] int64 segments per road
         "episode_road",  # [E] int64 road of each episode
+        # the replay's spatial index (SpatialIndex, build_index; a [1, 1, 1] stub when off)
+        "index_grid",  # [S, T, 4] float64
+        "index_shape",  # [S, T, 4] int64
+        "index_bounds",  # [M] int32
+        "index_column",  # [S, T, N] int32
+        "index_position",  # [S, T, N, 2] float64 [m]
     ],
 )
 """What the compiled step, observe and reset read besides the slots' state: named, so no call
 site depends on an argument's position (:meth:`DrivingTask._setup_fused` builds it)."""
 
 
+class Grid(IntEnum):
+    """Slots of the index's per-step records: ``SpatialIndex.grid`` [S, T, 3] float64 and
+    ``SpatialIndex.shape`` [S, T, 4] int64 (one cache line each per slot and step)."""
+
+    ORIGIN_U = 0  # grid: the smallest u of a valid vehicle [m]
+    ORIGIN_V = 1  # the smallest v [m]
+    INV_CELL_U = 2  # 1 / the cells' length along u [1/m]
+    INV_CELL_V = 3  # 1 / their height along v (a row's) [1/m]
+    AXIS = 0  # shape: 0: (u, v) = (x, y); 1: (u, v) = (y, x)
+    CELLS_U = 1  # cells along u
+    STRIPS = 2  # rows of cells along v (0: no valid vehicle)
+    FIRST = 3  # where the step's cell bounds start in ``bounds``
+
+
+SpatialIndex = namedtuple(
+    "SpatialIndex",
+    [
+        "grid",  # [S, T, 4] float64 (Grid.ORIGIN_U, ORIGIN_V, INV_CELL_U, INV_CELL_V)
+        "shape",  # [S, T, 4] int64 (Grid.AXIS, CELLS_U, STRIPS, FIRST)
+        "bounds",  # [M] int32 each cell's first position in ``column``, then the end
+        "column",  # [S, T, N] int32 the valid vehicles' columns by cell; -1 after the last
+        "position",  # [S, T, N, 2] float64 their (x, y) [m], a copy of the replay's; inf after
+    ],
+)
+"""The replay's vehicles of every (block, step) sorted into a uniform grid once when a task is
+made (:func:`build_index`, CSR style), so a slot's scan visits only the cells that can hold a
+vehicle within its reach, not all N. For block s, step t: u is the coordinate along the step's
+longer extent (x when ``shape[s, t, AXIS]`` is 0, else y) and v the other; a valid vehicle is in
+cell ``(j, i) = (floor((v - ORIGIN_V) * INV_CELL_V), floor((u - ORIGIN_U) * INV_CELL_U))`` of
+``STRIPS`` x ``CELLS_U``, and the cells, row by row (j, then i), hold the positions
+``bounds[FIRST + j * CELLS_U + i]`` to ``bounds[FIRST + j * CELLS_U + i + 1]`` of
+``column[s, t]`` and ``position[s, t]`` (within a cell by column). A row of cells is one run
+of positions, so a scan reads the positions of the vehicles it visits in order, and a vehicle's
+record in the replay only when it is near enough to be tested further."""
+
+INDEX_MIN_VEHICLES = 32
+"""Replays with fewer columns N than this are scanned whole: there the index costs more than
+it saves (``benchmarks/bench_step.py --sweep``)."""
+
+INDEX_CELL = (8.0, 32.0)
+"""(length along u, height along v) [m] of the index's cells (larger in sparse steps,
+:func:`build_index`): a scan looks up each row of cells it crosses once, and reads the
+vehicles of a row's cells in one run, so tall rows cost fewer look-ups than they add reads."""
+
+_SLACK = 1e-6
+"""Margin [m] by which the index's windows are widened: a rounding in a window's bound never
+drops a vehicle the plain scan would see (map coordinates to 1e6 m round by 1e-10 m)."""
+
+
+def _build_index(replay, replay_valid, cell_u, cell_v, grid, shape):
+    """Fill ``grid`` and ``shape`` of :data:`SpatialIndex`; return (bounds, column, position)."""
+    blocks, steps, num = replay_valid.shape
+    total = 0
+    for s in range(blocks):
+        for t in range(steps):
+            x_lo, x_hi, y_lo, y_hi, m = math.inf, -math.inf, math.inf, -math.inf, 0
+            for n in range(num):
+                if replay_valid[s, t, n]:
+                    x_lo = min(x_lo, replay[s, t, n, 0])
+                    x_hi = max(x_hi, replay[s, t, n, 0])
+                    y_lo = min(y_lo, replay[s, t, n, 1])
+                    y_hi = max(y_hi, replay[s, t, n, 1])
+                    m += 1
+            shape[s, t, Grid.FIRST] = total
+            if m == 0:
+                shape[s, t, Grid.STRIPS] = 0
+                shape[s, t, Grid.CELLS_U] = 0
+                total += 1
+                continue
+            axis = 1 if y_hi - y_lo > x_hi - x_lo else 0
+            u_lo, u_hi = (x_lo, x_hi) if axis == 0 else (y_lo, y_hi)
+            v_lo, v_hi = (y_lo, y_hi) if axis == 0 else (x_lo, x_hi)
+            # at most about 2 m cells: a sparse step gets larger ones (memory stays O(N)); the
+            # counts come from the formula every cell is found by (monotone in u and v)
+            scale = 1.0
+            while True:
+                inv_u, inv_v = 1.0 / (cell_u * scale), 1.0 / (cell_v * scale)
+                cells_u = np.int64(math.floor((u_hi - u_lo) * inv_u)) + 1
+                strips = np.int64(math.floor((v_hi - v_lo) * inv_v)) + 1
+                if cells_u * strips <= 2 * m + 16:
+                    break
+                scale *= 1.25
+            grid[s, t, Grid.ORIGIN_U], grid[s, t, Grid.ORIGIN_V] = u_lo, v_lo
+            grid[s, t, Grid.INV_CELL_U], grid[s, t, Grid.INV_CELL_V] = inv_u, inv_v
+            shape[s, t, Grid.AXIS] = axis
+            shape[s, t, Grid.CELLS_U], shape[s, t, Grid.STRIPS] = cells_u, strips
+            total += cells_u * strips + 1
+    bounds = np.zeros(total, np.int32)
+    column = np.full((blocks, steps, num), -1, np.int32)
+    position = np.full((blocks, steps, num, 2), math.inf)
+    cell_of = np.empty(num, np.int64)
+    for s in range(blocks):
+        for t in range(steps):
+            cells = shape[s, t, Grid.CELLS_U] * shape[s, t, Grid.STRIPS]
+            if cells == 0:
+                continue
+            axis, cells_u = shape[s, t, Grid.AXIS], shape[s, t, Grid.CELLS_U]
+            u0, v0 = grid[s, t, Grid.ORIGIN_U], grid[s, t, Grid.ORIGIN_V]
+            inv_u, inv_v = grid[s, t, Grid.INV_CELL_U], grid[s, t, Grid.INV_CELL_V]
+            base = shape[s, t, Grid.FIRST]
+            for n in range(num):  # counting sort by cell, stable: by column within a cell
+                if replay_valid[s, t, n]:
+                    i = np.int64(math.floor((replay[s, t, n, axis] - u0) * inv_u))
+                    j = np.int64(math.floor((replay[s, t, n, 1 - axis] - v0) * inv_v))
+                    cell_of[n] = j * cells_u + i
+                    bounds[base + cell_of[n] + 1] += 1
+            for c in range(cells):
+                bounds[base + c + 1] += bounds[base + c]
+            for n in range(num):
+                if replay_valid[s, t, n]:
+                    c = base + cell_of[n]
+                    column[s, t, bounds[c]] = n
+                    position[s, t, bounds[c], 0] = replay[s, t, n, 0]
+                    position[s, t, bounds[c], 1] = replay[s, t, n, 1]
+                    bounds[c] += 1
+            for c in range(cells, 0, -1):  # the fill moved each start to the next one's
+                bounds[base + c] = bounds[base + c - 1]
+            bounds[base] = 0
+    return bounds, column, position
+
+
+def build_index(replay, replay_valid, cell=INDEX_CELL):
+    """:data:`SpatialIndex` of the packed replay ``replay`` [S, T, N, 8] with mask
+    ``replay_valid`` [S, T, N] in cells of ``cell`` = (length along u, height along v) [m]
+    (larger in sparse steps, so a step has at most about twice as many cells as vehicles)."""
+    blocks, steps = replay_valid.shape[:2]
+    grid = np.zeros((blocks, steps, 4))
+    shape = np.zeros((blocks, steps, 4), np.int64)
+    cell_u, cell_v = (float(side) for side in cell)
+    bounds, column, position = _build_index(replay, replay_valid, cell_u, cell_v, grid, shape)
+    return SpatialIndex(grid, shape, bounds, column, position)
+
+
+def empty_index():
+    """A stub :data:`SpatialIndex` for scenes scanned without one (``Term.INDEX_ON`` = 0)."""
+    return SpatialIndex(
+        np.ones((1, 1, 4)),
+        np.zeros((1, 1, 4), np.int64),
+        np.zeros(1, np.int32),
+        np.full((1, 1, 1), -1, np.int32),
+        np.full((1, 1, 1, 2), math.inf),
+    )
+
+
+def _strip_window(j, eu, ev, reach_sq, box_u_lo, box_u_hi, box_v_lo, box_v_hi, v0, inv):
+    """(lowest u, highest u) [m] of the vehicles of cell row j (rows from ``v0`` [m], cells
+    ``1 / inv`` [m]) that can be within ``sqrt(reach_sq)`` [m] of (eu, ev) or inside the box
+    [box_u_lo, box_u_hi] x [box_v_lo, box_v_hi] [m] (none: lo > hi); empty: lowest > highest."""
+    lo, hi = math.inf, -math.inf
+    v_lo = v0 + j / inv - _SLACK  # the row's v extent, widened for rounding
+    v_hi = v0 + (j + 1) / inv + _SLACK
+    gap = max(v_lo - ev, ev - v_hi, 0.0)
+    if gap * gap <= reach_sq:
+        half = math.sqrt(reach_sq - gap * gap) + _SLACK
+        lo, hi = eu - half, eu + half
+    if box_v_lo <= v_hi and box_v_hi >= v_lo:
+        lo, hi = min(lo, box_u_lo), max(hi, box_u_hi)
+    return lo, hi
+
+
+def _box_add(leader, w, x, y, cos_h, sin_h, axis, a_lo, a_hi, l_lo, l_hi):
+    """Grow the box (u_lo, u_hi, v_lo, v_hi) [m] in ``leader[w, 12:16]`` over the ego-frame
+    rectangle along [a_lo, a_hi] x lateral [l_lo, l_hi] [m] of an ego at (x, y) [m] with
+    heading cos/sin (world corners, then u/v by ``axis``), widened for rounding."""
+    for corner in range(4):
+        a = a_lo if corner < 2 else a_hi
+        lateral = l_lo if corner % 2 == 0 else l_hi
+        cx = x + a * cos_h - lateral * sin_h
+        cy = y + a * sin_h + lateral * cos_h
+        cu, cv = (cx, cy) if axis == 0 else (cy, cx)
+        leader[w, 12] = min(leader[w, 12], cu - _SLACK)
+        leader[w, 13] = max(leader[w, 13], cu + _SLACK)
+        leader[w, 14] = min(leader[w, 14], cv - _SLACK)
+        leader[w, 15] = max(leader[w, 15], cv + _SLACK)
+
+
+def _cell_range(lo, hi, origin, inv, top):
+    """(first, last) cell along one axis holding a coordinate in [lo, hi] [m] (by the index's
+    own formula, clipped to 0..top); empty: first > last."""
+    first = min(max(math.floor((lo - origin) * inv), 0.0), top + 1.0)
+    last = min(max(math.floor((hi - origin) * inv), -1.0), top)
+    return np.int64(first), np.int64(last)
+
+
 def _scan_vehicles(
     b, x, y, cos_h, sin_h, length, width, speed, replay, replay_valid, terms, near_index,
     scratch_dist, scratch_index, leader, row, col, own, prox_on, lat_ref, band,
+    index_grid, index_shape, index_bounds, index_column, index_position,
 ):  # fmt: skip
     """Slot b's pass over the vehicles of replay row ``replay[row, col]`` (column ``own``,
     the ego's, hidden; -1 for none) for an ego at (x [m], y [m]) with heading cos/sin, box
@@ -162,12 +360,19 @@ def _scan_vehicles(
 
     ``near_index[b]`` on entry is a hint: distinct columns (or -1), the slot's previous K
     nearest. Their current distances bound the K-th nearest one, so only vehicles within that
-    bound are ranked; any hint gives the same result, a good one just fewer candidates."""
+    bound are ranked; any hint gives the same result, a good one just fewer candidates.
+
+    With ``Term.INDEX_ON`` the pass visits, through the :data:`SpatialIndex` (``index_*``),
+    only the vehicles that can matter: those within the larger of the hint's bound and the
+    near radius (below) and, with the leader group, those in the box around the bands ahead
+    (kept in columns 12-15 of the slot's ``scratch_leader`` row). Every test on a vehicle is the same as in the plain pass
+    over all N and every tie is broken by column, so both give the same numbers."""
     k = int(terms[Term.K])
     num = replay.shape[2]
     # the work-space row: one per slot (parallel) or one shared (serial); int64 either way
     w = np.int64(b) if scratch_dist.shape[0] > 1 else np.int64(0)
-    range_sq = terms[Term.MAX_RANGE] * terms[Term.MAX_RANGE]
+    max_range = terms[Term.MAX_RANGE]
+    range_sq = max_range * max_range
     bound = range_sq
     if k > 0:
         hinted = 0.0
@@ -196,60 +401,130 @@ def _scan_vehicles(
     safe = min_gap + headway * max(speed, 0.0)
     ego_reach = 0.5 * math.sqrt(length * length + width * width)
     half_length, half_width = length / 2, width / 2
-    # a squared distance beyond which no replayed vehicle (at most other_length x other_width)
-    # can touch the ego's box or cost proximity: the rest of the loop runs for near ones only
+    # which replayed vehicles (at most other_length x other_width) can touch the ego's box
+    # or cost proximity, from their centre alone: within the collision radius, or ahead in the
+    # ego's corridor closer than the safe gap, or beside it closer than min_lat (a vehicle
+    # outside adds a gap the cost clips to 0); only these read their record further
     pair_len, pair_wid = (length + other_length) / 2, (width + other_width) / 2
     near_sq = ego_reach + 0.5 * (other_length + other_width)
-    near_sq *= near_sq
-    if prox_on:
-        front = (safe + pair_len) ** 2 + (pair_wid + lat_margin) ** 2
-        side = pair_len**2 + (pair_wid + max(min_lat, 0.0)) ** 2
-        near_sq = max(near_sq, front, side)
-    near_sq = near_sq * (1.0 + 1e-9) + 1e-9  # slack for rounding: never cuts a near one
+    near_sq = near_sq * near_sq * (1.0 + 1e-9) + 1e-9  # slack for rounding
+    side_on = prox_on and min_lat > 0
+    corridor = pair_wid + lat_margin
     # proximity: the cost is monotone in the gap, so the worst cost is the cost of the
     # smallest gap; tracking gaps needs no division per vehicle
     ahead_gap, side_gap = math.inf, math.inf
     collided = False
     m = 0
-    for n in range(num):
-        if not replay_valid[row, col, n] or n == own:
-            continue
-        dx = replay[row, col, n, 0] - x
-        dy = replay[row, col, n, 1] - y
-        dist = dx * dx + dy * dy  # squared: the same ordering, no sqrt
-        # candidates for the K nearest, in column order, kept without a branch
-        scratch_dist[w, m] = dist
-        scratch_index[w, m] = n
-        m += dist <= bound
-        if leader_on and dist <= range_sq:
-            along = dx * cos_h + dy * sin_h
-            if along > 0:
-                band_index = math.floor((-dx * sin_h + dy * cos_h + lat_ref) / band + 0.5)
+    indexed = terms[Term.INDEX_ON] > 0.5
+    # the rows of cells to visit (the plain pass: one run over all N columns)
+    strip_lo, strip_hi, cells_u, base = np.int64(0), np.int64(0), np.int64(0), np.int64(0)
+    eu, ev, u0, v0, inv_u, inv_v = x, y, 0.0, 0.0, 1.0, 1.0
+    reach_sq = max(bound, near_sq)  # candidates and colliding ones lie within this (squared)
+    if indexed:
+        axis, cells_u = index_shape[row, col, Grid.AXIS], index_shape[row, col, Grid.CELLS_U]
+        base = index_shape[row, col, Grid.FIRST]
+        u0, v0 = index_grid[row, col, Grid.ORIGIN_U], index_grid[row, col, Grid.ORIGIN_V]
+        inv_u = index_grid[row, col, Grid.INV_CELL_U]
+        inv_v = index_grid[row, col, Grid.INV_CELL_V]
+        eu, ev = (x, y) if axis == 0 else (y, x)
+        reach = math.sqrt(reach_sq) + _SLACK
+        v_lo, v_hi = ev - reach, ev + reach
+        for j in range(4):  # the box of the ego-frame regions: none yet
+            leader[w, 12 + j] = math.inf if j % 2 == 0 else -math.inf
+        margin = _SLACK + 1e-9 * (max_range + safe + pair_len + corridor + abs(lat_ref))
+        if leader_on:
+            # the bands ahead: along in (0, max_range], lateral in [l_lo, l_hi) (band index
+            # -1..1)
+            if band > 0 and math.isfinite(band) and math.isfinite(lat_ref):
+                margin_band = margin + 1e-9 * 1.5 * band
+                l_lo = -1.5 * band - lat_ref - margin_band
+                l_hi = 1.5 * band - lat_ref + margin_band
+                _box_add(
+                    leader, w, x, y, cos_h, sin_h, axis, -margin, max_range + margin, l_lo, l_hi
+                )
+            else:  # degenerate bands: the whole range
+                _box_add(
+                    leader, w, x, y, cos_h, sin_h, axis, -max_range, max_range, -max_range,
+                    max_range,
+                )  # fmt: skip
+        if prox_on:  # the corridor ahead up to the safe gap, and beside the ego
+            _box_add(
+                leader, w, x, y, cos_h, sin_h, axis, -margin, safe + pair_len + margin,
+                -corridor - margin, corridor + margin,
+            )  # fmt: skip
+            if side_on:
+                lateral = pair_wid + min_lat + margin
+                _box_add(
+                    leader, w, x, y, cos_h, sin_h, axis, -pair_len - margin, pair_len + margin,
+                    -lateral, lateral,
+                )  # fmt: skip
+        v_lo, v_hi = min(v_lo, leader[w, 14]), max(v_hi, leader[w, 15])
+        strip_lo, strip_hi = _cell_range(
+            v_lo, v_hi, v0, inv_v, np.float64(index_shape[row, col, Grid.STRIPS] - 1)
+        )
+    for strip in range(strip_lo, strip_hi + 1):
+        start, stop = np.int64(0), np.int64(num)
+        if indexed:
+            u_lo, u_hi = _strip_window(
+                strip, eu, ev, reach_sq, leader[w, 12], leader[w, 13], leader[w, 14],
+                leader[w, 15], v0, inv_v,
+            )  # fmt: skip
+            first, last = _cell_range(u_lo, u_hi, u0, inv_u, np.float64(cells_u - 1))
+            if first > last:
+                continue
+            start = np.int64(index_bounds[base + strip * cells_u + first])
+            stop = np.int64(index_bounds[base + strip * cells_u + last + 1])
+        for p in range(start, stop):
+            if indexed:  # valid ones only, their positions in visiting order
+                n = np.int64(index_column[row, col, p])
+                if n == own:
+                    continue
+                dx = index_position[row, col, p, 0] - x
+                dy = index_position[row, col, p, 1] - y
+            else:
+                n = p
+                if not replay_valid[row, col, n] or n == own:
+                    continue
+                dx = replay[row, col, n, 0] - x
+                dy = replay[row, col, n, 1] - y
+            dist = dx * dx + dy * dy  # squared: the same ordering, no sqrt
+            # candidates for the K nearest, kept without a branch
+            scratch_dist[w, m] = dist
+            scratch_index[w, m] = n
+            m += dist <= bound
+            rel_x = dx * cos_h + dy * sin_h  # ego frame: ahead, left
+            lateral = -dx * sin_h + dy * cos_h
+            if leader_on and dist <= range_sq and rel_x > 0:
+                band_index = math.floor((lateral + lat_ref) / band + 0.5)
                 if -1 <= band_index <= 1:
                     j = 6 + (band_index if band_index >= 0 else 2)
-                    if along < leader[w, j]:
-                        leader[w, j] = along
+                    best = leader[w, j]  # the first minimum by column, in any visit order
+                    if rel_x < best or (rel_x == best and n < leader[w, j + 3]):
+                        leader[w, j] = rel_x
                         leader[w, j + 3] = n
-        if dist >= near_sq:
-            continue
-        ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
-        # bounding circles (0.5 (l + w) bounds the half diagonal): SAT only when close
-        reach = ego_reach + 0.5 * (ol + ow)
-        if dist < reach * reach and not collided:
-            collided = _overlap(
-                dx, dy, cos_h, sin_h, half_length, half_width, replay[row, col, n, 6],
-                replay[row, col, n, 7], ol / 2, ow / 2,
-            )  # fmt: skip
-        if prox_on:
-            rel_x = dx * cos_h + dy * sin_h
-            rel_y = abs(-dx * sin_h + dy * cos_h)
-            half_len = (length + ol) / 2
-            half_wid = (width + ow) / 2
-            gap = rel_x - half_len
-            ahead = (rel_x > 0) & (rel_y < half_wid + lat_margin)
-            ahead_gap = min(ahead_gap, gap if ahead else math.inf)
-            lateral = rel_y - half_wid
-            side_gap = min(side_gap, lateral if abs(rel_x) < half_len else math.inf)
+            rel_y = abs(lateral)
+            near = dist < near_sq
+            if prox_on:
+                near |= (rel_x > 0) & (rel_y < corridor) & (rel_x - pair_len < safe)
+                near |= side_on & (abs(rel_x) < pair_len) & (rel_y - pair_wid < min_lat)
+            if not near:
+                continue
+            ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
+            # bounding circles (0.5 (l + w) bounds the half diagonal): SAT only when close
+            reach_n = ego_reach + 0.5 * (ol + ow)
+            if dist < reach_n * reach_n and not collided:
+                collided = _overlap(
+                    dx, dy, cos_h, sin_h, half_length, half_width, replay[row, col, n, 6],
+                    replay[row, col, n, 7], ol / 2, ow / 2,
+                )  # fmt: skip
+            if prox_on:
+                half_len = (length + ol) / 2
+                half_wid = (width + ow) / 2
+                gap = rel_x - half_len
+                ahead = (rel_x > 0) & (rel_y < half_wid + lat_margin)
+                ahead_gap = min(ahead_gap, gap if ahead else math.inf)
+                side = rel_y - half_wid
+                side_gap = min(side_gap, side if abs(rel_x) < half_len else math.inf)
     worst = 0.0
     if prox_on:
         worst = min(max((safe - ahead_gap) / max(safe, 1e-6), 0.0), 1.0)
@@ -258,15 +533,16 @@ def _scan_vehicles(
     if leader_on:
         for j in range(3):
             _leader_pair(leader, w, j, length, speed, cos_h, sin_h, replay, row, col)
-    # rank the m candidates by counting (ties by column: j < i is the earlier column)
+    # rank the m candidates by counting (ties by column, whatever order they were visited in)
     for i in range(m):
         di = scratch_dist[w, i]
+        ni = scratch_index[w, i]
         rank = 0
         for j in range(m):
             dj = scratch_dist[w, j]
-            rank += (dj < di) | ((dj == di) & (j < i))
+            rank += (dj < di) | ((dj == di) & (scratch_index[w, j] < ni))
         if rank < k:
-            near_index[b, rank] = scratch_index[w, i]
+            near_index[b, rank] = ni
     count = min(m, k)
     for j in range(count, k):
         near_index[b, j] = -1
@@ -377,7 +653,8 @@ def _write_observation(b, ego, ego_length, ego_width, cos_h, sin_h, terms, obs, 
 
 
 def _observe_slot(b, ego, ego_length, ego_width, replay, replay_valid, terms, obs, near_index,
-                  scratch_dist, scratch_index, leader, lanes, lane_count, row, col, own, road):  # fmt: skip
+                  scratch_dist, scratch_index, leader, lanes, lane_count, row, col, own, road,
+                  index_grid, index_shape, index_bounds, index_column, index_position):  # fmt: skip
     """Observation of slot b at replay row (row, col), the ego's own column ``own`` (-1 for
     none) hidden; returns whether the ego's box overlaps a replayed one (App. D)."""
     cos_h, sin_h = math.cos(ego[b, 2]), math.sin(ego[b, 2])
@@ -385,7 +662,7 @@ def _observe_slot(b, ego, ego_length, ego_width, replay, replay_valid, terms, ob
     collided, _worst, count = _scan_vehicles(
         b, ego[b, 0], ego[b, 1], cos_h, sin_h, ego_length, ego_width, ego[b, 3], replay,
         replay_valid, terms, near_index, scratch_dist, scratch_index, leader, row, col, own,
-        False, offset, band,
+        False, offset, band, index_grid, index_shape, index_bounds, index_column, index_position,
     )  # fmt: skip
     _write_observation(
         b, ego, ego_length, ego_width, cos_h, sin_h, terms, obs, replay, near_index, lanes,
@@ -419,6 +696,9 @@ def _fused_step(
     leader, lanes, lane_count = scene.scratch_leader, scene.lanes, scene.lane_count
     source, offsets, self_index = scene.source, scene.offset, scene.self_index
     ego_size, episode_road, collided_now = scene.ego_size, scene.episode_road, scene.collided
+    index_grid, index_shape = scene.index_grid, scene.index_shape
+    index_bounds, index_column = scene.index_bounds, scene.index_column
+    index_position = scene.index_position
     log_on = terms[Term.LOG_ON] > 0.5
     coll_on = terms[Term.COLLISION_ON] > 0.5
     div_on = terms[Term.DIVERGENCE_ON] > 0.5
@@ -475,6 +755,7 @@ def _fused_step(
         collided, worst, count = _scan_vehicles(
             b, x, y, cos_h, sin_h, length, width, speed, replay, replay_valid, terms, near_index,
             scratch_dist, scratch_index, leader, row, col, own, prox_on, offset, band,
+            index_grid, index_shape, index_bounds, index_column, index_position,
         )  # fmt: skip
         rewards[b, 1] = -prox_weight * worst
         diverged = div_on and math.hypot(x - ex, y - ey) > div_max  # flag read only then
@@ -508,6 +789,9 @@ def _fused_observe(slots, ego, episode, step_index, scene):
     )
     leader, lanes, lane_count = scene.scratch_leader, scene.lanes, scene.lane_count
     ego_size, collided = scene.ego_size, scene.collided
+    index_grid, index_shape = scene.index_grid, scene.index_shape
+    index_bounds, index_column = scene.index_bounds, scene.index_column
+    index_position = scene.index_position
     for i in range(slots.shape[0]):
         b = slots[i]
         e = episode[b]
@@ -515,6 +799,7 @@ def _fused_observe(slots, ego, episode, step_index, scene):
             b, ego, ego_size[e, 0], ego_size[e, 1], replay, replay_valid, terms, obs, near_index,
             scratch_dist, scratch_index, leader, lanes, lane_count, scene.source[e],
             scene.offset[e] + step_index[b], scene.self_index[e], scene.episode_road[e],
+            index_grid, index_shape, index_bounds, index_column, index_position,
         )  # fmt: skip
 
 
@@ -533,6 +818,9 @@ def _fused_reset(
     )
     leader, lanes, lane_count = scene.scratch_leader, scene.lanes, scene.lane_count
     collided = scene.collided
+    index_grid, index_shape = scene.index_grid, scene.index_shape
+    index_bounds, index_column = scene.index_bounds, scene.index_column
+    index_position = scene.index_position
     for i in range(slots.shape[0]):
         b = slots[i]
         e = new_episode[i]
@@ -549,29 +837,63 @@ def _fused_reset(
             collided[b] = _observe_slot(
                 b, ego, length, width, replay, replay_valid, terms, obs, near_index,
                 scratch_dist, scratch_index, leader, lanes, lane_count, row, col, own,
-                scene.episode_road[e],
+                scene.episode_road[e], index_grid, index_shape, index_bounds, index_column, index_position,
             )  # fmt: skip
         else:
-            collided[b] = _collides_slot(b, ego, length, width, replay, replay_valid, row, col, own)
+            collided[b] = _collides_slot(
+                b, ego, length, width, replay, replay_valid, terms, row, col, own, index_grid, index_shape, index_bounds, index_column, index_position,
+            )  # fmt: skip
 
 
-def _collides_slot(b, ego, ego_length, ego_width, replay, replay_valid, row, col, own):
-    """Whether slot b's ego box overlaps a replayed box at replay row (row, col)."""
+def _collides_slot(
+    b, ego, ego_length, ego_width, replay, replay_valid, terms, row, col, own, index_grid, index_shape, index_bounds, index_column, index_position,
+):  # fmt: skip
+    """Whether slot b's ego box overlaps a replayed box at replay row (row, col); through the
+    spatial index with ``Term.INDEX_ON`` (the same answer)."""
     x, y = ego[b, 0], ego[b, 1]
     cos_h, sin_h = math.cos(ego[b, 2]), math.sin(ego[b, 2])
     ego_reach = 0.5 * math.sqrt(ego_length * ego_length + ego_width * ego_width)
-    for n in range(replay.shape[2]):
-        if not replay_valid[row, col, n] or n == own:
-            continue
-        dx = replay[row, col, n, 0] - x
-        dy = replay[row, col, n, 1] - y
-        ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
-        reach = ego_reach + 0.5 * (ol + ow)
-        if dx * dx + dy * dy < reach * reach and _overlap(
-            dx, dy, cos_h, sin_h, ego_length / 2, ego_width / 2,
-            replay[row, col, n, 6], replay[row, col, n, 7], ol / 2, ow / 2,
-        ):  # fmt: skip
-            return True
+    num = replay.shape[2]
+    indexed = terms[Term.INDEX_ON] > 0.5
+    strip_lo, strip_hi, cells_u, base = np.int64(0), np.int64(0), np.int64(0), np.int64(0)
+    eu, ev, u0, v0, inv_u, inv_v = x, y, 0.0, 0.0, 1.0, 1.0
+    reach = ego_reach + 0.5 * (terms[Term.OTHER_MAX_LENGTH] + terms[Term.OTHER_MAX_WIDTH])
+    reach_sq = (reach + _SLACK) ** 2
+    if indexed:
+        axis, cells_u = index_shape[row, col, Grid.AXIS], index_shape[row, col, Grid.CELLS_U]
+        base = index_shape[row, col, Grid.FIRST]
+        u0, v0 = index_grid[row, col, Grid.ORIGIN_U], index_grid[row, col, Grid.ORIGIN_V]
+        inv_u = index_grid[row, col, Grid.INV_CELL_U]
+        inv_v = index_grid[row, col, Grid.INV_CELL_V]
+        eu, ev = (x, y) if axis == 0 else (y, x)
+        strip_lo, strip_hi = _cell_range(
+            ev - reach - _SLACK, ev + reach + _SLACK, v0, inv_v,
+            np.float64(index_shape[row, col, Grid.STRIPS] - 1),
+        )  # fmt: skip
+    for strip in range(strip_lo, strip_hi + 1):
+        start, stop = np.int64(0), np.int64(num)
+        if indexed:
+            u_lo, u_hi = _strip_window(
+                strip, eu, ev, reach_sq, math.inf, -math.inf, math.inf, -math.inf, v0, inv_v
+            )
+            first, last = _cell_range(u_lo, u_hi, u0, inv_u, np.float64(cells_u - 1))
+            if first > last:
+                continue
+            start = np.int64(index_bounds[base + strip * cells_u + first])
+            stop = np.int64(index_bounds[base + strip * cells_u + last + 1])
+        for p in range(start, stop):
+            n = np.int64(index_column[row, col, p]) if indexed else p
+            if not replay_valid[row, col, n] or n == own:
+                continue
+            dx = replay[row, col, n, 0] - x
+            dy = replay[row, col, n, 1] - y
+            ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
+            reach_n = ego_reach + 0.5 * (ol + ow)
+            if dx * dx + dy * dy < reach_n * reach_n and _overlap(
+                dx, dy, cos_h, sin_h, ego_length / 2, ego_width / 2,
+                replay[row, col, n, 6], replay[row, col, n, 7], ol / 2, ow / 2,
+            ):  # fmt: skip
+                return True
     return False
 
 
@@ -594,6 +916,10 @@ if AVAILABLE:
     _jit = {"cache": True, "error_model": "numpy"}
     _wrap = numba.njit(inline="always", **_jit)(_wrap)
     _overlap = numba.njit(inline="always", **_jit)(_overlap)
+    _strip_window = numba.njit(inline="always", **_jit)(_strip_window)
+    _cell_range = numba.njit(inline="always", **_jit)(_cell_range)
+    _box_add = numba.njit(inline="always", **_jit)(_box_add)
+    _build_index = numba.njit(**_jit)(_build_index)
     _scan_vehicles = numba.njit(inline="always", **_jit)(_scan_vehicles)
     _write_observation = numba.njit(inline="always", **_jit)(_write_observation)
     _leader_pair = numba.njit(inline="always", **_jit)(_leader_pair)

@@ -243,6 +243,9 @@ class DrivingTask:
         self._obs_fresh = False
         self._action_scale = np.array(kernel.action_scale, np.float64)  # symmetric, [2]
         self._meta_physical = kernel.scale_action(self.meta_actions)
+        # the compiled step's spatial index of the replay (_fused.SpatialIndex), built by
+        # _setup_fused for replays of at least _fused.INDEX_MIN_VEHICLES columns; else None
+        self.spatial_index: _fused.SpatialIndex | None = None
         if self.backend == "numba":
             self._setup_fused()
         if action == "continuous":
@@ -421,6 +424,17 @@ class DrivingTask:
         self._term_columns = [(term.name, *columns[role]) for role, term in roles.items()]
         if self.sim.penalize_termination:
             self._term_columns.append((TERMINATION_PENALTY, self._rewards, 2))
+        replay_valid = demos.unresponsive["valid"]
+        # the replay's vehicles per step in strips, so a slot's scan visits its neighbourhood
+        # and not all N (_fused.SpatialIndex); small replays are cheaper to scan whole
+        indexed = self._replay.shape[2] >= _fused.INDEX_MIN_VEHICLES
+        index = (
+            _fused.build_index(self._replay, replay_valid, _fused.INDEX_CELL)
+            if indexed
+            else _fused.empty_index()
+        )
+        terms[T.INDEX_ON] = float(indexed)
+        self.spatial_index = index if indexed else None
         # what the compiled step, observe and reset read and write besides the slots' state
         self._scene = _fused.Scene(
             source=demos.source,
@@ -428,7 +442,7 @@ class DrivingTask:
             self_index=demos.self_index,
             ego_size=self._ego_size,
             replay=self._replay,
-            replay_valid=demos.unresponsive["valid"],
+            replay_valid=replay_valid,
             terms=self._terms,
             obs=self._obs,
             collided=self._collided,
@@ -437,10 +451,15 @@ class DrivingTask:
             near_index=np.full((batch, k), -1, np.int64),
             scratch_dist=np.zeros((rows, self._replay.shape[2])),
             scratch_index=np.zeros((rows, self._replay.shape[2]), np.int64),
-            scratch_leader=np.zeros((rows, 12)),
+            scratch_leader=np.zeros((rows, 16)),  # leader bands and the index's box
             lanes=lane_arrays[0],
             lane_count=lane_arrays[1],
             episode_road=np.ascontiguousarray(self.demos.episode_info["log_index"], np.int64),
+            index_grid=index.grid,
+            index_shape=index.shape,
+            index_bounds=index.bounds,
+            index_column=index.column,
+            index_position=index.position,
         )
 
     def _step_fused(
