@@ -13,6 +13,7 @@ whether it imported.
 from __future__ import annotations
 
 import math
+import os
 import types
 from collections import namedtuple
 from enum import IntEnum
@@ -955,6 +956,22 @@ def threads() -> int:
 
 
 def set_threads(count: int) -> None:
-    """Run the next parallel steps of this Python thread on ``count`` threads."""
-    if AVAILABLE and numba.get_num_threads() != count:
+    """Run the next parallel steps of this Python thread on ``count`` threads.
+
+    Before numba starts its threads (the first call that asks for more than one), this sets
+    ``OMP_WAIT_POLICY=PASSIVE`` unless ``OMP_WAIT_POLICY`` or ``GOMP_SPINCOUNT`` is set: with
+    OpenMP's default of spinning between parallel regions, 2 threads on 2 cores fell to a
+    tenth of the serial speed as soon as another process wanted a core; sleeping threads give
+    the core back (``benchmarks/README.md``). It applies to the whole process, so an OpenMP
+    runtime that starts later (e.g. torch's) sleeps as well."""
+    if not AVAILABLE:
+        return
+    if count > 1 and not _wait_policy_set[0]:
+        _wait_policy_set[0] = True
+        if "OMP_WAIT_POLICY" not in os.environ and "GOMP_SPINCOUNT" not in os.environ:
+            os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+    if numba.get_num_threads() != count:
         numba.set_num_threads(count)
+
+
+_wait_policy_set = [False]  # set_threads decides the wait policy once, before threads start
