@@ -9,6 +9,7 @@ in this one run, so the ratios compare like with like on the same (noisy) machin
     python benchmarks/bench_step.py --quick    # a few seconds per row
     python benchmarks/bench_step.py --json out/bench_step.json
     python benchmarks/bench_step.py --sweep    # the compiled step at N = 32 ... 2,048 (issue 17)
+    python benchmarks/bench_step.py --sweep --threads 2 --compete   # 2 threads, a core taken
 
 ``--sweep`` times the serial compiled step (and ``--threads`` threads beside it) on
 ``synthetic.lane_change_log`` roads of 3 to 12 lanes, with highway-env in the same run as the
@@ -23,6 +24,7 @@ import math
 import os
 import platform
 import resource
+import subprocess
 import sys
 import tempfile
 import time
@@ -225,16 +227,24 @@ def run_sweep(args) -> int:
     threads = [1] + ([args.threads] if args.threads > 1 else [])
     plan = [(size, count) for size in sizes for count in threads]
     samples: dict[tuple[int, int], list[float]] = {key: [] for key in plan}
-    for _ in range(repeats):  # interleaved, so a busy spell spreads over every row
-        for size, count in plan:
-            samples[size, count].append(
-                time_batched(logs[size], args.batch, "numba", seconds, count)
-            )
+    # --compete: a CPU-bound process beside us the whole time (another job holding a core)
+    rival = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if args.compete else None
+    try:
+        for _ in range(repeats):  # interleaved, so a busy spell spreads over every row
+            for size, count in plan:
+                samples[size, count].append(
+                    time_batched(logs[size], args.batch, "numba", seconds, count)
+                )
+    finally:
+        if rival is not None:
+            rival.kill()
+            rival.wait()
     highway = math.nan if args.no_highway else time_highway_env(seconds * 2)
     stats = {size: index_stats(logs[size]) for size in sizes}
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {sys.version.split()[0]}; "
         f"B = {args.batch}, K = 8, collision + proximity, default observation, random actions"
+        + ("; a CPU-bound process competing" if args.compete else "")
     )
     print(f"highway-env highway-fast-v0 env.step: {highway:,.0f} steps/s\n")
     print(
@@ -260,6 +270,7 @@ def run_sweep(args) -> int:
             "date": time.strftime("%Y-%m-%d"),
             "machine": {"arch": platform.machine(), "cores": os.cpu_count()},
             "batch": args.batch,
+            "compete": args.compete,
             "highway_env_steps_per_s": highway,
             "rows": rows,
             "index": {str(size): stat for size, stat in stats.items()},
@@ -284,6 +295,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sweep", action="store_true", help="the N sweep (issue 17) instead")
     parser.add_argument("--sizes", default="32,128,512,2048", help="--sweep: nominal N values")
     parser.add_argument("--threads", type=int, default=1, help="--sweep: also time this many")
+    parser.add_argument(
+        "--compete", action="store_true", help="--sweep: with a CPU-bound process running beside"
+    )
     args = parser.parse_args(argv)
     if args.sweep:
         return run_sweep(args)

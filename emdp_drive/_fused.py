@@ -5,9 +5,12 @@ This is the fast path of :class:`emdp_drive.env.DrivingTask` for its built-in te
 :class:`~emdp_drive.shaping.CollisionTermination`,
 :class:`~emdp_drive.shaping.DivergenceTermination`). It computes exactly what the NumPy path
 computes (the tests compare them to 1e-6) but in one loop over slots with no temporaries:
-per slot one scan of the replayed vehicles (:func:`_scan_vehicles`: collision, proximity and
-the candidates for the K nearest) and a small ranking. It needs numba; :data:`AVAILABLE` says
-whether it imported.
+per slot one scan of the replayed vehicles (:func:`_scan_vehicles`: collision, proximity, the
+leader bands and the candidates for the K nearest) and a small ranking. On replays of at least
+:data:`INDEX_MIN_VEHICLES` columns the scan goes through a spatial index built once per task
+(:data:`SpatialIndex`: each logged step's valid vehicles in a uniform grid), so it visits the
+vehicles near the ego, not all N; with the same numbers as the plain scan over all N. It needs
+numba; :data:`AVAILABLE` says whether it imported.
 """
 
 from __future__ import annotations

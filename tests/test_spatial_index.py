@@ -111,6 +111,11 @@ def make_task(monkeypatch, log, indexed: bool, **kwargs) -> DrivingTask:
     return task
 
 
+def plain_and_indexed(monkeypatch, log, **kwargs) -> list[DrivingTask]:
+    """The same compiled task without and with the index."""
+    return [make_task(monkeypatch, log, indexed, **kwargs) for indexed in (False, True)]
+
+
 def step_side_by_side(tasks, rng, steps: int, observe_every: int = 1):
     """Step the tasks with the same actions; every output must be equal, bit for bit.
     Returns how often collision and proximity fired in the first task."""
@@ -153,13 +158,9 @@ def test_dense_scenes_give_the_same_numbers_with_and_without_the_index(
 ):
     log = lattice_log(seed, vehicles=vehicles, angle=angle, origin=origin)
     config = ObservationConfig(num_neighbors=8, max_range=30.0)
-    tasks = [
-        make_task(
-            monkeypatch, log, indexed, ego="all", num_slots=96, seed=seed, observation=config,
-            **TERMS,
-        )  # fmt: skip
-        for indexed in (False, True)
-    ]
+    tasks = plain_and_indexed(
+        monkeypatch, log, ego="all", num_slots=96, seed=seed, observation=config, **TERMS
+    )
     axis = tasks[1].spatial_index.shape[..., _fused.Grid.AXIS]
     assert (axis == (1 if angle > 1 else 0)).all()  # the index follows the road's long side
     collisions, proximity = step_side_by_side(tasks, np.random.default_rng(seed), steps=16)
@@ -170,10 +171,7 @@ def test_resets_without_an_observation_collide_alike(monkeypatch):
     """A masked reset right after a step, before observe(), takes the compiled collision-only
     path (``_collides_slot``), which also goes through the index."""
     log = lattice_log(3, vehicles=500)
-    tasks = [
-        make_task(monkeypatch, log, indexed, ego="all", num_slots=128, seed=4, **TERMS)
-        for indexed in (False, True)
-    ]
+    tasks = plain_and_indexed(monkeypatch, log, ego="all", num_slots=128, seed=4, **TERMS)
     collisions, _ = step_side_by_side(tasks, np.random.default_rng(4), steps=12, observe_every=3)
     assert collisions > 0
 
@@ -187,23 +185,16 @@ def test_few_neighbours_short_ranges_and_no_leaders_match(monkeypatch):
         ObservationConfig(num_neighbors=16, max_range=60.0, leader_features=False),
         ObservationConfig(num_neighbors=40, max_range=500.0),  # more than there are in range
     ):
-        tasks = [
-            make_task(
-                monkeypatch, log, indexed, ego="all", num_slots=48, seed=1, observation=config,
-                **TERMS,
-            )  # fmt: skip
-            for indexed in (False, True)
-        ]
+        tasks = plain_and_indexed(
+            monkeypatch, log, ego="all", num_slots=48, seed=1, observation=config, **TERMS
+        )
         step_side_by_side(tasks, rng, steps=6)
 
 
 def test_ties_and_vehicles_exactly_at_max_range(monkeypatch):
     config = ObservationConfig(num_neighbors=12, max_range=20.0, lane_width=8.0)
     log = ring_log()
-    tasks = [
-        make_task(monkeypatch, log, indexed, ego=0, num_slots=2, observation=config)
-        for indexed in (False, True)
-    ]
+    tasks = plain_and_indexed(monkeypatch, log, ego=0, num_slots=2, observation=config)
     numpy_task = DrivingTask(log, ego=0, num_slots=2, backend="numpy", observation=config)
     for task in (*tasks, numpy_task):
         task.reset(episode=0, start=0)
@@ -232,9 +223,7 @@ def test_parallel_build_with_the_index_equals_the_serial_plain_scan(monkeypatch)
         monkeypatch, log, True, ego="all", num_slots=64, seed=2, threads=2, **TERMS
     )
     assert parallel._scene.scratch_leader.shape == (64, 16)
-    collisions, proximity = step_side_by_side(
-        [plain, parallel], np.random.default_rng(2), steps=10
-    )
+    collisions, proximity = step_side_by_side([plain, parallel], np.random.default_rng(2), steps=10)
     assert collisions > 0 and proximity > 0
 
 
