@@ -162,6 +162,7 @@ ONE = [".#.", "##.", ".#.", ".#.", "###"]
 TWO = ["###", "..#", "###", "#..", "###"]
 THREE = ["###", "..#", "###", "..#", "###"]
 ZERO = ["###", "#.#", "#.#", "#.#", "###"]
+FOUR = ["#.#", "#.#", "###", "..#", "..#"]
 
 
 def test_pong_frame_pixel_exact():
@@ -232,6 +233,8 @@ def test_tennis_frame_pixel_exact():
         "player2": np.array([[80.0, 30.0, 0.0]]),
         "ball": np.array([[101.0, 71.0, 10.0, 0.0, 3.0, 0.0, 1.0]]),
         "score": np.array([[1, 0]]),
+        "points": np.array([[3, 4]]),  # advantage player 2: 40 and 40, a bar under player 2's
+        "server": np.array([2]),
         "p1_hit": np.array([False]),
     }
     canvas = Canvas(1)
@@ -254,7 +257,14 @@ def test_tennis_frame_pixel_exact():
     expected[29:31, 49:51] = 236  # ball 10 units up: y0 = (71 - 10 - 2) / 2 = 29
     _digit(expected, 6, 1, ZERO, 75)  # player 2: 0 (ones digit of 2 at x = 2)
     _digit(expected, 74, 1, ONE, 170)  # player 1: 1 at x = 70 + 4
+    for x, grey in ((18, 75), (54, 170)):  # point calls "40" of player 2 and player 1
+        _digit(expected, x, 1, FOUR, grey)
+        _digit(expected, x + 4, 1, ZERO, grey)
+    expected[7, 18:25] = 75  # player 2's advantage
     np.testing.assert_array_equal(canvas.pixels[0], expected)
+    canvas_numpy = Canvas(1, backend="numpy")
+    game.draw(canvas_numpy, player1, unresponsive)
+    np.testing.assert_array_equal(canvas_numpy.pixels[0], expected)
 
 
 @settings(max_examples=40, deadline=None)

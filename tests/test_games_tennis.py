@@ -7,6 +7,7 @@ import pytest
 
 from emdp_drive import core
 from emdp_drive.errors import ConfigError
+from emdp_drive.games import tennis
 from emdp_drive.games.tennis import (
     P1_Y_RANGE,
     SERVE_WAIT,
@@ -15,6 +16,7 @@ from emdp_drive.games.tennis import (
     Tennis,
     _aim,
     ball_flight,
+    count_point,
     in_reach,
     player_step,
 )
@@ -37,8 +39,9 @@ def test_action_sets_are_four_moves_and_hit():
     assert game.agent_actions == ("up", "down", "left", "right", "hit")
     mapped = [game.agent_actions[i] for i in game.demo_to_agent(np.arange(5))]
     assert mapped == ["hit", "up", "right", "left", "down"]
+    np.testing.assert_array_equal(game.demo_to_agent(np.array([-1, 0])), [-1, 4])  # padding
     with pytest.raises(ConfigError):
-        game.demo_to_agent(np.array([-1]))
+        game.demo_to_agent(np.array([-2]))
 
 
 def test_ball_flies_under_gravity_and_bounces():
@@ -82,18 +85,94 @@ def test_aimed_shot_lands_at_the_target():
     assert abs(ball[0, 0] - 50.0) < 2.0 and abs(ball[0, 1] - 40.0) < 5.0
 
 
+def _score_sequence(winners: list[int]) -> list[tuple[tuple[int, int], tuple[int, int], int]]:
+    """(points, games, server) after each point of ``winners``, one game batched."""
+    points, games, server = np.zeros((1, 2), np.int64), np.zeros((1, 2), np.int64), np.array([1])
+    seen = []
+    for w in winners:
+        points, games, server, _ = count_point(points, games, server, np.array([w]))
+        seen.append((tuple(points[0].tolist()), tuple(games[0].tolist()), int(server[0])))
+    return seen
+
+
+def test_points_count_15_30_40_game_and_pass_the_serve():
+    seen = _score_sequence([1, 1, 2, 1, 1])
+    # 15-0, 30-0, 30-15, 40-15, game player 1: points reset, the serve passes to player 2
+    assert seen == [
+        ((1, 0), (0, 0), 1),
+        ((2, 0), (0, 0), 1),
+        ((2, 1), (0, 0), 1),
+        ((3, 1), (0, 0), 1),
+        ((0, 0), (1, 0), 2),
+    ]
+    no_point = count_point(np.array([[2, 1]]), np.array([[3, 3]]), np.array([2]), np.array([0]))
+    np.testing.assert_array_equal(no_point[0], [[2, 1]])
+    np.testing.assert_array_equal(no_point[2], [2])
+
+
+def test_deuce_advantage_and_back_to_deuce():
+    seen = _score_sequence([1, 1, 1, 2, 2, 2, 1, 2, 2, 2])
+    points = [p for p, _, _ in seen]
+    # 40-40 is deuce (3-3); advantage player 1 (4-3), back to deuce, advantage player 2, game
+    assert points[5] == (3, 3)
+    assert points[6] == (4, 3)
+    assert points[7] == (3, 3)
+    assert points[8] == (3, 4)
+    assert seen[9] == ((0, 0), (0, 1), 2)
+    assert all(g == (0, 0) for _, g, _ in seen[:9])  # no game before a lead of two
+
+
+def test_a_set_is_six_games_won_by_two():
+    games = np.array([[5, 4], [5, 5], [6, 5], [5, 0]])
+    points = np.array([[3, 0], [3, 0], [3, 0], [0, 0]])
+    _, games_after, _, set_won = count_point(points, games, np.ones(4, np.int64), np.ones(4))
+    np.testing.assert_array_equal(games_after, [[6, 4], [6, 5], [7, 5], [5, 0]])
+    np.testing.assert_array_equal(set_won, [True, False, True, False])
+
+
 def test_recorded_points_and_serves():
     recording = Tennis().play(6, 500, seed=0)
-    score = recording.unresponsive["score"]
-    gained = np.diff(score, axis=1).sum(axis=2)
-    assert np.all((gained == 0) | (gained == 1))
-    assert score[:, -1, 0].sum() > 0 and score[:, -1, 1].sum() > 0
+    points = recording.unresponsive["points"]
+    games = recording.unresponsive["score"]
+    server = recording.unresponsive["server"]
     in_play = recording.unresponsive["ball"][..., 6]
-    for e, t in np.argwhere(gained == 1)[:10]:
-        # the ball is dead for SERVE_WAIT steps after the point, then served
+    assert points.max() <= 4 and points.min() >= 0
+    # a step ends at most one point: one player's points rise by one, or a game is won
+    point_up = np.diff(points, axis=1).clip(0).sum(axis=2)
+    game_up = np.diff(games, axis=1).sum(axis=2)
+    assert np.all((point_up <= 1) & (game_up <= 1))
+    assert game_up.sum() > 0
+    # the serve passes exactly when a game is won, never at a point inside a game
+    np.testing.assert_array_equal(np.diff(server, axis=1) != 0, game_up == 1)
+    ended = (in_play[:, :-1] == 1) & (in_play[:, 1:] == 0)
+    for e, t in np.argwhere(ended)[:10]:
+        # the ball is dead for SERVE_WAIT steps after the point, then served by the server
         if t + 1 + SERVE_WAIT < in_play.shape[1]:
             assert np.all(in_play[e, t + 1 : t + 1 + SERVE_WAIT] == 0)
             assert in_play[e, t + 1 + SERVE_WAIT] == 1
+
+
+def test_the_match_ends_with_the_set(monkeypatch):
+    monkeypatch.setattr(tennis, "SET_GAMES", 1)  # a set of one game won by two: two games
+    recording = Tennis().play(3, 1500, seed=0)
+    games = recording.unresponsive["score"]
+    assert np.any(recording.lengths < 1500)
+    for e, length in enumerate(recording.lengths):
+        if length == 1500:
+            continue
+        assert abs(int(games[e, length - 1, 0]) - int(games[e, length - 1, 1])) >= 2
+        assert abs(int(games[e, length - 2, 0]) - int(games[e, length - 2, 1])) < 2
+        # padding repeats the last state and carries no demonstrator action
+        np.testing.assert_array_equal(
+            recording.responsive[e, length:],
+            recording.responsive[e, length - 1][None].repeat(1500 - length, 0),
+        )
+        np.testing.assert_array_equal(
+            recording.unresponsive["ball"][e, length:],
+            recording.unresponsive["ball"][e, length - 1][None].repeat(1500 - length, 0),
+        )
+        assert np.all(recording.demo_actions[e, length - 1 :] == -1)
+        assert np.all(recording.demo_actions[e, : length - 1] >= 0)
 
 
 def test_player1_chases_the_ball():

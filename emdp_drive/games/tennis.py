@@ -14,14 +14,19 @@ Mechanics of one step, in order (batched over B games):
    with restitution ``BOUNCE``. A ball crossing the net lower than ``NET_H`` is a fault.
 3. Points (decided in :meth:`Tennis.play`): a first bounce outside the court or on the hitter's
    own side, or a ball leaving the screen unbounced, loses the point for the hitter; a second
-   bounce or a bounced ball leaving the screen wins it. After ``SERVE_WAIT`` steps the next
-   server (alternating) serves into the opposite half.
+   bounce or a bounced ball leaving the screen wins it. Points count as in Atari Tennis
+   (0, 15, 30, 40, game; at 40-40 deuce, then advantage, and a game needs a lead of two
+   points); one player serves a whole game and the serve passes at each game; a set of 6
+   games won by two ends the match. After ``SERVE_WAIT`` steps the server serves into the
+   opposite half.
 4. A swinging player whose reach box holds an approaching ball returns it towards a target in
    the other half chosen by the player's style, on an arc that lands there.
 
 Replayed state (``unresponsive``): ``player2`` [B, 3] (x, y, swing), ``ball`` [B, 7]
-(x, y, z, vx, vy, vz, in_play 0/1), ``score`` [B, 2] int64 points (player 1, player 2) and
-``p1_hit`` [B] bool (player 1 returned the ball in the step that led here).
+(x, y, z, vx, vy, vz, in_play 0/1), ``score`` [B, 2] int64 games won (player 1, player 2),
+``points`` [B, 2] int64 points of the current game (0..3 for 0/15/30/40, 4 the advantage;
+deuce is 3-3), ``server`` [B] int64 (1 or 2, who serves this game) and ``p1_hit`` [B] bool
+(player 1 returned the ball in the step that led here).
 """
 
 from __future__ import annotations
@@ -38,7 +43,7 @@ from ._paint import fill_sized, paint_digits
 from .base import GamePort, GameRecording
 from .render import DIGIT_FONT, Canvas
 
-__all__ = ["MissedReturn", "Tennis", "ball_flight", "in_reach", "player_step"]
+__all__ = ["MissedReturn", "Tennis", "ball_flight", "count_point", "in_reach", "player_step"]
 
 SCREEN = 160.0  # [units]
 UNITS_PER_PIXEL = 2.0
@@ -53,6 +58,8 @@ SWING_STEPS = 4
 REACH_X, REACH_Y, REACH_Z = 10.0, 8.0, 16.0  # half-sizes of the reach box, max ball height
 GRAVITY, BOUNCE = 0.25, 0.7
 SERVE_WAIT, SERVE_Z = 8, 14.0
+SET_GAMES = 6  # games that win a set, with a lead of two
+POINT_CALLS = np.array([0, 15, 30, 40, 40], np.int64)  # displayed point counts, advantage: 40
 
 # (dx, dy, starts a swing) per agent action
 AGENT_ACTIONS = ("up", "down", "left", "right", "hit")
@@ -63,6 +70,7 @@ DEMO_TO_AGENT = np.array([4, 0, 3, 2, 1], np.int64)  # FIRE, UP, RIGHT, LEFT, DO
 
 COURT_GREY, LINE_GREY, NET_GREY, SHADOW_GREY, BALL_GREY = 110, 200, 60, 40, 236
 P1_GREY, P2_GREY, RACKET_GREY = 170, 75, 220
+P2_POINTS_X, P1_POINTS_X = 18, 54  # [px] left edge of each player's point call
 
 
 def player_step(player: np.ndarray, action: np.ndarray, y_range: tuple[float, float]) -> np.ndarray:
@@ -111,6 +119,30 @@ def _aim(
     return np.stack([(target_x - ball[:, 0]) / steps, (target_y - ball[:, 1]) / steps, vz], 1)
 
 
+def count_point(
+    points: np.ndarray, games: np.ndarray, server: np.ndarray, winner: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Atari Tennis scoring of one step, batched: ``points`` [B, 2] (0..3 = 0/15/30/40, 4 =
+    advantage), ``games`` [B, 2], ``server`` [B] (1 or 2) and ``winner`` [B] (0 no point, 1 or
+    2) -> ``(points', games', server', set_won [B] bool)``.
+
+    A game goes to the first player with 4 points and a lead of two; at 40-40 (deuce) the next
+    point gives the advantage, and losing it goes back to deuce (4-4 is stored as 3-3). The
+    serve passes to the other player after every game; the set is won with ``SET_GAMES`` games
+    and a lead of two."""
+    won = np.stack([winner == 1, winner == 2], axis=1)
+    points = points + won
+    lead = points[:, 0] - points[:, 1]
+    game = (winner > 0) & (points.max(axis=1) >= 4) & (np.abs(lead) >= 2)
+    games = games + np.stack([game & (lead > 0), game & (lead < 0)], axis=1)
+    points = np.where(game[:, None], 0, points)
+    back_to_deuce = points.min(axis=1) > 3
+    points = points - np.where(back_to_deuce, points.min(axis=1) - 3, 0)[:, None]
+    server = np.where(game, 3 - server, server)
+    set_won = (games.max(axis=1) >= SET_GAMES) & (np.abs(games[:, 0] - games[:, 1]) >= 2)
+    return points, games, server, set_won
+
+
 @dataclass(frozen=True, slots=True)
 class MissedReturn:
     """App. D termination: player 1's demonstrator returned the ball here, but the agent's
@@ -124,10 +156,11 @@ class MissedReturn:
         return np.asarray(transition.unresponsive["p1_hit"], bool) & ~hit
 
 
-def _draw_frames(pixels, player1, player2, ball, score, font):
+def _draw_frames(pixels, player1, player2, ball, score, calls, advantage, font):
     """The objects of :meth:`Tennis.draw` in one compiled pass over the batch, onto the cleared
     ``pixels`` [B, 80, 80] uint8: players ``[B, 3]`` (x, y, swing) and ``ball`` [B, 7] [units],
-    ``score`` [B, 2] int64, ``font`` the digit glyphs; the same pixels as the Canvas calls."""
+    ``score`` [B, 2] int64 games, ``calls`` [B, 2] int64 the displayed points (0/15/30/40),
+    ``advantage`` [B, 2] bool, ``font`` the digit glyphs; the same pixels as the Canvas calls."""
     px = 1.0 / UNITS_PER_PIXEL
     w, h = int(PLAYER_W * px), int(PLAYER_H * px)
     for b in range(pixels.shape[0]):
@@ -145,8 +178,14 @@ def _draw_frames(pixels, player1, player2, ball, score, font):
         if visible:
             ball_y = int(np.floor((ball[b, 1] - ball[b, 2] - 2.0) * px))
             fill_sized(pixels, b, bx, ball_y, 2, 2, np.uint8(BALL_GREY))
+        if advantage[b, 1]:
+            fill_sized(pixels, b, P2_POINTS_X, 7, 7, 1, np.uint8(P2_GREY))
+        if advantage[b, 0]:
+            fill_sized(pixels, b, P1_POINTS_X, 7, 7, 1, np.uint8(P1_GREY))
     paint_digits(pixels, np.clip(score[:, 1], 0, 99), font, 2, 1, np.uint8(P2_GREY), 2, 1)
     paint_digits(pixels, np.clip(score[:, 0], 0, 99), font, 70, 1, np.uint8(P1_GREY), 2, 1)
+    paint_digits(pixels, calls[:, 1], font, P2_POINTS_X, 1, np.uint8(P2_GREY), 2, 1)
+    paint_digits(pixels, calls[:, 0], font, P1_POINTS_X, 1, np.uint8(P1_GREY), 2, 1)
 
 
 _draw_compiled = _paint.jit(_draw_frames)
@@ -199,12 +238,14 @@ class Tennis(GamePort):
         return player_step(np.asarray(responsive, np.float64), action, P1_Y_RANGE)
 
     def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
+        """Demonstrator actions -> agent actions; the padding -1 after a match stays -1."""
         demo_action = np.asarray(demo_action, np.int64)
-        if np.any(demo_action < 0) or np.any(demo_action >= len(self.demo_actions)):
+        if np.any(demo_action < -1) or np.any(demo_action >= len(self.demo_actions)):
             raise ConfigError(
                 "Tennis.demo_to_agent: demonstrator actions are 0..4 (FIRE, UP, RIGHT, LEFT, DOWN)"
+                " or -1 (padding)"
             )
-        return DEMO_TO_AGENT[demo_action]
+        return np.where(demo_action >= 0, DEMO_TO_AGENT[np.maximum(demo_action, 0)], -1)
 
     def termination_terms(self) -> list:
         return [MissedReturn()] if self.terminate_on_miss else []
@@ -284,7 +325,9 @@ class Tennis(GamePort):
             [np.full(batch, 77.0), np.full(batch, P2_Y_RANGE[0] + 8), np.zeros(batch)], 1
         )
         ball = np.zeros((batch, 7))
-        score = np.zeros((batch, 2), np.int64)
+        score = np.zeros((batch, 2), np.int64)  # games
+        points = np.zeros((batch, 2), np.int64)
+        lengths = np.full(batch, max_len, np.int64)
         wait = np.full(batch, 2, np.int64)
         server = np.where(rng.random(batch) < 0.5, 1, 2)
         last_hitter = server.copy()
@@ -295,6 +338,8 @@ class Tennis(GamePort):
         out_p2 = np.zeros((batch, max_len, 3))
         out_ball = np.zeros((batch, max_len, 7))
         out_score = np.zeros((batch, max_len, 2), np.int64)
+        out_points = np.zeros((batch, max_len, 2), np.int64)
+        out_server = np.zeros((batch, max_len), np.int64)
         out_hit = np.zeros((batch, max_len), bool)
         actions = np.zeros((batch, max_len - 1), np.int64)
         half_width = (COURT_RIGHT - COURT_LEFT) / 2
@@ -317,6 +362,7 @@ class Tennis(GamePort):
         for t in range(max_len):
             out_p1[:, t], out_p2[:, t], out_ball[:, t] = player1, player2, ball
             out_score[:, t], out_hit[:, t] = score, p1_hit
+            out_points[:, t], out_server[:, t] = points, server
             if t == max_len - 1:
                 break
             # groundstrokes only: the demonstrators wait for the bounce
@@ -357,10 +403,11 @@ class Tennis(GamePort):
             )
             bounces = bounces + (bounced & (winner == 0))
             point = winner > 0
-            score = score + np.stack([winner == 1, winner == 2], axis=1)
+            points, score, server, set_won = count_point(points, score, server, winner)
+            # the match ends with the set: the state after this step is the last one
+            lengths = np.where(set_won & (lengths == max_len), t + 2, lengths)
             ball[:, 6] = np.where(point, 0.0, ball[:, 6])
             wait = np.where(point, SERVE_WAIT, wait)
-            server = np.where(point, 3 - server, server)
 
             # returns (after moving; a ball that just ended a point is dead)
             live = ball[:, 6] > 0
@@ -385,16 +432,26 @@ class Tennis(GamePort):
             ball = np.where(serve[:, None], tossed, ball)
             last_hitter = np.where(serve, server, last_hitter)
             bounces = np.where(serve, 0, bounces)
+        unresponsive = {
+            "player2": out_p2,
+            "ball": out_ball,
+            "score": out_score,
+            "points": out_points,
+            "server": out_server,
+            "p1_hit": out_hit,
+        }
+        # a finished match repeats its last state, with no demonstrator action (-1)
+        steps = np.arange(max_len)
+        last = np.minimum(steps[None, :], lengths[:, None] - 1)
+        rows = np.arange(batch)[:, None]
+        out_p1 = out_p1[rows, last]
+        unresponsive = {key: value[rows, last] for key, value in unresponsive.items()}
+        actions = np.where(steps[None, :-1] < lengths[:, None] - 1, actions, -1)
         return GameRecording(
             game=self.name,
             responsive=out_p1,
-            unresponsive={
-                "player2": out_p2,
-                "ball": out_ball,
-                "score": out_score,
-                "p1_hit": out_hit,
-            },
-            lengths=np.full(batch, max_len, np.int64),
+            unresponsive=unresponsive,
+            lengths=lengths,
             demo_actions=actions,
             seed=seed,
         )
@@ -439,9 +496,14 @@ class Tennis(GamePort):
         self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
     ) -> None:
         """Court and net, the ball's shadow, both players with rackets, the ball (drawn ``z``
-        above its shadow) and the points of player 2 (left) and player 1 (right)."""
+        above its shadow); the games of player 2 (left edge) and player 1 (right edge), and
+        between them each player's point call (0, 15, 30, 40; a bar under the 40 marks the
+        advantage)."""
         canvas.clear(self.background)
         ball = unresponsive["ball"]
+        points = np.asarray(unresponsive["points"], np.int64)
+        calls = np.ascontiguousarray(POINT_CALLS[np.clip(points, 0, 4)])
+        advantage = np.ascontiguousarray(points == 4)
         if canvas.compiled and _draw_compiled is not None:
             _draw_compiled(
                 canvas.pixels,
@@ -449,6 +511,8 @@ class Tennis(GamePort):
                 np.ascontiguousarray(unresponsive["player2"], np.float64),
                 np.ascontiguousarray(ball, np.float64),
                 np.ascontiguousarray(unresponsive["score"], np.int64),
+                calls,
+                advantage,
                 DIGIT_FONT,
             )
             return
@@ -468,6 +532,17 @@ class Tennis(GamePort):
         score = unresponsive["score"]
         canvas.draw_digits(score[:, 1], 2, 1, P2_GREY)
         canvas.draw_digits(score[:, 0], 70, 1, P1_GREY)
+        canvas.draw_digits(calls[:, 1], P2_POINTS_X, 1, P2_GREY)
+        canvas.draw_digits(calls[:, 0], P1_POINTS_X, 1, P1_GREY)
+        batch = len(ball)
+        canvas.fill_rects(
+            np.broadcast_to(np.array([P2_POINTS_X, P1_POINTS_X]), (batch, 2)),
+            np.full((batch, 2), 7),
+            np.broadcast_to(np.array([P2_POINTS_X + 7, P1_POINTS_X + 7]), (batch, 2)),
+            np.full((batch, 2), 8),
+            np.array([P2_GREY, P1_GREY], np.uint8),
+            mask=advantage[:, ::-1],
+        )
 
     def expert_layer(self, agent, expert, unresponsive) -> np.ndarray:
         """Only player 1 (body and racket), drawn at the expert's state."""
