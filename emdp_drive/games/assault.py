@@ -5,22 +5,39 @@ slides along ``y = CANNON_Y`` and owns up to ``NUM_SHOTS`` shots flying up; the 
 patrols the top, drops up to ``NUM_ENEMIES`` ships that sweep sideways, step down a row at every
 wall bounce and drop shots (``NUM_ENEMY_SHOTS`` slots, falling ``ENEMY_SHOT_SPEED`` px/step).
 
+A ship that bounces off a wall on its lowest row (``ENEMY_MAX_Y``) lands on the ground and
+becomes a *crawler* (``y = CANNON_Y``): it creeps ``CRAWL_SPEED`` px/step towards the cannon,
+fires no more, and only a sideways shot along the ground reaches it, as in the Atari original.
+
 Player step (the eMDP kernel, also used verbatim by :meth:`Assault.play`), all on the state at t::
 
     x'      = clip(x + speed[a], X_MIN, X_MAX)               unless frozen
-    hit     = not frozen and some enemy shot's fall [y, y + ENEMY_SHOT_SPEED] crosses the
-              cannon's rows with |shot_x - x'| <= CANNON_HW   -> lives -1, frozen FREEZE steps
+    hit     = not frozen and (some enemy shot's fall [y, y + ENEMY_SHOT_SPEED] crosses the
+              cannon's rows with |shot_x - x'| <= CANNON_HW, or a crawler touches the cannon:
+              |crawler_x - x'| <= CANNON_HW + ENEMY_HW)      -> lives -1, frozen FREEZE steps
     shots   move up SHOT_SPEED; a shot whose sweep [y', y] crosses a live ship's rows with
             |shot_x - ship_x| <= ENEMY_HW lands (+1 score) and vanishes; above TOP_Y it vanishes
-    shoot   spawns a shot at (x', SHOT_SPAWN_Y) in the first free slot when the cooldown is 0
+    side    the sideways shot moves SIDE_SPEED along the ground in its direction; one whose
+            sweep overlaps a crawler lands (+1 score), off the screen it vanishes
+    shoot   (up) spawns a shot at (x', SHOT_SPAWN_Y) in the first free slot, shoot_left /
+            shoot_right a sideways shot next to the cannon when none flies; either needs the
+            cooldown at 0 and a cannon neither frozen nor hit
+    heat    heat' = max(heat - 1, 0) + HEAT_PER_SHOT per shot fired; at HEAT_MAX the cannon
+            overheats: a life lost, frozen FREEZE steps, the gauge back to 0 (the heat gauge
+            of the Atari original)
 
 eMDP choice: the ships and their shots are replayed, so a shot of the agent that lands scores
-but cannot remove the ship, and an enemy shot that hits the agent stays in the replay.
-Responsive (R = 12): ``x, cooldown, freeze, lives, score, hits_taken`` then per shot slot
-``(x, y, active)``; a free slot holds (0, 0, 0). Replayed: ``mothership`` [2] (x, vx),
-``enemies`` [NUM_ENEMIES, 4] (x, y, vx, alive), ``enemy_shots`` [NUM_ENEMY_SHOTS, 3]
-(x, y, active). The original's sideways shots and heat gauge are left out (the agent's set has
-a single shoot command).
+but cannot remove the ship, and an enemy shot or a crawler that hits the agent stays in the
+replay. Responsive (R = 16): ``x, cooldown, freeze, lives, score, hits_taken`` (lives lost:
+hits and overheats), then per shot slot ``(x, y, active)``, then ``heat`` and the sideways
+shot ``(x, direction -1/+1, active)``; a free slot holds zeros. Replayed: ``mothership`` [2]
+(x, vx), ``enemies`` [NUM_ENEMIES, 4] (x, y, vx, alive; crawlers at ``y = CANNON_Y``),
+``enemy_shots`` [NUM_ENEMY_SHOTS, 3] (x, y, active).
+
+Action sets: the agent has the shooters' 7 speeds and shoot (up) plus ``shoot_left`` and
+``shoot_right``; the demonstrator the Atari joystick ``NOOP, FIRE, RIGHT, LEFT, RIGHTFIRE,
+LEFTFIRE`` (FIRE shoots up, RIGHTFIRE / LEFTFIRE sideways). The sideways shot is part of
+the expert's responsive state, so without those two actions the agent could not reproduce it.
 """
 
 from __future__ import annotations
@@ -37,6 +54,9 @@ from .base import GamePort, GameRecording
 from .render import DIGIT_FONT, Canvas
 
 __all__ = [
+    "ASSAULT_ACTIONS",
+    "ASSAULT_DEMO_ACTIONS",
+    "ASSAULT_DEMO_TO_AGENT",
     "SHOOTER_ACTIONS",
     "SHOOTER_DEMO_ACTIONS",
     "SHOOTER_DEMO_TO_AGENT",
@@ -57,6 +77,14 @@ SHOOTER_DEMO_ACTIONS = ("NOOP", "FIRE", "RIGHT", "LEFT")
 SHOOTER_DEMO_TO_AGENT = np.array([0, 7, 5, 2], np.int64)
 """Demonstrator action -> the agent action with the same effect."""
 SHOOT = 7
+ASSAULT_ACTIONS = (*SHOOTER_ACTIONS, "shoot_left", "shoot_right")
+"""Assault's agent set: the shooters' set plus the two sideways shots (standing still)."""
+ASSAULT_SPEEDS = np.array([0, -1, -2, -3, 1, 2, 3, 0, 0, 0], np.float64)
+SHOOT_LEFT, SHOOT_RIGHT = 8, 9
+ASSAULT_DEMO_ACTIONS = ("NOOP", "FIRE", "RIGHT", "LEFT", "RIGHTFIRE", "LEFTFIRE")
+"""Assault's demonstrator set: the Atari joystick (RIGHTFIRE / LEFTFIRE shoot sideways)."""
+ASSAULT_DEMO_TO_AGENT = np.array([0, 7, 5, 2, 9, 8], np.int64)
+_SIDE_DIRECTION = np.array([0, 0, 0, 0, 0, 0, 0, 0, -1, 1], np.float64)
 
 
 def demo_to_shooter(demo_action: np.ndarray) -> np.ndarray:
@@ -73,12 +101,17 @@ ENEMY_SPAWN_Y, ENEMY_MAX_Y, ROW_STEP = 18, 54, 6
 NUM_ENEMY_SHOTS, ENEMY_SHOT_SPEED = 4, 2
 MOTHERSHIP_Y, MOTHERSHIP_HW = 10, 8
 LIVES, FREEZE = 3, 12
+SIDE_SPEED, CRAWL_SPEED = 4, 1  # [px/step]
+HEAT_PER_SHOT, HEAT_MAX = 20, 100
+HEAT_X, HEAT_W = 58, 20  # the gauge: pixels [HEAT_X, HEAT_X + HEAT_W) of rows 77..78
 MOTHERSHIP, ENEMY, ENEMY_SHOT, SHOT = 150, 200, 255, 230
-CANNON, CANNON_FROZEN, GROUND = 180, 90, 100
+CANNON, CANNON_FROZEN, GROUND, HEAT = 180, 90, 100, 120
 """Grey levels."""
 
 X, COOL, FROZEN, LIVES_LEFT, SCORE, TAKEN = range(6)
 SHOTS = 6
+HEAT_LEVEL = SHOTS + 3 * NUM_SHOTS  # 12
+SIDE = HEAT_LEVEL + 1  # 13..15: sideways shot x, direction, active
 
 
 def _sweep_hits(column, lo, hi, box_x, box_y, half_w, half_h) -> np.ndarray:
@@ -175,9 +208,13 @@ def _draw_frames(pixels, player, mothership, enemies, enemy_shots, score, font):
             np.uint8(CANNON),
             np.uint8(CANNON_FROZEN),
         )
+        if player[b, SIDE + 2] > 0.5:
+            fill_sized(pixels, b, int(player[b, SIDE]) - 1, CANNON_Y, 3, 1, np.uint8(SHOT))
         for life in range(LIVES):
             if life < player[b, LIVES_LEFT]:
                 fill_sized(pixels, b, 2 + 4 * life, 77, 2, 2, np.uint8(CANNON))
+        gauge = int(player[b, HEAT_LEVEL] * HEAT_W / HEAT_MAX)
+        fill_sized(pixels, b, HEAT_X, 77, gauge, 2, np.uint8(HEAT))
 
 
 _draw_compiled = _paint.jit(_draw_frames)
@@ -185,14 +222,15 @@ _draw_compiled = _paint.jit(_draw_frames)
 
 def _player_step(
     player: np.ndarray, enemies: np.ndarray, enemy_shots: np.ndarray, action: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The cannon's step (module docstring). ``player`` [B, 12], ``enemies`` [B, N, 4] and
-    ``enemy_shots`` [B, M, 3] at t, ``action`` [B] -> (player [B, 12] at t+1, ships struck
-    [B, N] bool, enemy shots that hit the cannon [B, M] bool)."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The cannon's step (module docstring). ``player`` [B, 16], ``enemies`` [B, N, 4] and
+    ``enemy_shots`` [B, M, 3] at t, ``action`` [B] -> (player [B, 16] at t+1, ships struck
+    [B, N] bool, enemy shots that hit the cannon [B, M] bool, crawlers that touched it [B, N]
+    bool)."""
     batch = len(player)
     out = player.copy()
     frozen = player[:, FROZEN] > 0
-    x = np.where(frozen, player[:, X], np.clip(player[:, X] + SHOOTER_SPEEDS[action], X_MIN, X_MAX))
+    x = np.where(frozen, player[:, X], np.clip(player[:, X] + ASSAULT_SPEEDS[action], X_MIN, X_MAX))
     shot_x, shot_y, falling = enemy_shots[..., 0], enemy_shots[..., 1], enemy_shots[..., 2] > 0.5
     sweep = (shot_y, shot_y + ENEMY_SHOT_SPEED)
     on_cannon = (
@@ -200,21 +238,23 @@ def _player_step(
         & ~frozen[:, None]
         & _sweep_hits(shot_x, *sweep, x[:, None], CANNON_Y, CANNON_HW, CANNON_HH)
     )
-    hit = on_cannon.any(axis=1)
+    ship_x, ship_alive = enemies[..., 0], enemies[..., 3] > 0.5
+    crawling = ship_alive & (enemies[..., 1] == CANNON_Y)
+    touched = crawling & ~frozen[:, None] & (np.abs(ship_x - x[:, None]) <= CANNON_HW + ENEMY_HW)
+    hit = on_cannon.any(axis=1) | touched.any(axis=1)
 
-    shots = player[:, SHOTS:].reshape(batch, NUM_SHOTS, 3)
+    shots = player[:, SHOTS:HEAT_LEVEL].reshape(batch, NUM_SHOTS, 3)
     flying = shots[..., 2] > 0.5
     y_old, y_new = shots[..., 1], shots[..., 1] - SHOT_SPEED
-    ship_x, ship_y = enemies[:, None, :, 0], enemies[:, None, :, 1]
     strike = (
         flying[:, :, None]
-        & (enemies[:, None, :, 3] > 0.5)
+        & ship_alive[:, None, :]
         & _sweep_hits(
             shots[..., 0, None],
             y_new[..., None],
             y_old[..., None],
-            ship_x,
-            ship_y,
+            ship_x[:, None, :],
+            enemies[:, None, :, 1],
             ENEMY_HW,
             ENEMY_HH,
         )
@@ -222,34 +262,63 @@ def _player_step(
     landed = strike.any(axis=2)
     still = flying & ~landed & (y_new >= TOP_Y)
     new_shots = np.where(still[..., None], np.stack([shots[..., 0], y_new, still], -1), 0.0)
-    fire = (action == SHOOT) & (player[:, COOL] == 0) & ~frozen & ~hit & ~still.all(axis=1)
+
+    side_x, side_dir = player[:, SIDE], player[:, SIDE + 1]
+    side_on = player[:, SIDE + 2] > 0.5
+    side_new = side_x + side_dir * SIDE_SPEED
+    low, high = np.minimum(side_x, side_new), np.maximum(side_x, side_new)
+    side_strike = (
+        side_on[:, None]
+        & crawling
+        & (ship_x - ENEMY_HW <= high[:, None])
+        & (ship_x + ENEMY_HW >= low[:, None])
+    )
+    side_landed = side_strike.any(axis=1)
+    side_still = side_on & ~side_landed & (side_new >= 0) & (side_new <= 79)
+
+    ready = (player[:, COOL] == 0) & ~frozen & ~hit
+    fire = (action == SHOOT) & ready & ~still.all(axis=1)
+    fire_side = (_SIDE_DIRECTION[action] != 0) & ready & ~side_still
     slot = np.argmax(~still, axis=1)
     rows = np.flatnonzero(fire)
     new_shots[rows, slot[rows]] = np.stack(
         [x[rows], np.full(len(rows), SHOT_SPAWN_Y), np.ones(len(rows))], -1
     )
+    direction = _SIDE_DIRECTION[action]
+    side = np.where(side_still[:, None], np.stack([side_new, side_dir, side_still], -1), 0.0)
+    side = np.where(
+        fire_side[:, None],
+        np.stack([x + direction * (CANNON_HW + 1), direction, np.ones(batch)], -1),
+        side,
+    )
+    fired = fire | fire_side
+    heat = np.maximum(player[:, HEAT_LEVEL] - 1, 0) + np.where(fired, HEAT_PER_SHOT, 0)
+    overheat = heat >= HEAT_MAX
+    lost = hit | overheat
 
     out[:, X] = x
-    out[:, COOL] = np.where(fire, FIRE_COOLDOWN, np.maximum(player[:, COOL] - 1, 0))
-    out[:, FROZEN] = np.where(hit, FREEZE, np.maximum(player[:, FROZEN] - 1, 0))
-    out[:, LIVES_LEFT] -= hit
-    out[:, SCORE] += landed.sum(axis=1)
-    out[:, TAKEN] += hit
-    out[:, SHOTS:] = new_shots.reshape(batch, NUM_SHOTS * 3)
-    return out, strike.any(axis=1), on_cannon
+    out[:, COOL] = np.where(fired, FIRE_COOLDOWN, np.maximum(player[:, COOL] - 1, 0))
+    out[:, FROZEN] = np.where(lost, FREEZE, np.maximum(player[:, FROZEN] - 1, 0))
+    out[:, LIVES_LEFT] -= lost
+    out[:, SCORE] += landed.sum(axis=1) + side_landed
+    out[:, TAKEN] += lost
+    out[:, SHOTS:HEAT_LEVEL] = new_shots.reshape(batch, NUM_SHOTS * 3)
+    out[:, HEAT_LEVEL] = np.where(overheat, 0.0, heat)
+    out[:, SIDE:] = side
+    return out, strike.any(axis=1) | side_strike, on_cannon, touched
 
 
 def _player_step_frames(player, enemies, enemy_shots, action):
     """The ``player`` output of :func:`_player_step` in one compiled pass over the batch, with
-    the same float operations in the same order: ``player`` [B, 12], ``enemies`` [B, N, 4],
-    ``enemy_shots`` [B, M, 3], ``action`` [B] int64 -> [B, 12]."""
+    the same float operations in the same order: ``player`` [B, 16], ``enemies`` [B, N, 4],
+    ``enemy_shots`` [B, M, 3], ``action`` [B] int64 -> [B, 16]."""
     out = player.copy()
     still = np.zeros(NUM_SHOTS, np.bool_)
     for b in range(player.shape[0]):
         frozen = player[b, FROZEN] > 0
         x = player[b, X]
         if not frozen:
-            x = x + SHOOTER_SPEEDS[action[b]]
+            x = x + ASSAULT_SPEEDS[action[b]]
             x = x if x >= X_MIN else float(X_MIN)  # np.clip = minimum(maximum(x, lo), hi)
             x = x if x <= X_MAX else float(X_MAX)
         hit = False
@@ -261,6 +330,14 @@ def _player_step_frames(player, enemies, enemy_shots, action):
                 and abs(enemy_shots[b, m, 0] - x) <= CANNON_HW
                 and CANNON_Y - CANNON_HH <= shot_y + ENEMY_SHOT_SPEED
                 and CANNON_Y + CANNON_HH >= shot_y
+            ):
+                hit = True
+        for n in range(enemies.shape[1]):
+            if (
+                enemies[b, n, 3] > 0.5
+                and enemies[b, n, 1] == CANNON_Y
+                and not frozen
+                and abs(enemies[b, n, 0] - x) <= CANNON_HW + ENEMY_HW
             ):
                 hit = True
         landed_count = 0
@@ -291,19 +368,52 @@ def _player_step_frames(player, enemies, enemy_shots, action):
                 all_still = False
                 if free_slot < 0:
                     free_slot = k
+        side_x, side_dir = player[b, SIDE], player[b, SIDE + 1]
+        side_on = player[b, SIDE + 2] > 0.5
+        side_new = side_x + side_dir * SIDE_SPEED
+        low = min(side_x, side_new)
+        high = max(side_x, side_new)
+        side_landed = False
+        if side_on:
+            for n in range(enemies.shape[1]):
+                ship_x = enemies[b, n, 0]
+                if (
+                    enemies[b, n, 3] > 0.5
+                    and enemies[b, n, 1] == CANNON_Y
+                    and ship_x - ENEMY_HW <= high
+                    and ship_x + ENEMY_HW >= low
+                ):
+                    side_landed = True
+        side_still = side_on and not side_landed and side_new >= 0 and side_new <= 79
         cool = player[b, COOL]
-        fire = action[b] == SHOOT and cool == 0 and not frozen and not hit and not all_still
+        ready = cool == 0 and not frozen and not hit
+        fire = action[b] == SHOOT and ready and not all_still
+        direction = _SIDE_DIRECTION[action[b]]
+        fire_side = direction != 0 and ready and not side_still
         if fire:
             base = SHOTS + 3 * free_slot
             out[b, base], out[b, base + 1], out[b, base + 2] = x, float(SHOT_SPAWN_Y), 1.0
+        if side_still:
+            out[b, SIDE], out[b, SIDE + 1], out[b, SIDE + 2] = side_new, side_dir, 1.0
+        else:
+            out[b, SIDE], out[b, SIDE + 1], out[b, SIDE + 2] = 0.0, 0.0, 0.0
+        if fire_side:
+            out[b, SIDE] = x + direction * (CANNON_HW + 1)
+            out[b, SIDE + 1], out[b, SIDE + 2] = direction, 1.0
+        fired = fire or fire_side
+        cooled = player[b, HEAT_LEVEL] - 1
+        heat = (cooled if cooled >= 0 else 0.0) + (float(HEAT_PER_SHOT) if fired else 0.0)
+        overheat = heat >= HEAT_MAX
+        lost = hit or overheat
         out[b, X] = x
         cool = cool - 1
-        out[b, COOL] = float(FIRE_COOLDOWN) if fire else (cool if cool >= 0 else 0.0)
+        out[b, COOL] = float(FIRE_COOLDOWN) if fired else (cool if cool >= 0 else 0.0)
         cooling = player[b, FROZEN] - 1
-        out[b, FROZEN] = float(FREEZE) if hit else (cooling if cooling >= 0 else 0.0)
-        out[b, LIVES_LEFT] -= 1.0 if hit else 0.0
-        out[b, SCORE] += landed_count
-        out[b, TAKEN] += 1.0 if hit else 0.0
+        out[b, FROZEN] = float(FREEZE) if lost else (cooling if cooling >= 0 else 0.0)
+        out[b, LIVES_LEFT] -= 1.0 if lost else 0.0
+        out[b, SCORE] += landed_count + (1 if side_landed else 0)
+        out[b, TAKEN] += 1.0 if lost else 0.0
+        out[b, HEAT_LEVEL] = 0.0 if overheat else heat
     return out
 
 
@@ -330,16 +440,23 @@ def _enemy_step(
     cannon_x: np.ndarray,
     rng: np.random.Generator,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The replayed side of one full-game step (new arrays): struck ships die, ships sweep and
-    step down at walls, the mothership drops a ship when a slot is free and its timer ran out,
-    shots fall, and at most one ship per step fires (more likely right above the cannon)."""
+    """The replayed side of one full-game step (new arrays): struck ships die (``struck`` [B, N]
+    includes crawlers that reached the cannon), ships sweep and step down at walls, a ship
+    bouncing on its lowest row lands as a crawler, crawlers creep towards the cannon, the
+    mothership drops a ship when a slot is free and its timer ran out, shots fall, and at
+    most one flying ship per step fires (more likely right above the cannon)."""
     batch = len(enemies)
     rows = np.arange(batch)
     alive = (enemies[..., 3] > 0.5) & ~struck
+    crawling = alive & (enemies[..., 1] == CANNON_Y)
     x = enemies[..., 0] + enemies[..., 2]
-    bounce = (x < ENEMY_HW) | (x > 79 - ENEMY_HW)
+    bounce = ~crawling & ((x < ENEMY_HW) | (x > 79 - ENEMY_HW))
     vx = np.where(bounce, -enemies[..., 2], enemies[..., 2])
-    y = np.where(bounce, np.minimum(enemies[..., 1] + ROW_STEP, ENEMY_MAX_Y), enemies[..., 1])
+    lands = bounce & (enemies[..., 1] >= ENEMY_MAX_Y)
+    lower = np.where(lands, CANNON_Y, np.minimum(enemies[..., 1] + ROW_STEP, ENEMY_MAX_Y))
+    y = np.where(bounce, lower, enemies[..., 1])
+    creep = np.sign(cannon_x[:, None] - enemies[..., 0]) * CRAWL_SPEED
+    x = np.where(crawling, enemies[..., 0] + creep, x)
     ships = np.where(
         alive[..., None], np.stack([np.clip(x, ENEMY_HW, 79 - ENEMY_HW), y, vx, alive], -1), 0.0
     )
@@ -356,7 +473,8 @@ def _enemy_step(
     falling = (enemy_shots[..., 2] > 0.5) & ~on_cannon & (fall_y < 80)
     shots = np.where(falling[..., None], np.stack([enemy_shots[..., 0], fall_y, falling], -1), 0.0)
     above = np.abs(ships[..., 0] - cannon_x[:, None]) <= 2 * CANNON_HW
-    wants = (ships[..., 3] > 0.5) & (rng.random(alive.shape) < np.where(above, 0.12, 0.02))
+    flying = (ships[..., 3] > 0.5) & (ships[..., 1] != CANNON_Y)
+    wants = flying & (rng.random(alive.shape) < np.where(above, 0.12, 0.02))
     fire = wants.any(axis=1) & ~falling.all(axis=1)
     shooter = np.argmax(wants, axis=1)
     free = np.argmax(~falling, axis=1)
@@ -380,14 +498,17 @@ def _enemy_step(
 @dataclass(frozen=True, slots=True)
 class _Style:
     """Per-game demonstrator style, fields [B]: aim tolerance [px], probability of firing when
-    aimed, dodge radius [px], probability of idling, and whether it targets the lowest ship
-    (else the nearest in x)."""
+    aimed, dodge radius [px], probability of idling, whether it targets the lowest ship
+    (else the nearest in x), the heat it does not fire beyond, and the range [px] at which it
+    turns to shoot a crawler sideways."""
 
     aim: np.ndarray
     fire: np.ndarray
     dodge: np.ndarray
     idle: np.ndarray
     lowest: np.ndarray
+    heat_limit: np.ndarray
+    crawl_range: np.ndarray
 
 
 def _policy(
@@ -398,8 +519,10 @@ def _policy(
     style: _Style,
     rng: np.random.Generator,
 ) -> np.ndarray:
-    """Scripted player [B] demonstrator actions (NOOP, FIRE, RIGHT, LEFT): dodge the lowest
-    enemy shot falling close by, else line up under a ship and fire; sometimes idle."""
+    """Scripted player [B] demonstrator actions (NOOP, FIRE, RIGHT, LEFT, RIGHTFIRE,
+    LEFTFIRE): dodge the lowest enemy shot falling close by, else shoot the nearest crawler
+    sideways (backing away from it while the gun cools), else line up under a ship and fire;
+    it holds fire while the heat is near its limit, and sometimes idles."""
     batch = len(player)
     x = player[:, X]
     near = (
@@ -415,15 +538,28 @@ def _policy(
         (away == 3) & (x < X_MIN + 8), 2, np.where((away == 2) & (x > X_MAX - 8), 3, away)
     )
 
-    alive = enemies[..., 3] > 0.5
+    cool = player[:, HEAT_LEVEL] + HEAT_PER_SHOT < style.heat_limit
+    crawling = (enemies[..., 3] > 0.5) & (enemies[..., 1] == CANNON_Y)
+    gap = np.where(crawling, enemies[..., 0] - x[:, None], np.inf)
+    nearest = np.argmin(np.abs(gap), axis=1)
+    crawler_gap = gap[np.arange(batch), nearest]
+    crawler = np.abs(crawler_gap) <= style.crawl_range
+    sideways = np.where(crawler_gap > 0, 4, 5)
+    ready = cool & (player[:, COOL] == 0) & (player[:, SIDE + 2] <= 0.5)
+    retreat = np.where(crawler_gap > 0, 3, 2)
+    retreat = np.where((retreat == 3) & (x < X_MIN + 4), 0, retreat)
+    retreat = np.where((retreat == 2) & (x > X_MAX - 4), 0, retreat)
+    defend = np.where(ready, sideways, retreat)
+
+    alive = (enemies[..., 3] > 0.5) & ~crawling
     key = np.where(style.lowest[:, None], enemies[..., 1], -np.abs(enemies[..., 0] - x[:, None]))
     target = np.argmax(np.where(alive, key, -np.inf), axis=1)
     goal = np.where(alive.any(axis=1), enemies[np.arange(batch), target, 0], mothership[:, 0])
     offset = goal - x
     aimed = np.abs(offset) <= style.aim
-    shoot = alive.any(axis=1) & (rng.random(batch) < style.fire)
+    shoot = alive.any(axis=1) & cool & (rng.random(batch) < style.fire)
     chase = np.where(aimed, np.where(shoot, 1, 0), np.where(offset > 0, 2, 3))
-    action = np.where(danger, away, chase)
+    action = np.where(danger, away, np.where(crawler, defend, chase))
     return np.where(rng.random(batch) < style.idle, 0, action).astype(np.int64)
 
 
@@ -446,8 +582,8 @@ class Assault(GamePort):
         self.terminate_on_hit = bool(terminate_on_hit)
 
     name: ClassVar[str] = "assault"
-    agent_actions: ClassVar[tuple[str, ...]] = SHOOTER_ACTIONS
-    demo_actions: ClassVar[tuple[str, ...]] = SHOOTER_DEMO_ACTIONS
+    agent_actions: ClassVar[tuple[str, ...]] = ASSAULT_ACTIONS
+    demo_actions: ClassVar[tuple[str, ...]] = ASSAULT_DEMO_ACTIONS
     responsive_fields: ClassVar[tuple[str, ...]] = (
         "x",
         "cooldown",
@@ -456,14 +592,20 @@ class Assault(GamePort):
         "score",
         "hits_taken",
         *(f"shot{k}_{field}" for k in range(NUM_SHOTS) for field in ("x", "y", "active")),
+        "heat",
+        "side_x",
+        "side_direction",
+        "side_active",
     )
-    distance_weights: ClassVar[tuple[float, ...]] = (1.0, 0, 0, 0, 0, 0) + (0, 0, 4.0) * NUM_SHOTS
+    distance_weights: ClassVar[tuple[float, ...]] = (
+        (1.0, 0, 0, 0, 0, 0) + (0, 0, 4.0) * NUM_SHOTS + (0, 0, 0, 4.0)
+    )
 
     def step_responsive(
         self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray], action: np.ndarray
     ) -> np.ndarray:
-        """The cannon's step: ``[B, 12]`` at t, replayed ``enemies`` / ``enemy_shots`` at t,
-        ``action`` [B] -> ``[B, 12]`` at t+1."""
+        """The cannon's step: ``[B, 16]`` at t, replayed ``enemies`` / ``enemy_shots`` at t,
+        ``action`` [B] -> ``[B, 16]`` at t+1."""
         action = self.check_agent_action(action)
         if _paint.AVAILABLE and _step_compiled is not None:
             return _step_compiled(
@@ -472,7 +614,7 @@ class Assault(GamePort):
                 np.ascontiguousarray(unresponsive["enemy_shots"], np.float64),
                 np.ascontiguousarray(action),
             )
-        out, _, _ = _player_step(
+        out, _, _, _ = _player_step(
             np.asarray(responsive, np.float64),
             np.asarray(unresponsive["enemies"], np.float64),
             np.asarray(unresponsive["enemy_shots"], np.float64),
@@ -481,8 +623,10 @@ class Assault(GamePort):
         return out
 
     def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
-        """NOOP, FIRE, RIGHT (2 px), LEFT (2 px) -> noop, shoot, right_2, left_2 (-1 stays -1)."""
-        return demo_to_shooter(demo_action)
+        """NOOP, FIRE, RIGHT (2 px), LEFT (2 px), RIGHTFIRE, LEFTFIRE -> noop, shoot, right_2,
+        left_2, shoot_right, shoot_left (-1 stays -1)."""
+        demo_action = np.asarray(demo_action, np.int64)
+        return np.where(demo_action >= 0, ASSAULT_DEMO_TO_AGENT[np.maximum(demo_action, 0)], -1)
 
     def play(self, num_games: int, max_len: int, seed: int) -> GameRecording:
         """The scripted player against the mothership's ships until its lives run out."""
@@ -496,6 +640,8 @@ class Assault(GamePort):
             dodge=rng.uniform(2.0, 9.0, batch),
             idle=rng.uniform(0.0, 0.15, batch),
             lowest=rng.random(batch) < 0.5,
+            heat_limit=rng.uniform(60.0, 115.0, batch),
+            crawl_range=rng.uniform(15.0, 40.0, batch),
         )
         player = np.zeros((batch, len(self.responsive_fields)))
         player[:, X] = rng.integers(X_MIN, X_MAX + 1, batch)
@@ -524,15 +670,15 @@ class Assault(GamePort):
         write(0)
         for t in range(max_len - 1):
             demo = _policy(player, enemies, enemy_shots, mothership, style, rng)
-            next_player, struck, on_cannon = _player_step(
-                player, enemies, enemy_shots, SHOOTER_DEMO_TO_AGENT[demo]
+            next_player, struck, on_cannon, touched = _player_step(
+                player, enemies, enemy_shots, ASSAULT_DEMO_TO_AGENT[demo]
             )
             nxt = _enemy_step(
                 mothership,
                 enemies,
                 enemy_shots,
                 spawn_timer,
-                struck,
+                struck | touched,
                 on_cannon,
                 next_player[:, X],
                 rng,
@@ -566,8 +712,9 @@ class Assault(GamePort):
     def draw(
         self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
     ) -> None:
-        """Score, mothership, ships, enemy shots, the cannon's shots, the cannon (dim while
-        frozen), the ground and one block per life left."""
+        """Score, mothership, ships (crawlers on the ground), enemy shots, the cannon's shots,
+        the cannon (dim while frozen), the ground, its sideways shot (a 3 px dash), one block
+        per life left and the heat gauge (a bar of up to ``HEAT_W`` px, bottom right)."""
         player = np.asarray(responsive, np.float64)
         batch = len(player)
         canvas.clear(0)
@@ -591,7 +738,7 @@ class Assault(GamePort):
         )
         for bullets, level in (
             (np.asarray(unresponsive["enemy_shots"]), ENEMY_SHOT),
-            (player[:, SHOTS:].reshape(batch, NUM_SHOTS, 3), SHOT),
+            (player[:, SHOTS:HEAT_LEVEL].reshape(batch, NUM_SHOTS, 3), SHOT),
         ):
             bx, by = bullets[..., 0].astype(np.int64), bullets[..., 1].astype(np.int64)
             canvas.fill_rects(bx, by, bx + 1, by + 3, level, bullets[..., 2] > 0.5)
@@ -608,17 +755,24 @@ class Assault(GamePort):
             CANNON,
             life[None, :] < player[:, LIVES_LEFT, None],
         )
+        side_x = player[:, SIDE].astype(np.int64)
+        canvas.fill_rects(
+            side_x - 1, CANNON_Y, side_x + 2, CANNON_Y + 1, SHOT, player[:, SIDE + 2] > 0.5
+        )
+        gauge = (player[:, HEAT_LEVEL] * HEAT_W / HEAT_MAX).astype(np.int64)
+        canvas.fill_rects(HEAT_X, 77, HEAT_X + gauge, 79, HEAT)
 
     def object_features(
         self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
     ) -> np.ndarray:
-        """``[B, 33]``: cannon x, freeze and lives as fractions, then (x, y, active) of its shots,
-        the ships and the enemy shots, positions scaled to [-1, 1]."""
+        """``[B, 37]``: cannon x, freeze and lives as fractions, then (x, y, active) of its shots,
+        the ships and the enemy shots, positions scaled to [-1, 1], then the heat as a fraction
+        and the sideways shot (x scaled, direction, active)."""
         player = np.asarray(responsive, np.float64)
         batch = len(player)
         objects = np.concatenate(
             [
-                player[:, SHOTS:].reshape(batch, NUM_SHOTS, 3),
+                player[:, SHOTS:HEAT_LEVEL].reshape(batch, NUM_SHOTS, 3),
                 np.asarray(unresponsive["enemies"])[..., [0, 1, 3]],
                 np.asarray(unresponsive["enemy_shots"]),
             ],
@@ -629,7 +783,16 @@ class Assault(GamePort):
             [player[:, X] / 39.5 - 1.0, player[:, FROZEN] / FREEZE, player[:, LIVES_LEFT] / LIVES],
             -1,
         )
-        return np.concatenate([head, objects.reshape(batch, -1)], axis=1).astype(np.float32)
+        tail = np.stack(
+            [
+                player[:, HEAT_LEVEL] / HEAT_MAX,
+                player[:, SIDE] / 39.5 - 1.0,
+                player[:, SIDE + 1],
+                player[:, SIDE + 2],
+            ],
+            -1,
+        )
+        return np.concatenate([head, objects.reshape(batch, -1), tail], axis=1).astype(np.float32)
 
     def termination_terms(self) -> list:
         """With ``terminate_on_hit``: being hit by an enemy shot ends the episode (App. D)."""
