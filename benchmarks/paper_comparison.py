@@ -97,6 +97,11 @@ class Args:
     project default e^-1 = 0.37 explores so widely that PPO's mean action ends up biased
     (0.17 of full throttle after 10k steps, with the expert's mean acceleration at 0.05 m/s^2);
     e^-2.5 = 0.08 cut the training-log ADE at 10k steps from 8.9 m to 5.3 m."""
+    keep_from: str = ""
+    """A ``comparison.json`` whose tasks this run does not run are carried over into the report
+    (marked as kept, with that run's command), e.g. the driving row when only games are rerun."""
+    device: str = "auto"
+    """Torch device of PPO and BC: "auto" = "cuda" when torch sees a GPU, else "cpu"."""
     lane_features: bool = True
     """Driving observations carry the ego's offset and heading to the nearest lane
     (``ObservationConfig(lane_features=True)``); off = neighbours and the ego's own state only."""
@@ -126,6 +131,15 @@ def _torch_setup() -> None:
     torch.set_num_threads(1)
 
 
+def torch_device(choice: str) -> str:
+    """The torch device that ``Args.device`` names: "auto" -> "cuda" when torch sees a GPU."""
+    if choice != "auto":
+        return choice
+    import torch
+
+    return "cuda" if torch.cuda.is_available() else "cpu"
+
+
 def _evaluate(
     policy: Any, env: Any, pins: list[tuple[int, int]], max_steps: int | None, args: Args
 ) -> dict:
@@ -139,7 +153,14 @@ def _train_ppo(
     venv: Any, curve_eval: Any, args: Args, seed: int, frames: bool, **overrides: Any
 ) -> tuple[Any, list]:
     model = tr.make_ppo(
-        venv, seed=seed, frames=frames, gamma=args.gamma, n_steps=256, batch_size=256, **overrides
+        venv,
+        seed=seed,
+        frames=frames,
+        gamma=args.gamma,
+        n_steps=256,
+        batch_size=256,
+        device=torch_device(args.device),
+        **overrides,
     )
     every = max(args.ppo_steps // args.curve_points, 1)
     curve = tr.LearningCurveCallback(curve_eval, every=every)
@@ -238,7 +259,8 @@ def run_game(args: Args, game: str, seed: int) -> dict[str, Any]:
     ppo, curve = _train_ppo(venv, curve_eval, args, seed, frames=frames)
     ppo_seconds = time.perf_counter() - started
     observations, actions = expert_pairs(demo_env)
-    bc = BehaviourCloning.for_env(demo_env, BCConfig(epochs=args.bc_epochs, seed=seed))
+    bc_config = BCConfig(epochs=args.bc_epochs, seed=seed, device=torch_device(args.device))
+    bc = BehaviourCloning.for_env(demo_env, bc_config)
     bc.fit(observations, actions)
     policies = {"ppo": ppo, "bc": bc, **reference.reference_policies(demo_env, seed)}
     return {
@@ -271,7 +293,8 @@ def markdown(report: dict[str, Any]) -> str:
         f"Mode: {'quick' if args['quick'] else 'full'}; seeds: {args['seeds']}; "
         f"{args['num_demos']} demonstrations of at most {args['max_len']} steps; PPO "
         f"{args['ppo_steps']} frames per task and seed; game observations: {args['game_obs']}; "
-        f"γ = {args['gamma']}{' (annealed from 0)' if args['anneal_gamma'] else ''}.",
+        f"γ = {args['gamma']}{' (annealed from 0)' if args['anneal_gamma'] else ''}; "
+        f"torch device: {report.get('machine', {}).get('device', 'cpu')}.",
         f"Regenerate: `{report['command']}` ({report['seconds']:.0f} s on this machine).",
         "",
         "## Cumulative eMDP return on the demonstrations (mean ± std over seeds; higher is better, 0 = expert)",
@@ -305,6 +328,12 @@ def markdown(report: dict[str, Any]) -> str:
                 f"{_fmt([s['fde'] for s in stats], 2)} | {_fmt([s['collision_rate'] for s in stats], 2)} | "
                 f"{_fmt([s['divergence_rate'] for s in stats], 2)} |"
             )
+    for task, kept in report.get("kept", {}).items():
+        lines += [
+            "",
+            f"The {task} rows are kept from an earlier run, `{kept['command']}` (PPO "
+            f"{kept['ppo_steps']} frames, {kept['seconds']:.0f} s), not rerun here.",
+        ]
     if report["skipped"]:
         lines += [
             "",
@@ -387,6 +416,12 @@ def parse(argv: list[str] | None) -> Args:
     parser.add_argument("--game-obs", choices=("frames", "objects"))
     parser.add_argument("--anneal-gamma", action="store_true", help="γ-annealing from 0 (Sec. 4)")
     parser.add_argument(
+        "--device", help='torch device of PPO and BC (default "auto": CUDA when torch sees one)'
+    )
+    parser.add_argument(
+        "--keep-from", help="comparison.json whose other tasks are carried over into the report"
+    )
+    parser.add_argument(
         "--no-lane-features", action="store_true", help="driving observations without lane features"
     )
     ns = parser.parse_args(argv)
@@ -399,6 +434,8 @@ def parse(argv: list[str] | None) -> Args:
             ("ppo_steps", ns.ppo_steps),
             ("game_obs", ns.game_obs),
             ("anneal_gamma", ns.anneal_gamma or None),
+            ("device", ns.device),
+            ("keep_from", ns.keep_from),
             ("lane_features", False if ns.no_lane_features else None),
         )
         if value is not None
@@ -415,6 +452,12 @@ def main(argv: list[str] | None = None) -> int:
     wanted = list(args.tasks) if args.tasks else ["driving", *GAMES]
     skipped = [name for name in wanted if name != "driving" and name not in ready]
     tasks = [name for name in wanted if name == "driving" or name in ready]
+    earlier = None
+    if args.keep_from:  # read first: a wrong path fails before the hour of training
+        path = Path(args.keep_from)
+        if not path.is_file():
+            raise SystemExit(f"--keep-from: {path} is not a file (give a comparison.json)")
+        earlier = json.loads(path.read_text())
     started = time.perf_counter()
     report: dict[str, Any] = {"args": asdict(args), "tasks": {}, "skipped": skipped}
     for task in tasks:
@@ -433,12 +476,25 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"driving logs: {run['source']}", flush=True)
         report["tasks"][task] = runs
     report["seconds"] = time.perf_counter() - started
+    report["kept"] = {}
+    if earlier is not None:
+        carried = {t: r for t, r in earlier["tasks"].items() if t not in report["tasks"]}
+        for task in carried:
+            report["kept"][task] = {
+                "command": earlier.get("command", ""),
+                "ppo_steps": earlier["args"]["ppo_steps"],
+                "seconds": earlier.get("seconds", float("nan")),
+            }
+        order = ["driving", *GAMES]
+        merged = {**carried, **report["tasks"]}
+        report["tasks"] = {t: merged[t] for t in sorted(merged, key=order.index)}
     flags = " ".join(sys.argv[1:]) if argv is None else " ".join(argv)
     report["command"] = ("python benchmarks/paper_comparison.py " + flags).strip()
     report["machine"] = {
         "python": platform.python_version(),
         "cpus": os.cpu_count(),
         "torch_threads": 1,
+        "device": torch_device(args.device),
     }
     out = Path(args.out)
     _write_text(out / "comparison.json", json.dumps(report, indent=1, default=float))
