@@ -176,7 +176,7 @@ def test_ships_land_as_crawlers_that_creep_to_the_cannon():
     none = np.zeros((1, A.NUM_ENEMIES), bool)
     struck = none.copy()
     struck[0, 3] = True
-    _, ships, shots, _ = A._enemy_step(
+    _, ships, _, _ = A._enemy_step(
         np.array([[40.0, 1.0]]),
         enemies,
         np.zeros((1, A.NUM_ENEMY_SHOTS, 3)),
