@@ -206,11 +206,54 @@ def markdown(report: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def plot(folder: Path) -> Path:
+    """``curves.png`` in ``folder``: every ``*-seed*.json`` there, PPO's return at each
+    checkpoint, the variants' points and BC / idle / expert replay as lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    reports = [json.loads(p.read_text()) for p in sorted(folder.glob("*-seed*.json"))]
+    fig, axes = plt.subplots(1, len(reports), figsize=(4.5 * len(reports), 3.4), squeeze=False)
+    for ax, report in zip(axes.flat, reports, strict=True):
+        curve = report.get("ppo", {}).get("curve", [])
+        ax.plot(
+            [p["timesteps"] for p in curve],
+            [p["return"] for p in curve],
+            "o-",
+            color="tab:blue",
+            label="PPO (eMDP)",
+        )
+        for name, marker, colour in (("bc-init", "s", "tab:green"), ("anneal", "^", "tab:purple")):
+            for point in report.get(name, {}).get("curve", []):
+                ax.plot(point["timesteps"], point["return"], marker, color=colour, label=name)
+        for name, colour, style in (
+            ("bc", "tab:orange", "--"),
+            ("idle", "tab:gray", ":"),
+            ("expert-replay", "k", "-"),
+        ):
+            ax.axhline(report[name]["return"], color=colour, linestyle=style, lw=1, label=name)
+        ax.set_xscale("log")
+        ax.set_title(f"{report['game']}, seed {report['seed']}")
+        ax.set_xlabel("PPO steps (frames)")
+        ax.set_ylabel("eMDP return per demonstration")
+    axes.flat[0].legend(fontsize=7)
+    fig.tight_layout()
+    path = folder / "curves.png"
+    atomic_write(path, lambda tmp: fig.savefig(str(tmp), dpi=110, format="png"))
+    plt.close(fig)
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--game", required=True)
+    parser.add_argument("--game", help="the game to diagnose (omit with --plot)")
+    parser.add_argument(
+        "--plot", action="store_true", help="only draw curves.png from the JSON files in --out"
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--checkpoints", type=int, nargs="+", default=[100_000, 300_000, 1_000_000])
     parser.add_argument(
@@ -221,6 +264,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--out", default="docs/results/games-curves")
     ns = parser.parse_args(argv)
+    if ns.plot:
+        print(f"wrote {plot(Path(ns.out))}")
+        return 0
+    if not ns.game:
+        parser.error("--game is required (or --plot)")
     import torch
 
     torch.set_num_threads(1)
