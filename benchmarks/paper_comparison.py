@@ -65,6 +65,8 @@ class Args:
     """Longest demonstration [steps] (paper: 500)."""
     ppo_steps: int = 100_000
     """PPO timesteps per task and seed (= processed frames)."""
+    task_steps: tuple[str, ...] = ()
+    """Per-task exceptions to ``ppo_steps``, as ``"task=steps"`` (e.g. ``"boxing=300000"``)."""
     curve_points: int = 8
     """Evaluations along PPO's training (the learning curve)."""
     game_obs: str = "objects"
@@ -162,13 +164,24 @@ def _train_ppo(
         device=torch_device(args.device),
         **overrides,
     )
-    every = max(args.ppo_steps // args.curve_points, 1)
+    every = max(args.ppo_steps // args.curve_points, 1)  # ppo_steps: this task's budget
     curve = tr.LearningCurveCallback(curve_eval, every=every)
     callbacks: list[Any] = [curve]
     if args.anneal_gamma:
         callbacks.append(GammaAnnealingCallback(0.0, args.gamma, fraction=0.8))
     model.learn(args.ppo_steps, callback=callbacks)
     return model, curve.curve
+
+
+def task_budgets(args: Args) -> dict[str, int]:
+    """``Args.task_steps`` as task -> PPO steps; SystemExit naming a malformed entry."""
+    budgets = {}
+    for entry in args.task_steps:
+        task, _, steps = entry.partition("=")
+        if not task or not steps.isdigit() or int(steps) < 1:
+            raise SystemExit(f"--task-steps: {entry!r} is not task=steps (e.g. boxing=300000)")
+        budgets[task] = int(steps)
+    return budgets
 
 
 def run_driving(args: Args, seed: int) -> dict[str, Any]:
@@ -285,6 +298,18 @@ def _fmt(values: list[float], digits: int = 1) -> str:
     return f"{mean:.{digits}f} ± {std:.{digits}f}"
 
 
+def _budgets_of(report: dict[str, Any]) -> dict[str, int]:
+    """The tasks whose PPO budget differs from ``args.ppo_steps`` (kept tasks included)."""
+    default = report["args"]["ppo_steps"]
+    budgets = {}
+    for task, runs in report["tasks"].items():
+        kept = report.get("kept", {}).get(task)
+        steps = runs[0].get("ppo_steps", kept["ppo_steps"] if kept else default)
+        if steps != default:
+            budgets[task] = steps
+    return budgets
+
+
 def markdown(report: dict[str, Any]) -> str:
     args = report["args"]
     lines = [
@@ -292,7 +317,9 @@ def markdown(report: dict[str, Any]) -> str:
         "",
         f"Mode: {'quick' if args['quick'] else 'full'}; seeds: {args['seeds']}; "
         f"{args['num_demos']} demonstrations of at most {args['max_len']} steps; PPO "
-        f"{args['ppo_steps']} frames per task and seed; game observations: {args['game_obs']}; "
+        f"{args['ppo_steps']} frames per task and seed"
+        + "".join(f" ({t}: {n})" for t, n in sorted(_budgets_of(report).items()))
+        + f"; game observations: {args['game_obs']}; "
         f"γ = {args['gamma']}{' (annealed from 0)' if args['anneal_gamma'] else ''}; "
         f"torch device: {report.get('machine', {}).get('device', 'cpu')}.",
         f"Regenerate: `{report['command']}` ({report['seconds']:.0f} s on this machine).",
@@ -413,6 +440,9 @@ def parse(argv: list[str] | None) -> Args:
     parser.add_argument("--out", help="output folder")
     parser.add_argument("--tasks", nargs="*", help="only these tasks: driving and/or game names")
     parser.add_argument("--ppo-steps", type=int, help="PPO frames per task and seed")
+    parser.add_argument(
+        "--task-steps", nargs="*", help="per-task PPO frames, task=steps (e.g. boxing=300000)"
+    )
     parser.add_argument("--game-obs", choices=("frames", "objects"))
     parser.add_argument("--anneal-gamma", action="store_true", help="γ-annealing from 0 (Sec. 4)")
     parser.add_argument(
@@ -432,6 +462,7 @@ def parse(argv: list[str] | None) -> Args:
             ("out", ns.out),
             ("tasks", tuple(ns.tasks) if ns.tasks else None),
             ("ppo_steps", ns.ppo_steps),
+            ("task_steps", tuple(ns.task_steps) if ns.task_steps else None),
             ("game_obs", ns.game_obs),
             ("anneal_gamma", ns.anneal_gamma or None),
             ("device", ns.device),
@@ -460,11 +491,21 @@ def main(argv: list[str] | None = None) -> int:
         earlier = json.loads(path.read_text())
     started = time.perf_counter()
     report: dict[str, Any] = {"args": asdict(args), "tasks": {}, "skipped": skipped}
+    budgets = task_budgets(args)
+    unknown = sorted(set(budgets) - set(tasks))
+    if unknown:
+        raise SystemExit(f"--task-steps: {unknown} are not among the tasks run ({tasks})")
+    out = Path(args.out)
     for task in tasks:
         runs = []
+        task_args = replace(args, ppo_steps=budgets.get(task, args.ppo_steps))
         for seed in range(args.seeds):
             t0 = time.perf_counter()
-            run = run_driving(args, seed) if task == "driving" else run_game(args, task, seed)
+            if task == "driving":
+                run = run_driving(task_args, seed)
+            else:
+                run = run_game(task_args, task, seed)
+            run["ppo_steps"] = task_args.ppo_steps
             runs.append(run)
             print(
                 f"{task:<10} seed {seed}: PPO {run['train']['ppo']['return']:10.1f}  BC "
@@ -475,6 +516,8 @@ def main(argv: list[str] | None = None) -> int:
             if task == "driving" and seed == 0:
                 print(f"driving logs: {run['source']}", flush=True)
         report["tasks"][task] = runs
+        # the tasks so far, so a run cut short keeps what it finished
+        _write_text(out / "comparison.partial.json", json.dumps(report, indent=1, default=float))
     report["seconds"] = time.perf_counter() - started
     report["kept"] = {}
     if earlier is not None:
@@ -496,10 +539,10 @@ def main(argv: list[str] | None = None) -> int:
         "torch_threads": 1,
         "device": torch_device(args.device),
     }
-    out = Path(args.out)
     _write_text(out / "comparison.json", json.dumps(report, indent=1, default=float))
     _write_text(out / "comparison.md", markdown(report))
     plot(report, out / "comparison.png")
+    (out / "comparison.partial.json").unlink(missing_ok=True)
     print(markdown(report))
     print(f"wrote {out}/comparison.{{md,json,png}} in {report['seconds']:.0f} s")
     return 0
