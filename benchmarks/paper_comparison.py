@@ -99,9 +99,12 @@ class Args:
     project default e^-1 = 0.37 explores so widely that PPO's mean action ends up biased
     (0.17 of full throttle after 10k steps, with the expert's mean acceleration at 0.05 m/s^2);
     e^-2.5 = 0.08 cut the training-log ADE at 10k steps from 8.9 m to 5.3 m."""
-    keep_from: str = ""
-    """A ``comparison.json`` whose tasks this run does not run are carried over into the report
-    (marked as kept, with that run's command), e.g. the driving row when only games are rerun."""
+    keep_from: tuple[str, ...] = ()
+    """``comparison.json`` files whose tasks this run does not run are carried over into the
+    report (marked as kept, with that run's command), e.g. the driving row when only games are
+    rerun; for a task in several files the first one listed wins."""
+    assemble: bool = False
+    """Run no task: only write the report of the ``keep_from`` files."""
     device: str = "auto"
     """Torch device of PPO and BC: "auto" = "cuda" when torch sees a GPU, else "cpu"."""
     lane_features: bool = True
@@ -359,7 +362,9 @@ def markdown(report: dict[str, Any]) -> str:
         lines += [
             "",
             f"The {task} rows are kept from an earlier run, `{kept['command']}` (PPO "
-            f"{kept['ppo_steps']} frames, {kept['seconds']:.0f} s), not rerun here.",
+            f"{kept['ppo_steps']} frames"
+            + (f", {kept['seconds']:.0f} s" if np.isfinite(kept["seconds"]) else "")
+            + "), not rerun here.",
         ]
     if report["skipped"]:
         lines += [
@@ -449,7 +454,12 @@ def parse(argv: list[str] | None) -> Args:
         "--device", help='torch device of PPO and BC (default "auto": CUDA when torch sees one)'
     )
     parser.add_argument(
-        "--keep-from", help="comparison.json whose other tasks are carried over into the report"
+        "--keep-from",
+        nargs="+",
+        help="comparison.json files whose other tasks are carried over into the report",
+    )
+    parser.add_argument(
+        "--assemble", action="store_true", help="run no task: the report of the --keep-from files"
     )
     parser.add_argument(
         "--no-lane-features", action="store_true", help="driving observations without lane features"
@@ -466,7 +476,8 @@ def parse(argv: list[str] | None) -> Args:
             ("game_obs", ns.game_obs),
             ("anneal_gamma", ns.anneal_gamma or None),
             ("device", ns.device),
-            ("keep_from", ns.keep_from),
+            ("keep_from", tuple(ns.keep_from) if ns.keep_from else None),
+            ("assemble", ns.assemble or None),
             ("lane_features", False if ns.no_lane_features else None),
         )
         if value is not None
@@ -483,14 +494,24 @@ def main(argv: list[str] | None = None) -> int:
     wanted = list(args.tasks) if args.tasks else ["driving", *GAMES]
     skipped = [name for name in wanted if name != "driving" and name not in ready]
     tasks = [name for name in wanted if name == "driving" or name in ready]
-    earlier = None
-    if args.keep_from:  # read first: a wrong path fails before the hour of training
-        path = Path(args.keep_from)
+    if args.assemble:
+        if not args.keep_from:
+            raise SystemExit("--assemble: give the reports to assemble with --keep-from")
+        tasks = []
+    earlier = []
+    for name in args.keep_from:  # read first: a wrong path fails before the hour of training
+        path = Path(name)
         if not path.is_file():
             raise SystemExit(f"--keep-from: {path} is not a file (give a comparison.json)")
-        earlier = json.loads(path.read_text())
+        earlier.append(json.loads(path.read_text()))
     started = time.perf_counter()
-    report: dict[str, Any] = {"args": asdict(args), "tasks": {}, "skipped": skipped}
+    flags = " ".join(sys.argv[1:]) if argv is None else " ".join(argv)
+    report: dict[str, Any] = {
+        "args": asdict(args),
+        "tasks": {},
+        "skipped": skipped,
+        "command": ("python benchmarks/paper_comparison.py " + flags).strip(),
+    }
     budgets = task_budgets(args)
     unknown = sorted(set(budgets) - set(tasks))
     if unknown:
@@ -520,19 +541,21 @@ def main(argv: list[str] | None = None) -> int:
         _write_text(out / "comparison.partial.json", json.dumps(report, indent=1, default=float))
     report["seconds"] = time.perf_counter() - started
     report["kept"] = {}
-    if earlier is not None:
-        carried = {t: r for t, r in earlier["tasks"].items() if t not in report["tasks"]}
-        for task in carried:
+    carried: dict[str, Any] = {}
+    for other in earlier:
+        for task, runs in other["tasks"].items():
+            if task in report["tasks"] or task in carried:
+                continue
+            carried[task] = runs
             report["kept"][task] = {
-                "command": earlier.get("command", ""),
-                "ppo_steps": earlier["args"]["ppo_steps"],
-                "seconds": earlier.get("seconds", float("nan")),
+                "command": other.get("command", ""),
+                "ppo_steps": runs[0].get("ppo_steps", other["args"]["ppo_steps"]),
+                "seconds": other.get("seconds", float("nan")),
             }
+    if carried:
         order = ["driving", *GAMES]
         merged = {**carried, **report["tasks"]}
         report["tasks"] = {t: merged[t] for t in sorted(merged, key=order.index)}
-    flags = " ".join(sys.argv[1:]) if argv is None else " ".join(argv)
-    report["command"] = ("python benchmarks/paper_comparison.py " + flags).strip()
     report["machine"] = {
         "python": platform.python_version(),
         "cpus": os.cpu_count(),
