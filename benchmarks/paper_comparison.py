@@ -358,13 +358,16 @@ def markdown(report: dict[str, Any]) -> str:
                 f"{_fmt([s['fde'] for s in stats], 2)} | {_fmt([s['collision_rate'] for s in stats], 2)} | "
                 f"{_fmt([s['divergence_rate'] for s in stats], 2)} |"
             )
+    sources: dict[str, list[str]] = {}
     for task, kept in report.get("kept", {}).items():
+        when = f"PPO {kept['ppo_steps']} frames"
+        if np.isfinite(kept["seconds"]):
+            when += f", {kept['seconds']:.0f} s"
+        sources.setdefault(f"`{kept['command']}` ({when})", []).append(task)
+    for source, names in sources.items():
         lines += [
             "",
-            f"The {task} rows are kept from an earlier run, `{kept['command']}` (PPO "
-            f"{kept['ppo_steps']} frames"
-            + (f", {kept['seconds']:.0f} s" if np.isfinite(kept["seconds"]) else "")
-            + "), not rerun here.",
+            f"Rows kept from an earlier run, not rerun here: {', '.join(names)}: {source}.",
         ]
     if report["skipped"]:
         lines += [
@@ -547,7 +550,7 @@ def main(argv: list[str] | None = None) -> int:
             if task in report["tasks"] or task in carried:
                 continue
             carried[task] = runs
-            report["kept"][task] = {
+            report["kept"][task] = other.get("kept", {}).get(task) or {
                 "command": other.get("command", ""),
                 "ppo_steps": runs[0].get("ppo_steps", other["args"]["ppo_steps"]),
                 "seconds": other.get("seconds", float("nan")),
