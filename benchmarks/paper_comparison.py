@@ -65,6 +65,8 @@ class Args:
     """Longest demonstration [steps] (paper: 500)."""
     ppo_steps: int = 100_000
     """PPO timesteps per task and seed (= processed frames)."""
+    task_steps: tuple[str, ...] = ()
+    """Per-task exceptions to ``ppo_steps``, as ``"task=steps"`` (e.g. ``"boxing=300000"``)."""
     curve_points: int = 8
     """Evaluations along PPO's training (the learning curve)."""
     game_obs: str = "objects"
@@ -97,6 +99,14 @@ class Args:
     project default e^-1 = 0.37 explores so widely that PPO's mean action ends up biased
     (0.17 of full throttle after 10k steps, with the expert's mean acceleration at 0.05 m/s^2);
     e^-2.5 = 0.08 cut the training-log ADE at 10k steps from 8.9 m to 5.3 m."""
+    keep_from: tuple[str, ...] = ()
+    """``comparison.json`` files whose tasks this run does not run are carried over into the
+    report (marked as kept, with that run's command), e.g. the driving row when only games are
+    rerun; for a task in several files the first one listed wins."""
+    assemble: bool = False
+    """Run no task: only write the report of the ``keep_from`` files."""
+    device: str = "auto"
+    """Torch device of PPO and BC: "auto" = "cuda" when torch sees a GPU, else "cpu"."""
     lane_features: bool = True
     """Driving observations carry the ego's offset and heading to the nearest lane
     (``ObservationConfig(lane_features=True)``); off = neighbours and the ego's own state only."""
@@ -126,6 +136,15 @@ def _torch_setup() -> None:
     torch.set_num_threads(1)
 
 
+def torch_device(choice: str) -> str:
+    """The torch device that ``Args.device`` names: "auto" -> "cuda" when torch sees a GPU."""
+    if choice != "auto":
+        return choice
+    import torch
+
+    return "cuda" if torch.cuda.is_available() else "cpu"
+
+
 def _evaluate(
     policy: Any, env: Any, pins: list[tuple[int, int]], max_steps: int | None, args: Args
 ) -> dict:
@@ -139,15 +158,33 @@ def _train_ppo(
     venv: Any, curve_eval: Any, args: Args, seed: int, frames: bool, **overrides: Any
 ) -> tuple[Any, list]:
     model = tr.make_ppo(
-        venv, seed=seed, frames=frames, gamma=args.gamma, n_steps=256, batch_size=256, **overrides
+        venv,
+        seed=seed,
+        frames=frames,
+        gamma=args.gamma,
+        n_steps=256,
+        batch_size=256,
+        device=torch_device(args.device),
+        **overrides,
     )
-    every = max(args.ppo_steps // args.curve_points, 1)
+    every = max(args.ppo_steps // args.curve_points, 1)  # ppo_steps: this task's budget
     curve = tr.LearningCurveCallback(curve_eval, every=every)
     callbacks: list[Any] = [curve]
     if args.anneal_gamma:
         callbacks.append(GammaAnnealingCallback(0.0, args.gamma, fraction=0.8))
     model.learn(args.ppo_steps, callback=callbacks)
     return model, curve.curve
+
+
+def task_budgets(args: Args) -> dict[str, int]:
+    """``Args.task_steps`` as task -> PPO steps; SystemExit naming a malformed entry."""
+    budgets = {}
+    for entry in args.task_steps:
+        task, _, steps = entry.partition("=")
+        if not task or not steps.isdigit() or int(steps) < 1:
+            raise SystemExit(f"--task-steps: {entry!r} is not task=steps (e.g. boxing=300000)")
+        budgets[task] = int(steps)
+    return budgets
 
 
 def run_driving(args: Args, seed: int) -> dict[str, Any]:
@@ -238,7 +275,8 @@ def run_game(args: Args, game: str, seed: int) -> dict[str, Any]:
     ppo, curve = _train_ppo(venv, curve_eval, args, seed, frames=frames)
     ppo_seconds = time.perf_counter() - started
     observations, actions = expert_pairs(demo_env)
-    bc = BehaviourCloning.for_env(demo_env, BCConfig(epochs=args.bc_epochs, seed=seed))
+    bc_config = BCConfig(epochs=args.bc_epochs, seed=seed, device=torch_device(args.device))
+    bc = BehaviourCloning.for_env(demo_env, bc_config)
     bc.fit(observations, actions)
     policies = {"ppo": ppo, "bc": bc, **reference.reference_policies(demo_env, seed)}
     return {
@@ -263,6 +301,18 @@ def _fmt(values: list[float], digits: int = 1) -> str:
     return f"{mean:.{digits}f} ± {std:.{digits}f}"
 
 
+def _budgets_of(report: dict[str, Any]) -> dict[str, int]:
+    """The tasks whose PPO budget differs from ``args.ppo_steps`` (kept tasks included)."""
+    default = report["args"]["ppo_steps"]
+    budgets = {}
+    for task, runs in report["tasks"].items():
+        kept = report.get("kept", {}).get(task)
+        steps = runs[0].get("ppo_steps", kept["ppo_steps"] if kept else default)
+        if steps != default:
+            budgets[task] = steps
+    return budgets
+
+
 def markdown(report: dict[str, Any]) -> str:
     args = report["args"]
     lines = [
@@ -270,8 +320,11 @@ def markdown(report: dict[str, Any]) -> str:
         "",
         f"Mode: {'quick' if args['quick'] else 'full'}; seeds: {args['seeds']}; "
         f"{args['num_demos']} demonstrations of at most {args['max_len']} steps; PPO "
-        f"{args['ppo_steps']} frames per task and seed; game observations: {args['game_obs']}; "
-        f"γ = {args['gamma']}{' (annealed from 0)' if args['anneal_gamma'] else ''}.",
+        f"{args['ppo_steps']} frames per task and seed"
+        + "".join(f" ({t}: {n})" for t, n in sorted(_budgets_of(report).items()))
+        + f"; game observations: {args['game_obs']}; "
+        f"γ = {args['gamma']}{' (annealed from 0)' if args['anneal_gamma'] else ''}; "
+        f"torch device: {report.get('machine', {}).get('device', 'cpu')}.",
         f"Regenerate: `{report['command']}` ({report['seconds']:.0f} s on this machine).",
         "",
         "## Cumulative eMDP return on the demonstrations (mean ± std over seeds; higher is better, 0 = expert)",
@@ -305,6 +358,17 @@ def markdown(report: dict[str, Any]) -> str:
                 f"{_fmt([s['fde'] for s in stats], 2)} | {_fmt([s['collision_rate'] for s in stats], 2)} | "
                 f"{_fmt([s['divergence_rate'] for s in stats], 2)} |"
             )
+    sources: dict[str, list[str]] = {}
+    for task, kept in report.get("kept", {}).items():
+        when = f"PPO {kept['ppo_steps']} frames"
+        if np.isfinite(kept["seconds"]):
+            when += f", {kept['seconds']:.0f} s"
+        sources.setdefault(f"`{kept['command']}` ({when})", []).append(task)
+    for source, names in sources.items():
+        lines += [
+            "",
+            f"Rows kept from an earlier run, not rerun here: {', '.join(names)}: {source}.",
+        ]
     if report["skipped"]:
         lines += [
             "",
@@ -384,8 +448,22 @@ def parse(argv: list[str] | None) -> Args:
     parser.add_argument("--out", help="output folder")
     parser.add_argument("--tasks", nargs="*", help="only these tasks: driving and/or game names")
     parser.add_argument("--ppo-steps", type=int, help="PPO frames per task and seed")
+    parser.add_argument(
+        "--task-steps", nargs="*", help="per-task PPO frames, task=steps (e.g. boxing=300000)"
+    )
     parser.add_argument("--game-obs", choices=("frames", "objects"))
     parser.add_argument("--anneal-gamma", action="store_true", help="γ-annealing from 0 (Sec. 4)")
+    parser.add_argument(
+        "--device", help='torch device of PPO and BC (default "auto": CUDA when torch sees one)'
+    )
+    parser.add_argument(
+        "--keep-from",
+        nargs="+",
+        help="comparison.json files whose other tasks are carried over into the report",
+    )
+    parser.add_argument(
+        "--assemble", action="store_true", help="run no task: the report of the --keep-from files"
+    )
     parser.add_argument(
         "--no-lane-features", action="store_true", help="driving observations without lane features"
     )
@@ -397,8 +475,12 @@ def parse(argv: list[str] | None) -> Args:
             ("out", ns.out),
             ("tasks", tuple(ns.tasks) if ns.tasks else None),
             ("ppo_steps", ns.ppo_steps),
+            ("task_steps", tuple(ns.task_steps) if ns.task_steps else None),
             ("game_obs", ns.game_obs),
             ("anneal_gamma", ns.anneal_gamma or None),
+            ("device", ns.device),
+            ("keep_from", tuple(ns.keep_from) if ns.keep_from else None),
+            ("assemble", ns.assemble or None),
             ("lane_features", False if ns.no_lane_features else None),
         )
         if value is not None
@@ -415,13 +497,39 @@ def main(argv: list[str] | None = None) -> int:
     wanted = list(args.tasks) if args.tasks else ["driving", *GAMES]
     skipped = [name for name in wanted if name != "driving" and name not in ready]
     tasks = [name for name in wanted if name == "driving" or name in ready]
+    if args.assemble:
+        if not args.keep_from:
+            raise SystemExit("--assemble: give the reports to assemble with --keep-from")
+        tasks = []
+    earlier = []
+    for name in args.keep_from:  # read first: a wrong path fails before the hour of training
+        path = Path(name)
+        if not path.is_file():
+            raise SystemExit(f"--keep-from: {path} is not a file (give a comparison.json)")
+        earlier.append(json.loads(path.read_text()))
     started = time.perf_counter()
-    report: dict[str, Any] = {"args": asdict(args), "tasks": {}, "skipped": skipped}
+    flags = " ".join(sys.argv[1:]) if argv is None else " ".join(argv)
+    report: dict[str, Any] = {
+        "args": asdict(args),
+        "tasks": {},
+        "skipped": skipped,
+        "command": ("python benchmarks/paper_comparison.py " + flags).strip(),
+    }
+    budgets = task_budgets(args)
+    unknown = sorted(set(budgets) - set(tasks))
+    if unknown:
+        raise SystemExit(f"--task-steps: {unknown} are not among the tasks run ({tasks})")
+    out = Path(args.out)
     for task in tasks:
         runs = []
+        task_args = replace(args, ppo_steps=budgets.get(task, args.ppo_steps))
         for seed in range(args.seeds):
             t0 = time.perf_counter()
-            run = run_driving(args, seed) if task == "driving" else run_game(args, task, seed)
+            if task == "driving":
+                run = run_driving(task_args, seed)
+            else:
+                run = run_game(task_args, task, seed)
+            run["ppo_steps"] = task_args.ppo_steps
             runs.append(run)
             print(
                 f"{task:<10} seed {seed}: PPO {run['train']['ppo']['return']:10.1f}  BC "
@@ -432,18 +540,35 @@ def main(argv: list[str] | None = None) -> int:
             if task == "driving" and seed == 0:
                 print(f"driving logs: {run['source']}", flush=True)
         report["tasks"][task] = runs
+        # the tasks so far, so a run cut short keeps what it finished
+        _write_text(out / "comparison.partial.json", json.dumps(report, indent=1, default=float))
     report["seconds"] = time.perf_counter() - started
-    flags = " ".join(sys.argv[1:]) if argv is None else " ".join(argv)
-    report["command"] = ("python benchmarks/paper_comparison.py " + flags).strip()
+    report["kept"] = {}
+    carried: dict[str, Any] = {}
+    for other in earlier:
+        for task, runs in other["tasks"].items():
+            if task in report["tasks"] or task in carried:
+                continue
+            carried[task] = runs
+            report["kept"][task] = other.get("kept", {}).get(task) or {
+                "command": other.get("command", ""),
+                "ppo_steps": runs[0].get("ppo_steps", other["args"]["ppo_steps"]),
+                "seconds": other.get("seconds", float("nan")),
+            }
+    if carried:
+        order = ["driving", *GAMES]
+        merged = {**carried, **report["tasks"]}
+        report["tasks"] = {t: merged[t] for t in sorted(merged, key=order.index)}
     report["machine"] = {
         "python": platform.python_version(),
         "cpus": os.cpu_count(),
         "torch_threads": 1,
+        "device": torch_device(args.device),
     }
-    out = Path(args.out)
     _write_text(out / "comparison.json", json.dumps(report, indent=1, default=float))
     _write_text(out / "comparison.md", markdown(report))
     plot(report, out / "comparison.png")
+    (out / "comparison.partial.json").unlink(missing_ok=True)
     print(markdown(report))
     print(f"wrote {out}/comparison.{{md,json,png}} in {report['seconds']:.0f} s")
     return 0
