@@ -405,15 +405,22 @@ def _scan_vehicles(
     safe = min_gap + headway * max(speed, 0.0)
     ego_reach = 0.5 * math.sqrt(length * length + width * width)
     half_length, half_width = length / 2, width / 2
-    # which replayed vehicles (at most other_length x other_width) can touch the ego's box
-    # or cost proximity, from their centre alone: within the collision radius, or ahead in the
-    # ego's corridor closer than the safe gap, or beside it closer than min_lat (a vehicle
-    # outside adds a gap the cost clips to 0); only these read their record further
+    # where a replayed vehicle's centre (at most other_length x other_width) must be to touch
+    # the ego's box (within near_sq) or to cost proximity (ahead in the ego's corridor closer
+    # than the safe gap, or beside it closer than min_lat; elsewhere it adds a gap the cost
+    # clips to 0); far_sq bounds both, so most vehicles are passed over on their distance
     pair_len, pair_wid = (length + other_length) / 2, (width + other_width) / 2
     near_sq = ego_reach + 0.5 * (other_length + other_width)
-    near_sq = near_sq * near_sq * (1.0 + 1e-9) + 1e-9  # slack for rounding
+    near_sq *= near_sq
     side_on = prox_on and min_lat > 0
     corridor = pair_wid + lat_margin
+    far_sq = near_sq
+    if prox_on:
+        front = (safe + pair_len) ** 2 + corridor**2
+        side = pair_len**2 + (pair_wid + max(min_lat, 0.0)) ** 2
+        far_sq = max(far_sq, front, side)
+    near_sq = near_sq * (1.0 + 1e-9) + 1e-9  # slack for rounding: never cuts a near one
+    far_sq = far_sq * (1.0 + 1e-9) + 1e-9
     # proximity: the cost is monotone in the gap, so the worst cost is the cost of the
     # smallest gap; tracking gaps needs no division per vehicle
     ahead_gap, side_gap = math.inf, math.inf
@@ -496,17 +503,20 @@ def _scan_vehicles(
             scratch_dist[w, m] = dist
             scratch_index[w, m] = n
             m += dist <= bound
+            if leader_on and dist <= range_sq:
+                along = dx * cos_h + dy * sin_h
+                if along > 0:
+                    band_index = math.floor((-dx * sin_h + dy * cos_h + lat_ref) / band + 0.5)
+                    if -1 <= band_index <= 1:
+                        j = 6 + (band_index if band_index >= 0 else 2)
+                        best = leader[w, j]  # the first minimum by column, in any visit order
+                        if along < best or (along == best and n < leader[w, j + 3]):
+                            leader[w, j] = along
+                            leader[w, j + 3] = n
+            if dist >= far_sq:
+                continue
             rel_x = dx * cos_h + dy * sin_h  # ego frame: ahead, left
-            lateral = -dx * sin_h + dy * cos_h
-            if leader_on and dist <= range_sq and rel_x > 0:
-                band_index = math.floor((lateral + lat_ref) / band + 0.5)
-                if -1 <= band_index <= 1:
-                    j = 6 + (band_index if band_index >= 0 else 2)
-                    best = leader[w, j]  # the first minimum by column, in any visit order
-                    if rel_x < best or (rel_x == best and n < leader[w, j + 3]):
-                        leader[w, j] = rel_x
-                        leader[w, j + 3] = n
-            rel_y = abs(lateral)
+            rel_y = abs(-dx * sin_h + dy * cos_h)
             near = dist < near_sq
             if prox_on:
                 near |= (rel_x > 0) & (rel_y < corridor) & (rel_x - pair_len < safe)

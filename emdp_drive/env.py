@@ -425,7 +425,7 @@ class DrivingTask:
         if self.sim.penalize_termination:
             self._term_columns.append((TERMINATION_PENALTY, self._rewards, 2))
         replay_valid = demos.unresponsive["valid"]
-        # the replay's vehicles per step in strips, so a slot's scan visits its neighbourhood
+        # the replay's vehicles per step in grid cells, so a slot's scan visits its neighbourhood
         # and not all N (_fused.SpatialIndex); small replays are cheaper to scan whole
         indexed = self._replay.shape[2] >= _fused.INDEX_MIN_VEHICLES
         index = (
