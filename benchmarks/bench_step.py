@@ -60,9 +60,10 @@ SWEEP = {32: (3, 11), 128: (4, 32), 512: (8, 64), 2048: (12, 171)}
 lane, so traffic density stays that of the benchmark log and the road grows (10.8 km at 2,048)."""
 
 
-def sweep_log(size: int):
+def sweep_log(size: int, duration: float = 120.0):
+    """The sweep's log for nominal N ``size``, ``duration`` [s] long at 0.1 s."""
     lanes, per_lane = SWEEP[size]
-    return lane_change_log(num_lanes=lanes, vehicles_per_lane=per_lane, duration=120.0, seed=0)
+    return lane_change_log(num_lanes=lanes, vehicles_per_lane=per_lane, duration=duration, seed=0)
 
 
 TERMS = dict(
@@ -223,7 +224,7 @@ def run_sweep(args) -> int:
     seconds = 1.0 if args.quick else 2.0
     repeats = 1 if args.quick else args.repeats
     sizes = [int(size) for size in args.sizes.split(",")]
-    logs = {size: sweep_log(size) for size in sizes}
+    logs = {size: sweep_log(size, args.duration) for size in sizes}
     threads = [1] + ([args.threads] if args.threads > 1 else [])
     plan = [(size, count) for size in sizes for count in threads]
     samples: dict[tuple[int, int], list[float]] = {key: [] for key in plan}
@@ -271,6 +272,7 @@ def run_sweep(args) -> int:
             "machine": {"arch": platform.machine(), "cores": os.cpu_count()},
             "batch": args.batch,
             "compete": args.compete,
+            "duration_s": args.duration,
             "highway_env_steps_per_s": highway,
             "rows": rows,
             "index": {str(size): stat for size, stat in stats.items()},
@@ -297,6 +299,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--threads", type=int, default=1, help="--sweep: also time this many")
     parser.add_argument(
         "--compete", action="store_true", help="--sweep: with a CPU-bound process running beside"
+    )
+    parser.add_argument(
+        "--duration", type=float, default=120.0, help="--sweep: length of the logs [s]"
     )
     args = parser.parse_args(argv)
     if args.sweep:
