@@ -4,6 +4,8 @@ proximity with boxes of very different sizes, and the work space shared between 
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -196,3 +198,29 @@ def test_serial_work_space_is_one_row_and_parallel_has_one_per_slot():
             log, ego="all", num_slots=16, backend="numba", threads=_fused.threads(), **TERMS
         )
         assert parallel._scene.scratch_dist.shape == (16, parallel._replay.shape[2])
+
+
+def test_threads_sleep_between_steps_unless_the_user_chose_a_wait_policy(monkeypatch):
+    """Spinning OpenMP threads made 2 threads slower than one whenever another process wanted
+    a core (issue 17): set_threads asks for a passive wait policy before numba starts its
+    threads, and leaves a policy the user set alone."""
+    if _fused.threads() < 2:
+        pytest.skip("needs NUMBA_NUM_THREADS >= 2")
+    import numba
+
+    before = numba.get_num_threads()
+    try:
+        for preset in (None, "ACTIVE"):
+            monkeypatch.setattr(_fused, "_wait_policy_set", [False])
+            monkeypatch.delenv("GOMP_SPINCOUNT", raising=False)
+            if preset is None:
+                monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
+            else:
+                monkeypatch.setenv("OMP_WAIT_POLICY", preset)
+            _fused.set_threads(1)  # one thread: nothing to decide yet
+            assert os.environ.get("OMP_WAIT_POLICY") == preset
+            _fused.set_threads(2)
+            assert numba.get_num_threads() == 2
+            assert os.environ["OMP_WAIT_POLICY"] == (preset or "PASSIVE")
+    finally:
+        numba.set_num_threads(before)
