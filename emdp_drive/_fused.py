@@ -161,7 +161,7 @@ site depends on an argument's position (:meth:`DrivingTask._setup_fused` builds 
 
 
 class Grid(IntEnum):
-    """Slots of the index's per-step records: ``SpatialIndex.grid`` [S, T, 3] float64 and
+    """Slots of the index's per-step records: ``SpatialIndex.grid`` [S, T, 4] float64 and
     ``SpatialIndex.shape`` [S, T, 4] int64 (one cache line each per slot and step)."""
 
     ORIGIN_U = 0  # grid: the smallest u of a valid vehicle [m]
@@ -196,8 +196,9 @@ of positions, so a scan reads the positions of the vehicles it visits in order, 
 record in the replay only when it is near enough to be tested further."""
 
 INDEX_MIN_VEHICLES = 32
-"""Replays with fewer columns N than this are scanned whole: there the index costs more than
-it saves (``benchmarks/bench_step.py --sweep``)."""
+"""Replays with fewer columns N than this are scanned whole (no index is built): with a few
+dozen vehicles the plain scan costs about what the indexed one does (N = 33 in
+``benchmarks/bench_step.py --sweep``), and the index would only take memory."""
 
 INDEX_CELL = (8.0, 32.0)
 """(length along u, height along v) [m] of the index's cells (larger in sparse steps,
