@@ -27,8 +27,8 @@ from typing import Any
 
 from .._process import Terminated, sigterm_raises
 from ..errors import ConfigError, EmdpError
+from ..eval import add_eval_parser, add_fidelity_parser
 from ..log_replay import DrivingLog
-from .eval import add_eval_parser, add_fidelity_parser
 
 __all__ = [
     "build_parser",

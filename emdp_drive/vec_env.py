@@ -19,7 +19,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvS
 
 from ..errors import ConfigError
 from ..render import TopDownView, render_topdown
-from .task import DrivingTask, LogsArg
+from ..task import DrivingTask, LogsArg
 from .vector import autoreset_step
 
 __all__ = ["BatchedVecEnv", "EgoReplayVecEnv"]

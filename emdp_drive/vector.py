@@ -18,7 +18,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from ..core import reset_pins
 from ..default_log import DEFAULT_LOG
 from ..errors import ConfigError
-from .task import DrivingTask, LogsArg
+from ..task import DrivingTask, LogsArg
 
 __all__ = [
     "AutoresetStep",

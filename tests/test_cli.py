@@ -10,8 +10,8 @@ import sys
 import _real_logs
 import numpy as np
 import pytest
+from emdp_drive.cli.commands import commands as cli
 
-from emdp_drive.cli import commands as cli
 from emdp_drive.log_replay import DrivingLog, load_log
 
 

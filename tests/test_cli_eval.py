@@ -14,11 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from emdp_drive.cli.commands import eval as cli_eval
 from emdp_drive.cli.eval import add_eval_parser, add_fidelity_parser, main, write_report
 from emdp_drive.evaluation import evaluate, load_suite
 from PIL import Image
-
-from emdp_drive.cli import eval as cli_eval
 
 SUITE = Path(__file__).resolve().parents[1] / "emdp_drive" / "suites" / "basic" / "suite.toml"
 
