@@ -25,7 +25,7 @@ import threading
 from collections.abc import Callable, Iterator
 from typing import Any
 
-__all__ = ["Terminated", "sigterm_raises", "start_child", "stop_child"]
+__all__ = ["Terminated", "die_with_parent", "sigterm_raises", "start_child", "stop_child"]
 
 _PR_SET_PDEATHSIG = 1
 
@@ -54,6 +54,21 @@ def _death_signal_preexec() -> Callable[[], None] | None:
             os.kill(os.getpid(), signal.SIGKILL)
 
     return preexec
+
+
+def die_with_parent(parent: int) -> None:
+    """Called first thing in a child Python process (e.g. a ``multiprocessing`` spawn worker):
+    ask the kernel to SIGKILL it when its parent dies (Linux), and exit at once when the parent
+    ``parent`` (its pid) is already gone. Elsewhere a no-op."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os.kill(os.getpid(), signal.SIGKILL)
 
 
 def start_child(args: list[str], **popen_kwargs: Any) -> subprocess.Popen[bytes]:

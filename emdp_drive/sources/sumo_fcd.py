@@ -37,8 +37,10 @@ __all__ = [
     "SPEED_LIMIT",
     "SUMO_DEFAULT_TYPES",
     "SUMO_VCLASS_SIZES",
+    "centre_to_sumo",
     "read_fcd",
     "read_vtypes",
+    "sumo_to_centre",
 ]
 
 DEFAULT_VEHICLE_SIZE = (5.0, 1.8)
@@ -105,6 +107,39 @@ _FCD_FIX = (
     "SUMO writes this attribute in every <vehicle> of --fcd-output; re-record without "
     "--fcd-output.attributes restricting it, or repair the file"
 )
+
+
+# -- the pose conversion at the boundary ------------------------------------------------------
+
+
+def sumo_to_centre(
+    x: np.ndarray, y: np.ndarray, angle: np.ndarray, length: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """SUMO's front-bumper centre ``x, y`` [m] and compass ``angle`` [deg, 0 = north,
+    clockwise] of vehicles ``length`` [m] long -> box centre ``x, y`` [m] and heading [rad,
+    CCW from +x] (not wrapped; :class:`DrivingLog` wraps)."""
+    heading = np.radians(90.0 - np.asarray(angle, np.float64))
+    half = 0.5 * np.asarray(length, np.float64)
+    return (
+        np.asarray(x, np.float64) - half * np.cos(heading),
+        np.asarray(y, np.float64) - half * np.sin(heading),
+        heading,
+    )
+
+
+def centre_to_sumo(
+    x: np.ndarray, y: np.ndarray, heading: np.ndarray, length: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inverse of :func:`sumo_to_centre`: box centre and heading [rad, CCW from +x] -> front
+    bumper ``x, y`` [m] and compass angle [deg] in [0, 360) (what ``moveToXY`` takes)."""
+    heading = np.asarray(heading, np.float64)
+    half = 0.5 * np.asarray(length, np.float64)
+    angle = np.mod(90.0 - np.degrees(heading), 360.0)
+    return (
+        np.asarray(x, np.float64) + half * np.cos(heading),
+        np.asarray(y, np.float64) + half * np.sin(heading),
+        angle,
+    )
 
 
 # -- vehicle types --------------------------------------------------------------------------------
@@ -462,11 +497,13 @@ def read_fcd(
     step = as_buffer(parser.step, np.int64)
     column = as_buffer(parser.column, np.int64)
     kind = as_buffer(parser.type_index, np.int64)
-    heading = np.radians(90.0 - as_buffer(parser.angle, np.float64))
     length = type_length[kind]
-    half = 0.5 * length
-    centre_x = as_buffer(parser.x, np.float64) - half * np.cos(heading)
-    centre_y = as_buffer(parser.y, np.float64) - half * np.sin(heading)
+    centre_x, centre_y, heading = sumo_to_centre(
+        as_buffer(parser.x, np.float64),
+        as_buffer(parser.y, np.float64),
+        as_buffer(parser.angle, np.float64),
+        length,
+    )
     valid = np.zeros(shape, bool)
     valid[step, column] = True
     ids = list(parser.ids)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import hashlib
 import os
 import re
 import shutil
@@ -30,7 +31,15 @@ from ..log_replay import DrivingLog
 from ._stream import stream_xml
 from .sumo_fcd import _progress_bar, read_fcd
 
-__all__ = ["SumoScenario", "find_sumo_binary", "list_scenarios", "record_sumo", "resolve_scenario"]
+__all__ = [
+    "SumoScenario",
+    "file_digest",
+    "find_sumo_binary",
+    "list_scenarios",
+    "record_sumo",
+    "resolve_scenario",
+    "sumo_command",
+]
 
 _SCENARIOS_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 
@@ -195,34 +204,17 @@ def record_sumo(
     binary = find_sumo_binary("sumo")
     keep = Path(fcd_out) if fcd_out is not None else None
     with sigterm_raises(), tempfile.TemporaryDirectory(prefix="emdp_sumo_") as tmp:
-        args = [binary]
-        if files.config_file is not None:
-            args += ["-c", str(files.config_file)]
-        else:
-            args += ["-n", str(files.net_file), "-r", ",".join(str(p) for p in files.route_files)]
-            if files.additional_files:
-                args += ["-a", ",".join(str(p) for p in files.additional_files)]
-        end = begin + duration + 0.5 * step_length  # so the last step at begin + duration runs
-        args += [
-            "--begin", f"{begin:.6f}",
-            "--end", f"{end:.6f}",
-            "--step-length", f"{step_length:.6f}",
-            "--seed", str(int(seed)),
-            "--fcd-output", "",  # set below: the temp folder's file or a temp beside fcd_out
-            "--precision", "6",
-            "--xml-validation", "never",
-            "--duration-log.disable", "true",
-            "--no-warnings", "true",
-        ]  # fmt: skip
-        if lanechange_duration is not None:
-            args += ["--lanechange.duration", f"{lanechange_duration:g}"]
-        if lateral_resolution is not None:
-            args += [
-                "--lateral-resolution",
-                f"{lateral_resolution:g}",
-                "--lanechange.duration",
-                "0",
-            ]
+        args = sumo_command(
+            files,
+            binary=binary,
+            begin=begin,
+            end=begin + duration + 0.5 * step_length,  # so the last step at begin + duration runs
+            step_length=step_length,
+            seed=seed,
+            lanechange_duration=lanechange_duration,
+            lateral_resolution=lateral_resolution,
+        )
+        args += ["--fcd-output", "", "--precision", "6"]  # the FCD path is set below
         bar = _progress_bar(progress, total=duration, unit="s", desc=f"sumo {files.name}")
         if bar is not None:
             period = max(1, round(1.0 / step_length))
@@ -273,6 +265,12 @@ def record_sumo(
                 else "instant"
             ),
             "sumo_version": version,
+            # what the live closed loop (emdp_drive.live_sumo) needs to rerun this traffic
+            "lanechange_duration": lanechange_duration,
+            "lateral_resolution": lateral_resolution,
+            "sumo_args": list(sumo_args),
+            "net_file": files.net_file.name,
+            "net_sha256": file_digest(files.net_file),
         }
         return read_fcd(
             fcd_path,
@@ -282,6 +280,52 @@ def record_sumo(
             step_length=step_length,
             metadata=metadata,
         )
+
+
+def sumo_command(
+    files: SumoScenario,
+    *,
+    binary: str,
+    begin: float,
+    end: float,
+    step_length: float,
+    seed: int,
+    lanechange_duration: float | None = 3.0,
+    lateral_resolution: float | None = None,
+) -> list[str]:
+    """The SUMO command line of a run of ``files`` from ``begin`` to ``end`` [s]: the one
+    :func:`record_sumo` uses, and the one the live closed loop (:mod:`emdp_drive.live_sumo`)
+    starts libsumo with, so that both simulate the same traffic."""
+    args = [binary]
+    if files.config_file is not None:
+        args += ["-c", str(files.config_file)]
+    else:
+        args += ["-n", str(files.net_file), "-r", ",".join(str(p) for p in files.route_files)]
+        if files.additional_files:
+            args += ["-a", ",".join(str(p) for p in files.additional_files)]
+    args += [
+        "--begin", f"{begin:.6f}",
+        "--end", f"{end:.6f}",
+        "--step-length", f"{step_length:.6f}",
+        "--seed", str(int(seed)),
+        "--xml-validation", "never",
+        "--duration-log.disable", "true",
+        "--no-warnings", "true",
+    ]  # fmt: skip
+    if lanechange_duration is not None:
+        args += ["--lanechange.duration", f"{lanechange_duration:g}"]
+    if lateral_resolution is not None:
+        args += ["--lateral-resolution", f"{lateral_resolution:g}", "--lanechange.duration", "0"]
+    return args
+
+
+def file_digest(path: str | os.PathLike[str]) -> str:
+    """SHA-256 (hex) of a file: the log's fingerprint of the network it was recorded on."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for chunk in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
 
 
 _STEP_PATTERN = re.compile(rb"Step #(\d+(?:\.\d+)?)")
