@@ -14,8 +14,8 @@ writes) up to the scenario's start, then hands the ego to the policy:
   (:func:`~emdp_drive.sources.sumo_fcd.centre_to_sumo`); the ego's speed and lane-change modes
   are 0, so SUMO never corrects it, and SUMO reads its speed from the distance moved;
 * SUMO advances one step; the other vehicles' poses are read back
-  (:func:`~emdp_drive.sources.sumo_fcd.sumo_to_centre`) in the log's column order, vehicles
-  unknown to the log appended after them;
+  (:func:`~emdp_drive.sources.sumo_fcd.sumo_to_centre`) in the log's column order (the
+  eMDP's layout: the ego's own column is never valid), vehicles unknown to the log appended;
 * the metrics are :func:`emdp_drive.metrics.compute_metrics` on that rollout: ADE/FDE against
   the *logged* ego, collisions, TTC and gaps against the *live* traffic, off-road on the log's
   road, progress along the logged path. Results are :class:`~emdp_drive.evaluate.Report` s,
@@ -39,6 +39,7 @@ import multiprocessing
 import multiprocessing.connection
 import os
 import pickle
+import signal
 import time
 import traceback
 from collections.abc import Iterable, Mapping, Sequence
@@ -288,7 +289,7 @@ class _Job:
     ttc_horizon: float
     terminate_on_collision: bool
     keep_rollouts: bool
-    fault: str | None = None  # tests only: "crash" makes the worker die mid-run
+    fault: str | None = None  # tests only: see _inject_fault
 
 
 def _libsumo() -> Any:
@@ -316,6 +317,16 @@ def _build_actor(job: _Job, task: LiveTask) -> Any:
         else:
             policy = name
     return as_actor(policy)
+
+
+def _inject_fault(fault: str, sumo: Any) -> None:
+    """Tests only: what a broken run looks like from outside, at step 5."""
+    if fault == "crash":  # a segfault in SUMO kills the process like this
+        os.kill(os.getpid(), signal.SIGKILL)
+    elif fault == "hang":
+        time.sleep(3600)
+    elif fault == "sumo-error":  # SUMO raises its own error (libsumo.TraCIException)
+        sumo.vehicle.getSpeed("no such vehicle")
 
 
 def _read_vehicles(sumo: Any, lengths: Mapping[str, float]) -> dict[str, tuple[float, ...]]:
@@ -366,7 +377,8 @@ def _run_job(job: _Job) -> ScenarioResult:
     log, dt = scenario.log, scenario.log.dt
     ego_column = scenario.ego_column()
     ego_id = str(log.ids[ego_column])
-    other_ids = [str(v) for c, v in enumerate(log.ids) if c != ego_column]
+    # the eMDP's layout: every log column (the ego's own never valid), new ids appended
+    other_ids = [str(v) for v in log.ids]
     column = {vid: c for c, vid in enumerate(other_ids)}
     # the log's sizes (the sizes its boxes were drawn with) where the log knows the vehicle
     lengths = {
@@ -414,8 +426,8 @@ def _run_job(job: _Job) -> ScenarioResult:
                 action = actor(context)
             physical = live.physical_action(action)
             ego = task.kernel.step(ego, live.sim.unresponsive, physical)
-            if job.fault == "crash" and t == 5:
-                os._exit(7)  # what a SUMO segfault looks like from outside
+            if job.fault is not None and t == 5:
+                _inject_fault(job.fault, sumo)
             ego_in_sumo = ego_in_sumo and ego_id in sumo.vehicle.getIDList()
             if ego_in_sumo:
                 fx, fy, angle = centre_to_sumo(ego[0, 0], ego[0, 1], ego[0, 2], ego_length)
@@ -578,8 +590,6 @@ def _failed(scenario: Scenario, message: str) -> ScenarioResult:
 
 def _exit_text(code: int | None) -> str:
     if code is not None and code < 0:
-        import signal
-
         try:
             return f"killed by {signal.Signals(-code).name}"
         except ValueError:
