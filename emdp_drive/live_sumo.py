@@ -750,8 +750,15 @@ def evaluate_live(
     Every scenario is checked before any SUMO starts (:func:`live_run_of`), so bad input
     raises :class:`ConfigError`; what fails once SUMO runs fails that scenario only.
     """
+    saved = getattr(policy, "task_layout", None)
+    if isinstance(policy, (str, os.PathLike)) and Path(policy).suffix in (".zip", ".pt"):
+        from .layout import load_policy
+
+        if not Path(policy).is_file():
+            raise ConfigError(f"{policy}: no such model file; pass a saved SB3 (.zip) or BC (.pt)")
+        saved = load_policy(policy, algo).task_layout  # the layout the workers will see
     layout = _resolve_layout(
-        getattr(policy, "task_layout", None),
+        saved,
         action=action,
         observation=observation,
         steps_per_action=steps_per_action,

@@ -5,6 +5,7 @@ SUMO run fails its scenario only and leaves no process behind."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import multiprocessing
 import os
 import shutil
@@ -264,3 +265,78 @@ def test_workers_die_with_a_killed_parent(tmp_path):
         if parent.poll() is None:
             parent.kill()
             parent.wait()
+
+
+# -- command line ----------------------------------------------------------------------------
+
+
+def _suite(tmp_path: Path, log, end: float = 14.0) -> Path:
+    log.save(tmp_path / "highway.npz")
+    suite = tmp_path / "suite.toml"
+    suite.write_text(
+        textwrap.dedent(
+            f"""
+            [suite]
+            name = "live"
+            [suite.thresholds]
+            max_ade = 1.0
+            [[scenario]]
+            name = "highway"
+            log = "highway.npz"
+            ego = "ego"
+            start = 10.0
+            end = {end}
+            """
+        )
+    )
+    return suite
+
+
+def test_cli_eval_simulator_sumo_writes_the_report_and_gates(highway_log, tmp_path, capsys):
+    from emdp_drive.cli import main
+
+    suite = _suite(tmp_path, highway_log)
+    common = ["--suite", str(suite), "--simulator", "sumo", "--no-progress", "--no-clips"]
+    assert main(["eval", "--policy", "expert", "--report", str(tmp_path / "a"), *common]) == 0
+    data = json.loads((tmp_path / "a" / "report.json").read_text())
+    assert data["passed"] and data["scenarios"][0]["steps"] == 40
+    assert data["scenarios"][0]["metrics"]["ade"] < 0.1
+    # constant velocity drifts from the accelerating expert: max_ade fails, exit 1
+    code = main(["eval", "--policy", "constant-velocity", "--report", str(tmp_path / "b"), *common])
+    assert code == 1
+    assert "FAIL highway (max_ade" in capsys.readouterr().out
+
+
+def test_cli_eval_simulator_sumo_bad_input_exits_2_naming_the_log(highway_log, tmp_path, capsys):
+    from emdp_drive.cli import main
+
+    orphan = dataclasses.replace(highway_log, metadata={})
+    suite = _suite(tmp_path, orphan)
+    code = main(
+        ["eval", "--policy", "expert", "--suite", str(suite), "--simulator", "sumo",
+         "--report", str(tmp_path / "out"), "--no-progress"]
+    )  # fmt: skip
+    assert code == 2
+    assert "metadata['scenario'] is missing" in capsys.readouterr().err
+
+
+def test_cli_gap_prints_both_simulators_and_writes_json(highway_log, tmp_path, capsys):
+    from emdp_drive.cli import main
+
+    window = highway_log.slice_steps(100, 141)  # 10..14 s; slicing keeps the SUMO metadata
+    path = window.save(tmp_path / "window.npz")
+    out = tmp_path / "gap.json"
+    args = ["gap", "--policy", "expert", "--policy", "constant-velocity", str(path)]
+    assert main([*args, "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert (
+        "| highway | expert | sumo |" in text and "| highway | constant-velocity | emdp |" in text
+    )
+    data = json.loads(out.read_text())
+    rows = {(r["simulator"], r["policy"]): r for r in data["rows"]}
+    assert set(rows) == {
+        (sim, pol) for sim in ("emdp", "sumo") for pol in ("expert", "constant-velocity")
+    }
+    assert rows[("sumo", "expert")]["metrics"]["ade"] < 0.1
+    assert data["bounds"]["window"]["bound"] > 0
+    assert main(["gap", "--policy", "expert"]) == 2  # nothing to run on

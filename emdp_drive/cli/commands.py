@@ -4,6 +4,7 @@
     emdp-drive record highway-env --env highway-v0 --duration 60 --out log.npz
     emdp-drive convert fcd.xml.gz --net net.xml --routes rou.xml --out log.npz
     emdp-drive info log.npz
+    emdp-drive gap --policy idm --scenario highway   # eMDP vs live SUMO (docs/replay_gap.md)
 
 Adding a subcommand: write ``_add_<name>(subparsers)`` that builds its parser and sets
 ``func=<handler>``, where the handler takes the parsed ``argparse.Namespace`` and returns an exit
@@ -29,6 +30,7 @@ from .._process import Terminated, sigterm_raises
 from ..errors import ConfigError, EmdpError
 from ..log_replay import DrivingLog
 from .eval import add_eval_parser, add_fidelity_parser
+from ..cli_gap import add_gap_parser
 
 __all__ = [
     "build_parser",
@@ -353,6 +355,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_info(subparsers)
     add_eval_parser(subparsers)
     add_fidelity_parser(subparsers)
+    add_gap_parser(subparsers)
     return parser
 
 

@@ -16,6 +16,10 @@
 The exit status is 1 when a threshold fails (0 when all pass, 2 on bad input, 3 on an internal
 error, never 1 for a crash), so it can gate CI.
 
+``--simulator sumo`` runs the same suite in live SUMO instead of the eMDP
+(:func:`emdp_drive.live_sumo.evaluate_live`: the other vehicles react to the ego); the report
+is the same, a scenario whose SUMO run failed fails with its message.
+
 ``emdp-drive fidelity log.npz`` prints the kernel-vs-log one-step divergence ``K_bar`` and the
 Lemma 5.2 value-error bound.
 
@@ -820,15 +824,32 @@ def _load_policy(spec: str, algo: str) -> Any:
 def run_eval(args: argparse.Namespace) -> int:
     """Handler of ``emdp-drive eval``: evaluate, write the report, return the exit status."""
     try:
-        policy = _load_policy(args.policy, args.algo)
-        report = evaluate(
-            policy,
-            args.suite,
-            batch_size=args.batch_size,
-            executor=args.executor,
-            action=args.action,
-            progress=not args.no_progress,
-        )
+        if getattr(args, "simulator", "emdp") == "sumo":
+            from .live_sumo import evaluate_live
+
+            policy = args.policy  # each SUMO worker loads it (a name or a model file)
+            report = evaluate_live(
+                policy,
+                args.suite,
+                sumo_scenario=args.sumo_scenario,
+                workers=args.workers,
+                action=args.action,
+                algo=args.algo,
+                progress=not args.no_progress,
+            )
+            for r in report.results:
+                if r.termination.startswith("error"):
+                    print(f"emdp-drive eval: {r.name}: {r.termination}", file=sys.stderr)
+        else:
+            policy = _load_policy(args.policy, args.algo)
+            report = evaluate(
+                policy,
+                args.suite,
+                batch_size=args.batch_size,
+                executor=args.executor,
+                action=args.action,
+                progress=not args.no_progress,
+            )
         provenance = collect_provenance(report, policy=args.policy, suite=args.suite)
         paths = write_report(
             report, args.report, clips=not args.no_clips, provenance=provenance, junit=args.junit
@@ -905,6 +926,24 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--batch-size", type=int, default=16, help="scenarios per batched task")
     parser.add_argument("--executor", default="local", choices=("local", "ray"))
+    parser.add_argument(
+        "--simulator",
+        default="emdp",
+        choices=("emdp", "sumo"),
+        help="emdp: the others replayed as logged (default); sumo: rerun each log's SUMO "
+        "simulation live, the others driven by SUMO and reacting to the ego "
+        "(emdp_drive.live_sumo; --policy may also be idm)",
+    )
+    parser.add_argument(
+        "--sumo-scenario",
+        default=None,
+        metavar="PATH",
+        help="with --simulator sumo: the SUMO files of every log (a shipped scenario name, a "
+        "folder or a .sumocfg); default: each log's metadata['scenario']",
+    )
+    parser.add_argument(
+        "--workers", type=int, default=2, help="with --simulator sumo: SUMO processes at a time"
+    )
     parser.add_argument(
         "--no-clips", action="store_true", help="skip the GIFs of failing scenarios"
     )

@@ -1,0 +1,229 @@
+"""The replay gap, measured (issue 18): every policy in the eMDP and in live SUMO, on every
+shipped scenario family, with the return gap against Lemma 5.2's bound.
+
+For each family in ``emdp_drive/scenarios/`` and each of ``--seeds`` SUMO seeds, record a
+log with :func:`~emdp_drive.sources.sumo.record_sumo` and cut one ``--window`` second scenario
+from it, starting 1 s after the ego enters. Policies, roughly from best to worst imitation:
+
+* ``expert``: expert replay (tracks the logged ego; its eMDP return is ~0);
+* ``idm``: the IDM reference with lane keeping (:class:`~emdp_drive.baselines.reference.IDMPolicy`);
+* ``bc``: behaviour cloning on the inverse-kernel labels of the same logs' egos;
+* ``ppo``: PPO in the eMDP of the same logs, ``--ppo-steps`` steps (0 skips it);
+* ``cv``: constant velocity; ``random``: uniform random actions.
+
+Each runs closed loop in both simulators (:data:`emdp_drive.replay_gap.SIMULATORS`): the
+eMDP (others replayed) and live SUMO (others driven by SUMO, reacting). Outputs in ``--out``:
+``replay_gap.md`` (table), ``replay_gap.json`` (every row and number), ``replay_gap.png``.
+
+    python benchmarks/replay_gap.py                          # docs/results/replay-gap (~4 min)
+    python benchmarks/replay_gap.py --seeds 3                # three scenarios per family
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import tempfile
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+
+from emdp_drive._atomic import atomic_write, atomic_write_bytes  # noqa: E402
+from emdp_drive.evaluate import Scenario  # noqa: E402
+from emdp_drive.replay_gap import GapTable, replay_gap  # noqa: E402
+from emdp_drive.sources.sumo import list_scenarios, record_sumo  # noqa: E402
+
+POLICIES = ("expert", "idm", "bc", "ppo", "cv", "random")
+
+
+@dataclass(frozen=True)
+class Args:
+    """Settings of one run."""
+
+    families: tuple[str, ...] = ()
+    """SUMO scenario families (default: every shipped one)."""
+    seeds: int = 1
+    """Recordings (SUMO seeds 0..seeds-1) per family; one scenario each."""
+    window: float = 15.0
+    """Scenario length [s]."""
+    ppo_steps: int = 10_000
+    """PPO environment steps (0: no PPO row)."""
+    bc_epochs: int = 30
+    """Behaviour-cloning epochs."""
+    gamma: float = 0.95
+    """Discount of the return and of Lemma 5.2."""
+    workers: int = 2
+    """Live SUMO processes at a time."""
+    out: str = "docs/results/replay-gap"
+    """Output folder."""
+
+
+def scenarios_of(args: Args) -> list[Scenario]:
+    """One scenario per (family, seed)."""
+    out = []
+    for family in args.families or tuple(list_scenarios()):
+        for seed in range(args.seeds):
+            log = record_sumo(family, duration=args.window + 8.0, seed=seed)
+            runs = log.presence_intervals(log.index_of("ego"))
+            first, stop = runs[0]
+            start = float(log.times[first]) + 1.0
+            end = min(start + args.window, float(log.times[stop - 1]))
+            out.append(Scenario(name=f"{family}-s{seed}", log=log, ego="ego", start=start, end=end))
+    return out
+
+
+def train_policies(args: Args, scenarios: list[Scenario], folder: Path) -> dict[str, Any]:
+    """The policies by label (BC and PPO trained on the scenarios' egos in the eMDP)."""
+    from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs
+    from emdp_drive.baselines.reference import IDMPolicy
+    from emdp_drive.env import DrivingTask, EgoReplayEnv
+
+    logs = [s.sub_log() for s in scenarios]
+    policies: dict[str, Any] = {"expert": "expert", "idm": IDMPolicy(DrivingTask(logs))}
+    env = EgoReplayEnv(logs, terminations=())
+    observations, actions = expert_pairs(env)
+    bc = BehaviourCloning(
+        observation_shape=env.observation_space.shape,
+        action_kind="continuous",
+        num_actions=2,
+        config=BCConfig(epochs=args.bc_epochs),
+    )
+    bc.fit(observations, actions)
+    policies["bc"] = bc
+    if args.ppo_steps > 0:
+        from emdp_drive.baselines import training as tr
+
+        venv = tr.driving_vec_env(logs, 16, seed=0)
+        model = tr.make_ppo(venv, seed=0)
+        model.learn(total_timesteps=args.ppo_steps)
+        path = tr.save_model(model, folder / "ppo.zip")
+        policies["ppo"] = str(path)  # each runner loads it (live SUMO: in every worker)
+    policies["cv"] = "constant-velocity"
+    policies["random"] = "random"
+    return policies
+
+
+def run(args: Args) -> GapTable:
+    started = time.perf_counter()
+    scenarios = scenarios_of(args)
+    with tempfile.TemporaryDirectory(prefix="replay_gap_") as tmp:
+        policies = train_policies(args, scenarios, Path(tmp))
+        trained = time.perf_counter() - started
+        timings = {}
+        tables = []
+        for label, policy in policies.items():
+            begin = time.perf_counter()
+            tables.append(
+                replay_gap({label: policy}, scenarios, gamma=args.gamma, workers=args.workers)
+            )
+            timings[label] = time.perf_counter() - begin
+    rows = tuple(r for t in tables for r in t.rows)
+    table = GapTable(rows, tables[0].bounds, args.gamma, 1.0)
+    table.notes.append(
+        f"{len(scenarios)} scenarios of {args.window:g} s, {platform.processor() or 'cpu'}, "
+        f"{time.perf_counter() - started:.0f} s in all ({trained:.0f} s recording and training; "
+        + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items())
+        + ")"
+    )
+    return table
+
+
+def plot(table: GapTable, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    summary = table.summary()
+    policies = list(dict.fromkeys(e["policy"] for e in summary))
+
+    def mean_over_families(simulator: str, key: str) -> list[float]:
+        return [
+            float(
+                np.nanmean(
+                    [e[key] for e in summary if e["policy"] == p and e["simulator"] == simulator]
+                )
+            )
+            for p in policies
+        ]
+
+    figure, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
+    x = np.arange(len(policies))
+    left.bar(x - 0.2, mean_over_families("emdp", "collided"), 0.4, label="eMDP (replay)")
+    left.bar(x + 0.2, mean_over_families("sumo", "collided"), 0.4, label="live SUMO")
+    left.set_xticks(x, policies)
+    left.set_ylabel("collision rate")
+    left.set_title("collisions: replayed vs reacting traffic")
+    left.legend()
+    gaps = [max(v, 1e-6) for v in mean_over_families("sumo", "return_gap")]
+    bounds = mean_over_families("sumo", "bound")
+    right.bar(x - 0.2, gaps, 0.4, label="|V_SUMO - V_eMDP| (measured)")
+    right.bar(x + 0.2, bounds, 0.4, label="Lemma 5.2 bound (K_bar of the log)")
+    right.set_yscale("log")
+    right.set_xticks(x, policies)
+    right.set_ylabel(f"discounted return gap (gamma={table.gamma:g}) [m]")
+    right.set_title("return gap against the bound")
+    right.legend(fontsize=8)
+    figure.tight_layout()
+    atomic_write(path, lambda temp: figure.savefig(temp, format="png", dpi=90))
+    plt.close(figure)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    defaults = Args()
+    parser.add_argument("--families", nargs="*", default=list(defaults.families))
+    parser.add_argument("--seeds", type=int, default=defaults.seeds)
+    parser.add_argument("--window", type=float, default=defaults.window)
+    parser.add_argument("--ppo-steps", type=int, default=defaults.ppo_steps)
+    parser.add_argument("--bc-epochs", type=int, default=defaults.bc_epochs)
+    parser.add_argument("--gamma", type=float, default=defaults.gamma)
+    parser.add_argument("--workers", type=int, default=defaults.workers)
+    parser.add_argument("--out", default=defaults.out)
+    parsed = parser.parse_args(argv)
+    args = Args(
+        families=tuple(parsed.families),
+        seeds=parsed.seeds,
+        window=parsed.window,
+        ppo_steps=parsed.ppo_steps,
+        bc_epochs=parsed.bc_epochs,
+        gamma=parsed.gamma,
+        workers=parsed.workers,
+        out=parsed.out,
+    )
+    table = run(args)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    command = (
+        "python benchmarks/replay_gap.py"
+        + (" " + " ".join(argv if argv is not None else sys.argv[1:])).rstrip()
+    )
+    text = (
+        f"# Replay gap: eMDP vs live SUMO\n\nRegenerate: `{command}`\n\n"
+        + table.markdown()
+        + "\n\n"
+        + "\n".join(f"- {note}" for note in table.notes)
+        + "\n"
+    )
+    atomic_write_bytes(out / "replay_gap.md", text.encode())
+    data = {"args": asdict(args), "command": command, **table.to_dict()}
+    atomic_write_bytes(
+        out / "replay_gap.json", json.dumps(data, indent=1, allow_nan=False).encode()
+    )
+    plot(table, out / "replay_gap.png")
+    print(table.markdown())
+    print("\n".join(table.notes))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
