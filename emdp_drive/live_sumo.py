@@ -332,24 +332,21 @@ def _inject_fault(fault: str, sumo: Any) -> None:
 def _read_vehicles(sumo: Any, lengths: Mapping[str, float]) -> dict[str, tuple[float, ...]]:
     """SUMO's vehicles now: id -> (x, y, heading, speed, length, width), box centre."""
     vehicle = sumo.vehicle
-    out = {}
-    for vid in vehicle.getIDList():  # TraCI's API is per vehicle; SUMO's own step dominates
-        length = lengths.get(vid)
-        if length is None:
-            length = vehicle.getLength(vid)
-        x, y = vehicle.getPosition(vid)
-        cx, cy, heading = sumo_to_centre(
-            np.float64(x), np.float64(y), np.float64(vehicle.getAngle(vid)), np.float64(length)
-        )
-        out[vid] = (
-            float(cx),
-            float(cy),
-            math.remainder(float(heading), 2 * math.pi),
-            float(vehicle.getSpeed(vid)),
-            float(length),
-            float(vehicle.getWidth(vid)),
-        )
-    return out
+    ids = [str(v) for v in vehicle.getIDList()]
+    if not ids:
+        return {}
+    # TraCI's getters are per vehicle; SUMO's own step dominates the cost
+    front = np.array([vehicle.getPosition(v) for v in ids], np.float64)
+    angle = np.array([vehicle.getAngle(v) for v in ids], np.float64)
+    speed = np.array([vehicle.getSpeed(v) for v in ids], np.float64)
+    length = np.array(
+        [lengths[v] if v in lengths else vehicle.getLength(v) for v in ids], np.float64
+    )
+    width = np.array([vehicle.getWidth(v) for v in ids], np.float64)
+    x, y, heading = sumo_to_centre(front[:, 0], front[:, 1], angle, length)
+    heading = (heading + np.pi) % (2 * np.pi) - np.pi
+    block = np.stack([x, y, heading, speed, length, width], axis=-1)
+    return {vid: tuple(row) for vid, row in zip(ids, block.tolist(), strict=True)}
 
 
 def _run_job(job: _Job) -> ScenarioResult:
@@ -430,9 +427,9 @@ def _run_job(job: _Job) -> ScenarioResult:
                 _inject_fault(job.fault, sumo)
             ego_in_sumo = ego_in_sumo and ego_id in sumo.vehicle.getIDList()
             if ego_in_sumo:
-                fx, fy, angle = centre_to_sumo(ego[0, 0], ego[0, 1], ego[0, 2], ego_length)
+                fx, fy, angle = centre_to_sumo(ego[:, 0], ego[:, 1], ego[:, 2], [ego_length])
                 sumo.vehicle.moveToXY(
-                    ego_id, "", -1, float(fx), float(fy), float(angle), keepRoute=2
+                    ego_id, "", -1, float(fx[0]), float(fy[0]), float(angle[0]), keepRoute=2
                 )
             sumo.simulationStep()
             now = _read_vehicles(sumo, lengths)

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ConfigError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
@@ -113,7 +114,7 @@ _FCD_FIX = (
 
 
 def sumo_to_centre(
-    x: np.ndarray, y: np.ndarray, angle: np.ndarray, length: np.ndarray
+    x: ArrayLike, y: ArrayLike, angle: ArrayLike, length: ArrayLike
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """SUMO's front-bumper centre ``x, y`` [m] and compass ``angle`` [deg, 0 = north,
     clockwise] of vehicles ``length`` [m] long -> box centre ``x, y`` [m] and heading [rad,
@@ -128,7 +129,7 @@ def sumo_to_centre(
 
 
 def centre_to_sumo(
-    x: np.ndarray, y: np.ndarray, heading: np.ndarray, length: np.ndarray
+    x: ArrayLike, y: ArrayLike, heading: ArrayLike, length: ArrayLike
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Inverse of :func:`sumo_to_centre`: box centre and heading [rad, CCW from +x] -> front
     bumper ``x, y`` [m] and compass angle [deg] in [0, 360) (what ``moveToXY`` takes)."""
