@@ -135,7 +135,8 @@ def live_run_of(
 ) -> LiveRun:
     """The :class:`LiveRun` of ``scenario``'s log, from its metadata (``record_sumo`` writes
     ``scenario``, ``seed``, ``step_length``, ``begin``, the lane-change model and the
-    network's SHA-256); ``sumo_scenario`` overrides where the SUMO files are.
+    network's SHA-256); ``sumo_scenario`` overrides where the SUMO files are: a scenario, or a
+    folder holding one folder per ``metadata['scenario']`` name.
 
     Raises :class:`ConfigError` naming the log file and the field when the log cannot be
     rerun: not a SUMO recording, its SUMO files missing, another network than the one recorded
@@ -144,6 +145,14 @@ def live_run_of(
     where = _where(scenario)
     meta = scenario.log.metadata
     spec = sumo_scenario if sumo_scenario is not None else meta.get("scenario")
+    named = meta.get("scenario")
+    if (
+        sumo_scenario is not None
+        and isinstance(named, str)
+        and not isinstance(sumo_scenario, SumoScenario)
+        and (Path(sumo_scenario) / named).is_dir()
+    ):  # a folder of scenario folders, one per metadata['scenario']
+        spec = Path(sumo_scenario) / named
     if spec is None:
         raise ConfigError(
             f"{where}: field metadata['scenario'] is missing, so the SUMO run behind this log is "
@@ -736,7 +745,8 @@ def evaluate_live(
             path of a saved model (``.zip`` SB3 with ``algo``, ``.pt`` BC) the workers load.
         scenarios: as :func:`~emdp_drive.evaluate.evaluate`; every log must come from SUMO
             (:func:`live_run_of`).
-        sumo_scenario: the SUMO files of every log, overriding ``metadata['scenario']``.
+        sumo_scenario: the SUMO files of every log, overriding ``metadata['scenario']``, or a
+            folder with one scenario folder per ``metadata['scenario']`` name.
         workers: SUMO processes at a time (one per scenario).
         timeout: seconds one scenario may take before its process is killed and it fails.
         action, observation, steps_per_action, kernel_params, meta_actions, ttc_horizon,

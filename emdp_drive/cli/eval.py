@@ -939,7 +939,8 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
         default=None,
         metavar="PATH",
         help="with --simulator sumo: the SUMO files of every log (a shipped scenario name, a "
-        "folder or a .sumocfg); default: each log's metadata['scenario']",
+        "folder or a .sumocfg), or a folder of scenario folders named by each log's "
+        "metadata['scenario']; default: metadata['scenario'] itself",
     )
     parser.add_argument(
         "--workers", type=int, default=2, help="with --simulator sumo: SUMO processes at a time"
