@@ -39,7 +39,7 @@ if str(REPO) not in sys.path:
 
 from emdp_drive._atomic import atomic_write, atomic_write_bytes  # noqa: E402
 from emdp_drive.evaluate import Scenario  # noqa: E402
-from emdp_drive.replay_gap import GapTable, replay_gap  # noqa: E402
+from emdp_drive.replay_gap import GapRow, GapTable, replay_gap  # noqa: E402
 from emdp_drive.sources.sumo import list_scenarios, record_sumo  # noqa: E402
 
 POLICIES = ("expert", "idm", "bc", "ppo", "cv", "random")
@@ -137,6 +137,40 @@ def run(args: Args) -> GapTable:
     return table
 
 
+def load_table(path: Path) -> GapTable:
+    """A :class:`GapTable` from a ``replay_gap.json`` (null: inf, or NaN for failed runs)."""
+    data = json.loads(path.read_text())
+
+    def number(value: Any, failed: bool) -> float:
+        if value is None:
+            return float("nan") if failed else float("inf")
+        return float(value)
+
+    rows = tuple(
+        GapRow(
+            simulator=r["simulator"],
+            policy=r["policy"],
+            scenario=r["scenario"],
+            family=r["family"],
+            metrics={
+                k: number(v, r["termination"].startswith("error")) for k, v in r["metrics"].items()
+            },
+            value=number(r["value"], True),
+            termination=r["termination"],
+        )
+        for r in data["rows"]
+    )
+    bounds = {k: (v["k_bar"], v["bound"]) for k, v in data["bounds"].items()}
+    return GapTable(
+        rows,
+        bounds,
+        data["gamma"],
+        data["transition_lipschitz"],
+        tuple(data["simulators"]),
+        list(data.get("notes", [])),
+    )
+
+
 def plot(table: GapTable, path: Path) -> None:
     import matplotlib
 
@@ -189,6 +223,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--gamma", type=float, default=defaults.gamma)
     parser.add_argument("--workers", type=int, default=defaults.workers)
     parser.add_argument("--out", default=defaults.out)
+    parser.add_argument(
+        "--render", default=None, metavar="JSON", help="only redraw --out from this JSON"
+    )
     parsed = parser.parse_args(argv)
     args = Args(
         families=tuple(parsed.families),
@@ -200,26 +237,37 @@ def main(argv: list[str] | None = None) -> int:
         workers=parsed.workers,
         out=parsed.out,
     )
-    table = run(args)
+    if parsed.render is not None:  # re-draw the table and plot from a saved JSON
+        table = load_table(Path(parsed.render))
+    else:
+        table = run(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     command = (
         "python benchmarks/replay_gap.py"
         + (" " + " ".join(argv if argv is not None else sys.argv[1:])).rstrip()
     )
+    args_dict: dict[str, Any] = asdict(args)
+    if parsed.render is not None:  # keep the provenance of the run that made the numbers
+        saved = json.loads(Path(parsed.render).read_text())
+        command, args_dict = saved["command"], saved["args"]
     text = (
         f"# Replay gap: eMDP vs live SUMO\n\nRegenerate: `{command}`\n\n"
+        + "## By policy, over every scenario\n\n"
+        + table.markdown_by_policy()
+        + "\n\n## By scenario family\n\n"
         + table.markdown()
         + "\n\n"
         + "\n".join(f"- {note}" for note in table.notes)
         + "\n"
     )
     atomic_write_bytes(out / "replay_gap.md", text.encode())
-    data = {"args": asdict(args), "command": command, **table.to_dict()}
+    data = {"args": args_dict, "command": command, **table.to_dict()}
     atomic_write_bytes(
         out / "replay_gap.json", json.dumps(data, indent=1, allow_nan=False).encode()
     )
     plot(table, out / "replay_gap.png")
+    print(table.markdown_by_policy())
     print(table.markdown())
     print("\n".join(table.notes))
     return 0

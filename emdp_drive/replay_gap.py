@@ -143,8 +143,10 @@ class GapTable:
         raise KeyError(f"no row ({simulator}, {policy}, {scenario})")
 
     def summary(self) -> list[dict[str, Any]]:
-        """Per (family, policy, simulator): the mean of every metric and value over the
-        family's scenarios, the mean |V_sim - V_emdp| and the mean bound (emdp rows: 0)."""
+        """Per (family, policy, simulator) over the family's scenarios: the mean of ADE,
+        collision and progress, the smallest min TTC and min gap, the mean value, the mean
+        |V_sim - V_emdp| (emdp rows: 0) and the mean bound; failed runs are left out and
+        counted in ``failed``."""
         out = []
         families = list(dict.fromkeys(r.family for r in self.rows))
         policies = list(dict.fromkeys(r.policy for r in self.rows))
@@ -167,12 +169,42 @@ class GapTable:
                         "failed": sum(r.termination.startswith("error") for r in rows),
                     }
                     for name in GAP_METRICS:
-                        entry[name] = _mean([r.metrics[name] for r in rows])
+                        values = [r.metrics[name] for r in rows]
+                        # min TTC and min gap: the worst scenario (a mean of inf says nothing)
+                        entry[name] = _worst(values) if name in _WORST else _mean(values)
                     entry["value"] = _mean([r.value for r in rows])
                     entry["return_gap"] = _mean(gaps)
                     entry["bound"] = _mean([self.bounds[r.scenario][1] for r in rows])
                     entry["k_bar"] = _mean([self.bounds[r.scenario][0] for r in rows])
                     out.append(entry)
+        return out
+
+    def by_policy(self) -> list[dict[str, Any]]:
+        """Per (policy, simulator) over every scenario: mean ADE, collision rate, mean and
+        largest |V_sim - V_emdp|, the mean bound and in how many scenarios the gap exceeded
+        the bound; failed runs are left out and counted."""
+        out = []
+        for policy in dict.fromkeys(r.policy for r in self.rows):
+            for simulator in self.simulators:
+                rows = [r for r in self.rows if (r.policy, r.simulator) == (policy, simulator)]
+                done = [r for r in rows if not r.termination.startswith("error")]
+                gaps = [abs(r.value - self.row("emdp", policy, r.scenario).value) for r in done]
+                out.append(
+                    {
+                        "policy": policy,
+                        "simulator": simulator,
+                        "scenarios": len(rows),
+                        "failed": len(rows) - len(done),
+                        "ade": _mean([r.metrics["ade"] for r in done]),
+                        "collided": _mean([r.metrics["collided"] for r in done]),
+                        "return_gap": _mean(gaps),
+                        "max_return_gap": max(gaps, default=float("nan")),
+                        "bound": _mean([self.bounds[r.scenario][1] for r in done]),
+                        "above_bound": sum(
+                            g > self.bounds[r.scenario][1] for g, r in zip(gaps, done, strict=True)
+                        ),
+                    }
+                )
         return out
 
     def to_dict(self) -> dict[str, Any]:
@@ -186,6 +218,10 @@ class GapTable:
             "reward_lipschitz": 1.0,
             "transition_lipschitz": self.transition_lipschitz,
             "simulators": list(self.simulators),
+            "by_policy": [
+                {k: clean(v) if isinstance(v, float) else v for k, v in entry.items()}
+                for entry in self.by_policy()
+            ],
             "summary": [
                 {k: clean(v) if isinstance(v, float) else v for k, v in entry.items()}
                 for entry in self.summary()
@@ -208,11 +244,30 @@ class GapTable:
             "notes": list(self.notes),
         }
 
+    def markdown_by_policy(self) -> str:
+        """:meth:`by_policy` as a markdown table."""
+        lines = [
+            "| policy | simulator | scenarios | ADE [m] | collision rate | mean \\|V - V_eMDP\\| "
+            "| max \\|V - V_eMDP\\| | mean Lemma 5.2 bound | gap > bound |",
+            "|" + "---|" * 9,
+        ]
+        for e in self.by_policy():
+            other = e["simulator"] != "emdp"
+            failed = f" ({e['failed']} failed)" if e["failed"] else ""
+            lines.append(
+                f"| {e['policy']} | {e['simulator']} | {e['scenarios']}{failed} | "
+                f"{_fmt(e['ade'])} | {_fmt(e['collided'])} | "
+                f"{_fmt(e['return_gap']) if other else '-'} | "
+                f"{_fmt(e['max_return_gap']) if other else '-'} | {_fmt(e['bound'])} | "
+                f"{e['above_bound'] if other else '-'} |"
+            )
+        return "\n".join(lines)
+
     def markdown(self) -> str:
         """The summary as a markdown table (one line per family, policy and simulator)."""
         header = (
-            "| family | policy | simulator | ADE [m] | collision rate | min TTC [s] | "
-            "min gap [m] | progress | return V | \\|V - V_eMDP\\| | Lemma 5.2 bound |"
+            "| family | policy | simulator | ADE [m] | collision rate | worst min TTC [s] | "
+            "worst min gap [m] | progress | return V | \\|V - V_eMDP\\| | Lemma 5.2 bound |"
         )
         lines = [header, "|" + "---|" * 11]
         for e in self.summary():
@@ -224,6 +279,14 @@ class GapTable:
                 f"{_fmt(e['progress'])} | {_fmt(e['value'])} | {gap} | {_fmt(e['bound'])} |"
             )
         return "\n".join(lines)
+
+
+_WORST = ("min_ttc", "min_gap")
+
+
+def _worst(values: Sequence[float]) -> float:
+    finite = [v for v in values if not math.isnan(v)]
+    return float(min(finite)) if finite else float("nan")
 
 
 def _mean(values: Sequence[float]) -> float:
