@@ -1,7 +1,7 @@
 """How exactly live SUMO reproduces a recording under expert replay (issue 18).
 
 For each shipped SUMO family and seed: record, cut the replay-gap benchmark's window (15 s from
-1 s after the ego enters), run expert replay in live SUMO (:func:`emdp_drive.live_sumo.
+1 s after the ego enters), run expert replay in live SUMO (:func:`emdp_drive.evaluation.live_sumo.
 evaluate_live`) and compare every other vehicle with its logged path: the largest deviation [m],
 steps where a vehicle exists in one and not the other, and how many vehicles drift over 0.1 m.
 
@@ -20,8 +20,8 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from emdp_drive.evaluate import Scenario  # noqa: E402
-from emdp_drive.live_sumo import evaluate_live  # noqa: E402
+from emdp_drive.evaluation import Scenario  # noqa: E402
+from emdp_drive.evaluation.live_sumo import evaluate_live  # noqa: E402
 from emdp_drive.sources.sumo import list_scenarios, record_sumo  # noqa: E402
 
 

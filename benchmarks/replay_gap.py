@@ -11,7 +11,7 @@ from it, starting 1 s after the ego enters. Policies, roughly from best to worst
 * ``ppo``: PPO in the eMDP of the same logs, ``--ppo-steps`` steps (0 skips it);
 * ``cv``: constant velocity; ``random``: uniform random actions.
 
-Each runs closed loop in both simulators (:data:`emdp_drive.replay_gap.SIMULATORS`): the
+Each runs closed loop in both simulators (:data:`emdp_drive.evaluation.replay_gap.SIMULATORS`): the
 eMDP (others replayed) and live SUMO (others driven by SUMO, reacting). Outputs in ``--out``:
 ``replay_gap.md`` (table), ``replay_gap.json`` (every row and number), ``replay_gap.png``.
 
@@ -38,8 +38,8 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from emdp_drive._atomic import atomic_write, atomic_write_bytes  # noqa: E402
-from emdp_drive.evaluate import Scenario  # noqa: E402
-from emdp_drive.replay_gap import GapRow, GapTable, replay_gap  # noqa: E402
+from emdp_drive.evaluation import Scenario  # noqa: E402
+from emdp_drive.evaluation.replay_gap import GapRow, GapTable, replay_gap  # noqa: E402
 from emdp_drive.sources.sumo import list_scenarios, record_sumo  # noqa: E402
 
 POLICIES = ("expert", "idm", "bc", "ppo", "cv", "random")
@@ -85,7 +85,7 @@ def train_policies(args: Args, scenarios: list[Scenario], folder: Path) -> dict[
     """The policies by label (BC and PPO trained on the scenarios' egos in the eMDP)."""
     from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs
     from emdp_drive.baselines.reference import IDMPolicy
-    from emdp_drive.env import DrivingTask, EgoReplayEnv
+    from emdp_drive.envs import DrivingTask, EgoReplayEnv
 
     logs = [s.sub_log() for s in scenarios]
     policies: dict[str, Any] = {"expert": "expert", "idm": IDMPolicy(DrivingTask(logs))}

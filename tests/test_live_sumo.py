@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 from emdp_drive.errors import ConfigError
-from emdp_drive.evaluate import Scenario, evaluate
-from emdp_drive.live_sumo import evaluate_live, live_run_of
+from emdp_drive.evaluation import Scenario, evaluate
+from emdp_drive.evaluation.live_sumo import evaluate_live, live_run_of
 from emdp_drive.sources.sumo import record_sumo
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -208,6 +208,7 @@ def test_a_sumo_crash_fails_that_scenario_only_and_leaves_no_process(highway_log
     assert evaluate_live("expert", [scenario], workers=1).passed
 
 
+@pytest.mark.slow
 def test_a_hanging_run_is_killed_at_its_timeout(highway_log):
     scenario = _window(highway_log, end=12.0)
     started = time.monotonic()
@@ -225,8 +226,8 @@ def test_workers_die_with_a_killed_parent(tmp_path):
             f"""
             import sys
             sys.path.insert(0, {str(ROOT)!r})
-            from emdp_drive.evaluate import Scenario
-            from emdp_drive.live_sumo import evaluate_live
+            from emdp_drive.evaluation import Scenario
+            from emdp_drive.evaluation.live_sumo import evaluate_live
             from emdp_drive.sources.sumo import record_sumo
 
             if __name__ == "__main__":
@@ -292,6 +293,7 @@ def _suite(tmp_path: Path, log, end: float = 14.0) -> Path:
     return suite
 
 
+@pytest.mark.slow
 def test_cli_eval_simulator_sumo_writes_the_report_and_gates(highway_log, tmp_path, capsys):
     from emdp_drive.cli import main
 
@@ -320,6 +322,7 @@ def test_cli_eval_simulator_sumo_bad_input_exits_2_naming_the_log(highway_log, t
     assert "metadata['scenario'] is missing" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_cli_gap_prints_both_simulators_and_writes_json(highway_log, tmp_path, capsys):
     from emdp_drive.cli import main
 

@@ -8,14 +8,14 @@ import json
 import numpy as np
 import pytest
 
-from emdp_drive import replay_gap as gap_module
 from emdp_drive.default_log import DEFAULT_LOG
-from emdp_drive.diagnostics import one_step_divergence, value_error_bound
 from emdp_drive.errors import ConfigError
-from emdp_drive.evaluate import Scenario
+from emdp_drive.evaluation import Scenario
+from emdp_drive.evaluation import replay_gap as gap_module
+from emdp_drive.evaluation.diagnostics import one_step_divergence, value_error_bound
+from emdp_drive.evaluation.metrics import Rollout
+from emdp_drive.evaluation.replay_gap import SIMULATORS, discounted_return, replay_gap
 from emdp_drive.log_replay import load_log
-from emdp_drive.metrics import Rollout
-from emdp_drive.replay_gap import SIMULATORS, discounted_return, replay_gap
 
 
 def _rollout(offsets: list[float], simulated: int) -> Rollout:

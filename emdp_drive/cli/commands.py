@@ -30,7 +30,7 @@ from .._process import Terminated, sigterm_raises
 from ..errors import ConfigError, EmdpError
 from ..log_replay import DrivingLog
 from .eval import add_eval_parser, add_fidelity_parser
-from ..cli_gap import add_gap_parser
+from .gap import add_gap_parser
 
 __all__ = [
     "build_parser",

@@ -17,7 +17,7 @@ The exit status is 1 when a threshold fails (0 when all pass, 2 on bad input, 3 
 error, never 1 for a crash), so it can gate CI.
 
 ``--simulator sumo`` runs the same suite in live SUMO instead of the eMDP
-(:func:`emdp_drive.live_sumo.evaluate_live`: the other vehicles react to the ego); the report
+(:func:`emdp_drive.evaluation.live_sumo.evaluate_live`: the other vehicles react to the ego); the report
 is the same, a scenario whose SUMO run failed fails with its message.
 
 ``emdp-drive fidelity log.npz`` prints the kernel-vs-log one-step divergence ``K_bar`` and the
@@ -825,7 +825,7 @@ def run_eval(args: argparse.Namespace) -> int:
     """Handler of ``emdp-drive eval``: evaluate, write the report, return the exit status."""
     try:
         if getattr(args, "simulator", "emdp") == "sumo":
-            from .live_sumo import evaluate_live
+            from ..evaluation.live_sumo import evaluate_live
 
             policy = args.policy  # each SUMO worker loads it (a name or a model file)
             report = evaluate_live(
@@ -932,7 +932,7 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
         choices=("emdp", "sumo"),
         help="emdp: the others replayed as logged (default); sumo: rerun each log's SUMO "
         "simulation live, the others driven by SUMO and reacting to the ego "
-        "(emdp_drive.live_sumo; --policy may also be idm)",
+        "(emdp_drive.evaluation.live_sumo; --policy may also be idm)",
     )
     parser.add_argument(
         "--sumo-scenario",

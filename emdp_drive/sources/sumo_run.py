@@ -265,7 +265,7 @@ def record_sumo(
                 else "instant"
             ),
             "sumo_version": version,
-            # what the live closed loop (emdp_drive.live_sumo) needs to rerun this traffic
+            # what the live closed loop (emdp_drive.evaluation.live_sumo) needs to rerun this traffic
             "lanechange_duration": lanechange_duration,
             "lateral_resolution": lateral_resolution,
             "sumo_args": list(sumo_args),
@@ -294,7 +294,7 @@ def sumo_command(
     lateral_resolution: float | None = None,
 ) -> list[str]:
     """The SUMO command line of a run of ``files`` from ``begin`` to ``end`` [s]: the one
-    :func:`record_sumo` uses, and the one the live closed loop (:mod:`emdp_drive.live_sumo`)
+    :func:`record_sumo` uses, and the one the live closed loop (:mod:`emdp_drive.evaluation.live_sumo`)
     starts libsumo with, so that both simulate the same traffic."""
     args = [binary]
     if files.config_file is not None:

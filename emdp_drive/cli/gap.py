@@ -1,4 +1,4 @@
-"""The ``emdp-drive gap`` subcommand: the replay gap (:mod:`emdp_drive.replay_gap`) of one or
+"""The ``emdp-drive gap`` subcommand: the replay gap (:mod:`emdp_drive.evaluation.replay_gap`) of one or
 more policies on a suite, on saved logs, or on a shipped SUMO scenario recorded on the spot.
 
     emdp-drive gap --policy expert --policy idm --scenario highway --duration 20
@@ -17,15 +17,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ._atomic import atomic_write_bytes
-from .errors import EmdpError
+from .._atomic import atomic_write_bytes
+from ..errors import EmdpError
 
 __all__ = ["add_gap_parser", "run_gap"]
 
 
 def _scenarios(args: argparse.Namespace) -> list[Any]:
-    from .evaluate import Scenario, _as_scenarios
-    from .sources.sumo import record_sumo
+    from ..evaluation.suite import Scenario, _as_scenarios
+    from ..sources.sumo import record_sumo
 
     if args.scenario is not None:
         if args.suite or args.logs:
@@ -52,7 +52,7 @@ def _scenarios(args: argparse.Namespace) -> list[Any]:
 
 def run_gap(args: argparse.Namespace) -> int:
     """Handler of ``emdp-drive gap``."""
-    from .replay_gap import replay_gap
+    from ..evaluation.replay_gap import replay_gap
 
     try:
         scenarios = _scenarios(args)

@@ -1,7 +1,7 @@
 """Closed-loop evaluation in live SUMO: the policy drives the ego inside the SUMO run that
 produced a log, and every other vehicle is driven by SUMO's own models, so it reacts to the ego.
 
-The eMDP (:mod:`emdp_drive.evaluate`) replays everyone but the ego as logged; here nobody is
+The eMDP (:mod:`emdp_drive.evaluation`) replays everyone but the ego as logged; here nobody is
 replayed. :func:`evaluate_live` reruns each scenario's SUMO simulation (same network, routes,
 step and seed, read from the log's metadata that :func:`~emdp_drive.sources.sumo.record_sumo`
 writes) up to the scenario's start, then hands the ego to the policy:
@@ -16,10 +16,10 @@ writes) up to the scenario's start, then hands the ego to the policy:
 * SUMO advances one step; the other vehicles' poses are read back
   (:func:`~emdp_drive.sources.sumo_fcd.sumo_to_centre`) in the log's column order (the
   eMDP's layout: the ego's own column is never valid), vehicles unknown to the log appended;
-* the metrics are :func:`emdp_drive.metrics.compute_metrics` on that rollout: ADE/FDE against
+* the metrics are :func:`emdp_drive.evaluation.metrics.compute_metrics` on that rollout: ADE/FDE against
   the *logged* ego, collisions, TTC and gaps against the *live* traffic, off-road on the log's
-  road, progress along the logged path. Results are :class:`~emdp_drive.evaluate.Report` s,
-  so ``emdp_drive.cli_eval.write_report`` writes them like the eMDP's.
+  road, progress along the logged path. Results are :class:`~emdp_drive.evaluation.Report` s,
+  so ``emdp_drive.cli.eval.write_report`` writes them like the eMDP's.
 
 One SUMO per process (libsumo's rule): every scenario runs in a fresh ``spawn`` child that
 the kernel kills when this process dies (:func:`emdp_drive._process.die_with_parent`), up to
@@ -49,26 +49,20 @@ from typing import Any
 
 import numpy as np
 
-from ._process import die_with_parent
-from .ego_kernel import BicycleParams, KinematicBicycle
-from .env import DrivingTask, ObservationConfig
-from .errors import ConfigError, EmdpError
-from .evaluate import (
-    EvalContext,
-    Report,
-    Scenario,
-    ScenarioResult,
-    Suite,
-    _as_scenarios,
-    _progress_bar,
-    _resolve_layout,
-    as_actor,
-)
-from .log_replay import DrivingLog
+from .._process import die_with_parent
+from ..ego_kernel import BicycleParams, KinematicBicycle
+from ..envs.task import DrivingTask
+from ..errors import ConfigError, EmdpError
+from ..log_replay import DrivingLog
+from ..observation import ObservationConfig, observe
+from ..shaping import ego_collides
+from ..sources.sumo_fcd import centre_to_sumo, sumo_to_centre
+from ..sources.sumo_run import SumoScenario, file_digest, resolve_scenario, sumo_command
 from .metrics import Check, Metrics, Rollout, Thresholds, compute_metrics
-from .shaping import ego_collides
-from .sources.sumo_fcd import centre_to_sumo, sumo_to_centre
-from .sources.sumo_run import SumoScenario, file_digest, resolve_scenario, sumo_command
+from .policies import EvalContext, as_actor
+from .report import Report, ScenarioResult
+from .runner import _progress_bar, _resolve_layout
+from .suite import Scenario, Suite, _as_scenarios
 
 __all__ = ["LIVE_POLICIES", "LiveRun", "evaluate_live", "live_run_of"]
 
@@ -224,10 +218,10 @@ class _LiveSim:
 
 
 class LiveTask:
-    """A stand-in for :class:`~emdp_drive.env.DrivingTask` (B = 1) whose other vehicles are
+    """A stand-in for :class:`~emdp_drive.envs.task.DrivingTask` (B = 1) whose other vehicles are
     SUMO's live ones: the layout, kernel, action scaling and demonstrations are the eMDP
     task's (built on the scenario's window), ``observe`` and ``expert_action`` read the live
-    state. Every :class:`~emdp_drive.evaluate.Actor` runs on it unchanged."""
+    state. Every :class:`~emdp_drive.evaluation.Actor` runs on it unchanged."""
 
     def __init__(self, task: DrivingTask) -> None:
         self.inner = task
@@ -240,7 +234,7 @@ class LiveTask:
         self.single_action_space = task.single_action_space
         self.demos = task.demos
         self.sim = _LiveSim(task, np.array(task.demos.responsive[:1, 0], np.float64))
-        self._obs = np.zeros((1, task.observation_config.size), np.float32)
+        self._obs = np.zeros((1, task.single_observation_space.shape[0]), np.float32)
 
     def physical_action(self, action: Any) -> np.ndarray:
         """The eMDP task's validation and scaling."""
@@ -249,19 +243,27 @@ class LiveTask:
     def observe(self) -> np.ndarray:
         """``[1, F]`` observation of the ego among SUMO's live vehicles (the eMDP's NumPy
         :func:`~emdp_drive.observation.observe`)."""
-        from .observation import observe
-
         sim = self.sim
         info = sim.episode_info
-        return observe(
+        base = self.observation_config.size
+        observe(
             sim.responsive,
             info["ego_length"],
             info["ego_width"],
             sim.unresponsive,
             self.observation_config,
-            out=self._obs,
+            out=self._obs[:, :base],
             lanes=self.inner.lane_inputs(sim.episode),
         )
+        if self._obs.shape[1] > base:  # the task's own features, fed the live traffic
+            self.inner.feature_values(
+                sim.responsive,
+                sim.episode,
+                sim.step_index,
+                lambda: sim.unresponsive,
+                out=self._obs[:, base:],
+            )
+        return self._obs
 
     def expert_action(self) -> np.ndarray:
         """:meth:`DrivingTask.expert_action` from the live ego state."""
@@ -314,13 +316,13 @@ def _build_actor(job: _Job, task: LiveTask) -> Any:
     if job.policy_kind == "pickle":
         policy = pickle.loads(job.policy)
     elif job.policy_kind == "path":
-        from .layout import load_policy
+        from ..layout import load_policy
 
         policy = load_policy(job.policy.decode(), job.algo)
     else:
         name = job.policy.decode()
         if name == "idm":
-            from .baselines.reference import IDMPolicy
+            from ..baselines.reference import IDMPolicy
 
             policy = IDMPolicy(task)
         else:
@@ -740,10 +742,10 @@ def evaluate_live(
     """Run ``policy`` closed loop in live SUMO on every scenario (module docstring).
 
     Args:
-        policy: what :func:`~emdp_drive.evaluate.evaluate` accepts, sent to each worker by
+        policy: what :func:`~emdp_drive.evaluation.evaluate` accepts, sent to each worker by
             pickle (cloudpickle when installed), or a name of :data:`LIVE_POLICIES`, or the
             path of a saved model (``.zip`` SB3 with ``algo``, ``.pt`` BC) the workers load.
-        scenarios: as :func:`~emdp_drive.evaluate.evaluate`; every log must come from SUMO
+        scenarios: as :func:`~emdp_drive.evaluation.evaluate`; every log must come from SUMO
             (:func:`live_run_of`).
         sumo_scenario: the SUMO files of every log, overriding ``metadata['scenario']``, or a
             folder with one scenario folder per ``metadata['scenario']`` name.
@@ -751,7 +753,7 @@ def evaluate_live(
         timeout: seconds one scenario may take before its process is killed and it fails.
         action, observation, steps_per_action, kernel_params, meta_actions, ttc_horizon,
         terminate_on_collision, keep_rollouts, progress: as in
-            :func:`~emdp_drive.evaluate.evaluate`.
+            :func:`~emdp_drive.evaluation.evaluate`.
         algo: the SB3 class of a ``.zip`` policy path.
 
     Every scenario is checked before any SUMO starts (:func:`live_run_of`), so bad input
@@ -759,7 +761,7 @@ def evaluate_live(
     """
     saved = getattr(policy, "task_layout", None)
     if isinstance(policy, (str, os.PathLike)) and Path(policy).suffix in (".zip", ".pt"):
-        from .layout import load_policy
+        from ..layout import load_policy
 
         if not Path(policy).is_file():
             raise ConfigError(f"{policy}: no such model file; pass a saved SB3 (.zip) or BC (.pt)")

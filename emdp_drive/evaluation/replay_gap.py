@@ -1,7 +1,7 @@
 """The replay gap: the same policy, metric and scenario in the eMDP and in live SUMO, and the
 return gap against Lemma 5.2's bound.
 
-The eMDP replays the other vehicles as logged; live SUMO (:mod:`emdp_drive.live_sumo`) lets
+The eMDP replays the other vehicles as logged; live SUMO (:mod:`emdp_drive.evaluation.live_sumo`) lets
 them react. :func:`replay_gap` runs every policy on every scenario in each *simulator* of
 :data:`SIMULATORS` (a name -> ``run(policy, scenarios, **options) -> Report``; another row such
 as a reactive replay is one more entry) and compares each one with the eMDP:
@@ -13,7 +13,7 @@ as a reactive replay is one more entry) and compares each one with the eMDP:
   for every skipped step, as the eMDP's ``termination_penalty`` does;
 * Lemma 5.2's bound ``gamma L_R K_bar / ((1 - gamma)(1 - gamma L_bar))`` with ``K_bar`` the
   kernel-vs-log one-step divergence of the scenario's window
-  (:func:`emdp_drive.diagnostics.one_step_divergence`).
+  (:func:`emdp_drive.evaluation.diagnostics.one_step_divergence`).
 
 The bound is the paper's guarantee for the eMDP's *ego* model; the gap measured here also
 holds what the bound's ``K_bar`` estimate does not see: the other drivers' reactions. Where
@@ -31,11 +31,13 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import ConfigError
 from .diagnostics import one_step_divergence, value_error_bound
-from .errors import ConfigError
-from .evaluate import Report, Scenario, evaluate
 from .live_sumo import evaluate_live
 from .metrics import Rollout
+from .report import Report
+from .runner import evaluate
+from .suite import Scenario
 
 __all__ = [
     "GAP_METRICS",
@@ -47,21 +49,21 @@ __all__ = [
 ]
 
 GAP_METRICS = ("ade", "collided", "min_ttc", "min_gap", "progress")
-"""The metrics compared between simulators (names of :class:`emdp_drive.metrics.Metrics`)."""
+"""The metrics compared between simulators (names of :class:`emdp_drive.evaluation.metrics.Metrics`)."""
 
 
 def _run_emdp(
     policy: Any, scenarios: Sequence[Scenario], workers: int = 2, **options: Any
 ) -> Report:
-    """:func:`~emdp_drive.evaluate.evaluate`, also taking what the live runner takes: a
+    """:func:`~emdp_drive.evaluation.evaluate`, also taking what the live runner takes: a
     saved model's path (loaded here) or ``"idm"`` (bound to these scenarios)."""
     if isinstance(policy, (str, os.PathLike)) and Path(policy).suffix in (".zip", ".pt"):
-        from .layout import load_policy
+        from ..layout import load_policy
 
         policy = load_policy(policy, options.pop("algo", "ppo"))
     elif policy == "idm":
-        from .baselines.reference import IDMPolicy
-        from .env import DrivingTask
+        from ..baselines.reference import IDMPolicy
+        from ..envs.task import DrivingTask
 
         policy = IDMPolicy(
             DrivingTask([s.sub_log() for s in scenarios], observation=options.get("observation"))
@@ -315,8 +317,8 @@ def replay_gap(
     terminate_on_collision: bool = True,
     **options: Any,
 ) -> GapTable:
-    """Run every policy (label -> anything :func:`~emdp_drive.evaluate.evaluate` accepts; for
-    ``sumo`` also what :func:`~emdp_drive.live_sumo.evaluate_live` accepts) on every scenario
+    """Run every policy (label -> anything :func:`~emdp_drive.evaluation.evaluate` accepts; for
+    ``sumo`` also what :func:`~emdp_drive.evaluation.live_sumo.evaluate_live` accepts) on every scenario
     in every simulator; ``options`` go to both runners (``action=``, ``observation=``...)."""
     names = list(dict.fromkeys(["emdp", *simulators]))
     unknown = [s for s in names if s not in SIMULATORS]
