@@ -137,14 +137,15 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
         task = self.task
         sim = task.sim
         episode, step = int(sim.episode[0]), int(sim.step_index[0])
+        log_time, ego_id = task.slot_time_and_ego(0)
         return {
             "reward_terms": reward_terms,
             "termination_terms": termination_terms,
             "expert": task.demos.responsive[episode, step].copy(),
             "ego": sim.responsive[0].copy(),
             "collision": bool(task.collided()[0]),
-            "log_time": float(task.log_time()[0]),
-            "ego_id": task.ego_ids()[0],
+            "log_time": log_time,
+            "ego_id": ego_id,
             "demo_episode": episode,
             "step": step,
         }

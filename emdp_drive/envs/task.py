@@ -263,6 +263,7 @@ class DrivingTask:
                 f"DrivingTask: 'steps_per_action' must be >= 1, got {steps_per_action}"
             )
         self.kernel = kernel
+        self._dt = float(kernel.dt)
         self.action_kind = action
         self.meta_actions = np.asarray(
             META_ACTIONS if meta_actions is None else meta_actions, np.float32
@@ -826,6 +827,13 @@ class DrivingTask:
         view = self._ego_size.view()
         view.flags.writeable = False
         return view
+
+    def slot_time_and_ego(self, slot: int) -> tuple[float, str]:
+        """(the log time [s], the ego id) of one slot: :meth:`log_time` and :meth:`ego_ids`
+        for a single env without building the batch's arrays."""
+        episode = int(self.sim.episode[slot])
+        time = float(self._episode_t0[episode]) + int(self.sim.step_index[slot]) * self._dt
+        return time, self._episode_ids[episode]
 
     def ego_ids(self) -> list[str]:
         """The ego vehicle id of each slot."""
