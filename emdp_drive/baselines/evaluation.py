@@ -144,12 +144,18 @@ def run_episodes_batched(
     :class:`~emdp_drive.env.DrivingTask` with ``num_slots == len(pins)`` (build it with the
     same arguments as the single env), stepped in one batched call per step and one
     ``policy.predict`` on the ``[B, F]`` observations. Gives the results :func:`run_episodes`
-    gives (tested), about a hundred times faster for SB3 models."""
+    gives (tested), about a hundred times faster for SB3 models.
+
+    A policy with a ``for_task(task)`` method (:class:`~emdp_drive.baselines.history.
+    HistoryPolicy`, :class:`~emdp_drive.baselines.residual.HoldPolicy`) is bound to ``task``
+    first, so its state starts fresh with the episodes."""
     if not (np.isfinite(divergence_distance) and divergence_distance > 0):
         raise ConfigError(
             f"run_episodes_batched: 'divergence_distance' must be > 0 m, got {divergence_distance}"
         )
     pins = list(pins)
+    if hasattr(policy, "for_task"):  # a stateful wrapper (history, held actions): bind it here
+        policy = policy.for_task(task)
     if task.num_slots != len(pins):
         raise ConfigError(
             f"run_episodes_batched: the task has {task.num_slots} slots for {len(pins)} pins; "

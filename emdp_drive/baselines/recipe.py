@@ -23,11 +23,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from ..errors import ConfigError
 from . import evaluation as ev
 from . import training as tr
 from .reference import ConstantVelocityPolicy, IDMPolicy
-from .residual import ResidualPolicy
 
 __all__ = ["DrivingRecipe", "TrainedDriving", "ValidationScorer", "train_driving_ppo"]
 
@@ -47,6 +48,22 @@ class DrivingRecipe:
         checkpoints: validation evaluations along training (the start is scored too).
         residual: act as a residual on IDM (True) or alone from zero mean = constant velocity.
         eval_window: validation episodes: this many steps from every ``eval_window``-th step.
+        repeat: log steps per PPO decision (the reference still acts at every step).
+        history: lags [s] of the ego's own mean acceleration and yaw rate appended to the
+            observation (:mod:`~emdp_drive.baselines.history`), or None.
+        use_sde: gSDE exploration (time-correlated noise), resampled every ``sde_sample_freq``
+            decisions.
+        sde_sample_freq: see ``use_sde`` (-1: once per rollout).
+        n_steps: rollout length per env (default ``max(4096 // num_envs, 16)``).
+        n_epochs: PPO epochs per rollout.
+        batch_size: PPO minibatch size (default ``min(1024, n_steps * num_envs)``).
+        scale: the residual's scale (normalised action units).
+        lr_decay: the learning rate falls linearly from ``learning_rate`` to ``learning_rate *
+            lr_decay`` over ``steps`` (1: constant). PPO's mean wanders with its gradient noise
+            at a spread set by the step size; a falling rate lets it settle.
+        twins: common random numbers: env ``i + B/2`` always replays env ``i``'s episode
+            and step, and each advantage is the λ-return minus the twin's
+            (:class:`~emdp_drive.baselines.decisions.TwinAdvantages`).
     """
 
     steps: int = 200_000
@@ -55,10 +72,22 @@ class DrivingRecipe:
     gamma: float = 0.95
     anneal_gamma: bool = False
     learning_rate: float = 1e-4
-    log_std: float = -2.5
+    log_std: float | tuple[float, float] = -2.5
     checkpoints: int = 5
     residual: bool = True
     eval_window: int = 100
+    repeat: int = 1
+    history: tuple[float, ...] | None = None
+    use_sde: bool = False
+    sde_sample_freq: int = -1
+    n_steps: int | None = None
+    n_epochs: int = 5
+    batch_size: int | None = None
+    scale: float = 1.0
+    twins: bool = False
+    features: tuple[str, ...] | None = None
+    lr_decay: float = 1.0
+    net_arch: tuple[int, ...] = (64, 64)
 
     def __post_init__(self) -> None:
         for name in ("steps", "num_envs", "window", "checkpoints", "eval_window"):
@@ -148,17 +177,29 @@ def train_driving_ppo(
             "train_driving_ppo: 'init_from' (a BC actor) needs DrivingRecipe(residual=False)"
         )
     task_kwargs = dict(task_kwargs or {})
-    venv = tr.driving_vec_env(
+    task_kwargs.setdefault("terminations", ())
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from .decisions import DecisionPolicy, DecisionVecEnv
+
+    reference_factory = IDMPolicy if recipe.residual else None
+    inner = DecisionVecEnv(
         train_logs,
         recipe.num_envs,
         seed=seed,
-        gamma=recipe.gamma,
-        window=recipe.window,
+        reference=reference_factory,
+        repeat=recipe.repeat,
+        history=recipe.history,
+        scale=recipe.scale,
+        twins=recipe.twins,
+        features=recipe.features,
         ego=ego,
-        residual_on=IDMPolicy if recipe.residual else None,
+        window=recipe.window,
         **task_kwargs,
     )
-    n_steps = max(4096 // recipe.num_envs, 16)
+    venv = tr._normalised(VecMonitor(inner), True, recipe.gamma)
+    n_steps = recipe.n_steps or max(4096 // recipe.num_envs, 16)
+    batch_size = recipe.batch_size or min(1024, n_steps * recipe.num_envs)
 
     def make() -> Any:
         return tr.make_ppo(
@@ -166,25 +207,51 @@ def train_driving_ppo(
             seed=seed,
             gamma=recipe.gamma,
             n_steps=n_steps,
-            batch_size=min(1024, n_steps * recipe.num_envs),
-            n_epochs=5,
+            batch_size=batch_size,
+            n_epochs=recipe.n_epochs,
             learning_rate=recipe.learning_rate,
-            policy_kwargs={"log_std_init": recipe.log_std},
+            use_sde=recipe.use_sde,
+            sde_sample_freq=recipe.sde_sample_freq,
+            policy_kwargs={
+                "log_std_init": float(np.max(recipe.log_std)),
+                "net_arch": {"pi": list(recipe.net_arch), "vf": [64, 64]},
+            },
         )
 
     model = make()
+    if recipe.lr_decay != 1.0:
+        end = recipe.learning_rate * recipe.lr_decay
+
+        def schedule(_progress: float) -> float:
+            done = min(model.num_timesteps / recipe.steps, 1.0)  # over all chunks, not one
+            return recipe.learning_rate + (end - recipe.learning_rate) * done
+
+        model.lr_schedule = schedule
+    with torch.no_grad():  # one per action component (acceleration, steering)
+        model.policy.log_std.copy_(torch.as_tensor(np.broadcast_to(recipe.log_std, (2,))))
     if init_from is not None:
         tr.init_actor_from_bc(model, init_from)
     else:
         tr.zero_action_mean(model)  # start exactly at the reference (IDM, or CV)
-    base = venv.unwrapped
+    base = inner.task
     reference = IDMPolicy(base) if recipe.residual else None
 
     def wrap(learner: Any) -> Any:
-        return learner if reference is None else ResidualPolicy(learner, reference)
+        return DecisionPolicy(
+            learner,
+            reference=reference_factory,
+            repeat=recipe.repeat,
+            history=recipe.history,
+            scale=recipe.scale,
+            features=recipe.features,
+        )
 
     policy = wrap(model)
     extra = list(callbacks)
+    if recipe.twins:
+        from .decisions import TwinAdvantages
+
+        extra.append(TwinAdvantages())
     if recipe.anneal_gamma:
         extra.append(GammaAnnealingCallback(0.0, recipe.gamma, fraction=0.8))
     started = time.perf_counter()

@@ -1,0 +1,286 @@
+"""Driving decisions at a lower rate than the log: the agent acts every ``repeat`` steps, on top
+of a reference that still acts at every step, and sees its own recent motion.
+
+:class:`DecisionVecEnv` is an SB3 vector env over one batched
+:class:`~emdp_drive.env.DrivingTask`: per agent action it simulates ``repeat`` log steps, each
+with ``clip(reference(obs_t) + scale * action, -1, 1)`` (the reference, e.g. IDM, re-reads every
+step's observation; the agent's residual is held), and returns the summed reward. A slot whose
+episode ends inside the ``repeat`` steps stops there (the others go on) and is reset after
+them. With ``history`` the observations end in the
+:class:`~emdp_drive.baselines.history.HistoryTracker` features (updated at every log step).
+
+:class:`DecisionPolicy` is its evaluation counterpart: bound to the task it is evaluated on
+(``for_task``), it calls the reference at every step and the learner every ``repeat``-th step
+from the episodes' start, so ``run_episodes_batched`` reports the trajectories the agent was
+trained on, scored at every log step. This is a prototype outside the core: the task's own
+``steps_per_action`` holds the *whole* action, reference included.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from ..errors import ConfigError
+from ..vec_env import BatchedVecEnv
+from .history import HistoryTracker
+
+__all__ = ["DecisionPolicy", "DecisionVecEnv", "TwinAdvantages"]
+
+
+def _columns(task: Any, features: tuple[str, ...] | None) -> np.ndarray:
+    """Observation columns of ``features`` (None: all)."""
+    config = task.observation_config
+    names = config.feature_names()
+    if features is None:
+        return np.arange(len(names))
+    unknown = [f for f in features if f not in names]
+    if unknown:
+        raise ConfigError(
+            f"decisions: 'features' {unknown} are not in the observation; it has {names}"
+        )
+    return np.array([names.index(f) for f in features], np.int64)
+
+
+def _check(repeat: int, scale: float) -> None:
+    if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
+        raise ConfigError(f"decisions: 'repeat' must be an integer >= 1, got {repeat!r}")
+    if not (np.isfinite(scale) and scale > 0):
+        raise ConfigError(f"decisions: 'scale' must be > 0, got {scale!r}")
+
+
+class DecisionVecEnv(BatchedVecEnv):
+    """``num_envs`` driving eMDPs whose agent acts every ``repeat`` log steps (see the module).
+
+    Args:
+        logs: as for :class:`~emdp_drive.env.DrivingTask`.
+        num_envs: B.
+        seed: the slots' reset streams.
+        reference: ``task -> policy`` (e.g. ``IDMPolicy``) acting at every step under the
+            agent's residual, or None (the agent's action alone, held).
+        repeat: log steps per agent action.
+        history: lags [s] of the history features, or None for none.
+        scale: the residual's scale (normalised action units).
+        **task_kwargs: :class:`~emdp_drive.env.DrivingTask` keywords (``steps_per_action``
+            must stay 1).
+    """
+
+    def __init__(
+        self,
+        logs: Any,
+        num_envs: int,
+        *,
+        seed: int | None = None,
+        reference: Callable[[Any], Any] | None = None,
+        repeat: int = 1,
+        history: tuple[float, ...] | None = None,
+        scale: float = 1.0,
+        twins: bool = False,
+        features: tuple[str, ...] | None = None,
+        **task_kwargs: Any,
+    ) -> None:
+        from ..env import DrivingTask
+
+        _check(repeat, scale)
+        if twins and (int(num_envs) < 2 or int(num_envs) % 2):
+            raise ConfigError(f"DecisionVecEnv: 'twins' needs an even num_envs, got {num_envs}")
+        self.twins = bool(twins)
+        if int(task_kwargs.get("steps_per_action", 1)) != 1:
+            raise ConfigError("DecisionVecEnv: use 'repeat', not 'steps_per_action'")
+        if task_kwargs.get("action", "continuous") != "continuous":
+            raise ConfigError("DecisionVecEnv: needs continuous actions")
+        self.task = DrivingTask(logs, num_slots=num_envs, seed=seed, **task_kwargs)
+        self._render = None
+        self.render_mode = None
+        self.repeat, self.scale = int(repeat), float(scale)
+        self.reference = None if reference is None else reference(self.task)
+        self.tracker = None if history is None else HistoryTracker(self.task, tuple(history))
+        self.columns = _columns(self.task, features)
+        size = len(self.columns) + (0 if self.tracker is None else self.tracker.size)
+        space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
+        super().__init__(self.task.num_slots, space, self.task.single_action_space)
+        self._actions: np.ndarray | None = None
+
+    def _observation(self) -> np.ndarray:
+        obs = self.task.observe()[:, self.columns]
+        if self.tracker is None:
+            return obs
+        self.tracker.update()
+        return np.concatenate([obs, self.tracker.features()], axis=1)
+
+    def _reset(self, mask: np.ndarray | None) -> None:
+        """Reset the slots in ``mask`` (None: all); with ``twins`` slot ``i + B/2`` restarts
+        where slot ``i`` restarts (the pair's envs always share their episode and step)."""
+        task = self.task
+        if not self.twins:
+            task.reset(mask)
+            return
+        half = self.num_envs // 2
+        lead = np.ones(half, bool) if mask is None else mask[:half] | mask[half:]
+        if not lead.any():
+            return
+        task.reset(np.concatenate([lead, np.zeros(half, bool)]))
+        rows = np.flatnonzero(lead)
+        task.reset(
+            np.concatenate([np.zeros(half, bool), lead]),
+            episode=task.sim.episode[rows].copy(),
+            start=task.sim.start[rows].copy(),
+        )
+
+    def reset(self) -> np.ndarray:
+        super().reset()
+        if self.twins:
+            self._reset(None)
+        if self.tracker is not None:
+            self.tracker.refill(np.arange(self.num_envs))
+        return self._observation()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions, np.float32)
+
+    def _physical(self, residual: np.ndarray) -> np.ndarray:
+        if self.reference is None:
+            return self.task.physical_action(np.clip(residual, -1.0, 1.0))
+        base, _ = self.reference.predict(self.task.observe(), deterministic=True)
+        total = np.asarray(base, np.float32) + self.scale * residual
+        return self.task.physical_action(np.clip(total, -1.0, 1.0))
+
+    def step_wait(self) -> Any:
+        if self._actions is None:
+            raise ConfigError("DecisionVecEnv.step_wait: call step_async (or step) first")
+        task, batch = self.task, self.num_envs
+        residual = np.asarray(self._actions, np.float32).reshape(batch, -1)
+        self._actions = None
+        reward = np.zeros(batch)
+        terminated = np.zeros(batch, bool)
+        truncated = np.zeros(batch, bool)
+        collided = np.zeros(batch, bool)
+        for k in range(self.repeat):
+            active = ~(terminated | truncated)
+            physical = self._physical(residual)
+            step_reward, step_term, step_trunc, _ = task.step(
+                physical, active=None if k == 0 else active
+            )
+            reward += np.where(active, step_reward, 0.0)
+            collided |= active & task.collided()
+            terminated |= active & step_term
+            truncated |= active & step_trunc & ~step_term
+            if self.tracker is not None:
+                self.tracker.update()
+            if (terminated | truncated).all():
+                break
+        dones = terminated | truncated
+        infos: list[dict[str, Any]] = [{} for _ in range(batch)]
+        if dones.any():
+            finished = np.flatnonzero(dones)
+            final = self._observation()[finished]
+            for row, slot in enumerate(finished):
+                infos[slot]["terminal_observation"] = final[row]
+                infos[slot]["TimeLimit.truncated"] = bool(truncated[slot])
+                infos[slot]["collision"] = bool(collided[slot])
+            self._reset(dones)
+            if self.tracker is not None:
+                self.tracker.refill(finished)
+        return self._observation(), reward.astype(np.float32), dones, infos
+
+    def get_images(self) -> list[None]:
+        return [None for _ in range(self.num_envs)]
+
+
+def _callback_base() -> type:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    return BaseCallback
+
+
+class TwinAdvantages(_callback_base()):  # type: ignore[misc]
+    """Common random numbers for PPO on a ``DecisionVecEnv(twins=True)``: after each rollout,
+    every step's advantage becomes its λ-return minus its twin's (the env ``B/2`` away, same
+    episode, same step, independent exploration noise). The twin's return does not depend on
+    this env's action, so it is a valid baseline, and it cancels what no critic can predict
+    from the observation: what the logged expert will do next. Value targets are unchanged.
+    """
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        buffer = self.model.rollout_buffer
+        returns = buffer.returns  # [n_steps, B]
+        half = returns.shape[1] // 2
+        twin = np.concatenate([np.arange(half, 2 * half), np.arange(half)])
+        buffer.advantages = (returns - returns[:, twin]).astype(buffer.advantages.dtype)
+
+
+class DecisionPolicy:
+    """The agent of a :class:`DecisionVecEnv` for evaluation: ``clip(reference(obs) + scale *
+    learner([obs, history]), -1, 1)`` with the learner's output held for ``repeat`` steps.
+
+    Unbound (``task=None``) it is a recipe; :meth:`for_task` binds a fresh copy (its counter
+    and history start with the episodes). ``reference``: ``task -> policy`` or None."""
+
+    def __init__(
+        self,
+        learner: Any,
+        *,
+        reference: Callable[[Any], Any] | None = None,
+        repeat: int = 1,
+        history: tuple[float, ...] | None = None,
+        scale: float = 1.0,
+        features: tuple[str, ...] | None = None,
+        task: Any = None,
+    ) -> None:
+        _check(repeat, scale)
+        self.features = features
+        self.columns = None if task is None else _columns(task, features)
+        self.learner, self.reference_factory = learner, reference
+        self.repeat, self.history, self.scale = int(repeat), history, float(scale)
+        self.task = task
+        self.reference = None if task is None or reference is None else reference(task)
+        self.tracker = None if task is None or history is None else HistoryTracker(task, history)
+        self._held: np.ndarray | None = None
+        self._calls = 0
+
+    def for_task(self, task: Any) -> DecisionPolicy:
+        """A fresh copy bound to ``task`` (a :class:`~emdp_drive.env.DrivingTask`)."""
+        return DecisionPolicy(
+            self.learner,
+            reference=self.reference_factory,
+            repeat=self.repeat,
+            history=self.history,
+            scale=self.scale,
+            features=self.features,
+            task=task,
+        )
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        if self.task is None:
+            raise ConfigError("DecisionPolicy: bind it to a task first (for_task(task))")
+        obs = np.asarray(observation, np.float32)
+        if obs.ndim != 2 or obs.shape[0] != self.task.num_slots:
+            raise ConfigError(
+                f"DecisionPolicy: needs the bound task's [B, F] observations "
+                f"(B = {self.task.num_slots}), got shape {obs.shape}"
+            )
+        if self.tracker is not None:
+            self.tracker.update()
+        if self._held is None or self._calls % self.repeat == 0:
+            seen = obs[:, self.columns]
+            full = seen if self.tracker is None else np.hstack([seen, self.tracker.features()])
+            action, _ = self.learner.predict(full, deterministic=deterministic)
+            self._held = np.asarray(action, np.float32).reshape(obs.shape[0], -1)
+        self._calls += 1
+        if self.reference is None:
+            return np.clip(self._held, -1.0, 1.0), None
+        base, _ = self.reference.predict(obs, deterministic=True)
+        total = np.asarray(base, np.float32) + self.scale * self._held
+        return np.clip(total, -1.0, 1.0).astype(np.float32), None

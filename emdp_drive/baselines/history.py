@@ -1,0 +1,291 @@
+"""The ego's own recent motion as observation features (a prototype outside the core).
+
+One frame does not show what a driver intends: a car that has been accelerating for a second
+will most likely keep accelerating, one that held its speed is at its desired speed. These
+features give the policy the ego's mean acceleration [m/s^2] and yaw rate [rad/s] over the last
+``lags`` seconds. At a reset the history is the logged expert's own past before the start step
+(from the logs the demonstrations were cut from; the earliest logged state is repeated where
+the vehicle was not yet in the log), afterwards it is the simulated ego's.
+
+:class:`HistoryTracker` keeps the ``[B, H + 1]`` speed and heading buffers of a
+:class:`~emdp_drive.env.DrivingTask`; :class:`HistoryVecEnv` appends its features to an SB3
+vector env's observations, :class:`HistoryPolicy` does the same in front of a policy for
+evaluation (``run_episodes_batched``). Both find steps and resets by the slots' (episode,
+step index), so they need no hook in the core: a slot whose step index moved on by ``d`` steps
+in the same episode appends ``d`` states (the held steps of ``steps_per_action`` linearly
+interpolated), any other change refills the slot from the log.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+
+__all__ = ["HistoryPolicy", "HistoryTracker", "HistoryVecEnv", "history_feature_names"]
+
+ACCEL_SCALE = 2.0
+"""Divisor of the mean accelerations [m/s^2] (SUMO's car accel is 2.6)."""
+YAW_SCALE = 0.1
+"""Divisor of the mean yaw rates [rad/s]."""
+
+
+def history_feature_names(lags: tuple[float, ...]) -> list[str]:
+    """``accel_<lag>s`` then ``yaw_rate_<lag>s`` for each lag [s]."""
+    return [f"accel_{lag:g}s" for lag in lags] + [f"yaw_rate_{lag:g}s" for lag in lags]
+
+
+def _task_of(env: Any) -> Any:
+    base = env
+    for _ in range(16):
+        if hasattr(base, "sim") and hasattr(base, "demos"):
+            return base
+        if hasattr(base, "task"):
+            base = base.task
+        elif hasattr(base, "venv"):
+            base = base.venv
+        elif hasattr(base, "unwrapped") and base.unwrapped is not base:
+            base = base.unwrapped
+        else:
+            break
+    raise ConfigError(
+        f"history: {type(env).__name__} holds no DrivingTask; pass a DrivingTask, an "
+        "EgoReplayEnv or an EgoReplayVecEnv (possibly wrapped)"
+    )
+
+
+class HistoryTracker:
+    """Speed [m/s] and heading [rad] of the last ``H`` steps of every slot of a driving task.
+
+    Args:
+        task: a :class:`~emdp_drive.env.DrivingTask` (or an env holding one).
+        lags: the windows [s] over which mean acceleration and yaw rate are reported.
+    """
+
+    def __init__(self, task: Any, lags: tuple[float, ...] = (0.5, 1.0, 2.0)) -> None:
+        task = _task_of(task)
+        if not lags or any(not (np.isfinite(lag) and lag > 0) for lag in lags):
+            raise ConfigError(f"HistoryTracker: 'lags' must be seconds > 0, got {lags!r}")
+        self.task = task
+        dt = float(task.kernel.dt)
+        self.steps = np.array([max(1, round(lag / dt)) for lag in lags], np.int64)
+        self.lags = tuple(float(lag) for lag in lags)
+        self.dt = dt
+        self.depth = int(self.steps.max())
+        depth = self.depth
+        demos = task.demos
+        info = demos.episode_info
+        episodes, max_len = demos.responsive.shape[:2]
+        # per episode: the logged past [H] before its step 0, then its own demonstration
+        speed = np.empty((episodes, depth + max_len))
+        heading = np.empty((episodes, depth + max_len))
+        speed[:, depth:] = demos.responsive[..., 3]
+        heading[:, depth:] = demos.responsive[..., 2]
+        for index, log in enumerate(task.logs):  # setup, once per log (not the hot path)
+            rows = np.flatnonzero(info["log_index"] == index)
+            if rows.size == 0:
+                continue
+            first = info["start_step"][rows]
+            column = info["ego_column"][rows]
+            steps = first[:, None] + np.arange(-depth, 0)[None]  # [E, H]
+            inside = steps >= 0
+            clamped = np.clip(steps, 0, log.num_steps - 1)
+            valid = inside & log.valid[clamped, column[:, None]]
+            past_speed = log.speed[clamped, column[:, None]]
+            past_heading = log.heading[clamped, column[:, None]]
+            # before the vehicle was logged: repeat the first state we know (zero motion)
+            own_speed = demos.responsive[rows, 0, 3][:, None]
+            own_heading = demos.responsive[rows, 0, 2][:, None]
+            speed[rows, :depth] = np.where(valid, past_speed, own_speed)
+            heading[rows, :depth] = np.where(valid, past_heading, own_heading)
+            # a gap in the presence: everything before the last invalid step is unknown
+            last_invalid = np.where(~valid, np.arange(depth)[None], -1).max(axis=1)
+            earlier = np.arange(depth)[None] <= last_invalid[:, None]
+            speed[rows, :depth] = np.where(earlier, own_speed, speed[rows, :depth])
+            heading[rows, :depth] = np.where(earlier, own_heading, heading[rows, :depth])
+        heading = np.unwrap(heading, axis=1)
+        self._log_speed, self._log_heading = speed, heading
+        batch = task.num_slots
+        self.speed = np.zeros((batch, depth + 1))
+        self.heading = np.zeros((batch, depth + 1))
+        self._episode = np.full(batch, -1, np.int64)
+        self._step = np.full(batch, -1, np.int64)
+        self.start_features = np.zeros((batch, 2 * len(self.lags)), np.float32)
+        self.start_step = np.zeros(batch, np.int64)
+        self.names = history_feature_names(self.lags)
+
+    @property
+    def size(self) -> int:
+        """Number of features."""
+        return 2 * len(self.lags)
+
+    def _fill(self, slots: np.ndarray) -> None:
+        sim = self.task.sim
+        episode, step = sim.episode[slots], sim.step_index[slots]
+        columns = step[:, None] + np.arange(self.depth + 1)[None]  # [S, H+1]: ends at `step`
+        self.speed[slots] = self._log_speed[episode[:, None], columns]
+        self.heading[slots] = self._log_heading[episode[:, None], columns]
+        self.start_features[slots] = self._features(self.speed[slots], self.heading[slots])
+        self.start_step[slots] = step
+
+    def refill(self, slots: np.ndarray) -> None:
+        """Restart slots ``slots`` from the log at their current (episode, step) (after a
+        reset)."""
+        slots = np.asarray(slots, np.int64)
+        if slots.size:
+            self._fill(slots)
+            self._episode[slots] = self.task.sim.episode[slots]
+            self._step[slots] = self.task.sim.step_index[slots]
+
+    def update(self) -> None:
+        """Bring every slot's buffers up to the task's current state (call once per
+        observation): appends the states of slots that moved on, refills the others."""
+        sim = self.task.sim
+        episode, step = sim.episode, sim.step_index
+        moved = step - self._step
+        same = episode == self._episode
+        advance = same & (moved > 0) & (moved <= self.depth)
+        refill = ~same | (moved < 0) | (same & (moved > self.depth))
+        if refill.any():
+            self._fill(np.flatnonzero(refill))
+        if advance.any():
+            rows = np.flatnonzero(advance)
+            self._append(rows, moved[rows], sim.responsive[rows, 3], sim.responsive[rows, 2])
+        self._episode, self._step = episode.copy(), step.copy()
+
+    def _append(
+        self, rows: np.ndarray, moved: np.ndarray, speed: np.ndarray, heading: np.ndarray
+    ) -> None:
+        """Shift rows ``rows`` by ``moved`` [R] steps, the new states linearly interpolated
+        from the last one to (``speed``, ``heading``) [R]."""
+        width = self.depth + 1
+        last_speed = self.speed[rows, -1]
+        last_heading = self.heading[rows, -1]
+        turn = np.angle(np.exp(1j * (heading - last_heading)))  # wrapped to (-pi, pi]
+        # index into [old buffer | moved new states]: position k of the result is old index
+        # k + moved (< width) or the (k + moved - width + 1)-th new state
+        k = np.arange(width)[None] + moved[:, None]
+        new_fraction = (k - width + 1) / moved[:, None]
+        old = np.minimum(k, width - 1)
+        old_speed = np.take_along_axis(self.speed[rows], old, axis=1)
+        old_heading = np.take_along_axis(self.heading[rows], old, axis=1)
+        fresh = k >= width
+        self.speed[rows] = np.where(
+            fresh, last_speed[:, None] + new_fraction * (speed - last_speed)[:, None], old_speed
+        )
+        self.heading[rows] = np.where(
+            fresh, last_heading[:, None] + new_fraction * turn[:, None], old_heading
+        )
+
+    def features(self) -> np.ndarray:
+        """``[B, 2 L]`` float32: mean acceleration over each lag / ACCEL_SCALE, then mean yaw
+        rate / YAW_SCALE (call :meth:`update` first)."""
+        return self._features(self.speed, self.heading)
+
+    def _features(self, speed: np.ndarray, heading: np.ndarray) -> np.ndarray:
+        past = -1 - self.steps
+        seconds = self.steps * self.dt
+        accel = (speed[:, -1:] - speed[:, past]) / seconds / ACCEL_SCALE
+        yaw = (heading[:, -1:] - heading[:, past]) / seconds / YAW_SCALE
+        return np.concatenate([accel, yaw], axis=1).astype(np.float32)
+
+    def terminal_features(self, rows: np.ndarray, speed: np.ndarray, heading: np.ndarray) -> Any:
+        """Features of slots ``rows`` had their buffers moved on by one step to (speed,
+        heading) [R] (for SB3's ``terminal_observation``), without changing the buffers."""
+        last = self.heading[rows, -1]
+        heading = last + np.angle(np.exp(1j * (heading - last)))
+        s = np.concatenate([self.speed[rows, 1:], speed[:, None]], axis=1)
+        h = np.concatenate([self.heading[rows, 1:], heading[:, None]], axis=1)
+        return self._features(s, h)
+
+
+def _wrapper_base() -> type:
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    return VecEnvWrapper
+
+
+class HistoryVecEnv(_wrapper_base()):  # type: ignore[misc]
+    """An SB3 ``VecEnvWrapper`` over a driving vector env that appends the
+    :class:`HistoryTracker` features to every observation (``[B, F + 2 L]``).
+
+    Put it directly on the :class:`~emdp_drive.vec_env.EgoReplayVecEnv` (inside a residual
+    wrapper, whose reference then sees the first F features: ``ResidualVecEnv(...,
+    reference_features=F)``)."""
+
+    def __init__(self, venv: Any, lags: tuple[float, ...] = (0.5, 1.0, 2.0)) -> None:
+        import gymnasium as gym
+
+        self.tracker = HistoryTracker(venv, lags)
+        space = venv.observation_space
+        size = space.shape[0] + self.tracker.size
+        observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
+        super().__init__(venv, observation_space=observation_space)
+        task = self.tracker.task
+        self._speed_column = task.observation_config.column("speed")
+        self._speed_scale = task.observation_config.speed_scale
+
+    def _with(self, obs: np.ndarray) -> np.ndarray:
+        self.tracker.update()
+        return np.concatenate([obs, self.tracker.features()], axis=1)
+
+    def reset(self) -> Any:
+        return self._with(self.venv.reset())
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self.venv.step_async(actions)
+
+    def step_wait(self) -> Any:
+        # the buffers before this step (for the finished slots' terminal observations)
+        obs, rewards, dones, infos = self.venv.step_wait()
+        finished = np.flatnonzero(dones)
+        if finished.size:
+            terminal = np.stack([infos[i]["terminal_observation"] for i in finished])
+            speed = terminal[:, self._speed_column] * self._speed_scale
+            col = self._speed_column
+            heading = np.arctan2(terminal[:, col + 2], terminal[:, col + 1])
+            extra = self.tracker.terminal_features(finished, speed, heading)
+            for row, i in enumerate(finished):
+                infos[i]["terminal_observation"] = np.concatenate([terminal[row], extra[row]])
+        return self._with(obs), rewards, dones, infos
+
+
+class HistoryPolicy:
+    """``policy.predict([obs, history features])`` on a driving task's observations: the
+    evaluation counterpart of :class:`HistoryVecEnv`.
+
+    Unbound (``task=None``) it is a recipe: :meth:`for_task` returns a copy bound to the task
+    it is evaluated on (``run_episodes_batched`` and ``ValidationScorer`` call it)."""
+
+    def __init__(
+        self, policy: Any, task: Any = None, lags: tuple[float, ...] = (0.5, 1.0, 2.0)
+    ) -> None:
+        self.policy, self.lags = policy, tuple(lags)
+        self.tracker = None if task is None else HistoryTracker(task, self.lags)
+
+    def for_task(self, task: Any) -> HistoryPolicy:
+        """A copy bound to ``task`` (its history starts empty)."""
+        inner = self.policy.for_task(task) if hasattr(self.policy, "for_task") else self.policy
+        return HistoryPolicy(inner, task, self.lags)
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        if self.tracker is None:
+            raise ConfigError("HistoryPolicy: bind it to a task first (for_task(task))")
+        obs = np.asarray(observation, np.float32)
+        if obs.ndim != 2 or obs.shape[0] != self.tracker.task.num_slots:
+            raise ConfigError(
+                f"HistoryPolicy: needs the bound task's [B, F] observations "
+                f"(B = {self.tracker.task.num_slots}), got shape {obs.shape}"
+            )
+        self.tracker.update()
+        full = np.concatenate([obs, self.tracker.features()], axis=1)
+        action, _ = self.policy.predict(full, deterministic=deterministic)
+        return action, None
