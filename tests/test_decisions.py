@@ -167,3 +167,55 @@ def test_history_policy_and_bad_arguments(log):
     venv = DecisionVecEnv(log, 2, seed=0, features=("speed", "lead_gap"), ego="all")
     assert venv.reset().shape == (2, 2)
     assert tr.driving_vec_env  # the plain factory is untouched
+
+
+def test_start_history_holds_the_logged_past_and_the_horizon_gates_the_residual(log):
+    task = _pinned(log, [(0, 30), (2, 40)])
+    tracker = HistoryTracker(task, (0.5,), mode="start")
+    tracker.update()
+    first = tracker.features().copy()
+    assert first.shape == (2, 3) and np.all(first[:, 2] == 0)
+    for _ in range(4):
+        task.step(task.physical_action(np.array([[0.8, 0.0], [-0.8, 0.0]])))
+        tracker.update()
+    later = tracker.features()
+    np.testing.assert_array_equal(later[:, :2], first[:, :2])  # held: the agent's own motion
+    np.testing.assert_allclose(later[:, 2], 0.4 / 10.0, atol=1e-6)  # 4 steps of 0.1 s
+    # a residual gated to the first 0.3 s: IDM itself from the 4th step on
+    pins = [(0, 30), (2, 40)]
+    one = DecisionPolicy(_Constant(0.5), reference=IDMPolicy, horizon=0.3).for_task(
+        _pinned(log, pins)
+    )
+    idm_task = _pinned(log, pins)
+    idm = IDMPolicy(idm_task)
+    for step in range(6):
+        action, _ = one.predict(one.task.observe())
+        expected, _ = idm.predict(one.task.observe())
+        if step >= 3:
+            np.testing.assert_allclose(action, expected, atol=1e-7)
+        else:
+            np.testing.assert_allclose(action, np.clip(expected + 0.5, -1, 1), atol=1e-6)
+        one.task.step(one.task.physical_action(action))
+
+
+class _Constant:
+    def __init__(self, value: float) -> None:
+        self.value = value
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.full((len(obs), 2), self.value, np.float32), None
+
+
+def test_antithetic_policy_mirrors_the_noise_of_twins(log):
+    from emdp_drive.baselines.decisions import AntitheticPolicy
+
+    venv = DecisionVecEnv(log, 4, seed=0, twins=True, ego="all", terminations=())
+    model = tr.make_ppo(venv, seed=0, n_steps=16, batch_size=32, policy=AntitheticPolicy)
+    obs = torch.as_tensor(venv.reset())
+    with torch.no_grad():
+        actions, _, _ = model.policy(obs)
+        mean = model.policy.get_distribution(obs).distribution.mean
+    noise = (actions - mean).numpy()
+    np.testing.assert_allclose(noise[:2], -noise[2:], atol=1e-6)
+    assert np.abs(noise).min() > 0
+    model.learn(64)  # trains like MlpPolicy

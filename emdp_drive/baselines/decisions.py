@@ -28,7 +28,7 @@ from ..errors import ConfigError
 from ..vec_env import BatchedVecEnv
 from .history import HistoryTracker
 
-__all__ = ["DecisionPolicy", "DecisionVecEnv", "TwinAdvantages"]
+__all__ = ["AntitheticPolicy", "DecisionPolicy", "DecisionVecEnv", "TwinAdvantages"]
 
 
 def _columns(task: Any, features: tuple[str, ...] | None) -> np.ndarray:
@@ -43,6 +43,23 @@ def _columns(task: Any, features: tuple[str, ...] | None) -> np.ndarray:
             f"decisions: 'features' {unknown} are not in the observation; it has {names}"
         )
     return np.array([names.index(f) for f in features], np.int64)
+
+
+def _check_horizon(horizon: float | None) -> float | None:
+    if horizon is None:
+        return None
+    if isinstance(horizon, bool) or not (np.isfinite(horizon) and horizon > 0):
+        raise ConfigError(f"decisions: 'horizon' must be seconds > 0 or None, got {horizon!r}")
+    return float(horizon)
+
+
+def _gated(residual: np.ndarray, task: Any, horizon: float | None) -> np.ndarray:
+    """The residual where the episode began less than ``horizon`` seconds ago, else 0."""
+    if horizon is None:
+        return residual
+    sim = task.sim
+    recent = (sim.step_index - sim.start) * task.kernel.dt < horizon - 1e-9
+    return np.where(recent[:, None], residual, 0.0).astype(np.float32)
 
 
 def _check(repeat: int, scale: float) -> None:
@@ -80,6 +97,8 @@ class DecisionVecEnv(BatchedVecEnv):
         scale: float = 1.0,
         twins: bool = False,
         features: tuple[str, ...] | None = None,
+        history_mode: str = "own",
+        horizon: float | None = None,
         **task_kwargs: Any,
     ) -> None:
         from ..env import DrivingTask
@@ -96,8 +115,11 @@ class DecisionVecEnv(BatchedVecEnv):
         self._render = None
         self.render_mode = None
         self.repeat, self.scale = int(repeat), float(scale)
+        self.horizon = _check_horizon(horizon)
         self.reference = None if reference is None else reference(self.task)
-        self.tracker = None if history is None else HistoryTracker(self.task, tuple(history))
+        self.tracker = (
+            None if history is None else HistoryTracker(self.task, tuple(history), history_mode)
+        )
         self.columns = _columns(self.task, features)
         size = len(self.columns) + (0 if self.tracker is None else self.tracker.size)
         space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
@@ -142,6 +164,7 @@ class DecisionVecEnv(BatchedVecEnv):
         self._actions = np.asarray(actions, np.float32)
 
     def _physical(self, residual: np.ndarray) -> np.ndarray:
+        residual = _gated(residual, self.task, self.horizon)
         if self.reference is None:
             return self.task.physical_action(np.clip(residual, -1.0, 1.0))
         base, _ = self.reference.predict(self.task.observe(), deterministic=True)
@@ -204,15 +227,23 @@ class TwinAdvantages(_callback_base()):  # type: ignore[misc]
     from the observation: what the logged expert will do next. Value targets are unchanged.
     """
 
+    def __init__(self, mode: str = "return") -> None:
+        super().__init__()
+        if mode not in ("return", "advantage"):
+            raise ConfigError(
+                f"TwinAdvantages: 'mode' must be 'return' or 'advantage', got {mode!r}"
+            )
+        self.mode = mode
+
     def _on_step(self) -> bool:
         return True
 
     def _on_rollout_end(self) -> None:
         buffer = self.model.rollout_buffer
-        returns = buffer.returns  # [n_steps, B]
-        half = returns.shape[1] // 2
+        source = buffer.returns if self.mode == "return" else buffer.advantages  # [n_steps, B]
+        half = source.shape[1] // 2
         twin = np.concatenate([np.arange(half, 2 * half), np.arange(half)])
-        buffer.advantages = (returns - returns[:, twin]).astype(buffer.advantages.dtype)
+        buffer.advantages = (source - source[:, twin]).astype(buffer.advantages.dtype)
 
 
 class DecisionPolicy:
@@ -231,6 +262,8 @@ class DecisionPolicy:
         history: tuple[float, ...] | None = None,
         scale: float = 1.0,
         features: tuple[str, ...] | None = None,
+        history_mode: str = "own",
+        horizon: float | None = None,
         task: Any = None,
     ) -> None:
         _check(repeat, scale)
@@ -240,7 +273,11 @@ class DecisionPolicy:
         self.repeat, self.history, self.scale = int(repeat), history, float(scale)
         self.task = task
         self.reference = None if task is None or reference is None else reference(task)
-        self.tracker = None if task is None or history is None else HistoryTracker(task, history)
+        self.history_mode = history_mode
+        self.horizon = _check_horizon(horizon)
+        self.tracker = (
+            None if task is None or history is None else HistoryTracker(task, history, history_mode)
+        )
         self._held: np.ndarray | None = None
         self._calls = 0
 
@@ -253,6 +290,8 @@ class DecisionPolicy:
             history=self.history,
             scale=self.scale,
             features=self.features,
+            history_mode=self.history_mode,
+            horizon=self.horizon,
             task=task,
         )
 
@@ -279,8 +318,41 @@ class DecisionPolicy:
             action, _ = self.learner.predict(full, deterministic=deterministic)
             self._held = np.asarray(action, np.float32).reshape(obs.shape[0], -1)
         self._calls += 1
+        held = _gated(self._held, self.task, self.horizon)
         if self.reference is None:
-            return np.clip(self._held, -1.0, 1.0), None
+            return np.clip(held, -1.0, 1.0), None
         base, _ = self.reference.predict(obs, deterministic=True)
-        total = np.asarray(base, np.float32) + self.scale * self._held
+        total = np.asarray(base, np.float32) + self.scale * held
         return np.clip(total, -1.0, 1.0).astype(np.float32), None
+
+
+def _policy_base() -> type:
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    return ActorCriticPolicy
+
+
+class AntitheticPolicy(_policy_base()):  # type: ignore[misc]
+    """SB3's ``MlpPolicy`` whose exploration noise is antithetic across twins: env ``i + B/2``
+    draws ``-eps`` where env ``i`` draws ``eps`` (Gaussian actions only, even batches; other
+    batches sample as usual). With :class:`TwinAdvantages` the pair's return difference is
+    then, to first order, a finite difference of the return along the noise, whatever the
+    noise's size, so exploration can be small without the likelihood-ratio gradient's
+    variance growing as 1/sigma."""
+
+    def forward(self, obs: Any, deterministic: bool = False) -> tuple[Any, Any, Any]:
+        import torch
+
+        features = self.extract_features(obs)
+        latent_pi, latent_vf = self.mlp_extractor(features)
+        values = self.value_net(latent_vf)
+        distribution = self._get_action_dist_from_latent(latent_pi)
+        batch = latent_pi.shape[0]
+        if deterministic or batch % 2 or not hasattr(distribution.distribution, "stddev"):
+            actions = distribution.get_actions(deterministic=deterministic)
+        else:
+            gaussian = distribution.distribution
+            eps = torch.randn_like(gaussian.mean[: batch // 2])
+            actions = gaussian.mean + gaussian.stddev * torch.cat([eps, -eps])
+        log_prob = distribution.log_prob(actions)
+        return actions.reshape((-1, *self.action_space.shape)), values, log_prob

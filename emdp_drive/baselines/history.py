@@ -64,8 +64,13 @@ class HistoryTracker:
         lags: the windows [s] over which mean acceleration and yaw rate are reported.
     """
 
-    def __init__(self, task: Any, lags: tuple[float, ...] = (0.5, 1.0, 2.0)) -> None:
+    def __init__(
+        self, task: Any, lags: tuple[float, ...] = (0.5, 1.0, 2.0), mode: str = "own"
+    ) -> None:
         task = _task_of(task)
+        if mode not in ("own", "start"):
+            raise ConfigError(f"HistoryTracker: 'mode' must be 'own' or 'start', got {mode!r}")
+        self.mode = mode
         if not lags or any(not (np.isfinite(lag) and lag > 0) for lag in lags):
             raise ConfigError(f"HistoryTracker: 'lags' must be seconds > 0, got {lags!r}")
         self.task = task
@@ -119,7 +124,7 @@ class HistoryTracker:
     @property
     def size(self) -> int:
         """Number of features."""
-        return 2 * len(self.lags)
+        return 2 * len(self.lags) + (1 if self.mode == "start" else 0)
 
     def _fill(self, slots: np.ndarray) -> None:
         sim = self.task.sim
@@ -181,7 +186,11 @@ class HistoryTracker:
 
     def features(self) -> np.ndarray:
         """``[B, 2 L]`` float32: mean acceleration over each lag / ACCEL_SCALE, then mean yaw
-        rate / YAW_SCALE (call :meth:`update` first)."""
+        rate / YAW_SCALE (call :meth:`update` first). Mode ``"start"``: those of the logged
+        past at the episode's start, held, then the time since the start / 10 s."""
+        if self.mode == "start":
+            elapsed = (self.task.sim.step_index - self.start_step) * self.dt / 10.0
+            return np.hstack([self.start_features, elapsed[:, None].astype(np.float32)])
         return self._features(self.speed, self.heading)
 
     def _features(self, speed: np.ndarray, heading: np.ndarray) -> np.ndarray:
@@ -194,6 +203,11 @@ class HistoryTracker:
     def terminal_features(self, rows: np.ndarray, speed: np.ndarray, heading: np.ndarray) -> Any:
         """Features of slots ``rows`` had their buffers moved on by one step to (speed,
         heading) [R] (for SB3's ``terminal_observation``), without changing the buffers."""
+        if self.mode == "start":
+            elapsed = (self.task.sim.step_index[rows] - self.start_step[rows] + 1) * self.dt
+            return np.hstack([self.start_features[rows], (elapsed / 10.0)[:, None]]).astype(
+                np.float32
+            )
         last = self.heading[rows, -1]
         heading = last + np.angle(np.exp(1j * (heading - last)))
         s = np.concatenate([self.speed[rows, 1:], speed[:, None]], axis=1)

@@ -84,13 +84,16 @@ class DrivingRecipe:
     n_epochs: int = 5
     batch_size: int | None = None
     scale: float = 1.0
-    twins: bool = False
+    twins: bool | str = False
     features: tuple[str, ...] | None = None
     lr_decay: float = 1.0
+    history_mode: str = "own"
+    antithetic: bool = False
+    horizon: float | None = None
     net_arch: tuple[int, ...] = (64, 64)
 
     def __post_init__(self) -> None:
-        for name in ("steps", "num_envs", "window", "checkpoints", "eval_window"):
+        for name in ("steps", "num_envs", "window", "checkpoints", "eval_window", "repeat"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ConfigError(f"DrivingRecipe: {name!r} must be an integer >= 1, got {value!r}")
@@ -99,6 +102,29 @@ class DrivingRecipe:
         if not self.learning_rate > 0:
             raise ConfigError(
                 f"DrivingRecipe: 'learning_rate' must be > 0, got {self.learning_rate}"
+            )
+        log_std = np.atleast_1d(np.asarray(self.log_std, np.float64))
+        if log_std.size not in (1, 2) or not np.all(np.isfinite(log_std)):
+            raise ConfigError(
+                f"DrivingRecipe: 'log_std' must be a number or (acceleration, steering), got "
+                f"{self.log_std!r}"
+            )
+        if not 0 <= self.lr_decay <= 1:
+            raise ConfigError(f"DrivingRecipe: 'lr_decay' must be in [0, 1], got {self.lr_decay}")
+        if self.twins not in (False, True, "return", "advantage"):
+            raise ConfigError(
+                f"DrivingRecipe: 'twins' must be False, True, 'return' or 'advantage', got "
+                f"{self.twins!r}"
+            )
+        if self.twins and self.num_envs % 2:
+            raise ConfigError(
+                f"DrivingRecipe: 'twins' needs an even 'num_envs', got {self.num_envs}"
+            )
+        if self.antithetic and not self.twins:
+            raise ConfigError("DrivingRecipe: 'antithetic' noise needs 'twins'")
+        if self.history_mode not in ("own", "start"):
+            raise ConfigError(
+                f"DrivingRecipe: 'history_mode' must be 'own' or 'start', got {self.history_mode!r}"
             )
 
 
@@ -180,7 +206,7 @@ def train_driving_ppo(
     task_kwargs.setdefault("terminations", ())
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from .decisions import DecisionPolicy, DecisionVecEnv
+    from .decisions import AntitheticPolicy, DecisionPolicy, DecisionVecEnv
 
     reference_factory = IDMPolicy if recipe.residual else None
     inner = DecisionVecEnv(
@@ -191,8 +217,10 @@ def train_driving_ppo(
         repeat=recipe.repeat,
         history=recipe.history,
         scale=recipe.scale,
-        twins=recipe.twins,
+        twins=bool(recipe.twins),
         features=recipe.features,
+        history_mode=recipe.history_mode,
+        horizon=recipe.horizon,
         ego=ego,
         window=recipe.window,
         **task_kwargs,
@@ -212,6 +240,7 @@ def train_driving_ppo(
             learning_rate=recipe.learning_rate,
             use_sde=recipe.use_sde,
             sde_sample_freq=recipe.sde_sample_freq,
+            **({"policy": AntitheticPolicy} if recipe.antithetic else {}),
             policy_kwargs={
                 "log_std_init": float(np.max(recipe.log_std)),
                 "net_arch": {"pi": list(recipe.net_arch), "vf": [64, 64]},
@@ -244,6 +273,8 @@ def train_driving_ppo(
             history=recipe.history,
             scale=recipe.scale,
             features=recipe.features,
+            history_mode=recipe.history_mode,
+            horizon=recipe.horizon,
         )
 
     policy = wrap(model)
@@ -251,7 +282,7 @@ def train_driving_ppo(
     if recipe.twins:
         from .decisions import TwinAdvantages
 
-        extra.append(TwinAdvantages())
+        extra.append(TwinAdvantages("advantage" if recipe.twins == "advantage" else "return"))
     if recipe.anneal_gamma:
         extra.append(GammaAnnealingCallback(0.0, recipe.gamma, fraction=0.8))
     started = time.perf_counter()

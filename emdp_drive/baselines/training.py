@@ -199,7 +199,8 @@ def make_ppo(env: Any, *, seed: int = 0, frames: bool = False, **overrides: Any)
     standard deviation of e^-1 ≈ 0.37 in the normalised [-1, 1] space (the default 1 saturates
     steering and makes early rollouts useless). Frames: ``CnnPolicy`` with the paper's
     :class:`~emdp_drive.games.cnn.PaperCNN` trunk (App. L). ``overrides`` go to ``PPO(...)``;
-    ``policy_kwargs`` entries are merged.
+    ``policy_kwargs`` entries are merged; ``policy=`` replaces ``MlpPolicy`` (e.g. with
+    :class:`~emdp_drive.baselines.decisions.AntitheticPolicy`).
     """
     from stable_baselines3 import PPO
 
@@ -212,7 +213,7 @@ def make_ppo(env: Any, *, seed: int = 0, frames: bool = False, **overrides: Any)
             features_extractor_class=PaperCNN, features_extractor_kwargs={"features_dim": 512}
         )
     else:
-        policy = "MlpPolicy"
+        policy = overrides.pop("policy", "MlpPolicy")
         policy_kwargs["net_arch"] = {"pi": [64, 64], "vf": [64, 64]}
         if isinstance(env.action_space, gym.spaces.Box):
             policy_kwargs["log_std_init"] = -1.0
