@@ -156,3 +156,40 @@ def test_demo_writes_a_report_that_compares_ppo_with_bc_cv_and_idm(tmp_path):
     assert "checkpoint at step" in report and "constant velocity's" in report
     for name in ("curve.png", "ppo.gif", "ppo.zip", "bc.pt"):
         assert (tmp_path / name).stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_ppo_updates_improve_on_a_start_that_leaves_something_to_learn():
+    """The learning guard of the recipe's machinery (issue 13): as a residual on IDM with a
+    constant +0.1 (0.3 m/s^2) acceleration bias, PPO with twin envs (common random numbers)
+    must remove most of the bias within 24k steps: its validation ADE falls far below the
+    start's, and the selected checkpoint is a later one than step 0. (On unbiased IDM no
+    variant measured so far improves; see docs/training.md.)"""
+    from emdp_drive.baselines.recipe import DrivingRecipe, ValidationScorer, train_driving_ppo
+    from emdp_drive.baselines.reference import IDMPolicy
+
+    class BiasedIDM(IDMPolicy):
+        def predict(self, observation, state=None, episode_start=None, deterministic=True):
+            action, _ = super().predict(observation)
+            action = np.array(action, np.float32)
+            action[..., 0] = np.clip(action[..., 0] + 0.1, -1.0, 1.0)
+            return action, None
+
+    train, source = tr.driving_logs("highway_calm", [100], duration=30.0)
+    assert source.startswith("SUMO"), source
+    validation, _ = tr.driving_logs("highway_calm", [300], duration=30.0)
+    task = {"kernel": tr.highway_kernel(train)}
+    recipe = DrivingRecipe(
+        steps=24_576, num_envs=32, checkpoints=2, twins=True, log_std=(-2.5, -5.0)
+    )
+    trained = train_driving_ppo(
+        train,
+        ValidationScorer(validation, tr.longest_present(validation[0], 10**6, 20), task),
+        ego=tr.longest_present(train[0], 10**6, 40),
+        task_kwargs=task,
+        recipe=recipe,
+        reference=BiasedIDM,
+    )
+    start, best = trained.curve[0][1], min(ade for _, ade in trained.curve[1:])
+    assert trained.selected_step > 0, trained.curve
+    assert best < 0.6 * start, trained.curve

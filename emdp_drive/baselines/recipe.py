@@ -19,7 +19,7 @@ starts at constant velocity (zero mean), optionally from a BC actor (``init_from
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,6 +29,7 @@ from ..errors import ConfigError
 from . import evaluation as ev
 from . import training as tr
 from .reference import ConstantVelocityPolicy, IDMPolicy
+from .residual import ResidualPolicy
 
 __all__ = ["DrivingRecipe", "TrainedDriving", "ValidationScorer", "train_driving_ppo"]
 
@@ -186,12 +187,15 @@ def train_driving_ppo(
     seed: int = 0,
     init_from: Any = None,
     callbacks: Sequence[Any] = (),
+    reference: Callable[[Any], Any] | None = None,
 ) -> TrainedDriving:
     """Train PPO on the eMDP of ``train_logs`` (egos ``ego``) by ``recipe``; checkpoints are
     scored by ``validation`` (a :class:`ValidationScorer` on logs not used for training).
 
     ``init_from``: a :class:`~emdp_drive.baselines.bc.BehaviourCloning` whose MLP becomes the
     actor (plain PPO only, ``recipe.residual=False``). ``callbacks`` go to ``model.learn``.
+    ``reference``: ``task -> policy`` under the residual (default
+    :class:`~emdp_drive.baselines.reference.IDMPolicy`).
     """
     import torch
 
@@ -208,7 +212,7 @@ def train_driving_ppo(
 
     from .decisions import AntitheticPolicy, DecisionPolicy, DecisionVecEnv
 
-    reference_factory = IDMPolicy if recipe.residual else None
+    reference_factory = (reference or IDMPolicy) if recipe.residual else None
     inner = DecisionVecEnv(
         train_logs,
         recipe.num_envs,
@@ -257,15 +261,26 @@ def train_driving_ppo(
 
         model.lr_schedule = schedule
     with torch.no_grad():  # one per action component (acceleration, steering)
-        model.policy.log_std.copy_(torch.as_tensor(np.broadcast_to(recipe.log_std, (2,))))
+        model.policy.log_std.copy_(torch.tensor(np.broadcast_to(recipe.log_std, (2,)).copy()))
     if init_from is not None:
         tr.init_actor_from_bc(model, init_from)
     else:
         tr.zero_action_mean(model)  # start exactly at the reference (IDM, or CV)
     base = inner.task
-    reference = IDMPolicy(base) if recipe.residual else None
+    reference = reference_factory(base) if reference_factory is not None else None
+
+    stateless = (
+        recipe.repeat == 1
+        and recipe.history is None
+        and recipe.features is None
+        and recipe.horizon is None
+    )
 
     def wrap(learner: Any) -> Any:
+        if stateless:  # works on any env, one observation or a batch
+            if reference is None:
+                return learner
+            return ResidualPolicy(learner, reference, recipe.scale)
         return DecisionPolicy(
             learner,
             reference=reference_factory,
