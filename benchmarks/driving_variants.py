@@ -58,6 +58,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "plain-repeat5-window100": {"residual": False, "repeat": 5, "window": 100},
     "twins": {"twins": True},
     "steer-quiet": {"log_std": (-2.5, -5.0)},
+    "steer-quiet-twins": {"log_std": (-2.5, -5.0), "twins": True},
     "small-residual": {"scale": 0.1, "log_std": (-1.2, -3.0), "twins": True},
     "linear-256": {
         "scale": 0.1,
