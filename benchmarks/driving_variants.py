@@ -16,6 +16,8 @@ every checkpoint:
     python benchmarks/driving_variants.py --variant start-history-gated
     python benchmarks/driving_variants.py --variant twins --bias 0.1   # IDM + 0.3 m/s^2
     python benchmarks/driving_variants.py --recipe '{"repeat": 5, "window": 100}'
+    python benchmarks/driving_variants.py --variant start-history-gated --steps 200000 \
+        --checkpoints 5 --family highway --seed 1 --heldout
 """
 
 from __future__ import annotations
@@ -127,6 +129,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=300_000, help="PPO steps (decisions)")
     parser.add_argument("--checkpoints", type=int, default=6)
     parser.add_argument("--bias", type=float, default=0.0, help="added to IDM's acceleration")
+    parser.add_argument(
+        "--heldout",
+        action="store_true",
+        help="also score IDM, the selected and the last policy on 2 held-out logs",
+    )
     parser.add_argument("--json", help="write the curve here")
     ns = parser.parse_args(argv)
     changes: dict[str, Any] = {"steps": ns.steps, "checkpoints": ns.checkpoints}
@@ -180,6 +187,23 @@ def main(argv: list[str] | None = None) -> int:
     )
     seconds = time.perf_counter() - started
     print(f"selected step {trained.selected_step}; {seconds:.0f} s")
+    heldout: dict[str, dict[str, float]] = {}
+    if ns.heldout:
+        held, _ = tr.driving_logs(ns.family, [200 + 10 * seed, 201 + 10 * seed], duration=50.0)
+        names = sorted({e for log in held for e in tr.longest_present(log, 10**6, 20)})
+        scorer = ValidationScorer(held, names, task, 100)
+        for name, policy in (
+            ("idm", IDMPolicy(scorer.task)),
+            ("selected", trained.policy),
+            ("last", trained.last),
+        ):
+            heldout[name] = scorer(policy)
+        print(
+            "held-out ADE [m] / collision rate: "
+            + "  ".join(
+                f"{k} {v['ade']:.3f} / {v['collision_rate']:.3f}" for k, v in heldout.items()
+            )
+        )
     if ns.json:
         report = {
             "variant": ns.variant,
@@ -191,6 +215,7 @@ def main(argv: list[str] | None = None) -> int:
             "rows": rows,
             "selected_step": trained.selected_step,
             "seconds": seconds,
+            "heldout": heldout,
         }
         atomic_write(Path(ns.json), lambda tmp: tmp.write_text(json.dumps(report, indent=1)))
     return 0
