@@ -27,6 +27,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..vec_env import BatchedVecEnv
 from .history import HistoryTracker
+from .residual import _check_scale
 
 __all__ = ["AntitheticPolicy", "DecisionPolicy", "DecisionVecEnv", "TwinAdvantages"]
 
@@ -62,11 +63,11 @@ def _gated(residual: np.ndarray, task: Any, horizon: float | None) -> np.ndarray
     return np.where(recent[:, None], residual, 0.0).astype(np.float32)
 
 
-def _check(repeat: int, scale: float) -> None:
+def _check(repeat: int, scale: Any) -> np.ndarray:
+    """Validate ``repeat``; the residual's scale per action component (a number: both)."""
     if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
         raise ConfigError(f"decisions: 'repeat' must be an integer >= 1, got {repeat!r}")
-    if not (np.isfinite(scale) and scale > 0):
-        raise ConfigError(f"decisions: 'scale' must be > 0, got {scale!r}")
+    return _check_scale(scale)
 
 
 class DecisionVecEnv(BatchedVecEnv):
@@ -80,7 +81,8 @@ class DecisionVecEnv(BatchedVecEnv):
             agent's residual, or None (the agent's action alone, held).
         repeat: log steps per agent action.
         history: lags [s] of the history features, or None for none.
-        scale: the residual's scale (normalised action units).
+        scale: the residual's scale (normalised action units; one per component, e.g.
+            ``(1, 0)`` leaves steering to the reference).
         **task_kwargs: :class:`~emdp_drive.env.DrivingTask` keywords (``steps_per_action``
             must stay 1).
     """
@@ -94,7 +96,7 @@ class DecisionVecEnv(BatchedVecEnv):
         reference: Callable[[Any], Any] | None = None,
         repeat: int = 1,
         history: tuple[float, ...] | None = None,
-        scale: float = 1.0,
+        scale: float | tuple[float, float] = 1.0,
         twins: bool = False,
         features: tuple[str, ...] | None = None,
         history_mode: str = "own",
@@ -103,7 +105,7 @@ class DecisionVecEnv(BatchedVecEnv):
     ) -> None:
         from ..env import DrivingTask
 
-        _check(repeat, scale)
+        scales = _check(repeat, scale)
         if twins and (int(num_envs) < 2 or int(num_envs) % 2):
             raise ConfigError(f"DecisionVecEnv: 'twins' needs an even num_envs, got {num_envs}")
         self.twins = bool(twins)
@@ -114,7 +116,7 @@ class DecisionVecEnv(BatchedVecEnv):
         self.task = DrivingTask(logs, num_slots=num_envs, seed=seed, **task_kwargs)
         self._render = None
         self.render_mode = None
-        self.repeat, self.scale = int(repeat), float(scale)
+        self.repeat, self.scale = int(repeat), scales
         self.horizon = _check_horizon(horizon)
         self.reference = None if reference is None else reference(self.task)
         self.tracker = (
@@ -260,17 +262,17 @@ class DecisionPolicy:
         reference: Callable[[Any], Any] | None = None,
         repeat: int = 1,
         history: tuple[float, ...] | None = None,
-        scale: float = 1.0,
+        scale: float | tuple[float, float] = 1.0,
         features: tuple[str, ...] | None = None,
         history_mode: str = "own",
         horizon: float | None = None,
         task: Any = None,
     ) -> None:
-        _check(repeat, scale)
+        scales = _check(repeat, scale)
         self.features = features
         self.columns = None if task is None else _columns(task, features)
         self.learner, self.reference_factory = learner, reference
-        self.repeat, self.history, self.scale = int(repeat), history, float(scale)
+        self.repeat, self.history, self.scale = int(repeat), history, scales
         self.task = task
         self.reference = None if task is None or reference is None else reference(task)
         self.history_mode = history_mode

@@ -58,10 +58,14 @@ class DrivingRecipe:
         n_steps: rollout length per env (default ``max(4096 // num_envs, 16)``).
         n_epochs: PPO epochs per rollout.
         batch_size: PPO minibatch size (default ``min(1024, n_steps * num_envs)``).
-        scale: the residual's scale (normalised action units).
+        scale: the residual's scale (normalised action units), or one per component:
+            ``(1, 0)`` leaves steering to the reference.
         lr_decay: the learning rate falls linearly from ``learning_rate`` to ``learning_rate *
             lr_decay`` over ``steps`` (1: constant). PPO's mean wanders with its gradient noise
             at a spread set by the step size; a falling rate lets it settle.
+        action_bias: learn the bias of the actor's output layer; False keeps it at 0, so the
+            residual is 0 where the actor's inputs are (a constant offset of 0.015 costs
+            ~0.8 m of ADE, and Adam moves a bias at its full step size whatever the signal).
         twins: common random numbers: env ``i + B/2`` always replays env ``i``'s episode
             and step, and each advantage is the λ-return minus the twin's
             (:class:`~emdp_drive.baselines.decisions.TwinAdvantages`).
@@ -84,13 +88,14 @@ class DrivingRecipe:
     n_steps: int | None = None
     n_epochs: int = 5
     batch_size: int | None = None
-    scale: float = 1.0
+    scale: float | tuple[float, float] = 1.0
     twins: bool | str = False
     features: tuple[str, ...] | None = None
     lr_decay: float = 1.0
     history_mode: str = "own"
     antithetic: bool = False
     horizon: float | None = None
+    action_bias: bool = True
     net_arch: tuple[int, ...] = (64, 64)
 
     def __post_init__(self) -> None:
@@ -266,6 +271,10 @@ def train_driving_ppo(
         tr.init_actor_from_bc(model, init_from)
     else:
         tr.zero_action_mean(model)  # start exactly at the reference (IDM, or CV)
+    if not recipe.action_bias:
+        with torch.no_grad():
+            model.policy.action_net.bias.zero_()
+        model.policy.action_net.bias.requires_grad_(False)
     base = inner.task
     reference = reference_factory(base) if reference_factory is not None else None
 
