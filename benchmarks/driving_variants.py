@@ -48,8 +48,18 @@ from emdp_drive.baselines.reference import IDMPolicy  # noqa: E402
 
 LOW_NOISE = {"log_std": (-3.5, -5.5)}
 START = {"history": (0.5, 1.0, 2.0), "history_mode": "start"}
-VARIANTS: dict[str, dict[str, Any]] = {
-    "default": {},
+OLD: dict[str, Any] = {
+    "log_std": -2.5,
+    "history": None,
+    "scale": 1.0,
+    "twins": False,
+    "features": None,
+    "action_bias": True,
+    "net_arch": (64, 64),
+}
+"""The recipe's defaults before issue 13's last round (a (64, 64) MLP on the whole observation)."""
+_OLD_VARIANTS: dict[str, dict[str, Any]] = {
+    "old-default": {},
     "repeat5": {"repeat": 5},
     "repeat5-history": {"repeat": 5, "history": (0.5, 1.0, 2.0)},
     "history": {"history": (0.5, 1.0, 2.0)},
@@ -100,7 +110,15 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "start-history-gated": {**LOW_NOISE, **START, "twins": True, "horizon": 2.0},
     "plain-quiet-twins": {"residual": False, "log_std": (-3.0, -5.0), "twins": True},
 }
-"""Recipe changes by name (each one row of the table in docs/training.md)."""
+VARIANTS: dict[str, dict[str, Any]] = {
+    "default": {},  # the recipe as shipped: a linear residual on the history alone
+    "default-with-bias": {"action_bias": True},
+    "default-with-steering": {"scale": 1.0},
+    "default-no-twins": {"twins": False},
+    **{name: {**OLD, **changes} for name, changes in _OLD_VARIANTS.items()},
+}
+"""Recipe changes by name (each one row of the tables in docs/training.md); all but the
+``default*`` ones start from the old defaults (:data:`OLD`)."""
 
 
 class _Biased(IDMPolicy):

@@ -5,8 +5,9 @@ log, compared on a held-out log with BC, constant velocity and IDM.
 
 Records three SUMO logs of one scenario (train, validation, held out; synthetic logs when SUMO
 is missing), trains by :func:`emdp_drive.baselines.recipe.train_driving_ppo`, and writes
-``model.zip`` (the selected checkpoint: a residual, act with
-``ResidualPolicy(PPO.load(path), IDMPolicy(env))``) and ``heldout.md`` to ``--out``.
+``model.zip`` (the selected checkpoint: a residual on IDM that reads the ego's recent motion;
+act with ``DrivingRecipe().policy(PPO.load(path))`` in ``run_episodes`` or
+``run_episodes_batched``) and ``heldout.md`` to ``--out``.
 """
 
 from __future__ import annotations

@@ -219,3 +219,15 @@ def test_antithetic_policy_mirrors_the_noise_of_twins(log):
     np.testing.assert_allclose(noise[:2], -noise[2:], atol=1e-6)
     assert np.abs(noise).min() > 0
     model.learn(64)  # trains like MlpPolicy
+
+
+def test_decision_policy_gives_the_same_episodes_one_by_one_and_batched(log):
+    pins = [(0, 3), (2, 10), (4, 0)]
+    task = _pinned(log, pins)
+    learner = _Linear(HistoryTracker(task).size + task.observation_config.size, seed=2)
+    policy = DecisionPolicy(learner, reference=IDMPolicy, repeat=2, history=(0.5, 1.0, 2.0))
+    env = tr.driving_env(log, ego="all", seed=0)
+    single = ev.run_episodes(policy, env, pins, max_steps=25)
+    batched = ev.run_episodes_batched(policy, _pinned(log, pins), pins, max_steps=25)
+    for a, b in zip(single, batched, strict=True):
+        assert a.ade == pytest.approx(b.ade, rel=1e-5) and a.length == b.length

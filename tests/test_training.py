@@ -109,38 +109,50 @@ def test_learning_curve_and_termination_penalty():
 
 
 @pytest.mark.slow
-def test_driving_recipe_beats_constant_velocity_and_bc_on_held_out_sumo_logs():
-    """The learnability guard of the driving defaults (issue 13): on held-out SUMO logs the
-    recipe's PPO (residual on IDM, validation-selected) has a lower ADE than constant velocity
-    and BC and collides no more often than constant velocity."""
+def test_driving_recipe_improves_on_idm_on_held_out_sumo_logs():
+    """The learnability guard of the driving defaults (issue 13): PPO's updates must improve
+    on its start. The recipe (a linear residual on IDM's acceleration, reading the ego's recent
+    motion) picks a later checkpoint than step 0 on the validation log, and on a held-out log
+    it has a lower ADE than IDM (its start), constant velocity and BC, and collides no more
+    often than constant velocity."""
     from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs
     from emdp_drive.baselines.recipe import DrivingRecipe, ValidationScorer, train_driving_ppo
+    from emdp_drive.baselines.reference import IDMPolicy
 
-    train, source = tr.driving_logs("highway_calm", [100], duration=30.0)
+    train, source = tr.driving_logs("highway_calm", [100, 101], duration=30.0)
     assert source.startswith("SUMO"), source  # the eclipse-sumo wheel is a dependency
     validation, _ = tr.driving_logs("highway_calm", [300], duration=30.0)
-    held, _ = tr.driving_logs("highway_calm", [200], duration=30.0)
+    held, _ = tr.driving_logs("highway_calm", [200, 201], duration=30.0)
     task = {"kernel": tr.highway_kernel(train)}
-    egos = tr.longest_present(train[0], 10**6, 40)
-    recipe = DrivingRecipe(steps=16_384, num_envs=16, checkpoints=2)
+    egos = sorted({e for log in train for e in tr.longest_present(log, 10**6, 40)})
+
+    def everyone(logs):
+        return sorted({e for log in logs for e in tr.longest_present(log, 10**6, 20)})
+
+    recipe = DrivingRecipe(steps=STEPS, num_envs=32, checkpoints=2)
     trained = train_driving_ppo(
         train,
-        ValidationScorer(validation, tr.longest_present(validation[0], 10**6, 20), task),
+        ValidationScorer(validation, everyone(validation), task),
         ego=egos,
         task_kwargs=task,
         recipe=recipe,
     )
     assert trained.curve[0][0] == 0 and len(trained.curve) == 3
     assert trained.model.num_timesteps >= recipe.steps
+    assert trained.selected_step > 0, trained.curve
     env = tr.driving_env(train, ego=egos, **task)
     bc = BehaviourCloning.for_env(env, BCConfig(epochs=10, seed=0))
     bc.fit(*expert_pairs(env))
-    score = ValidationScorer(held, tr.longest_present(held[0], 10**6, 20), task)
+    score = ValidationScorer(held, everyone(held), task)
     cv = score(ConstantVelocityPolicy(env))
+    idm = score(IDMPolicy(env))
     ppo = score(trained.policy)
-    assert ppo["ade"] < cv["ade"], (ppo, cv)
-    assert ppo["ade"] < score(bc)["ade"]
+    assert ppo["ade"] < idm["ade"], (ppo, idm, trained.curve)
+    assert ppo["ade"] < cv["ade"] and ppo["ade"] < score(bc)["ade"]
     assert ppo["collision_rate"] <= cv["collision_rate"]
+
+
+STEPS = 98_304
 
 
 @pytest.mark.slow

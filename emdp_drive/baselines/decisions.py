@@ -305,15 +305,24 @@ class DecisionPolicy:
         deterministic: bool = True,
     ) -> tuple[np.ndarray, None]:
         if self.task is None:
-            raise ConfigError("DecisionPolicy: bind it to a task first (for_task(task))")
+            raise ConfigError(
+                "DecisionPolicy: bind it to a task first (for_task(task)); run_episodes and "
+                "run_episodes_batched do that"
+            )
         obs = np.asarray(observation, np.float32)
+        single = obs.ndim == 1 and self.task.num_slots == 1
+        if single:
+            obs = obs[None]
         if obs.ndim != 2 or obs.shape[0] != self.task.num_slots:
             raise ConfigError(
                 f"DecisionPolicy: needs the bound task's [B, F] observations "
-                f"(B = {self.task.num_slots}), got shape {obs.shape}"
+                f"(B = {self.task.num_slots}), got shape {np.shape(observation)}"
             )
         if self.tracker is not None:
             self.tracker.update()
+        sim = self.task.sim
+        if np.all(sim.step_index == sim.start):  # every slot at its episode's start
+            self._calls = 0
         if self._held is None or self._calls % self.repeat == 0:
             seen = obs[:, self.columns]
             full = seen if self.tracker is None else np.hstack([seen, self.tracker.features()])
@@ -322,10 +331,12 @@ class DecisionPolicy:
         self._calls += 1
         held = _gated(self._held, self.task, self.horizon)
         if self.reference is None:
-            return np.clip(held, -1.0, 1.0), None
-        base, _ = self.reference.predict(obs, deterministic=True)
-        total = np.asarray(base, np.float32) + self.scale * held
-        return np.clip(total, -1.0, 1.0).astype(np.float32), None
+            out = np.clip(held, -1.0, 1.0).astype(np.float32)
+        else:
+            base, _ = self.reference.predict(obs, deterministic=True)
+            total = np.asarray(base, np.float32) + self.scale * held
+            out = np.clip(total, -1.0, 1.0).astype(np.float32)
+        return (out[0] if single else out), None
 
 
 def _policy_base() -> type:

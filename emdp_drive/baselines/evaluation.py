@@ -91,6 +91,8 @@ def run_episodes(
         raise ConfigError(
             f"run_episodes: 'divergence_distance' must be > 0 m, got {divergence_distance}"
         )
+    if hasattr(policy, "for_task"):  # a stateful wrapper: bind it to this env's task
+        policy = policy.for_task(env.unwrapped.task)
     results = []
     for episode, start in pins:
         obs, info = env.reset(options={"episode": int(episode), "start": int(start)})

@@ -38,6 +38,14 @@ __all__ = ["DrivingRecipe", "TrainedDriving", "ValidationScorer", "train_driving
 class DrivingRecipe:
     """Settings of :func:`train_driving_ppo` (the defaults are the ones measured).
 
+    The defaults (issue 13, ``docs/training.md``): PPO is a *linear* residual on IDM's
+    acceleration (steering stays IDM's), whose only inputs are the ego's own mean
+    acceleration and yaw rate over the last 0.5, 1 and 2 s (the logged expert's past at a
+    takeover), with no output bias (zero input, zero residual), exploration log std
+    (-3.5, -5.5), twin envs with common random numbers. For plain PPO on the whole
+    observation use ``DrivingRecipe(residual=False, features=None, history=None,
+    net_arch=(64, 64), action_bias=True, log_std=-2.5, twins=False)``.
+
     Attributes:
         steps: PPO timesteps.
         num_envs: parallel envs (one batched task).
@@ -77,26 +85,26 @@ class DrivingRecipe:
     gamma: float = 0.95
     anneal_gamma: bool = False
     learning_rate: float = 1e-4
-    log_std: float | tuple[float, float] = -2.5
+    log_std: float | tuple[float, float] = (-3.5, -5.5)
     checkpoints: int = 5
     residual: bool = True
     eval_window: int = 100
     repeat: int = 1
-    history: tuple[float, ...] | None = None
+    history: tuple[float, ...] | None = (0.5, 1.0, 2.0)
     use_sde: bool = False
     sde_sample_freq: int = -1
     n_steps: int | None = None
     n_epochs: int = 5
     batch_size: int | None = None
-    scale: float | tuple[float, float] = 1.0
-    twins: bool | str = False
-    features: tuple[str, ...] | None = None
+    scale: float | tuple[float, float] = (1.0, 0.0)
+    twins: bool | str = True
+    features: tuple[str, ...] | None = ()
     lr_decay: float = 1.0
     history_mode: str = "own"
     antithetic: bool = False
     horizon: float | None = None
-    action_bias: bool = True
-    net_arch: tuple[int, ...] = (64, 64)
+    action_bias: bool = False
+    net_arch: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         for name in ("steps", "num_envs", "window", "checkpoints", "eval_window", "repeat"):
@@ -128,10 +136,65 @@ class DrivingRecipe:
             )
         if self.antithetic and not self.twins:
             raise ConfigError("DrivingRecipe: 'antithetic' noise needs 'twins'")
+        if self.features is not None and len(self.features) == 0 and self.history is None:
+            raise ConfigError(
+                "DrivingRecipe: the actor would see nothing: 'features=()' needs 'history' "
+                "(or features=None for the whole observation)"
+            )
         if self.history_mode not in ("own", "start"):
             raise ConfigError(
                 f"DrivingRecipe: 'history_mode' must be 'own' or 'start', got {self.history_mode!r}"
             )
+
+    @property
+    def stateless(self) -> bool:
+        """The agent acts on the current observation alone (no history, repeat or subset)."""
+        return (
+            self.repeat == 1
+            and self.history is None
+            and self.features is None
+            and self.horizon is None
+        )
+
+    def policy(self, learner: Any, reference: Callable[[Any], Any] | None = IDMPolicy) -> Any:
+        """The policy that acts like the trained agent: ``learner`` (a PPO model, e.g.
+        ``PPO.load(path)``) with this recipe's reference, residual scale, decision rate,
+        history and observation subset. Stateless recipes give a
+        :class:`~emdp_drive.baselines.residual.ResidualPolicy` (or the learner itself without a
+        reference); the others a :class:`~emdp_drive.baselines.decisions.DecisionPolicy`, which
+        ``run_episodes`` / ``run_episodes_batched`` bind to the task they evaluate."""
+        from .decisions import DecisionPolicy
+
+        if self.stateless and reference is None:
+            return learner
+        if self.stateless:
+            return _BoundResidual(learner, reference, self.scale)
+        return DecisionPolicy(
+            learner,
+            reference=reference,
+            repeat=self.repeat,
+            history=self.history,
+            scale=self.scale,
+            features=self.features,
+            history_mode=self.history_mode,
+            horizon=self.horizon,
+        )
+
+
+class _BoundResidual:
+    """``ResidualPolicy(learner, reference(task), scale)`` once bound to a task (``for_task``)."""
+
+    def __init__(self, learner: Any, reference: Callable[[Any], Any], scale: Any) -> None:
+        self.learner, self.reference, self.scale = learner, reference, scale
+
+    def for_task(self, task: Any) -> ResidualPolicy:
+        return ResidualPolicy(self.learner, self.reference(task), self.scale)
+
+    def predict(self, *args: Any, **kwargs: Any) -> Any:
+        raise ConfigError(
+            "this residual policy is bound by run_episodes / run_episodes_batched; call "
+            "for_task(task) first to use it directly"
+        )
 
 
 class ValidationScorer:
@@ -215,7 +278,7 @@ def train_driving_ppo(
     task_kwargs.setdefault("terminations", ())
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from .decisions import AntitheticPolicy, DecisionPolicy, DecisionVecEnv
+    from .decisions import AntitheticPolicy, DecisionVecEnv
 
     reference_factory = (reference or IDMPolicy) if recipe.residual else None
     inner = DecisionVecEnv(
@@ -278,28 +341,12 @@ def train_driving_ppo(
     base = inner.task
     reference = reference_factory(base) if reference_factory is not None else None
 
-    stateless = (
-        recipe.repeat == 1
-        and recipe.history is None
-        and recipe.features is None
-        and recipe.horizon is None
-    )
-
     def wrap(learner: Any) -> Any:
-        if stateless:  # works on any env, one observation or a batch
+        if recipe.stateless:  # works on any env, one observation or a batch
             if reference is None:
                 return learner
             return ResidualPolicy(learner, reference, recipe.scale)
-        return DecisionPolicy(
-            learner,
-            reference=reference_factory,
-            repeat=recipe.repeat,
-            history=recipe.history,
-            scale=recipe.scale,
-            features=recipe.features,
-            history_mode=recipe.history_mode,
-            horizon=recipe.horizon,
-        )
+        return recipe.policy(learner, reference=reference_factory)
 
     policy = wrap(model)
     extra = list(callbacks)
