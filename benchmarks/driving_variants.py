@@ -175,9 +175,11 @@ def main(argv: list[str] | None = None) -> int:
 
     def score(policy: Any) -> dict[str, float]:
         short = scorers["train20"]
+        state = torch.get_rng_state()  # the noisy rollout must not shift training's stream
         noisy = ev.run_episodes_batched(
             policy, short.task, short.pins, max_steps=20, deterministic=False
         )
+        torch.set_rng_state(state)
         row = {
             "val": scorers["val"](policy)["ade"],
             "train100": scorers["train100"](policy)["ade"],

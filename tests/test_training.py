@@ -191,8 +191,17 @@ def test_ppo_updates_improve_on_a_start_that_leaves_something_to_learn():
     assert source.startswith("SUMO"), source
     validation, _ = tr.driving_logs("highway_calm", [300], duration=30.0)
     task = {"kernel": tr.highway_kernel(train)}
-    recipe = DrivingRecipe(
-        steps=24_576, num_envs=32, checkpoints=2, twins=True, log_std=(-2.5, -5.0)
+    recipe = DrivingRecipe(  # an MLP on the whole observation, with an output bias
+        steps=24_576,
+        num_envs=32,
+        checkpoints=2,
+        twins=True,
+        log_std=(-2.5, -5.0),
+        features=None,
+        history=None,
+        net_arch=(64, 64),
+        action_bias=True,
+        scale=1.0,
     )
     trained = train_driving_ppo(
         train,
