@@ -4,8 +4,10 @@ For each scenario family (SUMO scenarios shipped in ``emdp_drive/scenarios/``) a
 
 * record training logs, one validation log and held-out logs, each from its own SUMO seed;
 * every vehicle present for at least 4 s of a training log is an ego (its demonstration);
-* train **PPO in the eMDP** as a residual on the IDM reference (output layer zeroed, so it
-  starts exactly at IDM), 64 envs, 20-step windows, reward normalisation; its checkpoints are
+* train **PPO in the eMDP** by the recipe's defaults (``DrivingRecipe``): a linear residual
+  on IDM's acceleration that reads the ego's own recent motion, zero at the start and
+  without an output bias, so it starts exactly at IDM; 64 envs in twin pairs (common random
+  numbers), 20-step windows, reward normalisation; its checkpoints are
   scored on the validation log and the best one is kept (``ppo``; the step it came from is
   reported, 0 = IDM itself), the last one is reported too (``ppo-last``);
 * the same with γ annealed from 0 to 0.95 over the first 80 % of training (Sec. 4,

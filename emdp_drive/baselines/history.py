@@ -8,12 +8,13 @@ features give the policy the ego's mean acceleration [m/s^2] and yaw rate [rad/s
 the vehicle was not yet in the log), afterwards it is the simulated ego's.
 
 :class:`HistoryTracker` keeps the ``[B, H + 1]`` speed and heading buffers of a
-:class:`~emdp_drive.env.DrivingTask`; :class:`HistoryVecEnv` appends its features to an SB3
-vector env's observations, :class:`HistoryPolicy` does the same in front of a policy for
-evaluation (``run_episodes_batched``). Both find steps and resets by the slots' (episode,
-step index), so they need no hook in the core: a slot whose step index moved on by ``d`` steps
-in the same episode appends ``d`` states (the held steps of ``steps_per_action`` linearly
-interpolated), any other change refills the slot from the log.
+:class:`~emdp_drive.env.DrivingTask`. :class:`~emdp_drive.baselines.decisions.DecisionVecEnv`
+appends its features to the agent's observations in training; :class:`HistoryPolicy` and
+:class:`~emdp_drive.baselines.decisions.DecisionPolicy` do it in front of a policy for
+evaluation. The tracker finds steps and resets by the slots' (episode, step index), so it
+needs no hook in the core: a slot whose step index moved on by ``d`` steps in the same
+episode appends ``d`` states (the held steps of ``steps_per_action`` linearly interpolated),
+any other change refills the slot from the log.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import numpy as np
 
 from ..errors import ConfigError
 
-__all__ = ["HistoryPolicy", "HistoryTracker", "HistoryVecEnv", "history_feature_names"]
+__all__ = ["HistoryPolicy", "HistoryTracker", "history_feature_names"]
 
 ACCEL_SCALE = 2.0
 """Divisor of the mean accelerations [m/s^2] (SUMO's car accel is 2.6)."""
@@ -200,75 +201,11 @@ class HistoryTracker:
         yaw = (heading[:, -1:] - heading[:, past]) / seconds / YAW_SCALE
         return np.concatenate([accel, yaw], axis=1).astype(np.float32)
 
-    def terminal_features(self, rows: np.ndarray, speed: np.ndarray, heading: np.ndarray) -> Any:
-        """Features of slots ``rows`` had their buffers moved on by one step to (speed,
-        heading) [R] (for SB3's ``terminal_observation``), without changing the buffers."""
-        if self.mode == "start":
-            elapsed = (self.task.sim.step_index[rows] - self.start_step[rows] + 1) * self.dt
-            return np.hstack([self.start_features[rows], (elapsed / 10.0)[:, None]]).astype(
-                np.float32
-            )
-        last = self.heading[rows, -1]
-        heading = last + np.angle(np.exp(1j * (heading - last)))
-        s = np.concatenate([self.speed[rows, 1:], speed[:, None]], axis=1)
-        h = np.concatenate([self.heading[rows, 1:], heading[:, None]], axis=1)
-        return self._features(s, h)
-
-
-def _wrapper_base() -> type:
-    from stable_baselines3.common.vec_env import VecEnvWrapper
-
-    return VecEnvWrapper
-
-
-class HistoryVecEnv(_wrapper_base()):  # type: ignore[misc]
-    """An SB3 ``VecEnvWrapper`` over a driving vector env that appends the
-    :class:`HistoryTracker` features to every observation (``[B, F + 2 L]``).
-
-    Put it directly on the :class:`~emdp_drive.vec_env.EgoReplayVecEnv` (inside a residual
-    wrapper, whose reference then sees the first F features: ``ResidualVecEnv(...,
-    reference_features=F)``)."""
-
-    def __init__(self, venv: Any, lags: tuple[float, ...] = (0.5, 1.0, 2.0)) -> None:
-        import gymnasium as gym
-
-        self.tracker = HistoryTracker(venv, lags)
-        space = venv.observation_space
-        size = space.shape[0] + self.tracker.size
-        observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
-        super().__init__(venv, observation_space=observation_space)
-        task = self.tracker.task
-        self._speed_column = task.observation_config.column("speed")
-        self._speed_scale = task.observation_config.speed_scale
-
-    def _with(self, obs: np.ndarray) -> np.ndarray:
-        self.tracker.update()
-        return np.concatenate([obs, self.tracker.features()], axis=1)
-
-    def reset(self) -> Any:
-        return self._with(self.venv.reset())
-
-    def step_async(self, actions: np.ndarray) -> None:
-        self.venv.step_async(actions)
-
-    def step_wait(self) -> Any:
-        # the buffers before this step (for the finished slots' terminal observations)
-        obs, rewards, dones, infos = self.venv.step_wait()
-        finished = np.flatnonzero(dones)
-        if finished.size:
-            terminal = np.stack([infos[i]["terminal_observation"] for i in finished])
-            speed = terminal[:, self._speed_column] * self._speed_scale
-            col = self._speed_column
-            heading = np.arctan2(terminal[:, col + 2], terminal[:, col + 1])
-            extra = self.tracker.terminal_features(finished, speed, heading)
-            for row, i in enumerate(finished):
-                infos[i]["terminal_observation"] = np.concatenate([terminal[row], extra[row]])
-        return self._with(obs), rewards, dones, infos
-
 
 class HistoryPolicy:
     """``policy.predict([obs, history features])`` on a driving task's observations: the
-    evaluation counterpart of :class:`HistoryVecEnv`.
+    evaluation counterpart of the history in
+    :class:`~emdp_drive.baselines.decisions.DecisionVecEnv`.
 
     Unbound (``task=None``) it is a recipe: :meth:`for_task` returns a copy bound to the task
     it is evaluated on (``run_episodes_batched`` and ``ValidationScorer`` call it)."""
