@@ -42,8 +42,7 @@ def ppo_rate(make_env, timesteps: int) -> float:
 def make_ours():
     sys.path.insert(0, str(Path(__file__).parent))
     from bench_step import TERMS, benchmark_log
-
-    from emdp_drive.vec_env import EgoReplayVecEnv
+    from emdp_drive.envs import EgoReplayVecEnv
 
     return EgoReplayVecEnv(benchmark_log(), num_envs=8, ego="all", seed=0, **TERMS)
 

@@ -24,9 +24,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from emdp_drive.envs import DrivingTask, EgoReplayEnv, _fused
 
-from emdp_drive import _fused
-from emdp_drive.env import DrivingTask, EgoReplayEnv
 from emdp_drive.shaping import CollisionTermination, ProximityCost, position_log_distance
 from emdp_drive.synthetic import lane_change_log
 
@@ -76,7 +75,7 @@ def time_batched(log, batch: int, backend: str, seconds: float, threads: int = 1
 
 
 def time_vec_env(log, batch: int, seconds: float) -> float:
-    from emdp_drive.vec_env import EgoReplayVecEnv
+    from emdp_drive.envs import EgoReplayVecEnv
 
     env = EgoReplayVecEnv(log, num_envs=batch, ego="all", seed=0, **TERMS)
     rng = np.random.default_rng(0)

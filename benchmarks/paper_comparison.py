@@ -42,7 +42,7 @@ from emdp_drive.baselines import reference  # noqa: E402
 from emdp_drive.baselines import training as tr  # noqa: E402
 from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs  # noqa: E402
 from emdp_drive.baselines.gamma import GammaAnnealingCallback  # noqa: E402
-from emdp_drive.env import ObservationConfig  # noqa: E402
+from emdp_drive.observation import ObservationConfig  # noqa: E402
 
 METHODS = ("ppo", "bc", "expert-replay", "constant-velocity", "random")
 

@@ -5,9 +5,11 @@ from __future__ import annotations
 from . import games as _games
 from .core import Demonstrations, LogDistance, StitchedSim, Transition
 from .ego_kernel import BicycleParams, KinematicBicycle
-from .env import DrivingTask, EgoReplayEnv, ObservationConfig, register
+from .envs.gym_env import EgoReplayEnv, register
+from .envs.task import DrivingTask
 from .errors import ActionError, ConfigError, EmdpError, LogFormatError
 from .log_replay import DrivingLog, load_log, to_demonstrations
+from .observation import ObservationConfig
 from .road import RoadGeometry
 
 __version__ = "0.1.0"

@@ -1,6 +1,6 @@
 """The compiled driving step: kernel, replay, reward, termination and observation in one loop.
 
-This is the fast path of :class:`emdp_drive.env.DrivingTask` for its built-in terms
+This is the fast path of :class:`emdp_drive.envs.task.DrivingTask` for its built-in terms
 (:class:`~emdp_drive.core.LogDistance`, :class:`~emdp_drive.shaping.ProximityCost`,
 :class:`~emdp_drive.shaping.CollisionTermination`,
 :class:`~emdp_drive.shaping.DivergenceTermination`). It computes exactly what the NumPy path

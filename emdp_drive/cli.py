@@ -25,10 +25,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ._process import Terminated, sigterm_raises
-from .cli_eval import add_eval_parser, add_fidelity_parser
-from .errors import ConfigError, EmdpError
-from .log_replay import DrivingLog
+from .._process import Terminated, sigterm_raises
+from ..errors import ConfigError, EmdpError
+from ..log_replay import DrivingLog
+from .eval import add_eval_parser, add_fidelity_parser
 
 __all__ = [
     "build_parser",
@@ -56,10 +56,10 @@ def _progress_default() -> bool:
 def _load_any(path: str, args: argparse.Namespace) -> DrivingLog:
     """A log from any file :mod:`emdp_drive.sources.detect` recognises (format by content);
     SUMO FCD takes the ``--routes``/``--net``/``--step-length`` options."""
-    from .sources.detect import detect_format, read_any
+    from ..sources.detect import detect_format, read_any
 
     if detect_format(path) == "sumo-fcd":
-        from .sources.sumo import read_fcd
+        from ..sources.sumo import read_fcd
 
         return read_fcd(
             path,
@@ -90,7 +90,7 @@ def _write_any(log: DrivingLog, out: str) -> Path:
     name = out.lower()
     if name.endswith(".npz"):
         return log.save(out)
-    from .sources.tabular import write_table
+    from ..sources.tabular import write_table
 
     return write_table(log, out)
 
@@ -107,7 +107,7 @@ def _report_written(log: DrivingLog, path: Path) -> None:
 
 def cmd_record_sumo(args: argparse.Namespace) -> int:
     """``record sumo``: run SUMO on a scenario and save the log."""
-    from .sources.sumo import record_sumo
+    from ..sources.sumo import record_sumo
 
     _check_out(args.out, ("--fcd-out", args.fcd_out))
     if args.sublane is not None:
@@ -131,7 +131,7 @@ def cmd_record_sumo(args: argparse.Namespace) -> int:
 
 def cmd_record_highway_env(args: argparse.Namespace) -> int:
     """``record highway-env``: run a highway-env env and save the log."""
-    from .sources.highway_env import record_highway_env
+    from ..sources.highway_env import record_highway_env
 
     _check_out(args.out)
     config: dict[str, Any] = {}
@@ -268,7 +268,7 @@ def cmd_convert(args: argparse.Namespace) -> int:
     """``convert``: read any supported log format and write another; a folder converts every
     scenario in it into ``--out`` (a folder) as ``.npz``."""
     if Path(args.input).is_dir() or not Path(args.out).suffix:  # into a folder
-        from .sources.detect import convert_folder
+        from ..sources.detect import convert_folder
 
         for item in convert_folder(args.input, args.out):
             if item.log is not None and item.out is not None:
@@ -309,7 +309,7 @@ def _add_convert(subparsers: Any) -> None:
 
 def cmd_info(args: argparse.Namespace) -> int:
     """``info``: print what a log holds."""
-    from .sources.summary import format_summary, summarize
+    from ..sources.summary import format_summary, summarize
 
     log = _load_any(args.log, args)
     summary = summarize(log, limit=args.candidates)

@@ -1,7 +1,7 @@
 """The ``emdp-drive eval`` and ``emdp-drive fidelity`` subcommands and the evaluation report.
 
 ``emdp-drive eval --policy model.zip|expert|constant-velocity|random --suite scenarios.toml
---report out/`` runs :func:`emdp_drive.evaluate.evaluate` and writes into ``out/``:
+--report out/`` runs :func:`emdp_drive.evaluation.runner.evaluate` and writes into ``out/``:
 
 - ``report.html`` and ``report.md``: provenance (package version, git commit, policy file and
   its SHA-256, suite, date), a table of every scenario with units on every column and each
@@ -44,10 +44,13 @@ from typing import Any
 
 import numpy as np
 
-from ._atomic import atomic_write_bytes
-from .errors import EmdpError
-from .evaluate import REFERENCE_POLICIES, Report, ScenarioResult, evaluate, suite_path
-from .metrics import Check
+from .._atomic import atomic_write_bytes
+from ..errors import EmdpError
+from ..evaluation.metrics import Check
+from ..evaluation.policies import REFERENCE_POLICIES
+from ..evaluation.report import Report, ScenarioResult
+from ..evaluation.runner import evaluate
+from ..evaluation.suite import suite_path
 
 __all__ = [
     "add_eval_parser",
@@ -86,7 +89,7 @@ UNITS: dict[str, str] = {
     "comfortable": "yes/no",
     "duration": "s",
 }
-"""The unit of every :class:`~emdp_drive.metrics.Metrics` summary in reports (``ratio``: of the
+"""The unit of every :class:`~emdp_drive.evaluation.metrics.Metrics` summary in reports (``ratio``: of the
 expert's; ``yes/no``: a flag)."""
 
 # table columns: (metric, header, format); metrics with a threshold in any scenario join them
@@ -426,7 +429,7 @@ def _plot_png(result: ScenarioResult) -> bytes:
 
 
 def _series(result: ScenarioResult) -> dict[str, np.ndarray]:
-    from .metrics import compute_metrics
+    from ..evaluation.metrics import compute_metrics
 
     assert result.rollout is not None
     metrics = compute_metrics(result.rollout, roads=[result.road])
@@ -444,7 +447,7 @@ def _clip_frames(result: ScenarioResult, max_frames: int = 80) -> tuple[list[np.
     frame height that fits the widest band across the road: a single-lane road gets a letterbox
     instead of a frame two thirds empty.
     """
-    from .render import TopDownView, frame_camera, render_topdown
+    from ..render import TopDownView, frame_camera, render_topdown
 
     rollout = result.rollout
     assert rollout is not None
@@ -487,7 +490,7 @@ def _clip_frames(result: ScenarioResult, max_frames: int = 80) -> tuple[list[np.
 
 def _clip_gif(result: ScenarioResult, max_frames: int = 80) -> bytes:
     """:func:`_clip_frames` as GIF bytes (real time, looping; :func:`emdp_drive._media.gif_bytes`)."""
-    from ._media import frame_ms_for, gif_bytes
+    from .._media import frame_ms_for, gif_bytes
 
     assert result.rollout is not None
     frames, stride = _clip_frames(result, max_frames)
@@ -549,7 +552,7 @@ def collect_provenance(
     packaged suite's name), ``suite_sha256``,
     ``date`` (UTC, ISO 8601) and ``python``.
     """
-    from . import __version__
+    from .. import __version__
 
     out = {"package": f"emdp_drive {__version__}"}
     commit = _git_commit()
@@ -756,7 +759,7 @@ def write_report(
     written atomically.
 
     Args:
-        report: what :func:`~emdp_drive.evaluate.evaluate` returned.
+        report: what :func:`~emdp_drive.evaluation.runner.evaluate` returned.
         folder: the output folder (made when missing).
         plots, clips: write the per-scenario figures / GIFs.
         provenance: facts shown with the report; default :func:`collect_provenance` of the
@@ -802,7 +805,7 @@ def write_report(
 def _load_policy(spec: str, algo: str) -> Any:
     """A reference policy name, or a saved model with its task layout
     (:func:`emdp_drive.layout.load_policy`)."""
-    from .layout import load_policy
+    from ..layout import load_policy
 
     if spec in REFERENCE_POLICIES:
         return spec
@@ -847,8 +850,8 @@ def run_eval(args: argparse.Namespace) -> int:
 
 def run_fidelity(args: argparse.Namespace) -> int:
     """Handler of ``emdp-drive fidelity``: print K_bar and the Lemma 5.2 bound."""
-    from .diagnostics import one_step_divergence, value_error_bound
-    from .log_replay import load_log
+    from ..evaluation.diagnostics import one_step_divergence, value_error_bound
+    from ..log_replay import load_log
 
     try:
         log = load_log(args.log)

@@ -25,12 +25,12 @@ from typing import Any
 
 import numpy as np
 
-from ._atomic import atomic_write
-from ._media import frame_ms_for, write_gif
-from .baselines import evaluation as ev
-from .baselines.reference import reference_policies
-from .env import ObservationConfig
-from .log_replay import DrivingLog
+from emdp_drive._atomic import atomic_write
+from emdp_drive._media import frame_ms_for, write_gif
+from emdp_drive.baselines import evaluation as ev
+from emdp_drive.baselines.reference import reference_policies
+from emdp_drive.log_replay import DrivingLog
+from emdp_drive.observation import ObservationConfig
 
 DEFAULT_OUT = Path("out/demo")
 
@@ -38,12 +38,12 @@ DEFAULT_OUT = Path("out/demo")
 def _logs(seed: int, duration: float) -> tuple[list[DrivingLog], str]:
     """(train, validation, held-out) logs of SUMO seeds seed, seed + 1, seed + 2."""
     try:
-        from .baselines.training import driving_logs
+        from emdp_drive.baselines.training import driving_logs
 
         logs, source = driving_logs("highway", [seed, seed + 1, seed + 2], duration=duration)
         return logs, source
     except ImportError as exc:  # sources.sumo or SB3 missing
-        from .synthetic import lane_change_log
+        from emdp_drive.synthetic import lane_change_log
 
         source = f"synthetic lane_change_log (emdp_drive.sources.sumo not importable: {exc})"
         return [lane_change_log(seed=seed + k, duration=duration) for k in range(3)], source
@@ -69,9 +69,9 @@ def _atomic(path: Path, write: Any) -> None:
 def _game_section(args: argparse.Namespace) -> str:
     """Pong on object states: PPO on the eMDP against BC on the same 10 demonstrations (the
     paper's Fig. 2 in miniature); prints and returns a markdown section."""
-    from .baselines import training as tr
-    from .baselines.bc import BCConfig, BehaviourCloning, expert_pairs
-    from .games import record_demonstrations
+    from emdp_drive.baselines import training as tr
+    from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs
+    from emdp_drive.games import record_demonstrations
 
     recording = record_demonstrations("pong", n=10, max_len=300, seed=args.seed)
     env = tr.game_env("pong", recording, seed=args.seed, obs="objects")
@@ -113,9 +113,9 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)
-    from .baselines import training as tr
-    from .baselines.bc import BCConfig, BehaviourCloning, expert_pairs
-    from .baselines.recipe import DrivingRecipe, ValidationScorer, train_driving_ppo
+    from emdp_drive.baselines import training as tr
+    from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs
+    from emdp_drive.baselines.recipe import DrivingRecipe, ValidationScorer, train_driving_ppo
 
     started = time.perf_counter()
     (train_log, val_log, held_log), source = _logs(args.seed, args.duration)

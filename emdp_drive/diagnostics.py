@@ -25,9 +25,9 @@ from scipy import sparse
 from scipy.optimize import linear_sum_assignment, linprog
 from scipy.spatial.distance import cdist
 
-from .ego_kernel import BicycleParams, KinematicBicycle
-from .errors import ConfigError
-from .log_replay import DrivingLog
+from ..ego_kernel import BicycleParams, KinematicBicycle
+from ..errors import ConfigError
+from ..log_replay import DrivingLog
 
 __all__ = [
     "FidelityResult",

@@ -142,7 +142,7 @@ META_ACTIONS = np.array(
 
 @runtime_checkable
 class EgoKernel(Protocol):
-    """What :class:`~emdp_drive.env.DrivingTask` needs of an ego kernel: the driving form of
+    """What :class:`~emdp_drive.envs.task.DrivingTask` needs of an ego kernel: the driving form of
     :class:`emdp_drive.core.Kernel`. State ``[B, 4]`` = (x [m], y [m], heading [rad], speed
     [m/s]); physical actions ``[B, 2]``; the policy's normalised actions ``[B, 2]`` in [-1, 1].
 

@@ -15,8 +15,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from . import _fused
-from .core import (
+from ..core import (
     TERMINATION_PENALTY,
     LogDistance,
     RewardTerm,
@@ -24,20 +23,21 @@ from .core import (
     TerminationTerm,
     reset_pins,
 )
-from .default_log import DEFAULT_LOG
-from .ego_kernel import META_ACTIONS, BicycleParams, EgoKernel, KinematicBicycle
-from .errors import ActionError, ConfigError
-from .log_replay import REPLAY_FIELDS, DrivingLog, load_log, to_demonstrations
-from .observation import ObservationConfig, observe
-from .render import TopDownView, render_topdown
-from .road import LaneSegments
-from .shaping import (
+from ..default_log import DEFAULT_LOG
+from ..ego_kernel import META_ACTIONS, BicycleParams, EgoKernel, KinematicBicycle
+from ..errors import ActionError, ConfigError
+from ..log_replay import REPLAY_FIELDS, DrivingLog, load_log, to_demonstrations
+from ..observation import ObservationConfig, observe
+from ..render import TopDownView, render_topdown
+from ..road import LaneSegments
+from ..shaping import (
     CollisionTermination,
     DivergenceTermination,
     ProximityCost,
     ego_collides,
     state_log_distance,
 )
+from . import _fused
 
 __all__ = [
     "ENV_ID",
@@ -822,6 +822,6 @@ def register() -> None:
     if ENV_ID not in gym.registry:
         gym.register(
             id=ENV_ID,
-            entry_point="emdp_drive.env:EgoReplayEnv",
-            vector_entry_point="emdp_drive.vector:make_vector_env",
+            entry_point="emdp_drive.envs.gym_env:EgoReplayEnv",
+            vector_entry_point="emdp_drive.envs.vector:make_vector_env",
         )

@@ -4,7 +4,7 @@ A *scenario* is a window ``[start, end]`` [s] of a saved :class:`~emdp_drive.log
 with one vehicle as the ego; a *suite* is a TOML file listing scenarios and their thresholds
 (:func:`load_suite`). :func:`evaluate` runs the eMDP on every scenario -- the ego driven by the
 policy through the kinematic bicycle, every other vehicle replayed from the log -- batched over
-B slots of one :class:`~emdp_drive.env.DrivingTask`, computes :mod:`emdp_drive.metrics` on the
+B slots of one :class:`~emdp_drive.envs.task.DrivingTask`, computes :mod:`emdp_drive.evaluation.metrics` on the
 rollouts and returns a :class:`Report` whose ``passed`` gates CI.
 
 Policies (see :func:`as_actor`): a callable ``observation [B, F] -> action [B, A]``, an SB3
@@ -41,13 +41,14 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from .core import counter_uniform
-from .ego_kernel import BicycleParams, KinematicBicycle
-from .env import DrivingTask, ObservationConfig
-from .errors import ConfigError, EmdpError
-from .log_replay import DrivingLog, load_log
+from ..core import counter_uniform
+from ..ego_kernel import BicycleParams, KinematicBicycle
+from ..envs.task import DrivingTask
+from ..errors import ConfigError, EmdpError
+from ..log_replay import DrivingLog, load_log
+from ..observation import ObservationConfig
+from ..road import RoadGeometry
 from .metrics import Check, Metrics, Rollout, Thresholds, compute_metrics
-from .road import RoadGeometry
 
 __all__ = [
     "Actor",
@@ -653,7 +654,7 @@ class ScenarioResult:
     Attributes:
         name: the scenario's name.
         ego_id: the ego vehicle's id.
-        metrics: every :class:`~emdp_drive.metrics.Metrics` summary as a float.
+        metrics: every :class:`~emdp_drive.evaluation.metrics.Metrics` summary as a float.
         checks: the threshold checks.
         passed: every check passed.
         termination: ``"end"`` (the window's last step), ``"collision"`` or another term name.

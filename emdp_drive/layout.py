@@ -1,7 +1,7 @@
 """The task layout a model was trained on, saved with the model and read back to evaluate it.
 
 A policy only means something in the eMDP it was trained in: the observation vector it reads
-(:class:`~emdp_drive.env.ObservationConfig`), what its actions mean (the kernel's
+(:class:`~emdp_drive.observation.ObservationConfig`), what its actions mean (the kernel's
 :class:`~emdp_drive.ego_kernel.BicycleParams`, continuous or discrete, the meta-actions), how
 long an action is held (``steps_per_action``) and what it was rewarded for (reward and
 termination terms, kept for the record). :class:`TaskLayout` holds these;
@@ -83,7 +83,7 @@ class TaskLayout:
 
     @classmethod
     def from_task(cls, task: Any) -> TaskLayout:
-        """The layout of a :class:`~emdp_drive.env.DrivingTask`."""
+        """The layout of a :class:`~emdp_drive.envs.task.DrivingTask`."""
         sim = task.sim
         discrete = task.action_kind == "discrete"
         return cls(
@@ -154,7 +154,7 @@ class TaskLayout:
             ) from None
 
     def evaluate_kwargs(self) -> dict[str, Any]:
-        """Keywords of :func:`emdp_drive.evaluate.evaluate` that rebuild this task."""
+        """Keywords of :func:`emdp_drive.evaluation.runner.evaluate` that rebuild this task."""
         return {
             "action": self.action,
             "observation": self.observation,
@@ -164,7 +164,7 @@ class TaskLayout:
         }
 
     def env_kwargs(self, dt: float | None = None) -> dict[str, Any]:
-        """Keywords of :class:`~emdp_drive.env.EgoReplayEnv` / ``DrivingTask`` for this layout
+        """Keywords of :class:`~emdp_drive.envs.gym_env.EgoReplayEnv` / ``DrivingTask`` for this layout
         (the kernel with ``dt`` when given: the log's step)."""
         from .ego_kernel import KinematicBicycle
 
@@ -202,9 +202,9 @@ def _known(cls: type, values: Any) -> dict[str, Any]:
 
 
 def find_task(env: Any) -> Any:
-    """The :class:`~emdp_drive.env.DrivingTask` inside ``env``, through gymnasium wrappers
+    """The :class:`~emdp_drive.envs.task.DrivingTask` inside ``env``, through gymnasium wrappers
     (``.unwrapped``) and SB3 VecEnv wrappers (``.venv``); None when there is none."""
-    from .env import DrivingTask
+    from .envs.task import DrivingTask
 
     seen = 0
     while env is not None and seen < 32:
@@ -258,7 +258,7 @@ def read_layout(path: str | os.PathLike[str]) -> TaskLayout | None:
 class SavedPolicy:
     """A model read from a file with the task layout it was trained on.
 
-    ``predict`` is the model's; :func:`emdp_drive.evaluate.evaluate` builds the task from
+    ``predict`` is the model's; :func:`emdp_drive.evaluation.runner.evaluate` builds the task from
     ``task_layout`` (its ``action``, ``observation``, ... keywords, when given, must agree).
 
     Attributes:

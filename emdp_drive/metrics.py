@@ -31,9 +31,9 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError
-from .geometry import box_corners, boxes_overlap, to_frame, wrap_angle
-from .road import RoadGeometry
+from ..errors import ConfigError
+from ..geometry import box_corners, boxes_overlap, to_frame, wrap_angle
+from ..road import RoadGeometry
 
 __all__ = [
     "Check",

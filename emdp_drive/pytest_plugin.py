@@ -14,8 +14,8 @@ The suite is found, first match wins, from:
 A suite path may also be the name of a packaged suite (``--emdp-suite basic``).
 
 Each scenario becomes one test id (the scenario's name). ``scenario`` is an
-:class:`emdp_drive.evaluate.Scenario`; ``scenario.run(policy, **options)`` returns its
-:class:`~emdp_drive.evaluate.ScenarioResult`, whose ``repr`` lists the failed checks so the
+:class:`emdp_drive.evaluation.suite.Scenario`; ``scenario.run(policy, **options)`` returns its
+:class:`~emdp_drive.evaluation.report.ScenarioResult`, whose ``repr`` lists the failed checks so the
 assertion message says what broke.
 
 A saved model: ``pytest --emdp-policy runs/ppo/model.zip`` (or the ini setting
@@ -39,7 +39,7 @@ from typing import Any
 import pytest
 
 from .errors import ConfigError
-from .evaluate import load_suite
+from .evaluation.suite import load_suite
 
 _MARKER = "emdp_suite"
 _POLICY = "emdp_policy"

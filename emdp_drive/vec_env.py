@@ -17,9 +17,9 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
-from .env import DrivingTask, LogsArg
-from .errors import ConfigError
-from .render import TopDownView, render_topdown
+from ..errors import ConfigError
+from ..render import TopDownView, render_topdown
+from .task import DrivingTask, LogsArg
 from .vector import autoreset_step
 
 __all__ = ["BatchedVecEnv", "EgoReplayVecEnv"]
@@ -102,7 +102,7 @@ class EgoReplayVecEnv(BatchedVecEnv):
         render_mode: None or ``"rgb_array"`` (``get_images`` draws each env top-down).
         info_terms: also put every reward/termination term into each env's info (a Python dict
             per env per step: leave off for speed).
-        **task_kwargs: the keywords of :class:`~emdp_drive.env.DrivingTask` (ego, kernel,
+        **task_kwargs: the keywords of :class:`~emdp_drive.envs.task.DrivingTask` (ego, kernel,
             reward_terms, terminations, action, steps_per_action, observation, window, backend...).
     """
 

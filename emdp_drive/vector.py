@@ -1,7 +1,7 @@
 """Batched driving envs without SB3: the auto-reset step shared by the vector adapters, and a
 gymnasium ``VectorEnv``.
 
-Every adapter steps all B envs with one call of :class:`~emdp_drive.env.DrivingTask` (one
+Every adapter steps all B envs with one call of :class:`~emdp_drive.envs.task.DrivingTask` (one
 compiled or vectorised pass, no Python loop over envs), then resets the finished slots by mask.
 """
 
@@ -15,10 +15,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from .core import reset_pins
-from .default_log import DEFAULT_LOG
-from .env import DrivingTask, LogsArg
-from .errors import ConfigError
+from ..core import reset_pins
+from ..default_log import DEFAULT_LOG
+from ..errors import ConfigError
+from .task import DrivingTask, LogsArg
 
 __all__ = [
     "AutoresetStep",
@@ -153,7 +153,7 @@ class EgoReplayVectorEnv(VectorEnv):
       resets them; stepping one before that raises :class:`~emdp_drive.errors.ConfigError`.
 
     Every term's value and ``collision`` are in ``infos`` by name, with a ``_name`` mask of the
-    slots that stepped. Constructor keywords are those of :class:`~emdp_drive.env.DrivingTask`.
+    slots that stepped. Constructor keywords are those of :class:`~emdp_drive.envs.task.DrivingTask`.
     """
 
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012

@@ -25,10 +25,10 @@ from _common import parse_args
 from emdp_drive.baselines import evaluation as ev
 from emdp_drive.baselines import training as tr
 from emdp_drive.baselines.reference import reference_policies
-from emdp_drive.env import ObservationConfig
 from emdp_drive.errors import ConfigError, EmdpError
 from emdp_drive.layout import load_policy
 from emdp_drive.log_replay import load_log
+from emdp_drive.observation import ObservationConfig
 
 
 @dataclass

@@ -21,7 +21,7 @@ from _common import parse_args, run_folder
 from emdp_drive._atomic import atomic_write
 from emdp_drive.baselines import training as tr
 from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs
-from emdp_drive.env import ObservationConfig
+from emdp_drive.observation import ObservationConfig
 
 
 @dataclass

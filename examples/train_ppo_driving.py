@@ -21,7 +21,7 @@ from emdp_drive._media import frame_ms_for, write_gif
 from emdp_drive.baselines import evaluation as ev
 from emdp_drive.baselines import training as tr
 from emdp_drive.baselines.gamma import GammaAnnealingCallback
-from emdp_drive.env import ObservationConfig
+from emdp_drive.observation import ObservationConfig
 
 
 @dataclass

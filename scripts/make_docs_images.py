@@ -23,11 +23,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from emdp_drive.cli.eval import _plot_png, collect_provenance, write_report
+from emdp_drive.envs import EgoReplayEnv
+from emdp_drive.evaluation import evaluate, load_suite
 from PIL import Image
 
-from emdp_drive.cli_eval import _plot_png, collect_provenance, write_report
-from emdp_drive.env import EgoReplayEnv
-from emdp_drive.evaluate import evaluate, load_suite
 from emdp_drive.render import TopDownView, render_topdown
 
 ROOT = Path(__file__).resolve().parents[1]

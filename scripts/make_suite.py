@@ -153,7 +153,7 @@ SCENARIOS: dict[str, dict[str, str]] = {
 
 SUITE_TOML = """\
 # The shipped regression suite: SUMO recordings (regenerate with scripts/make_suite.py).
-# Times are in each log's clock [s]; thresholds are emdp_drive.metrics.Thresholds fields.
+# Times are in each log's clock [s]; thresholds are emdp_drive.evaluation.metrics.Thresholds fields.
 [suite]
 name = "basic"
 

@@ -5,14 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from emdp_drive.envs import EgoReplayEnv, EgoReplayVecEnv, EgoReplayVectorEnv
 
-from emdp_drive.env import EgoReplayEnv
 from emdp_drive.errors import ConfigError
 from emdp_drive.games.env import GameEnv
 from emdp_drive.observation import ObservationConfig
 from emdp_drive.synthetic import lane_change_log
-from emdp_drive.vec_env import EgoReplayVecEnv
-from emdp_drive.vector import EgoReplayVectorEnv
 
 
 @pytest.fixture(scope="module")

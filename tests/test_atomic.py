@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _logs import straight_log
+from emdp_drive.cli.eval import _atomic_write
 
 from emdp_drive import _atomic
 from emdp_drive._atomic import atomic_path, atomic_write, atomic_write_bytes, sweep_stale
-from emdp_drive.cli_eval import _atomic_write
 from emdp_drive.sources.tabular import write_table
 
 

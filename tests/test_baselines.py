@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from emdp_drive.envs import DrivingTask
 
 from emdp_drive.baselines import evaluation as ev
 from emdp_drive.baselines import training as tr
@@ -22,7 +23,6 @@ from emdp_drive.baselines.reference import (
     reference_policies,
 )
 from emdp_drive.baselines.toy import kernel_log
-from emdp_drive.env import DrivingTask
 from emdp_drive.errors import ConfigError
 
 torch.set_num_threads(1)
@@ -231,8 +231,9 @@ def test_ppo_starts_at_constant_velocity_or_at_bc(toy):
 
 
 def test_residual_env_adds_the_reference_and_clips(toy):
+    from emdp_drive.envs import EgoReplayVecEnv
+
     from emdp_drive.baselines.residual import ResidualPolicy, ResidualVecEnv
-    from emdp_drive.vec_env import EgoReplayVecEnv
 
     log, _, _env = toy
 

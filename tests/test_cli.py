@@ -11,7 +11,7 @@ import _real_logs
 import numpy as np
 import pytest
 
-from emdp_drive import cli
+from emdp_drive.cli import commands as cli
 from emdp_drive.log_replay import DrivingLog, load_log
 
 

@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from emdp_drive.cli.eval import add_eval_parser, add_fidelity_parser, main, write_report
+from emdp_drive.evaluation import evaluate, load_suite
 from PIL import Image
 
-from emdp_drive import cli_eval
-from emdp_drive.cli_eval import add_eval_parser, add_fidelity_parser, main, write_report
-from emdp_drive.evaluate import evaluate, load_suite
+from emdp_drive.cli import eval as cli_eval
 
 SUITE = Path(__file__).resolve().parents[1] / "emdp_drive" / "suites" / "basic" / "suite.toml"
 
@@ -141,9 +141,8 @@ def test_parsers_plug_into_another_cli(tmp_path):
 
 
 def test_saved_sb3_model_runs_from_the_command_line(tmp_path):
+    from emdp_drive.envs import EgoReplayEnv
     from stable_baselines3 import PPO
-
-    from emdp_drive.env import EgoReplayEnv
 
     env = EgoReplayEnv(SUITE.parent / "cut_in.npz")
     model = PPO("MlpPolicy", env, n_steps=16, batch_size=16, seed=0, device="cpu")

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from emdp_drive.envs import DrivingTask
 
 from emdp_drive.baselines import evaluation as ev
 from emdp_drive.baselines import training as tr
 from emdp_drive.baselines.decisions import DecisionPolicy, DecisionVecEnv, TwinAdvantages
 from emdp_drive.baselines.history import ACCEL_SCALE, YAW_SCALE, HistoryPolicy, HistoryTracker
 from emdp_drive.baselines.reference import IDMPolicy
-from emdp_drive.env import DrivingTask
 from emdp_drive.errors import ConfigError
 from emdp_drive.synthetic import lane_change_log
 

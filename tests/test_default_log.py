@@ -7,13 +7,12 @@ import os
 
 import gymnasium as gym
 import numpy as np
+from emdp_drive.envs import ENV_ID, EgoReplayEnv, EgoReplayVectorEnv
 from gymnasium.utils.env_checker import check_env
 
 import emdp_drive  # noqa: F401  (registers the ids)
 from emdp_drive.default_log import DEFAULT_LOG
-from emdp_drive.env import ENV_ID, EgoReplayEnv
 from emdp_drive.log_replay import load_log
-from emdp_drive.vector import EgoReplayVectorEnv
 
 
 def test_default_log_is_a_small_sumo_highway_recording():

@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.stats import wasserstein_distance
-
-from emdp_drive.cli_eval import main
-from emdp_drive.diagnostics import (
+from emdp_drive.cli.eval import main
+from emdp_drive.evaluation.diagnostics import (
     one_step_divergence,
     value_error_bound,
     wasserstein_assignment,
     wasserstein_lp,
 )
+from scipy.stats import wasserstein_distance
+
 from emdp_drive.errors import ConfigError
 from emdp_drive.log_replay import DrivingLog
 

@@ -227,11 +227,11 @@ def test_both_kernels_keep_the_contract():
 
 
 def test_a_task_runs_any_kernel_of_the_contract_and_says_why_it_is_not_compiled():
-    from emdp_drive import _fused
+    from emdp_drive.envs import DrivingTask, EgoReplayEnv, _fused
+
     from emdp_drive.baselines.bc import driving_expert_pairs
     from emdp_drive.baselines.training import driving_env
     from emdp_drive.ego_kernel import Unicycle
-    from emdp_drive.env import DrivingTask, EgoReplayEnv
 
     kernel = Unicycle()
     log = _unicycle_log(kernel)

@@ -6,10 +6,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from _logs import straight_log
+from emdp_drive.envs import DrivingTask
 
 from emdp_drive import EgoReplayEnv, ObservationConfig
 from emdp_drive.ego_kernel import BicycleParams, KinematicBicycle
-from emdp_drive.env import DrivingTask
 from emdp_drive.errors import ActionError, ConfigError
 from emdp_drive.log_replay import DrivingLog
 from emdp_drive.road import LaneSegments, RoadGeometry, lane_features
@@ -24,9 +24,8 @@ def log():
 
 def test_gymnasium_check_env(log):
     import gymnasium as gym
+    from emdp_drive.envs import ENV_ID, register
     from gymnasium.utils.env_checker import check_env
-
-    from emdp_drive.env import ENV_ID, register
 
     register()  # made through the registry the env has a spec, so the checker can re-make it
     # in every render mode it declares

@@ -6,10 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from emdp_drive.env import EgoReplayEnv
-from emdp_drive.errors import ConfigError
-from emdp_drive.evaluate import (
+from emdp_drive.envs import EgoReplayEnv
+from emdp_drive.evaluation import (
     ConstantVelocity,
     ExpertReplay,
     ObservationPolicy,
@@ -19,7 +17,9 @@ from emdp_drive.evaluate import (
     load_suite,
     planner,
 )
-from emdp_drive.metrics import Thresholds
+from emdp_drive.evaluation.metrics import Thresholds
+
+from emdp_drive.errors import ConfigError
 from emdp_drive.synthetic import lane_change_log
 
 SUITE = Path(__file__).resolve().parents[1] / "emdp_drive" / "suites" / "basic" / "suite.toml"

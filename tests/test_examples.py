@@ -106,9 +106,10 @@ def test_evaluate_example_help_and_a_model_that_does_not_fit(tmp_path, capsys):
     input does not fit exits 2 with the reason, no traceback."""
     import subprocess
 
+    from emdp_drive.envs import EgoReplayEnv
     from stable_baselines3 import PPO
 
-    from emdp_drive.env import EgoReplayEnv, ObservationConfig
+    from emdp_drive.observation import ObservationConfig
     from emdp_drive.synthetic import lane_change_log
 
     with pytest.raises(SystemExit) as exit_info:

@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from emdp_drive.envs import DrivingTask, _fused
 
-from emdp_drive import _fused
-from emdp_drive.env import DrivingTask, ObservationConfig
 from emdp_drive.log_replay import DrivingLog
+from emdp_drive.observation import ObservationConfig
 from emdp_drive.shaping import (
     CollisionTermination,
     ProximityCost,

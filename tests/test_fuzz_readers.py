@@ -20,11 +20,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _logs import straight_log
+from emdp_drive.evaluation import load_suite
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from emdp_drive.errors import EmdpError
-from emdp_drive.evaluate import load_suite
 from emdp_drive.log_replay import DrivingLog, load_log
 from emdp_drive.road import RoadGeometry
 from emdp_drive.sources.sumo import read_fcd, read_vtypes

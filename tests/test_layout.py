@@ -9,15 +9,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from emdp_drive.envs import EgoReplayEnv
+from emdp_drive.evaluation import evaluate, load_suite
 
 from emdp_drive.baselines import training as tr
 from emdp_drive.baselines.bc import BCConfig, BehaviourCloning
 from emdp_drive.cli import main
 from emdp_drive.ego_kernel import BicycleParams
-from emdp_drive.env import EgoReplayEnv, ObservationConfig
 from emdp_drive.errors import ConfigError
-from emdp_drive.evaluate import evaluate, load_suite
 from emdp_drive.layout import LAYOUT_MEMBER, SavedPolicy, TaskLayout, load_policy, read_layout
+from emdp_drive.observation import ObservationConfig
 
 pytest_plugins = ["pytester"]
 torch.set_num_threads(1)
@@ -83,7 +84,7 @@ class _SteerLeft:
 
 def test_evaluate_builds_the_saved_task(monkeypatch):
     """The layout's ±0.1 rad steering is what the model's +1 means, not the default ±45°."""
-    import emdp_drive.evaluate as evaluation
+    import emdp_drive.evaluation.runner as evaluation
 
     layout = TaskLayout(
         observation=NO_LANES,

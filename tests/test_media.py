@@ -46,7 +46,7 @@ def test_bad_frames_are_config_errors():
 
 
 def test_report_clips_use_the_writer(tmp_path):
-    from emdp_drive.cli_eval import main
+    from emdp_drive.cli.eval import main
 
     out = tmp_path / "report"
     assert main(["eval", "--policy", "constant-velocity", "--suite", "basic", "--report", str(out),

@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from emdp_drive.errors import ConfigError
-from emdp_drive.geometry import box_corners, boxes_overlap
-from emdp_drive.metrics import (
+from emdp_drive.evaluation.metrics import (
     ComfortLimits,
     Rollout,
     Thresholds,
@@ -15,6 +12,9 @@ from emdp_drive.metrics import (
     compute_metrics,
     time_to_collision,
 )
+
+from emdp_drive.errors import ConfigError
+from emdp_drive.geometry import box_corners, boxes_overlap
 from emdp_drive.road import RoadGeometry
 
 DT = 0.1

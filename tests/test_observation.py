@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from emdp_drive.envs import DrivingTask, EgoReplayEnv, _fused
 from test_fused_scan import dense_mixed_log
 
-from emdp_drive import _fused
-from emdp_drive.env import DrivingTask, EgoReplayEnv
 from emdp_drive.errors import ConfigError
 from emdp_drive.log_replay import DrivingLog
 from emdp_drive.observation import (

@@ -12,7 +12,8 @@ from _datasets import scene
 from _logs import straight_log
 from test_sources_waymo import waymo_dict
 
-from emdp_drive import EgoReplayEnv, cli
+from emdp_drive import EgoReplayEnv
+from emdp_drive.cli import commands as cli
 from emdp_drive.errors import ConfigError, LogFormatError
 from emdp_drive.log_replay import load_log
 from emdp_drive.sources.detect import (

@@ -114,7 +114,7 @@ def test_prediction_cases_become_one_log_each(tmp_path, truth):
     with pytest.raises(ConfigError, match="2 scenarios"):
         load_log(path)
     # the CLI converts a file of several cases into a folder, one .npz per case
-    from emdp_drive import cli
+    from emdp_drive.cli import commands as cli
 
     assert cli.main(["convert", str(path), "--out", str(tmp_path / "cases")]) == 0
     written = sorted(p.name for p in (tmp_path / "cases").iterdir())

@@ -7,9 +7,8 @@ import sys
 
 import numpy as np
 import pytest
+from emdp_drive.envs import DrivingTask, EgoReplayEnv, EgoReplayVecEnv, _fused
 
-from emdp_drive import _fused
-from emdp_drive.env import DrivingTask, EgoReplayEnv
 from emdp_drive.errors import ActionError, ConfigError
 from emdp_drive.shaping import (
     CollisionTermination,
@@ -18,7 +17,6 @@ from emdp_drive.shaping import (
     position_log_distance,
 )
 from emdp_drive.synthetic import lane_change_log
-from emdp_drive.vec_env import EgoReplayVecEnv
 
 TERMS = dict(
     reward_terms=(position_log_distance(heading_weight=0.5), ProximityCost(weight=0.7)),
@@ -184,7 +182,7 @@ def test_parallel_step_really_starts_threads():
     assert _fused.fused_step_parallel.py_func.__name__ != _fused.fused_step.py_func.__name__
     script = (
         "import numba, numpy as np\n"
-        "from emdp_drive.env import DrivingTask\n"
+        "from emdp_drive.envs.task import DrivingTask\n"
         "from emdp_drive.synthetic import lane_change_log\n"
         "log = lane_change_log(duration=5.0)\n"
         "for slots in (8, 300):  # the serial build first, so that it is in the cache\n"

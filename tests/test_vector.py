@@ -6,6 +6,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from emdp_drive.envs import EgoReplayEnv, EgoReplayVectorEnv
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from gymnasium.wrappers.vector import (
     FlattenObservation,
@@ -13,10 +14,8 @@ from gymnasium.wrappers.vector import (
     RecordEpisodeStatistics,
 )
 
-from emdp_drive.env import EgoReplayEnv
 from emdp_drive.errors import ConfigError
 from emdp_drive.synthetic import lane_change_log
-from emdp_drive.vector import EgoReplayVectorEnv
 
 MODES = [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED]
 
@@ -141,7 +140,7 @@ def test_vector_env_passes_gymnasium_make_vec_checks(log):
     """gym.make_vec's vector entry point (its metadata checks warn on a missing mode)."""
     import warnings
 
-    from emdp_drive.env import ENV_ID, register
+    from emdp_drive.envs import ENV_ID, register
 
     register()
     with warnings.catch_warnings():

@@ -390,7 +390,7 @@ def driving_expert_pairs(env: Any, chunk: int = 4096) -> tuple[np.ndarray, np.nd
     bicycle (``match="heading"``), normalised to [-1, 1] (``[P, 2]``). For a discrete env it is
     the index of the nearest meta-action (``[P]``).
     """
-    from ..env import observe
+    from ..observation import observe
 
     base = env.unwrapped if isinstance(env, gym.Env) else env
     task = getattr(base, "task", base)

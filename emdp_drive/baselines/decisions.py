@@ -2,7 +2,7 @@
 of a reference that still acts at every step, and sees its own recent motion.
 
 :class:`DecisionVecEnv` is an SB3 vector env over one batched
-:class:`~emdp_drive.env.DrivingTask`: per agent action it simulates ``repeat`` log steps, each
+:class:`~emdp_drive.envs.task.DrivingTask`: per agent action it simulates ``repeat`` log steps, each
 with ``clip(reference(obs_t) + scale * action, -1, 1)`` (the reference, e.g. IDM, re-reads every
 step's observation; the agent's residual is held), and returns the summed reward. A slot whose
 episode ends inside the ``repeat`` steps stops there (the others go on) and is reset after
@@ -24,8 +24,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from .._sb3_base import BatchedVecEnv
 from ..errors import ConfigError
-from ..vec_env import BatchedVecEnv
 from .history import HistoryTracker
 from .residual import _check_scale
 
@@ -74,7 +74,7 @@ class DecisionVecEnv(BatchedVecEnv):
     """``num_envs`` driving eMDPs whose agent acts every ``repeat`` log steps (see the module).
 
     Args:
-        logs: as for :class:`~emdp_drive.env.DrivingTask`.
+        logs: as for :class:`~emdp_drive.envs.task.DrivingTask`.
         num_envs: B.
         seed: the slots' reset streams.
         reference: ``task -> policy`` (e.g. ``IDMPolicy``) acting at every step under the
@@ -83,7 +83,7 @@ class DecisionVecEnv(BatchedVecEnv):
         history: lags [s] of the history features, or None for none.
         scale: the residual's scale (normalised action units; one per component, e.g.
             ``(1, 0)`` leaves steering to the reference).
-        **task_kwargs: :class:`~emdp_drive.env.DrivingTask` keywords (``steps_per_action``
+        **task_kwargs: :class:`~emdp_drive.envs.task.DrivingTask` keywords (``steps_per_action``
             must stay 1).
     """
 
@@ -103,7 +103,7 @@ class DecisionVecEnv(BatchedVecEnv):
         horizon: float | None = None,
         **task_kwargs: Any,
     ) -> None:
-        from ..env import DrivingTask
+        from ..envs.task import DrivingTask
 
         scales = _check(repeat, scale)
         if twins and (int(num_envs) < 2 or int(num_envs) % 2):
@@ -284,7 +284,7 @@ class DecisionPolicy:
         self._calls = 0
 
     def for_task(self, task: Any) -> DecisionPolicy:
-        """A fresh copy bound to ``task`` (a :class:`~emdp_drive.env.DrivingTask`)."""
+        """A fresh copy bound to ``task`` (a :class:`~emdp_drive.envs.task.DrivingTask`)."""
         return DecisionPolicy(
             self.learner,
             reference=self.reference_factory,

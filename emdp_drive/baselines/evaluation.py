@@ -143,7 +143,7 @@ def run_episodes_batched(
     deterministic: bool = True,
 ) -> list[EpisodeResult]:
     """:func:`run_episodes` for every pin at once: one slot per pinned (episode, start) of a
-    :class:`~emdp_drive.env.DrivingTask` with ``num_slots == len(pins)`` (build it with the
+    :class:`~emdp_drive.envs.task.DrivingTask` with ``num_slots == len(pins)`` (build it with the
     same arguments as the single env), stepped in one batched call per step and one
     ``policy.predict`` on the ``[B, F]`` observations. Gives the results :func:`run_episodes`
     gives (tested), about a hundred times faster for SB3 models.

@@ -8,7 +8,7 @@ features give the policy the ego's mean acceleration [m/s^2] and yaw rate [rad/s
 the vehicle was not yet in the log), afterwards it is the simulated ego's.
 
 :class:`HistoryTracker` keeps the ``[B, H + 1]`` speed and heading buffers of a
-:class:`~emdp_drive.env.DrivingTask`. :class:`~emdp_drive.baselines.decisions.DecisionVecEnv`
+:class:`~emdp_drive.envs.task.DrivingTask`. :class:`~emdp_drive.baselines.decisions.DecisionVecEnv`
 appends its features to the agent's observations in training; :class:`HistoryPolicy` and
 :class:`~emdp_drive.baselines.decisions.DecisionPolicy` do it in front of a policy for
 evaluation. The tracker finds steps and resets by the slots' (episode, step index), so it
@@ -61,7 +61,7 @@ class HistoryTracker:
     """Speed [m/s] and heading [rad] of the last ``H`` steps of every slot of a driving task.
 
     Args:
-        task: a :class:`~emdp_drive.env.DrivingTask` (or an env holding one).
+        task: a :class:`~emdp_drive.envs.task.DrivingTask` (or an env holding one).
         lags: the windows [s] over which mean acceleration and yaw rate are reported.
     """
 

@@ -205,7 +205,7 @@ class ValidationScorer:
     def __init__(
         self, logs: Any, ego: Any, task_kwargs: dict[str, Any] | None = None, window: int = 100
     ) -> None:
-        from ..env import DrivingTask
+        from ..envs.task import DrivingTask
 
         kwargs = {"terminations": (), **(task_kwargs or {})}
         probe = DrivingTask(logs, ego=ego, num_slots=1, **kwargs)

@@ -131,9 +131,9 @@ class RandomPolicy:
 class ExpertReplayPolicy:
     """The action that reproduces the demonstration from the env's current state.
 
-    Bound to one env (an :class:`~emdp_drive.env.EgoReplayEnv`, a
+    Bound to one env (an :class:`~emdp_drive.envs.gym_env.EgoReplayEnv`, a
     :class:`~emdp_drive.games.env.GameEnv`, or a batched
-    :class:`~emdp_drive.env.DrivingTask`); the observation only sets the batch shape.
+    :class:`~emdp_drive.envs.task.DrivingTask`); the observation only sets the batch shape.
     """
 
     def __init__(self, env: Any) -> None:
@@ -203,8 +203,8 @@ class IDMPolicy:
     it keeps the wheels straight. Actions are normalised by the kernel's action scale.
 
     Args:
-        env: an :class:`~emdp_drive.env.EgoReplayEnv`, a vector env over driving tasks or a
-            :class:`~emdp_drive.env.DrivingTask` (read once for the layout and the scales).
+        env: an :class:`~emdp_drive.envs.gym_env.EgoReplayEnv`, a vector env over driving tasks or a
+            :class:`~emdp_drive.envs.task.DrivingTask` (read once for the layout and the scales).
         desired_speed: ``"hold"``, ``"limit"`` or v0 [m/s].
         time_headway: T [s]. min_gap: s0 [m]. max_accel: a_max [m/s^2]. comfort_brake: b [m/s^2].
         speed_factor: multiplier on the speed limit for v0 (``"limit"``).

@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 from .._atomic import atomic_write
-from ..env import EgoReplayEnv
+from ..envs.gym_env import EgoReplayEnv
 from ..errors import ConfigError
 from ..log_replay import DrivingLog
 
@@ -78,7 +78,7 @@ def highway_kernel(logs: Any, max_steer: float = 0.1) -> Any:
     curves of the shipped scenarios (the eMDP's action space need not be the expert's).
     """
     from ..ego_kernel import BicycleParams, KinematicBicycle
-    from ..env import _as_logs
+    from ..envs.task import _as_logs
 
     items = _as_logs(logs)
     lengths = np.concatenate([log.length[log.valid] for log in items])
@@ -143,11 +143,11 @@ def driving_vec_env(
     then acts as a residual on that reference (:class:`~emdp_drive.baselines.residual.
     ResidualVecEnv`); evaluate the result with ``ResidualPolicy(model, reference)``.
 
-    All envs step in one batched call of :class:`emdp_drive.vec_env.EgoReplayVecEnv`.
+    All envs step in one batched call of :class:`emdp_drive.envs.sb3.EgoReplayVecEnv`.
     """
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from ..vec_env import EgoReplayVecEnv
+    from ..envs.sb3 import EgoReplayVecEnv
 
     task_kwargs.setdefault("terminations", ())
     venv: Any = EgoReplayVecEnv(logs, int(num_envs), seed=seed, **task_kwargs)

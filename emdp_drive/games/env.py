@@ -4,8 +4,8 @@ of the batched :class:`~emdp_drive.games.task.GameTask`.
 Player 1 follows the agent's discrete actions through the port's kernel, everything else is
 replayed from the recorded games, the reward is Eq. 5's ``-||W (s_r - s_r,e)||`` plus the port's
 terms, and an episode is truncated at its demonstration's last step (terminated early by a
-port's App. D term). The task does the work, as :class:`~emdp_drive.env.DrivingTask` does for
-:class:`~emdp_drive.env.EgoReplayEnv`, so the single and the batched envs step the same numbers.
+port's App. D term). The task does the work, as :class:`~emdp_drive.envs.task.DrivingTask` does for
+:class:`~emdp_drive.envs.gym_env.EgoReplayEnv`, so the single and the batched envs step the same numbers.
 The batched observation functions (:func:`render_frames`, :func:`observe`...) live in
 :mod:`emdp_drive.games.task` and are re-exported here.
 """
@@ -88,7 +88,7 @@ class GameEnv(gymnasium.Env):
         render_scale: integer upscaling of ``render()``'s 80×80 frame.
 
     ``info`` holds ``reward_terms`` and ``termination_terms`` (term name -> value, the layout of
-    :class:`~emdp_drive.env.EgoReplayEnv`), ``expert`` (the expert's player-1 state ``[R]`` at
+    :class:`~emdp_drive.envs.gym_env.EgoReplayEnv`), ``expert`` (the expert's player-1 state ``[R]`` at
     the current step), ``step`` (the demonstration step), ``demo_episode`` and ``start``.
     ``reset(options={"episode": i, "start": t})`` pins the start instead of sampling it
     uniformly (:func:`emdp_drive.core.reset_pins`: other keys are an error).

@@ -2,7 +2,7 @@
 
 :class:`GameVecEnv` is an SB3 adapter over one :class:`~emdp_drive.games.task.GameTask`, stepped
 in one call by :func:`~emdp_drive.games.vec_env.autoreset_step`; it shares seeding, attributes
-and per-env methods with the driving one through :class:`~emdp_drive.vec_env.BatchedVecEnv`.
+and per-env methods with the driving one through :class:`~emdp_drive._sb3_base.BatchedVecEnv`.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
+from .._sb3_base import BatchedVecEnv
 from ..errors import ConfigError
-from ..vec_env import BatchedVecEnv
 from .base import GamePort, GameRecording
 from .task import GameTask, check_render_mode
 from .vec_env import autoreset_step

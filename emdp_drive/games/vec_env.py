@@ -119,7 +119,7 @@ class GameVectorEnv(VectorEnv):
         )
         # gymnasium's info layout, shared with the driving vector env; imported here so that
         # importing this module needs no driving code
-        from ..vector import same_step_infos
+        from .._vector_base import same_step_infos
 
         self._same_step_infos = same_step_infos
         self.render_scale = int(render_scale)
