@@ -19,9 +19,11 @@ starts at constant velocity (zero mean), optionally from a BC actor (``init_from
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from ..errors import ConfigError
 from . import evaluation as ev
@@ -36,6 +38,14 @@ __all__ = ["DrivingRecipe", "TrainedDriving", "ValidationScorer", "train_driving
 class DrivingRecipe:
     """Settings of :func:`train_driving_ppo` (the defaults are the ones measured).
 
+    The defaults (issue 13, ``docs/training.md``): PPO is a *linear* residual on IDM's
+    acceleration (steering stays IDM's), whose only inputs are the ego's own mean
+    acceleration and yaw rate over the last 0.5, 1 and 2 s (the logged expert's past at a
+    takeover), with no output bias (zero input, zero residual), exploration log std
+    (-3.5, -5.5), twin envs with common random numbers. For plain PPO on the whole
+    observation use ``DrivingRecipe(residual=False, features=None, history=None,
+    net_arch=(64, 64), action_bias=True, log_std=-2.5, twins=False)``.
+
     Attributes:
         steps: PPO timesteps.
         num_envs: parallel envs (one batched task).
@@ -47,6 +57,26 @@ class DrivingRecipe:
         checkpoints: validation evaluations along training (the start is scored too).
         residual: act as a residual on IDM (True) or alone from zero mean = constant velocity.
         eval_window: validation episodes: this many steps from every ``eval_window``-th step.
+        repeat: log steps per PPO decision (the reference still acts at every step).
+        history: lags [s] of the ego's own mean acceleration and yaw rate appended to the
+            observation (:mod:`~emdp_drive.baselines.history`), or None.
+        use_sde: gSDE exploration (time-correlated noise), resampled every ``sde_sample_freq``
+            decisions.
+        sde_sample_freq: see ``use_sde`` (-1: once per rollout).
+        n_steps: rollout length per env (default ``max(4096 // num_envs, 16)``).
+        n_epochs: PPO epochs per rollout.
+        batch_size: PPO minibatch size (default ``min(1024, n_steps * num_envs)``).
+        scale: the residual's scale (normalised action units), or one per component:
+            ``(1, 0)`` leaves steering to the reference.
+        lr_decay: the learning rate falls linearly from ``learning_rate`` to ``learning_rate *
+            lr_decay`` over ``steps`` (1: constant). PPO's mean wanders with its gradient noise
+            at a spread set by the step size; a falling rate lets it settle.
+        action_bias: learn the bias of the actor's output layer; False keeps it at 0, so the
+            residual is 0 where the actor's inputs are (a constant offset of 0.015 costs
+            ~0.8 m of ADE, and Adam moves a bias at its full step size whatever the signal).
+        twins: common random numbers: env ``i + B/2`` always replays env ``i``'s episode
+            and step, and each advantage is the λ-return minus the twin's
+            (:class:`~emdp_drive.baselines.decisions.TwinAdvantages`).
     """
 
     steps: int = 200_000
@@ -55,13 +85,29 @@ class DrivingRecipe:
     gamma: float = 0.95
     anneal_gamma: bool = False
     learning_rate: float = 1e-4
-    log_std: float = -2.5
+    log_std: float | tuple[float, float] = (-3.5, -5.5)
     checkpoints: int = 5
     residual: bool = True
     eval_window: int = 100
+    repeat: int = 1
+    history: tuple[float, ...] | None = (0.5, 1.0, 2.0)
+    use_sde: bool = False
+    sde_sample_freq: int = -1
+    n_steps: int | None = None
+    n_epochs: int = 5
+    batch_size: int | None = None
+    scale: float | tuple[float, float] = (1.0, 0.0)
+    twins: bool | str = True
+    features: tuple[str, ...] | None = ()
+    lr_decay: float = 1.0
+    history_mode: str = "own"
+    antithetic: bool = False
+    horizon: float | None = None
+    action_bias: bool = False
+    net_arch: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
-        for name in ("steps", "num_envs", "window", "checkpoints", "eval_window"):
+        for name in ("steps", "num_envs", "window", "checkpoints", "eval_window", "repeat"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ConfigError(f"DrivingRecipe: {name!r} must be an integer >= 1, got {value!r}")
@@ -71,6 +117,84 @@ class DrivingRecipe:
             raise ConfigError(
                 f"DrivingRecipe: 'learning_rate' must be > 0, got {self.learning_rate}"
             )
+        log_std = np.atleast_1d(np.asarray(self.log_std, np.float64))
+        if log_std.size not in (1, 2) or not np.all(np.isfinite(log_std)):
+            raise ConfigError(
+                f"DrivingRecipe: 'log_std' must be a number or (acceleration, steering), got "
+                f"{self.log_std!r}"
+            )
+        if not 0 <= self.lr_decay <= 1:
+            raise ConfigError(f"DrivingRecipe: 'lr_decay' must be in [0, 1], got {self.lr_decay}")
+        if self.twins not in (False, True, "return", "advantage"):
+            raise ConfigError(
+                f"DrivingRecipe: 'twins' must be False, True, 'return' or 'advantage', got "
+                f"{self.twins!r}"
+            )
+        if self.twins and self.num_envs % 2:
+            raise ConfigError(
+                f"DrivingRecipe: 'twins' needs an even 'num_envs', got {self.num_envs}"
+            )
+        if self.antithetic and not self.twins:
+            raise ConfigError("DrivingRecipe: 'antithetic' noise needs 'twins'")
+        if self.features is not None and len(self.features) == 0 and self.history is None:
+            raise ConfigError(
+                "DrivingRecipe: the actor would see nothing: 'features=()' needs 'history' "
+                "(or features=None for the whole observation)"
+            )
+        if self.history_mode not in ("own", "start"):
+            raise ConfigError(
+                f"DrivingRecipe: 'history_mode' must be 'own' or 'start', got {self.history_mode!r}"
+            )
+
+    @property
+    def stateless(self) -> bool:
+        """The agent acts on the current observation alone (no history, repeat or subset)."""
+        return (
+            self.repeat == 1
+            and self.history is None
+            and self.features is None
+            and self.horizon is None
+        )
+
+    def policy(self, learner: Any, reference: Callable[[Any], Any] | None = IDMPolicy) -> Any:
+        """The policy that acts like the trained agent: ``learner`` (a PPO model, e.g.
+        ``PPO.load(path)``) with this recipe's reference, residual scale, decision rate,
+        history and observation subset. Stateless recipes give a
+        :class:`~emdp_drive.baselines.residual.ResidualPolicy` (or the learner itself without a
+        reference); the others a :class:`~emdp_drive.baselines.decisions.DecisionPolicy`, which
+        ``run_episodes`` / ``run_episodes_batched`` bind to the task they evaluate."""
+        from .decisions import DecisionPolicy
+
+        if self.stateless and reference is None:
+            return learner
+        if self.stateless:
+            return _BoundResidual(learner, reference, self.scale)
+        return DecisionPolicy(
+            learner,
+            reference=reference,
+            repeat=self.repeat,
+            history=self.history,
+            scale=self.scale,
+            features=self.features,
+            history_mode=self.history_mode,
+            horizon=self.horizon,
+        )
+
+
+class _BoundResidual:
+    """``ResidualPolicy(learner, reference(task), scale)`` once bound to a task (``for_task``)."""
+
+    def __init__(self, learner: Any, reference: Callable[[Any], Any], scale: Any) -> None:
+        self.learner, self.reference, self.scale = learner, reference, scale
+
+    def for_task(self, task: Any) -> ResidualPolicy:
+        return ResidualPolicy(self.learner, self.reference(task), self.scale)
+
+    def predict(self, *args: Any, **kwargs: Any) -> Any:
+        raise ConfigError(
+            "this residual policy is bound by run_episodes / run_episodes_batched; call "
+            "for_task(task) first to use it directly"
+        )
 
 
 class ValidationScorer:
@@ -131,12 +255,15 @@ def train_driving_ppo(
     seed: int = 0,
     init_from: Any = None,
     callbacks: Sequence[Any] = (),
+    reference: Callable[[Any], Any] | None = None,
 ) -> TrainedDriving:
     """Train PPO on the eMDP of ``train_logs`` (egos ``ego``) by ``recipe``; checkpoints are
     scored by ``validation`` (a :class:`ValidationScorer` on logs not used for training).
 
     ``init_from``: a :class:`~emdp_drive.baselines.bc.BehaviourCloning` whose MLP becomes the
     actor (plain PPO only, ``recipe.residual=False``). ``callbacks`` go to ``model.learn``.
+    ``reference``: ``task -> policy`` under the residual (default
+    :class:`~emdp_drive.baselines.reference.IDMPolicy`).
     """
     import torch
 
@@ -148,17 +275,31 @@ def train_driving_ppo(
             "train_driving_ppo: 'init_from' (a BC actor) needs DrivingRecipe(residual=False)"
         )
     task_kwargs = dict(task_kwargs or {})
-    venv = tr.driving_vec_env(
+    task_kwargs.setdefault("terminations", ())
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from .decisions import AntitheticPolicy, DecisionVecEnv
+
+    reference_factory = (reference or IDMPolicy) if recipe.residual else None
+    inner = DecisionVecEnv(
         train_logs,
         recipe.num_envs,
         seed=seed,
-        gamma=recipe.gamma,
-        window=recipe.window,
+        reference=reference_factory,
+        repeat=recipe.repeat,
+        history=recipe.history,
+        scale=recipe.scale,
+        twins=bool(recipe.twins),
+        features=recipe.features,
+        history_mode=recipe.history_mode,
+        horizon=recipe.horizon,
         ego=ego,
-        residual_on=IDMPolicy if recipe.residual else None,
+        window=recipe.window,
         **task_kwargs,
     )
-    n_steps = max(4096 // recipe.num_envs, 16)
+    venv = tr._normalised(VecMonitor(inner), True, recipe.gamma)
+    n_steps = recipe.n_steps or max(4096 // recipe.num_envs, 16)
+    batch_size = recipe.batch_size or min(1024, n_steps * recipe.num_envs)
 
     def make() -> Any:
         return tr.make_ppo(
@@ -166,25 +307,53 @@ def train_driving_ppo(
             seed=seed,
             gamma=recipe.gamma,
             n_steps=n_steps,
-            batch_size=min(1024, n_steps * recipe.num_envs),
-            n_epochs=5,
+            batch_size=batch_size,
+            n_epochs=recipe.n_epochs,
             learning_rate=recipe.learning_rate,
-            policy_kwargs={"log_std_init": recipe.log_std},
+            use_sde=recipe.use_sde,
+            sde_sample_freq=recipe.sde_sample_freq,
+            **({"policy": AntitheticPolicy} if recipe.antithetic else {}),
+            policy_kwargs={
+                "log_std_init": float(np.max(recipe.log_std)),
+                "net_arch": {"pi": list(recipe.net_arch), "vf": [64, 64]},
+            },
         )
 
     model = make()
+    if recipe.lr_decay != 1.0:
+        end = recipe.learning_rate * recipe.lr_decay
+
+        def schedule(_progress: float) -> float:
+            done = min(model.num_timesteps / recipe.steps, 1.0)  # over all chunks, not one
+            return recipe.learning_rate + (end - recipe.learning_rate) * done
+
+        model.lr_schedule = schedule
+    with torch.no_grad():  # one per action component (acceleration, steering)
+        model.policy.log_std.copy_(torch.tensor(np.broadcast_to(recipe.log_std, (2,)).copy()))
     if init_from is not None:
         tr.init_actor_from_bc(model, init_from)
     else:
         tr.zero_action_mean(model)  # start exactly at the reference (IDM, or CV)
-    base = venv.unwrapped
-    reference = IDMPolicy(base) if recipe.residual else None
+    if not recipe.action_bias:
+        with torch.no_grad():
+            model.policy.action_net.bias.zero_()
+        model.policy.action_net.bias.requires_grad_(False)
+    base = inner.task
+    reference = reference_factory(base) if reference_factory is not None else None
 
     def wrap(learner: Any) -> Any:
-        return learner if reference is None else ResidualPolicy(learner, reference)
+        if recipe.stateless:  # works on any env, one observation or a batch
+            if reference is None:
+                return learner
+            return ResidualPolicy(learner, reference, recipe.scale)
+        return recipe.policy(learner, reference=reference_factory)
 
     policy = wrap(model)
     extra = list(callbacks)
+    if recipe.twins:
+        from .decisions import TwinAdvantages
+
+        extra.append(TwinAdvantages("advantage" if recipe.twins == "advantage" else "return"))
     if recipe.anneal_gamma:
         extra.append(GammaAnnealingCallback(0.0, recipe.gamma, fraction=0.8))
     started = time.perf_counter()

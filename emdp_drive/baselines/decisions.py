@@ -1,0 +1,371 @@
+"""Driving decisions at a lower rate than the log: the agent acts every ``repeat`` steps, on top
+of a reference that still acts at every step, and sees its own recent motion.
+
+:class:`DecisionVecEnv` is an SB3 vector env over one batched
+:class:`~emdp_drive.envs.task.DrivingTask`: per agent action it simulates ``repeat`` log steps, each
+with ``clip(reference(obs_t) + scale * action, -1, 1)`` (the reference, e.g. IDM, re-reads every
+step's observation; the agent's residual is held), and returns the summed reward. A slot whose
+episode ends inside the ``repeat`` steps stops there (the others go on) and is reset after
+them. With ``history`` the observations end in the
+:class:`~emdp_drive.baselines.history.HistoryTracker` features (updated at every log step).
+
+:class:`DecisionPolicy` is its evaluation counterpart: bound to the task it is evaluated on
+(``for_task``), it calls the reference at every step and the learner every ``repeat``-th step
+from the episodes' start, so ``run_episodes_batched`` reports the trajectories the agent was
+trained on, scored at every log step. This is a prototype outside the core: the task's own
+``steps_per_action`` holds the *whole* action, reference included.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from .._sb3_base import BatchedVecEnv
+from ..errors import ConfigError
+from .history import HistoryTracker
+from .residual import _check_scale
+
+__all__ = ["AntitheticPolicy", "DecisionPolicy", "DecisionVecEnv", "TwinAdvantages"]
+
+
+def _columns(task: Any, features: tuple[str, ...] | None) -> np.ndarray:
+    """Observation columns of ``features`` (None: all)."""
+    config = task.observation_config
+    names = config.feature_names()
+    if features is None:
+        return np.arange(len(names))
+    unknown = [f for f in features if f not in names]
+    if unknown:
+        raise ConfigError(
+            f"decisions: 'features' {unknown} are not in the observation; it has {names}"
+        )
+    return np.array([names.index(f) for f in features], np.int64)
+
+
+def _check_horizon(horizon: float | None) -> float | None:
+    if horizon is None:
+        return None
+    if isinstance(horizon, bool) or not (np.isfinite(horizon) and horizon > 0):
+        raise ConfigError(f"decisions: 'horizon' must be seconds > 0 or None, got {horizon!r}")
+    return float(horizon)
+
+
+def _gated(residual: np.ndarray, task: Any, horizon: float | None) -> np.ndarray:
+    """The residual where the episode began less than ``horizon`` seconds ago, else 0."""
+    if horizon is None:
+        return residual
+    sim = task.sim
+    recent = (sim.step_index - sim.start) * task.kernel.dt < horizon - 1e-9
+    return np.where(recent[:, None], residual, 0.0).astype(np.float32)
+
+
+def _check(repeat: int, scale: Any) -> np.ndarray:
+    """Validate ``repeat``; the residual's scale per action component (a number: both)."""
+    if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
+        raise ConfigError(f"decisions: 'repeat' must be an integer >= 1, got {repeat!r}")
+    return _check_scale(scale)
+
+
+class DecisionVecEnv(BatchedVecEnv):
+    """``num_envs`` driving eMDPs whose agent acts every ``repeat`` log steps (see the module).
+
+    Args:
+        logs: as for :class:`~emdp_drive.envs.task.DrivingTask`.
+        num_envs: B.
+        seed: the slots' reset streams.
+        reference: ``task -> policy`` (e.g. ``IDMPolicy``) acting at every step under the
+            agent's residual, or None (the agent's action alone, held).
+        repeat: log steps per agent action.
+        history: lags [s] of the history features, or None for none.
+        scale: the residual's scale (normalised action units; one per component, e.g.
+            ``(1, 0)`` leaves steering to the reference).
+        **task_kwargs: :class:`~emdp_drive.envs.task.DrivingTask` keywords (``steps_per_action``
+            must stay 1).
+    """
+
+    def __init__(
+        self,
+        logs: Any,
+        num_envs: int,
+        *,
+        seed: int | None = None,
+        reference: Callable[[Any], Any] | None = None,
+        repeat: int = 1,
+        history: tuple[float, ...] | None = None,
+        scale: float | tuple[float, float] = 1.0,
+        twins: bool = False,
+        features: tuple[str, ...] | None = None,
+        history_mode: str = "own",
+        horizon: float | None = None,
+        **task_kwargs: Any,
+    ) -> None:
+        from ..envs.task import DrivingTask
+
+        scales = _check(repeat, scale)
+        if twins and (int(num_envs) < 2 or int(num_envs) % 2):
+            raise ConfigError(f"DecisionVecEnv: 'twins' needs an even num_envs, got {num_envs}")
+        self.twins = bool(twins)
+        if int(task_kwargs.get("steps_per_action", 1)) != 1:
+            raise ConfigError("DecisionVecEnv: use 'repeat', not 'steps_per_action'")
+        if task_kwargs.get("action", "continuous") != "continuous":
+            raise ConfigError("DecisionVecEnv: needs continuous actions")
+        self.task = DrivingTask(logs, num_slots=num_envs, seed=seed, **task_kwargs)
+        self._render = None
+        self.render_mode = None
+        self.repeat, self.scale = int(repeat), scales
+        self.horizon = _check_horizon(horizon)
+        self.reference = None if reference is None else reference(self.task)
+        self.tracker = (
+            None if history is None else HistoryTracker(self.task, tuple(history), history_mode)
+        )
+        self.columns = _columns(self.task, features)
+        size = len(self.columns) + (0 if self.tracker is None else self.tracker.size)
+        space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
+        super().__init__(self.task.num_slots, space, self.task.single_action_space)
+        self._actions: np.ndarray | None = None
+
+    def _observation(self) -> np.ndarray:
+        obs = self.task.observe()[:, self.columns]
+        if self.tracker is None:
+            return obs
+        self.tracker.update()
+        return np.concatenate([obs, self.tracker.features()], axis=1)
+
+    def _reset(self, mask: np.ndarray | None) -> None:
+        """Reset the slots in ``mask`` (None: all); with ``twins`` slot ``i + B/2`` restarts
+        where slot ``i`` restarts (the pair's envs always share their episode and step)."""
+        task = self.task
+        if not self.twins:
+            task.reset(mask)
+            return
+        half = self.num_envs // 2
+        lead = np.ones(half, bool) if mask is None else mask[:half] | mask[half:]
+        if not lead.any():
+            return
+        task.reset(np.concatenate([lead, np.zeros(half, bool)]))
+        rows = np.flatnonzero(lead)
+        task.reset(
+            np.concatenate([np.zeros(half, bool), lead]),
+            episode=task.sim.episode[rows].copy(),
+            start=task.sim.start[rows].copy(),
+        )
+
+    def reset(self) -> np.ndarray:
+        super().reset()
+        if self.twins:
+            self._reset(None)
+        if self.tracker is not None:
+            self.tracker.refill(np.arange(self.num_envs))
+        return self._observation()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions, np.float32)
+
+    def _physical(self, residual: np.ndarray) -> np.ndarray:
+        residual = _gated(residual, self.task, self.horizon)
+        if self.reference is None:
+            return self.task.physical_action(np.clip(residual, -1.0, 1.0))
+        base, _ = self.reference.predict(self.task.observe(), deterministic=True)
+        total = np.asarray(base, np.float32) + self.scale * residual
+        return self.task.physical_action(np.clip(total, -1.0, 1.0))
+
+    def step_wait(self) -> Any:
+        if self._actions is None:
+            raise ConfigError("DecisionVecEnv.step_wait: call step_async (or step) first")
+        task, batch = self.task, self.num_envs
+        residual = np.asarray(self._actions, np.float32).reshape(batch, -1)
+        self._actions = None
+        reward = np.zeros(batch)
+        terminated = np.zeros(batch, bool)
+        truncated = np.zeros(batch, bool)
+        collided = np.zeros(batch, bool)
+        for k in range(self.repeat):
+            active = ~(terminated | truncated)
+            physical = self._physical(residual)
+            step_reward, step_term, step_trunc, _ = task.step(
+                physical, active=None if k == 0 else active
+            )
+            reward += np.where(active, step_reward, 0.0)
+            collided |= active & task.collided()
+            terminated |= active & step_term
+            truncated |= active & step_trunc & ~step_term
+            if self.tracker is not None:
+                self.tracker.update()
+            if (terminated | truncated).all():
+                break
+        dones = terminated | truncated
+        infos: list[dict[str, Any]] = [{} for _ in range(batch)]
+        if dones.any():
+            finished = np.flatnonzero(dones)
+            final = self._observation()[finished]
+            for row, slot in enumerate(finished):
+                infos[slot]["terminal_observation"] = final[row]
+                infos[slot]["TimeLimit.truncated"] = bool(truncated[slot])
+                infos[slot]["collision"] = bool(collided[slot])
+            self._reset(dones)
+            if self.tracker is not None:
+                self.tracker.refill(finished)
+        return self._observation(), reward.astype(np.float32), dones, infos
+
+    def get_images(self) -> list[None]:
+        return [None for _ in range(self.num_envs)]
+
+
+def _callback_base() -> type:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    return BaseCallback
+
+
+class TwinAdvantages(_callback_base()):  # type: ignore[misc]
+    """Common random numbers for PPO on a ``DecisionVecEnv(twins=True)``: after each rollout,
+    every step's advantage becomes its λ-return minus its twin's (the env ``B/2`` away, same
+    episode, same step, independent exploration noise). The twin's return does not depend on
+    this env's action, so it is a valid baseline, and it cancels what no critic can predict
+    from the observation: what the logged expert will do next. Value targets are unchanged.
+    """
+
+    def __init__(self, mode: str = "return") -> None:
+        super().__init__()
+        if mode not in ("return", "advantage"):
+            raise ConfigError(
+                f"TwinAdvantages: 'mode' must be 'return' or 'advantage', got {mode!r}"
+            )
+        self.mode = mode
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        buffer = self.model.rollout_buffer
+        source = buffer.returns if self.mode == "return" else buffer.advantages  # [n_steps, B]
+        half = source.shape[1] // 2
+        twin = np.concatenate([np.arange(half, 2 * half), np.arange(half)])
+        buffer.advantages = (source - source[:, twin]).astype(buffer.advantages.dtype)
+
+
+class DecisionPolicy:
+    """The agent of a :class:`DecisionVecEnv` for evaluation: ``clip(reference(obs) + scale *
+    learner([obs, history]), -1, 1)`` with the learner's output held for ``repeat`` steps.
+
+    Unbound (``task=None``) it is a recipe; :meth:`for_task` binds a fresh copy (its counter
+    and history start with the episodes). ``reference``: ``task -> policy`` or None."""
+
+    def __init__(
+        self,
+        learner: Any,
+        *,
+        reference: Callable[[Any], Any] | None = None,
+        repeat: int = 1,
+        history: tuple[float, ...] | None = None,
+        scale: float | tuple[float, float] = 1.0,
+        features: tuple[str, ...] | None = None,
+        history_mode: str = "own",
+        horizon: float | None = None,
+        task: Any = None,
+    ) -> None:
+        scales = _check(repeat, scale)
+        self.features = features
+        self.columns = None if task is None else _columns(task, features)
+        self.learner, self.reference_factory = learner, reference
+        self.repeat, self.history, self.scale = int(repeat), history, scales
+        self.task = task
+        self.reference = None if task is None or reference is None else reference(task)
+        self.history_mode = history_mode
+        self.horizon = _check_horizon(horizon)
+        self.tracker = (
+            None if task is None or history is None else HistoryTracker(task, history, history_mode)
+        )
+        self._held: np.ndarray | None = None
+        self._calls = 0
+
+    def for_task(self, task: Any) -> DecisionPolicy:
+        """A fresh copy bound to ``task`` (a :class:`~emdp_drive.envs.task.DrivingTask`)."""
+        return DecisionPolicy(
+            self.learner,
+            reference=self.reference_factory,
+            repeat=self.repeat,
+            history=self.history,
+            scale=self.scale,
+            features=self.features,
+            history_mode=self.history_mode,
+            horizon=self.horizon,
+            task=task,
+        )
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        if self.task is None:
+            raise ConfigError(
+                "DecisionPolicy: bind it to a task first (for_task(task)); run_episodes and "
+                "run_episodes_batched do that"
+            )
+        obs = np.asarray(observation, np.float32)
+        single = obs.ndim == 1 and self.task.num_slots == 1
+        if single:
+            obs = obs[None]
+        if obs.ndim != 2 or obs.shape[0] != self.task.num_slots:
+            raise ConfigError(
+                f"DecisionPolicy: needs the bound task's [B, F] observations "
+                f"(B = {self.task.num_slots}), got shape {np.shape(observation)}"
+            )
+        if self.tracker is not None:
+            self.tracker.update()
+        sim = self.task.sim
+        if np.all(sim.step_index == sim.start):  # every slot at its episode's start
+            self._calls = 0
+        if self._held is None or self._calls % self.repeat == 0:
+            seen = obs[:, self.columns]
+            full = seen if self.tracker is None else np.hstack([seen, self.tracker.features()])
+            action, _ = self.learner.predict(full, deterministic=deterministic)
+            self._held = np.asarray(action, np.float32).reshape(obs.shape[0], -1)
+        self._calls += 1
+        held = _gated(self._held, self.task, self.horizon)
+        if self.reference is None:
+            out = np.clip(held, -1.0, 1.0).astype(np.float32)
+        else:
+            base, _ = self.reference.predict(obs, deterministic=True)
+            total = np.asarray(base, np.float32) + self.scale * held
+            out = np.clip(total, -1.0, 1.0).astype(np.float32)
+        return (out[0] if single else out), None
+
+
+def _policy_base() -> type:
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    return ActorCriticPolicy
+
+
+class AntitheticPolicy(_policy_base()):  # type: ignore[misc]
+    """SB3's ``MlpPolicy`` whose exploration noise is antithetic across twins: env ``i + B/2``
+    draws ``-eps`` where env ``i`` draws ``eps`` (Gaussian actions only, even batches; other
+    batches sample as usual). With :class:`TwinAdvantages` the pair's return difference is
+    then, to first order, a finite difference of the return along the noise, whatever the
+    noise's size, so exploration can be small without the likelihood-ratio gradient's
+    variance growing as 1/sigma."""
+
+    def forward(self, obs: Any, deterministic: bool = False) -> tuple[Any, Any, Any]:
+        import torch
+
+        features = self.extract_features(obs)
+        latent_pi, latent_vf = self.mlp_extractor(features)
+        values = self.value_net(latent_vf)
+        distribution = self._get_action_dist_from_latent(latent_pi)
+        batch = latent_pi.shape[0]
+        if deterministic or batch % 2 or not hasattr(distribution.distribution, "stddev"):
+            actions = distribution.get_actions(deterministic=deterministic)
+        else:
+            gaussian = distribution.distribution
+            eps = torch.randn_like(gaussian.mean[: batch // 2])
+            actions = gaussian.mean + gaussian.stddev * torch.cat([eps, -eps])
+        log_prob = distribution.log_prob(actions)
+        return actions.reshape((-1, *self.action_space.shape)), values, log_prob
