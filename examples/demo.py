@@ -196,8 +196,9 @@ def main(argv: list[str] | None = None) -> int:
         f"{'below' if last_ade < ade['IDM'] else 'above'} IDM. The validation log chose the "
         f"checkpoint at step {trained.selected_step} (0 = IDM itself; ADE {ppo_ade:.2f} m): "
         + (
-            "PPO starts at IDM and its updates did not improve on it here, as in every run of "
-            "docs/results/driving/."
+            "PPO starts at IDM and its updates did not improve on it in this short run (the "
+            "full comparison, docs/results/driving/, selects a later checkpoint in 12 of 12 "
+            "runs, with 200k steps on more logs)."
             if trained.selected_step == 0
             else "PPO's updates improved on IDM on the validation log."
         )
