@@ -165,24 +165,26 @@ def test_any_hint_gives_the_same_neighbours():
     hinted = DrivingTask(log, ego="all", num_slots=48, backend="numba", seed=3, **TERMS)
     for task in (fresh, hinted):
         task.reset()
-    num = hinted._replay.shape[2]
-    k = hinted._scene.near_index.shape[1]
+    num = hinted.compiled.replay.shape[2]
+    k = hinted.compiled.scene.near_index.shape[1]
     slots = np.arange(48)
     for step in range(30):
         if step % 2:  # distinct columns per slot, with -1 mixed in (the documented invariant)
             hints = np.stack([rng.permutation(num)[:k] for _ in slots])
             hints[rng.random(hints.shape) < 0.2] = -1
         else:  # the true nearest but the farthest swapped for the ego's own (hidden) column
-            hints = fresh._scene.near_index.copy()
+            hints = fresh.compiled.scene.near_index.copy()
             last = np.maximum((hints >= 0).sum(1) - 1, 0)
             own = hinted.demos.self_index[hinted.sim.episode]
             hints[slots, last] = np.where((hints == own[:, None]).any(1), hints[slots, last], own)
-        hinted._scene.near_index[:] = hints
-        fresh._scene.near_index[:] = -1
+        hinted.compiled.scene.near_index[:] = hints
+        fresh.compiled.scene.near_index[:] = -1
         actions = rng.uniform(-1, 1, (48, 2))
         out = [task.step(task.physical_action(actions)) for task in (fresh, hinted)]
         np.testing.assert_array_equal(fresh.observe(), hinted.observe())
-        np.testing.assert_array_equal(fresh._scene.near_index, hinted._scene.near_index)
+        np.testing.assert_array_equal(
+            fresh.compiled.scene.near_index, hinted.compiled.scene.near_index
+        )
         np.testing.assert_array_equal(out[0][0], out[1][0])
         done = out[0][1] | out[0][2]
         for task in (fresh, hinted):
@@ -192,12 +194,12 @@ def test_any_hint_gives_the_same_neighbours():
 def test_serial_work_space_is_one_row_and_parallel_has_one_per_slot():
     log = dense_mixed_log(5)
     serial = DrivingTask(log, ego="all", num_slots=16, backend="numba", threads=1, **TERMS)
-    assert serial._scene.scratch_dist.shape == (1, serial._replay.shape[2])
+    assert serial.compiled.scene.scratch_dist.shape == (1, serial.compiled.replay.shape[2])
     if _fused.threads() > 1:
         parallel = DrivingTask(
             log, ego="all", num_slots=16, backend="numba", threads=_fused.threads(), **TERMS
         )
-        assert parallel._scene.scratch_dist.shape == (16, parallel._replay.shape[2])
+        assert parallel.compiled.scene.scratch_dist.shape == (16, parallel.compiled.replay.shape[2])
 
 
 def test_threads_sleep_between_steps_unless_the_user_chose_a_wait_policy(monkeypatch):

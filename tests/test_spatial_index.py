@@ -107,7 +107,7 @@ def make_task(monkeypatch, log, indexed: bool, **kwargs) -> DrivingTask:
         patch.setattr(_fused, "INDEX_MIN_VEHICLES", 0 if indexed else 10**9)
         task = DrivingTask(log, backend="numba", **kwargs)
     assert (task.spatial_index is not None) == indexed
-    assert task._terms[_fused.Term.INDEX_ON] == float(indexed)
+    assert task.compiled.terms[_fused.Term.INDEX_ON] == float(indexed)
     return task
 
 
@@ -136,7 +136,9 @@ def step_side_by_side(tasks, rng, steps: int, observe_every: int = 1):
             np.testing.assert_array_equal(out[0][2], other[2])
             np.testing.assert_array_equal(out[0][3]["proximity"], other[3]["proximity"])
             np.testing.assert_array_equal(tasks[0].collided(), task.collided())
-            np.testing.assert_array_equal(tasks[0]._scene.near_index, task._scene.near_index)
+            np.testing.assert_array_equal(
+                tasks[0].compiled.scene.near_index, task.compiled.scene.near_index
+            )
         collisions += int(tasks[0].collided().sum())
         proximity += int((out[0][3]["proximity"] < 0).sum())
         done = out[0][1] | out[0][2]
@@ -222,7 +224,7 @@ def test_parallel_build_with_the_index_equals_the_serial_plain_scan(monkeypatch)
     parallel = make_task(
         monkeypatch, log, True, ego="all", num_slots=64, seed=2, threads=2, **TERMS
     )
-    assert parallel._scene.scratch_leader.shape == (64, 16)
+    assert parallel.compiled.scene.scratch_leader.shape == (64, 16)
     collisions, proximity = step_side_by_side([plain, parallel], np.random.default_rng(2), steps=10)
     assert collisions > 0 and proximity > 0
 
@@ -284,7 +286,7 @@ def slow_cells(replay, valid, index):
 def test_every_valid_vehicle_is_in_exactly_one_cell():
     log = lattice_log(8, vehicles=200, steps=10, angle=2.0)
     task = DrivingTask(log, ego=0, num_slots=1, backend="numba")
-    replay = task._replay
+    replay = task.compiled.replay
     valid = task.demos.unresponsive["valid"]
     index = _fused.build_index(replay, valid)
     assert slow_cells(replay, valid, index) == int(valid.sum())
@@ -318,6 +320,6 @@ def test_index_memory_is_within_the_logs_own(monkeypatch):
 def test_small_replays_are_scanned_whole():
     log = lattice_log(11, vehicles=_fused.INDEX_MIN_VEHICLES - 1, steps=6)
     task = DrivingTask(log, ego=0, num_slots=2, backend="numba")
-    assert task.spatial_index is None and task._terms[_fused.Term.INDEX_ON] == 0.0
+    assert task.spatial_index is None and task.compiled.terms[_fused.Term.INDEX_ON] == 0.0
     numpy_task = DrivingTask(log, ego=0, num_slots=2, backend="numpy")
     assert numpy_task.spatial_index is None

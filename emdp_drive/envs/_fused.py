@@ -157,7 +157,8 @@ Scene = namedtuple(
     ],
 )
 """What the compiled step, observe and reset read besides the slots' state: named, so no call
-site depends on an argument's position (:meth:`DrivingTask._setup_fused` builds it)."""
+site depends on an argument's position (:class:`~emdp_drive.envs.fused_backend.FusedBackend`
+builds it)."""
 
 
 class Grid(IntEnum):

@@ -18,7 +18,6 @@ import gymnasium as gym
 import numpy as np
 
 from ..core import (
-    TERMINATION_PENALTY,
     LogDistance,
     RewardTerm,
     StitchedSim,
@@ -38,6 +37,7 @@ from ..shaping import (
     state_log_distance,
 )
 from . import _fused
+from .fused_backend import FusedBackend
 
 __all__ = ["DrivingTask", "LogsArg"]
 
@@ -318,11 +318,14 @@ class DrivingTask:
         self._obs_fresh = False
         self._action_scale = np.array(kernel.action_scale, np.float64)  # symmetric, [2]
         self._meta_physical = kernel.scale_action(self.meta_actions)
-        # the compiled step's spatial index of the replay (_fused.SpatialIndex), built by
-        # _setup_fused for replays of at least _fused.INDEX_MIN_VEHICLES columns; else None
+        # the compiled step's spatial index of the replay (_fused.SpatialIndex), built by the
+        # FusedBackend for replays of at least _fused.INDEX_MIN_VEHICLES columns; else None
         self.spatial_index: _fused.SpatialIndex | None = None
+        self.compiled: FusedBackend | None = None
+        """The compiled backend (kernel, replay, terms, observation in one loop) when
+        ``backend == "numba"``; None on the NumPy path."""
         if self.backend == "numba":
-            self._setup_fused()
+            self.compiled = FusedBackend(self, self._obs, self._collided, self._ego_size)
         if action == "continuous":
             self.single_action_space: gym.Space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         else:
@@ -418,173 +421,6 @@ class DrivingTask:
             )
         return int(threads) if self.backend == "numba" else 1
 
-    def _setup_fused(self) -> None:
-        roles = self._fused_terms()
-        assert roles is not None
-        self._roles = roles
-        params = self.kernel.compiled_params()
-        assert params is not None and len(params) == len(_fused.Param)
-        self._params = np.ascontiguousarray(params, np.float64)
-        T = _fused.Term
-        terms = np.zeros(len(T))
-        for entry in COMPILED_TERMS.values():
-            entry.pack(roles.get(entry.role), terms)
-        terms[T.PENALTY_ON] = float(self.sim.penalize_termination)
-        cfg = self.observation_config
-        layout = cfg.layout()
-        terms[T.K] = cfg.num_neighbors
-        terms[T.MAX_RANGE] = cfg.max_range
-        terms[T.POS_SCALE] = cfg.position_scale
-        terms[T.SPEED_SCALE] = cfg.speed_scale
-        terms[T.SIZE_SCALE] = cfg.size_scale
-        terms[T.LANE_ON] = float(self.lanes is not None)
-        terms[T.LANE_BASE] = layout["lane"].start if "lane" in layout else -1
-        terms[T.LEADER_ON] = float(bool(cfg.leader_features))
-        terms[T.LEADER_BASE] = layout["leaders"].start if "leaders" in layout else -1
-        terms[T.LANE_WIDTH] = cfg.lane_width
-        self._terms = terms
-        if self.lanes is None:  # the kernels take the arrays either way
-            lane_arrays = (np.zeros((1, 1, 8)), np.ones(1, np.int64))
-        else:
-            lane_arrays = (self.lanes.packed, self.lanes.count)
-        batch = self.num_slots
-        demos = self.demos
-        self._replay = demos.unresponsive["x"].base  # the packed [S, T, N, 8] block
-        if self._replay is None or self._replay.shape[-1] != 8:
-            raise ConfigError("DrivingTask: demonstrations are not in the packed driving layout")
-        # the largest replayed box (padding holds 1 m): the kernels' bound on who is near
-        terms[T.OTHER_MAX_LENGTH] = float(self._replay[..., 4].max(initial=0.0))
-        terms[T.OTHER_MAX_WIDTH] = float(self._replay[..., 5].max(initial=0.0))
-        self._rewards = np.zeros((batch, 3))
-        self._total = np.zeros(batch)
-        self._flags = np.zeros((batch, 4), bool)
-        k = max(cfg.num_neighbors, 1)
-        rows = batch if self.threads > 1 else 1  # a row per slot only when slots run at once
-        self._all_active = np.ones(batch, bool)
-        self._fused_kernel = _fused.fused_step_parallel if self.threads > 1 else _fused.fused_step
-        # (term name, output buffer, column) of every term the step reports
-        columns = {
-            "log": (self._rewards, 0),
-            "proximity": (self._rewards, 1),
-            "collision": (self._flags, 0),
-            "divergence": (self._flags, 1),
-        }
-        self._term_columns = [
-            (term.name, *columns[role]) for role, term in roles.items() if role in columns
-        ]
-        self._extra_rewards = tuple(roles["extra_rewards"])
-        self._extra_terminations = tuple(roles["extra_terminations"])
-        if self.sim.penalize_termination:
-            self._term_columns.append((TERMINATION_PENALTY, self._rewards, 2))
-        replay_valid = demos.unresponsive["valid"]
-        # the replay's vehicles per step in grid cells, so a slot's scan visits its neighbourhood
-        # and not all N (_fused.SpatialIndex); small replays are cheaper to scan whole
-        indexed = self._replay.shape[2] >= _fused.INDEX_MIN_VEHICLES
-        index = (
-            _fused.build_index(self._replay, replay_valid, _fused.INDEX_CELL)
-            if indexed
-            else _fused.empty_index()
-        )
-        terms[T.INDEX_ON] = float(indexed)
-        self.spatial_index = index if indexed else None
-        # what the compiled step, observe and reset read and write besides the slots' state
-        self._scene = _fused.Scene(
-            source=demos.source,
-            offset=demos.offset,
-            self_index=demos.self_index,
-            ego_size=self._ego_size,
-            replay=self._replay,
-            replay_valid=replay_valid,
-            terms=self._terms,
-            obs=self._obs,
-            collided=self._collided,
-            # the K nearest of each slot, also the kernels' hint for the next scan: distinct
-            # columns or -1 (_fused._scan_vehicles)
-            near_index=np.full((batch, k), -1, np.int64),
-            scratch_dist=np.zeros((rows, self._replay.shape[2])),
-            scratch_index=np.zeros((rows, self._replay.shape[2]), np.int64),
-            scratch_leader=np.zeros((rows, 16)),  # leader bands and the index's box
-            lanes=lane_arrays[0],
-            lane_count=lane_arrays[1],
-            episode_road=np.ascontiguousarray(self.demos.episode_info["log_index"], np.int64),
-            index_grid=index.grid,
-            index_shape=index.shape,
-            index_bounds=index.bounds,
-            index_column=index.column,
-            index_position=index.position,
-        )
-
-    def _step_fused(
-        self, physical: np.ndarray, active: np.ndarray | None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-        sim = self.sim
-        demos = self.demos
-        extras = self._extra_rewards or self._extra_terminations
-        previous = sim.responsive.copy() if extras else sim.responsive
-        if self.threads > 1:
-            _fused.set_threads(self.threads)  # numba's count is per calling thread
-        pending = self._fused_kernel(
-            physical,
-            self._all_active if active is None else active,
-            sim.responsive,
-            sim.episode,
-            sim.step_index,
-            sim.needs_reset_flags,
-            demos.responsive,
-            demos.lengths,
-            self._params,
-            self._rewards,
-            self._total,
-            self._flags,
-            self._scene,
-        )
-        if pending:
-            raise ConfigError(
-                "StitchedSim.step: some slots finished (or were never reset); call reset(mask) on "
-                "them before stepping"
-            )
-        sim.mark_unresponsive_stale()  # the kernel read the replay in place
-        terms = {}
-        for name, source, column in self._term_columns:
-            terms[name] = source[:, column].copy()
-        if extras:
-            return self._with_extra_terms(previous, physical, active, terms)
-        return self._total.copy(), self._flags[:, 3].copy(), self._flags[:, 2].copy(), terms
-
-    def _with_extra_terms(
-        self,
-        previous: np.ndarray,
-        physical: np.ndarray,
-        active: np.ndarray | None,
-        terms: dict[str, np.ndarray],
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-        """The compiled step's result with the extra (non-built-in) terms evaluated in NumPy on
-        the same transition, combined as ``StitchedSim.step`` combines them: rewards summed,
-        terminations or-ed, then the termination penalty on the whole reward."""
-        sim = self.sim
-        transition = sim.transition_after(previous, physical)
-        reward = self._rewards[:, 0] + self._rewards[:, 1]  # log and proximity (0 when off)
-        terminated = self._flags[:, 3].copy()
-        for term in self._extra_rewards:
-            value = np.asarray(term(transition), np.float64)
-            if active is not None:
-                value = np.where(active, value, 0.0)
-            terms[term.name] = value
-            reward = reward + value
-        for term in self._extra_terminations:
-            flag = np.asarray(term(transition), bool)
-            if active is not None:
-                flag = flag & active
-            terms[term.name] = flag
-            terminated |= flag
-        if sim.penalize_termination:
-            steps_left = self.demos.lengths[sim.episode] - 1 - sim.step_index
-            penalty = np.where(terminated, reward * steps_left, 0.0)
-            terms[TERMINATION_PENALTY] = penalty
-            reward = reward + penalty
-        sim.end_episodes(terminated)
-        return reward, terminated, self._flags[:, 2].copy(), terms
-
     # -- actions ---------------------------------------------------------------------------------
 
     def physical_action(self, action: Any) -> np.ndarray:
@@ -648,46 +484,15 @@ class DrivingTask:
     def reset(self, mask: np.ndarray | None = None, **pin: Any) -> np.ndarray:
         """Reset the slots in ``mask`` (all when None); ``episode=``/``start=`` pin rho_0."""
         if self.backend == "numba":
-            return self._reset_fused(mask, **pin)
+            slots = self.compiled.reset(mask, self._obs_fresh, **pin)  # else observe() does all
+            if slots.size and self._obs_fresh:  # the kernel observed the reset slots
+                self._write_features()
+            return slots
         slots = self.sim.reset(mask, **pin)
         if slots.size:
             self._collided[slots] = self._collides(slots)
             self._obs_fresh = False
         return slots
-
-    def _reset_fused(self, mask: np.ndarray | None, **pin: Any) -> np.ndarray:
-        """``StitchedSim.reset`` with one compiled pass (begin, collide, observe) after the
-        starts are drawn (``StitchedSim.pick_starts``); the same state as the NumPy path."""
-        sim, demos = self.sim, self.demos
-        slots, episode, start = sim.pick_starts(mask, **pin)  # drawn (compiled) or pinned
-        if slots.size == 0:
-            return slots
-        if pin:  # pins broadcast read-only: the kernel is compiled for writable int64 arrays
-            episode = np.array(episode, np.int64)
-            start = np.array(start, np.int64)
-        _fused.fused_reset(
-            slots,
-            episode,
-            start,
-            sim.episode,
-            sim.start,
-            sim.step_index,
-            sim.needs_reset_flags,
-            sim.responsive,
-            demos.responsive,
-            self._scene,
-            self._obs_fresh,  # else observe() computes every slot anyway
-        )
-        sim.write_episode_info(slots)
-        sim.mark_unresponsive_stale()
-        if self._obs_fresh:  # the kernel observed the reset slots: their features too
-            self._write_features()
-        return slots
-
-    def _observe_fused(self, slots: np.ndarray) -> None:
-        sim = self.sim
-        _fused.fused_observe(slots, sim.responsive, sim.episode, sim.step_index, self._scene)
-        self._write_features()
 
     def _collides(self, slots: np.ndarray) -> np.ndarray:
         sim = self.sim
@@ -717,7 +522,7 @@ class DrivingTask:
         fused = self.backend == "numba"
         for repeat in range(self.steps_per_action):
             if fused:
-                step_reward, step_terminated, step_truncated, step_terms = self._step_fused(
+                step_reward, step_terminated, step_truncated, step_terms = self.compiled.step(
                     physical, active
                 )
             else:
@@ -760,7 +565,8 @@ class DrivingTask:
         sim = self.sim
         size = self._ego_size[sim.episode]
         if self.backend == "numba":
-            self._observe_fused(np.arange(self.num_slots))
+            self.compiled.observe(np.arange(self.num_slots))
+            self._write_features()
         else:
             observe(
                 sim.responsive,

@@ -1,0 +1,244 @@
+"""The compiled backend of :class:`~emdp_drive.envs.task.DrivingTask`: the numba step, reset
+and observe (:mod:`._fused`) over the task's state, and the NumPy evaluation of the terms the
+compiled step does not compute itself (``COMPILED_TERMS``), on the same transition.
+
+:class:`FusedBackend` owns what only the compiled path needs: the term vector (``_fused.Term``
+slots), the kernel parameters, the packed replay and its spatial index, the output buffers,
+and the :class:`~._fused.Scene` record the compiled functions read. The task holds one as
+``task.compiled`` when ``backend == "numba"``.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..core import TERMINATION_PENALTY
+from ..errors import ConfigError
+from . import _fused
+
+if TYPE_CHECKING:
+    from .task import DrivingTask
+
+__all__ = ["FusedBackend"]
+
+
+class FusedBackend:
+    """The compiled step of one :class:`~emdp_drive.envs.task.DrivingTask` (see the module)."""
+
+    def __init__(
+        self, task: DrivingTask, obs: np.ndarray, collided: np.ndarray, ego_size: np.ndarray
+    ) -> None:
+        """Set up the compiled step of ``task``, writing observations into ``obs`` [B, F]
+        float32 and the collision flags into ``collided`` [B] bool (the task's buffers, in
+        place); ``ego_size`` [E, 2] is every episode's ego (length, width) [m]."""
+        self.task = task
+        roles = task._fused_terms()
+        assert roles is not None
+        self._roles = roles
+        params = task.kernel.compiled_params()
+        assert params is not None and len(params) == len(_fused.Param)
+        self._params = np.ascontiguousarray(params, np.float64)
+        T = _fused.Term
+        terms = np.zeros(len(T))
+        for entry in _compiled_terms().values():
+            entry.pack(roles.get(entry.role), terms)
+        terms[T.PENALTY_ON] = float(task.sim.penalize_termination)
+        cfg = task.observation_config
+        layout = cfg.layout()
+        terms[T.K] = cfg.num_neighbors
+        terms[T.MAX_RANGE] = cfg.max_range
+        terms[T.POS_SCALE] = cfg.position_scale
+        terms[T.SPEED_SCALE] = cfg.speed_scale
+        terms[T.SIZE_SCALE] = cfg.size_scale
+        terms[T.LANE_ON] = float(task.lanes is not None)
+        terms[T.LANE_BASE] = layout["lane"].start if "lane" in layout else -1
+        terms[T.LEADER_ON] = float(bool(cfg.leader_features))
+        terms[T.LEADER_BASE] = layout["leaders"].start if "leaders" in layout else -1
+        terms[T.LANE_WIDTH] = cfg.lane_width
+        self.terms = terms
+        if task.lanes is None:  # the kernels take the arrays either way
+            lane_arrays = (np.zeros((1, 1, 8)), np.ones(1, np.int64))
+        else:
+            lane_arrays = (task.lanes.packed, task.lanes.count)
+        batch = task.num_slots
+        demos = task.demos
+        self.replay = demos.unresponsive["x"].base  # the packed [S, T, N, 8] block
+        if self.replay is None or self.replay.shape[-1] != 8:
+            raise ConfigError("DrivingTask: demonstrations are not in the packed driving layout")
+        # the largest replayed box (padding holds 1 m): the kernels' bound on who is near
+        terms[T.OTHER_MAX_LENGTH] = float(self.replay[..., 4].max(initial=0.0))
+        terms[T.OTHER_MAX_WIDTH] = float(self.replay[..., 5].max(initial=0.0))
+        self._rewards = np.zeros((batch, 3))
+        self._total = np.zeros(batch)
+        self._flags = np.zeros((batch, 4), bool)
+        k = max(cfg.num_neighbors, 1)
+        rows = batch if task.threads > 1 else 1  # a row per slot only when slots run at once
+        self._all_active = np.ones(batch, bool)
+        self._fused_kernel = _fused.fused_step_parallel if task.threads > 1 else _fused.fused_step
+        # (term name, output buffer, column) of every term the step reports
+        columns = {
+            "log": (self._rewards, 0),
+            "proximity": (self._rewards, 1),
+            "collision": (self._flags, 0),
+            "divergence": (self._flags, 1),
+        }
+        self._term_columns = [
+            (term.name, *columns[role]) for role, term in roles.items() if role in columns
+        ]
+        self._extra_rewards = tuple(roles["extra_rewards"])
+        self._extra_terminations = tuple(roles["extra_terminations"])
+        if task.sim.penalize_termination:
+            self._term_columns.append((TERMINATION_PENALTY, self._rewards, 2))
+        replay_valid = demos.unresponsive["valid"]
+        # the replay's vehicles per step in grid cells, so a slot's scan visits its neighbourhood
+        # and not all N (_fused.SpatialIndex); small replays are cheaper to scan whole
+        indexed = self.replay.shape[2] >= _fused.INDEX_MIN_VEHICLES
+        index = (
+            _fused.build_index(self.replay, replay_valid, _fused.INDEX_CELL)
+            if indexed
+            else _fused.empty_index()
+        )
+        terms[T.INDEX_ON] = float(indexed)
+        self.spatial_index = index if indexed else None
+        task.spatial_index = self.spatial_index
+        # what the compiled step, observe and reset read and write besides the slots' state
+        self.scene = _fused.Scene(
+            source=demos.source,
+            offset=demos.offset,
+            self_index=demos.self_index,
+            ego_size=ego_size,
+            replay=self.replay,
+            replay_valid=replay_valid,
+            terms=self.terms,
+            obs=obs,
+            collided=collided,
+            # the K nearest of each slot, also the kernels' hint for the next scan: distinct
+            # columns or -1 (_fused._scan_vehicles)
+            near_index=np.full((batch, k), -1, np.int64),
+            scratch_dist=np.zeros((rows, self.replay.shape[2])),
+            scratch_index=np.zeros((rows, self.replay.shape[2]), np.int64),
+            scratch_leader=np.zeros((rows, 16)),  # leader bands and the index's box
+            lanes=lane_arrays[0],
+            lane_count=lane_arrays[1],
+            episode_road=np.ascontiguousarray(task.demos.episode_info["log_index"], np.int64),
+            index_grid=index.grid,
+            index_shape=index.shape,
+            index_bounds=index.bounds,
+            index_column=index.column,
+            index_position=index.position,
+        )
+
+    def step(
+        self, physical: np.ndarray, active: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        task = self.task
+        sim = task.sim
+        demos = task.demos
+        extras = self._extra_rewards or self._extra_terminations
+        previous = sim.responsive.copy() if extras else sim.responsive
+        if task.threads > 1:
+            _fused.set_threads(task.threads)  # numba's count is per calling thread
+        pending = self._fused_kernel(
+            physical,
+            self._all_active if active is None else active,
+            sim.responsive,
+            sim.episode,
+            sim.step_index,
+            sim.needs_reset_flags,
+            demos.responsive,
+            demos.lengths,
+            self._params,
+            self._rewards,
+            self._total,
+            self._flags,
+            self.scene,
+        )
+        if pending:
+            raise ConfigError(
+                "StitchedSim.step: some slots finished (or were never reset); call reset(mask) on "
+                "them before stepping"
+            )
+        sim.mark_unresponsive_stale()  # the kernel read the replay in place
+        terms = {}
+        for name, source, column in self._term_columns:
+            terms[name] = source[:, column].copy()
+        if extras:
+            return self._with_extra_terms(previous, physical, active, terms)
+        return self._total.copy(), self._flags[:, 3].copy(), self._flags[:, 2].copy(), terms
+
+    def _with_extra_terms(
+        self,
+        previous: np.ndarray,
+        physical: np.ndarray,
+        active: np.ndarray | None,
+        terms: dict[str, np.ndarray],
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """The compiled step's result with the extra (non-built-in) terms evaluated in NumPy on
+        the same transition, combined as ``StitchedSim.step`` combines them: rewards summed,
+        terminations or-ed, then the termination penalty on the whole reward."""
+        task = self.task
+        sim = task.sim
+        transition = sim.transition_after(previous, physical)
+        reward = self._rewards[:, 0] + self._rewards[:, 1]  # log and proximity (0 when off)
+        terminated = self._flags[:, 3].copy()
+        for term in self._extra_rewards:
+            value = np.asarray(term(transition), np.float64)
+            if active is not None:
+                value = np.where(active, value, 0.0)
+            terms[term.name] = value
+            reward = reward + value
+        for term in self._extra_terminations:
+            flag = np.asarray(term(transition), bool)
+            if active is not None:
+                flag = flag & active
+            terms[term.name] = flag
+            terminated |= flag
+        if sim.penalize_termination:
+            steps_left = task.demos.lengths[sim.episode] - 1 - sim.step_index
+            penalty = np.where(terminated, reward * steps_left, 0.0)
+            terms[TERMINATION_PENALTY] = penalty
+            reward = reward + penalty
+        sim.end_episodes(terminated)
+        return reward, terminated, self._flags[:, 2].copy(), terms
+
+    def reset(self, mask: np.ndarray | None, observe: bool, **pin: Any) -> np.ndarray:
+        """``StitchedSim.reset`` with one compiled pass (begin, collide and, with ``observe``,
+        observe) after the starts are drawn (``StitchedSim.pick_starts``); the same state as
+        the NumPy path."""
+        task = self.task
+        sim, demos = task.sim, task.demos
+        slots, episode, start = sim.pick_starts(mask, **pin)  # drawn (compiled) or pinned
+        if slots.size == 0:
+            return slots
+        if pin:  # pins broadcast read-only: the kernel is compiled for writable int64 arrays
+            episode = np.array(episode, np.int64)
+            start = np.array(start, np.int64)
+        _fused.fused_reset(
+            slots,
+            episode,
+            start,
+            sim.episode,
+            sim.start,
+            sim.step_index,
+            sim.needs_reset_flags,
+            sim.responsive,
+            demos.responsive,
+            self.scene,
+            observe,
+        )
+        sim.write_episode_info(slots)
+        sim.mark_unresponsive_stale()
+        return slots
+
+    def observe(self, slots: np.ndarray) -> None:
+        task = self.task
+        sim = task.sim
+        _fused.fused_observe(slots, sim.responsive, sim.episode, sim.step_index, self.scene)
+
+
+def _compiled_terms() -> dict[type, Any]:
+    from .task import COMPILED_TERMS  # the table lives with the task's term plan
+
+    return COMPILED_TERMS
