@@ -28,6 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 from .._atomic import atomic_write
+from .._progress import progress_iter
 from ..core import StitchedSim
 from ..errors import ConfigError
 from .reference import ExpertReplayPolicy, _batch_size
@@ -235,11 +236,9 @@ class BehaviourCloning:
         scheduler = torch.optim.lr_scheduler.LambdaLR(
             optimizer, lambda k: max(0.0, 1.0 - k / total)
         )
-        epochs = range(config.epochs)
-        if progress:
-            from tqdm.auto import tqdm
-
-            epochs = tqdm(epochs, desc="behaviour cloning", unit="epoch")
+        epochs = progress_iter(
+            range(config.epochs), progress, desc="behaviour cloning", unit="epoch"
+        )
         self.network.train()
         for _ in epochs:
             order = rng.permutation(len(actions))

@@ -332,10 +332,10 @@ class ProgressBar(_base_callback()):  # type: ignore[misc]
         self.bar: Any = None
 
     def _on_training_start(self) -> None:
-        from tqdm.auto import tqdm
+        from .._progress import progress_bar
 
         total = int(self.locals["total_timesteps"]) - int(self.model.num_timesteps)
-        self.bar = tqdm(total=total, desc=self.desc, unit="step", mininterval=2.0)
+        self.bar = progress_bar(True, total=total, desc=self.desc, unit="step", mininterval=2.0)
 
     def _on_step(self) -> bool:
         self.bar.update(self.training_env.num_envs)

@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from .._process import die_with_parent
+from .._progress import progress_bar
 from ..ego_kernel import BicycleParams, KinematicBicycle
 from ..envs.task import DrivingTask
 from ..errors import ConfigError, EmdpError
@@ -61,7 +62,7 @@ from ..sources.sumo_run import SumoScenario, file_digest, resolve_scenario, sumo
 from .metrics import Check, Metrics, Rollout, Thresholds, compute_metrics
 from .policies import EvalContext, as_actor
 from .report import Report, ScenarioResult
-from .runner import _progress_bar, _resolve_layout
+from .runner import _resolve_layout
 from .suite import Scenario, Suite, _as_scenarios
 
 __all__ = ["LIVE_POLICIES", "LiveRun", "evaluate_live", "live_run_of"]
@@ -813,7 +814,7 @@ def evaluate_live(
         )
         for i, (s, run) in enumerate(zip(scenario_list, runs, strict=True))
     ]
-    bar = _progress_bar(progress, total=len(jobs), desc=f"live sumo {name}")
+    bar = progress_bar(progress, total=len(jobs), desc=f"live sumo {name}", unit="scenario")
     try:
         results = _fan_out(jobs, int(workers), timeout, bar)
     finally:

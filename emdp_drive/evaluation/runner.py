@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from .._progress import progress_bar
 from ..ego_kernel import BicycleParams, KinematicBicycle
 from ..envs.task import DrivingTask
 from ..errors import ConfigError
@@ -284,7 +285,9 @@ def evaluate(
         terminate_on_collision=bool(terminate_on_collision),
         keep_rollouts=bool(keep_rollouts),
     )
-    bar = _progress_bar(progress, total=len(scenario_list), desc=f"eval {actor.name}")
+    bar = progress_bar(
+        progress, total=len(scenario_list), desc=f"eval {actor.name}", unit="scenario"
+    )
     try:
         if executor == "ray":
             by_batch = _ray_run(actor, scenario_list, batches, settings, bar)
@@ -383,21 +386,3 @@ def _check_fits(actor: Any, task: DrivingTask, scenarios: Sequence[Scenario]) ->
             f"task of scenario {scenarios[0].name!r} gives {got} ({task.observation_config}); "
             + hint
         )
-
-
-class _NoBar:
-    def update(self, n: int = 1) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-
-def _progress_bar(enabled: bool, **kwargs: Any) -> Any:
-    if not enabled:
-        return _NoBar()
-    try:
-        from tqdm.auto import tqdm
-    except ImportError:
-        return _NoBar()
-    return tqdm(unit="scenario", **kwargs)

@@ -41,6 +41,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from .._progress import progress_iter
 from ..errors import ConfigError, LogFormatError
 from ..log_replay import DrivingLog
 from ._stream import open_maybe_gzip
@@ -459,10 +460,7 @@ def convert_folder(
     results: Iterator[tuple[str | None, list[DrivingLog]]] = _read_all(
         items, options, executor, workers
     )
-    if progress:
-        from tqdm.auto import tqdm
-
-        results = iter(tqdm(results, total=len(items), desc="convert", unit="file"))
+    results = progress_iter(results, progress, total=len(items), desc="convert", unit="file")
     for item, (skipped, logs) in zip(items, results, strict=True):
         target = out / item.parent.relative_to(folder)
         if skipped is not None:

@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from .._progress import optional_bar
 from ..errors import ConfigError
 from ..limits import DEFAULT_LIMITS
 from ..log_replay import DrivingLog
@@ -354,14 +355,7 @@ def _record(
         recorder.capture(road, ego)
 
     road.step = recording_step  # instance attribute shadows Road.step for this run only
-    bar = None
-    if progress:
-        try:
-            from tqdm.auto import tqdm
-
-            bar = tqdm(total=duration, unit="s", desc=env_id)
-        except ImportError:
-            bar = None
+    bar = optional_bar(progress, total=duration, unit="s", desc=env_id)
     ended_early = None
     try:
         while len(recorder.snapshots) <= steps_needed:

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._progress import optional_bar
 from ..errors import ConfigError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import DrivingLog
@@ -454,7 +455,7 @@ def read_fcd(
             f"{limits.max_dt:g} s, got {step_length}"
         )
     parser = _FcdParser(source, step_length, limits)
-    bar = _progress_bar(
+    bar = optional_bar(
         progress, total=_file_size(path), unit="B", desc=f"reading {Path(path).name}"
     )
     try:
@@ -545,14 +546,3 @@ def _file_size(path: str | os.PathLike[str]) -> int | None:
         return Path(path).stat().st_size
     except OSError:
         return None
-
-
-def _progress_bar(enabled: bool, **kwargs: Any) -> Any:
-    """A tqdm bar when ``enabled`` and tqdm is importable, else None."""
-    if not enabled:
-        return None
-    try:
-        from tqdm.auto import tqdm
-    except ImportError:
-        return None
-    return tqdm(**kwargs)

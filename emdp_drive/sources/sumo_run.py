@@ -26,10 +26,11 @@ import numpy as np
 
 from .._atomic import atomic_path
 from .._process import sigterm_raises, start_child, stop_child
+from .._progress import optional_bar
 from ..errors import ConfigError
 from ..log_replay import DrivingLog
 from ._stream import stream_xml
-from .sumo_fcd import _progress_bar, read_fcd
+from .sumo_fcd import read_fcd
 
 __all__ = [
     "SumoScenario",
@@ -215,7 +216,7 @@ def record_sumo(
             lateral_resolution=lateral_resolution,
         )
         args += ["--fcd-output", "", "--precision", "6"]  # the FCD path is set below
-        bar = _progress_bar(progress, total=duration, unit="s", desc=f"sumo {files.name}")
+        bar = optional_bar(progress, total=duration, unit="s", desc=f"sumo {files.name}")
         if bar is not None:
             period = max(1, round(1.0 / step_length))
             args += ["--no-step-log", "false", "--step-log.period", str(period)]
