@@ -36,6 +36,7 @@ __all__ = [
     "RESPONSIVE_FIELDS",
     "DrivingLog",
     "load_log",
+    "packed_replay",
     "to_demonstrations",
 ]
 
@@ -738,6 +739,18 @@ def _as_log(item: DrivingLog | str | os.PathLike[str]) -> DrivingLog:
     if isinstance(item, (str, os.PathLike)):
         return load_log(item)
     raise ConfigError(f"expected a DrivingLog or a path, got {type(item).__name__}")
+
+
+def packed_replay(demos: Demonstrations) -> np.ndarray | None:
+    """The packed ``[S, T, N, 8]`` float64 block behind the replay of demonstrations made by
+    :func:`to_demonstrations` (channels :data:`REPLAY_FIELDS` without ``valid``, then cos and
+    sin of the heading; ``demos.unresponsive`` holds views of it), or None for demonstrations
+    packed otherwise. The compiled step reads the block in place."""
+    block = demos.unresponsive.get("x")
+    base = None if block is None else block.base
+    if not isinstance(base, np.ndarray) or base.ndim != 4 or base.shape[-1] != 8:
+        return None
+    return base
 
 
 def to_demonstrations(

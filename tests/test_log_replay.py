@@ -370,3 +370,25 @@ def test_ids_with_nul_are_refused_before_numpy_drops_them(bad):
             valid=np.ones((2, 2), bool),
             ids=[bad, "b"], dt=0.1,
         )  # fmt: skip
+
+
+def test_packed_replay_is_the_block_behind_the_replay():
+    import numpy as np
+
+    from emdp_drive.core import Demonstrations
+    from emdp_drive.log_replay import REPLAY_FIELDS, packed_replay, to_demonstrations
+    from emdp_drive.synthetic import lane_change_log
+
+    log = lane_change_log(seed=0, duration=3.0)
+    demos = to_demonstrations(log, ego="all")
+    block = packed_replay(demos)
+    assert block is not None and block.shape[-1] == 8 and block.ndim == 4
+    for channel, name in enumerate(REPLAY_FIELDS[:-1]):
+        np.testing.assert_array_equal(block[..., channel], demos.unresponsive[name])
+    np.testing.assert_allclose(block[..., 6], np.cos(demos.unresponsive["heading"]))
+    other = Demonstrations(
+        responsive=np.zeros((1, 3, 1)),
+        lengths=np.array([3]),
+        unresponsive={"ball": np.zeros((1, 3, 2))},
+    )
+    assert packed_replay(other) is None

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..core import TERMINATION_PENALTY
 from ..errors import ConfigError
+from ..log_replay import packed_replay
 from . import _fused
 
 if TYPE_CHECKING:
@@ -64,7 +65,7 @@ class FusedBackend:
             lane_arrays = (task.lanes.packed, task.lanes.count)
         batch = task.num_slots
         demos = task.demos
-        self.replay = demos.unresponsive["x"].base  # the packed [S, T, N, 8] block
+        self.replay = packed_replay(demos)  # the packed [S, T, N, 8] block
         if self.replay is None or self.replay.shape[-1] != 8:
             raise ConfigError("DrivingTask: demonstrations are not in the packed driving layout")
         # the largest replayed box (padding holds 1 m): the kernels' bound on who is near
