@@ -40,11 +40,15 @@ __all__ = [
     "PARAM",
     "TERM",
     "Grid",
+    "LANE_INDEX_MIN_SEGMENTS",
+    "LaneGrid",
+    "LaneIndex",
     "Param",
     "Scene",
     "SpatialIndex",
     "Term",
     "build_index",
+    "build_lane_index",
     "empty_index",
     "fused_observe",
     "fused_reset",
@@ -154,6 +158,9 @@ Scene = namedtuple(
         "index_bounds",  # [M] int32
         "index_column",  # [S, T, N] int32
         "index_position",  # [S, T, N, 2] float64 [m]
+        # the lane segments' grid (LaneIndex, build_lane_index; roads without one: CELLS_X = 0)
+        "lane_grid",  # [R, 6] float64
+        "lane_cells",  # [M] int32
     ],
 )
 """What the compiled step, observe and reset read besides the slots' state: named, so no call
@@ -304,6 +311,131 @@ def empty_index():
         np.full((1, 1, 1), -1, np.int32),
         np.full((1, 1, 1, 2), math.inf),
     )
+
+
+class LaneGrid(IntEnum):
+    """Columns of :data:`LaneIndex`'s per-road record ``grid`` [R, 6] float64 (the counts and
+    the start are whole numbers, exact in float64)."""
+
+    ORIGIN_X = 0  # the smallest x of the road's segments [m]
+    ORIGIN_Y = 1  # the smallest y [m]
+    INV_CELL = 2  # 1 / the square cells' side [1/m]
+    CELLS_X = 3  # cells along x (0: no grid, the road's segments are searched one by one)
+    CELLS_Y = 4  # cells along y
+    FIRST = 5  # where the road's cell bounds start in ``cells``
+
+
+LaneIndex = namedtuple(
+    "LaneIndex",
+    [
+        "grid",  # [R, 6] float64 (LaneGrid)
+        "cells",  # [M] int32 per road: its cells' bounds (row by row), then their segments
+    ],
+)
+"""Each road's lane centre-line segments in a uniform grid of square cells (CSR style, built
+once per task by :func:`build_lane_index`), so the lane group's nearest segment is found among
+the few cells around the ego and not among all G segments of the road (a SUMO city has
+thousands). A segment is listed, in segment order, in every cell its bounding box touches: for
+road r, cell (j, i) of ``CELLS_Y`` x ``CELLS_X`` (i = floor((x - ORIGIN_X) * INV_CELL), j
+likewise in y) lists the segments ``cells[cells[c]:cells[c + 1]]``, c = ``FIRST + j * CELLS_X +
+i``. Roads of fewer than :data:`LANE_INDEX_MIN_SEGMENTS` segments get no grid."""
+
+LANE_INDEX_MIN_SEGMENTS = 64
+"""Roads with fewer lane segments than this are searched one segment at a time: a highway's
+few long segments would fill every cell of a grid."""
+
+
+def _lane_box_cells(lanes, r, g, x0, y0, inv, nx, ny):
+    """(first i, last i, first j, last j) of the cells that segment g of road r's bounding box
+    touches, widened by :data:`_SLACK` [m] and clipped to the grid."""
+    ax, ay = lanes[r, g, 0], lanes[r, g, 1]
+    bx, by = ax + lanes[r, g, 2], ay + lanes[r, g, 3]
+    i_lo = np.int64(math.floor((min(ax, bx) - _SLACK - x0) * inv))
+    i_hi = np.int64(math.floor((max(ax, bx) + _SLACK - x0) * inv))
+    j_lo = np.int64(math.floor((min(ay, by) - _SLACK - y0) * inv))
+    j_hi = np.int64(math.floor((max(ay, by) + _SLACK - y0) * inv))
+    i_lo, i_hi = max(i_lo, np.int64(0)), min(i_hi, nx - 1)
+    j_lo, j_hi = max(j_lo, np.int64(0)), min(j_hi, ny - 1)
+    return i_lo, i_hi, j_lo, j_hi
+
+
+def _build_lane_index(lanes, lane_count, min_segments, grid):
+    """Fill ``grid`` [R, 6] of :data:`LaneIndex` and return its ``cells``."""
+    roads = lanes.shape[0]
+    sizes = np.zeros(roads, np.int64)  # int32 entries each road needs (0: no grid)
+    for r in range(roads):
+        count = lane_count[r]
+        grid[r, LaneGrid.CELLS_X] = 0.0
+        if count < min_segments:
+            continue
+        x_lo, x_hi, y_lo, y_hi = math.inf, -math.inf, math.inf, -math.inf
+        for g in range(count):
+            for end in range(2):  # the segment's start and end points
+                px = lanes[r, g, 0] + end * lanes[r, g, 2]
+                py = lanes[r, g, 1] + end * lanes[r, g, 3]
+                x_lo, x_hi = min(x_lo, px), max(x_hi, px)
+                y_lo, y_hi = min(y_lo, py), max(y_hi, py)
+        if not (math.isfinite(x_hi - x_lo) and math.isfinite(y_hi - y_lo)):
+            continue
+        side = 1.0  # [m], larger until the road has at most about 2 cells per segment
+        while True:
+            nx = np.int64(math.floor((x_hi - x_lo) / side)) + 1
+            ny = np.int64(math.floor((y_hi - y_lo) / side)) + 1
+            if nx * ny <= 2 * count + 16:
+                break
+            side *= 1.25
+        inv = 1.0 / side
+        entries = 0
+        for g in range(count):
+            i_lo, i_hi, j_lo, j_hi = _lane_box_cells(lanes, r, g, x_lo, y_lo, inv, nx, ny)
+            entries += (i_hi - i_lo + 1) * (j_hi - j_lo + 1)
+        if entries > 32 * count:  # long diagonal segments: the grid would not pay
+            continue
+        grid[r, LaneGrid.ORIGIN_X], grid[r, LaneGrid.ORIGIN_Y] = x_lo, y_lo
+        grid[r, LaneGrid.INV_CELL] = inv
+        grid[r, LaneGrid.CELLS_X], grid[r, LaneGrid.CELLS_Y] = nx, ny
+        sizes[r] = nx * ny + 1 + entries
+    cells = np.zeros(max(sizes.sum(), 1), np.int32)
+    first = 0
+    for r in range(roads):
+        if sizes[r] == 0:
+            continue
+        grid[r, LaneGrid.FIRST] = first
+        nx, ny = np.int64(grid[r, LaneGrid.CELLS_X]), np.int64(grid[r, LaneGrid.CELLS_Y])
+        x_lo, y_lo = grid[r, LaneGrid.ORIGIN_X], grid[r, LaneGrid.ORIGIN_Y]
+        inv = grid[r, LaneGrid.INV_CELL]
+        # counting sort: entries per cell, then each cell's start, then the segments in order
+        for g in range(lane_count[r]):
+            i_lo, i_hi, j_lo, j_hi = _lane_box_cells(lanes, r, g, x_lo, y_lo, inv, nx, ny)
+            for j in range(j_lo, j_hi + 1):
+                for i in range(i_lo, i_hi + 1):
+                    cells[first + j * nx + i + 1] += 1
+        cells[first] += first + nx * ny + 1
+        for c in range(nx * ny):
+            cells[first + c + 1] += cells[first + c]
+        for g in range(lane_count[r]):
+            i_lo, i_hi, j_lo, j_hi = _lane_box_cells(lanes, r, g, x_lo, y_lo, inv, nx, ny)
+            for j in range(j_lo, j_hi + 1):
+                for i in range(i_lo, i_hi + 1):
+                    c = first + j * nx + i
+                    cells[cells[c]] = g
+                    cells[c] += 1
+        for c in range(nx * ny, 0, -1):  # the fill moved each start to the next one's
+            cells[first + c] = cells[first + c - 1]
+        cells[first] = first + nx * ny + 1
+        first += sizes[r]
+    return cells
+
+
+def build_lane_index(lanes, lane_count, min_segments=None):
+    """:data:`LaneIndex` of the packed lane segments ``lanes`` [R, G, 8] (``road.LaneSegments``)
+    with ``lane_count`` [R] segments per road; roads of fewer than ``min_segments`` (default
+    :data:`LANE_INDEX_MIN_SEGMENTS`) segments get none."""
+    least = LANE_INDEX_MIN_SEGMENTS if min_segments is None else int(min_segments)
+    grid = np.zeros((lanes.shape[0], 6))
+    counts = np.ascontiguousarray(lane_count, np.int64)
+    cells = _build_lane_index(np.ascontiguousarray(lanes, np.float64), counts, least, grid)
+    return LaneIndex(grid, cells)
 
 
 def _strip_window(j, eu, ev, reach_sq, box_u_lo, box_u_hi, box_v_lo, box_v_hi, v0, inv):
@@ -579,27 +711,87 @@ def _leader_pair(leader, w, j, length, speed, cos_h, sin_h, replay, row, col):
     leader[w, 2 * j + 1] = speed - replay[row, col, n, 3] * cos_rel
 
 
-def _lane_nearest(x, y, lanes, lane_count, road):
+def _lane_distance(x, y, lanes, road, g):
+    """(squared distance [m^2], cross product [m^2]: > 0 left of the lane) of (x, y) [m] to
+    segment g of road ``road``: the one per-segment computation of both nearest searches."""
+    px, py = x - lanes[road, g, 0], y - lanes[road, g, 1]
+    dx, dy = lanes[road, g, 2], lanes[road, g, 3]
+    u = min(max((px * dx + py * dy) * lanes[road, g, 4], 0.0), 1.0)
+    ox, oy = px - u * dx, py - u * dy
+    return ox * ox + oy * oy, dx * py - dy * px
+
+
+def _lane_nearest(x, y, lanes, lane_count, road, lane_grid, lane_cells):
     """(offset [m], segment) of (x, y) on the nearest lane centre line of road ``road``
-    (``road.lane_features``): the offset is positive left of the lane's direction."""
+    (``road.lane_features``): the offset is positive left of the lane's direction, the first
+    nearest segment wins ties. Roads with a :data:`LaneIndex` (``lane_grid``, ``lane_cells``)
+    are searched through it, ring by ring (:func:`_lane_nearest_indexed`, the same answer)."""
+    if lane_grid[road, LaneGrid.CELLS_X] > 0.5:
+        return _lane_nearest_indexed(x, y, lanes, road, lane_grid, lane_cells)
     best, best_sq, best_cross = 0, math.inf, 0.0
     for g in range(lane_count[road]):
-        px, py = x - lanes[road, g, 0], y - lanes[road, g, 1]
-        dx, dy = lanes[road, g, 2], lanes[road, g, 3]
-        u = min(max((px * dx + py * dy) * lanes[road, g, 4], 0.0), 1.0)
-        ox, oy = px - u * dx, py - u * dy
-        dist_sq = ox * ox + oy * oy
+        dist_sq, cross = _lane_distance(x, y, lanes, road, g)
         if dist_sq < best_sq:
-            best, best_sq, best_cross = g, dist_sq, dx * py - dy * px
+            best, best_sq, best_cross = g, dist_sq, cross
     offset = math.sqrt(best_sq) if best_cross > 0 else -math.sqrt(best_sq)
     return offset, best
 
 
-def _lane_context(b, ego, terms, lanes, lane_count, road):
+def _lane_nearest_indexed(x, y, lanes, road, lane_grid, lane_cells):
+    """:func:`_lane_nearest` through road ``road``'s :data:`LaneIndex`: the cells in rings
+    around (x, y)'s cell, until every segment not yet visited is provably farther than the
+    nearest one found (each lies wholly outside the rings' block of cells); ties by segment."""
+    x0, y0 = lane_grid[road, LaneGrid.ORIGIN_X], lane_grid[road, LaneGrid.ORIGIN_Y]
+    inv = lane_grid[road, LaneGrid.INV_CELL]
+    cell = 1.0 / inv
+    nx, ny = np.int64(lane_grid[road, LaneGrid.CELLS_X]), np.int64(lane_grid[road, LaneGrid.CELLS_Y])
+    first = np.int64(lane_grid[road, LaneGrid.FIRST])
+    ci = np.int64(math.floor(min(max((x - x0) * inv, -1e9), 1e9)))
+    cj = np.int64(math.floor(min(max((y - y0) * inv, -1e9), 1e9)))
+    # rings nearer than the grid hold no cell; the last one's block covers the whole grid
+    r_first = max(-ci, ci - (nx - 1), -cj, cj - (ny - 1), np.int64(0))
+    r_last = max(ci, nx - 1 - ci, cj, ny - 1 - cj)
+    slack = _SLACK + 1e-9 * (abs(x) + abs(y) + abs(x0) + abs(y0))
+    best, best_sq, best_cross = np.int64(-1), math.inf, 0.0
+    for r in range(r_first, r_last + 1):
+        j_lo, j_hi = max(cj - r, np.int64(0)), min(cj + r, ny - 1)
+        for j in range(j_lo, j_hi + 1):
+            edge = j == cj - r or j == cj + r  # a full row of the ring, else its two ends
+            i = max(ci - r, np.int64(0)) if edge else ci - r
+            i_hi = min(ci + r, nx - 1)
+            while i <= i_hi:
+                if i >= 0:
+                    c = first + j * nx + i
+                    for q in range(lane_cells[c], lane_cells[c + 1]):
+                        g = np.int64(lane_cells[q])
+                        dist_sq, cross = _lane_distance(x, y, lanes, road, g)
+                        if dist_sq < best_sq or (dist_sq == best_sq and g < best):
+                            best, best_sq, best_cross = g, dist_sq, cross
+                i += 1 if edge or r == 0 else 2 * r
+        # the distance [m] from (x, y) to the block's sides that have cells beyond them
+        bound = math.inf
+        if ci - r > 0:
+            bound = min(bound, x - (x0 + (ci - r) * cell))
+        if ci + r < nx - 1:
+            bound = min(bound, x0 + (ci + r + 1) * cell - x)
+        if cj - r > 0:
+            bound = min(bound, y - (y0 + (cj - r) * cell))
+        if cj + r < ny - 1:
+            bound = min(bound, y0 + (cj + r + 1) * cell - y)
+        bound -= slack
+        if bound == math.inf or (bound > 0 and best_sq < bound * bound * (1.0 - 1e-9)):
+            break
+    offset = math.sqrt(best_sq) if best_cross > 0 else -math.sqrt(best_sq)
+    return offset, best
+
+
+def _lane_context(b, ego, terms, lanes, lane_count, road, lane_grid, lane_cells):
     """(offset [m], segment, band width [m]) of slot b's ego: its lane (when the lane group is
     on) and the leader bands' width (the lane's, else ``Term.LANE_WIDTH``)."""
     if terms[Term.LANE_ON] > 0.5:
-        offset, segment = _lane_nearest(ego[b, 0], ego[b, 1], lanes, lane_count, road)
+        offset, segment = _lane_nearest(
+            ego[b, 0], ego[b, 1], lanes, lane_count, road, lane_grid, lane_cells
+        )
         return offset, segment, 2.0 * lanes[road, segment, 5]
     return 0.0, 0, terms[Term.LANE_WIDTH]
 
@@ -670,11 +862,14 @@ def _write_observation(b, ego, ego_length, ego_width, cos_h, sin_h, terms, obs, 
 
 def _observe_slot(b, ego, ego_length, ego_width, replay, replay_valid, terms, obs, near_index,
                   scratch_dist, scratch_index, leader, lanes, lane_count, row, col, own, road,
-                  index_grid, index_shape, index_bounds, index_column, index_position):  # fmt: skip
+                  index_grid, index_shape, index_bounds, index_column, index_position,
+                  lane_grid, lane_cells):  # fmt: skip
     """Observation of slot b at replay row (row, col), the ego's own column ``own`` (-1 for
     none) hidden; returns whether the ego's box overlaps a replayed one (App. D)."""
     cos_h, sin_h = math.cos(ego[b, 2]), math.sin(ego[b, 2])
-    offset, segment, band = _lane_context(b, ego, terms, lanes, lane_count, road)
+    offset, segment, band = _lane_context(
+        b, ego, terms, lanes, lane_count, road, lane_grid, lane_cells
+    )
     collided, _worst, count = _scan_vehicles(
         b, ego[b, 0], ego[b, 1], cos_h, sin_h, ego_length, ego_width, ego[b, 3], replay,
         replay_valid, terms, near_index, scratch_dist, scratch_index, leader, row, col, own,
@@ -715,6 +910,7 @@ def _fused_step(
     index_grid, index_shape = scene.index_grid, scene.index_shape
     index_bounds, index_column = scene.index_bounds, scene.index_column
     index_position = scene.index_position
+    lane_grid, lane_cells = scene.lane_grid, scene.lane_cells
     log_on = terms[Term.LOG_ON] > 0.5
     coll_on = terms[Term.COLLISION_ON] > 0.5
     div_on = terms[Term.DIVERGENCE_ON] > 0.5
@@ -767,7 +963,9 @@ def _fused_step(
         row, col, own = source[e], offsets[e] + t, self_index[e]
         road = episode_road[e]
         cos_h, sin_h = math.cos(heading), math.sin(heading)
-        offset, segment, band = _lane_context(b, ego, terms, lanes, lane_count, road)
+        offset, segment, band = _lane_context(
+            b, ego, terms, lanes, lane_count, road, lane_grid, lane_cells
+        )
         collided, worst, count = _scan_vehicles(
             b, x, y, cos_h, sin_h, length, width, speed, replay, replay_valid, terms, near_index,
             scratch_dist, scratch_index, leader, row, col, own, prox_on, offset, band,
@@ -808,6 +1006,7 @@ def _fused_observe(slots, ego, episode, step_index, scene):
     index_grid, index_shape = scene.index_grid, scene.index_shape
     index_bounds, index_column = scene.index_bounds, scene.index_column
     index_position = scene.index_position
+    lane_grid, lane_cells = scene.lane_grid, scene.lane_cells
     for i in range(slots.shape[0]):
         b = slots[i]
         e = episode[b]
@@ -815,7 +1014,8 @@ def _fused_observe(slots, ego, episode, step_index, scene):
             b, ego, ego_size[e, 0], ego_size[e, 1], replay, replay_valid, terms, obs, near_index,
             scratch_dist, scratch_index, leader, lanes, lane_count, scene.source[e],
             scene.offset[e] + step_index[b], scene.self_index[e], scene.episode_road[e],
-            index_grid, index_shape, index_bounds, index_column, index_position,
+            index_grid, index_shape, index_bounds, index_column, index_position, lane_grid,
+            lane_cells,
         )  # fmt: skip
 
 
@@ -837,6 +1037,7 @@ def _fused_reset(
     index_grid, index_shape = scene.index_grid, scene.index_shape
     index_bounds, index_column = scene.index_bounds, scene.index_column
     index_position = scene.index_position
+    lane_grid, lane_cells = scene.lane_grid, scene.lane_cells
     for i in range(slots.shape[0]):
         b = slots[i]
         e = new_episode[i]
@@ -854,6 +1055,7 @@ def _fused_reset(
                 b, ego, length, width, replay, replay_valid, terms, obs, near_index,
                 scratch_dist, scratch_index, leader, lanes, lane_count, row, col, own,
                 scene.episode_road[e], index_grid, index_shape, index_bounds, index_column, index_position,
+                lane_grid, lane_cells,
             )  # fmt: skip
         else:
             collided[b] = _collides_slot(
@@ -936,9 +1138,13 @@ if AVAILABLE:
     _cell_range = numba.njit(inline="always", **_jit)(_cell_range)
     _box_add = numba.njit(inline="always", **_jit)(_box_add)
     _build_index = numba.njit(**_jit)(_build_index)
+    _lane_box_cells = numba.njit(inline="always", **_jit)(_lane_box_cells)
+    _build_lane_index = numba.njit(**_jit)(_build_lane_index)
     _scan_vehicles = numba.njit(inline="always", **_jit)(_scan_vehicles)
     _write_observation = numba.njit(inline="always", **_jit)(_write_observation)
     _leader_pair = numba.njit(inline="always", **_jit)(_leader_pair)
+    _lane_distance = numba.njit(inline="always", **_jit)(_lane_distance)
+    _lane_nearest_indexed = numba.njit(**_jit)(_lane_nearest_indexed)
     _lane_nearest = numba.njit(inline="always", **_jit)(_lane_nearest)
     _lane_context = numba.njit(inline="always", **_jit)(_lane_context)
     _observe_slot = numba.njit(inline="always", **_jit)(_observe_slot)

@@ -63,6 +63,9 @@ class FusedBackend:
             lane_arrays = (np.zeros((1, 1, 8)), np.ones(1, np.int64))
         else:
             lane_arrays = (task.lanes.packed, task.lanes.count)
+        # each road's lane segments in grid cells, so the lane group's nearest segment is sought
+        # among the ego's neighbouring cells, not all of a city's thousands (_fused.LaneIndex)
+        self.lane_index = _fused.build_lane_index(*lane_arrays)
         batch = task.num_slots
         demos = task.demos
         self.replay = packed_replay(demos)  # the packed [S, T, N, 8] block
@@ -129,6 +132,8 @@ class FusedBackend:
             index_bounds=index.bounds,
             index_column=index.column,
             index_position=index.position,
+            lane_grid=self.lane_index.grid,
+            lane_cells=self.lane_index.cells,
         )
 
     def step(
