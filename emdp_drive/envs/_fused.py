@@ -37,10 +37,10 @@ __all__ = [
     "AVAILABLE",
     "INDEX_CELL",
     "INDEX_MIN_VEHICLES",
+    "LANE_INDEX_MIN_SEGMENTS",
     "PARAM",
     "TERM",
     "Grid",
-    "LANE_INDEX_MIN_SEGMENTS",
     "LaneGrid",
     "LaneIndex",
     "Param",
@@ -744,7 +744,10 @@ def _lane_nearest_indexed(x, y, lanes, road, lane_grid, lane_cells):
     x0, y0 = lane_grid[road, LaneGrid.ORIGIN_X], lane_grid[road, LaneGrid.ORIGIN_Y]
     inv = lane_grid[road, LaneGrid.INV_CELL]
     cell = 1.0 / inv
-    nx, ny = np.int64(lane_grid[road, LaneGrid.CELLS_X]), np.int64(lane_grid[road, LaneGrid.CELLS_Y])
+    nx, ny = (
+        np.int64(lane_grid[road, LaneGrid.CELLS_X]),
+        np.int64(lane_grid[road, LaneGrid.CELLS_Y]),
+    )
     first = np.int64(lane_grid[road, LaneGrid.FIRST])
     ci = np.int64(math.floor(min(max((x - x0) * inv, -1e9), 1e9)))
     cj = np.int64(math.floor(min(max((y - y0) * inv, -1e9), 1e9)))
