@@ -12,6 +12,10 @@ a saved one. Rows, interleaved ``--repeats`` times (median shown):
 
     python benchmarks/bench_city.py                       # records the city first (~2 min)
     python benchmarks/bench_city.py --log out/city.npz --json out/bench_city.json
+    python benchmarks/bench_city.py --log out/city.npz --no-sumo   # our row only (A/B runs)
+
+It also prints the lane group's grid of the city's lane segments (``_fused.LaneIndex``: cells,
+memory, build time), or "none" for a checkout without it.
 """
 
 from __future__ import annotations
@@ -51,6 +55,30 @@ def time_ours(log: Any, batch: int, seconds: float) -> float:
             task.reset(done)
         steps += 1
     return steps * batch / (time.perf_counter() - start)
+
+
+def lane_index_stats(log: Any) -> dict[str, float]:
+    """The city road's lane grid (``_fused.build_lane_index``): segments, cells, cell side
+    [m], memory [MiB] and build time [s]; empty where the code has none."""
+    from emdp_drive.envs import _fused
+    from emdp_drive.road import LaneSegments
+
+    build = getattr(_fused, "build_lane_index", None)
+    if build is None or log.road is None:
+        return {}
+    lanes = LaneSegments.from_roads([log.road])
+    build(lanes.packed, lanes.count)  # compile
+    start = time.perf_counter()
+    index = build(lanes.packed, lanes.count)
+    seconds = time.perf_counter() - start
+    grid = index.grid[0]
+    return {
+        "segments": float(lanes.count[0]),
+        "cells": float(grid[_fused.LaneGrid.CELLS_X] * grid[_fused.LaneGrid.CELLS_Y]),
+        "cell_m": 1.0 / grid[_fused.LaneGrid.INV_CELL],
+        "mib": sum(part.nbytes for part in index) / 2**20,
+        "build_s": seconds,
+    }
 
 
 def _sumo_child(folder: str, warmup: float, seconds: float, queue: Any) -> None:
@@ -95,6 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--warmup", type=float, default=300.0, help="SUMO warm-up [s]")
     parser.add_argument("--json", type=Path, help="also write the results here")
+    parser.add_argument("--no-sumo", action="store_true", help="skip the SUMO row")
     args = parser.parse_args(argv)
 
     from emdp_drive import load_log
@@ -113,14 +142,17 @@ def main(argv: list[str] | None = None) -> int:
         ours, sumo, vehicles = [], [], 0
         for _ in range(args.repeats):  # interleaved, so a busy spell hits both rows
             ours.append(time_ours(log, args.batch, args.seconds))
-            rate, vehicles = time_sumo(folder, args.warmup, args.seconds)
-            sumo.append(rate)
+            if not args.no_sumo:
+                rate, vehicles = time_sumo(folder, args.warmup, args.seconds)
+                sumo.append(rate)
     result = {
         "log_columns": len(log.ids),
         "vehicles_per_step": [int(present.min()), int(present.max())],
         "sumo_vehicles_at_start": vehicles,
         "ours_env_steps_per_s": statistics.median(ours),
-        "sumo_sim_steps_per_s": statistics.median(sumo),
+        "ours_samples": ours,
+        "sumo_sim_steps_per_s": statistics.median(sumo) if sumo else float("nan"),
+        "lane_index": lane_index_stats(log),
         "batch": args.batch,
         "python": platform.python_version(),
         "cpus": os.cpu_count(),
@@ -130,10 +162,20 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---:|")
     print(f"| DrivingTask.step, numba, serial, B = {args.batch} | "
           f"{result['ours_env_steps_per_s']:,.0f} env-steps/s |")  # fmt: skip
-    print(f"| SUMO (libsumo) on the same city, {vehicles} cars | "
-          f"{result['sumo_sim_steps_per_s']:,.1f} sim-steps/s |")  # fmt: skip
-    ratio = result["ours_env_steps_per_s"] / result["sumo_sim_steps_per_s"]
-    print(f"ours / SUMO: {ratio:,.0f}x (env-steps of one ego against steps of the whole city)")
+    if sumo:
+        print(f"| SUMO (libsumo) on the same city, {vehicles} cars | "
+              f"{result['sumo_sim_steps_per_s']:,.1f} sim-steps/s |")  # fmt: skip
+        ratio = result["ours_env_steps_per_s"] / result["sumo_sim_steps_per_s"]
+        print(f"ours / SUMO: {ratio:,.0f}x (env-steps of one ego against steps of the whole city)")
+    print(f"all timings of ours: {', '.join(f'{rate:,.0f}' for rate in ours)} env-steps/s")
+    lanes = result["lane_index"]
+    if lanes:
+        print(
+            f"lane grid: {lanes['segments']:,.0f} segments in {lanes['cells']:,.0f} cells of "
+            f"{lanes['cell_m']:.1f} m, {lanes['mib']:.2f} MiB, built in {lanes['build_s']:.3f} s"
+        )
+    else:
+        print("lane grid: none")
     if args.json:
         from emdp_drive._atomic import atomic_write_bytes
 

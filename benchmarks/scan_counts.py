@@ -9,6 +9,12 @@ scan runs the same code, so these are its counts; the timings are in ``bench_ste
 
     python benchmarks/scan_counts.py                       # N = 33, 511, 2,052
     python benchmarks/scan_counts.py --city out/city.npz   # and the SUMO city
+    python benchmarks/scan_counts.py --latency              # random record reads by replay size
+    python benchmarks/scan_counts.py --components --city out/city.npz   # parts switched off
+
+``--components`` times the compiled step (as ``bench_step.py --sweep``: B = 1024, serial,
+random actions, masked reset) with parts of the work switched off one at a time: proximity,
+collision, the leader group, the lane group, the K nearest, all of them.
 """
 
 from __future__ import annotations
@@ -21,9 +27,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_step import TERMS, sweep_log  # noqa: E402
+from bench_step import TERMS, sweep_log
 
-from emdp_drive.envs import DrivingTask, _fused  # noqa: E402
+from emdp_drive.envs import DrivingTask, _fused
 
 
 class Counted(np.ndarray):
@@ -141,6 +147,54 @@ def record_latency(steps: int, num: int, seed: int = 0) -> float:
     return best, (time.perf_counter() - start) / 200_000 * 1e9
 
 
+def component_configs() -> dict[str, dict]:
+    """The task keywords of each ``--components`` row."""
+    from emdp_drive.observation import ObservationConfig
+    from emdp_drive.shaping import CollisionTermination, ProximityCost, position_log_distance
+
+    log_only = (position_log_distance(),)
+    no_neighbours = ObservationConfig(num_neighbors=0, leader_features=False)
+    return {
+        "everything (bench_step --sweep)": dict(TERMS),
+        "no proximity": dict(reward_terms=log_only, terminations=(CollisionTermination(),)),
+        "no collision": dict(reward_terms=(*log_only, ProximityCost()), terminations=()),
+        "no leader group": dict(TERMS, observation=ObservationConfig(leader_features=False)),
+        "no lane group": dict(TERMS, observation=ObservationConfig(lane_features=False)),
+        "no leader group, K = 0": dict(TERMS, observation=no_neighbours),
+        "none of them": dict(
+            reward_terms=log_only,
+            terminations=(),
+            observation=ObservationConfig(
+                num_neighbors=0, leader_features=False, lane_features=False
+            ),
+        ),
+    }
+
+
+def time_task(log, seconds: float, **kwargs) -> float:
+    """env-steps/s of the serial compiled step of ``bench_step.time_batched`` with ``kwargs``."""
+    import time
+
+    task = DrivingTask(log, ego="all", num_slots=1024, seed=0, backend="numba", **kwargs)
+    rng = np.random.default_rng(0)
+    actions = [task.physical_action(rng.uniform(-1, 1, (1024, 2))) for _ in range(16)]
+    task.reset()
+
+    def one(k: int) -> None:
+        _reward, terminated, truncated, _ = task.step(actions[k % 16])
+        task.observe()
+        task.reset(terminated | truncated)
+
+    for k in range(5):
+        one(k)
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        for k in range(10):
+            one(k)
+        steps += 10
+    return steps * 1024 / (time.perf_counter() - start)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -150,6 +204,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--slots", type=int, default=200, help="slots counted per log")
     parser.add_argument(
         "--latency", action="store_true", help="also time random record reads by replay size"
+    )
+    parser.add_argument(
+        "--components", action="store_true", help="time the step with parts switched off"
     )
     args = parser.parse_args(argv)
     if args.latency:
@@ -168,6 +225,19 @@ def main(argv: list[str] | None = None) -> int:
         from emdp_drive.log_replay import load_log
 
         logs["city"] = load_log(args.city)
+    if args.components:
+        configs = component_configs()
+        rates: dict[str, dict[str, float]] = {name: {} for name in configs}
+        for _ in range(2):  # interleaved; the better of two
+            for name, kwargs in configs.items():
+                for key, log in logs.items():
+                    rate = time_task(log, 1.0, **kwargs)
+                    rates[name][key] = max(rates[name].get(key, 0.0), rate)
+        print("| switched off | " + " | ".join(logs) + " |")
+        print("|---|" + "---:|" * len(logs))
+        for name, row in rates.items():
+            print(f"| {name} | " + " | ".join(f"{row[key] / 1e6:.2f} M" for key in logs) + " |")
+        print()
     print(
         "| log | N replayed | rows of cells per scan | vehicles visited | replay records read "
         "| K nearest found |"

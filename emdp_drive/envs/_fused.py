@@ -713,7 +713,7 @@ def _leader_pair(leader, w, j, length, speed, cos_h, sin_h, replay, row, col):
 
 def _lane_distance(x, y, lanes, road, g):
     """(squared distance [m^2], cross product [m^2]: > 0 left of the lane) of (x, y) [m] to
-    segment g of road ``road``: the one per-segment computation of both nearest searches."""
+    segment g of road ``road``, by the same expressions as :func:`_lane_nearest`'s loop."""
     px, py = x - lanes[road, g, 0], y - lanes[road, g, 1]
     dx, dy = lanes[road, g, 2], lanes[road, g, 3]
     u = min(max((px * dx + py * dy) * lanes[road, g, 4], 0.0), 1.0)
@@ -729,10 +729,14 @@ def _lane_nearest(x, y, lanes, lane_count, road, lane_grid, lane_cells):
     if lane_grid[road, LaneGrid.CELLS_X] > 0.5:
         return _lane_nearest_indexed(x, y, lanes, road, lane_grid, lane_cells)
     best, best_sq, best_cross = 0, math.inf, 0.0
-    for g in range(lane_count[road]):
-        dist_sq, cross = _lane_distance(x, y, lanes, road, g)
+    for g in range(lane_count[road]):  # the expressions of _lane_distance, cross only for the best
+        px, py = x - lanes[road, g, 0], y - lanes[road, g, 1]
+        dx, dy = lanes[road, g, 2], lanes[road, g, 3]
+        u = min(max((px * dx + py * dy) * lanes[road, g, 4], 0.0), 1.0)
+        ox, oy = px - u * dx, py - u * dy
+        dist_sq = ox * ox + oy * oy
         if dist_sq < best_sq:
-            best, best_sq, best_cross = g, dist_sq, cross
+            best, best_sq, best_cross = g, dist_sq, dx * py - dy * px
     offset = math.sqrt(best_sq) if best_cross > 0 else -math.sqrt(best_sq)
     return offset, best
 
