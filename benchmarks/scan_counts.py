@@ -76,9 +76,9 @@ def counts(task: DrivingTask, slots: int, steps: int, seed: int = 0) -> dict[str
         bounds = scene.index_bounds.view(Counted)
         column = scene.index_column.view(Counted)
         scratch = np.zeros_like(scene.scratch_dist[:1])
+        lane_index = (scene.lane_grid, scene.lane_cells) if hasattr(scene, "lane_grid") else ()
         offset, _segment, band = _fused._lane_context(
-            b, ego, terms, scene.lanes, scene.lane_count, int(scene.episode_road[e]),
-            scene.lane_grid, scene.lane_cells,
+            b, ego, terms, scene.lanes, scene.lane_count, int(scene.episode_road[e]), *lane_index
         )  # fmt: skip
         near = scene.near_index.copy()
         heading = float(ego[b, 2])
@@ -142,9 +142,12 @@ def record_latency(steps: int, num: int, seed: int = 0) -> float:
     flat = replay.reshape(-1, 8)
     flat[:, 1] = np.roll(order := rng.permutation(flat.shape[0]), -1)[np.argsort(order)]
     chase(flat, 0, 10)  # compile
-    start = time.perf_counter()
-    chase(flat, 0, 200_000)
-    return best, (time.perf_counter() - start) / 200_000 * 1e9
+    chained, r = math.inf, np.int64(0)
+    for _ in range(10):  # the best of 10 short chains: a busy machine takes the core away
+        start = time.perf_counter()
+        r = chase(flat, r, 20_000)
+        chained = min(chained, (time.perf_counter() - start) / 20_000 * 1e9)
+    return best, chained
 
 
 def component_configs() -> dict[str, dict]:
