@@ -183,26 +183,32 @@ def test_the_compiled_step_gives_the_same_numbers_with_and_without_the_grid(monk
         terminations=(CollisionTermination(),),
     )
     tasks = []
-    for least in (_fused.LANE_INDEX_MIN_SEGMENTS, 10**9):
+    for least, threads in ((_fused.LANE_INDEX_MIN_SEGMENTS, 1), (10**9, 1), (None, 2)):
         with monkeypatch.context() as patch:
-            patch.setattr(_fused, "LANE_INDEX_MIN_SEGMENTS", least)
+            if least is not None:
+                patch.setattr(_fused, "LANE_INDEX_MIN_SEGMENTS", least)
             tasks.append(
-                DrivingTask(log, ego="all", num_slots=64, seed=1, backend="numba", **terms)
+                DrivingTask(
+                    log, ego="all", num_slots=64, seed=1, backend="numba", threads=threads, **terms
+                )
             )
-    assert tasks[0].compiled.lane_index.grid[0, _fused.LaneGrid.CELLS_X] > 0
-    assert tasks[1].compiled.lane_index.grid[0, _fused.LaneGrid.CELLS_X] == 0
+    cells_x = [task.compiled.lane_index.grid[0, _fused.LaneGrid.CELLS_X] for task in tasks]
+    assert cells_x[0] > 0 and cells_x[1] == 0 and cells_x[2] > 0  # grid, none, grid (parallel)
     numpy_task = DrivingTask(log, ego="all", num_slots=64, seed=1, backend="numpy", **terms)
+    every = (*tasks, numpy_task)
     rng = np.random.default_rng(0)
     lane = tasks[0].observation_config.layout()["lane"]
-    for task in (*tasks, numpy_task):
+    for task in every:
         task.reset()
     for _ in range(12):
         actions = rng.uniform(-1, 1, (64, 2))
-        out = [task.step(task.physical_action(actions)) for task in (*tasks, numpy_task)]
-        obs = [task.observe() for task in (*tasks, numpy_task)]
-        np.testing.assert_array_equal(obs[0], obs[1])
-        np.testing.assert_array_equal(out[0][0], out[1][0])
-        np.testing.assert_allclose(obs[0][:, lane], obs[2][:, lane], atol=1e-6)
+        out = [task.step(task.physical_action(actions)) for task in every]
+        obs = [task.observe() for task in every]
+        for other in (1, 2):
+            np.testing.assert_array_equal(obs[0], obs[other])
+            np.testing.assert_array_equal(out[0][0], out[other][0])
+        np.testing.assert_allclose(obs[0][:, lane], obs[3][:, lane], atol=1e-6)
+        assert np.unique(obs[0][:, lane.start]).size > 10  # the lane offsets differ by slot
         done = out[0][1] | out[0][2]
-        for task in (*tasks, numpy_task):
+        for task in every:
             task.reset(done)
