@@ -10,6 +10,7 @@ in this one run, so the ratios compare like with like on the same (noisy) machin
     python benchmarks/bench_step.py --json out/bench_step.json
     python benchmarks/bench_step.py --sweep    # the compiled step at N = 32 ... 2,048 (issue 17)
     python benchmarks/bench_step.py --sweep --threads 2 --compete   # 2 threads, a core taken
+    python benchmarks/bench_step.py --sweep --city out/city.npz    # and the SUMO city's row
 
 ``--sweep`` times the serial compiled step (and ``--threads`` threads beside it) on
 ``synthetic.lane_change_log`` roads of 3 to 12 lanes, with highway-env in the same run as the
@@ -222,11 +223,16 @@ def run_sweep(args) -> int:
     """The N sweep of issue 17: serial (and threaded) compiled step against highway-env."""
     seconds = 1.0 if args.quick else 2.0
     repeats = 1 if args.quick else args.repeats
-    sizes = [int(size) for size in args.sizes.split(",")]
-    logs = {size: sweep_log(size, args.duration) for size in sizes}
+    sizes: list[int | str] = [int(size) for size in args.sizes.split(",")]
+    logs = {size: sweep_log(int(size), args.duration) for size in sizes}
+    if args.city is not None:  # the city scale row (sources/sumo_city.py, 2,670 vehicles)
+        from emdp_drive.log_replay import load_log
+
+        sizes.append("city")
+        logs["city"] = load_log(args.city)
     threads = [1] + ([args.threads] if args.threads > 1 else [])
     plan = [(size, count) for size in sizes for count in threads]
-    samples: dict[tuple[int, int], list[float]] = {key: [] for key in plan}
+    samples: dict[tuple[int | str, int], list[float]] = {key: [] for key in plan}
     # --compete: a CPU-bound process beside us the whole time (another job holding a core)
     rival = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if args.compete else None
     try:
@@ -301,6 +307,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--duration", type=float, default=120.0, help="--sweep: length of the logs [s]"
+    )
+    parser.add_argument(
+        "--city", type=Path, help="--sweep: also a saved city log (bench_city.py --log) as a row"
     )
     args = parser.parse_args(argv)
     if args.sweep:
