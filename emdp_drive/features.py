@@ -27,7 +27,7 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["FeatureInputs", "ObservationFeature", "check_features"]
+__all__ = ["FeatureInputs", "Follower", "ObservationFeature", "check_features"]
 
 
 class FeatureInputs:
@@ -143,3 +143,70 @@ def write_features(
             )
         out[:, column : column + size] = value
         column += size
+
+
+class Follower:
+    """The nearest replayed vehicle *behind* the ego in its lane band: 3 columns
+    ``(gap / position_scale, closing speed / speed_scale, present)``.
+
+    Gap = bumper-to-bumper distance [m] along the ego's heading, capped at ``max_range``
+    (``max_range`` when there is none); closing speed [m/s] = the follower's speed along the
+    ego's heading minus the ego's (> 0: it is catching up); the band is ``lane_width`` [m]
+    wide, centred on the ego. The built-in ``leaders`` group sees only vehicles ahead; in log
+    replay a follower does not react, so one that closes in says the logged expert was
+    faster than the ego is (and a rear-end collision is coming).
+    """
+
+    name = "follower"
+    size = 3
+
+    def __init__(
+        self,
+        max_range: float = 100.0,
+        lane_width: float = 3.2,
+        position_scale: float = 50.0,
+        speed_scale: float = 30.0,
+    ) -> None:
+        for field, value in (
+            ("max_range", max_range),
+            ("lane_width", lane_width),
+            ("position_scale", position_scale),
+            ("speed_scale", speed_scale),
+        ):
+            if not (np.isfinite(value) and value > 0):
+                raise ConfigError(f"Follower: {field!r} must be > 0, got {value!r}")
+        self.max_range, self.lane_width = float(max_range), float(lane_width)
+        self.position_scale, self.speed_scale = float(position_scale), float(speed_scale)
+
+    def __repr__(self) -> str:
+        return (
+            f"Follower(max_range={self.max_range:g}, lane_width={self.lane_width:g}, "
+            f"position_scale={self.position_scale:g}, speed_scale={self.speed_scale:g})"
+        )
+
+    def __call__(self, inputs: FeatureInputs) -> np.ndarray:
+        ego, others = inputs.ego, inputs.others
+        cos, sin = np.cos(ego[:, 2:3]), np.sin(ego[:, 2:3])  # [B, 1]
+        dx, dy = others["x"] - ego[:, 0:1], others["y"] - ego[:, 1:2]  # [B, N]
+        ahead = cos * dx + sin * dy  # [B, N] along the ego's heading [m]
+        left = -sin * dx + cos * dy
+        gap = -ahead - 0.5 * (inputs.ego_length[:, None] + others["length"])
+        behind = (
+            others["valid"]
+            & (ahead < 0.0)
+            & (np.abs(left) < 0.5 * self.lane_width)
+            & (gap < self.max_range)
+        )
+        gap = np.where(behind, np.maximum(gap, 0.0), np.inf)
+        nearest = np.argmin(gap, axis=1)  # [B]
+        rows = np.arange(len(ego))
+        present = behind[rows, nearest]
+        along = others["speed"][rows, nearest] * np.cos(
+            others["heading"][rows, nearest] - ego[:, 2]
+        )
+        closing = np.where(present, along - ego[:, 3], 0.0)
+        shown = np.where(present, gap[rows, nearest], self.max_range)
+        return np.stack(
+            [shown / self.position_scale, closing / self.speed_scale, present.astype(np.float64)],
+            axis=1,
+        )

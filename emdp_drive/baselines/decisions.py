@@ -33,17 +33,25 @@ __all__ = ["AntitheticPolicy", "DecisionPolicy", "DecisionVecEnv", "TwinAdvantag
 
 
 def _columns(task: Any, features: tuple[str, ...] | None) -> np.ndarray:
-    """Observation columns of ``features`` (None: all)."""
+    """Observation columns of ``features`` (None: the built-in ones): built-in feature names, or the name
+    of a task feature (``DrivingTask(features=...)``) for all of its columns."""
     config = task.observation_config
     names = config.feature_names()
     if features is None:
         return np.arange(len(names))
-    unknown = [f for f in features if f not in names]
+    extra: dict[str, list[int]] = {}
+    start = len(names)
+    for feature in getattr(task, "features", ()):
+        extra[feature.name] = list(range(start, start + int(feature.size)))
+        start += int(feature.size)
+    unknown = [f for f in features if f not in names and f not in extra]
     if unknown:
         raise ConfigError(
-            f"decisions: 'features' {unknown} are not in the observation; it has {names}"
+            f"decisions: 'features' {unknown} are not in the observation; it has {names} and "
+            f"the task features {list(extra)} (add e.g. DrivingTask(features=(Follower(),)))"
         )
-    return np.array([names.index(f) for f in features], np.int64)
+    columns = [c for f in features for c in (extra[f] if f in extra else [names.index(f)])]
+    return np.array(columns, np.int64)
 
 
 def _check_horizon(horizon: float | None) -> float | None:
@@ -101,6 +109,7 @@ class DecisionVecEnv(BatchedVecEnv):
         features: tuple[str, ...] | None = None,
         history_mode: str = "own",
         horizon: float | None = None,
+        task_features: Any = None,
         **task_kwargs: Any,
     ) -> None:
         from ..envs.task import DrivingTask
@@ -113,6 +122,8 @@ class DecisionVecEnv(BatchedVecEnv):
             raise ConfigError("DecisionVecEnv: use 'repeat', not 'steps_per_action'")
         if task_kwargs.get("action", "continuous") != "continuous":
             raise ConfigError("DecisionVecEnv: needs continuous actions")
+        if task_features is not None:  # ``features`` here names the actor's columns
+            task_kwargs["features"] = task_features
         self.task = DrivingTask(logs, num_slots=num_envs, seed=seed, **task_kwargs)
         self._render = None
         self.render_mode = None

@@ -281,6 +281,7 @@ def train_driving_ppo(
     from .decisions import AntitheticPolicy, DecisionVecEnv
 
     reference_factory = (reference or IDMPolicy) if recipe.residual else None
+    task_features = task_kwargs.pop("features", None)
     inner = DecisionVecEnv(
         train_logs,
         recipe.num_envs,
@@ -295,6 +296,7 @@ def train_driving_ppo(
         horizon=recipe.horizon,
         ego=ego,
         window=recipe.window,
+        task_features=task_features,
         **task_kwargs,
     )
     venv = tr._normalised(VecMonitor(inner), True, recipe.gamma)

@@ -261,7 +261,8 @@ class IDMPolicy:
         ):
             if not (np.isfinite(value) and value > 0):
                 raise ConfigError(f"IDMPolicy: {name!r} must be > 0, got {value}")
-        self.observation_shape = (config.size,)
+        # the built-in groups, then any task features (``DrivingTask(features=...)``)
+        self.observation_shape = (int(getattr(task, "observation_size", config.size)),)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.desired_speed = desired_speed
         self.time_headway, self.min_gap = float(time_headway), float(min_gap)
