@@ -53,15 +53,18 @@ from emdp_drive.baselines.recipe import (  # noqa: E402
 )
 
 METHODS = ("ppo", "ppo-last", "ppo-gamma", "bc", "idm", "cv")
-STEERING = {"highway_calm": 0.1, "highway": 0.1, "onramp": 0.1, "grid": 0.5}
+STEERING = {"highway_calm": 0.1, "highway": 0.1, "onramp": 0.1, "grid": 0.5, "stop_and_go": 0.1}
 """Steering range [rad] of the agent's bicycle per family (urban turns need more)."""
+WARMUP = {"stop_and_go": 60.0}
+"""SUMO seconds cut from the start of each log per family (default 10 s): the stop-and-go
+queues take a minute to form."""
 
 
 @dataclass(frozen=True)
 class Args:
     """Settings of one comparison run."""
 
-    families: tuple[str, ...] = ("highway_calm", "highway", "onramp", "grid")
+    families: tuple[str, ...] = ("highway_calm", "highway", "onramp", "grid", "stop_and_go")
     """SUMO scenario families (see ``scripts/make_scenarios.py`` for their driver noise)."""
     seeds: int = 3
     """Seeds 0, 1, ...: each draws its own SUMO logs and its own PPO/BC initialisation."""
@@ -109,9 +112,10 @@ class Args:
 def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
     train_seeds = [100 + 10 * seed + k for k in range(args.train_logs)]
     held_seeds = [200 + 10 * seed + k for k in range(args.heldout_logs)]
-    train_logs, source = tr.driving_logs(family, train_seeds, duration=args.duration)
-    val_logs, _ = tr.driving_logs(family, [300 + seed], duration=args.duration)
-    held_logs, _ = tr.driving_logs(family, held_seeds, duration=args.duration)
+    warmup = WARMUP.get(family, 10.0)
+    train_logs, source = tr.driving_logs(family, train_seeds, args.duration, warmup)
+    val_logs, _ = tr.driving_logs(family, [300 + seed], args.duration, warmup)
+    held_logs, _ = tr.driving_logs(family, held_seeds, args.duration, warmup)
     task_kwargs = {"kernel": tr.highway_kernel(train_logs, STEERING.get(family, 0.1))}
     min_steps = 2 * args.window
     egos = sorted({e for log in train_logs for e in tr.longest_present(log, 10**6, min_steps)})

@@ -16,6 +16,10 @@ Scenarios:
         case: speed changes follow the traffic).
     onramp: a 2-lane motorway with an on-ramp and a 200 m acceleration lane that ends; ``ego``
         departs on the ramp and must merge left into the motorway (sigma 0.5).
+    stop_and_go: a one-lane, 1.5 km road (70 km/h) with a 200 m work zone at 30 km/h; a bus
+        every 25 s stops for 4 s at 300 m, 600 m and past the zone, so the cars behind it
+        (1300 vehicles/h) stop and go in waves that run upstream. Cars sigma 0.3, buses 0.1;
+        record it with a 60 s warm-up (the queues need it).
     grid: a 3 x 3 urban grid with traffic lights, 2 lanes per direction, 120 m
         blocks; ``ego`` crosses the grid with a left turn (sigma 0.5).
 
@@ -194,6 +198,50 @@ def make_onramp(folder: Path) -> None:
     )
 
 
+def make_stop_and_go(folder: Path, car_sigma: float = 0.3) -> None:
+    """A one-lane road whose buses stop for a few seconds every 300 m: the cars behind them
+    stop and go in waves that run upstream, through a slow work zone that keeps traffic dense."""
+    build_plain(
+        folder,
+        nodes="""
+<nodes>
+    <node id="west" x="0" y="0"/>
+    <node id="zone_start" x="900" y="0"/>
+    <node id="zone_end" x="1100" y="0"/>
+    <node id="east" x="1500" y="0"/>
+</nodes>""",
+        edges="""
+<edges>
+    <edge id="approach" from="west" to="zone_start" numLanes="1" speed="19.44"/>
+    <edge id="zone" from="zone_start" to="zone_end" numLanes="1" speed="8.33"/>
+    <edge id="exit" from="zone_end" to="east" numLanes="1" speed="19.44"/>
+</edges>""",
+        connections=None,
+    )
+    write(
+        folder / "rou.xml",
+        """
+<routes>
+    <vType id="car" vClass="passenger" length="4.8" width="1.8" accel="2.6" decel="4.5"
+           sigma="CAR_SIGMA" speedFactor="normc(1,0.1,0.7,1.2)"/>
+    <vType id="bus" vClass="bus" length="12.0" width="2.5" accel="1.2" decel="4.0"
+           sigma="0.1" speedFactor="0.9" speedDev="0"/>
+    <vType id="ego_type" vClass="passenger" length="4.6" width="1.8" accel="2.6" decel="4.5"
+           sigma="0.0" speedFactor="1.0" speedDev="0"/>
+    <route id="main" edges="approach zone exit"/>
+    <flow id="car" type="car" route="main" begin="0" end="3600" vehsPerHour="1300"
+          departSpeed="desired"/>
+    <flow id="bus" type="bus" route="main" begin="1" end="3600" period="25"
+          departSpeed="desired">
+        <stop lane="approach_0" endPos="300" duration="4"/>
+        <stop lane="approach_0" endPos="600" duration="4"/>
+        <stop lane="exit_0" endPos="300" duration="4"/>
+    </flow>
+    <vehicle id="ego" type="ego_type" route="main" depart="3" departSpeed="15" color="1,0,0"/>
+</routes>""".replace("CAR_SIGMA", f"{car_sigma:g}"),
+    )
+
+
 def make_grid(folder: Path) -> None:
     run(
         [
@@ -262,6 +310,7 @@ BUILDERS = {
     "highway_calm": make_highway_calm,
     "onramp": make_onramp,
     "grid": make_grid,
+    "stop_and_go": make_stop_and_go,
 }
 
 

@@ -84,7 +84,7 @@ class DrivingRecipe:
     window: int = 20
     gamma: float = 0.95
     anneal_gamma: bool = False
-    learning_rate: float = 1e-4
+    learning_rate: float = 3e-4
     log_std: float | tuple[float, float] = (-3.5, -5.5)
     checkpoints: int = 5
     residual: bool = True
