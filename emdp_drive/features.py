@@ -27,7 +27,17 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["FeatureInputs", "Follower", "ObservationFeature", "check_features"]
+__all__ = [
+    "BUILTIN_FEATURES",
+    "EgoHistory",
+    "FeatureInputs",
+    "Follower",
+    "ObservationFeature",
+    "bind_features",
+    "check_features",
+    "feature_from_spec",
+    "feature_spec",
+]
 
 
 class FeatureInputs:
@@ -184,6 +194,18 @@ class Follower:
             f"position_scale={self.position_scale:g}, speed_scale={self.speed_scale:g})"
         )
 
+    def spec(self) -> dict[str, Any]:
+        """What a saved task layout records to rebuild it."""
+        return {
+            "kind": "Follower",
+            "name": self.name,
+            "size": self.size,
+            "max_range": self.max_range,
+            "lane_width": self.lane_width,
+            "position_scale": self.position_scale,
+            "speed_scale": self.speed_scale,
+        }
+
     def __call__(self, inputs: FeatureInputs) -> np.ndarray:
         ego, others = inputs.ego, inputs.others
         cos, sin = np.cos(ego[:, 2:3]), np.sin(ego[:, 2:3])  # [B, 1]
@@ -210,3 +232,103 @@ class Follower:
             [shown / self.position_scale, closing / self.speed_scale, present.astype(np.float64)],
             axis=1,
         )
+
+
+class EgoHistory:
+    """The ego's own recent motion: ``2 L`` columns, its mean acceleration [m/s^2] / 2 over
+    each of the ``lags`` [s], then its mean yaw rate [rad/s] / 0.1 over each
+    (:class:`~emdp_drive.baselines.history.HistoryTracker`, the features the training recipe's
+    actor reads). At a reset the history is the logged expert's own past before the start
+    step; afterwards the simulated ego's (steps between two observations are interpolated).
+
+    It keeps per-slot buffers, so a task binds its own copy (:meth:`for_task`; ``DrivingTask``
+    does that for every feature that has the method): one instance can be passed to many
+    tasks.
+    """
+
+    name = "ego_history"
+
+    def __init__(self, lags: tuple[float, ...] = (0.5, 1.0, 2.0), *, _task: Any = None) -> None:
+        values = tuple(lags) if isinstance(lags, list | tuple) else ()
+        if not values or any(
+            isinstance(v, bool) or not isinstance(v, int | float) or not (np.isfinite(v) and v > 0)
+            for v in values
+        ):
+            raise ConfigError(f"EgoHistory: 'lags' must be a tuple of seconds > 0, got {lags!r}")
+        self.lags = tuple(float(v) for v in values)
+        self.size = 2 * len(self.lags)
+        self._task = _task
+        self._tracker: Any = None
+
+    def __repr__(self) -> str:
+        return f"EgoHistory(lags={self.lags!r})"
+
+    def for_task(self, task: Any) -> EgoHistory:
+        """A copy bound to ``task`` (its buffers start empty)."""
+        return EgoHistory(self.lags, _task=task)
+
+    def spec(self) -> dict[str, Any]:
+        """What a saved task layout records to rebuild it."""
+        return {"kind": "EgoHistory", "name": self.name, "size": self.size, "lags": list(self.lags)}
+
+    def __call__(self, inputs: FeatureInputs) -> np.ndarray:
+        if self._task is None:
+            raise ConfigError(
+                "EgoHistory: not bound to a task; pass it as DrivingTask(features=(EgoHistory(),))"
+            )
+        if self._tracker is None:
+            from .baselines.history import HistoryTracker
+
+            self._tracker = HistoryTracker(self._task, self.lags, refill_at_start=True)
+        self._tracker.update()
+        return self._tracker.features()
+
+
+BUILTIN_FEATURES: dict[str, type] = {"EgoHistory": EgoHistory, "Follower": Follower}
+"""The features a saved task layout can rebuild by name (``spec()["kind"]``)."""
+
+
+def bind_features(features: tuple[Any, ...], task: Any) -> tuple[Any, ...]:
+    """``features`` with every one that has a ``for_task`` method replaced by its copy bound
+    to ``task`` (features that keep per-slot state, e.g. :class:`EgoHistory`)."""
+    return tuple(
+        f.for_task(task) if callable(getattr(f, "for_task", None)) else f for f in features
+    )
+
+
+def feature_spec(feature: Any) -> dict[str, Any]:
+    """The JSON record of one feature: its ``spec()`` for a built-in one, else its name, size
+    and repr (a user feature the layout cannot rebuild)."""
+    spec = getattr(feature, "spec", None)
+    if callable(spec):
+        return dict(spec())
+    return {
+        "kind": None,
+        "name": str(feature.name),
+        "size": int(feature.size),
+        "repr": repr(feature),
+    }
+
+
+def feature_from_spec(spec: Any, where: str = "layout") -> Any:
+    """The feature :func:`feature_spec` recorded; :class:`ConfigError` naming ``where`` for a
+    user feature (which only its own code can rebuild) or a malformed record."""
+    if not isinstance(spec, dict) or "name" not in spec:
+        raise ConfigError(f"{where}: field 'features' holds {spec!r}, expected a feature record")
+    kind = spec.get("kind")
+    if kind not in BUILTIN_FEATURES:
+        raise ConfigError(
+            f"{where}: the model was trained with the observation feature {spec['name']!r} "
+            f"({spec.get('repr', kind)}), which is not built in; evaluate it from Python with "
+            "evaluate(..., features=(YourFeature(),))"
+        )
+    options = {k: v for k, v in spec.items() if k not in ("kind", "name", "size")}
+    if "lags" in options:
+        options["lags"] = tuple(options["lags"])
+    try:
+        feature = BUILTIN_FEATURES[kind](**options)
+    except TypeError as exc:
+        raise ConfigError(f"{where}: malformed {kind} record {spec!r} ({exc})") from None
+    if int(feature.size) != int(spec.get("size", feature.size)):
+        raise ConfigError(f"{where}: {kind} record {spec!r} gives size {feature.size}")
+    return feature

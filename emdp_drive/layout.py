@@ -19,7 +19,13 @@ Keys: ``format``; ``observation`` (every ``ObservationConfig`` field, ``lane_fea
 resolved to true/false); ``observation_size`` (F); ``kernel`` (every ``BicycleParams`` field;
 ``dt`` is replaced by the evaluated log's); ``action`` (``"continuous"`` / ``"discrete"``);
 ``meta_actions`` (``[M, 2]`` list or null); ``steps_per_action``; ``reward_terms`` and
-``terminations`` (lists of ``{"name", "repr"}``, informational); ``penalize_termination``.
+``terminations`` (lists of ``{"name", "repr"}``, informational); ``penalize_termination``;
+``features`` (the task's observation features after the built-in groups, each a record of
+:func:`~emdp_drive.features.feature_spec`: built-in ones such as ``EgoHistory`` are rebuilt
+by name; absent in older files = none); ``policy`` (null, or how the saved network acts on
+the observation: ``{"kind": "residual", "reference": "idm", "scale": [a, s], "inputs":
+[names]}``, the training recipe's residual on IDM over the named observation columns, see
+:meth:`~emdp_drive.baselines.recipe.TrainedDriving.save`).
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ import numpy as np
 
 from .ego_kernel import BicycleParams
 from .errors import ConfigError
+from .features import feature_from_spec, feature_spec
 from .observation import ObservationConfig
 
 __all__ = [
@@ -69,6 +76,8 @@ class TaskLayout:
         reward_terms: ``{"name", "repr"}`` of each reward term (for the record).
         terminations: ``{"name", "repr"}`` of each termination term (for the record).
         penalize_termination: terminated episodes were charged their skipped steps.
+        features: records of the task's observation features (after the built-in groups).
+        policy: how the saved network acts (None: on the whole observation), see the module.
     """
 
     observation: ObservationConfig
@@ -80,6 +89,8 @@ class TaskLayout:
     reward_terms: tuple[dict[str, str], ...] = ()
     terminations: tuple[dict[str, str], ...] = ()
     penalize_termination: bool = True
+    features: tuple[dict[str, Any], ...] = ()
+    policy: dict[str, Any] | None = None
 
     @classmethod
     def from_task(cls, task: Any) -> TaskLayout:
@@ -98,6 +109,7 @@ class TaskLayout:
             reward_terms=tuple(_term(t) for t in sim.reward_terms),
             terminations=tuple(_term(t) for t in sim.termination_terms),
             penalize_termination=bool(sim.penalize_termination),
+            features=tuple(feature_spec(f) for f in getattr(task, "features", ())),
         )
 
     @classmethod
@@ -122,6 +134,8 @@ class TaskLayout:
             "reward_terms": [dict(t) for t in self.reward_terms],
             "terminations": [dict(t) for t in self.terminations],
             "penalize_termination": self.penalize_termination,
+            "features": [dict(f) for f in self.features],
+            "policy": None if self.policy is None else dict(self.policy),
         }
 
     @classmethod
@@ -147,11 +161,40 @@ class TaskLayout:
                 reward_terms=tuple(dict(t) for t in data.get("reward_terms", ())),
                 terminations=tuple(dict(t) for t in data.get("terminations", ())),
                 penalize_termination=bool(data.get("penalize_termination", True)),
+                features=tuple(dict(f) for f in data.get("features") or ()),
+                policy=None if data.get("policy") is None else dict(data["policy"]),
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise ConfigError(
                 f"{where}: malformed task layout ({type(exc).__name__}: {exc})"
             ) from None
+
+    def build_features(self, where: str = "layout") -> tuple[Any, ...]:
+        """The observation features the model was trained with, rebuilt (built-in ones only;
+        :class:`ConfigError` naming a user feature)."""
+        return tuple(feature_from_spec(spec, where) for spec in self.features)
+
+    def columns(self, names: Any, where: str = "layout") -> np.ndarray:
+        """The observation columns of ``names``: built-in feature names (``"speed"``, ...) or
+        the name of a feature of :attr:`features` for all of its columns."""
+        builtin = self.observation.feature_names()
+        extra: dict[str, list[int]] = {}
+        start = len(builtin)
+        for spec in self.features:
+            extra[str(spec["name"])] = list(range(start, start + int(spec["size"])))
+            start += int(spec["size"])
+        out: list[int] = []
+        for name in names:
+            if name in extra:
+                out += extra[name]
+            elif name in builtin:
+                out.append(builtin.index(name))
+            else:
+                raise ConfigError(
+                    f"{where}: field 'policy.inputs' names {name!r}, which the observation does "
+                    f"not hold (features {list(extra)}); the file is damaged, re-save the model"
+                )
+        return np.array(out, np.int64)
 
     def evaluate_kwargs(self) -> dict[str, Any]:
         """Keywords of :func:`emdp_drive.evaluation.runner.evaluate` that rebuild this task."""
@@ -177,6 +220,8 @@ class TaskLayout:
         }
         if self.meta_actions is not None:
             out["meta_actions"] = np.asarray(self.meta_actions, np.float32)
+        if self.features:
+            out["features"] = self.build_features()
         return out
 
     def describe(self) -> str:
@@ -316,4 +361,9 @@ def load_policy(path: str | os.PathLike[str], algo: str = "ppo") -> SavedPolicy:
             ) from None
     else:
         raise ConfigError(f"{path}: expected an SB3 model (.zip) or a BC policy (.pt)")
-    return SavedPolicy(model, read_layout(path), path)
+    layout = read_layout(path)
+    if layout is not None and layout.policy is not None:
+        from .baselines.recipe import SavedRecipePolicy
+
+        model = SavedRecipePolicy(model, layout, where=str(path))
+    return SavedPolicy(model, layout, path)

@@ -63,12 +63,22 @@ class HistoryTracker:
     Args:
         task: a :class:`~emdp_drive.envs.task.DrivingTask` (or an env holding one).
         lags: the windows [s] over which mean acceleration and yaw rate are reported.
+        refill_at_start: refill a slot from the log whenever it is at its episode's start
+            step (a tracker that lives longer than one evaluation, e.g. in
+            :class:`~emdp_drive.features.EgoHistory`: a reset to a start a few steps ahead in
+            the same episode then does not look like a step). Off by default, so the recipe's
+            training keeps its measured numbers.
     """
 
     def __init__(
-        self, task: Any, lags: tuple[float, ...] = (0.5, 1.0, 2.0), mode: str = "own"
+        self,
+        task: Any,
+        lags: tuple[float, ...] = (0.5, 1.0, 2.0),
+        mode: str = "own",
+        refill_at_start: bool = False,
     ) -> None:
         task = _task_of(task)
+        self.refill_at_start = bool(refill_at_start)
         if mode not in ("own", "start"):
             raise ConfigError(f"HistoryTracker: 'mode' must be 'own' or 'start', got {mode!r}")
         self.mode = mode
@@ -154,6 +164,10 @@ class HistoryTracker:
         same = episode == self._episode
         advance = same & (moved > 0) & (moved <= self.depth)
         refill = ~same | (moved < 0) | (same & (moved > self.depth))
+        if self.refill_at_start:  # a slot at its episode's start holds the logged past
+            at_start = step == sim.start
+            refill |= at_start
+            advance &= ~at_start
         if refill.any():
             self._fill(np.flatnonzero(refill))
         if advance.any():

@@ -29,9 +29,16 @@ from ..errors import ConfigError
 from . import evaluation as ev
 from . import training as tr
 from .reference import ConstantVelocityPolicy, IDMPolicy
-from .residual import ResidualPolicy
+from .residual import ResidualPolicy, _check_scale
 
-__all__ = ["DrivingRecipe", "TrainedDriving", "ValidationScorer", "train_driving_ppo"]
+__all__ = [
+    "DrivingRecipe",
+    "SavedRecipePolicy",
+    "TrainedDriving",
+    "ValidationScorer",
+    "recipe_layout",
+    "train_driving_ppo",
+]
 
 
 @dataclass(frozen=True)
@@ -234,6 +241,9 @@ class TrainedDriving:
         curve: ``(timesteps, validation ADE [m])`` at every checkpoint, the start first.
         selected_step: timesteps of the selected checkpoint.
         seconds: wall time of training and validation.
+        layout: the task layout :meth:`save` writes with the model (the training task's, with
+            the ego history as an observation feature and how the network acts), or None
+            with ``layout_problem`` saying why this recipe cannot be saved that way.
     """
 
     policy: Any
@@ -243,6 +253,129 @@ class TrainedDriving:
     curve: list[tuple[int, float]] = field(default_factory=list)
     selected_step: int = 0
     seconds: float = 0.0
+    layout: Any = None
+    layout_problem: str = ""
+
+    def save(self, path: Any) -> Any:
+        """Write the selected checkpoint to ``path`` (``.zip``) with a task layout that
+        rebuilds its observation (``EgoHistory`` among the features) and its residual on IDM,
+        so ``emdp-drive eval --policy path.zip`` and ``evaluate(load_policy(path), ...)`` act
+        as :attr:`policy` does. Returns the path written."""
+        if self.layout is None:
+            raise ConfigError(f"TrainedDriving.save: {self.layout_problem}")
+        return tr.save_model(self.model, path, layout=self.layout)
+
+
+def recipe_layout(task: Any, recipe: DrivingRecipe, custom_reference: bool) -> tuple[Any, str]:
+    """(the :class:`~emdp_drive.layout.TaskLayout` of a model trained by ``recipe`` on
+    ``task``, "") or (None, why it cannot describe it). The layout's observation is the
+    task's plus :class:`~emdp_drive.features.EgoHistory` (``recipe.history``); its ``policy``
+    names the network's input columns and the residual on IDM."""
+    from dataclasses import replace
+
+    from ..features import EgoHistory, feature_spec
+    from ..layout import TaskLayout
+
+    problems = [
+        text
+        for bad, text in (
+            (recipe.repeat != 1, "repeat > 1"),
+            (recipe.horizon is not None, "a residual horizon"),
+            (recipe.history_mode != "own", "history_mode 'start'"),
+            (custom_reference and recipe.residual, "a reference other than IDMPolicy"),
+        )
+        if bad
+    ]
+    if problems:
+        return None, (
+            f"a recipe with {', '.join(problems)} has no saved form that `emdp-drive eval` can "
+            "rebuild; save the model with model.save and evaluate it from Python with "
+            "recipe.policy(PPO.load(path))"
+        )
+    layout = TaskLayout.from_task(task)
+    builtin = task.observation_config.feature_names()
+    inputs = list(builtin) if recipe.features is None else list(recipe.features)
+    features = tuple(feature_spec(f) for f in task.features)
+    size = int(task.observation_size)
+    if recipe.history is not None:
+        history = EgoHistory(tuple(recipe.history))
+        if any(spec["name"] == history.name for spec in features):
+            return None, "the task already has an 'ego_history' feature"
+        features += (history.spec(),)
+        size += history.size
+        inputs.append(history.name)
+    policy: dict[str, Any] = {"kind": "plain", "inputs": inputs}
+    if recipe.residual:
+        scale = np.broadcast_to(np.asarray(recipe.scale, np.float64), (2,))
+        policy = {
+            "kind": "residual",
+            "reference": "idm",
+            "scale": [float(v) for v in scale],
+            "inputs": inputs,
+        }
+    return replace(layout, features=features, observation_size=size, policy=policy), ""
+
+
+class SavedRecipePolicy:
+    """A network saved by :meth:`TrainedDriving.save`, acting on the whole observation of the
+    task its layout rebuilds: ``clip(IDM(obs) + scale * net(obs[:, inputs]), -1, 1)`` (kind
+    ``"residual"``) or ``clip(net(obs[:, inputs]), -1, 1)`` (kind ``"plain"``), batched."""
+
+    def __init__(self, model: Any, layout: Any, where: str = "model") -> None:
+        from types import SimpleNamespace
+
+        from ..ego_kernel import KinematicBicycle
+
+        spec = layout.policy
+        kind = spec.get("kind") if isinstance(spec, dict) else None
+        if kind not in ("residual", "plain") or not isinstance(spec.get("inputs"), list):
+            raise ConfigError(
+                f"{where}: field 'policy' is {spec!r}; expected kind 'residual' or 'plain' with "
+                "a list of inputs (re-save the model with TrainedDriving.save)"
+            )
+        if kind == "residual" and spec.get("reference") != "idm":
+            raise ConfigError(
+                f"{where}: field 'policy.reference' is {spec.get('reference')!r}; only 'idm' is "
+                "rebuilt from a file"
+            )
+        self.model, self.layout, self.kind = model, layout, kind
+        self.columns = layout.columns(spec["inputs"], where)
+        self.observation_shape = (int(layout.observation_size),)
+        self.scale = _check_scale(tuple(spec.get("scale", (1.0, 1.0))))
+        self.reference = None
+        if kind == "residual":
+            shim = SimpleNamespace(
+                observation_config=layout.observation,
+                kernel=KinematicBicycle(layout.kernel),
+                observation_size=layout.observation_size,
+            )
+            self.reference = IDMPolicy(shim)
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        obs = np.asarray(observation, np.float32)
+        single = obs.ndim == 1
+        if single:
+            obs = obs[None]
+        if obs.ndim != 2 or obs.shape[1] != self.observation_shape[0]:
+            raise ConfigError(
+                f"SavedRecipePolicy: needs observations [B, {self.observation_shape[0]}], got "
+                f"shape {np.shape(observation)}"
+            )
+        action, _ = self.model.predict(obs[:, self.columns], deterministic=deterministic)
+        held = np.asarray(action, np.float32).reshape(obs.shape[0], -1)
+        if self.reference is None:
+            out = np.clip(held, -1.0, 1.0).astype(np.float32)
+        else:
+            base, _ = self.reference.predict(obs, deterministic=True)
+            total = np.asarray(base, np.float32) + self.scale * held
+            out = np.clip(total, -1.0, 1.0).astype(np.float32)
+        return (out[0] if single else out), None
 
 
 def train_driving_ppo(
@@ -270,6 +403,7 @@ def train_driving_ppo(
     from .gamma import GammaAnnealingCallback
 
     recipe = recipe or DrivingRecipe()
+    custom_reference = reference is not None and reference is not IDMPolicy
     if init_from is not None and recipe.residual:
         raise ConfigError(
             "train_driving_ppo: 'init_from' (a BC actor) needs DrivingRecipe(residual=False)"
@@ -374,6 +508,7 @@ def train_driving_ppo(
     last.policy.load_state_dict(model.policy.state_dict())
     with torch.no_grad():
         model.policy.load_state_dict(best_state)
+    layout, layout_problem = recipe_layout(base, recipe, custom_reference)
     return TrainedDriving(
         policy=policy,
         last=wrap(last),
@@ -382,4 +517,6 @@ def train_driving_ppo(
         curve=curve,
         selected_step=best_step,
         seconds=time.perf_counter() - started,
+        layout=layout,
+        layout_problem=layout_problem,
     )

@@ -25,7 +25,13 @@ from ..core import (
 )
 from ..ego_kernel import META_ACTIONS, BicycleParams, EgoKernel, KinematicBicycle
 from ..errors import ActionError, ConfigError
-from ..features import FeatureInputs, ObservationFeature, check_features, write_features
+from ..features import (
+    FeatureInputs,
+    ObservationFeature,
+    bind_features,
+    check_features,
+    write_features,
+)
 from ..log_replay import REPLAY_FIELDS, DrivingLog, load_log, to_demonstrations
 from ..observation import ObservationConfig, observe
 from ..road import LaneSegments
@@ -284,7 +290,9 @@ class DrivingTask:
         # lane_features=None: the lane group when every log carries its road
         self.observation_config = config.resolved(all(log.road is not None for log in self.logs))
         self.lanes = self._lane_segments()
-        self.features = check_features(features, set(self.observation_config.layout()))
+        self.features = bind_features(  # stateful features get their own copy
+            check_features(features, set(self.observation_config.layout())), self
+        )
         self._base_size = self.observation_config.size
         self.observation_size = self._base_size + sum(int(f.size) for f in self.features)
         """F: the built-in groups' ``observation_config.size`` plus every feature's size."""

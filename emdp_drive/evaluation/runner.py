@@ -46,7 +46,7 @@ from ..errors import ConfigError
 from ..log_replay import DrivingLog
 from ..observation import ObservationConfig
 from .metrics import Metrics, Rollout, Thresholds, compute_metrics
-from .policies import Actor, EvalContext, as_actor
+from .policies import Actor, EvalContext, _Sb3Policy, as_actor
 from .report import Report, ScenarioResult
 from .suite import Scenario, Suite, _as_scenarios
 
@@ -65,6 +65,7 @@ class _RunSettings:
     ttc_horizon: float
     terminate_on_collision: bool
     keep_rollouts: bool
+    features: tuple[Any, ...] = ()
 
 
 def _run_batch(
@@ -86,7 +87,9 @@ def _run_batch(
         steps_per_action=1,  # the loop below holds actions itself
         observation=settings.observation,
         num_slots=batch,
+        features=settings.features,
     )
+    actor = _bound(actor, task)
     _check_fits(actor, task, scenarios)
     demos = task.demos
     # each window holds its ego throughout, so log b gave exactly episode b
@@ -169,6 +172,15 @@ def _run_batch(
     return out
 
 
+def _bound(actor: Actor, task: DrivingTask) -> Actor:
+    """An SB3-like policy with a ``for_task`` method (the training recipe's
+    ``DecisionPolicy``, a ``HistoryPolicy``) bound to this batch's task."""
+    model = getattr(actor, "model", None)
+    if isinstance(actor, _Sb3Policy) and callable(getattr(model, "for_task", None)):
+        return replace(actor, model=model.for_task(task))
+    return actor
+
+
 def _batches(scenarios: Sequence[Scenario], batch_size: int) -> list[list[int]]:
     """Scenario indices grouped so one DrivingTask can run them: same dt and ego length (the
     default kernel's wheelbase), at most ``batch_size`` each. Grouping does not change results:
@@ -232,6 +244,7 @@ def evaluate(
     terminate_on_collision: bool = True,
     keep_rollouts: bool = True,
     progress: bool = False,
+    features: Sequence[Any] | None = None,
 ) -> Report:
     """Run ``policy`` closed loop on every scenario and check each one's thresholds.
 
@@ -254,8 +267,16 @@ def evaluate(
         terminate_on_collision: end a rollout at its first collision (App. D), as in training.
         keep_rollouts: keep each scenario's :class:`Rollout` in the result (for plots).
         progress: show a tqdm progress bar over scenarios.
+        features: observation features after the built-in groups
+            (:mod:`emdp_drive.features`); default: the ones of the policy's saved layout
+            (built-in ones, e.g. ``EgoHistory``, are rebuilt from it), else none.
     """
     actor = as_actor(policy)
+    saved = getattr(policy, "task_layout", None)
+    if features is None:
+        features = (
+            () if saved is None else saved.build_features(f"{getattr(policy, 'path', 'policy')}")
+        )
     layout = _resolve_layout(
         getattr(policy, "task_layout", None),
         action=action,
@@ -284,6 +305,7 @@ def evaluate(
         ttc_horizon=float(ttc_horizon),
         terminate_on_collision=bool(terminate_on_collision),
         keep_rollouts=bool(keep_rollouts),
+        features=tuple(features),
     )
     bar = progress_bar(
         progress, total=len(scenario_list), desc=f"eval {actor.name}", unit="scenario"
