@@ -174,6 +174,15 @@ def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
     }
 
 
+def _load(report: dict[str, Any]) -> str:
+    load = report["machine"].get("load_average")
+    return (
+        ""
+        if not load
+        else f", 1-min load average {load[0]:.1f} at the start, {load[1]:.1f} at the end"
+    )
+
+
 def _fmt(values: list[float], digits: int = 2) -> str:
     array = np.asarray(values, np.float64)
     return f"{array.mean():.{digits}f} ± {array.std():.{digits}f}"
@@ -185,7 +194,7 @@ def markdown(report: dict[str, Any]) -> str:
         "# Driving: PPO in the eMDP vs BC, constant velocity and IDM on held-out logs",
         "",
         f"Regenerate: `{report['command']}` ({report['seconds']:.0f} s on this machine, "
-        f"{report['machine']['cpus']} cores). {args['seeds']} seeds per family; per seed "
+        f"{report['machine']['cpus']} cores{_load(report)}). {args['seeds']} seeds per family; per seed "
         f"{args['train_logs']} training logs, 1 validation log, {args['heldout_logs']} held-out "
         f"logs of {args['duration']:g} s, each its own SUMO seed. PPO: {args['ppo_steps']} steps, "
         f"{args['num_envs']} envs, residual on IDM, checkpoint chosen on the validation log.",
@@ -220,7 +229,18 @@ def markdown(report: dict[str, Any]) -> str:
             count = sum(r["heldout"][method]["ade"] < r["heldout"][other]["ade"] for r in runs)
             return f"{count}/{len(runs)}"
 
+        def safer(method: str, other: str, runs: list = runs) -> str:
+            count = sum(
+                r["heldout"][method]["collision_rate"] <= r["heldout"][other]["collision_rate"]
+                for r in runs
+            )
+            return f"{count}/{len(runs)}"
+
         lines += [
+            "",
+            f"Held-out collision rate at or below CV's / IDM's in how many seeds: ppo "
+            f"{safer('ppo', 'cv')} / {safer('ppo', 'idm')}; ppo-gamma {safer('ppo-gamma', 'cv')} "
+            f"/ {safer('ppo-gamma', 'idm')}.",
             "",
             f"Held-out ADE below BC / CV / IDM in how many seeds: ppo (validation-selected) "
             f"{wins('ppo', 'bc')} / {wins('ppo', 'cv')} / {wins('ppo', 'idm')}; ppo-last "
@@ -292,6 +312,7 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         raise SystemExit(f"unknown families {unknown}; choose from {sorted(STEERING)}")
     started = time.perf_counter()
+    load_start = os.getloadavg()[0]
     runs = []
     for family in args.families:
         for seed in range(args.seeds):
@@ -309,7 +330,12 @@ def main(argv: list[str] | None = None) -> int:
         "runs": runs,
         "seconds": time.perf_counter() - started,
         "command": ("python benchmarks/driving_comparison.py " + flags).strip(),
-        "machine": {"python": platform.python_version(), "cpus": os.cpu_count()},
+        "machine": {
+            "python": platform.python_version(),
+            "cpus": os.cpu_count(),
+            # 1-min load averages at the start and the end: the machine may be shared
+            "load_average": [load_start, os.getloadavg()[0]],
+        },
     }
     out = Path(args.out)
     text = markdown(report)

@@ -5,9 +5,10 @@ log, compared on a held-out log with BC, constant velocity and IDM.
 
 Records three SUMO logs of one scenario (train, validation, held out; synthetic logs when SUMO
 is missing), trains by :func:`emdp_drive.baselines.recipe.train_driving_ppo`, and writes
-``model.zip`` (the selected checkpoint: a residual on IDM that reads the ego's recent motion;
-act with ``DrivingRecipe().policy(PPO.load(path))`` in ``run_episodes`` or
-``run_episodes_batched``) and ``heldout.md`` to ``--out``.
+``model.zip`` (the selected checkpoint: a residual on IDM that reads the ego's recent motion,
+saved with a task layout that rebuilds its observation and the residual, so
+``emdp-drive eval --policy model.zip --suite ...`` and ``evaluate(load_policy(path), ...)``
+act as the trained policy) and ``heldout.md`` to ``--out``.
 """
 
 from __future__ import annotations
@@ -83,7 +84,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     )
     print(table)
     out = run_folder(args.out)
-    tr.save_model(trained.model, out / "model.zip")
+    trained.save(out / "model.zip")
     atomic_write(out / "heldout.md", lambda tmp: tmp.write_text(table + "\n"))
     return ade
 
