@@ -164,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
     bc = BehaviourCloning.for_env(env, BCConfig(seed=args.seed))
     bc.fit(observations, actions)
     args.out.mkdir(parents=True, exist_ok=True)
-    tr.save_model(trained.model, args.out / "ppo.zip")
+    trained.save(args.out / "ppo.zip")  # with its layout: emdp-drive eval --policy ppo.zip
     bc.save(args.out / "bc.pt", layout=env)
 
     held_env = tr.driving_env(

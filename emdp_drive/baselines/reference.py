@@ -222,6 +222,7 @@ class IDMPolicy:
         comfort_brake: float = 3.0,
         speed_factor: float = 1.0,
         lookahead: float = 2.0,
+        follow_gap: float = 20.0,
     ) -> None:
         base = _unwrap(env)
         if not hasattr(base, "task") and hasattr(base, "unwrapped"):  # an SB3 VecEnvWrapper
@@ -240,9 +241,10 @@ class IDMPolicy:
                 "ObservationConfig(leader_features=True)"
             )
         if isinstance(desired_speed, str):
-            if desired_speed not in ("hold", "limit"):
+            if desired_speed not in ("hold", "leader", "limit"):
                 raise ConfigError(
-                    f"IDMPolicy: 'desired_speed' must be 'hold', 'limit' or a speed in m/s, got "
+                    f"IDMPolicy: 'desired_speed' must be 'hold', 'leader', 'limit' or a speed in "
+                    "m/s, got "
                     f"{desired_speed!r}"
                 )
         elif isinstance(desired_speed, bool) or not (
@@ -258,6 +260,7 @@ class IDMPolicy:
             ("comfort_brake", comfort_brake),
             ("speed_factor", speed_factor),
             ("lookahead", lookahead),
+            ("follow_gap", follow_gap),
         ):
             if not (np.isfinite(value) and value > 0):
                 raise ConfigError(f"IDMPolicy: {name!r} must be > 0, got {value}")
@@ -268,6 +271,7 @@ class IDMPolicy:
         self.time_headway, self.min_gap = float(time_headway), float(min_gap)
         self.max_accel, self.comfort_brake = float(max_accel), float(comfort_brake)
         self.speed_factor, self.lookahead = float(speed_factor), float(lookahead)
+        self.follow_gap = float(follow_gap)
         self._config = config
         self._column = {name: config.column(name) for name in config.feature_names()}
         self._lanes = bool(config.lane_features)
@@ -290,6 +294,11 @@ class IDMPolicy:
         interaction = np.where(present, (np.maximum(wanted, 0.0) / gap) ** 2, 0.0)
         if self.desired_speed == "hold":
             accel = np.minimum(self.max_accel * (1.0 - interaction), 0.0)
+        elif self.desired_speed == "leader":
+            # "hold", and towards the leader's speed when it is faster (a queue that moves off)
+            leader = np.where(present & (gap < self.follow_gap), speed - closing, 0.0)
+            free = np.where(leader > speed, 1.0 - (speed / np.maximum(leader, 0.1)) ** 4, 0.0)
+            accel = self.max_accel * np.minimum(1.0 - interaction, free)
         else:
             if self.desired_speed == "limit":
                 desired = speed
