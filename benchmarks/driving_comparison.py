@@ -5,8 +5,9 @@ For each scenario family (SUMO scenarios shipped in ``emdp_drive/scenarios/``) a
 * record training logs, one validation log and held-out logs, each from its own SUMO seed;
 * every vehicle present for at least 4 s of a training log is an ego (its demonstration);
 * train **PPO in the eMDP** by the recipe's defaults (``DrivingRecipe``): a linear residual
-  on IDM's acceleration that reads the ego's own recent motion, zero at the start and
-  without an output bias, so it starts exactly at IDM; 64 envs in twin pairs (common random
+  on the acceleration of a reference that reads the ego's own recent motion, zero at the start
+  and without an output bias, so it starts exactly at the reference: IDM, or BC where BC has
+  the lower validation ADE (``choose_reference``); 64 envs in twin pairs (common random
   numbers), 20-step windows, reward normalisation; its checkpoints are
   scored on the validation log and the best one is kept (``ppo``; the step it came from is
   reported, 0 = IDM itself), the last one is reported too (``ppo-last``);
@@ -49,6 +50,7 @@ from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs  # 
 from emdp_drive.baselines.recipe import (  # noqa: E402
     DrivingRecipe,
     ValidationScorer,
+    choose_reference,
     train_driving_ppo,
 )
 
@@ -145,9 +147,19 @@ def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
         eval_window=args.eval_window,
     )
     details = {}
+    # the residual starts from the better of IDM and BC on the validation log
+    start_name, start, start_scores = choose_reference(
+        validate, {"idm": reference.IDMPolicy, "bc": lambda task: bc}
+    )
     for name, variant in (("ppo", recipe), ("ppo-gamma", replace(recipe, anneal_gamma=True))):
         trained = train_driving_ppo(
-            train_logs, validate, ego=egos, task_kwargs=task_kwargs, recipe=variant, seed=seed
+            train_logs,
+            validate,
+            ego=egos,
+            task_kwargs=task_kwargs,
+            recipe=variant,
+            seed=seed,
+            reference=start,
         )
         policies[name] = trained.policy
         if name == "ppo":
@@ -167,6 +179,8 @@ def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
         "demonstrations": len(egos),
         "bc_pairs": len(actions),
         "bc_seconds": bc_seconds,
+        "ppo_reference": start_name,
+        "reference_validation_ade": start_scores,
         "ppo": details["ppo"],
         "ppo_gamma": details["ppo-gamma"],
         "heldout_episodes": len(heldout.pins),
@@ -197,7 +211,8 @@ def markdown(report: dict[str, Any]) -> str:
         f"{report['machine']['cpus']} cores{_load(report)}). {args['seeds']} seeds per family; per seed "
         f"{args['train_logs']} training logs, 1 validation log, {args['heldout_logs']} held-out "
         f"logs of {args['duration']:g} s, each its own SUMO seed. PPO: {args['ppo_steps']} steps, "
-        f"{args['num_envs']} envs, residual on IDM, checkpoint chosen on the validation log.",
+        f"{args['num_envs']} envs, a residual on IDM or on BC (whichever is better on the "
+        "validation log), checkpoint chosen on the validation log.",
         "",
         "Held-out closed-loop metrics, mean ± std over seeds. ADE/FDE [m] against the logged "
         "expert over 100-step episodes; collision = the ego's box overlapped a replayed one.",
@@ -210,8 +225,10 @@ def markdown(report: dict[str, Any]) -> str:
             f"## {family}",
             "",
             f"{runs[0]['demonstrations']} demonstrations (seed 0), "
-            f"{runs[0]['heldout_episodes']} held-out episodes per seed; PPO checkpoints chosen "
-            f"at steps {[r['ppo']['selected_step'] for r in runs]} (0 = IDM itself).",
+            f"{runs[0]['heldout_episodes']} held-out episodes per seed; PPO's residual starts "
+            f"from {[r.get('ppo_reference', 'idm') for r in runs]} (the better of IDM and BC "
+            f"on the validation log); checkpoints chosen at steps "
+            f"{[r['ppo']['selected_step'] for r in runs]} (0 = the start itself).",
             "",
             "| policy | ADE [m] | FDE [m] | collision rate | divergence rate |",
             "|---|---|---|---|---|",

@@ -36,6 +36,7 @@ __all__ = [
     "SavedRecipePolicy",
     "TrainedDriving",
     "ValidationScorer",
+    "choose_reference",
     "recipe_layout",
     "train_driving_ppo",
 ]
@@ -227,6 +228,30 @@ class ValidationScorer:
     def __call__(self, policy: Any) -> dict[str, float]:
         results = ev.run_episodes_batched(policy, self.task, self.pins, max_steps=self.window)
         return ev.summarise(results)
+
+
+class _FromFactory:
+    """``factory(task)`` once bound to a task (``for_task``), for :class:`ValidationScorer`."""
+
+    def __init__(self, factory: Callable[[Any], Any]) -> None:
+        self.factory = factory
+
+    def for_task(self, task: Any) -> Any:
+        return self.factory(task)
+
+
+def choose_reference(
+    validation: ValidationScorer, candidates: dict[str, Callable[[Any], Any]]
+) -> tuple[str, Callable[[Any], Any], dict[str, float]]:
+    """The reference the residual should start from: of ``candidates`` (name -> ``task ->
+    policy``, e.g. ``{"idm": IDMPolicy, "bc": lambda task: bc}``) the one with the lowest ADE
+    on the validation logs. Returns (its name, its factory, every candidate's validation ADE
+    [m]). The held-out logs play no part."""
+    if not candidates:
+        raise ConfigError("choose_reference: give at least one candidate reference")
+    scores = {name: validation(_FromFactory(f))["ade"] for name, f in candidates.items()}
+    best = min(scores, key=lambda name: scores[name])
+    return best, candidates[best], scores
 
 
 @dataclass
