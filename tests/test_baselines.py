@@ -192,6 +192,61 @@ def test_idm_brakes_for_a_closing_leader_and_keeps_its_lane(toy):
     assert action.shape == (2,) and action[0] == -1.0  # clipped to the policy's range
 
 
+def test_idm_leader_mode_holds_and_follows_a_faster_close_leader(toy):
+    _, _, env = toy
+    config = env.unwrapped.task.observation_config
+    p, v = config.position_scale, config.speed_scale
+    hold = IDMPolicy(env)
+    follow = IDMPolicy(env, desired_speed="leader", follow_gap=20.0)
+
+    def accel(policy, **features):
+        return policy.physical(_hand_observation(config, **features)[None])[0, 0]
+
+    # no leader, a slower one closing in, a faster one beyond follow_gap: as "hold"
+    for features in (
+        {"speed": 10 / v, "lead_gap": config.max_range / p},
+        {"speed": 10 / v, "lead_gap": 12 / p, "lead_closing": 4 / v, "lead_present": 1.0},
+        {"speed": 10 / v, "lead_gap": 30 / p, "lead_closing": -5 / v, "lead_present": 1.0},
+    ):
+        assert accel(follow, **features) == accel(hold, **features)
+    assert accel(hold, speed=10 / v, lead_gap=12 / p, lead_closing=4 / v, lead_present=1.0) < 0
+    # a queue moving off: stopped ego, leader 15 m ahead at 4 m/s (closing -4 m/s)
+    moving_off = {"speed": 0.0, "lead_gap": 15 / p, "lead_closing": -4 / v, "lead_present": 1.0}
+    assert accel(hold, **moving_off) == 0.0  # "hold" never restarts
+    interaction = (2.0 / 15.0) ** 2  # s* = s0 at zero speed
+    np.testing.assert_allclose(accel(follow, **moving_off), 1.5 * (1 - interaction))
+    # 8 m/s behind a leader at 10 m/s, 15 m ahead: towards its speed, capped by IDM
+    wanted = 2.0 + 8.0 - 8.0 * 2.0 / (2 * np.sqrt(4.5))
+    expected = 1.5 * min(1 - (wanted / 15.0) ** 2, 1 - (8 / 10) ** 4)
+    got = accel(follow, speed=8 / v, lead_gap=15 / p, lead_closing=-2 / v, lead_present=1.0)
+    np.testing.assert_allclose(got, expected, rtol=1e-5)
+    with pytest.raises(ConfigError, match="follow_gap"):
+        IDMPolicy(env, follow_gap=0.0)
+
+
+def test_choose_reference_takes_the_lowest_validation_ade():
+    from emdp_drive.baselines.recipe import ValidationScorer, choose_reference
+    from emdp_drive.synthetic import lane_change_log
+
+    logs = [lane_change_log(seed=3, duration=10.0)]
+    scorer = ValidationScorer(logs, "all", {"kernel": tr.highway_kernel(logs)}, 50)
+
+    def fast(task):  # constant full throttle: far off the experts
+        class Throttle:
+            def predict(self, obs, state=None, episode_start=None, deterministic=True):
+                return np.tile(np.float32([1.0, 0.0]), (len(obs), 1)), None
+
+        return Throttle()
+
+    candidates = {"throttle": fast, "idm": IDMPolicy, "cv": ConstantVelocityPolicy}
+    name, factory, scores = choose_reference(scorer, candidates)
+    assert set(scores) == set(candidates) and factory is candidates[name]
+    assert scores[name] == min(scores.values()) and name != "throttle"
+    assert scores["idm"] == scorer(IDMPolicy(scorer.task))["ade"]
+    with pytest.raises(ConfigError, match="at least one"):
+        choose_reference(scorer, {})
+
+
 def test_idm_accelerates_to_the_limit_and_steers_back_to_the_lane():
     from emdp_drive.synthetic import lane_change_log
 
