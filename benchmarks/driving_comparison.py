@@ -90,6 +90,8 @@ class Args:
     """Evaluation episodes: this many steps from every ``eval_window``-th step."""
     bc_epochs: int = 30
     """BC epochs."""
+    learning_rate: float | None = None
+    """PPO's learning rate (None: ``DrivingRecipe``'s default, 3e-4)."""
     quick: bool = False
     """CI size."""
 
@@ -140,6 +142,7 @@ def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
     bc_seconds = time.perf_counter() - started
     policies["bc"] = bc
     recipe = DrivingRecipe(
+        **({} if args.learning_rate is None else {"learning_rate": args.learning_rate}),
         steps=args.ppo_steps,
         num_envs=args.num_envs,
         window=args.window,
@@ -306,6 +309,7 @@ def parse(argv: list[str] | None) -> Args:
     parser.add_argument("--seeds", type=int, help="number of seeds")
     parser.add_argument("--ppo-steps", type=int, help="PPO steps per run")
     parser.add_argument("--out", help="output folder")
+    parser.add_argument("--learning-rate", type=float, help="PPO's (default: the recipe's)")
     ns = parser.parse_args(argv)
     changes = {
         key: value
@@ -314,6 +318,7 @@ def parse(argv: list[str] | None) -> Args:
             ("seeds", ns.seeds),
             ("ppo_steps", ns.ppo_steps),
             ("out", ns.out),
+            ("learning_rate", ns.learning_rate),
         )
         if value is not None
     }
