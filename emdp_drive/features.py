@@ -8,6 +8,11 @@ columns follow the built-in ones, in the order given, on either backend: the com
 keeps running and the feature is evaluated right after it, in NumPy, once per batch (so write
 it vectorised over B: no Python loop over slots or vehicles).
 
+Built in (and rebuilt by name from a saved task layout): :class:`EgoHistory` (the ego's mean
+acceleration and yaw rate over the last seconds, the training recipe's inputs; it keeps
+per-slot buffers, so each task binds its own copy through ``for_task``) and
+:class:`Follower` (the nearest replayed vehicle behind the ego in its lane).
+
 Example: the ego's speed relative to the lane's speed limit as one more column::
 
     class SpeedOverLimit:
