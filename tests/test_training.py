@@ -209,6 +209,7 @@ def test_ppo_updates_improve_on_a_start_that_leaves_something_to_learn():
         net_arch=(64, 64),
         action_bias=True,
         scale=1.0,
+        learning_rate=1e-4,  # measured at this rate (the recipe's linear default is 3e-4)
     )
     trained = train_driving_ppo(
         train,
