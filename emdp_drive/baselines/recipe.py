@@ -12,8 +12,12 @@ What the measurements behind it showed (``docs/training.md``, ``docs/results/dri
 
 So the recipe trains PPO as a residual on IDM with its output layer zeroed (it starts exactly
 at IDM), scores checkpoints closed loop on held-out *validation* logs (never the test logs)
-and returns the best one next to the last one. With ``residual=False`` it is plain PPO that
-starts at constant velocity (zero mean), optionally from a BC actor (``init_from``).
+and returns the best one next to the last one. :func:`choose_reference` picks the start
+among several references by the same validation logs (the comparison offers IDM and BC: BC
+wins in stop-and-go traffic, where IDM's "hold" never restarts). With ``residual=False`` it
+is plain PPO that starts at constant velocity (zero mean), optionally from a BC actor
+(``init_from``). :meth:`TrainedDriving.save` writes a model that ``emdp-drive eval`` and
+``evaluate`` rebuild (:class:`SavedRecipePolicy`).
 """
 
 from __future__ import annotations
