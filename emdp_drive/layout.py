@@ -24,7 +24,9 @@ resolved to true/false); ``observation_size`` (F); ``kernel`` (every ``BicyclePa
 :func:`~emdp_drive.features.feature_spec`: built-in ones such as ``EgoHistory`` are rebuilt
 by name; absent in older files = none); ``policy`` (null, or how the saved network acts on
 the observation: ``{"kind": "residual", "reference": "idm", "scale": [a, s], "inputs":
-[names]}``, the training recipe's residual on IDM over the named observation columns, see
+[names]}``, the training recipe's residual on IDM over the named observation columns; with
+``"reference": "bc"`` also ``reference_inputs`` (the columns BC reads) and
+``reference_member`` (the zip member holding BC's network); see
 :meth:`~emdp_drive.baselines.recipe.TrainedDriving.save`).
 """
 

@@ -136,15 +136,26 @@ def test_follower_finds_the_nearest_vehicle_behind_in_the_ego_lane():
     np.testing.assert_array_equal(Follower()(inputs), [[2.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
 
 
-@pytest.fixture(scope="module")
-def trained():
+def _bc():
+    from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs
+
+    env = tr.driving_env([TRAIN], ego="all", **TASK)
+    bc = BehaviourCloning.for_env(env, BCConfig(epochs=3, seed=0))
+    bc.fit(*expert_pairs(env))
+    return bc
+
+
+@pytest.fixture(scope="module", params=["idm", "bc"])
+def trained(request):
     recipe = DrivingRecipe(steps=2048, num_envs=16, checkpoints=1, eval_window=50)
+    bc = _bc() if request.param == "bc" else None
     out = train_driving_ppo(
         [TRAIN],
         ValidationScorer([VALIDATION], "all", TASK, 50),
         ego="all",
         task_kwargs=TASK,
         recipe=recipe,
+        reference=None if bc is None else (lambda task: bc),
     )
     with torch.no_grad():  # a residual large enough to move every rollout
         out.model.policy.action_net.weight.copy_(torch.tensor([[0.4, -0.3, 0.2, 0, 0, 0]] * 2))
@@ -157,12 +168,15 @@ def test_a_saved_recipe_model_acts_as_the_trained_policy(trained, tmp_path):
     layout = saved.task_layout
     assert isinstance(saved.model, SavedRecipePolicy)
     assert [f["name"] for f in layout.features] == ["ego_history"]
-    assert layout.policy == {
+    on = layout.policy["reference"]
+    assert {k: v for k, v in layout.policy.items() if not k.startswith("reference")} == {
         "kind": "residual",
-        "reference": "idm",
         "scale": [1.0, 0.0],
         "inputs": ["ego_history"],
     }
+    from emdp_drive.baselines.bc import BehaviourCloning
+
+    assert on == ("bc" if isinstance(trained.reference, BehaviourCloning) else "idm")
     assert TaskLayout.from_dict(layout.to_dict()) == layout
     pins = _pins([HELD])
 
@@ -174,7 +188,8 @@ def test_a_saved_recipe_model_acts_as_the_trained_policy(trained, tmp_path):
 
     in_process = run(trained.policy)
     assert run(saved, layout.build_features()) == in_process
-    assert in_process != run(IDMPolicy(DrivingTask([HELD], ego="all", **TASK)))  # it acts
+    start = trained.reference if on == "bc" else IDMPolicy(DrivingTask([HELD], ego="all", **TASK))
+    assert in_process != run(start)  # the residual acts
 
     # evaluate() from the file and in process, and emdp-drive eval: the same rollouts
     log_path = HELD.save(tmp_path / "held.npz")

@@ -234,6 +234,10 @@ class ValidationScorer:
         return ev.summarise(results)
 
 
+REFERENCE_MEMBER = "emdp_drive_reference.pt"
+"""The member of a saved recipe ``.zip`` holding a BC reference's network."""
+
+
 class _FromFactory:
     """``factory(task)`` once bound to a task (``for_task``), for :class:`ValidationScorer`."""
 
@@ -292,26 +296,54 @@ class TrainedDriving:
         as :attr:`policy` does. Returns the path written."""
         if self.layout is None:
             raise ConfigError(f"TrainedDriving.save: {self.layout_problem}")
-        return tr.save_model(self.model, path, layout=self.layout)
+        if (self.layout.policy or {}).get("reference") != "bc":
+            return tr.save_model(self.model, path, layout=self.layout)
+        import tempfile
+        import zipfile
+        from pathlib import Path
+
+        from .._atomic import atomic_write
+        from ..layout import add_layout_to_zip
+
+        path = Path(path)
+        path = path if path.suffix == ".zip" else path.with_suffix(path.suffix + ".zip")
+
+        def write(tmp: Path) -> None:
+            self.model.save(str(tmp))
+            add_layout_to_zip(tmp, self.layout)
+            with tempfile.TemporaryDirectory() as folder:
+                network = self.reference.save(Path(folder) / "reference.pt")
+                with zipfile.ZipFile(tmp, "a", compression=zipfile.ZIP_DEFLATED) as archive:
+                    archive.write(network, REFERENCE_MEMBER)
+
+        return atomic_write(path, write, suffix=".tmp.zip")
 
 
-def recipe_layout(task: Any, recipe: DrivingRecipe, custom_reference: bool) -> tuple[Any, str]:
+def recipe_layout(
+    task: Any, recipe: DrivingRecipe, custom_reference: bool, reference: Any = None
+) -> tuple[Any, str]:
     """(the :class:`~emdp_drive.layout.TaskLayout` of a model trained by ``recipe`` on
     ``task``, "") or (None, why it cannot describe it). The layout's observation is the
     task's plus :class:`~emdp_drive.features.EgoHistory` (``recipe.history``); its ``policy``
-    names the network's input columns and the residual on IDM."""
+    names the network's input columns and the residual's reference: IDM, or a
+    :class:`~emdp_drive.baselines.bc.BehaviourCloning` ``reference`` (custom_reference with a
+    BC policy; :meth:`TrainedDriving.save` stores its network in the model file)."""
     from dataclasses import replace
 
     from ..features import EgoHistory, feature_spec
     from ..layout import TaskLayout
+    from .bc import BehaviourCloning
 
+    on_bc = custom_reference and isinstance(reference, BehaviourCloning)
+    if on_bc:
+        custom_reference = False
     problems = [
         text
         for bad, text in (
             (recipe.repeat != 1, "repeat > 1"),
             (recipe.horizon is not None, "a residual horizon"),
             (recipe.history_mode != "own", "history_mode 'start'"),
-            (custom_reference and recipe.residual, "a reference other than IDMPolicy"),
+            (custom_reference and recipe.residual, "a reference other than IDM or BC"),
         )
         if bad
     ]
@@ -325,6 +357,7 @@ def recipe_layout(task: Any, recipe: DrivingRecipe, custom_reference: bool) -> t
     builtin = task.observation_config.feature_names()
     inputs = list(builtin) if recipe.features is None else list(recipe.features)
     features = tuple(feature_spec(f) for f in task.features)
+    task_columns = list(builtin) + [spec["name"] for spec in features]
     size = int(task.observation_size)
     if recipe.history is not None:
         history = EgoHistory(tuple(recipe.history))
@@ -338,10 +371,13 @@ def recipe_layout(task: Any, recipe: DrivingRecipe, custom_reference: bool) -> t
         scale = np.broadcast_to(np.asarray(recipe.scale, np.float64), (2,))
         policy = {
             "kind": "residual",
-            "reference": "idm",
+            "reference": "bc" if on_bc else "idm",
             "scale": [float(v) for v in scale],
             "inputs": inputs,
         }
+        if on_bc:  # BC reads the task's observation as it was fitted, without the history
+            policy["reference_inputs"] = task_columns
+            policy["reference_member"] = REFERENCE_MEMBER
     return replace(layout, features=features, observation_size=size, policy=policy), ""
 
 
@@ -362,17 +398,21 @@ class SavedRecipePolicy:
                 f"{where}: field 'policy' is {spec!r}; expected kind 'residual' or 'plain' with "
                 "a list of inputs (re-save the model with TrainedDriving.save)"
             )
-        if kind == "residual" and spec.get("reference") != "idm":
+        if kind == "residual" and spec.get("reference") not in ("idm", "bc"):
             raise ConfigError(
-                f"{where}: field 'policy.reference' is {spec.get('reference')!r}; only 'idm' is "
-                "rebuilt from a file"
+                f"{where}: field 'policy.reference' is {spec.get('reference')!r}; only 'idm' "
+                "and 'bc' are rebuilt from a file"
             )
         self.model, self.layout, self.kind = model, layout, kind
         self.columns = layout.columns(spec["inputs"], where)
         self.observation_shape = (int(layout.observation_size),)
         self.scale = _check_scale(tuple(spec.get("scale", (1.0, 1.0))))
-        self.reference = None
-        if kind == "residual":
+        self.reference: Any = None
+        self.reference_columns: np.ndarray | None = None
+        if kind == "residual" and spec["reference"] == "bc":
+            self.reference = _read_bc_member(where, spec.get("reference_member", REFERENCE_MEMBER))
+            self.reference_columns = layout.columns(spec.get("reference_inputs", []), where)
+        elif kind == "residual":
             shim = SimpleNamespace(
                 observation_config=layout.observation,
                 kernel=KinematicBicycle(layout.kernel),
@@ -401,10 +441,31 @@ class SavedRecipePolicy:
         if self.reference is None:
             out = np.clip(held, -1.0, 1.0).astype(np.float32)
         else:
-            base, _ = self.reference.predict(obs, deterministic=True)
+            seen = obs if self.reference_columns is None else obs[:, self.reference_columns]
+            base, _ = self.reference.predict(seen, deterministic=True)
             total = np.asarray(base, np.float32) + self.scale * held
             out = np.clip(total, -1.0, 1.0).astype(np.float32)
         return (out[0] if single else out), None
+
+
+def _read_bc_member(where: str, member: str) -> Any:
+    """The BC network stored as ``member`` of the recipe model file ``where``."""
+    import tempfile
+    import zipfile
+    from pathlib import Path
+
+    from .bc import BehaviourCloning
+
+    try:
+        with zipfile.ZipFile(where) as archive, tempfile.TemporaryDirectory() as folder:
+            target = Path(folder) / "reference.pt"
+            target.write_bytes(archive.read(member))
+            return BehaviourCloning.load(target)
+    except (OSError, KeyError, zipfile.BadZipFile) as exc:
+        raise ConfigError(
+            f"{where}: the BC reference ({member}) cannot be read ({type(exc).__name__}: "
+            f"{exc}); re-save the model with TrainedDriving.save"
+        ) from None
 
 
 def train_driving_ppo(
@@ -537,7 +598,7 @@ def train_driving_ppo(
     last.policy.load_state_dict(model.policy.state_dict())
     with torch.no_grad():
         model.policy.load_state_dict(best_state)
-    layout, layout_problem = recipe_layout(base, recipe, custom_reference)
+    layout, layout_problem = recipe_layout(base, recipe, custom_reference, reference)
     return TrainedDriving(
         policy=policy,
         last=wrap(last),
