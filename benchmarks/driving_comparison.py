@@ -5,8 +5,9 @@ For each scenario family (SUMO scenarios shipped in ``emdp_drive/scenarios/``) a
 * record training logs, one validation log and held-out logs, each from its own SUMO seed;
 * every vehicle present for at least 4 s of a training log is an ego (its demonstration);
 * train **PPO in the eMDP** by the recipe's defaults (``DrivingRecipe``): a linear residual
-  on IDM's acceleration that reads the ego's own recent motion, zero at the start and
-  without an output bias, so it starts exactly at IDM; 64 envs in twin pairs (common random
+  on the acceleration of a reference that reads the ego's own recent motion, zero at the start
+  and without an output bias, so it starts exactly at the reference: IDM, or BC where BC has
+  the lower validation ADE (``choose_reference``); 64 envs in twin pairs (common random
   numbers), 20-step windows, reward normalisation; its checkpoints are
   scored on the validation log and the best one is kept (``ppo``; the step it came from is
   reported, 0 = IDM itself), the last one is reported too (``ppo-last``);
@@ -49,19 +50,23 @@ from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs  # 
 from emdp_drive.baselines.recipe import (  # noqa: E402
     DrivingRecipe,
     ValidationScorer,
+    choose_reference,
     train_driving_ppo,
 )
 
 METHODS = ("ppo", "ppo-last", "ppo-gamma", "bc", "idm", "cv")
-STEERING = {"highway_calm": 0.1, "highway": 0.1, "onramp": 0.1, "grid": 0.5}
+STEERING = {"highway_calm": 0.1, "highway": 0.1, "onramp": 0.1, "grid": 0.5, "stop_and_go": 0.1}
 """Steering range [rad] of the agent's bicycle per family (urban turns need more)."""
+WARMUP = {"stop_and_go": 60.0}
+"""SUMO seconds cut from the start of each log per family (default 10 s): the stop-and-go
+queues take a minute to form."""
 
 
 @dataclass(frozen=True)
 class Args:
     """Settings of one comparison run."""
 
-    families: tuple[str, ...] = ("highway_calm", "highway", "onramp", "grid")
+    families: tuple[str, ...] = ("highway_calm", "highway", "onramp", "grid", "stop_and_go")
     """SUMO scenario families (see ``scripts/make_scenarios.py`` for their driver noise)."""
     seeds: int = 3
     """Seeds 0, 1, ...: each draws its own SUMO logs and its own PPO/BC initialisation."""
@@ -85,6 +90,8 @@ class Args:
     """Evaluation episodes: this many steps from every ``eval_window``-th step."""
     bc_epochs: int = 30
     """BC epochs."""
+    learning_rate: float | None = None
+    """PPO's learning rate (None: ``DrivingRecipe``'s default, 3e-4)."""
     quick: bool = False
     """CI size."""
 
@@ -109,9 +116,10 @@ class Args:
 def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
     train_seeds = [100 + 10 * seed + k for k in range(args.train_logs)]
     held_seeds = [200 + 10 * seed + k for k in range(args.heldout_logs)]
-    train_logs, source = tr.driving_logs(family, train_seeds, duration=args.duration)
-    val_logs, _ = tr.driving_logs(family, [300 + seed], duration=args.duration)
-    held_logs, _ = tr.driving_logs(family, held_seeds, duration=args.duration)
+    warmup = WARMUP.get(family, 10.0)
+    train_logs, source = tr.driving_logs(family, train_seeds, args.duration, warmup)
+    val_logs, _ = tr.driving_logs(family, [300 + seed], args.duration, warmup)
+    held_logs, _ = tr.driving_logs(family, held_seeds, args.duration, warmup)
     task_kwargs = {"kernel": tr.highway_kernel(train_logs, STEERING.get(family, 0.1))}
     min_steps = 2 * args.window
     egos = sorted({e for log in train_logs for e in tr.longest_present(log, 10**6, min_steps)})
@@ -134,6 +142,7 @@ def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
     bc_seconds = time.perf_counter() - started
     policies["bc"] = bc
     recipe = DrivingRecipe(
+        **({} if args.learning_rate is None else {"learning_rate": args.learning_rate}),
         steps=args.ppo_steps,
         num_envs=args.num_envs,
         window=args.window,
@@ -141,9 +150,19 @@ def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
         eval_window=args.eval_window,
     )
     details = {}
+    # the residual starts from the better of IDM and BC on the validation log
+    start_name, start, start_scores = choose_reference(
+        validate, {"idm": reference.IDMPolicy, "bc": lambda task: bc}
+    )
     for name, variant in (("ppo", recipe), ("ppo-gamma", replace(recipe, anneal_gamma=True))):
         trained = train_driving_ppo(
-            train_logs, validate, ego=egos, task_kwargs=task_kwargs, recipe=variant, seed=seed
+            train_logs,
+            validate,
+            ego=egos,
+            task_kwargs=task_kwargs,
+            recipe=variant,
+            seed=seed,
+            reference=start,
         )
         policies[name] = trained.policy
         if name == "ppo":
@@ -163,11 +182,22 @@ def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
         "demonstrations": len(egos),
         "bc_pairs": len(actions),
         "bc_seconds": bc_seconds,
+        "ppo_reference": start_name,
+        "reference_validation_ade": start_scores,
         "ppo": details["ppo"],
         "ppo_gamma": details["ppo-gamma"],
         "heldout_episodes": len(heldout.pins),
         "heldout": {name: heldout(policy) for name, policy in policies.items()},
     }
+
+
+def _load(report: dict[str, Any]) -> str:
+    load = report["machine"].get("load_average")
+    return (
+        ""
+        if not load
+        else f", 1-min load average {load[0]:.1f} at the start, {load[1]:.1f} at the end"
+    )
 
 
 def _fmt(values: list[float], digits: int = 2) -> str:
@@ -181,10 +211,11 @@ def markdown(report: dict[str, Any]) -> str:
         "# Driving: PPO in the eMDP vs BC, constant velocity and IDM on held-out logs",
         "",
         f"Regenerate: `{report['command']}` ({report['seconds']:.0f} s on this machine, "
-        f"{report['machine']['cpus']} cores). {args['seeds']} seeds per family; per seed "
+        f"{report['machine']['cpus']} cores{_load(report)}). {args['seeds']} seeds per family; per seed "
         f"{args['train_logs']} training logs, 1 validation log, {args['heldout_logs']} held-out "
         f"logs of {args['duration']:g} s, each its own SUMO seed. PPO: {args['ppo_steps']} steps, "
-        f"{args['num_envs']} envs, residual on IDM, checkpoint chosen on the validation log.",
+        f"{args['num_envs']} envs, a residual on IDM or on BC (whichever is better on the "
+        "validation log), checkpoint chosen on the validation log.",
         "",
         "Held-out closed-loop metrics, mean ± std over seeds. ADE/FDE [m] against the logged "
         "expert over 100-step episodes; collision = the ego's box overlapped a replayed one.",
@@ -197,8 +228,10 @@ def markdown(report: dict[str, Any]) -> str:
             f"## {family}",
             "",
             f"{runs[0]['demonstrations']} demonstrations (seed 0), "
-            f"{runs[0]['heldout_episodes']} held-out episodes per seed; PPO checkpoints chosen "
-            f"at steps {[r['ppo']['selected_step'] for r in runs]} (0 = IDM itself).",
+            f"{runs[0]['heldout_episodes']} held-out episodes per seed; PPO's residual starts "
+            f"from {[r.get('ppo_reference', 'idm') for r in runs]} (the better of IDM and BC "
+            f"on the validation log); checkpoints chosen at steps "
+            f"{[r['ppo']['selected_step'] for r in runs]} (0 = the start itself).",
             "",
             "| policy | ADE [m] | FDE [m] | collision rate | divergence rate |",
             "|---|---|---|---|---|",
@@ -216,7 +249,18 @@ def markdown(report: dict[str, Any]) -> str:
             count = sum(r["heldout"][method]["ade"] < r["heldout"][other]["ade"] for r in runs)
             return f"{count}/{len(runs)}"
 
+        def safer(method: str, other: str, runs: list = runs) -> str:
+            count = sum(
+                r["heldout"][method]["collision_rate"] <= r["heldout"][other]["collision_rate"]
+                for r in runs
+            )
+            return f"{count}/{len(runs)}"
+
         lines += [
+            "",
+            f"Held-out collision rate at or below CV's / IDM's in how many seeds: ppo "
+            f"{safer('ppo', 'cv')} / {safer('ppo', 'idm')}; ppo-gamma {safer('ppo-gamma', 'cv')} "
+            f"/ {safer('ppo-gamma', 'idm')}.",
             "",
             f"Held-out ADE below BC / CV / IDM in how many seeds: ppo (validation-selected) "
             f"{wins('ppo', 'bc')} / {wins('ppo', 'cv')} / {wins('ppo', 'idm')}; ppo-last "
@@ -265,6 +309,7 @@ def parse(argv: list[str] | None) -> Args:
     parser.add_argument("--seeds", type=int, help="number of seeds")
     parser.add_argument("--ppo-steps", type=int, help="PPO steps per run")
     parser.add_argument("--out", help="output folder")
+    parser.add_argument("--learning-rate", type=float, help="PPO's (default: the recipe's)")
     ns = parser.parse_args(argv)
     changes = {
         key: value
@@ -273,6 +318,7 @@ def parse(argv: list[str] | None) -> Args:
             ("seeds", ns.seeds),
             ("ppo_steps", ns.ppo_steps),
             ("out", ns.out),
+            ("learning_rate", ns.learning_rate),
         )
         if value is not None
     }
@@ -288,6 +334,7 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         raise SystemExit(f"unknown families {unknown}; choose from {sorted(STEERING)}")
     started = time.perf_counter()
+    load_start = os.getloadavg()[0]
     runs = []
     for family in args.families:
         for seed in range(args.seeds):
@@ -305,7 +352,12 @@ def main(argv: list[str] | None = None) -> int:
         "runs": runs,
         "seconds": time.perf_counter() - started,
         "command": ("python benchmarks/driving_comparison.py " + flags).strip(),
-        "machine": {"python": platform.python_version(), "cpus": os.cpu_count()},
+        "machine": {
+            "python": platform.python_version(),
+            "cpus": os.cpu_count(),
+            # 1-min load averages at the start and the end: the machine may be shared
+            "load_average": [load_start, os.getloadavg()[0]],
+        },
     }
     out = Path(args.out)
     text = markdown(report)

@@ -8,6 +8,11 @@ columns follow the built-in ones, in the order given, on either backend: the com
 keeps running and the feature is evaluated right after it, in NumPy, once per batch (so write
 it vectorised over B: no Python loop over slots or vehicles).
 
+Built in (and rebuilt by name from a saved task layout): :class:`EgoHistory` (the ego's mean
+acceleration and yaw rate over the last seconds, the training recipe's inputs; it keeps
+per-slot buffers, so each task binds its own copy through ``for_task``) and
+:class:`Follower` (the nearest replayed vehicle behind the ego in its lane).
+
 Example: the ego's speed relative to the lane's speed limit as one more column::
 
     class SpeedOverLimit:
@@ -27,7 +32,17 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["FeatureInputs", "ObservationFeature", "check_features"]
+__all__ = [
+    "BUILTIN_FEATURES",
+    "EgoHistory",
+    "FeatureInputs",
+    "Follower",
+    "ObservationFeature",
+    "bind_features",
+    "check_features",
+    "feature_from_spec",
+    "feature_spec",
+]
 
 
 class FeatureInputs:
@@ -143,3 +158,182 @@ def write_features(
             )
         out[:, column : column + size] = value
         column += size
+
+
+class Follower:
+    """The nearest replayed vehicle *behind* the ego in its lane band: 3 columns
+    ``(gap / position_scale, closing speed / speed_scale, present)``.
+
+    Gap = bumper-to-bumper distance [m] along the ego's heading, capped at ``max_range``
+    (``max_range`` when there is none); closing speed [m/s] = the follower's speed along the
+    ego's heading minus the ego's (> 0: it is catching up); the band is ``lane_width`` [m]
+    wide, centred on the ego. The built-in ``leaders`` group sees only vehicles ahead; in log
+    replay a follower does not react, so one that closes in says the logged expert was
+    faster than the ego is (and a rear-end collision is coming).
+    """
+
+    name = "follower"
+    size = 3
+
+    def __init__(
+        self,
+        max_range: float = 100.0,
+        lane_width: float = 3.2,
+        position_scale: float = 50.0,
+        speed_scale: float = 30.0,
+    ) -> None:
+        for field, value in (
+            ("max_range", max_range),
+            ("lane_width", lane_width),
+            ("position_scale", position_scale),
+            ("speed_scale", speed_scale),
+        ):
+            if not (np.isfinite(value) and value > 0):
+                raise ConfigError(f"Follower: {field!r} must be > 0, got {value!r}")
+        self.max_range, self.lane_width = float(max_range), float(lane_width)
+        self.position_scale, self.speed_scale = float(position_scale), float(speed_scale)
+
+    def __repr__(self) -> str:
+        return (
+            f"Follower(max_range={self.max_range:g}, lane_width={self.lane_width:g}, "
+            f"position_scale={self.position_scale:g}, speed_scale={self.speed_scale:g})"
+        )
+
+    def spec(self) -> dict[str, Any]:
+        """What a saved task layout records to rebuild it."""
+        return {
+            "kind": "Follower",
+            "name": self.name,
+            "size": self.size,
+            "max_range": self.max_range,
+            "lane_width": self.lane_width,
+            "position_scale": self.position_scale,
+            "speed_scale": self.speed_scale,
+        }
+
+    def __call__(self, inputs: FeatureInputs) -> np.ndarray:
+        ego, others = inputs.ego, inputs.others
+        cos, sin = np.cos(ego[:, 2:3]), np.sin(ego[:, 2:3])  # [B, 1]
+        dx, dy = others["x"] - ego[:, 0:1], others["y"] - ego[:, 1:2]  # [B, N]
+        ahead = cos * dx + sin * dy  # [B, N] along the ego's heading [m]
+        left = -sin * dx + cos * dy
+        gap = -ahead - 0.5 * (inputs.ego_length[:, None] + others["length"])
+        behind = (
+            others["valid"]
+            & (ahead < 0.0)
+            & (np.abs(left) < 0.5 * self.lane_width)
+            & (gap < self.max_range)
+        )
+        gap = np.where(behind, np.maximum(gap, 0.0), np.inf)
+        nearest = np.argmin(gap, axis=1)  # [B]
+        rows = np.arange(len(ego))
+        present = behind[rows, nearest]
+        along = others["speed"][rows, nearest] * np.cos(
+            others["heading"][rows, nearest] - ego[:, 2]
+        )
+        closing = np.where(present, along - ego[:, 3], 0.0)
+        shown = np.where(present, gap[rows, nearest], self.max_range)
+        return np.stack(
+            [shown / self.position_scale, closing / self.speed_scale, present.astype(np.float64)],
+            axis=1,
+        )
+
+
+class EgoHistory:
+    """The ego's own recent motion: ``2 L`` columns, its mean acceleration [m/s^2] / 2 over
+    each of the ``lags`` [s], then its mean yaw rate [rad/s] / 0.1 over each
+    (:class:`~emdp_drive.baselines.history.HistoryTracker`, the features the training recipe's
+    actor reads). At a reset the history is the logged expert's own past before the start
+    step; afterwards the simulated ego's (steps between two observations are interpolated).
+
+    It keeps per-slot buffers, so a task binds its own copy (:meth:`for_task`; ``DrivingTask``
+    does that for every feature that has the method): one instance can be passed to many
+    tasks.
+    """
+
+    name = "ego_history"
+
+    def __init__(self, lags: tuple[float, ...] = (0.5, 1.0, 2.0), *, _task: Any = None) -> None:
+        values = tuple(lags) if isinstance(lags, list | tuple) else ()
+        if not values or any(
+            isinstance(v, bool) or not isinstance(v, int | float) or not (np.isfinite(v) and v > 0)
+            for v in values
+        ):
+            raise ConfigError(f"EgoHistory: 'lags' must be a tuple of seconds > 0, got {lags!r}")
+        self.lags = tuple(float(v) for v in values)
+        self.size = 2 * len(self.lags)
+        self._task = _task
+        self._tracker: Any = None
+
+    def __repr__(self) -> str:
+        return f"EgoHistory(lags={self.lags!r})"
+
+    def for_task(self, task: Any) -> EgoHistory:
+        """A copy bound to ``task`` (its buffers start empty)."""
+        return EgoHistory(self.lags, _task=task)
+
+    def spec(self) -> dict[str, Any]:
+        """What a saved task layout records to rebuild it."""
+        return {"kind": "EgoHistory", "name": self.name, "size": self.size, "lags": list(self.lags)}
+
+    def __call__(self, inputs: FeatureInputs) -> np.ndarray:
+        if self._task is None:
+            raise ConfigError(
+                "EgoHistory: not bound to a task; pass it as DrivingTask(features=(EgoHistory(),))"
+            )
+        if self._tracker is None:
+            from .baselines.history import HistoryTracker
+
+            self._tracker = HistoryTracker(self._task, self.lags, refill_at_start=True)
+        self._tracker.update()
+        return self._tracker.features()
+
+
+BUILTIN_FEATURES: dict[str, type] = {"EgoHistory": EgoHistory, "Follower": Follower}
+"""The features a saved task layout can rebuild by name (``spec()["kind"]``)."""
+
+
+def bind_features(features: tuple[Any, ...], task: Any) -> tuple[Any, ...]:
+    """``features`` with every one that has a ``for_task`` method replaced by its copy bound
+    to ``task`` (features that keep per-slot state, e.g. :class:`EgoHistory`)."""
+    return tuple(
+        f.for_task(task) if callable(getattr(f, "for_task", None)) else f for f in features
+    )
+
+
+def feature_spec(feature: Any) -> dict[str, Any]:
+    """The JSON record of one feature: its ``spec()`` for a built-in one, else its name, size
+    and repr (a user feature the layout cannot rebuild)."""
+    spec = getattr(feature, "spec", None)
+    if callable(spec):
+        return dict(spec())
+    return {
+        "kind": None,
+        "name": str(feature.name),
+        "size": int(feature.size),
+        "repr": repr(feature),
+    }
+
+
+def feature_from_spec(spec: Any, where: str = "layout") -> Any:
+    """The feature :func:`feature_spec` recorded; :class:`ConfigError` naming ``where`` for a
+    user feature (which only its own code can rebuild) or a malformed record."""
+    if not isinstance(spec, dict) or "name" not in spec:
+        raise ConfigError(f"{where}: field 'features' holds {spec!r}, expected a feature record")
+    kind = spec.get("kind")
+    if kind not in BUILTIN_FEATURES:
+        raise ConfigError(
+            f"{where}: the model was trained with the observation feature {spec['name']!r} "
+            f"({spec.get('repr', kind)}), which is not built in; evaluate it from Python with "
+            "evaluate(..., features=(YourFeature(),))"
+        )
+    options = {k: v for k, v in spec.items() if k not in ("kind", "name", "size")}
+    if "lags" in options:
+        options["lags"] = tuple(options["lags"])
+    try:
+        feature = BUILTIN_FEATURES[kind](**options)
+    except TypeError as exc:
+        raise ConfigError(f"{where}: malformed {kind} record {spec!r} ({exc})") from None
+    if int(feature.size) != int(spec.get("size", feature.size)):
+        raise ConfigError(f"{where}: {kind} record {spec!r} gives size {feature.size}")
+    return feature

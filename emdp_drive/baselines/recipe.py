@@ -12,8 +12,12 @@ What the measurements behind it showed (``docs/training.md``, ``docs/results/dri
 
 So the recipe trains PPO as a residual on IDM with its output layer zeroed (it starts exactly
 at IDM), scores checkpoints closed loop on held-out *validation* logs (never the test logs)
-and returns the best one next to the last one. With ``residual=False`` it is plain PPO that
-starts at constant velocity (zero mean), optionally from a BC actor (``init_from``).
+and returns the best one next to the last one. :func:`choose_reference` picks the start
+among several references by the same validation logs (the comparison offers IDM and BC: BC
+wins in stop-and-go traffic, where IDM's "hold" never restarts). With ``residual=False`` it
+is plain PPO that starts at constant velocity (zero mean), optionally from a BC actor
+(``init_from``). :meth:`TrainedDriving.save` writes a model that ``emdp-drive eval`` and
+``evaluate`` rebuild (:class:`SavedRecipePolicy`).
 """
 
 from __future__ import annotations
@@ -29,9 +33,17 @@ from ..errors import ConfigError
 from . import evaluation as ev
 from . import training as tr
 from .reference import ConstantVelocityPolicy, IDMPolicy
-from .residual import ResidualPolicy
+from .residual import ResidualPolicy, _check_scale
 
-__all__ = ["DrivingRecipe", "TrainedDriving", "ValidationScorer", "train_driving_ppo"]
+__all__ = [
+    "DrivingRecipe",
+    "SavedRecipePolicy",
+    "TrainedDriving",
+    "ValidationScorer",
+    "choose_reference",
+    "recipe_layout",
+    "train_driving_ppo",
+]
 
 
 @dataclass(frozen=True)
@@ -84,7 +96,7 @@ class DrivingRecipe:
     window: int = 20
     gamma: float = 0.95
     anneal_gamma: bool = False
-    learning_rate: float = 1e-4
+    learning_rate: float = 3e-4
     log_std: float | tuple[float, float] = (-3.5, -5.5)
     checkpoints: int = 5
     residual: bool = True
@@ -222,6 +234,34 @@ class ValidationScorer:
         return ev.summarise(results)
 
 
+REFERENCE_MEMBER = "emdp_drive_reference.pt"
+"""The member of a saved recipe ``.zip`` holding a BC reference's network."""
+
+
+class _FromFactory:
+    """``factory(task)`` once bound to a task (``for_task``), for :class:`ValidationScorer`."""
+
+    def __init__(self, factory: Callable[[Any], Any]) -> None:
+        self.factory = factory
+
+    def for_task(self, task: Any) -> Any:
+        return self.factory(task)
+
+
+def choose_reference(
+    validation: ValidationScorer, candidates: dict[str, Callable[[Any], Any]]
+) -> tuple[str, Callable[[Any], Any], dict[str, float]]:
+    """The reference the residual should start from: of ``candidates`` (name -> ``task ->
+    policy``, e.g. ``{"idm": IDMPolicy, "bc": lambda task: bc}``) the one with the lowest ADE
+    on the validation logs. Returns (its name, its factory, every candidate's validation ADE
+    [m]). The held-out logs play no part."""
+    if not candidates:
+        raise ConfigError("choose_reference: give at least one candidate reference")
+    scores = {name: validation(_FromFactory(f))["ade"] for name, f in candidates.items()}
+    best = min(scores, key=lambda name: scores[name])
+    return best, candidates[best], scores
+
+
 @dataclass
 class TrainedDriving:
     """What :func:`train_driving_ppo` returns.
@@ -234,6 +274,9 @@ class TrainedDriving:
         curve: ``(timesteps, validation ADE [m])`` at every checkpoint, the start first.
         selected_step: timesteps of the selected checkpoint.
         seconds: wall time of training and validation.
+        layout: the task layout :meth:`save` writes with the model (the training task's, with
+            the ego history as an observation feature and how the network acts), or None
+            with ``layout_problem`` saying why this recipe cannot be saved that way.
     """
 
     policy: Any
@@ -243,6 +286,186 @@ class TrainedDriving:
     curve: list[tuple[int, float]] = field(default_factory=list)
     selected_step: int = 0
     seconds: float = 0.0
+    layout: Any = None
+    layout_problem: str = ""
+
+    def save(self, path: Any) -> Any:
+        """Write the selected checkpoint to ``path`` (``.zip``) with a task layout that
+        rebuilds its observation (``EgoHistory`` among the features) and its residual on IDM,
+        so ``emdp-drive eval --policy path.zip`` and ``evaluate(load_policy(path), ...)`` act
+        as :attr:`policy` does. Returns the path written."""
+        if self.layout is None:
+            raise ConfigError(f"TrainedDriving.save: {self.layout_problem}")
+        if (self.layout.policy or {}).get("reference") != "bc":
+            return tr.save_model(self.model, path, layout=self.layout)
+        import tempfile
+        import zipfile
+        from pathlib import Path
+
+        from .._atomic import atomic_write
+        from ..layout import add_layout_to_zip
+
+        path = Path(path)
+        path = path if path.suffix == ".zip" else path.with_suffix(path.suffix + ".zip")
+
+        def write(tmp: Path) -> None:
+            self.model.save(str(tmp))
+            add_layout_to_zip(tmp, self.layout)
+            with tempfile.TemporaryDirectory() as folder:
+                network = self.reference.save(Path(folder) / "reference.pt")
+                with zipfile.ZipFile(tmp, "a", compression=zipfile.ZIP_DEFLATED) as archive:
+                    archive.write(network, REFERENCE_MEMBER)
+
+        return atomic_write(path, write, suffix=".tmp.zip")
+
+
+def recipe_layout(
+    task: Any, recipe: DrivingRecipe, custom_reference: bool, reference: Any = None
+) -> tuple[Any, str]:
+    """(the :class:`~emdp_drive.layout.TaskLayout` of a model trained by ``recipe`` on
+    ``task``, "") or (None, why it cannot describe it). The layout's observation is the
+    task's plus :class:`~emdp_drive.features.EgoHistory` (``recipe.history``); its ``policy``
+    names the network's input columns and the residual's reference: IDM, or a
+    :class:`~emdp_drive.baselines.bc.BehaviourCloning` ``reference`` (custom_reference with a
+    BC policy; :meth:`TrainedDriving.save` stores its network in the model file)."""
+    from dataclasses import replace
+
+    from ..features import EgoHistory, feature_spec
+    from ..layout import TaskLayout
+    from .bc import BehaviourCloning
+
+    on_bc = custom_reference and isinstance(reference, BehaviourCloning)
+    if on_bc:
+        custom_reference = False
+    problems = [
+        text
+        for bad, text in (
+            (recipe.repeat != 1, "repeat > 1"),
+            (recipe.horizon is not None, "a residual horizon"),
+            (recipe.history_mode != "own", "history_mode 'start'"),
+            (custom_reference and recipe.residual, "a reference other than IDM or BC"),
+        )
+        if bad
+    ]
+    if problems:
+        return None, (
+            f"a recipe with {', '.join(problems)} has no saved form that `emdp-drive eval` can "
+            "rebuild; save the model with model.save and evaluate it from Python with "
+            "recipe.policy(PPO.load(path))"
+        )
+    layout = TaskLayout.from_task(task)
+    builtin = task.observation_config.feature_names()
+    inputs = list(builtin) if recipe.features is None else list(recipe.features)
+    features = tuple(feature_spec(f) for f in task.features)
+    task_columns = list(builtin) + [spec["name"] for spec in features]
+    size = int(task.observation_size)
+    if recipe.history is not None:
+        history = EgoHistory(tuple(recipe.history))
+        if any(spec["name"] == history.name for spec in features):
+            return None, "the task already has an 'ego_history' feature"
+        features += (history.spec(),)
+        size += history.size
+        inputs.append(history.name)
+    policy: dict[str, Any] = {"kind": "plain", "inputs": inputs}
+    if recipe.residual:
+        scale = np.broadcast_to(np.asarray(recipe.scale, np.float64), (2,))
+        policy = {
+            "kind": "residual",
+            "reference": "bc" if on_bc else "idm",
+            "scale": [float(v) for v in scale],
+            "inputs": inputs,
+        }
+        if on_bc:  # BC reads the task's observation as it was fitted, without the history
+            policy["reference_inputs"] = task_columns
+            policy["reference_member"] = REFERENCE_MEMBER
+    return replace(layout, features=features, observation_size=size, policy=policy), ""
+
+
+class SavedRecipePolicy:
+    """A network saved by :meth:`TrainedDriving.save`, acting on the whole observation of the
+    task its layout rebuilds: ``clip(IDM(obs) + scale * net(obs[:, inputs]), -1, 1)`` (kind
+    ``"residual"``) or ``clip(net(obs[:, inputs]), -1, 1)`` (kind ``"plain"``), batched."""
+
+    def __init__(self, model: Any, layout: Any, where: str = "model") -> None:
+        from types import SimpleNamespace
+
+        from ..ego_kernel import KinematicBicycle
+
+        spec = layout.policy
+        kind = spec.get("kind") if isinstance(spec, dict) else None
+        if kind not in ("residual", "plain") or not isinstance(spec.get("inputs"), list):
+            raise ConfigError(
+                f"{where}: field 'policy' is {spec!r}; expected kind 'residual' or 'plain' with "
+                "a list of inputs (re-save the model with TrainedDriving.save)"
+            )
+        if kind == "residual" and spec.get("reference") not in ("idm", "bc"):
+            raise ConfigError(
+                f"{where}: field 'policy.reference' is {spec.get('reference')!r}; only 'idm' "
+                "and 'bc' are rebuilt from a file"
+            )
+        self.model, self.layout, self.kind = model, layout, kind
+        self.columns = layout.columns(spec["inputs"], where)
+        self.observation_shape = (int(layout.observation_size),)
+        self.scale = _check_scale(tuple(spec.get("scale", (1.0, 1.0))))
+        self.reference: Any = None
+        self.reference_columns: np.ndarray | None = None
+        if kind == "residual" and spec["reference"] == "bc":
+            self.reference = _read_bc_member(where, spec.get("reference_member", REFERENCE_MEMBER))
+            self.reference_columns = layout.columns(spec.get("reference_inputs", []), where)
+        elif kind == "residual":
+            shim = SimpleNamespace(
+                observation_config=layout.observation,
+                kernel=KinematicBicycle(layout.kernel),
+                observation_size=layout.observation_size,
+            )
+            self.reference = IDMPolicy(shim)
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        obs = np.asarray(observation, np.float32)
+        single = obs.ndim == 1
+        if single:
+            obs = obs[None]
+        if obs.ndim != 2 or obs.shape[1] != self.observation_shape[0]:
+            raise ConfigError(
+                f"SavedRecipePolicy: needs observations [B, {self.observation_shape[0]}], got "
+                f"shape {np.shape(observation)}"
+            )
+        action, _ = self.model.predict(obs[:, self.columns], deterministic=deterministic)
+        held = np.asarray(action, np.float32).reshape(obs.shape[0], -1)
+        if self.reference is None:
+            out = np.clip(held, -1.0, 1.0).astype(np.float32)
+        else:
+            seen = obs if self.reference_columns is None else obs[:, self.reference_columns]
+            base, _ = self.reference.predict(seen, deterministic=True)
+            total = np.asarray(base, np.float32) + self.scale * held
+            out = np.clip(total, -1.0, 1.0).astype(np.float32)
+        return (out[0] if single else out), None
+
+
+def _read_bc_member(where: str, member: str) -> Any:
+    """The BC network stored as ``member`` of the recipe model file ``where``."""
+    import tempfile
+    import zipfile
+    from pathlib import Path
+
+    from .bc import BehaviourCloning
+
+    try:
+        with zipfile.ZipFile(where) as archive, tempfile.TemporaryDirectory() as folder:
+            target = Path(folder) / "reference.pt"
+            target.write_bytes(archive.read(member))
+            return BehaviourCloning.load(target)
+    except (OSError, KeyError, zipfile.BadZipFile) as exc:
+        raise ConfigError(
+            f"{where}: the BC reference ({member}) cannot be read ({type(exc).__name__}: "
+            f"{exc}); re-save the model with TrainedDriving.save"
+        ) from None
 
 
 def train_driving_ppo(
@@ -270,6 +493,7 @@ def train_driving_ppo(
     from .gamma import GammaAnnealingCallback
 
     recipe = recipe or DrivingRecipe()
+    custom_reference = reference is not None and reference is not IDMPolicy
     if init_from is not None and recipe.residual:
         raise ConfigError(
             "train_driving_ppo: 'init_from' (a BC actor) needs DrivingRecipe(residual=False)"
@@ -281,6 +505,7 @@ def train_driving_ppo(
     from .decisions import AntitheticPolicy, DecisionVecEnv
 
     reference_factory = (reference or IDMPolicy) if recipe.residual else None
+    task_features = task_kwargs.pop("features", None)
     inner = DecisionVecEnv(
         train_logs,
         recipe.num_envs,
@@ -295,6 +520,7 @@ def train_driving_ppo(
         horizon=recipe.horizon,
         ego=ego,
         window=recipe.window,
+        task_features=task_features,
         **task_kwargs,
     )
     venv = tr._normalised(VecMonitor(inner), True, recipe.gamma)
@@ -372,6 +598,7 @@ def train_driving_ppo(
     last.policy.load_state_dict(model.policy.state_dict())
     with torch.no_grad():
         model.policy.load_state_dict(best_state)
+    layout, layout_problem = recipe_layout(base, recipe, custom_reference, reference)
     return TrainedDriving(
         policy=policy,
         last=wrap(last),
@@ -380,4 +607,6 @@ def train_driving_ppo(
         curve=curve,
         selected_step=best_step,
         seconds=time.perf_counter() - started,
+        layout=layout,
+        layout_problem=layout_problem,
     )
