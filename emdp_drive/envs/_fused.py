@@ -23,6 +23,8 @@ from enum import IntEnum
 
 import numpy as np
 
+from . import reactive as _reactive
+
 try:  # numba is an optional extra ("fast"); the NumPy path gives the same numbers without it
     import numba
 
@@ -154,6 +156,14 @@ Scene = namedtuple(
         "index_bounds",  # [M] int32
         "index_column",  # [S, T, N] int32
         "index_position",  # [S, T, N, 2] float64 [m]
+        # reactive replay (envs/reactive.py; stubs with reactive_params[RParam.ON] = 0 when off)
+        "reactive_params",  # [len(RParam)] float64
+        "reactive_column",  # [B, M] int64 each place's column, -1 free
+        "reactive_time",  # [B, M] float64 its replay time [steps]
+        "reactive_speed",  # [B, M] float64 its speed [m/s]
+        "overlay",  # [B or 1, 1, N, 8] float64 a slot's replay row with the displaced poses
+        "overlay_valid",  # [B or 1, 1, N] bool
+        "terms_plain",  # [len(Term)] float64 ``terms`` with INDEX_ON = 0 (to scan an overlay)
     ],
 )
 """What the compiled step, observe and reset read besides the slots' state: named, so no call
@@ -728,6 +738,10 @@ def _fused_step(
     prox_on = terms[Term.PROX_ON] > 0.5
     prox_weight = terms[Term.PROX_WEIGHT]
     div_max = terms[Term.DIV_MAX]
+    reactive_params, terms_plain = scene.reactive_params, scene.terms_plain
+    reactive_on = reactive_params[0] > 0.5  # RParam.ON
+    overlay, overlay_valid = scene.overlay, scene.overlay_valid
+    r_column, r_time, r_speed = scene.reactive_column, scene.reactive_time, scene.reactive_speed
     for b in _prange(ego.shape[0]):  # slots are independent: safe to run in parallel
         if not active[b]:
             rewards[b, 0] = 0.0
@@ -737,6 +751,11 @@ def _fused_step(
             for f in range(4):
                 flags[b, f] = False
             continue
+        if reactive_on:  # the replayed vehicles react to the ego at t (envs/reactive.py)
+            _reactive_step(
+                b, ego, episode, step_index, demo_ego, scene, reactive_params, r_column, r_time,
+                r_speed,
+            )  # fmt: skip
         # kinematic bicycle, explicit Euler (ego_kernel.KinematicBicycle.forward)
         accel = min(max(action[b, 0], -max_brake), max_accel)
         steer = min(max(action[b, 1], -max_steer), max_steer)
@@ -768,9 +787,24 @@ def _fused_step(
         road = episode_road[e]
         cos_h, sin_h = math.cos(heading), math.sin(heading)
         offset, segment, band = _lane_context(b, ego, terms, lanes, lane_count, road)
+        # with reactive vehicles the scan reads the slot's row with their displaced poses
+        s_replay, s_valid, s_terms, s_row, s_col = replay, replay_valid, terms, row, col
+        if reactive_on:
+            w_row = np.int64(b) if overlay.shape[0] > 1 else np.int64(0)
+            if _reactive.overlay_slot(
+                b, w_row, replay, replay_valid, row, col, r_column, r_time, r_speed, overlay,
+                overlay_valid,
+            ):  # fmt: skip
+                s_replay, s_valid, s_terms, s_row, s_col = (
+                    overlay,
+                    overlay_valid,
+                    terms_plain,
+                    w_row,
+                    np.int64(0),
+                )
         collided, worst, count = _scan_vehicles(
-            b, x, y, cos_h, sin_h, length, width, speed, replay, replay_valid, terms, near_index,
-            scratch_dist, scratch_index, leader, row, col, own, prox_on, offset, band,
+            b, x, y, cos_h, sin_h, length, width, speed, s_replay, s_valid, s_terms, near_index,
+            scratch_dist, scratch_index, leader, s_row, s_col, own, prox_on, offset, band,
             index_grid, index_shape, index_bounds, index_column, index_position,
         )  # fmt: skip
         rewards[b, 1] = -prox_weight * worst
@@ -789,9 +823,22 @@ def _fused_step(
         if terminated or truncated:
             needs_reset[b] = True
         _write_observation(
-            b, ego, length, width, cos_h, sin_h, terms, obs, replay, near_index, lanes, leader,
-            row, col, count, road, offset, segment,
+            b, ego, length, width, cos_h, sin_h, terms, obs, s_replay, near_index, lanes, leader,
+            s_row, s_col, count, road, offset, segment,
         )  # fmt: skip
+
+
+def _reactive_step(b, ego, episode, step_index, demo_ego, scene, rp, r_column, r_time, r_speed):
+    """Slot b's reactive step (``reactive.update_slot``) from its current step, before the ego
+    moves: the ego's state at t (and the logged ego's), the replay row and column of t."""
+    e = episode[b]
+    t = step_index[b]
+    _reactive.update_slot(
+        b, ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3], demo_ego[e, t, 0], demo_ego[e, t, 1],
+        scene.ego_size[e, 0],
+        scene.ego_size[e, 1], scene.replay, scene.replay_valid, scene.source[e],
+        scene.offset[e] + step_index[b], scene.self_index[e], rp, r_column, r_time, r_speed,
+    )  # fmt: skip
 
 
 def _fused_observe(slots, ego, episode, step_index, scene):
@@ -808,13 +855,22 @@ def _fused_observe(slots, ego, episode, step_index, scene):
     index_grid, index_shape = scene.index_grid, scene.index_shape
     index_bounds, index_column = scene.index_bounds, scene.index_column
     index_position = scene.index_position
+    reactive_on = scene.reactive_params[0] > 0.5  # RParam.ON
     for i in range(slots.shape[0]):
         b = slots[i]
         e = episode[b]
+        row, col = scene.source[e], scene.offset[e] + step_index[b]
+        s_replay, s_valid, s_terms, s_row, s_col = replay, replay_valid, terms, row, col
+        if reactive_on and _reactive.overlay_slot(
+            b, np.int64(0), replay, replay_valid, row, col, scene.reactive_column,
+            scene.reactive_time, scene.reactive_speed, scene.overlay, scene.overlay_valid,
+        ):  # fmt: skip
+            s_replay, s_valid, s_terms = scene.overlay, scene.overlay_valid, scene.terms_plain
+            s_row, s_col = np.int64(0), np.int64(0)
         collided[b] = _observe_slot(
-            b, ego, ego_size[e, 0], ego_size[e, 1], replay, replay_valid, terms, obs, near_index,
-            scratch_dist, scratch_index, leader, lanes, lane_count, scene.source[e],
-            scene.offset[e] + step_index[b], scene.self_index[e], scene.episode_road[e],
+            b, ego, ego_size[e, 0], ego_size[e, 1], s_replay, s_valid, s_terms, obs, near_index,
+            scratch_dist, scratch_index, leader, lanes, lane_count, s_row,
+            s_col, scene.self_index[e], scene.episode_road[e],
             index_grid, index_shape, index_bounds, index_column, index_position,
         )  # fmt: skip
 
@@ -942,6 +998,7 @@ if AVAILABLE:
     _lane_nearest = numba.njit(inline="always", **_jit)(_lane_nearest)
     _lane_context = numba.njit(inline="always", **_jit)(_lane_context)
     _observe_slot = numba.njit(inline="always", **_jit)(_observe_slot)
+    _reactive_step = numba.njit(**_jit)(_reactive_step)
     fused_step = numba.njit(**_jit)(_fused_step)
     # numba's cache is keyed by the function's qualified name and line, not by its options: the
     # parallel build needs a function of its own name, or it would load the serial build

@@ -18,6 +18,7 @@ from ..core import TERMINATION_PENALTY
 from ..errors import ConfigError
 from ..log_replay import packed_replay
 from . import _fused
+from . import reactive as _reactive
 
 if TYPE_CHECKING:
     from .task import DrivingTask
@@ -104,6 +105,7 @@ class FusedBackend:
         terms[T.INDEX_ON] = float(indexed)
         self.spatial_index = index if indexed else None
         task.spatial_index = self.spatial_index
+        reactive = self._reactive_arrays(rows, replay_valid)
         # what the compiled step, observe and reset read and write besides the slots' state
         self.scene = _fused.Scene(
             source=demos.source,
@@ -129,7 +131,36 @@ class FusedBackend:
             index_bounds=index.bounds,
             index_column=index.column,
             index_position=index.position,
+            **reactive,
         )
+
+    def _reactive_arrays(self, rows: int, replay_valid: np.ndarray) -> dict[str, np.ndarray]:
+        """The scene's reactive-replay fields: the task's :class:`~.reactive.ReactiveState`
+        (shared with the NumPy side, which overlays ``sim.unresponsive`` from it) and a scan
+        row per work row; [1]-sized stubs (``RParam.ON`` = 0) without reactive replay."""
+        task = self.task
+        state = task.reactive_state
+        plain = self.terms.copy()
+        plain[_fused.Term.INDEX_ON] = 0.0  # an overlay row is scanned whole
+        if state is None:
+            params = np.zeros(len(_reactive.RParam))
+            state = _reactive.ReactiveState.empty(1, 1)
+            rows, num = 1, 1
+        else:
+            params = task.sim.reactive_params
+            num = self.replay.shape[2]
+        return {
+            "reactive_params": params,
+            "reactive_column": state.column,
+            "reactive_time": state.time,
+            "reactive_speed": state.speed,
+            "overlay": np.zeros((rows, 1, num, 8)),
+            # the layout of replay_valid, so the compiled scan takes either
+            "overlay_valid": np.zeros((rows, 1, num), bool)
+            if replay_valid.flags.c_contiguous
+            else np.zeros((rows, 1, num, 1), bool)[..., 0],
+            "terms_plain": plain,
+        }
 
     def step(
         self, physical: np.ndarray, active: np.ndarray | None
@@ -210,6 +241,8 @@ class FusedBackend:
         the NumPy path."""
         task = self.task
         sim, demos = task.sim, task.demos
+        if task.reactive_state is not None:  # a reset slot's vehicles are pure replay again
+            task.reactive_state.clear(sim.reset_mask(mask))
         slots, episode, start = sim.pick_starts(mask, **pin)  # drawn (compiled) or pinned
         if slots.size == 0:
             return slots

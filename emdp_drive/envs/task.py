@@ -26,7 +26,7 @@ from ..core import (
 from ..ego_kernel import META_ACTIONS, BicycleParams, EgoKernel, KinematicBicycle
 from ..errors import ActionError, ConfigError
 from ..features import FeatureInputs, ObservationFeature, check_features, write_features
-from ..log_replay import REPLAY_FIELDS, DrivingLog, load_log, to_demonstrations
+from ..log_replay import REPLAY_FIELDS, DrivingLog, load_log, packed_replay, to_demonstrations
 from ..observation import ObservationConfig, observe
 from ..road import LaneSegments
 from ..shaping import (
@@ -38,6 +38,7 @@ from ..shaping import (
 )
 from . import _fused
 from .fused_backend import FusedBackend
+from .reactive import ReactiveReplay, ReactiveSim, ReactiveState
 
 __all__ = ["DrivingTask", "LogsArg"]
 
@@ -202,6 +203,10 @@ class DrivingTask:
             on the instance says which one runs.
         features: observation features of your own (:class:`~emdp_drive.features.
             ObservationFeature`), appended after the built-in groups on either backend.
+        reactive: :class:`~emdp_drive.envs.reactive.ReactiveReplay` to let replayed vehicles
+            brake for an intruding ego along their logged paths and rejoin the log once clear
+            (``docs/driving_env.md``); None (the default): the pure eMDP, every other vehicle
+            exactly as logged.
         threads: threads of the compiled step (default 1, serial; at most
             ``NUMBA_NUM_THREADS``). More threads pay off only on cores nothing else uses: a
             parallel step waits for its slowest thread (see ``docs/driving_env.md``).
@@ -227,6 +232,7 @@ class DrivingTask:
         penalize_termination: bool = True,
         threads: int = 1,
         features: Sequence[ObservationFeature] | None = None,
+        reactive: ReactiveReplay | None = None,
     ) -> None:
         self.logs = _as_logs(logs)
         _check_ego(ego)
@@ -288,21 +294,27 @@ class DrivingTask:
         self._base_size = self.observation_config.size
         self.observation_size = self._base_size + sum(int(f.size) for f in self.features)
         """F: the built-in groups' ``observation_config.size`` plus every feature's size."""
-        self.sim = StitchedSim(
-            self.demos,
-            kernel,
-            num_slots=num_slots,
-            reward_terms=(state_log_distance(),) if reward_terms is None else reward_terms,
-            termination_terms=(CollisionTermination(),) if terminations is None else terminations,
-            seed=seed,
-            penalize_termination=penalize_termination,
-        )
+        info = self.demos.episode_info
+        self._ego_size = np.stack([info["ego_length"], info["ego_width"]], -1).astype(np.float64)
+        if terminations is None:
+            terminations = (CollisionTermination(),)
+        sim_options: dict[str, Any] = {
+            "num_slots": num_slots,
+            "reward_terms": (state_log_distance(),) if reward_terms is None else reward_terms,
+            "termination_terms": terminations,
+            "seed": seed,
+            "penalize_termination": penalize_termination,
+        }
+        if reactive is None:
+            self.sim = StitchedSim(self.demos, kernel, **sim_options)
+        else:
+            self.sim = self._reactive_sim(reactive, kernel, sim_options)
+        self.reactive = reactive
+        """The :class:`~emdp_drive.envs.reactive.ReactiveReplay` settings, or None (pure replay)."""
         self.num_slots = self.sim.num_slots
         self.backend = self._choose_backend(backend)
         self.threads = self._choose_threads(threads)
         batch = self.num_slots
-        info = self.demos.episode_info
-        self._ego_size = np.stack([info["ego_length"], info["ego_width"]], -1).astype(np.float64)
         t0 = np.array([log.t0 for log in self.logs])
         self._episode_t0 = t0[info["log_index"]] + info["start_step"] * dt
         self._episode_ids = [
@@ -332,6 +344,32 @@ class DrivingTask:
             self.single_action_space = gym.spaces.Discrete(len(self.meta_actions))
         size = self.observation_size
         self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
+
+    def _reactive_sim(
+        self, reactive: Any, kernel: EgoKernel, options: dict[str, Any]
+    ) -> ReactiveSim:
+        if not isinstance(reactive, ReactiveReplay):
+            raise ConfigError(
+                f"DrivingTask: 'reactive' must be a ReactiveReplay or None, got "
+                f"{type(reactive).__name__}; e.g. reactive=ReactiveReplay()"
+            )
+        replay = packed_replay(self.demos)
+        if replay is None:
+            raise ConfigError(
+                "DrivingTask: reactive replay needs demonstrations in the packed driving layout "
+                "(log_replay.to_demonstrations)"
+            )
+        return ReactiveSim(
+            self.demos, kernel, reactive=reactive, replay=replay, ego_size=self._ego_size,
+            **options,
+        )  # fmt: skip
+
+    @property
+    def reactive_state(self) -> ReactiveState | None:
+        """The slots' reactive vehicles (:class:`~emdp_drive.envs.reactive.ReactiveState`:
+        column, replay time, speed per place ``[B, M]``), or None without reactive replay."""
+        sim = self.sim
+        return sim.reactive if isinstance(sim, ReactiveSim) else None
 
     def _lane_segments(self) -> LaneSegments | None:
         if not self.observation_config.lane_features:

@@ -1,0 +1,604 @@
+"""Reactive replay: replayed vehicles that brake for an intruding ego and then rejoin their log.
+
+The pure eMDP (the paper's model, and the default) replays every other vehicle exactly as logged.
+With ``DrivingTask(..., reactive=ReactiveReplay())`` a bounded set of at most ``max_agents``
+vehicles per slot switches to IDM longitudinal control *along its own logged path* when the ego
+is ahead of it in its lane and IDM's desired gap says it must brake (as Waymax's IDM sim agents
+and nuPlan's reactive agents do); it returns to the log once it has caught up.
+
+**Time warp along the log.** A reactive vehicle of column ``n`` keeps a fractional replay time
+``u`` [steps, a column of the replay block] and a speed ``v`` [m/s]; its pose is the log's
+pose of column ``n`` at ``u`` (x, y linear between the two logged steps around ``u``, heading
+by the shorter arc, length and width of the earlier step), its speed is ``v``. Its lag behind
+the slot's clock is ``tau = t - u`` >= 0 [steps]. Each step, with the ego's state at ``t``:
+
+* *entry*: a replayed vehicle valid at ``t`` (not the ego's own column, not yet reactive)
+  becomes reactive, at ``u = t`` with its logged speed, when the ego's centre is ahead of it
+  along its heading, within ``lookahead`` [m] (bumper to bumper) and laterally within half
+  the two widths plus ``lateral_margin`` [m], the bumper gap ``s`` is below IDM's desired
+  gap ``s* = min_gap + max(0, v T + v dv / (2 sqrt(a b)))`` (``dv`` = its speed minus the ego's
+  speed along its heading) *and* ``s`` is at least ``intrusion`` [m] smaller than the gap to
+  the logged ego at t (inf when the logged ego is not ahead of it in its lane): a vehicle
+  reacts to what the ego does differently from the log, not to IDM disagreeing with the
+  logged driver (so expert replay stays pure replay). Candidates fill free places in column order; a slot's set is full
+  at ``max_agents`` (the rest stay pure replay);
+* *IDM*: ``acc = a (1 - (v / v0)^delta) - a (s* / s)^2`` (the second term only while the ego
+  is ahead as above; ``s`` and ``v0`` floored at 0.1), clipped to ``[-max_decel, a]``, where
+  the desired speed ``v0`` is the log's speed at ``u`` (so it keeps following the log) plus
+  ``catch_up_speed`` while it lags (``tau > 0``), so it catches up when clear;
+  ``v' = max(v + acc dt, 0)``;
+* *along the path*: ``u`` advances by the distance ``(v + v') dt / 2`` along the logged
+  polyline of column ``n``, never past ``t + 1`` (a vehicle is never ahead of its log) and so
+  never before where it entered (``u`` only grows: it cannot go before its first valid step
+  nor before the slot's window);
+* *exit*: when ``u`` reaches ``t + 1`` it is pure replay again (the exact logged pose and speed)
+  and leaves the set; when its logged track ends before it gets there (the next logged step is
+  invalid) it leaves the set too (it vanishes where the log has it vanish).
+
+Every consumer reads the displaced poses: the observation (K nearest, leader bands), the
+collision and proximity terms, user features (``FeatureInputs.others``), ``sim.unresponsive``
+and so the episode's ``info``. Only the ego is a leader of a reactive vehicle: a reactive
+vehicle lags behind its own logged pose, so its logged leader is never nearer than in the log;
+reactive vehicles do not react to each other.
+
+Both backends implement it: :func:`advance` and :func:`overlay` here (NumPy, vectorised over
+``[B, N]`` and ``[B, M]``), and the compiled kernels :func:`update_slot` and
+:func:`overlay_slot` that ``_fused.fused_step`` calls per slot; the tests hold them equal.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from enum import IntEnum
+from typing import Any
+
+import numpy as np
+
+from ..core import StitchedSim
+from ..errors import ConfigError
+
+try:
+    import numba
+
+    _AVAILABLE = True
+except ImportError:  # pragma: no cover - exercised only on machines without numba
+    numba = None
+    _AVAILABLE = False
+
+__all__ = ["RParam", "ReactiveReplay", "ReactiveSim", "ReactiveState", "advance", "overlay"]
+
+
+@dataclass(frozen=True, slots=True)
+class ReactiveReplay:
+    """Reactive replay's settings (the module docstring has the model). Textbook IDM values
+    (Treiber, Hennecke and Helbing 2000) for a car in traffic; pass others as needed.
+
+    Attributes:
+        max_agents: M, the most reactive vehicles per slot at once (memory ``[B, M]``).
+        min_gap: IDM's jam distance s0 [m].
+        time_headway: IDM's desired time headway T [s].
+        max_accel: IDM's acceleration a [m/s^2] (also the most it accelerates when catching up).
+        comfort_decel: IDM's comfortable deceleration b [m/s^2] (> 0).
+        max_decel: the hardest braking [m/s^2] (> 0; IDM's output is clipped to -max_decel).
+        delta: IDM's acceleration exponent (> 0).
+        lateral_margin: how far beyond half the two widths [m] the ego's centre may be to its
+            side and still count as in its lane (>= 0).
+        lookahead: how far ahead [m] (bumper to bumper) the ego is reacted to (> 0).
+        catch_up_speed: how much faster than its log [m/s] a lagging vehicle wants to drive
+            while nothing blocks it (> 0, or it never rejoins its log).
+        intrusion: how much closer [m] than the logged ego the ego must be for a vehicle to
+            start reacting (>= 0).
+    """
+
+    max_agents: int = 8
+    min_gap: float = 2.0
+    time_headway: float = 1.5
+    max_accel: float = 1.5
+    comfort_decel: float = 2.0
+    max_decel: float = 8.0
+    delta: float = 4.0
+    lateral_margin: float = 0.3
+    lookahead: float = 60.0
+    catch_up_speed: float = 2.0
+    intrusion: float = 1.0
+
+    def __post_init__(self) -> None:
+        if (
+            isinstance(self.max_agents, bool)
+            or not isinstance(self.max_agents, int | np.integer)
+            or not 1 <= int(self.max_agents) <= 256
+        ):
+            raise ConfigError(
+                f"ReactiveReplay: 'max_agents' must be an int in 1..256, got {self.max_agents!r}"
+            )
+        positive: tuple[str, ...] = (
+            "time_headway",
+            "max_accel",
+            "comfort_decel",
+            "max_decel",
+            "delta",
+        )
+        positive += ("lookahead", "catch_up_speed")
+        for item in fields(self):
+            if item.name == "max_agents":
+                continue
+            value = getattr(self, item.name)
+            if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+                raise ConfigError(f"ReactiveReplay: {item.name!r} must be a number, got {value!r}")
+            if not math.isfinite(float(value)):
+                raise ConfigError(
+                    f"ReactiveReplay: {item.name!r} must be finite, got {value!r}; pass a "
+                    f"finite value (default {item.default})"
+                )
+            if item.name in positive and float(value) <= 0:
+                raise ConfigError(
+                    f"ReactiveReplay: {item.name!r} must be > 0, got {value!r} "
+                    f"(default {item.default})"
+                )
+            if item.name not in positive and float(value) < 0:
+                raise ConfigError(
+                    f"ReactiveReplay: {item.name!r} must be >= 0, got {value!r} "
+                    f"(default {item.default})"
+                )
+
+    def packed(self, dt: float) -> np.ndarray:
+        """The float64 parameter vector of the kernels (:class:`RParam` slots) for log step
+        ``dt`` [s]."""
+        out = np.zeros(len(RParam))
+        out[RParam.ON] = 1.0
+        out[RParam.MIN_GAP] = self.min_gap
+        out[RParam.HEADWAY] = self.time_headway
+        out[RParam.ACCEL] = self.max_accel
+        out[RParam.COMFORT] = self.comfort_decel
+        out[RParam.MAX_DECEL] = self.max_decel
+        out[RParam.DELTA] = self.delta
+        out[RParam.MARGIN] = self.lateral_margin
+        out[RParam.LOOKAHEAD] = self.lookahead
+        out[RParam.CATCH_UP] = self.catch_up_speed
+        out[RParam.DT] = dt
+        out[RParam.INTRUSION] = self.intrusion
+        return out
+
+
+class RParam(IntEnum):
+    """Slots of the float64 reactive-parameter vector (:meth:`ReactiveReplay.packed`)."""
+
+    ON = 0  # 1: reactive replay on (0: the stub of a task without it)
+    MIN_GAP = 1
+    HEADWAY = 2
+    ACCEL = 3
+    COMFORT = 4
+    MAX_DECEL = 5
+    DELTA = 6
+    MARGIN = 7
+    LOOKAHEAD = 8
+    CATCH_UP = 9
+    DT = 10
+    INTRUSION = 11
+
+
+_TWO_PI = 2.0 * math.pi
+_FLOOR = 0.1  # [m] and [m/s]: the smallest gap and desired speed IDM divides by
+_BACK = 1e-9  # [steps]: within this of t + 1 a vehicle is back on its log
+
+
+@dataclass(frozen=True, slots=True)
+class ReactiveState:
+    """The reactive vehicles of B slots, M places each (written in place by both backends).
+
+    Attributes:
+        column: ``[B, M]`` int64 replay column of each place, -1 when free.
+        time: ``[B, M]`` float64 its replay time u [steps, a column of the replay block].
+        speed: ``[B, M]`` float64 its speed v [m/s].
+    """
+
+    column: np.ndarray
+    time: np.ndarray
+    speed: np.ndarray
+
+    @classmethod
+    def empty(cls, num_slots: int, max_agents: int) -> ReactiveState:
+        shape = (num_slots, max_agents)
+        return cls(np.full(shape, -1, np.int64), np.zeros(shape), np.zeros(shape))
+
+    def clear(self, mask: np.ndarray) -> None:
+        """Free every place of the slots in ``mask`` [B] bool (a reset)."""
+        self.column[mask] = -1
+        self.time[mask] = 0.0
+        self.speed[mask] = 0.0
+
+    def lag(self, block_column: np.ndarray) -> np.ndarray:
+        """``[B, M]`` tau = t - u [steps] for the slots' current replay columns ``[B]`` (0 for
+        free places)."""
+        return np.where(self.column >= 0, block_column[:, None] - self.time, 0.0)
+
+
+# -- the model, one vehicle (compiled; the NumPy functions below are the same arithmetic) --------
+
+
+def _wrap(angle: float) -> float:
+    """Angle [rad] into [-pi, pi) (``_fused._wrap``)."""
+    return angle - _TWO_PI * math.floor((angle + math.pi) / _TWO_PI)
+
+
+def _ego_gap(x, y, cos_e, sin_e, ego_speed, ego_length, ego_width, ox, oy, oc, os_, ol, ow, v,
+             margin, lookahead):  # fmt: skip
+    """(bumper gap [m], closing speed [m/s]) from a vehicle at (ox, oy) with heading cos/sin
+    (oc, os_), box ol x ow [m] and speed v [m/s] to the ego ahead of it; gap inf when the ego
+    is not ahead of it in its lane within ``lookahead``."""
+    dx, dy = x - ox, y - oy
+    along = dx * oc + dy * os_
+    lateral = -dx * os_ + dy * oc
+    gap = along - 0.5 * (ol + ego_length)
+    closing = v - ego_speed * (cos_e * oc + sin_e * os_)
+    if along > 0 and gap < lookahead and abs(lateral) < 0.5 * (ow + ego_width) + margin:
+        return gap, closing
+    return math.inf, closing
+
+
+def _desired_gap(v, closing, rp):
+    """IDM's s* [m] at speed v [m/s] closing at ``closing`` [m/s]."""
+    root = 2.0 * math.sqrt(rp[RParam.ACCEL] * rp[RParam.COMFORT])
+    return rp[RParam.MIN_GAP] + max(0.0, v * rp[RParam.HEADWAY] + v * closing / root)
+
+
+def _pose(replay, row, k, f, n):
+    """(x, y, heading, cos, sin, logged speed, length, width) of column n at replay time k + f."""
+    x, y, h = replay[row, k, n, 0], replay[row, k, n, 1], replay[row, k, n, 2]
+    c, s, v = replay[row, k, n, 6], replay[row, k, n, 7], replay[row, k, n, 3]
+    if f > 0:
+        x = x + f * (replay[row, k + 1, n, 0] - x)
+        y = y + f * (replay[row, k + 1, n, 1] - y)
+        h = _wrap(h + f * _wrap(replay[row, k + 1, n, 2] - h))
+        c, s = math.cos(h), math.sin(h)
+        v = v + f * (replay[row, k + 1, n, 3] - v)
+    return x, y, h, c, s, v, replay[row, k, n, 4], replay[row, k, n, 5]
+
+
+def update_slot(b, x, y, heading, speed, ex, ey, ego_length, ego_width, replay, replay_valid,
+                row, col, own, rp, column, time, speeds):  # fmt: skip
+    """Slot b's reactive step from replay column ``col`` (its clock t) to ``col + 1``, with the
+    ego at (x, y) [m], ``heading`` [rad], ``speed`` [m/s] and box ego_length x ego_width [m]
+    at t and the logged ego at (ex, ey) [m]: entry, IDM, the advance along each path and exit (module docstring), in place in
+    ``column``/``time``/``speeds`` [B, M]."""
+    places = column.shape[1]
+    cos_e, sin_e = math.cos(heading), math.sin(heading)
+    margin, lookahead = rp[RParam.MARGIN], rp[RParam.LOOKAHEAD]
+    free = 0
+    for m in range(places):
+        free += column[b, m] < 0
+    if free > 0:
+        for n in range(replay.shape[2]):
+            if n == own or not replay_valid[row, col, n]:
+                continue
+            member = False
+            for m in range(places):
+                member |= column[b, m] == n
+            if member:
+                continue
+            v = replay[row, col, n, 3]
+            gap, closing = _ego_gap(
+                x, y, cos_e, sin_e, speed, ego_length, ego_width, replay[row, col, n, 0],
+                replay[row, col, n, 1], replay[row, col, n, 6], replay[row, col, n, 7],
+                replay[row, col, n, 4], replay[row, col, n, 5], v, margin, lookahead,
+            )  # fmt: skip
+            logged, _ = _ego_gap(
+                ex, ey, cos_e, sin_e, speed, ego_length, ego_width, replay[row, col, n, 0],
+                replay[row, col, n, 1], replay[row, col, n, 6], replay[row, col, n, 7],
+                replay[row, col, n, 4], replay[row, col, n, 5], v, margin, lookahead,
+            )  # fmt: skip
+            intrudes = gap < logged - rp[RParam.INTRUSION]
+            if intrudes and gap < _desired_gap(v, closing, rp):
+                for m in range(places):
+                    if column[b, m] < 0:
+                        column[b, m] = n
+                        time[b, m] = col
+                        speeds[b, m] = v
+                        break
+                free -= 1
+                if free == 0:
+                    break
+    accel, max_decel, delta = rp[RParam.ACCEL], rp[RParam.MAX_DECEL], rp[RParam.DELTA]
+    dt = rp[RParam.DT]
+    target = col + 1.0
+    for m in range(places):
+        n = column[b, m]
+        if n < 0:
+            continue
+        u, v = time[b, m], speeds[b, m]
+        k = np.int64(math.floor(u))
+        ox, oy, _h, oc, os_, v_log, ol, ow = _pose(replay, row, k, u - k, n)
+        gap, closing = _ego_gap(
+            x, y, cos_e, sin_e, speed, ego_length, ego_width, ox, oy, oc, os_, ol, ow, v,
+            margin, lookahead,
+        )  # fmt: skip
+        wanted = v_log + (rp[RParam.CATCH_UP] if col - u > _BACK else 0.0)
+        acc = accel * (1.0 - (v / max(wanted, _FLOOR)) ** delta)
+        if gap < math.inf:
+            ratio = _desired_gap(v, closing, rp) / max(gap, _FLOOR)
+            acc -= accel * ratio * ratio
+        acc = min(max(acc, -max_decel), accel)
+        v_new = max(v + acc * dt, 0.0)
+        d = 0.5 * (v + v_new) * dt
+        dropped = False
+        while d > 0 and u < target:
+            k = np.int64(math.floor(u))
+            f = u - k
+            if not replay_valid[row, k + 1, n]:
+                dropped = True
+                break
+            seg = math.hypot(
+                replay[row, k + 1, n, 0] - replay[row, k, n, 0],
+                replay[row, k + 1, n, 1] - replay[row, k, n, 1],
+            )
+            rest = (1.0 - f) * seg
+            if d >= rest:
+                d -= rest
+                u = k + 1.0
+            else:
+                u = u + d / seg
+                d = 0.0
+        if dropped or u >= target - _BACK:
+            column[b, m] = -1
+            time[b, m] = 0.0
+            speeds[b, m] = 0.0
+        else:
+            time[b, m] = u
+            speeds[b, m] = v_new
+
+
+def overlay_slot(b, w, replay, replay_valid, row, col, column, time, speeds, out, out_valid):
+    """Whether slot b has reactive vehicles; then ``out[w, 0]`` / ``out_valid[w, 0]`` [N, 8] /
+    [N] hold replay row (row, col) with theirs at their displaced poses (the compiled scan then
+    reads this row instead of the log's)."""
+    places = column.shape[1]
+    count = 0
+    for m in range(places):
+        count += column[b, m] >= 0
+    if count == 0:
+        return False
+    for n in range(replay.shape[2]):
+        out_valid[w, 0, n] = replay_valid[row, col, n]
+        for f in range(8):
+            out[w, 0, n, f] = replay[row, col, n, f]
+    for m in range(places):
+        n = column[b, m]
+        if n < 0:
+            continue
+        u = time[b, m]
+        k = np.int64(math.floor(u))
+        ox, oy, oh, oc, os_, _v, ol, ow = _pose(replay, row, k, u - k, n)
+        out[w, 0, n, 0], out[w, 0, n, 1], out[w, 0, n, 2] = ox, oy, oh
+        out[w, 0, n, 3], out[w, 0, n, 4], out[w, 0, n, 5] = speeds[b, m], ol, ow
+        out[w, 0, n, 6], out[w, 0, n, 7] = oc, os_
+        out_valid[w, 0, n] = True
+    return True
+
+
+if _AVAILABLE:
+    _jit = {"cache": True, "error_model": "numpy"}
+    _wrap = numba.njit(inline="always", **_jit)(_wrap)
+    _ego_gap = numba.njit(inline="always", **_jit)(_ego_gap)
+    _desired_gap = numba.njit(inline="always", **_jit)(_desired_gap)
+    _pose = numba.njit(inline="always", **_jit)(_pose)
+    update_slot = numba.njit(**_jit)(update_slot)
+    overlay_slot = numba.njit(**_jit)(overlay_slot)
+
+
+# -- NumPy: the same model vectorised over slots and vehicles ------------------------------------
+
+
+def _wrap_np(angle: np.ndarray) -> np.ndarray:
+    return angle - _TWO_PI * np.floor((angle + math.pi) / _TWO_PI)
+
+
+def _ego_gap_np(ego, ego_size, ox, oy, oc, os_, ol, ow, v, rp):
+    """:func:`_ego_gap` over ``[B, X]`` vehicles of B slots (ego ``[B, 4]``, size ``[B, 2]``)."""
+    x, y = ego[:, 0:1], ego[:, 1:2]
+    cos_e, sin_e = np.cos(ego[:, 2:3]), np.sin(ego[:, 2:3])
+    dx, dy = x - ox, y - oy
+    along = dx * oc + dy * os_
+    lateral = -dx * os_ + dy * oc
+    gap = along - 0.5 * (ol + ego_size[:, 0:1])
+    closing = v - ego[:, 3:4] * (cos_e * oc + sin_e * os_)
+    band = 0.5 * (ow + ego_size[:, 1:2]) + rp[RParam.MARGIN]
+    ahead = (along > 0) & (gap < rp[RParam.LOOKAHEAD]) & (np.abs(lateral) < band)
+    return np.where(ahead, gap, np.inf), closing
+
+
+def _desired_gap_np(v, closing, rp):
+    root = 2.0 * math.sqrt(rp[RParam.ACCEL] * rp[RParam.COMFORT])
+    return rp[RParam.MIN_GAP] + np.maximum(0.0, v * rp[RParam.HEADWAY] + v * closing / root)
+
+
+def _pose_np(replay, rows, k, f, n):
+    """:func:`_pose` over ``[B, M]`` (rows ``[B, 1]``, k, f, n ``[B, M]``): the 8 channels
+    (x, y, heading, logged speed, length, width, cos, sin) as ``[B, M, 8]``."""
+    r0 = replay[rows, k, n]
+    r1 = replay[rows, np.minimum(k + 1, replay.shape[1] - 1), n]
+    out = r0.copy()
+    frac = f > 0
+    for c in (0, 1, 3):
+        out[..., c] = np.where(frac, r0[..., c] + f * (r1[..., c] - r0[..., c]), r0[..., c])
+    heading = _wrap_np(r0[..., 2] + f * _wrap_np(r1[..., 2] - r0[..., 2]))
+    out[..., 2] = np.where(frac, heading, r0[..., 2])
+    out[..., 6] = np.where(frac, np.cos(heading), r0[..., 6])
+    out[..., 7] = np.where(frac, np.sin(heading), r0[..., 7])
+    return out
+
+
+def advance(
+    state: ReactiveState,
+    rp: np.ndarray,
+    replay: np.ndarray,
+    replay_valid: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    own: np.ndarray,
+    ego: np.ndarray,
+    expert: np.ndarray,
+    ego_size: np.ndarray,
+    active: np.ndarray,
+) -> None:
+    """:func:`update_slot` for every active slot at once: B slots at replay (rows [B], cols [B])
+    (their clock t), egos ``ego`` [B, 4] (the logged ones ``expert`` [B, 4]) of size ``ego_size`` [B, 2] at t, own columns ``own``
+    [B] (-1: none), ``active`` [B] bool; the packed replay [S, T, N, 8] and its mask."""
+    batch = state.column.shape[0]
+    num = replay.shape[2]
+    slot = np.arange(batch)
+    # entry: the log's vehicles at t that must brake for the ego, in column order
+    record = replay[rows, cols]  # [B, N, 8]
+    valid = replay_valid[rows, cols] & active[:, None]
+    valid[slot[own >= 0], own[own >= 0]] = False
+    taken = state.column >= 0
+    member = np.zeros((batch, num), bool)
+    member[np.nonzero(taken)[0], state.column[taken]] = True
+    v_log = record[..., 3]
+    gap, closing = _ego_gap_np(
+        ego, ego_size, record[..., 0], record[..., 1], record[..., 6], record[..., 7],
+        record[..., 4], record[..., 5], v_log, rp,
+    )  # fmt: skip
+    logged_ego = np.concatenate([expert[:, :2], ego[:, 2:4]], axis=1)
+    logged, _ = _ego_gap_np(
+        logged_ego, ego_size, record[..., 0], record[..., 1], record[..., 6], record[..., 7],
+        record[..., 4], record[..., 5], v_log, rp,
+    )  # fmt: skip
+    intrudes = gap < logged - rp[RParam.INTRUSION]
+    candidate = valid & ~member & intrudes & (gap < _desired_gap_np(v_log, closing, rp))
+    free = ~taken
+    rank = np.cumsum(free, axis=1) - 1  # the r-th free place takes the r-th candidate
+    order = np.argsort(~candidate, axis=1, kind="stable")  # candidates first, by column
+    chosen = np.take_along_axis(order, np.clip(rank, 0, num - 1), axis=1)
+    enter = free & (rank < candidate.sum(axis=1)[:, None])
+    state.column[enter] = chosen[enter]
+    state.time[enter] = np.broadcast_to(cols[:, None], enter.shape)[enter]
+    state.speed[enter] = np.take_along_axis(v_log, np.clip(chosen, 0, num - 1), axis=1)[enter]
+    # IDM along the path
+    agent = (state.column >= 0) & active[:, None]
+    if not agent.any():
+        return
+    n = np.where(agent, state.column, 0)
+    row2 = rows[:, None]
+    u, v = state.time.copy(), state.speed.copy()
+    k = np.floor(u).astype(np.int64)
+    pose = _pose_np(replay, row2, k, u - k, n)
+    gap, closing = _ego_gap_np(
+        ego, ego_size, pose[..., 0], pose[..., 1], pose[..., 6], pose[..., 7], pose[..., 4],
+        pose[..., 5], v, rp,
+    )  # fmt: skip
+    col2 = cols[:, None].astype(np.float64)
+    wanted = pose[..., 3] + np.where(col2 - u > _BACK, rp[RParam.CATCH_UP], 0.0)
+    accel = rp[RParam.ACCEL]
+    acc = accel * (1.0 - (v / np.maximum(wanted, _FLOOR)) ** rp[RParam.DELTA])
+    blocked = gap < np.inf
+    ratio = _desired_gap_np(v, closing, rp) / np.maximum(np.where(blocked, gap, 1.0), _FLOOR)
+    acc = np.where(blocked, acc - accel * ratio * ratio, acc)
+    acc = np.minimum(np.maximum(acc, -rp[RParam.MAX_DECEL]), accel)
+    v_new = np.maximum(v + acc * rp[RParam.DT], 0.0)
+    d = 0.5 * (v + v_new) * rp[RParam.DT]
+    target = col2 + 1.0
+    dropped = np.zeros_like(agent)
+    walking = agent & (d > 0) & (u < target)
+    last = replay.shape[1] - 1
+    while walking.any():  # a segment of the logged path per pass, all walking vehicles at once
+        k = np.floor(u).astype(np.int64)
+        f = u - k
+        k1 = np.minimum(k + 1, last)
+        ends = walking & ~replay_valid[row2, k1, n]
+        dropped |= ends
+        walking &= ~ends
+        p0, p1 = replay[row2, k, n], replay[row2, k1, n]
+        seg = np.hypot(p1[..., 0] - p0[..., 0], p1[..., 1] - p0[..., 1])
+        rest = (1.0 - f) * seg
+        full = walking & (d >= rest)
+        part = walking & ~full
+        step = np.divide(d, seg, out=np.zeros_like(d), where=part)
+        u = np.where(full, k + 1.0, np.where(part, u + step, u))
+        d = np.where(full, d - rest, np.where(part, 0.0, d))
+        walking = full & (d > 0) & (u < target)
+    back = agent & (dropped | (u >= target - _BACK))
+    stay = agent & ~back
+    state.column[back] = -1
+    state.time[back] = 0.0
+    state.speed[back] = 0.0
+    state.time[stay] = u[stay]
+    state.speed[stay] = v_new[stay]
+
+
+def overlay(
+    state: ReactiveState, replay: np.ndarray, rows: np.ndarray, buffers: dict[str, np.ndarray]
+) -> None:
+    """Write every reactive vehicle's displaced pose into the gathered replay ``buffers``
+    (``StitchedSim.unresponsive``: name -> [B, N]) of slots at replay rows ``rows`` [B]."""
+    taken = state.column >= 0
+    if not taken.any():
+        return
+    slot, place = np.nonzero(taken)
+    n = state.column[slot, place]
+    u = state.time[slot, place]
+    k = np.floor(u).astype(np.int64)
+    pose = _pose_np(replay, rows[slot], k, u - k, n)
+    for name, channel in (("x", 0), ("y", 1), ("heading", 2), ("length", 4), ("width", 5)):
+        buffers[name][slot, n] = pose[..., channel]
+    buffers["speed"][slot, n] = state.speed[slot, place]
+    buffers["valid"][slot, n] = True
+
+
+class ReactiveSim(StitchedSim):
+    """:class:`~emdp_drive.core.StitchedSim` whose replayed vehicles react (module docstring):
+    the reactive state advances with each step and overlays every gather of the replay, so
+    ``unresponsive`` and every term read the displaced poses. ``DrivingTask(reactive=...)``
+    makes one; the compiled backend advances the same :attr:`reactive` state itself."""
+
+    def __init__(
+        self,
+        *args: Any,
+        reactive: ReactiveReplay,
+        replay: np.ndarray,
+        ego_size: np.ndarray,
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(*args, **kwargs)
+        self.settings = reactive
+        self.reactive = ReactiveState.empty(self.num_slots, int(reactive.max_agents))
+        """The slots' reactive vehicles (read and written by both backends)."""
+        self.reactive_params = reactive.packed(float(self.kernel_dt()))
+        self._replay = replay  # [S, T, N, 8] packed (log_replay.packed_replay)
+        self._ego_size = ego_size  # [E, 2] each episode's ego (length, width) [m]
+
+    def kernel_dt(self) -> float:
+        """The log step [s] (the kernel's)."""
+        return float(self.kernel.dt)
+
+    def replay_columns(self) -> tuple[np.ndarray, np.ndarray]:
+        """(rows [B], cols [B]): each slot's current row and column of the replay block."""
+        demos = self.demos
+        assert demos.source is not None and demos.offset is not None
+        return demos.source[self.episode], demos.offset[self.episode] + self.step_index
+
+    def advance_reactive(self, active: np.ndarray | None) -> None:
+        """The reactive step from each active slot's current step to the next (NumPy)."""
+        rows, cols = self.replay_columns()
+        own = self.demos.self_index
+        own = np.full(self.num_slots, -1) if own is None else own[self.episode]
+        mask = np.ones(self.num_slots, bool) if active is None else np.asarray(active, bool)
+        advance(
+            self.reactive, self.reactive_params, self._replay, self.demos.unresponsive["valid"],
+            rows, cols, own, self.responsive, self.expert, self._ego_size[self.episode], mask,
+        )  # fmt: skip
+
+    def step(self, action: np.ndarray, active: np.ndarray | None = None) -> Any:
+        pending = self.needs_reset_flags if active is None else self.needs_reset_flags & active
+        if not np.any(pending):  # else the step below raises and nothing moves
+            self.advance_reactive(active)
+        return super().step(action, active)
+
+    def reset(self, mask: np.ndarray | None = None, **pin: Any) -> np.ndarray:
+        self.reactive.clear(self.reset_mask(mask))
+        return super().reset(mask, **pin)
+
+    def _gather_all(self) -> None:
+        super()._gather_all()
+        rows, _ = self.replay_columns()
+        overlay(self.reactive, self._replay, rows, self._unresponsive)

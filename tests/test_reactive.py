@@ -1,0 +1,287 @@
+"""Reactive replay (``emdp_drive.envs.reactive``): an intruding ego makes its follower brake
+along its logged path and the follower rejoins its log once the ego is gone; the NumPy and the
+compiled paths agree; with it off the rollouts are today's, bit for bit; bad settings are named.
+
+Regenerate the pure-replay golden (only when the pure eMDP is meant to change) with
+``python tests/test_reactive.py --write-golden``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from emdp_drive.envs import DrivingTask, _fused
+from emdp_drive.envs.reactive import ReactiveReplay
+from emdp_drive.errors import ConfigError
+from emdp_drive.log_replay import DrivingLog
+from emdp_drive.shaping import CollisionTermination, ProximityCost, position_log_distance
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from test_fused_scan import dense_mixed_log
+
+needs_numba = pytest.mark.skipif(not _fused.AVAILABLE, reason="numba is not installed")
+GOLDEN = Path(__file__).resolve().parent / "golden" / "driving" / "pure_replay.npz"
+TERMS = dict(
+    reward_terms=(
+        position_log_distance(),
+        ProximityCost(min_gap=3.0, time_headway=1.5, min_lateral_gap=0.8, weight=1.0),
+    ),
+    terminations=(CollisionTermination(),),
+)
+
+
+def one_lane_log(steps: int = 320, speed: float = 10.0) -> DrivingLog:
+    """Three cars 12 m apart in one lane along +x at ``speed`` [m/s]: the ego (``lead``, in the
+    middle), its follower (``follower``, behind) and a car ahead (``front``)."""
+    t = np.arange(steps)[:, None] * 0.1
+    x = speed * t + np.array([0.0, 12.0, 24.0])[None, :]
+    zeros = np.zeros_like(x)
+    return DrivingLog.create(
+        x=x,
+        y=zeros,
+        heading=zeros,
+        speed=zeros + speed,
+        length=np.full(3, 4.5),
+        width=np.full(3, 1.8),
+        valid=np.ones(x.shape, bool),
+        ids=["follower", "lead", "front"],
+        dt=0.1,
+    )
+
+
+def brake_then_leave(t: int) -> np.ndarray:
+    """The scripted ego: brake hard for 1.5 s, then steer out of the lane to the left and
+    speed up, then drive straight on in the other lane."""
+    if t < 15:
+        return np.array([[-1.0, 0.0]])
+    if t < 25:
+        return np.array([[1.0, 0.6]])
+    if t < 35:
+        return np.array([[1.0, -0.6]])
+    return np.array([[0.5, 0.0]])
+
+
+def scripted_run(backend: str, reactive: ReactiveReplay | None, steps: int = 300):
+    task = DrivingTask(
+        one_lane_log(),
+        ego="lead",
+        backend=backend,
+        reactive=reactive,
+        reward_terms=(position_log_distance(),),
+        terminations=(),
+    )
+    task.reset(episode=0, start=0)
+    follower = []  # (x, speed) of the follower as the env shows it
+    collided = []
+    for t in range(steps):
+        task.step(task.physical_action(brake_then_leave(t)))
+        others = task.sim.unresponsive
+        follower.append((float(others["x"][0, 0]), float(others["speed"][0, 0])))
+        collided.append(bool(task.collided()[0]))
+    return task, np.array(follower), np.array(collided)
+
+
+BACKENDS = ["numpy", pytest.param("numba", marks=needs_numba)]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_an_intruding_ego_makes_its_follower_brake_and_it_rejoins_the_log(backend):
+    log = one_lane_log()
+    logged_x = log.x[1:301, 0]
+    _, pure, pure_hit = scripted_run(backend, None)
+    task, reactive, hit = scripted_run(backend, ReactiveReplay())
+    # pure replay: the follower drives on as logged and runs into the braking ego
+    np.testing.assert_array_equal(pure[:, 0], logged_x)
+    assert pure_hit.any()
+    # reactive: it brakes (slower than the log, behind its logged position), never hits the ego
+    assert not hit.any()
+    assert pure[:, 1].min() == 10.0 and reactive[:, 1].min() < 5.0
+    lag = logged_x - reactive[:, 0]
+    assert lag.max() > 5.0 and np.all(lag >= -1e-9)
+    # ... and once the ego has left its lane it catches up and is exactly on its log again
+    peak = int(np.argmax(lag))
+    back = peak + int(np.argmax(lag[peak:] <= 0))
+    assert 35 < peak < back < 290 and np.all(lag[back:] == 0.0)
+    np.testing.assert_array_equal(reactive[back:, 1], 10.0)
+    assert np.all(task.reactive_state.column == -1)
+
+
+def test_expert_replay_stays_pure_replay():
+    """An ego that drives its log intrudes on no one: reactive replay changes nothing."""
+    log = one_lane_log()
+    task = DrivingTask(log, ego="lead", backend="numpy", reactive=ReactiveReplay())
+    task.reset(episode=0, start=0)
+    for t in range(100):
+        task.step(task.physical_action(task.expert_action()))
+        others = task.sim.unresponsive
+        np.testing.assert_array_equal(others["x"][0, [0, 2]], log.x[t + 1, [0, 2]])
+        np.testing.assert_array_equal(others["speed"][0, [0, 2]], log.speed[t + 1, [0, 2]])
+        assert np.all(task.reactive_state.column == -1)
+
+
+def test_reset_clears_a_slots_reactive_vehicles():
+    task = DrivingTask(one_lane_log(), ego="lead", backend="numpy", reactive=ReactiveReplay())
+    task.reset(episode=0, start=0)
+    for t in range(10):
+        task.step(task.physical_action(brake_then_leave(t)))
+    assert (task.reactive_state.column >= 0).sum() == 1
+    task.reset(episode=0, start=3)
+    assert np.all(task.reactive_state.column == -1)
+    np.testing.assert_array_equal(task.sim.unresponsive["x"][0], one_lane_log().x[3])
+
+
+def compare_backends(reactive, steps_per_action=1, slots=48, steps=50, threads=1, seed=0):
+    """Step a NumPy and a compiled reactive task with the same random actions and autoreset;
+    returns how many (slot, step) pairs had reactive vehicles."""
+    rng = np.random.default_rng(seed)
+    logs = [dense_mixed_log(seed)]
+    kwargs = dict(ego="all", num_slots=slots, seed=3, reactive=reactive, **TERMS)
+    numpy_task = DrivingTask(logs, backend="numpy", steps_per_action=steps_per_action, **kwargs)
+    compiled = DrivingTask(
+        logs, backend="numba", steps_per_action=steps_per_action, threads=threads, **kwargs
+    )
+    tasks = (numpy_task, compiled)
+    for task in tasks:
+        task.reset()
+    reacting = 0
+    for _ in range(steps):
+        # mostly braking: the egos fall back into the traffic behind them
+        actions = rng.uniform(-1, 0.3, (slots, 2)) * np.array([1.0, 0.3])
+        out = [task.step(task.physical_action(actions)) for task in tasks]
+        a, b = (task.reactive_state for task in tasks)
+        np.testing.assert_array_equal(a.column, b.column)
+        np.testing.assert_allclose(a.time, b.time, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(a.speed, b.speed, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(tasks[0].observe(), tasks[1].observe(), rtol=0, atol=1e-6)
+        np.testing.assert_allclose(out[0][0], out[1][0], atol=1e-9)
+        for k in (1, 2):
+            np.testing.assert_array_equal(out[0][k], out[1][k])
+        for name in ("proximity", "collision", "log_distance"):
+            key = next(n for n in out[0][3] if n.startswith(name.split("_")[0]))
+            np.testing.assert_allclose(out[0][3][key], out[1][3][key], atol=1e-9)
+        np.testing.assert_array_equal(tasks[0].collided(), tasks[1].collided())
+        for key in ("x", "y", "heading", "speed", "valid"):
+            np.testing.assert_allclose(
+                tasks[0].sim.unresponsive[key], tasks[1].sim.unresponsive[key], atol=1e-9
+            )
+        reacting += int((a.column >= 0).sum())
+        done = out[0][1] | out[0][2]
+        for task in tasks:
+            task.reset(done)
+    return reacting
+
+
+@needs_numba
+@pytest.mark.parametrize("steps_per_action", [1, 3])
+def test_compiled_reactive_replay_equals_the_numpy_path(steps_per_action):
+    reacting = compare_backends(ReactiveReplay(max_agents=3), steps_per_action)
+    assert reacting > 50  # vehicles did react, often
+
+
+@needs_numba
+@pytest.mark.slow
+def test_parallel_compiled_reactive_replay_equals_the_numpy_path():
+    if _fused.threads() < 2:
+        pytest.skip("NUMBA_NUM_THREADS < 2")
+    assert compare_backends(ReactiveReplay(), slots=32, steps=30, threads=2, seed=1) > 20
+
+
+@needs_numba
+def test_compiled_reactive_replay_on_an_indexed_replay_equals_the_numpy_path():
+    """A replay with the spatial index (>= INDEX_MIN_VEHICLES columns): slots with reactive
+    vehicles scan their displaced row whole, the others go through the index."""
+    vehicles = _fused.INDEX_MIN_VEHICLES + 4
+    rng = np.random.default_rng(4)
+    logs = [dense_mixed_log(4, vehicles=vehicles)]
+    kwargs = dict(ego="all", num_slots=24, seed=1, reactive=ReactiveReplay(), **TERMS)
+    tasks = [DrivingTask(logs, backend=b, **kwargs) for b in ("numpy", "numba")]
+    assert tasks[1].spatial_index is not None
+    reacting = 0
+    for task in tasks:
+        task.reset()
+    for _ in range(30):
+        actions = rng.uniform(-1, 0.2, (24, 2)) * np.array([1.0, 0.2])
+        out = [task.step(task.physical_action(actions)) for task in tasks]
+        np.testing.assert_allclose(tasks[0].observe(), tasks[1].observe(), rtol=0, atol=1e-6)
+        np.testing.assert_allclose(out[0][0], out[1][0], atol=1e-9)
+        np.testing.assert_array_equal(tasks[0].collided(), tasks[1].collided())
+        reacting += int((tasks[1].reactive_state.column >= 0).sum())
+        for task in tasks:
+            task.reset(out[0][1] | out[0][2])
+    assert reacting > 10
+
+
+def pure_rollout(backend: str) -> dict[str, np.ndarray]:
+    """A fixed autoreset rollout of the pure eMDP (no reactive argument): what the golden holds."""
+    rng = np.random.default_rng(11)
+    task = DrivingTask(
+        [dense_mixed_log(5)], ego="all", num_slots=16, seed=9, backend=backend, **TERMS
+    )
+    task.reset()
+    obs, rewards, flags = [], [], []
+    for _ in range(40):
+        actions = rng.uniform(-1, 1, (16, 2))
+        reward, terminated, truncated, _ = task.step(task.physical_action(actions))
+        obs.append(task.observe().copy())
+        rewards.append(reward)
+        flags.append(np.stack([terminated, truncated, task.collided()]))
+        task.reset(terminated | truncated)
+    return {"obs": np.stack(obs), "reward": np.stack(rewards), "flags": np.stack(flags)}
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_without_reactive_the_rollouts_are_todays_bit_for_bit(backend):
+    golden = np.load(GOLDEN)
+    rollout = pure_rollout(backend)
+    for key, value in rollout.items():
+        # the golden was written by the NumPy path; the compiled one matches it to 1e-6
+        if backend == "numpy" or key == "flags":
+            np.testing.assert_array_equal(value, golden[key], err_msg=key)
+        else:
+            np.testing.assert_allclose(value, golden[key], rtol=0, atol=1e-6, err_msg=key)
+    if backend == "numba":
+        np.testing.assert_array_equal(rollout["obs"], golden["obs_numba"])
+        np.testing.assert_array_equal(rollout["reward"], golden["reward_numba"])
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("max_agents", 0),
+        ("max_agents", 2.5),
+        ("min_gap", -1.0),
+        ("time_headway", 0.0),
+        ("comfort_decel", -2.0),
+        ("max_decel", float("nan")),
+        ("delta", "4"),
+        ("catch_up_speed", 0.0),
+        ("lookahead", float("inf")),
+        ("intrusion", -0.5),
+    ],
+)
+def test_bad_settings_are_named_by_field(field, value):
+    with pytest.raises(ConfigError, match=f"ReactiveReplay: '{field}'"):
+        ReactiveReplay(**{field: value})
+
+
+def test_reactive_must_be_a_reactive_replay():
+    with pytest.raises(ConfigError, match="'reactive' must be a ReactiveReplay"):
+        DrivingTask(one_lane_log(), reactive={"max_agents": 4})  # type: ignore[arg-type]
+
+
+if __name__ == "__main__" and "--write-golden" in sys.argv:
+    from emdp_drive._atomic import atomic_write_bytes
+
+    GOLDEN.parent.mkdir(parents=True, exist_ok=True)
+    numpy_run, numba_run = pure_rollout("numpy"), pure_rollout("numba")
+    import io
+
+    buffer = io.BytesIO()
+    np.savez_compressed(
+        buffer, **numpy_run, obs_numba=numba_run["obs"], reward_numba=numba_run["reward"]
+    )
+    atomic_write_bytes(GOLDEN, buffer.getvalue())
+    print(f"wrote {GOLDEN}")
