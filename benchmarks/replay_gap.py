@@ -11,18 +11,23 @@ from it, starting 1 s after the ego enters. Policies, roughly from best to worst
 * ``ppo``: PPO in the eMDP of the same logs, ``--ppo-steps`` steps (0 skips it);
 * ``cv``: constant velocity; ``random``: uniform random actions.
 
-Each runs closed loop in both simulators (:data:`emdp_drive.evaluation.replay_gap.SIMULATORS`): the
-eMDP (others replayed) and live SUMO (others driven by SUMO, reacting). Outputs in ``--out``:
-``replay_gap.md`` (table), ``replay_gap.json`` (every row and number), ``replay_gap.png``.
+Each runs closed loop in every simulator of ``--simulators``
+(:data:`emdp_drive.evaluation.replay_gap.SIMULATORS`): the eMDP (others replayed), live SUMO
+(others driven by SUMO, reacting) and the eMDP with reactive replay (others replayed until the
+ego intrudes, then braking along their logged paths: ``emdp_drive.envs.reactive``). Outputs in
+``--out``: ``replay_gap.md`` (tables, and how much of the eMDP-vs-SUMO gap reactive replay
+closes), ``replay_gap.json`` (every row and number), ``replay_gap.png``.
 
-    python benchmarks/replay_gap.py                          # docs/results/replay-gap (~4 min)
+    python benchmarks/replay_gap.py                          # docs/results/replay-gap (~5 min)
     python benchmarks/replay_gap.py --seeds 3                # three scenarios per family
+    python benchmarks/replay_gap.py --simulators emdp sumo   # without the reactive row
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import platform
 import sys
 import tempfile
@@ -63,6 +68,8 @@ class Args:
     """Discount of the return and of Lemma 5.2."""
     workers: int = 2
     """Live SUMO processes at a time."""
+    simulators: tuple[str, ...] = ("emdp", "sumo", "reactive")
+    """Simulators to run (``emdp`` always runs: it is the reference)."""
     out: str = "docs/results/replay-gap"
     """Output folder."""
 
@@ -123,11 +130,17 @@ def run(args: Args) -> GapTable:
         for label, policy in policies.items():
             begin = time.perf_counter()
             tables.append(
-                replay_gap({label: policy}, scenarios, gamma=args.gamma, workers=args.workers)
+                replay_gap(
+                    {label: policy},
+                    scenarios,
+                    simulators=args.simulators,
+                    gamma=args.gamma,
+                    workers=args.workers,
+                )
             )
             timings[label] = time.perf_counter() - begin
     rows = tuple(r for t in tables for r in t.rows)
-    table = GapTable(rows, tables[0].bounds, args.gamma, 1.0)
+    table = GapTable(rows, tables[0].bounds, args.gamma, 1.0, tables[0].simulators)
     table.notes.append(
         f"{len(scenarios)} scenarios of {args.window:g} s, {platform.processor() or 'cpu'}, "
         f"{time.perf_counter() - started:.0f} s in all ({trained:.0f} s recording and training; "
@@ -171,6 +184,70 @@ def load_table(path: Path) -> GapTable:
     )
 
 
+CLOSURE = (
+    ("collided", "collision rate", "mean"),
+    ("min_ttc", "worst min TTC [s]", "worst"),
+    ("ade", "ADE [m]", "mean"),
+    ("value", "return V", "mean"),
+)
+
+
+def closure(table: GapTable) -> list[dict[str, Any]]:
+    """Per policy and metric (:data:`CLOSURE`, over every scenario that ran in all three): the
+    eMDP's, reactive replay's and live SUMO's value and the share of the eMDP-vs-SUMO gap that
+    reactive replay closes, ``1 - |reactive - SUMO| / |eMDP - SUMO|`` (n/a when the eMDP
+    already equals SUMO)."""
+    out: list[dict[str, Any]] = []
+    if not {"sumo", "reactive"} <= set(table.simulators):
+        return out
+    for policy in dict.fromkeys(r.policy for r in table.rows):
+        names = [
+            r.scenario
+            for r in table.rows
+            if r.policy == policy and r.simulator == "emdp"
+            and all(
+                not table.row(s, policy, r.scenario).termination.startswith("error")
+                for s in ("emdp", "sumo", "reactive")
+            )
+        ]  # fmt: skip
+        for key, label, how in CLOSURE:
+            values = {}
+            for simulator in ("emdp", "reactive", "sumo"):
+                rows = [table.row(simulator, policy, name) for name in names]
+                numbers = [r.value if key == "value" else r.metrics[key] for r in rows]
+                finite = [v for v in numbers if not math.isnan(v)]
+                if not finite:
+                    values[simulator] = float("nan")
+                elif how == "worst":
+                    values[simulator] = float(min(finite))
+                else:
+                    values[simulator] = float(np.mean(finite))
+            before = abs(values["emdp"] - values["sumo"])
+            after = abs(values["reactive"] - values["sumo"])
+            share = 1.0 - after / before if before > 1e-12 and math.isfinite(before) else math.nan
+            out.append({"policy": policy, "metric": label, **values, "closed": share})
+    return out
+
+
+def closure_markdown(rows: list[dict[str, Any]]) -> str:
+    def fmt(value: float) -> str:
+        if math.isnan(value):
+            return "n/a"
+        return "inf" if math.isinf(value) else f"{value:.3g}"
+
+    lines = [
+        "| policy | metric | eMDP | reactive | live SUMO | share of the gap closed |",
+        "|" + "---|" * 6,
+    ]
+    for e in rows:
+        closed = "n/a" if math.isnan(e["closed"]) else f"{100 * e['closed']:.0f} %"
+        lines.append(
+            f"| {e['policy']} | {e['metric']} | {fmt(e['emdp'])} | {fmt(e['reactive'])} | "
+            f"{fmt(e['sumo'])} | {closed} |"
+        )
+    return "\n".join(lines)
+
+
 def plot(table: GapTable, path: Path) -> None:
     import matplotlib
 
@@ -192,8 +269,14 @@ def plot(table: GapTable, path: Path) -> None:
 
     figure, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
     x = np.arange(len(policies))
-    left.bar(x - 0.2, mean_over_families("emdp", "collided"), 0.4, label="eMDP (replay)")
-    left.bar(x + 0.2, mean_over_families("sumo", "collided"), 0.4, label="live SUMO")
+    simulators = [s for s in ("emdp", "reactive", "sumo") if s in table.simulators]
+    labels = {"emdp": "eMDP (replay)", "reactive": "eMDP, reactive replay", "sumo": "live SUMO"}
+    width = 0.8 / len(simulators)
+    for i, simulator in enumerate(simulators):
+        shift = (i - (len(simulators) - 1) / 2) * width
+        left.bar(
+            x + shift, mean_over_families(simulator, "collided"), width, label=labels[simulator]
+        )
     left.set_xticks(x, policies)
     left.set_ylabel("collision rate")
     left.set_title("collisions: replayed vs reacting traffic")
@@ -224,6 +307,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=defaults.workers)
     parser.add_argument("--out", default=defaults.out)
     parser.add_argument(
+        "--simulators",
+        nargs="+",
+        default=list(defaults.simulators),
+        help="names of emdp_drive.evaluation.replay_gap.SIMULATORS (emdp always runs)",
+    )
+    parser.add_argument(
         "--render", default=None, metavar="JSON", help="only redraw --out from this JSON"
     )
     parsed = parser.parse_args(argv)
@@ -236,6 +325,7 @@ def main(argv: list[str] | None = None) -> int:
         gamma=parsed.gamma,
         workers=parsed.workers,
         out=parsed.out,
+        simulators=tuple(parsed.simulators),
     )
     if parsed.render is not None:  # re-draw the table and plot from a saved JSON
         table = load_table(Path(parsed.render))
@@ -258,6 +348,13 @@ def main(argv: list[str] | None = None) -> int:
         + "\n\n## By scenario family\n\n"
         + table.markdown()
         + "\n\n"
+        + (
+            "## How much of the eMDP-vs-SUMO gap reactive replay closes\n\n"
+            + closure_markdown(closure(table))
+            + "\n\n"
+            if closure(table)
+            else ""
+        )
         + "\n".join(f"- {note}" for note in table.notes)
         + "\n"
     )
@@ -269,6 +366,8 @@ def main(argv: list[str] | None = None) -> int:
     plot(table, out / "replay_gap.png")
     print(table.markdown_by_policy())
     print(table.markdown())
+    if closure(table):
+        print(closure_markdown(closure(table)))
     print("\n".join(table.notes))
     return 0
 

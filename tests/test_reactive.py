@@ -247,6 +247,76 @@ def test_without_reactive_the_rollouts_are_todays_bit_for_bit(backend):
         np.testing.assert_array_equal(rollout["reward"], golden["reward_numba"])
 
 
+def full_brake(observation: np.ndarray) -> np.ndarray:
+    """Brake as hard as the kernel allows, wheels straight."""
+    return np.tile(np.array([[-1.0, 0.0]], np.float32), (observation.shape[0], 1))
+
+
+@pytest.mark.slow
+def test_an_intruding_ego_makes_a_sumo_follower_brake_in_reactive_replay_not_in_replay():
+    """test_live_sumo's intrusion test in reactive replay: the braking ego's follower brakes."""
+    from emdp_drive.evaluation import Scenario, evaluate
+    from emdp_drive.sources.sumo import record_sumo
+    from test_live_sumo import _follower
+
+    log = record_sumo("highway", duration=25.0, seed=0)
+    scenario = Scenario(name="highway", log=log, ego="ego", start=11.0, end=21.0)
+    first, stop = scenario.window()
+    follower = _follower(log, first)
+    logged_speed = log.speed[first:stop, follower].astype(np.float64)
+    runs = {
+        name: evaluate(full_brake, [scenario], terminate_on_collision=False, reactive=reactive)
+        for name, reactive in (("replay", None), ("reactive", ReactiveReplay()))
+    }
+    speed = {k: r.results[0].rollout.others["speed"][0][:, follower] for k, r in runs.items()}
+    np.testing.assert_allclose(speed["replay"], logged_speed, atol=1e-6)
+    assert runs["replay"].results[0].metrics["collided"] == 1.0
+    assert np.max(logged_speed - speed["reactive"]) > 3.0
+    assert runs["reactive"].results[0].metrics["collided"] == 0.0
+
+
+def test_the_reactive_simulator_row_of_the_replay_gap():
+    from emdp_drive.evaluation import Scenario
+    from emdp_drive.evaluation.replay_gap import SIMULATORS, replay_gap
+
+    assert "reactive" in SIMULATORS
+    log = one_lane_log(steps=80)
+    scenario = Scenario(name="lane", log=log, ego="lead", start=0.0, end=7.0)
+    table = replay_gap(
+        {"expert": "expert", "brake": full_brake},
+        [scenario],
+        simulators=("reactive",),
+        gamma=0.9,
+        terminate_on_collision=False,
+    )
+    # expert replay intrudes on no one: the reactive row is the eMDP's
+    assert (
+        table.row("reactive", "expert", "lane").metrics
+        == table.row("emdp", "expert", "lane").metrics
+    )
+    # a braking ego is rear-ended in the replay, not with reactive replay
+    assert table.row("emdp", "brake", "lane").metrics["collided"] == 1.0
+    assert table.row("reactive", "brake", "lane").metrics["collided"] == 0.0
+    assert (
+        table.row("reactive", "brake", "lane").metrics["min_gap"]
+        > table.row("emdp", "brake", "lane").metrics["min_gap"]
+    )
+
+
+def test_reactive_env_and_vector_envs_take_the_option():
+    from emdp_drive.envs import EgoReplayEnv, make_vector_env
+
+    env = EgoReplayEnv(one_lane_log(), ego="lead", reactive=ReactiveReplay(max_agents=2))
+    env.reset(seed=0, options={"episode": 0, "start": 0})
+    for _ in range(10):
+        env.step(np.array([-1.0, 0.0], np.float32))
+    assert env.task.reactive_state.column.shape == (1, 2)
+    assert (env.task.reactive_state.column >= 0).any()
+    vector = make_vector_env(3, one_lane_log(), ego="lead", reactive=ReactiveReplay())
+    vector.reset(seed=0)
+    assert vector.task.reactive_state.column.shape == (3, 8)
+
+
 @pytest.mark.parametrize(
     ("field", "value"),
     [

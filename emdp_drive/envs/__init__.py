@@ -21,6 +21,7 @@ import gymnasium as gym
 
 if TYPE_CHECKING:
     from .gym_env import EgoReplayEnv
+    from .reactive import ReactiveReplay
     from .sb3 import EgoReplayVecEnv
     from .sharded import ShardedVecEnv
     from .task import DrivingTask, LogsArg
@@ -34,6 +35,7 @@ _WHERE = {
     "ShardedVecEnv": "sharded",
     "EgoReplayVectorEnv": "vector",
     "make_vector_env": "vector",
+    "ReactiveReplay": "reactive",
 }
 
 __all__ = [
@@ -43,6 +45,7 @@ __all__ = [
     "EgoReplayVecEnv",
     "EgoReplayVectorEnv",
     "LogsArg",
+    "ReactiveReplay",
     "ShardedVecEnv",
     "make_vector_env",
     "register",

@@ -17,6 +17,7 @@ from ..features import ObservationFeature
 from ..observation import ObservationConfig
 from ..render import TopDownView, render_topdown
 from . import ENV_ID, register
+from .reactive import ReactiveReplay
 from .task import DrivingTask, LogsArg
 
 __all__ = ["ENV_ID", "EgoReplayEnv", "register"]
@@ -34,7 +35,8 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
     logged ego [4]: x, y, heading, speed), ``ego`` (the simulated ego [4]), ``collision``,
     ``log_time`` [s], ``ego_id``, ``episode`` and ``step``.
 
-    Args: see :class:`DrivingTask`; ``render_mode`` is None or ``"rgb_array"``; ``view`` sets the
+    Args: see :class:`DrivingTask` (``reactive=ReactiveReplay()`` lets replayed vehicles brake
+    for the ego); ``render_mode`` is None or ``"rgb_array"``; ``view`` sets the
     camera of the top-down frames.
 
     Reset options: ``{"episode": i, "start": t}`` pins the start instead of drawing it.
@@ -62,6 +64,7 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
         backend: str = "auto",
         penalize_termination: bool = True,
         features: Sequence[ObservationFeature] | None = None,
+        reactive: ReactiveReplay | None = None,
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(
@@ -84,6 +87,7 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
             backend=backend,
             penalize_termination=penalize_termination,
             features=features,
+            reactive=reactive,
         )
         self.action_space = self.task.single_action_space
         self.observation_space = self.task.single_observation_space

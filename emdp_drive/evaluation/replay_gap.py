@@ -72,9 +72,26 @@ def _run_emdp(
     return evaluate(policy, scenarios, **options)
 
 
-SIMULATORS: dict[str, Callable[..., Report]] = {"emdp": _run_emdp, "sumo": evaluate_live}
+def _run_reactive(
+    policy: Any, scenarios: Sequence[Scenario], workers: int = 2, **options: Any
+) -> Report:
+    """The eMDP with reactive replay (:class:`~emdp_drive.envs.reactive.ReactiveReplay`, its
+    defaults unless ``reactive=`` is given): the replayed vehicles brake for an intruding ego
+    along their logged paths."""
+    from ..envs.reactive import ReactiveReplay
+
+    options.setdefault("reactive", ReactiveReplay())
+    return _run_emdp(policy, scenarios, workers=workers, **options)
+
+
+SIMULATORS: dict[str, Callable[..., Report]] = {
+    "emdp": _run_emdp,
+    "sumo": evaluate_live,
+    "reactive": _run_reactive,
+}
 """Simulator name -> ``run(policy, scenarios, workers=..., **evaluate options)``; ``emdp`` is
-the reference every other row is compared with."""
+the reference every other row is compared with; ``reactive`` is the eMDP with reactive replay
+(``docs/replay_gap.md``)."""
 
 
 def discounted_return(rollout: Rollout, gamma: float) -> np.ndarray:

@@ -41,6 +41,7 @@ import numpy as np
 
 from .._progress import progress_bar
 from ..ego_kernel import BicycleParams, KinematicBicycle
+from ..envs.reactive import ReactiveReplay
 from ..envs.task import DrivingTask
 from ..errors import ConfigError
 from ..log_replay import DrivingLog
@@ -65,6 +66,7 @@ class _RunSettings:
     ttc_horizon: float
     terminate_on_collision: bool
     keep_rollouts: bool
+    reactive: ReactiveReplay | None = None
 
 
 def _run_batch(
@@ -86,6 +88,7 @@ def _run_batch(
         steps_per_action=1,  # the loop below holds actions itself
         observation=settings.observation,
         num_slots=batch,
+        reactive=settings.reactive,
     )
     _check_fits(actor, task, scenarios)
     demos = task.demos
@@ -104,6 +107,14 @@ def _run_batch(
     reason = np.array(["end"] * batch, dtype=object)
     context_index = np.asarray(indices, np.int64)
     flag_names = [term.name for term in sim.termination_terms]
+    # with reactive replay the others are recorded as the env showed them (displaced poses)
+    shown: dict[str, np.ndarray] | None = None
+    if settings.reactive is not None:
+        shown = {
+            k: np.zeros((batch, steps) + v.shape[1:], v.dtype) for k, v in sim.unresponsive.items()
+        }
+        for k, v in sim.unresponsive.items():
+            shown[k][:, 0] = v
     action = None
     for t in range(steps - 1):
         if done.all():
@@ -115,6 +126,9 @@ def _run_batch(
         _, terminated, truncated, terms = task.step(task.physical_action(action))
         ego[active, t + 1] = sim.responsive[active]
         valid[:, t + 1] = active
+        if shown is not None:
+            for k, v in sim.unresponsive.items():
+                shown[k][active, t + 1] = v[active]
         for name in flag_names:
             reason[np.asarray(terms[name], bool) & active] = name
         ended = terminated | truncated
@@ -133,6 +147,11 @@ def _run_batch(
     expert = demos.responsive[episodes[:, None], clamped]
     flat = demos.gather_unresponsive(np.repeat(episodes, steps), clamped.ravel())
     others = {k: v.reshape((batch, steps) + v.shape[1:]) for k, v in flat.items()}
+    if shown is not None:  # where a rollout ran, what it saw; after it ended, the log
+        for k in others:
+            others[k] = np.where(
+                valid.reshape(valid.shape + (1,) * (others[k].ndim - 2)), shown[k], others[k]
+            )
     info = demos.episode_info
     rollout = Rollout(
         ego=ego,
@@ -232,6 +251,7 @@ def evaluate(
     terminate_on_collision: bool = True,
     keep_rollouts: bool = True,
     progress: bool = False,
+    reactive: ReactiveReplay | None = None,
 ) -> Report:
     """Run ``policy`` closed loop on every scenario and check each one's thresholds.
 
@@ -254,6 +274,9 @@ def evaluate(
         terminate_on_collision: end a rollout at its first collision (App. D), as in training.
         keep_rollouts: keep each scenario's :class:`Rollout` in the result (for plots).
         progress: show a tqdm progress bar over scenarios.
+        reactive: :class:`~emdp_drive.envs.reactive.ReactiveReplay` to run the scenarios with
+            reactive replay (the others' displaced poses are what the metrics see); None: the
+            pure eMDP.
     """
     actor = as_actor(policy)
     layout = _resolve_layout(
@@ -284,6 +307,7 @@ def evaluate(
         ttc_horizon=float(ttc_horizon),
         terminate_on_collision=bool(terminate_on_collision),
         keep_rollouts=bool(keep_rollouts),
+        reactive=reactive,
     )
     bar = progress_bar(
         progress, total=len(scenario_list), desc=f"eval {actor.name}", unit="scenario"
