@@ -255,9 +255,10 @@ def full_brake(observation: np.ndarray) -> np.ndarray:
 @pytest.mark.slow
 def test_an_intruding_ego_makes_a_sumo_follower_brake_in_reactive_replay_not_in_replay():
     """test_live_sumo's intrusion test in reactive replay: the braking ego's follower brakes."""
+    from test_live_sumo import _follower
+
     from emdp_drive.evaluation import Scenario, evaluate
     from emdp_drive.sources.sumo import record_sumo
-    from test_live_sumo import _follower
 
     log = record_sumo("highway", duration=25.0, seed=0)
     scenario = Scenario(name="highway", log=log, ego="ego", start=11.0, end=21.0)

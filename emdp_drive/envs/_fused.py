@@ -161,6 +161,7 @@ Scene = namedtuple(
         "reactive_column",  # [B, M] int64 each place's column, -1 free
         "reactive_time",  # [B, M] float64 its replay time [steps]
         "reactive_speed",  # [B, M] float64 its speed [m/s]
+        "reactive_work",  # [B, M, 10] float64 the reactive kernels' work space
         "overlay",  # [B or 1, 1, N, 8] float64 a slot's replay row with the displaced poses
         "overlay_valid",  # [B or 1, 1, N] bool
         "terms_plain",  # [len(Term)] float64 ``terms`` with INDEX_ON = 0 (to scan an overlay)
@@ -742,6 +743,7 @@ def _fused_step(
     reactive_on = reactive_params[0] > 0.5  # RParam.ON
     overlay, overlay_valid = scene.overlay, scene.overlay_valid
     r_column, r_time, r_speed = scene.reactive_column, scene.reactive_time, scene.reactive_speed
+    r_work = scene.reactive_work
     for b in _prange(ego.shape[0]):  # slots are independent: safe to run in parallel
         if not active[b]:
             rewards[b, 0] = 0.0
@@ -754,7 +756,7 @@ def _fused_step(
         if reactive_on:  # the replayed vehicles react to the ego at t (envs/reactive.py)
             _reactive_step(
                 b, ego, episode, step_index, demo_ego, scene, reactive_params, r_column, r_time,
-                r_speed,
+                r_speed, r_work,
             )  # fmt: skip
         # kinematic bicycle, explicit Euler (ego_kernel.KinematicBicycle.forward)
         accel = min(max(action[b, 0], -max_brake), max_accel)
@@ -792,8 +794,8 @@ def _fused_step(
         if reactive_on:
             w_row = np.int64(b) if overlay.shape[0] > 1 else np.int64(0)
             if _reactive.overlay_slot(
-                b, w_row, replay, replay_valid, row, col, r_column, r_time, r_speed, overlay,
-                overlay_valid,
+                b, w_row, replay, replay_valid, row, col, r_column, r_time, r_speed, r_work,
+                overlay, overlay_valid,
             ):  # fmt: skip
                 s_replay, s_valid, s_terms, s_row, s_col = (
                     overlay,
@@ -828,7 +830,9 @@ def _fused_step(
         )  # fmt: skip
 
 
-def _reactive_step(b, ego, episode, step_index, demo_ego, scene, rp, r_column, r_time, r_speed):
+def _reactive_step(
+    b, ego, episode, step_index, demo_ego, scene, rp, r_column, r_time, r_speed, r_work
+):  # fmt: skip
     """Slot b's reactive step (``reactive.update_slot``) from its current step, before the ego
     moves: the ego's state at t (and the logged ego's), the replay row and column of t."""
     e = episode[b]
@@ -838,6 +842,7 @@ def _reactive_step(b, ego, episode, step_index, demo_ego, scene, rp, r_column, r
         scene.ego_size[e, 0],
         scene.ego_size[e, 1], scene.replay, scene.replay_valid, scene.source[e],
         scene.offset[e] + step_index[b], scene.self_index[e], rp, r_column, r_time, r_speed,
+        r_work,
     )  # fmt: skip
 
 
@@ -863,7 +868,8 @@ def _fused_observe(slots, ego, episode, step_index, scene):
         s_replay, s_valid, s_terms, s_row, s_col = replay, replay_valid, terms, row, col
         if reactive_on and _reactive.overlay_slot(
             b, np.int64(0), replay, replay_valid, row, col, scene.reactive_column,
-            scene.reactive_time, scene.reactive_speed, scene.overlay, scene.overlay_valid,
+            scene.reactive_time, scene.reactive_speed, scene.reactive_work, scene.overlay,
+            scene.overlay_valid,
         ):  # fmt: skip
             s_replay, s_valid, s_terms = scene.overlay, scene.overlay_valid, scene.terms_plain
             s_row, s_col = np.int64(0), np.int64(0)

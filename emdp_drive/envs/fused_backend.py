@@ -154,6 +154,7 @@ class FusedBackend:
             "reactive_column": state.column,
             "reactive_time": state.time,
             "reactive_speed": state.speed,
+            "reactive_work": state.work,
             "overlay": np.zeros((rows, 1, num, 8)),
             # the layout of replay_valid, so the compiled scan takes either
             "overlay_valid": np.zeros((rows, 1, num), bool)

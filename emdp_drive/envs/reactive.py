@@ -99,7 +99,7 @@ class ReactiveReplay:
     max_decel: float = 8.0
     delta: float = 4.0
     lateral_margin: float = 0.3
-    lookahead: float = 60.0
+    lookahead: float = 200.0
     catch_up_speed: float = 2.0
     intrusion: float = 1.0
 
@@ -191,16 +191,20 @@ class ReactiveState:
         column: ``[B, M]`` int64 replay column of each place, -1 when free.
         time: ``[B, M]`` float64 its replay time u [steps, a column of the replay block].
         speed: ``[B, M]`` float64 its speed v [m/s].
+        work: ``[B, M, 10]`` float64 the compiled kernels' work space (poses at t...).
     """
 
     column: np.ndarray
     time: np.ndarray
     speed: np.ndarray
+    work: np.ndarray
 
     @classmethod
     def empty(cls, num_slots: int, max_agents: int) -> ReactiveState:
         shape = (num_slots, max_agents)
-        return cls(np.full(shape, -1, np.int64), np.zeros(shape), np.zeros(shape))
+        return cls(
+            np.full(shape, -1, np.int64), np.zeros(shape), np.zeros(shape), np.zeros(shape + (10,))
+        )
 
     def clear(self, mask: np.ndarray) -> None:
         """Free every place of the slots in ``mask`` [B] bool (a reset)."""
@@ -214,7 +218,7 @@ class ReactiveState:
         return np.where(self.column >= 0, block_column[:, None] - self.time, 0.0)
 
 
-# -- the model, one vehicle (compiled; the NumPy functions below are the same arithmetic) --------
+# -- the model, one slot (compiled; the NumPy functions below are the same arithmetic) ---------
 
 
 def _wrap(angle: float) -> float:
@@ -222,17 +226,17 @@ def _wrap(angle: float) -> float:
     return angle - _TWO_PI * math.floor((angle + math.pi) / _TWO_PI)
 
 
-def _ego_gap(x, y, cos_e, sin_e, ego_speed, ego_length, ego_width, ox, oy, oc, os_, ol, ow, v,
-             margin, lookahead):  # fmt: skip
-    """(bumper gap [m], closing speed [m/s]) from a vehicle at (ox, oy) with heading cos/sin
-    (oc, os_), box ol x ow [m] and speed v [m/s] to the ego ahead of it; gap inf when the ego
-    is not ahead of it in its lane within ``lookahead``."""
-    dx, dy = x - ox, y - oy
+def _gap(lx, ly, lc, ls, lv, ll, lw, ox, oy, oc, os_, ol, ow, v, margin, lookahead):
+    """(bumper gap [m], closing speed [m/s]) from a vehicle at (ox, oy) [m] with heading cos/sin
+    (oc, os_), box ol x ow [m] and speed v [m/s] to a leader at (lx, ly) [m] with heading
+    cos/sin (lc, ls), speed lv [m/s] and box ll x lw [m]; gap inf unless the leader's centre
+    is ahead of it in its lane (lateral margin ``margin``) within ``lookahead`` [m]."""
+    dx, dy = lx - ox, ly - oy
     along = dx * oc + dy * os_
     lateral = -dx * os_ + dy * oc
-    gap = along - 0.5 * (ol + ego_length)
-    closing = v - ego_speed * (cos_e * oc + sin_e * os_)
-    if along > 0 and gap < lookahead and abs(lateral) < 0.5 * (ow + ego_width) + margin:
+    gap = along - 0.5 * (ol + ll)
+    closing = v - lv * (lc * oc + ls * os_)
+    if along > 0 and gap < lookahead and abs(lateral) < 0.5 * (ow + lw) + margin:
         return gap, closing
     return math.inf, closing
 
@@ -243,32 +247,45 @@ def _desired_gap(v, closing, rp):
     return rp[RParam.MIN_GAP] + max(0.0, v * rp[RParam.HEADWAY] + v * closing / root)
 
 
-def _pose(replay, row, k, f, n):
-    """(x, y, heading, cos, sin, logged speed, length, width) of column n at replay time k + f."""
-    x, y, h = replay[row, k, n, 0], replay[row, k, n, 1], replay[row, k, n, 2]
-    c, s, v = replay[row, k, n, 6], replay[row, k, n, 7], replay[row, k, n, 3]
+def _pose(replay, row, k, f, n, out, b, m):
+    """Column n's pose at replay time k + f into ``out[b, m, :8]``, in the replay's channels
+    (x, y, heading, logged speed, length, width, cos, sin)."""
+    for c in range(8):
+        out[b, m, c] = replay[row, k, n, c]
     if f > 0:
-        x = x + f * (replay[row, k + 1, n, 0] - x)
-        y = y + f * (replay[row, k + 1, n, 1] - y)
-        h = _wrap(h + f * _wrap(replay[row, k + 1, n, 2] - h))
-        c, s = math.cos(h), math.sin(h)
-        v = v + f * (replay[row, k + 1, n, 3] - v)
-    return x, y, h, c, s, v, replay[row, k, n, 4], replay[row, k, n, 5]
+        for c in (0, 1, 3):
+            out[b, m, c] = replay[row, k, n, c] + f * (
+                replay[row, k + 1, n, c] - replay[row, k, n, c]
+            )
+        h0 = replay[row, k, n, 2]
+        h = _wrap(h0 + f * _wrap(replay[row, k + 1, n, 2] - h0))
+        out[b, m, 2] = h
+        out[b, m, 6] = math.cos(h)
+        out[b, m, 7] = math.sin(h)
 
 
 def update_slot(b, x, y, heading, speed, ex, ey, ego_length, ego_width, replay, replay_valid,
-                row, col, own, rp, column, time, speeds):  # fmt: skip
-    """Slot b's reactive step from replay column ``col`` (its clock t) to ``col + 1``, with the
-    ego at (x, y) [m], ``heading`` [rad], ``speed`` [m/s] and box ego_length x ego_width [m]
-    at t and the logged ego at (ex, ey) [m]: entry, IDM, the advance along each path and exit (module docstring), in place in
-    ``column``/``time``/``speeds`` [B, M]."""
+                row, col, own, rp, column, time, speeds, scratch):  # fmt: skip
+    """Slot b's reactive step from replay column ``col`` (its clock t) to ``col + 1`` (module
+    docstring), with the ego at (x, y) [m], ``heading`` [rad], ``speed`` [m/s], box
+    ego_length x ego_width [m] at t and the logged ego at (ex, ey) [m]; in place in
+    ``column``/``time``/``speeds`` [B, M]; ``scratch`` [B, M, 10] is work space (the poses at t,
+    whether a place was taken before this step, the new speed)."""
     places = column.shape[1]
     cos_e, sin_e = math.cos(heading), math.sin(heading)
     margin, lookahead = rp[RParam.MARGIN], rp[RParam.LOOKAHEAD]
+    intrusion = rp[RParam.INTRUSION]
     free = 0
-    for m in range(places):
-        free += column[b, m] < 0
-    if free > 0:
+    for m in range(places):  # every reactive vehicle's pose at t
+        n = column[b, m]
+        scratch[b, m, 8] = 0.0
+        if n < 0:
+            free += 1
+            continue
+        k = np.int64(math.floor(time[b, m]))
+        _pose(replay, row, k, time[b, m] - k, n, scratch, b, m)
+        scratch[b, m, 8] = 1.0
+    if free > 0:  # entry, in column order; the leaders are the ego and the reactive vehicles
         for n in range(replay.shape[2]):
             if n == own or not replay_valid[row, col, n]:
                 continue
@@ -277,50 +294,82 @@ def update_slot(b, x, y, heading, speed, ex, ey, ego_length, ego_width, replay, 
                 member |= column[b, m] == n
             if member:
                 continue
-            v = replay[row, col, n, 3]
-            gap, closing = _ego_gap(
-                x, y, cos_e, sin_e, speed, ego_length, ego_width, replay[row, col, n, 0],
-                replay[row, col, n, 1], replay[row, col, n, 6], replay[row, col, n, 7],
-                replay[row, col, n, 4], replay[row, col, n, 5], v, margin, lookahead,
+            ox, oy = replay[row, col, n, 0], replay[row, col, n, 1]
+            oc, os_, v = replay[row, col, n, 6], replay[row, col, n, 7], replay[row, col, n, 3]
+            ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
+            best, closing = _gap(
+                x, y, cos_e, sin_e, speed, ego_length, ego_width, ox, oy, oc, os_, ol, ow, v,
+                margin, lookahead,
             )  # fmt: skip
-            logged, _ = _ego_gap(
-                ex, ey, cos_e, sin_e, speed, ego_length, ego_width, replay[row, col, n, 0],
-                replay[row, col, n, 1], replay[row, col, n, 6], replay[row, col, n, 7],
-                replay[row, col, n, 4], replay[row, col, n, 5], v, margin, lookahead,
+            logged, _ = _gap(
+                ex, ey, cos_e, sin_e, speed, ego_length, ego_width, ox, oy, oc, os_, ol, ow, v,
+                margin, lookahead,
             )  # fmt: skip
-            intrudes = gap < logged - rp[RParam.INTRUSION]
-            if intrudes and gap < _desired_gap(v, closing, rp):
+            for m in range(places):
+                if scratch[b, m, 8] < 0.5:
+                    continue
+                gap, close = _gap(
+                    scratch[b, m, 0], scratch[b, m, 1], scratch[b, m, 6], scratch[b, m, 7],
+                    speeds[b, m], scratch[b, m, 4], scratch[b, m, 5], ox, oy, oc, os_, ol, ow,
+                    v, margin, lookahead,
+                )  # fmt: skip
+                if gap < best:
+                    r = column[b, m]
+                    best, closing, logged = gap, close, math.inf
+                    if replay_valid[row, col, r]:
+                        logged, _ = _gap(
+                            replay[row, col, r, 0], replay[row, col, r, 1], 0.0, 0.0, 0.0,
+                            replay[row, col, r, 4], replay[row, col, r, 5], ox, oy, oc, os_, ol,
+                            ow, v, margin, lookahead,
+                        )  # fmt: skip
+            if best < logged - intrusion and best < _desired_gap(v, closing, rp):
                 for m in range(places):
                     if column[b, m] < 0:
                         column[b, m] = n
                         time[b, m] = col
                         speeds[b, m] = v
+                        for c in range(8):
+                            scratch[b, m, c] = replay[row, col, n, c]
                         break
                 free -= 1
                 if free == 0:
                     break
     accel, max_decel, delta = rp[RParam.ACCEL], rp[RParam.MAX_DECEL], rp[RParam.DELTA]
     dt = rp[RParam.DT]
-    target = col + 1.0
-    for m in range(places):
+    for m in range(places):  # IDM on the nearest leader ahead: the ego or a reactive vehicle
         n = column[b, m]
         if n < 0:
             continue
-        u, v = time[b, m], speeds[b, m]
-        k = np.int64(math.floor(u))
-        ox, oy, _h, oc, os_, v_log, ol, ow = _pose(replay, row, k, u - k, n)
-        gap, closing = _ego_gap(
+        ox, oy, oc, os_ = scratch[b, m, 0], scratch[b, m, 1], scratch[b, m, 6], scratch[b, m, 7]
+        ol, ow, v = scratch[b, m, 4], scratch[b, m, 5], speeds[b, m]
+        gap, closing = _gap(
             x, y, cos_e, sin_e, speed, ego_length, ego_width, ox, oy, oc, os_, ol, ow, v,
             margin, lookahead,
         )  # fmt: skip
-        wanted = v_log + (rp[RParam.CATCH_UP] if col - u > _BACK else 0.0)
+        for other in range(places):
+            if other == m or column[b, other] < 0:
+                continue
+            g, c = _gap(
+                scratch[b, other, 0], scratch[b, other, 1], scratch[b, other, 6],
+                scratch[b, other, 7], speeds[b, other], scratch[b, other, 4],
+                scratch[b, other, 5], ox, oy, oc, os_, ol, ow, v, margin, lookahead,
+            )  # fmt: skip
+            if g < gap:
+                gap, closing = g, c
+        wanted = scratch[b, m, 3] + (rp[RParam.CATCH_UP] if col - time[b, m] > _BACK else 0.0)
         acc = accel * (1.0 - (v / max(wanted, _FLOOR)) ** delta)
         if gap < math.inf:
             ratio = _desired_gap(v, closing, rp) / max(gap, _FLOOR)
             acc -= accel * ratio * ratio
         acc = min(max(acc, -max_decel), accel)
-        v_new = max(v + acc * dt, 0.0)
-        d = 0.5 * (v + v_new) * dt
+        scratch[b, m, 9] = max(v + acc * dt, 0.0)
+    target = col + 1.0
+    for m in range(places):  # along the logged path, never past t + 1
+        n = column[b, m]
+        if n < 0:
+            continue
+        u, v_new = time[b, m], scratch[b, m, 9]
+        d = 0.5 * (speeds[b, m] + v_new) * dt
         dropped = False
         while d > 0 and u < target:
             k = np.int64(math.floor(u))
@@ -348,10 +397,11 @@ def update_slot(b, x, y, heading, speed, ex, ey, ego_length, ego_width, replay, 
             speeds[b, m] = v_new
 
 
-def overlay_slot(b, w, replay, replay_valid, row, col, column, time, speeds, out, out_valid):
+def overlay_slot(b, w, replay, replay_valid, row, col, column, time, speeds, scratch, out,
+                 out_valid):  # fmt: skip
     """Whether slot b has reactive vehicles; then ``out[w, 0]`` / ``out_valid[w, 0]`` [N, 8] /
     [N] hold replay row (row, col) with theirs at their displaced poses (the compiled scan then
-    reads this row instead of the log's)."""
+    reads this row instead of the log's); ``scratch`` [B, M, 10] is work space."""
     places = column.shape[1]
     count = 0
     for m in range(places):
@@ -366,12 +416,11 @@ def overlay_slot(b, w, replay, replay_valid, row, col, column, time, speeds, out
         n = column[b, m]
         if n < 0:
             continue
-        u = time[b, m]
-        k = np.int64(math.floor(u))
-        ox, oy, oh, oc, os_, _v, ol, ow = _pose(replay, row, k, u - k, n)
-        out[w, 0, n, 0], out[w, 0, n, 1], out[w, 0, n, 2] = ox, oy, oh
-        out[w, 0, n, 3], out[w, 0, n, 4], out[w, 0, n, 5] = speeds[b, m], ol, ow
-        out[w, 0, n, 6], out[w, 0, n, 7] = oc, os_
+        k = np.int64(math.floor(time[b, m]))
+        _pose(replay, row, k, time[b, m] - k, n, scratch, b, m)
+        for f in range(8):
+            out[w, 0, n, f] = scratch[b, m, f]
+        out[w, 0, n, 3] = speeds[b, m]
         out_valid[w, 0, n] = True
     return True
 
@@ -379,7 +428,7 @@ def overlay_slot(b, w, replay, replay_valid, row, col, column, time, speeds, out
 if _AVAILABLE:
     _jit = {"cache": True, "error_model": "numpy"}
     _wrap = numba.njit(inline="always", **_jit)(_wrap)
-    _ego_gap = numba.njit(inline="always", **_jit)(_ego_gap)
+    _gap = numba.njit(inline="always", **_jit)(_gap)
     _desired_gap = numba.njit(inline="always", **_jit)(_desired_gap)
     _pose = numba.njit(inline="always", **_jit)(_pose)
     update_slot = numba.njit(**_jit)(update_slot)
@@ -393,16 +442,17 @@ def _wrap_np(angle: np.ndarray) -> np.ndarray:
     return angle - _TWO_PI * np.floor((angle + math.pi) / _TWO_PI)
 
 
-def _ego_gap_np(ego, ego_size, ox, oy, oc, os_, ol, ow, v, rp):
-    """:func:`_ego_gap` over ``[B, X]`` vehicles of B slots (ego ``[B, 4]``, size ``[B, 2]``)."""
-    x, y = ego[:, 0:1], ego[:, 1:2]
-    cos_e, sin_e = np.cos(ego[:, 2:3]), np.sin(ego[:, 2:3])
-    dx, dy = x - ox, y - oy
+def _gap_np(leader, vehicle, v, rp):
+    """:func:`_gap` broadcast: ``leader`` and ``vehicle`` are (x, y, cos, sin, length, width)
+    tuples of arrays (the leader's also its speed, 7th), ``v`` the vehicles' speeds [m/s]."""
+    lx, ly, lc, ls, ll, lw, lv = leader
+    ox, oy, oc, os_, ol, ow = vehicle
+    dx, dy = lx - ox, ly - oy
     along = dx * oc + dy * os_
     lateral = -dx * os_ + dy * oc
-    gap = along - 0.5 * (ol + ego_size[:, 0:1])
-    closing = v - ego[:, 3:4] * (cos_e * oc + sin_e * os_)
-    band = 0.5 * (ow + ego_size[:, 1:2]) + rp[RParam.MARGIN]
+    gap = along - 0.5 * (ol + ll)
+    closing = v - lv * (lc * oc + ls * os_)
+    band = 0.5 * (ow + lw) + rp[RParam.MARGIN]
     ahead = (along > 0) & (gap < rp[RParam.LOOKAHEAD]) & (np.abs(lateral) < band)
     return np.where(ahead, gap, np.inf), closing
 
@@ -413,8 +463,7 @@ def _desired_gap_np(v, closing, rp):
 
 
 def _pose_np(replay, rows, k, f, n):
-    """:func:`_pose` over ``[B, M]`` (rows ``[B, 1]``, k, f, n ``[B, M]``): the 8 channels
-    (x, y, heading, logged speed, length, width, cos, sin) as ``[B, M, 8]``."""
+    """:func:`_pose` over ``[B, M]`` (rows ``[B, 1]``, k, f, n ``[B, M]``): ``[B, M, 8]``."""
     r0 = replay[rows, k, n]
     r1 = replay[rows, np.minimum(k + 1, replay.shape[1] - 1), n]
     out = r0.copy()
@@ -426,6 +475,21 @@ def _pose_np(replay, rows, k, f, n):
     out[..., 6] = np.where(frac, np.cos(heading), r0[..., 6])
     out[..., 7] = np.where(frac, np.sin(heading), r0[..., 7])
     return out
+
+
+def _shape(pose: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(x, y, cos, sin, length, width) of poses ``[..., 8]`` in the replay's channels."""
+    return tuple(pose[..., c] for c in (0, 1, 6, 7, 4, 5))
+
+
+def _nearest(gap: np.ndarray, closing: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(gap, closing, index) of the nearest leader along the last axis (the first of equals)."""
+    index = np.argmin(gap, axis=-1)[..., None]
+    return (
+        np.take_along_axis(gap, index, -1)[..., 0],
+        np.take_along_axis(closing, index, -1)[..., 0],
+        index[..., 0],
+    )
 
 
 def advance(
@@ -442,31 +506,57 @@ def advance(
     active: np.ndarray,
 ) -> None:
     """:func:`update_slot` for every active slot at once: B slots at replay (rows [B], cols [B])
-    (their clock t), egos ``ego`` [B, 4] (the logged ones ``expert`` [B, 4]) of size ``ego_size`` [B, 2] at t, own columns ``own``
-    [B] (-1: none), ``active`` [B] bool; the packed replay [S, T, N, 8] and its mask."""
-    batch = state.column.shape[0]
+    (their clock t), egos ``ego`` [B, 4] (the logged ones ``expert`` [B, 4]) of size
+    ``ego_size`` [B, 2] at t, own columns ``own`` [B] (-1: none), ``active`` [B] bool; the
+    packed replay [S, T, N, 8] and its mask [S, T, N]."""
+    batch, places = state.column.shape
     num = replay.shape[2]
     slot = np.arange(batch)
-    # entry: the log's vehicles at t that must brake for the ego, in column order
+    row2 = rows[:, None]
+    existed = state.column >= 0
+    n_old = np.where(existed, state.column, 0)
+    k = np.floor(state.time).astype(np.int64)
+    pose = _pose_np(replay, row2, k, state.time - k, n_old)  # [B, M, 8] at t
+    # the leaders (ego, then the places): (x, y, cos, sin, length, width, speed) [B, 1 + M]
+    cos_e, sin_e = np.cos(ego[:, 2]), np.sin(ego[:, 2])
+    ego_shape = (ego[:, 0], ego[:, 1], cos_e, sin_e, ego_size[:, 0], ego_size[:, 1], ego[:, 3])
+
+    def leaders(poses: np.ndarray, taken: np.ndarray) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+        own_shape = (*_shape(poses), state.speed)
+        out = tuple(
+            np.concatenate([e[:, None], p], axis=1)
+            for e, p in zip(ego_shape, own_shape, strict=True)
+        )
+        return out, np.concatenate([np.ones((batch, 1), bool), taken], axis=1)
+
+    # entry: the log's vehicles at t whose nearest leader intrudes and makes them brake
     record = replay[rows, cols]  # [B, N, 8]
     valid = replay_valid[rows, cols] & active[:, None]
     valid[slot[own >= 0], own[own >= 0]] = False
-    taken = state.column >= 0
     member = np.zeros((batch, num), bool)
-    member[np.nonzero(taken)[0], state.column[taken]] = True
+    member[np.nonzero(existed)[0], state.column[existed]] = True
     v_log = record[..., 3]
-    gap, closing = _ego_gap_np(
-        ego, ego_size, record[..., 0], record[..., 1], record[..., 6], record[..., 7],
-        record[..., 4], record[..., 5], v_log, rp,
-    )  # fmt: skip
-    logged_ego = np.concatenate([expert[:, :2], ego[:, 2:4]], axis=1)
-    logged, _ = _ego_gap_np(
-        logged_ego, ego_size, record[..., 0], record[..., 1], record[..., 6], record[..., 7],
-        record[..., 4], record[..., 5], v_log, rp,
-    )  # fmt: skip
-    intrudes = gap < logged - rp[RParam.INTRUSION]
-    candidate = valid & ~member & intrudes & (gap < _desired_gap_np(v_log, closing, rp))
-    free = ~taken
+    lead, available = leaders(pose, existed)
+    vehicle = tuple(c[:, :, None] for c in _shape(record))
+    gap, closing = _gap_np(tuple(c[:, None, :] for c in lead), vehicle, v_log[..., None], rp)
+    gap = np.where(available[:, None, :], gap, np.inf)
+    best, best_closing, index = _nearest(gap, closing)  # [B, N]
+    # the leaders' logged poses at t: the logged ego, the places' own log (inf when not there)
+    logged_x = np.concatenate([expert[:, :1], record[slot[:, None], n_old, 0]], axis=1)
+    logged_y = np.concatenate([expert[:, 1:2], record[slot[:, None], n_old, 1]], axis=1)
+    logged_there = np.concatenate(
+        [np.ones((batch, 1), bool), replay_valid[row2, cols[:, None], n_old]], axis=1
+    )
+    zeros = np.zeros_like(logged_x)
+    logged_length = np.concatenate([ego_size[:, :1], record[slot[:, None], n_old, 4]], axis=1)
+    logged_width = np.concatenate([ego_size[:, 1:2], record[slot[:, None], n_old, 5]], axis=1)
+    logged_lead = (logged_x, logged_y, zeros, zeros, logged_length, logged_width, zeros)
+    logged, _ = _gap_np(tuple(c[:, None, :] for c in logged_lead), vehicle, v_log[..., None], rp)
+    logged = np.where(logged_there[:, None, :], logged, np.inf)
+    logged = np.take_along_axis(logged, index[..., None], -1)[..., 0]
+    intrudes = best < logged - rp[RParam.INTRUSION]
+    candidate = valid & ~member & intrudes & (best < _desired_gap_np(v_log, best_closing, rp))
+    free = ~existed
     rank = np.cumsum(free, axis=1) - 1  # the r-th free place takes the r-th candidate
     order = np.argsort(~candidate, axis=1, kind="stable")  # candidates first, by column
     chosen = np.take_along_axis(order, np.clip(rank, 0, num - 1), axis=1)
@@ -474,19 +564,23 @@ def advance(
     state.column[enter] = chosen[enter]
     state.time[enter] = np.broadcast_to(cols[:, None], enter.shape)[enter]
     state.speed[enter] = np.take_along_axis(v_log, np.clip(chosen, 0, num - 1), axis=1)[enter]
-    # IDM along the path
+    entered = np.take_along_axis(record, np.clip(chosen, 0, num - 1)[..., None], axis=1)
+    pose = np.where(enter[..., None], entered, pose)
+    # IDM on the nearest leader ahead: the ego or another reactive vehicle
     agent = (state.column >= 0) & active[:, None]
     if not agent.any():
         return
     n = np.where(agent, state.column, 0)
-    row2 = rows[:, None]
     u, v = state.time.copy(), state.speed.copy()
-    k = np.floor(u).astype(np.int64)
-    pose = _pose_np(replay, row2, k, u - k, n)
-    gap, closing = _ego_gap_np(
-        ego, ego_size, pose[..., 0], pose[..., 1], pose[..., 6], pose[..., 7], pose[..., 4],
-        pose[..., 5], v, rp,
-    )  # fmt: skip
+    lead, available = leaders(pose, state.column >= 0)
+    own_place = np.concatenate(
+        [np.zeros((batch, places, 1), bool), np.eye(places, dtype=bool)[None].repeat(batch, 0)],
+        axis=2,
+    )
+    mine = tuple(c[:, :, None] for c in _shape(pose))
+    gap, closing = _gap_np(tuple(c[:, None, :] for c in lead), mine, v[..., None], rp)
+    gap = np.where(available[:, None, :] & ~own_place, gap, np.inf)
+    gap, closing, _ = _nearest(gap, closing)  # [B, M]
     col2 = cols[:, None].astype(np.float64)
     wanted = pose[..., 3] + np.where(col2 - u > _BACK, rp[RParam.CATCH_UP], 0.0)
     accel = rp[RParam.ACCEL]
