@@ -740,7 +740,6 @@ def _fused_step(
     prox_weight = terms[Term.PROX_WEIGHT]
     div_max = terms[Term.DIV_MAX]
     reactive_params, terms_plain = scene.reactive_params, scene.terms_plain
-    reactive_on = reactive_params[0] > 0.5  # RParam.ON
     overlay, overlay_valid = scene.overlay, scene.overlay_valid
     r_column, r_time, r_speed = scene.reactive_column, scene.reactive_time, scene.reactive_speed
     r_work = scene.reactive_work
@@ -753,7 +752,7 @@ def _fused_step(
             for f in range(4):
                 flags[b, f] = False
             continue
-        if reactive_on:  # the replayed vehicles react to the ego at t (envs/reactive.py)
+        if _REACTIVE:  # the replayed vehicles react to the ego at t (envs/reactive.py)
             _reactive_step(
                 b, ego, episode, step_index, demo_ego, scene, reactive_params, r_column, r_time,
                 r_speed, r_work,
@@ -791,7 +790,7 @@ def _fused_step(
         offset, segment, band = _lane_context(b, ego, terms, lanes, lane_count, road)
         # with reactive vehicles the scan reads the slot's row with their displaced poses
         s_replay, s_valid, s_terms, s_row, s_col = replay, replay_valid, terms, row, col
-        if reactive_on:
+        if _REACTIVE:
             w_row = np.int64(b) if overlay.shape[0] > 1 else np.int64(0)
             if _reactive.overlay_slot(
                 b, w_row, replay, replay_valid, row, col, r_column, r_time, r_speed, r_work,
@@ -828,6 +827,12 @@ def _fused_step(
             b, ego, length, width, cos_h, sin_h, terms, obs, s_replay, near_index, lanes, leader,
             s_row, s_col, count, road, offset, segment,
         )  # fmt: skip
+
+
+_REACTIVE = False
+"""A compile-time constant of each build of :func:`_fused_step`: True in ``fused_step_reactive``
+(and its parallel build), whose slots run reactive replay; False in ``fused_step``, whose code
+is then the pure eMDP's alone (numba freezes globals, so the branches are compiled out)."""
 
 
 def _reactive_step(
@@ -1016,6 +1021,16 @@ if AVAILABLE:
         "_fused_step_parallel",
     )
     fused_step_parallel = numba.njit(parallel=True, **_jit)(_fused_step_parallel)
+    # the reactive builds: the same code with _REACTIVE = True, each under a name of its own
+    _reactive_globals = {**_fused_step.__globals__, "_REACTIVE": True}
+    _fused_step_reactive, _fused_step_reactive_parallel = (
+        types.FunctionType(
+            _fused_step.__code__.replace(co_name=name, co_qualname=name), _reactive_globals, name
+        )
+        for name in ("_fused_step_reactive", "_fused_step_reactive_parallel")
+    )
+    fused_step_reactive = numba.njit(**_jit)(_fused_step_reactive)
+    fused_step_reactive_parallel = numba.njit(parallel=True, **_jit)(_fused_step_reactive_parallel)
     fused_observe = numba.njit(**_jit)(_fused_observe)
     _collides_slot = numba.njit(**_jit)(_collides_slot)
     fused_reset = numba.njit(**_jit)(_fused_reset)
@@ -1023,6 +1038,8 @@ if AVAILABLE:
 else:  # pragma: no cover
     fused_step = None
     fused_step_parallel = None
+    fused_step_reactive = None
+    fused_step_reactive_parallel = None
     fused_observe = None
     fused_reset = None
     scale_actions = None

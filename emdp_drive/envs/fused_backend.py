@@ -78,7 +78,16 @@ class FusedBackend:
         k = max(cfg.num_neighbors, 1)
         rows = batch if task.threads > 1 else 1  # a row per slot only when slots run at once
         self._all_active = np.ones(batch, bool)
-        self._fused_kernel = _fused.fused_step_parallel if task.threads > 1 else _fused.fused_step
+        if task.reactive_state is None:
+            self._fused_kernel = (
+                _fused.fused_step_parallel if task.threads > 1 else _fused.fused_step
+            )
+        else:  # the builds with the reactive branches (_fused._REACTIVE)
+            self._fused_kernel = (
+                _fused.fused_step_reactive_parallel
+                if task.threads > 1
+                else _fused.fused_step_reactive
+            )
         # (term name, output buffer, column) of every term the step reports
         columns = {
             "log": (self._rewards, 0),
