@@ -788,26 +788,28 @@ def _fused_step(
         road = episode_road[e]
         cos_h, sin_h = math.cos(heading), math.sin(heading)
         offset, segment, band = _lane_context(b, ego, terms, lanes, lane_count, road)
-        # with reactive vehicles the scan reads the slot's row with their displaced poses
-        s_replay, s_valid, s_terms, s_row, s_col = replay, replay_valid, terms, row, col
+        # with reactive vehicles the scan reads the slot's row with their displaced poses (the
+        # pure build keeps only the else branches: _REACTIVE is a compile-time constant)
+        overlaid, w_row = False, np.int64(0)
         if _REACTIVE:
             w_row = np.int64(b) if overlay.shape[0] > 1 else np.int64(0)
-            if _reactive.overlay_slot(
+            overlaid = _reactive.overlay_slot(
                 b, w_row, replay, replay_valid, row, col, r_column, r_time, r_speed, r_work,
                 overlay, overlay_valid,
-            ):  # fmt: skip
-                s_replay, s_valid, s_terms, s_row, s_col = (
-                    overlay,
-                    overlay_valid,
-                    terms_plain,
-                    w_row,
-                    np.int64(0),
-                )
-        collided, worst, count = _scan_vehicles(
-            b, x, y, cos_h, sin_h, length, width, speed, s_replay, s_valid, s_terms, near_index,
-            scratch_dist, scratch_index, leader, s_row, s_col, own, prox_on, offset, band,
-            index_grid, index_shape, index_bounds, index_column, index_position,
-        )  # fmt: skip
+            )  # fmt: skip
+        if _REACTIVE and overlaid:
+            collided, worst, count = _scan_vehicles(
+                b, x, y, cos_h, sin_h, length, width, speed, overlay, overlay_valid, terms_plain,
+                near_index, scratch_dist, scratch_index, leader, w_row, np.int64(0), own,
+                prox_on, offset, band, index_grid, index_shape, index_bounds, index_column,
+                index_position,
+            )  # fmt: skip
+        else:
+            collided, worst, count = _scan_vehicles(
+                b, x, y, cos_h, sin_h, length, width, speed, replay, replay_valid, terms, near_index,
+                scratch_dist, scratch_index, leader, row, col, own, prox_on, offset, band,
+                index_grid, index_shape, index_bounds, index_column, index_position,
+            )  # fmt: skip
         rewards[b, 1] = -prox_weight * worst
         diverged = div_on and math.hypot(x - ex, y - ey) > div_max  # flag read only then
         truncated = t >= lengths[e] - 1
@@ -823,10 +825,16 @@ def _fused_step(
         collided_now[b] = collided
         if terminated or truncated:
             needs_reset[b] = True
-        _write_observation(
-            b, ego, length, width, cos_h, sin_h, terms, obs, s_replay, near_index, lanes, leader,
-            s_row, s_col, count, road, offset, segment,
-        )  # fmt: skip
+        if _REACTIVE and overlaid:
+            _write_observation(
+                b, ego, length, width, cos_h, sin_h, terms, obs, overlay, near_index, lanes,
+                leader, w_row, np.int64(0), count, road, offset, segment,
+            )  # fmt: skip
+        else:
+            _write_observation(
+                b, ego, length, width, cos_h, sin_h, terms, obs, replay, near_index, lanes, leader,
+                row, col, count, road, offset, segment,
+            )  # fmt: skip
 
 
 _REACTIVE = False
