@@ -105,7 +105,10 @@ def add_gap_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--duration", type=float, default=20.0, help="with --scenario: [s]")
     parser.add_argument("--seed", type=int, default=0, help="with --scenario: SUMO's seed")
     parser.add_argument(
-        "--simulators", nargs="+", default=["emdp", "sumo"], help="rows besides emdp (sumo)"
+        "--simulators",
+        nargs="+",
+        default=["emdp", "sumo"],
+        help="rows besides emdp (sumo, reactive: the eMDP with reactive replay)",
     )
     parser.add_argument("--gamma", type=float, default=0.95, help="discount in (0, 1)")
     parser.add_argument("--transition-lipschitz", type=float, default=1.0, help="L_bar")
