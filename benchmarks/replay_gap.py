@@ -186,7 +186,7 @@ def load_table(path: Path) -> GapTable:
 
 CLOSURE = (
     ("collided", "collision rate", "mean"),
-    ("min_ttc", "worst min TTC [s]", "worst"),
+    ("min_ttc", "share with min TTC < 1 s", "below 1"),
     ("ade", "ADE [m]", "mean"),
     ("value", "return V", "mean"),
 )
@@ -196,7 +196,7 @@ def closure(table: GapTable) -> list[dict[str, Any]]:
     """Per policy and metric (:data:`CLOSURE`, over every scenario that ran in all three): the
     eMDP's, reactive replay's and live SUMO's value and the share of the eMDP-vs-SUMO gap that
     reactive replay closes, ``1 - |reactive - SUMO| / |eMDP - SUMO|`` (n/a when the eMDP
-    already equals SUMO)."""
+    already equals SUMO to 1e-6, relative)."""
     out: list[dict[str, Any]] = []
     if not {"sumo", "reactive"} <= set(table.simulators):
         return out
@@ -218,13 +218,15 @@ def closure(table: GapTable) -> list[dict[str, Any]]:
                 finite = [v for v in numbers if not math.isnan(v)]
                 if not finite:
                     values[simulator] = float("nan")
-                elif how == "worst":
-                    values[simulator] = float(min(finite))
+                elif how == "below 1":  # min TTC 0: a collision; inf: never closing in
+                    values[simulator] = float(np.mean([v < 1.0 for v in finite]))
                 else:
                     values[simulator] = float(np.mean(finite))
             before = abs(values["emdp"] - values["sumo"])
             after = abs(values["reactive"] - values["sumo"])
-            share = 1.0 - after / before if before > 1e-12 and math.isfinite(before) else math.nan
+            # equal up to rounding (the simulators' float32 vs float64 paths): nothing to close
+            tiny = 1e-6 * max(1.0, abs(values["sumo"])) if math.isfinite(values["sumo"]) else 0.0
+            share = 1.0 - after / before if tiny < before < math.inf else math.nan
             out.append({"policy": policy, "metric": label, **values, "closed": share})
     return out
 

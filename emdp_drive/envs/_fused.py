@@ -852,10 +852,9 @@ def _reactive_step(
     t = step_index[b]
     _reactive.update_slot(
         b, ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3], demo_ego[e, t, 0], demo_ego[e, t, 1],
-        scene.ego_size[e, 0],
-        scene.ego_size[e, 1], scene.replay, scene.replay_valid, scene.source[e],
-        scene.offset[e] + step_index[b], scene.self_index[e], rp, r_column, r_time, r_speed,
-        r_work,
+        scene.ego_size[e, 0], scene.ego_size[e, 1], scene.replay, scene.replay_valid,
+        scene.source[e], scene.offset[e] + t, scene.self_index[e], rp, r_column, r_time,
+        r_speed, r_work,
     )  # fmt: skip
 
 
