@@ -71,8 +71,9 @@ __all__ = ["RParam", "ReactiveReplay", "ReactiveSim", "ReactiveState", "advance"
 
 @dataclass(frozen=True, slots=True)
 class ReactiveReplay:
-    """Reactive replay's settings (the module docstring has the model). Textbook IDM values
-    (Treiber, Hennecke and Helbing 2000) for a car in traffic; pass others as needed.
+    """Reactive replay's settings (the module docstring has the model). IDM in its usual form
+    (Treiber, Hennecke and Helbing 2000); the default values are ours, in the range IDM is
+    commonly run with for cars (not taken from Waymax or nuPlan); pass others as needed.
 
     Attributes:
         max_agents: M, the most reactive vehicles per slot at once (memory ``[B, M]``).
