@@ -133,6 +133,35 @@ def test_reset_clears_a_slots_reactive_vehicles():
     np.testing.assert_array_equal(task.sim.unresponsive["x"][0], one_lane_log().x[3])
 
 
+class FollowerSpeed:
+    """A user feature: the speed [m/s] of column 0 (the follower) as the env shows it."""
+
+    name = "follower_speed"
+    size = 1
+
+    def __call__(self, inputs):
+        return inputs.others["speed"][:, :1].astype(np.float32)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_user_features_read_the_displaced_poses(backend):
+    task = DrivingTask(
+        one_lane_log(),
+        ego="lead",
+        backend=backend,
+        reactive=ReactiveReplay(),
+        features=(FollowerSpeed(),),
+        terminations=(),
+    )
+    task.reset(episode=0, start=0)
+    seen = []
+    for t in range(20):
+        task.step(task.physical_action(brake_then_leave(t)))
+        seen.append(float(task.observe()[0, -1]))
+    assert min(seen) < 7.0  # the follower braked, and the feature saw it
+    assert seen[-1] == pytest.approx(float(task.sim.unresponsive["speed"][0, 0]), abs=1e-6)
+
+
 def compare_backends(reactive, steps_per_action=1, slots=48, steps=50, threads=1, seed=0):
     """Step a NumPy and a compiled reactive task with the same random actions and autoreset;
     returns how many (slot, step) pairs had reactive vehicles."""
