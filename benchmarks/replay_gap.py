@@ -18,8 +18,8 @@ ego intrudes, then braking along their logged paths: ``emdp_drive.envs.reactive`
 ``--out``: ``replay_gap.md`` (tables, and how much of the eMDP-vs-SUMO gap reactive replay
 closes), ``replay_gap.json`` (every row and number), ``replay_gap.png``.
 
-    python benchmarks/replay_gap.py                          # docs/results/replay-gap (~5 min)
-    python benchmarks/replay_gap.py --seeds 3                # three scenarios per family
+    python benchmarks/replay_gap.py                          # one scenario per family
+    python benchmarks/replay_gap.py --seeds 3                # three: the committed table, 531 s
     python benchmarks/replay_gap.py --simulators emdp sumo   # without the reactive row
 """
 
