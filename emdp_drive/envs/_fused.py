@@ -23,6 +23,8 @@ from enum import IntEnum
 
 import numpy as np
 
+from . import reactive as _reactive
+
 try:  # numba is an optional extra ("fast"); the NumPy path gives the same numbers without it
     import numba
 
@@ -161,6 +163,15 @@ Scene = namedtuple(
         # the lane segments' grid (LaneIndex, build_lane_index; roads without one: CELLS_X = 0)
         "lane_grid",  # [R, 6] float64
         "lane_cells",  # [M] int32
+        # reactive replay (envs/reactive.py; stubs with reactive_params[RParam.ON] = 0 when off)
+        "reactive_params",  # [len(RParam)] float64
+        "reactive_column",  # [B, M] int64 each place's column, -1 free
+        "reactive_time",  # [B, M] float64 its replay time [steps]
+        "reactive_speed",  # [B, M] float64 its speed [m/s]
+        "reactive_work",  # [B, M, 10] float64 the reactive kernels' work space
+        "overlay",  # [B or 1, 1, N, 8] float64 a slot's replay row with the displaced poses
+        "overlay_valid",  # [B or 1, 1, N] bool
+        "terms_plain",  # [len(Term)] float64 ``terms`` with INDEX_ON = 0 (to scan an overlay)
     ],
 )
 """What the compiled step, observe and reset read besides the slots' state: named, so no call
@@ -931,6 +942,10 @@ def _fused_step(
     prox_on = terms[Term.PROX_ON] > 0.5
     prox_weight = terms[Term.PROX_WEIGHT]
     div_max = terms[Term.DIV_MAX]
+    reactive_params, terms_plain = scene.reactive_params, scene.terms_plain
+    overlay, overlay_valid = scene.overlay, scene.overlay_valid
+    r_column, r_time, r_speed = scene.reactive_column, scene.reactive_time, scene.reactive_speed
+    r_work = scene.reactive_work
     for b in _prange(ego.shape[0]):  # slots are independent: safe to run in parallel
         if not active[b]:
             rewards[b, 0] = 0.0
@@ -940,6 +955,11 @@ def _fused_step(
             for f in range(4):
                 flags[b, f] = False
             continue
+        if _REACTIVE:  # the replayed vehicles react to the ego at t (envs/reactive.py)
+            _reactive_step(
+                b, ego, episode, step_index, demo_ego, scene, reactive_params, r_column, r_time,
+                r_speed, r_work,
+            )  # fmt: skip
         # kinematic bicycle, explicit Euler (ego_kernel.KinematicBicycle.forward)
         accel = min(max(action[b, 0], -max_brake), max_accel)
         steer = min(max(action[b, 1], -max_steer), max_steer)
@@ -973,11 +993,28 @@ def _fused_step(
         offset, segment, band = _lane_context(
             b, ego, terms, lanes, lane_count, road, lane_grid, lane_cells
         )
-        collided, worst, count = _scan_vehicles(
-            b, x, y, cos_h, sin_h, length, width, speed, replay, replay_valid, terms, near_index,
-            scratch_dist, scratch_index, leader, row, col, own, prox_on, offset, band,
-            index_grid, index_shape, index_bounds, index_column, index_position,
-        )  # fmt: skip
+        # with reactive vehicles the scan reads the slot's row with their displaced poses (the
+        # pure build keeps only the else branches: _REACTIVE is a compile-time constant)
+        overlaid, w_row = False, np.int64(0)
+        if _REACTIVE:
+            w_row = np.int64(b) if overlay.shape[0] > 1 else np.int64(0)
+            overlaid = _reactive.overlay_slot(
+                b, w_row, replay, replay_valid, row, col, r_column, r_time, r_speed, r_work,
+                overlay, overlay_valid,
+            )  # fmt: skip
+        if _REACTIVE and overlaid:
+            collided, worst, count = _scan_vehicles(
+                b, x, y, cos_h, sin_h, length, width, speed, overlay, overlay_valid, terms_plain,
+                near_index, scratch_dist, scratch_index, leader, w_row, np.int64(0), own,
+                prox_on, offset, band, index_grid, index_shape, index_bounds, index_column,
+                index_position,
+            )  # fmt: skip
+        else:
+            collided, worst, count = _scan_vehicles(
+                b, x, y, cos_h, sin_h, length, width, speed, replay, replay_valid, terms, near_index,
+                scratch_dist, scratch_index, leader, row, col, own, prox_on, offset, band,
+                index_grid, index_shape, index_bounds, index_column, index_position,
+            )  # fmt: skip
         rewards[b, 1] = -prox_weight * worst
         diverged = div_on and math.hypot(x - ex, y - ey) > div_max  # flag read only then
         truncated = t >= lengths[e] - 1
@@ -993,10 +1030,37 @@ def _fused_step(
         collided_now[b] = collided
         if terminated or truncated:
             needs_reset[b] = True
-        _write_observation(
-            b, ego, length, width, cos_h, sin_h, terms, obs, replay, near_index, lanes, leader,
-            row, col, count, road, offset, segment,
-        )  # fmt: skip
+        if _REACTIVE and overlaid:
+            _write_observation(
+                b, ego, length, width, cos_h, sin_h, terms, obs, overlay, near_index, lanes,
+                leader, w_row, np.int64(0), count, road, offset, segment,
+            )  # fmt: skip
+        else:
+            _write_observation(
+                b, ego, length, width, cos_h, sin_h, terms, obs, replay, near_index, lanes, leader,
+                row, col, count, road, offset, segment,
+            )  # fmt: skip
+
+
+_REACTIVE = False
+"""A compile-time constant of each build of :func:`_fused_step`: True in ``fused_step_reactive``
+(and its parallel build), whose slots run reactive replay; False in ``fused_step``, whose code
+is then the pure eMDP's alone (numba freezes globals, so the branches are compiled out)."""
+
+
+def _reactive_step(
+    b, ego, episode, step_index, demo_ego, scene, rp, r_column, r_time, r_speed, r_work
+):  # fmt: skip
+    """Slot b's reactive step (``reactive.update_slot``) from its current step, before the ego
+    moves: the ego's state at t (and the logged ego's), the replay row and column of t."""
+    e = episode[b]
+    t = step_index[b]
+    _reactive.update_slot(
+        b, ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3], demo_ego[e, t, 0], demo_ego[e, t, 1],
+        scene.ego_size[e, 0], scene.ego_size[e, 1], scene.replay, scene.replay_valid,
+        scene.source[e], scene.offset[e] + t, scene.self_index[e], rp, r_column, r_time,
+        r_speed, r_work,
+    )  # fmt: skip
 
 
 def _fused_observe(slots, ego, episode, step_index, scene):
@@ -1014,13 +1078,23 @@ def _fused_observe(slots, ego, episode, step_index, scene):
     index_bounds, index_column = scene.index_bounds, scene.index_column
     index_position = scene.index_position
     lane_grid, lane_cells = scene.lane_grid, scene.lane_cells
+    reactive_on = scene.reactive_params[0] > 0.5  # RParam.ON
     for i in range(slots.shape[0]):
         b = slots[i]
         e = episode[b]
+        row, col = scene.source[e], scene.offset[e] + step_index[b]
+        s_replay, s_valid, s_terms, s_row, s_col = replay, replay_valid, terms, row, col
+        if reactive_on and _reactive.overlay_slot(
+            b, np.int64(0), replay, replay_valid, row, col, scene.reactive_column,
+            scene.reactive_time, scene.reactive_speed, scene.reactive_work, scene.overlay,
+            scene.overlay_valid,
+        ):  # fmt: skip
+            s_replay, s_valid, s_terms = scene.overlay, scene.overlay_valid, scene.terms_plain
+            s_row, s_col = np.int64(0), np.int64(0)
         collided[b] = _observe_slot(
-            b, ego, ego_size[e, 0], ego_size[e, 1], replay, replay_valid, terms, obs, near_index,
-            scratch_dist, scratch_index, leader, lanes, lane_count, scene.source[e],
-            scene.offset[e] + step_index[b], scene.self_index[e], scene.episode_road[e],
+            b, ego, ego_size[e, 0], ego_size[e, 1], s_replay, s_valid, s_terms, obs, near_index,
+            scratch_dist, scratch_index, leader, lanes, lane_count, s_row,
+            s_col, scene.self_index[e], scene.episode_road[e],
             index_grid, index_shape, index_bounds, index_column, index_position, lane_grid,
             lane_cells,
         )  # fmt: skip
@@ -1155,6 +1229,7 @@ if AVAILABLE:
     _lane_nearest = numba.njit(inline="always", **_jit)(_lane_nearest)
     _lane_context = numba.njit(inline="always", **_jit)(_lane_context)
     _observe_slot = numba.njit(inline="always", **_jit)(_observe_slot)
+    _reactive_step = numba.njit(**_jit)(_reactive_step)
     fused_step = numba.njit(**_jit)(_fused_step)
     # numba's cache is keyed by the function's qualified name and line, not by its options: the
     # parallel build needs a function of its own name, or it would load the serial build
@@ -1166,6 +1241,16 @@ if AVAILABLE:
         "_fused_step_parallel",
     )
     fused_step_parallel = numba.njit(parallel=True, **_jit)(_fused_step_parallel)
+    # the reactive builds: the same code with _REACTIVE = True, each under a name of its own
+    _reactive_globals = {**_fused_step.__globals__, "_REACTIVE": True}
+    _fused_step_reactive, _fused_step_reactive_parallel = (
+        types.FunctionType(
+            _fused_step.__code__.replace(co_name=name, co_qualname=name), _reactive_globals, name
+        )
+        for name in ("_fused_step_reactive", "_fused_step_reactive_parallel")
+    )
+    fused_step_reactive = numba.njit(**_jit)(_fused_step_reactive)
+    fused_step_reactive_parallel = numba.njit(parallel=True, **_jit)(_fused_step_reactive_parallel)
     fused_observe = numba.njit(**_jit)(_fused_observe)
     _collides_slot = numba.njit(**_jit)(_collides_slot)
     fused_reset = numba.njit(**_jit)(_fused_reset)
@@ -1173,6 +1258,8 @@ if AVAILABLE:
 else:  # pragma: no cover
     fused_step = None
     fused_step_parallel = None
+    fused_step_reactive = None
+    fused_step_reactive_parallel = None
     fused_observe = None
     fused_reset = None
     scale_actions = None

@@ -41,6 +41,7 @@ import numpy as np
 
 from .._progress import progress_bar
 from ..ego_kernel import BicycleParams, KinematicBicycle
+from ..envs.reactive import ReactiveReplay
 from ..envs.task import DrivingTask
 from ..errors import ConfigError
 from ..log_replay import DrivingLog
@@ -66,6 +67,7 @@ class _RunSettings:
     terminate_on_collision: bool
     keep_rollouts: bool
     features: tuple[Any, ...] = ()
+    reactive: ReactiveReplay | None = None
 
 
 def _run_batch(
@@ -88,6 +90,7 @@ def _run_batch(
         observation=settings.observation,
         num_slots=batch,
         features=settings.features,
+        reactive=settings.reactive,
     )
     actor = _bound(actor, task)
     _check_fits(actor, task, scenarios)
@@ -107,6 +110,14 @@ def _run_batch(
     reason = np.array(["end"] * batch, dtype=object)
     context_index = np.asarray(indices, np.int64)
     flag_names = [term.name for term in sim.termination_terms]
+    # with reactive replay the others are recorded as the env showed them (displaced poses)
+    shown: dict[str, np.ndarray] | None = None
+    if settings.reactive is not None:
+        shown = {
+            k: np.zeros((batch, steps) + v.shape[1:], v.dtype) for k, v in sim.unresponsive.items()
+        }
+        for k, v in sim.unresponsive.items():
+            shown[k][:, 0] = v
     action = None
     for t in range(steps - 1):
         if done.all():
@@ -118,6 +129,9 @@ def _run_batch(
         _, terminated, truncated, terms = task.step(task.physical_action(action))
         ego[active, t + 1] = sim.responsive[active]
         valid[:, t + 1] = active
+        if shown is not None:
+            for k, v in sim.unresponsive.items():
+                shown[k][active, t + 1] = v[active]
         for name in flag_names:
             reason[np.asarray(terms[name], bool) & active] = name
         ended = terminated | truncated
@@ -136,6 +150,11 @@ def _run_batch(
     expert = demos.responsive[episodes[:, None], clamped]
     flat = demos.gather_unresponsive(np.repeat(episodes, steps), clamped.ravel())
     others = {k: v.reshape((batch, steps) + v.shape[1:]) for k, v in flat.items()}
+    if shown is not None:  # where a rollout ran, what it saw; after it ended, the log
+        for k in others:
+            others[k] = np.where(
+                valid.reshape(valid.shape + (1,) * (others[k].ndim - 2)), shown[k], others[k]
+            )
     info = demos.episode_info
     rollout = Rollout(
         ego=ego,
@@ -245,6 +264,7 @@ def evaluate(
     keep_rollouts: bool = True,
     progress: bool = False,
     features: Sequence[Any] | None = None,
+    reactive: ReactiveReplay | None = None,
 ) -> Report:
     """Run ``policy`` closed loop on every scenario and check each one's thresholds.
 
@@ -270,6 +290,9 @@ def evaluate(
         features: observation features after the built-in groups
             (:mod:`emdp_drive.features`); default: the ones of the policy's saved layout
             (built-in ones, e.g. ``EgoHistory``, are rebuilt from it), else none.
+        reactive: :class:`~emdp_drive.envs.reactive.ReactiveReplay` to run the scenarios with
+            reactive replay (the others' displaced poses are what the metrics see); None: the
+            pure eMDP.
     """
     actor = as_actor(policy)
     saved = getattr(policy, "task_layout", None)
@@ -306,6 +329,7 @@ def evaluate(
         terminate_on_collision=bool(terminate_on_collision),
         keep_rollouts=bool(keep_rollouts),
         features=tuple(features),
+        reactive=reactive,
     )
     bar = progress_bar(
         progress, total=len(scenario_list), desc=f"eval {actor.name}", unit="scenario"
