@@ -5,7 +5,8 @@ For each shipped SUMO family and seed: record, cut the replay-gap benchmark's wi
 evaluate_live`) and compare every other vehicle with its logged path: the largest deviation [m],
 steps where a vehicle exists in one and not the other, and how many vehicles drift over 0.1 m.
 
-    python benchmarks/live_sumo_fidelity.py            # 4 families x 3 seeds, ~1 min
+    python benchmarks/live_sumo_fidelity.py            # every family x 3 seeds, ~1 min
+    python benchmarks/live_sumo_fidelity.py --lanechange-duration 0   # instant lane changes
 """
 
 from __future__ import annotations
@@ -29,6 +30,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--window", type=float, default=15.0)
+    parser.add_argument(
+        "--lanechange-duration",
+        type=float,
+        default=3.0,
+        help="SUMO's --lanechange.duration of the recordings [s] (0: instant lane changes)",
+    )
     args = parser.parse_args(argv)
     print(
         "| family | seed | ego ADE [m] | others: max deviation [m] | presence mismatches "
@@ -37,7 +44,12 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|---|---|")
     for family in list_scenarios():
         for seed in range(args.seeds):
-            log = record_sumo(family, duration=args.window + 8.0, seed=seed)
+            log = record_sumo(
+                family,
+                duration=args.window + 8.0,
+                seed=seed,
+                lanechange_duration=args.lanechange_duration,
+            )
             first, stop = log.presence_intervals(log.index_of("ego"))[0]
             start = float(log.times[first]) + 1.0
             end = min(start + args.window, float(log.times[stop - 1]))
