@@ -372,6 +372,59 @@ def test_reactive_must_be_a_reactive_replay():
         DrivingTask(one_lane_log(), reactive={"max_agents": 4})  # type: ignore[arg-type]
 
 
+
+def accelerating_pair_log(steps: int = 80) -> DrivingLog:
+    """The logged ego (``lead``) speeds up from 10 m/s at 2 m/s^2 with its follower 10 m behind
+    doing the same: an ego that holds 10 m/s is caught by the follower after about 2.3 s."""
+    t = np.arange(steps)[:, None] * 0.1
+    x = 10.0 * t + t**2 + np.array([0.0, 10.0])[None, :]
+    speed = np.repeat(10.0 + 2.0 * t, 2, axis=1)
+    zeros = np.zeros_like(x)
+    return DrivingLog.create(
+        x=x,
+        y=zeros,
+        heading=zeros,
+        speed=speed,
+        length=np.full(2, 4.5),
+        width=np.full(2, 1.8),
+        valid=np.ones(x.shape, bool),
+        ids=["follower", "lead"],
+        dt=0.1,
+    )
+
+
+def test_cli_eval_simulator_reactive_spares_a_slow_ego_its_rear_end_collision(tmp_path, capsys):
+    import json
+    import textwrap
+
+    from emdp_drive.cli import main
+
+    accelerating_pair_log().save(tmp_path / "pair.npz")
+    suite = tmp_path / "suite.toml"
+    suite.write_text(
+        textwrap.dedent(
+            """
+            [suite]
+            name = "pair"
+            [[scenario]]
+            name = "slow-ego"
+            log = "pair.npz"
+            ego = "lead"
+            """
+        )
+    )
+    common = ["--policy", "constant-velocity", "--suite", str(suite), "--no-progress", "--no-clips"]
+    # pure replay: the logged follower drives into the ego that does not speed up (exit 1)
+    assert main(["eval", *common, "--report", str(tmp_path / "pure")]) == 1
+    pure = json.loads((tmp_path / "pure" / "report.json").read_text())["scenarios"][0]
+    assert pure["metrics"]["collided"] == 1.0
+    capsys.readouterr()
+    # reactive replay: the follower brakes behind it, no collision, the scenario passes
+    code = main(["eval", *common, "--simulator", "reactive", "--report", str(tmp_path / "re")])
+    reactive = json.loads((tmp_path / "re" / "report.json").read_text())["scenarios"][0]
+    assert reactive["metrics"]["collided"] == 0.0, capsys.readouterr().out
+    assert code == 0
+
 if __name__ == "__main__" and "--write-golden" in sys.argv:
     from emdp_drive._atomic import atomic_write_bytes
 

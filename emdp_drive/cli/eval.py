@@ -18,7 +18,9 @@ error, never 1 for a crash), so it can gate CI.
 
 ``--simulator sumo`` runs the same suite in live SUMO instead of the eMDP
 (:func:`emdp_drive.evaluation.live_sumo.evaluate_live`: the other vehicles react to the ego); the report
-is the same, a scenario whose SUMO run failed fails with its message.
+is the same, a scenario whose SUMO run failed fails with its message. ``--simulator reactive``
+runs it in the eMDP with reactive replay (:class:`emdp_drive.envs.reactive.ReactiveReplay`'s
+defaults: replayed followers brake for an ego that cuts in, then rejoin their log).
 
 ``emdp-drive fidelity log.npz`` prints the kernel-vs-log one-step divergence ``K_bar`` and the
 Lemma 5.2 value-error bound.
@@ -841,6 +843,11 @@ def run_eval(args: argparse.Namespace) -> int:
                 if r.termination.startswith("error"):
                     print(f"emdp-drive eval: {r.name}: {r.termination}", file=sys.stderr)
         else:
+            reactive = None
+            if getattr(args, "simulator", "emdp") == "reactive":
+                from ..envs.reactive import ReactiveReplay
+
+                reactive = ReactiveReplay()
             policy = _load_policy(args.policy, args.algo)
             report = evaluate(
                 policy,
@@ -849,6 +856,7 @@ def run_eval(args: argparse.Namespace) -> int:
                 executor=args.executor,
                 action=args.action,
                 progress=not args.no_progress,
+                reactive=reactive,
             )
         provenance = collect_provenance(report, policy=args.policy, suite=args.suite)
         paths = write_report(
@@ -929,9 +937,10 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument(
         "--simulator",
         default="emdp",
-        choices=("emdp", "sumo"),
-        help="emdp: the others replayed as logged (default); sumo: rerun each log's SUMO "
-        "simulation live, the others driven by SUMO and reacting to the ego "
+        choices=("emdp", "reactive", "sumo"),
+        help="emdp: the others replayed as logged (default); reactive: the eMDP with reactive "
+        "replay (followers brake for the ego, then rejoin their log); sumo: rerun each log's "
+        "SUMO simulation live, the others driven by SUMO and reacting to the ego "
         "(emdp_drive.evaluation.live_sumo; --policy may also be idm)",
     )
     parser.add_argument(
