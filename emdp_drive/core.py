@@ -700,6 +700,13 @@ class StitchedSim:
         if demos.self_index is not None:
             buffer = self._unresponsive[demos.self_mask_key]
             buffer[np.arange(self.num_slots), demos.self_index[episode]] = False
+        self.after_gather(self._unresponsive)
+
+    def after_gather(self, buffers: dict[str, np.ndarray]) -> None:
+        """Called once every slot's replayed state is in ``buffers`` (name -> ``[B, ...]``),
+        before a term or an observation reads it. The pure eMDP replays as logged and does
+        nothing here; a subclass that replays some vehicles differently overwrites them in
+        place (reactive replay: :class:`emdp_drive.envs.reactive.ReactiveSim`)."""
 
     def mark_unresponsive_stale(self) -> None:
         """Say that ``episode``/``step_index`` moved on and the replay buffers were not written."""

@@ -372,7 +372,6 @@ def test_reactive_must_be_a_reactive_replay():
         DrivingTask(one_lane_log(), reactive={"max_agents": 4})  # type: ignore[arg-type]
 
 
-
 def accelerating_pair_log(steps: int = 80) -> DrivingLog:
     """The logged ego (``lead``) speeds up from 10 m/s at 2 m/s^2 with its follower 10 m behind
     doing the same: an ego that holds 10 m/s is caught by the follower after about 2.3 s."""
@@ -424,6 +423,7 @@ def test_cli_eval_simulator_reactive_spares_a_slow_ego_its_rear_end_collision(tm
     reactive = json.loads((tmp_path / "re" / "report.json").read_text())["scenarios"][0]
     assert reactive["metrics"]["collided"] == 0.0, capsys.readouterr().out
     assert code == 0
+
 
 if __name__ == "__main__" and "--write-golden" in sys.argv:
     from emdp_drive._atomic import atomic_write_bytes

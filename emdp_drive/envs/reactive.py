@@ -693,7 +693,7 @@ class ReactiveSim(StitchedSim):
         self.reactive.clear(self.reset_mask(mask))
         return super().reset(mask, **pin)
 
-    def _gather_all(self) -> None:
-        super()._gather_all()
+    def after_gather(self, buffers: dict[str, np.ndarray]) -> None:
+        """The reactive vehicles' displaced poses over the gathered replay, in place."""
         rows, _ = self.replay_columns()
-        overlay(self.reactive, self._replay, rows, self._unresponsive)
+        overlay(self.reactive, self._replay, rows, buffers)
