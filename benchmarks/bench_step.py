@@ -9,6 +9,7 @@ in this one run, so the ratios compare like with like on the same (noisy) machin
     python benchmarks/bench_step.py --quick    # a few seconds per row
     python benchmarks/bench_step.py --json out/bench_step.json
     python benchmarks/bench_step.py --sweep    # the compiled step at N = 32 ... 2,048 (issue 17)
+    python benchmarks/bench_step.py --sweep --lanes 3   # N grows, the neighbourhood does not
     python benchmarks/bench_step.py --sweep --threads 2 --compete   # 2 threads, a core taken
     python benchmarks/bench_step.py --sweep --city out/city.npz    # and the SUMO city's row
 
@@ -60,8 +61,14 @@ SWEEP = {32: (3, 11), 128: (4, 32), 512: (8, 64), 2048: (12, 171)}
 lane, so traffic density stays that of the benchmark log and the road grows (10.8 km at 2,048)."""
 
 
-def sweep_log(size: int, duration: float = 120.0):
-    """The sweep's log for nominal N ``size``, ``duration`` [s] long at 0.1 s."""
+def sweep_log(size: int, duration: float = 120.0, lanes: int | None = None):
+    """The sweep's log for nominal N ``size``, ``duration`` [s] long at 0.1 s. ``lanes`` fixes
+    the lane count instead (the road only grows in length, so every ego's neighbourhood stays
+    that of the ``lanes``-lane road and only N grows)."""
+    if lanes is not None:
+        return lane_change_log(
+            num_lanes=lanes, vehicles_per_lane=-(-(size + 1) // lanes), duration=duration, seed=0
+        )
     lanes, per_lane = SWEEP[size]
     return lane_change_log(num_lanes=lanes, vehicles_per_lane=per_lane, duration=duration, seed=0)
 
@@ -224,7 +231,7 @@ def run_sweep(args) -> int:
     seconds = 1.0 if args.quick else 2.0
     repeats = 1 if args.quick else args.repeats
     sizes: list[int | str] = [int(size) for size in args.sizes.split(",")]
-    logs = {size: sweep_log(int(size), args.duration) for size in sizes}
+    logs = {size: sweep_log(int(size), args.duration, args.lanes) for size in sizes}
     if args.city is not None:  # the city scale row (sources/sumo_city.py, 2,670 vehicles)
         from emdp_drive.log_replay import load_log
 
@@ -301,6 +308,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3, help="timings per row (median shown)")
     parser.add_argument("--sweep", action="store_true", help="the N sweep (issue 17) instead")
     parser.add_argument("--sizes", default="32,128,512,2048", help="--sweep: nominal N values")
+    parser.add_argument(
+        "--lanes",
+        type=int,
+        default=None,
+        help="--sweep: this many lanes at every N (the road grows only in length, so the "
+        "neighbourhood stays fixed); default: 3 to 12 lanes as SWEEP",
+    )
     parser.add_argument("--threads", type=int, default=1, help="--sweep: also time this many")
     parser.add_argument(
         "--compete", action="store_true", help="--sweep: with a CPU-bound process running beside"
