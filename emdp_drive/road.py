@@ -160,31 +160,58 @@ class LaneSegments:
         return cls(packed, count)
 
 
-def lane_features(ego: np.ndarray, lanes: LaneSegments, road: np.ndarray) -> np.ndarray:
+LANE_BLOCK_BYTES = 32 * 2**20
+"""The most bytes of gathered segments :func:`lane_features` holds at once (it takes a large
+road's segments in blocks, so a city of thousands of segments costs no [B, G, 8] copy)."""
+
+
+def lane_features(
+    ego: np.ndarray, lanes: LaneSegments, road: np.ndarray, *, block: int | None = None
+) -> np.ndarray:
     """``[B, 4]`` float64 (offset [m], heading [rad], half width [m], speed limit [m/s], 0 =
     unknown) of the ego ``[B, 4]`` on the nearest lane centre line of its road ``road`` [B]
     (indices into ``lanes``).
 
     The offset is the distance to the nearest point of any segment, positive when the ego is
     left of the lane's direction; the heading is the lane's direction there minus the ego's,
-    wrapped to [-pi, pi); the first nearest segment wins ties.
+    wrapped to [-pi, pi); the first nearest segment wins ties. The segments are searched
+    ``block`` at a time (default: as many as :data:`LANE_BLOCK_BYTES` of ``[B, block, 8]``
+    allow); the answer does not depend on it.
     """
-    seg = lanes.packed[road]  # [B, G, 7]
+    batch, segments = road.shape[0], lanes.packed.shape[1]
+    if block is None:
+        block = max(64, LANE_BLOCK_BYTES // max(1, batch * lanes.packed.shape[2] * 8))
+    count = lanes.count[road][:, None]  # [B, 1]
+    best = np.zeros(batch, np.int64)
+    best_sq = np.full(batch, np.inf)
+    rows = np.arange(batch)
+    for first in range(0, segments, block):
+        seg = lanes.packed[road, first : first + block]  # [B, g, 8]
+        dist_sq = _segment_dist_sq(ego, seg)
+        columns = first + np.arange(seg.shape[1])
+        dist_sq = np.where(columns < count, dist_sq, np.inf)
+        local = np.argmin(dist_sq, axis=1)  # the first minimum of the block
+        local_sq = dist_sq[rows, local]
+        better = local_sq < best_sq  # strictly: an earlier block keeps its ties
+        best = np.where(better, first + local, best)
+        best_sq = np.where(better, local_sq, best_sq)
+    seg = lanes.packed[road, best][:, None]  # [B, 1, 8]: the same numbers as in the search
+    px = ego[:, 0:1] - seg[..., 0]
+    py = ego[:, 1:2] - seg[..., 1]
+    dx, dy = seg[..., 2], seg[..., 3]
+    dist_sq = _segment_dist_sq(ego, seg)[:, 0]
+    cross = dx[:, 0] * py[:, 0] - dy[:, 0] * px[:, 0]
+    offset = np.where(cross > 0, 1.0, -1.0) * np.sqrt(dist_sq)
+    heading = seg[:, 0, 6] - ego[:, 2]
+    heading = heading - 2 * np.pi * np.floor((heading + np.pi) / (2 * np.pi))
+    return np.stack([offset, heading, seg[:, 0, 5], seg[:, 0, 7]], axis=-1)
+
+
+def _segment_dist_sq(ego: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """``[B, g]`` squared distance [m^2] from each ego ``[B, >=2]`` to segments ``[B, g, 8]``."""
     px = ego[:, 0:1] - seg[..., 0]
     py = ego[:, 1:2] - seg[..., 1]
     dx, dy = seg[..., 2], seg[..., 3]
     u = np.clip((px * dx + py * dy) * seg[..., 4], 0.0, 1.0)
     ox, oy = px - u * dx, py - u * dy
-    dist_sq = ox * ox + oy * oy
-    columns = np.arange(seg.shape[1])
-    dist_sq = np.where(columns < lanes.count[road][:, None], dist_sq, np.inf)
-    best = np.argmin(dist_sq, axis=1)[:, None]  # the first minimum
-
-    def pick(array: np.ndarray) -> np.ndarray:
-        return np.take_along_axis(array, best, axis=1)[:, 0]
-
-    cross = pick(dx) * pick(py) - pick(dy) * pick(px)
-    offset = np.where(cross > 0, 1.0, -1.0) * np.sqrt(pick(dist_sq))
-    heading = pick(seg[..., 6]) - ego[:, 2]
-    heading = heading - 2 * np.pi * np.floor((heading + np.pi) / (2 * np.pi))
-    return np.stack([offset, heading, pick(seg[..., 5]), pick(seg[..., 7])], axis=-1)
+    return ox * ox + oy * oy

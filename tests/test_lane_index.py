@@ -212,3 +212,22 @@ def test_the_compiled_step_gives_the_same_numbers_with_and_without_the_grid(monk
         done = out[0][1] | out[0][2]
         for task in every:
             task.reset(done)
+
+
+def test_the_numpy_lane_features_do_not_depend_on_the_block_size():
+    """``road.lane_features`` searches a large road's segments a block at a time (no [B, G, 8]
+    copy of a city's segments per slot); any block size gives the one-pass answer, bit for bit,
+    ties included (lane 0 is drawn twice) and with roads of different segment counts."""
+    lanes = LaneSegments.from_roads([highway_road(), city_road(0), city_road(1, blocks=3)])
+    rng = np.random.default_rng(3)
+    count = 400
+    ego = np.zeros((count, 4))
+    ego[:, 0] = rng.uniform(-20.0, 340.0, count)
+    ego[:, 1] = rng.uniform(-20.0, 340.0, count)
+    ego[: count // 4, 1] = rng.uniform(-6.0, -3.6, count // 4)  # beside the twice-drawn lane
+    ego[:, 2] = rng.uniform(-np.pi, np.pi, count)
+    road = rng.integers(0, 3, count)
+    one_pass = lane_features(ego, lanes, road, block=lanes.packed.shape[1])
+    for block in (1, 7, 64, None):
+        np.testing.assert_array_equal(lane_features(ego, lanes, road, block=block), one_pass)
+    assert len(np.unique(one_pass[:, 0])) > 300  # the points found many different lanes
