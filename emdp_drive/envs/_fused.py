@@ -449,6 +449,19 @@ def build_lane_index(lanes, lane_count, min_segments=None):
     return LaneIndex(grid, cells)
 
 
+def _grid_header(index_grid, index_shape, row, col, x, y):
+    """The index's record of replay row (row, col) and the point (x, y) [m] in its (u, v)
+    frame: (axis, cells along u, first cell bound, origin u, origin v, 1 / cell length,
+    1 / row height, u, v); see :data:`SpatialIndex`."""
+    axis, cells_u = index_shape[row, col, Grid.AXIS], index_shape[row, col, Grid.CELLS_U]
+    base = index_shape[row, col, Grid.FIRST]
+    u0, v0 = index_grid[row, col, Grid.ORIGIN_U], index_grid[row, col, Grid.ORIGIN_V]
+    inv_u = index_grid[row, col, Grid.INV_CELL_U]
+    inv_v = index_grid[row, col, Grid.INV_CELL_V]
+    eu, ev = (x, y) if axis == 0 else (y, x)
+    return axis, cells_u, base, u0, v0, inv_u, inv_v, eu, ev
+
+
 def _strip_window(j, eu, ev, reach_sq, box_u_lo, box_u_hi, box_v_lo, box_v_hi, v0, inv):
     """(lowest u, highest u) [m] of the vehicles of cell row j (rows from ``v0`` [m], cells
     ``1 / inv`` [m]) that can be within ``sqrt(reach_sq)`` [m] of (eu, ev) or inside the box
@@ -577,12 +590,9 @@ def _scan_vehicles(
     eu, ev, u0, v0, inv_u, inv_v = x, y, 0.0, 0.0, 1.0, 1.0
     reach_sq = max(bound, near_sq)  # candidates and colliding ones lie within this (squared)
     if indexed:
-        axis, cells_u = index_shape[row, col, Grid.AXIS], index_shape[row, col, Grid.CELLS_U]
-        base = index_shape[row, col, Grid.FIRST]
-        u0, v0 = index_grid[row, col, Grid.ORIGIN_U], index_grid[row, col, Grid.ORIGIN_V]
-        inv_u = index_grid[row, col, Grid.INV_CELL_U]
-        inv_v = index_grid[row, col, Grid.INV_CELL_V]
-        eu, ev = (x, y) if axis == 0 else (y, x)
+        axis, cells_u, base, u0, v0, inv_u, inv_v, eu, ev = _grid_header(
+            index_grid, index_shape, row, col, x, y
+        )
         reach = math.sqrt(reach_sq) + _SLACK
         v_lo, v_hi = ev - reach, ev + reach
         for j in range(4):  # the box of the ego-frame regions: none yet
@@ -1159,12 +1169,9 @@ def _collides_slot(
     reach = ego_reach + 0.5 * (terms[Term.OTHER_MAX_LENGTH] + terms[Term.OTHER_MAX_WIDTH])
     reach_sq = (reach + _SLACK) ** 2
     if indexed:
-        axis, cells_u = index_shape[row, col, Grid.AXIS], index_shape[row, col, Grid.CELLS_U]
-        base = index_shape[row, col, Grid.FIRST]
-        u0, v0 = index_grid[row, col, Grid.ORIGIN_U], index_grid[row, col, Grid.ORIGIN_V]
-        inv_u = index_grid[row, col, Grid.INV_CELL_U]
-        inv_v = index_grid[row, col, Grid.INV_CELL_V]
-        eu, ev = (x, y) if axis == 0 else (y, x)
+        _axis, cells_u, base, u0, v0, inv_u, inv_v, eu, ev = _grid_header(
+            index_grid, index_shape, row, col, x, y
+        )
         strip_lo, strip_hi = _cell_range(
             ev - reach - _SLACK, ev + reach + _SLACK, v0, inv_v,
             np.float64(index_shape[row, col, Grid.STRIPS] - 1),
@@ -1215,6 +1222,7 @@ if AVAILABLE:
     _jit = {"cache": True, "error_model": "numpy"}
     _wrap = numba.njit(inline="always", **_jit)(_wrap)
     _overlap = numba.njit(inline="always", **_jit)(_overlap)
+    _grid_header = numba.njit(inline="always", **_jit)(_grid_header)
     _strip_window = numba.njit(inline="always", **_jit)(_strip_window)
     _cell_range = numba.njit(inline="always", **_jit)(_cell_range)
     _box_add = numba.njit(inline="always", **_jit)(_box_add)
