@@ -1220,6 +1220,10 @@ if AVAILABLE:
     # error_model="numpy": divisions need no Python ZeroDivisionError checks (no divisor here
     # can be 0: scales are validated > 0 and max(safe, 1e-6) guards the headway ratio)
     _jit = {"cache": True, "error_model": "numpy"}
+    # the per-step kernels allocate nothing, so they are built without numba's reference
+    # counting: with it, every array handed to a helper or read from the Scene record cost an
+    # atomic increment and decrement per slot, 40 % of the step at N = 32 (benchmarks/README.md)
+    _hot = {**_jit, "_nrt": False}
     _wrap = numba.njit(inline="always", **_jit)(_wrap)
     _overlap = numba.njit(inline="always", **_jit)(_overlap)
     _grid_header = numba.njit(inline="always", **_jit)(_grid_header)
@@ -1233,12 +1237,12 @@ if AVAILABLE:
     _write_observation = numba.njit(inline="always", **_jit)(_write_observation)
     _leader_pair = numba.njit(inline="always", **_jit)(_leader_pair)
     _lane_distance = numba.njit(inline="always", **_jit)(_lane_distance)
-    _lane_nearest_indexed = numba.njit(**_jit)(_lane_nearest_indexed)
+    _lane_nearest_indexed = numba.njit(**_hot)(_lane_nearest_indexed)
     _lane_nearest = numba.njit(inline="always", **_jit)(_lane_nearest)
     _lane_context = numba.njit(inline="always", **_jit)(_lane_context)
     _observe_slot = numba.njit(inline="always", **_jit)(_observe_slot)
-    _reactive_step = numba.njit(**_jit)(_reactive_step)
-    fused_step = numba.njit(**_jit)(_fused_step)
+    _reactive_step = numba.njit(**_hot)(_reactive_step)
+    fused_step = numba.njit(**_hot)(_fused_step)
     # numba's cache is keyed by the function's qualified name and line, not by its options: the
     # parallel build needs a function of its own name, or it would load the serial build
     _fused_step_parallel = types.FunctionType(
@@ -1248,7 +1252,7 @@ if AVAILABLE:
         _fused_step.__globals__,
         "_fused_step_parallel",
     )
-    fused_step_parallel = numba.njit(parallel=True, **_jit)(_fused_step_parallel)
+    fused_step_parallel = numba.njit(parallel=True, **_hot)(_fused_step_parallel)
     # the reactive builds: the same code with _REACTIVE = True, each under a name of its own
     _reactive_globals = {**_fused_step.__globals__, "_REACTIVE": True}
     _fused_step_reactive, _fused_step_reactive_parallel = (
@@ -1257,12 +1261,12 @@ if AVAILABLE:
         )
         for name in ("_fused_step_reactive", "_fused_step_reactive_parallel")
     )
-    fused_step_reactive = numba.njit(**_jit)(_fused_step_reactive)
-    fused_step_reactive_parallel = numba.njit(parallel=True, **_jit)(_fused_step_reactive_parallel)
-    fused_observe = numba.njit(**_jit)(_fused_observe)
-    _collides_slot = numba.njit(**_jit)(_collides_slot)
-    fused_reset = numba.njit(**_jit)(_fused_reset)
-    scale_actions = numba.njit(**_jit)(_scale_actions)
+    fused_step_reactive = numba.njit(**_hot)(_fused_step_reactive)
+    fused_step_reactive_parallel = numba.njit(parallel=True, **_hot)(_fused_step_reactive_parallel)
+    fused_observe = numba.njit(**_hot)(_fused_observe)
+    _collides_slot = numba.njit(**_hot)(_collides_slot)
+    fused_reset = numba.njit(**_hot)(_fused_reset)
+    scale_actions = numba.njit(**_hot)(_scale_actions)
 else:  # pragma: no cover
     fused_step = None
     fused_step_parallel = None

@@ -432,8 +432,9 @@ if _AVAILABLE:
     _gap = numba.njit(inline="always", **_jit)(_gap)
     _desired_gap = numba.njit(inline="always", **_jit)(_desired_gap)
     _pose = numba.njit(inline="always", **_jit)(_pose)
-    update_slot = numba.njit(**_jit)(update_slot)
-    overlay_slot = numba.njit(**_jit)(overlay_slot)
+    # no reference counting: they allocate nothing and run per slot (_fused's ``_hot``)
+    update_slot = numba.njit(_nrt=False, **_jit)(update_slot)
+    overlay_slot = numba.njit(_nrt=False, **_jit)(overlay_slot)
 
 
 # -- NumPy: the same model vectorised over slots and vehicles ------------------------------------
