@@ -323,3 +323,35 @@ def test_small_replays_are_scanned_whole():
     assert task.spatial_index is None and task.compiled.terms[_fused.Term.INDEX_ON] == 0.0
     numpy_task = DrivingTask(log, ego=0, num_slots=2, backend="numpy")
     assert numpy_task.spatial_index is None
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_prefetch_hints_change_nothing(monkeypatch, threads):
+    """The step loads ahead (``_fused._prefetch_slot`` / ``_prefetch_cells``) from each slot's
+    last neighbours and band leaders (``Scene.leader_hint``). Those are guesses: scrambling
+    them before every step must leave every output bit for bit as it was."""
+    if threads > _fused.threads():
+        pytest.skip("needs NUMBA_NUM_THREADS >= 2")
+    log = lattice_log(7, vehicles=600)
+    tasks = [
+        make_task(monkeypatch, log, True, ego="all", num_slots=64, seed=3, threads=threads, **TERMS)
+        for _ in range(2)
+    ]
+    rng, scramble = np.random.default_rng(3), np.random.default_rng(4)
+    num = tasks[1].compiled.scene.replay.shape[2]
+    for task in tasks:
+        task.reset()
+    for _ in range(12):
+        hint = tasks[1].compiled.scene.leader_hint
+        hint[:] = scramble.integers(-1, num, hint.shape)
+        actions = rng.uniform(-1, 1, (64, 2))
+        out = [task.step(task.physical_action(actions)) for task in tasks]
+        for a, b in zip(out[0][:3], out[1][:3], strict=True):
+            np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(tasks[0].observe(), tasks[1].observe())
+        np.testing.assert_array_equal(tasks[0].collided(), tasks[1].collided())
+        done = out[0][1] | out[0][2]
+        for task in tasks:
+            task.reset(done)
+    # the hints are written: the lattice has leaders ahead of most egos
+    assert (tasks[0].compiled.scene.leader_hint >= 0).mean() > 0.3

@@ -151,6 +151,7 @@ Scene = namedtuple(
         "scratch_dist",  # [B or 1, N] float64 work space
         "scratch_index",  # [B or 1, N] int64 work space
         "scratch_leader",  # [B or 1, 16] float64 work space: leader bands, the index's box
+        "leader_hint",  # [B, 3] int64 each slot's band leaders at its last step (-1: none)
         "lanes",  # [R, G, 8] float64 road.LaneSegments.packed
         "lane_count",  # [R] int64 segments per road
         "episode_road",  # [E] int64 road of each episode
@@ -910,6 +911,89 @@ def _observe_slot(b, ego, ego_length, ego_width, replay, replay_valid, terms, ob
     return collided
 
 
+def _prefetch(address):
+    """Hint the CPU to bring the cache line at ``address`` (a raw pointer, int) into cache;
+    never faults, changes nothing (``llvm.prefetch`` in the compiled build)."""
+
+
+def _prefetch_slot(b, active, needs_reset, episode, step_index, demo_ego, source, offsets,
+                   near_index, leader_hint, replay, replay_valid, index_grid, index_shape,
+                   indexed):  # fmt: skip
+    """Start loading what slot b's next step reads first, so the waits overlap with the
+    slots stepped before it: its logged ego, its index record and its hint's records."""
+    if b >= active.shape[0] or not active[b] or needs_reset[b]:
+        return
+    e = episode[b]
+    t = step_index[b] + 1
+    _prefetch(demo_ego.ctypes.data + e * demo_ego.strides[0] + t * demo_ego.strides[1])
+    row, col = source[e], offsets[e] + t
+    if indexed:
+        _prefetch(
+            index_grid.ctypes.data + row * index_grid.strides[0] + col * index_grid.strides[1]
+        )
+        _prefetch(
+            index_shape.ctypes.data + row * index_shape.strides[0] + col * index_shape.strides[1]
+        )
+    rec = replay.ctypes.data + row * replay.strides[0] + col * replay.strides[1]
+    val = replay_valid.ctypes.data + row * replay_valid.strides[0] + col * replay_valid.strides[1]
+    for j in range(near_index.shape[1]):
+        n = near_index[b, j]
+        if n >= 0:
+            _prefetch(rec + n * replay.strides[2])
+            _prefetch(rec + n * replay.strides[2] + 7 * replay.strides[3])
+            _prefetch(val + n * replay_valid.strides[2])
+    for j in range(3):
+        n = leader_hint[b, j]
+        if n >= 0:
+            _prefetch(rec + n * replay.strides[2])
+            _prefetch(rec + n * replay.strides[2] + 7 * replay.strides[3])
+
+
+def _prefetch_cells(b, final, active, needs_reset, episode, step_index, ego, source, offsets,
+                    terms, index_grid, index_shape, index_bounds, index_column, index_position):  # fmt: skip
+    """Start loading the index cells slot b's next scan is likely to read: the rows of cells
+    within ``_PREFETCH_SIDE`` [m] of the ego across u and ``Term.MAX_RANGE`` along u; their
+    bounds, or with ``final`` (the bounds are in cache by then) the columns and positions of
+    their first ``_PREFETCH_RUN`` vehicles. Changes nothing. In the parallel build another
+    thread may be stepping slot b, so its state is only a guess: every read is kept in range."""
+    if b >= active.shape[0] or not active[b] or needs_reset[b]:
+        return
+    e = episode[b]
+    row = source[e]
+    col = min(offsets[e] + step_index[b] + 1, np.int64(index_shape.shape[1] - 1))
+    strips = index_shape[row, col, Grid.STRIPS]
+    if strips <= 0:
+        return
+    _axis, cells_u, base, u0, v0, inv_u, inv_v, eu, ev = _grid_header(
+        index_grid, index_shape, row, col, ego[b, 0], ego[b, 1]
+    )
+    j_lo, j_hi = _cell_range(
+        ev - _PREFETCH_SIDE, ev + _PREFETCH_SIDE, v0, inv_v, np.float64(strips - 1)
+    )
+    reach = terms[Term.MAX_RANGE]
+    first, last = _cell_range(eu - reach, eu + reach, u0, inv_u, np.float64(cells_u - 1))
+    if first > last:
+        return
+    bounds = index_bounds.ctypes.data
+    columns = (
+        index_column.ctypes.data + row * index_column.strides[0] + col * index_column.strides[1]
+    )
+    positions = index_position.ctypes.data + row * index_position.strides[0]
+    positions += col * index_position.strides[1]
+    for j in range(j_lo, j_hi + 1):
+        lo, hi = base + j * cells_u + first, base + j * cells_u + last + 1
+        if not final:
+            _prefetch(bounds + lo * 4)
+            _prefetch(bounds + hi * 4)
+            continue
+        start, stop = np.int64(index_bounds[lo]), np.int64(index_bounds[hi])
+        stop = min(stop, start + _PREFETCH_RUN)
+        for p in range(start, stop, 16):  # 16 columns (int32) to a 64-byte line
+            _prefetch(columns + p * 4)
+        for p in range(start, stop, 4):  # 4 positions (2 float64)
+            _prefetch(positions + p * 16)
+
+
 def _fused_step(
     action, active, ego, episode, step_index, needs_reset, demo_ego, lengths, params, rewards,
     total, flags, scene,
@@ -933,6 +1017,8 @@ def _fused_step(
         scene.scratch_index,
     )
     leader, lanes, lane_count = scene.scratch_leader, scene.lanes, scene.lane_count
+    leader_hint = scene.leader_hint
+    leader_on = terms[Term.LEADER_ON] > 0.5
     source, offsets, self_index = scene.source, scene.offset, scene.self_index
     ego_size, episode_road, collided_now = scene.ego_size, scene.episode_road, scene.collided
     index_grid, index_shape = scene.index_grid, scene.index_shape
@@ -956,7 +1042,24 @@ def _fused_step(
     overlay, overlay_valid = scene.overlay, scene.overlay_valid
     r_column, r_time, r_speed = scene.reactive_column, scene.reactive_time, scene.reactive_speed
     r_work = scene.reactive_work
+    indexed = terms[Term.INDEX_ON] > 0.5
     for b in _prange(ego.shape[0]):  # slots are independent: safe to run in parallel
+        _prefetch_slot(
+            b + _PREFETCH_AHEAD, active, needs_reset, episode, step_index, demo_ego, source,
+            offsets, near_index, leader_hint, replay, replay_valid, index_grid, index_shape,
+            indexed,
+        )  # fmt: skip
+        if indexed:
+            _prefetch_cells(
+                b + _PREFETCH_CELLS, False, active, needs_reset, episode, step_index, ego,
+                source, offsets, terms, index_grid, index_shape, index_bounds, index_column,
+                index_position,
+            )  # fmt: skip
+            _prefetch_cells(
+                b + _PREFETCH_VEHICLES, True, active, needs_reset, episode, step_index, ego,
+                source, offsets, terms, index_grid, index_shape, index_bounds, index_column,
+                index_position,
+            )  # fmt: skip
         if not active[b]:
             rewards[b, 0] = 0.0
             rewards[b, 1] = 0.0
@@ -1025,6 +1128,10 @@ def _fused_step(
                 scratch_dist, scratch_index, leader, row, col, own, prox_on, offset, band,
                 index_grid, index_shape, index_bounds, index_column, index_position,
             )  # fmt: skip
+        if leader_on:
+            w = np.int64(b) if leader.shape[0] > 1 else np.int64(0)
+            for j in range(3):
+                leader_hint[b, j] = np.int64(leader[w, 9 + j])
         rewards[b, 1] = -prox_weight * worst
         diverged = div_on and math.hypot(x - ex, y - ey) > div_max  # flag read only then
         truncated = t >= lengths[e] - 1
@@ -1051,6 +1158,22 @@ def _fused_step(
                 row, col, count, road, offset, segment,
             )  # fmt: skip
 
+
+_PREFETCH_AHEAD = 12
+"""How many slots ahead the step starts loading a slot's first reads (:func:`_prefetch_slot`):
+its logged ego, index record and last neighbours' records."""
+
+_PREFETCH_CELLS = 6
+"""How many slots ahead it starts loading the slot's rows of index cells (their bounds)."""
+
+_PREFETCH_VEHICLES = 3
+"""How many slots ahead it starts loading those cells' vehicles (their columns and positions)."""
+
+_PREFETCH_SIDE = 20.0
+"""Rows of index cells within this distance [m] of the ego across u are prefetched."""
+
+_PREFETCH_RUN = 64
+"""At most this many vehicles of a row of cells are prefetched."""
 
 _REACTIVE = False
 """A compile-time constant of each build of :func:`_fused_step`: True in ``fused_step_reactive``
@@ -1217,6 +1340,34 @@ def _scale_actions(action, scale, out):
 
 
 if AVAILABLE:
+    from llvmlite import ir as _ir
+    from numba.core import cgutils as _cgutils
+    from numba.extending import intrinsic as _intrinsic
+
+    @_intrinsic
+    def _prefetch_intrinsic(typingctx, address):
+        if not isinstance(address, numba.types.Integer):
+            return None
+
+        def codegen(context, builder, signature, args):
+            pointer_type = _ir.IntType(8).as_pointer()
+            i32 = _ir.IntType(32)
+            # the intrinsic is named after its pointer type: "ptr" (opaque, LLVM 15 and later
+            # as llvmlite builds it) or "i8*" (typed, older llvmlite)
+            suffix = "p0" if str(pointer_type) == "ptr" else "p0i8"
+            function = _cgutils.get_or_insert_function(
+                builder.module,
+                _ir.FunctionType(_ir.VoidType(), [pointer_type, i32, i32, i32]),
+                "llvm.prefetch." + suffix,
+            )
+            # read, keep in all levels (locality 3), data cache
+            builder.call(
+                function, [builder.inttoptr(args[0], pointer_type), i32(0), i32(3), i32(1)]
+            )
+            return context.get_dummy_value()
+
+        return numba.types.void(address), codegen
+
     # error_model="numpy": divisions need no Python ZeroDivisionError checks (no divisor here
     # can be 0: scales are validated > 0 and max(safe, 1e-6) guards the headway ratio)
     _jit = {"cache": True, "error_model": "numpy"}
@@ -1227,6 +1378,9 @@ if AVAILABLE:
     _wrap = numba.njit(inline="always", **_jit)(_wrap)
     _overlap = numba.njit(inline="always", **_jit)(_overlap)
     _grid_header = numba.njit(inline="always", **_jit)(_grid_header)
+    _prefetch = _prefetch_intrinsic
+    _prefetch_slot = numba.njit(inline="always", **_jit)(_prefetch_slot)
+    _prefetch_cells = numba.njit(inline="always", **_jit)(_prefetch_cells)
     _strip_window = numba.njit(inline="always", **_jit)(_strip_window)
     _cell_range = numba.njit(inline="always", **_jit)(_cell_range)
     _box_add = numba.njit(inline="always", **_jit)(_box_add)

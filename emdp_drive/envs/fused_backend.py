@@ -135,6 +135,8 @@ class FusedBackend:
             scratch_dist=np.zeros((rows, self.replay.shape[2])),
             scratch_index=np.zeros((rows, self.replay.shape[2]), np.int64),
             scratch_leader=np.zeros((rows, 16)),  # leader bands and the index's box
+            # each slot's band leaders of its last step (-1: none), prefetched for its next
+            leader_hint=np.full((batch, 3), -1, np.int64),
             lanes=lane_arrays[0],
             lane_count=lane_arrays[1],
             episode_road=np.ascontiguousarray(task.demos.episode_info["log_index"], np.int64),
