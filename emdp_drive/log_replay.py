@@ -13,6 +13,7 @@ centimetre replay fidelity the kernel is tested against.
 from __future__ import annotations
 
 import json
+import math
 import os
 import zipfile
 import zlib
@@ -748,9 +749,37 @@ def packed_replay(demos: Demonstrations) -> np.ndarray | None:
     packed otherwise. The compiled step reads the block in place."""
     block = demos.unresponsive.get("x")
     base = None if block is None else block.base
-    if not isinstance(base, np.ndarray) or base.ndim != 4 or base.shape[-1] != 8:
+    if not isinstance(base, np.ndarray) or base.dtype != np.float64 or block.ndim != 3:
         return None
-    return base
+    if base.ndim == 4:
+        return base if base.shape[-1] == 8 and base.flags.c_contiguous else None
+    # to_demonstrations' cache-line-aligned block: a [S, T, N, 8] view into a flat buffer
+    shape = (*block.shape, 8)
+    if base.ndim != 1 or not base.flags.c_contiguous or block.strides != _c_strides(shape)[:3]:
+        return None
+    start = block.ctypes.data - base.ctypes.data
+    if start < 0 or start % 8 or start // 8 + math.prod(shape) > base.size:
+        return None
+    return base[start // 8 : start // 8 + math.prod(shape)].reshape(shape)
+
+
+def _c_strides(shape: tuple[int, ...], itemsize: int = 8) -> tuple[int, ...]:
+    """The strides [bytes] of a C-contiguous array of ``shape``."""
+    strides, step = [], itemsize
+    for size in reversed(shape):
+        strides.append(step)
+        step *= size
+    return tuple(reversed(strides))
+
+
+def _aligned_zeros(shape: tuple[int, ...], align: int = 64) -> np.ndarray:
+    """float64 zeros of ``shape`` whose first element sits on an ``align``-byte boundary (a
+    view into a slightly larger flat buffer), so that each 64-byte replay record is one cache
+    line rather than two (NumPy aligns its buffers to 16 bytes)."""
+    count = math.prod(shape)
+    raw = np.zeros(count + align // 8, np.float64)
+    skip = (-raw.ctypes.data % align) // 8
+    return raw[skip : skip + count].reshape(shape)
 
 
 def to_demonstrations(
@@ -823,8 +852,8 @@ def to_demonstrations(
     num_vehicles = max(log.num_vehicles for log in loaded)
     # one packed float64 [S, T, N, 8] block (x, y, heading, speed, length, width, then cos and
     # sin of the heading for the compiled step) whose first six fields are exposed as views,
-    # so the compiled step reads a vehicle from one or two cache lines
-    packed = np.zeros((len(loaded), num_steps, num_vehicles, len(REPLAY_FIELDS) + 1), np.float64)
+    # aligned so the compiled step reads a vehicle from one cache line
+    packed = _aligned_zeros((len(loaded), num_steps, num_vehicles, len(REPLAY_FIELDS) + 1))
     packed[..., 4:6] = 1.0  # finite box sizes for padding vehicles
     valid = np.zeros((len(loaded), num_steps, num_vehicles), bool)
     for index, log in enumerate(loaded):

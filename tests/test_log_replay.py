@@ -386,6 +386,17 @@ def test_packed_replay_is_the_block_behind_the_replay():
     for channel, name in enumerate(REPLAY_FIELDS[:-1]):
         np.testing.assert_array_equal(block[..., channel], demos.unresponsive[name])
     np.testing.assert_allclose(block[..., 6], np.cos(demos.unresponsive["heading"]))
+    # the block itself, not a copy, on a cache-line boundary: a 64-byte record is one line
+    assert np.shares_memory(block, demos.unresponsive["x"])
+    assert block.ctypes.data % 64 == 0 and block.flags.c_contiguous
+    # a view of one field of some other float64 buffer is not taken for a packed block
+    flat = np.zeros(4 * 3 * 8 + 3)
+    stray = Demonstrations(
+        responsive=np.zeros((1, 3, 1)),
+        lengths=np.array([3]),
+        unresponsive={"x": flat[3:].reshape(1, 3, 4, 8)[..., 0].transpose(0, 2, 1)},
+    )
+    assert packed_replay(stray) is None
     other = Demonstrations(
         responsive=np.zeros((1, 3, 1)),
         lengths=np.array([3]),
