@@ -187,7 +187,7 @@ def memory_check(log, total_steps: int) -> dict[str, float]:
         "log_array_mib": arrays / 2**20,
         "rss_growth_on_load_mib": after_load - before,
         "demonstrations_mib": (
-            task.demos.unresponsive["x"].base.nbytes
+            _packed(task).nbytes
             + task.demos.unresponsive["valid"].nbytes
             + task.demos.responsive.nbytes
         )
@@ -195,6 +195,16 @@ def memory_check(log, total_steps: int) -> dict[str, float]:
         "steps": float(max(1, total_steps // batch) * batch),
         "rss_growth_over_steps_mib": rss_mib() - start_rss,
     }
+
+
+def _packed(task: DrivingTask) -> np.ndarray:
+    """The task's packed [S, T, N, 8] replay block (``log_replay.packed_replay``; the views'
+    base in checkouts from before it was aligned to cache lines)."""
+    from emdp_drive import log_replay
+
+    packed = getattr(log_replay, "packed_replay", None)
+    block = packed(task.demos) if packed is not None else None
+    return task.demos.unresponsive["x"].base if block is None else block
 
 
 def index_stats(log) -> dict[str, float]:
@@ -217,7 +227,7 @@ def index_stats(log) -> dict[str, float]:
     }
     build = getattr(_fused, "build_index", None)
     if build is not None:
-        replay, valid = task.demos.unresponsive["x"].base, task.demos.unresponsive["valid"]
+        replay, valid = _packed(task), task.demos.unresponsive["valid"]
         build(replay, valid)  # compile
         start = time.perf_counter()
         index = build(replay, valid)

@@ -226,3 +226,24 @@ def test_threads_sleep_between_steps_unless_the_user_chose_a_wait_policy(monkeyp
             assert os.environ["OMP_WAIT_POLICY"] == (preset or "PASSIVE")
     finally:
         numba.set_num_threads(before)
+
+
+def test_per_step_kernels_are_built_without_reference_counting():
+    """With numba's reference counting, every array handed to a helper or read from the Scene
+    cost an atomic increment and decrement per slot: 40 % of the step at N = 32. The kernels
+    that run per step allocate nothing, so they are built without it (``_fused._hot``)."""
+    from emdp_drive.envs import reactive
+
+    kernels = [
+        _fused.fused_step,
+        _fused.fused_step_parallel,
+        _fused.fused_step_reactive,
+        _fused.fused_step_reactive_parallel,
+        _fused.fused_observe,
+        _fused.fused_reset,
+        _fused.scale_actions,
+        reactive.update_slot,
+        reactive.overlay_slot,
+    ]
+    for kernel in kernels:
+        assert kernel.targetoptions.get("_nrt") is False, kernel.py_func.__name__

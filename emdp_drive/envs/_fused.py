@@ -9,7 +9,10 @@ per slot one scan of the replayed vehicles (:func:`_scan_vehicles`: collision, p
 leader bands and the candidates for the K nearest) and a small ranking. On replays of at least
 :data:`INDEX_MIN_VEHICLES` columns the scan goes through a spatial index built once per task
 (:data:`SpatialIndex`: each logged step's valid vehicles in a uniform grid), so it visits the
-vehicles near the ego, not all N; with the same numbers as the plain scan over all N. It needs
+vehicles near the ego, not all N; with the same numbers as the plain scan over all N. The
+per-step kernels are built without numba's reference counting (they allocate nothing), and
+the step starts the first loads of the slots 3 to 12 places ahead before it steps a slot
+(:func:`_prefetch_slot`, :func:`_prefetch_cells`): hints that change no result. It needs
 numba; :data:`AVAILABLE` says whether it imported.
 """
 
