@@ -355,3 +355,19 @@ def test_prefetch_hints_change_nothing(monkeypatch, threads):
             task.reset(done)
     # the hints are written: the lattice has leaders ahead of most egos
     assert (tasks[0].compiled.scene.leader_hint >= 0).mean() > 0.3
+
+
+@pytest.mark.parametrize(("cell", "rows"), [((4.0, 4.0), 5), ((8.0, 32.0), 1)])
+def test_narrow_rows_of_cells_give_the_same_numbers(monkeypatch, cell, rows):
+    """The default rows are 128 m tall, so on these roads a scan reads one or two; with
+    narrower cells it crosses many rows and cells, and must still match the plain scan."""
+    monkeypatch.setattr(_fused, "INDEX_CELL", cell)
+    log = lattice_log(11, vehicles=600)
+    config = ObservationConfig(num_neighbors=8, max_range=30.0)
+    tasks = plain_and_indexed(
+        monkeypatch, log, ego="all", num_slots=64, seed=11, observation=config, **TERMS
+    )
+    strips = tasks[1].spatial_index.shape[..., _fused.Grid.STRIPS]
+    assert strips.max() >= rows  # the lattice is 21 m wide: 4 m rows split it
+    collisions, proximity = step_side_by_side(tasks, np.random.default_rng(11), steps=10)
+    assert collisions > 0 and proximity > 0

@@ -223,10 +223,12 @@ INDEX_MIN_VEHICLES = 32
 dozen vehicles the plain scan costs about what the indexed one does (N = 33 in
 ``benchmarks/bench_step.py --sweep``), and the index would only take memory."""
 
-INDEX_CELL = (8.0, 32.0)
+INDEX_CELL = (8.0, 128.0)
 """(length along u, height along v) [m] of the index's cells (larger in sparse steps,
 :func:`build_index`): a scan looks up each row of cells it crosses once, and reads the
-vehicles of a row's cells in one run, so tall rows cost fewer look-ups than they add reads."""
+vehicles of a row's cells in one run, so tall rows cost fewer look-ups than they add reads.
+Against 32 m rows, 128 m made the step 13-15 % faster on a 12-lane road (N = 2,052) and on the
+SUMO city, and changed nothing on 3 and 8 lanes (``benchmarks/README.md``, third pass)."""
 
 _SLACK = 1e-6
 """Margin [m] by which the index's windows are widened: a rounding in a window's bound never
