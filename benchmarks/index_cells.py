@@ -1,0 +1,107 @@
+"""The spatial index's cell size, timed in one process (issue 17).
+
+The cell size (``_fused.INDEX_CELL``: length along the road x height across it [m]) is data
+handed to ``_fused.build_index`` when a task is made, not code, so tasks built with different
+sizes run the same compiled step. This builds one task per size on the same log and times
+them in turns (``--rounds`` turns of ``--seconds`` each; median shown), so a busy spell of
+the shared machine hits every size alike. The step is ``bench_step.py --sweep``'s: B = 1024,
+serial, collision + proximity, the default observation, random actions, masked reset.
+
+    python benchmarks/index_cells.py                                 # N = 2,048, 12 lanes
+    python benchmarks/index_cells.py --size 512 --cells 8x32,8x128
+    python benchmarks/index_cells.py --size 2048 --lanes 3
+    python benchmarks/index_cells.py --city out/city.npz --json out/index_cells.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from bench_step import TERMS, sweep_log
+
+from emdp_drive import load_log
+from emdp_drive._atomic import atomic_write_bytes
+from emdp_drive.envs import DrivingTask, _fused
+
+
+def parse_cells(text: str) -> list[tuple[float, float]]:
+    """``"8x32,8x128"`` -> [(8.0, 32.0), (8.0, 128.0)]."""
+    cells = []
+    for item in text.split(","):
+        along, _, across = item.partition("x")
+        try:
+            cells.append((float(along), float(across)))
+        except ValueError:
+            raise SystemExit(
+                f"--cells: {item!r} is not LENGTHxHEIGHT in metres, e.g. 8x128"
+            ) from None
+    return cells
+
+
+def rate(task: DrivingTask, actions: list[np.ndarray], seconds: float) -> float:
+    """env-steps/s of ``task`` stepped for ``seconds``."""
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        _reward, terminated, truncated, _ = task.step(actions[steps % len(actions)])
+        task.reset(terminated | truncated)
+        steps += 1
+    return steps * task.num_slots / (time.perf_counter() - start)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--size", type=int, default=2048, help="nominal N of the sweep log")
+    parser.add_argument("--lanes", type=int, help="lanes of the sweep road (default: SWEEP's)")
+    parser.add_argument("--city", type=Path, help="a saved city log (bench_city.py --log)")
+    parser.add_argument("--cells", default="8x8,8x32,8x64,8x128,8x256", help="sizes [m]")
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--seconds", type=float, default=1.0)
+    parser.add_argument("--json", type=Path, help="also write the results here")
+    args = parser.parse_args(argv)
+    cells = parse_cells(args.cells)
+    log = load_log(args.city) if args.city else sweep_log(args.size, lanes=args.lanes)
+    default = _fused.INDEX_CELL
+    tasks = []
+    try:
+        for cell in cells:
+            _fused.INDEX_CELL = cell
+            tasks.append(
+                DrivingTask(log, ego="all", num_slots=1024, seed=0, backend="numba", **TERMS)
+            )
+    finally:
+        _fused.INDEX_CELL = default
+    rng = np.random.default_rng(0)
+    actions = [tasks[0].physical_action(rng.uniform(-1, 1, (1024, 2))) for _ in range(16)]
+    for task in tasks:
+        task.reset()
+        rate(task, actions, 0.3)  # compile and warm up
+    timings: list[list[float]] = [[] for _ in cells]
+    for _ in range(args.rounds):
+        for k, task in enumerate(tasks):
+            timings[k].append(rate(task, actions, args.seconds))
+    name = f"city {args.city}" if args.city else f"sweep N = {args.size}, lanes {args.lanes}"
+    print(f"{name}; N replayed = {tasks[0].compiled.replay.shape[2] - 1}; B = 1024, serial")
+    print("| cell [m] | env-steps/s (median) | all timings | rows of cells (most in a step) |")
+    print("|---|---:|---|---:|")
+    rows = []
+    for cell, task, values in zip(cells, tasks, timings, strict=True):
+        strips = int(task.spatial_index.shape[..., _fused.Grid.STRIPS].max())
+        median = float(np.median(values))
+        shown = ", ".join(f"{v / 1e6:.2f} M" for v in values)
+        print(f"| {cell[0]:g} x {cell[1]:g} | {median:,.0f} | {shown} | {strips} |")
+        rows.append({"cell": list(cell), "median": median, "timings": values, "rows": strips})
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(args.json, json.dumps({"log": name, "rows": rows}, indent=1).encode())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
