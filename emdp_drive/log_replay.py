@@ -748,8 +748,10 @@ def packed_replay(demos: Demonstrations) -> np.ndarray | None:
     sin of the heading; ``demos.unresponsive`` holds views of it), or None for demonstrations
     packed otherwise. The compiled step reads the block in place."""
     block = demos.unresponsive.get("x")
-    base = None if block is None else block.base
-    if not isinstance(base, np.ndarray) or base.dtype != np.float64 or block.ndim != 3:
+    if not isinstance(block, np.ndarray) or block.ndim != 3:
+        return None
+    base = block.base
+    if not isinstance(base, np.ndarray) or base.dtype != np.float64:
         return None
     if base.ndim == 4:
         return base if base.shape[-1] == 8 and base.flags.c_contiguous else None
