@@ -37,9 +37,8 @@ ROWS = ("off", "on", "numpy off", "numpy on")
 
 def measure(row: str, batch: int, seconds: float) -> float:
     """Steps per second (slot steps) of one row, in this process."""
-    import time
-
     import numpy as np
+    from bench_step import timed_steps  # the benchmarks' folder is on sys.path
 
     from emdp_drive.envs import DrivingTask
     from emdp_drive.shaping import CollisionTermination, ProximityCost, position_log_distance
@@ -66,21 +65,7 @@ def measure(row: str, batch: int, seconds: float) -> float:
     actions = [
         (rng.uniform(-1, 0.4, (batch, 2)) * [1.0, 0.2]).astype(np.float32) for _ in range(16)
     ]
-    task.reset()
-
-    def one(k: int) -> None:
-        _reward, terminated, truncated, _ = task.step(task.physical_action(actions[k % 16]))
-        task.observe()
-        task.reset(terminated | truncated)
-
-    for k in range(5):
-        one(k)
-    steps, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        for k in range(10):
-            one(k)
-        steps += 10
-    return steps * batch / (time.perf_counter() - start)
+    return timed_steps(task, actions, seconds)
 
 
 def run_child(checkout: Path, row: str, batch: int, seconds: float) -> float:

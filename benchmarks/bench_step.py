@@ -79,27 +79,35 @@ TERMS = dict(
 )
 
 
-def time_batched(log, batch: int, backend: str, seconds: float, threads: int = 1) -> float:
-    task = DrivingTask(
-        log, ego="all", num_slots=batch, seed=0, backend=backend, threads=threads, **TERMS
-    )
-    rng = np.random.default_rng(0)
-    actions = [rng.uniform(-1, 1, (batch, 2)).astype(np.float32) for _ in range(16)]
-    task.reset()
+def timed_steps(task: DrivingTask, actions: list[np.ndarray], seconds: float) -> float:
+    """env-steps/s of ``task`` over about ``seconds`` [s] of the benchmark's loop: scale the
+    next of the normalised ``actions`` [B, 2], step, observe, reset the finished slots (after
+    5 loops that compile and warm the caches)."""
 
     def one(k: int) -> None:
-        _reward, terminated, truncated, _ = task.step(task.physical_action(actions[k % 16]))
+        physical = task.physical_action(actions[k % len(actions)])
+        _reward, terminated, truncated, _ = task.step(physical)
         task.observe()
         task.reset(terminated | truncated)
 
-    for k in range(5):  # compile and warm caches
+    task.reset()
+    for k in range(5):
         one(k)
     steps, start = 0, time.perf_counter()
     while time.perf_counter() - start < seconds:
         for k in range(10):
             one(k)
         steps += 10
-    return steps * batch / (time.perf_counter() - start)
+    return steps * task.num_slots / (time.perf_counter() - start)
+
+
+def time_batched(log, batch: int, backend: str, seconds: float, threads: int = 1) -> float:
+    task = DrivingTask(
+        log, ego="all", num_slots=batch, seed=0, backend=backend, threads=threads, **TERMS
+    )
+    rng = np.random.default_rng(0)
+    actions = [rng.uniform(-1, 1, (batch, 2)).astype(np.float32) for _ in range(16)]
+    return timed_steps(task, actions, seconds)
 
 
 def time_vec_env(log, batch: int, seconds: float) -> float:

@@ -4,8 +4,9 @@ The cell size (``_fused.INDEX_CELL``: length along the road x height across it [
 handed to ``_fused.build_index`` when a task is made, not code, so tasks built with different
 sizes run the same compiled step. This builds one task per size on the same log and times
 them in turns (``--rounds`` turns of ``--seconds`` each; median shown), so a busy spell of
-the shared machine hits every size alike. The step is ``bench_step.py --sweep``'s: B = 1024,
-serial, collision + proximity, the default observation, random actions, masked reset.
+the shared machine hits every size alike. The loop is ``bench_step.py --sweep``'s
+(``bench_step.timed_steps``): B = 1024, serial, collision + proximity, the default observation,
+random actions, observe, masked reset.
 
     python benchmarks/index_cells.py                                 # N = 2,048, 12 lanes
     python benchmarks/index_cells.py --size 512 --cells 8x32,8x128
@@ -18,13 +19,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_step import TERMS, sweep_log
+from bench_step import TERMS, sweep_log, timed_steps
 
 from emdp_drive import load_log
 from emdp_drive._atomic import atomic_write_bytes
@@ -43,16 +43,6 @@ def parse_cells(text: str) -> list[tuple[float, float]]:
                 f"--cells: {item!r} is not LENGTHxHEIGHT in metres, e.g. 8x128"
             ) from None
     return cells
-
-
-def rate(task: DrivingTask, actions: list[np.ndarray], seconds: float) -> float:
-    """env-steps/s of ``task`` stepped for ``seconds``."""
-    steps, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        _reward, terminated, truncated, _ = task.step(actions[steps % len(actions)])
-        task.reset(terminated | truncated)
-        steps += 1
-    return steps * task.num_slots / (time.perf_counter() - start)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -78,14 +68,11 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         _fused.INDEX_CELL = default
     rng = np.random.default_rng(0)
-    actions = [tasks[0].physical_action(rng.uniform(-1, 1, (1024, 2))) for _ in range(16)]
-    for task in tasks:
-        task.reset()
-        rate(task, actions, 0.3)  # compile and warm up
+    actions = [rng.uniform(-1, 1, (1024, 2)) for _ in range(16)]
     timings: list[list[float]] = [[] for _ in cells]
     for _ in range(args.rounds):
         for k, task in enumerate(tasks):
-            timings[k].append(rate(task, actions, args.seconds))
+            timings[k].append(timed_steps(task, actions, args.seconds))
     name = f"city {args.city}" if args.city else f"sweep N = {args.size}, lanes {args.lanes}"
     print(f"{name}; N replayed = {tasks[0].compiled.replay.shape[2] - 1}; B = 1024, serial")
     print("| cell [m] | env-steps/s (median) | all timings | rows of cells (most in a step) |")

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_step import TERMS, sweep_log
+from bench_step import TERMS, sweep_log, timed_steps
 
 from emdp_drive.envs import DrivingTask, _fused
 
@@ -176,26 +176,9 @@ def component_configs() -> dict[str, dict]:
 
 def time_task(log, seconds: float, **kwargs) -> float:
     """env-steps/s of the serial compiled step of ``bench_step.time_batched`` with ``kwargs``."""
-    import time
-
     task = DrivingTask(log, ego="all", num_slots=1024, seed=0, backend="numba", **kwargs)
     rng = np.random.default_rng(0)
-    actions = [task.physical_action(rng.uniform(-1, 1, (1024, 2))) for _ in range(16)]
-    task.reset()
-
-    def one(k: int) -> None:
-        _reward, terminated, truncated, _ = task.step(actions[k % 16])
-        task.observe()
-        task.reset(terminated | truncated)
-
-    for k in range(5):
-        one(k)
-    steps, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        for k in range(10):
-            one(k)
-        steps += 10
-    return steps * 1024 / (time.perf_counter() - start)
+    return timed_steps(task, [rng.uniform(-1, 1, (1024, 2)) for _ in range(16)], seconds)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -756,22 +756,14 @@ def packed_replay(demos: Demonstrations) -> np.ndarray | None:
     if base.ndim == 4:
         return base if base.shape[-1] == 8 and base.flags.c_contiguous else None
     # to_demonstrations' cache-line-aligned block: a [S, T, N, 8] view into a flat buffer
-    shape = (*block.shape, 8)
-    if base.ndim != 1 or not base.flags.c_contiguous or block.strides != _c_strides(shape)[:3]:
+    shape, start = (*block.shape, 8), block.ctypes.data - base.ctypes.data
+    count = math.prod(shape)
+    if base.ndim != 1 or not base.flags.c_contiguous or start < 0 or start % 8:
         return None
-    start = block.ctypes.data - base.ctypes.data
-    if start < 0 or start % 8 or start // 8 + math.prod(shape) > base.size:
+    if start // 8 + count > base.size:
         return None
-    return base[start // 8 : start // 8 + math.prod(shape)].reshape(shape)
-
-
-def _c_strides(shape: tuple[int, ...], itemsize: int = 8) -> tuple[int, ...]:
-    """The strides [bytes] of a C-contiguous array of ``shape``."""
-    strides, step = [], itemsize
-    for size in reversed(shape):
-        strides.append(step)
-        step *= size
-    return tuple(reversed(strides))
+    packed = base[start // 8 : start // 8 + count].reshape(shape)
+    return packed if packed[..., 0].strides == block.strides else None
 
 
 def _aligned_zeros(shape: tuple[int, ...], align: int = 64) -> np.ndarray:

@@ -943,15 +943,13 @@ def _prefetch_slot(b, active, needs_reset, episode, step_index, demo_ego, source
     val = replay_valid.ctypes.data + row * replay_valid.strides[0] + col * replay_valid.strides[1]
     for j in range(near_index.shape[1]):
         n = near_index[b, j]
-        if n >= 0:
+        if n >= 0:  # a record is one 64-byte line (log_replay aligns the packed block)
             _prefetch(rec + n * replay.strides[2])
-            _prefetch(rec + n * replay.strides[2] + 7 * replay.strides[3])
             _prefetch(val + n * replay_valid.strides[2])
     for j in range(3):
         n = leader_hint[b, j]
         if n >= 0:
             _prefetch(rec + n * replay.strides[2])
-            _prefetch(rec + n * replay.strides[2] + 7 * replay.strides[3])
 
 
 def _prefetch_cells(b, final, active, needs_reset, episode, step_index, ego, source, offsets,
