@@ -11,10 +11,18 @@ scan runs the same code, so these are its counts; the timings are in ``bench_ste
     python benchmarks/scan_counts.py --city out/city.npz   # and the SUMO city
     python benchmarks/scan_counts.py --latency              # random record reads by replay size
     python benchmarks/scan_counts.py --components --city out/city.npz   # parts switched off
+    python benchmarks/scan_counts.py --locality --sizes 32,2048   # memory against compute
 
 ``--components`` times the compiled step (as ``bench_step.py --sweep``: B = 1024, serial,
 random actions, masked reset) with parts of the work switched off one at a time: proximity,
 collision, the leader group, the lane group, the K nearest, all of them.
+
+``--locality`` times the same step with its slots' starts pinned, to split the time a step
+waits for memory from the time it computes: "random starts" is the benchmark; "one logged
+time" starts every slot at the same time of the log (on egos logged from the first step), so
+all slots read the same index row and replay row, which stay in cache; "one state" starts
+them all on the same ego too. The work per slot is alike in the three (the same kinds of
+neighbourhood), the memory traffic is not.
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -181,6 +190,46 @@ def time_task(log, seconds: float, **kwargs) -> float:
     return timed_steps(task, [rng.uniform(-1, 1, (1024, 2)) for _ in range(16)], seconds)
 
 
+LOCALITY_START = 300
+"""The logged step [0.1 s] at which ``--locality`` pins its slots' starts."""
+
+
+def time_locality(log, seconds: float, mode: str) -> float:
+    """env-steps/s of the ``time_task`` step (all parts on) with starts pinned by ``mode``:
+    "random starts", "one logged time" or "one state" (see the module's docstring)."""
+    task = DrivingTask(log, ego="all", num_slots=1024, seed=0, backend="numba", **TERMS)
+    rng = np.random.default_rng(0)
+    actions = [task.physical_action(rng.uniform(-1, 1, (1024, 2))) for _ in range(16)]
+    # egos on the road from the log's first step and long after the pinned start
+    egos = np.flatnonzero(
+        (task.compiled.scene.offset == 0) & (task.demos.lengths > LOCALITY_START + 200)
+    )
+    if egos.size == 0:
+        raise SystemExit("scan_counts.py --locality: no ego logged over steps 0-500")
+
+    def pinned(count: int) -> dict:
+        if mode == "random starts":
+            return {}
+        episode = rng.choice(egos, count) if mode == "one logged time" else np.full(count, egos[0])
+        return {"episode": episode, "start": np.full(count, LOCALITY_START)}
+
+    def one(k: int) -> None:
+        _reward, terminated, truncated, _ = task.step(actions[k % 16])
+        task.observe()
+        done = terminated | truncated
+        if done.any():
+            task.reset(done, **pinned(int(done.sum())))
+
+    task.reset(**pinned(task.num_slots))
+    for k in range(5):  # compile and warm
+        one(k)
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        one(steps)
+        steps += 1
+    return steps * task.num_slots / (time.perf_counter() - start)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -193,6 +242,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--components", action="store_true", help="time the step with parts switched off"
+    )
+    parser.add_argument(
+        "--locality", action="store_true", help="time the step with its slots' starts pinned"
     )
     args = parser.parse_args(argv)
     if args.latency:
@@ -223,6 +275,19 @@ def main(argv: list[str] | None = None) -> int:
         print("|---|" + "---:|" * len(logs))
         for name, row in rates.items():
             print(f"| {name} | " + " | ".join(f"{row[key] / 1e6:.2f} M" for key in logs) + " |")
+        print()
+    if args.locality:
+        modes = ("random starts", "one logged time", "one state")
+        best: dict[str, dict[str, float]] = {mode: {} for mode in modes}
+        for _ in range(2):  # interleaved; the better of two
+            for mode in modes:
+                for key, log in logs.items():
+                    rate = time_locality(log, 1.0, mode)
+                    best[mode][key] = max(best[mode].get(key, 0.0), rate)
+        print("| slots start at | " + " | ".join(logs) + " |")
+        print("|---|" + "---:|" * len(logs))
+        for mode, row in best.items():
+            print(f"| {mode} | " + " | ".join(f"{row[key] / 1e6:.2f} M" for key in logs) + " |")
         print()
     print(
         "| log | N replayed | rows of cells per scan | vehicles visited | replay records read "

@@ -1,0 +1,172 @@
+"""A/B of the compiled step: this checkout's emdp_drive against another's, in alternating turns.
+
+On a shared, noisy machine two benchmark runs minutes apart differ by more than a few percent
+of code does. Here each checkout gets a worker process of its own that builds the task once
+(``bench_step.py --sweep``'s setting: B = 1024, K = 8, collision + proximity, serial, random
+actions, masked reset) and keeps it; the workers then time short turns in alternation (the
+order flips every round), so a busy spell hits both. ``--null`` runs the other checkout
+against itself: the method's own spread (memory placement differs between the two processes),
+to read the ratios against.
+
+    python benchmarks/ab_pair.py --base ../base --cases 32,512,2048
+    python benchmarks/ab_pair.py --base ../base --cases city --city out/city.npz
+    python benchmarks/ab_pair.py --base ../base --cases 32 --rounds 20 --null
+
+Why not both in one process (this script's first version, ``ab_inprocess.py``): numba's
+dispatcher caches the type of an argument by a fingerprint of its contents, and two packages'
+``Scene`` records with the same fields have the same fingerprint. The package whose task was
+built second then went through numba's slow dispatch on every kernel call: 0.7 ms per step
+against 0.02 ms. At B = 1024 that made it 2.3x slower at N = 32 and 1.3-1.4x slower at
+N = 2,048 (``benchmarks/README.md``, fourth pass). When the two checkouts' records differed,
+the bias vanished, so it showed only for some branches.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SWEEP = {"32": (3, 11), "128": (4, 32), "512": (8, 64), "2048": (12, 171)}
+"""Nominal N -> (lanes, vehicles per lane), as ``bench_step.SWEEP``."""
+
+
+def make(case: str, city: Path | None) -> tuple[Any, list[Any]]:
+    """(task, 16 physical actions) of the importable emdp_drive for sweep size or "city"."""
+    from emdp_drive import envs, shaping, synthetic
+    from emdp_drive.log_replay import load_log
+
+    if case == "city":
+        if city is None:
+            raise SystemExit("ab_pair.py: case 'city' needs --city PATH (bench_city.py --log)")
+        log = load_log(city)
+    else:
+        lanes, per_lane = SWEEP[case]
+        log = synthetic.lane_change_log(
+            num_lanes=lanes, vehicles_per_lane=per_lane, duration=120.0, seed=0
+        )
+    terms = dict(
+        reward_terms=(shaping.position_log_distance(), shaping.ProximityCost()),
+        terminations=(shaping.CollisionTermination(),),
+    )
+    task = envs.DrivingTask(log, ego="all", num_slots=1024, seed=0, backend="numba", **terms)
+    rng = np.random.default_rng(0)
+    actions = [task.physical_action(rng.uniform(-1, 1, (1024, 2))) for _ in range(16)]
+    task.reset()
+    return task, actions
+
+
+def timed(task: Any, actions: list[Any], seconds: float) -> float:
+    """env-steps/s over about ``seconds`` [s] of step + observe + masked reset."""
+
+    def one(k: int) -> None:
+        _reward, terminated, truncated, _ = task.step(actions[k % 16])
+        task.observe()
+        task.reset(terminated | truncated)
+
+    for k in range(3):
+        one(k)
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        for k in range(5):
+            one(k)
+        steps += 5
+    return steps * task.num_slots / (time.perf_counter() - start)
+
+
+def worker(case: str, city: Path | None) -> int:
+    """Build the task, say ``ready PATH``, then answer each ``SECONDS`` line with a rate."""
+    import emdp_drive
+
+    task, actions = make(case, city)
+    timed(task, actions, 0.2)  # compile and warm
+    print("ready", Path(emdp_drive.__file__).parent, flush=True)
+    for line in sys.stdin:
+        print(f"{timed(task, actions, float(line)):.1f}", flush=True)
+    return 0
+
+
+class Worker:
+    """A worker process over ``checkout``'s emdp_drive (first on its PYTHONPATH)."""
+
+    def __init__(self, checkout: Path, case: str, city: Path | None) -> None:
+        command = [sys.executable, __file__, "--worker", "--cases", case]
+        if city is not None:
+            command += ["--city", str(city.resolve())]
+        environ = {**os.environ, "PYTHONPATH": str(checkout)}
+        self.process = subprocess.Popen(
+            command, cwd=checkout, env=environ, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+            text=True,
+        )  # fmt: skip
+        self.package = self._answer().removeprefix("ready ")
+
+    def _answer(self) -> str:
+        assert self.process.stdout is not None
+        line = self.process.stdout.readline()
+        if not line:
+            raise SystemExit(f"ab_pair.py: the worker for {self.process.args} stopped")
+        return line.strip()
+
+    def time(self, seconds: float) -> float:
+        assert self.process.stdin is not None
+        self.process.stdin.write(f"{seconds}\n")
+        self.process.stdin.flush()
+        return float(self._answer())
+
+    def close(self) -> None:
+        assert self.process.stdin is not None
+        self.process.stdin.close()
+        self.process.wait()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--base", type=Path, help="the other checkout")
+    parser.add_argument("--cases", default="32,512,2048", help="sweep sizes and/or 'city'")
+    parser.add_argument("--city", type=Path, help="a saved city log for the 'city' case")
+    parser.add_argument("--rounds", type=int, default=8, help="alternations per case")
+    parser.add_argument("--seconds", type=float, default=0.5, help="per timing")
+    parser.add_argument("--null", action="store_true", help="the other checkout against itself")
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.worker:
+        return worker(args.cases, args.city)
+    if args.base is None:
+        parser.error("--base is required")
+    here = Path(__file__).resolve().parent.parent
+    base = args.base.resolve()
+    new = base if args.null else here
+    print(f"A = {new}, B = {base}; {args.rounds} alternations of {args.seconds} s")
+    print("| case | A env-steps/s (median, range) | B | A / B (median of pairs, range) |")
+    print("|---|---:|---:|---:|")
+    for case in args.cases.split(","):
+        a, b = Worker(new, case, args.city), Worker(base, case, args.city)
+        try:
+            rates_a, rates_b = [], []
+            for i in range(args.rounds):
+                for side in (b, a) if i % 2 else (a, b):
+                    (rates_a if side is a else rates_b).append(side.time(args.seconds))
+        finally:
+            a.close()
+            b.close()
+        ratio = np.array(rates_a) / np.array(rates_b)
+        print(
+            f"| {case} | {np.median(rates_a) / 1e6:.3f} M ({min(rates_a) / 1e6:.2f}-"
+            f"{max(rates_a) / 1e6:.2f}) | {np.median(rates_b) / 1e6:.3f} M "
+            f"({min(rates_b) / 1e6:.2f}-{max(rates_b) / 1e6:.2f}) | {np.median(ratio):.3f} "
+            f"({ratio.min():.2f}-{ratio.max():.2f}) |",
+            flush=True,
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
