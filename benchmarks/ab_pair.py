@@ -2,8 +2,8 @@
 
 On a shared, noisy machine two benchmark runs minutes apart differ by more than a few percent
 of code does. Here each checkout gets a worker process of its own that builds the task once
-(``bench_step.py --sweep``'s setting: B = 1024, K = 8, collision + proximity, serial, random
-actions, masked reset) and keeps it; the workers then time short turns in alternation (the
+(``bench_step.py --sweep``'s setting and timing loop, ``bench_step.timed_steps``: B = 1024,
+K = 8, collision + proximity, serial, random actions, masked reset) and keeps it; the workers then time short turns in alternation (the
 order flips every round), so a busy spell hits both. ``--null`` runs the other checkout
 against itself: the method's own spread (memory placement differs between the two processes),
 to read the ratios against.
@@ -27,19 +27,18 @@ import argparse
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-SWEEP = {"32": (3, 11), "128": (4, 32), "512": (8, 64), "2048": (12, 171)}
-"""Nominal N -> (lanes, vehicles per lane), as ``bench_step.SWEEP``."""
 
+def make(case: str, city: Path | None) -> tuple[Any, list[np.ndarray]]:
+    """(task, 16 normalised actions) of ``bench_step.py --sweep`` for sweep size or "city",
+    built by the importable emdp_drive (the worker's checkout)."""
+    from bench_step import TERMS, sweep_log
 
-def make(case: str, city: Path | None) -> tuple[Any, list[Any]]:
-    """(task, 16 physical actions) of the importable emdp_drive for sweep size or "city"."""
-    from emdp_drive import envs, shaping, synthetic
+    from emdp_drive.envs import DrivingTask
     from emdp_drive.log_replay import load_log
 
     if case == "city":
@@ -47,48 +46,23 @@ def make(case: str, city: Path | None) -> tuple[Any, list[Any]]:
             raise SystemExit("ab_pair.py: case 'city' needs --city PATH (bench_city.py --log)")
         log = load_log(city)
     else:
-        lanes, per_lane = SWEEP[case]
-        log = synthetic.lane_change_log(
-            num_lanes=lanes, vehicles_per_lane=per_lane, duration=120.0, seed=0
-        )
-    terms = dict(
-        reward_terms=(shaping.position_log_distance(), shaping.ProximityCost()),
-        terminations=(shaping.CollisionTermination(),),
-    )
-    task = envs.DrivingTask(log, ego="all", num_slots=1024, seed=0, backend="numba", **terms)
+        log = sweep_log(int(case))
+    task = DrivingTask(log, ego="all", num_slots=1024, seed=0, backend="numba", **TERMS)
     rng = np.random.default_rng(0)
-    actions = [task.physical_action(rng.uniform(-1, 1, (1024, 2))) for _ in range(16)]
-    task.reset()
-    return task, actions
-
-
-def timed(task: Any, actions: list[Any], seconds: float) -> float:
-    """env-steps/s over about ``seconds`` [s] of step + observe + masked reset."""
-
-    def one(k: int) -> None:
-        _reward, terminated, truncated, _ = task.step(actions[k % 16])
-        task.observe()
-        task.reset(terminated | truncated)
-
-    for k in range(3):
-        one(k)
-    steps, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        for k in range(5):
-            one(k)
-        steps += 5
-    return steps * task.num_slots / (time.perf_counter() - start)
+    return task, [rng.uniform(-1, 1, (1024, 2)) for _ in range(16)]
 
 
 def worker(case: str, city: Path | None) -> int:
     """Build the task, say ``ready PATH``, then answer each ``SECONDS`` line with a rate."""
+    from bench_step import timed_steps
+
     import emdp_drive
 
     task, actions = make(case, city)
-    timed(task, actions, 0.2)  # compile and warm
+    timed_steps(task, actions, 0.2)  # compile and warm
     print("ready", Path(emdp_drive.__file__).parent, flush=True)
     for line in sys.stdin:
-        print(f"{timed(task, actions, float(line)):.1f}", flush=True)
+        print(f"{timed_steps(task, actions, float(line)):.1f}", flush=True)
     return 0
 
 

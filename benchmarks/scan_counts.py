@@ -31,6 +31,7 @@ import argparse
 import math
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -230,6 +231,21 @@ def time_locality(log, seconds: float, mode: str) -> float:
     return steps * task.num_slots / (time.perf_counter() - start)
 
 
+def best_of_two(title: str, logs: dict, timers: dict) -> None:
+    """Print a table of env-steps/s, one row per ``timers`` entry (a function of (log,
+    seconds)), one column per log: the better of two 1 s timings, interleaved."""
+    rates: dict[str, dict[str, float]] = {name: {} for name in timers}
+    for _ in range(2):
+        for name, timer in timers.items():
+            for key, log in logs.items():
+                rates[name][key] = max(rates[name].get(key, 0.0), timer(log, 1.0))
+    print(f"| {title} | " + " | ".join(logs) + " |")
+    print("|---|" + "---:|" * len(logs))
+    for name, row in rates.items():
+        print(f"| {name} | " + " | ".join(f"{row[key] / 1e6:.2f} M" for key in logs) + " |")
+    print()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -265,30 +281,14 @@ def main(argv: list[str] | None = None) -> int:
         logs["city"] = load_log(args.city)
     if args.components:
         configs = component_configs()
-        rates: dict[str, dict[str, float]] = {name: {} for name in configs}
-        for _ in range(2):  # interleaved; the better of two
-            for name, kwargs in configs.items():
-                for key, log in logs.items():
-                    rate = time_task(log, 1.0, **kwargs)
-                    rates[name][key] = max(rates[name].get(key, 0.0), rate)
-        print("| switched off | " + " | ".join(logs) + " |")
-        print("|---|" + "---:|" * len(logs))
-        for name, row in rates.items():
-            print(f"| {name} | " + " | ".join(f"{row[key] / 1e6:.2f} M" for key in logs) + " |")
-        print()
+        best_of_two(
+            "switched off", logs, {name: partial(time_task, **kw) for name, kw in configs.items()}
+        )
     if args.locality:
         modes = ("random starts", "one logged time", "one state")
-        best: dict[str, dict[str, float]] = {mode: {} for mode in modes}
-        for _ in range(2):  # interleaved; the better of two
-            for mode in modes:
-                for key, log in logs.items():
-                    rate = time_locality(log, 1.0, mode)
-                    best[mode][key] = max(best[mode].get(key, 0.0), rate)
-        print("| slots start at | " + " | ".join(logs) + " |")
-        print("|---|" + "---:|" * len(logs))
-        for mode, row in best.items():
-            print(f"| {mode} | " + " | ".join(f"{row[key] / 1e6:.2f} M" for key in logs) + " |")
-        print()
+        best_of_two(
+            "slots start at", logs, {mode: partial(time_locality, mode=mode) for mode in modes}
+        )
     print(
         "| log | N replayed | rows of cells per scan | vehicles visited | replay records read "
         "| K nearest found |"
