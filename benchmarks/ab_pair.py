@@ -33,9 +33,10 @@ from typing import Any
 import numpy as np
 
 
-def make(case: str, city: Path | None) -> tuple[Any, list[np.ndarray]]:
+def make(case: str, city: Path | None, scale: float = 1.0) -> tuple[Any, list[np.ndarray]]:
     """(task, 16 normalised actions) of ``bench_step.py --sweep`` for sweep size or "city",
-    built by the importable emdp_drive (the worker's checkout)."""
+    built by the importable emdp_drive (the worker's checkout); the actions are uniform in
+    [-scale, scale] (1: the benchmark's; small: egos that keep near their lanes)."""
     from bench_step import TERMS, sweep_log
 
     from emdp_drive.envs import DrivingTask
@@ -49,16 +50,16 @@ def make(case: str, city: Path | None) -> tuple[Any, list[np.ndarray]]:
         log = sweep_log(int(case))
     task = DrivingTask(log, ego="all", num_slots=1024, seed=0, backend="numba", **TERMS)
     rng = np.random.default_rng(0)
-    return task, [rng.uniform(-1, 1, (1024, 2)) for _ in range(16)]
+    return task, [rng.uniform(-scale, scale, (1024, 2)) for _ in range(16)]
 
 
-def worker(case: str, city: Path | None) -> int:
+def worker(case: str, city: Path | None, scale: float) -> int:
     """Build the task, say ``ready PATH``, then answer each ``SECONDS`` line with a rate."""
     from bench_step import timed_steps
 
     import emdp_drive
 
-    task, actions = make(case, city)
+    task, actions = make(case, city, scale)
     timed_steps(task, actions, 0.2)  # compile and warm
     print("ready", Path(emdp_drive.__file__).parent, flush=True)
     for line in sys.stdin:
@@ -69,8 +70,9 @@ def worker(case: str, city: Path | None) -> int:
 class Worker:
     """A worker process over ``checkout``'s emdp_drive (first on its PYTHONPATH)."""
 
-    def __init__(self, checkout: Path, case: str, city: Path | None) -> None:
+    def __init__(self, checkout: Path, case: str, city: Path | None, scale: float = 1.0) -> None:
         command = [sys.executable, __file__, "--worker", "--cases", case]
+        command += ["--action-scale", str(scale)]
         if city is not None:
             command += ["--city", str(city.resolve())]
         environ = {**os.environ, "PYTHONPATH": str(checkout)}
@@ -108,21 +110,32 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--city", type=Path, help="a saved city log for the 'city' case")
     parser.add_argument("--rounds", type=int, default=8, help="alternations per case")
     parser.add_argument("--seconds", type=float, default=0.5, help="per timing")
+    parser.add_argument(
+        "--action-scale",
+        type=float,
+        default=1.0,
+        help="actions uniform in [-S, S] (default 1, the benchmark's); e.g. 0.05 keeps the egos near "
+        "their lanes",
+    )
     parser.add_argument("--null", action="store_true", help="the other checkout against itself")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
-        return worker(args.cases, args.city)
+        return worker(args.cases, args.city, args.action_scale)
     if args.base is None:
         parser.error("--base is required")
     here = Path(__file__).resolve().parent.parent
     base = args.base.resolve()
     new = base if args.null else here
-    print(f"A = {new}, B = {base}; {args.rounds} alternations of {args.seconds} s")
+    print(
+        f"A = {new}, B = {base}; {args.rounds} alternations of {args.seconds} s; actions uniform "
+        f"in +-{args.action_scale:g}"
+    )
     print("| case | A env-steps/s (median, range) | B | A / B (median of pairs, range) |")
     print("|---|---:|---:|---:|")
     for case in args.cases.split(","):
-        a, b = Worker(new, case, args.city), Worker(base, case, args.city)
+        a = Worker(new, case, args.city, args.action_scale)
+        b = Worker(base, case, args.city, args.action_scale)
         try:
             rates_a, rates_b = [], []
             for i in range(args.rounds):
