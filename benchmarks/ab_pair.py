@@ -2,9 +2,9 @@
 
 On a shared, noisy machine two benchmark runs minutes apart differ by more than a few percent
 of code does. Here each checkout gets a worker process of its own that builds the task once
-(``bench_step.py --sweep``'s setting and timing loop, ``bench_step.timed_steps``: B = 1024,
-K = 8, collision + proximity, serial, random actions, masked reset) and keeps it; the workers then time short turns in alternation (the
-order flips every round), so a busy spell hits both. ``--null`` runs the other checkout
+and keeps it (``bench_step.py --sweep``'s setting and timing loop, ``bench_step.timed_steps``:
+B = 1024, K = 8, collision + proximity, serial, random actions, masked reset). The workers
+then time short turns in alternation (the order flips every round), so a busy spell hits both. ``--null`` runs the other checkout
 against itself: the method's own spread (memory placement differs between the two processes),
 to read the ratios against.
 

@@ -21,8 +21,8 @@ collision, the leader group, the lane group, the K nearest, all of them.
 waits for memory from the time it computes: "random starts" is the benchmark; "one logged
 time" starts every slot at the same time of the log (on egos logged from the first step), so
 all slots read the same index row and replay row, which stay in cache; "one state" starts
-them all on the same ego too. The work per slot is alike in the three (the same kinds of
-neighbourhood), the memory traffic is not.
+them all on the same ego too. The per-slot work is of the same kind in the three; the memory
+traffic is not.
 """
 
 from __future__ import annotations
