@@ -20,7 +20,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 
-@pytest.mark.slow
 def test_each_worker_imports_the_checkout_it_was_given(tmp_path, capsys):
     import ab_pair
 
