@@ -11,6 +11,7 @@ to read the ratios against.
     python benchmarks/ab_pair.py --base ../base --cases 32,512,2048
     python benchmarks/ab_pair.py --base ../base --cases city --city out/city.npz
     python benchmarks/ab_pair.py --base ../base --cases 32 --rounds 20 --null
+    python benchmarks/ab_pair.py --base ../base --cases 32,2048 --policy expert   # on-road egos
 
 Why not both in one process (this script's first version, ``ab_inprocess.py``): numba's
 dispatcher caches the type of an argument by a fingerprint of its contents, and two packages'
@@ -53,26 +54,37 @@ def make(case: str, city: Path | None, scale: float = 1.0) -> tuple[Any, list[np
     return task, [rng.uniform(-scale, scale, (1024, 2)) for _ in range(16)]
 
 
-def worker(case: str, city: Path | None, scale: float) -> int:
-    """Build the task, say ``ready PATH``, then answer each ``SECONDS`` line with a rate."""
-    from bench_step import timed_steps
+def worker(case: str, city: Path | None, scale: float, policy: str = "random") -> int:
+    """Build the task, say ``ready PATH``, then answer each ``SECONDS`` line with a rate (of
+    ``bench_step.timed_steps`` on the random actions, or of ``timed_tracking`` with ``policy``
+    "expert")."""
+    from bench_step import timed_steps, timed_tracking
 
     import emdp_drive
 
     task, actions = make(case, city, scale)
-    timed_steps(task, actions, 0.2)  # compile and warm
+
+    def rate(seconds: float) -> float:
+        if policy == "expert":
+            return timed_tracking(task, seconds)
+        return timed_steps(task, actions, seconds)
+
+    rate(0.2)  # compile and warm
     print("ready", Path(emdp_drive.__file__).parent, flush=True)
     for line in sys.stdin:
-        print(f"{timed_steps(task, actions, float(line)):.1f}", flush=True)
+        print(f"{rate(float(line)):.1f}", flush=True)
     return 0
 
 
 class Worker:
     """A worker process over ``checkout``'s emdp_drive (first on its PYTHONPATH)."""
 
-    def __init__(self, checkout: Path, case: str, city: Path | None, scale: float = 1.0) -> None:
+    def __init__(
+        self, checkout: Path, case: str, city: Path | None, scale: float = 1.0,
+        policy: str = "random",
+    ) -> None:  # fmt: skip
         command = [sys.executable, __file__, "--worker", "--cases", case]
-        command += ["--action-scale", str(scale)]
+        command += ["--action-scale", str(scale), "--policy", policy]
         if city is not None:
             command += ["--city", str(city.resolve())]
         environ = {**os.environ, "PYTHONPATH": str(checkout)}
@@ -117,25 +129,36 @@ def main(argv: list[str] | None = None) -> int:
         help="actions uniform in [-S, S] (default 1, the benchmark's); e.g. 0.05 keeps the egos near "
         "their lanes",
     )
+    parser.add_argument(
+        "--policy",
+        choices=("random", "expert"),
+        default="random",
+        help="'expert': egos that track the logged expert plus noise (bench_step.timed_tracking) "
+        "instead of random actions",
+    )
     parser.add_argument("--null", action="store_true", help="the other checkout against itself")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
-        return worker(args.cases, args.city, args.action_scale)
+        return worker(args.cases, args.city, args.action_scale, args.policy)
     if args.base is None:
         parser.error("--base is required")
     here = Path(__file__).resolve().parent.parent
     base = args.base.resolve()
     new = base if args.null else here
+    actions = (
+        "the expert tracked plus noise"
+        if args.policy == "expert"
+        else f"uniform in +-{args.action_scale:g}"
+    )
     print(
-        f"A = {new}, B = {base}; {args.rounds} alternations of {args.seconds} s; actions uniform "
-        f"in +-{args.action_scale:g}"
+        f"A = {new}, B = {base}; {args.rounds} alternations of {args.seconds} s; actions {actions}"
     )
     print("| case | A env-steps/s (median, range) | B | A / B (median of pairs, range) |")
     print("|---|---:|---:|---:|")
     for case in args.cases.split(","):
-        a = Worker(new, case, args.city, args.action_scale)
-        b = Worker(base, case, args.city, args.action_scale)
+        a = Worker(new, case, args.city, args.action_scale, args.policy)
+        b = Worker(base, case, args.city, args.action_scale, args.policy)
         try:
             rates_a, rates_b = [], []
             for i in range(args.rounds):

@@ -12,10 +12,13 @@ in this one run, so the ratios compare like with like on the same (noisy) machin
     python benchmarks/bench_step.py --sweep --lanes 3   # N grows, the neighbourhood does not
     python benchmarks/bench_step.py --sweep --threads 2 --compete   # 2 threads, a core taken
     python benchmarks/bench_step.py --sweep --city out/city.npz    # and the SUMO city's row
+    python benchmarks/bench_step.py --sweep --policy random,expert  # egos that drive like the log
 
 ``--sweep`` times the serial compiled step (and ``--threads`` threads beside it) on
 ``synthetic.lane_change_log`` roads of 3 to 12 lanes, with highway-env in the same run as the
 ratio; each log is built once and its task set-up (the spatial index) is timed as well.
+Random actions soon take the egos off the road, where a scan finds little; ``--policy expert``
+times egos that track the logged expert (a trained policy's regime), among their neighbours.
 """
 
 from __future__ import annotations
@@ -101,10 +104,48 @@ def timed_steps(task: DrivingTask, actions: list[np.ndarray], seconds: float) ->
     return steps * task.num_slots / (time.perf_counter() - start)
 
 
-def time_batched(log, batch: int, backend: str, seconds: float, threads: int = 1) -> float:
+TRACKING_NOISE = 0.1
+"""Standard deviation of the Gaussian noise [normalised action units] that ``--policy expert``
+adds to the closed-loop expert action (a policy that drives like the expert, not exactly)."""
+
+
+def tracking_actions(task: DrivingTask, rng: np.random.Generator) -> np.ndarray:
+    """``[B, 2]`` normalised actions that track the logged expert from the simulated state
+    (``DrivingTask.expert_action``) plus Gaussian noise of :data:`TRACKING_NOISE`, clipped to
+    [-1, 1]: the egos of a trained policy, on the road among their logged neighbours."""
+    noise = rng.normal(0.0, TRACKING_NOISE, (task.num_slots, 2))
+    return np.clip(task.expert_action() + noise, -1.0, 1.0).astype(np.float32)
+
+
+def timed_tracking(task: DrivingTask, seconds: float, seed: int = 0) -> float:
+    """env-steps/s of :func:`timed_steps`' loop (scale, step, observe, masked reset) on
+    :func:`tracking_actions`, over about ``seconds`` [s] of timed loops. The expert's tracking
+    is NumPy work of the benchmark, not of the step, so it is left out of the time."""
+    rng = np.random.default_rng(seed)
+    task.reset()
+    elapsed, steps = 0.0, 0
+    while steps < 5 or elapsed < seconds:  # the first 5 compile and warm the caches
+        physical = task.physical_action(tracking_actions(task, rng))
+        start = time.perf_counter()
+        _reward, terminated, truncated, _ = task.step(physical)
+        task.observe()
+        task.reset(terminated | truncated)
+        if steps >= 5:
+            elapsed += time.perf_counter() - start
+        steps += 1
+    return (steps - 5) * task.num_slots / elapsed
+
+
+def time_batched(
+    log, batch: int, backend: str, seconds: float, threads: int = 1, policy: str = "random"
+) -> float:
+    """env-steps/s of the task over ``log`` with ``batch`` slots, on uniformly random actions
+    (``policy`` "random", the benchmark's) or on the expert's with noise ("expert")."""
     task = DrivingTask(
         log, ego="all", num_slots=batch, seed=0, backend=backend, threads=threads, **TERMS
     )
+    if policy == "expert":
+        return timed_tracking(task, seconds)
     rng = np.random.default_rng(0)
     actions = [rng.uniform(-1, 1, (batch, 2)).astype(np.float32) for _ in range(16)]
     return timed_steps(task, actions, seconds)
@@ -244,6 +285,12 @@ def index_stats(log) -> dict[str, float]:
     return out
 
 
+POLICY_NAMES = {
+    "random": "uniformly random",
+    "expert": f"the expert tracked plus N(0, {TRACKING_NOISE}) noise",
+}
+
+
 def run_sweep(args) -> int:
     """The N sweep of issue 17: serial (and threaded) compiled step against highway-env."""
     seconds = 1.0 if args.quick else 2.0
@@ -256,15 +303,18 @@ def run_sweep(args) -> int:
         sizes.append("city")
         logs["city"] = load_log(args.city)
     threads = [1] + ([args.threads] if args.threads > 1 else [])
-    plan = [(size, count) for size in sizes for count in threads]
-    samples: dict[tuple[int | str, int], list[float]] = {key: [] for key in plan}
+    policies = args.policy.split(",")
+    if not set(policies) <= {"random", "expert"}:
+        raise SystemExit(f"bench_step.py: --policy takes random and/or expert, got {args.policy!r}")
+    plan = [(size, count, policy) for size in sizes for count in threads for policy in policies]
+    samples: dict[tuple[int | str, int, str], list[float]] = {key: [] for key in plan}
     # --compete: a CPU-bound process beside us the whole time (another job holding a core)
     rival = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if args.compete else None
     try:
         for _ in range(repeats):  # interleaved, so a busy spell spreads over every row
-            for size, count in plan:
-                samples[size, count].append(
-                    time_batched(logs[size], args.batch, "numba", seconds, count)
+            for size, count, policy in plan:
+                samples[size, count, policy].append(
+                    time_batched(logs[size], args.batch, "numba", seconds, count, policy)
                 )
     finally:
         if rival is not None:
@@ -274,28 +324,37 @@ def run_sweep(args) -> int:
     stats = {size: index_stats(logs[size]) for size in sizes}
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {sys.version.split()[0]}; "
-        f"B = {args.batch}, K = 8, collision + proximity, default observation, random actions"
+        f"B = {args.batch}, K = 8, collision + proximity, default observation; actions: "
+        + ", ".join(POLICY_NAMES[policy] for policy in policies)
         + ("; a CPU-bound process competing" if args.compete else "")
     )
     print(f"highway-env highway-fast-v0 env.step: {highway:,.0f} steps/s\n")
     print(
-        "| N replayed | threads | env-steps/s (median) | all timings | x highway-env "
+        "| N replayed | threads | actions | env-steps/s (median) | all timings | x highway-env "
         "| task set-up [s] | index [MiB] | log [MiB] | index build [s per 10^6 vehicle-steps] |"
     )
-    print("|---:|---:|---:|---|---:|---:|---:|---:|---:|")
+    print("|---:|---:|---|---:|---|---:|---:|---:|---:|---:|")
     rows = []
-    for size, count in plan:
-        values = samples[size, count]
+    for size, count, policy in plan:
+        values = samples[size, count, policy]
         rate = float(np.median(values))
         stat = stats[size]
         per_million = stat["index_build_s"] / stat["vehicle_steps"] * 1e6
         print(
-            f"| {stat['replayed']:,.0f} | {count} | {rate:,.0f} | "
+            f"| {stat['replayed']:,.0f} | {count} | {policy} | {rate:,.0f} | "
             f"{', '.join(f'{v / 1e6:.2f} M' for v in values)} | {rate / highway:,.0f}x | "
             f"{stat['setup_s']:.2f} | {stat['index_mib']:.1f} | {stat['log_mib']:.1f} | "
             f"{per_million:.3f} |"
         )
-        rows.append({"size": size, "threads": count, "steps_per_s": rate, "samples": values})
+        rows.append(
+            {
+                "size": size,
+                "threads": count,
+                "policy": policy,
+                "steps_per_s": rate,
+                "samples": values,
+            }
+        )
     if args.json:
         payload = {
             "date": time.strftime("%Y-%m-%d"),
@@ -342,6 +401,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--city", type=Path, help="--sweep: also a saved city log (bench_city.py --log) as a row"
+    )
+    parser.add_argument(
+        "--policy",
+        default="random",
+        help="--sweep: the actions, 'random' (uniform, the benchmark's), 'expert' (the logged "
+        "expert tracked, plus noise; its NumPy tracking is not timed) or both: random,expert",
     )
     args = parser.parse_args(argv)
     if args.sweep:

@@ -70,3 +70,33 @@ def test_the_locality_modes_pin_the_starts_they_name(monkeypatch):
     short = lane_change_log(num_lanes=3, vehicles_per_lane=6, duration=20.0, seed=0)
     with pytest.raises(SystemExit, match="no ego logged"):
         scan_counts.time_locality(short, 0.02, "one state")
+
+
+def test_the_expert_policy_keeps_the_egos_on_the_logged_path():
+    """``bench_step --policy expert`` must time egos that drive like the log (within a couple
+    of metres of the expert), where random actions take them far off within a few seconds."""
+    import bench_step
+
+    from emdp_drive.envs import DrivingTask
+
+    log = lane_change_log(num_lanes=3, vehicles_per_lane=6, duration=30.0, seed=0)
+    gaps = {}
+    for policy in ("expert", "random"):
+        task = DrivingTask(
+            log, ego="all", num_slots=64, seed=0, backend="numba", **bench_step.TERMS
+        )
+        task.reset(start=np.zeros(64, np.int64))
+        rng = np.random.default_rng(0)
+        for _ in range(50):  # 5 s
+            if policy == "expert":
+                action = bench_step.tracking_actions(task, rng)
+            else:
+                action = rng.uniform(-1, 1, (64, 2)).astype(np.float32)
+            task.step(task.physical_action(action))
+        sim = task.sim
+        expert = task.demos.responsive[sim.episode, sim.step_index]
+        gaps[policy] = np.hypot(*(sim.responsive[:, :2] - expert[:, :2]).T)
+    assert np.median(gaps["expert"]) < 1.0
+    assert np.median(gaps["random"]) > 5.0
+    rate = bench_step.time_batched(log, 64, "numba", 0.05, policy="expert")
+    assert math.isfinite(rate) and rate > 0
