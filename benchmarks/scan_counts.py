@@ -11,6 +11,7 @@ scan runs the same code, so these are its counts; the timings are in ``bench_ste
     python benchmarks/scan_counts.py --city out/city.npz   # and the SUMO city
     python benchmarks/scan_counts.py --latency              # random record reads by replay size
     python benchmarks/scan_counts.py --components --city out/city.npz   # parts switched off
+    python benchmarks/scan_counts.py --components --policy expert   # egos tracking the log
     python benchmarks/scan_counts.py --locality --sizes 32,2048   # memory against compute
 
 ``--components`` times the compiled step (as ``bench_step.py --sweep``: B = 1024, serial,
@@ -37,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_step import TERMS, sweep_log, timed_steps
+from bench_step import TERMS, sweep_log, timed_steps, timed_tracking
 
 from emdp_drive.envs import DrivingTask, _fused
 
@@ -184,9 +185,12 @@ def component_configs() -> dict[str, dict]:
     }
 
 
-def time_task(log, seconds: float, **kwargs) -> float:
-    """env-steps/s of the serial compiled step of ``bench_step.time_batched`` with ``kwargs``."""
+def time_task(log, seconds: float, policy: str = "random", **kwargs) -> float:
+    """env-steps/s of the serial compiled step of ``bench_step.time_batched`` with ``kwargs``,
+    on random actions or (``policy`` "expert") on ``bench_step.timed_tracking``'s."""
     task = DrivingTask(log, ego="all", num_slots=1024, seed=0, backend="numba", **kwargs)
+    if policy == "expert":
+        return timed_tracking(task, seconds)
     rng = np.random.default_rng(0)
     return timed_steps(task, [rng.uniform(-1, 1, (1024, 2)) for _ in range(16)], seconds)
 
@@ -262,6 +266,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--locality", action="store_true", help="time the step with its slots' starts pinned"
     )
+    parser.add_argument(
+        "--policy",
+        choices=("random", "expert"),
+        default="random",
+        help="--components: random actions (the benchmark's) or egos tracking the expert "
+        "(bench_step --policy expert)",
+    )
     args = parser.parse_args(argv)
     if args.latency:
         print(
@@ -282,7 +293,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.components:
         configs = component_configs()
         best_of_two(
-            "switched off", logs, {name: partial(time_task, **kw) for name, kw in configs.items()}
+            f"switched off ({args.policy} actions)",
+            logs,
+            {name: partial(time_task, policy=args.policy, **kw) for name, kw in configs.items()},
         )
     if args.locality:
         modes = ("random starts", "one logged time", "one state")
