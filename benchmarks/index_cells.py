@@ -6,12 +6,14 @@ sizes run the same compiled step. This builds one task per size on the same log 
 them in turns (``--rounds`` turns of ``--seconds`` each; median shown), so a busy spell of
 the shared machine hits every size alike. The loop is ``bench_step.py --sweep``'s
 (``bench_step.timed_steps``): B = 1024, serial, collision + proximity, the default observation,
-random actions, observe, masked reset.
+random actions (or, with ``--policy expert``, ``bench_step.timed_tracking``'s egos that track
+the logged expert), observe, masked reset.
 
     python benchmarks/index_cells.py                                 # N = 2,048, 12 lanes
     python benchmarks/index_cells.py --size 512 --cells 8x32,8x128
     python benchmarks/index_cells.py --size 2048 --lanes 3
     python benchmarks/index_cells.py --city out/city.npz --json out/index_cells.json
+    python benchmarks/index_cells.py --cells 8x32,8x128 --policy expert   # egos tracking the log
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_step import TERMS, sweep_log, timed_steps
+from bench_step import TERMS, sweep_log, timed_steps, timed_tracking
 
 from emdp_drive import load_log
 from emdp_drive._atomic import atomic_write_bytes
@@ -54,6 +56,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--seconds", type=float, default=1.0)
     parser.add_argument("--json", type=Path, help="also write the results here")
+    parser.add_argument(
+        "--policy",
+        choices=("random", "expert"),
+        default="random",
+        help="random actions (the benchmark's) or egos tracking the expert (bench_step)",
+    )
     args = parser.parse_args(argv)
     cells = parse_cells(args.cells)
     log = load_log(args.city) if args.city else sweep_log(args.size, lanes=args.lanes)
@@ -72,9 +80,15 @@ def main(argv: list[str] | None = None) -> int:
     timings: list[list[float]] = [[] for _ in cells]
     for _ in range(args.rounds):
         for k, task in enumerate(tasks):
-            timings[k].append(timed_steps(task, actions, args.seconds))
+            if args.policy == "expert":
+                timings[k].append(timed_tracking(task, args.seconds))
+            else:
+                timings[k].append(timed_steps(task, actions, args.seconds))
     name = f"city {args.city}" if args.city else f"sweep N = {args.size}, lanes {args.lanes}"
-    print(f"{name}; N replayed = {tasks[0].compiled.replay.shape[2] - 1}; B = 1024, serial")
+    print(
+        f"{name}; N replayed = {tasks[0].compiled.replay.shape[2] - 1}; B = 1024, serial; "
+        f"{args.policy} actions"
+    )
     print("| cell [m] | env-steps/s (median) | all timings | rows of cells (most in a step) |")
     print("|---|---:|---|---:|")
     rows = []
@@ -86,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
         rows.append({"cell": list(cell), "median": median, "timings": values, "rows": strips})
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_bytes(args.json, json.dumps({"log": name, "rows": rows}, indent=1).encode())
+        payload = {"log": name, "policy": args.policy, "rows": rows}
+        atomic_write_bytes(args.json, json.dumps(payload, indent=1).encode())
     return 0
 
 
