@@ -1,6 +1,7 @@
 """``benchmarks/ab_pair.py`` times two checkouts in worker processes of their own: each worker
 must import the checkout it was given, not whichever emdp_drive the parent runs, and the table
-must come out. ``scan_counts.time_locality`` pins the slots' starts it claims to pin."""
+must come out. ``scan_counts.time_locality`` pins the slots' starts it claims to pin, and
+``bench_step``'s expert policy keeps its egos on the logged path."""
 
 from __future__ import annotations
 
@@ -73,8 +74,8 @@ def test_the_locality_modes_pin_the_starts_they_name(monkeypatch):
 
 
 def test_the_expert_policy_keeps_the_egos_on_the_logged_path():
-    """``bench_step --policy expert`` must time egos that drive like the log (within a couple
-    of metres of the expert), where random actions take them far off within a few seconds."""
+    """``bench_step --policy expert`` must time egos that drive like the log (within a metre
+    of the expert), where random actions take them far off within a few seconds."""
     import bench_step
 
     from emdp_drive.envs import DrivingTask
