@@ -56,23 +56,17 @@ def make(case: str, city: Path | None, scale: float = 1.0) -> tuple[Any, list[np
 
 def worker(case: str, city: Path | None, scale: float, policy: str = "random") -> int:
     """Build the task, say ``ready PATH``, then answer each ``SECONDS`` line with a rate (of
-    ``bench_step.timed_steps`` on the random actions, or of ``timed_tracking`` with ``policy``
-    "expert")."""
-    from bench_step import timed_steps, timed_tracking
+    ``bench_step.timed_policy``: the random actions, or with ``policy`` "expert" egos that
+    track the logged expert)."""
+    from bench_step import timed_policy
 
     import emdp_drive
 
     task, actions = make(case, city, scale)
-
-    def rate(seconds: float) -> float:
-        if policy == "expert":
-            return timed_tracking(task, seconds)
-        return timed_steps(task, actions, seconds)
-
-    rate(0.2)  # compile and warm
+    timed_policy(task, actions, 0.2, policy)  # compile and warm
     print("ready", Path(emdp_drive.__file__).parent, flush=True)
     for line in sys.stdin:
-        print(f"{rate(float(line)):.1f}", flush=True)
+        print(f"{timed_policy(task, actions, float(line), policy):.1f}", flush=True)
     return 0
 
 

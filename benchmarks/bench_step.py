@@ -136,19 +136,34 @@ def timed_tracking(task: DrivingTask, seconds: float, seed: int = 0) -> float:
     return (steps - 5) * task.num_slots / elapsed
 
 
-def time_batched(
-    log, batch: int, backend: str, seconds: float, threads: int = 1, policy: str = "random"
+POLICIES = ("random", "expert")
+"""The benchmarks' action regimes (``--policy``): uniformly random actions, the benchmark's,
+or :func:`tracking_actions`' egos that track the logged expert."""
+
+
+def timed_policy(
+    task: DrivingTask, actions: list[np.ndarray], seconds: float, policy: str = "random"
 ) -> float:
-    """env-steps/s of the task over ``log`` with ``batch`` slots, on uniformly random actions
-    (``policy`` "random", the benchmark's) or on the expert's with noise ("expert")."""
-    task = DrivingTask(
-        log, ego="all", num_slots=batch, seed=0, backend=backend, threads=threads, **TERMS
-    )
+    """env-steps/s of ``task`` under ``policy``: :func:`timed_steps` on ``actions`` ("random")
+    or :func:`timed_tracking` ("expert", which ignores ``actions``)."""
     if policy == "expert":
         return timed_tracking(task, seconds)
+    return timed_steps(task, actions, seconds)
+
+
+def time_batched(
+    log, batch: int, backend: str, seconds: float, threads: int = 1, policy: str = "random",
+    task_keywords: dict | None = None,
+) -> float:  # fmt: skip
+    """env-steps/s of the task over ``log`` with ``batch`` slots (terms and observation from
+    ``task_keywords``, default :data:`TERMS`) under ``policy`` (:func:`timed_policy`)."""
+    keywords = TERMS if task_keywords is None else task_keywords
+    task = DrivingTask(
+        log, ego="all", num_slots=batch, seed=0, backend=backend, threads=threads, **keywords
+    )
     rng = np.random.default_rng(0)
     actions = [rng.uniform(-1, 1, (batch, 2)).astype(np.float32) for _ in range(16)]
-    return timed_steps(task, actions, seconds)
+    return timed_policy(task, actions, seconds, policy)
 
 
 def time_vec_env(log, batch: int, seconds: float) -> float:
@@ -304,7 +319,7 @@ def run_sweep(args) -> int:
         logs["city"] = load_log(args.city)
     threads = [1] + ([args.threads] if args.threads > 1 else [])
     policies = args.policy.split(",")
-    if not set(policies) <= {"random", "expert"}:
+    if not set(policies) <= set(POLICIES):
         raise SystemExit(f"bench_step.py: --policy takes random and/or expert, got {args.policy!r}")
     plan = [(size, count, policy) for size in sizes for count in threads for policy in policies]
     samples: dict[tuple[int | str, int, str], list[float]] = {key: [] for key in plan}

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_step import TERMS, sweep_log, timed_steps, timed_tracking
+from bench_step import POLICIES, TERMS, sweep_log, timed_policy
 
 from emdp_drive import load_log
 from emdp_drive._atomic import atomic_write_bytes
@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, help="also write the results here")
     parser.add_argument(
         "--policy",
-        choices=("random", "expert"),
+        choices=POLICIES,
         default="random",
         help="random actions (the benchmark's) or egos tracking the expert (bench_step)",
     )
@@ -80,10 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     timings: list[list[float]] = [[] for _ in cells]
     for _ in range(args.rounds):
         for k, task in enumerate(tasks):
-            if args.policy == "expert":
-                timings[k].append(timed_tracking(task, args.seconds))
-            else:
-                timings[k].append(timed_steps(task, actions, args.seconds))
+            timings[k].append(timed_policy(task, actions, args.seconds, args.policy))
     name = f"city {args.city}" if args.city else f"sweep N = {args.size}, lanes {args.lanes}"
     print(
         f"{name}; N replayed = {tasks[0].compiled.replay.shape[2] - 1}; B = 1024, serial; "

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bench_step import TERMS, sweep_log, timed_steps, timed_tracking
+from bench_step import POLICIES, TERMS, sweep_log, time_batched
 
 from emdp_drive.envs import DrivingTask, _fused
 
@@ -186,13 +186,9 @@ def component_configs() -> dict[str, dict]:
 
 
 def time_task(log, seconds: float, policy: str = "random", **kwargs) -> float:
-    """env-steps/s of the serial compiled step of ``bench_step.time_batched`` with ``kwargs``,
-    on random actions or (``policy`` "expert") on ``bench_step.timed_tracking``'s."""
-    task = DrivingTask(log, ego="all", num_slots=1024, seed=0, backend="numba", **kwargs)
-    if policy == "expert":
-        return timed_tracking(task, seconds)
-    rng = np.random.default_rng(0)
-    return timed_steps(task, [rng.uniform(-1, 1, (1024, 2)) for _ in range(16)], seconds)
+    """env-steps/s of the serial compiled step of ``bench_step.time_batched`` (B = 1024) with
+    the task keywords ``kwargs`` under ``policy``."""
+    return time_batched(log, 1024, "numba", seconds, policy=policy, task_keywords=kwargs)
 
 
 LOCALITY_START = 300
@@ -268,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--policy",
-        choices=("random", "expert"),
+        choices=POLICIES,
         default="random",
         help="--components: random actions (the benchmark's) or egos tracking the expert "
         "(bench_step --policy expert)",
