@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import os
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -103,8 +104,13 @@ class LogDataset:
         return f"LogDataset({str(self.root)!r}, {len(self)} logs)"
 
     def load(self, index: int) -> DrivingLog:
-        """Log ``index``, read from disk."""
-        return load_log(self.paths[int(index)])
+        """Log ``index``, read from disk (its file in ``metadata["path"]``, which per-log ego
+        specs name)."""
+        path = self.paths[int(index)]
+        log = load_log(path)
+        if log.metadata.get("path"):
+            return log
+        return replace(log, metadata={**log.metadata, "path": str(path)})
 
     def _files(self) -> list[Path]:
         return sorted(

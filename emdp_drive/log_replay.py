@@ -26,6 +26,7 @@ import numpy as np
 
 from ._atomic import atomic_write
 from .core import Demonstrations
+from .egos import EgoSpec, check_ego_spec, check_keys_match, ego_columns
 from .errors import ConfigError, LogFormatError, where
 from .limits import DEFAULT_LIMITS, Limits
 from .road import RoadGeometry
@@ -778,7 +779,7 @@ def _aligned_zeros(shape: tuple[int, ...], align: int = 64) -> np.ndarray:
 
 def to_demonstrations(
     logs: Sequence[DrivingLog | str | os.PathLike[str]] | DrivingLog | str | os.PathLike[str],
-    ego: int | str | Sequence[int | str] | None = None,
+    ego: EgoSpec = None,
     *,
     window: int | None = None,
     stride: int | None = None,
@@ -788,9 +789,11 @@ def to_demonstrations(
 
     Each ego's maximal presence interval becomes one episode (split into windows of ``window``
     steps every ``stride`` steps when given; a shorter tail window is kept if it has at least
-    ``min_length`` steps). ``ego`` is a vehicle id or column, a sequence of them, ``"all"`` (every
-    vehicle present for at least ``min_length`` steps) or None (each log's default ego, else
-    column 0). The same ego choice applies to every log.
+    ``min_length`` steps). ``ego`` is chosen per log (:func:`emdp_drive.egos.ego_columns`): None
+    (each log's default ego, else column 0), ``"interest"`` (the dataset's own agents of
+    interest), ``"moving"``, ``"all"`` (every road user present for at least ``min_length``
+    steps), a vehicle id or column or a list of them (the same in every log), ``{log: ids}``, a
+    list with one entry per log, or a predicate ``log -> ids | [N] bool``.
 
     Layout: responsive ``[E, T, 4]`` float64 = (x [m], y [m], heading [rad], speed [m/s]) of the
     ego; unresponsive = the logs' ``[T, N]`` arrays (:data:`REPLAY_FIELDS`), padded to a common
@@ -819,15 +822,10 @@ def to_demonstrations(
         )
 
     episodes: list[tuple[int, int, int, int]] = []  # (log, column, start, stop)
+    check_ego_spec(ego)
+    check_keys_match(loaded, ego)
     for log_index, log in enumerate(loaded):
-        if ego is None:
-            columns = [0 if log.ego is None else log.ego]
-        elif isinstance(ego, str) and ego == "all":
-            columns = list(range(log.num_vehicles))
-        elif isinstance(ego, (str, int, np.integer)):
-            columns = [log.index_of(ego)]
-        else:
-            columns = [log.index_of(item) for item in ego]
+        columns = ego_columns(log, ego, index=log_index, count=len(loaded))
         for column in columns:
             for start, stop in log.presence_intervals(column):
                 if window is None:

@@ -102,15 +102,52 @@ class RoadGeometry:
 
         A point is on a lane when its distance to the lane's centre line is at most half the
         lane width; the result is ``min over segments (dist - half_width)`` clipped at 0.
+        Exact: the segments near the points' bounding box are tried first, and only points
+        farther than :data:`NEAR_MARGIN` from all of them are measured against every segment.
         """
         start, end, half = self.segments()
-        pts = np.asarray(points, np.float64)[..., None, :]  # [..., 1, 2]
-        seg = end - start  # [S, 2]
-        seg_len2 = np.maximum(np.einsum("sd,sd->s", seg, seg), 1e-12)
-        u = np.clip(np.einsum("...sd,sd->...s", pts - start, seg) / seg_len2, 0.0, 1.0)
+        pts = np.asarray(points, np.float64)
+        flat = pts.reshape(-1, 2)
+        if flat.shape[0] == 0:
+            return np.zeros(pts.shape[:-1])
+        low, high = flat.min(axis=0), flat.max(axis=0)
+        seg_low = np.minimum(start, end) - half[:, None]
+        seg_high = np.maximum(start, end) + half[:, None]
+        # a segment outside the box grown by the margin is more than the margin (after its
+        # half width) from every point, so a nearer segment's answer is the exact minimum
+        near = np.all(seg_high >= low - NEAR_MARGIN, axis=1) & np.all(
+            seg_low <= high + NEAR_MARGIN, axis=1
+        )
+        out = np.full(flat.shape[0], np.inf)
+        if near.any():
+            out = _outside(flat, start[near], end[near], half[near])
+        far = out > NEAR_MARGIN
+        if far.any():
+            out[far] = _outside(flat[far], start, end, half)
+        return np.maximum(out, 0.0).reshape(pts.shape[:-1])
+
+
+NEAR_MARGIN = 30.0
+"""[m] the reach of the first, local pass of :meth:`RoadGeometry.distance_outside`."""
+
+
+def _outside(
+    points: np.ndarray, start: np.ndarray, end: np.ndarray, half: np.ndarray
+) -> np.ndarray:
+    """``[P]`` min over segments of (distance to the segment - half width) [m], in chunks of
+    points so memory stays near 32 MB whatever the map."""
+    seg = end - start  # [S, 2]
+    seg_len2 = np.maximum(np.einsum("sd,sd->s", seg, seg), 1e-12)
+    out = np.empty(points.shape[0])
+    chunk = max(1, 2_000_000 // max(len(start), 1))
+    for at in range(0, points.shape[0], chunk):
+        pts = points[at : at + chunk, None, :]  # [p, 1, 2]
+        u = np.clip(np.einsum("psd,sd->ps", pts - start, seg) / seg_len2, 0.0, 1.0)
         closest = start + u[..., None] * seg
-        dist = np.linalg.norm(pts - closest, axis=-1) - half
-        return np.maximum(dist.min(axis=-1), 0.0)
+        gap = pts - closest
+        dist = np.sqrt(gap[..., 0] ** 2 + gap[..., 1] ** 2) - half
+        out[at : at + chunk] = dist.min(axis=-1)
+    return out
 
 
 @dataclass(frozen=True, slots=True)

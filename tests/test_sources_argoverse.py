@@ -217,3 +217,23 @@ def test_fuzz_argoverse_reader_loads_or_raises_emdp_errors(tmp_path, data):
         assert str(path) in str(exc)
         return
     log.validate()
+
+
+def test_a_missing_map_is_recorded_and_warned_once(scenario_file):
+    import warnings
+
+    archive = scenario_file.with_name("log_map_archive_0a1b2c.json")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        assert "map_missing" not in read_argoverse(scenario_file).metadata  # found: silent
+    archive.unlink()
+    with pytest.warns(UserWarning, match=r"scenario_0a1b2c\.parquet: no map found") as caught:
+        log = read_argoverse(scenario_file)
+    assert len([w for w in caught if "no map found" in str(w.message)]) == 1
+    message = str(caught[0].message)
+    assert "log_map_archive_0a1b2c.json" in message and "map_file=" in message
+    assert log.road is None
+    assert log.metadata["map_missing"] == f"log_map_archive_*.json in {scenario_file.parent}"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        assert "map_missing" not in read_argoverse(scenario_file, with_road=False).metadata

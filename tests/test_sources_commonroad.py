@@ -207,3 +207,97 @@ def test_fuzz_commonroad_reader_loads_or_raises_emdp_errors(tmp_path, data):
         assert str(path) in str(exc)
         return
     log.validate()
+
+
+def _set_valued_scenario(position: str, orientation: str, velocity: str) -> str:
+    """One lanelet (the 100 m x 3.5 m strip of :func:`commonroad_xml`) and one obstacle whose
+    initial state has ``position`` / ``orientation`` / ``velocity`` as written (2020a XSD:
+    ``position`` may be a point or shapes, the others an exact value or an interval)."""
+    lanelet = (
+        '<lanelet id="100"><leftBound>' + _point(0, 3.5) + _point(100, 3.5)
+        + "</leftBound><rightBound>" + _point(0, 0) + _point(100, 0) + "</rightBound></lanelet>"
+    )  # fmt: skip
+    shape = "<shape><rectangle><length>4.0</length><width>2.0</width></rectangle></shape>"
+    initial = (
+        f"<initialState><position>{position}</position><orientation>{orientation}</orientation>"
+        f"<time><exact>0</exact></time><velocity>{velocity}</velocity></initialState>"
+    )
+    later = _state("state", 5.0, 1.0, 0.0, 1, 10.0)
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n<commonRoad timeStepSize="0.1" '
+        'commonRoadVersion="2020a" benchmarkID="ZAM_Set-1_1_T-1">'
+        f'{lanelet}<dynamicObstacle id="1"><type>car</type>{shape}{initial}'
+        f"<trajectory>{later}</trajectory></dynamicObstacle></commonRoad>\n"
+    )
+
+
+_EXACT = "<exact>0.5</exact>"
+_RECTANGLE = (
+    "<rectangle><length>4</length><width>2</width><orientation>0.3</orientation>"
+    "<center><x>10</x><y>2</y></center></rectangle>"
+)
+_CIRCLE = "<circle><radius>1.5</radius><center><x>-4</x><y>6</y></center></circle>"
+# an L of area 3 (unit squares at (0,0), (1,0), (0,1)): centroid (5/6, 5/6); vertex mean 4/6
+_POLYGON = (
+    "<polygon>"
+    + "".join(_point(x, y) for x, y in [(0, 0), (2, 0), (2, 1), (1, 1), (1, 2), (0, 2)])
+    + "</polygon>"
+)
+
+
+@pytest.mark.parametrize(
+    "position, centre",
+    [
+        (_RECTANGLE, (10.0, 2.0)),
+        (_CIRCLE, (-4.0, 6.0)),
+        ("<circle><radius>2</radius></circle>", (0.0, 0.0)),  # no <center>: the origin
+        (_POLYGON, (5 / 6, 5 / 6)),
+        (_RECTANGLE + _CIRCLE, (3.0, 4.0)),  # several shapes: the mean of their centres
+        ('<lanelet ref="100"/>', (50.0, 1.75)),
+        (_RECTANGLE + '<lanelet ref="100"/>', (30.0, 1.875)),
+    ],
+)
+def test_set_valued_positions_are_read_at_their_centre(tmp_path, position, centre):
+    path = tmp_path / "set.xml"
+    path.write_text(_set_valued_scenario(position, _EXACT, "<exact>3</exact>"))
+    log = read_commonroad(path)
+    assert (log.x[0, 0], log.y[0, 0]) == pytest.approx(centre)
+    assert (log.x[1, 0], log.y[1, 0]) == pytest.approx((5.0, 1.0))  # a point state as before
+    assert log.metadata["set_valued_states"] == 1
+    assert log.metadata["set_valued_fields"] == {"position": 1}
+
+
+def test_interval_orientation_and_velocity_are_read_at_their_midpoint(tmp_path):
+    path = tmp_path / "interval.xml"
+    text = _set_valued_scenario(
+        _point(1, 2),
+        "<intervalStart>0.2</intervalStart><intervalEnd>0.6</intervalEnd>",
+        "<intervalStart>2</intervalStart><intervalEnd>6</intervalEnd>",
+    )
+    path.write_text(text)
+    log = read_commonroad(path)
+    assert log.heading[0, 0] == pytest.approx(0.4) and log.speed[0, 0] == pytest.approx(4.0)
+    assert (log.x[0, 0], log.y[0, 0]) == (1.0, 2.0)
+    assert log.metadata["set_valued_states"] == 1
+    assert log.metadata["set_valued_fields"] == {"orientation": 1, "velocity": 1}
+
+
+def test_point_positions_count_no_set_valued_state(scenario_file):
+    meta = read_commonroad(scenario_file).metadata
+    assert meta["set_valued_states"] == 0 and meta["set_valued_fields"] == {}
+
+
+@pytest.mark.parametrize(
+    "position, needle",
+    [
+        ("<polygon>" + _point(0, 0) + _point(1, 0) + "</polygon>", "needs >= 3"),
+        ('<lanelet ref="404"/>', "lanelet '404'"),
+        ("", "has no <position>"),
+    ],
+)
+def test_unusable_set_valued_positions_name_the_line(tmp_path, position, needle):
+    path = tmp_path / "bad.xml"
+    path.write_text(_set_valued_scenario(position, _EXACT, _EXACT))
+    with pytest.raises(LogFormatError, match=needle) as info:
+        read_commonroad(path)
+    assert str(path) in str(info.value)

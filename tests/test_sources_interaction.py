@@ -20,6 +20,9 @@ from emdp_drive.sources.interaction import read_interaction, read_interaction_ca
 VEHICLE_HEADER = "track_id,frame_id,timestamp_ms,agent_type,x,y,vx,vy,psi_rad,length,width"
 PEDESTRIAN_HEADER = "track_id,frame_id,timestamp_ms,agent_type,x,y,vx,vy"
 
+# most fixtures here have no map beside them: that warning is tested once, below
+pytestmark = pytest.mark.filterwarnings("ignore:.*no map found:UserWarning")
+
 
 def num(value) -> str:
     return repr(float(value))
@@ -195,3 +198,57 @@ def test_fuzz_interaction_reader_loads_or_raises_emdp_errors(tmp_path, data):
         return
     for log in logs:
         log.validate()
+
+
+def _osm_map(path: Path) -> Path:
+    """A Lanelet2 map of two lanes (written as in test_sources_lanelet2) at ``path``."""
+    import test_sources_lanelet2 as lanelet2
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return lanelet2._two_lanes(path, lambda x, y: f'x="{x}" y="{y}"')
+
+
+def _no_warning(read):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        return read()
+
+
+def test_the_map_is_found_in_the_dataset_layout(tmp_path, truth):
+    """Before: without map= the road was None even with maps/ shipped beside the tracks."""
+    root = tmp_path / "INTERACTION-Dataset-DR-v1_2"
+    scenario = "DR_USA_Intersection_EP0"
+    folder = root / "recorded_trackfiles" / scenario
+    folder.mkdir(parents=True)
+    tracks = write_recording(folder, truth)
+    _osm_map(root / "maps" / f"{scenario}.osm")
+    _osm_map(root / "maps" / "DR_DEU_Roundabout_OF.osm")  # another scenario's: not taken
+    log = _no_warning(lambda: read_interaction(tracks))
+    assert log.road is not None and log.road.num_lanes == 2
+    assert log.metadata["map_file"] == f"{scenario}.osm" and "map_missing" not in log.metadata
+    assert read_interaction(tracks, with_road=False).road is None
+    # a prediction split: val/<scenario>_val.csv, the .osm_xy when there is no .osm
+    (root / "maps" / f"{scenario}.osm").rename(root / "maps" / f"{scenario}.osm_xy")
+    split = root / "val" / f"{scenario}_val.csv"
+    split.parent.mkdir()
+    split.write_text("\n".join(["case_id," + VEHICLE_HEADER, *vehicle_rows(truth, case=1)]) + "\n")
+    logs = _no_warning(lambda: read_interaction_cases(split))
+    assert logs[0].road is not None and logs[0].metadata["map_file"] == f"{scenario}.osm_xy"
+
+
+def test_a_missing_map_is_recorded_and_warned_once(tmp_path, truth):
+    folder = tmp_path / "recorded_trackfiles" / "DR_CHN_Merging_ZS"
+    folder.mkdir(parents=True)
+    tracks = write_recording(folder, truth)
+    with pytest.warns(UserWarning, match=r"vehicle_tracks_000\.csv: no map found") as caught:
+        log = read_interaction(tracks)
+    assert len([w for w in caught if "no map found" in str(w.message)]) == 1
+    assert "maps/DR_CHN_Merging_ZS.osm" in str(caught[0].message)
+    assert "map=" in str(caught[0].message)  # how to pass it
+    missing = log.metadata["map_missing"]
+    assert "maps/DR_CHN_Merging_ZS.osm" in missing and str(tmp_path) in missing
+    assert log.road is None
+    quiet = _no_warning(lambda: read_interaction(tracks, with_road=False))
+    assert "map_missing" not in quiet.metadata

@@ -507,3 +507,65 @@ def test_csv_with_the_old_comment_header_still_reads(tmp_path):
     sidecar.unlink()  # without its metadata the CSV is a foreign table: the grid is inferred
     bare = read_table(path)
     assert bare.num_vehicles == log.num_vehicles and bare.metadata != log.metadata
+
+
+# -- agent types --------------------------------------------------------------------------------
+
+
+def _typed_log() -> DrivingLog:
+    log = _ids_log(["car", "walker", "bike", "cone"])
+    import dataclasses
+
+    kinds = np.array(["vehicle", "pedestrian", "cyclist", "other"])
+    return dataclasses.replace(log, agent_type=kinds)
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".csv.gz", ".parquet"])
+def test_agent_types_survive_write_and_read(tmp_path, suffix):
+    """Before: ``convert`` to a table dropped them, every road user read back as a vehicle."""
+    log = _typed_log()
+    back = read_table(write_table(log, tmp_path / f"log{suffix}"))
+    _assert_same_log(log, back)
+    assert list(back.agent_type) == ["vehicle", "pedestrian", "cyclist", "other"]
+
+
+def test_agent_type_is_a_column_only_when_needed(tmp_path):
+    import pyarrow.parquet as pq
+
+    typed = write_table(_typed_log(), tmp_path / "typed.parquet")
+    table = pq.read_table(typed)
+    assert table.column_names == [*COLUMNS, "agent_type"]
+    assert table.column("agent_type").to_pylist()[:4] == [
+        "vehicle",
+        "pedestrian",
+        "cyclist",
+        "other",
+    ]
+    plain = write_table(_ids_log(["a", "b"]), tmp_path / "plain.csv")
+    assert plain.read_text().splitlines()[0] == ",".join(COLUMNS)  # the old layout
+    assert list(read_table(plain).agent_type) == ["vehicle", "vehicle"]
+
+
+def test_a_foreign_table_with_agent_types_reads_them(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    rows = {"t": [0.0, 0.0, 0.1, 0.1], "id": ["a", "p", "a", "p"], "x": [0.0, 5, 1, 5]}
+    rows.update(y=[0.0] * 4, heading=[0.0] * 4, speed=[1.0] * 4, length=[4.0] * 4)
+    rows.update(width=[2.0] * 4, agent_type=["vehicle", "pedestrian"] * 2)
+    pq.write_table(pa.table(rows), tmp_path / "foreign.parquet")  # no emdp_drive header
+    assert list(read_table(tmp_path / "foreign.parquet").agent_type) == ["vehicle", "pedestrian"]
+
+
+@pytest.mark.parametrize(
+    "second, needle",
+    [("truck", r"line 3.*'truck' is not an agent type"), ("cyclist", r"line 5.*differs")],
+)
+def test_bad_agent_types_name_the_line(tmp_path, second, needle):
+    text = HEADER.rstrip("\n") + ",agent_type\n"
+    text += f"0,a,0,0,0,1,4,2,vehicle\n0,b,0,4,0,1,4,2,{second}\n"
+    text += "0.1,a,0,0,0,1,4,2,vehicle\n0.1,b,0,4,0,1,4,2,pedestrian\n"
+    path = tmp_path / "typed.csv"
+    path.write_text(text)
+    with pytest.raises(LogFormatError, match=needle):
+        read_table(path)

@@ -294,3 +294,53 @@ def test_fuzz_waymo_reader_loads_or_raises_emdp_errors(tmp_path, data):
         assert str(path) in str(exc)
         return
     log.validate()
+
+
+def _resource_warnings(read) -> list[str]:
+    """The ResourceWarnings (unclosed files) raised while ``read()`` runs and is collected."""
+    import gc
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ResourceWarning)
+        try:
+            read()
+        except EmdpError:
+            pass
+        gc.collect()
+    return [str(w.message) for w in caught if issubclass(w.category, ResourceWarning)]
+
+
+def test_reads_leave_no_file_open(tmp_path, truth):
+    """Before: a gzipped scenario left its file open (``GzipFile(fileobj=)`` does not close it)
+    and the JSON reader dropped an unclosed text wrapper."""
+    import gzip
+
+    import test_sources_waymo_tfrecord as tfrecord
+
+    from emdp_drive.sources import waymo_tfrecord
+    from emdp_drive.sources.detect import read_logs
+
+    text = json.dumps(waymo_dict(scene(num_steps=6)))
+    plain = write(tmp_path, json.loads(text), "plain.json")
+    zipped = tmp_path / "zipped.json.gz"
+    zipped.write_bytes(gzip.compress(text.encode()))
+    cut = tmp_path / "cut.json.gz"
+    cut.write_bytes(gzip.compress(text.encode())[:-30])
+    shard = tmp_path / "training.tfrecord-00000-of-00001"  # a good record, then a bad one
+    shard.write_bytes(
+        tfrecord._record(tfrecord._scenario("abc", tfrecord._tracks(), 0, []))
+        + tfrecord._record(b"\xff\xff\xff")
+    )
+    cases = {
+        "plain": lambda: read_waymo_json(plain),
+        "gzip": lambda: read_waymo_json(zipped),
+        "cut gzip": lambda: read_waymo_json(cut),
+        "bad record": lambda: waymo_tfrecord.read_waymo_tfrecord(shard),
+        "folder": lambda: read_logs(tmp_path),
+    }
+    assert read_waymo_json(zipped).num_steps == 6
+    with pytest.raises(LogFormatError, match="record 1"):
+        waymo_tfrecord.read_waymo_tfrecord(shard)
+    for name, read in cases.items():
+        assert _resource_warnings(read) == [], name

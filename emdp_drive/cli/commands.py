@@ -31,6 +31,7 @@ from ..errors import ConfigError, EmdpError
 from ..log_replay import DrivingLog
 from .eval import add_eval_parser, add_fidelity_parser
 from .gap import add_gap_parser
+from .train import add_train_parser
 
 __all__ = [
     "build_parser",
@@ -70,7 +71,7 @@ def _load_any(path: str, args: argparse.Namespace) -> DrivingLog:
             step_length=getattr(args, "step_length", None),
             progress=getattr(args, "progress", False),
         )
-    return read_any(path)
+    return read_any(path, clean=not getattr(args, "no_clean", False))
 
 
 def _check_out(out: str, *others: tuple[str, str | None]) -> None:
@@ -337,6 +338,11 @@ def _add_info(subparsers: Any) -> None:
     info.add_argument("log", help="a log in any supported format (see docs/sources.md)")
     info.add_argument("--json", action="store_true", help="print JSON instead of text")
     info.add_argument("--candidates", type=_count(0), default=5, help="ego candidates to list (5)")
+    info.add_argument(
+        "--no-clean",
+        action="store_true",
+        help="show a real log as the file has it (no speed/heading repair, no static freezing)",
+    )
     info.set_defaults(func=cmd_info, progress=False)
 
 
@@ -356,6 +362,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_eval_parser(subparsers)
     add_fidelity_parser(subparsers)
     add_gap_parser(subparsers)
+    add_train_parser(subparsers)
     return parser
 
 

@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 
 from .._atomic import atomic_write_bytes
+from ..egos import EGO_SELECTORS
 from ..errors import EmdpError
 from ..evaluation.metrics import Check
 from ..evaluation.policies import REFERENCE_POLICIES
@@ -857,6 +858,7 @@ def run_eval(args: argparse.Namespace) -> int:
                 action=args.action,
                 progress=not args.no_progress,
                 reactive=reactive,
+                egos=args.egos,
             )
         provenance = collect_provenance(report, policy=args.policy, suite=args.suite)
         paths = write_report(
@@ -919,7 +921,17 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument(
         "--suite",
         required=True,
-        help="scenario suite: a .toml file or the name of a packaged suite (basic)",
+        help="what to score: a suite (.toml, or the name of a packaged suite: basic), or logs: "
+        "one file of any readable format, a folder of them or a quoted glob; each log gives "
+        "one scenario per ego (--egos) over the ego's whole presence",
+    )
+    parser.add_argument(
+        "--egos",
+        default="interest",
+        choices=EGO_SELECTORS,
+        help="with logs: which road users are scored in each log: interest (default: the "
+        "dataset's own agents of interest, e.g. WOMD's SDC and tracks to predict, a SUMO "
+        "log's ego), moving (every vehicle that gets 5 m from where it was first seen), all",
     )
     parser.add_argument("--report", required=True, help="output folder of the report")
     parser.add_argument(
@@ -932,7 +944,7 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="the model's action set (default: the task layout saved with the model, else "
         "continuous; a value that contradicts the saved layout is an error)",
     )
-    parser.add_argument("--batch-size", type=int, default=16, help="scenarios per batched task")
+    parser.add_argument("--batch-size", type=int, default=64, help="scenarios per batched task")
     parser.add_argument("--executor", default="local", choices=("local", "ray"))
     parser.add_argument(
         "--simulator",

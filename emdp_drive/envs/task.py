@@ -24,6 +24,7 @@ from ..core import (
     TerminationTerm,
 )
 from ..ego_kernel import META_ACTIONS, BicycleParams, EgoKernel, KinematicBicycle
+from ..egos import check_ego_spec
 from ..errors import ActionError, ConfigError
 from ..features import (
     FeatureInputs,
@@ -32,7 +33,7 @@ from ..features import (
     check_features,
     write_features,
 )
-from ..log_replay import REPLAY_FIELDS, DrivingLog, load_log, packed_replay, to_demonstrations
+from ..log_replay import REPLAY_FIELDS, DrivingLog, packed_replay, to_demonstrations
 from ..observation import ObservationConfig, observe
 from ..road import LaneSegments
 from ..shaping import (
@@ -54,28 +55,16 @@ LogsArg = DrivingLog | str | os.PathLike[str] | Sequence[DrivingLog | str | os.P
 
 
 def _as_logs(log: LogsArg) -> list[DrivingLog]:
-    if isinstance(log, (DrivingLog, str, os.PathLike)):
-        items: list[Any] = [log]
-    elif isinstance(log, Sequence):
-        items = list(log)
-    else:
-        raise ConfigError(
-            f"DrivingTask: 'log' must be a DrivingLog, a path or a sequence of them, got "
-            f"{type(log).__name__}"
-        )
-    if not items:
-        raise ConfigError("DrivingTask: 'log' is an empty sequence; pass a DrivingLog or a path")
-    out = []
-    for item in items:
-        if isinstance(item, DrivingLog):
-            out.append(item)
-        elif isinstance(item, (str, os.PathLike)):
-            out.append(load_log(item))
-        else:
-            raise ConfigError(
-                f"DrivingTask: 'log' items must be DrivingLog or paths, got {type(item).__name__}"
-            )
-    return out
+    """The logs of a log, a file, a folder, a glob, a LogDataset or a list of them
+    (:func:`emdp_drive.sources.collection.load_logs`)."""
+    if isinstance(log, DrivingLog):
+        return [log]
+    from ..sources.collection import load_logs  # lazy: the sources import log_replay
+
+    try:
+        return load_logs(log)
+    except ConfigError as exc:
+        raise ConfigError(f"DrivingTask: {exc}") from None
 
 
 _WARNED: set[str] = set()
@@ -162,31 +151,16 @@ def _warn_once(message: str) -> None:
         warnings.warn(message, UserWarning, stacklevel=4)
 
 
-def _check_ego(ego: Any) -> None:
-    """ConfigError unless ``ego`` is None, a vehicle id or column, "all", or a sequence of ids
-    and columns (what :func:`~emdp_drive.log_replay.to_demonstrations` takes)."""
-
-    def single(item: Any) -> bool:
-        return isinstance(item, str) or (
-            isinstance(item, int | np.integer) and not isinstance(item, bool)
-        )
-
-    if ego is None or single(ego):
-        return
-    if isinstance(ego, Sequence | np.ndarray) and len(ego) > 0 and all(single(e) for e in ego):
-        return
-    raise ConfigError(
-        f"DrivingTask: 'ego' must be a vehicle id (str), a column (int), 'all', or a non-empty "
-        f"list of them, got {ego!r}"
-    )
-
-
 class DrivingTask:
     """The driving eMDP over B slots: demonstrations from logs, a bicycle kernel, terms, actions.
 
     Args:
-        logs: a :class:`DrivingLog`, a path to a saved log, or a sequence of them.
-        ego: which vehicle(s) are the ego (see :func:`~emdp_drive.log_replay.to_demonstrations`).
+        logs: a :class:`DrivingLog`, a file of any readable format, a folder, a glob, a
+            :class:`~emdp_drive.dataset.LogDataset`, or a list of them
+            (:mod:`emdp_drive.sources.collection`).
+        ego: which road users are egos, chosen per log (:mod:`emdp_drive.egos`): None (each
+            log's default ego), ``"interest"``, ``"moving"``, ``"all"``, ids or columns, ``{log:
+            ids}``, one entry per log, or a predicate.
         kernel: the ego kernel; default a :class:`KinematicBicycle` with ``lf = lr`` = half the
             median ego length and the log's dt. Its dt must equal the logs' dt.
         reward_terms: default ``(state_log_distance(),)`` = Eq. 5 on (x, y, 20 heading,
@@ -241,7 +215,7 @@ class DrivingTask:
         reactive: ReactiveReplay | None = None,
     ) -> None:
         self.logs = _as_logs(logs)
-        _check_ego(ego)
+        check_ego_spec(ego)
         self.demos = to_demonstrations(self.logs, ego=ego, window=window, stride=stride)
         dt = self.logs[0].dt
         if kernel is None:

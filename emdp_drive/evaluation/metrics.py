@@ -213,6 +213,38 @@ def box_distance(
     return np.where(overlap, 0.0, clearance)
 
 
+def _nearest_clearance(
+    ex: np.ndarray,
+    ey: np.ndarray,
+    eh: np.ndarray,
+    el: np.ndarray,
+    ew: np.ndarray,
+    ox: np.ndarray,
+    oy: np.ndarray,
+    oh: np.ndarray,
+    ol: np.ndarray,
+    ow: np.ndarray,
+    present: np.ndarray,
+) -> np.ndarray:
+    """``[B, T]`` smallest :func:`box_distance` [m] from the ego (``[B, T, 1]`` poses, ``[B, 1,
+    1]`` sizes) to the present others (``[B, T, N]``); inf with none. Exact, measuring only the
+    pairs that can be nearest: a clearance lies between the centre distance minus both
+    half-diagonals and the centre distance itself."""
+    centre = np.hypot(ox - ex, oy - ey)
+    reach = 0.5 * np.hypot(el, ew) + 0.5 * np.hypot(ol, ow)
+    upper = np.where(present, centre, np.inf).min(axis=2, keepdims=True, initial=np.inf)
+    b, t, n = np.nonzero(present & (centre - reach <= upper))
+    gap = np.full(present.shape[:2], np.inf)
+    if b.size:
+        size = (b, np.zeros_like(t), np.zeros_like(n))
+        values = box_distance(
+            ex[b, t, 0], ey[b, t, 0], eh[b, t, 0], el[size], ew[size],
+            ox[b, t, n], oy[b, t, n], oh[b, t, n], ol[b, t, n], ow[b, t, n],
+        )  # fmt: skip
+        np.minimum.at(gap, (b, t), values)
+    return gap
+
+
 def time_to_collision(
     x1: np.ndarray,
     y1: np.ndarray,
@@ -625,9 +657,7 @@ def compute_metrics(
     collided = collision.any(axis=1)
     first = np.argmax(collision, axis=1)
     collision_time = np.where(collided, first * dt, np.inf)
-    gap = np.where(present, box_distance(ex, ey, eh, el, ew, ox, oy, oh, ol, ow), np.inf).min(
-        axis=2, initial=np.inf
-    )
+    gap = _nearest_clearance(ex, ey, eh, el, ew, ox, oy, oh, ol, ow, present)
     ttc = np.where(
         present,
         time_to_collision(ex, ey, eh, ev, el, ew, ox, oy, oh, ov, ol, ow, horizon=ttc_horizon),
@@ -662,13 +692,13 @@ def compute_metrics(
         & (max_abs_yaw_accel <= comfort.max_abs_yaw_accel)
     )
 
-    # -- off-road: the ego's corners against the lanes, one pass per distinct road ------------
+    # -- off-road: each rollout's corners at its valid steps against its own lanes ------------
     off_road = np.zeros((batch, steps))
     if roads is not None:
         corners = box_corners(ex, ey, eh, el, ew)[..., 0, :, :]  # [B, T, 4, 2]
-        for road in {id(r): r for r in roads if r is not None}.values():
-            rows = np.array([r is road for r in roads])
-            off_road[rows] = road.distance_outside(corners[rows]).max(axis=-1)
+        for b, road in enumerate(roads):  # after the rollouts, not in a step
+            if road is not None and valid[b].any():
+                off_road[b, valid[b]] = road.distance_outside(corners[b, valid[b]]).max(axis=-1)
         off_road = np.where(valid, off_road, 0.0)
 
     return Metrics(

@@ -133,6 +133,29 @@ class ConstantVelocity:
         return np.full(task.num_slots, int(idle[0]), np.int64)
 
 
+class IDM:
+    """IDM car following with pure-pursuit lane keeping
+    (:class:`~emdp_drive.baselines.reference.IDMPolicy` with its defaults), built for each
+    task it runs on from the task's observation layout."""
+
+    name: str = "idm"
+    max_batch: int | None = None
+
+    def __init__(self) -> None:
+        self._bound: tuple[Any, Any] | None = None
+
+    def __call__(self, context: EvalContext) -> np.ndarray:
+        from ..baselines.reference import IDMPolicy
+
+        task = context.task
+        if task.action_kind != "continuous":
+            raise ConfigError("IDM: needs action='continuous' (it outputs continuous actions)")
+        if self._bound is None or self._bound[0] is not task:
+            self._bound = (task, IDMPolicy(task))
+        action, _ = self._bound[1].predict(task.observe().copy())
+        return np.asarray(action, np.float32)
+
+
 @dataclass(frozen=True)
 class RandomPolicy:
     """Uniform random actions, a reproducible stream per (seed, scenario, step).
@@ -222,6 +245,7 @@ def planner(fn: Callable[[PlannerInput], Any]) -> _PlannerPolicy:
 
 REFERENCE_POLICIES: dict[str, Callable[[], Actor]] = {
     "expert": ExpertReplay,
+    "idm": IDM,
     "constant-velocity": ConstantVelocity,
     "random": RandomPolicy,
 }
@@ -232,7 +256,7 @@ def as_actor(policy: Any) -> Actor:
     """Adapt ``policy`` to an :class:`Actor`.
 
     Accepts an Actor (including the reference policies and :func:`planner` results), a
-    reference policy name (``"expert"``, ``"constant-velocity"``, ``"random"``), an object with
+    reference policy name (``"expert"``, ``"idm"``, ``"constant-velocity"``, ``"random"``), an object with
     ``.predict`` (SB3 models) or a callable of batched observations.
     """
     if isinstance(policy, str):
@@ -246,6 +270,7 @@ def as_actor(policy: Any) -> Actor:
         policy,
         (
             ExpertReplay,
+            IDM,
             ConstantVelocity,
             RandomPolicy,
             ObservationPolicy,

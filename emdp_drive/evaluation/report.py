@@ -12,6 +12,10 @@ import numpy as np
 from ..road import RoadGeometry
 from .metrics import Check, Rollout
 
+OFF_ROAD_MARGIN = 0.5
+"""[m] how far a box corner may get outside every lane before a rollout counts as off road in
+:meth:`Report.totals` (lanes without widths in the data get a default width)."""
+
 
 @dataclass(frozen=True, slots=True)
 class ScenarioResult:
@@ -110,6 +114,7 @@ class Report:
             "policy": self.policy,
             "suite": self.suite,
             "passed": self.passed,
+            "summary": {k: clean(v) if k != "episodes" else v for k, v in self.totals().items()},
             "scenarios": [
                 {
                     "name": r.name,
@@ -133,6 +138,32 @@ class Report:
             ],
         }
 
+    def totals(self) -> dict[str, Any]:
+        """Over every scored ego: mean ``ade`` and ``fde`` [m], ``collision_rate`` (share of
+        episodes whose ego collided), ``off_road_rate`` (share whose box got more than
+        :data:`OFF_ROAD_MARGIN` outside every lane) and ``episodes`` (the count)."""
+        rows = [r.metrics for r in self.results]
+        if not rows:
+            nan = float("nan")
+            return {
+                "ade": nan,
+                "fde": nan,
+                "collision_rate": nan,
+                "off_road_rate": nan,
+                "episodes": 0,
+            }
+
+        def column(name: str) -> np.ndarray:
+            return np.array([row.get(name, np.nan) for row in rows], np.float64)
+
+        return {
+            "ade": float(np.mean(column("ade"))),
+            "fde": float(np.mean(column("fde"))),
+            "collision_rate": float(np.mean(column("collided") > 0.5)),
+            "off_road_rate": float(np.mean(column("max_off_road") > OFF_ROAD_MARGIN)),
+            "episodes": len(rows),
+        }
+
     def summary(self) -> str:
         """One line per scenario: PASS/FAIL and the failed checks."""
         lines = []
@@ -142,4 +173,10 @@ class Report:
             lines.append(f"{status} {r.name}" + (f" ({detail})" if detail else ""))
         total = len(self.results)
         lines.append(f"{total - len(self.failed)}/{total} scenarios passed ({self.policy})")
+        if total:
+            t = self.totals()
+            lines.append(
+                f"over {t['episodes']} egos: ADE {t['ade']:.3f} m, FDE {t['fde']:.3f} m, "
+                f"collisions {t['collision_rate']:.3f}, off road {t['off_road_rate']:.3f}"
+            )
         return "\n".join(lines)

@@ -76,9 +76,12 @@ def _run_batch(
     """Run one batch of scenarios closed loop in a single B-slot DrivingTask."""
     sub_logs = [s.sub_log() for s in scenarios]
     batch = len(sub_logs)
-    kernel = None
     if settings.kernel_params is not None:
-        kernel = KinematicBicycle(replace(settings.kernel_params, dt=sub_logs[0].dt))
+        params = replace(settings.kernel_params, dt=sub_logs[0].dt)
+    else:  # the batch shares one rounded ego length (_batches)
+        half = _ego_length(scenarios[0]) / 2
+        params = BicycleParams(lf=half, lr=half, dt=sub_logs[0].dt)
+    kernel = KinematicBicycle(params)
     task = DrivingTask(
         sub_logs,
         ego=None,
@@ -200,16 +203,30 @@ def _bound(actor: Actor, task: DrivingTask) -> Actor:
     return actor
 
 
-def _batches(scenarios: Sequence[Scenario], batch_size: int) -> list[list[int]]:
-    """Scenario indices grouped so one DrivingTask can run them: same dt and ego length (the
-    default kernel's wheelbase), at most ``batch_size`` each. Grouping does not change results:
-    slots never interact."""
+WHEELBASE_STEP = 0.25
+"""[m] without a saved kernel, each scenario's bicycle has lf = lr = half its ego's median
+length rounded to this step, so scenarios of similar cars share a batch and a scenario's
+result never depends on the batch it ran in."""
+
+
+def _ego_length(scenario: Scenario) -> float:
+    """The scenario ego's median box length [m], rounded to :data:`WHEELBASE_STEP`."""
+    first, stop = scenario.window()
+    length = float(np.median(scenario.log.length[first:stop, scenario.ego_column()]))
+    return max(round(length / WHEELBASE_STEP), 1) * WHEELBASE_STEP
+
+
+def _batches(
+    scenarios: Sequence[Scenario], batch_size: int, by_length: bool = True
+) -> list[list[int]]:
+    """Scenario indices grouped so one DrivingTask can run them: same dt and, without a saved
+    kernel (``by_length``), the same rounded ego length (:func:`_ego_length`: the default
+    kernel's wheelbase); at most ``batch_size`` each. Grouping does not change results: slots
+    never interact."""
     groups: dict[tuple[float, float], list[int]] = {}
     for index, scenario in enumerate(scenarios):
-        first, stop = scenario.window()
-        column = scenario.ego_column()
-        length = float(np.median(scenario.log.length[first:stop, column]))
-        groups.setdefault((round(scenario.log.dt, 9), round(length, 3)), []).append(index)
+        length = _ego_length(scenario) if by_length else 0.0
+        groups.setdefault((round(scenario.log.dt, 9), length), []).append(index)
     out = []
     for members in groups.values():
         out.extend(members[i : i + batch_size] for i in range(0, len(members), batch_size))
@@ -265,13 +282,16 @@ def evaluate(
     progress: bool = False,
     features: Sequence[Any] | None = None,
     reactive: ReactiveReplay | None = None,
+    egos: Any = "interest",
 ) -> Report:
     """Run ``policy`` closed loop on every scenario and check each one's thresholds.
 
     Args:
         policy: anything :func:`as_actor` accepts.
-        scenarios: a :class:`Suite`, a suite file (``.toml``), Scenario(s), or logs /
-            ``.npz`` paths (each becomes one scenario: its default ego over the whole log).
+        scenarios: a :class:`Suite`, a suite file (``.toml``), Scenario(s), or logs: a
+            :class:`DrivingLog`, a file of any readable format, a folder, a glob or a list of
+            them; each log gives one scenario per ego (``egos``), over the ego's longest
+            presence (the whole log when the ego is there throughout).
         thresholds: replaces every scenario's thresholds when given (the limits for bare logs;
             default :class:`Thresholds`, i.e. only "no collision").
         batch_size: B, slots per DrivingTask; scenarios are run in batches of at most B.
@@ -293,6 +313,10 @@ def evaluate(
         reactive: :class:`~emdp_drive.envs.reactive.ReactiveReplay` to run the scenarios with
             reactive replay (the others' displaced poses are what the metrics see); None: the
             pure eMDP.
+        egos: which road users of each log are scored (:mod:`emdp_drive.egos`): ``"interest"``
+            (default: the dataset's own agents of interest; a simulated log's ego),
+            ``"moving"``, ``"all"``, ids, ``{log: ids}`` or a predicate. Suites name their
+            egos themselves.
     """
     actor = as_actor(policy)
     saved = getattr(policy, "task_layout", None)
@@ -310,7 +334,7 @@ def evaluate(
     )
     action = layout["action"]
     steps_per_action = layout["steps_per_action"]
-    scenario_list, suite_name = _as_scenarios(scenarios, thresholds)
+    scenario_list, suite_name = _as_scenarios(scenarios, thresholds, egos)
     if int(batch_size) < 1:
         raise ConfigError(f"evaluate: 'batch_size' must be >= 1, got {batch_size}")
     if executor not in ("local", "ray"):
@@ -318,7 +342,7 @@ def evaluate(
     if int(steps_per_action) < 1:
         raise ConfigError(f"evaluate: 'steps_per_action' must be >= 1, got {steps_per_action}")
     size = int(batch_size) if actor.max_batch is None else min(int(batch_size), actor.max_batch)
-    batches = _batches(scenario_list, size)
+    batches = _batches(scenario_list, size, by_length=layout["kernel_params"] is None)
     settings = _RunSettings(
         action=action,
         observation=layout["observation"],

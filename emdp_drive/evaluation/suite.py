@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import os
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..egos import EgoSpec, ego_columns
 from ..errors import ConfigError, EmdpError
 from ..log_replay import DrivingLog, load_log
 from .metrics import Thresholds
@@ -301,11 +302,75 @@ def load_suite(path: str | os.PathLike[str]) -> Suite:
     return Suite(name=name, scenarios=tuple(scenarios), path=path)
 
 
-def _as_scenarios(target: Any, thresholds: Thresholds | None) -> tuple[list[Scenario], str | None]:
-    """Normalise the ``suite | logs`` argument of :func:`evaluate`."""
+def log_scenarios(
+    logs: Sequence[DrivingLog],
+    egos: EgoSpec = "interest",
+    *,
+    thresholds: Thresholds | None = None,
+    paths: Sequence[Path | None] | None = None,
+) -> list[Scenario]:
+    """One scenario per ego of every log (egos chosen per log, :mod:`emdp_drive.egos`), each
+    over the ego's longest presence in its log (the whole log when it is there throughout;
+    presences of a single step are skipped). A log with one ego gives a scenario named after
+    its file; with several, ``file:ego_id``. ConfigError when no log has an ego."""
+    out: list[Scenario] = []
+    names: dict[str, int] = {}
+    for index, log in enumerate(logs):
+        path = paths[index] if paths is not None else None
+        if path is None and log.metadata.get("path"):
+            path = Path(str(log.metadata["path"]))
+        stem = path.stem if path is not None else f"log{index}"
+        if path is not None and stem in names and log.metadata.get("scenario"):
+            stem = f"{stem}-{log.metadata['scenario']}"  # several scenarios of one file
+        columns = ego_columns(log, egos, index=index, count=len(logs))
+        for column in columns:
+            runs = log.presence_intervals(column)
+            if not runs:
+                continue
+            first, stop = max(runs, key=lambda run: run[1] - run[0])
+            if stop - first < 2:
+                continue
+            name = stem if len(columns) == 1 else f"{stem}:{log.ids[column]}"
+            if name in names:
+                names[name] += 1
+                name = f"{name}#{names[name]}"
+            else:
+                names[name] = 0
+            times = log.times
+            out.append(
+                Scenario(
+                    name=name,
+                    log=log,
+                    ego=str(log.ids[column]),
+                    start=float(times[first]),
+                    end=float(times[stop - 1]),
+                    thresholds=thresholds or Thresholds(),
+                    log_path=path,
+                )
+            )
+    if not out:
+        raise ConfigError(
+            f"no scenario: egos={egos!r} picks no road user present for 2 steps in the "
+            f"{len(logs)} log(s); try egos='all' or name the ego"
+        )
+    return out
+
+
+def _as_scenarios(
+    target: Any, thresholds: Thresholds | None, egos: EgoSpec = "interest"
+) -> tuple[list[Scenario], str | None]:
+    """Normalise the ``suite | logs`` argument of :func:`evaluate`: suites and scenarios as
+    they are; logs, files of any readable format, folders and globs as :func:`log_scenarios`
+    with ``egos``."""
+    from ..sources.collection import is_many, load_logs
+
     if isinstance(target, Suite):
         return list(target.scenarios), target.name
-    if isinstance(target, (str, os.PathLike)) and suite_path(target).suffix == ".toml":
+    if (
+        isinstance(target, (str, os.PathLike))
+        and not is_many(target)
+        and suite_path(target).suffix == ".toml"
+    ):
         suite = load_suite(target)
         return list(suite.scenarios), suite.name
     items = (
@@ -313,22 +378,23 @@ def _as_scenarios(target: Any, thresholds: Thresholds | None) -> tuple[list[Scen
     )
     if not items:
         raise ConfigError("evaluate: no scenarios; pass a suite, scenarios or logs")
-    out = []
+    out: list[Scenario] = []
+    logs: list[DrivingLog] = []
     for index, item in enumerate(items):
         if isinstance(item, Scenario):
             out.append(item if thresholds is None else replace(item, thresholds=thresholds))
             continue
-        log_path = None
         if isinstance(item, (str, os.PathLike)):
-            log_path = Path(item)
-            item = load_log(item)
-        if not isinstance(item, DrivingLog):
+            if not is_many(item) and not Path(item).exists() and str(item) in packaged_suites():
+                return _as_scenarios(load_suite(item), thresholds, egos)
+            logs.extend(load_logs(item))
+        elif isinstance(item, DrivingLog):
+            logs.append(item)
+        else:
             raise ConfigError(
-                f"evaluate: item {index} is a {type(item).__name__}; pass Scenario, DrivingLog or a "
-                "path to a .npz log / .toml suite"
+                f"evaluate: item {index} is a {type(item).__name__}; pass Scenario, DrivingLog, a "
+                "log file, a folder or glob of them, or a .toml suite"
             )
-        name = log_path.stem if log_path is not None else f"log{index}"
-        out.append(
-            Scenario(name=name, log=item, thresholds=thresholds or Thresholds(), log_path=log_path)
-        )
+    if logs:
+        out.extend(log_scenarios(logs, egos, thresholds=thresholds))
     return out, None

@@ -5,6 +5,7 @@ columns, and per-track records into ``[T, N]`` arrays."""
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Collection, Sequence
 from typing import Any
 
@@ -265,3 +266,18 @@ def read_csv_columns(
             out[name] = parsed
         out[name] = np.asarray(out[name], np.float64)
     return out, lines
+
+
+def warn_map_missing(source: str, looked_for: str, remedy: str, *, stacklevel: int = 3) -> str:
+    """Say, once per file read, that a reader which expects a companion map found none: a
+    :class:`UserWarning` naming ``source``, what was looked for and where (``looked_for``) and
+    ``remedy`` (what to put where, or how to pass the map). Returns ``looked_for``, which the
+    reader records as ``metadata["map_missing"]``; the log is read without a road.
+    ``stacklevel`` as for :func:`warnings.warn`, this helper being 1: 3 points at whoever called
+    the reader that calls it."""
+    warnings.warn(
+        f"{source}: no map found (looked for {looked_for}); log.road is None. {remedy}",
+        UserWarning,
+        stacklevel=stacklevel,
+    )
+    return looked_for

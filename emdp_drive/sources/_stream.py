@@ -31,19 +31,20 @@ EndHandler = Callable[[str, int], None]
 
 def open_maybe_gzip(path: str | os.PathLike[str]) -> IO[bytes]:
     """Open ``path`` for binary reading, transparently gunzipping when it starts with the gzip
-    magic bytes (whatever its suffix). Missing files raise :class:`LogFormatError`."""
+    magic bytes (whatever its suffix). Missing files raise :class:`LogFormatError`. Closing the
+    returned handle (use ``with``) closes the file on disk too."""
     path = Path(path)
     try:
-        raw = path.open("rb")
+        with path.open("rb") as probe:
+            magic = probe.read(2)
+        if magic == GZIP_MAGIC:
+            # by file name, not ``fileobj=``: a GzipFile closes only a file it opened itself
+            return gzip.GzipFile(filename=path, mode="rb")  # type: ignore[return-value]
+        return path.open("rb")
     except FileNotFoundError:
         raise LogFormatError(f"{path}: no such file; check the path") from None
     except OSError as exc:
         raise LogFormatError(f"{path}: cannot open ({exc.strerror or exc})") from None
-    magic = raw.read(2)
-    raw.seek(0)
-    if magic == GZIP_MAGIC:
-        return gzip.GzipFile(fileobj=raw, mode="rb")  # type: ignore[return-value]
-    return raw
 
 
 def stream_xml(

@@ -31,7 +31,9 @@ Map (``lane_segments`` of the JSON archive; ``pedestrian_crossings`` and ``driva
 counted in ``metadata["map_features"]``): each lane segment's ``left_lane_boundary`` and
 ``right_lane_boundary`` (lists of ``{x, y, z}`` [m]) are resampled to the same number of points
 by arc length; the centre line is their mean and the lane width the median distance between
-them (the av2 API's ``compute_midpoint_line`` does the same).
+them (the av2 API's ``compute_midpoint_line`` does the same). No archive beside the scenario
+(and no ``map_file=``): ``log.road`` is None, ``metadata["map_missing"]`` says what was looked for
+where, and a :class:`UserWarning` says what to put there.
 """
 
 from __future__ import annotations
@@ -54,6 +56,7 @@ from ._dataset import (
     json_number,
     lanes_to_road,
     resample_polyline,
+    warn_map_missing,
 )
 from ._stream import scatter
 
@@ -103,12 +106,14 @@ def read_argoverse(
         ego: the default ego's track id; default ``"AV"`` (the recording car), else the focal
             track.
         map_file: the map archive; default the ``log_map_archive_*.json`` beside ``path``
-            (:func:`find_map`); no map found means ``log.road`` is None.
+            (:func:`find_map`); no map found means ``log.road`` is None,
+            ``metadata["map_missing"]`` (what was looked for where) and a
+            :class:`UserWarning`.
         with_road: read the map's lane segments into ``log.road``.
 
     ``metadata``: ``source`` (``"argoverse2"``), ``scenario``, ``city``, ``focal_track``,
     ``ego_candidates`` (focal, then scored tracks), ``observed_steps``, ``box_sizes``,
-    ``map_file``, ``map_features``.
+    ``map_file``, ``map_features``, ``map_missing`` (only when no map was found).
 
     Raises :class:`LogFormatError` naming the file, the 0-based row, the column and the fix.
     """
@@ -248,11 +253,21 @@ def _scenario(
         ego = "AV" if "AV" in ids else focal_id
     elif ego not in ids:
         raise ConfigError(f"{source}: ego {ego!r} is not a track_id of the scenario")
-    road, counts, used_map = None, {}, None
+    road, counts, used_map, missing = None, {}, None, None
     if with_road:
         used_map = Path(map_file) if map_file is not None else find_map(source)
         if used_map is not None:
             road, counts = read_argoverse_map(used_map)
+        else:
+            folder = Path(source).parent
+            missing = warn_map_missing(
+                source,
+                f"log_map_archive_*.json in {folder}",
+                f"Put the scenario's log_map_archive_{scenario_ids[0]}.json beside it (AV2 ships "
+                "both in the scenario's folder), or pass map_file=, or with_road=False to read "
+                "the tracks alone.",
+                stacklevel=4,  # _scenario <- read_argoverse <- its caller
+            )
     metadata = {
         "source": "argoverse2",
         "scenario": str(scenario_ids[0]),
@@ -265,6 +280,7 @@ def _scenario(
         "box_sizes": "ARGOVERSE_SIZES by object_type (AV2 has no sizes)",
         "map_file": None if used_map is None else used_map.name,
         "map_features": counts,
+        **({} if missing is None else {"map_missing": missing}),
         "units": "x, y [m] box centre; heading [rad, CCW from +x]; speed [m/s]; dt [s]",
     }
     return DrivingLog.create(

@@ -28,6 +28,12 @@ Elements read (anything else is skipped; values of ``<exact>``, or the middle of
                                                    shape's centre), ``<orientation>`` [rad,
                                                    CCW from +x], ``<time>`` (integer step),
                                                    ``<velocity>`` [m/s] along the orientation
+``<position>`` given as a set (2020a XSD)          read at its centre: a ``<rectangle>`` /
+                                                   ``<circle>``'s ``<center><x/><y/>`` (the
+                                                   origin when absent), a ``<polygon>``'s area
+                                                   centroid, a ``<lanelet ref>``'s outline
+                                                   centroid; several shapes: the mean of their
+                                                   centres
 ``<staticObstacle id>`` (2020a), ``<obstacle>``    a column valid at every step at its
 with ``<role>static</role>`` (2018b)               ``<initialState>``, speed 0
 ``<planningProblem id>``                           its ``<initialState>`` position and time ->
@@ -35,7 +41,10 @@ with ``<role>static</role>`` (2018b)               ``<initialState>``, speed 0
                                                    problem's ego has no recorded trajectory)
 ================================================  ==============================================
 
-An obstacle is valid at the time steps its states list; gaps stay gaps.
+An obstacle is valid at the time steps its states list; gaps stay gaps. A set-valued state (a
+position shape, an interval) is read at its centre and counted: ``metadata["set_valued_states"]``
+(obstacle states with any set-valued field) and ``metadata["set_valued_fields"]`` (per field:
+``position``, ``orientation``, ``time``, ``velocity``).
 """
 
 from __future__ import annotations
@@ -57,6 +66,22 @@ __all__ = ["read_commonroad"]
 _FIX = "check the file against the CommonRoad XSD (commonroad.in.tum.de)"
 _STATE_FIELDS = ("x", "y", "orientation", "time", "velocity")
 _LIMITS = {"x": COORDINATE_LIMIT, "y": COORDINATE_LIMIT, "orientation": 1e6, "velocity": 1e3}
+
+
+def _polygon_centre(vertices: np.ndarray) -> tuple[float, float]:
+    """Area centroid of the polygon ``vertices`` ``[K, 2]`` [m] (shoelace: ``A = 1/2 sum c_i``,
+    ``C_x = sum (x_i + x_i+1) c_i / 6A`` with ``c_i = x_i y_i+1 - x_i+1 y_i``; a repeated
+    closing vertex adds nothing), the mean of the vertices when the area is zero."""
+    x, y = np.asarray(vertices, np.float64).reshape(-1, 2).T
+    x_next, y_next = np.roll(x, -1), np.roll(y, -1)
+    cross = x * y_next - x_next * y
+    area = 0.5 * float(cross.sum())
+    if not abs(area) > 1e-9 * max(float(np.ptp(x) * np.ptp(y)), 1e-300):
+        return float(x.mean()), float(y.mean())
+    return (
+        float(((x + x_next) * cross).sum() / (6 * area)),
+        float(((y + y_next) * cross).sum() / (6 * area)),
+    )
 
 
 class _Parser:
@@ -81,6 +106,12 @@ class _Parser:
         self.state_lines = array("q")
         self.problems: list[dict[str, Any]] = []
         self.problem: dict[str, Any] | None = None
+        # set-valued states: the shape being read inside a <position>, the rows whose position
+        # names lanelets (resolved once every lanelet is read), counts per field
+        self.region: dict[str, Any] | None = None
+        self.pending: list[tuple[int, list[tuple[float, float]], list[str], int]] = []
+        self.set_valued: dict[str, int] = {}
+        self.set_valued_states = 0
 
     # -- expat callbacks ---------------------------------------------------------------------
 
@@ -126,14 +157,31 @@ class _Parser:
             self.obstacle is not None or self.problem is not None
         ):
             self.state = {"line": line}
+        elif self.state is not None and parent == "position":
+            if tag in ("rectangle", "circle", "polygon"):
+                self.region = {"kind": tag, "center": None, "vertices": [], "line": line}
+            elif tag == "lanelet":
+                self.state.setdefault("lanelets", []).append(attrs.get("ref", ""))
+        elif tag == "center" and self.region is not None:
+            self.point = {}
 
     def end(self, tag: str, line: int) -> None:
         text = "".join(self.text).strip()
         self.text = []
         self.stack.pop()
         parent = self.stack[-1] if self.stack else ""
-        if tag in ("x", "y") and parent == "point":
+        if tag in ("x", "y") and (
+            parent == "point" or (parent == "center" and self.region is not None)
+        ):
             self.point[tag] = self._number(text, tag, line, _LIMITS[tag])
+        elif tag == "center" and self.region is not None:
+            self.region["center"] = self._xy(line)
+        elif tag == "point" and self.region is not None and parent == "polygon":
+            self.region["vertices"].append(self._xy(line))
+        elif tag in ("rectangle", "circle", "polygon") and self.region is not None:
+            assert self.state is not None
+            self.state.setdefault("centres", []).append(self._region_centre(self.region))
+            self.region = None
         elif tag == "point" and self.bound is not None and parent in ("leftBound", "rightBound"):
             self.bound.append(self._xy(line))
         elif tag == "point" and self.state is not None and parent == "position":
@@ -211,6 +259,19 @@ class _Parser:
             f"<intervalEnd>; {_FIX}"
         )
 
+    def _region_centre(self, region: dict[str, Any]) -> tuple[float, float]:
+        """Centre of a set-valued position's shape: a rectangle's or circle's ``<center>``
+        (the origin when absent, as the XSD defaults it), a polygon's area centroid."""
+        if region["kind"] != "polygon":
+            return region["center"] if region["center"] is not None else (0.0, 0.0)
+        vertices = np.array(region["vertices"], np.float64).reshape(-1, 2)
+        if len(vertices) < 3:
+            raise LogFormatError(
+                f"{where(self.source, 'polygon', int(region['line']))}a <polygon> needs >= 3 "
+                f"<point>s; {_FIX}"
+            )
+        return _polygon_centre(vertices)
+
     def _end_lanelet(self, line: int) -> None:
         lanelet = self.lanelet
         assert lanelet is not None
@@ -230,6 +291,9 @@ class _Parser:
         state = self.state
         assert state is not None
         self.state = None
+        lanelet_refs = state.get("lanelets", [])
+        if "x" not in state and state.get("centres") and not lanelet_refs:
+            state["x"], state["y"] = np.mean(state["centres"], axis=0).tolist()
         if self.problem is not None and self.obstacle is None:
             if tag == "initialState":
                 self.problem["x"] = state.get("x")
@@ -238,12 +302,28 @@ class _Parser:
             return
         obstacle = self.obstacle
         assert obstacle is not None
-        if "x" not in state:
+        if "x" not in state and not lanelet_refs:
             raise LogFormatError(
                 f"{where(self.source, 'position', int(state['line']))}the state of obstacle "
-                f"{obstacle['id']!r} has no <position><point>; {_FIX}"
+                f"{obstacle['id']!r} has no <position> (<point>, or shapes: <rectangle>, "
+                f"<circle>, <polygon>, <lanelet ref>); {_FIX}"
             )
+        if lanelet_refs:  # resolved after the whole file, when every lanelet is known
+            self.pending.append(
+                (len(self.state_lines), state.get("centres", []), lanelet_refs, state["line"])
+            )
+            state["x"] = state["y"] = float("nan")
         values = {"x": state["x"], "y": state["y"]}
+        fields = [
+            field
+            for field in ("orientation", "time", "velocity")
+            if "exact" not in state.get(field, {"exact": 0})
+        ]
+        if state.get("centres") or lanelet_refs:
+            fields.insert(0, "position")
+        for field in fields:
+            self.set_valued[field] = self.set_valued.get(field, 0) + 1
+        self.set_valued_states += bool(fields)
         for field, default in (("orientation", None), ("time", None), ("velocity", 0.0)):
             value = self._value_of(state, field, line)
             if value is None:
@@ -309,7 +389,8 @@ def read_commonroad(
     ``metadata``: ``source`` (``"commonroad"``), ``scenario``, ``version``, ``file``,
     ``obstacle_types`` (id -> CommonRoad type), ``static_obstacles`` (ids),
     ``planning_problems`` (id, x, y, time of each), ``ego_candidates`` (dynamic obstacles by time
-    present, longest first).
+    present, longest first), ``set_valued_states`` and ``set_valued_fields`` (states read at the
+    centre of a shape or interval).
 
     Raises :class:`LogFormatError` naming the file, the line, the element and the fix.
     """
@@ -325,6 +406,7 @@ def read_commonroad(
     if parser.root is None:
         raise LogFormatError(f"{source}: no <commonRoad> root element")
     root = parser.root
+    _place_on_lanelets(parser)
     try:
         dt = float(root.get("timeStepSize", ""))
     except ValueError:
@@ -405,6 +487,8 @@ def read_commonroad(
         "ego_candidates": [ids[c] for c in np.argsort(-presence, kind="stable") if not static[c]][
             :10
         ],
+        "set_valued_states": parser.set_valued_states,
+        "set_valued_fields": dict(sorted(parser.set_valued.items())),
         "units": "x, y [m] box centre; heading [rad, CCW from +x]; speed [m/s]; dt [s]",
     }
     return DrivingLog.create(
@@ -424,3 +508,22 @@ def read_commonroad(
         source=source,
         agent_type=kinds,
     )
+
+
+def _place_on_lanelets(parser: _Parser) -> None:
+    """Put the states whose ``<position>`` names lanelets (``<lanelet ref>``) at the mean of
+    those lanelets' area centroids and of the position's other shapes' centres."""
+    if not parser.pending:
+        return
+    outlines = {
+        lanelet: np.concatenate([left, right[::-1]]) for lanelet, left, right in parser.lanelets
+    }
+    for row, centres, refs, line in parser.pending:
+        unknown = [ref for ref in refs if ref not in outlines]
+        if unknown:
+            raise LogFormatError(
+                f"{where(parser.source, 'lanelet', line)}a <position> names lanelet "
+                f"{unknown[0]!r}, which the scenario does not have; {_FIX}"
+            )
+        x, y = np.mean([*centres, *(_polygon_centre(outlines[ref]) for ref in refs)], axis=0)
+        parser.values["x"][row], parser.values["y"][row] = float(x), float(y)

@@ -39,14 +39,18 @@ import os
 import re
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from .._progress import progress_iter
 from ..errors import ConfigError, LogFormatError
 from ..log_replay import DrivingLog
 from ._stream import open_maybe_gzip
 
+if TYPE_CHECKING:
+    from .cleaning import CleaningConfig
+
 __all__ = [
+    "CLEANED_FORMATS",
     "FORMATS",
     "Converted",
     "convert_folder",
@@ -296,16 +300,59 @@ def read_logs(
 ) -> list[DrivingLog]:
     """Every scenario in ``path`` as logs: a file gives its scenarios (one for most formats;
     INTERACTION prediction files give one per ``case_id``), a folder the scenarios of every
-    file :func:`scenario_files` lists, in name order. ``options`` go to the reader."""
+    file :func:`scenario_files` lists, in name order. ``options`` go to the reader, except:
+
+    ``clean``: logs of the real-data formats (:data:`CLEANED_FORMATS`) go through
+    :func:`~emdp_drive.sources.cleaning.clean_log` (speed and heading repairs, static agents
+    frozen, broken agents and overlaps flagged, the report in ``metadata["cleaning"]``; see
+    ``docs/sources.md``, "Cleaning real logs"). ``True`` (the default) uses the default
+    :class:`~emdp_drive.sources.cleaning.CleaningConfig`, a ``CleaningConfig`` its thresholds,
+    ``False`` reads the log as the file has it. Simulated formats (``npz``, ``parquet``,
+    ``csv``, ``sumo-fcd``) are never cleaned."""
     path = Path(path)
     if path.is_dir():
         logs: list[DrivingLog] = []
         for item in scenario_files(path):
             logs.extend(read_logs(item, format=format, **options))
         return logs
+    clean = _cleaning_config(options.pop("clean", True), path)
     kind = detect_format(path) if format is None else format
     result = _reader(kind)(path, **options)
-    return list(result) if isinstance(result, list) else [result]
+    logs = list(result) if isinstance(result, list) else [result]
+    if clean is not None and kind in CLEANED_FORMATS:
+        from .cleaning import clean_log
+
+        logs = [clean_log(log, clean) for log in logs]
+    return logs
+
+
+CLEANED_FORMATS = (
+    "argoverse2",
+    "waymo-json",
+    "waymo-tfrecord",
+    "commonroad",
+    "interaction",
+    "levelx",
+    "ngsim",
+)
+"""Formats of recorded real traffic whose logs :func:`read_logs` cleans by default."""
+
+
+def _cleaning_config(clean: Any, path: Path) -> CleaningConfig | None:
+    """The :class:`~emdp_drive.sources.cleaning.CleaningConfig` that ``clean=`` asks for, or
+    None for no cleaning."""
+    from .cleaning import CleaningConfig
+
+    if clean is True:
+        return CleaningConfig()
+    if clean is False or clean is None:
+        return None
+    if isinstance(clean, CleaningConfig):
+        return clean
+    raise ConfigError(
+        f"{path}: 'clean' must be True, False or a CleaningConfig, got {clean!r}; pass "
+        "clean=False to read the log raw"
+    )
 
 
 def read_any(

@@ -18,8 +18,24 @@ map coordinates in metres). Columns (any order, names case-insensitive, others i
 ``length``, ``width``  [m] box size (vehicles; pedestrians get :data:`DEFAULT_SIZES`)
 =================  ===============================================================================
 
-A track is valid at the frames that have a row; gaps stay gaps. The lanelet2 ``.osm`` maps are
-not read (``log.road`` is None).
+A track is valid at the frames that have a row; gaps stay gaps.
+
+Map: the scenario's Lanelet2 map, read with :func:`~emdp_drive.sources.lanelet2.read_lanelet2`
+into ``log.road``: the one passed as ``map=``, else the one :func:`find_map` finds in the
+dataset's layout (``DR_USA_Intersection_EP0`` stands for any scenario)::
+
+    INTERACTION-Dataset-DR-v1_2/
+        maps/DR_USA_Intersection_EP0.osm           (and .osm_xy, local x/y)
+        recorded_trackfiles/DR_USA_Intersection_EP0/vehicle_tracks_000.csv
+                                                  pedestrian_tracks_000.csv
+        train/DR_USA_Intersection_EP0_train.csv    (prediction splits: _train, _val, _obs)
+        val/DR_USA_Intersection_EP0_val.csv
+
+that is ``maps/<scenario>.osm`` (then ``.osm_xy``) in the tracks' folder or in one of its two
+parents, the scenario being the recording's folder name or the split file's stem without its
+``_train`` / ``_val`` / ``_obs`` / ``_test`` suffix. When none is there the log has no road,
+``metadata["map_missing"]`` says what was looked for where, and a :class:`UserWarning` says so
+(``with_road=False`` reads without looking).
 """
 
 from __future__ import annotations
@@ -41,10 +57,19 @@ from ._dataset import (
     duplicates,
     grid_steps,
     read_csv_columns,
+    warn_map_missing,
 )
 from ._stream import scatter
 
-__all__ = ["DEFAULT_SIZES", "INTERACTION_DT", "read_interaction", "read_interaction_cases"]
+__all__ = [
+    "DEFAULT_SIZES",
+    "INTERACTION_DT",
+    "find_map",
+    "map_candidates",
+    "read_interaction",
+    "read_interaction_cases",
+    "scenario_name",
+]
 
 INTERACTION_DT = 0.1
 """Frame step of the INTERACTION recordings [s] (10 Hz)."""
@@ -68,6 +93,44 @@ _OPTIONAL = {"case_id", "frame_id", "psi_rad", "length", "width"}
 _FIX = "the INTERACTION format is documented at interaction-dataset.com/details-and-format"
 _WHAT = "INTERACTION tracks"
 _TYPE_KIND = {"pedestrian/bicycle": "pedestrian"}
+_SPLIT_SUFFIXES = ("_train", "_val", "_obs", "_test")
+_MAP_SUFFIXES = (".osm", ".osm_xy")
+
+
+def scenario_name(tracks: str | os.PathLike[str]) -> str:
+    """The scenario a tracks file belongs to: its folder's name for a recording
+    (``recorded_trackfiles/<scenario>/vehicle_tracks_000.csv``), else the file's stem without a
+    split suffix (``val/<scenario>_val.csv``)."""
+    path = Path(tracks)
+    name = path.name.lower()
+    if name.startswith(("vehicle_tracks_", "pedestrian_tracks_")):
+        return path.parent.name
+    stem = path.name.split(".")[0]
+    for suffix in _SPLIT_SUFFIXES:
+        if stem.lower().endswith(suffix):
+            return stem[: -len(suffix)]
+    return stem
+
+
+def map_candidates(tracks: str | os.PathLike[str]) -> list[Path]:
+    """Where :func:`find_map` looks for the map of a tracks file, in order (module docstring):
+    ``maps/<scenario>.osm`` then ``.osm_xy`` in the file's folder and its two parents."""
+    scenario = scenario_name(tracks)
+    return [
+        folder / "maps" / f"{scenario}{suffix}"
+        for folder in _map_folders(tracks)
+        for suffix in _MAP_SUFFIXES
+    ]
+
+
+def _map_folders(tracks: str | os.PathLike[str]) -> list[Path]:
+    parent = Path(tracks).parent
+    return list(dict.fromkeys([parent, parent.parent, parent.parent.parent]))  # repeat at "/"
+
+
+def find_map(tracks: str | os.PathLike[str]) -> Path | None:
+    """The Lanelet2 map of an INTERACTION tracks file in the dataset's layout, or None."""
+    return next((candidate for candidate in map_candidates(tracks) if candidate.is_file()), None)
 
 
 def _columns(path: Path) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -123,6 +186,7 @@ def read_interaction_cases(
     dt: float = INTERACTION_DT,
     map: str | os.PathLike[str] | None = None,
     map_origin: tuple[float, float] = (0.0, 0.0),
+    with_road: bool = True,
 ) -> list[DrivingLog]:
     """Every scenario of an INTERACTION tracks CSV as a log: one per ``case_id`` (prediction
     splits), else one for the whole recording.
@@ -134,7 +198,10 @@ def read_interaction_cases(
 
     ``map``: the scenario's Lanelet2 map (``maps/<scenario>.osm``, or the ``.osm_xy`` with local
     coordinates): its lanelets become every log's ``road``; latitude/longitude are projected as
-    INTERACTION's maps expect (UTM about ``map_origin``, default (0, 0)).
+    INTERACTION's maps expect (UTM about ``map_origin``, default (0, 0)). Default: the map
+    :func:`find_map` finds in the dataset's layout; none found gives ``road`` None,
+    ``metadata["map_missing"]`` and a :class:`UserWarning`. ``with_road=False``: no road, no
+    search. ``metadata["map_file"]``: the map read (its name).
     """
     path = Path(path)
     source = str(path)
@@ -165,19 +232,33 @@ def read_interaction_cases(
     for case_value in cases:  # per case at conversion time
         rows = np.flatnonzero(np.isnan(case) if np.isnan(case_value) else case == case_value)
         logs.append(_case(values, rows, locate, source, files, case_value, dt))
-    if map is not None:
-        import dataclasses
+    if not with_road:
+        return logs
+    import dataclasses
 
-        from .lanelet2 import read_lanelet2
-
-        road = read_lanelet2(map, origin=map_origin).road
-        logs = [
-            dataclasses.replace(
-                log, road=road, metadata={**log.metadata, "map_file": Path(map).name}
-            )
+    found = Path(map) if map is not None else find_map(path)
+    if found is None:
+        looked_for = f"maps/{scenario_name(path)}.osm or .osm_xy in " + ", ".join(
+            str(folder) for folder in _map_folders(path)
+        )
+        missing = warn_map_missing(
+            source,
+            looked_for,
+            f"Put the dataset's maps/{scenario_name(path)}.osm there (the dataset ships maps/ "
+            "beside recorded_trackfiles/), or pass map= (read_interaction), or "
+            "with_road=False to read the tracks alone.",
+        )
+        return [
+            dataclasses.replace(log, metadata={**log.metadata, "map_missing": missing})
             for log in logs
         ]
-    return logs
+    from .lanelet2 import read_lanelet2
+
+    road = read_lanelet2(found, origin=map_origin).road
+    return [
+        dataclasses.replace(log, road=road, metadata={**log.metadata, "map_file": found.name})
+        for log in logs
+    ]
 
 
 def read_interaction(
@@ -188,11 +269,17 @@ def read_interaction(
     dt: float = INTERACTION_DT,
     map: str | os.PathLike[str] | None = None,
     map_origin: tuple[float, float] = (0.0, 0.0),
+    with_road: bool = True,
 ) -> DrivingLog:
     """One scenario of an INTERACTION tracks CSV (see :func:`read_interaction_cases`): the
     recording, or the case ``case_id`` of a prediction split (required when it holds several)."""
     logs = read_interaction_cases(
-        path, pedestrians=pedestrians, dt=dt, map=map, map_origin=map_origin
+        path,
+        pedestrians=pedestrians,
+        dt=dt,
+        map=map,
+        map_origin=map_origin,
+        with_road=with_road,
     )
     if case_id is not None:
         found = [log for log in logs if log.metadata["case_id"] == case_id]

@@ -32,6 +32,10 @@ class LogSummary:
         ego_candidates: ids worth using as the ego, best first (see :func:`ego_candidates`).
         num_lanes: lanes in ``log.road`` (0 without road geometry).
         agent_types: ``{type: count}`` of the columns' :attr:`DrivingLog.agent_type`.
+        cleaning: what :func:`~emdp_drive.sources.cleaning.clean_log` changed and flagged, per
+            kind (``speed``, ``heading``, ``static``, ``broken``, ``overlaps``: ``agents``,
+            ``steps``, ``ids``) plus ``changed_steps`` and the expert ``replay`` check; None
+            when the log was not cleaned (simulated formats, ``clean=False``).
     """
 
     source: str
@@ -47,6 +51,7 @@ class LogSummary:
     ego_candidates: list[str]
     num_lanes: int
     agent_types: dict[str, int] = field(default_factory=dict)
+    cleaning: dict[str, Any] | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dict of the fields."""
@@ -111,7 +116,17 @@ def summarize(log: DrivingLog, *, limit: int = 5) -> LogSummary:
         ego_candidates=ego_candidates(log, limit=limit),
         num_lanes=0 if log.road is None else log.road.num_lanes,
         agent_types=_type_counts(log),
+        cleaning=_cleaning(log),
     )
+
+
+def _cleaning(log: DrivingLog) -> dict[str, Any] | None:
+    """The cleaning report without its config (the thresholds are the defaults' or the
+    caller's; the JSON stays short)."""
+    report = log.metadata.get("cleaning")
+    if not isinstance(report, dict):
+        return None
+    return {key: value for key, value in report.items() if key != "config"}
 
 
 def format_summary(summary: LogSummary, name: str = "log") -> str:
@@ -137,4 +152,34 @@ def format_summary(summary: LogSummary, name: str = "log") -> str:
         "  agent types:    "
         + (", ".join(f"{k} x{v}" for k, v in sorted(summary.agent_types.items())) or "none"),
     ]
+    lines.extend(_cleaning_lines(summary.cleaning))
     return "\n".join(lines)
+
+
+def _cleaning_lines(report: dict[str, Any] | None) -> list[str]:
+    if report is None:
+        return ["  cleaning:       not cleaned"]
+
+    def part(kind: str, verb: str) -> str:
+        entry = report.get(kind) or {}
+        agents, steps = int(entry.get("agents", 0)), int(entry.get("steps", 0))
+        ids = ", ".join(entry.get("ids", [])[:3])
+        return f"{agents} agents, {steps} steps {verb}" + (f" (e.g. {ids})" if ids else "")
+
+    lines = [
+        f"  cleaning:       {report.get('changed_steps', 0)} agent-steps changed",
+        f"    speed:        {part('speed', 'repaired')}",
+        f"    heading:      {part('heading', 'repaired')}",
+        f"    static:       {part('static', 'frozen')}",
+        f"    broken:       {part('broken', 'flagged')}",
+        f"    overlaps:     {part('overlaps', 'overlapping')}",
+    ]
+    replay = report.get("replay") or {}
+    if replay.get("checked"):
+        before, after = replay.get("before", {}), replay.get("after", {})
+        lines.append(
+            f"    replay:       {after.get('passed', 0)}/{after.get('egos', 0)} vehicles within "
+            f"{100 * float(replay.get('tolerance', 0)):g} cm per step "
+            f"({before.get('passed', 0)} before cleaning)"
+        )
+    return lines

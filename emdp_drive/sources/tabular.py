@@ -14,6 +14,15 @@ Columns (names fixed, any order, extra columns ignored):
 ``width``  box width [m], > 0
 =========  ==========================================================
 
+Optional column:
+
+==============  ==========================================================================
+``agent_type``  ``vehicle``, ``pedestrian``, ``cyclist`` or ``other``
+                (:data:`~emdp_drive.log_replay.AGENT_TYPES`) -> ``log.agent_type``; one
+                value per id. Without the column every road user is a vehicle;
+                :func:`write_table` writes it (last) when the log has another type.
+==============  ==========================================================================
+
 A vehicle is valid at the steps that have a row for it. ``dt`` is the smallest gap between
 distinct times unless given; every time must be ``t0 + k dt``. Files we write carry ``dt``,
 ``t0``, the ego and the metadata, so :func:`write_table` then :func:`read_table` gives the same
@@ -46,7 +55,7 @@ import numpy as np
 from .._atomic import atomic_write
 from ..errors import ConfigError, EmdpError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
-from ..log_replay import DrivingLog
+from ..log_replay import AGENT_TYPES, DrivingLog
 from ._stream import as_buffer, scatter, text_stream
 
 __all__ = ["COLUMNS", "csv_sidecar", "read_csv", "read_parquet", "read_table", "write_table"]
@@ -55,6 +64,7 @@ COLUMNS = ("t", "id", "x", "y", "heading", "speed", "length", "width")
 """The columns of a tabular log, in the order :func:`write_table` writes them."""
 
 _NUMERIC = ("t", "x", "y", "heading", "speed", "length", "width")
+_TYPE_COLUMN = "agent_type"
 _HEADER_PREFIX = "# emdp_drive:"
 _PARQUET_KEY = b"emdp_drive"
 
@@ -116,6 +126,7 @@ def read_csv(
     columns = {name: array("d") for name in _NUMERIC}
     row_lines = array("q")
     ids: list[str] = []
+    kinds: list[str] = []
     bounds = {name: limits.value_limit(name) for name in _NUMERIC}
     try:
         with text_stream(path) as handle:
@@ -143,7 +154,8 @@ def read_csv(
                     f"tabular log needs {', '.join(COLUMNS)}"
                 )
             index = {name: names.index(name) for name in COLUMNS}
-            width_needed = max(index.values()) + 1
+            type_index = names.index(_TYPE_COLUMN) if _TYPE_COLUMN in names else None
+            width_needed = max([*index.values(), -1 if type_index is None else type_index]) + 1
             reader = csv.reader(handle)
             for row in reader:
                 line = line_no + reader.line_num
@@ -180,6 +192,8 @@ def read_csv(
                         f"beyond Limits.max_id_length={limits.max_id_length}"
                     )
                 ids.append(vehicle_id)
+                if type_index is not None:
+                    kinds.append(row[type_index].strip())
                 row_lines.append(line)
     except UnicodeDecodeError as exc:
         raise LogFormatError(
@@ -202,6 +216,7 @@ def read_csv(
         ego,
         row_label="line",
         limits=limits,
+        kinds=np.asarray(kinds, dtype=object) if type_index is not None else None,
     )
 
 
@@ -309,14 +324,26 @@ def _parquet_log(
             f"{where(source, 'id')}row {long_ids[0]} holds an id of {len(ids[long_ids[0]])} "
             f"characters, beyond Limits.max_id_length={limits.max_id_length}"
         )
-    if "digest" in header and header["digest"] != _digest(header, {**arrays, "id": ids}):
+    kinds = None
+    if _TYPE_COLUMN in table.column_names:
+        type_column = table.column(_TYPE_COLUMN)
+        if not (pa.types.is_string(type_column.type) or pa.types.is_large_string(type_column.type)):
+            raise LogFormatError(
+                f"{where(source, _TYPE_COLUMN)}has type {type_column.type}, expected text "
+                f"({', '.join(AGENT_TYPES)})"
+            )
+        kinds = np.asarray(["" if v is None else v for v in type_column.to_pylist()], dtype=object)
+    columns = {**arrays, "id": ids} if kinds is None else {**arrays, "id": ids, _TYPE_COLUMN: kinds}
+    if "digest" in header and header["digest"] != _digest(header, columns):
         raise LogFormatError(
             f"{where(source, 'emdp_drive header')}the data digest does not match: the file was "
             "damaged (or edited without removing 'digest' from the emdp_drive metadata); "
             "re-export it"
         )
     rows = np.arange(table.num_rows, dtype=np.int64)
-    return _build(source, arrays, ids, rows, header, dt, ego, row_label="row", limits=limits)
+    return _build(
+        source, arrays, ids, rows, header, dt, ego, row_label="row", limits=limits, kinds=kinds
+    )
 
 
 def _digest(header: Mapping[str, Any], values: Mapping[str, np.ndarray]) -> str:
@@ -326,9 +353,11 @@ def _digest(header: Mapping[str, Any], values: Mapping[str, np.ndarray]) -> str:
     digest.update(
         json.dumps({k: v for k, v in header.items() if k != "digest"}, sort_keys=True).encode()
     )
-    for name in COLUMNS:
-        if name == "id":
-            digest.update("\x00".join(str(v) for v in values["id"]).encode("utf-8", "replace"))
+    # agent_type only when present, so files written before the column keep their digest
+    names = (*COLUMNS, _TYPE_COLUMN) if _TYPE_COLUMN in values else COLUMNS
+    for name in names:
+        if name in ("id", _TYPE_COLUMN):
+            digest.update("\x00".join(str(v) for v in values[name]).encode("utf-8", "replace"))
         else:
             digest.update(np.ascontiguousarray(values[name], np.float64).tobytes())
     return digest.hexdigest()
@@ -388,9 +417,11 @@ def _build(
     *,
     row_label: str,
     limits: Limits = DEFAULT_LIMITS,
+    kinds: np.ndarray | None = None,
 ) -> DrivingLog:
     """Rows -> ``[T, N]`` arrays with every check vectorised; ``rows`` maps a record to its
-    line/row number for messages."""
+    line/row number for messages; ``kinds`` is the ``agent_type`` of each row (None: the file
+    has no such column, every road user is a vehicle)."""
 
     def at(index: int) -> str:
         return f"{row_label} {int(rows[index])}"
@@ -467,6 +498,7 @@ def _build(
         )
     valid = np.zeros(shape, bool)
     valid[step, column] = True
+    agent_type = None if kinds is None else _column_kinds(kinds, column, shape[1], source, at)
     fields = {
         name: scatter(
             step, column, arrays[name], shape, fill=1.0 if name in ("length", "width") else 0.0
@@ -490,7 +522,33 @@ def _build(
         metadata=metadata,
         source=source,
         limits=limits,
+        agent_type=agent_type,
     )
+
+
+def _column_kinds(
+    kinds: np.ndarray, column: np.ndarray, num_columns: int, source: str, at: Any
+) -> np.ndarray:
+    """``[N]`` agent type of each column from the ``agent_type`` of each row, refusing unknown
+    types and an id whose rows disagree."""
+    kinds = kinds.astype(str)
+    unknown = ~np.isin(kinds, AGENT_TYPES)
+    if unknown.any():
+        i = int(np.flatnonzero(unknown)[0])
+        raise LogFormatError(
+            f"{where(source, _TYPE_COLUMN)}{at(i)}: {kinds[i][:40]!r} is not an agent type; "
+            f"write one of {', '.join(AGENT_TYPES)} (or drop the column: all vehicles)"
+        )
+    per_column = np.full(num_columns, "vehicle", dtype=kinds.dtype)
+    per_column[column[::-1]] = kinds[::-1]  # the first row of each column wins
+    differ = per_column[column] != kinds
+    if differ.any():
+        i = int(np.flatnonzero(differ)[0])
+        raise LogFormatError(
+            f"{where(source, _TYPE_COLUMN)}{at(i)}: agent_type {kinds[i]!r} differs from "
+            f"{per_column[column[i]]!r} on the id's earlier rows; give each id one type"
+        )
+    return per_column
 
 
 def write_table(
@@ -520,13 +578,17 @@ def write_table(
         "length": log.length[step, column].astype(np.float64),
         "width": log.width[step, column].astype(np.float64),
     }
+    names: tuple[str, ...] = COLUMNS
+    if log.agent_type is not None and np.any(log.agent_type != "vehicle"):
+        values[_TYPE_COLUMN] = log.agent_type[column].astype(str)
+        names = (*COLUMNS, _TYPE_COLUMN)  # optional: all-vehicle logs keep the old layout
     header = {
         "dt": log.dt,
         "t0": log.t0,
         "num_steps": log.num_steps,
         "ego": None if log.ego is None else str(log.ids[log.ego]),
         "metadata": dict(log.metadata),
-        "columns": list(COLUMNS),
+        "columns": list(names),
     }
     if kind == "parquet":
         return atomic_write(path, lambda tmp: _write_parquet(values, header, str(tmp)))
@@ -565,14 +627,21 @@ def _check_ids(ids: np.ndarray, path: Path, kind: str) -> None:
             )
 
 
+def _written_columns(values: Mapping[str, np.ndarray]) -> tuple[str, ...]:
+    return (*COLUMNS, _TYPE_COLUMN) if _TYPE_COLUMN in values else COLUMNS
+
+
 def _write_csv(values: Mapping[str, np.ndarray], target: Path) -> None:
+    names = _written_columns(values)
     with open(target, "w", encoding="utf-8", newline="") as handle:
         writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow(COLUMNS)
+        writer.writerow(names)
         # repr() of a float round-trips exactly; rows are written in one pass (I/O bound)
         text_columns = [
-            values[name].tolist() if name == "id" else [repr(v) for v in values[name].tolist()]
-            for name in COLUMNS
+            values[name].tolist()
+            if name in ("id", _TYPE_COLUMN)
+            else [repr(v) for v in values[name].tolist()]
+            for name in names
         ]
         writer.writerows(zip(*text_columns, strict=True))
 
@@ -585,7 +654,7 @@ def _write_parquet(
         import pyarrow.parquet as pq
     except ImportError:
         raise ConfigError("writing Parquet needs pyarrow: `pip install emdp_drive[data]`") from None
-    table = pa.table({name: values[name] for name in COLUMNS})
+    table = pa.table({name: values[name] for name in _written_columns(values)})
     header = {**header, "digest": _digest(header, values)}
     table = table.replace_schema_metadata({_PARQUET_KEY: json.dumps(header).encode()})
     pq.write_table(table, target, write_page_checksum=True)

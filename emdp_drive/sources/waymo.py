@@ -44,7 +44,6 @@ parameter for other layouts. Lanes carry no width in WOMD: every lane gets ``lan
 
 from __future__ import annotations
 
-import io
 import json
 import os
 from collections.abc import Collection, Mapping, Sequence
@@ -254,7 +253,8 @@ def _load_json(path: str | os.PathLike[str], source: str) -> Any:
     """The parsed JSON of ``path`` (plain or gzip) or a :class:`LogFormatError` saying why not."""
     try:
         with open_maybe_gzip(path) as raw:
-            text = io.TextIOWrapper(raw, encoding="utf-8").read()
+            data = raw.read()
+        text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise LogFormatError(
             f"{source}: not UTF-8 text ({exc.reason} at byte {exc.start}); the file is not a "

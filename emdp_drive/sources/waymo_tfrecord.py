@@ -37,6 +37,7 @@ the record, its byte offset and the message/field.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import struct
 from collections.abc import Collection, Iterator
@@ -339,30 +340,32 @@ def read_waymo_tfrecord(
         raise LogFormatError(f"{source}: no such file")
     wanted = None if scenarios is None else {str(s) for s in scenarios}
     logs = []
-    for index, record in enumerate(iter_records(path, verify=verify)):
-        where = f"{source}[record {index}]"
-        try:
-            scenario = _scenario(record)
-        except _Malformed as exc:
-            raise LogFormatError(
-                f"{where}: not a Waymo Scenario protobuf ({exc}); is this a tf_example shard? "
-                "read the 'scenario' format"
-            ) from None
-        if wanted is not None and scenario.get("scenario_id") not in wanted:
-            continue
-        logs.append(
-            scenario_to_log(
-                scenario,
-                where,
-                ego=ego,
-                dt=dt,
-                lane_width=lane_width,
-                agent_types=agent_types,
-                with_road=with_road,
-                heading_unit="rad",
-                kind="waymo-tfrecord",
+    # closed as soon as a record is refused, not whenever the generator is collected
+    with contextlib.closing(iter_records(path, verify=verify)) as records:
+        for index, record in enumerate(records):
+            where = f"{source}[record {index}]"
+            try:
+                scenario = _scenario(record)
+            except _Malformed as exc:
+                raise LogFormatError(
+                    f"{where}: not a Waymo Scenario protobuf ({exc}); is this a tf_example shard? "
+                    "read the 'scenario' format"
+                ) from None
+            if wanted is not None and scenario.get("scenario_id") not in wanted:
+                continue
+            logs.append(
+                scenario_to_log(
+                    scenario,
+                    where,
+                    ego=ego,
+                    dt=dt,
+                    lane_width=lane_width,
+                    agent_types=agent_types,
+                    with_road=with_road,
+                    heading_unit="rad",
+                    kind="waymo-tfrecord",
+                )
             )
-        )
     if wanted is not None:
         found = {log.metadata.get("scenario") for log in logs}
         missing = sorted(wanted - found)

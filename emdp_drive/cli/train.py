@@ -1,0 +1,190 @@
+"""``emdp-drive train``: the driving recipe (or behaviour cloning) over every log found.
+
+    emdp-drive train --logs data/womd --out model.zip --seed 0
+    emdp-drive train --logs 'runs/*.npz' --validation held/ --out model.zip --steps 100000
+    emdp-drive train --logs data/womd --method bc --out bc.pt
+
+Logs are files of any readable format, folders or quoted globs
+(:mod:`emdp_drive.sources.collection`); the egos are chosen per log (``--egos``,
+:mod:`emdp_drive.egos`). Without ``--validation`` a seeded fifth of the files (at least one)
+is held out for validation, by file. PPO follows :func:`~emdp_drive.baselines.recipe.
+train_driving_ppo` with :func:`~emdp_drive.baselines.presets.recipe_for` (the settings measured
+for the kind of data: real human driving or simulated traffic); its checkpoints are scored on
+the validation files and the best one is saved with its task layout, so ``emdp-drive eval
+--policy MODEL`` rebuilds the task. BC fits
+:class:`~emdp_drive.baselines.bc.BehaviourCloning` on the inverse-kernel labels of the same
+demonstrations and saves a ``.pt`` with its layout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from ..egos import EGO_SELECTORS, selection_summary
+from ..errors import ConfigError
+
+__all__ = ["add_train_parser", "cmd_train", "split_for_validation"]
+
+
+def split_for_validation(files: list[Path], seed: int) -> tuple[list[Path], list[Path]]:
+    """(training files, validation files): a seeded fifth of ``files`` (at least one, none
+    when there is a single file) goes to validation, by file."""
+    from ..sources.collection import split_files
+
+    if len(files) < 2:
+        return files, []
+    count = max(1, round(len(files) / 5))
+    train, validation = split_files(files, (len(files) - count, count), seed=seed)
+    return train, validation
+
+
+def _overall_bar(enabled: bool, total: int, desc: str) -> tuple[Any, Any]:
+    """(a tqdm bar over ``total`` timesteps, an SB3 callback that advances it): one bar over
+    every ``learn`` call of the recipe, with its ETA."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from .._progress import progress_bar
+
+    bar = progress_bar(enabled, total=total, desc=desc, unit="step", mininterval=1.0)
+
+    class Advance(BaseCallback):  # type: ignore[misc]
+        def _on_step(self) -> bool:
+            bar.update(self.training_env.num_envs)
+            return True
+
+    return bar, Advance()
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    """Handler of ``emdp-drive train``."""
+    from ..sources.collection import load_logs, log_files
+
+    out = Path(args.out)
+    if out.exists() and out.is_dir():
+        raise ConfigError(f"--out {out}: is a folder; give the model file, e.g. {out}/model.zip")
+    if args.method == "bc" and out.suffix != ".pt":
+        raise ConfigError(f"--out {out}: a BC model is a .pt file; e.g. --out {out.stem}.pt")
+    if args.method == "ppo" and out.suffix != ".zip":
+        raise ConfigError(f"--out {out}: a PPO model is a .zip file; e.g. --out {out.stem}.zip")
+    files = log_files(args.logs)
+    started = time.perf_counter()
+    if args.validation:
+        train_files, validation_files = files, log_files(args.validation)
+    else:
+        train_files, validation_files = split_for_validation(files, args.seed)
+    train = load_logs(train_files)
+    validation = load_logs(validation_files) if validation_files else train
+    say = print if not args.quiet else (lambda *a, **k: None)
+    say(
+        f"emdp-drive train: {len(train_files)} training files ({selection_summary(train, args.egos)}), "
+        f"{len(validation_files) or 'no'} validation files"
+        + ("" if validation_files else " (the training files score the checkpoints)"),
+        file=sys.stderr,
+    )
+    if args.method == "bc":
+        path, facts = _train_bc(train, args)
+    else:
+        path, facts = _train_ppo(train, validation, args)
+    facts.update(
+        seconds=round(time.perf_counter() - started, 1),
+        train_files=[str(p) for p in train_files],
+        validation_files=[str(p) for p in validation_files],
+    )
+    say(json.dumps(facts, indent=1), file=sys.stderr)
+    print(f"wrote {path}")
+    return 0
+
+
+def _train_ppo(
+    train: list[Any], validation: list[Any], args: argparse.Namespace
+) -> tuple[Path, dict[str, Any]]:
+    import torch
+
+    from ..baselines.presets import recipe_for
+    from ..baselines.recipe import ValidationScorer, train_driving_ppo
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    recipe, task_kwargs = recipe_for(train, steps=args.steps)
+    scorer = ValidationScorer(validation, args.egos, task_kwargs, window=recipe.eval_window)
+    bar, advance = _overall_bar(not args.no_progress, recipe.steps, "train ppo")
+    try:
+        trained = train_driving_ppo(
+            train,
+            scorer,
+            ego=args.egos,
+            task_kwargs=task_kwargs,
+            recipe=recipe,
+            seed=args.seed,
+            callbacks=[advance],
+        )
+    finally:
+        bar.close()
+    path = trained.save(args.out)
+    return Path(path), {
+        "method": "ppo",
+        "validation_curve": trained.curve,
+        "selected_step": trained.selected_step,
+    }
+
+
+def _train_bc(train: list[Any], args: argparse.Namespace) -> tuple[Path, dict[str, Any]]:
+    import torch
+
+    from ..baselines.bc import BCConfig, BehaviourCloning, driving_expert_pairs
+    from ..baselines.presets import recipe_for
+    from ..envs.gym_env import EgoReplayEnv
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    _, task_kwargs = recipe_for(train, steps=args.steps)
+    env = EgoReplayEnv(train, ego=args.egos, seed=args.seed, **task_kwargs)
+    observations, actions = driving_expert_pairs(env)
+    bc = BehaviourCloning.for_env(env, BCConfig(seed=args.seed))
+    bc.fit(observations, actions, progress=not args.no_progress)
+    path = bc.save(args.out, layout=env)
+    return Path(path), {"method": "bc", "pairs": len(actions), "loss": bc.history[-1:]}
+
+
+def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``train`` to an ``argparse`` subparsers object; returns its parser."""
+    parser = subparsers.add_parser(
+        "train",
+        help="train the driving recipe (PPO in the eMDP) or BC over every log found",
+        description="Train on logs of any readable format (files, folders, quoted globs); the "
+        "model is saved with its task layout for `emdp-drive eval --policy MODEL`.",
+    )
+    parser.add_argument(
+        "--logs", nargs="+", required=True, metavar="PATH", help="files, folders or quoted globs"
+    )
+    parser.add_argument("--out", required=True, help="model file: .zip (ppo) or .pt (bc)")
+    parser.add_argument("--method", default="ppo", choices=("ppo", "bc"))
+    parser.add_argument("--seed", type=int, default=0, help="seeds the split, the envs and PPO")
+    parser.add_argument(
+        "--steps", type=int, default=None, help="PPO timesteps (default: the recipe's)"
+    )
+    parser.add_argument(
+        "--validation",
+        nargs="+",
+        default=None,
+        metavar="PATH",
+        help="logs that score the checkpoints (default: a seeded fifth of --logs, by file)",
+    )
+    parser.add_argument(
+        "--egos",
+        default="moving",
+        choices=EGO_SELECTORS,
+        help="which road users of each log are egos (default: moving)",
+    )
+    parser.add_argument(
+        "--threads", type=int, default=1, help="torch threads (default 1: fastest on 2 cores)"
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--quiet", action="store_true", help="print only the path written")
+    parser.set_defaults(func=cmd_train)
+    return parser
