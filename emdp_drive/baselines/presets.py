@@ -9,13 +9,15 @@ SUMO families (``docs/training.md``).
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 from .recipe import DrivingRecipe
 
-__all__ = ["REAL_SOURCES", "is_real", "real_recipe", "recipe_for"]
+__all__ = ["REAL_SOURCES", "is_real", "real_recipe", "recipe_for", "train_on_logs"]
 
 REAL_SOURCES = frozenset(
     {
@@ -52,3 +54,79 @@ def recipe_for(
     if steps is not None:
         recipe = replace(recipe, steps=int(steps))
     return recipe, task_kwargs
+
+
+def _overall_bar(enabled: bool, total: int, desc: str) -> tuple[Any, Any]:
+    """(a tqdm bar over ``total`` timesteps, an SB3 callback that advances it): one bar, with
+    its ETA, over every ``learn`` call of the recipe."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from .._progress import progress_bar
+
+    bar = progress_bar(enabled, total=total, desc=desc, unit="step", mininterval=1.0)
+
+    class Advance(BaseCallback):  # type: ignore[misc]
+        def _on_step(self) -> bool:
+            bar.update(self.training_env.num_envs)
+            return True
+
+    return bar, Advance()
+
+
+def train_on_logs(
+    train: Sequence[Any],
+    validation: Sequence[Any],
+    out: str | os.PathLike[str],
+    *,
+    method: str = "ppo",
+    seed: int = 0,
+    steps: int | None = None,
+    egos: Any = "moving",
+    progress: bool = False,
+) -> tuple[Path, dict[str, Any]]:
+    """Train on the logs ``train`` with the settings :func:`recipe_for` picks and save the model
+    with its task layout to ``out``: ``method="ppo"`` runs
+    :func:`~emdp_drive.baselines.recipe.train_driving_ppo` (checkpoints scored on
+    ``validation``, the best one saved, ``.zip``); ``"bc"`` fits
+    :class:`~emdp_drive.baselines.bc.BehaviourCloning` on the inverse-kernel labels of the
+    same demonstrations (``.pt``). ``egos`` chooses the egos per log (:mod:`emdp_drive.egos`).
+    Returns (the path written, facts: the validation curve and selected step, or the BC pairs
+    and final loss). What ``emdp-drive train`` runs."""
+    from ..errors import ConfigError
+
+    if method not in ("ppo", "bc"):
+        raise ConfigError(f"train_on_logs: 'method' must be 'ppo' or 'bc', got {method!r}")
+    recipe, task_kwargs = recipe_for(train, steps=steps)
+    if method == "bc":
+        from ..envs.gym_env import EgoReplayEnv
+        from .bc import BCConfig, BehaviourCloning, driving_expert_pairs
+
+        env = EgoReplayEnv(list(train), ego=egos, seed=seed, **task_kwargs)
+        observations, actions = driving_expert_pairs(env)
+        bc = BehaviourCloning.for_env(env, BCConfig(seed=seed))
+        bc.fit(observations, actions, progress=progress)
+        path = bc.save(out, layout=env)
+        return Path(path), {"method": "bc", "pairs": len(actions), "loss": bc.history[-1:]}
+    from .recipe import ValidationScorer, train_driving_ppo
+
+    scorer = ValidationScorer(list(validation), egos, task_kwargs, window=recipe.eval_window)
+    bar, advance = _overall_bar(progress, recipe.steps, "train ppo")
+    try:
+        trained = train_driving_ppo(
+            list(train),
+            scorer,
+            ego=egos,
+            task_kwargs=task_kwargs,
+            recipe=recipe,
+            seed=seed,
+            callbacks=[advance],
+        )
+    finally:
+        bar.close()
+    path = trained.save(out)
+    return Path(path), {
+        "method": "ppo",
+        "validation_curve": trained.curve,
+        "selected_step": trained.selected_step,
+        "train_seconds": round(trained.seconds, 1),
+    }

@@ -41,6 +41,7 @@ __all__ = [
     "TrainedDriving",
     "ValidationScorer",
     "choose_reference",
+    "idm_references",
     "recipe_layout",
     "train_driving_ppo",
 ]
@@ -158,6 +159,33 @@ class DrivingRecipe:
                 f"DrivingRecipe: 'history_mode' must be 'own' or 'start', got {self.history_mode!r}"
             )
 
+    @classmethod
+    def real(cls, steps: int = 200_000) -> DrivingRecipe:
+        """The settings measured on real urban driving (24 WOMD scenarios, issue 27 part 3):
+        a (64, 64) MLP residual over the whole observation and the ego history, on
+        acceleration and (x 0.3) steering, no output bias, whole-presence training windows
+        (91 steps, gamma 0.99), learning rate 1e-4. Put it on the IDM variant that
+        :func:`choose_reference` picks from :func:`idm_references` (and BC) on the
+        validation logs.
+
+        What it gives (split seed 0, 16 / 4 / 4 files, ``ego="moving"``, whole-log windows;
+        held-out ADE [m] / collision rate of 11 episodes): on IDM ``"leader"`` (picked by
+        validation) seed 0 8.70 / 0.18, against IDM (``"hold"``) 9.15 / 0.27, constant
+        velocity 8.88 / 0.27, BC 9.24 / 0.36; IDM ``"leader"`` itself 8.41 / 0.18. So what
+        beats the baselines is the reference, not PPO: no PPO variant measured improved
+        held-out ADE over its start, although validation ADE fell by up to 12 %
+        (``/tmp/research/REPORT.md`` of that session; see ``docs/training.md``).
+        """
+        return cls(
+            steps=steps,
+            window=91,
+            gamma=0.99,
+            learning_rate=1e-4,
+            features=None,
+            net_arch=(64, 64),
+            scale=(1.0, 0.3),
+        )
+
     @property
     def stateless(self) -> bool:
         """The agent acts on the current observation alone (no history, repeat or subset)."""
@@ -246,6 +274,17 @@ class _FromFactory:
 
     def for_task(self, task: Any) -> Any:
         return self.factory(task)
+
+
+def idm_references() -> dict[str, Callable[[Any], Any]]:
+    """``{"idm": IDM holding its speed (the default), "idm-leader": ... and following a faster
+    leader, "idm-limit": textbook IDM towards the lane's speed limit}`` as ``task -> policy``
+    factories, the candidates :func:`choose_reference` compares on real logs (add ``"bc"``)."""
+    return {
+        "idm": IDMPolicy,
+        "idm-leader": lambda task: IDMPolicy(task, desired_speed="leader"),
+        "idm-limit": lambda task: IDMPolicy(task, desired_speed="limit"),
+    }
 
 
 def choose_reference(

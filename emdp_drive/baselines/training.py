@@ -19,7 +19,7 @@ import numpy as np
 from .._atomic import atomic_write
 from ..envs.gym_env import EgoReplayEnv
 from ..errors import ConfigError
-from ..log_replay import DrivingLog
+from ..log_replay import DrivingLog, _as_log
 
 __all__ = [
     "LearningCurveCallback",
@@ -88,9 +88,13 @@ def highway_kernel(logs: Any, max_steer: float = 0.1) -> Any:
     )
 
 
-def longest_present(log: DrivingLog, count: int, min_steps: int = 20) -> list[str]:
+def longest_present(
+    log: DrivingLog | str | os.PathLike[str], count: int, min_steps: int = 20
+) -> list[str]:
     """Ids of the ``count`` vehicles with the most valid steps (at least ``min_steps``), ties by
-    column: the demonstrations of a log."""
+    column: the demonstrations of a log (a :class:`DrivingLog` or a path
+    :func:`~emdp_drive.log_replay.load_log` reads)."""
+    log = _as_log(log)
     steps = log.valid.sum(axis=0)
     order = sorted(range(log.num_vehicles), key=lambda c: (-int(steps[c]), c))
     chosen = [str(log.ids[c]) for c in order if steps[c] >= min_steps][: int(count)]

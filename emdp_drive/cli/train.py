@@ -43,25 +43,9 @@ def split_for_validation(files: list[Path], seed: int) -> tuple[list[Path], list
     return train, validation
 
 
-def _overall_bar(enabled: bool, total: int, desc: str) -> tuple[Any, Any]:
-    """(a tqdm bar over ``total`` timesteps, an SB3 callback that advances it): one bar over
-    every ``learn`` call of the recipe, with its ETA."""
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    from .._progress import progress_bar
-
-    bar = progress_bar(enabled, total=total, desc=desc, unit="step", mininterval=1.0)
-
-    class Advance(BaseCallback):  # type: ignore[misc]
-        def _on_step(self) -> bool:
-            bar.update(self.training_env.num_envs)
-            return True
-
-    return bar, Advance()
-
-
 def cmd_train(args: argparse.Namespace) -> int:
     """Handler of ``emdp-drive train``."""
+    from ..baselines.presets import train_on_logs
     from ..sources.collection import load_logs, log_files
 
     out = Path(args.out)
@@ -86,10 +70,20 @@ def cmd_train(args: argparse.Namespace) -> int:
         + ("" if validation_files else " (the training files score the checkpoints)"),
         file=sys.stderr,
     )
-    if args.method == "bc":
-        path, facts = _train_bc(train, args)
-    else:
-        path, facts = _train_ppo(train, validation, args)
+    if args.threads:
+        import torch
+
+        torch.set_num_threads(args.threads)
+    path, facts = train_on_logs(
+        train,
+        validation,
+        out,
+        method=args.method,
+        seed=args.seed,
+        steps=args.steps,
+        egos=args.egos,
+        progress=not args.no_progress,
+    )
     facts.update(
         seconds=round(time.perf_counter() - started, 1),
         train_files=[str(p) for p in train_files],
@@ -98,57 +92,6 @@ def cmd_train(args: argparse.Namespace) -> int:
     say(json.dumps(facts, indent=1), file=sys.stderr)
     print(f"wrote {path}")
     return 0
-
-
-def _train_ppo(
-    train: list[Any], validation: list[Any], args: argparse.Namespace
-) -> tuple[Path, dict[str, Any]]:
-    import torch
-
-    from ..baselines.presets import recipe_for
-    from ..baselines.recipe import ValidationScorer, train_driving_ppo
-
-    if args.threads:
-        torch.set_num_threads(args.threads)
-    recipe, task_kwargs = recipe_for(train, steps=args.steps)
-    scorer = ValidationScorer(validation, args.egos, task_kwargs, window=recipe.eval_window)
-    bar, advance = _overall_bar(not args.no_progress, recipe.steps, "train ppo")
-    try:
-        trained = train_driving_ppo(
-            train,
-            scorer,
-            ego=args.egos,
-            task_kwargs=task_kwargs,
-            recipe=recipe,
-            seed=args.seed,
-            callbacks=[advance],
-        )
-    finally:
-        bar.close()
-    path = trained.save(args.out)
-    return Path(path), {
-        "method": "ppo",
-        "validation_curve": trained.curve,
-        "selected_step": trained.selected_step,
-    }
-
-
-def _train_bc(train: list[Any], args: argparse.Namespace) -> tuple[Path, dict[str, Any]]:
-    import torch
-
-    from ..baselines.bc import BCConfig, BehaviourCloning, driving_expert_pairs
-    from ..baselines.presets import recipe_for
-    from ..envs.gym_env import EgoReplayEnv
-
-    if args.threads:
-        torch.set_num_threads(args.threads)
-    _, task_kwargs = recipe_for(train, steps=args.steps)
-    env = EgoReplayEnv(train, ego=args.egos, seed=args.seed, **task_kwargs)
-    observations, actions = driving_expert_pairs(env)
-    bc = BehaviourCloning.for_env(env, BCConfig(seed=args.seed))
-    bc.fit(observations, actions, progress=not args.no_progress)
-    path = bc.save(args.out, layout=env)
-    return Path(path), {"method": "bc", "pairs": len(actions), "loss": bc.history[-1:]}
 
 
 def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:

@@ -23,7 +23,7 @@ from ..core import (
     StitchedSim,
     TerminationTerm,
 )
-from ..ego_kernel import META_ACTIONS, BicycleParams, EgoKernel, KinematicBicycle
+from ..ego_kernel import META_ACTIONS, BicycleParams, EgoKernel, KinematicBicycle, Unicycle
 from ..egos import check_ego_spec
 from ..errors import ActionError, ConfigError
 from ..features import (
@@ -50,6 +50,8 @@ from .reactive import ReactiveReplay, ReactiveSim, ReactiveState
 __all__ = ["DrivingTask", "LogsArg"]
 
 _FLOAT_TYPES = (np.dtype(np.float32), np.dtype(np.float64))  # actions taken without a copy
+_LINEAR_SCALINGS = (KinematicBicycle.scale_action, Unicycle.scale_action)
+"""The ``scale_action`` methods that are ``clip(u, -1, 1) * action_scale``."""
 
 LogsArg = DrivingLog | str | os.PathLike[str] | Sequence[DrivingLog | str | os.PathLike[str]]
 
@@ -311,6 +313,9 @@ class DrivingTask:
         self._obs = np.zeros((batch, self.observation_size), np.float32)
         self._obs_fresh = False
         self._action_scale = np.array(kernel.action_scale, np.float64)  # symmetric, [2]
+        # the fast scaling (clip, times action_scale) is the built-in kernels' scale_action;
+        # any other kernel's scale_action is called, for continuous as for discrete actions
+        self._linear_scaling = type(kernel).scale_action in _LINEAR_SCALINGS
         self._meta_physical = kernel.scale_action(self.meta_actions)
         # the compiled step's spatial index of the replay (_fused.SpatialIndex), built by the
         # FusedBackend for replays of at least _fused.INDEX_MIN_VEHICLES columns; else None
@@ -388,8 +393,15 @@ class DrivingTask:
         instance of each role); every other term, a user's included, is an *extra*: the compiled
         step runs and the extras are evaluated right after it, in NumPy, on the same transition
         (``roles["extra_rewards"]`` / ``roles["extra_terminations"]``)."""
+        kind = type(self.kernel)
+        if "compiled_params" not in vars(kind):
+            return None, (
+                f"the kernel class {kind.__name__} does not declare compiled_params itself (a "
+                "subclass may change forward or scale_action, which the compiled step would not "
+                "run; define compiled_params on the class to say its step is the compiled one)"
+            )
         if self.kernel.compiled_params() is None:
-            return None, f"the kernel {type(self.kernel).__name__} has no compiled form"
+            return None, f"the kernel {kind.__name__} has no compiled form"
         roles: dict[str, Any] = {"extra_rewards": [], "extra_terminations": []}
         for kind, terms in (
             ("reward", self.sim.reward_terms),
@@ -461,12 +473,14 @@ class DrivingTask:
                     f"action must have shape {(2,) if batch == 1 else (batch, 2)} "
                     f"(acceleration, steering) in [-1, 1], got shape {array.shape}"
                 )
-            if self.backend == "numba":
+            if self._linear_scaling and self.backend == "numba":
                 out = np.empty((batch, 2))
                 if _fused.scale_actions(array, self._action_scale, out):
                     return out
             if not np.isfinite(array).all():
                 raise ActionError(f"action holds NaN or inf: {array.tolist()}; pass finite values")
+            if not self._linear_scaling:  # the kernel's own mapping, as for discrete actions
+                return np.asarray(self.kernel.scale_action(array), np.float64)
             # KinematicBicycle.scale_action, written for speed at small B
             clipped = np.clip(array.astype(np.float64, copy=False), -1.0, 1.0)
             return clipped * self._action_scale

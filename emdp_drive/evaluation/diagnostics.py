@@ -18,6 +18,7 @@ of simulated and logged next states (App. G's estimator on samples) is reported 
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +28,7 @@ from scipy.spatial.distance import cdist
 
 from ..ego_kernel import BicycleParams, KinematicBicycle
 from ..errors import ConfigError
-from ..log_replay import DrivingLog
+from ..log_replay import DrivingLog, _as_log
 
 __all__ = [
     "FidelityResult",
@@ -174,7 +175,7 @@ class FidelityResult:
 
 
 def one_step_divergence(
-    log: DrivingLog,
+    log: DrivingLog | str | os.PathLike[str],
     *,
     kernel: KinematicBicycle | None = None,
     match: str = "heading",
@@ -189,7 +190,7 @@ def one_step_divergence(
     heading_weight * dpsi)||`` between ``s^_{t+1}`` and the logged ``s_{t+1}``.
 
     Args:
-        log: the recording.
+        log: the recording, or a path :func:`~emdp_drive.log_replay.load_log` reads.
         kernel: default a :class:`KinematicBicycle` with ``lf = lr`` = half the median vehicle
             length and the log's dt.
         match: the inverse's choice (see :meth:`KinematicBicycle.inverse`).
@@ -197,6 +198,7 @@ def one_step_divergence(
         max_pooled: at most this many transitions (drawn with ``seed``) enter the pooled W1.
         seed: the sub-sampling seed.
     """
+    log = _as_log(log)
     if kernel is None:
         half = float(np.median(log.length[log.valid])) / 2
         kernel = KinematicBicycle(BicycleParams(lf=half, lr=half, dt=log.dt))

@@ -385,8 +385,16 @@ def _as_scenarios(
             out.append(item if thresholds is None else replace(item, thresholds=thresholds))
             continue
         if isinstance(item, (str, os.PathLike)):
-            if not is_many(item) and not Path(item).exists() and str(item) in packaged_suites():
-                return _as_scenarios(load_suite(item), thresholds, egos)
+            many = is_many(item)
+            if many and (Path(item) / "suite.toml").is_file():
+                out.extend(_as_scenarios(load_suite(Path(item) / "suite.toml"), thresholds)[0])
+                continue
+            if not many and not Path(item).exists():
+                raise ConfigError(
+                    f"{item}: no such file, folder or packaged suite; pass a suite .toml, a "
+                    f"log file, a folder or a quoted glob of logs, or a packaged suite "
+                    f"({', '.join(packaged_suites())})"
+                )
             logs.extend(load_logs(item))
         elif isinstance(item, DrivingLog):
             logs.append(item)

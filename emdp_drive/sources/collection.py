@@ -7,7 +7,8 @@ Every entry point that takes logs (``DrivingTask``, the vector envs, the trainin
 * a :class:`~emdp_drive.log_replay.DrivingLog`;
 * a path to one file of any readable format (:mod:`emdp_drive.sources.detect`);
 * a folder: every scenario file under it (:func:`~emdp_drive.sources.detect.scenario_files`,
-  subfolders included, companion files such as maps left out);
+  subfolders included, companion files such as maps left out; files of no log format, such
+  as a README, are skipped with a warning);
 * a glob (``"data/**/*.json"``, expanded with ``recursive=True``, sorted);
 * a :class:`~emdp_drive.dataset.LogDataset`;
 * a list of any of these, in order.
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import glob
 import os
+import warnings
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -28,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, LogFormatError
 from ..log_replay import DrivingLog
 
 __all__ = ["LogsSpec", "is_many", "load_logs", "log_files", "split_files"]
@@ -109,6 +111,7 @@ def load_logs(spec: LogsSpec, **options: Any) -> list[DrivingLog]:
             "field 'log': an empty list; pass a DrivingLog, a file, a folder or a glob"
         )
     logs: list[DrivingLog] = []
+    skipped: list[str] = []
     for item in items:
         if isinstance(item, DrivingLog | LogDataset):
             logs.extend(load_logs(item))
@@ -118,11 +121,36 @@ def load_logs(spec: LogsSpec, **options: Any) -> list[DrivingLog]:
                 f"field 'log': items must be DrivingLog, paths, folders or globs, got "
                 f"{type(item).__name__}"
             )
+        named = is_many(item)
         for path in log_files(item):
+            if named and not _readable(path):
+                skipped.append(path.name)
+                continue
             if not path.exists():
                 load_log(path)  # its error names the file and how to make one
             logs.extend(_with_path(log, path) for log in read_logs(path, **options))
+    if skipped:
+        warnings.warn(
+            f"logs: skipped {len(skipped)} file(s) of no log format in the folders / globs "
+            f"given: {', '.join(skipped[:5])}{' ...' if len(skipped) > 5 else ''}",
+            UserWarning,
+            stacklevel=2,
+        )
+    if not logs:
+        raise ConfigError(f"field 'log': {spec!r} holds no log of a readable format")
     return logs
+
+
+def _readable(path: Path) -> bool:
+    """Whether the file is of a format the readers know (a folder's README or suite file is
+    not); a damaged file of a known format is readable here and fails when read."""
+    from .detect import UNKNOWN_FORMAT, detect_format
+
+    try:
+        detect_format(path)
+    except LogFormatError as exc:
+        return UNKNOWN_FORMAT not in str(exc)
+    return True
 
 
 def split_files(files: Sequence[Any], sizes: Sequence[float], *, seed: int = 0) -> list[list[Any]]:

@@ -106,8 +106,10 @@ _COMPANION = re.compile(
     r"(\.osm$)|(^pedestrian_tracks_.*\.csv$)",
     re.IGNORECASE,
 )
+UNKNOWN_FORMAT = "unknown log format"
+"""The start of the message of a file whose format no reader knows."""
 _UNKNOWN = (
-    "unknown log format; use .npz, SUMO FCD .xml, CommonRoad .xml, Waymo Open Motion .json, "
+    f"{UNKNOWN_FORMAT}; use .npz, SUMO FCD .xml, CommonRoad .xml, Waymo Open Motion .json, "
     "Argoverse 2 scenario .parquet, INTERACTION / highD / levelX / NGSIM .csv, or our "
     ".csv(.gz) / .parquet columns (see docs/sources.md)"
 )

@@ -4,11 +4,12 @@ prints (vehicles, duration, step, lane changes, ego candidates)."""
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+import os
 from typing import Any
 
 import numpy as np
 
-from ..log_replay import DrivingLog
+from ..log_replay import DrivingLog, _as_log
 
 __all__ = ["LogSummary", "ego_candidates", "format_summary", "longest_presence", "summarize"]
 
@@ -58,8 +59,10 @@ class LogSummary:
         return asdict(self)
 
 
-def longest_presence(log: DrivingLog) -> np.ndarray:
-    """``[N]`` int64 length (steps) of each vehicle's longest run of consecutive valid steps."""
+def longest_presence(log: DrivingLog | str | os.PathLike[str]) -> np.ndarray:
+    """``[N]`` int64 length (steps) of each vehicle's longest run of consecutive valid steps of
+    ``log`` (a :class:`DrivingLog` or a path :func:`~emdp_drive.log_replay.load_log` reads)."""
+    log = _as_log(log)
     padded = np.zeros((log.num_steps + 2, log.num_vehicles), np.int8)
     padded[1:-1] = log.valid
     edges = np.diff(padded, axis=0)  # +1 where a run starts, -1 one past where it ends
@@ -77,10 +80,13 @@ def _lane_changes(log: DrivingLog) -> dict[str, int] | None:
     return {str(k): int(v) for k, v in recorded.items() if isinstance(v, (int, float)) and v > 0}
 
 
-def ego_candidates(log: DrivingLog, *, min_duration: float = 10.0, limit: int = 5) -> list[str]:
+def ego_candidates(
+    log: DrivingLog | str | os.PathLike[str], *, min_duration: float = 10.0, limit: int = 5
+) -> list[str]:
     """Vehicles that make good egos: present for a run of at least ``min(min_duration [s],
     half the log)``, ranked by lane changes (when recorded), then by presence; the log's own
-    ego comes first when it qualifies. At most ``limit`` ids."""
+    ego comes first when it qualifies. At most ``limit`` ids. ``log`` may be a path."""
+    log = _as_log(log)
     longest = longest_presence(log)
     needed = max(2, int(np.ceil(min(min_duration, 0.5 * log.duration) / log.dt)))
     changes = _lane_changes(log) or {}
@@ -99,8 +105,10 @@ def _type_counts(log: DrivingLog) -> dict[str, int]:
     return {str(kind): int(count) for kind, count in zip(kinds, counts, strict=True)}
 
 
-def summarize(log: DrivingLog, *, limit: int = 5) -> LogSummary:
-    """The :class:`LogSummary` of ``log``."""
+def summarize(log: DrivingLog | str | os.PathLike[str], *, limit: int = 5) -> LogSummary:
+    """The :class:`LogSummary` of ``log`` (a :class:`DrivingLog` or a path
+    :func:`~emdp_drive.log_replay.load_log` reads)."""
+    log = _as_log(log)
     changes = _lane_changes(log)
     return LogSummary(
         source=str(log.metadata.get("source", "unknown")),
