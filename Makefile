@@ -8,6 +8,7 @@ STAMP := $(VENV)/.installed
 .PHONY: demo test lint format bench clean-venv
 
 $(STAMP): pyproject.toml constraints.txt
+	@echo "building $(VENV) (first run only: the pinned packages of constraints.txt, a few minutes)"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -c constraints.txt -e '.[all]'

@@ -18,8 +18,8 @@ dispatcher caches the type of an argument by a fingerprint of its contents, and 
 ``Scene`` records with the same fields have the same fingerprint. The package whose task was
 built second then went through numba's slow dispatch on every kernel call: 0.7 ms per step
 against 0.02 ms. At B = 1024 that made it 2.3x slower at N = 32 and 1.3-1.4x slower at
-N = 2,048 (``benchmarks/README.md``, fourth pass). When the two checkouts' records differed,
-the bias vanished, so it showed only for some branches.
+N = 2,048. When the two checkouts' records differed, the bias vanished, so it showed only for
+some branches.
 """
 
 from __future__ import annotations

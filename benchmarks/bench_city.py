@@ -26,7 +26,6 @@ import multiprocessing
 import os
 import platform
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -36,7 +35,6 @@ import numpy as np
 
 
 def time_ours(log: Any, batch: int, seconds: float) -> float:
-    sys.path.insert(0, str(Path(__file__).parent))
     from bench_step import TERMS
 
     from emdp_drive.envs import DrivingTask

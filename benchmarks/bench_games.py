@@ -32,12 +32,8 @@ from typing import Any
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
-
-from emdp_drive.games import GAMES, available_games  # noqa: E402
-from emdp_drive.games.vec_env import GameVecEnv  # noqa: E402
+from emdp_drive.games import GAMES, available_games
+from emdp_drive.games.vec_env import GameVecEnv
 
 
 @dataclass(frozen=True)

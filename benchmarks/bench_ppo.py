@@ -16,7 +16,6 @@ import argparse
 import json
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 
@@ -40,7 +39,6 @@ def ppo_rate(make_env, timesteps: int) -> float:
 
 
 def make_ours():
-    sys.path.insert(0, str(Path(__file__).parent))
     from bench_step import TERMS, benchmark_log
 
     from emdp_drive.envs import EgoReplayVecEnv

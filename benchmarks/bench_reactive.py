@@ -38,7 +38,7 @@ ROWS = ("off", "on", "numpy off", "numpy on")
 def measure(row: str, batch: int, seconds: float) -> float:
     """Steps per second (slot steps) of one row, in this process."""
     import numpy as np
-    from bench_step import timed_steps  # the benchmarks' folder is on sys.path
+    from bench_step import timed_steps  # beside this script, first on sys.path
 
     from emdp_drive.envs import DrivingTask
     from emdp_drive.shaping import CollisionTermination, ProximityCost, position_log_distance
@@ -69,14 +69,11 @@ def measure(row: str, batch: int, seconds: float) -> float:
 
 
 def run_child(checkout: Path, row: str, batch: int, seconds: float) -> float:
+    """One row timed in a fresh process that imports ``checkout``'s emdp_drive (first on its
+    PYTHONPATH); this script is the child, so ``bench_step`` is found beside it."""
     env = {**os.environ, "PYTHONPATH": str(checkout)}
-    code = (
-        "import sys; sys.path.insert(0, sys.argv[1]); "
-        "from bench_reactive import measure; "
-        "print(measure(sys.argv[2], int(sys.argv[3]), float(sys.argv[4])))"
-    )
     done = subprocess.run(
-        [sys.executable, "-c", code, str(REPO / "benchmarks"), row, str(batch), str(seconds)],
+        [sys.executable, __file__, "--measure", row, str(batch), str(seconds)],
         env=env,
         capture_output=True,
         text=True,
@@ -94,7 +91,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--baseline", type=Path, default=None, help="checkout before reactive")
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--rows", default=",".join(ROWS), help=f"some of {', '.join(ROWS)}")
+    parser.add_argument("--measure", nargs=3, help=argparse.SUPPRESS)  # ROW BATCH SECONDS
     args = parser.parse_args(argv)
+    if args.measure is not None:  # the child of run_child
+        row, batch, seconds = args.measure
+        print(measure(row, int(batch), float(seconds)))
+        return 0
     rows = [row.strip() for row in args.rows.split(",")]
     unknown = [row for row in rows if row not in ROWS]
     if unknown or "off" not in rows:

@@ -14,22 +14,14 @@ the other's and against the logged expert's.
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
 from typing import Any
 
+import driving_comparison as dc
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-for entry in (REPO, REPO / "benchmarks"):
-    if str(entry) not in sys.path:
-        sys.path.insert(0, str(entry))
-
-import driving_comparison as dc  # noqa: E402
-
-from emdp_drive.baselines import reference  # noqa: E402
-from emdp_drive.baselines import training as tr  # noqa: E402
-from emdp_drive.baselines.recipe import (  # noqa: E402
+from emdp_drive.baselines import reference
+from emdp_drive.baselines import training as tr
+from emdp_drive.baselines.recipe import (
     DrivingRecipe,
     ValidationScorer,
     train_driving_ppo,

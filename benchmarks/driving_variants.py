@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -32,19 +31,15 @@ from typing import Any
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
-
-from emdp_drive._atomic import atomic_write  # noqa: E402
-from emdp_drive.baselines import evaluation as ev  # noqa: E402
-from emdp_drive.baselines import training as tr  # noqa: E402
-from emdp_drive.baselines.recipe import (  # noqa: E402
+from emdp_drive._atomic import atomic_write
+from emdp_drive.baselines import evaluation as ev
+from emdp_drive.baselines import training as tr
+from emdp_drive.baselines.recipe import (
     DrivingRecipe,
     ValidationScorer,
     train_driving_ppo,
 )
-from emdp_drive.baselines.reference import IDMPolicy  # noqa: E402
+from emdp_drive.baselines.reference import IDMPolicy
 
 LOW_NOISE = {"log_std": (-3.5, -5.5)}
 START = {"history": (0.5, 1.0, 2.0), "history_mode": "start"}

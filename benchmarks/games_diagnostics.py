@@ -31,18 +31,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
 
-REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
-
-from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
-
-from emdp_drive._atomic import atomic_write  # noqa: E402
-from emdp_drive.baselines import reference  # noqa: E402
-from emdp_drive.baselines import training as tr  # noqa: E402
-from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs  # noqa: E402
-from emdp_drive.baselines.gamma import GammaAnnealingCallback  # noqa: E402
+from emdp_drive._atomic import atomic_write
+from emdp_drive.baselines import reference
+from emdp_drive.baselines import training as tr
+from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs
+from emdp_drive.baselines.gamma import GammaAnnealingCallback
 
 
 def breakdown(policy: Any, env: Any) -> dict[str, Any]:

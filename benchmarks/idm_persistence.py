@@ -12,20 +12,14 @@ held-out logs and episodes are those of ``benchmarks/driving_comparison.py`` (SU
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
-
-from emdp_drive.baselines import training as tr  # noqa: E402
-from emdp_drive.baselines.history import ACCEL_SCALE, HistoryPolicy  # noqa: E402
-from emdp_drive.baselines.recipe import ValidationScorer  # noqa: E402
-from emdp_drive.baselines.reference import IDMPolicy  # noqa: E402
+from emdp_drive.baselines import training as tr
+from emdp_drive.baselines.history import ACCEL_SCALE, HistoryPolicy
+from emdp_drive.baselines.recipe import ValidationScorer
+from emdp_drive.baselines.reference import IDMPolicy
 
 
 class _Persistent:

@@ -10,19 +10,12 @@ constant velocity, IDM "hold" (the default: keep the speed unless braking) and I
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-for entry in (REPO, REPO / "benchmarks"):
-    if str(entry) not in sys.path:
-        sys.path.insert(0, str(entry))
+import driving_comparison as dc
 
-import driving_comparison as dc  # noqa: E402
-
-from emdp_drive.baselines import reference  # noqa: E402
-from emdp_drive.baselines import training as tr  # noqa: E402
-from emdp_drive.baselines.recipe import ValidationScorer  # noqa: E402
+from emdp_drive.baselines import reference
+from emdp_drive.baselines import training as tr
+from emdp_drive.baselines.recipe import ValidationScorer
 
 
 def main(argv: list[str] | None = None) -> int:

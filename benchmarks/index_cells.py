@@ -20,12 +20,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).parent))
 from bench_step import POLICIES, TERMS, sweep_log, timed_policy
 
 from emdp_drive import load_log

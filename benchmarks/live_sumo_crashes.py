@@ -19,14 +19,10 @@ import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
-
-from emdp_drive._atomic import atomic_write_bytes  # noqa: E402
-from emdp_drive.evaluation import RandomPolicy, Scenario  # noqa: E402
-from emdp_drive.evaluation.live_sumo import evaluate_live  # noqa: E402
-from emdp_drive.sources.sumo import record_sumo  # noqa: E402
+from emdp_drive._atomic import atomic_write_bytes
+from emdp_drive.evaluation import RandomPolicy, Scenario
+from emdp_drive.evaluation.live_sumo import evaluate_live
+from emdp_drive.sources.sumo import record_sumo
 
 
 def windows(family: str, seeds: int, duration: float | None, length: float) -> list[Scenario]:

@@ -13,17 +13,12 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
-
-from emdp_drive.evaluation import Scenario  # noqa: E402
-from emdp_drive.evaluation.live_sumo import evaluate_live  # noqa: E402
-from emdp_drive.sources.sumo import list_scenarios, record_sumo  # noqa: E402
+from emdp_drive.evaluation import Scenario
+from emdp_drive.evaluation.live_sumo import evaluate_live
+from emdp_drive.sources.sumo import list_scenarios, record_sumo
 
 
 def main(argv: list[str] | None = None) -> int:

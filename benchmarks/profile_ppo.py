@@ -23,7 +23,6 @@ import argparse
 import json
 import os
 import platform
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -52,11 +51,9 @@ class _Clock:
 def profile(num_envs: int, samples: int, normalize: bool) -> dict[str, Any]:
     """Seconds per part of one ``learn(samples)`` after a warm-up update."""
     import torch
+    from bench_step import TERMS, benchmark_log
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
-
-    sys.path.insert(0, str(Path(__file__).parent))
-    from bench_step import TERMS, benchmark_log
 
     from emdp_drive.envs import EgoReplayVecEnv
 

@@ -38,14 +38,10 @@ from typing import Any
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
-
-from emdp_drive._atomic import atomic_write, atomic_write_bytes  # noqa: E402
-from emdp_drive.evaluation import Scenario  # noqa: E402
-from emdp_drive.evaluation.replay_gap import GapRow, GapTable, replay_gap  # noqa: E402
-from emdp_drive.sources.sumo import list_scenarios, record_sumo  # noqa: E402
+from emdp_drive._atomic import atomic_write, atomic_write_bytes
+from emdp_drive.evaluation import Scenario
+from emdp_drive.evaluation.replay_gap import GapRow, GapTable, replay_gap
+from emdp_drive.sources.sumo import list_scenarios, record_sumo
 
 POLICIES = ("expert", "idm", "bc", "ppo", "cv", "random")
 

@@ -30,15 +30,16 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 import time
 from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).parent))
-from bench_step import POLICIES, TERMS, sweep_log, time_batched
+if __package__:  # imported as benchmarks.scan_counts (tests/test_scan_counts.py)
+    from .bench_step import POLICIES, TERMS, sweep_log, time_batched
+else:  # run as a script: Python puts this folder first on sys.path
+    from bench_step import POLICIES, TERMS, sweep_log, time_batched
 
 from emdp_drive.envs import DrivingTask, _fused
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 import zipfile
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
@@ -333,10 +334,14 @@ class SavedPolicy:
 SB3_ALGORITHMS = ("ppo", "a2c", "sac", "td3", "dqn")
 
 
-def load_policy(path: str | os.PathLike[str], algo: str = "ppo") -> SavedPolicy:
-    """Read a model and its layout: an SB3 ``.zip`` (class ``algo``) or a BC ``.pt``.
+def load_policy(path: str | os.PathLike[str], algo: str | None = None) -> SavedPolicy:
+    """Read a model and its layout: an SB3 ``.zip`` (class ``algo``, default ``"ppo"``) or a
+    BC ``.pt``.
 
-    Raises :class:`ConfigError` naming the file for a missing, unreadable or foreign file.
+    Warns (:class:`UserWarning`, one line) when ``algo`` is given for a ``.pt`` (a BC policy
+    has no SB3 class: it is ignored) and when the file holds no task layout (a plain SB3
+    ``model.save``: it is scored in the default task, which may not be the one it was trained
+    in). Raises :class:`ConfigError` naming the file for a missing, unreadable or foreign file.
     """
     path = Path(path)
     if not path.is_file():
@@ -344,8 +349,15 @@ def load_policy(path: str | os.PathLike[str], algo: str = "ppo") -> SavedPolicy:
     if path.suffix == ".pt":
         from .baselines.bc import BehaviourCloning
 
+        if algo is not None:
+            warnings.warn(
+                f"{path}: algo {algo!r} ignored: a .pt is a BC policy, not an SB3 model",
+                UserWarning,
+                stacklevel=2,
+            )
         model: Any = BehaviourCloning.load(path)
     elif path.suffix == ".zip":
+        algo = "ppo" if algo is None else algo
         if algo.lower() not in SB3_ALGORITHMS:
             raise ConfigError(f"algo {algo!r}: use one of {', '.join(SB3_ALGORITHMS)}")
         try:
@@ -364,6 +376,14 @@ def load_policy(path: str | os.PathLike[str], algo: str = "ppo") -> SavedPolicy:
     else:
         raise ConfigError(f"{path}: expected an SB3 model (.zip) or a BC policy (.pt)")
     layout = read_layout(path)
+    if layout is None:
+        warnings.warn(
+            f"{path}: no task layout saved with this model (save it with "
+            "emdp_drive.baselines.training.save_model); scoring it in the default task "
+            "(observation, kernel, action set)",
+            UserWarning,
+            stacklevel=2,
+        )
     if layout is not None and layout.policy is not None:
         from .baselines.recipe import SavedRecipePolicy
 

@@ -46,6 +46,16 @@ class Limits:
             headings are wrapped to [-pi, pi]).
         max_abs_speed: |speed| [m/s].
         max_size: box length and width [m].
+        max_decompressed_bytes: bytes a reader may inflate from one compressed input (a
+            ``.gz`` file, the needed members of an ``.npz`` together) [B]; counted while
+            streaming and, for zip members, checked against their declared sizes first.
+            The default (4 GiB) holds a log at ``max_cells``.
+        max_line_length: characters (bytes, for binary reads) of one line of a text input
+            (CSV rows, header lines), so one endless line cannot fill memory.
+        max_json_depth: nesting of arrays and objects in a JSON document (sidecars, Parquet
+            metadata, scenario JSON); deeper documents are refused before they reach the
+            recursive decoder.
+        max_json_number_length: digits of one number in a JSON document.
     """
 
     max_steps: int = 10_000_000
@@ -61,6 +71,10 @@ class Limits:
     max_abs_heading: float = 1e6
     max_abs_speed: float = 1e3
     max_size: float = 1e4
+    max_decompressed_bytes: int = 4 << 30
+    max_line_length: int = 1_000_000
+    max_json_depth: int = 64
+    max_json_number_length: int = 100
 
     def __post_init__(self) -> None:
         for item in fields(self):

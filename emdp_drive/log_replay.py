@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from ._atomic import atomic_write
+from ._stream import file_kind, parse_json
 from .core import Demonstrations
 from .egos import EgoSpec, check_ego_spec, check_keys_match, ego_columns
 from .errors import ConfigError, LogFormatError, where
@@ -539,8 +540,8 @@ _READ_ERRORS = (
 truncated deflate stream, unsupported compression, bad header...)."""
 
 
-def _member_header(zf: zipfile.ZipFile, member: str) -> tuple[tuple[int, ...], np.dtype]:
-    """Shape and dtype from a ``.npy`` member's header, without reading its data."""
+def _member_header(zf: zipfile.ZipFile, member: str) -> tuple[tuple[int, ...], np.dtype, int]:
+    """Shape, dtype and header size [B] of a ``.npy`` member, without reading its data."""
     with zf.open(member) as handle:
         version = np.lib.format.read_magic(handle)
         if version == (1, 0):
@@ -549,19 +550,57 @@ def _member_header(zf: zipfile.ZipFile, member: str) -> tuple[tuple[int, ...], n
             shape, _, dtype = np.lib.format.read_array_header_2_0(handle)
         else:
             raise ValueError(f"unsupported .npy version {version}")
-    return tuple(int(n) for n in shape), np.dtype(dtype)
+        offset = handle.tell()
+    if not isinstance(shape, tuple) or not all(
+        isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in shape
+    ):
+        raise ValueError(f"shape {shape!r} is not a tuple of sizes")
+    return tuple(shape), np.dtype(dtype), int(offset)
+
+
+_NEEDED = {
+    *("x", "y", "heading", "speed", "length", "width", "valid", "ids"),
+    *("dt", "t0", "ego", "format_version", "metadata", "kind", "agent_type"),
+    *("road_centerline", "road_point_valid", "road_width", "road_lane_ids", "road_speed_limit"),
+}
+"""Members :func:`load_log` reads; any other member of an ``.npz`` is never decompressed."""
 
 
 def _read_npz(name: str, limits: Limits) -> dict[str, np.ndarray]:
-    """Every member of the ``.npz`` at ``name`` as an array, each header checked against
-    ``limits`` before its data is read; LogFormatError on anything damaged."""
+    """The members of the ``.npz`` at ``name`` that a log holds (:data:`_NEEDED`), each header
+    checked against ``limits`` before its data is read, their declared sizes against
+    ``limits.max_decompressed_bytes``, and ``valid`` read first so a grid with almost no valid
+    cell is refused before its float members are inflated; LogFormatError on anything damaged."""
     member = "(the zip directory)"
     try:
         with zipfile.ZipFile(name) as zf:
-            members = {m[: -len(".npy")]: m for m in zf.namelist() if m.endswith(".npy")}
+            infos = {info.filename: info for info in zf.infolist()}
+            members = {
+                m[: -len(".npy")]: m
+                for m in infos
+                if m.endswith(".npy") and m[: -len(".npy")] in _NEEDED
+            }
+            declared = sum(infos[m].file_size for m in members.values())
+            if declared > limits.max_decompressed_bytes:
+                raise LogFormatError(
+                    f"{name}: its members declare {declared} bytes uncompressed, beyond "
+                    f"Limits.max_decompressed_bytes={limits.max_decompressed_bytes}; if the log "
+                    "is real, raise the limit (limits=Limits(max_decompressed_bytes=...))"
+                )
             headers = {}
+            offsets = {}
             for key, member in members.items():
-                headers[key] = _member_header(zf, member)
+                try:
+                    shape, dtype, offset = _member_header(zf, member)
+                except (zipfile.BadZipFile, zlib.error, EOFError, OSError):
+                    raise
+                except Exception as exc:  # numpy's header parser: SyntaxError, TokenError...
+                    raise LogFormatError(
+                        f"{where(name, key)}the .npy header of member {member!r} is damaged "
+                        f"({type(exc).__name__}: {str(exc)[:120]}); re-save or re-record the log"
+                    ) from None
+                headers[key] = (shape, dtype)
+                offsets[key] = offset
             if "valid" in headers:
                 valid_shape = headers["valid"][0]
                 if len(valid_shape) != 2:
@@ -571,10 +610,26 @@ def _read_npz(name: str, limits: Limits) -> dict[str, np.ndarray]:
                 limits.check_grid(name, *valid_shape, field="valid")
             for key, (shape, dtype) in headers.items():
                 _check_member(name, key, shape, dtype, headers, limits)
+                # the zip directory's size and the header must agree: the member then cannot
+                # inflate beyond what was checked (zipfile stops at the declared size)
+                expected = offsets[key] + math.prod(shape) * dtype.itemsize
+                declared = infos[members[key]].file_size
+                if declared != expected:
+                    raise LogFormatError(
+                        f"{where(name, key)}member {members[key]!r} declares {declared} bytes, "
+                        f"its header ({shape} of {dtype}) needs {expected}; the file is damaged, "
+                        "re-save or re-record the log"
+                    )
             arrays = {}
-            for key, member in members.items():
+            for key in sorted(members, key=lambda k: k != "valid"):  # valid first
+                member = members[key]
                 with zf.open(member) as handle:
                     arrays[key] = np.lib.format.read_array(handle, allow_pickle=False)
+                if key == "valid" and arrays[key].dtype == bool:
+                    # an almost empty grid: refused before the float members are inflated
+                    limits.check_grid(
+                        name, *arrays[key].shape, records=int(arrays[key].sum()), field="valid"
+                    )
             return arrays
     except LogFormatError:
         raise
@@ -583,6 +638,19 @@ def _read_npz(name: str, limits: Limits) -> dict[str, np.ndarray]:
             f"{name}: not a readable .npz log, member {member!r} is damaged "
             f"({type(exc).__name__}: {exc}); re-save or re-record the log"
         ) from None
+
+
+_REAL = ("fiu", "real numbers (float or integer)")
+_MEMBER_KINDS = {
+    **{key: _REAL for key in (*_FLOAT_FIELDS, "dt", "t0")},
+    **{key: _REAL for key in ("road_centerline", "road_width", "road_speed_limit")},
+    "valid": ("b", "booleans"),
+    "road_point_valid": ("b", "booleans"),
+    "ego": ("iu", "an integer (a vehicle column, -1 for none)"),
+    "format_version": ("iu", "an integer"),
+}
+"""The dtype kinds a member may have: no complex numbers, text where numbers belong, or
+fractional columns."""
 
 
 def _check_member(
@@ -614,6 +682,12 @@ def _check_member(
         )
     if key in _SCALAR_KEYS and shape != ():
         raise LogFormatError(f"{where(name, key)}must be a single number, has shape {shape}")
+    kinds = _MEMBER_KINDS.get(key)
+    if kinds is not None and dtype.kind not in kinds[0]:
+        raise LogFormatError(
+            f"{where(name, key)}has dtype {dtype}, expected {kinds[1]}; the file was not written "
+            "by DrivingLog.save or was edited: re-save the log"
+        )
     if key in ("ids", "road_lane_ids", *_TEXT_KEYS, *_TYPE_KEYS):
         if dtype.kind not in "US":
             raise LogFormatError(f"{where(name, key)}must be text, has dtype {dtype}")
@@ -644,14 +718,22 @@ def load_log(path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -
     (bad CRC, truncated or foreign file, wrong shapes, dtypes or values) raises
     :class:`LogFormatError` naming the file and the field.
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise ConfigError(f"load_log: expected a path, got {type(path).__name__}")
     path = Path(path)
     name = str(path)
-    if not path.exists():
+    try:
+        kind = file_kind(path)  # before any open: a named pipe without a writer would block
+    except LogFormatError as exc:
+        if "no such file" not in str(exc):
+            raise
         raise LogFormatError(
             f"{name}: no such file; record one with `emdp-drive record` or check the path"
+        ) from None
+    if kind is not None:
+        raise LogFormatError(
+            f"{name}: is {kind}, not a log file; pass a .npz log or a file of a supported format"
         )
-    if path.is_dir():
-        raise LogFormatError(f"{name}: is a folder, not a .npz log")
     if path.suffix.lower() != ".npz" and not _starts_with(path, b"PK"):
         from .sources.detect import read_any  # lazy: the sources import this module
 
@@ -692,7 +774,9 @@ def load_log(path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -
         key = "ego"
         ego = int(npz["ego"])
         key = "metadata"
-        metadata = json.loads(str(npz["metadata"]))
+        metadata = parse_json(
+            str(npz["metadata"]), name, "metadata", "re-save the log", limits=limits
+        )
         if not isinstance(metadata, dict):
             raise LogFormatError(f"{where(name, 'metadata')}must be a JSON object")
         key = "valid"

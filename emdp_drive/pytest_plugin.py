@@ -63,7 +63,7 @@ def pytest_addoption(parser: pytest.Parser) -> None:
         help="saved model (.zip SB3, .pt BC) for the 'emdp_policy' fixture, read with its layout",
     )
     group.addoption(
-        "--emdp-algo", action="store", default="ppo", help="SB3 class of --emdp-policy (ppo)"
+        "--emdp-algo", action="store", default=None, help="SB3 class of --emdp-policy (ppo)"
     )
     parser.addini(_POLICY, "saved model for the 'emdp_policy' fixture", default="")
 

@@ -118,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     from emdp_drive.baselines.recipe import DrivingRecipe, ValidationScorer, train_driving_ppo
 
     started = time.perf_counter()
+    print("recording the SUMO logs ...", flush=True)
     (train_log, val_log, held_log), source = _logs(args.seed, args.duration)
     print(f"logs: {source}")
     print(
@@ -132,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
         f"eMDP: {demos.num_episodes} demonstrations, {demos.num_start_pairs()} start states; "
         "reward = -||(dx, dy, 20 dheading, dspeed)|| per step\n"
     )
+    print(f"[{time.perf_counter() - started:.0f} s] the reference policies on the training eMDP")
     print(f"{'policy':<20}{'mean return':>14}{'std':>10}{'ADE [m]':>10}{'collisions':>12}")
     rng = np.random.default_rng(args.seed)
     pins = [
@@ -146,7 +148,11 @@ def main(argv: list[str] | None = None) -> int:
             f"{summary['ade']:>10.2f}{sum(r.collided for r in results):>9}/{args.episodes}"
         )
 
-    print(f"\ntraining PPO for {args.ppo_steps} steps (residual on IDM) and BC ...")
+    print(
+        f"\n[{time.perf_counter() - started:.0f} s] training PPO for {args.ppo_steps} steps "
+        "(residual on IDM) and BC ...",
+        flush=True,
+    )
     validation = ValidationScorer(
         [val_log], tr.longest_present(val_log, 10**6, 20), task, args.window
     )

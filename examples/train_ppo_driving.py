@@ -83,6 +83,12 @@ def main(argv: list[str] | None = None) -> Path:
     callbacks = [GammaAnnealingCallback(0.0, args.gamma)] if args.anneal_gamma else []
     if args.progress:
         callbacks.append(tr.ProgressBar("PPO driving"))
+    trained = tr.steps_trained(model, args.total_steps)
+    if trained != args.total_steps:  # PPO collects whole rollouts of n_steps x num_envs
+        print(
+            f"training {trained} steps: PPO rounds --total-steps {args.total_steps} up to whole "
+            f"rollouts of {model.n_steps} steps x {args.num_envs} envs"
+        )
     model.learn(args.total_steps, callback=callbacks)
     log.save(out / "train_log.npz")
     path = tr.save_model(model, out / "model.zip")

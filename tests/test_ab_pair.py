@@ -6,7 +6,6 @@ must come out. ``scan_counts.time_locality`` pins the slots' starts it claims to
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -18,11 +17,10 @@ from emdp_drive.synthetic import lane_change_log
 pytestmark = pytest.mark.skipif(not _fused.AVAILABLE, reason="numba is not installed")
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
 
 
 def test_each_worker_imports_the_checkout_it_was_given(tmp_path, capsys):
-    import ab_pair
+    from benchmarks import ab_pair
 
     # a second checkout: this one's package under another folder
     other = tmp_path / "other"
@@ -47,7 +45,7 @@ def test_each_worker_imports_the_checkout_it_was_given(tmp_path, capsys):
 
 
 def test_the_locality_modes_pin_the_starts_they_name(monkeypatch):
-    import scan_counts
+    from benchmarks import scan_counts
 
     log = lane_change_log(num_lanes=3, vehicles_per_lane=6, duration=60.0, seed=0)
     seen: dict[str, tuple[np.ndarray, np.ndarray]] = {}
@@ -76,8 +74,7 @@ def test_the_locality_modes_pin_the_starts_they_name(monkeypatch):
 def test_the_expert_policy_keeps_the_egos_on_the_logged_path():
     """``bench_step --policy expert`` must time egos that drive like the log (within a metre
     of the expert), where random actions take them far off within a few seconds."""
-    import bench_step
-
+    from benchmarks import bench_step
     from emdp_drive.envs import DrivingTask
 
     log = lane_change_log(num_lanes=3, vehicles_per_lane=6, duration=30.0, seed=0)

@@ -140,7 +140,8 @@ def test_parsers_plug_into_another_cli(tmp_path):
     assert fidelity.gamma == 0.95 and fidelity.func is cli_eval.run_fidelity
 
 
-def test_saved_sb3_model_runs_from_the_command_line(tmp_path):
+def test_saved_sb3_model_runs_from_the_command_line(tmp_path, capsys):
+    """A plain SB3 ``model.save`` (no task layout) is scored, with one line saying so."""
     from stable_baselines3 import PPO
 
     from emdp_drive.envs import EgoReplayEnv
@@ -165,6 +166,8 @@ def test_saved_sb3_model_runs_from_the_command_line(tmp_path):
     assert code in (0, 1)
     data = json.loads((out / "report.json").read_text())
     assert data["policy"] == "model.zip" and len(data["scenarios"]) == 4
+    warnings = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+    assert len(warnings) == 1 and "no task layout saved with this model" in warnings[0]
 
 
 def _eval_args(suite: Path, report: Path) -> list[str]:

@@ -26,3 +26,39 @@ def test_functions_that_take_a_log_take_its_path(log_file):
     np.testing.assert_array_equal(summary.longest_presence(path), summary.longest_presence(log))
     from_path = diagnostics.one_step_divergence(path)
     np.testing.assert_allclose(from_path.distances, diagnostics.one_step_divergence(log).distances)
+
+
+def test_progress_bar_total_is_the_steps_ppo_really_trains(log_file, monkeypatch):
+    """``--total-steps 256`` with 256 steps x 4 envs trained 1,024 steps behind a 0/256 bar."""
+    from emdp_drive import _progress
+
+    totals = []
+    real = _progress.progress_bar
+    monkeypatch.setattr(
+        _progress, "progress_bar", lambda on, **kw: totals.append(kw["total"]) or real(False)
+    )
+    _, path = log_file
+    model = training.make_ppo(training.driving_vec_env(path, 4), n_steps=16, batch_size=64)
+    assert training.steps_trained(model, 100) == 128
+    model.learn(100, callback=[training.ProgressBar()])
+    assert totals == [128] and model.num_timesteps == 128
+
+
+def test_the_first_compilation_is_announced_once(tmp_path, monkeypatch, capsys):
+    from types import SimpleNamespace
+
+    from emdp_drive.envs import fused_backend
+
+    source = tmp_path / "_fused.py"
+    source.write_text("# stand-in")
+    (tmp_path / "__pycache__").mkdir()
+    monkeypatch.setattr(fused_backend, "_fused", SimpleNamespace(__file__=str(source)))
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setattr(fused_backend, "_ANNOUNCED", [])
+    fused_backend._announce_compilation()
+    fused_backend._announce_compilation()
+    assert capsys.readouterr().err.count("compiling the batched step once") == 1
+    (tmp_path / "__pycache__" / "_fused.step-10.py311.nbi").write_text("index")
+    monkeypatch.setattr(fused_backend, "_ANNOUNCED", [])
+    fused_backend._announce_compilation()
+    assert capsys.readouterr().err == ""  # an up-to-date cache: nothing to wait for

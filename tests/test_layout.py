@@ -70,6 +70,24 @@ def test_bc_save_stores_the_layout(tmp_path):
     assert BehaviourCloning.load(path).observation_shape == (layout.observation_size,)
 
 
+def test_a_model_without_a_layout_loads_with_a_warning(tmp_path):
+    from stable_baselines3 import PPO
+
+    model = PPO("MlpPolicy", EgoReplayEnv(LOG), n_steps=16, batch_size=16, device="cpu")
+    model.save(tmp_path / "plain.zip")  # SB3's own save: no layout member
+    with pytest.warns(UserWarning, match="no task layout saved with this model"):
+        assert load_policy(tmp_path / "plain.zip").task_layout is None
+
+
+def test_an_algo_given_for_a_bc_policy_is_warned_about(tmp_path, recwarn):
+    env = EgoReplayEnv(LOG, observation=NO_LANES)
+    path = BehaviourCloning.for_env(env, BCConfig(epochs=1)).save(tmp_path / "bc.pt", layout=env)
+    load_policy(path)  # no algo given: nothing to say
+    assert not [w for w in recwarn if issubclass(w.category, UserWarning)]
+    with pytest.warns(UserWarning, match="algo 'ppo' ignored: a .pt is a BC policy"):
+        load_policy(path, "ppo")
+
+
 class _SteerLeft:
     """A model that always steers fully left (a stand-in for a trained one)."""
 

@@ -81,3 +81,35 @@ def test_unknown_simulator_is_named(scenarios):
     with pytest.raises(ConfigError, match=r"unknown simulator\(s\) \['carla'\]"):
         replay_gap({"expert": "expert"}, scenarios, simulators=("carla",))
     assert "sumo" in gap_module.SIMULATORS
+
+
+def _gap_rows(capsys, *argv: str) -> tuple[dict[str, list[str]], str]:
+    from emdp_drive.cli import main
+
+    pytest.importorskip("emdp_drive.sources.sumo").find_sumo_binary()
+    assert main(["gap", "--policy", "idm", "--policy", "constant-velocity", *argv]) == 0
+    out = capsys.readouterr().out
+    rows = {}
+    for line in out.splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) == 11 and cells[1] in ("idm", "constant-velocity"):
+            rows[f"{cells[1]} {cells[2]}"] = cells[3:]
+    return rows, out
+
+
+def test_gap_rows_of_idm_and_constant_velocity_differ_where_they_drive_differently(capsys):
+    """Issue 30: equal rows were right where IDM never brakes; on the grid it steers and brakes."""
+    rows, out = _gap_rows(capsys, "--scenario", "grid", "--duration", "8")
+    assert set(rows) == {f"{p} {s}" for p in ("idm", "constant-velocity") for s in ("emdp", "sumo")}
+    assert rows["idm emdp"] != rows["constant-velocity emdp"]
+    assert rows["idm sumo"] != rows["constant-velocity sumo"]
+    assert "drove the same path" not in out
+
+
+def test_gap_says_when_two_policies_drove_the_same_path(capsys):
+    rows, out = _gap_rows(
+        capsys, "--scenario", "highway", "--duration", "8", "--simulators", "emdp"
+    )
+    assert rows["idm emdp"] == rows["constant-velocity emdp"]
+    assert "note: highway-s0 (emdp): 'idm', 'constant-velocity' drove the same path" in out
+    assert "IDM keeps its speed unless a leader makes it brake" in out

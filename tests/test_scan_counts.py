@@ -4,9 +4,6 @@ benchmark silently) and its counts must show the index at work."""
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import pytest
 
 from emdp_drive.envs import DrivingTask, _fused
@@ -14,11 +11,9 @@ from emdp_drive.synthetic import lane_change_log
 
 pytestmark = pytest.mark.skipif(not _fused.AVAILABLE, reason="numba is not installed")
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-
 
 def test_the_counts_of_a_scan_show_the_index_visiting_the_neighbourhood():
-    import scan_counts
+    from benchmarks import scan_counts
 
     log = lane_change_log(num_lanes=6, vehicles_per_lane=40, duration=6.0, seed=0)
     task = DrivingTask(log, ego="all", num_slots=16, seed=0, backend="numba", **scan_counts.TERMS)

@@ -168,13 +168,17 @@ class DrivingRecipe:
         :func:`choose_reference` picks from :func:`idm_references` (and BC) on the
         validation logs.
 
-        What it gives (split seed 0, 16 / 4 / 4 files, ``ego="moving"``, whole-log windows;
-        held-out ADE [m] / collision rate of 11 episodes): on IDM ``"leader"`` (picked by
-        validation) seed 0 8.70 / 0.18, against IDM (``"hold"``) 9.15 / 0.27, constant
-        velocity 8.88 / 0.27, BC 9.24 / 0.36; IDM ``"leader"`` itself 8.41 / 0.18. So what
-        beats the baselines is the reference, not PPO: no PPO variant measured improved
-        held-out ADE over its start, although validation ADE fell by up to 12 %
-        (``/tmp/research/REPORT.md`` of that session; see ``docs/training.md``).
+        What it gives (``split_files(files, (16, 4, 4), seed=0)``, ``ego="moving"``, kernel
+        lf = lr = half the median length, max_steer 0.6 rad; whole-presence windows; held-out
+        ADE [m] / collision rate over the 11 held-out episodes; validation picks IDM
+        ``"leader"``): PPO seeds 0 / 1 / 2: 8.70 / 8.60 / 8.58, all 0.18, against IDM
+        (``"hold"``) 9.15 / 0.27, constant velocity 8.88 / 0.27, BC 9.10-9.48 / 0.27-0.36. But
+        IDM ``"leader"`` alone gets 8.40 / 0.18: what beats the baselines is the validation's
+        choice of reference, and PPO gives back part of it. With split seed 1 (28 held-out
+        episodes) validation again picks ``"leader"``, PPO gets 4.91 / 5.46 / 4.91 (two seeds
+        select step 0) against IDM 4.84, constant velocity 7.36, BC 8.07-8.19, collisions
+        equal to IDM's (0.14). No PPO variant measured improved held-out ADE over its start,
+        although validation ADE fell by up to 12 %. About 15-27 s of training on 16 logs.
         """
         return cls(
             steps=steps,

@@ -35,6 +35,7 @@ __all__ = [
     "longest_present",
     "make_ppo",
     "save_model",
+    "steps_trained",
     "zero_action_mean",
 ]
 
@@ -196,7 +197,14 @@ def game_vec_env(
 # -- models ----------------------------------------------------------------------------------------
 
 
-def make_ppo(env: Any, *, seed: int = 0, frames: bool = False, **overrides: Any) -> Any:
+def make_ppo(
+    env: Any,
+    *,
+    seed: int = 0,
+    frames: bool = False,
+    torch_threads: int | None = 1,
+    **overrides: Any,
+) -> Any:
     """PPO with this project's defaults.
 
     Vector observations: an MLP (64, 64) and, for continuous actions, an initial action
@@ -205,8 +213,23 @@ def make_ppo(env: Any, *, seed: int = 0, frames: bool = False, **overrides: Any)
     :class:`~emdp_drive.games.cnn.PaperCNN` trunk (App. L). ``overrides`` go to ``PPO(...)``;
     ``policy_kwargs`` entries are merged; ``policy=`` replaces ``MlpPolicy`` (e.g. with
     :class:`~emdp_drive.baselines.decisions.AntitheticPolicy`).
+
+    Speed: the defaults are the settings under which PPO is fast here: CPU, ``n_steps=256``
+    per env and ``batch_size=256`` (few, large minibatches: SB3's own 2,048 and 64 make 4x
+    more gradient steps per sample) and ``torch_threads=1``, which calls
+    ``torch.set_num_threads(1)`` for the whole process (None leaves torch alone). The networks
+    are small, so torch's threads only contend with the env and other jobs for the cores: on a
+    shared 2-core machine one PPO update on 2,048 samples took 25 s with 2 torch threads
+    (issue 30). README's PPO figure used ``n_steps=128``, ``batch_size=256``, ``n_epochs=4``
+    and one thread (``benchmarks/bench_ppo.py``); the ``n_epochs=10`` here does 2.5x its
+    gradient work per sample, for learning rather than speed.
     """
     from stable_baselines3 import PPO
+
+    if torch_threads is not None:
+        import torch
+
+        torch.set_num_threads(int(torch_threads))
 
     policy_kwargs: dict[str, Any] = {}
     if frames:
@@ -326,9 +349,23 @@ def _base_callback() -> type:
     return BaseCallback
 
 
+def steps_trained(model: Any, total_timesteps: int) -> int:
+    """How many timesteps ``model.learn(total_timesteps)`` really takes from where the model
+    is: an on-policy algorithm (PPO, A2C) collects whole rollouts of ``n_steps * num_envs``, so
+    it rounds the request up to a multiple of that (``--total-steps 256`` with 256 steps and 4
+    envs trains 1,024); other algorithms take what is asked."""
+    wanted = max(0, int(total_timesteps))
+    n_steps = getattr(model, "n_steps", None)
+    if not isinstance(n_steps, int) or n_steps <= 0:
+        return wanted
+    rollout = n_steps * int(model.n_envs)
+    return -(-wanted // rollout) * rollout
+
+
 class ProgressBar(_base_callback()):  # type: ignore[misc]
     """A tqdm progress bar over timesteps (SB3's own needs ``rich``), showing the mean
-    episode return of the last episodes."""
+    episode return of the last episodes. Its total is the steps really trained
+    (:func:`steps_trained`), not the ``total_timesteps`` asked for."""
 
     def __init__(self, desc: str = "PPO") -> None:
         super().__init__()
@@ -338,7 +375,8 @@ class ProgressBar(_base_callback()):  # type: ignore[misc]
     def _on_training_start(self) -> None:
         from .._progress import progress_bar
 
-        total = int(self.locals["total_timesteps"]) - int(self.model.num_timesteps)
+        asked = int(self.locals["total_timesteps"]) - int(self.model.num_timesteps)
+        total = steps_trained(self.model, asked)
         self.bar = progress_bar(True, total=total, desc=self.desc, unit="step", mininterval=2.0)
 
     def _on_step(self) -> bool:

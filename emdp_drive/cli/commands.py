@@ -59,8 +59,10 @@ def _progress_default() -> bool:
 def _load_any(path: str, args: argparse.Namespace) -> DrivingLog:
     """A log from any file :mod:`emdp_drive.sources.detect` recognises (format by content);
     SUMO FCD takes the ``--routes``/``--net``/``--step-length`` options."""
+    from .._stream import check_input_file
     from ..sources.detect import detect_format, read_any
 
+    check_input_file(path, "a log (see docs/sources.md)")  # a pipe or device is named, not read
     if detect_format(path) == "sumo-fcd":
         from ..sources.sumo import read_fcd
 
@@ -171,6 +173,22 @@ def _positive_float(text: str) -> float:
     return value
 
 
+MAX_RECORD_SECONDS = 1e6
+"""The longest ``record --duration`` [s] (11.6 days): at SUMO's 0.1 s step that is
+``Limits.max_steps`` (1e7) steps, the longest log a reader accepts."""
+
+
+def _duration(text: str) -> float:
+    """An argparse type: seconds to record, positive and at most :data:`MAX_RECORD_SECONDS`."""
+    value = _positive_float(text)
+    if value > MAX_RECORD_SECONDS:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is beyond the maximum of {MAX_RECORD_SECONDS:g} s (11.6 days); record "
+            "shorter runs"
+        )
+    return value
+
+
 def _count(minimum: int) -> Any:
     """An argparse type: an integer >= ``minimum``."""
 
@@ -215,7 +233,7 @@ def _add_record(subparsers: Any) -> None:
         required=True,
         help="shipped scenario (highway, onramp, grid), a folder or a .sumocfg",
     )
-    sumo.add_argument("--duration", type=_positive_float, required=True, help="seconds to record")
+    sumo.add_argument("--duration", type=_duration, required=True, help="seconds to record")
     sumo.add_argument("--seed", type=_seed, default=0, help="SUMO's --seed (default 0)")
     sumo.add_argument(
         "--step-length", type=_positive_float, default=0.1, help="simulation step [s] (0.1)"
@@ -241,9 +259,7 @@ def _add_record(subparsers: Any) -> None:
 
     highway = sources.add_parser("highway-env", help="run a highway-env environment")
     highway.add_argument("--env", default="highway-v0", help="env id (highway-v0, merge-v0...)")
-    highway.add_argument(
-        "--duration", type=_positive_float, required=True, help="seconds to record"
-    )
+    highway.add_argument("--duration", type=_duration, required=True, help="seconds to record")
     highway.add_argument("--seed", type=_seed, default=0, help="env.reset seed (default 0)")
     highway.add_argument("--vehicles", type=_count(0), default=None, help="config vehicles_count")
     highway.add_argument(

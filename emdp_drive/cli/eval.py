@@ -52,7 +52,7 @@ import numpy as np
 
 from .._atomic import atomic_write_bytes
 from ..egos import EGO_SELECTORS
-from ..errors import EmdpError
+from ..errors import ConfigError, EmdpError
 from ..evaluation.metrics import Check
 from ..evaluation.policies import REFERENCE_POLICIES
 from ..evaluation.report import Report, ScenarioResult
@@ -809,9 +809,12 @@ def write_report(
 # --------------------------------------------------------------------------------------------
 
 
-def _load_policy(spec: str, algo: str) -> Any:
+def _load_policy(spec: str, algo: str | None) -> Any:
     """A reference policy name, or a saved model with its task layout
-    (:func:`emdp_drive.layout.load_policy`)."""
+    (:func:`emdp_drive.layout.load_policy`); its warnings (no layout saved, ``--algo`` given
+    for a BC ``.pt``) are printed once each, one line, on stderr. ``algo`` None: not given."""
+    import warnings
+
     from ..layout import load_policy
 
     if spec in REFERENCE_POLICIES:
@@ -821,12 +824,18 @@ def _load_policy(spec: str, algo: str) -> Any:
             f"--policy {spec!r}: expected {', '.join(REFERENCE_POLICIES)}, a saved SB3 model "
             "(.zip) or a BC policy (.pt)"
         )
-    return load_policy(spec, algo)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UserWarning)
+        policy = load_policy(spec, algo)
+    for message in dict.fromkeys(str(w.message) for w in caught):
+        print(f"emdp-drive eval: warning: {' '.join(message.split())}", file=sys.stderr)
+    return policy
 
 
 def run_eval(args: argparse.Namespace) -> int:
     """Handler of ``emdp-drive eval``: evaluate, write the report, return the exit status."""
     try:
+        _check_report_folder(args.report)  # before the evaluation, not after it
         if getattr(args, "simulator", "emdp") == "sumo":
             from ..evaluation.live_sumo import evaluate_live
 
@@ -877,6 +886,25 @@ def run_eval(args: argparse.Namespace) -> int:
     print(report.summary())
     print(f"report: {paths['markdown']} and {paths['html']}; JUnit XML: {paths['junit']}")
     return EXIT_OK if report.passed else EXIT_FAILED
+
+
+def _check_report_folder(report: str) -> None:
+    """``--report`` must name a folder or a path where one can be made: not an existing file,
+    not below one."""
+    path = Path(report)
+    for ancestor in (path, *path.parents):
+        try:
+            if not ancestor.exists():
+                continue
+        except OSError as exc:
+            raise ConfigError(f"--report {report}: unusable path ({exc.strerror or exc})") from None
+        if not ancestor.is_dir():
+            what = "is a file" if ancestor == path else f"is below the file {ancestor}"
+            raise ConfigError(
+                f"--report {report}: {what}; --report names the output folder of the report "
+                "(e.g. --report out/)"
+            )
+        return
 
 
 def run_fidelity(args: argparse.Namespace) -> int:
@@ -935,7 +963,10 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--report", required=True, help="output folder of the report")
     parser.add_argument(
-        "--algo", default="ppo", choices=SB3_ALGORITHMS, help="SB3 class of a .zip model"
+        "--algo",
+        default=None,
+        choices=SB3_ALGORITHMS,
+        help="SB3 class of a .zip model (default ppo)",
     )
     parser.add_argument(
         "--action",

@@ -69,6 +69,8 @@ def run_gap(args: argparse.Namespace) -> int:
         print(f"emdp-drive gap: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     print(table.markdown())
+    for note in table.notes:
+        print(f"note: {note}")
     for row in table.rows:
         if row.termination.startswith("error"):
             print(

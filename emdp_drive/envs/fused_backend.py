@@ -10,6 +10,9 @@ and the :class:`~._fused.Scene` record the compiled functions read. The task hol
 
 from __future__ import annotations
 
+import os
+import sys
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -26,6 +29,32 @@ if TYPE_CHECKING:
 __all__ = ["FusedBackend"]
 
 
+_ANNOUNCED: list[bool] = []
+
+
+def _announce_compilation() -> None:
+    """One line on stderr, once per process, when the compiled step has no up-to-date cache
+    (numba's ``.nbi`` index files next to ``_fused.py`` or under ``NUMBA_CACHE_DIR``): the
+    first build takes minutes on 2 cores, later processes load it in about a second."""
+    if _ANNOUNCED:
+        return
+    _ANNOUNCED.append(True)
+    source = Path(_fused.__file__)
+    folders = [source.parent / "__pycache__"]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        folders.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    built = source.stat().st_mtime
+    for folder in folders:
+        if any(p.stat().st_mtime >= built for p in folder.rglob("_fused.*.nbi")):
+            return
+    print(
+        "emdp_drive: compiling the batched step once (a few minutes on 2 cores; later runs "
+        "load it from numba's cache)",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
 class FusedBackend:
     """The compiled step of one :class:`~emdp_drive.envs.task.DrivingTask` (see the module)."""
 
@@ -35,6 +64,7 @@ class FusedBackend:
         """Set up the compiled step of ``task``, writing observations into ``obs`` [B, F]
         float32 and the collision flags into ``collided`` [B] bool (the task's buffers, in
         place); ``ego_size`` [E, 2] is every episode's ego (length, width) [m]."""
+        _announce_compilation()
         self.task = task
         roles = task._fused_terms()
         assert roles is not None

@@ -153,6 +153,36 @@ def _warn_once(message: str) -> None:
         warnings.warn(message, UserWarning, stacklevel=4)
 
 
+_SLOT_BYTES_PER_VEHICLE = 6 * 8 + 1 + 8 * 8
+"""Bytes [B] one slot holds per replayed vehicle: the float64 state buffers and the valid mask,
+plus the simulator's per-slot copies (an estimate, on the high side)."""
+_SLOT_BYTES = 16 << 10
+"""Bytes [B] one slot holds whatever the log: observation, action, reward and episode state."""
+
+
+def _check_slot_memory(num_slots: Any, num_vehicles: int) -> None:
+    """Refuse, before anything is allocated, a slot count whose buffers cannot fit in this
+    machine's memory, naming the bytes it would need."""
+    try:
+        count = int(num_slots)
+    except (TypeError, ValueError, OverflowError):
+        return  # StitchedSim names the bad value
+    if count < 1:
+        return
+    need = count * (num_vehicles * _SLOT_BYTES_PER_VEHICLE + _SLOT_BYTES)
+    try:
+        memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, OSError, ValueError):  # not POSIX: a generous fixed bound
+        memory = 1 << 40
+    if need > memory:
+        raise ConfigError(
+            f"DrivingTask: num_slots (num_envs) = {count} with {num_vehicles} replayed "
+            f"vehicles needs about {need / 2**30:.3g} GiB ({need} bytes), more than this "
+            f"machine's {memory / 2**30:.3g} GiB of memory; use fewer envs (or shard them over "
+            "processes, see envs.sharded)"
+        )
+
+
 class DrivingTask:
     """The driving eMDP over B slots: demonstrations from logs, a bicycle kernel, terms, actions.
 
@@ -219,6 +249,7 @@ class DrivingTask:
         self.logs = _as_logs(logs)
         check_ego_spec(ego)
         self.demos = to_demonstrations(self.logs, ego=ego, window=window, stride=stride)
+        _check_slot_memory(num_slots, self.demos.unresponsive["x"].shape[2])
         dt = self.logs[0].dt
         if kernel is None:
             half = float(np.median(self.demos.episode_info["ego_length"])) / 2

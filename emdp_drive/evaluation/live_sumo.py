@@ -292,7 +292,7 @@ class _Job:
     run: LiveRun
     policy: bytes  # pickled policy, or a LIVE_POLICIES name / model path as text
     policy_kind: str  # "pickle", "name" or "path"
-    algo: str
+    algo: str | None
     action: str
     observation: ObservationConfig | None
     steps_per_action: int
@@ -317,9 +317,13 @@ def _build_actor(job: _Job, task: LiveTask) -> Any:
     if job.policy_kind == "pickle":
         policy = pickle.loads(job.policy)
     elif job.policy_kind == "path":
+        import warnings
+
         from ..layout import load_policy
 
-        policy = load_policy(job.policy.decode(), job.algo)
+        with warnings.catch_warnings():  # the parent warned once when it read the layout
+            warnings.simplefilter("ignore", UserWarning)
+            policy = load_policy(job.policy.decode(), job.algo)
     else:
         name = job.policy.decode()
         if name == "idm":
@@ -737,7 +741,7 @@ def evaluate_live(
     terminate_on_collision: bool = True,
     keep_rollouts: bool = True,
     progress: bool = False,
-    algo: str = "ppo",
+    algo: str | None = None,
     _fault: str | None = None,
 ) -> Report:
     """Run ``policy`` closed loop in live SUMO on every scenario (module docstring).
@@ -755,7 +759,7 @@ def evaluate_live(
         action, observation, steps_per_action, kernel_params, meta_actions, ttc_horizon,
         terminate_on_collision, keep_rollouts, progress: as in
             :func:`~emdp_drive.evaluation.evaluate`.
-        algo: the SB3 class of a ``.zip`` policy path.
+        algo: the SB3 class of a ``.zip`` policy path (None: ``"ppo"``).
 
     Every scenario is checked before any SUMO starts (:func:`live_run_of`), so bad input
     raises :class:`ConfigError`; what fails once SUMO runs fails that scenario only.

@@ -60,7 +60,7 @@ def _run_emdp(
     if isinstance(policy, (str, os.PathLike)) and Path(policy).suffix in (".zip", ".pt"):
         from ..layout import load_policy
 
-        policy = load_policy(policy, options.pop("algo", "ppo"))
+        policy = load_policy(policy, options.pop("algo", None))
     elif policy == "idm":
         from ..baselines.reference import IDMPolicy
         from ..envs.task import DrivingTask
@@ -146,6 +146,8 @@ class GapTable:
         bounds: scenario -> (K_bar [m], bound).
         gamma, transition_lipschitz: the bound's settings.
         simulators: the simulators run, ``emdp`` first.
+        notes: lines for the reader, e.g. which policies drove the same path in a scenario
+            (their rows are then equal by construction).
     """
 
     rows: tuple[GapRow, ...]
@@ -351,6 +353,9 @@ def replay_gap(
         k_bar = one_step_divergence(scenario.sub_log()).k_bar
         bounds[scenario.name] = (k_bar, value_error_bound(gamma, 1.0, k_bar, transition_lipschitz))
     rows = []
+    paths: dict[
+        tuple[str, str], dict[str, np.ndarray]
+    ] = {}  # (simulator, scenario) -> label -> ego
     for label, policy in policies.items():
         for simulator in names:
             report = SIMULATORS[simulator](
@@ -361,6 +366,8 @@ def replay_gap(
                 **options,
             )
             for scenario, result in zip(scenarios, report.results, strict=True):
+                if result.rollout is not None:
+                    paths.setdefault((simulator, scenario.name), {})[label] = result.rollout.ego
                 value = (
                     float(discounted_return(result.rollout, gamma)[0])
                     if result.rollout is not None
@@ -383,4 +390,32 @@ def replay_gap(
         gamma=gamma,
         transition_lipschitz=transition_lipschitz,
         simulators=tuple(names),
+        notes=_same_path_notes(paths),
     )
+
+
+def _same_path_notes(paths: Mapping[tuple[str, str], Mapping[str, np.ndarray]]) -> list[str]:
+    """A line for each scenario and simulator in which two policies drove the same path (poses
+    within 1 mm), so identical rows read as what they are, not as a bug. The usual case: the
+    default IDM (``desired_speed="hold"``) is constant velocity until a leader in its lane
+    makes it brake, and an ego entering at its insertion speed, behind the traffic it will
+    never catch, meets none."""
+    notes = []
+    for (simulator, scenario), by_label in paths.items():
+        labels = list(by_label)
+        for i, first in enumerate(labels):
+            same = [
+                other
+                for other in labels[i + 1 :]
+                if by_label[other].shape == by_label[first].shape
+                and np.allclose(by_label[other], by_label[first], rtol=0.0, atol=1e-3)
+            ]
+            if same:
+                names = ", ".join(repr(label) for label in [first, *same])
+                hint = (
+                    " (IDM keeps its speed unless a leader makes it brake: none did)"
+                    if any("idm" in label.lower() for label in [first, *same])
+                    else ""
+                )
+                notes.append(f"{scenario} ({simulator}): {names} drove the same path{hint}")
+    return notes

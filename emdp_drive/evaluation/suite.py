@@ -39,7 +39,7 @@ class Scenario:
     """
 
     name: str
-    log: DrivingLog
+    log: DrivingLog = field(repr=False)
     ego: str | int | None = None
     start: float | None = None
     end: float | None = None

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError, where
+from ..limits import DEFAULT_LIMITS
 from ..road import RoadGeometry
 from ._stream import open_maybe_gzip
 
@@ -117,7 +118,7 @@ def check_values(
     if bad.any():
         index = int(np.flatnonzero(bad.ravel())[0])
         raise LogFormatError(
-            f"{where(source, field)}{locate(index)}: {values.ravel()[index]!r} is non-finite or "
+            f"{where(source, field)}{locate(index)}: {float(values.ravel()[index])} is non-finite or "
             f"beyond ±{limit:g}; {fix}"
         )
 
@@ -151,7 +152,7 @@ def grid_steps(
     if off.any():
         index = int(np.flatnonzero(off)[0])
         raise LogFormatError(
-            f"{where(source, field)}{locate(index)}: time {times[index]!r} is not on the grid "
+            f"{where(source, field)}{locate(index)}: time {float(times[index])} is not on the grid "
             f"t0 + k*{dt:g} s; the file mixes sampling rates or is corrupt"
         )
     if int(step.max()) >= 10_000_000:
@@ -245,7 +246,16 @@ def read_csv_columns(
             raise LogFormatError(
                 f"{where(source, lower[name], line)}empty cell; every row needs {name}; {fix}"
             )
-        if name in text:  # via a dictionary: no Python object per row
+        if name in text:
+            longest = pc.max(pc.utf8_length(column)).as_py() or 0
+            if longest > DEFAULT_LIMITS.max_id_length:
+                lengths = pc.utf8_length(column).to_numpy(zero_copy_only=False)
+                row = int(np.flatnonzero(np.nan_to_num(lengths.astype(float)) == longest)[0])
+                raise LogFormatError(
+                    f"{where(source, lower[name], int(lines[row]))}a cell of {longest} characters, "
+                    f"beyond Limits.max_id_length={DEFAULT_LIMITS.max_id_length}; {fix}"
+                )
+            # via a dictionary: no Python object per row
             encoded = column.fill_null("").combine_chunks().dictionary_encode()
             words = np.asarray(encoded.dictionary.to_pylist() or [""], dtype=object)
             out[name] = words[encoded.indices.to_numpy(zero_copy_only=False)]

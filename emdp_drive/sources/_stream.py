@@ -7,44 +7,29 @@ calls the handlers per element, so memory is bounded by what the handlers keep.
 
 from __future__ import annotations
 
-import gzip
-import io
 import os
 import zlib
 from collections.abc import Callable
-from pathlib import Path
-from typing import IO
 from xml.parsers import expat
 
 import numpy as np
 
+from .._stream import (  # noqa: F401  (the bounded reading layer, re-exported for the readers)
+    GZIP_MAGIC,
+    check_input_file,
+    open_maybe_gzip,
+    parse_json,
+    read_bounded,
+    text_stream,
+)
 from ..errors import LogFormatError, where
+from ..limits import DEFAULT_LIMITS, Limits
 
 CHUNK_BYTES = 1 << 20
 """Bytes handed to expat per call [B]."""
 
-GZIP_MAGIC = b"\x1f\x8b"
-
 StartHandler = Callable[[str, dict[str, str], int], None]
 EndHandler = Callable[[str, int], None]
-
-
-def open_maybe_gzip(path: str | os.PathLike[str]) -> IO[bytes]:
-    """Open ``path`` for binary reading, transparently gunzipping when it starts with the gzip
-    magic bytes (whatever its suffix). Missing files raise :class:`LogFormatError`. Closing the
-    returned handle (use ``with``) closes the file on disk too."""
-    path = Path(path)
-    try:
-        with path.open("rb") as probe:
-            magic = probe.read(2)
-        if magic == GZIP_MAGIC:
-            # by file name, not ``fileobj=``: a GzipFile closes only a file it opened itself
-            return gzip.GzipFile(filename=path, mode="rb")  # type: ignore[return-value]
-        return path.open("rb")
-    except FileNotFoundError:
-        raise LogFormatError(f"{path}: no such file; check the path") from None
-    except OSError as exc:
-        raise LogFormatError(f"{path}: cannot open ({exc.strerror or exc})") from None
 
 
 def stream_xml(
@@ -55,6 +40,7 @@ def stream_xml(
     what: str,
     on_chunk: Callable[[int], None] | None = None,
     text: Callable[[str], None] | None = None,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> int:
     """Parse ``path`` (plain or gzipped XML) with expat, calling ``start(name, attrs, line)`` and
     ``end(name, line)`` per element, and ``text(data)`` with character data when given (expat
@@ -84,7 +70,7 @@ def stream_xml(
 
         parser.EndElementHandler = on_end
 
-    handle = open_maybe_gzip(path)
+    handle = open_maybe_gzip(path, limits=limits, what=what)
     at_end = False
     with handle:
         try:
@@ -176,8 +162,3 @@ def scatter(
 def as_buffer(data: object, dtype: type) -> np.ndarray:
     """A NumPy view of an ``array.array`` (or any buffer) without copying."""
     return np.frombuffer(memoryview(data), dtype=dtype)  # type: ignore[arg-type]
-
-
-def text_stream(path: str | os.PathLike[str]) -> io.TextIOWrapper:
-    """Open ``path`` (plain or gzipped) as UTF-8 text with universal newlines."""
-    return io.TextIOWrapper(open_maybe_gzip(path), encoding="utf-8", newline="")

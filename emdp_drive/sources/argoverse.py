@@ -208,7 +208,7 @@ def _scenario(
     if bad.any():
         index = int(np.flatnonzero(bad)[0])
         raise LogFormatError(
-            f"{where(source, 'timestep')}row {index}: {timestep[index]!r} is not a step index "
+            f"{where(source, 'timestep')}row {index}: {timestep[index]} is not a step index "
             f"(0, 1, 2...); {_FIX}"
         )
     track = _text(table, "track_id", source)
@@ -225,7 +225,7 @@ def _scenario(
     if repeated.size:
         index = int(repeated[0])
         raise LogFormatError(
-            f"{where(source, 'track_id')}row {index}: track {ids[column[index]]!r} appears twice "
+            f"{where(source, 'track_id')}row {index}: track {str(ids[column[index]])!r} appears twice "
             f"at timestep {step[index]}; keep one row per track and step"
         )
     types = _text(table, "object_type", source, default="vehicle")

@@ -453,7 +453,7 @@ def read_commonroad(
     if repeated.size:
         row = int(picked[repeated[0]])
         raise LogFormatError(
-            f"{where(source, 'time', int(lines[row]))}obstacle {ids[column[row]]!r} has two states "
+            f"{where(source, 'time', int(lines[row]))}obstacle {str(ids[column[row]])!r} has two states "
             f"at time step {int(times[row])}; keep one state per step"
         )
     speed = np.where(static[column], 0.0, values["velocity"])

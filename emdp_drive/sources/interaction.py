@@ -320,7 +320,7 @@ def _case(
     if repeated.size:
         i = int(repeated[0])
         raise LogFormatError(
-            f"{where(source, 'track_id')}{locate(rows[i])}: track {ids[column[i]]!r} appears twice "
+            f"{where(source, 'track_id')}{locate(rows[i])}: track {str(ids[column[i]])!r} appears twice "
             f"at timestamp_ms={pick['timestamp_ms'][i]:g}; keep one row per track and frame"
         )
     raw_types = [str(pick["agent_type"][i]).strip().lower() for i in first[order]]

@@ -3,8 +3,8 @@ prints (vehicles, duration, step, lane changes, ego candidates)."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
 import os
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np

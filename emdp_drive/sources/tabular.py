@@ -43,6 +43,7 @@ import base64
 import csv
 import hashlib
 import json
+import math
 import os
 import zlib
 from array import array
@@ -56,7 +57,14 @@ from .._atomic import atomic_write
 from ..errors import ConfigError, EmdpError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import AGENT_TYPES, DrivingLog
-from ._stream import as_buffer, scatter, text_stream
+from ._stream import (
+    as_buffer,
+    check_input_file,
+    parse_json,
+    read_bounded,
+    scatter,
+    text_stream,
+)
 
 __all__ = ["COLUMNS", "csv_sidecar", "read_csv", "read_parquet", "read_table", "write_table"]
 
@@ -125,17 +133,19 @@ def read_csv(
     header: dict[str, Any] = {}
     columns = {name: array("d") for name in _NUMERIC}
     row_lines = array("q")
-    ids: list[str] = []
+    codes = array("q")  # the vehicle of every row, as an index into names_seen
+    names_seen: dict[str, int] = {}
+    times_seen: set[float] = set()
     kinds: list[str] = []
     bounds = {name: limits.value_limit(name) for name in _NUMERIC}
     try:
-        with text_stream(path) as handle:
+        with text_stream(path, limits=limits, what="a CSV log") as handle:
             line_no = 0
             first = handle.readline()
             line_no += 1
             while first.startswith("#"):
                 if first.startswith(_HEADER_PREFIX):
-                    header = _parse_header(first[len(_HEADER_PREFIX) :], source, line_no)
+                    header = _parse_header(first[len(_HEADER_PREFIX) :], source, line_no, limits)
                 first = handle.readline()
                 line_no += 1
             if not first.strip():
@@ -144,7 +154,7 @@ def read_csv(
                     f"columns {', '.join(COLUMNS)}"
                 )
             if not header:
-                header = _sidecar_header(path)
+                header = _sidecar_header(path, limits)
             names = next(csv.reader([first]))
             names = [name.strip() for name in names]
             missing = [name for name in COLUMNS if name not in names]
@@ -191,10 +201,18 @@ def read_csv(
                         f"{where(source, 'id', line)}vehicle id of {len(vehicle_id)} characters, "
                         f"beyond Limits.max_id_length={limits.max_id_length}"
                     )
-                ids.append(vehicle_id)
+                code = names_seen.setdefault(vehicle_id, len(names_seen))
+                codes.append(code)
+                times_seen.add(columns["t"][-1])
                 if type_index is not None:
                     kinds.append(row[type_index].strip())
                 row_lines.append(line)
+                # while streaming: more rows than (time, id) pairs means a repeated pair, and
+                # the grid limits hold for the distinct times and ids seen so far
+                if len(codes) > len(times_seen) * len(names_seen):
+                    _streamed_duplicate(source, columns["t"], codes, row_lines, names_seen)
+                if len(names_seen) > limits.max_vehicles or len(times_seen) > limits.max_steps:
+                    limits.check_grid(source, len(times_seen), len(names_seen))
     except UnicodeDecodeError as exc:
         raise LogFormatError(
             f"{source}: not UTF-8 text ({exc.reason} at byte {exc.start}); save the CSV as UTF-8"
@@ -206,10 +224,11 @@ def read_csv(
             f"{source}: unreadable or truncated ({exc}); re-write the file"
         ) from None
     arrays = {name: as_buffer(columns[name], np.float64) for name in _NUMERIC}
+    vehicle_names = np.asarray(list(names_seen) or [""], dtype=object)
     return _build(
         source,
         arrays,
-        np.asarray(ids, dtype=object),
+        vehicle_names[as_buffer(codes, np.int64)],
         as_buffer(row_lines, np.int64),
         header,
         dt,
@@ -239,8 +258,7 @@ def read_parquet(
         import pyarrow.parquet as pq
     except ImportError:
         raise ConfigError("reading Parquet needs pyarrow: `pip install emdp_drive[data]`") from None
-    if not Path(path).exists():
-        raise LogFormatError(f"{source}: no such file; check the path")
+    check_input_file(path, "a Parquet log")
     try:
         footer = pq.ParquetFile(path).metadata
         rows = footer.num_rows
@@ -285,7 +303,9 @@ def _parquet_log(
     header: dict[str, Any] = {}
     schema_meta = table.schema.metadata or {}
     if _PARQUET_KEY in schema_meta:
-        header = _parse_header(schema_meta[_PARQUET_KEY].decode("utf-8", "replace"), source, None)
+        header = _parse_header(
+            schema_meta[_PARQUET_KEY].decode("utf-8", "replace"), source, None, limits
+        )
     missing = [name for name in COLUMNS if name not in table.column_names]
     if missing:
         raise LogFormatError(
@@ -363,33 +383,45 @@ def _digest(header: Mapping[str, Any], values: Mapping[str, np.ndarray]) -> str:
     return digest.hexdigest()
 
 
-def _parse_header(text: str, source: str, line: int | None) -> dict[str, Any]:
-    try:
-        header = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise LogFormatError(
-            f"{where(source, 'emdp_drive header', line)}not valid JSON ({exc.msg}); delete the "
-            "line or repair it"
-        ) from None
+_HEADER_FIX = "repair or delete the emdp_drive header (the '# emdp_drive:' line or the sidecar)"
+_SIDECAR_BYTES = 1 << 20
+"""Bytes a CSV sidecar may hold [B] (ours are a few hundred)."""
+
+
+def _parse_header(
+    text: str, source: str, line: int | None, limits: Limits = DEFAULT_LIMITS
+) -> dict[str, Any]:
+    header = parse_json(text, source, "emdp_drive header", _HEADER_FIX, limits=limits, line=line)
     if not isinstance(header, dict):
         raise LogFormatError(f"{where(source, 'emdp_drive header', line)}must be a JSON object")
     return header
 
 
-def _sidecar_header(path: str | os.PathLike[str]) -> dict[str, Any]:
+def _sidecar_header(
+    path: str | os.PathLike[str], limits: Limits = DEFAULT_LIMITS
+) -> dict[str, Any]:
     """The header in :func:`csv_sidecar` of ``path``, or ``{}`` when there is none."""
     try:
         candidates = [csv_sidecar(path)]
         if Path(path).suffix.lower() == ".gz":  # gzipped by hand after writing: log.csv.json
             candidates.append(csv_sidecar(Path(path).with_suffix("")))
-    except TypeError:
+    except (TypeError, ValueError):
         return {}
     for sidecar in candidates:
         try:
-            text = sidecar.read_text(encoding="utf-8")
-        except (OSError, ValueError):
+            if not sidecar.exists():
+                continue
+        except (OSError, ValueError):  # e.g. a name too long once ".json" is appended
             continue
-        return _parse_header(text, str(sidecar), None)
+        data = read_bounded(sidecar, _SIDECAR_BYTES, "CSV sidecar (emdp_drive header JSON)")
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise LogFormatError(
+                f"{where(str(sidecar), 'emdp_drive header')}not UTF-8 text ({exc.reason} at byte "
+                f"{exc.start}); {_HEADER_FIX}"
+            ) from None
+        return _parse_header(text, str(sidecar), None, limits)
     return {}
 
 
@@ -398,12 +430,37 @@ def _header_number(header: Mapping[str, Any], key: str, source: str) -> float | 
     if key not in header or header[key] is None:
         return None
     value = header[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+    number = None
+    if not isinstance(value, bool) and isinstance(value, (int, float)):
+        try:
+            number = float(value)
+        except OverflowError:
+            number = None
+    if number is None or not math.isfinite(number):
+        shown = value if not isinstance(value, (str, list, dict)) else repr(value)[:40]
         raise LogFormatError(
-            f"{where(source, 'emdp_drive header')}{key}={value!r} is not a finite number; "
+            f"{where(source, 'emdp_drive header')}{key}={shown} is not a finite number; "
             "repair or delete the header line"
         )
-    return float(value)
+    return number
+
+
+def _streamed_duplicate(
+    source: str, times: array, codes: array, lines: array, names: Mapping[str, int]
+) -> None:
+    """Raise the error of the first repeated (time, id) among the rows read so far."""
+    time = np.frombuffer(memoryview(times), np.float64)
+    code = np.frombuffer(memoryview(codes), np.int64)
+    order = np.lexsort((code, time))
+    same = (time[order[1:]] == time[order[:-1]]) & (code[order[1:]] == code[order[:-1]])
+    first = int(np.flatnonzero(same)[0])
+    earlier, later = sorted((int(order[first]), int(order[first + 1])))
+    name = next(key for key, value in names.items() if value == code[later])
+    raise LogFormatError(
+        f"{where(source, 'id')}line {int(lines[later])}: vehicle {name!r} appears twice at "
+        f"t={float(time[later]):g} s (also line {int(lines[earlier])}); keep one row per vehicle "
+        "and step"
+    )
 
 
 def _build(
@@ -536,7 +593,7 @@ def _column_kinds(
     if unknown.any():
         i = int(np.flatnonzero(unknown)[0])
         raise LogFormatError(
-            f"{where(source, _TYPE_COLUMN)}{at(i)}: {kinds[i][:40]!r} is not an agent type; "
+            f"{where(source, _TYPE_COLUMN)}{at(i)}: {str(kinds[i])[:40]!r} is not an agent type; "
             f"write one of {', '.join(AGENT_TYPES)} (or drop the column: all vehicles)"
         )
     per_column = np.full(num_columns, "vehicle", dtype=kinds.dtype)
@@ -545,8 +602,8 @@ def _column_kinds(
     if differ.any():
         i = int(np.flatnonzero(differ)[0])
         raise LogFormatError(
-            f"{where(source, _TYPE_COLUMN)}{at(i)}: agent_type {kinds[i]!r} differs from "
-            f"{per_column[column[i]]!r} on the id's earlier rows; give each id one type"
+            f"{where(source, _TYPE_COLUMN)}{at(i)}: agent_type {str(kinds[i])!r} differs from "
+            f"{str(per_column[column[i]])!r} on the id's earlier rows; give each id one type"
         )
     return per_column
 

@@ -44,7 +44,6 @@ parameter for other layouts. Lanes carry no width in WOMD: every lane gets ``lan
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
@@ -53,6 +52,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError, where
+from ..limits import DEFAULT_LIMITS
 from ..log_replay import AGENT_TYPES, DrivingLog
 from ._dataset import (
     COORDINATE_LIMIT,
@@ -64,7 +64,7 @@ from ._dataset import (
     lanes_to_road,
     unique_ids,
 )
-from ._stream import open_maybe_gzip
+from ._stream import open_maybe_gzip, parse_json
 
 __all__ = ["WAYMO_DT", "read_waymo_json", "scenario_to_log"]
 
@@ -262,17 +262,7 @@ def _load_json(path: str | os.PathLike[str], source: str) -> Any:
         ) from None
     except (EOFError, OSError) as exc:
         raise LogFormatError(f"{source}: unreadable or truncated ({exc}); re-write it") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise LogFormatError(
-            f"{where(source, None, exc.lineno)}not valid JSON ({exc.msg}, column {exc.colno}); "
-            f"the file is cut or corrupt; {_FIX}"
-        ) from None
-    except RecursionError:
-        raise LogFormatError(f"{source}: JSON nested too deeply; {_FIX}") from None
-    except ValueError as exc:  # e.g. an integer beyond Python's digit limit
-        raise LogFormatError(f"{source}: unreadable JSON ({exc}); {_FIX}") from None
+    return parse_json(text, source, None, f"the file is cut or corrupt; {_FIX}")
 
 
 def _index(value: Any, count: int, source: str, field: str) -> int | None:
@@ -316,7 +306,7 @@ def _track(item: Any, index: int, source: str, heading_unit: str) -> dict[str, A
         if bad.any():
             t = int(np.flatnonzero(bad)[0])
             raise LogFormatError(
-                f"{where(source, f'{label}.{name}[{t}]')}value {values[t]!r} is non-finite or "
+                f"{where(source, f'{label}.{name}[{t}]')}value {float(values[t])} is non-finite or "
                 f"beyond ±{limit:g} at a valid step; fix it or mark the step invalid"
             )
     sizes = []
@@ -334,7 +324,14 @@ def _track(item: Any, index: int, source: str, heading_unit: str) -> dict[str, A
         sizes.append(float(value))
     raw_id = item.get("id", index)
     if not isinstance(raw_id, (str, int)) or isinstance(raw_id, bool):
-        raise LogFormatError(f"{where(source, f'{label}.id')}{raw_id!r} is not a track id; {_FIX}")
+        raise LogFormatError(
+            f"{where(source, f'{label}.id')}{str(raw_id)[:40]!r} is not a track id; {_FIX}"
+        )
+    if len(str(raw_id)) > DEFAULT_LIMITS.max_id_length:
+        raise LogFormatError(
+            f"{where(source, f'{label}.id')}a track id of {len(str(raw_id))} characters, beyond "
+            f"Limits.max_id_length={DEFAULT_LIMITS.max_id_length}; {_FIX}"
+        )
     return {
         "id": str(raw_id),
         "kind": agent_kind(item.get("type", "vehicle")),

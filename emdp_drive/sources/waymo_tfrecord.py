@@ -41,7 +41,6 @@ import contextlib
 import os
 import struct
 from collections.abc import Collection, Iterator
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -49,6 +48,7 @@ import numpy as np
 from ..errors import ConfigError, LogFormatError
 from ..log_replay import DrivingLog
 from ._dataset import DEFAULT_LANE_WIDTH
+from ._stream import check_input_file
 from .waymo import WAYMO_DT, scenario_to_log
 
 __all__ = ["iter_records", "looks_like_tfrecord", "read_waymo_tfrecord"]
@@ -108,6 +108,7 @@ def looks_like_tfrecord(head: bytes) -> bool:
 def iter_records(path: str | os.PathLike[str], *, verify: bool = True) -> Iterator[bytes]:
     """The data of every record of the TFRecord file ``path``, checksums checked (``verify``)."""
     source = str(path)
+    check_input_file(path, "a Waymo TFRecord shard")
     with open(path, "rb") as stream:
         index, offset = 0, 0
         while True:
@@ -211,6 +212,19 @@ def _signed(value: int) -> int:
     return value - (1 << 64) if value >= 1 << 63 else value
 
 
+def _check_wire(number: int, wire: int, expected: dict[int, int], message: str) -> None:
+    """A known field must come with its wire type: a mismatch is damage, never skipped."""
+    want = expected.get(number)
+    if want is not None and wire != want:
+        raise _Malformed(f"{message} field {number} has wire type {wire}, expected {want}")
+
+
+_TRACK_WIRES = {1: 0, 2: 0, 3: 2}
+_FEATURE_WIRES = {1: 0, **{number: 2 for number in _MAP_KINDS}}
+_SCENARIO_WIRES = {2: 2, 5: 2, 6: 0, 8: 2, 11: 2}
+_STATE_WIRES = {11: 0}
+
+
 def _repeated_varints(wire: int, value: Any) -> list[int]:
     """A repeated integer field's values: packed (wire type 2) or one per field."""
     if wire == 0:
@@ -226,6 +240,7 @@ def _state(buf: bytes) -> tuple[float, float, float, float, float, float, float,
     x = y = length = width = heading = vx = vy = 0.0
     valid = False
     for number, wire, value in _fields(buf):
+        _check_wire(number, wire, _STATE_WIRES, "ObjectState")
         if number == 2:
             x = _double(wire, value, "ObjectState.center_x")
         elif number == 3:
@@ -248,6 +263,7 @@ def _state(buf: bytes) -> tuple[float, float, float, float, float, float, float,
 def _track(buf: bytes) -> dict[str, Any]:
     track_id, kind, states = 0, 0, []
     for number, wire, value in _fields(buf):
+        _check_wire(number, wire, _TRACK_WIRES, "Track")
         if number == 1 and wire == 0:
             track_id = _signed(value)
         elif number == 2 and wire == 0:
@@ -289,6 +305,7 @@ def _points(buf: bytes) -> list[dict[str, float]]:
 def _map_feature(buf: bytes) -> dict[str, Any]:
     feature: dict[str, Any] = {"id": 0, "type": "unknown"}
     for number, wire, value in _fields(buf):
+        _check_wire(number, wire, _FEATURE_WIRES, "MapFeature")
         if number == 1 and wire == 0:
             feature["id"] = _signed(value)
         elif number in _MAP_KINDS and wire == 2:
@@ -303,6 +320,7 @@ def _scenario(buf: bytes) -> dict[str, Any]:
     scenario: dict[str, Any] = {"objects": [], "roads": []}
     meta: dict[str, Any] = {"tracks_to_predict": [], "objects_of_interest": []}
     for number, wire, value in _fields(buf):
+        _check_wire(number, wire, _SCENARIO_WIRES, "Scenario")
         if number == 2 and wire == 2:
             scenario["objects"].append(_track(value))
         elif number == 5 and wire == 2:
@@ -336,8 +354,7 @@ def read_waymo_tfrecord(
     file order; ``scenarios`` keeps only those ids. ``verify`` checks the records' CRC-32C.
     The other options are :func:`~emdp_drive.sources.waymo.read_waymo_json`'s."""
     source = str(path)
-    if not Path(path).is_file():
-        raise LogFormatError(f"{source}: no such file")
+    check_input_file(path, "a Waymo TFRecord shard")
     wanted = None if scenarios is None else {str(s) for s in scenarios}
     logs = []
     # closed as soon as a record is refused, not whenever the generator is collected
