@@ -46,6 +46,8 @@ __all__ = [
 ArrayTree = Mapping[str, np.ndarray]
 
 TERMINATION_PENALTY = "termination_penalty"
+PENALTY_RULES = ("last", "held")
+"""How :meth:`StitchedSim.termination_penalty` charges the skipped steps of a terminated episode."""
 """Name of the reward term that charges a terminated episode for the steps it skipped."""
 
 
@@ -600,9 +602,12 @@ class StitchedSim:
 
     ``penalize_termination`` (on by default when there are termination terms): eMDP rewards
     are minus distances, so an episode that a termination term ends early would simply stop
-    paying them, and crashing would pay. A terminated slot is therefore charged the reward of
-    its last step once for every step it skipped (``r * steps_left``), reported as the reward
-    term ``"termination_penalty"``. Turn it off when rewards can be positive.
+    paying them, and crashing would pay. A terminated slot is therefore charged for every step
+    it skipped (:meth:`termination_penalty`), reported as the reward term
+    ``"termination_penalty"``: with ``penalty="last"`` (the default) its last reward again,
+    with ``"held"`` the log distance between its state held where it ended and the expert at
+    each skipped step, so that ending early near an expert who then moves away costs exactly as
+    much as standing still. Turn it off when rewards can be positive.
 
     The transitions handed to the terms gather the expert's state lazily: ``_expert_rows``
     ``[E * T, R]`` is ``demos.responsive`` viewed as rows (row ``e * T + t``), and each step
@@ -619,7 +624,13 @@ class StitchedSim:
         termination_terms: Sequence[TerminationTerm] = (),
         seed: int | np.random.SeedSequence | None = None,
         penalize_termination: bool = True,
+        penalty: str = "last",
     ) -> None:
+        if penalty not in PENALTY_RULES:
+            raise ConfigError(
+                f"StitchedSim: 'penalty' must be one of {', '.join(PENALTY_RULES)}, got {penalty!r}"
+            )
+        self.penalty = penalty
         if not isinstance(demos, Demonstrations):
             raise ConfigError(
                 f"StitchedSim: 'demos' must be Demonstrations, got {type(demos).__name__}"
@@ -862,6 +873,46 @@ class StitchedSim:
         """``[B, R]`` the expert's responsive state at each slot's current step."""
         return np.take(self._expert_rows, self._expert_index(), axis=0)
 
+    def termination_penalty(
+        self, terminated: np.ndarray, reward_terms: Mapping[str, np.ndarray]
+    ) -> np.ndarray:
+        """``[B]`` what the rest of an episode that a termination ended is charged, for every
+        step it skipped (0 for slots not terminated): with ``penalty="last"`` every reward term
+        at its last value; with ``"held"`` each :class:`LogDistance` term between the
+        responsive state held where it ended and the expert's state at that step (every other
+        term at its last value: its future is unknown). Read after :meth:`step` has advanced
+        ``responsive`` and ``step_index``; the one rule of the NumPy and the compiled steps and
+        of the games (``docs/training.md``)."""
+        penalty = np.zeros(self.num_slots, np.float64)
+        steps_left = self.demos.lengths[self.episode] - 1 - self.step_index
+        slots = np.flatnonzero(np.asarray(terminated, bool) & (steps_left > 0))
+        if slots.size == 0:
+            return penalty
+        left = steps_left[slots]
+        if self.penalty == "last":
+            for term in self.reward_terms:
+                penalty[slots] += np.asarray(reward_terms[term.name], np.float64)[slots] * left
+            return penalty
+        # every skipped (slot, step) pair: slot b held at its last state against the expert at
+        # steps t + 1 .. length - 1 of its episode
+        owner = np.repeat(np.arange(slots.size), left)
+        first = np.cumsum(left) - left
+        later = self.step_index[slots][owner] + 1 + (np.arange(owner.size) - first[owner])
+        episode = self.episode[slots][owner]
+        for term in self.reward_terms:
+            if isinstance(term, LogDistance):
+                # only the weighted components are gathered (a game state may hold hundreds)
+                keep = term._keep
+                if keep is None:
+                    keep = np.arange(self.demos.responsive.shape[-1])
+                held = self.responsive[slots][:, keep][owner]
+                expert = self.demos.responsive[episode[:, None], later[:, None], keep[None, :]]
+                cost = term.scale * term._kept_distance(held, expert)
+                penalty[slots] -= np.bincount(owner, weights=cost, minlength=slots.size)
+            else:
+                penalty[slots] += np.asarray(reward_terms[term.name], np.float64)[slots] * left
+        return penalty
+
     def end_episodes(self, mask: np.ndarray) -> None:
         """Mark the slots in ``mask`` [B] bool as finished (they must be reset before stepping),
         for a caller whose own terms ended them after a compiled step."""
@@ -973,7 +1024,7 @@ class StitchedSim:
         if active_mask is not None:
             truncated &= active_mask
         if self.penalize_termination:
-            penalty = np.where(terminated, reward * steps_left, 0.0)
+            penalty = self.termination_penalty(terminated, reward_terms)
             reward_terms[TERMINATION_PENALTY] = penalty
             reward = reward + penalty
         self._needs_reset |= terminated | truncated

@@ -74,7 +74,7 @@ class Limits:
     max_decompressed_bytes: int = 4 << 30
     max_line_length: int = 1_000_000
     max_json_depth: int = 64
-    max_json_number_length: int = 100
+    max_json_number_length: int = 1_000
 
     def __post_init__(self) -> None:
         for item in fields(self):

@@ -177,7 +177,8 @@ class Bonus:
         return np.full(transition.responsive.shape[0], 0.5)
 
 
-def test_terms_are_named_summed_and_terminate():
+@pytest.mark.parametrize("rule", ["last", "held"])
+def test_terms_are_named_summed_and_terminate(rule):
     demos = make_demos(lengths=(10, 10))
     sim = StitchedSim(
         demos,
@@ -185,15 +186,23 @@ def test_terms_are_named_summed_and_terminate():
         num_slots=2,
         reward_terms=(LogDistance(), Bonus()),
         termination_terms=(Flag(),),
+        penalty=rule,
     )
     sim.reset(episode=0, start=0)
     result = sim.step(np.array([[100.0, 0.0], [0.0, 0.0]]))
     step_reward = result.reward_terms["log_distance"] + 0.5
     assert result.termination_terms["far"].tolist() == [True, False]
     assert result.terminated.tolist() == [True, False]
-    # the terminated slot pays its last reward for each of the 8 steps it skipped (10 - 1 - 1)
-    np.testing.assert_allclose(result.reward_terms["termination_penalty"], [8 * step_reward[0], 0])
-    np.testing.assert_allclose(result.reward, [9 * step_reward[0], step_reward[1]])
+    # the terminated slot pays for each of the 8 steps it skipped (10 - 1 - 1): "last" its last
+    # reward; "held" its held state's distance to the expert at that step and the bonus again
+    held = sim.responsive[0]
+    future = demos.responsive[0, 2:10]
+    if rule == "last":
+        expected = 8 * step_reward[0]
+    else:
+        expected = -np.linalg.norm(future - held, axis=1).sum() + 8 * 0.5
+    np.testing.assert_allclose(result.reward_terms["termination_penalty"], [expected, 0])
+    np.testing.assert_allclose(result.reward, [step_reward[0] + expected, step_reward[1]])
     plain = StitchedSim(
         demos,
         ShiftKernel(),
@@ -208,6 +217,53 @@ def test_terms_are_named_summed_and_terminate():
     assert "termination_penalty" not in unpenalised.reward_terms
     with pytest.raises(ConfigError, match="unique"):
         StitchedSim(demos, ShiftKernel(), reward_terms=(Bonus(), Bonus()))
+
+
+class EndsAt:
+    """Terminates every slot once it reaches step ``k`` (wherever it is)."""
+
+    name = "ends"
+
+    def __init__(self, sim_ref, k):
+        self.sim_ref, self.k = sim_ref, k
+
+    def __call__(self, transition):
+        return self.sim_ref[0].step_index >= self.k
+
+
+@pytest.mark.parametrize("k", [1, 3, 6])
+def test_held_penalty_ending_early_near_an_expert_who_moves_away_pays_as_holding_still(k):
+    # the expert stands at 0 until step k, then drives away along +x at 1 m per step
+    length = 12
+    path = np.zeros((1, length, 2))
+    path[0, k + 1 :, 0] = np.arange(1, length - k)
+    demos = Demonstrations(
+        responsive=path, lengths=np.array([length]), unresponsive={"o": np.zeros((1, length, 1))}
+    )
+    ref = []
+    ending = StitchedSim(demos, ShiftKernel(), termination_terms=(EndsAt(ref, k),), penalty="held")
+    ref.append(ending)
+    holding = StitchedSim(demos, ShiftKernel())
+    returns = []
+    for sim in (ending, holding):
+        sim.reset(episode=0, start=0)
+        total = 0.0
+        for _ in range(length - 1):
+            result = sim.step(np.zeros((1, 2)))  # stand still at 0
+            total += float(result.reward[0])
+            if result.terminated[0]:
+                break
+        returns.append(total)
+    assert ending.step_index[0] == k  # it did end early
+    assert returns[0] <= returns[1] + 1e-9  # ending early never pays
+    assert returns[1] < 0  # the expert left: holding still costs something
+    np.testing.assert_allclose(returns[0], returns[1])  # held state = holding still
+    # the "last" rule is the one this can game: ending at k, next to the expert, costs ~0
+    last = StitchedSim(demos, ShiftKernel(), termination_terms=(EndsAt(ref, k),))
+    ref[0] = last
+    last.reset(episode=0, start=0)
+    gamed = sum(float(last.step(np.zeros((1, 2))).reward[0]) for _ in range(k))
+    assert gamed > returns[1]
 
 
 def test_log_distance_weights_and_angles():

@@ -101,7 +101,7 @@ class Term(IntEnum):
     LOG_ON = 17  # which terms are enabled
     COLLISION_ON = 18
     DIVERGENCE_ON = 19
-    PENALTY_ON = 20
+    PENALTY_ON = 20  # unused: the penalty is StitchedSim.termination_penalty, after the step
     LANE_ON = 21  # observation groups and where they start in the vector
     OTHER_MAX_LENGTH = 22  # the log's largest replayed box [m]
     OTHER_MAX_WIDTH = 23
@@ -1031,7 +1031,6 @@ def _fused_step(
     log_on = terms[Term.LOG_ON] > 0.5
     coll_on = terms[Term.COLLISION_ON] > 0.5
     div_on = terms[Term.DIVERGENCE_ON] > 0.5
-    penalty_on = terms[Term.PENALTY_ON] > 0.5
     lf, lr = params[Param.LF], params[Param.LR]
     max_steer, max_accel = params[Param.MAX_STEER], params[Param.MAX_ACCEL]
     max_brake = params[Param.MAX_BRAKE]
@@ -1144,9 +1143,7 @@ def _fused_step(
         flags[b, 2] = truncated
         flags[b, 3] = terminated
         total[b] = (rewards[b, 0] if log_on else 0.0) + (rewards[b, 1] if prox_on else 0.0)
-        # core.StitchedSim's penalize_termination: charge the skipped steps at this reward
-        rewards[b, 2] = total[b] * (lengths[e] - 1 - t) if (penalty_on and terminated) else 0.0
-        total[b] += rewards[b, 2]
+        rewards[b, 2] = 0.0  # the termination penalty: StitchedSim.termination_penalty, after
         collided_now[b] = collided
         if terminated or truncated:
             needs_reset[b] = True

@@ -76,7 +76,8 @@ class FusedBackend:
         terms = np.zeros(len(T))
         for entry in _compiled_terms().values():
             entry.pack(roles.get(entry.role), terms)
-        terms[T.PENALTY_ON] = float(task.sim.penalize_termination)
+        # the termination penalty is StitchedSim.termination_penalty, in NumPy after the step
+        # (one rule for every path; it runs only for the slots that terminated)
         cfg = task.observation_config
         layout = cfg.layout()
         terms[T.K] = cfg.num_neighbors
@@ -133,8 +134,6 @@ class FusedBackend:
         ]
         self._extra_rewards = tuple(roles["extra_rewards"])
         self._extra_terminations = tuple(roles["extra_terminations"])
-        if task.sim.penalize_termination:
-            self._term_columns.append((TERMINATION_PENALTY, self._rewards, 2))
         replay_valid = demos.unresponsive["valid"]
         # the replay's vehicles per step in grid cells, so a slot's scan visits its neighbourhood
         # and not all N (_fused.SpatialIndex); small replays are cheaper to scan whole
@@ -245,7 +244,12 @@ class FusedBackend:
             terms[name] = source[:, column].copy()
         if extras:
             return self._with_extra_terms(previous, physical, active, terms)
-        return self._total.copy(), self._flags[:, 3].copy(), self._flags[:, 2].copy(), terms
+        reward, terminated = self._total.copy(), self._flags[:, 3].copy()
+        if sim.penalize_termination:
+            penalty = sim.termination_penalty(terminated, terms)
+            terms[TERMINATION_PENALTY] = penalty
+            reward += penalty
+        return reward, terminated, self._flags[:, 2].copy(), terms
 
     def _with_extra_terms(
         self,
@@ -275,8 +279,7 @@ class FusedBackend:
             terms[term.name] = flag
             terminated |= flag
         if sim.penalize_termination:
-            steps_left = task.demos.lengths[sim.episode] - 1 - sim.step_index
-            penalty = np.where(terminated, reward * steps_left, 0.0)
+            penalty = sim.termination_penalty(terminated, terms)
             terms[TERMINATION_PENALTY] = penalty
             reward = reward + penalty
         sim.end_episodes(terminated)
