@@ -12,8 +12,10 @@ For each seed: the scenario files of ``--data`` are split by file (``--split``, 
   replay, ~0);
 
 and every model is scored on the held-out files by :func:`emdp_drive.evaluation.evaluate` with
-``egos="moving"``: one closed-loop episode per moving vehicle over its whole presence, others
-replayed, collisions ending the episode. Outputs in ``--out``: ``comparison.json`` (the "runs"
+``egos="moving"`` and ``terminate_on_collision=False`` (``emdp-drive eval --egos moving
+--on-collision continue``): one closed-loop episode per moving vehicle over its whole
+presence, others replayed; collisions are counted, not ended (an episode a collision ends has
+fewer steps to drift over, so ending them would flatter the policies that collide). Outputs in ``--out``: ``comparison.json`` (the "runs"
 layout of ``docs/results/driving/``, family ``"womd"``) and ``comparison.md``.
 
     python benchmarks/real_comparison.py --data ../shared/data/womd        # docs/results/real
@@ -43,10 +45,57 @@ METHODS = ("ppo", "bc", "idm", "cv", "expert")
 METRICS = ("ade", "fde", "collision_rate", "off_road_rate")
 
 
+def splits(args: argparse.Namespace, files: list[Path], seed: int) -> list[tuple[list, list, list]]:
+    """(train, validation, held-out) file lists of one seed: one split by ``--split``, or with
+    ``--folds K`` the files shuffled by the seed into K folds, each held out once with the next
+    fold as validation and the rest for training."""
+    if not args.folds:
+        return [tuple(split_files(files, [int(s) for s in args.split.split(",")], seed=seed))]
+    k = int(args.folds)
+    sizes = [len(files) // k + (i < len(files) % k) for i in range(k)]
+    folds = split_files(files, sizes, seed=seed)
+    out = []
+    for f in range(k):
+        held, val = folds[f], folds[(f + 1) % k]
+        train = [p for g, fold in enumerate(folds) if g not in (f, (f + 1) % k) for p in fold]
+        out.append((train, val, held))
+    return out
+
+
+def pooled(runs: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
+    """Every method's held-out metrics over several folds, weighted by episodes."""
+    out = {}
+    for method in METHODS:
+        rows = [r["heldout"][method] for r in runs]
+        weight = np.array([row["episodes"] for row in rows], np.float64)
+        out[method] = {
+            metric: float(np.average([row[metric] for row in rows], weights=weight))
+            for metric in METRICS
+        }
+        out[method]["episodes"] = int(weight.sum())
+    return out
+
+
 def run_seed(args: argparse.Namespace, files: list[Path], seed: int) -> dict[str, Any]:
+    """One training seed over its split(s): PPO and BC trained, everything scored held out."""
+    folds = [run_split(args, seed, *split) for split in splits(args, files, seed)]
+    if len(folds) == 1:
+        return folds[0]
+    return {
+        "family": "womd",
+        "seed": seed,
+        "folds": folds,
+        "heldout": pooled(folds),
+        "heldout_episodes": int(sum(f["heldout_episodes"] for f in folds)),
+        "ppo": {"selected_step": [f["ppo"]["selected_step"] for f in folds]},
+        "ppo_reference": [f["ppo"].get("reference") for f in folds],
+    }
+
+
+def run_split(
+    args: argparse.Namespace, seed: int, train_f: list, val_f: list, held_f: list
+) -> dict[str, Any]:
     """One split and one training seed: train PPO and BC, score everything held out."""
-    sizes = [int(s) for s in args.split.split(",")]
-    train_f, val_f, held_f = split_files(files, sizes, seed=seed)
     train, validation, held = load_logs(train_f), load_logs(val_f), load_logs(held_f)
     run: dict[str, Any] = {
         "family": "womd",
@@ -73,7 +122,10 @@ def run_seed(args: argparse.Namespace, files: list[Path], seed: int) -> dict[str
             models[method] = load_policy(path)
         run["heldout"] = {}
         for method in METHODS:
-            report = evaluate(models[method], held, egos="moving", keep_rollouts=False)
+            report = evaluate(
+                models[method], held, egos="moving", keep_rollouts=False,
+                terminate_on_collision=False,
+            )  # fmt: skip
             run["heldout"][method] = report.totals()
             print(f"seed {seed} {method}: {run['heldout'][method]}", flush=True)
     run["heldout_episodes"] = run["heldout"]["idm"]["episodes"]
@@ -87,13 +139,20 @@ def markdown(report: dict[str, Any]) -> str:
         "# Real driving: PPO in the eMDP vs BC, IDM and constant velocity on held-out WOMD",
         "",
         f"Regenerate: `{report['command']}` ({report['seconds']:.0f} s on this machine, "
-        f"{report['machine']['cpus']} cores). {len(runs)} seeds; per seed the "
-        f"{sum(int(s) for s in args['split'].split(','))} scenario files are split by file "
-        f"({args['split']} = train / validation / held-out), shuffled with the seed. PPO and BC "
+        f"{report['machine']['cpus']} cores). {len(runs)} seeds; "
+        + (
+            f"per seed the {report['files']} scenario files are shuffled with the seed into "
+            f"{args['folds']} folds by file; each fold is held out once, the next one "
+            "validates, the rest train (pooled over folds, weighted by episodes). "
+            if args.get("folds")
+            else f"per seed the {report['files']} scenario files are split by file "
+            f"({args['split']} = train / validation / held-out), shuffled with the seed. "
+        )
+        + "PPO and BC "
         "are trained by what `emdp-drive train` runs (every moving vehicle of every training "
-        "file an ego); every policy is scored as `emdp-drive eval --egos moving` scores it: "
-        "one closed-loop episode per moving vehicle of the held-out files over its whole "
-        "presence, collisions ending the episode.",
+        "file an ego); every policy is scored as `emdp-drive eval --egos moving --on-collision "
+        "continue` scores it: one closed-loop episode per moving vehicle of the held-out files "
+        "over its whole presence, collisions counted but not ending the episode.",
         "",
         "Held-out metrics, mean ± std over seeds. ADE/FDE [m] against the logged expert; "
         "collision = the ego's box overlapped a replayed one; off road = a box corner more "
@@ -117,6 +176,19 @@ def markdown(report: dict[str, Any]) -> str:
             f"| {r['seed']} | " + " | ".join(cells) + f" | {r['heldout_episodes']} | "
             f"{r['ppo']['selected_step']} |"
         )
+    if args.get("folds"):
+        folds = [f for r in runs for f in r["folds"]]
+        fold_wins = {
+            o: sum(f["heldout"]["ppo"]["ade"] < f["heldout"][o]["ade"] for f in folds)
+            for o in ("idm", "bc", "cv")
+        }
+        picked = sorted({str(f["ppo"].get("reference")) for f in folds})
+        lines += [
+            "",
+            f"Per fold and seed ({len(folds)}): ppo's held-out ADE below IDM / BC / CV in "
+            f"{fold_wins['idm']} / {fold_wins['bc']} / {fold_wins['cv']}; the validation "
+            f"picked the residual's reference among {picked}.",
+        ]
     wins = {
         other: sum(r["heldout"]["ppo"]["ade"] < r["heldout"][other]["ade"] for r in runs)
         for other in ("idm", "bc", "cv")
@@ -140,6 +212,12 @@ def main() -> None:
     parser.add_argument("--data", required=True, help="a folder (or glob) of real scenarios")
     parser.add_argument("--split", default="16,4,4", help="train,validation,held-out file counts")
     parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument(
+        "--folds",
+        type=int,
+        default=None,
+        help="K-fold by file instead of one split per seed (each file held out once)",
+    )
     parser.add_argument("--steps", type=int, default=None, help="PPO timesteps (the recipe's)")
     parser.add_argument("--out", default="docs/results/real")
     args = parser.parse_args()
@@ -153,6 +231,7 @@ def main() -> None:
     recipe, task_kwargs = recipe_for(load_logs(files[:1]), steps=args.steps)
     report = {
         "args": vars(args),
+        "files": len(files),
         "recipe": {k: v for k, v in vars(recipe).items()},
         "task": {k: repr(v) for k, v in task_kwargs.items()},
         "runs": runs,

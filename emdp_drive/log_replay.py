@@ -625,11 +625,11 @@ def _read_npz(name: str, limits: Limits) -> dict[str, np.ndarray]:
                 member = members[key]
                 with zf.open(member) as handle:
                     arrays[key] = np.lib.format.read_array(handle, allow_pickle=False)
-                if key == "valid" and arrays[key].dtype == bool:
+                grid = arrays[key]
+                if key == "valid" and grid.dtype == bool and grid.ndim == 2:
                     # an almost empty grid: refused before the float members are inflated
-                    limits.check_grid(
-                        name, *arrays[key].shape, records=int(arrays[key].sum()), field="valid"
-                    )
+                    steps, vehicles = grid.shape
+                    limits.check_grid(name, steps, vehicles, records=int(grid.sum()), field="valid")
             return arrays
     except LogFormatError:
         raise

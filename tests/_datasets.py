@@ -119,3 +119,41 @@ def check_envs(log) -> None:
 
     check_env(EgoReplayEnv(log, seed=0), skip_render_check=True)
     sb3_check_env(EgoReplayEnv(log, seed=0), warn=True)
+
+
+WAYMO_INVALID = -10000.0
+"""What the WOMD-to-JSON converters write at unobserved steps."""
+
+
+def waymo_objects(truth: Scene, id_offset: int = 0) -> list[dict]:
+    """The scene's road users as the ``objects`` of a WOMD JSON scenario (Nocturne / GPUDrive
+    layout): one object per track, per-step lists, placeholders at unobserved steps."""
+    objects = []
+    for n in range(truth.valid.shape[1]):
+        valid = truth.valid[:, n]
+
+        def pick(values, valid=valid):
+            return np.where(valid, values, WAYMO_INVALID).tolist()
+
+        objects.append(
+            {
+                "id": id_offset + int(truth.ids[n]),
+                "type": truth.kinds[n],
+                "length": float(truth.length[n]),
+                "width": float(truth.width[n]),
+                "height": 1.5,
+                "position": [
+                    {"x": x, "y": y, "z": 0.0}
+                    for x, y in zip(pick(truth.x[:, n]), pick(truth.y[:, n]), strict=True)
+                ],
+                "heading": pick(truth.heading[:, n]),
+                "velocity": [
+                    {"x": x, "y": y}
+                    for x, y in zip(pick(truth.vx[:, n]), pick(truth.vy[:, n]), strict=True)
+                ],
+                "valid": valid.tolist(),
+                "goalPosition": {"x": 0.0, "y": 0.0, "z": 0.0},
+                "mark_as_expert": False,
+            }
+        )
+    return objects

@@ -7,9 +7,7 @@ import json
 from pathlib import Path
 
 import numpy as np
-from _datasets import scene
-
-INVALID = -10000.0
+from _datasets import scene, waymo_objects
 
 
 def scenario_dict(index: int, num_steps: int = 40) -> dict:
@@ -17,32 +15,8 @@ def scenario_dict(index: int, num_steps: int = 40) -> dict:
     pedestrian, a cyclist and a parked car (also a track to predict), with ids offset by ``1000 * index``; the ego's
     heading and the lane differ per scenario."""
     truth = scene(num_steps=num_steps, heading0=0.1 * index)
-    objects = []
     base = 1000 * index
-    for n in range(truth.valid.shape[1]):
-        valid = truth.valid[:, n]
-
-        def pick(values, valid=valid):
-            return np.where(valid, values, INVALID).tolist()
-
-        objects.append(
-            {
-                "id": base + int(truth.ids[n]),
-                "type": truth.kinds[n],
-                "length": float(truth.length[n]),
-                "width": float(truth.width[n]),
-                "position": [
-                    {"x": x, "y": y, "z": 0.0}
-                    for x, y in zip(pick(truth.x[:, n]), pick(truth.y[:, n]), strict=True)
-                ],
-                "heading": pick(truth.heading[:, n]),
-                "velocity": [
-                    {"x": x, "y": y}
-                    for x, y in zip(pick(truth.vx[:, n]), pick(truth.vy[:, n]), strict=True)
-                ],
-                "valid": valid.tolist(),
-            }
-        )
+    objects = waymo_objects(truth, id_offset=base)
     parked = {  # 25 m to the side of the ego's start, never moving
         "id": base + 500,
         "type": "vehicle",

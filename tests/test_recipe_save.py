@@ -234,3 +234,20 @@ def test_decision_policy_reads_task_features_by_name():
     assert policy.columns.tolist() == [0, base, base + 1, base + 2]
     with pytest.raises(ConfigError, match="task features"):
         DecisionPolicy(None, features=("nope",), task=task)
+
+
+def test_an_idm_variant_reference_is_rebuilt_from_the_saved_layout(tmp_path):
+    from emdp_drive.baselines.recipe import DrivingRecipe, IDMReference, recipe_layout
+    from emdp_drive.baselines.reference import IDMPolicy
+    from emdp_drive.envs.task import DrivingTask
+    from emdp_drive.layout import TaskLayout
+    from emdp_drive.synthetic import lane_change_log
+
+    task = DrivingTask(lane_change_log(seed=0, duration=8.0), ego="all")
+    layout, problem = recipe_layout(task, DrivingRecipe(), False, IDMReference("leader")(task))
+    assert problem == ""
+    assert layout.policy["reference_options"] == {"desired_speed": "leader"}
+    again = TaskLayout.from_dict(layout.to_dict())
+    assert again.policy["reference_options"] == {"desired_speed": "leader"}
+    _, default_problem = recipe_layout(task, DrivingRecipe(), False, IDMPolicy(task))
+    assert default_problem == ""

@@ -206,6 +206,15 @@ def test_cli_train_ppo_and_bc_then_eval_the_models(folder, tmp_path):
     model = tmp_path / "ppo.zip"
     assert main(["train", "--logs", str(folder), "--out", str(model), "--steps", "512",
                  "--no-progress", "--quiet"]) == 0  # fmt: skip
+    from emdp_drive.layout import load_policy
+
+    saved = load_policy(model)
+    spec = saved.task_layout.policy
+    # real data: the residual sits on the IDM variant the validation files preferred
+    assert spec["kind"] == "residual" and spec["reference"] == "idm"
+    assert spec["reference_options"]["desired_speed"] in ("hold", "leader", "limit")
+    assert saved.model.reference.desired_speed == spec["reference_options"]["desired_speed"]
+    assert saved.task_layout.kernel.max_steer == pytest.approx(0.6)  # urban turns
     bc = tmp_path / "bc.pt"
     assert main(["train", "--logs", str(folder), "--out", str(bc), "--method", "bc",
                  "--no-progress", "--quiet"]) == 0  # fmt: skip

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _datasets import Scene, check_envs, expert_replay_errors, scene, wrap
+from _datasets import Scene, check_envs, expert_replay_errors, scene, waymo_objects, wrap
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -20,39 +20,10 @@ from emdp_drive.log_replay import load_log
 from emdp_drive.sources.maps import read_waymo_polylines
 from emdp_drive.sources.waymo import read_waymo_json
 
-INVALID = -10000.0  # what the converters write at unobserved steps
-
 
 def waymo_dict(truth: Scene) -> dict:
     """The scenario in the JSON layout: one object per track, per-step lists."""
-    objects = []
-    for n in range(truth.valid.shape[1]):
-        valid = truth.valid[:, n]
-
-        def pick(values, valid=valid):
-            return np.where(valid, values, INVALID).tolist()
-
-        objects.append(
-            {
-                "id": truth.ids[n],
-                "type": truth.kinds[n],
-                "length": float(truth.length[n]),
-                "width": float(truth.width[n]),
-                "height": 1.5,
-                "position": [
-                    {"x": x, "y": y, "z": 0.0}
-                    for x, y in zip(pick(truth.x[:, n]), pick(truth.y[:, n]), strict=True)
-                ],
-                "heading": pick(truth.heading[:, n]),
-                "velocity": [
-                    {"x": x, "y": y}
-                    for x, y in zip(pick(truth.vx[:, n]), pick(truth.vy[:, n]), strict=True)
-                ],
-                "valid": valid.tolist(),
-                "goalPosition": {"x": 0.0, "y": 0.0, "z": 0.0},
-                "mark_as_expert": False,
-            }
-        )
+    objects = waymo_objects(truth)
     lane = [{"x": 10.0 + 10.0 * k, "y": -5.0 + 3.0 * k, "z": 0.0} for k in range(10)]
     roads = [
         {"id": 400, "type": "lane", "geometry": lane},

@@ -40,9 +40,20 @@ def is_real(logs: Sequence[Any]) -> bool:
     return 2 * real > len(logs)
 
 
-def real_recipe() -> tuple[DrivingRecipe, dict[str, Any]]:
-    """(recipe, task keywords) for recorded human driving (``docs/training.md``)."""
-    return DrivingRecipe(eval_window=91), {}
+def real_recipe(logs: Sequence[Any]) -> tuple[DrivingRecipe, dict[str, Any]]:
+    """(recipe, task keywords) for recorded human driving: :meth:`DrivingRecipe.real` (whole
+    presences as windows, an MLP residual on acceleration and steering), a bicycle with lf = lr
+    = half the median vehicle length of ``logs`` and 0.6 rad of steering (urban turns), and
+    validation scored over whole presences (``eval_window=91``: WOMD's 9.1 s). The residual's
+    reference is the IDM variant the validation logs prefer (:func:`train_on_logs`)."""
+    import numpy as np
+
+    from ..ego_kernel import BicycleParams, KinematicBicycle
+
+    lengths = np.concatenate([log.length[log.valid] for log in logs])
+    half = float(np.median(lengths)) / 2 if lengths.size else 2.25
+    kernel = KinematicBicycle(BicycleParams(lf=half, lr=half, dt=logs[0].dt, max_steer=0.6))
+    return replace(DrivingRecipe.real(), eval_window=91), {"kernel": kernel}
 
 
 def recipe_for(
@@ -50,7 +61,7 @@ def recipe_for(
 ) -> tuple[DrivingRecipe, dict[str, Any]]:
     """(recipe, DrivingTask keywords) measured for the kind of ``logs``; ``steps`` overrides the
     recipe's PPO timesteps."""
-    recipe, task_kwargs = real_recipe() if is_real(logs) else (DrivingRecipe(), {})
+    recipe, task_kwargs = real_recipe(logs) if is_real(logs) else (DrivingRecipe(), {})
     if steps is not None:
         recipe = replace(recipe, steps=int(steps))
     return recipe, task_kwargs
@@ -107,9 +118,14 @@ def train_on_logs(
         bc.fit(observations, actions, progress=progress)
         path = bc.save(out, layout=env)
         return Path(path), {"method": "bc", "pairs": len(actions), "loss": bc.history[-1:]}
-    from .recipe import ValidationScorer, train_driving_ppo
+    from .recipe import ValidationScorer, choose_reference, idm_references, train_driving_ppo
 
     scorer = ValidationScorer(list(validation), egos, task_kwargs, window=recipe.eval_window)
+    facts: dict[str, Any] = {"method": "ppo"}
+    reference = None
+    if is_real(train):  # the IDM variant the validation logs prefer (docs/training.md)
+        name, reference, scores = choose_reference(scorer, idm_references())
+        facts.update(reference=name, reference_validation_ade=scores)
     bar, advance = _overall_bar(progress, recipe.steps, "train ppo")
     try:
         trained = train_driving_ppo(
@@ -120,13 +136,14 @@ def train_on_logs(
             recipe=recipe,
             seed=seed,
             callbacks=[advance],
+            reference=reference,
         )
     finally:
         bar.close()
     path = trained.save(out)
-    return Path(path), {
-        "method": "ppo",
-        "validation_curve": trained.curve,
-        "selected_step": trained.selected_step,
-        "train_seconds": round(trained.seconds, 1),
-    }
+    facts.update(
+        validation_curve=trained.curve,
+        selected_step=trained.selected_step,
+        train_seconds=round(trained.seconds, 1),
+    )
+    return Path(path), facts

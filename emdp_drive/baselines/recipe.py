@@ -37,6 +37,7 @@ from .residual import ResidualPolicy, _check_scale
 
 __all__ = [
     "DrivingRecipe",
+    "IDMReference",
     "SavedRecipePolicy",
     "TrainedDriving",
     "ValidationScorer",
@@ -178,7 +179,11 @@ class DrivingRecipe:
         episodes) validation again picks ``"leader"``, PPO gets 4.91 / 5.46 / 4.91 (two seeds
         select step 0) against IDM 4.84, constant velocity 7.36, BC 8.07-8.19, collisions
         equal to IDM's (0.14). No PPO variant measured improved held-out ADE over its start,
-        although validation ADE fell by up to 12 %. About 15-27 s of training on 16 logs.
+        although validation ADE fell by up to 12 %. A 6-fold cross-validation by file (every
+        file held out once, 239 episodes, 3 seeds) pools to 4.88 / 4.74 / 4.85 m against IDM
+        ``"leader"`` 4.73, IDM 5.66, constant velocity 7.37, BC 7.60, and PPO does not lower
+        the closed-loop ADE on its own training logs either. About 15-27 s of training on 16
+        logs.
         """
         return cls(
             steps=steps,
@@ -280,14 +285,25 @@ class _FromFactory:
         return self.factory(task)
 
 
+@dataclass(frozen=True)
+class IDMReference:
+    """``task -> IDMPolicy(task, desired_speed=...)``: an IDM variant as the residual's
+    reference, which a saved recipe model rebuilds from its layout (``reference_options``)."""
+
+    desired_speed: str | float = "hold"
+
+    def __call__(self, task: Any) -> IDMPolicy:
+        return IDMPolicy(task, desired_speed=self.desired_speed)
+
+
 def idm_references() -> dict[str, Callable[[Any], Any]]:
     """``{"idm": IDM holding its speed (the default), "idm-leader": ... and following a faster
     leader, "idm-limit": textbook IDM towards the lane's speed limit}`` as ``task -> policy``
     factories, the candidates :func:`choose_reference` compares on real logs (add ``"bc"``)."""
     return {
-        "idm": IDMPolicy,
-        "idm-leader": lambda task: IDMPolicy(task, desired_speed="leader"),
-        "idm-limit": lambda task: IDMPolicy(task, desired_speed="limit"),
+        "idm": IDMReference("hold"),
+        "idm-leader": IDMReference("leader"),
+        "idm-limit": IDMReference("limit"),
     }
 
 
@@ -415,6 +431,9 @@ def recipe_layout(
         policy = {
             "kind": "residual",
             "reference": "bc" if on_bc else "idm",
+            "reference_options": {}
+            if on_bc or not isinstance(reference, IDMPolicy)
+            else {"desired_speed": reference.desired_speed},
             "scale": [float(v) for v in scale],
             "inputs": inputs,
         }
@@ -461,7 +480,13 @@ class SavedRecipePolicy:
                 kernel=KinematicBicycle(layout.kernel),
                 observation_size=layout.observation_size,
             )
-            self.reference = IDMPolicy(shim)
+            options = spec.get("reference_options") or {}
+            if not isinstance(options, dict) or set(options) - {"desired_speed"}:
+                raise ConfigError(
+                    f"{where}: field 'policy.reference_options' is {options!r}; expected "
+                    "{'desired_speed': 'hold' | 'leader' | 'limit' | a speed}"
+                )
+            self.reference = IDMPolicy(shim, **options)
 
     def predict(
         self,
@@ -536,7 +561,9 @@ def train_driving_ppo(
     from .gamma import GammaAnnealingCallback
 
     recipe = recipe or DrivingRecipe()
-    custom_reference = reference is not None and reference is not IDMPolicy
+    custom_reference = reference is not None and not (
+        reference is IDMPolicy or isinstance(reference, IDMReference)
+    )
     if init_from is not None and recipe.residual:
         raise ConfigError(
             "train_driving_ppo: 'init_from' (a BC actor) needs DrivingRecipe(residual=False)"

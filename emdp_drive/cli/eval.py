@@ -41,6 +41,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 import traceback
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
@@ -760,6 +761,8 @@ def write_report(
     clips: bool = True,
     provenance: Mapping[str, str] | None = None,
     junit: str | os.PathLike[str] | None = None,
+    max_plots: int | None = None,
+    max_clips: int | None = None,
 ) -> dict[str, Path]:
     """Write ``report.md``, ``report.html``, ``report.json``, ``junit.xml``, ``plots/*.png``
     (every scenario) and ``clips/*.gif`` (failing scenarios) into ``folder``; every file is
@@ -772,6 +775,10 @@ def write_report(
         provenance: facts shown with the report; default :func:`collect_provenance` of the
             report alone (no policy file, no suite file).
         junit: also write the JUnit XML here (e.g. where a CI system collects test results).
+        max_plots: at most this many plots (about a second each), the failing scenarios' first,
+            then the others in order; None: every scenario.
+        max_clips: at most this many clips of failing scenarios (several seconds each on a
+            busy map); None: every failing one.
 
     Returns the written documents by kind (``markdown``, ``html``, ``json``, ``junit``, and
     ``junit_copy`` when ``junit`` is given).
@@ -779,14 +786,19 @@ def write_report(
     folder = Path(folder)
     facts = dict(collect_provenance(report) if provenance is None else provenance)
     assets: dict[str, dict[str, str]] = {}
+    failing = [r for r in report.results if not r.passed]
+    plotted = failing + [r for r in report.results if r.passed]
+    plotted = plotted if max_plots is None else plotted[: max(int(max_plots), 0)]
+    clipped = failing if max_clips is None else failing[: max(int(max_clips), 0)]
+    plot_ids, clip_ids = {id(r) for r in plotted}, {id(r) for r in clipped}
     for r in report.results:  # per scenario, outside any simulation step
         if r.rollout is None:
             continue
         slug = _slug(r.name)
-        if plots:
+        if plots and id(r) in plot_ids:
             _atomic_write(folder / "plots" / f"{slug}.png", _plot_png(r))
             assets.setdefault(r.name, {})["plot"] = f"plots/{slug}.png"
-        if clips and not r.passed:
+        if clips and id(r) in clip_ids:
             _atomic_write(folder / "clips" / f"{slug}.gif", _clip_gif(r))
             assets.setdefault(r.name, {})["clip"] = f"clips/{slug}.gif"
     summary = {**report.to_dict(), "provenance": facts}
@@ -859,6 +871,7 @@ def run_eval(args: argparse.Namespace) -> int:
 
                 reactive = ReactiveReplay()
             policy = _load_policy(args.policy, args.algo)
+            started = time.perf_counter()
             report = evaluate(
                 policy,
                 args.suite,
@@ -868,10 +881,23 @@ def run_eval(args: argparse.Namespace) -> int:
                 progress=not args.no_progress,
                 reactive=reactive,
                 egos=args.egos,
+                terminate_on_collision=args.on_collision == "end",
+            )
+            seconds = time.perf_counter() - started
+            print(
+                f"evaluated {len(report.results)} scenarios in {seconds:.1f} s "
+                f"({len(report.results) / max(seconds, 1e-9):.1f} scenarios/s, logs read included)",
+                file=sys.stderr,
             )
         provenance = collect_provenance(report, policy=args.policy, suite=args.suite)
         paths = write_report(
-            report, args.report, clips=not args.no_clips, provenance=provenance, junit=args.junit
+            report,
+            args.report,
+            clips=not args.no_clips,
+            provenance=provenance,
+            junit=args.junit,
+            max_plots=args.max_plots,
+            max_clips=args.max_clips,
         )
     except EmdpError as exc:
         print(f"emdp-drive eval: error: {' '.join(str(exc).split())}", file=sys.stderr)
@@ -999,6 +1025,28 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--no-clips", action="store_true", help="skip the GIFs of failing scenarios"
+    )
+    parser.add_argument(
+        "--on-collision",
+        default="end",
+        choices=("end", "continue"),
+        help="end a rollout at its first collision (default, as in training with App. D's "
+        "termination) or let it run on (collisions still counted): compare policies by ADE "
+        "with 'continue', since an episode a collision ends has fewer steps to drift over",
+    )
+    parser.add_argument(
+        "--max-plots",
+        type=int,
+        default=16,
+        metavar="N",
+        help="at most N scenario plots, failing scenarios first (default 16; about 1 s each)",
+    )
+    parser.add_argument(
+        "--max-clips",
+        type=int,
+        default=4,
+        metavar="N",
+        help="at most N GIFs of failing scenarios (default 4; several seconds each)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument(

@@ -89,7 +89,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         train_files=[str(p) for p in train_files],
         validation_files=[str(p) for p in validation_files],
     )
-    say(json.dumps(facts, indent=1), file=sys.stderr)
+    shown = {k: v for k, v in facts.items() if not k.endswith("_files")}
+    if "validation_curve" in shown:  # (steps, ADE) pairs on one line each
+        shown["validation_curve"] = [f"{s}: {ade:.3f} m" for s, ade in facts["validation_curve"]]
+    say(json.dumps(shown, indent=1), file=sys.stderr)
     print(f"wrote {path}")
     return 0
 
