@@ -8,8 +8,9 @@ For each seed: the scenario files of ``--data`` are split by file (``--split``, 
   --method ppo`` runs: the recipe measured for real data, checkpoints scored on the
   validation files, the best one saved with its task layout);
 * **bc**: the same with ``method="bc"`` (``emdp-drive train --method bc``);
-* **idm**, **cv**: the references; **expert**: the logged expert tracked (a check of the
-  replay, ~0);
+* **reference**: the IDM variant validation chose for PPO's residual, alone (what PPO starts
+  from); **idm** (IDM's defaults, ``emdp-drive eval --policy idm``), **cv**: the references;
+  **expert**: the logged expert tracked (a check of the replay, ~0);
 
 and every model is scored on the held-out files by :func:`emdp_drive.evaluation.evaluate` with
 ``egos="moving"`` and ``terminate_on_collision=False`` (``emdp-drive eval --egos moving
@@ -37,12 +38,26 @@ import numpy as np
 
 from emdp_drive._atomic import atomic_write
 from emdp_drive.baselines.presets import recipe_for, train_on_logs
+from emdp_drive.baselines.recipe import idm_references
 from emdp_drive.evaluation import evaluate
 from emdp_drive.layout import load_policy
 from emdp_drive.sources.collection import load_logs, log_files, split_files
 
-METHODS = ("ppo", "bc", "idm", "cv", "expert")
+METHODS = ("ppo", "reference", "bc", "idm", "cv", "expert")
 METRICS = ("ade", "fde", "collision_rate", "off_road_rate")
+
+
+class Bound:
+    """``factory(task)`` once bound to the task it is evaluated on (``for_task``)."""
+
+    def __init__(self, factory: Any) -> None:
+        self.factory = factory
+
+    def for_task(self, task: Any) -> Any:
+        return self.factory(task)
+
+    def predict(self, *args: Any, **kwargs: Any) -> Any:  # evaluate binds it first
+        raise RuntimeError("Bound.predict: bind it to a task with for_task")
 
 
 def splits(args: argparse.Namespace, files: list[Path], seed: int) -> list[tuple[list, list, list]]:
@@ -120,6 +135,8 @@ def run_split(
             )
             run[method] = {**facts, "seconds": time.perf_counter() - started}
             models[method] = load_policy(path)
+        # the IDM variant under PPO's residual, alone (what PPO started from)
+        models["reference"] = Bound(idm_references()[run["ppo"]["reference"]])
         run["heldout"] = {}
         for method in METHODS:
             report = evaluate(

@@ -889,9 +889,11 @@ class StitchedSim:
         if slots.size == 0:
             return penalty
         left = steps_left[slots]
-        if self.penalty == "last":
+        if self.penalty == "last":  # summed as step sums them, then charged once per step
+            total = np.zeros(self.num_slots, np.float64)
             for term in self.reward_terms:
-                penalty[slots] += np.asarray(reward_terms[term.name], np.float64)[slots] * left
+                total += np.asarray(reward_terms[term.name], np.float64)
+            penalty[slots] = total[slots] * left
             return penalty
         # every skipped (slot, step) pair: slot b held at its last state against the expert at
         # steps t + 1 .. length - 1 of its episode
