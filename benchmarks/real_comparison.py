@@ -12,7 +12,9 @@ For each seed: the scenario files of ``--data`` are split by file (``--split``, 
   from); **idm** (IDM's defaults, ``emdp-drive eval --policy idm``), **cv**: the references;
   **expert**: the logged expert tracked (a check of the replay, ~0);
 
-and every model is scored on the held-out files by :func:`emdp_drive.evaluation.evaluate` with
+and every model is scored on the held-out files, all on the bicycle PPO was saved with (lf = lr
+= half the training files' median vehicle length, 0.6 rad), by
+:func:`emdp_drive.evaluation.evaluate` with
 ``egos="moving"`` and ``terminate_on_collision=False`` (``emdp-drive eval --egos moving
 --on-collision continue``): one closed-loop episode per moving vehicle over its whole
 presence, others replayed; collisions are counted, not ended (an episode a collision ends has
@@ -138,10 +140,14 @@ def run_split(
         # the IDM variant under PPO's residual, alone (what PPO started from)
         models["reference"] = Bound(idm_references()[run["ppo"]["reference"]])
         run["heldout"] = {}
+        # one simulator for all: the references run on the bicycle PPO was trained and saved
+        # with (BC carries the same one in its layout)
+        kernel = models["ppo"].task_layout.kernel
         for method in METHODS:
+            options = {} if method in ("ppo", "bc") else {"kernel_params": kernel}
             report = evaluate(
                 models[method], held, egos="moving", keep_rollouts=False,
-                terminate_on_collision=False,
+                terminate_on_collision=False, **options,
             )  # fmt: skip
             run["heldout"][method] = report.totals()
             print(f"seed {seed} {method}: {run['heldout'][method]}", flush=True)

@@ -884,8 +884,11 @@ class StitchedSim:
         ``responsive`` and ``step_index``; the one rule of the NumPy and the compiled steps and
         of the games (``docs/training.md``)."""
         penalty = np.zeros(self.num_slots, np.float64)
+        terminated = np.asarray(terminated, bool)
+        if not terminated.any():  # the common step: nothing to charge
+            return penalty
         steps_left = self.demos.lengths[self.episode] - 1 - self.step_index
-        slots = np.flatnonzero(np.asarray(terminated, bool) & (steps_left > 0))
+        slots = np.flatnonzero(terminated & (steps_left > 0))
         if slots.size == 0:
             return penalty
         left = steps_left[slots]
