@@ -96,7 +96,7 @@ def load_logs(spec: LogsSpec, **options: Any) -> list[DrivingLog]:
     if isinstance(spec, DrivingLog):
         return [spec]
     if isinstance(spec, LogDataset):
-        return [_with_path(spec.load(i), spec.paths[i]) for i in range(len(spec))]
+        return [spec.load(i) for i in range(len(spec))]  # each with its metadata['path']
     if isinstance(spec, str | os.PathLike):
         items: list[Any] = [spec]
     elif isinstance(spec, Sequence):
