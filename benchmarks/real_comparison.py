@@ -40,26 +40,13 @@ import numpy as np
 
 from emdp_drive._atomic import atomic_write
 from emdp_drive.baselines.presets import recipe_for, train_on_logs
-from emdp_drive.baselines.recipe import idm_references
+from emdp_drive.baselines.recipe import FromFactory, idm_references
 from emdp_drive.evaluation import evaluate
 from emdp_drive.layout import load_policy
 from emdp_drive.sources.collection import load_logs, log_files, split_files
 
 METHODS = ("ppo", "reference", "bc", "idm", "cv", "expert")
 METRICS = ("ade", "fde", "collision_rate", "off_road_rate")
-
-
-class Bound:
-    """``factory(task)`` once bound to the task it is evaluated on (``for_task``)."""
-
-    def __init__(self, factory: Any) -> None:
-        self.factory = factory
-
-    def for_task(self, task: Any) -> Any:
-        return self.factory(task)
-
-    def predict(self, *args: Any, **kwargs: Any) -> Any:  # evaluate binds it first
-        raise RuntimeError("Bound.predict: bind it to a task with for_task")
 
 
 def splits(args: argparse.Namespace, files: list[Path], seed: int) -> list[tuple[list, list, list]]:
@@ -138,7 +125,7 @@ def run_split(
             run[method] = {**facts, "seconds": time.perf_counter() - started}
             models[method] = load_policy(path)
         # the IDM variant under PPO's residual, alone (what PPO started from)
-        models["reference"] = Bound(idm_references()[run["ppo"]["reference"]])
+        models["reference"] = FromFactory(idm_references()[run["ppo"]["reference"]])
         run["heldout"] = {}
         # one simulator for all: the references run on the bicycle PPO was trained and saved
         # with (BC carries the same one in its layout)

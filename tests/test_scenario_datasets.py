@@ -226,3 +226,13 @@ def test_cli_train_ppo_and_bc_then_eval_the_models(folder, tmp_path):
         summary = json.loads((out / "report.json").read_text())["summary"]
         assert summary["episodes"] == 8 and np.isfinite(summary["ade"])
     assert main(["train", "--logs", str(folder), "--out", str(tmp_path / "m.pt")]) == 2
+
+
+def test_a_reference_factory_evaluates_like_the_named_policy(folder):
+    from emdp_drive.baselines.recipe import FromFactory, IDMReference
+
+    bound = evaluate(FromFactory(IDMReference("hold")), folder, egos="moving")
+    named = evaluate("idm", folder, egos="moving")
+    assert [r.metrics["ade"] for r in bound.results] == [r.metrics["ade"] for r in named.results]
+    with pytest.raises(ConfigError, match="for_task"):
+        FromFactory(IDMReference()).predict(np.zeros((1, 4)))

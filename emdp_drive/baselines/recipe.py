@@ -37,6 +37,7 @@ from .residual import ResidualPolicy, _check_scale
 
 __all__ = [
     "DrivingRecipe",
+    "FromFactory",
     "IDMReference",
     "SavedRecipePolicy",
     "TrainedDriving",
@@ -275,14 +276,19 @@ REFERENCE_MEMBER = "emdp_drive_reference.pt"
 """The member of a saved recipe ``.zip`` holding a BC reference's network."""
 
 
-class _FromFactory:
-    """``factory(task)`` once bound to a task (``for_task``), for :class:`ValidationScorer`."""
+class FromFactory:
+    """``factory(task)`` (e.g. an :class:`IDMReference`) as a policy that
+    :class:`ValidationScorer` and :func:`~emdp_drive.evaluation.evaluate` bind to each task
+    they run (``for_task``)."""
 
     def __init__(self, factory: Callable[[Any], Any]) -> None:
         self.factory = factory
 
     def for_task(self, task: Any) -> Any:
         return self.factory(task)
+
+    def predict(self, *args: Any, **kwargs: Any) -> Any:
+        raise ConfigError("FromFactory: bind it to a task first (for_task)")
 
 
 @dataclass(frozen=True)
@@ -316,7 +322,7 @@ def choose_reference(
     [m]). The held-out logs play no part."""
     if not candidates:
         raise ConfigError("choose_reference: give at least one candidate reference")
-    scores = {name: validation(_FromFactory(f))["ade"] for name, f in candidates.items()}
+    scores = {name: validation(FromFactory(f))["ade"] for name, f in candidates.items()}
     best = min(scores, key=lambda name: scores[name])
     return best, candidates[best], scores
 
