@@ -65,7 +65,10 @@ class Args:
     families: tuple[str, ...] = ("highway_calm", "highway", "onramp", "grid", "stop_and_go")
     """SUMO scenario families (see ``scripts/make_scenarios.py`` for their driver noise)."""
     seeds: int = 3
-    """Seeds 0, 1, ...: each draws its own SUMO logs and its own PPO/BC initialisation."""
+    """Seeds first_seed, first_seed + 1, ...: each draws its own SUMO logs and its own PPO/BC
+    initialisation."""
+    first_seed: int = 0
+    """The first seed (3 checks seeds the committed run never used)."""
     out: str = "docs/results/driving"
     """Output folder."""
     train_logs: int = 2
@@ -183,7 +186,10 @@ def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
         "ppo": details["ppo"],
         "ppo_gamma": details["ppo-gamma"],
         "heldout_episodes": len(heldout.pins),
-        "heldout": {name: heldout(policy) for name, policy in policies.items()},
+        "heldout": {
+            name: {**heldout(policy), "agreement": heldout.agreement(policy)}
+            for name, policy in policies.items()
+        },
     }
 
 
@@ -201,6 +207,13 @@ def _fmt(values: list[float], digits: int = 2) -> str:
     return f"{array.mean():.{digits}f} ± {array.std():.{digits}f}"
 
 
+def _cell(stats: list[dict[str, Any]], key: str, digits: int) -> str:
+    """mean ± std of ``key`` over seeds, or "n/a" where a run lacks it (older reports)."""
+    if not all(key in s for s in stats):
+        return "n/a"
+    return _fmt([s[key] for s in stats], digits)
+
+
 def markdown(report: dict[str, Any]) -> str:
     args = report["args"]
     lines = [
@@ -214,7 +227,11 @@ def markdown(report: dict[str, Any]) -> str:
         "validation log), checkpoint chosen on the validation log.",
         "",
         "Held-out closed-loop metrics, mean ± std over seeds. ADE/FDE [m] against the logged "
-        "expert over 100-step episodes; collision = the ego's box overlapped a replayed one.",
+        "expert over 100-step episodes; collision = the ego's box overlapped a replayed one; "
+        "episodes are not ended by a collision here, so their length is the expert's; "
+        "expert's action = the share of the held-out expert's states on which the policy's "
+        "action (acceleration, steering, normalised) is within 0.1 of the one that reproduces "
+        "the log (the ego reset to the expert's state at every step).",
         "",
     ]
     families = sorted({run["family"] for run in report["runs"]}, key=args["families"].index)
@@ -229,8 +246,9 @@ def markdown(report: dict[str, Any]) -> str:
             f"on the validation log); checkpoints chosen at steps "
             f"{[r['ppo']['selected_step'] for r in runs]} (0 = the start itself).",
             "",
-            "| policy | ADE [m] | FDE [m] | collision rate | divergence rate |",
-            "|---|---|---|---|---|",
+            "| policy | ADE [m] | FDE [m] | collision rate | divergence rate | episode length "
+            "(expert's) | terminated | expert's action |",
+            "|---|---|---|---|---|---|---|---|",
         ]
         for method in METHODS:
             stats = [r["heldout"][method] for r in runs]
@@ -238,7 +256,9 @@ def markdown(report: dict[str, Any]) -> str:
                 f"| {method} | {_fmt([s['ade'] for s in stats])} | "
                 f"{_fmt([s['fde'] for s in stats])} | "
                 f"{_fmt([s['collision_rate'] for s in stats], 3)} | "
-                f"{_fmt([s['divergence_rate'] for s in stats], 3)} |"
+                f"{_fmt([s['divergence_rate'] for s in stats], 3)} | "
+                f"{_cell(stats, 'length', 1)} ({_cell(stats, 'expert_length', 1)}) | "
+                f"{_cell(stats, 'termination_rate', 2)} | {_cell(stats, 'agreement', 2)} |"
             )
 
         def wins(method: str, other: str, runs: list = runs) -> str:
@@ -303,6 +323,7 @@ def parse(argv: list[str] | None) -> Args:
     parser.add_argument("--quick", action="store_true", help="one family, one seed, small")
     parser.add_argument("--families", nargs="*", help=f"families (default {Args.families})")
     parser.add_argument("--seeds", type=int, help="number of seeds")
+    parser.add_argument("--first-seed", type=int, help="the first seed (default 0)")
     parser.add_argument("--ppo-steps", type=int, help="PPO steps per run")
     parser.add_argument("--out", help="output folder")
     parser.add_argument("--learning-rate", type=float, help="PPO's (default: the recipe's)")
@@ -312,6 +333,7 @@ def parse(argv: list[str] | None) -> Args:
         for key, value in (
             ("families", tuple(ns.families) if ns.families else None),
             ("seeds", ns.seeds),
+            ("first_seed", ns.first_seed),
             ("ppo_steps", ns.ppo_steps),
             ("out", ns.out),
             ("learning_rate", ns.learning_rate),
@@ -333,7 +355,7 @@ def main(argv: list[str] | None = None) -> int:
     load_start = os.getloadavg()[0]
     runs = []
     for family in args.families:
-        for seed in range(args.seeds):
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
             t0 = time.perf_counter()
             run = run_family(args, family, seed)
             runs.append(run)

@@ -38,6 +38,7 @@ from emdp_drive.baselines import reference
 from emdp_drive.baselines import training as tr
 from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs
 from emdp_drive.baselines.gamma import GammaAnnealingCallback
+from emdp_drive.core import PENALTY_RULES
 from emdp_drive.observation import ObservationConfig
 
 METHODS = ("ppo", "bc", "expert-replay", "constant-velocity", "random")
@@ -222,6 +223,12 @@ def run_driving(args: Args, seed: int) -> dict[str, Any]:
     observations, actions = expert_pairs(demo_env)
     bc = BehaviourCloning.for_env(demo_env, BCConfig(epochs=args.bc_epochs, seed=seed))
     bc.fit(observations, actions)
+    # agreement only for the policies that act on the observation alone (the references
+    # read the simulator's state, which the expert's states here do not set)
+    agreement = {
+        name: ev.action_agreement(policy, observations, actions)
+        for name, policy in (("ppo", ppo), ("bc", bc))
+    }
 
     held_env = tr.driving_env(
         held_logs,
@@ -233,6 +240,12 @@ def run_driving(args: Args, seed: int) -> dict[str, Any]:
     held_pins = ev.evaluation_pins(held_env, window=args.eval_window)
     policies = {"ppo": ppo, "bc": bc, **reference.reference_policies(held_env, seed)}
     train_refs = {"ppo": ppo, "bc": bc, **reference.reference_policies(demo_env, seed)}
+    train = {
+        name: _evaluate(p, demo_env, train_pins, args.eval_window, args)
+        for name, p in train_refs.items()
+    }
+    for name, share in agreement.items():
+        train[name]["agreement"] = share
     return {
         "source": source,
         "heldout_source": held_source,
@@ -240,10 +253,7 @@ def run_driving(args: Args, seed: int) -> dict[str, Any]:
         "bc_pairs": len(actions),
         "ppo_seconds": ppo_seconds,
         "curve": curve,
-        "train": {
-            name: _evaluate(p, demo_env, train_pins, args.eval_window, args)
-            for name, p in train_refs.items()
-        },
+        "train": train,
         "heldout": {
             name: _evaluate(p, held_env, held_pins, args.eval_window, args)
             for name, p in policies.items()
@@ -275,12 +285,20 @@ def run_game(args: Args, game: str, seed: int) -> dict[str, Any]:
     bc = BehaviourCloning.for_env(demo_env, bc_config)
     bc.fit(observations, actions)
     policies = {"ppo": ppo, "bc": bc, **reference.reference_policies(demo_env, seed)}
+    train = {name: _evaluate(p, demo_env, pins, None, args) for name, p in policies.items()}
+    game = demo_env.unwrapped.game
+    mapping = game.demo_to_agent(np.arange(len(game.demo_actions), dtype=np.int64))
+    for name, policy in policies.items():
+        if name != "expert-replay":  # it reads the simulator, not the observation
+            train[name]["agreement"] = ev.action_agreement(
+                policy, observations, actions, action_map=mapping
+            )
     return {
         "demonstrations": int(recording.num_episodes),
         "bc_pairs": len(actions),
         "ppo_seconds": ppo_seconds,
         "curve": curve,
-        "train": {name: _evaluate(p, demo_env, pins, None, args) for name, p in policies.items()},
+        "train": train,
     }
 
 
@@ -309,6 +327,55 @@ def _budgets_of(report: dict[str, Any]) -> dict[str, int]:
     return budgets
 
 
+SCORES = {
+    "pong": "balls met",
+    "breakout": "balls met",
+    "assault": "hits",
+    "carnival": "hits",
+    "boxing": "punches landed",
+}
+"""What each game's own score (``GamePort.points``) counts, per episode."""
+
+
+def _cell(stats: list[dict[str, Any]], key: str, digits: int) -> str:
+    """mean ± std of ``key`` over seeds, or "n/a" where a run lacks it."""
+    if not all(key in s for s in stats):
+        return "n/a"
+    return _fmt([s[key] for s in stats], digits)
+
+
+def behaviour_table(report: dict[str, Any]) -> list[str]:
+    """What the policies do beside their return (issue 32): episode length against the
+    expert's over the same starts, the share of episodes a termination ended, the share of
+    the expert's states on which the policy takes the expert's action, and the game's own
+    score (against expert replay's)."""
+    lines = [
+        "",
+        "## Behaviour on the demonstrations (mean ± std over seeds)",
+        "",
+        "Episode length [steps] against the expert's over the same starts; terminated = share "
+        "of episodes a termination ended; expert's action = share of the expert's states on "
+        "which the policy (deterministic) takes the expert's action (games: the same action, "
+        "the expert's mapped to the agent's set; driving: both normalised components within "
+        "0.1; n/a for policies that read the simulator rather than the observation); score = "
+        "the game's own points per episode ("
+        + ", ".join(f"{g}: {w}" for g, w in SCORES.items())
+        + "), n/a where a game has none.",
+        "",
+        "| task | policy | episode length | expert's length | terminated | expert's action | score |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for task, runs in report["tasks"].items():
+        for method in METHODS:
+            stats = [r["train"][method] for r in runs]
+            lines.append(
+                f"| {task} | {method} | {_cell(stats, 'length', 1)} | "
+                f"{_cell(stats, 'expert_length', 1)} | {_cell(stats, 'termination_rate', 2)} | "
+                f"{_cell(stats, 'agreement', 2)} | {_cell(stats, 'score', 1)} |"
+            )
+    return lines
+
+
 def markdown(report: dict[str, Any]) -> str:
     args = report["args"]
     lines = [
@@ -334,6 +401,7 @@ def markdown(report: dict[str, Any]) -> str:
             cells.append(_fmt([r["train"][method]["return"] for r in runs]))
         wins = sum(r["train"]["ppo"]["return"] > r["train"]["bc"]["return"] for r in runs)
         lines.append(f"| {task} | " + " | ".join(cells) + f" | {wins}/{len(runs)} seeds |")
+    lines += behaviour_table(report)
     if "driving" in report["tasks"]:
         runs = report["tasks"]["driving"]
         lines += [
@@ -376,7 +444,9 @@ def markdown(report: dict[str, Any]) -> str:
         "kernel; games: the demonstrator's own, smaller action set, mapped to the agent's set only "
         "to act in the eMDP). PPO's x-axis is environment steps (= processed frames); BC is drawn "
         "as a line at its final return. Returns include the termination penalty of "
-        "the core (early termination costs the current distance for every step left).",
+        f"the core (rule {report.get('penalty', 'last')!r}: 'held' charges a terminated "
+        "episode, for every step left, the distance between its state held where it ended "
+        "and the expert's state at that step; 'last' charged its last distance again).",
         "",
     ]
     return "\n".join(lines)
@@ -506,6 +576,7 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     flags = " ".join(sys.argv[1:]) if argv is None else " ".join(argv)
     report: dict[str, Any] = {
+        "penalty": PENALTY_RULES[0],
         "args": asdict(args),
         "tasks": {},
         "skipped": skipped,

@@ -46,9 +46,24 @@ __all__ = [
 ArrayTree = Mapping[str, np.ndarray]
 
 TERMINATION_PENALTY = "termination_penalty"
-PENALTY_RULES = ("last", "held")
-"""How :meth:`StitchedSim.termination_penalty` charges the skipped steps of a terminated episode."""
 """Name of the reward term that charges a terminated episode for the steps it skipped."""
+PENALTY_RULES = ("held", "last")
+"""How :meth:`StitchedSim.termination_penalty` charges the skipped steps of a terminated episode
+(the first is the default, what ``penalize_termination=True`` means)."""
+
+
+def penalty_rule(penalize_termination: bool | str, owner: str) -> str | None:
+    """The penalty rule that ``penalize_termination`` names: ``True`` -> ``"held"`` (the default),
+    ``False`` -> None (no penalty), or ``"held"`` / ``"last"`` themselves; :class:`ConfigError`
+    prefixed by ``owner`` for anything else."""
+    if isinstance(penalize_termination, (bool, np.bool_)):
+        return PENALTY_RULES[0] if penalize_termination else None
+    if isinstance(penalize_termination, str) and penalize_termination in PENALTY_RULES:
+        return penalize_termination
+    raise ConfigError(
+        f"{owner}: 'penalize_termination' must be True, False or one of "
+        f"{', '.join(map(repr, PENALTY_RULES))}, got {penalize_termination!r}"
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -604,10 +619,11 @@ class StitchedSim:
     are minus distances, so an episode that a termination term ends early would simply stop
     paying them, and crashing would pay. A terminated slot is therefore charged for every step
     it skipped (:meth:`termination_penalty`), reported as the reward term
-    ``"termination_penalty"``: with ``penalty="last"`` (the default) its last reward again,
-    with ``"held"`` the log distance between its state held where it ended and the expert at
-    each skipped step, so that ending early near an expert who then moves away costs exactly as
-    much as standing still. Turn it off when rewards can be positive.
+    ``"termination_penalty"``: with ``"held"`` (``True``, the default) the log distance
+    between its state held where it ended and the expert at each skipped step, so that ending
+    early near an expert who then moves away costs exactly as much as standing still; with
+    ``"last"`` its last reward again (the rule before December 2026, which such an agent can
+    game: ``docs/training.md``). ``False`` turns it off, for rewards that can be positive.
 
     The transitions handed to the terms gather the expert's state lazily: ``_expert_rows``
     ``[E * T, R]`` is ``demos.responsive`` viewed as rows (row ``e * T + t``), and each step
@@ -623,14 +639,9 @@ class StitchedSim:
         reward_terms: Sequence[RewardTerm] | None = None,
         termination_terms: Sequence[TerminationTerm] = (),
         seed: int | np.random.SeedSequence | None = None,
-        penalize_termination: bool = True,
-        penalty: str = "last",
+        penalize_termination: bool | str = True,
     ) -> None:
-        if penalty not in PENALTY_RULES:
-            raise ConfigError(
-                f"StitchedSim: 'penalty' must be one of {', '.join(PENALTY_RULES)}, got {penalty!r}"
-            )
-        self.penalty = penalty
+        rule = penalty_rule(penalize_termination, "StitchedSim")
         if not isinstance(demos, Demonstrations):
             raise ConfigError(
                 f"StitchedSim: 'demos' must be Demonstrations, got {type(demos).__name__}"
@@ -650,7 +661,9 @@ class StitchedSim:
         duplicates = sorted({n for n in names if names.count(n) > 1})
         if duplicates:
             raise ConfigError(f"StitchedSim: term names must be unique, repeated: {duplicates}")
-        self.penalize_termination = bool(penalize_termination) and bool(self.termination_terms)
+        self.penalize_termination = rule is not None and bool(self.termination_terms)
+        self.penalty = rule if self.penalize_termination else None
+        """The rule charging terminated slots (``"held"`` / ``"last"``), None when off."""
         if self.penalize_termination and TERMINATION_PENALTY in names:
             raise ConfigError(f"StitchedSim: the term name {TERMINATION_PENALTY!r} is reserved")
 
@@ -877,7 +890,7 @@ class StitchedSim:
         self, terminated: np.ndarray, reward_terms: Mapping[str, np.ndarray]
     ) -> np.ndarray:
         """``[B]`` what the rest of an episode that a termination ended is charged, for every
-        step it skipped (0 for slots not terminated): with ``penalty="last"`` every reward term
+        step it skipped (0 for slots not terminated): with the ``"last"`` rule every reward term
         at its last value; with ``"held"`` each :class:`LogDistance` term between the
         responsive state held where it ended and the expert's state at that step (every other
         term at its last value: its future is unknown). Read after :meth:`step` has advanced

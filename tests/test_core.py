@@ -186,7 +186,7 @@ def test_terms_are_named_summed_and_terminate(rule):
         num_slots=2,
         reward_terms=(LogDistance(), Bonus()),
         termination_terms=(Flag(),),
-        penalty=rule,
+        penalize_termination=rule,
     )
     sim.reset(episode=0, start=0)
     result = sim.step(np.array([[100.0, 0.0], [0.0, 0.0]]))
@@ -217,6 +217,8 @@ def test_terms_are_named_summed_and_terminate(rule):
     assert "termination_penalty" not in unpenalised.reward_terms
     with pytest.raises(ConfigError, match="unique"):
         StitchedSim(demos, ShiftKernel(), reward_terms=(Bonus(), Bonus()))
+    with pytest.raises(ConfigError, match="penalize_termination"):
+        StitchedSim(demos, ShiftKernel(), termination_terms=(Flag(),), penalize_termination="all")
 
 
 class EndsAt:
@@ -241,7 +243,7 @@ def test_held_penalty_ending_early_near_an_expert_who_moves_away_pays_as_holding
         responsive=path, lengths=np.array([length]), unresponsive={"o": np.zeros((1, length, 1))}
     )
     ref = []
-    ending = StitchedSim(demos, ShiftKernel(), termination_terms=(EndsAt(ref, k),), penalty="held")
+    ending = StitchedSim(demos, ShiftKernel(), termination_terms=(EndsAt(ref, k),))
     ref.append(ending)
     holding = StitchedSim(demos, ShiftKernel())
     returns = []
@@ -259,7 +261,9 @@ def test_held_penalty_ending_early_near_an_expert_who_moves_away_pays_as_holding
     assert returns[1] < 0  # the expert left: holding still costs something
     np.testing.assert_allclose(returns[0], returns[1])  # held state = holding still
     # the "last" rule is the one this can game: ending at k, next to the expert, costs ~0
-    last = StitchedSim(demos, ShiftKernel(), termination_terms=(EndsAt(ref, k),))
+    last = StitchedSim(
+        demos, ShiftKernel(), termination_terms=(EndsAt(ref, k),), penalize_termination="last"
+    )
     ref[0] = last
     last.reset(episode=0, start=0)
     gamed = sum(float(last.step(np.zeros((1, 2))).reward[0]) for _ in range(k))

@@ -244,10 +244,18 @@ def test_compiled_reactive_replay_on_an_indexed_replay_equals_the_numpy_path():
 
 
 def pure_rollout(backend: str) -> dict[str, np.ndarray]:
-    """A fixed autoreset rollout of the pure eMDP (no reactive argument): what the golden holds."""
+    """A fixed autoreset rollout of the pure eMDP (no reactive argument): what the golden holds.
+    The golden was written under the "last" termination penalty, so the rollout names it (the
+    "held" default is checked against the NumPy path by the other tests here)."""
     rng = np.random.default_rng(11)
     task = DrivingTask(
-        [dense_mixed_log(5)], ego="all", num_slots=16, seed=9, backend=backend, **TERMS
+        [dense_mixed_log(5)],
+        ego="all",
+        num_slots=16,
+        seed=9,
+        backend=backend,
+        penalize_termination="last",
+        **TERMS,
     )
     task.reset()
     obs, rewards, flags = [], [], []

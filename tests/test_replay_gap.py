@@ -36,9 +36,10 @@ def test_discounted_return_by_hand():
     gamma = 0.9
     full = discounted_return(_rollout([0.0, 1.0, 2.0, 3.0], simulated=4), gamma)
     assert full[0] == pytest.approx(-(1.0 + 2.0 * gamma + 3.0 * gamma**2))
-    # ended after step 2 (a collision): the skipped step is charged the last reward, -2
+    # ended after step 2 (a collision): the skipped step is charged the distance from the ego
+    # held where it ended (x = 4, offset 2) to the expert, who drove on to x = 6
     ended = discounted_return(_rollout([0.0, 1.0, 2.0, 3.0], simulated=3), gamma)
-    assert ended[0] == pytest.approx(-(1.0 + 2.0 * gamma + 2.0 * gamma**2))
+    assert ended[0] == pytest.approx(-(1.0 + 2.0 * gamma + np.hypot(2.0, 2.0) * gamma**2))
     with pytest.raises(ConfigError, match="gamma"):
         discounted_return(_rollout([0.0, 1.0], 2), 1.0)
 

@@ -49,14 +49,16 @@ def test_ppo_beats_references_on_pong():
     env = tr.game_env("pong", recording, seed=0, obs="objects")
     venv = tr.game_vec_env("pong", recording, 4, seed=0, obs="objects")
     model = tr.make_ppo(venv, seed=0)
-    model.learn(16_000)
+    # under the "held" termination penalty a missed ball costs the rest of the rally, so PPO
+    # needs 32k steps here to clear idle by a margin (16k: 4 % better, 32k: 53 %)
+    model.learn(32_000)
     pins = ev.evaluation_pins(env)
     returns = _returns(
         {"ppo": model, "idle": ConstantVelocityPolicy(env), "random": RandomPolicy(env, 0)},
         env,
         pins,
     )
-    assert returns["ppo"] > 0.6 * returns["idle"], returns
+    assert returns["ppo"] > 0.8 * returns["idle"], returns
     assert returns["ppo"] > 0.6 * returns["random"], returns
 
 

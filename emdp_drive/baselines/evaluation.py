@@ -7,9 +7,13 @@ expert (average displacement error, ADE, and final displacement, FDE, in metres)
 ego's box ever overlapped a replayed vehicle (collision) and whether it ever drifted farther
 than ``divergence_distance`` from the expert (divergence).
 
-Early termination never pays: the core charges a terminated episode its last reward for every
-step it skipped (``StitchedSim(penalize_termination=True)``, the reward term
-``"termination_penalty"``), so returns here include it.
+Early termination never pays: the core charges a terminated episode, for every step it
+skipped, the distance between its state held where it ended and the expert's state then
+(``StitchedSim(penalize_termination=True)``, the reward term ``"termination_penalty"``), so
+returns here include it. Beside the return, :func:`action_agreement` and
+:func:`agreement_on_expert_states` measure how often a policy takes the expert's action on
+the expert's states, and ``EpisodeResult`` keeps the expert's episode length and a game's own
+score.
 """
 
 from __future__ import annotations
@@ -25,6 +29,8 @@ from ..errors import ConfigError
 
 __all__ = [
     "EpisodeResult",
+    "action_agreement",
+    "agreement_on_expert_states",
     "evaluation_pins",
     "run_episodes",
     "run_episodes_batched",
@@ -47,6 +53,10 @@ class EpisodeResult:
         max_displacement: the largest distance [m] (driving; NaN for games).
         collided: the ego overlapped a replayed vehicle at some step (driving).
         diverged: ``max_displacement > divergence_distance`` (driving).
+        expert_length: steps the expert's demonstration had left from ``start`` (within the
+            same ``max_steps``): ``length`` below it means a termination cut the episode short.
+        score: the game's own points over the episode (``GamePort.points``: balls met in
+            Pong and Breakout, hits in Assault and Carnival, punches in Boxing); NaN without.
     """
 
     episode: int
@@ -59,6 +69,8 @@ class EpisodeResult:
     max_displacement: float
     collided: bool
     diverged: bool
+    expert_length: int = -1
+    score: float = float("nan")
 
 
 def evaluation_pins(
@@ -99,12 +111,14 @@ def run_episodes(
         if frames is not None:
             frames.append(env.render())
         total, steps, terminated = 0.0, 0, False
-        distances, collided = [], False
+        distances, collided, points = [], False, None
         while max_steps is None or steps < max_steps:
             action, _ = policy.predict(obs, deterministic=deterministic)
             obs, reward, terminated, truncated, info = env.step(action)
             total += float(reward)
             steps += 1
+            if "points" in info:
+                points = (points or 0.0) + float(info["points"])
             if frames is not None:
                 frames.append(env.render())
             if "ego" in info:
@@ -128,9 +142,17 @@ def run_episodes(
                 max_displacement=worst,
                 collided=collided,
                 diverged=bool(distances) and worst > divergence_distance,
+                expert_length=_expert_length(env.unwrapped.sim.demos, episode, start, max_steps),
+                score=float("nan") if points is None else points,
             )
         )
     return results
+
+
+def _expert_length(demos: Any, episode: int, start: int, max_steps: int | None) -> int:
+    """Steps the demonstration ``episode`` has after ``start``, at most ``max_steps``."""
+    left = int(demos.lengths[int(episode)]) - 1 - int(start)
+    return left if max_steps is None else min(left, int(max_steps))
 
 
 def run_episodes_batched(
@@ -203,14 +225,17 @@ def run_episodes_batched(
             max_displacement=float(worst[b]),
             collided=bool(collided[b]),
             diverged=bool(worst[b] > divergence_distance),
+            expert_length=_expert_length(demos, episode[b], start[b], max_steps),
         )
         for b in range(batch)
     ]
 
 
 def summarise(results: Sequence[EpisodeResult]) -> dict[str, float]:
-    """Means over episodes: ``return`` (and ``return_std``), ``length``, ``ade``, ``fde``,
-    ``collision_rate``, ``divergence_rate``, ``termination_rate``, ``episodes``."""
+    """Means over episodes: ``return`` (and ``return_std``), ``length`` and the expert's
+    ``expert_length`` over the same starts, ``termination_rate``, ``episodes``; ``ade``,
+    ``fde``, ``collision_rate``, ``divergence_rate`` for driving; ``score`` for a game with
+    one (the game's points per episode)."""
     if not results:
         raise ConfigError("summarise: no episode results")
     returns = np.array([r.ret for r in results])
@@ -221,6 +246,11 @@ def summarise(results: Sequence[EpisodeResult]) -> dict[str, float]:
         "termination_rate": float(np.mean([r.terminated for r in results])),
         "episodes": float(len(results)),
     }
+    if all(r.expert_length >= 0 for r in results):
+        out["expert_length"] = float(np.mean([r.expert_length for r in results]))
+    scores = np.array([r.score for r in results], np.float64)
+    if np.isfinite(scores).all():
+        out["score"] = float(scores.mean())
     if not np.isnan(results[0].ade):
         # ADE over all steps, not a mean of per-episode means (long episodes weigh more)
         weights = np.array([r.length for r in results], np.float64)
@@ -234,3 +264,92 @@ def summarise(results: Sequence[EpisodeResult]) -> dict[str, float]:
 def results_as_dicts(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
     """JSON-ready per-episode results."""
     return [asdict(r) for r in results]
+
+
+def action_agreement(
+    policy: Any,
+    observations: np.ndarray,
+    expert_actions: np.ndarray,
+    *,
+    action_map: np.ndarray | None = None,
+    tolerance: float = 0.1,
+    chunk: int = 4096,
+) -> float:
+    """The share of the expert's states on which ``policy`` (deterministic) takes the expert's
+    action: ``observations`` ``[P, ...]`` and ``expert_actions`` ``[P]`` int (discrete) or
+    ``[P, A]`` normalised to [-1, 1] (continuous), as :func:`~emdp_drive.baselines.bc.
+    expert_pairs` gives them. Discrete: the same index, after ``action_map`` ``[D]`` int64 takes
+    the expert's set to the agent's (a game's ``demo_to_agent``); continuous: every component
+    within ``tolerance`` (normalised units, 0.1 = 5 % of the range)."""
+    observations = np.asarray(observations)
+    expert = np.asarray(expert_actions)
+    if len(observations) != len(expert) or len(expert) == 0:
+        raise ConfigError(
+            f"action_agreement: {len(observations)} observations for {len(expert)} expert "
+            "actions; expected the same number, at least one"
+        )
+    if action_map is not None:
+        expert = np.asarray(action_map, np.int64)[expert.astype(np.int64)]
+    matched = 0
+    for first in range(0, len(expert), int(chunk)):
+        action, _ = policy.predict(observations[first : first + chunk], deterministic=True)
+        action = np.asarray(action)
+        want = expert[first : first + chunk]
+        if want.ndim == 1:
+            matched += int(np.sum(action.reshape(len(want)).astype(np.int64) == want))
+        else:
+            close = np.abs(action.reshape(want.shape) - want) <= float(tolerance)
+            matched += int(np.sum(close.all(axis=1)))
+    return matched / len(expert)
+
+
+def agreement_on_expert_states(
+    policy: Any,
+    task: Any,
+    pins: Sequence[tuple[int, int]],
+    *,
+    max_steps: int | None = None,
+    tolerance: float = 0.1,
+) -> float:
+    """:func:`action_agreement` on the expert's states for any driving policy, stateful ones
+    included: every slot of ``task`` (a :class:`~emdp_drive.envs.task.DrivingTask` with
+    ``num_slots == len(pins)``) is reset at the expert's state ``s_r,e[t]`` for each step t of
+    its pinned episode (up to ``max_steps``), so a policy that reads the simulator or keeps a
+    history (bound with ``for_task``) sees the expert's state and the logged past; its action is
+    compared with the one the inverse kernel takes from ``s_r,e[t]`` to ``s_r,e[t+1]``
+    (normalised, every component within ``tolerance``; discrete tasks: the nearest
+    meta-action). Returns the share of (slot, step) pairs that agree."""
+    pins = list(pins)
+    if task.num_slots != len(pins) or not pins:
+        raise ConfigError(
+            f"agreement_on_expert_states: the task has {task.num_slots} slots for {len(pins)} "
+            "pins; build it with num_slots=len(pins) (at least one)"
+        )
+    if hasattr(policy, "for_task"):
+        policy = policy.for_task(task)
+    demos = task.demos
+    episode = np.array([p[0] for p in pins], np.int64)
+    start = np.array([p[1] for p in pins], np.int64)
+    last = demos.lengths[episode] - 2  # the last step with a following state
+    steps = int((last - start).max()) + 1
+    if max_steps is not None:
+        steps = min(steps, int(max_steps))
+    matched = counted = 0
+    for k in range(steps):
+        step = np.minimum(start + k, last)
+        active = start + k <= last
+        task.reset(None, episode=episode, start=step)
+        action, _ = policy.predict(task.observe(), deterministic=True)
+        inverse = task.kernel.inverse(
+            demos.responsive[episode, step], demos.responsive[episode, step + 1], match="heading"
+        )
+        want = task.kernel.normalise_action(inverse.action)
+        action = np.asarray(action)
+        if task.action_kind == "discrete":
+            gaps = np.linalg.norm(want[:, None, :] - task.meta_actions[None], axis=-1)
+            agree = action.reshape(-1).astype(np.int64) == np.argmin(gaps, axis=1)
+        else:
+            agree = (np.abs(action.reshape(want.shape) - want) <= float(tolerance)).all(axis=1)
+        matched += int(np.sum(agree & active))
+        counted += int(np.sum(active))
+    return matched / counted

@@ -62,7 +62,7 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
         view: TopDownView | None = None,
         seed: int | None = None,
         backend: str = "auto",
-        penalize_termination: bool = True,
+        penalize_termination: bool | str = True,
         features: Sequence[ObservationFeature] | None = None,
         reactive: ReactiveReplay | None = None,
     ) -> None:

@@ -35,6 +35,7 @@ from ..features import (
 )
 from ..log_replay import REPLAY_FIELDS, DrivingLog, packed_replay, to_demonstrations
 from ..observation import ObservationConfig, observe
+from ..registry import TERMS
 from ..road import LaneSegments
 from ..shaping import (
     CollisionTermination,
@@ -128,19 +129,21 @@ class CompiledTerm:
     fits: Callable[[Any], bool] | None = None
 
 
-COMPILED_TERMS: dict[type, CompiledTerm] = {
-    LogDistance: CompiledTerm("reward", "log", _pack_log, _log_distance_fits),
-    ProximityCost: CompiledTerm("reward", "proximity", _pack_proximity),
-    CollisionTermination: CompiledTerm("termination", "collision", _pack_collision),
-    DivergenceTermination: CompiledTerm("termination", "divergence", _pack_divergence),
+COMPILED_TERMS: dict[str, CompiledTerm] = {
+    LogDistance.__name__: CompiledTerm("reward", "log", _pack_log, _log_distance_fits),
+    ProximityCost.__name__: CompiledTerm("reward", "proximity", _pack_proximity),
+    CollisionTermination.__name__: CompiledTerm("termination", "collision", _pack_collision),
+    DivergenceTermination.__name__: CompiledTerm("termination", "divergence", _pack_divergence),
 }
-"""The terms the compiled step computes itself, registered in one place: class ->
-:class:`CompiledTerm`. Any other term (a user's, or an instance whose ``fits`` fails) runs
-beside the compiled step, in NumPy on the same transition (``DrivingTask._fused_plan``)."""
+"""The terms the compiled step computes itself, in one place: the name a built-in term class is
+registered under (:data:`emdp_drive.registry.TERMS`, whose built-in names cannot be taken) ->
+:class:`CompiledTerm`. A term is matched by its exact class (``TERMS.name_of(type(term))``), so
+a subclass, a user's term or an instance whose ``fits`` fails runs beside the compiled step, in
+NumPy on the same transition (``DrivingTask._fused_plan``)."""
 
 
 def _compiled_role(term: Any, kind: str) -> str | None:
-    entry = COMPILED_TERMS.get(type(term))
+    entry = COMPILED_TERMS.get(TERMS.name_of(type(term)) or "")
     if entry is None or entry.kind != kind:
         return None
     return entry.role if entry.fits is None or entry.fits(term) else None
@@ -207,8 +210,10 @@ class DrivingTask:
         window, stride: split long presences into episodes of ``window`` steps.
         num_slots: B.
         seed: the slots' random streams (rho_0 draws).
-        penalize_termination: charge a terminated episode its last reward for every step it
-            skipped (see :class:`~emdp_drive.core.StitchedSim`), so crashing never pays.
+        penalize_termination: charge a terminated episode for every step it skipped, so
+            crashing never pays: ``True`` / ``"held"`` (the default) its state held where it
+            ended against the expert at each skipped step, ``"last"`` its last reward again,
+            ``False`` nothing (see :class:`~emdp_drive.core.StitchedSim`).
         backend: ``"auto"`` (compiled when numba is installed and the kernel has a compiled
             form; terms outside :data:`COMPILED_TERMS` then run in NumPy beside it),
             ``"numba"`` (require it) or ``"numpy"``. Both give the same numbers; ``backend``
@@ -241,7 +246,7 @@ class DrivingTask:
         num_slots: int = 1,
         seed: int | None = None,
         backend: str = "auto",
-        penalize_termination: bool = True,
+        penalize_termination: bool | str = True,
         threads: int = 1,
         features: Sequence[ObservationFeature] | None = None,
         reactive: ReactiveReplay | None = None,

@@ -9,8 +9,9 @@ as a reactive replay is one more entry) and compares each one with the eMDP:
 * metrics per row: ADE [m], collision (0/1), min TTC [s], min gap [m], progress;
 * the discounted return of the eMDP's reward on the rollout: ``V = sum_{t>=1} gamma^(t-1)
   r_t`` with ``r_t = -||p_ego(t) - p_expert(t)||`` (position log distance, Eq. 5, whose
-  Lipschitz constant ``L_R`` is 1), a run that ended early (collision) charged its last reward
-  for every skipped step, as the eMDP's ``termination_penalty`` does;
+  Lipschitz constant ``L_R`` is 1), a run that ended early (collision) charged, for every
+  skipped step, the distance from its ego held where it ended to the expert at that step, as
+  the eMDP's ``termination_penalty`` does (its default ``"held"`` rule);
 * Lemma 5.2's bound ``gamma L_R K_bar / ((1 - gamma)(1 - gamma L_bar))`` with ``K_bar`` the
   kernel-vs-log one-step divergence of the scenario's window
   (:func:`emdp_drive.evaluation.diagnostics.one_step_divergence`).
@@ -96,8 +97,8 @@ the reference every other row is compared with; ``reactive`` is the eMDP with re
 
 def discounted_return(rollout: Rollout, gamma: float) -> np.ndarray:
     """``[B]`` discounted return of the position log distance along each rollout (module
-    docstring); a rollout that ended before the scenario did is charged its last reward for
-    each skipped step."""
+    docstring); a rollout that ended before the scenario did is charged, for each skipped step,
+    the distance between its last simulated ego position (held) and the expert's then."""
     if not 0.0 < gamma < 1.0:
         raise ConfigError(f"discounted_return: 'gamma' must be in (0, 1), got {gamma}")
     distance = np.linalg.norm(rollout.ego[..., :2] - rollout.expert[..., :2], axis=-1)  # [B, T]
@@ -108,8 +109,9 @@ def discounted_return(rollout: Rollout, gamma: float) -> np.ndarray:
     last = np.where(
         simulated.any(axis=1), simulated.shape[1] - 1 - np.argmax(simulated[:, ::-1], axis=1), 0
     )
-    last_reward = reward[np.arange(reward.shape[0]), last]
-    charged = np.where(simulated, reward, last_reward[:, None])
+    held = rollout.ego[np.arange(reward.shape[0]), last + 1, :2]  # [B, 2] where it ended
+    held_reward = -np.linalg.norm(held[:, None, :] - rollout.expert[:, 1:, :2], axis=-1)
+    charged = np.where(simulated, reward, held_reward)
     weights = gamma ** np.arange(steps)
     return np.sum(np.where(scenario, charged, 0.0) * weights, axis=1)
 

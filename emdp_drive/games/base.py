@@ -325,6 +325,18 @@ class GamePort(abc.ABC):
         """Extra termination terms (App. D) that follow :class:`core.TerminationTerm`."""
         return []
 
+    def points(self, transition: core.Transition) -> np.ndarray | None:
+        """``[B]`` float64 the game's own points player 1 earned in ``transition`` (a behaviour
+        metric beside the eMDP return, never a reward), or None for a game without a score.
+        By default the rise of a responsive ``"score"`` component (Assault's and Carnival's
+        hits, Boxing's landed punches); Pong and Breakout count the balls met."""
+        if "score" not in self.responsive_fields:
+            return None
+        column = self.responsive_fields.index("score")
+        return np.asarray(
+            transition.responsive[:, column] - transition.previous[:, column], np.float64
+        )
+
     def kernel(self) -> core.Kernel:
         """This port's player-1 kernel as a :class:`core.Kernel`."""
         return GameKernel(self)
@@ -367,3 +379,11 @@ class GamePort(abc.ABC):
                 f"{len(self.agent_actions) - 1} ({', '.join(self.agent_actions)})"
             )
         return action
+
+
+def balls_met(transition: core.Transition, hit_field: str, missed: Any) -> np.ndarray:
+    """``[B]`` float64 1.0 where the replayed ball bounced off the expert's player 1
+    (``unresponsive[hit_field]``) and ``missed`` (the port's missed-ball term) says the agent's
+    player was there too: the points of a ball game whose ball is replayed."""
+    hit = np.asarray(transition.unresponsive[hit_field], bool)
+    return (hit & ~np.asarray(missed(transition), bool)).astype(np.float64)

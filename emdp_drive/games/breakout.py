@@ -33,7 +33,7 @@ from .. import core
 from ..errors import ConfigError
 from . import _paint
 from ._paint import fill_sized, paint_digits
-from .base import GamePort, GameRecording
+from .base import GamePort, GameRecording, balls_met
 from .render import DIGIT_FONT, Canvas
 
 __all__ = ["Breakout", "MissedBall", "ball_step", "racket_step"]
@@ -224,6 +224,11 @@ class Breakout(GamePort):
 
     def termination_terms(self) -> list:
         return [MissedBall()] if self.terminate_on_miss else []
+
+    def points(self, transition: core.Transition) -> np.ndarray:
+        """``[B]`` the balls met: 1.0 where the ball came off the expert's racket and the
+        agent's covered it."""
+        return balls_met(transition, "racket_hit", MissedBall())
 
     # -- demonstrator --------------------------------------------------------------------------
 

@@ -186,6 +186,9 @@ class GameEnv(gymnasium.Env):
             {name: float(value[0]) for name, value in result.reward_terms.items()},
             {name: bool(flag[0]) for name, flag in result.termination_terms.items()},
         )
+        points = self.game.points(result.transition)
+        if points is not None:  # the game's own score (GamePort.points), for the record
+            info["points"] = float(points[0])
         return (
             self._observe(),
             float(result.reward[0]),
