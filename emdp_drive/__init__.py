@@ -1,8 +1,14 @@
 """emdp_drive: partial-simulation imitation learning (the expert-induced MDP) for driving and games.
 
 Importing the package registers the gymnasium ids (``emdp_drive/EgoReplay-v0`` and one per
-game) and nothing heavier: the names below are imported on first use, so a games user never
-loads the driving env and ``import emdp_drive`` stays cheap.
+game, installed packages' games included) and nothing heavier: the names below are imported on
+first use, so a games user never loads the driving env and ``import emdp_drive`` stays cheap.
+
+Extension points (``docs/extending.md``): the contracts (``EgoKernel``, ``RewardTerm``,
+``TerminationTerm``, ``ObservationFeature``, ``GamePort``) and one registry for all of them
+(:mod:`emdp_drive.registry`: ``register_format``, ``register_kernel``, ``register_term``,
+``register_feature``, ``register_game``, ``register_policy``, ``register_model_format``, or an
+installed package's entry points).
 """
 
 from __future__ import annotations
@@ -14,25 +20,70 @@ from . import games as _games
 from .envs import register
 
 if TYPE_CHECKING:
-    from .core import Demonstrations, LogDistance, StitchedSim, Transition
-    from .ego_kernel import BicycleParams, KinematicBicycle
+    from .core import (
+        Demonstrations,
+        LogDistance,
+        RewardTerm,
+        StitchedSim,
+        TerminationTerm,
+        Transition,
+    )
+    from .ego_kernel import BicycleParams, EgoKernel, KinematicBicycle, Unicycle, UnicycleParams
     from .envs.gym_env import EgoReplayEnv
     from .envs.task import DrivingTask
     from .errors import ActionError, ConfigError, EmdpError, LogFormatError
+    from .features import FeatureInputs, ObservationFeature
+    from .games.base import GamePort
+    from .games.env import GameEnv
     from .log_replay import DrivingLog, load_log, to_demonstrations
     from .observation import ObservationConfig
+    from .registry import (
+        register_feature,
+        register_format,
+        register_game,
+        register_kernel,
+        register_model_format,
+        register_policy,
+        register_term,
+    )
     from .road import RoadGeometry
 
 __version__ = "0.1.0"
 
+_REGISTER = (
+    "register_feature",
+    "register_format",
+    "register_game",
+    "register_kernel",
+    "register_model_format",
+    "register_policy",
+    "register_term",
+)
 _WHERE = {
-    **dict.fromkeys(("Demonstrations", "LogDistance", "StitchedSim", "Transition"), "core"),
-    **dict.fromkeys(("BicycleParams", "KinematicBicycle"), "ego_kernel"),
+    **dict.fromkeys(
+        (
+            "Demonstrations",
+            "LogDistance",
+            "RewardTerm",
+            "StitchedSim",
+            "TerminationTerm",
+            "Transition",
+        ),
+        "core",
+    ),
+    **dict.fromkeys(
+        ("BicycleParams", "EgoKernel", "KinematicBicycle", "Unicycle", "UnicycleParams"),
+        "ego_kernel",
+    ),
     "EgoReplayEnv": "envs.gym_env",
     "DrivingTask": "envs.task",
     **dict.fromkeys(("ActionError", "ConfigError", "EmdpError", "LogFormatError"), "errors"),
+    **dict.fromkeys(("FeatureInputs", "ObservationFeature"), "features"),
+    "GamePort": "games.base",
+    "GameEnv": "games.env",
     **dict.fromkeys(("DrivingLog", "load_log", "to_demonstrations"), "log_replay"),
     "ObservationConfig": "observation",
+    **dict.fromkeys(_REGISTER, "registry"),
     "RoadGeometry": "road",
 }
 
@@ -43,18 +94,34 @@ __all__ = [
     "Demonstrations",
     "DrivingLog",
     "DrivingTask",
+    "EgoKernel",
     "EgoReplayEnv",
     "EmdpError",
+    "FeatureInputs",
+    "GameEnv",
+    "GamePort",
     "KinematicBicycle",
     "LogDistance",
     "LogFormatError",
     "ObservationConfig",
+    "ObservationFeature",
+    "RewardTerm",
     "RoadGeometry",
     "StitchedSim",
+    "TerminationTerm",
     "Transition",
+    "Unicycle",
+    "UnicycleParams",
     "__version__",
     "load_log",
     "register",
+    "register_feature",
+    "register_format",
+    "register_game",
+    "register_kernel",
+    "register_model_format",
+    "register_policy",
+    "register_term",
     "to_demonstrations",
 ]
 
@@ -64,6 +131,11 @@ def __getattr__(name: str) -> Any:
     if module is None:
         raise AttributeError(f"module 'emdp_drive' has no attribute {name!r}")
     return getattr(import_module(f".{module}", __name__), name)
+
+
+def __dir__() -> list[str]:
+    """The public names (``__all__``) and the subpackages, not this module's helpers."""
+    return sorted({*__all__, "games", "envs", "registry"})
 
 
 register()

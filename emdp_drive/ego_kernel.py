@@ -27,6 +27,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from .errors import ConfigError
+from .registry import KERNELS
 
 __all__ = [
     "META_ACTIONS",
@@ -535,3 +536,8 @@ class Unicycle:
     def compiled_params(self) -> None:
         """No compiled form: tasks with a unicycle run the NumPy path."""
         return None
+
+
+# the built-in kernels in the one registry: saved layouts name them, with their parameters
+KERNELS.register("KinematicBicycle", KinematicBicycle, builtin=True, params=BicycleParams)
+KERNELS.register("Unicycle", Unicycle, builtin=True, params=UnicycleParams)

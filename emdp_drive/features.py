@@ -31,6 +31,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from .errors import ConfigError
+from .registry import FEATURES, parameters
 
 __all__ = [
     "BUILTIN_FEATURES",
@@ -289,8 +290,13 @@ class EgoHistory:
         return self._tracker.features()
 
 
-BUILTIN_FEATURES: dict[str, type] = {"EgoHistory": EgoHistory, "Follower": Follower}
-"""The features a saved task layout can rebuild by name (``spec()["kind"]``)."""
+FEATURES.register("EgoHistory", EgoHistory, builtin=True)
+FEATURES.register("Follower", Follower, builtin=True)
+
+BUILTIN_FEATURES: Mapping[str, type] = FEATURES.view()
+"""The features a saved task layout can rebuild by name (``spec()["kind"]``): a live view of
+:data:`emdp_drive.registry.FEATURES` (the built-in ones, yours from
+:func:`~emdp_drive.registry.register_feature` and installed packages' entry points)."""
 
 
 def bind_features(features: tuple[Any, ...], task: Any) -> tuple[Any, ...]:
@@ -302,38 +308,56 @@ def bind_features(features: tuple[Any, ...], task: Any) -> tuple[Any, ...]:
 
 
 def feature_spec(feature: Any) -> dict[str, Any]:
-    """The JSON record of one feature: its ``spec()`` for a built-in one, else its name, size
-    and repr (a user feature the layout cannot rebuild)."""
+    """The JSON record of one feature: its ``spec()`` when it has one (the built-in ones); for
+    a registered class (:func:`~emdp_drive.registry.register_feature`) its registered name
+    (``kind``), ``name``, ``size`` and ``params`` (a dataclass's init fields; none for a class
+    without constructor arguments); else its name, size and repr with ``kind`` None (a feature
+    the layout cannot rebuild)."""
     spec = getattr(feature, "spec", None)
     if callable(spec):
         return dict(spec())
-    return {
-        "kind": None,
+    kind = FEATURES.name_of(type(feature))
+    record: dict[str, Any] = {
+        "kind": kind,
         "name": str(feature.name),
         "size": int(feature.size),
-        "repr": repr(feature),
     }
+    if kind is None:
+        record["repr"] = repr(feature)
+    else:
+        record["params"] = parameters(feature, f"feature {feature.name!r}")
+    return record
 
 
 def feature_from_spec(spec: Any, where: str = "layout") -> Any:
     """The feature :func:`feature_spec` recorded; :class:`ConfigError` naming ``where`` for a
-    user feature (which only its own code can rebuild) or a malformed record."""
+    feature whose class is not registered (which only its own code can rebuild) or a malformed
+    record."""
     if not isinstance(spec, dict) or "name" not in spec:
         raise ConfigError(f"{where}: field 'features' holds {spec!r}, expected a feature record")
     kind = spec.get("kind")
-    if kind not in BUILTIN_FEATURES:
+    if not isinstance(kind, str) or kind not in FEATURES:
         raise ConfigError(
             f"{where}: the model was trained with the observation feature {spec['name']!r} "
-            f"({spec.get('repr', kind)}), which is not built in; evaluate it from Python with "
-            "evaluate(..., features=(YourFeature(),))"
+            f"({spec.get('repr', kind)}), which is not built in nor registered; register its "
+            "class with emdp_drive.register_feature (or install the package that does), or "
+            "evaluate it from Python with evaluate(..., features=(YourFeature(),))"
         )
-    options = {k: v for k, v in spec.items() if k not in ("kind", "name", "size")}
-    if "lags" in options:
-        options["lags"] = tuple(options["lags"])
+    cls = FEATURES.get(kind, where)
+    if "params" in spec:
+        options = dict(spec["params"] or {})
+    else:  # the built-in records: the options beside kind, name and size
+        options = {k: v for k, v in spec.items() if k not in ("kind", "name", "size")}
+    options = {k: tuple(v) if isinstance(v, list) else v for k, v in options.items()}
     try:
-        feature = BUILTIN_FEATURES[kind](**options)
-    except TypeError as exc:
+        feature = cls(**options)
+    except (TypeError, ValueError) as exc:
         raise ConfigError(f"{where}: malformed {kind} record {spec!r} ({exc})") from None
-    if int(feature.size) != int(spec.get("size", feature.size)):
-        raise ConfigError(f"{where}: {kind} record {spec!r} gives size {feature.size}")
+    if str(feature.name) != str(spec["name"]) or int(feature.size) != int(
+        spec.get("size", feature.size)
+    ):
+        raise ConfigError(
+            f"{where}: {kind} record {spec!r} rebuilds a feature named {feature.name!r} of size "
+            f"{feature.size}; the class changed since the model was saved"
+        )
     return feature

@@ -17,6 +17,7 @@ import numpy as np
 from .core import LogDistance, Transition
 from .errors import ConfigError
 from .geometry import boxes_overlap, to_frame
+from .registry import TERMS
 from .road import RoadGeometry
 
 __all__ = [
@@ -212,3 +213,10 @@ class OffRoadTermination:
             outside = road.distance_outside(transition.responsive[rows, :2])
             out[rows] = outside > self.tolerance
         return out
+
+
+# the built-in terms in the one registry: saved layouts name them, with their parameters (the
+# compiled step's forms are keyed by these names: emdp_drive.envs.task.COMPILED_TERMS)
+for _term in (LogDistance, ProximityCost, CollisionTermination, DivergenceTermination):
+    TERMS.register(_term.__name__, _term, builtin=True)
+del _term

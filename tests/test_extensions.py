@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from emdp_drive import registry
 from emdp_drive.baselines.bc import driving_expert_pairs
 from emdp_drive.envs import DrivingTask, EgoReplayVecEnv, _fused
 from emdp_drive.envs.task import COMPILED_TERMS
@@ -228,12 +229,13 @@ def test_register_format_reads_by_content(tmp_path):
         other.write_bytes(b"nothing we know\n")
         with pytest.raises(Exception, match="other.bin"):
             detect.detect_format(other)
-        with pytest.raises(ConfigError, match="new non-empty string"):
+        with pytest.raises(ConfigError, match="'csv' is built in"):
             detect.register_format("csv", reader, lambda p, h: False)
         with pytest.raises(ConfigError, match="callables"):
             detect.register_format("x", "not callable", lambda p, h: False)  # type: ignore[arg-type]
     finally:
-        detect._USER_FORMATS.pop("test-format", None)
+        registry.FORMATS.unregister("test-format")
+    assert "test-format" not in registry.FORMATS
 
 
 @needs_numba

@@ -46,11 +46,13 @@ def saved_ppo(tmp_path_factory):
 def test_save_model_stores_the_layout_in_the_zip(saved_ppo):
     with zipfile.ZipFile(saved_ppo) as archive:
         data = json.loads(archive.read(LAYOUT_MEMBER))
-    assert data["format"] == "emdp_drive.TaskLayout/1"
-    assert data["kernel"]["max_steer"] == 0.1
+    assert data["format"] == "emdp_drive.TaskLayout/2"
+    assert data["kernel"]["name"] == "KinematicBicycle"
+    assert data["kernel"]["params"]["max_steer"] == 0.1
     assert data["observation"]["lane_features"] is False
     assert data["steps_per_action"] == 2
     assert data["reward_terms"][0]["name"] == "log_distance"
+    assert data["reward_terms"][0]["kind"] == "LogDistance"  # registered: rebuilt by name
     layout = read_layout(saved_ppo)
     assert layout.observation == NO_LANES and layout.kernel.max_steer == 0.1
     assert TaskLayout.from_dict(layout.to_dict()) == layout

@@ -11,6 +11,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from .. import registry
 from .evaluation import EpisodeResult, evaluation_pins, run_episodes, summarise
 from .reference import (
     ConstantVelocityPolicy,
@@ -38,6 +39,12 @@ __all__ = [
     "set_gamma",
     "summarise",
 ]
+
+# the loaders of the models the trainers save, in the one registry (emdp_drive.registry): the
+# layout reads a model through them without importing the trainers; modules load on first use
+registry.MODELS.register_lazy(".pt", "emdp_drive.baselines.bc:MODEL_FORMAT")
+registry.POLICIES.register_lazy("residual", "emdp_drive.baselines.recipe:SavedRecipePolicy")
+registry.POLICIES.register_lazy("plain", "emdp_drive.baselines.recipe:SavedRecipePolicy")
 
 _LAZY = {
     "BCConfig": "bc",

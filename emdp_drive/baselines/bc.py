@@ -31,9 +31,12 @@ from .._atomic import atomic_write
 from .._progress import progress_iter
 from ..core import StitchedSim
 from ..errors import ConfigError
+from ..layout import TaskLayout
+from ..registry import ModelFormat
 from .reference import ExpertReplayPolicy, _batch_size
 
 __all__ = [
+    "MODEL_FORMAT",
     "BCConfig",
     "BehaviourCloning",
     "driving_expert_pairs",
@@ -307,8 +310,6 @@ class BehaviourCloning:
         for, or that env itself (its layout is taken); stored as the ``"layout"`` entry so
         ``emdp-drive eval`` and :func:`~emdp_drive.layout.load_policy` rebuild that task.
         """
-        from ..layout import TaskLayout
-
         torch = _torch()
         path = Path(path)
         if layout is not None and not isinstance(layout, TaskLayout):
@@ -490,3 +491,8 @@ def read_bc_layout(path: str | os.PathLike[str]) -> dict[str, Any] | None:
         raise ConfigError(f"{path}: field 'format' is not {FORMAT!r}; not a BC policy file")
     layout = payload.get("layout")
     return layout if isinstance(layout, dict) else None
+
+
+MODEL_FORMAT = ModelFormat(BehaviourCloning.load, read_bc_layout, "BC policy")
+"""How :func:`~emdp_drive.layout.load_policy` reads a ``.pt`` (registered as model format
+``".pt"`` by :mod:`emdp_drive.baselines`)."""

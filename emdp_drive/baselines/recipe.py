@@ -30,6 +30,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
+from ..features import EgoHistory, feature_spec
+from ..layout import TaskLayout, add_layout_to_zip
 from . import evaluation as ev
 from . import training as tr
 from .reference import ConstantVelocityPolicy, IDMPolicy
@@ -271,6 +273,14 @@ class ValidationScorer:
         results = ev.run_episodes_batched(policy, self.task, self.pins, max_steps=self.window)
         return ev.summarise(results)
 
+    def agreement(self, policy: Any, tolerance: float = 0.1) -> float:
+        """The share of the expert's states (those the episodes cover) on which ``policy``
+        takes the expert's action (:func:`~emdp_drive.baselines.evaluation.
+        agreement_on_expert_states`)."""
+        return ev.agreement_on_expert_states(
+            policy, self.task, self.pins, max_steps=self.window, tolerance=tolerance
+        )
+
 
 REFERENCE_MEMBER = "emdp_drive_reference.pt"
 """The member of a saved recipe ``.zip`` holding a BC reference's network."""
@@ -368,7 +378,6 @@ class TrainedDriving:
         from pathlib import Path
 
         from .._atomic import atomic_write
-        from ..layout import add_layout_to_zip
 
         path = Path(path)
         path = path if path.suffix == ".zip" else path.with_suffix(path.suffix + ".zip")
@@ -395,8 +404,6 @@ def recipe_layout(
     BC policy; :meth:`TrainedDriving.save` stores its network in the model file)."""
     from dataclasses import replace
 
-    from ..features import EgoHistory, feature_spec
-    from ..layout import TaskLayout
     from .bc import BehaviourCloning
 
     on_bc = custom_reference and isinstance(reference, BehaviourCloning)
@@ -418,7 +425,10 @@ def recipe_layout(
             "rebuild; save the model with model.save and evaluate it from Python with "
             "recipe.policy(PPO.load(path))"
         )
-    layout = TaskLayout.from_task(task)
+    try:
+        layout = TaskLayout.from_task(task)
+    except ConfigError as exc:  # e.g. a kernel that is not registered: no saved form
+        return None, str(exc)
     builtin = task.observation_config.feature_names()
     inputs = list(builtin) if recipe.features is None else list(recipe.features)
     features = tuple(feature_spec(f) for f in task.features)
@@ -457,8 +467,6 @@ class SavedRecipePolicy:
     def __init__(self, model: Any, layout: Any, where: str = "model") -> None:
         from types import SimpleNamespace
 
-        from ..ego_kernel import KinematicBicycle
-
         spec = layout.policy
         kind = spec.get("kind") if isinstance(spec, dict) else None
         if kind not in ("residual", "plain") or not isinstance(spec.get("inputs"), list):
@@ -483,7 +491,7 @@ class SavedRecipePolicy:
         elif kind == "residual":
             shim = SimpleNamespace(
                 observation_config=layout.observation,
-                kernel=KinematicBicycle(layout.kernel),
+                kernel=layout.make_kernel(),
                 observation_size=layout.observation_size,
             )
             options = spec.get("reference_options") or {}

@@ -19,6 +19,7 @@ import numpy as np
 from .._atomic import atomic_write
 from ..envs.gym_env import EgoReplayEnv
 from ..errors import ConfigError
+from ..layout import TaskLayout, add_layout_to_zip
 from ..log_replay import DrivingLog, _as_log
 
 __all__ = [
@@ -309,8 +310,6 @@ def save_model(model: Any, path: str | os.PathLike[str], *, layout: Any = None) 
     read it back. ``layout`` defaults to that of the driving task under ``model.get_env()``
     (an env may be passed instead of a layout); a game model is saved without one.
     """
-    from ..layout import TaskLayout, add_layout_to_zip
-
     path = Path(path)
     if path.suffix != ".zip":
         path = path.with_suffix(path.suffix + ".zip") if path.suffix else path.with_suffix(".zip")

@@ -337,9 +337,15 @@ def _add_convert(subparsers: Any) -> None:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    """``info``: print what a log holds."""
+    """``info``: print what a log holds (``--extensions``: what is registered)."""
     from ..sources.summary import format_summary, summarize
 
+    if args.extensions:
+        _print_extensions(args.json)
+        if args.log is None:
+            return 0
+    if args.log is None:
+        raise ConfigError("info: give a log file (or --extensions)")
     log = _load_any(args.log, args)
     summary = summarize(log, limit=args.candidates)
     if args.json:
@@ -349,9 +355,32 @@ def cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_extensions(as_json: bool) -> None:
+    """Every registered format, kernel, term, feature, game, policy kind and model format, with
+    where it came from (built in, registered, an installed package's entry point)."""
+    from ..registry import KINDS, extensions
+
+    found = extensions()
+    if as_json:
+        print(json.dumps({kind: dict(pairs) for kind, pairs in found.items()}, indent=2))
+        return
+    for kind, pairs in found.items():
+        print(f"{KINDS[kind].kind}s:")
+        for name, origin in pairs:
+            print(f"  {name:<24} {origin}")
+
+
 def _add_info(subparsers: Any) -> None:
-    info = subparsers.add_parser("info", help="vehicles, duration, dt, lane changes, egos")
-    info.add_argument("log", help="a log in any supported format (see docs/sources.md)")
+    info = subparsers.add_parser(
+        "info", help="vehicles, duration, dt, lane changes, egos; --extensions: what is registered"
+    )
+    info.add_argument("log", nargs="?", help="a log in any supported format (see docs/sources.md)")
+    info.add_argument(
+        "--extensions",
+        action="store_true",
+        help="list the registered formats, kernels, terms, features, games, policy kinds and "
+        "model formats (installed packages' entry points included) with their origin",
+    )
     info.add_argument("--json", action="store_true", help="print JSON instead of text")
     info.add_argument("--candidates", type=_count(0), default=5, help="ego candidates to list (5)")
     info.add_argument(

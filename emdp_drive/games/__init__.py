@@ -1,15 +1,19 @@
-"""Atari-style two-player games as eMDPs: the registry, recording and gymnasium registration.
+"""Atari-style two-player games as eMDPs: the ports' registry, recording and gymnasium registration.
 
-Each game module is imported only when first used, so a missing or broken game never breaks
-importing the package or :func:`register`.
+The ports live in the one registry (:data:`emdp_drive.registry.GAMES`, seen here as
+:data:`GAMES`): the built-in ones, yours (:func:`register_game`, no edit of this package) and
+installed packages' (entry point group ``emdp_drive.games``). Each game module is imported only
+when first used, so a missing or broken game never breaks importing the package or
+:func:`register`.
 """
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
+from collections.abc import Mapping
 
+from .. import registry
 from ..errors import ConfigError
+from ..registry import register_game
 from .base import FRAME_SIZE, GamePort, GameRecording
 
 __all__ = [
@@ -22,18 +26,25 @@ __all__ = [
     "make_game",
     "record_demonstrations",
     "register",
+    "register_game",
 ]
 
-GAMES: dict[str, str] = {
-    "pong": "emdp_drive.games.pong:Pong",
-    "surround": "emdp_drive.games.surround:Surround",
-    "boxing": "emdp_drive.games.boxing:Boxing",
-    "tennis": "emdp_drive.games.tennis:Tennis",
-    "assault": "emdp_drive.games.assault:Assault",
-    "carnival": "emdp_drive.games.carnival:Carnival",
-    "breakout": "emdp_drive.games.breakout:Breakout",
-}
-"""Game name -> ``"module:Class"`` of its :class:`GamePort`."""
+for _name, _port in (
+    ("pong", "Pong"),
+    ("surround", "Surround"),
+    ("boxing", "Boxing"),
+    ("tennis", "Tennis"),
+    ("assault", "Assault"),
+    ("carnival", "Carnival"),
+    ("breakout", "Breakout"),
+):  # the built-in ports in the one registry, each module imported on first use
+    registry.GAMES.register_lazy(_name, f"emdp_drive.games.{_name}:{_port}")
+del _name, _port
+
+GAMES: Mapping[str, type] = registry.GAMES.view()
+"""Game name -> its :class:`GamePort` class (imported on access): a live view of
+:data:`emdp_drive.registry.GAMES`, so the built-in ports, :func:`register_game`'s and those of
+installed packages (entry point group ``emdp_drive.games``) are all here."""
 
 
 def env_id(name: str) -> str:
@@ -41,17 +52,9 @@ def env_id(name: str) -> str:
     return f"emdp_drive/{name.title()}-v0"
 
 
-def _module_exists(name: str) -> bool:
-    module = GAMES[name].split(":")[0]
-    try:
-        return importlib.util.find_spec(module) is not None
-    except (ImportError, ValueError):
-        return False
-
-
 def available_games() -> list[str]:
     """Names in :data:`GAMES` whose module is installed (without importing them)."""
-    return [name for name in GAMES if _module_exists(name)]
+    return [name for name in registry.GAMES.names() if registry.GAMES.available(name)]
 
 
 def make_game(name: str | GamePort) -> GamePort:
@@ -59,16 +62,18 @@ def make_game(name: str | GamePort) -> GamePort:
     if isinstance(name, GamePort):
         return name
     key = str(name).lower()
-    if key not in GAMES:
-        raise ConfigError(f"make_game: unknown game {name!r}; known games: {', '.join(GAMES)}")
-    module_name, class_name = GAMES[key].split(":")
-    if not _module_exists(key):
+    if key not in registry.GAMES:
         raise ConfigError(
-            f"make_game: game {key!r} is registered but its module {module_name} is not installed "
-            f"yet; available: {', '.join(available_games())}"
+            f"make_game: unknown game {name!r}; known games: {', '.join(registry.GAMES.names())} "
+            "(add one with emdp_drive.register_game)"
         )
-    port_class = getattr(importlib.import_module(module_name), class_name)
-    return port_class()
+    if not registry.GAMES.available(key):
+        raise ConfigError(
+            f"make_game: game {key!r} is registered but its module is not installed yet; "
+            f"available: {', '.join(available_games())}"
+        )
+    port_class = registry.GAMES.get(key, "make_game")
+    return port_class()  # type: ignore[no-any-return]
 
 
 def record_demonstrations(
@@ -87,16 +92,23 @@ def record_demonstrations(
 
 
 def register() -> None:
-    """Register ``emdp_drive/<Title>-v0`` with gymnasium for every game whose module exists.
+    """Register ``emdp_drive/<Title>-v0`` with gymnasium for every game whose module exists (and
+    from now on for every game registered, :func:`register_game` or an installed package's entry
+    point).
 
     Idempotent. Entry point ``emdp_drive.games.env:GameEnv`` with ``game=<name>``.
     """
+    registry.GAMES.on_register = _register_env
+    for name in available_games():
+        _register_env(name)
+
+
+def _register_env(name: str) -> None:
     import gymnasium
 
-    for name in available_games():
-        game_id = env_id(name)
-        if game_id in gymnasium.registry:
-            continue
-        gymnasium.register(
-            id=game_id, entry_point="emdp_drive.games.env:GameEnv", kwargs={"game": name}
-        )
+    game_id = env_id(name)
+    if game_id in gymnasium.registry:
+        return
+    gymnasium.register(
+        id=game_id, entry_point="emdp_drive.games.env:GameEnv", kwargs={"game": name}
+    )

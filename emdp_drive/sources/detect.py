@@ -27,6 +27,10 @@ INTERACTION ``pedestrian_tracks_*.csv`` beside its ``vehicle_tracks_*.csv``) are
 file they belong to; handed in alone they get a :class:`LogFormatError` that names the file to
 pass instead.
 
+Formats of your own: :func:`~emdp_drive.registry.register_format` (also importable from here)
+or an entry point of group ``emdp_drive.formats`` (:mod:`emdp_drive.registry`); they are tried
+before the built-in ones.
+
 API: :func:`detect_format` (the name), :func:`read_any` (exactly one log: what
 :func:`~emdp_drive.log_replay.load_log` and ``EgoReplayEnv(path)`` use), :func:`read_logs`
 (every scenario of a file or a folder, as a list) and :func:`scenario_files` (the files of a
@@ -35,15 +39,21 @@ folder that start a scenario).
 
 from __future__ import annotations
 
+import inspect
 import os
 import re
+import warnings
 from collections.abc import Callable, Iterator
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
+from .. import registry
 from .._progress import progress_iter
 from ..errors import ConfigError, LogFormatError
+from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import DrivingLog
+from ..registry import LogFormat, register_format
 from ._stream import open_maybe_gzip
 
 if TYPE_CHECKING:
@@ -76,28 +86,24 @@ FORMATS = (
 )
 """Formats :func:`detect_format` names."""
 
-_USER_FORMATS: dict[str, tuple[Callable[[Path, bytes], bool], Callable[..., Any]]] = {}
-"""Formats added by :func:`register_format`: name -> (sniff, reader)."""
+
+def _read_builtin(kind: str, path: Path, **options: Any) -> Any:
+    return _builtin_reader(kind)(path, **options)
 
 
-def register_format(
-    name: str,
-    reader: Callable[..., Any],
-    sniff: Callable[[Path, bytes], bool],
-) -> None:
-    """Teach :func:`detect_format` (so ``load_log``, ``EgoReplayEnv(path)``, ``emdp-drive info``
-    and ``convert``) a format of your own: ``sniff(path, head)`` gets the file and its first
-    64 KiB and says whether the file is yours; ``reader(path, **options)`` returns a
-    :class:`~emdp_drive.log_replay.DrivingLog` (or a list of them). Registered formats are
-    tried before the built-in ones, in registration order; registering a name again replaces it."""
-    if not isinstance(name, str) or not name or name in FORMATS:
-        raise ConfigError(
-            f"register_format: name {name!r} must be a new non-empty string (built in: "
-            f"{', '.join(FORMATS)})"
-        )
-    if not callable(reader) or not callable(sniff):
-        raise ConfigError("register_format: 'reader' and 'sniff' must be callables")
-    _USER_FORMATS[name] = (sniff, reader)
+def _is_builtin(kind: str, path: Path, head: bytes) -> bool:
+    """A built-in format's sniff: :func:`detect_format`'s own rules."""
+    try:
+        return detect_format(path) == kind
+    except LogFormatError:
+        return False
+
+
+for _kind in FORMATS:  # the built-in formats in the one registry (emdp_drive.registry)
+    registry.FORMATS.register(
+        _kind, LogFormat(partial(_read_builtin, _kind), partial(_is_builtin, _kind)), builtin=True
+    )
+del _kind
 
 
 _SNIFF_BYTES = 1 << 16
@@ -157,7 +163,12 @@ def detect_format(path: str | os.PathLike[str]) -> str:
         )
     head = _head(path)
     name = path.name
-    for kind, (sniff, _) in _USER_FORMATS.items():
+    for kind in registry.FORMATS.names(builtin=False):  # yours first, in registration order
+        try:
+            sniff = registry.FORMATS.get(kind).sniff
+        except ConfigError as exc:  # a broken extension must not stop every other format
+            warnings.warn(str(exc), UserWarning, stacklevel=2)
+            continue
         if sniff(path, head):
             return kind
     if head.startswith(b"PK"):
@@ -250,9 +261,17 @@ def _unknown(path: Path) -> str:
 
 
 def _reader(kind: str) -> Callable[..., Any]:
-    """The reader of a format (imported lazily: each pulls its own dependencies)."""
-    if kind in _USER_FORMATS:
-        return _USER_FORMATS[kind][1]
+    """The reader of a registered format (built in, registered or installed)."""
+    if kind in FORMATS:  # directly, so the readers' warnings point where they always did
+        return _builtin_reader(kind)
+    if kind not in registry.FORMATS:
+        known = registry.FORMATS.names()
+        raise ConfigError(f"unknown format {kind!r}; use one of {', '.join(known)}")
+    return registry.FORMATS.get(kind).read  # type: ignore[no-any-return]
+
+
+def _builtin_reader(kind: str) -> Callable[..., Any]:
+    """The reader of a built-in format (imported lazily: each pulls its own dependencies)."""
     if kind == "npz":
         from ..log_replay import DrivingLog
 
@@ -293,12 +312,38 @@ def _reader(kind: str) -> Callable[..., Any]:
         from .commonroad import read_commonroad
 
         return read_commonroad
-    known = [*FORMATS, *_USER_FORMATS]
-    raise ConfigError(f"unknown format {kind!r}; use one of {', '.join(known)}")
+    raise ConfigError(f"unknown format {kind!r}; use one of {', '.join(FORMATS)}")
+
+
+def _read(kind: str, path: Path, limits: Limits, options: dict[str, Any]) -> Any:
+    """The reader of ``kind`` called on ``path`` with ``limits``. A format of your own whose
+    reader has no ``limits`` parameter (nor ``**kwargs``) is called without, and refused when
+    ``limits`` are not the defaults (they could not be honoured)."""
+    reader = _reader(kind)
+    if kind not in FORMATS and not _takes_limits(reader):
+        if limits != DEFAULT_LIMITS:
+            raise ConfigError(
+                f"{path}: the reader of format {kind!r} takes no 'limits', so limits other than "
+                "the defaults cannot be honoured; give its read() a limits= parameter"
+            )
+        return reader(path, **options)
+    return reader(path, limits=limits, **options)
+
+
+def _takes_limits(reader: Callable[..., Any]) -> bool:
+    try:
+        parameters = inspect.signature(reader).parameters.values()
+    except (TypeError, ValueError):  # no signature to look at: call it without
+        return False
+    return any(p.name == "limits" or p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters)
 
 
 def read_logs(
-    path: str | os.PathLike[str], *, format: str | None = None, **options: Any
+    path: str | os.PathLike[str],
+    *,
+    format: str | None = None,
+    limits: Limits = DEFAULT_LIMITS,
+    **options: Any,
 ) -> list[DrivingLog]:
     """Every scenario in ``path`` as logs: a file gives its scenarios (one for most formats;
     INTERACTION prediction files give one per ``case_id``), a folder the scenarios of every
@@ -310,16 +355,21 @@ def read_logs(
     ``docs/sources.md``, "Cleaning real logs"). ``True`` (the default) uses the default
     :class:`~emdp_drive.sources.cleaning.CleaningConfig`, a ``CleaningConfig`` its thresholds,
     ``False`` reads the log as the file has it. Simulated formats (``npz``, ``parquet``,
-    ``csv``, ``sumo-fcd``) are never cleaned."""
+    ``csv``, ``sumo-fcd``) are never cleaned.
+
+    ``limits`` (:class:`~emdp_drive.limits.Limits`) goes to the reader of every file: sizes,
+    values and what may be inflated or decoded from it."""
+    if not isinstance(limits, Limits):
+        raise ConfigError(f"read_logs: 'limits' must be a Limits, got {type(limits).__name__}")
     path = Path(path)
     if path.is_dir():
         logs: list[DrivingLog] = []
         for item in scenario_files(path):
-            logs.extend(read_logs(item, format=format, **options))
+            logs.extend(read_logs(item, format=format, limits=limits, **options))
         return logs
     clean = _cleaning_config(options.pop("clean", True), path)
     kind = detect_format(path) if format is None else format
-    result = _reader(kind)(path, **options)
+    result = _read(kind, path, limits, options)
     logs = list(result) if isinstance(result, list) else [result]
     if clean is not None and kind in CLEANED_FORMATS:
         from .cleaning import clean_log
@@ -358,15 +408,24 @@ def _cleaning_config(clean: Any, path: Path) -> CleaningConfig | None:
 
 
 def read_any(
-    path: str | os.PathLike[str], *, format: str | None = None, **options: Any
+    path: str | os.PathLike[str],
+    *,
+    format: str | None = None,
+    limits: Limits = DEFAULT_LIMITS,
+    **options: Any,
 ) -> DrivingLog:
     """The one scenario of the file ``path`` as a log, its format detected by content (or
-    named by ``format``, one of :data:`FORMATS`); ``options`` go to the format's reader.
+    named by ``format``, one of :data:`FORMATS`); ``limits`` and ``options`` go to the
+    format's reader.
 
     A file with several scenarios (an INTERACTION prediction split) raises
     :class:`ConfigError`: pick one with the reader's ``case_id=`` or use :func:`read_logs`.
     """
-    logs = read_logs(path, format=format, **options) if not Path(path).is_dir() else None
+    logs = (
+        read_logs(path, format=format, limits=limits, **options)
+        if not Path(path).is_dir()
+        else None
+    )
     if logs is None:
         raise LogFormatError(f"{path}: is a folder; use read_logs for a folder of scenarios")
     if len(logs) != 1:
