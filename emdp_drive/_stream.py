@@ -1,13 +1,18 @@
 """The bounded reading layer under every reader: what a path is, gzip inflated within a budget,
-lines of bounded length and JSON of bounded depth.
+zip members and Parquet columns checked against their declared sizes, lines of bounded length
+and JSON of bounded depth and size.
 
 Every reader opens its input through :func:`check_input_file` / :func:`open_maybe_gzip`, so a
 named pipe never blocks, a device is never read, and an OS error on the path (a name longer than
 the file system allows, a permission) is a :class:`LogFormatError` naming the path. Inflated
-bytes, line lengths and JSON nesting are checked *while* reading against
-:class:`~emdp_drive.limits.Limits` (``max_decompressed_bytes``, ``max_line_length``,
-``max_json_depth``, ``max_json_number_length``): a few megabytes of file cannot claim gigabytes
-of memory or minutes of parsing.
+bytes are bounded by :meth:`Limits.inflate_budget <emdp_drive.limits.Limits.inflate_budget>`
+(``max_decompressed_bytes``, and ``max_compression_ratio`` times the file's size beyond
+``ratio_free_bytes``): declared sizes (a zip directory, Parquet row-group metadata) are checked
+before anything is inflated, and the bytes actually produced are counted while streaming. Line
+lengths, JSON nesting, JSON numbers and the memory a JSON document would take as Python objects
+are checked before they are held (``max_line_length``, ``max_json_depth``,
+``max_json_number_length``): a few megabytes of file cannot claim gigabytes of memory or
+minutes of parsing.
 """
 
 from __future__ import annotations
@@ -16,15 +21,17 @@ import errno
 import gzip
 import io
 import json
+import math
 import os
 import re
 import stat
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
 
-from .errors import LogFormatError, where
+from .errors import ConfigError, EmdpError, LogFormatError, where
 from .limits import DEFAULT_LIMITS, Limits
 
 GZIP_MAGIC = b"\x1f\x8b"
@@ -88,12 +95,80 @@ def check_input_file(path: str | os.PathLike[str], what: str = "a log file") -> 
         )
 
 
-def _budget_error(source: str, limit: int) -> LogFormatError:
-    return LogFormatError(
-        f"{source}: inflates to more than Limits.max_decompressed_bytes={limit} bytes "
-        f"({limit / 2**30:.3g} GiB): a compression bomb or a log beyond the limits; if the file "
-        "is real, raise the limit (limits=Limits(max_decompressed_bytes=...))"
+def _size(count: float) -> str:
+    """Bytes for a message: ``3.3 GB (3300000000 B)``."""
+    for unit, scale in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if count >= scale:
+            return f"{count / scale:.3g} {unit}"
+    return f"{int(count)} B"
+
+
+def file_size(path: str | os.PathLike[str]) -> int:
+    """Bytes of the file on disk; :class:`LogFormatError` when it cannot be looked at."""
+    name = os.fspath(path)
+    try:
+        return os.stat(name).st_size
+    except OSError as exc:
+        raise LogFormatError(
+            f"{_short(str(name))}: cannot look at the file ({exc.strerror or exc}); check the path"
+        ) from None
+
+
+def inflation_error(
+    source: str,
+    inflated: int,
+    on_disk: int,
+    limits: Limits,
+    *,
+    part: str | None = None,
+    declared: bool = False,
+    verb: str = "inflate",
+    plural: bool = False,
+) -> LogFormatError:
+    """The error for an input of ``on_disk`` bytes whose ``part`` (a zip member, a row group...)
+    inflates (or, ``declared``, claims to inflate) to ``inflated`` bytes, beyond
+    :meth:`Limits.inflate_budget`: it names the bound that was hit, the ratio and the
+    :class:`~emdp_drive.limits.Limits` field to raise."""
+    what = f"{source}: {part}" if part else source
+    ending = "" if plural else "s"
+    claims = (
+        f"declare{ending} {_size(inflated)} ({inflated} B)"
+        if declared
+        else (f"{verb}{ending} to more than {_size(inflated)}")
     )
+    ratio = inflated / max(on_disk, 1)
+    by_ratio = max(limits.ratio_free_bytes, math.ceil(limits.max_compression_ratio * on_disk))
+    if by_ratio < limits.max_decompressed_bytes:
+        return LogFormatError(
+            f"{what} {claims} from {_size(on_disk)} on disk, a ratio of {ratio:.0f}:1, beyond "
+            f"Limits.max_compression_ratio={limits.max_compression_ratio:g} (which applies past "
+            f"Limits.ratio_free_bytes={limits.ratio_free_bytes}): a compression bomb, or a very "
+            "sparse real log; if the file is real, raise the limit "
+            "(limits=Limits(max_compression_ratio=...))"
+        )
+    limit = limits.max_decompressed_bytes
+    return LogFormatError(
+        f"{what} {claims} from {_size(on_disk)} on disk, beyond "
+        f"Limits.max_decompressed_bytes={limit} ({_size(limit)}; the default is a quarter of "
+        "this machine's memory, at most 4 GiB): a compression bomb or a log beyond the limits; "
+        "if the file is real, raise the limit (limits=Limits(max_decompressed_bytes=...))"
+    )
+
+
+def check_members(source: str, sizes: Mapping[str, int], on_disk: int, limits: Limits) -> None:
+    """Refuse, before inflating any, archive members (``{member: declared bytes}``, those a
+    reader needs) that together declare more than :meth:`Limits.inflate_budget` allows for a
+    file of ``on_disk`` bytes; the message names the largest member."""
+    total = sum(sizes.values())
+    if sizes and total > limits.inflate_budget(on_disk):
+        largest = max(sizes, key=lambda member: sizes[member])
+        many = len(sizes) > 1
+        part = (
+            f"the {len(sizes)} members read (the largest, {largest!r}, {_size(sizes[largest])})"
+            if many
+            else f"member {largest!r}"
+        )
+        raise inflation_error(source, total, on_disk, limits, part=part, declared=True, plural=many)
 
 
 def _line_error(source: str, limit: int) -> LogFormatError:
@@ -104,17 +179,21 @@ def _line_error(source: str, limit: int) -> LogFormatError:
 
 
 class BoundedGzipFile(gzip.GzipFile):
-    """A :class:`gzip.GzipFile` that refuses to inflate more than ``limits.max_decompressed_bytes``
-    and to return a line longer than ``limits.max_line_length`` bytes from ``readline()``."""
+    """A :class:`gzip.GzipFile` that refuses to inflate more than
+    :meth:`Limits.inflate_budget` allows for the file's size on disk (``max_decompressed_bytes``
+    and ``max_compression_ratio``) and to return a line longer than ``limits.max_line_length``
+    bytes from ``readline()``."""
 
     def __init__(self, filename: str, limits: Limits = DEFAULT_LIMITS) -> None:
         super().__init__(filename=filename, mode="rb")
         self.source = filename
         self.limits = limits
+        self.on_disk = file_size(filename)
+        self.budget = limits.inflate_budget(self.on_disk)
 
     def _checked(self, data: bytes) -> bytes:
-        if self.tell() > self.limits.max_decompressed_bytes:
-            raise _budget_error(self.source, self.limits.max_decompressed_bytes)
+        if self.tell() > self.budget:
+            raise inflation_error(self.source, self.budget, self.on_disk, self.limits)
         return data
 
     def read(self, size: int | None = -1) -> bytes:
@@ -222,6 +301,17 @@ def json_depth(text: str | bytes, at_least: int = 0) -> int:
     return depth
 
 
+def json_memory(text: str | bytes) -> int:
+    """About how many bytes [B] the decoded ``text`` takes as Python objects, from a count of
+    its brackets and separators (no decoding): ``2 x len + 80 B per array or object + 64 B per
+    value or key``. Within a factor of about two of the real cost for numbers, strings,
+    records and nested empty containers (which cost ~20 B of memory per byte of JSON)."""
+    data = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else text
+    containers = data.count(b"[") + data.count(b"{")
+    separators = data.count(b",") + data.count(b":")
+    return 2 * len(data) + 80 * containers + 64 * separators
+
+
 def parse_json(
     text: str | bytes,
     source: str | None,
@@ -233,14 +323,23 @@ def parse_json(
 ) -> Any:
     """``json.loads(text)`` with every failure a :class:`LogFormatError` naming ``source``, the
     ``part`` of the file and ``fix``: malformed JSON, nesting beyond ``limits.max_json_depth``
-    (checked before decoding) and integers longer than ``limits.max_json_number_length``
-    digits."""
+    and a document whose objects would take more than ``limits.max_decompressed_bytes``
+    (:func:`json_memory`; both checked before decoding), and numbers longer than
+    ``limits.max_json_number_length`` characters."""
     prefix = where(source, part, line)
     depth = json_depth(text, limits.max_json_depth)
     if depth > limits.max_json_depth:
         raise LogFormatError(
             f"{prefix}JSON nested {depth} levels deep, beyond Limits.max_json_depth="
             f"{limits.max_json_depth}; {fix}"
+        )
+    cost = json_memory(text)
+    if cost > limits.max_decompressed_bytes:
+        raise LogFormatError(
+            f"{prefix}JSON of {_size(len(text))} whose arrays, objects and values would take "
+            f"about {_size(cost)} as Python objects, beyond Limits.max_decompressed_bytes="
+            f"{limits.max_decompressed_bytes} ({_size(limits.max_decompressed_bytes)}); {fix} "
+            "(or raise the limit if the file is real)"
         )
     digits = limits.max_json_number_length
 
@@ -293,4 +392,121 @@ def read_bounded(path: str | os.PathLike[str], limit: int, what: str) -> bytes:
     except OSError as exc:
         raise LogFormatError(
             f"{_short(str(name))}: cannot read ({exc.strerror or exc}); check the path"
+        ) from None
+
+
+def read_line(handle: IO[bytes], source: str, limits: Limits = DEFAULT_LIMITS) -> bytes:
+    """The next line of a binary handle (plain or :class:`BoundedGzipFile`), refusing one longer
+    than ``limits.max_line_length`` bytes before more of it is held."""
+    limit = limits.max_line_length
+    line = handle.readline(limit + 1)
+    if len(line) > limit:
+        raise _line_error(source, limit)
+    return line
+
+
+def read_all(
+    path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS, what: str = "a log file"
+) -> bytes:
+    """Every byte of ``path`` (gunzipped when it is gzip), within
+    :meth:`Limits.inflate_budget <emdp_drive.limits.Limits.inflate_budget>` for gzip and
+    ``limits.max_decompressed_bytes`` for a plain file (checked on its size first)."""
+    name = os.fspath(path)
+    with open_maybe_gzip(path, limits=limits, what=what) as handle:
+        if not isinstance(handle, BoundedGzipFile):
+            size = file_size(name)
+            if size > limits.max_decompressed_bytes:
+                raise LogFormatError(
+                    f"{_short(str(name))}: {_size(size)} ({size} B), more than "
+                    f"Limits.max_decompressed_bytes={limits.max_decompressed_bytes} a reader "
+                    "holds at once; split the file or raise the limit"
+                )
+        return handle.read()
+
+
+PARQUET_BATCH_ROWS = 1 << 16
+"""Rows decoded per step while a Parquet file is read [rows], so the budget is checked in
+between."""
+
+
+def read_parquet_table(
+    path: str | os.PathLike[str],
+    *,
+    limits: Limits = DEFAULT_LIMITS,
+    columns: Sequence[str] | None = None,
+    what: str = "a Parquet log",
+    max_rows: int | None = None,
+) -> tuple[Any, Any]:
+    """The ``columns`` (default all) of the Parquet file ``path`` as a ``pyarrow.Table``, with
+    the file's footer (``pyarrow.parquet.FileMetaData``), the table read
+    row group by row group in batches of :data:`PARQUET_BATCH_ROWS` rows with page checksums
+    verified (where the file has them). Before anything is decoded, the footer's row count is
+    checked against ``max_rows`` and the row groups' declared uncompressed sizes (all columns)
+    against :meth:`Limits.inflate_budget` for the file's size; while decoding, the Arrow bytes
+    of the columns read are counted against the same budget. pyarrow's errors become
+    :class:`LogFormatError`; a missing pyarrow a :class:`ConfigError`. Columns of ``columns``
+    the file lacks are left out (the caller names what is missing)."""
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise ConfigError(f"reading {what} needs pyarrow: `pip install emdp_drive[data]`") from None
+    check_input_file(path, what)
+    name = os.fspath(path)
+    source = _short(str(name))
+    on_disk = file_size(name)
+    budget = limits.inflate_budget(on_disk)
+    try:
+        parquet = pq.ParquetFile(
+            name, pre_buffer=False, page_checksum_verification=True, memory_map=False
+        )
+        footer = parquet.metadata
+        if max_rows is not None and footer.num_rows > max_rows:
+            raise LogFormatError(
+                f"{where(source, 't')}the footer claims {footer.num_rows} rows, beyond "
+                f"Limits.max_cells={max_rows}; split the table or raise the limit"
+            )
+        names = parquet.schema_arrow.names
+        wanted = list(names) if columns is None else [c for c in columns if c in names]
+        declared = 0
+        for group in range(footer.num_row_groups):
+            # the row group's own total (all its columns): pyarrow aborts the process on some
+            # damaged column-chunk metadata, so the per-column entries are never opened
+            declared += max(int(footer.row_group(group).total_byte_size), 0)
+            if declared > budget:
+                groups = f"row group{f's 0..{group}' if group else ' 0'}"
+                raise inflation_error(
+                    source, declared, on_disk, limits, declared=True, plural=group > 0,
+                    part=f"{groups} (of {footer.num_row_groups})",
+                )  # fmt: skip
+        batches = []
+        decoded = 0
+        for group in range(footer.num_row_groups):
+            for batch in parquet.iter_batches(
+                batch_size=PARQUET_BATCH_ROWS, row_groups=[group], columns=wanted,
+                use_threads=False,
+            ):  # fmt: skip
+                decoded += batch.nbytes
+                if decoded > budget:
+                    raise inflation_error(
+                        source, budget, on_disk, limits, verb="decode",
+                        part=f"row group {group} (of {footer.num_row_groups})",
+                    )  # fmt: skip
+                batches.append(batch)
+        schema = pa.schema(
+            [parquet.schema_arrow.field(c) for c in wanted], parquet.schema_arrow.metadata
+        )
+        return pa.Table.from_batches(batches, schema=schema), footer
+    except EmdpError:
+        raise
+    except UnicodeDecodeError as exc:  # pyarrow decodes names and strings when asked for them
+        raise LogFormatError(
+            f"{source}: a column name or value is not valid UTF-8 ({exc.reason} at byte "
+            f"{exc.start}); re-export the file"
+        ) from None
+    except (pa.ArrowException, OSError, ValueError, TypeError, IndexError, OverflowError,
+            KeyError) as exc:  # fmt: skip
+        raise LogFormatError(
+            f"{source}: not a readable Parquet file or damaged ({type(exc).__name__}: "
+            f"{str(exc)[:200]}); re-export it"
         ) from None

@@ -18,16 +18,19 @@ uniform over the shard's (episode, start) pairs, and over an epoch every log is 
 from __future__ import annotations
 
 import json
+import math
 import os
 import zipfile
 from dataclasses import replace
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import Any
 
 import numpy as np
 
 from ._atomic import atomic_write_bytes
+from ._stream import check_input_file, parse_json, read_bounded
 from .errors import ConfigError, LogFormatError
+from .limits import DEFAULT_LIMITS, Limits
 from .log_replay import DrivingLog, load_log
 
 __all__ = ["MANIFEST", "LogDataset"]
@@ -38,22 +41,50 @@ does not touch the root folder's modification time, which tells whether logs wer
 _FORMAT = "emdp_drive.LogDataset/1"
 
 
+_MANIFEST_BYTES = 64 << 20
+"""Bytes a manifest may hold [B] (about 200 B per log: 300,000 logs)."""
+
+
+def _npy_header(member: Any) -> tuple[Any, Any]:
+    """(shape, dtype) of an ``.npy`` member from its header (no data)."""
+    version = np.lib.format.read_magic(member)
+    if version == (1, 0):
+        shape, _, dtype = np.lib.format.read_array_header_1_0(member)
+    elif version == (2, 0):
+        shape, _, dtype = np.lib.format.read_array_header_2_0(member)
+    else:
+        raise ValueError(f"unsupported .npy version {version}")
+    return shape, dtype
+
+
 def _header(path: Path) -> dict[str, Any]:
-    """Steps, vehicles, dt, road and size of a saved log from its arrays' headers (no data)."""
+    """Steps, vehicles, dt, road and size of a saved log from its arrays' headers (no data but
+    the 8 bytes of ``dt``): a special file (a named pipe named ``*.npz``) is refused before it
+    is opened, and any damage is a :class:`LogFormatError`. :func:`_check_header` then checks
+    the sizes against the dataset's limits."""
+    check_input_file(path, "a saved log (.npz)")
     try:
         with zipfile.ZipFile(path) as archive:
             names = set(archive.namelist())
             with archive.open("x.npy") as member:
-                version = np.lib.format.read_magic(member)
-                if version == (1, 0):
-                    shape, _, _ = np.lib.format.read_array_header_1_0(member)
-                else:
-                    shape, _, _ = np.lib.format.read_array_header_2_0(member)
+                shape, _ = _npy_header(member)
             with archive.open("dt.npy") as member:
-                dt = float(np.lib.format.read_array(member, allow_pickle=False))
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
-        raise LogFormatError(f"{path}: not a saved log ({exc}); convert it first") from None
-    if len(shape) != 2:
+                dt_shape, dt_type = _npy_header(member)
+                dt_type = np.dtype(dt_type)
+                if dt_shape != () or dt_type.kind not in "fiu":
+                    raise ValueError(f"'dt' holds {dt_shape} of {dt_type}, not one number")
+                dt = float(np.frombuffer(member.read(dt_type.itemsize), dt_type)[0])
+    except LogFormatError:
+        raise
+    except Exception as exc:  # zipfile, zlib and numpy's header parser (SyntaxError, ...)
+        raise LogFormatError(
+            f"{path}: not a saved log ({type(exc).__name__}: {str(exc)[:200]}); convert it first"
+        ) from None
+    if not (
+        isinstance(shape, tuple)
+        and len(shape) == 2
+        and all(isinstance(n, int) and n >= 0 for n in shape)
+    ):
         raise LogFormatError(f"{path}: field 'x' has shape {shape}, expected [T, N]")
     return {
         "num_steps": int(shape[0]),
@@ -64,19 +95,43 @@ def _header(path: Path) -> dict[str, Any]:
     }
 
 
+def _check_header(path: Path, header: dict[str, Any], limits: Limits) -> dict[str, Any]:
+    """``header`` (from :func:`_header`) when its grid and step are inside ``limits``."""
+    limits.check_grid(str(path), header["num_steps"], header["num_vehicles"], field="x")
+    dt = header["dt"]
+    if not (math.isfinite(dt) and limits.min_dt <= dt <= limits.max_dt):
+        raise LogFormatError(
+            f"{path}: field 'dt' is {dt:g} s, outside Limits.min_dt..max_dt = "
+            f"{limits.min_dt:g}..{limits.max_dt:g} s; re-save the log"
+        )
+    return header
+
+
 class LogDataset:
     """The saved logs (``.npz``) under ``root`` (subfolders included), in path order.
 
     Args:
         root: the folder.
         rebuild: re-read every file's header even when a manifest exists.
+        limits: what each log may hold and what reading it may cost
+            (:class:`~emdp_drive.limits.Limits`): headers are checked against it when the
+            manifest is built, and :meth:`load` reads every log with it.
 
     The manifest is (re)built when missing, when ``rebuild`` is set, or when the folder's
     file list differs from it (a file added or removed); ``len(dataset)``, ``paths``,
     ``num_steps`` [L], ``num_vehicles`` [L], ``dt`` and ``all_have_roads`` come from it.
     """
 
-    def __init__(self, root: str | os.PathLike[str], *, rebuild: bool = False) -> None:
+    def __init__(
+        self,
+        root: str | os.PathLike[str],
+        *,
+        rebuild: bool = False,
+        limits: Limits = DEFAULT_LIMITS,
+    ) -> None:
+        if not isinstance(limits, Limits):
+            raise ConfigError(f"LogDataset: 'limits' must be a Limits, got {type(limits).__name__}")
+        self.limits = limits
         self.root = Path(root)
         if not self.root.is_dir():
             raise ConfigError(f"LogDataset: {self.root} is not a folder of saved logs")
@@ -103,11 +158,11 @@ class LogDataset:
     def __repr__(self) -> str:
         return f"LogDataset({str(self.root)!r}, {len(self)} logs)"
 
-    def load(self, index: int) -> DrivingLog:
-        """Log ``index``, read from disk (its file in ``metadata["path"]``, which per-log ego
-        specs name)."""
+    def load(self, index: int, *, limits: Limits | None = None) -> DrivingLog:
+        """Log ``index``, read from disk with ``limits`` (default the dataset's own) (its file in
+        ``metadata["path"]``, which per-log ego specs name)."""
         path = self.paths[int(index)]
-        log = load_log(path)
+        log = load_log(path, limits=self.limits if limits is None else limits)
         if log.metadata.get("path"):
             return log
         return replace(log, metadata={**log.metadata, "path": str(path)})
@@ -121,13 +176,14 @@ class LogDataset:
         if not manifest.exists():
             return None
         try:
-            data = json.loads(manifest.read_text())
-        except (OSError, ValueError):
-            return None  # unreadable: rebuilt
+            raw = read_bounded(manifest, _MANIFEST_BYTES, "LogDataset manifest")
+            data = parse_json(raw, str(manifest), None, "rebuilt", limits=self.limits)
+        except LogFormatError:
+            return None  # unreadable, too large, too deep: rebuilt
         if not isinstance(data, dict) or data.get("format") != _FORMAT:
             return None
         entries = data.get("logs")
-        if not isinstance(entries, list) or not entries:
+        if not isinstance(entries, list) or not entries or not all(map(_entry_ok, entries)):
             return None
         # a file added, removed or renamed changes its folder's mtime: one stat per folder (not
         # per file), so opening stays fast however many logs there are
@@ -152,7 +208,13 @@ class LogDataset:
                 f"LogDataset: no .npz logs under {self.root}; convert a dataset into it with "
                 "`emdp-drive convert DIR --out DIR`"
             )
-        entries = [{"path": p.relative_to(self.root).as_posix(), **_header(p)} for p in files]
+        entries = [
+            {
+                "path": p.relative_to(self.root).as_posix(),
+                **_check_header(p, _header(p), self.limits),
+            }
+            for p in files
+        ]
         manifest.parent.mkdir(parents=True, exist_ok=True)  # before the folder times are taken
         names = {
             parent.as_posix() for p in files for parent in p.relative_to(self.root).parents
@@ -161,3 +223,24 @@ class LogDataset:
         text = json.dumps({"format": _FORMAT, "folders": folders, "logs": entries}, indent=0)
         atomic_write_bytes(manifest, text.encode())
         return entries
+
+
+def _entry_ok(entry: Any) -> bool:
+    """Whether a manifest entry has the fields and types :meth:`LogDataset._build` writes, and a
+    path inside the dataset (an edited manifest is rebuilt, never trusted)."""
+    if not isinstance(entry, dict):
+        return False
+    path = entry.get("path")
+    counts = (entry.get("num_steps"), entry.get("num_vehicles"), entry.get("bytes"))
+    return (
+        isinstance(path, str)
+        and bool(path)
+        and not PurePosixPath(path).is_absolute()
+        and ".." not in PurePosixPath(path).parts
+        and all(isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in counts)
+        and isinstance(entry.get("dt"), (int, float))
+        and not isinstance(entry.get("dt"), bool)
+        and math.isfinite(entry["dt"])
+        and entry["dt"] > 0
+        and isinstance(entry.get("road"), bool)
+    )

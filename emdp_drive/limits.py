@@ -17,11 +17,50 @@ log, pass your own limits, e.g. ``load_log(path, limits=Limits(max_cells=10**9))
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, fields
 
 from .errors import ConfigError, LogFormatError, where
 
-__all__ = ["DEFAULT_LIMITS", "Limits"]
+__all__ = ["DEFAULT_LIMITS", "Limits", "memory_budget"]
+
+_GiB = 1 << 30
+
+
+def _cgroup_memory() -> int | None:
+    """The memory limit of this process's container (cgroup v2 or v1) [B], None when none."""
+    for name in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            with open(name, encoding="ascii") as handle:
+                text = handle.read().strip()
+        except (OSError, ValueError):
+            continue
+        if text.isdigit() and 0 < int(text) < 1 << 62:  # "max" or a huge v1 value: no limit
+            return int(text)
+    return None
+
+
+def machine_memory() -> int | None:
+    """Memory this process may use [B]: the physical memory, or the container's limit when that
+    is lower; None where neither can be read."""
+    try:
+        physical = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        physical = None
+    limit = _cgroup_memory()
+    known = [size for size in (physical, limit) if size is not None and size > 0]
+    return min(known) if known else None
+
+
+def memory_budget(memory: int | None = None) -> int:
+    """Default of :attr:`Limits.max_decompressed_bytes` [B]: a quarter of ``memory`` (default
+    :func:`machine_memory`), at least 256 MiB and at most 4 GiB (4 GiB where the memory is
+    unknown). Inflated bytes are held a second time while a reader converts them, so a quarter
+    keeps one input well inside the machine."""
+    memory = machine_memory() if memory is None else memory
+    if memory is None:
+        return 4 * _GiB
+    return int(min(4 * _GiB, max(256 << 20, memory // 4)))
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,10 +85,19 @@ class Limits:
             headings are wrapped to [-pi, pi]).
         max_abs_speed: |speed| [m/s].
         max_size: box length and width [m].
-        max_decompressed_bytes: bytes a reader may inflate from one compressed input (a
-            ``.gz`` file, the needed members of an ``.npz`` together) [B]; counted while
-            streaming and, for zip members, checked against their declared sizes first.
-            The default (4 GiB) holds a log at ``max_cells``.
+        max_decompressed_bytes: bytes a reader may inflate or decode from one input (a ``.gz``
+            file, the needed members of an ``.npz`` together, the columns of a Parquet file)
+            [B]; counted while streaming and checked against declared sizes (zip directory,
+            Parquet row-group metadata) first. Default :func:`memory_budget`: a quarter of the
+            machine's memory (or the container's limit), between 256 MiB and 4 GiB (4 GiB holds
+            a log at ``max_cells``).
+        max_compression_ratio: inflated bytes per byte of the file on disk, beyond
+            ``ratio_free_bytes``: a file of S bytes may inflate to at most
+            ``max(ratio_free_bytes, max_compression_ratio * S)`` (and ``max_decompressed_bytes``).
+            Real logs stay below ~150 (a sparse ``.npz`` whose vehicles are present 0.5 % of
+            its steps); deflated zeros reach ~1000.
+        ratio_free_bytes: inflated bytes [B] any input may reach whatever its compression
+            ratio (256 MiB), so small, repetitive files always load.
         max_line_length: characters (bytes, for binary reads) of one line of a text input
             (CSV rows, header lines), so one endless line cannot fill memory.
         max_json_depth: nesting of arrays and objects in a JSON document (sidecars, Parquet
@@ -71,7 +119,9 @@ class Limits:
     max_abs_heading: float = 1e6
     max_abs_speed: float = 1e3
     max_size: float = 1e4
-    max_decompressed_bytes: int = 4 << 30
+    max_decompressed_bytes: int = memory_budget()
+    max_compression_ratio: float = 200.0
+    ratio_free_bytes: int = 256 << 20
     max_line_length: int = 1_000_000
     max_json_depth: int = 64
     max_json_number_length: int = 1_000
@@ -85,6 +135,13 @@ class Limits:
                 raise ConfigError(f"Limits: field {item.name!r} must be > 0, got {value!r}")
         if self.min_dt > self.max_dt:
             raise ConfigError("Limits: 'min_dt' must not exceed 'max_dt'")
+
+    def inflate_budget(self, file_bytes: int) -> int:
+        """Bytes [B] an input of ``file_bytes`` bytes on disk may inflate or decode to:
+        ``min(max_decompressed_bytes, max(ratio_free_bytes, max_compression_ratio *
+        file_bytes))``."""
+        by_ratio = max(self.ratio_free_bytes, math.ceil(self.max_compression_ratio * file_bytes))
+        return int(min(self.max_decompressed_bytes, by_ratio))
 
     def value_limit(self, field_name: str) -> float:
         """The largest magnitude of a log field (``x``, ``heading``, ``t``...) a file may hold."""

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ._atomic import atomic_write
-from ._stream import file_kind, parse_json
+from ._stream import check_members, file_kind, file_size, parse_json
 from .core import Demonstrations
 from .egos import EgoSpec, check_ego_spec, check_keys_match, ego_columns
 from .errors import ConfigError, LogFormatError, where
@@ -580,13 +580,9 @@ def _read_npz(name: str, limits: Limits) -> dict[str, np.ndarray]:
                 for m in infos
                 if m.endswith(".npy") and m[: -len(".npy")] in _NEEDED
             }
-            declared = sum(infos[m].file_size for m in members.values())
-            if declared > limits.max_decompressed_bytes:
-                raise LogFormatError(
-                    f"{name}: its members declare {declared} bytes uncompressed, beyond "
-                    f"Limits.max_decompressed_bytes={limits.max_decompressed_bytes}; if the log "
-                    "is real, raise the limit (limits=Limits(max_decompressed_bytes=...))"
-                )
+            # the declared sizes bound what is inflated (checked against the headers below)
+            sizes = {m: infos[m].file_size for m in members.values()}
+            check_members(name, sizes, file_size(name), limits)
             headers = {}
             offsets = {}
             for key, member in members.items():
@@ -737,7 +733,7 @@ def load_log(path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -
     if path.suffix.lower() != ".npz" and not _starts_with(path, b"PK"):
         from .sources.detect import read_any  # lazy: the sources import this module
 
-        return read_any(path)
+        return read_any(path, limits=limits)
     npz = _read_npz(name, limits)
     keys = set(npz)
     if "format_version" not in keys:

@@ -1,6 +1,8 @@
 """Hostile inputs, one test per class (docs/reliability.md): parser exceptions, types, special
 files, compressed inputs, limits on every reader, sizes up front and the CLI. Every case must end
-in an ``EmdpError`` (CLI: exit 2, one line) within seconds; bombs are kept to a few MB here."""
+in an ``EmdpError`` (CLI: exit 2, one line) within seconds; bombs are a few MB on disk here
+(``tests/_bombs.py`` writes them without inflating them), and the one that claims gigabytes is
+loaded in a child process whose address space is capped at 1 GiB."""
 
 from __future__ import annotations
 
@@ -8,6 +10,9 @@ import gzip
 import io
 import json
 import os
+import re
+import subprocess
+import sys
 import threading
 import time
 import zipfile
@@ -15,14 +20,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _bombs import gzip_bomb, npz_bomb
 from _datasets import scene
 from test_sources_waymo import waymo_dict
 from test_sources_waymo_tfrecord import _int, _message, _record, _scenario, _tracks
 
 from emdp_drive import cli
-from emdp_drive._stream import open_maybe_gzip, parse_json
-from emdp_drive.errors import ConfigError, LogFormatError
-from emdp_drive.limits import Limits
+from emdp_drive._stream import json_memory, open_maybe_gzip, parse_json, read_parquet_table
+from emdp_drive.errors import ConfigError, EmdpError, LogFormatError
+from emdp_drive.limits import DEFAULT_LIMITS, Limits, memory_budget
 from emdp_drive.log_replay import DrivingLog, load_log
 from emdp_drive.sources import waymo_tfrecord as wt
 from emdp_drive.sources.interaction import read_interaction
@@ -232,6 +238,157 @@ def test_compressed_inputs_are_bounded(tmp_path):
     assert "max_cells_per_record" in message or "shape" in message
 
 
+GiB = 1 << 30
+
+_CHILD = """
+import resource, sys, time
+cap = int(sys.argv[2])
+resource.setrlimit(resource.RLIMIT_AS, (cap, cap))  # a regression dies here, not the CI machine
+from emdp_drive.errors import EmdpError
+from emdp_drive.log_replay import load_log
+start = time.perf_counter()
+try:
+    load_log(sys.argv[1])
+    outcome = "loaded"
+except EmdpError as exc:
+    outcome = "refused: " + str(exc)
+seconds = time.perf_counter() - start
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * (1 if sys.platform == "darwin" else 1024)
+print(seconds, peak, outcome, sep="\\n")
+"""
+
+
+def _load_in_child(path: Path, cap: int = GiB) -> tuple[float, int, str]:
+    """(seconds, peak resident bytes, outcome) of ``load_log(path)`` in a fresh interpreter whose
+    address space is capped at ``cap`` bytes."""
+    done = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(path), str(cap)],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    seconds, peak, outcome = done.stdout.split("\n", 2)
+    return float(seconds), int(peak), outcome.strip()
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="resource limits are POSIX")
+def test_a_legal_npz_of_zeros_claiming_gigabytes_is_refused_before_inflating(tmp_path):
+    """3 MB of deflated zeros, a consistent log of 1e8 cells (inside the default Limits) that
+    inflates to 3.3 GB: before the ratio guard it loaded in ~22 s at a 7 GiB peak."""
+    bomb = npz_bomb(tmp_path / "zeros.npz", 10_000, 10_000)
+    assert bomb.stat().st_size < 4 << 20
+    with zipfile.ZipFile(bomb) as archive:  # consistent: CRCs and sizes as a real save
+        assert sum(info.file_size for info in archive.infolist()) > 3 * 10**9
+    seconds, peak, outcome = _load_in_child(bomb)
+    assert outcome.startswith("refused: ")
+    assert "'x.npy'" in outcome and "max_compression_ratio=200" in outcome
+    assert re.search(r"a ratio of 1\d\d\d:1", outcome)
+    assert seconds < 1.0 and peak < GiB
+
+
+def test_compression_limits_apply_past_the_ratio_free_bytes_and_can_be_raised(tmp_path):
+    small = npz_bomb(tmp_path / "small.npz", 2_000, 300)  # 20 MB inflated from ~25 KB
+    assert small.stat().st_size < 100_000
+    assert load_log(small).num_vehicles == 300  # under ratio_free_bytes: any ratio loads
+    strict = Limits(ratio_free_bytes=1 << 20)
+    message = _refused(lambda: load_log(small, limits=strict))
+    assert "max_compression_ratio" in message and "ratio_free_bytes=1048576" in message
+    relaxed = Limits(ratio_free_bytes=1 << 20, max_compression_ratio=5000)
+    assert load_log(small, limits=relaxed).num_steps == 2_000
+    tight = Limits(max_decompressed_bytes=1 << 20)
+    assert "max_decompressed_bytes=1048576" in _refused(lambda: load_log(small, limits=tight))
+    assert DEFAULT_LIMITS.inflate_budget(10**6) == 256 << 20
+    assert DEFAULT_LIMITS.inflate_budget(10**9) == DEFAULT_LIMITS.max_decompressed_bytes
+    assert Limits(ratio_free_bytes=10).inflate_budget(1000) == 200_000
+
+
+def test_the_default_budget_is_a_quarter_of_memory_between_256_mib_and_4_gib():
+    assert memory_budget(64 * GiB) == 4 * GiB
+    assert memory_budget(8 * GiB) == 2 * GiB
+    assert memory_budget(512 << 20) == 256 << 20
+    assert memory_budget() == DEFAULT_LIMITS.max_decompressed_bytes <= 4 * GiB
+
+
+def test_gzip_streams_stop_at_the_ratio_and_skipped_lines_are_bounded(tmp_path):
+    from emdp_drive.sources.sumo import read_fcd
+
+    womd = gzip_bomb(tmp_path / "scenario.json.gz", b" " * 64, 5_000_000, b'{"objects": [')
+    assert womd.stat().st_size < 1 << 20  # 320 MB of spaces; before: 3 GiB peak for 1 GB
+    message = _refused(lambda: read_waymo_json(womd))
+    assert "max_compression_ratio=200" in message and "inflates to more than 256 MiB" in message
+    fcd = gzip_bomb(tmp_path / "fcd.xml.gz", b" " * 64, 100_000, b"<fcd-export>")
+    strict = Limits(ratio_free_bytes=1 << 20)
+    assert "max_compression_ratio" in _refused(lambda: read_fcd(fcd, limits=strict))
+
+    header = b"t,id,x,y,heading,speed,length,width\n0.0,a,0,0,0,0,4,2\n"
+    blank = gzip_bomb(tmp_path / "blank.csv.gz", b"\n", 2_000_000_000, header)  # ~2 MB
+    message = _refused(lambda: read_table(blank))  # before: > 11 minutes of skipping lines
+    assert "more blank lines than rows" in message and "blank.csv.gz:10" in message
+    comments = gzip_bomb(tmp_path / "comments.csv.gz", b"#\n", 10_000_000)
+    assert "comment lines" in _refused(lambda: read_table(comments))
+
+
+def test_json_that_would_take_gigabytes_as_objects_is_refused_before_decoding():
+    empties = "[" + ",".join(["[]"] * 200_000) + "]"  # 600 KB of text, ~13 MB of lists
+    cost = json_memory(empties)
+    assert 10 << 20 < cost < 40 << 20
+    tight = Limits(max_decompressed_bytes=4 << 20)
+    with pytest.raises(LogFormatError, match="as Python objects"):
+        parse_json(empties, "f.json", None, "fix it", limits=tight)
+    assert len(parse_json(empties, "f.json", None, "fix it")) == 200_000
+
+
+def test_fixed_width_ids_do_not_multiply_memory(tmp_path):
+    """One id of 1,000 characters (inside max_id_length) among 100,000 short ones: np.unique
+    over fixed-width text took ~400 MB here and 11.7 GiB for a million rows."""
+    import tracemalloc
+
+    tracks = tmp_path / "vehicle_tracks_000.csv"
+    lines = ["track_id,frame_id,timestamp_ms,agent_type,x,y,vx,vy,psi_rad,length,width"]
+    lines.append("L" * 1000 + ",1,100,car,0,0,1,0,0,4,2")
+    lines += [f"{i % 100},{i // 100 + 1},{(i // 100 + 1) * 100},car,{i % 100 * 10},0,1,0,0,4,2"
+              for i in range(100_000)]  # fmt: skip
+    tracks.write_text("\n".join(lines) + "\n")
+    tracemalloc.start()
+    try:
+        log = read_interaction(tracks, with_road=False)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert log.num_vehicles == 101
+    assert peak < 100 << 20
+
+
+def _id_table(rows: int, id_length: int):
+    pa = pytest.importorskip("pyarrow")
+    return pa.table({"id": pa.array(["i" * id_length] * rows)})
+
+
+def test_parquet_is_bounded_by_row_group_metadata_and_while_decoding(tmp_path):
+    pa = pytest.importorskip("pyarrow")
+    pq = pytest.importorskip("pyarrow.parquet")
+    rows = 400_000
+    zeros = pa.table({name: np.zeros(rows) for name in ("t", "x", "y", "heading", "speed")})
+    path = tmp_path / "zeros.parquet"
+    pq.write_table(zeros, path, row_group_size=100_000, compression="zstd", use_dictionary=False)
+    assert path.stat().st_size < 100_000  # plain pages: the footer declares 16 MB
+    strict = Limits(ratio_free_bytes=1 << 20)
+    message = _refused(lambda: read_table(path, limits=strict))
+    assert re.search(r"row group 0 \(of 4\) declares 3\.\d+ MiB", message), message
+    assert "max_compression_ratio" in message
+    assert "missing column" in _refused(lambda: read_table(path))  # the default budget: read
+
+    # dictionary-encoded text: the footer declares a few KB, the decoded column is 20 MB
+    ids = tmp_path / "ids.parquet"
+    pq.write_table(_id_table(200_000, 100), ids, use_dictionary=True)
+    footer = pq.ParquetFile(ids).metadata
+    declared = sum(footer.row_group(g).total_byte_size for g in range(footer.num_row_groups))
+    assert declared < 1 << 20
+    message = _refused(lambda: read_table(ids, limits=strict))
+    assert "row group 0 (of 1) decodes to more than 1 MiB" in message
+    table, _ = read_parquet_table(ids, limits=Limits(ratio_free_bytes=64 << 20))
+    assert table.num_rows == 200_000
+
+
 # -- 5. limits enforced by every reader ----------------------------------------------------------
 def test_limits_hold_in_every_reader(tmp_path):
     tracks = tmp_path / "vehicle_tracks_000.csv"
@@ -255,6 +412,144 @@ def test_limits_hold_in_every_reader(tmp_path):
     shard.write_bytes(_record(wrong))
     message = _refused(lambda: wt.read_waymo_tfrecord(shard, with_road=False))
     assert "wire type 2, expected 0" in message
+
+
+@pytest.fixture(scope="module")
+def every_file(tmp_path_factory) -> dict[str, Path]:
+    """One file of every format and of every map and companion reader (the format tests'
+    writers), each holding at least two road users."""
+    from test_sources_detect import _every_format
+    from test_sources_lanelet2 import _two_lanes
+
+    from emdp_drive.sources import waymo_tfrecord as wt_module  # noqa: F401  (the writers' reader)
+
+    folder = tmp_path_factory.mktemp("formats")
+    files = dict(_every_format(folder))
+    log = _log()
+    files["npz"] = log.save(folder / "log.npz")
+    files["csv"] = write_table(log, folder / "log.csv")
+    files["parquet"] = write_table(log, folder / "log.parquet")
+    fcd = folder / "fcd.xml"
+    fcd.write_text(
+        "<fcd-export>"
+        + "".join(
+            f'<timestep time="{k / 10:.1f}"><vehicle id="a" x="{k}" y="0" angle="90" speed="1"/>'
+            f'<vehicle id="b" x="{k}" y="4" angle="90" speed="1"/></timestep>'
+            for k in range(4)
+        )
+        + "</fcd-export>"
+    )
+    files["sumo-fcd"] = fcd
+    shard = folder / "shard.tfrecord"
+    shard.write_bytes(_record(_scenario("s", _tracks(), sdc=0, lanes=[])))
+    files["waymo-tfrecord"] = shard
+    files["routes"] = folder / "routes.rou.xml"
+    files["routes"].write_text('<routes><vType id="car" length="4.5" width="1.8"/></routes>')
+    files["lanelet2"] = _two_lanes(folder / "map.osm_xy", lambda x, y: f'x="{x}" y="{y}"')
+    files["av2-map"] = folder / "log_map_archive_a.json"
+    return files
+
+
+ONE = Limits(max_vehicles=1)
+FLAT = Limits(max_json_depth=1)
+
+
+def _entry_points():
+    """(name, call(files) raising with tightened limits, a word the message holds)."""
+    from emdp_drive.dataset import LogDataset
+    from emdp_drive.sources import (
+        argoverse,
+        commonroad,
+        interaction,
+        levelx,
+        maps,
+        ngsim,
+        sumo,
+        tabular,
+        waymo,
+    )
+    from emdp_drive.sources.collection import load_logs
+    from emdp_drive.sources.detect import read_any, read_logs
+    from emdp_drive.sources.lanelet2 import read_lanelet2
+
+    net = Path(sumo.__file__).parent.parent / "scenarios" / "highway" / "net.xml"
+    return [
+        ("load_log(npz)", lambda f: load_log(f["npz"], limits=ONE), "max_vehicles"),
+        ("DrivingLog.load", lambda f: DrivingLog.load(f["npz"], limits=ONE), "max_vehicles"),
+        ("load_log(csv)", lambda f: load_log(f["csv"], limits=ONE), "max_vehicles"),
+        ("read_table(csv)", lambda f: read_table(f["csv"], limits=ONE), "max_vehicles"),
+        ("read_csv", lambda f: tabular.read_csv(f["csv"], limits=ONE), "max_vehicles"),
+        ("read_parquet", lambda f: tabular.read_parquet(f["parquet"], limits=ONE), "max_vehicles"),
+        ("read_fcd", lambda f: sumo.read_fcd(f["sumo-fcd"], limits=ONE), "max_vehicles"),
+        ("read_vtypes", lambda f: sumo.read_vtypes([f["routes"]], limits=Limits(max_size=1)),
+         "beyond ±1"),
+        ("read_sumo_net", lambda f: sumo.read_sumo_net(net, limits=Limits(max_abs_position=1)),
+         "huge coordinates"),
+        ("read_waymo_json", lambda f: waymo.read_waymo_json(f["waymo-json"], limits=ONE),
+         "max_vehicles"),
+        ("read_waymo_polylines", lambda f: maps.read_waymo_polylines(f["waymo-json"], limits=FLAT),
+         "max_json_depth"),
+        ("read_waymo_tfrecord", lambda f: wt.read_waymo_tfrecord(f["waymo-tfrecord"], limits=ONE),
+         "max_vehicles"),
+        ("read_argoverse", lambda f: argoverse.read_argoverse(f["argoverse2"], limits=ONE),
+         "max_vehicles"),
+        ("read_argoverse_map", lambda f: argoverse.read_argoverse_map(f["av2-map"], limits=FLAT),
+         "max_json_depth"),
+        ("read_argoverse_polylines",
+         lambda f: maps.read_argoverse_polylines(f["av2-map"], limits=FLAT), "max_json_depth"),
+        ("read_interaction_cases",
+         lambda f: interaction.read_interaction_cases(f["interaction"], limits=ONE),
+         "max_vehicles"),
+        ("read_interaction", lambda f: interaction.read_interaction(f["interaction"], limits=ONE),
+         "max_vehicles"),
+        ("read_levelx", lambda f: levelx.read_levelx(f["levelx"], limits=ONE), "max_vehicles"),
+        ("read_ngsim", lambda f: ngsim.read_ngsim(f["ngsim"], limits=ONE), "max_vehicles"),
+        ("read_commonroad", lambda f: commonroad.read_commonroad(f["commonroad"], limits=ONE),
+         "max_vehicles"),
+        ("read_lanelet2", lambda f: read_lanelet2(f["lanelet2"], limits=Limits(max_abs_position=1)),
+         "beyond ±1"),
+        ("read_lanelet2 size",
+         lambda f: read_lanelet2(f["lanelet2"], limits=Limits(max_decompressed_bytes=1000)),
+         "max_decompressed_bytes"),
+        ("read_any", lambda f: read_any(f["levelx"], limits=ONE), "max_vehicles"),
+        ("read_logs", lambda f: read_logs(f["interaction"], limits=ONE), "max_vehicles"),
+        ("load_logs(list)", lambda f: load_logs([f["npz"]], limits=ONE), "max_vehicles"),
+        ("load_logs(glob)", lambda f: load_logs(str(f["csv"].parent / "log.cs?"), limits=ONE),
+         "max_vehicles"),
+        ("LogDataset", lambda f: LogDataset(_dataset_folder(f), rebuild=True, limits=ONE),
+         "max_vehicles"),
+        ("LogDataset.load", lambda f: LogDataset(_dataset_folder(f)).load(0, limits=ONE),
+         "max_vehicles"),
+        ("load_logs(LogDataset)",
+         lambda f: load_logs(LogDataset(_dataset_folder(f)), limits=ONE), "max_vehicles"),
+    ]  # fmt: skip
+
+
+def _dataset_folder(files: dict[str, Path]) -> Path:
+    folder = files["npz"].parent / "dataset"
+    if not folder.exists():
+        folder.mkdir()
+        _log().save(folder / "a.npz")
+    return folder
+
+
+@pytest.mark.parametrize("case", _entry_points(), ids=lambda case: case[0])
+def test_tightened_limits_hold_through_every_public_entry_point(every_file, case):
+    name, call, word = case
+    pytest.importorskip("pyarrow")
+    with pytest.raises(EmdpError) as caught:
+        call(every_file)
+    assert word in str(caught.value), (name, str(caught.value))
+
+
+def test_every_entry_point_reads_its_file_with_the_default_limits(every_file):
+    """The other side of the test above: the same files load, so the tightened limit (not
+    the file) is what refused them."""
+    from emdp_drive.sources.detect import read_logs
+
+    for kind in ("npz", "csv", "parquet", "sumo-fcd", "waymo-json", "waymo-tfrecord",
+                 "argoverse2", "interaction", "levelx", "ngsim", "commonroad"):  # fmt: skip
+        assert all(log.num_vehicles >= 2 for log in read_logs(every_file[kind], clean=False))
 
 
 # -- 6. sizes checked up front -------------------------------------------------------------------

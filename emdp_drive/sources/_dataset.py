@@ -12,9 +12,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError, where
-from ..limits import DEFAULT_LIMITS
+from ..limits import DEFAULT_LIMITS, Limits
 from ..road import RoadGeometry
-from ._stream import open_maybe_gzip
+from ._stream import open_maybe_gzip, read_line
 
 DEFAULT_LANE_WIDTH = 3.7
 """Lane width [m] used where a dataset gives lane centre lines without widths (12 ft, the US
@@ -141,10 +141,16 @@ def json_number(value: Any) -> bool:
 
 
 def grid_steps(
-    times: np.ndarray, dt: float, source: str, field: str, locate: Any
+    times: np.ndarray,
+    dt: float,
+    source: str,
+    field: str,
+    locate: Any,
+    *,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> tuple[np.ndarray, float]:
     """Steps ``k`` [R] and t0 [s] of times [s] that must lie on ``t0 + k dt`` (within 1e-3 of
-    a step)."""
+    a step), spanning at most ``limits.max_steps`` steps."""
     t0 = float(times.min())
     position = (times - t0) / dt
     step = np.rint(position).astype(np.int64)
@@ -155,8 +161,12 @@ def grid_steps(
             f"{where(source, field)}{locate(index)}: time {float(times[index])} is not on the grid "
             f"t0 + k*{dt:g} s; the file mixes sampling rates or is corrupt"
         )
-    if int(step.max()) >= 10_000_000:
-        raise LogFormatError(f"{where(source, field)}the times span more than 1e7 steps")
+    if int(step.max()) >= limits.max_steps:
+        raise LogFormatError(
+            f"{where(source, field)}the times span {int(step.max()) + 1} steps, beyond "
+            f"Limits.max_steps={limits.max_steps}; the times or the step are wrong (or raise "
+            "the limit)"
+        )
     return step, t0
 
 
@@ -177,6 +187,7 @@ def read_csv_columns(
     optional: Collection[str] = (),
     fix: str,
     what: str,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Columns of a CSV (plain or gzip) read column-wise with pyarrow.
 
@@ -184,8 +195,9 @@ def read_csv_columns(
     back float64 (NaN where an ``optional`` column's cell is empty), ``text`` columns as str
     object arrays (``""`` where empty). Also returns the file line of every row ``[R]`` for
     messages. :class:`LogFormatError` names the file, the line, the column and ``fix`` for a
-    missing column, a malformed row, a cell that is not a number and an empty required cell;
-    ``what`` names the expected content.
+    missing column, a malformed row, a cell that is not a number, an empty required cell and
+    a text cell longer than ``limits.max_id_length``; ``what`` names the expected content. The
+    file is read within ``limits`` (inflation budget of a gzip, length of the header line).
     """
     source = str(path)
     try:
@@ -194,9 +206,9 @@ def read_csv_columns(
         import pyarrow.csv as pacsv
     except ImportError:
         raise ConfigError(f"reading {what} needs pyarrow: `pip install emdp_drive[data]`") from None
-    with open_maybe_gzip(path) as handle:
+    with open_maybe_gzip(path, limits=limits, what=what) as handle:
         try:
-            first = handle.readline().decode("utf-8").lstrip("\ufeff")
+            first = read_line(handle, source, limits).decode("utf-8").lstrip("\ufeff")
             handle.seek(0)
         except UnicodeDecodeError:
             raise LogFormatError(
@@ -248,12 +260,12 @@ def read_csv_columns(
             )
         if name in text:
             longest = pc.max(pc.utf8_length(column)).as_py() or 0
-            if longest > DEFAULT_LIMITS.max_id_length:
+            if longest > limits.max_id_length:
                 lengths = pc.utf8_length(column).to_numpy(zero_copy_only=False)
                 row = int(np.flatnonzero(np.nan_to_num(lengths.astype(float)) == longest)[0])
                 raise LogFormatError(
                     f"{where(source, lower[name], int(lines[row]))}a cell of {longest} characters, "
-                    f"beyond Limits.max_id_length={DEFAULT_LIMITS.max_id_length}; {fix}"
+                    f"beyond Limits.max_id_length={limits.max_id_length}; {fix}"
                 )
             # via a dictionary: no Python object per row
             encoded = column.fill_null("").combine_chunks().dictionary_encode()

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import zlib
 from collections.abc import Callable
+from typing import Any
 from xml.parsers import expat
 
 import numpy as np
@@ -17,9 +18,13 @@ import numpy as np
 from .._stream import (  # noqa: F401  (the bounded reading layer, re-exported for the readers)
     GZIP_MAGIC,
     check_input_file,
+    file_size,
     open_maybe_gzip,
     parse_json,
+    read_all,
     read_bounded,
+    read_line,
+    read_parquet_table,
     text_stream,
 )
 from ..errors import LogFormatError, where
@@ -162,3 +167,33 @@ def scatter(
 def as_buffer(data: object, dtype: type) -> np.ndarray:
     """A NumPy view of an ``array.array`` (or any buffer) without copying."""
     return np.frombuffer(memoryview(data), dtype=dtype)  # type: ignore[arg-type]
+
+
+def factorize(values: Any) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """The distinct ``values`` (as text) in order of first appearance, the record where each
+    first appears ``[U]`` and the distinct index of every record ``[R]``.
+
+    Unlike ``np.unique(values.astype(str))`` this never builds a fixed-width copy, which costs
+    R x the longest id x 4 bytes (4 GB for a million rows and one id of 1,000 characters)."""
+    codes: dict[str, int] = {}
+    count = len(values)
+    inverse = np.fromiter(
+        (codes.setdefault(str(value), len(codes)) for value in values), np.int64, count=count
+    )
+    first = np.full(len(codes), count, np.int64)
+    np.minimum.at(first, inverse, np.arange(count, dtype=np.int64))
+    return list(codes), first, inverse
+
+
+def read_json_file(
+    path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS, what: str, fix: str
+) -> Any:
+    """The parsed JSON document of ``path`` (plain or gzip), read and decoded within ``limits``
+    (:func:`~emdp_drive._stream.read_all`, :func:`~emdp_drive._stream.parse_json`); every
+    failure is a :class:`LogFormatError` naming the file and ``fix``."""
+    source = str(path)
+    try:
+        data = read_all(path, limits=limits, what=what)
+    except (EOFError, OSError, zlib.error) as exc:
+        raise LogFormatError(f"{source}: unreadable or truncated ({exc}); {fix}") from None
+    return parse_json(data, source, None, fix, limits=limits)

@@ -38,7 +38,6 @@ where, and a :class:`UserWarning` says what to put there.
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 from typing import Any
@@ -46,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, EmdpError, LogFormatError, where
+from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import DrivingLog
 from ._dataset import (
     COORDINATE_LIMIT,
@@ -58,7 +58,7 @@ from ._dataset import (
     resample_polyline,
     warn_map_missing,
 )
-from ._stream import scatter
+from ._stream import factorize, read_json_file, read_parquet_table, scatter
 
 __all__ = ["ARGOVERSE_DT", "ARGOVERSE_SIZES", "find_map", "read_argoverse", "read_argoverse_map"]
 
@@ -98,6 +98,7 @@ def read_argoverse(
     ego: str | None = None,
     map_file: str | os.PathLike[str] | None = None,
     with_road: bool = True,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> DrivingLog:
     """Read an AV2 ``scenario_<id>.parquet`` (and its ``log_map_archive_*.json``) into a log.
 
@@ -110,6 +111,9 @@ def read_argoverse(
             ``metadata["map_missing"]`` (what was looked for where) and a
             :class:`UserWarning`.
         with_road: read the map's lane segments into ``log.road``.
+        limits: value, id and grid limits and the reading budget
+            (:class:`~emdp_drive.limits.Limits`); the Parquet file is read row group by row
+            group within it, the grid checked before it is allocated.
 
     ``metadata``: ``source`` (``"argoverse2"``), ``scenario``, ``city``, ``focal_track``,
     ``ego_candidates`` (focal, then scored tracks), ``observed_steps``, ``box_sizes``,
@@ -120,16 +124,14 @@ def read_argoverse(
     source = str(path)
     try:
         import pyarrow as pa
-        import pyarrow.parquet as pq
     except ImportError:
         raise ConfigError(
             "reading Argoverse 2 needs pyarrow: `pip install emdp_drive[data]`"
         ) from None
-    try:
-        table = pq.read_table(path)
-        names = table.column_names
-    except (pa.ArrowException, OSError, ValueError, UnicodeDecodeError) as exc:
-        raise LogFormatError(f"{source}: not a readable Parquet file ({exc}); {_FIX}") from None
+    table, _ = read_parquet_table(
+        path, limits=limits, what="an Argoverse 2 scenario", max_rows=limits.max_cells
+    )
+    names = table.column_names
     missing = [name for name in _REQUIRED if name not in names]
     if missing:
         raise LogFormatError(
@@ -137,7 +139,7 @@ def read_argoverse(
             f"{', '.join(_REQUIRED)}; {_FIX}"
         )
     try:
-        return _scenario(table, pa, source, ego, map_file, with_road)
+        return _scenario(table, pa, source, ego, map_file, with_road, limits)
     except EmdpError:
         raise
     except UnicodeDecodeError as exc:
@@ -177,6 +179,7 @@ def _scenario(
     ego: str | None,
     map_file: str | os.PathLike[str] | None,
     with_road: bool,
+    limits: Limits,
 ) -> DrivingLog:
     if table.num_rows == 0:
         raise LogFormatError(f"{source}: the scenario has no rows; {_FIX}")
@@ -186,12 +189,12 @@ def _scenario(
 
     values = {name: _numeric(table, pa, name, source) for name in _REQUIRED[1:]}
     for name, limit in (
-        ("position_x", COORDINATE_LIMIT),
-        ("position_y", COORDINATE_LIMIT),
-        ("heading", 1e6),
-        ("velocity_x", SPEED_LIMIT),
-        ("velocity_y", SPEED_LIMIT),
-        ("timestep", 1e6),
+        ("position_x", min(COORDINATE_LIMIT, limits.max_abs_position)),
+        ("position_y", min(COORDINATE_LIMIT, limits.max_abs_position)),
+        ("heading", limits.max_abs_heading),
+        ("velocity_x", min(SPEED_LIMIT, limits.max_abs_speed)),
+        ("velocity_y", min(SPEED_LIMIT, limits.max_abs_speed)),
+        ("timestep", limits.max_steps),
     ):
         check_values(
             values[name],
@@ -212,13 +215,16 @@ def _scenario(
             f"(0, 1, 2...); {_FIX}"
         )
     track = _text(table, "track_id", source)
-    unique, first, column = np.unique(track.astype(str), return_index=True, return_inverse=True)
-    order = np.argsort(first, kind="stable")  # columns in order of first appearance
-    rank = np.empty_like(order)
-    rank[order] = np.arange(order.size)
-    column = rank[column]
-    ids = [str(v) for v in unique[order]]
+    long_ids = [i for i, v in enumerate(track) if len(v) > limits.max_id_length]
+    if long_ids:
+        raise LogFormatError(
+            f"{where(source, 'track_id')}row {long_ids[0]} holds an id of "
+            f"{len(track[long_ids[0]])} characters, beyond Limits.max_id_length="
+            f"{limits.max_id_length}; {_FIX}"
+        )
+    ids, first_row, column = factorize(track)  # columns in order of first appearance
     shape = (int(step.max()) + 1, len(ids))
+    limits.check_grid(source, *shape, records=int(step.size), field="timestep/track_id")
     if shape[0] < 2:
         raise LogFormatError(f"{where(source, 'timestep')}only one step; a log needs two")
     repeated = duplicates(step, column, shape[1])
@@ -229,7 +235,6 @@ def _scenario(
             f"at timestep {step[index]}; keep one row per track and step"
         )
     types = _text(table, "object_type", source, default="vehicle")
-    first_row = first[order]
     track_types = [str(types[i]).lower() for i in first_row]
     kinds = [_TYPE_KIND.get(t, agent_kind(t)) for t in track_types]
     sizes = np.array([ARGOVERSE_SIZES.get(t, (1.0, 1.0)) for t in track_types])
@@ -257,7 +262,7 @@ def _scenario(
     if with_road:
         used_map = Path(map_file) if map_file is not None else find_map(source)
         if used_map is not None:
-            road, counts = read_argoverse_map(used_map)
+            road, counts = read_argoverse_map(used_map, limits=limits)
         else:
             folder = Path(source).parent
             missing = warn_map_missing(
@@ -297,6 +302,7 @@ def _scenario(
         metadata=metadata,
         road=road,
         source=source,
+        limits=limits,
         agent_type=kinds,
     )
 
@@ -328,25 +334,23 @@ def _boundary(value: Any, source: str, field: str) -> np.ndarray:
     return points
 
 
-def read_argoverse_map(path: str | os.PathLike[str]) -> tuple[Any, dict[str, int]]:
+def read_argoverse_map(
+    path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS
+) -> tuple[Any, dict[str, int]]:
     """The lane segments of an AV2 ``log_map_archive_*.json`` as a
     :class:`~emdp_drive.road.RoadGeometry` (None without lanes) and the count of each map
-    feature kind; see the module docstring for the construction."""
+    feature kind; see the module docstring for the construction. The JSON is read within
+    ``limits`` (size, depth, numbers)."""
     source = str(path)
     try:
-        archive = json.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise LogFormatError(f"{source}: no such map file; check map_file=") from None
-    except (UnicodeDecodeError, OSError) as exc:
-        raise LogFormatError(f"{source}: unreadable map archive ({exc})") from None
-    except json.JSONDecodeError as exc:
-        raise LogFormatError(
-            f"{where(source, None, exc.lineno)}not valid JSON ({exc.msg})"
-        ) from None
-    except RecursionError:
-        raise LogFormatError(f"{source}: JSON nested too deeply") from None
-    except ValueError as exc:  # e.g. an integer beyond Python's digit limit
-        raise LogFormatError(f"{source}: unreadable map archive ({exc})") from None
+        archive = read_json_file(
+            path, limits=limits, what="an Argoverse 2 map archive (JSON)",
+            fix="check map_file= or re-download the map archive",
+        )  # fmt: skip
+    except LogFormatError as exc:
+        if "no such file" in str(exc):
+            raise LogFormatError(f"{source}: no such map file; check map_file=") from None
+        raise
     if not isinstance(archive, dict) or not isinstance(archive.get("lane_segments", {}), dict):
         raise LogFormatError(
             f"{where(source, 'lane_segments')}the archive must be an object whose lane_segments "

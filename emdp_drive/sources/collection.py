@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError
+from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import DrivingLog
 
 __all__ = ["LogsSpec", "is_many", "load_logs", "log_files", "split_files"]
@@ -85,18 +86,24 @@ def _with_path(log: DrivingLog, path: Path) -> DrivingLog:
     return replace(log, metadata={**log.metadata, "path": str(path)})
 
 
-def load_logs(spec: LogsSpec, **options: Any) -> list[DrivingLog]:
+def load_logs(spec: LogsSpec, *, limits: Limits | None = None, **options: Any) -> list[DrivingLog]:
     """Every scenario ``spec`` names as logs, in order (a file of several scenarios, such as
     an INTERACTION split, gives each of them). ``options`` go to the readers
-    (:func:`~emdp_drive.sources.detect.read_logs`, e.g. ``clean=False``)."""
+    (:func:`~emdp_drive.sources.detect.read_logs`, e.g. ``clean=False``).
+
+    ``limits`` (:class:`~emdp_drive.limits.Limits`) goes to every reader; None: the defaults for
+    files, and a :class:`~emdp_drive.dataset.LogDataset`'s own limits for its logs."""
     from ..dataset import LogDataset
     from ..log_replay import load_log
     from .detect import read_logs
 
+    if limits is not None and not isinstance(limits, Limits):
+        raise ConfigError(f"load_logs: 'limits' must be a Limits, got {type(limits).__name__}")
+    file_limits = DEFAULT_LIMITS if limits is None else limits
     if isinstance(spec, DrivingLog):
         return [spec]
-    if isinstance(spec, LogDataset):
-        return [spec.load(i) for i in range(len(spec))]  # each with its metadata['path']
+    if isinstance(spec, LogDataset):  # each with its metadata['path']
+        return [spec.load(i, limits=limits) for i in range(len(spec))]
     if isinstance(spec, str | os.PathLike):
         items: list[Any] = [spec]
     elif isinstance(spec, Sequence):
@@ -114,7 +121,7 @@ def load_logs(spec: LogsSpec, **options: Any) -> list[DrivingLog]:
     skipped: list[str] = []
     for item in items:
         if isinstance(item, DrivingLog | LogDataset):
-            logs.extend(load_logs(item))
+            logs.extend(load_logs(item, limits=limits))
             continue
         if not isinstance(item, str | os.PathLike):
             raise ConfigError(
@@ -127,8 +134,10 @@ def load_logs(spec: LogsSpec, **options: Any) -> list[DrivingLog]:
                 skipped.append(path.name)
                 continue
             if not path.exists():
-                load_log(path)  # its error names the file and how to make one
-            logs.extend(_with_path(log, path) for log in read_logs(path, **options))
+                load_log(path, limits=file_limits)  # its error names the file and how to make one
+            logs.extend(
+                _with_path(log, path) for log in read_logs(path, limits=file_limits, **options)
+            )
     if skipped:
         warnings.warn(
             f"logs: skipped {len(skipped)} file(s) of no log format in the folders / globs "

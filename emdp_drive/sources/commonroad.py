@@ -57,6 +57,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError, where
+from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import DrivingLog
 from ._dataset import COORDINATE_LIMIT, agent_kind, lanes_to_road, resample_polyline
 from ._stream import as_buffer, scatter, stream_xml
@@ -381,7 +382,11 @@ class _Parser:
 
 
 def read_commonroad(
-    path: str | os.PathLike[str], *, ego: str | None = None, with_road: bool = True
+    path: str | os.PathLike[str],
+    *,
+    ego: str | None = None,
+    with_road: bool = True,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> DrivingLog:
     """Stream a CommonRoad scenario XML (plain or gzip) into a :class:`DrivingLog` (see the
     module docstring for the elements read).
@@ -391,6 +396,9 @@ def read_commonroad(
     ``planning_problems`` (id, x, y, time of each), ``ego_candidates`` (dynamic obstacles by time
     present, longest first), ``set_valued_states`` and ``set_valued_fields`` (states read at the
     centre of a shape or interval).
+
+    ``limits`` (:class:`~emdp_drive.limits.Limits`) bounds the values, ids, the grid (checked
+    before it is allocated) and what is inflated from a gzipped file.
 
     Raises :class:`LogFormatError` naming the file, the line, the element and the fix.
     """
@@ -402,6 +410,7 @@ def read_commonroad(
         parser.end,
         what="a CommonRoad scenario (<commonRoad>)",
         text=parser.on_text,
+        limits=limits,
     )
     if parser.root is None:
         raise LogFormatError(f"{source}: no <commonRoad> root element")
@@ -420,6 +429,14 @@ def read_commonroad(
     if not obstacles:
         raise LogFormatError(f"{where(source, 'dynamicObstacle')}the scenario has no obstacle")
     ids = [str(o["id"]) for o in obstacles]
+    long_ids = [i for i, name in enumerate(ids) if len(name) > limits.max_id_length]
+    if long_ids:
+        obstacle = obstacles[long_ids[0]]
+        raise LogFormatError(
+            f"{where(source, 'id', int(obstacle['line']))}obstacle id of "
+            f"{len(ids[long_ids[0]])} characters, beyond Limits.max_id_length="
+            f"{limits.max_id_length}; {_FIX}"
+        )
     seen: set[str] = set()
     for obstacle in obstacles:
         if obstacle["id"] in seen:
@@ -436,9 +453,9 @@ def read_commonroad(
     times = values["time"].astype(np.int64)
     first = int(times[dynamic_rows].min()) if dynamic_rows.any() else 0
     last = int(times[dynamic_rows].max()) if dynamic_rows.any() else 1
-    if last - first + 1 > 10_000_000:
-        raise LogFormatError(f"{where(source, 'time')}the states span more than 1e7 steps")
     shape = (max(last - first + 1, 2), len(obstacles))
+    # before static obstacles are repeated at every step
+    limits.check_grid(source, *shape, records=int(column.size), field="time")
     step = np.clip(times - first, 0, None)
     # a static obstacle is where its initial state says, at every step
     static_rows = np.flatnonzero(static[column])
@@ -506,6 +523,7 @@ def read_commonroad(
         metadata=metadata,
         road=road,
         source=source,
+        limits=limits,
         agent_type=kinds,
     )
 

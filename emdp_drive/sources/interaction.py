@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError, where
+from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import DrivingLog
 from ._dataset import (
     COORDINATE_LIMIT,
@@ -59,7 +60,7 @@ from ._dataset import (
     read_csv_columns,
     warn_map_missing,
 )
-from ._stream import scatter
+from ._stream import factorize, scatter
 
 __all__ = [
     "DEFAULT_SIZES",
@@ -133,7 +134,7 @@ def find_map(tracks: str | os.PathLike[str]) -> Path | None:
     return next((candidate for candidate in map_candidates(tracks) if candidate.is_file()), None)
 
 
-def _columns(path: Path) -> tuple[dict[str, np.ndarray], np.ndarray]:
+def _columns(path: Path, limits: Limits) -> tuple[dict[str, np.ndarray], np.ndarray]:
     values, lines = read_csv_columns(
         path,
         numeric=_NUMERIC,
@@ -141,6 +142,7 @@ def _columns(path: Path) -> tuple[dict[str, np.ndarray], np.ndarray]:
         optional=_OPTIONAL,
         fix=_FIX,
         what=_WHAT,
+        limits=limits,
     )
     source = str(path)
     limits = {"x": COORDINATE_LIMIT, "y": COORDINATE_LIMIT, "vx": SPEED_LIMIT, "vy": SPEED_LIMIT}
@@ -187,6 +189,7 @@ def read_interaction_cases(
     map: str | os.PathLike[str] | None = None,
     map_origin: tuple[float, float] = (0.0, 0.0),
     with_road: bool = True,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> list[DrivingLog]:
     """Every scenario of an INTERACTION tracks CSV as a log: one per ``case_id`` (prediction
     splits), else one for the whole recording.
@@ -202,17 +205,20 @@ def read_interaction_cases(
     :func:`find_map` finds in the dataset's layout; none found gives ``road`` None,
     ``metadata["map_missing"]`` and a :class:`UserWarning`. ``with_road=False``: no road, no
     search. ``metadata["map_file"]``: the map read (its name).
+
+    ``limits`` (:class:`~emdp_drive.limits.Limits`) bounds the values, ids, the grid of each
+    case (checked before it is allocated) and what is read from the files.
     """
     path = Path(path)
     source = str(path)
     if not (np.isfinite(dt) and dt > 0):
         raise ConfigError(f"read_interaction: 'dt' must be > 0 s, got {dt}")
-    values, lines = _columns(path)
+    values, lines = _columns(path, limits)
     files = [path.name]
     line_of = [(source, lines)]
     partner = Path(pedestrians) if pedestrians is not None else _pedestrian_file(path)
     if partner is not None:
-        extra, extra_lines = _columns(partner)
+        extra, extra_lines = _columns(partner, limits)
         values = {name: np.concatenate([values[name], extra[name]]) for name in values}
         line_of.append((str(partner), extra_lines))
         lines = np.concatenate([lines, extra_lines])
@@ -231,7 +237,7 @@ def read_interaction_cases(
     logs = []
     for case_value in cases:  # per case at conversion time
         rows = np.flatnonzero(np.isnan(case) if np.isnan(case_value) else case == case_value)
-        logs.append(_case(values, rows, locate, source, files, case_value, dt))
+        logs.append(_case(values, rows, locate, source, files, case_value, dt, limits))
     if not with_road:
         return logs
     import dataclasses
@@ -254,7 +260,7 @@ def read_interaction_cases(
         ]
     from .lanelet2 import read_lanelet2
 
-    road = read_lanelet2(found, origin=map_origin).road
+    road = read_lanelet2(found, origin=map_origin, limits=limits).road
     return [
         dataclasses.replace(log, road=road, metadata={**log.metadata, "map_file": found.name})
         for log in logs
@@ -270,6 +276,7 @@ def read_interaction(
     map: str | os.PathLike[str] | None = None,
     map_origin: tuple[float, float] = (0.0, 0.0),
     with_road: bool = True,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> DrivingLog:
     """One scenario of an INTERACTION tracks CSV (see :func:`read_interaction_cases`): the
     recording, or the case ``case_id`` of a prediction split (required when it holds several)."""
@@ -280,6 +287,7 @@ def read_interaction(
         map=map,
         map_origin=map_origin,
         with_road=with_road,
+        limits=limits,
     )
     if case_id is not None:
         found = [log for log in logs if log.metadata["case_id"] == case_id]
@@ -301,19 +309,16 @@ def _case(
     files: list[str],
     case_value: float,
     dt: float,
+    limits: Limits,
 ) -> DrivingLog:
     pick = {name: array[rows] for name, array in values.items()}
     step, t0 = grid_steps(
-        pick["timestamp_ms"] / 1000.0, dt, source, "timestamp_ms", lambda i: locate(rows[i])
-    )
-    track = pick["track_id"].astype(str)
-    unique, first, column = np.unique(track, return_index=True, return_inverse=True)
-    order = np.argsort(first, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(order.size)
-    column = rank[column]
-    ids = [str(v) for v in unique[order]]
+        pick["timestamp_ms"] / 1000.0, dt, source, "timestamp_ms", lambda i: locate(rows[i]),
+        limits=limits,
+    )  # fmt: skip
+    ids, first, column = factorize(pick["track_id"])  # columns in order of first appearance
     shape = (int(step.max()) + 1, len(ids))
+    limits.check_grid(source, *shape, records=int(rows.size), field="timestamp_ms/track_id")
     if shape[0] < 2:
         raise LogFormatError(f"{where(source, 'timestamp_ms')}only one frame; a log needs two")
     repeated = duplicates(step, column, shape[1])
@@ -323,7 +328,7 @@ def _case(
             f"{where(source, 'track_id')}{locate(rows[i])}: track {str(ids[column[i]])!r} appears twice "
             f"at timestamp_ms={pick['timestamp_ms'][i]:g}; keep one row per track and frame"
         )
-    raw_types = [str(pick["agent_type"][i]).strip().lower() for i in first[order]]
+    raw_types = [str(pick["agent_type"][i]).strip().lower() for i in first]
     kinds = [_TYPE_KIND.get(t, agent_kind(t)) for t in raw_types]
     defaults = np.array([DEFAULT_SIZES.get(k, (1.0, 1.0)) for k in kinds])
     length = np.where(np.isnan(pick["length"]), defaults[column, 0], pick["length"])
@@ -362,6 +367,7 @@ def _case(
         t0=t0,
         metadata=metadata,
         source=source,
+        limits=limits,
         agent_type=kinds,
     )
 

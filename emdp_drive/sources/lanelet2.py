@@ -27,18 +27,23 @@ import math
 import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError, where
+from ..limits import DEFAULT_LIMITS, Limits
 from ..road import RoadGeometry
 from ._dataset import COORDINATE_LIMIT, lanes_to_road, resample_polyline
+from ._stream import check_input_file, file_size
 from .maps import MapPolylines
 
 __all__ = ["Lanelet2Map", "read_lanelet2", "utm"]
 
 # WGS84
+DOM_COST = 16
+"""Bytes of memory per byte of an ``.osm`` file once ElementTree has parsed it (a bound for the
+size check; a parsed OSM file takes about ten times its size)."""
+
 _A = 6378137.0
 _F = 1.0 / 298.257223563
 _K0 = 0.9996
@@ -117,6 +122,7 @@ def read_lanelet2(
     origin: tuple[float, float] | None = None,
     utm_origin: tuple[float, float] | None = None,
     points_per_lane: int = 20,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> Lanelet2Map:
     """Read a Lanelet2 ``.osm`` / ``.osm_xy`` map (see the module docstring).
 
@@ -126,10 +132,19 @@ def read_lanelet2(
         utm_origin: (easting, northing) [m] subtracted instead of the origin's own UTM
             coordinates (levelX's ``xUtmOrigin``, ``yUtmOrigin``).
         points_per_lane: points of each lane's centre line.
+        limits: coordinates beyond ``limits.max_abs_position`` are refused, and the map is
+            parsed as a tree in memory (~:data:`DOM_COST` bytes per byte of file), so a file
+            over ``limits.max_decompressed_bytes / DOM_COST`` bytes is refused before parsing.
     """
     source = str(path)
-    if not Path(path).is_file():
-        raise LogFormatError(f"{source}: no such file")
+    check_input_file(path, "a Lanelet2 map (.osm)")
+    size = file_size(path)
+    if size * DOM_COST > limits.max_decompressed_bytes:
+        raise LogFormatError(
+            f"{source}: a map of {size} bytes would take about {size * DOM_COST} bytes parsed, "
+            f"beyond Limits.max_decompressed_bytes={limits.max_decompressed_bytes}; raise the "
+            "limit if the map is real"
+        )
     if not 2 <= int(points_per_lane) <= 1000:
         raise ConfigError(
             f"read_lanelet2: 'points_per_lane' must be in 2..1000, got {points_per_lane}"
@@ -195,8 +210,9 @@ def read_lanelet2(
             shift = (float(utm_origin[0]), float(utm_origin[1]))
         xy[missing, 0] = east - shift[0]
         xy[missing, 1] = north - shift[1]
-    if not np.all(np.abs(xy) <= COORDINATE_LIMIT):
-        raise LogFormatError(f"{source}: node coordinates beyond ±{COORDINATE_LIMIT:g} m")
+    bound = min(COORDINATE_LIMIT, limits.max_abs_position)
+    if not np.all(np.abs(xy) <= bound):
+        raise LogFormatError(f"{source}: node coordinates beyond ±{bound:g} m")
     index = {node_id: i for i, node_id in enumerate(ids)}
 
     ways: dict[str, np.ndarray] = {}

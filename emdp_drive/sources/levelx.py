@@ -56,6 +56,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError, where
+from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import DrivingLog
 from ._dataset import (
     COORDINATE_LIMIT,
@@ -91,11 +92,11 @@ def levelx_files(tracks: str | os.PathLike[str]) -> tuple[Path, Path, Path]:
     )
 
 
-def _header(path: Path) -> set[str]:
-    from ._stream import open_maybe_gzip
+def _header(path: Path, limits: Limits) -> set[str]:
+    from ._stream import open_maybe_gzip, read_line
 
-    with open_maybe_gzip(path) as handle:
-        first = handle.readline().decode("utf-8", "replace").lstrip("\ufeff")
+    with open_maybe_gzip(path, limits=limits, what="levelX tracks") as handle:
+        first = read_line(handle, str(path), limits).decode("utf-8", "replace").lstrip("\ufeff")
     return {name.strip().strip('"').lower() for name in first.strip().split(",")}
 
 
@@ -107,6 +108,7 @@ def read_levelx(
     ego: str | None = None,
     with_road: bool = True,
     map: str | os.PathLike[str] | None = None,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> DrivingLog:
     """Read a levelX recording (``XX_tracks.csv`` + its meta files) into a :class:`DrivingLog`.
 
@@ -121,6 +123,8 @@ def read_levelx(
             lanelets become ``log.road``, projected into the tracks' frame with the recording
             meta's ``latLocation``, ``lonLocation``, ``xUtmOrigin`` and ``yUtmOrigin``
             (:func:`~emdp_drive.sources.lanelet2.read_lanelet2`).
+        limits: value and grid limits and the reading budget
+            (:class:`~emdp_drive.limits.Limits`); the grid is checked before it is allocated.
 
     ``metadata``: ``source`` (``"highd"`` or ``"levelx"``), ``scenario`` (file stem),
     ``recording_id``, ``location_id``, ``frame_rate``, ``first_frame``, ``speed_limit``,
@@ -138,7 +142,7 @@ def read_levelx(
         )
     if not tracks.is_file():
         raise LogFormatError(f"{source}: no such file; check the path")
-    columns = _header(tracks)
+    columns = _header(tracks, limits)
     highd = {"x", "y", "width", "height", "xvelocity", "yvelocity"} <= columns
     id_name = "id" if "id" in columns else "trackid"
     if highd:
@@ -155,20 +159,22 @@ def read_levelx(
             "xvelocity",
             "yvelocity",
         )
-    values, lines = read_csv_columns(tracks, numeric=numeric, fix=_FIX, what="levelX tracks")
+    values, lines = read_csv_columns(
+        tracks, numeric=numeric, fix=_FIX, what="levelX tracks", limits=limits
+    )
 
     def line(i: int) -> str:
         return f"line {int(lines[i])}"
 
-    limits = {name: COORDINATE_LIMIT for name in numeric}
-    limits.update(xvelocity=SPEED_LIMIT, yvelocity=SPEED_LIMIT, heading=1e6, length=SIZE_LIMIT)
-    limits.update(width=SIZE_LIMIT, height=SIZE_LIMIT, frame=1e9)
-    limits[id_name] = 1e12
+    bounds = {name: COORDINATE_LIMIT for name in numeric}
+    bounds.update(xvelocity=SPEED_LIMIT, yvelocity=SPEED_LIMIT, heading=1e6, length=SIZE_LIMIT)
+    bounds.update(width=SIZE_LIMIT, height=SIZE_LIMIT, frame=1e9)
+    bounds[id_name] = 1e12
     for name in numeric:
         check_values(
             values[name],
             None,
-            limit=limits[name],
+            limit=bounds[name],
             source=source,
             field=name,
             locate=line,
@@ -194,8 +200,8 @@ def read_levelx(
         frame = values["frame"]
     if frame.size == 0:
         raise LogFormatError(f"{source}: no rows" + (f" in frames {frames}" if frames else ""))
-    meta = _recording_meta(recording_meta)
-    classes, directions = _tracks_meta(tracks_meta)
+    meta = _recording_meta(recording_meta, limits)
+    classes, directions = _tracks_meta(tracks_meta, limits)
     rate = meta.get("framerate", HIGHD_FRAME_RATE)
     if not (np.isfinite(rate) and 0 < rate <= 1000):
         raise LogFormatError(
@@ -213,11 +219,10 @@ def read_levelx(
     shape = (int(step.max()) + 1, len(ids))
     if shape[0] < 2:
         raise LogFormatError(f"{where(source, 'frame')}only one frame; a log needs two")
-    if shape[0] * shape[1] > 200_000_000:
-        raise LogFormatError(
-            f"{source}: {shape[0]} frames x {shape[1]} tracks is too large for one log; read a "
-            "window with frames=(first, stop)"
-        )
+    try:
+        limits.check_grid(source, *shape, records=int(step.size), field="frame/id")
+    except LogFormatError as exc:
+        raise LogFormatError(f"{exc}; or read a window with frames=(first, stop)") from None
     repeated = duplicates(step, column, shape[1])
     if repeated.size:
         i = int(repeated[0])
@@ -246,7 +251,7 @@ def read_levelx(
     candidates = [ids[c] for c in np.argsort(-presence, kind="stable") if kinds[c] == "vehicle"]
     road = _lanes(meta, x) if highd and with_road else None
     if map is not None and with_road:
-        road = _lanelet_road(map, meta, recording_meta)
+        road = _lanelet_road(map, meta, recording_meta, limits)
     if ego is not None and ego not in ids:
         raise ConfigError(f"{source}: ego {ego!r} is not a track id of the recording")
     speed_limit = meta.get("speedlimit", -1.0)
@@ -279,6 +284,7 @@ def read_levelx(
         metadata=metadata,
         road=road,
         source=source,
+        limits=limits,
         agent_type=kinds,
     )
     if dt is not None and abs(dt - log.dt) > 1e-12:
@@ -290,27 +296,29 @@ def _maybe_int(value: Any) -> int | None:
     return int(value) if isinstance(value, float) and np.isfinite(value) else None
 
 
-def _meta_rows(path: Path) -> tuple[list[str], list[list[str]]]:
+def _meta_rows(path: Path, limits: Limits) -> tuple[list[str], list[list[str]]]:
     """Header (lower case) and rows of a small meta CSV (streamed by the csv module)."""
     import csv
 
     from ._stream import text_stream
 
     try:
-        with text_stream(path) as handle:
+        with text_stream(path, limits=limits, what="a levelX meta file") as handle:
             rows = list(csv.reader(handle))
     except FileNotFoundError:
         return [], []
     except (UnicodeDecodeError, csv.Error, OSError, EOFError) as exc:
         raise LogFormatError(f"{path}: unreadable meta file ({exc})") from None
-    except LogFormatError:
-        return [], []
+    except LogFormatError as exc:
+        if "no such file" in str(exc):  # the meta files are optional
+            return [], []
+        raise
     if not rows:
         return [], []
     return [name.strip().lower() for name in rows[0]], rows[1:]
 
 
-def _lanelet_road(map_file: Any, meta: dict[str, Any], recording_meta: Path) -> Any:
+def _lanelet_road(map_file: Any, meta: dict[str, Any], recording_meta: Path, limits: Limits) -> Any:
     """The lanelets of ``map_file`` in the tracks' frame (UTM minus the recording's origin)."""
     from .lanelet2 import read_lanelet2
 
@@ -325,13 +333,14 @@ def _lanelet_road(map_file: Any, meta: dict[str, Any], recording_meta: Path) -> 
         map_file,
         origin=(meta["latlocation"], meta["lonlocation"]),
         utm_origin=(meta["xutmorigin"], meta["yutmorigin"]),
+        limits=limits,
     )
     return lanelets.road
 
 
-def _recording_meta(path: Path) -> dict[str, Any]:
+def _recording_meta(path: Path, limits: Limits) -> dict[str, Any]:
     """The recording meta's numbers (``frameRate``...) and its lane markings (text)."""
-    header, rows = _meta_rows(path)
+    header, rows = _meta_rows(path, limits)
     if not rows:
         return {}
     row = rows[0]
@@ -359,9 +368,9 @@ def _recording_meta(path: Path) -> dict[str, Any]:
     return out
 
 
-def _tracks_meta(path: Path) -> tuple[dict[str, str], dict[str, int]]:
+def _tracks_meta(path: Path, limits: Limits) -> tuple[dict[str, str], dict[str, int]]:
     """Track id -> class, and track id -> highD ``drivingDirection``."""
-    header, rows = _meta_rows(path)
+    header, rows = _meta_rows(path, limits)
     if not rows:
         return {}, {}
     id_index = (

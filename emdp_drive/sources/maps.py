@@ -11,11 +11,11 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import LogFormatError, where
+from ..limits import DEFAULT_LIMITS, Limits
 
 __all__ = ["MapPolylines", "read_argoverse_polylines", "read_waymo_polylines"]
 
@@ -63,14 +63,16 @@ class MapPolylines:
         )
 
 
-def read_waymo_polylines(path: str | os.PathLike[str]) -> MapPolylines:
+def read_waymo_polylines(
+    path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS
+) -> MapPolylines:
     """Every ``roads`` feature of a Waymo Open Motion JSON (lanes, road lines, road edges,
-    crosswalks, stop signs, speed bumps...) as :class:`MapPolylines`; errors as
+    crosswalks, stop signs, speed bumps...) as :class:`MapPolylines`; errors and ``limits`` as
     :func:`~emdp_drive.sources.waymo.read_waymo_json`."""
     from .waymo import _load_json, _points
 
     source = str(path)
-    scenario = _load_json(path, source)
+    scenario = _load_json(path, source, limits)
     roads = scenario.get("roads", []) if isinstance(scenario, dict) else None
     if not isinstance(roads, list):
         raise LogFormatError(f"{where(source, 'roads')}must be a list of map features")
@@ -92,19 +94,20 @@ def read_waymo_polylines(path: str | os.PathLike[str]) -> MapPolylines:
     return MapPolylines.from_lists(lines, kinds, ids)
 
 
-def read_argoverse_polylines(path: str | os.PathLike[str]) -> MapPolylines:
+def read_argoverse_polylines(
+    path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS
+) -> MapPolylines:
     """The lane boundaries (``left_lane_boundary`` / ``right_lane_boundary``), crosswalk edges
     (``crosswalk_edge``) and drivable-area outlines (``drivable_area``) of an Argoverse 2
-    ``log_map_archive_*.json`` as :class:`MapPolylines`."""
-    import json
-
+    ``log_map_archive_*.json`` as :class:`MapPolylines`; the JSON is read within ``limits``."""
+    from ._stream import read_json_file
     from .argoverse import _boundary
 
     source = str(path)
-    try:
-        archive = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
-        raise LogFormatError(f"{source}: unreadable map archive ({exc})") from None
+    archive = read_json_file(
+        path, limits=limits, what="an Argoverse 2 map archive (JSON)",
+        fix="re-download the map archive",
+    )  # fmt: skip
     if not isinstance(archive, dict):
         raise LogFormatError(f"{source}: the map archive must be a JSON object")
     lines, kinds, ids = [], [], []

@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError, where
+from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import DrivingLog
 from ._dataset import COORDINATE_LIMIT, check_values, read_csv_columns
 from ._stream import scatter
@@ -79,6 +80,7 @@ def read_ngsim(
     jump_speed: float = 10.0,
     duplicates: str = "drop",
     ego: str | None = None,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> DrivingLog:
     """Read an NGSIM trajectory CSV into a :class:`DrivingLog` (see the module docstring).
 
@@ -92,6 +94,8 @@ def read_ngsim(
         duplicates: ``"drop"`` (keep the first row of a repeated vehicle and frame, reported)
             or ``"error"``.
         ego: the default ego's id.
+        limits: value and grid limits and the reading budget
+            (:class:`~emdp_drive.limits.Limits`); the grid is checked before it is allocated.
 
     ``metadata``: ``source`` (``"ngsim"``), ``scenario``, ``file``, ``location``,
     ``first_frame``, ``global_time0`` [ms], ``duplicate_rows``, ``jumps``, ``ego_candidates``.
@@ -106,7 +110,7 @@ def read_ngsim(
             f"read_ngsim: 'frames' must be (first, stop) with first < stop, got {frames}"
         )
     if is_ngsim_text(path):
-        values, lines = _read_headerless(path)
+        values, lines = _read_headerless(path, limits)
     else:
         values, lines = read_csv_columns(
             path,
@@ -115,14 +119,15 @@ def read_ngsim(
             optional=_OPTIONAL | {"location"},
             fix=_FIX,
             what="NGSIM trajectories",
+            limits=limits,
         )
 
     def line(i: int) -> str:
         return f"line {int(lines[i])}"
 
-    limits = {"vehicle_id": 1e12, "frame_id": 1e9, "global_time": 1e16, "local_x": COORDINATE_LIMIT}
-    limits.update(local_y=COORDINATE_LIMIT, v_length=3e3, v_width=3e3, v_vel=3e3, v_class=1e6)
-    for name, limit in limits.items():
+    bounds = {"vehicle_id": 1e12, "frame_id": 1e9, "global_time": 1e16, "local_x": COORDINATE_LIMIT}
+    bounds.update(local_y=COORDINATE_LIMIT, v_length=3e3, v_width=3e3, v_vel=3e3, v_class=1e6)
+    for name, limit in bounds.items():
         present = ~np.isnan(values[name]) if name in _OPTIONAL else None
         check_values(
             values[name],
@@ -167,11 +172,10 @@ def read_ngsim(
     shape = (int(step.max()) + 1, len(ids))
     if shape[0] < 2:
         raise LogFormatError(f"{where(source, 'Frame_ID')}only one frame; a log needs two")
-    if shape[0] * shape[1] > 200_000_000:
-        raise LogFormatError(
-            f"{source}: {shape[0]} frames x {shape[1]} vehicles is too large for one log; read a "
-            "window with frames=(first, stop)"
-        )
+    try:
+        limits.check_grid(source, *shape, records=int(step.size), field="Frame_ID/Vehicle_ID")
+    except LogFormatError as exc:
+        raise LogFormatError(f"{exc}; or read a window with frames=(first, stop)") from None
     # rows by (vehicle, frame); a repeat of the previous row's key is a duplicate
     rows = np.lexsort((np.arange(step.size), step, column))
     repeat = np.zeros(rows.size, bool)
@@ -232,6 +236,7 @@ def read_ngsim(
         ego=ego,
         metadata=metadata,
         source=source,
+        limits=limits,
     )
 
 
@@ -259,13 +264,16 @@ def is_ngsim_text(path: str | os.PathLike[str]) -> bool:
     return len(first) >= len(HEADERLESS_COLUMNS)
 
 
-def _read_headerless(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """The columns of an original NGSIM ``.txt`` (parsed by NumPy's C reader)."""
+def _read_headerless(
+    path: str | os.PathLike[str], limits: Limits = DEFAULT_LIMITS
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The columns of an original NGSIM ``.txt`` (parsed by NumPy's C reader), read within
+    ``limits``."""
     from ._stream import open_maybe_gzip
 
     source = str(path)
     try:
-        with open_maybe_gzip(path) as handle:
+        with open_maybe_gzip(path, limits=limits, what="an NGSIM text file") as handle:
             table = np.loadtxt(handle, ndmin=2, dtype=np.float64, comments=None)
     except (ValueError, UnicodeDecodeError, EOFError, OSError) as exc:
         reason = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__

@@ -147,12 +147,15 @@ def centre_to_sumo(
 # -- vehicle types --------------------------------------------------------------------------------
 
 
-def read_vtypes(paths: Iterable[str | os.PathLike[str]]) -> dict[str, tuple[float, float]]:
+def read_vtypes(
+    paths: Iterable[str | os.PathLike[str]], *, limits: Limits = DEFAULT_LIMITS
+) -> dict[str, tuple[float, float]]:
     """(length [m], width [m]) of every ``<vType>`` in SUMO route/additional files (streamed).
 
     A vType without ``length``/``width`` takes the default of its ``vClass``
-    (:data:`SUMO_VCLASS_SIZES`, passenger when absent). Non-positive or non-numeric sizes raise
-    :class:`LogFormatError` naming the file and line.
+    (:data:`SUMO_VCLASS_SIZES`, passenger when absent). Non-positive or non-numeric sizes
+    (beyond ``limits.max_size``) raise :class:`LogFormatError` naming the file and line; a
+    gzipped file is inflated within ``limits``.
     """
     sizes: dict[str, tuple[float, float]] = {}
     for path in paths:
@@ -177,7 +180,7 @@ def read_vtypes(paths: Iterable[str | os.PathLike[str]]) -> dict[str, tuple[floa
                     source=source,
                     line=line,
                     element="vType",
-                    limit=DEFAULT_LIMITS.max_size,
+                    limit=limits.max_size,
                     fix=fix,
                     default=default,
                 )
@@ -189,7 +192,12 @@ def read_vtypes(paths: Iterable[str | os.PathLike[str]]) -> dict[str, tuple[floa
                 size.append(value)
             sizes[type_id] = (size[0], size[1])
 
-        stream_xml(path, start, what="a SUMO route or additional file with <vType> elements")
+        stream_xml(
+            path,
+            start,
+            what="a SUMO route or additional file with <vType> elements",
+            limits=limits,
+        )
     return sizes
 
 
@@ -465,6 +473,7 @@ def read_fcd(
             parser.end,
             what="SUMO FCD output (<fcd-export><timestep><vehicle .../>)",
             on_chunk=None if bar is None else (lambda offset: bar.update(offset - bar.n)),
+            limits=limits,
         )
     finally:
         if bar is not None:
@@ -478,7 +487,7 @@ def read_fcd(
             "vehicles are inserted (see SUMO's warnings)"
         )
 
-    sizes = dict(read_vtypes(route_files))
+    sizes = dict(read_vtypes(route_files, limits=limits))
     sizes.update(vtypes or {})
     fallback: list[str] = []
     type_names = list(parser.types)
@@ -521,7 +530,7 @@ def read_fcd(
         "size_fallback_types": fallback,
     }
     meta.update(metadata or {})
-    road = read_sumo_net(net_file) if net_file is not None else None
+    road = read_sumo_net(net_file, limits=limits) if net_file is not None else None
     return DrivingLog.create(
         x=scatter(step, column, centre_x, shape),
         y=scatter(step, column, centre_y, shape),

@@ -11,7 +11,7 @@ import os
 import numpy as np
 
 from ..errors import LogFormatError, where
-from ..limits import DEFAULT_LIMITS
+from ..limits import DEFAULT_LIMITS, Limits
 from ..road import RoadGeometry
 from ._stream import parse_float, stream_xml
 
@@ -27,7 +27,9 @@ COORDINATE_LIMIT = DEFAULT_LIMITS.max_abs_position
 # -- network lanes --------------------------------------------------------------------------------
 
 
-def read_sumo_net(path: str | os.PathLike[str], *, internal: bool = True) -> RoadGeometry:
+def read_sumo_net(
+    path: str | os.PathLike[str], *, internal: bool = True, limits: Limits = DEFAULT_LIMITS
+) -> RoadGeometry:
     """The lanes of a SUMO ``net.xml`` (streamed) as a :class:`RoadGeometry`.
 
     Every ``<lane>`` of a vehicle edge becomes one polyline from its ``shape`` (x, y [m], z
@@ -35,6 +37,8 @@ def read_sumo_net(path: str | os.PathLike[str], *, internal: bool = True) -> Roa
     limit [m/s] (0 = unknown when absent). Junction-internal
     lanes (``function="internal"``) are kept when ``internal`` (vehicles drive on them inside
     intersections); pedestrian crossings, walking areas and pedestrian-only lanes are dropped.
+    Coordinates beyond ``limits.max_abs_position`` are refused; a gzipped network is inflated
+    within ``limits``.
     """
     source = str(path)
     lanes: list[np.ndarray] = []
@@ -83,7 +87,7 @@ def read_sumo_net(path: str | os.PathLike[str], *, internal: bool = True) -> Roa
             raise LogFormatError(
                 f"{where(source, 'shape', line)}<lane id={lane_id!r}> needs >= 2 'x,y' points"
             )
-        if not np.all(np.abs(points) <= COORDINATE_LIMIT):
+        if not np.all(np.abs(points) <= limits.max_abs_position):
             raise LogFormatError(
                 f"{where(source, 'shape', line)}<lane id={lane_id!r}> has non-finite or huge "
                 "coordinates"
@@ -119,7 +123,7 @@ def read_sumo_net(path: str | os.PathLike[str], *, internal: bool = True) -> Roa
         if tag == "edge":
             state["edge_function"] = ""
 
-    stream_xml(path, start, end, what="a SUMO network (<net>)")
+    stream_xml(path, start, end, what="a SUMO network (<net>)", limits=limits)
     if not lanes:
         raise LogFormatError(f"{source}: the network has no vehicle lanes")
     max_points = max(points.shape[0] for points in lanes)

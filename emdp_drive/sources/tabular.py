@@ -59,9 +59,10 @@ from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import AGENT_TYPES, DrivingLog
 from ._stream import (
     as_buffer,
-    check_input_file,
+    factorize,
     parse_json,
     read_bounded,
+    read_parquet_table,
     scatter,
     text_stream,
 )
@@ -74,6 +75,8 @@ COLUMNS = ("t", "id", "x", "y", "heading", "speed", "length", "width")
 _NUMERIC = ("t", "x", "y", "heading", "speed", "length", "width")
 _TYPE_COLUMN = "agent_type"
 _HEADER_PREFIX = "# emdp_drive:"
+_SKIPPED_LINES = 1000
+"""Comment lines before the header row, and blank lines beyond the row count, a CSV may hold."""
 _PARQUET_KEY = b"emdp_drive"
 
 
@@ -146,6 +149,11 @@ def read_csv(
             while first.startswith("#"):
                 if first.startswith(_HEADER_PREFIX):
                     header = _parse_header(first[len(_HEADER_PREFIX) :], source, line_no, limits)
+                if line_no > _SKIPPED_LINES:
+                    raise LogFormatError(
+                        f"{where(source, None, line_no)}more than {_SKIPPED_LINES} comment lines "
+                        "before the header row; this is not a CSV log (or delete the comments)"
+                    )
                 first = handle.readline()
                 line_no += 1
             if not first.strip():
@@ -167,9 +175,19 @@ def read_csv(
             type_index = names.index(_TYPE_COLUMN) if _TYPE_COLUMN in names else None
             width_needed = max([*index.values(), -1 if type_index is None else type_index]) + 1
             reader = csv.reader(handle)
+            blank = 0
             for row in reader:
                 line = line_no + reader.line_num
                 if not row or (len(row) == 1 and not row[0].strip()):
+                    # a few blank lines are harmless; millions (cheap to compress, slow to
+                    # skip one by one) are not a log
+                    blank += 1
+                    if blank > len(codes) + _SKIPPED_LINES:
+                        raise LogFormatError(
+                            f"{where(source, None, line)}{blank} blank lines and {len(codes)} "
+                            "rows: more blank lines than rows; this is not a CSV log (or "
+                            "delete the blank lines)"
+                        )
                     continue
                 if len(row) < width_needed:
                     raise LogFormatError(
@@ -251,23 +269,18 @@ def read_parquet(
 
     Page checksums are verified where the file has them (:func:`write_table` writes them), so a
     damaged data page raises :class:`LogFormatError` instead of loading altered values. The row
-    count in the footer is checked against ``limits`` before any column is read."""
+    count in the footer is checked against ``limits`` before any column is read, and the file is
+    read row group by row group within ``limits``' inflation budget
+    (:func:`~emdp_drive._stream.read_parquet_table`)."""
     source = str(path)
     try:
         import pyarrow as pa
-        import pyarrow.parquet as pq
     except ImportError:
         raise ConfigError("reading Parquet needs pyarrow: `pip install emdp_drive[data]`") from None
-    check_input_file(path, "a Parquet log")
+    table, footer = read_parquet_table(
+        path, limits=limits, what="a Parquet log", max_rows=limits.max_cells
+    )
     try:
-        footer = pq.ParquetFile(path).metadata
-        rows = footer.num_rows
-        if rows > limits.max_cells:
-            raise LogFormatError(
-                f"{where(source, 't')}the footer claims {rows} rows, beyond Limits.max_cells="
-                f"{limits.max_cells}; split the table or raise the limit"
-            )
-        table = pq.read_table(path, page_checksum_verification=True)
         key_values = footer.metadata or {}
         arrow_header = raw_header = key_values.get(_PARQUET_KEY)
         if b"ARROW:schema" in key_values:  # pyarrow's copy of the schema, metadata included
@@ -520,15 +533,9 @@ def _build(
             f"{where(source, 't')}{at(i)}: t={float(times[i])!r} s is not on the grid t0 + k*dt "
             f"(t0={t0:g} s, dt={dt:g} s); resample the data to a constant step or pass dt="
         )
-    unique_ids, column = np.unique(ids.astype(str), return_inverse=True)
-    # keep columns in order of first appearance, as the source listed them
-    first_seen = np.full(unique_ids.size, rows.size, np.int64)
-    np.minimum.at(first_seen, column, np.arange(rows.size))
-    order = np.argsort(first_seen, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(order.size)
-    column = rank[column]
-    vehicle_ids = unique_ids[order]
+    # columns in order of first appearance, as the source listed them
+    distinct, _, column = factorize(ids)
+    vehicle_ids = np.asarray(distinct, dtype=object)
     num_steps = int(step.max()) + 1
     limits.check_grid(source, num_steps, int(vehicle_ids.size), records=int(rows.size))
     header_steps = _header_number(header, "num_steps", source)

@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError, where
-from ..limits import DEFAULT_LIMITS
+from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import AGENT_TYPES, DrivingLog
 from ._dataset import (
     COORDINATE_LIMIT,
@@ -64,7 +64,7 @@ from ._dataset import (
     lanes_to_road,
     unique_ids,
 )
-from ._stream import open_maybe_gzip, parse_json
+from ._stream import read_json_file
 
 __all__ = ["WAYMO_DT", "read_waymo_json", "scenario_to_log"]
 
@@ -83,6 +83,7 @@ def read_waymo_json(
     agent_types: Collection[str] | None = None,
     with_road: bool = True,
     heading_unit: str = "auto",
+    limits: Limits = DEFAULT_LIMITS,
 ) -> DrivingLog:
     """Read one Waymo Open Motion scenario JSON (plain or gzipped) into a :class:`DrivingLog`.
 
@@ -98,6 +99,8 @@ def read_waymo_json(
         heading_unit: ``"rad"``, ``"deg"`` or ``"auto"``: degrees for Nocturne's layout
             (``position`` as ``{x: [...], y: [...]}``, headings in degrees, as Nocturne's C++
             reads them), radians for GPUDrive's (``position`` as a list of ``{x, y, z}``).
+        limits: value, id and grid limits and the reading budget
+            (:class:`~emdp_drive.limits.Limits`): the JSON is read and decoded within it.
 
     Columns are the ``objects`` in file order; ``metadata`` holds ``source``
     (``"waymo-json"``), ``scenario``, ``file``, ``sdc`` (the SDC's id), ``ego_candidates``
@@ -122,7 +125,7 @@ def read_waymo_json(
             f"read_waymo_json: 'agent_types' must be a subset of {AGENT_TYPES}, got "
             f"{sorted(agent_types)}"
         )
-    scenario = _load_json(path, source)
+    scenario = _load_json(path, source, limits)
     return scenario_to_log(
         scenario,
         source,
@@ -132,6 +135,7 @@ def read_waymo_json(
         agent_types=agent_types,
         with_road=with_road,
         heading_unit=heading_unit,
+        limits=limits,
     )
 
 
@@ -146,9 +150,11 @@ def scenario_to_log(
     with_road: bool = True,
     heading_unit: str = "rad",
     kind: str = "waymo-json",
+    limits: Limits = DEFAULT_LIMITS,
 ) -> DrivingLog:
     """One scenario in the JSON layout (already parsed: dicts and lists) as a log; ``source``
-    names it in errors, ``kind`` is ``metadata["source"]``. :func:`read_waymo_json` and the
+    names it in errors, ``kind`` is ``metadata["source"]``, ``limits`` bounds ids, values and
+    the grid. :func:`read_waymo_json` and the
     TFRecord reader (:mod:`.waymo_tfrecord`, which decodes the protobuf into this layout) share
     it."""
     if not isinstance(scenario, dict):
@@ -163,7 +169,9 @@ def scenario_to_log(
             f"users under 'objects'; {_FIX}"
         )
     meta = scenario.get("metadata") if isinstance(scenario.get("metadata"), dict) else {}
-    tracks = [_track(item, index, source, heading_unit) for index, item in enumerate(objects)]
+    tracks = [
+        _track(item, index, source, heading_unit, limits) for index, item in enumerate(objects)
+    ]
     num_steps = tracks[0]["valid"].shape[0]
     for index, track in enumerate(tracks):
         if track["valid"].shape[0] != num_steps:
@@ -207,6 +215,7 @@ def scenario_to_log(
         if agent_types is None or track["kind"] in agent_types or index == ego_index
     ]
     shape = (num_steps, len(keep))
+    limits.check_grid(source, *shape, field="objects[].valid")
     arrays = {name: np.zeros(shape) for name in ("x", "y", "heading", "speed")}
     valid = np.zeros(shape, bool)
     length = np.ones(len(keep))
@@ -245,24 +254,18 @@ def scenario_to_log(
         metadata=metadata,
         road=road,
         source=source,
+        limits=limits,
         agent_type=[tracks[i]["kind"] for i in keep],
     )
 
 
-def _load_json(path: str | os.PathLike[str], source: str) -> Any:
-    """The parsed JSON of ``path`` (plain or gzip) or a :class:`LogFormatError` saying why not."""
-    try:
-        with open_maybe_gzip(path) as raw:
-            data = raw.read()
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise LogFormatError(
-            f"{source}: not UTF-8 text ({exc.reason} at byte {exc.start}); the file is not a "
-            f"scenario JSON or is corrupt"
-        ) from None
-    except (EOFError, OSError) as exc:
-        raise LogFormatError(f"{source}: unreadable or truncated ({exc}); re-write it") from None
-    return parse_json(text, source, None, f"the file is cut or corrupt; {_FIX}")
+def _load_json(path: str | os.PathLike[str], source: str, limits: Limits = DEFAULT_LIMITS) -> Any:
+    """The parsed JSON of ``path`` (plain or gzip), read and decoded within ``limits``, or a
+    :class:`LogFormatError` saying why not."""
+    return read_json_file(
+        path, limits=limits, what="a Waymo Open Motion scenario JSON",
+        fix=f"the file is cut or corrupt; {_FIX}",
+    )  # fmt: skip
 
 
 def _index(value: Any, count: int, source: str, field: str) -> int | None:
@@ -277,7 +280,9 @@ def _index(value: Any, count: int, source: str, field: str) -> int | None:
     return int(value)
 
 
-def _track(item: Any, index: int, source: str, heading_unit: str) -> dict[str, Any]:
+def _track(
+    item: Any, index: int, source: str, heading_unit: str, limits: Limits = DEFAULT_LIMITS
+) -> dict[str, Any]:
     """One ``objects`` entry as arrays, every key checked."""
     label = f"objects[{index}]"
     if not isinstance(item, dict):
@@ -327,10 +332,10 @@ def _track(item: Any, index: int, source: str, heading_unit: str) -> dict[str, A
         raise LogFormatError(
             f"{where(source, f'{label}.id')}{str(raw_id)[:40]!r} is not a track id; {_FIX}"
         )
-    if len(str(raw_id)) > DEFAULT_LIMITS.max_id_length:
+    if len(str(raw_id)) > limits.max_id_length:
         raise LogFormatError(
             f"{where(source, f'{label}.id')}a track id of {len(str(raw_id))} characters, beyond "
-            f"Limits.max_id_length={DEFAULT_LIMITS.max_id_length}; {_FIX}"
+            f"Limits.max_id_length={limits.max_id_length}; {_FIX}"
         )
     return {
         "id": str(raw_id),

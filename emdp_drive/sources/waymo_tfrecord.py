@@ -46,9 +46,10 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError
+from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import DrivingLog
 from ._dataset import DEFAULT_LANE_WIDTH
-from ._stream import check_input_file
+from ._stream import check_input_file, file_size
 from .waymo import WAYMO_DT, scenario_to_log
 
 __all__ = ["iter_records", "looks_like_tfrecord", "read_waymo_tfrecord"]
@@ -105,10 +106,15 @@ def looks_like_tfrecord(head: bytes) -> bool:
     return 0 < length < _MAX_RECORD and _masked(_crc32c(head[:8])) == crc
 
 
-def iter_records(path: str | os.PathLike[str], *, verify: bool = True) -> Iterator[bytes]:
-    """The data of every record of the TFRecord file ``path``, checksums checked (``verify``)."""
+def iter_records(
+    path: str | os.PathLike[str], *, verify: bool = True, limits: Limits = DEFAULT_LIMITS
+) -> Iterator[bytes]:
+    """The data of every record of the TFRecord file ``path``, checksums checked (``verify``);
+    a record is never longer than what is left of the file nor than
+    ``limits.max_decompressed_bytes``, both checked before it is read."""
     source = str(path)
     check_input_file(path, "a Waymo TFRecord shard")
+    on_disk = file_size(path)
     with open(path, "rb") as stream:
         index, offset = 0, 0
         while True:
@@ -130,6 +136,17 @@ def iter_records(path: str | os.PathLike[str], *, verify: bool = True) -> Iterat
                 raise LogFormatError(
                     f"{source}: record {index} at byte {offset}: length {length} is beyond any "
                     "scenario; the file is corrupt"
+                )
+            if offset + 16 + length > on_disk:
+                raise LogFormatError(
+                    f"{source}: record {index} at byte {offset}: the file ends inside the record "
+                    f"({on_disk - offset - 12} of {length} bytes); fetch the shard again"
+                )
+            if length > limits.max_decompressed_bytes:
+                raise LogFormatError(
+                    f"{source}: record {index} at byte {offset}: {length} bytes, beyond "
+                    f"Limits.max_decompressed_bytes={limits.max_decompressed_bytes}; raise the "
+                    "limit if the shard is real"
                 )
             data = stream.read(length)
             footer = stream.read(4)
@@ -349,16 +366,18 @@ def read_waymo_tfrecord(
     agent_types: Collection[str] | None = None,
     with_road: bool = True,
     verify: bool = True,
+    limits: Limits = DEFAULT_LIMITS,
 ) -> list[DrivingLog]:
     """Every scenario of a Waymo Open Motion TFRecord shard (``scenario`` format) as logs, in
     file order; ``scenarios`` keeps only those ids. ``verify`` checks the records' CRC-32C.
-    The other options are :func:`~emdp_drive.sources.waymo.read_waymo_json`'s."""
+    The other options (``limits`` included: record sizes, ids, values, grids) are
+    :func:`~emdp_drive.sources.waymo.read_waymo_json`'s."""
     source = str(path)
     check_input_file(path, "a Waymo TFRecord shard")
     wanted = None if scenarios is None else {str(s) for s in scenarios}
     logs = []
     # closed as soon as a record is refused, not whenever the generator is collected
-    with contextlib.closing(iter_records(path, verify=verify)) as records:
+    with contextlib.closing(iter_records(path, verify=verify, limits=limits)) as records:
         for index, record in enumerate(records):
             where = f"{source}[record {index}]"
             try:
@@ -381,6 +400,7 @@ def read_waymo_tfrecord(
                     with_road=with_road,
                     heading_unit="rad",
                     kind="waymo-tfrecord",
+                    limits=limits,
                 )
             )
     if wanted is not None:
