@@ -29,10 +29,21 @@ it was trained for::
 
 The plugin is loaded by the ``pytest11`` entry point once emdp_drive is installed (do not also
 pass ``-p emdp_drive.pytest_plugin``: pytest then reports it as already registered).
+
+Give a suite or model *path* with ``=``: ``--emdp-suite=../x/suite.toml``. pytest chooses its
+rootdir and config file from the command line's paths before any plugin is loaded, so it takes
+the value of ``--emdp-suite ../x/suite.toml`` for a test path; when that path lies in another
+project (e.g. a clone of emdp_drive, whose ``pyproject.toml`` configures pytest), that project
+becomes the rootdir, its settings apply, and a test file outside it is listed by the rootdir's
+name (``../emdp_drive::test_model[cut_in]``). The plugin stops such a run with a usage error
+that says so.
 """
 
 from __future__ import annotations
 
+import itertools
+import os
+import shlex
 from pathlib import Path
 from typing import Any
 
@@ -68,10 +79,51 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     parser.addini(_POLICY, "saved model for the 'emdp_policy' fixture", default="")
 
 
+_PATH_OPTIONS = ("--emdp-suite", "--emdp-policy")
+
+
+def _rootdir_from_an_option(config: pytest.Config) -> str | None:
+    """Why the run's rootdir is wrong, or None: pytest took the path after ``--emdp-suite`` or
+    ``--emdp-policy`` (written with a space) for a test path when it chose the rootdir, and the
+    tests (or the folder pytest runs in, without test paths) lie outside that rootdir."""
+    here = config.invocation_params.dir
+    args = shlex.split(os.environ.get("PYTEST_ADDOPTS", "")) + list(config.invocation_params.args)
+    root = config.rootpath.resolve()
+
+    def inside(path: Path) -> bool:
+        return path == root or root in path.parents
+
+    given = [
+        (option, value)
+        for option, value in itertools.pairwise(args)
+        if option in _PATH_OPTIONS and (here / value).exists() and inside((here / value).resolve())
+    ]
+    if not given:
+        return None
+    if config.args_source == pytest.Config.ArgsSource.ARGS:
+        tests = [(here / str(a).split("::")[0]).resolve() for a in config.args]
+    else:
+        tests = [here.resolve()]
+    outside = [t for t in tests if t.exists() and not inside(t)]
+    if not outside:
+        return None
+    option, value = given[0]
+    settings = f" and its settings from {config.inipath}" if config.inipath else ""
+    return (
+        f"emdp_drive: pytest took the path after {option} for a test path when it chose its "
+        f"rootdir ({root}){settings}, since it reads paths before plugins load; {outside[0]} "
+        f"lies outside it, so its tests would be listed under the wrong name and settings. "
+        f"Write the option with '=': {option}={value}"
+    )
+
+
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
         "markers", f"{_MARKER}(path): the scenario suite (.toml) that parametrises 'scenario'"
     )
+    problem = _rootdir_from_an_option(config)
+    if problem is not None:
+        raise pytest.UsageError(problem)
 
 
 @pytest.fixture(scope="session")

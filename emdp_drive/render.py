@@ -1,13 +1,19 @@
-"""Top-down RGB frames of a stitched driving state: road, replayed traffic, ego, expert ghost.
+"""Top-down RGB frames of a stitched driving state: road, replayed traffic, ego, logged expert.
 
 A frame has three layers. The *scene* (road, replayed road users coloured by
-:data:`~emdp_drive.log_replay.AGENT_TYPES`, the ego, the logged expert as a ghost) is rasterised
-with NumPy, box by box inside each box's pixel bounds, so it needs no other package. The
-*annotations* (a header with the log time and the ego-to-expert distance, a footer with a legend
-and a scale bar) need Pillow's embedded default font; without Pillow they are left out, with one
-warning. The *camera* (:class:`Camera`) is chosen from the scene by :func:`frame_camera`: centred
-on the ego/expert pair, rotated so the expert's heading points right, zoomed so the road and the
-traffic beside the pair fill the frame's height.
+:data:`~emdp_drive.log_replay.AGENT_TYPES`, the ego, the logged expert as a ghost; every filled box
+has a light nose triangle at its front, so the direction of travel shows; the ego and every box it
+overlaps are outlined in :data:`COLLISION_COLOUR`) is rasterised with NumPy, box by box inside
+each box's pixel bounds, so it needs no other package. The *annotations* (a header with an optional
+title, the time and the ego-to-logged-expert distance, a "collision" label at the ego, an arrow at
+the frame's edge towards a logged expert out of view, a footer with a legend of what the frame
+shows and a scale bar) need Pillow's embedded default font; without Pillow they are left out, with
+one warning. The *camera* (:class:`Camera`) is chosen from the scene by :func:`frame_camera`:
+centred on the ego/expert pair (on the ego, shifted towards the expert, when the pair is far
+apart), rotated so the expert's heading points right, zoomed so
+the road and the traffic beside the pair fill the frame's height, never wider than
+``max_span_m`` across nor longer than ``max_length_m`` along: a whole recording site (NGSIM,
+highD) is not squeezed into one frame.
 """
 
 from __future__ import annotations
@@ -22,11 +28,13 @@ from typing import Any
 import numpy as np
 
 from .errors import ConfigError
+from .geometry import boxes_overlap
 from .log_replay import AGENT_TYPES
 from .road import RoadGeometry
 
 __all__ = [
     "AGENT_COLOURS",
+    "COLLISION_COLOUR",
     "Camera",
     "TopDownView",
     "frame_camera",
@@ -40,6 +48,9 @@ _LANE_EDGE = np.array([150, 150, 150], np.float64)
 _EGO = np.array([60, 200, 90], np.float64)
 _GHOST = np.array([255, 70, 70], np.float64)
 _TEXT = (235, 235, 235)
+COLLISION_COLOUR: tuple[int, int, int] = (255, 225, 0)
+"""RGB of the outline around the ego and every box it overlaps, and of the "collision" label."""
+_NOSE_WHITE = 0.55  # the nose triangle: the box colour this far towards white
 
 AGENT_COLOURS: dict[str, tuple[int, int, int]] = {
     "vehicle": (70, 130, 220),
@@ -49,7 +60,7 @@ AGENT_COLOURS: dict[str, tuple[int, int, int]] = {
 }
 """RGB of the replayed road users by :data:`~emdp_drive.log_replay.AGENT_TYPES`."""
 
-_STRIP_PX = 14  # header / footer height [px]: one line of the 11 px default font
+_STRIP_PX = 14  # header / footer height [px] of frames up to 280 px: one line of an 11 px font
 _MIN_BOX_PX = 3.0  # a pedestrian at 4 px/m is still a visible dot
 
 
@@ -66,8 +77,11 @@ class TopDownView:
             points right; False draws north-up (+x right, +y up).
         min_span_m: the shortest stretch [m] shown along the heading (the look-ahead and
             -behind, together); the auto zoom never shows less.
-        max_span_m: the widest band [m] across the heading the auto zoom tries to fit (caps the
-            road at junctions).
+        max_span_m: the widest band [m] across the heading the auto zoom fits (caps the road at
+            junctions and the traffic of a whole recording site).
+        max_length_m: the longest stretch [m] along the heading the auto zoom fits; an ego
+            farther than this from the logged expert is followed alone (an arrow at the edge
+            points to the expert).
         margin_m: free space [m] kept around the ego and the expert.
         min_pixels_per_metre: lower bound of the auto zoom [px/m].
         max_pixels_per_metre: upper bound of the auto zoom [px/m].
@@ -82,7 +96,8 @@ class TopDownView:
     pixels_per_metre: float | None = None
     follow_heading: bool = True
     min_span_m: float = 50.0
-    max_span_m: float = 120.0
+    max_span_m: float = 40.0
+    max_length_m: float = 120.0
     margin_m: float = 3.0
     min_pixels_per_metre: float = 1.0
     max_pixels_per_metre: float = 12.0
@@ -94,7 +109,8 @@ class TopDownView:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 16:
                 raise ConfigError(f"TopDownView: field {name!r} must be an integer >= 16 px")
-        positive = ["min_span_m", "max_span_m", "min_pixels_per_metre", "max_pixels_per_metre"]
+        positive = ["min_span_m", "max_span_m", "max_length_m"]
+        positive += ["min_pixels_per_metre", "max_pixels_per_metre"]
         if self.pixels_per_metre is not None:
             positive.append("pixels_per_metre")
         for name in positive:
@@ -113,9 +129,14 @@ class TopDownView:
             )
 
     @property
+    def strip_px(self) -> int:
+        """Height [px] of the header and of the footer: 14 px, 5 % of taller frames."""
+        return max(_STRIP_PX, round(0.05 * self.height_px))
+
+    @property
     def scene_height_px(self) -> int:
         """Rows between the header and the footer (the whole height without annotations)."""
-        return self.height_px - (2 * _STRIP_PX if self.annotate else 0)
+        return self.height_px - (2 * self.strip_px if self.annotate else 0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -181,29 +202,43 @@ def frame_camera(
 ) -> Camera:
     """The camera :func:`render_topdown` uses for this scene (arguments as there).
 
-    Centre: the midpoint of the ego and the expert. The band to show across the heading is the
-    pair's boxes (plus ``margin_m``) joined with the road and the replayed road users within
-    the visible stretch, capped at ``max_span_m / 2`` beyond the pair, symmetric about the
-    centre. Zoom: the band fills the rows between header and footer, unless that would show
-    less than ``min_span_m`` along the heading; a fixed ``pixels_per_metre`` overrides it.
+    Centre: the midpoint of the ego and the expert, but at most a quarter of ``max_length_m``
+    along and of ``max_span_m`` across the heading from the ego (a distant expert leaves the
+    frame; the ego never gets near its edge). Stretch along the heading: the pair's, at least ``min_span_m``, at most
+    ``max_length_m``. Band across it: the pair's boxes (plus ``margin_m``) joined with the road
+    and the replayed road users within the visible stretch, symmetric about the centre, at most
+    ``max_span_m`` (unless the ego's own box needs more). Zoom: the band fills the rows between
+    header and footer, unless that would show less than the stretch along the heading; a fixed
+    ``pixels_per_metre`` overrides it.
     """
     view = view or TopDownView()
     ego = np.asarray(ego, np.float64)
     anchor = ego if expert is None else np.asarray(expert, np.float64)
     heading = float(anchor[2]) if view.follow_heading else 0.0
-    pair = ego[None, :2] if expert is None else np.stack([ego[:2], anchor[:2]])
-    mid = pair.mean(axis=0)
-    probe = Camera(float(mid[0]), float(mid[1]), heading, 1.0)
-    along, left = probe.to_camera(pair[:, 0], pair[:, 1])
     # half extents of the ego's box in the camera frame (the ghost has the same box)
     turned = float(ego[2]) - heading
     length, width = float(ego_size[0]), float(ego_size[1])
     reach_along = 0.5 * (length * abs(math.cos(turned)) + width * abs(math.sin(turned)))
     reach = 0.5 * (length * abs(math.sin(turned)) + width * abs(math.cos(turned)))
     reach_along, reach = reach_along + view.margin_m, reach + view.margin_m
-    half_along = max(view.min_span_m / 2, float(np.abs(along).max()) + reach_along)
+    # the expert in the ego's camera frame; the centre goes halfway to it, but no farther from
+    # the ego than a quarter of the longest view, so the ego stays in the frame's middle half
+    on_ego = Camera(float(ego[0]), float(ego[1]), heading, 1.0)
+    to_along, to_left = on_ego.to_camera(anchor[0], anchor[1])
+    free_along = min(view.max_length_m / 4, max(view.max_length_m / 2 - reach_along, 0.0))
+    free_left = min(view.max_span_m / 4, max(view.max_span_m / 2 - reach, 0.0))
+    shift_along = float(np.clip(to_along / 2, -free_along, free_along))
+    shift_left = float(np.clip(to_left / 2, -free_left, free_left))
+    c, s = math.cos(heading), math.sin(heading)
+    mid = np.array(
+        [ego[0] + shift_along * c - shift_left * s, ego[1] + shift_along * s + shift_left * c]
+    )
+    probe = Camera(float(mid[0]), float(mid[1]), heading, 1.0)
+    pair = ego[None, :2] if expert is None else np.stack([ego[:2], anchor[:2]])
+    along, left = probe.to_camera(pair[:, 0], pair[:, 1])
+    needed_along = float(np.abs(along).max()) + reach_along
+    half_along = max(view.min_span_m / 2, min(needed_along, view.max_length_m / 2))
     low, high = float(left.min()) - reach, float(left.max()) + reach
-    cap_low, cap_high = low - view.max_span_m / 2, high + view.max_span_m / 2
     if road is not None:
         start, end, half = road.segments()
         if start.shape[0]:
@@ -234,8 +269,10 @@ def frame_camera(
             size = 0.5 * np.hypot(arrays["length"], arrays["width"])[arrays["valid"]][near]
             low = min(low, float((o_left[near] - size).min()))
             high = max(high, float((o_left[near] + size).max()))
-    # the frame is centred on the pair, so the band it must show is symmetric about it
-    band = 2 * max(-max(low, cap_low), min(high, cap_high))
+    # the frame is centred on the pair, so the band it must show is symmetric about it; the
+    # ego's own box is always in it
+    ego_band = 2 * (abs(float(probe.to_camera(ego[0], ego[1])[1])) + reach)
+    band = max(min(2 * max(-low, high), view.max_span_m), ego_band)
     if view.pixels_per_metre is not None:
         zoom = float(view.pixels_per_metre)
     else:
@@ -280,24 +317,40 @@ class _Canvas:
         colour: np.ndarray,
         alpha: float = 1.0,
         outline_px: float = 0.0,
-    ) -> None:
-        """Fill (``alpha`` < 1 blends) or, with ``outline_px`` > 0, stroke an oriented box."""
+        nose: bool = True,
+    ) -> bool:
+        """Fill (``alpha`` < 1 blends) or, with ``outline_px`` > 0, stroke an oriented box; a
+        filled box gets a light nose triangle at its front (apex at the front's middle, base
+        across the box ``min(length / 3, width)`` behind it). True when any of it is in view."""
         floor = _MIN_BOX_PX / self.ppm
         length, width = max(length, floor), max(width, floor)
         reach = 0.5 * math.hypot(length, width)
         window = self._window(np.array([along]), np.array([left]), reach + 1.0 / self.ppm)
         if window is None:
-            return
+            return False
         rows, cols, px, py = window
         c, s = math.cos(heading), math.sin(heading)
         dx, dy = px - along, py - left
-        u = np.abs(dx * c + dy * s) - length / 2
-        v = np.abs(-dx * s + dy * c) - width / 2
+        forward, side = dx * c + dy * s, -dx * s + dy * c
+        u = np.abs(forward) - length / 2
+        v = np.abs(side) - width / 2
         inside = (u <= 0) & (v <= 0)
+        if not inside.any():
+            return False
+        patch = self.image[rows, cols]
         if outline_px > 0:
             inside &= np.maximum(u, v) > -outline_px / self.ppm
-        patch = self.image[rows, cols]
-        patch[inside] = (1 - alpha) * patch[inside] + alpha * colour
+            patch[inside] = (1 - alpha) * patch[inside] + alpha * colour
+            return True
+        fill = np.broadcast_to(colour, patch.shape).copy()
+        if nose:
+            depth = min(length / 3, width)
+            behind = length / 2 - forward  # [m] from the front edge
+            fill[inside & (behind <= depth) & (np.abs(side) <= 0.5 * width * behind / depth)] = (
+                1 - _NOSE_WHITE
+            ) * colour + _NOSE_WHITE * 255.0
+        patch[inside] = (1 - alpha) * patch[inside] + alpha * fill[inside]
+        return True
 
     def road(self, road: RoadGeometry) -> None:
         start, end, half = road.segments()
@@ -336,9 +389,11 @@ def render_topdown(
     *,
     agent_type: Sequence[str] | np.ndarray | None = None,
     log_time: float | None = None,
+    scenario_start: float | None = None,
+    title: str | None = None,
     camera: Camera | None = None,
 ) -> np.ndarray:
-    """An ``[H, W, 3]`` uint8 image of the scene around the ego and the expert.
+    """An ``[H, W, 3]`` uint8 image of the scene around the ego and the logged expert.
 
     Args:
         ego: ``[4]`` simulated ego (x [m], y [m], heading [rad], speed [m/s]).
@@ -352,8 +407,15 @@ def render_topdown(
             (:data:`~emdp_drive.log_replay.AGENT_TYPES`, e.g. ``DrivingLog.agent_type``); the
             rest and the default are "vehicle".
         log_time: the step's time [s] in the log's clock, shown in the header when given.
+        scenario_start: the scenario's first step in the log's clock [s]; with ``log_time``
+            the header shows the time since the start first, then the log time.
+        title: shown first in the header (e.g. the log's source and file, or the scenario).
         camera: a fixed camera (e.g. one zoom for every frame of a clip); default
             :func:`frame_camera` of this scene.
+
+    The ego and every valid road user whose box overlaps the ego's (the separating-axis test
+    of the collision termination, :func:`~emdp_drive.geometry.boxes_overlap`) are outlined in
+    :data:`COLLISION_COLOUR`; the legend lists only what the frame shows.
     """
     view = view or TopDownView()
     ego = np.asarray(ego, np.float64)
@@ -364,32 +426,62 @@ def render_topdown(
     if road is not None:
         canvas.road(road)
 
+    length, width = float(ego_size[0]), float(ego_size[1])
+    size = np.array([length, width])
+    hit = arrays["valid"] & boxes_overlap(
+        ego[0], ego[1], ego[2], size[0], size[1],
+        arrays["x"], arrays["y"], arrays["heading"], arrays["length"], arrays["width"],
+    )  # fmt: skip
+    shown: set[str] = set()
+    boxes: dict[int, tuple[float, float, float, float, float]] = {}
     valid = np.flatnonzero(arrays["valid"])
     if valid.size:
         o_along, o_left = camera.to_camera(arrays["x"][valid], arrays["y"][valid])
         for k, index in enumerate(valid):  # boxes in view only; each in its own pixel bounds
-            canvas.box(
+            boxes[int(index)] = (
                 float(o_along[k]),
                 float(o_left[k]),
                 float(arrays["heading"][index]) - camera.heading,
                 float(arrays["length"][index]),
                 float(arrays["width"][index]),
-                np.asarray(AGENT_COLOURS[str(kinds[index])], np.float64),
             )
-    length, width = float(ego_size[0]), float(ego_size[1])
+            colour = np.asarray(AGENT_COLOURS[str(kinds[index])], np.float64)
+            if canvas.box(*boxes[int(index)], colour):
+                shown.add(str(kinds[index]))
     ghost = None
+    ghost_in_view = False
     if expert is not None:
         e_along, e_left = camera.to_camera(expert[0], expert[1])
         ghost = (float(e_along), float(e_left), float(expert[2]) - camera.heading, length, width)
-        canvas.box(*ghost, _GHOST, alpha=view.ghost_alpha)
+        ghost_in_view = canvas.box(*ghost, _GHOST, alpha=view.ghost_alpha)
     g_along, g_left = camera.to_camera(ego[0], ego[1])
-    canvas.box(float(g_along), float(g_left), float(ego[2]) - camera.heading, length, width, _EGO)
+    own = (float(g_along), float(g_left), float(ego[2]) - camera.heading, length, width)
+    canvas.box(*own, _EGO)
     if ghost is not None:  # the outline over the ego: visible however well the ego tracks
         canvas.box(*ghost, _GHOST, outline_px=2.0)
+    collided = bool(hit.any())
+    if collided:  # over everything: the pair of boxes that touch
+        stroke = max(2.0, 0.006 * view.height_px)
+        marker = np.asarray(COLLISION_COLOUR, np.float64)
+        for index in np.flatnonzero(hit):
+            canvas.box(*boxes[int(index)], marker, outline_px=stroke)
+        canvas.box(*own, marker, outline_px=stroke)
     image = canvas.image.astype(np.uint8)
     if view.annotate:
-        image = _annotate(image, view, camera, ego, expert, kinds, log_time)
+        drawn = _Drawn(shown, ghost, ghost_in_view, own if collided else None)
+        image = _annotate(image, view, camera, ego, expert, drawn, log_time, scenario_start, title)
     return image
+
+
+@dataclass(frozen=True, slots=True)
+class _Drawn:
+    """What the scene layer drew, for the annotations: the agent kinds in view, the ghost's
+    camera box and whether it is in view, the ego's camera box when it collides."""
+
+    kinds: set[str]
+    ghost: tuple[float, float, float, float, float] | None
+    ghost_in_view: bool
+    collision: tuple[float, float, float, float, float] | None
 
 
 # --------------------------------------------------------------------------------------------
@@ -408,11 +500,11 @@ def scale_bar_metres(pixels_per_metre: float, target_px: float) -> float:
 
 
 @functools.cache
-def _font() -> Any:
+def _font(size: int = 11) -> Any:
     from PIL import ImageFont
 
     try:
-        return ImageFont.load_default(size=11)  # Pillow >= 10.1 with FreeType: scalable
+        return ImageFont.load_default(size=size)  # Pillow >= 10.1 with FreeType: scalable
     except (TypeError, OSError):
         return ImageFont.load_default()  # the old bitmap font
 
@@ -426,50 +518,116 @@ def _warn_no_pillow() -> None:
     )
 
 
+def _fit(draw: Any, text: str, font: Any, width: float) -> str:
+    """``text`` cut (with an ellipsis) to at most ``width`` px."""
+    if draw.textlength(text, font=font) <= width:
+        return text
+    while text and draw.textlength(text + "…", font=font) > width:
+        text = text[:-1]
+    return text + "…"
+
+
+def _to_pixel(view: TopDownView, camera: Camera, along: float, left: float) -> tuple[float, float]:
+    """Camera metres -> (column, row) [px] of the image."""
+    ppm = camera.pixels_per_metre
+    return view.width_px / 2 + along * ppm, view.height_px / 2 - left * ppm
+
+
 def _annotate(
     image: np.ndarray,
     view: TopDownView,
     camera: Camera,
     ego: np.ndarray,
     expert: np.ndarray | None,
-    kinds: np.ndarray,
+    drawn: _Drawn,
     log_time: float | None,
+    scenario_start: float | None,
+    title: str | None,
 ) -> np.ndarray:
     try:
         from PIL import Image, ImageDraw
     except ImportError:
         _warn_no_pillow()
         return image
-    strip = _STRIP_PX
+    strip = view.strip_px
     shaded = image.astype(np.float64)
     shaded[:strip] *= 0.3  # translucent bars: the scene stays faintly visible under the text
     shaded[-strip:] *= 0.3
     canvas = Image.fromarray(shaded.astype(np.uint8), "RGB")
     draw = ImageDraw.Draw(canvas)
     draw.fontmode = "1"  # crisp, unblended text: a few colours, so GIFs stay small
-    font = _font()
+    font = _font(strip - 3)
+    text_y = 1
 
-    header = []
+    facts = []
     if log_time is not None:
-        header.append(f"t {log_time:.1f} s")
+        if scenario_start is None:
+            facts.append(f"t {log_time:.1f} s")
+        else:
+            facts.append(f"t {log_time - scenario_start:.1f} s (log {log_time:.1f} s)")
     if expert is not None:
-        header.append(f"ego to expert {math.hypot(ego[0] - expert[0], ego[1] - expert[1]):.2f} m")
-    header.append(f"ego {ego[3]:.1f} m/s")
-    draw.text((4, 1), "   ".join(header), fill=_TEXT, font=font)
+        distance = math.hypot(ego[0] - expert[0], ego[1] - expert[1])
+        facts.append(f"ego to logged expert {distance:.2f} m")
+    facts.append(f"ego {ego[3]:.1f} m/s")
+    header = "   ".join(facts)
+    if title:
+        room = view.width_px - 8 - draw.textlength("   " + header, font=font)
+        if room > draw.textlength("…", font=font) * 4:
+            header = _fit(draw, title, font, room) + "   " + header
+    draw.text((4, text_y), _fit(draw, header, font, view.width_px - 8), fill=_TEXT, font=font)
 
-    y0, y1 = view.height_px - strip + 3, view.height_px - 3
+    top, bottom = strip, view.height_px - strip  # the scene's rows
+    if expert is not None and not drawn.ghost_in_view and drawn.ghost is not None:
+        # an arrow on the frame's edge, pointing at the logged expert out of view
+        col, row = _to_pixel(view, camera, drawn.ghost[0], drawn.ghost[1])
+        cx, cy = view.width_px / 2, (top + bottom) / 2
+        dx, dy = col - cx, row - cy
+        inset = strip * 0.9
+        scale = min(
+            (view.width_px / 2 - inset) / max(abs(dx), 1e-9),
+            ((bottom - top) / 2 - inset) / max(abs(dy), 1e-9),
+        )
+        tip = (cx + dx * scale, cy + dy * scale)
+        norm = math.hypot(dx, dy) or 1.0
+        ux, uy = dx / norm, dy / norm
+        size = 0.8 * strip
+        base = (tip[0] - ux * size, tip[1] - uy * size)
+        corners = [
+            tip,
+            (base[0] - uy * size / 2, base[1] + ux * size / 2),
+            (base[0] + uy * size / 2, base[1] - ux * size / 2),
+        ]
+        draw.polygon(corners, fill=tuple(int(v) for v in _GHOST), outline=_TEXT)
+    if drawn.collision is not None:
+        along, left, _, length, width = drawn.collision
+        col, row = _to_pixel(view, camera, along, left)
+        reach = 0.5 * math.hypot(length, width) * camera.pixels_per_metre
+        label = "collision"
+        text_w = draw.textlength(label, font=font)
+        x = min(max(col - text_w / 2, 2), view.width_px - text_w - 2)
+        y = row - reach - strip - 2
+        if y < top + 1:  # no room above the ego: below it
+            y = row + reach + 2
+        y = min(max(y, top + 1), bottom - strip)
+        draw.rectangle((x - 2, y, x + text_w + 2, y + strip - 2), fill=(20, 20, 20))
+        draw.text((x, y), label, fill=COLLISION_COLOUR, font=font)
+
+    swatch = strip - 4
+    y0, y1 = view.height_px - strip + 2, view.height_px - 3
     x = 4
     entries: list[tuple[str, str, tuple[int, int, int]]] = [("fill", "ego", (60, 200, 90))]
     if expert is not None:
-        entries.append(("outline", "expert", (255, 70, 70)))
-    entries += [("fill", kind, AGENT_COLOURS[kind]) for kind in AGENT_TYPES if kind in set(kinds)]
+        entries.append(("outline", "logged expert", (255, 70, 70)))
+    entries += [("fill", kind, AGENT_COLOURS[kind]) for kind in AGENT_TYPES if kind in drawn.kinds]
+    if drawn.collision is not None:
+        entries.append(("outline", "collision", COLLISION_COLOUR))
     for style, label, colour in entries:
         if style == "fill":
-            draw.rectangle((x, y0, x + 10, y1), fill=colour)
+            draw.rectangle((x, y0, x + swatch, y1), fill=colour)
         else:
-            draw.rectangle((x, y0, x + 10, y1), outline=colour, width=2)
-        x += 13
-        draw.text((x, view.height_px - strip + 1), label, fill=_TEXT, font=font)
+            draw.rectangle((x, y0, x + swatch, y1), outline=colour, width=2)
+        x += swatch + 4
+        draw.text((x, view.height_px - strip + text_y), label, fill=_TEXT, font=font)
         x += int(draw.textlength(label, font=font)) + 8
 
     metres = scale_bar_metres(camera.pixels_per_metre, 0.2 * view.width_px)
@@ -481,5 +639,5 @@ def _annotate(
         draw.line((right - bar_px, y, right, y), fill=_TEXT, width=2)
         for tick in (right - bar_px, right):
             draw.line((tick, y - 3, tick, y + 3), fill=_TEXT, width=1)
-        draw.text((right + 4, view.height_px - strip + 1), label, fill=_TEXT, font=font)
+        draw.text((right + 4, view.height_px - strip + text_y), label, fill=_TEXT, font=font)
     return np.asarray(canvas, np.uint8).copy()

@@ -12,7 +12,10 @@ Steps (about two minutes on 2 cores):
 4. evaluate everything on the held-out log and write ``report.md`` (table and what it says),
    ``curve.png`` (PPO's validation ADE along training against BC, CV and IDM) and ``ppo.gif``
    (the PPO ego in green, the logged expert as a red ghost);
-5. Pong: PPO on the eMDP of 10 demonstrations against BC on the same demonstrations
+5. score the saved model on the packaged suite ``basic`` (what ``emdp-drive eval --policy
+   out/demo/ppo.zip --suite basic`` reports) beside IDM and expert replay, and say in the report
+   which of its scenes the model was not trained on and why it fails them (a few seconds);
+6. Pong: PPO on the eMDP of 10 demonstrations against BC on the same demonstrations
    (``--game-steps``, 0 skips it).
 """
 
@@ -31,8 +34,11 @@ from emdp_drive.baselines import evaluation as ev
 from emdp_drive.baselines.reference import reference_policies
 from emdp_drive.log_replay import DrivingLog
 from emdp_drive.observation import ObservationConfig
+from emdp_drive.render import TopDownView
 
 DEFAULT_OUT = Path("out/demo")
+GIF_VIEW = TopDownView(width_px=800, height_px=400, min_span_m=80.0, max_length_m=100.0)
+"""The frames of ``ppo.gif``: as large as the evaluation report's clips."""
 
 
 def _logs(seed: int, duration: float) -> tuple[list[DrivingLog], str]:
@@ -96,6 +102,146 @@ def _game_section(args: argparse.Namespace) -> str:
     table = "\n".join(lines)
     print(table + "\n" + verdict)
     return f"\n## Pong\n\n{table}\n\n{verdict}\n"
+
+
+def curve_figure(
+    curve: list[tuple[int, float]], references: dict[str, float], window: int
+) -> tuple[Any, list[str]]:
+    """``curve.png``: PPO's validation ADE [m] at each checkpoint (steps [frames]) against the
+    references' ADE [m] (BC, IDM, constant velocity: horizontal lines).
+
+    The y-range fits the curve, padded to a span of at least 10 % of its highest value, and the
+    references within one such span of it; a reference farther away is not a legend entry of
+    a line out of sight but a note with an arrow and its value at the top (or bottom) edge. Returns the
+    matplotlib figure (no pyplot state) and the names drawn off scale.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    styles = {"BC": ("--", "tab:orange"), "IDM": ("-", "tab:green")}
+    steps, values = zip(*curve, strict=True)
+    low, high = min(values), max(values)
+    span = max(high - low, 0.1 * high, 1e-3)
+    shown = {
+        n: v for n, v in references.items() if np.isfinite(v) and low - span <= v <= high + span
+    }
+    off_scale = [n for n in references if n not in shown]
+    low, high = min(low, *shown.values()), max(high, *shown.values())
+    middle, half = 0.5 * (low + high), 0.5 * max(high - low, span)
+    figure = Figure(figsize=(6.4, 3.6), dpi=100)
+    ax = figure.add_subplot()
+    ax.plot(steps, values, marker="o", label="PPO (eMDP), residual on IDM")
+    for name, value in shown.items():
+        style, colour = styles.get(name, (":", "gray"))
+        ax.axhline(value, linestyle=style, color=colour, label=f"{name} ({value:.2f} m)")
+    ax.set_ylim(middle - 1.4 * half, middle + 1.4 * half)
+    above = [n for n in off_scale if not references[n] < low]
+    below = [n for n in off_scale if references[n] < low]
+    for arrow, names, y, va, step in (
+        (1.0, above, 0.97, "top", -0.075),
+        (0.0, below, 0.03, "bottom", 0.075),
+    ):
+        for k, name in enumerate(names):
+            ax.text(
+                0.98,
+                y + k * step,
+                f"{'↑' if arrow else '↓'} {name}: {references[name]:.2f} m (off scale)",
+                transform=ax.transAxes,
+                ha="right",
+                va=va,
+                fontsize=8,
+                color="0.25",
+                bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "0.7", "alpha": 0.9},
+            )
+    ax.set_xlabel("PPO steps (frames)")
+    ax.set_ylabel(f"validation ADE [m]\n({window}-step episodes; lower is better)", fontsize=9)
+    ax.set_title("PPO's validation ADE along training, against the references", fontsize=10)
+    ax.legend(fontsize=8, loc="best")
+    figure.tight_layout()
+    return figure, off_scale
+
+
+def _why(result: Any) -> str:
+    """What broke in one suite scenario, from its metrics, in a few words."""
+    m, failed = result.metrics, {c.metric for c in result.failures}
+    if not failed:
+        return "passes"
+    words = []
+    if m["collided"]:
+        words.append(f"collides at t = {m['collision_time']:.1f} s")
+    if "progress" in failed:
+        rollout = result.rollout
+        last = int(np.flatnonzero(rollout.valid[0])[-1])
+        words.append(
+            f"falls behind ({m['progress']:.0%} of the logged progress; ends at "
+            f"{rollout.ego[0, last, 3]:.1f} m/s, the logged ego at {rollout.expert[0, last, 3]:.1f} m/s)"
+        )
+    if "max_lateral_deviation" in failed:
+        words.append(f"leaves the logged line by up to {m['max_lateral_deviation']:.1f} m")
+    if not words:
+        words.append(f"drifts {m['ade']:.1f} m from the logged ego on average")
+    return "; ".join(words)
+
+
+def suite_section(
+    model: Any, trained_on: set[str], window_s: float, suite: str = "basic"
+) -> tuple[str, dict[str, Any]]:
+    """The report's section on the packaged ``suite``: the model (a saved file, a policy or a
+    reference policy's name) beside IDM
+    (its base policy) and expert replay, which scenes it was not trained on (``trained_on``:
+    the training logs' ``metadata['scenario']``) and why it fails them. Returns the markdown and
+    the three reports by name."""
+    from emdp_drive.evaluation import evaluate, load_suite
+    from emdp_drive.layout import load_policy
+
+    saved = isinstance(model, (str, Path)) and Path(model).suffix in (".zip", ".pt")
+    policy = load_policy(model) if saved else model
+    reports = {
+        "PPO": evaluate(policy, suite),
+        "IDM": evaluate("idm", suite),
+        "expert replay": evaluate("expert", suite),
+    }
+    scenes = {s.name: s.log.metadata.get("scenario", s.name) for s in load_suite(suite).scenarios}
+    ppo, idm, expert = (reports[k] for k in ("PPO", "IDM", "expert replay"))
+    lines = [
+        "| scenario | scene in training logs | scored over [s] | PPO ADE [m] | IDM ADE [m] | "
+        "expert replay ADE [m] | what the PPO ego does |",
+        "|---|---|---:|---:|---:|---:|---|",
+    ]
+    for r in ppo.results:
+        scene = scenes.get(r.name, r.name)
+        lines.append(
+            f"| {r.name} | {'yes' if scene in trained_on else 'no'} ({scene}) | "
+            f"{r.metrics['duration']:.1f} | {r.metrics['ade']:.2f} | "
+            f"{idm[r.name].metrics['ade']:.2f} | {expert[r.name].metrics['ade']:.2f} | {_why(r)} |"
+        )
+    unseen = [r.name for r in ppo.results if scenes.get(r.name) not in trained_on]
+    limit = next((c.limit for r in ppo.results for c in r.checks if c.metric == "ade"), None)
+    gap = max(abs(r.metrics["ade"] - idm[r.name].metrics["ade"]) for r in ppo.results)
+    durations = [r.metrics["duration"] for r in ppo.results]
+    passed = len(ppo.results) - len(ppo.failed)
+    text = (
+        f"\n## The packaged suite `{suite}`\n\n"
+        f"`emdp-drive eval --policy ppo.zip --suite {suite}` scores this model on the packaged "
+        f"regression suite: {passed}/{len(ppo.results)} scenarios pass. The suite tests what the "
+        "demo did not train:\n\n" + "\n".join(lines) + "\n\n"
+        f"- **Other roads.** The model was trained on SUMO `{', '.join(sorted(trained_on)) or '-'}` "
+        f"only; {len(unseen)} of the {len(ppo.results)} scenarios "
+        f"({', '.join(unseen) or 'none'}) are scenes it never saw.\n"
+        f"- **Longer episodes, tighter limits.** Training and the held-out table use "
+        f"{window_s:.0f} s episodes; the suite scores each ego over its whole presence "
+        f"({min(durations):.0f}-{max(durations):.0f} s)"
+        + (f" against ADE <= {limit:g} m" if limit is not None else "")
+        + f", a limit meant for replaying the logged ego (expert replay passes "
+        f"{len(expert.results) - len(expert.failed)}/{len(expert.results)}).\n"
+        f"- **A residual on IDM.** PPO's ADE is within {gap:.2f} m of IDM's on every scenario: "
+        "the short run keeps it close to its base, so it fails where IDM fails. That IDM "
+        "(`IDMPolicy`, `desired_speed='hold'`) keeps its speed unless it must brake, so once "
+        "stopped behind the leader it does not drive on again (stop_and_go above).\n"
+    )
+    return text, reports
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -178,6 +324,7 @@ def main(argv: list[str] | None = None) -> int:
         ego=tr.longest_present(held_log, 10**6, min_steps=40),
         seed=args.seed,
         render_mode="rgb_array",
+        view=GIF_VIEW,
         **task,
     )
     held = ValidationScorer([held_log], tr.longest_present(held_log, 10**6, 40), task, args.window)
@@ -214,28 +361,16 @@ def main(argv: list[str] | None = None) -> int:
     frames: list[np.ndarray] = []
     held_pins = ev.evaluation_pins(held_env, window=args.window, limit=1)
     ev.run_episodes(trained.last, held_env, held_pins, max_steps=args.window, frames=frames)
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     write_gif(args.out / "ppo.gif", frames[::2], frame_ms=frame_ms_for(train_log.dt, 2))
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    steps, values = zip(*trained.curve, strict=True)
-    ax.plot(steps, values, marker="o", label="PPO (eMDP), residual on IDM")
-    for name, style, colour in (
-        ("BC", "--", "tab:orange"),
-        ("IDM", "-", "tab:green"),
-        ("constant velocity", ":", "gray"),
-    ):
-        ax.axhline(validation(policies[name])["ade"], linestyle=style, color=colour, label=name)
-    ax.set_xlabel("PPO steps (frames)")
-    ax.set_ylabel(f"validation ADE [m] ({args.window}-step episodes)")
-    ax.set_title("lower is better")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    _atomic(args.out / "curve.png", lambda tmp: fig.savefig(tmp, format="png", dpi=100))
-    plt.close(fig)
+    references = {
+        name: validation(policies[name])["ade"] for name in ("BC", "IDM", "constant velocity")
+    }
+    figure, _ = curve_figure(list(trained.curve), references, args.window)
+    _atomic(args.out / "curve.png", lambda tmp: figure.savefig(tmp, format="png"))
+    print(f"\n[{time.perf_counter() - started:.0f} s] the saved model on the packaged suite ...")
+    trained_on = {str(log.metadata.get("scenario")) for log in (train_log, val_log)}
+    suite_text, _ = suite_section(args.out / "ppo.zip", trained_on, args.window * train_log.dt)
+    print(suite_text)
     game_text = _game_section(args) if args.game_steps > 0 else ""
     report = (
         "# emdp_drive demo\n\n"
@@ -246,7 +381,9 @@ def main(argv: list[str] | None = None) -> int:
         + table
         + "\n"
         + verdict
-        + "\n\n![validation ADE along training](curve.png)\n\n![PPO with the expert ghost](ppo.gif)\n"
+        + "\n\n![validation ADE along training](curve.png)\n\n"
+        + "![PPO with the logged expert as a ghost](ppo.gif)\n"
+        + suite_text
         + game_text
         + f"\nRuntime: {time.perf_counter() - started:.0f} s.\n"
     )

@@ -412,16 +412,17 @@ def test_provenance_hashes_the_policy_file(tmp_path):
 
 
 def test_scenario_plot_is_to_scale_with_traffic_thresholds_and_labels():
-    cut_in = load_suite(SUITE)["cut_in"]
-    result = evaluate("constant-velocity", [cut_in]).results[0]
+    merge = load_suite(SUITE)["merge"]
+    result = evaluate("idm", [merge]).results[0]
     figure = cli_eval._plot_figure(result)
     path_ax, *panels = figure.axes[:5]
-    assert path_ax.get_aspect() == 1.0  # equal aspect: metres are metres both ways
+    assert path_ax.get_aspect() == 1.0  # a turning path: equal aspect, metres both ways
+    assert path_ax.get_xlabel() == "x [m]" and path_ax.get_ylabel() == "y [m]"
     labels = [text.get_text() for text in path_ax.texts]
-    assert "start" in labels and "expert end" in labels
-    assert any(label.startswith("collision (") for label in labels)
+    assert "start" in labels and "logged expert end" in labels
+    assert any(label.startswith("collision (t = ") for label in labels)
     legend = [t.get_text() for t in path_ax.get_legend().get_texts()]
-    assert legend[:2] == ["ego (simulated)", "expert (log)"] and "vehicle" in legend
+    assert legend[:2] == ["ego (simulated)", "logged expert"] and "vehicle" in legend
     assert len(path_ax.collections) >= 4, "road, other road users' tracks and boxes, ego, expert"
     limit_lines = {
         line.get_label(): line.get_color()
@@ -431,11 +432,71 @@ def test_scenario_plot_is_to_scale_with_traffic_thresholds_and_labels():
     }
     assert limit_lines["ADE limit ≤ 1"] == "tab:red"  # broken: drawn red
     assert limit_lines["limit ≥ 0.5"] == "tab:red"  # min_ttc
-    assert limit_lines["limit ≤ 1"] == "tab:orange"  # max_lateral_deviation, kept
+    assert limit_lines["limit ≤ 1"] == "tab:red"  # max_lateral_deviation, broken too
     extremes = [[t.get_text().split()[0] for t in ax.texts] for ax in panels]
     assert extremes == [["final"], ["max"], ["min"], ["min"]], "each panel labels its extreme"
     png = cli_eval._plot_png(result)
     assert png[:4] == b"\x89PNG" and len(png) < 300_000
+
+
+def _lane_band_share(figure) -> float:
+    """The path panel's road (its first collection) as a share of the panel's height."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(figure).draw()
+    path_ax = figure.axes[0]
+    vertices = np.concatenate([p.vertices for p in path_ax.collections[0].get_paths()])
+    rows = path_ax.transData.transform(vertices)[:, 1]
+    return float((rows.max() - rows.min()) / path_ax.get_window_extent().height)
+
+
+def test_a_long_straight_path_is_stretched_across_not_a_thin_strip():
+    """Before: equal aspect drew stop_and_go's 355 m of one lane as a strip 3 % of the panel."""
+    result = evaluate("idm", [load_suite(SUITE)["stop_and_go"]]).results[0]
+    figure = cli_eval._plot_figure(result)
+    path_ax = figure.axes[0]
+    stretch = path_ax.get_aspect()
+    assert stretch in (2.0, 5.0, 10.0, 20.0)
+    assert f"×{stretch:g}" in path_ax.get_ylabel() and "[m]" in path_ax.get_ylabel()
+    assert "[m]" in path_ax.get_xlabel() and "not to scale" in path_ax.get_title()
+    assert _lane_band_share(figure) > 0.1
+    low, high = path_ax.get_xlim()
+    assert low < 0 < 350 < high, "along the path from the start, in metres"
+
+
+def test_extreme_labels_stay_inside_their_panels():
+    """Before: merge's "max |·|" label (at the panel's lowest point) sat on the x axis."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    result = evaluate("idm", [load_suite(SUITE)["merge"]]).results[0]
+    figure = cli_eval._plot_figure(result)
+    canvas = FigureCanvasAgg(figure)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    for ax in figure.axes[1:5]:
+        frame = ax.get_window_extent(renderer)
+        for text in ax.texts:
+            box = text.get_window_extent(renderer)
+            assert frame.y0 <= box.y0 and box.y1 <= frame.y1, (ax.get_title(), text.get_text())
+            assert frame.x0 <= box.x0 and box.x1 <= frame.x1, (ax.get_title(), text.get_text())
+    lateral = [t.get_text() for t in figure.axes[2].texts]
+    assert lateral and lateral[0].startswith("max |·| ") and "-" not in lateral[0]
+
+
+def test_the_end_marker_and_the_panels_share_one_clock():
+    """Every time in the plot is since the scenario's start; the title gives the log's."""
+    from dataclasses import replace
+
+    late = replace(load_suite(SUITE)["car_following"], start=5.0)
+    result = evaluate("idm", [late]).results[0]
+    assert result.log_start == pytest.approx(5.0)
+    figure = cli_eval._plot_figure(result)
+    path_ax, distance_ax = figure.axes[0], figure.axes[1]
+    (end,) = [t.get_text() for t in path_ax.texts if t.get_text().startswith("ego end")]
+    panel_end = float(np.nanmax(distance_ax.get_lines()[0].get_xdata()))
+    assert end == f"ego end (t = {panel_end:.1f} s)"
+    assert distance_ax.get_xlabel() == "t since start [s]"
+    assert "t = 0 is 5.0 s in the log" in figure._suptitle.get_text()
 
 
 def test_clip_frames_carry_time_types_and_share_one_zoom():
@@ -444,9 +505,26 @@ def test_clip_frames_carry_time_types_and_share_one_zoom():
     frames, _ = cli_eval._clip_frames(result)
     assert len({frame.shape for frame in frames}) == 1
     height, width, _ = frames[0].shape
-    assert width == cli_eval.CLIP_WIDTH_PX and 80 <= height <= 160
-    headers = np.stack([frame[:14] for frame in frames])
+    assert (width, height) == cli_eval.CLIP_VIEW_PX and width >= 800 and height >= 400
+    headers = np.stack([frame[:20] for frame in frames])
     assert (np.diff(headers.astype(int), axis=0) != 0).any(axis=(1, 2, 3)).all(), (
         "the time in the header changes every frame"
     )
     assert result.agent_type is not None and result.log_start == pytest.approx(cut_in.log.t0)
+
+
+def test_a_clip_ends_on_the_collision_and_marks_it():
+    """Before: the clip's stride could skip the last step, and nothing marked the overlap."""
+    from emdp_drive.render import COLLISION_COLOUR
+
+    result = evaluate("constant-velocity", [load_suite(SUITE)["cut_in"]]).results[0]
+    assert result.termination == "collision"
+    frames, stride = cli_eval._clip_frames(result, max_frames=7)
+    assert stride > 1
+
+    def marked(frame) -> int:
+        scene = frame[20:-20].astype(int)
+        return int((np.abs(scene - COLLISION_COLOUR).sum(-1) <= 2).sum())
+
+    assert marked(frames[-1]) > 100, "the ego and the vehicle it hits, outlined"
+    assert marked(frames[0]) == 0

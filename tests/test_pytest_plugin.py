@@ -1,8 +1,10 @@
-"""The pytest plugin: one test per scenario, suite from option, ini or marker."""
+"""The pytest plugin: one test per scenario, suite from option, ini or marker; test ids named by\nthe user's file wherever pytest runs."""
 
 from __future__ import annotations
 
 from pathlib import Path
+
+import pytest
 
 pytest_plugins = ["pytester"]
 
@@ -19,10 +21,13 @@ def test_constant_velocity(scenario):
 
 def test_suite_from_the_command_line_parametrises_scenario(pytester):
     pytester.makepyfile(test_user=TESTS)
-    result = pytester.runpytest("--emdp-suite", str(SUITE), "-v")
+    result = pytester.runpytest(f"--emdp-suite={SUITE}", "-v")
     result.assert_outcomes(passed=4, failed=4)
     result.stdout.fnmatch_lines(
-        ["*test_expert?cut_in? PASSED*", "*test_constant_velocity?stop_and_go? FAILED*"]
+        [
+            "test_user.py::test_expert[[]cut_in[]] PASSED*",
+            "test_user.py::test_constant_velocity[[]stop_and_go[]] FAILED*",
+        ]
     )
     result.stdout.fnmatch_lines(
         ["*ScenarioResult cut_in: FAIL allow_collision*ended by collision*"]
@@ -86,3 +91,44 @@ def test_parametrized(scenario):
     )
     result = pytester.runpytest()
     result.assert_outcomes(passed=3)
+
+
+def _project_with_a_suite(root: Path) -> Path:
+    """A folder configuring pytest (as a clone of emdp_drive does) that holds a copy of the
+    basic suite, like a checkout or a virtualenv inside a project; returns the suite file."""
+    project = root / "emdp_drive"
+    (project / "suites").mkdir(parents=True)
+    (project / "pyproject.toml").write_text("[tool.pytest.ini_options]\naddopts = '-ra'\n")
+    for source in SUITE.parent.iterdir():
+        (project / "suites" / source.name).write_bytes(source.read_bytes())
+    return project / "suites" / "suite.toml"
+
+
+def test_a_suite_path_from_another_project_does_not_rename_the_tests(pytester, monkeypatch):
+    """Before: ``pytest test_user.py --emdp-suite ../emdp_drive/suites/suite.toml`` made the
+    other project pytest's rootdir (pytest reads paths before plugins load), and the failing
+    scenarios were listed as ``../emdp_drive::test_constant_velocity[...]``."""
+    suite = _project_with_a_suite(pytester.path)
+    work = pytester.mkdir("work")
+    (work / "test_user.py").write_text(TESTS)
+    monkeypatch.chdir(work)
+    result = pytester.runpytest("test_user.py", "--emdp-suite", "../emdp_drive/suites/suite.toml")
+    assert result.ret == pytest.ExitCode.USAGE_ERROR
+    text = result.stdout.str() + result.stderr.str()
+    assert "../emdp_drive::" not in text
+    assert "Write the option with '=': --emdp-suite=../emdp_drive/suites/suite.toml" in text
+    assert str(suite.parents[1]) in text, "names the rootdir pytest chose"
+    result = pytester.runpytest("test_user.py", "--emdp-suite=../emdp_drive/suites/suite.toml")
+    result.assert_outcomes(passed=4, failed=4)
+    summary = [line for line in result.stdout.lines if line.startswith("FAILED ")]
+    assert len(summary) == 4 and all(line.startswith("FAILED test_user.py::") for line in summary)
+
+
+def test_a_suite_path_in_the_same_project_is_fine_with_a_space(pytester):
+    (pytester.path / "suites").mkdir()
+    for source in SUITE.parent.iterdir():
+        (pytester.path / "suites" / source.name).write_bytes(source.read_bytes())
+    pytester.makepyfile(test_user=TESTS)
+    result = pytester.runpytest("test_user.py", "--emdp-suite", "suites/suite.toml", "-rf")
+    result.assert_outcomes(passed=4, failed=4)
+    result.stdout.fnmatch_lines(["FAILED test_user.py::test_constant_velocity[[]cut_in[]]*"])

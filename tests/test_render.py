@@ -1,5 +1,6 @@
 """Top-down frames: the fast raster against a full-frame reference, the camera, the ghost, the
-legend by agent type, the header text, the scale bar, bad input."""
+legend by agent type, the header text, the scale bar, the collision marker, the nose, the
+extent caps, bad input."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import pytest
 from emdp_drive.errors import ConfigError
 from emdp_drive.render import (
     AGENT_COLOURS,
+    COLLISION_COLOUR,
     Camera,
     TopDownView,
     frame_camera,
@@ -86,12 +88,20 @@ def _reference(ego, others, expert, road, view, camera):
         length, width = max(length, 3 / ppm), max(width, 3 / ppm)
         c, s = math.cos(heading - camera.heading), math.sin(heading - camera.heading)
         dx, dy = px - along, py - left
-        u = np.abs(dx * c + dy * s) - length / 2
-        v = np.abs(-dx * s + dy * c) - width / 2
+        forward, side = dx * c + dy * s, -dx * s + dy * c
+        u = np.abs(forward) - length / 2
+        v = np.abs(side) - width / 2
         inside = (u <= 0) & (v <= 0)
+        colour = np.asarray(colour, np.float64)
+        fill = np.broadcast_to(colour, (h, w, 3)).copy()
         if outline_px:
             inside &= np.maximum(u, v) > -outline_px / ppm
-        image[inside] = (1 - alpha) * image[inside] + alpha * np.asarray(colour, np.float64)
+        else:  # the nose: a triangle from the front's middle to min(L/3, W) behind it
+            depth = min(length / 3, width)
+            behind = length / 2 - forward
+            nose = (behind <= depth) & (np.abs(side) <= 0.5 * width * behind / depth)
+            fill[nose] = 0.45 * colour + 0.55 * 255.0
+        image[inside] = (1 - alpha) * image[inside] + alpha * fill[inside]
 
     for k in np.flatnonzero(others["valid"]):
         box(
@@ -258,3 +268,115 @@ def test_bad_views_and_agent_types_are_config_errors():
         TopDownView(pixels_per_metre=-1.0)
     with pytest.raises(ConfigError, match="ghost_alpha"):
         TopDownView(ghost_alpha=2.0)
+
+
+COLLISION = np.array(COLLISION_COLOUR)
+
+
+def _texts(monkeypatch) -> list[str]:
+    """Every string the annotations draw (recorded from Pillow's ``ImageDraw.text``)."""
+    from PIL import ImageDraw
+
+    drawn: list[str] = []
+    original = ImageDraw.ImageDraw.text
+
+    def record(self, xy, text, *args, **kwargs):
+        drawn.append(str(text))
+        return original(self, xy, text, *args, **kwargs)
+
+    monkeypatch.setattr(ImageDraw.ImageDraw, "text", record)
+    return drawn
+
+
+def test_collision_outlines_the_ego_and_the_box_it_overlaps(monkeypatch):
+    """Before: a collision frame looked like any other (the boxes just touched)."""
+    ego = np.array([0.0, 0.0, 0.0, 10.0])
+    apart = render_topdown(ego, EGO_SIZE, _others([(8.0, 0.0)]), ego, _highway())
+    assert _colour_count(apart, COLLISION, 2) == 0
+    texts = _texts(monkeypatch)
+    crash = render_topdown(ego, EGO_SIZE, _others([(3.5, 0.5)]), ego, _highway())
+    scene = crash[14:-14]
+    camera = frame_camera(ego, EGO_SIZE, _others([(3.5, 0.5)]), ego, _highway(), TopDownView())
+    ppm = camera.pixels_per_metre
+    marked = np.argwhere(np.abs(scene.astype(int) - COLLISION).sum(-1) <= 2)
+    cols = marked[:, 1]
+    ego_front = 200 + (EGO_SIZE[0] / 2 - camera.x) * ppm
+    assert _colour_count(scene, COLLISION, 2) > 2 * (EGO_SIZE[0] + EGO_SIZE[1]) * ppm
+    assert cols.max() > ego_front + ppm, "the other box's outline, beyond the ego's front"
+    assert _colour_count(crash[-14:], COLLISION, 2) > 0, "a legend entry"
+    assert "collision" in texts[-10:]
+
+
+def test_legend_lists_only_what_the_frame_shows(monkeypatch):
+    """Before: every kind of the log's columns, drawn or not."""
+    others = _others([(10.0, 0.0), (600.0, 0.0), (12.0, 3.5)])
+    others["valid"][2] = False  # a cyclist not present at this step
+    ego = np.array([0.0, 0.0, 0.0, 10.0])
+    texts = _texts(monkeypatch)
+    frame = render_topdown(
+        ego, EGO_SIZE, others, ego, _highway(), agent_type=["vehicle", "pedestrian", "cyclist"]
+    )
+    footer = frame[-14:]
+    assert _colour_count(footer, AGENT_COLOURS["vehicle"], 2) > 0
+    assert _colour_count(footer, AGENT_COLOURS["pedestrian"], 2) == 0, "600 m away: not shown"
+    assert _colour_count(footer, AGENT_COLOURS["cyclist"], 2) == 0, "absent: not shown"
+    assert "logged expert" in texts and "expert" not in texts
+    assert "pedestrian" not in texts and "cyclist" not in texts
+    texts.clear()
+    render_topdown(ego, EGO_SIZE, _others([]), None, None)
+    assert "ego" in texts and "logged expert" not in texts and "vehicle" not in texts
+
+
+def test_a_nose_shows_the_direction_of_travel():
+    ego = np.array([0.0, 0.0, 0.0, 10.0])
+    view = TopDownView(annotate=False, follow_heading=False, pixels_per_metre=10.0)
+    nose = 0.45 * np.array([60, 200, 90]) + 0.55 * 255
+
+    def nose_cols(heading):
+        frame = render_topdown(ego + [0, 0, heading, 0], EGO_SIZE, _others([]), None, None, view)
+        return np.argwhere(np.abs(frame.astype(float) - nose).sum(-1) < 4)[:, 1]
+
+    east, west = nose_cols(0.0), nose_cols(math.pi)
+    assert east.size > 20 and west.size > 20
+    assert east.min() > 200 and west.max() < 200, "the light triangle sits at the front"
+
+
+def test_title_and_times_in_the_header(monkeypatch):
+    ego = np.array([0.0, 0.0, 0.0, 10.0])
+    expert = np.array([3.0, 0.0, 0.0, 10.0])
+    texts = _texts(monkeypatch)
+    view = TopDownView(width_px=800, height_px=400)
+    render_topdown(
+        ego, EGO_SIZE, _others([]), expert, None, view,
+        log_time=12.5, scenario_start=10.0, title="ngsim trajectories.csv",
+    )  # fmt: skip
+    header = texts[0]
+    assert header.startswith("ngsim trajectories.csv")
+    assert "t 2.5 s (log 12.5 s)" in header and "ego to logged expert 3.00 m" in header
+
+
+def test_a_far_expert_leaves_the_frame_and_an_arrow_points_to_it():
+    ego = np.array([0.0, 0.0, 0.0, 20.0])
+    expert = np.array([300.0, 0.0, 0.0, 20.0])
+    view = TopDownView()
+    camera = frame_camera(ego, EGO_SIZE, _others([]), expert, _highway(), view)
+    assert 400 / camera.pixels_per_metre <= view.max_length_m + 1e-9, "not zoomed out to 300 m"
+    along, _ = camera.to_camera(ego[0], ego[1])
+    assert abs(along) <= view.max_length_m / 4 + 1e-9, "the ego stays in the middle half"
+    frame = render_topdown(ego, EGO_SIZE, _others([]), expert, _highway(), view)
+    red = np.argwhere(np.abs(frame[14:-14].astype(int) - GHOST_RED).sum(-1) <= 2)
+    assert red.size and red[:, 1].min() > 360, "a red arrow on the right edge, towards it"
+
+
+def test_a_whole_recording_site_is_not_squeezed_into_one_frame():
+    """Before: NGSIM and highD frames (traffic over a whole site, no lanes) fitted a 160 m band
+    into 212 rows: vehicles 6 px long."""
+    rng = np.random.default_rng(0)
+    spots = [tuple(p) for p in rng.uniform([-60, -80], [60, 80], (60, 2))]
+    ego = np.array([0.0, 0.0, 0.0, 15.0])
+    for view in (TopDownView(), TopDownView(width_px=480, height_px=240)):
+        camera = frame_camera(ego, EGO_SIZE, _others(spots), ego, None, view)
+        assert camera.pixels_per_metre >= min(
+            view.scene_height_px / view.max_span_m, view.width_px / view.max_length_m
+        )
+        assert camera.pixels_per_metre >= 3.0, "a 4.5 m car is at least 13 px long"

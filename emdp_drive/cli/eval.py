@@ -9,9 +9,11 @@
 - ``report.json``: the same numbers (:meth:`Report.to_dict`) and the provenance;
 - ``junit.xml``: one JUnit test case per scenario (a failed threshold is a ``<failure>``), so
   a CI system lists the scenarios as tests (``--junit PATH`` writes a copy elsewhere);
-- ``plots/<scenario>.png``: the path drawn to scale with the other road users, and distance,
-  lateral offset, gap and time-to-collision over time with their threshold lines;
-- ``clips/<scenario>.gif`` for the failing scenarios: top-down frames (:mod:`emdp_drive.render`).
+- ``plots/<scenario>.png``: the path with the other road users (to scale, or stretched across
+  when long and straight), and distance, lateral offset, gap and time-to-collision over time
+  with their threshold lines;
+- ``clips/<scenario>.gif`` for the failing scenarios: 800 x 400 px top-down frames
+  (:mod:`emdp_drive.render`).
 
 The exit status is 1 when a threshold fails (0 when all pass, 2 on bad input, 3 on an internal
 error, never 1 for a crash), so it can gate CI.
@@ -225,10 +227,55 @@ def _snapshot_step(result: ScenarioResult, series: Mapping[str, np.ndarray]) -> 
     return last, "last step"
 
 
+_NICE_STRETCH = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0)
+
+
+def _path_frame(
+    points: np.ndarray, start: np.ndarray, heading: float, panel_in: tuple[float, float]
+) -> tuple[float, np.ndarray, float]:
+    """How the path panel draws the scene: (rotation [rad], origin [m], stretch across).
+
+    The world x-y to scale when, at equal aspect, the ego's and the logged expert's points
+    (``points`` [K, 2], 8 m margins) cover at least a third of the panel (``panel_in``: width,
+    height [in]). Otherwise (a long straight path is a thin strip at equal aspect) the points
+    are turned so ``heading`` [rad] (the expert's typical heading) runs left to right, with
+    ``start`` at the origin, and the across axis is drawn ``stretch`` times the along one (a
+    round number that fills about 60 % of the panel).
+    """
+    width_in, height_in = panel_in
+    low, high = points.min(axis=0) - 8.0, points.max(axis=0) + 8.0
+    extent = high - low
+    scale = min(width_in / extent[0], height_in / extent[1])
+    if extent[0] * scale / width_in * extent[1] * scale / height_in >= 1 / 3:
+        return 0.0, np.zeros(2), 1.0
+    turned = _turn(points, heading, start)
+    extent = turned.max(axis=0) - turned.min(axis=0) + 16.0
+    wanted = 0.6 * height_in * extent[0] / (width_in * extent[1])
+    stretch = min(_NICE_STRETCH, key=lambda k: abs(np.log(k) - np.log(max(wanted, 1.0))))
+    return float(heading), np.asarray(start, np.float64), float(stretch)
+
+
+def _typical_heading(heading: np.ndarray) -> float:
+    """The median [rad] of headings about their circular mean: the road's direction for an
+    expert that keeps its lane most of the time (lane changes do not tilt it)."""
+    mean = float(np.arctan2(np.sin(heading).mean(), np.cos(heading).mean()))
+    return mean + float(np.median((heading - mean + np.pi) % (2 * np.pi) - np.pi))
+
+
+def _turn(xy: np.ndarray, angle: float, origin: np.ndarray) -> np.ndarray:
+    """World points ``[..., 2]`` [m] in the frame at ``origin`` whose +x points along
+    ``angle`` [rad]."""
+    c, s = np.cos(angle), np.sin(angle)
+    d = np.asarray(xy, np.float64) - origin
+    return np.stack([d[..., 0] * c + d[..., 1] * s, -d[..., 0] * s + d[..., 1] * c], axis=-1)
+
+
 def _plot_figure(result: ScenarioResult) -> Any:
-    """The scenario's figure (a matplotlib ``Figure``, no pyplot state): the path to scale with
-    the road and the other road users on top, and four metric panels below with their
-    threshold lines (red when broken) and labelled extremes."""
+    """The scenario's figure (a matplotlib ``Figure``, no pyplot state): the path with the road
+    and the other road users on top (to scale, or along its main direction with the across
+    axis stretched when it is long and straight: :func:`_path_frame`), and four metric panels
+    below with their threshold lines (red when broken) and labelled extremes. Every time is
+    since the scenario's start; the title gives the start in the log's clock."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -241,7 +288,7 @@ def _plot_figure(result: ScenarioResult) -> Any:
     assert rollout is not None
     valid = rollout.valid[0]
     scenario_steps = rollout.expert_valid[0]
-    time = np.arange(rollout.num_steps) * rollout.dt
+    time = np.arange(rollout.num_steps) * rollout.dt  # since the scenario's start [s]
     ego, expert = rollout.ego[0], rollout.expert[0]
     series = _series(result)
     snap, why = _snapshot_step(result, series)
@@ -252,7 +299,20 @@ def _plot_figure(result: ScenarioResult) -> Any:
     path_ax = figure.add_subplot(grid[0, :])
     panels = [figure.add_subplot(grid[1, k]) for k in range(4)]
 
-    # -- the path, to scale ---------------------------------------------------------------
+    # -- the path ----------------------------------------------------------------------------
+    points = np.concatenate([ego[valid, :2], expert[scenario_steps, :2]])
+    expert_first = int(np.flatnonzero(scenario_steps)[0])
+    expert_last = int(np.flatnonzero(scenario_steps)[-1])
+    box = path_ax.get_position()
+    panel_in = (box.width * figure.get_figwidth(), box.height * figure.get_figheight())
+    angle, origin, stretch = _path_frame(
+        points, expert[expert_first, :2], _typical_heading(expert[scenario_steps, 2]), panel_in
+    )
+    to_scale = angle == 0.0 and stretch == 1.0 and not origin.any()
+
+    def turn(xy: np.ndarray) -> np.ndarray:
+        return _turn(xy, angle, origin)
+
     if result.road is not None:
         start, end, half = result.road.segments()
         if start.shape[0]:
@@ -262,7 +322,9 @@ def _plot_figure(result: ScenarioResult) -> Any:
             heading = np.arctan2(direction[:, 1], direction[:, 0])
             lanes = _box_corners(centre[:, 0], centre[:, 1], heading, length, 2 * half)
             path_ax.add_collection(
-                PolyCollection(list(lanes), facecolor="0.88", edgecolor="0.7", lw=0.5, zorder=0),
+                PolyCollection(
+                    list(turn(lanes)), facecolor="0.88", edgecolor="0.7", lw=0.5, zorder=0
+                ),
                 autolim=False,
             )
     others = {k: np.asarray(v[0]) for k, v in rollout.others.items()}  # [T, N]
@@ -273,7 +335,8 @@ def _plot_figure(result: ScenarioResult) -> Any:
     for n in range(others["x"].shape[1]):  # road users of one plot, outside any simulation
         present = others["valid"][:, n] & scenario_steps
         if present.any():
-            tracks.append(np.stack([others["x"][present, n], others["y"][present, n]], -1))
+            xy = np.stack([others["x"][present, n], others["y"][present, n]], -1)
+            tracks.append(turn(xy))
             track_colours.append(_TYPE_COLOURS[str(kinds[n])])
     if tracks:
         path_ax.add_collection(
@@ -286,22 +349,17 @@ def _plot_figure(result: ScenarioResult) -> Any:
         )
         colours = [_TYPE_COLOURS[str(k)] for k in kinds[now]]
         path_ax.add_collection(
-            PolyCollection(list(boxes), facecolor=colours, edgecolor="k", lw=0.4, zorder=3),
+            PolyCollection(list(turn(boxes)), facecolor=colours, edgecolor="k", lw=0.4, zorder=3),
             autolim=False,
         )
-    path_ax.plot(
-        expert[scenario_steps, 0],
-        expert[scenario_steps, 1],
-        "--",
-        color="tab:red",
-        lw=1.2,
-        zorder=4,
-    )
-    path_ax.plot(ego[valid, 0], ego[valid, 1], color="tab:green", lw=1.6, zorder=5)
+    expert_path = turn(expert[scenario_steps, :2])
+    ego_path = turn(ego[valid, :2])
+    path_ax.plot(expert_path[:, 0], expert_path[:, 1], "--", color="tab:red", lw=1.2, zorder=4)
+    path_ax.plot(ego_path[:, 0], ego_path[:, 1], color="tab:green", lw=1.6, zorder=5)
     size = (float(rollout.ego_length[0]), float(rollout.ego_width[0]))
     path_ax.add_collection(
         PolyCollection(
-            list(_box_corners(expert[snap, 0], expert[snap, 1], expert[snap, 2], *size)),
+            list(turn(_box_corners(expert[snap, 0], expert[snap, 1], expert[snap, 2], *size))),
             facecolor="none",
             edgecolor="tab:red",
             lw=1.2,
@@ -310,7 +368,7 @@ def _plot_figure(result: ScenarioResult) -> Any:
     )
     path_ax.add_collection(
         PolyCollection(
-            list(_box_corners(ego[snap, 0], ego[snap, 1], ego[snap, 2], *size)),
+            list(turn(_box_corners(ego[snap, 0], ego[snap, 1], ego[snap, 2], *size))),
             facecolor="tab:green",
             edgecolor="k",
             lw=0.5,
@@ -318,55 +376,75 @@ def _plot_figure(result: ScenarioResult) -> Any:
         )
     )
     last = int(np.flatnonzero(valid)[-1])
-    expert_last = int(np.flatnonzero(scenario_steps)[-1])
     marks = [(ego[0, :2], "o", "start", "tab:green")]
     if not (why == "collision" and snap == last):  # else the collision mark says it
-        marks.append((ego[last, :2], "s", f"ego end ({time[last]:.1f} s)", "tab:green"))
-    marks.append((expert[expert_last, :2], "D", "expert end", "tab:red"))
+        marks.append((ego[last, :2], "s", f"ego end (t = {time[last]:.1f} s)", "tab:green"))
+    marks.append((expert[expert_last, :2], "D", "logged expert end", "tab:red"))
     if why == "collision":
-        marks.append((ego[snap, :2], "X", f"collision ({time[snap]:.1f} s)", "k"))
+        marks.append((ego[snap, :2], "X", f"collision (t = {time[snap]:.1f} s)", "k"))
     elif why == "closest approach":
-        gap_text = f"min gap {series['gap'][snap]:.1f} m ({time[snap]:.1f} s)"
+        gap_text = f"min gap {series['gap'][snap]:.1f} m (t = {time[snap]:.1f} s)"
         marks.append((ego[snap, :2], "v", gap_text, "tab:blue"))
-    points = np.concatenate([ego[valid, :2], expert[scenario_steps, :2]])
-    low, high = points.min(axis=0) - 8.0, points.max(axis=0) + 8.0
-    for k, (point, marker, label, colour) in enumerate(marks):
+    shown = turn(points)
+    low, high = shown.min(axis=0) - 8.0, shown.max(axis=0) + 8.0
+    # the x range the fixed aspect will show, to size the labels in data units (7 pt font)
+    x_range = max(high[0] - low[0], (high[1] - low[1]) * stretch * panel_in[0] / panel_in[1])
+    per_pt = x_range / (72.0 * panel_in[0])
+    placed: list[tuple[float, float, int]] = []  # (from, to [m along], offset [pt]) of labels
+    for point, marker, label, colour in marks:
+        point = turn(point)
         path_ax.plot(*point, marker=marker, color=colour, ms=6, mec="k", mew=0.5, zorder=7)
         right = point[0] > low[0] + 0.7 * (high[0] - low[0])  # label inwards, not off the axes
+        # above or below the mark, farther out where another label already covers that stretch
+        width = (6 + 4.0 * len(label)) * per_pt
+        span = (point[0] - width, point[0]) if right else (point[0], point[0] + width)
+        taken = {r for a, b, r in placed if a < span[1] and span[0] < b}
+        rise = next(r for r in (8, -12, 20, -24, 32, -36, 44, -48) if r not in taken)
+        placed.append((float(span[0]), float(span[1]), rise))
         path_ax.annotate(
             label,
-            point,
-            xytext=(-6 if right else 6, 8 if k % 2 == 0 else -12),
+            (float(point[0]), float(point[1])),
+            xytext=(-6 if right else 6, rise),
             textcoords="offset points",
             ha="right" if right else "left",
             fontsize=7,
             zorder=8,
             bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8},
         )
-    # the limits follow the ego and the expert only (the road and traffic may reach far), and
-    # equal aspect widens the shorter side: a straight road stays to scale, not a thin line
+    # the limits follow the ego and the expert only (the road and traffic may reach far); the
+    # aspect is fixed (1, or the stretch), so a panel too wide for the data widens its limits
     path_ax.update_datalim([low, high])
     path_ax.autoscale_view()
-    path_ax.set_aspect("equal", adjustable="datalim")
-    path_ax.set_xlabel("x [m]", fontsize=8)
-    path_ax.set_ylabel("y [m]", fontsize=8)
+    path_ax.set_aspect(stretch, adjustable="datalim")
     path_ax.tick_params(labelsize=7)
-    path_ax.set_title(f"path to scale; road users at t = {time[snap]:.1f} s ({why})", fontsize=9)
+    if to_scale:
+        path_ax.set_xlabel("x [m]", fontsize=8)
+        path_ax.set_ylabel("y [m]", fontsize=8)
+        frame_text = "path to scale"
+    else:
+        path_ax.set_xlabel("along the path's main direction [m]", fontsize=8)
+        across = "across [m]" + ("" if stretch == 1.0 else f" (×{stretch:g})")
+        path_ax.set_ylabel(across, fontsize=8)
+        frame_text = (
+            "path along its main direction"
+            if stretch == 1.0
+            else f"path, across drawn ×{stretch:g} (not to scale)"
+        )
+    path_ax.set_title(f"{frame_text}; road users at t = {time[snap]:.1f} s ({why})", fontsize=9)
     handles: list[Any] = [
         Line2D([], [], color="tab:green", lw=1.6, label="ego (simulated)"),
-        Line2D([], [], color="tab:red", ls="--", lw=1.2, label="expert (log)"),
+        Line2D([], [], color="tab:red", ls="--", lw=1.2, label="logged expert"),
     ]
     present = [k for k in _TYPE_COLOURS if k in set(kinds[others["valid"].any(axis=0)])]
     handles += [Patch(facecolor=_TYPE_COLOURS[k], edgecolor="k", lw=0.4, label=k) for k in present]
     path_ax.legend(
         handles=handles, loc="upper left", fontsize=7, ncol=len(handles), framealpha=0.85
     )
-
     # -- the metrics over time, with their thresholds -------------------------------------
     specs = [
         (
             "displacement",
-            "distance to expert [m]",
+            "distance to logged expert [m]",
             (("ade", "ADE limit"), ("fde", "FDE limit")),
             "end",
         ),
@@ -374,6 +452,7 @@ def _plot_figure(result: ScenarioResult) -> Any:
         ("gap", "gap to nearest road user [m]", (("min_gap", "limit"),), "min"),
         ("ttc", "time to collision [s]", (("min_ttc", "limit"),), "min"),
     ]
+    horizon = max(float(time[last]), rollout.dt)  # [s] since the start
     for ax, (key, title, limits, extreme) in zip(panels, specs, strict=True):
         values = np.where(valid & np.isfinite(series[key]), series[key], np.nan)
         ax.plot(time, values, color="0.2", lw=1.2)
@@ -394,13 +473,19 @@ def _plot_figure(result: ScenarioResult) -> Any:
                 "min": int(np.nanargmin(values)),
             }[extreme]
             name = {"end": "final", "absmax": "max |·|", "min": "min"}[extreme]
+            value = abs(values[index]) if extreme == "absmax" else values[index]
             ax.plot(time[index], values[index], "o", color="k", ms=4)
-            late = time[index] > 0.6 * time[valid].max()  # label inwards, not off the panel
-            below = late and extreme != "min"
+            # label inwards: left of a late point, below a point in the upper half (after the
+            # threshold lines and a margin have set the limits), else above it
+            ax.margins(y=0.15)
+            ax.autoscale_view()
+            low, high = ax.get_ylim()
+            late = time[index] > 0.6 * time[valid].max()
+            below = values[index] > 0.5 * (low + high)
             ax.annotate(
-                f"{name} {values[index]:.2f}",
+                f"{name} {value:.2f}",
                 (time[index], values[index]),
-                xytext=(-6 if late else 4, -2 if below else 4),
+                xytext=(-6 if late else 4, -4 if below else 4),
                 textcoords="offset points",
                 ha="right" if late else "left",
                 va="top" if below else "bottom",
@@ -409,7 +494,7 @@ def _plot_figure(result: ScenarioResult) -> Any:
         else:
             ax.text(
                 0.5,
-                0.5,
+                0.75,
                 "none within the horizon" if key == "ttc" else "no road users",
                 transform=ax.transAxes,
                 ha="center",
@@ -418,13 +503,15 @@ def _plot_figure(result: ScenarioResult) -> Any:
             )
         if why == "collision":
             ax.axvline(time[snap], color="k", lw=1, ls=":", label="collision")
+        ax.set_xlim(-0.03 * horizon, 1.03 * horizon)  # one clock for every panel
         ax.set_title(title, fontsize=8)
         ax.set_xlabel("t since start [s]", fontsize=7)
         ax.tick_params(labelsize=7)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=6, loc="best")
     verdict = "PASS" if result.passed else "FAIL"
-    figure.suptitle(f"{result.name}: {verdict} (ended by {result.termination})", fontsize=10)
+    clock = f"; t = 0 is {result.log_start:.1f} s in the log" if result.log_start else ""
+    figure.suptitle(f"{result.name}: {verdict} (ended by {result.termination}){clock}", fontsize=10)
     figure.tight_layout()
     return figure
 
@@ -444,16 +531,28 @@ def _series(result: ScenarioResult) -> dict[str, np.ndarray]:
     return {k: v[0] for k, v in metrics.series.items()}
 
 
-CLIP_WIDTH_PX = 480
-"""Width [px] of the report clips; their height (80..160 px) follows the scene's band."""
+CLIP_VIEW_PX = (800, 400)
+"""(width, height) [px] of the report clips' frames."""
+
+
+def _clip_title(result: ScenarioResult) -> str:
+    """The scenario, its log file and its ego, for the frames' header."""
+    parts = [result.name]
+    if result.log_path is not None and Path(result.log_path).stem not in result.name:
+        parts.append(Path(result.log_path).name)
+    if str(result.ego_id) not in result.name:
+        parts.append(
+            f"ego {result.ego_id!r}" if isinstance(result.ego_id, str) else f"ego {result.ego_id}"
+        )
+    return " · ".join(parts)
 
 
 def _clip_frames(result: ScenarioResult, max_frames: int = 80) -> tuple[list[np.ndarray], int]:
     """Top-down frames of the rollout and the stride between them [steps].
 
-    One zoom for the whole clip (the smallest any frame wants, so the clip does not pump), and a
-    frame height that fits the widest band across the road: a single-lane road gets a letterbox
-    instead of a frame two thirds empty.
+    One zoom for the whole clip (the smallest any frame wants, so the clip does not pump; the
+    view's caps keep it above about 8 px/m, an 80-100 m by 36-45 m window), the camera following
+    the ego from frame to frame.
     """
     from ..render import TopDownView, frame_camera, render_topdown
 
@@ -461,10 +560,16 @@ def _clip_frames(result: ScenarioResult, max_frames: int = 80) -> tuple[list[np.
     assert rollout is not None
     steps = np.flatnonzero(rollout.valid[0])
     stride = max(1, int(np.ceil(steps.size / max_frames)))
-    view = TopDownView(width_px=CLIP_WIDTH_PX, height_px=160, min_span_m=50.0, margin_m=1.0)
+    width, height = CLIP_VIEW_PX
+    view = TopDownView(
+        width_px=width, height_px=height, min_span_m=80.0, max_length_m=100.0, margin_m=1.0
+    )
     size = (float(rollout.ego_length[0]), float(rollout.ego_width[0]))
+    shown = steps[::stride]
+    if shown[-1] != steps[-1]:  # the last step (a collision ends there) is always shown
+        shown = np.append(shown, steps[-1])
     scenes = []
-    for t in steps[::stride]:  # frames of one clip, outside any simulation step
+    for t in shown:  # frames of one clip, outside any simulation step
         others = {k: v[0, t] for k, v in rollout.others.items()}
         scenes.append((int(t), others))
 
@@ -474,11 +579,9 @@ def _clip_frames(result: ScenarioResult, max_frames: int = 80) -> tuple[list[np.
             for t, others in scenes
         ]
 
-    first = cameras(view)
-    zoom = min(camera.pixels_per_metre for camera in first)
-    band = max(camera.band_m for camera in first)
-    height = int(np.clip(np.ceil(band * zoom) + view.height_px - view.scene_height_px, 80, 160))
-    view = replace(view, height_px=height, pixels_per_metre=zoom)
+    zoom = min(camera.pixels_per_metre for camera in cameras(view))
+    view = replace(view, pixels_per_metre=zoom)
+    title = _clip_title(result)
     frames = [
         render_topdown(
             rollout.ego[0, t],
@@ -489,6 +592,8 @@ def _clip_frames(result: ScenarioResult, max_frames: int = 80) -> tuple[list[np.
             view=view,
             agent_type=result.agent_type,
             log_time=result.log_start + t * rollout.dt,
+            scenario_start=result.log_start,
+            title=title,
             camera=camera,
         )
         for (t, others), camera in zip(scenes, cameras(view), strict=True)
@@ -828,13 +933,15 @@ def _load_policy(spec: str, algo: str | None) -> Any:
     import warnings
 
     from ..layout import load_policy
+    from ..registry import MODELS
 
     if spec in REFERENCE_POLICIES:
         return spec
-    if Path(spec).suffix not in (".zip", ".pt"):
+    if Path(spec).suffix not in (".zip", *MODELS.names()):  # .pt and installed model formats
+        kinds = ", ".join(f"a {MODELS.get(s).description} ({s})" for s in MODELS.names())
         raise EmdpError(
             f"--policy {spec!r}: expected {', '.join(REFERENCE_POLICIES)}, a saved SB3 model "
-            "(.zip) or a BC policy (.pt)"
+            f"(.zip) or {kinds}"
         )
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", UserWarning)

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -44,6 +44,7 @@ from ..ego_kernel import BicycleParams, KinematicBicycle
 from ..envs.reactive import ReactiveReplay
 from ..envs.task import DrivingTask
 from ..errors import ConfigError
+from ..layout import build_kernel, kernel_name_for
 from ..log_replay import DrivingLog
 from ..observation import ObservationConfig
 from .metrics import Metrics, Rollout, Thresholds, compute_metrics
@@ -61,13 +62,16 @@ class _RunSettings:
     action: str
     observation: ObservationConfig | None
     steps_per_action: int
-    kernel_params: BicycleParams | None
+    kernel_params: Any
     meta_actions: np.ndarray | None
     ttc_horizon: float
     terminate_on_collision: bool
     keep_rollouts: bool
     features: tuple[Any, ...] = ()
     reactive: ReactiveReplay | None = None
+    kernel_name: str | None = None
+    """The registered kernel ``kernel_params`` belong to (None: the bicycle, or the one
+    registered with their class)."""
 
 
 def _run_batch(
@@ -76,12 +80,12 @@ def _run_batch(
     """Run one batch of scenarios closed loop in a single B-slot DrivingTask."""
     sub_logs = [s.sub_log() for s in scenarios]
     batch = len(sub_logs)
-    if settings.kernel_params is not None:
-        params = replace(settings.kernel_params, dt=sub_logs[0].dt)
+    if settings.kernel_params is not None:  # the registered kernel: the layout's, or yours
+        name = settings.kernel_name or kernel_name_for(settings.kernel_params)
+        kernel = build_kernel(name, settings.kernel_params, sub_logs[0].dt)
     else:  # the batch shares one rounded ego length (_batches)
         half = _ego_length(scenarios[0]) / 2
-        params = BicycleParams(lf=half, lr=half, dt=sub_logs[0].dt)
-    kernel = KinematicBicycle(params)
+        kernel = KinematicBicycle(BicycleParams(lf=half, lr=half, dt=sub_logs[0].dt))
     task = DrivingTask(
         sub_logs,
         ego=None,
@@ -274,7 +278,7 @@ def evaluate(
     action: str | None = None,
     observation: ObservationConfig | None = None,
     steps_per_action: int | None = None,
-    kernel_params: BicycleParams | None = None,
+    kernel_params: Any = None,
     meta_actions: np.ndarray | None = None,
     ttc_horizon: float = 3.0,
     terminate_on_collision: bool = True,
@@ -283,6 +287,7 @@ def evaluate(
     features: Sequence[Any] | None = None,
     reactive: ReactiveReplay | None = None,
     egos: Any = "interest",
+    kernel_name: str | None = None,
 ) -> Report:
     """Run ``policy`` closed loop on every scenario and check each one's thresholds.
 
@@ -301,8 +306,11 @@ def evaluate(
             model read by :func:`emdp_drive.layout.load_policy` carries the one it was saved
             with), else continuous actions, the default observation, 1 step per action. An
             option that contradicts the policy's layout raises :class:`ConfigError`.
-        kernel_params: the ego kernel (its dt is set to the log's); default: the layout's, else
-            lf = lr = half the ego length and the other :class:`BicycleParams` defaults.
+        kernel_params: the ego kernel's parameters (a ``dt`` field is set to the log's): of
+            the kernel ``kernel_name`` (:mod:`emdp_drive.registry`), by default the one
+            registered with their class; default: the layout's, else a bicycle with lf = lr =
+            half the ego length and the other :class:`BicycleParams` defaults.
+        kernel_name: the registered kernel of ``kernel_params``; default: the layout's.
         ttc_horizon: look-ahead of the time-to-collision [s].
         terminate_on_collision: end a rollout at its first collision (App. D), as in training.
         keep_rollouts: keep each scenario's :class:`Rollout` in the result (for plots).
@@ -330,6 +338,7 @@ def evaluate(
         observation=observation,
         steps_per_action=steps_per_action,
         kernel_params=kernel_params,
+        kernel_name=kernel_name,
         meta_actions=meta_actions,
     )
     action = layout["action"]
@@ -354,6 +363,7 @@ def evaluate(
         keep_rollouts=bool(keep_rollouts),
         features=tuple(features),
         reactive=reactive,
+        kernel_name=layout["kernel_name"],
     )
     bar = progress_bar(
         progress, total=len(scenario_list), desc=f"eval {actor.name}", unit="scenario"
@@ -385,6 +395,7 @@ def _resolve_layout(saved: Any, **given: Any) -> dict[str, Any]:
         "observation": None,
         "steps_per_action": 1,
         "kernel_params": None,
+        "kernel_name": None,
         "meta_actions": None,
     }
     if saved is None:
@@ -409,7 +420,11 @@ def _same_option(key: str, value: Any, stored: Any) -> bool:
     if key == "observation":
         return bool(value.resolved(bool(stored.lane_features)) == stored)
     if key == "kernel_params":
-        return bool(replace(value, dt=stored.dt) == stored)
+        if type(value) is not type(stored):
+            return False
+        if "dt" in {f.name for f in fields(stored)}:
+            value = replace(value, dt=stored.dt)
+        return bool(value == stored)
     if key == "meta_actions":
         return stored is not None and np.array_equal(np.asarray(value), stored)
     return bool(value == stored)
