@@ -2,16 +2,21 @@
 
 On a shared, noisy machine two benchmark runs minutes apart differ by more than a few percent
 of code does. Here each checkout gets a worker process of its own that builds the task once
-and keeps it (``bench_step.py --sweep``'s setting and timing loop, ``bench_step.timed_steps``:
-B = 1024, K = 8, collision + proximity, serial, random actions, masked reset). The workers
-then time short turns in alternation (the order flips every round), so a busy spell hits both. ``--null`` runs the other checkout
-against itself: the method's own spread (memory placement differs between the two processes),
-to read the ratios against.
+and keeps it (``bench_step.py --sweep``'s setting and timing loop, ``bench_step.timed_policy``:
+B = 1024, K = 8, collision + proximity, serial, masked reset; by default egos that track the
+logged expert plus noise, as a trained policy's do, ``--policy random`` for uniformly random
+actions). The workers then time short turns in alternation (the order flips every round), so a
+busy spell hits both. ``--null`` runs the other checkout against itself: the method's own
+spread (memory placement differs between the two processes), to read the ratios against.
+``--clock cpu`` times each turn in the CPU time of the worker's thread instead of wall time,
+so on a loaded machine the spells another process holds the core are not counted (the
+caches it evicts still are).
 
     python benchmarks/ab_pair.py --base ../base --cases 32,512,2048
     python benchmarks/ab_pair.py --base ../base --cases city --city out/city.npz
     python benchmarks/ab_pair.py --base ../base --cases 32 --rounds 20 --null
-    python benchmarks/ab_pair.py --base ../base --cases 32,2048 --policy expert   # on-road egos
+    python benchmarks/ab_pair.py --base ../base --cases 32,2048 --policy random   # random actions
+    python benchmarks/ab_pair.py --base ../base --cases 32,2048 --rounds 12 --clock cpu
 
 Why not both in one process (this script's first version, ``ab_inprocess.py``): numba's
 dispatcher caches the type of an argument by a fingerprint of its contents, and two packages'
@@ -54,13 +59,22 @@ def make(case: str, city: Path | None, scale: float = 1.0) -> tuple[Any, list[np
     return task, [rng.uniform(-scale, scale, (1024, 2)) for _ in range(16)]
 
 
-def worker(case: str, city: Path | None, scale: float, policy: str = "random") -> int:
+def worker(
+    case: str, city: Path | None, scale: float, policy: str = "expert", clock: str = "wall"
+) -> int:
     """Build the task, say ``ready PATH``, then answer each ``SECONDS`` line with a rate (of
-    ``bench_step.timed_policy``: the random actions, or with ``policy`` "expert" egos that
-    track the logged expert)."""
+    ``bench_step.timed_policy``: with ``policy`` "expert" egos that track the logged expert,
+    with "random" the random actions), timed by ``clock`` ("wall" or "cpu": the thread's CPU
+    time, ``bench_step.CLOCK``)."""
+    import time
+
+    import bench_step
     from bench_step import timed_policy
 
     import emdp_drive
+
+    if clock == "cpu":
+        bench_step.CLOCK = time.thread_time
 
     task, actions = make(case, city, scale)
     timed_policy(task, actions, 0.2, policy)  # compile and warm
@@ -75,10 +89,10 @@ class Worker:
 
     def __init__(
         self, checkout: Path, case: str, city: Path | None, scale: float = 1.0,
-        policy: str = "random",
+        policy: str = "expert", clock: str = "wall",
     ) -> None:  # fmt: skip
         command = [sys.executable, __file__, "--worker", "--cases", case]
-        command += ["--action-scale", str(scale), "--policy", policy]
+        command += ["--action-scale", str(scale), "--policy", policy, "--clock", clock]
         if city is not None:
             command += ["--city", str(city.resolve())]
         environ = {**os.environ, "PYTHONPATH": str(checkout)}
@@ -120,21 +134,28 @@ def main(argv: list[str] | None = None) -> int:
         "--action-scale",
         type=float,
         default=1.0,
-        help="actions uniform in [-S, S] (default 1, the benchmark's); e.g. 0.05 keeps the egos near "
-        "their lanes",
+        help="--policy random: actions uniform in [-S, S] (default 1, the benchmark's); e.g. 0.05 "
+        "keeps the egos near their lanes",
     )
     parser.add_argument(
         "--policy",
-        choices=("random", "expert"),
-        default="random",
-        help="'expert': egos that track the logged expert plus noise (bench_step.timed_tracking) "
-        "instead of random actions",
+        choices=("expert", "random"),
+        default="expert",
+        help="'expert' (default): egos that track the logged expert plus noise "
+        "(bench_step.timed_tracking); 'random': uniformly random actions",
+    )
+    parser.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="'cpu': time each turn in the worker thread's CPU time (time.thread_time), which "
+        "leaves out the spells a loaded machine gives the core to another process",
     )
     parser.add_argument("--null", action="store_true", help="the other checkout against itself")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
-        return worker(args.cases, args.city, args.action_scale, args.policy)
+        return worker(args.cases, args.city, args.action_scale, args.policy, args.clock)
     if args.base is None:
         parser.error("--base is required")
     here = Path(__file__).resolve().parent.parent
@@ -145,14 +166,16 @@ def main(argv: list[str] | None = None) -> int:
         if args.policy == "expert"
         else f"uniform in +-{args.action_scale:g}"
     )
+    clock = "CPU time" if args.clock == "cpu" else "wall time"
     print(
-        f"A = {new}, B = {base}; {args.rounds} alternations of {args.seconds} s; actions {actions}"
+        f"A = {new}, B = {base}; {args.rounds} alternations of {args.seconds} s ({clock}); "
+        f"actions {actions}"
     )
     print("| case | A env-steps/s (median, range) | B | A / B (median of pairs, range) |")
     print("|---|---:|---:|---:|")
     for case in args.cases.split(","):
-        a = Worker(new, case, args.city, args.action_scale, args.policy)
-        b = Worker(base, case, args.city, args.action_scale, args.policy)
+        a = Worker(new, case, args.city, args.action_scale, args.policy, args.clock)
+        b = Worker(base, case, args.city, args.action_scale, args.policy, args.clock)
         try:
             rates_a, rates_b = [], []
             for i in range(args.rounds):

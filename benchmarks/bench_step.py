@@ -82,6 +82,12 @@ TERMS = dict(
 )
 
 
+CLOCK = time.perf_counter
+"""The clock the step timings read (:func:`timed_steps`, :func:`timed_tracking`): wall time.
+``ab_pair.py --clock cpu`` sets ``time.thread_time``, the CPU time of the timing thread, so the
+spells in which a loaded machine runs another process instead are not counted."""
+
+
 def timed_steps(task: DrivingTask, actions: list[np.ndarray], seconds: float) -> float:
     """env-steps/s of ``task`` over about ``seconds`` [s] of the benchmark's loop: scale the
     next of the normalised ``actions`` [B, 2], step, observe, reset the finished slots (after
@@ -96,12 +102,13 @@ def timed_steps(task: DrivingTask, actions: list[np.ndarray], seconds: float) ->
     task.reset()
     for k in range(5):
         one(k)
-    steps, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
+    clock = CLOCK
+    steps, start = 0, clock()
+    while clock() - start < seconds:
         for k in range(10):
             one(k)
         steps += 10
-    return steps * task.num_slots / (time.perf_counter() - start)
+    return steps * task.num_slots / (clock() - start)
 
 
 TRACKING_NOISE = 0.1
@@ -123,15 +130,16 @@ def timed_tracking(task: DrivingTask, seconds: float, seed: int = 0) -> float:
     is NumPy work of the benchmark, not of the step, so it is left out of the time."""
     rng = np.random.default_rng(seed)
     task.reset()
+    clock = CLOCK
     elapsed, steps = 0.0, 0
     while steps < 5 or elapsed < seconds:  # the first 5 compile and warm the caches
         physical = task.physical_action(tracking_actions(task, rng))
-        start = time.perf_counter()
+        start = clock()
         _reward, terminated, truncated, _ = task.step(physical)
         task.observe()
         task.reset(terminated | truncated)
         if steps >= 5:
-            elapsed += time.perf_counter() - start
+            elapsed += clock() - start
         steps += 1
     return (steps - 5) * task.num_slots / elapsed
 

@@ -484,20 +484,23 @@ def _strip_window(j, eu, ev, reach_sq, box_u_lo, box_u_hi, box_v_lo, box_v_hi, v
     return lo, hi
 
 
-def _box_add(leader, w, x, y, cos_h, sin_h, axis, a_lo, a_hi, l_lo, l_hi):
-    """Grow the box (u_lo, u_hi, v_lo, v_hi) [m] in ``leader[w, 12:16]`` over the ego-frame
-    rectangle along [a_lo, a_hi] x lateral [l_lo, l_hi] [m] of an ego at (x, y) [m] with
-    heading cos/sin (world corners, then u/v by ``axis``), widened for rounding."""
-    for corner in range(4):
-        a = a_lo if corner < 2 else a_hi
-        lateral = l_lo if corner % 2 == 0 else l_hi
-        cx = x + a * cos_h - lateral * sin_h
-        cy = y + a * sin_h + lateral * cos_h
-        cu, cv = (cx, cy) if axis == 0 else (cy, cx)
-        leader[w, 12] = min(leader[w, 12], cu - _SLACK)
-        leader[w, 13] = max(leader[w, 13], cu + _SLACK)
-        leader[w, 14] = min(leader[w, 14], cv - _SLACK)
-        leader[w, 15] = max(leader[w, 15], cv + _SLACK)
+def _box_extent(x, y, cos_h, sin_h, axis, a_lo, a_hi, l_lo, l_hi):
+    """(u_lo, u_hi, v_lo, v_hi) [m]: the axis-aligned box around the ego-frame rectangle along
+    [a_lo, a_hi] x lateral [l_lo, l_hi] [m] of an ego at (x, y) [m] with heading cos/sin, u/v
+    by ``axis``, widened for rounding (an empty rectangle, lo > hi: an empty box). The world
+    coordinates are linear in (along, lateral), so each extent is the sum of the extents of its
+    two terms: the corners' without visiting them."""
+    if a_lo > a_hi or l_lo > l_hi:
+        return math.inf, -math.inf, math.inf, -math.inf
+    ac_lo, ac_hi = min(a_lo * cos_h, a_hi * cos_h), max(a_lo * cos_h, a_hi * cos_h)
+    as_lo, as_hi = min(a_lo * sin_h, a_hi * sin_h), max(a_lo * sin_h, a_hi * sin_h)
+    ls_lo, ls_hi = min(-l_lo * sin_h, -l_hi * sin_h), max(-l_lo * sin_h, -l_hi * sin_h)
+    lc_lo, lc_hi = min(l_lo * cos_h, l_hi * cos_h), max(l_lo * cos_h, l_hi * cos_h)
+    x_lo, x_hi = x + (ac_lo + ls_lo) - _SLACK, x + (ac_hi + ls_hi) + _SLACK
+    y_lo, y_hi = y + (as_lo + lc_lo) - _SLACK, y + (as_hi + lc_hi) + _SLACK
+    if axis == 0:
+        return x_lo, x_hi, y_lo, y_hi
+    return y_lo, y_hi, x_lo, x_hi
 
 
 def _cell_range(lo, hi, origin, inv, top):
@@ -532,8 +535,8 @@ def _scan_vehicles(
 
     With ``Term.INDEX_ON`` the pass visits, through the :data:`SpatialIndex` (``index_*``),
     only the vehicles that can matter: those within the larger of the hint's bound and the
-    near radius (below) and, with the leader group, those in the box around the bands ahead
-    (kept in columns 12-15 of the slot's ``scratch_leader`` row). Every test on a vehicle is the same as in the plain pass
+    near radius (below) and those in the box around the ego-frame rectangle that holds the
+    bands ahead (leader group) and the proximity regions (:func:`_box_extent`). Every test on a vehicle is the same as in the plain pass
     over all N and every tie is broken by column, so both give the same numbers."""
     k = int(terms[Term.K])
     num = replay.shape[2]
@@ -594,6 +597,7 @@ def _scan_vehicles(
     # the rows of cells to visit (the plain pass: one run over all N columns)
     strip_lo, strip_hi, cells_u, base = np.int64(0), np.int64(0), np.int64(0), np.int64(0)
     eu, ev, u0, v0, inv_u, inv_v = x, y, 0.0, 0.0, 1.0, 1.0
+    box_u_lo, box_u_hi, box_v_lo, box_v_hi = math.inf, -math.inf, math.inf, -math.inf
     reach_sq = max(bound, near_sq)  # candidates and colliding ones lie within this (squared)
     if indexed:
         axis, cells_u, base, u0, v0, inv_u, inv_v, eu, ev = _grid_header(
@@ -601,36 +605,31 @@ def _scan_vehicles(
         )
         reach = math.sqrt(reach_sq) + _SLACK
         v_lo, v_hi = ev - reach, ev + reach
-        for j in range(4):  # the box of the ego-frame regions: none yet
-            leader[w, 12 + j] = math.inf if j % 2 == 0 else -math.inf
+        # the ego-frame rectangle around the regions (along a, lateral l), then its box in
+        # (u, v): the union of the regions' boxes lies inside it
+        a_lo, a_hi, l_lo, l_hi = math.inf, -math.inf, math.inf, -math.inf
         margin = _SLACK + 1e-9 * (max_range + safe + pair_len + corridor + abs(lat_ref))
         if leader_on:
             # the bands ahead: along in (0, max_range], lateral in [l_lo, l_hi) (band index
             # -1..1)
             if band > 0 and math.isfinite(band) and math.isfinite(lat_ref):
                 margin_band = margin + 1e-9 * 1.5 * band
+                a_lo, a_hi = -margin, max_range + margin
                 l_lo = -1.5 * band - lat_ref - margin_band
                 l_hi = 1.5 * band - lat_ref + margin_band
-                _box_add(
-                    leader, w, x, y, cos_h, sin_h, axis, -margin, max_range + margin, l_lo, l_hi
-                )
             else:  # degenerate bands: the whole range
-                _box_add(
-                    leader, w, x, y, cos_h, sin_h, axis, -max_range, max_range, -max_range,
-                    max_range,
-                )  # fmt: skip
+                a_lo, a_hi, l_lo, l_hi = -max_range, max_range, -max_range, max_range
         if prox_on:  # the corridor ahead up to the safe gap, and beside the ego
-            _box_add(
-                leader, w, x, y, cos_h, sin_h, axis, -margin, safe + pair_len + margin,
-                -corridor - margin, corridor + margin,
-            )  # fmt: skip
+            a_lo, a_hi = min(a_lo, -margin), max(a_hi, safe + pair_len + margin)
+            l_lo, l_hi = min(l_lo, -corridor - margin), max(l_hi, corridor + margin)
             if side_on:
                 lateral = pair_wid + min_lat + margin
-                _box_add(
-                    leader, w, x, y, cos_h, sin_h, axis, -pair_len - margin, pair_len + margin,
-                    -lateral, lateral,
-                )  # fmt: skip
-        v_lo, v_hi = min(v_lo, leader[w, 14]), max(v_hi, leader[w, 15])
+                a_lo, a_hi = min(a_lo, -pair_len - margin), max(a_hi, pair_len + margin)
+                l_lo, l_hi = min(l_lo, -lateral), max(l_hi, lateral)
+        box_u_lo, box_u_hi, box_v_lo, box_v_hi = _box_extent(
+            x, y, cos_h, sin_h, axis, a_lo, a_hi, l_lo, l_hi
+        )
+        v_lo, v_hi = min(v_lo, box_v_lo), max(v_hi, box_v_hi)
         strip_lo, strip_hi = _cell_range(
             v_lo, v_hi, v0, inv_v, np.float64(index_shape[row, col, Grid.STRIPS] - 1)
         )
@@ -638,9 +637,8 @@ def _scan_vehicles(
         start, stop = np.int64(0), np.int64(num)
         if indexed:
             u_lo, u_hi = _strip_window(
-                strip, eu, ev, reach_sq, leader[w, 12], leader[w, 13], leader[w, 14],
-                leader[w, 15], v0, inv_v,
-            )  # fmt: skip
+                strip, eu, ev, reach_sq, box_u_lo, box_u_hi, box_v_lo, box_v_hi, v0, inv_v
+            )
             first, last = _cell_range(u_lo, u_hi, u0, inv_u, np.float64(cells_u - 1))
             if first > last:
                 continue
@@ -1383,7 +1381,7 @@ if AVAILABLE:
     _prefetch_cells = numba.njit(inline="always", **_jit)(_prefetch_cells)
     _strip_window = numba.njit(inline="always", **_jit)(_strip_window)
     _cell_range = numba.njit(inline="always", **_jit)(_cell_range)
-    _box_add = numba.njit(inline="always", **_jit)(_box_add)
+    _box_extent = numba.njit(inline="always", **_jit)(_box_extent)
     _build_index = numba.njit(**_jit)(_build_index)
     _lane_box_cells = numba.njit(inline="always", **_jit)(_lane_box_cells)
     _build_lane_index = numba.njit(**_jit)(_build_lane_index)
