@@ -216,7 +216,7 @@ class OffRoadTermination:
 
 
 # the built-in terms in the one registry: saved layouts name them, with their parameters (the
-# compiled step's forms are keyed by these names: emdp_drive.envs.task.COMPILED_TERMS)
+# compiled step's forms are keyed by these names: emdp_drive.envs.compiled_terms.COMPILED_TERMS)
 for _term in (LogDistance, ProximityCost, CollisionTermination, DivergenceTermination):
     TERMS.register(_term.__name__, _term, builtin=True)
 del _term

@@ -236,23 +236,25 @@ def test_collision_terminates(log):
         if terminated or truncated:
             break
     assert terminated and info["collision"] and info["termination_terms"]["collision"]
-    # crashing does not pay: the skipped steps are charged at the crash step's distance
+    # crashing does not pay: the "held" rule (the default) charges the state held at the crash
+    # against the expert at every skipped step (the expert drove on, so it costs more than
+    # charging the crash step's distance again, the "last" rule)
     terms = info["reward_terms"]
     task = env.task
+    assert task.sim.penalty == "held"
     step = int(task.sim.step_index[0])
     skipped = task.demos.lengths[0] - 1 - step
     assert skipped > 0
-    assert terms["termination_penalty"] == pytest.approx(terms["log_distance"] * skipped)
-    # the "held" rule, on the compiled path too: the state held at the crash against the
-    # expert at every skipped step (the expert drove on, so it costs more)
-    task.sim.penalty = "held"
     held = task.sim.responsive[:1].repeat(skipped, axis=0)
     future = task.demos.responsive[0, step + 1 : step + 1 + skipped]
     term = task.sim.reward_terms[0]
     expected = -term.scale * term.distance(held, future).sum()
-    charged = task.sim.termination_penalty(np.array([True]), {term.name: np.zeros(1)})
-    assert charged[0] == pytest.approx(expected, rel=1e-9)
-    assert expected < terms["log_distance"] * skipped
+    assert terms["termination_penalty"] == pytest.approx(expected, rel=1e-9)
+    assert expected < terms["log_distance"] * skipped < 0
+    task.sim.penalty = "last"
+    last = {term.name: np.array([terms["log_distance"]])}
+    charged = task.sim.termination_penalty(np.array([True]), last)
+    assert charged[0] == pytest.approx(terms["log_distance"] * skipped)
 
 
 def test_steps_per_action_holds_the_action(log):

@@ -10,7 +10,7 @@ import pytest
 from emdp_drive import registry
 from emdp_drive.baselines.bc import driving_expert_pairs
 from emdp_drive.envs import DrivingTask, EgoReplayVecEnv, _fused
-from emdp_drive.envs.task import COMPILED_TERMS
+from emdp_drive.envs.compiled_terms import COMPILED_TERMS
 from emdp_drive.errors import ConfigError
 from emdp_drive.shaping import CollisionTermination, ProximityCost, state_log_distance
 from emdp_drive.sources import detect

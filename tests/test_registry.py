@@ -26,7 +26,8 @@ from _plugins import PLUGINS, write_plugins, write_semi_log
 import emdp_drive
 from emdp_drive import registry
 from emdp_drive.ego_kernel import BicycleParams, KinematicBicycle, Unicycle, UnicycleParams
-from emdp_drive.envs.task import COMPILED_TERMS, DrivingTask
+from emdp_drive.envs.compiled_terms import COMPILED_TERMS, compiled_role
+from emdp_drive.envs.task import DrivingTask
 from emdp_drive.errors import ConfigError
 from emdp_drive.features import BUILTIN_FEATURES, EgoHistory, Follower
 from emdp_drive.games import GAMES
@@ -117,10 +118,9 @@ def test_a_class_is_found_by_what_it_is_not_by_its_base():
 
     assert registry.TERMS.name_of(type(state_log_distance())) == "LogDistance"
     assert registry.TERMS.name_of(MyDistance) is None  # so not the compiled log distance
-    from emdp_drive.envs.task import _compiled_role
 
-    assert _compiled_role(state_log_distance(), "reward") == "log"
-    assert _compiled_role(MyDistance(), "reward") is None
+    assert compiled_role(state_log_distance(), "reward") == "log"
+    assert compiled_role(MyDistance(), "reward") is None
 
 
 # -- persistence by registered name ----------------------------------------------------------

@@ -22,6 +22,7 @@ from ..errors import ConfigError
 from ..log_replay import packed_replay
 from . import _fused
 from . import reactive as _reactive
+from .compiled_terms import COMPILED_TERMS
 
 if TYPE_CHECKING:
     from .task import DrivingTask
@@ -74,7 +75,7 @@ class FusedBackend:
         self._params = np.ascontiguousarray(params, np.float64)
         T = _fused.Term
         terms = np.zeros(len(T))
-        for entry in _compiled_terms().values():
+        for entry in COMPILED_TERMS.values():
             entry.pack(roles.get(entry.role), terms)
         # the termination penalty is StitchedSim.termination_penalty, in NumPy after the step
         # (one rule for every path; it runs only for the slots that terminated)
@@ -320,9 +321,3 @@ class FusedBackend:
         task = self.task
         sim = task.sim
         _fused.fused_observe(slots, sim.responsive, sim.episode, sim.step_index, self.scene)
-
-
-def _compiled_terms() -> dict[type, Any]:
-    from .task import COMPILED_TERMS  # the table lives with the task's term plan
-
-    return COMPILED_TERMS

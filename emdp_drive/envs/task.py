@@ -10,15 +10,13 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from ..core import (
-    LogDistance,
     RewardTerm,
     StitchedSim,
     TerminationTerm,
@@ -35,16 +33,14 @@ from ..features import (
 )
 from ..log_replay import REPLAY_FIELDS, DrivingLog, packed_replay, to_demonstrations
 from ..observation import ObservationConfig, observe
-from ..registry import TERMS
 from ..road import LaneSegments
 from ..shaping import (
     CollisionTermination,
-    DivergenceTermination,
-    ProximityCost,
     ego_collides,
     state_log_distance,
 )
 from . import _fused
+from .compiled_terms import compiled_role
 from .fused_backend import FusedBackend
 from .reactive import ReactiveReplay, ReactiveSim, ReactiveState
 
@@ -71,82 +67,6 @@ def _as_logs(log: LogsArg) -> list[DrivingLog]:
 
 
 _WARNED: set[str] = set()
-
-
-def _log_distance_fits(term: LogDistance) -> bool:
-    """The compiled log distance weighs (x, y, heading, speed) with the heading wrapped."""
-    weights, angular = term.weights, term.angular
-    if (weights is not None and len(weights) != 4) or (
-        angular is not None and tuple(angular) != (False, False, True, False)
-    ):
-        return False
-    return not (angular is None and weights is not None and weights[2] != 0)
-
-
-def _pack_log(term: LogDistance | None, slots: np.ndarray) -> None:
-    T = _fused.Term
-    weights = (1.0, 1.0, 1.0, 1.0) if term is None or term.weights is None else term.weights
-    slots[[T.LOG_WX, T.LOG_WY, T.LOG_WH, T.LOG_WV]] = weights
-    slots[T.LOG_SCALE] = 0.0 if term is None else term.scale
-    slots[T.LOG_ON] = float(term is not None)
-
-
-def _pack_proximity(term: ProximityCost | None, slots: np.ndarray) -> None:
-    T = _fused.Term
-    slots[T.PROX_ON] = float(term is not None)
-    if term is not None:
-        slots[T.PROX_MIN_GAP] = term.min_gap
-        slots[T.PROX_HEADWAY] = term.time_headway
-        slots[T.PROX_MIN_LAT] = term.min_lateral_gap
-        slots[T.PROX_LAT_MARGIN] = term.lateral_margin
-        slots[T.PROX_WEIGHT] = term.weight
-
-
-def _pack_collision(term: CollisionTermination | None, slots: np.ndarray) -> None:
-    slots[_fused.Term.COLLISION_ON] = float(term is not None)
-
-
-def _pack_divergence(term: DivergenceTermination | None, slots: np.ndarray) -> None:
-    slots[_fused.Term.DIVERGENCE_ON] = float(term is not None)
-    slots[_fused.Term.DIV_MAX] = np.inf if term is None else term.max_distance
-
-
-@dataclass(frozen=True)
-class CompiledTerm:
-    """A term the compiled step computes itself.
-
-    Attributes:
-        kind: ``"reward"`` or ``"termination"``.
-        role: its name in the compiled step (``_fused.Term`` slots and code) and in ``roles``.
-        pack: writes its parameters into the ``_fused.Term`` vector (given None when the task
-            has no such term: the role is then off).
-        fits: whether an instance has the compiled form (None: every instance does).
-    """
-
-    kind: str
-    role: str
-    pack: Callable[[Any, np.ndarray], None]
-    fits: Callable[[Any], bool] | None = None
-
-
-COMPILED_TERMS: dict[str, CompiledTerm] = {
-    LogDistance.__name__: CompiledTerm("reward", "log", _pack_log, _log_distance_fits),
-    ProximityCost.__name__: CompiledTerm("reward", "proximity", _pack_proximity),
-    CollisionTermination.__name__: CompiledTerm("termination", "collision", _pack_collision),
-    DivergenceTermination.__name__: CompiledTerm("termination", "divergence", _pack_divergence),
-}
-"""The terms the compiled step computes itself, in one place: the name a built-in term class is
-registered under (:data:`emdp_drive.registry.TERMS`, whose built-in names cannot be taken) ->
-:class:`CompiledTerm`. A term is matched by its exact class (``TERMS.name_of(type(term))``), so
-a subclass, a user's term or an instance whose ``fits`` fails runs beside the compiled step, in
-NumPy on the same transition (``DrivingTask._fused_plan``)."""
-
-
-def _compiled_role(term: Any, kind: str) -> str | None:
-    entry = COMPILED_TERMS.get(TERMS.name_of(type(term)) or "")
-    if entry is None or entry.kind != kind:
-        return None
-    return entry.role if entry.fits is None or entry.fits(term) else None
 
 
 def _warn_once(message: str) -> None:
@@ -215,8 +135,8 @@ class DrivingTask:
             ended against the expert at each skipped step, ``"last"`` its last reward again,
             ``False`` nothing (see :class:`~emdp_drive.core.StitchedSim`).
         backend: ``"auto"`` (compiled when numba is installed and the kernel has a compiled
-            form; terms outside :data:`COMPILED_TERMS` then run in NumPy beside it),
-            ``"numba"`` (require it) or ``"numpy"``. Both give the same numbers; ``backend``
+            form; terms outside :data:`~emdp_drive.envs.compiled_terms.COMPILED_TERMS` then
+            run in NumPy beside it), ``"numba"`` (require it) or ``"numpy"``. Both give the same numbers; ``backend``
             on the instance says which one runs.
         features: observation features of your own (:class:`~emdp_drive.features.
             ObservationFeature`), appended after the built-in groups on either backend.
@@ -425,8 +345,8 @@ class DrivingTask:
     def _fused_plan(self) -> tuple[dict[str, Any] | None, str]:
         """(the compiled step's terms by role, "") or (None, why it cannot run).
 
-        A term the compiled step computes itself is one of :data:`COMPILED_TERMS` (its first
-        instance of each role); every other term, a user's included, is an *extra*: the compiled
+        A term the compiled step computes itself is one of
+        :data:`~emdp_drive.envs.compiled_terms.COMPILED_TERMS` (its first instance of each role); every other term, a user's included, is an *extra*: the compiled
         step runs and the extras are evaluated right after it, in NumPy, on the same transition
         (``roles["extra_rewards"]`` / ``roles["extra_terminations"]``)."""
         kind = type(self.kernel)
@@ -444,7 +364,7 @@ class DrivingTask:
             ("termination", self.sim.termination_terms),
         ):
             for term in terms:
-                role = _compiled_role(term, kind)
+                role = compiled_role(term, kind)
                 if role is not None and role not in roles:
                     roles[role] = term
                 else:
