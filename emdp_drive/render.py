@@ -361,7 +361,16 @@ class _Canvas:
         line = 0.6 / self.ppm  # lane edges about one pixel wide
         on_road = np.zeros(self.image.shape[:2], bool)
         edge = np.zeros(self.image.shape[:2], bool)
-        for k in range(start.shape[0]):  # segments, not road users
+        # only the segments whose padded box meets the frame (a city map holds thousands):
+        # the same test as _window's, over all segments at once
+        view, ppm = self.view, self.ppm
+        pad = half + line
+        c_lo = (np.minimum(a0, a1) - pad) * ppm + view.width_px / 2
+        c_hi = (np.maximum(a0, a1) + pad) * ppm + view.width_px / 2
+        r_lo = view.height_px / 2 - (np.maximum(l0, l1) + pad) * ppm
+        r_hi = view.height_px / 2 - (np.minimum(l0, l1) - pad) * ppm
+        seen = (c_hi > 0) & (c_lo < view.width_px) & (r_hi > 0) & (r_lo < view.height_px)
+        for k in np.flatnonzero(seen):  # segments, not road users
             window = self._window(
                 np.array([a0[k], a1[k]]), np.array([l0[k], l1[k]]), float(half[k]) + line
             )
