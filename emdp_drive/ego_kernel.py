@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -225,27 +225,87 @@ class InverseResult:
         return np.stack([self.acceleration, self.steering], axis=-1)
 
 
-class KinematicBicycle:
+class _EulerKernel:
+    """What the built-in kernels share: typed parameters, the :class:`~emdp_drive.core.Kernel`
+    interface and the explicit-Euler speed update ``v' = clip(v + a dt, v_min, v_max)``."""
+
+    _params_type: ClassVar[type]
+    params: Any
+
+    def __init__(self, params: Any = None) -> None:
+        kind = self._params_type
+        if params is not None and not isinstance(params, kind):
+            raise ConfigError(
+                f"{type(self).__name__}: 'params' must be {kind.__name__}, got "
+                f"{type(params).__name__}"
+            )
+        self.params = params or kind()
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.params})"
+
+    @property
+    def dt(self) -> float:
+        """Step [s]."""
+        return float(self.params.dt)
+
+    def forward(self, state: np.ndarray, action: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def step(
+        self, responsive: np.ndarray, unresponsive: Mapping[str, np.ndarray], action: np.ndarray
+    ) -> np.ndarray:
+        """The :class:`~emdp_drive.core.Kernel` interface: the ego ignores the replayed traffic."""
+        return self.forward(responsive, action)
+
+    def _begin_forward(
+        self, state: np.ndarray, action: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``state`` and ``action`` as float64, the acceleration clipped to the limits and the
+        empty ``[B, 4]`` next state."""
+        p = self.params
+        state = np.asarray(state, np.float64)
+        action = np.asarray(action, np.float64)
+        accel = np.clip(action[..., 0], -p.max_brake, p.max_accel)
+        out = np.empty(np.broadcast_shapes(state.shape, action.shape[:-1] + (4,)), np.float64)
+        return state, action, accel, out
+
+    def _new_speed(self, speed: np.ndarray, accel: np.ndarray) -> np.ndarray:
+        p = self.params
+        return np.clip(speed + accel * p.dt, p.min_speed, p.max_speed)
+
+    def _begin_inverse(
+        self, match: str, state: np.ndarray, next_state: np.ndarray, next_speed: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Check ``match``; ``state`` and ``next_state`` as float64, the raw acceleration
+        ``(v' - v) / dt`` (``next_speed`` overrides ``v'``) and that acceleration clipped."""
+        if match not in ("heading", "position"):
+            raise ConfigError(
+                f"{type(self).__name__}.inverse: 'match' must be 'heading' or 'position', got "
+                f"{match!r}"
+            )
+        p = self.params
+        state = np.asarray(state, np.float64)
+        next_state = np.asarray(next_state, np.float64)
+        target_speed = (
+            next_state[..., 3] if next_speed is None else np.asarray(next_speed, np.float64)
+        )
+        raw_accel = (target_speed - state[..., 3]) / p.dt
+        return state, next_state, raw_accel, np.clip(raw_accel, -p.max_brake, p.max_accel)
+
+
+class KinematicBicycle(_EulerKernel):
     """The batched kinematic bicycle; see the module docstring for the equations.
 
     As a :class:`emdp_drive.core.Kernel`, :meth:`step` takes *physical* actions ``[B, 2]``; use
     :meth:`scale_action` to map normalised ``[-1, 1]^2`` actions first.
     """
 
+    _params_type = BicycleParams
+    params: BicycleParams
+
     def __init__(self, params: BicycleParams | None = None) -> None:
-        if params is not None and not isinstance(params, BicycleParams):
-            raise ConfigError(
-                f"KinematicBicycle: 'params' must be BicycleParams, got {type(params).__name__}"
-            )
-        self.params = params or BicycleParams()
-
-    def __repr__(self) -> str:
-        return f"KinematicBicycle({self.params})"
-
-    @property
-    def dt(self) -> float:
-        """Step [s]."""
-        return float(self.params.dt)
+        super().__init__(params)
 
     @property
     def action_scale(self) -> tuple[float, float]:
@@ -305,26 +365,17 @@ class KinematicBicycle:
         """One step: ``state`` [B, 4] (x, y, heading, speed), physical ``action`` [B, 2] ->
         next state [B, 4] float64, heading wrapped to [-pi, pi)."""
         p = self.params
-        state = np.asarray(state, np.float64)
-        action = np.asarray(action, np.float64)
-        accel = np.clip(action[..., 0], -p.max_brake, p.max_accel)
+        state, action, accel, out = self._begin_forward(state, action)
         steer = np.clip(action[..., 1], -p.max_steer, p.max_steer)
         x, y, heading, speed = state[..., 0], state[..., 1], state[..., 2], state[..., 3]
         beta = np.arctan(p.lr / (p.lf + p.lr) * np.tan(steer))
         direction = heading + beta
-        out = np.empty(np.broadcast_shapes(state.shape, action.shape[:-1] + (4,)), np.float64)
         out[..., 0] = x + speed * np.cos(direction) * p.dt
         out[..., 1] = y + speed * np.sin(direction) * p.dt
         new_heading = heading + speed / p.lr * np.sin(beta) * p.dt
         out[..., 2] = (new_heading + np.pi) % (2 * np.pi) - np.pi
-        out[..., 3] = np.clip(speed + accel * p.dt, p.min_speed, p.max_speed)
+        out[..., 3] = self._new_speed(speed, accel)
         return out
-
-    def step(
-        self, responsive: np.ndarray, unresponsive: Mapping[str, np.ndarray], action: np.ndarray
-    ) -> np.ndarray:
-        """The :class:`~emdp_drive.core.Kernel` interface: the ego ignores the replayed traffic."""
-        return self.forward(responsive, action)
 
     # -- inverse ----------------------------------------------------------------------------------
 
@@ -355,19 +406,11 @@ class KinematicBicycle:
         flagged ``reachable = False``; the forward step of the clipped action then lands as close
         as the limits allow in the matched quantity.
         """
-        if match not in ("heading", "position"):
-            raise ConfigError(
-                f"KinematicBicycle.inverse: 'match' must be 'heading' or 'position', got {match!r}"
-            )
         p = self.params
-        state = np.asarray(state, np.float64)
-        next_state = np.asarray(next_state, np.float64)
-        speed = state[..., 3]
-        target_speed = (
-            next_state[..., 3] if next_speed is None else np.asarray(next_speed, np.float64)
+        state, next_state, raw_accel, accel = self._begin_inverse(
+            match, state, next_state, next_speed
         )
-        raw_accel = (target_speed - speed) / p.dt
-        accel = np.clip(raw_accel, -p.max_brake, p.max_accel)
+        speed = state[..., 3]
         reachable = np.abs(accel - raw_accel) < 1e-9
 
         moving = np.abs(speed) >= max(p.inverse_min_speed, 1e-9)
@@ -433,7 +476,7 @@ class UnicycleParams:
             )
 
 
-class Unicycle:
+class Unicycle(_EulerKernel):
     """A unicycle (point-mass with heading) ego, the delta-heading model of Waymax-style
     simulators: physical action (acceleration [m/s^2], yaw rate [rad/s]), explicit Euler::
 
@@ -444,19 +487,11 @@ class Unicycle:
     kernel produced: ``a = (v' - v) / dt`` and ``omega = wrap(psi' - psi) / dt``. It has no
     compiled form: a task with it runs the NumPy path (and says so)."""
 
+    _params_type = UnicycleParams
+    params: UnicycleParams
+
     def __init__(self, params: UnicycleParams | None = None) -> None:
-        if params is not None and not isinstance(params, UnicycleParams):
-            raise ConfigError(
-                f"Unicycle: 'params' must be UnicycleParams, got {type(params).__name__}"
-            )
-        self.params = params or UnicycleParams()
-
-    def __repr__(self) -> str:
-        return f"Unicycle({self.params})"
-
-    @property
-    def dt(self) -> float:
-        return float(self.params.dt)
+        super().__init__(params)
 
     @property
     def action_scale(self) -> tuple[float, float]:
@@ -475,21 +510,13 @@ class Unicycle:
 
     def forward(self, state: np.ndarray, action: np.ndarray) -> np.ndarray:
         p = self.params
-        state = np.asarray(state, np.float64)
-        action = np.asarray(action, np.float64)
-        accel = np.clip(action[..., 0], -p.max_brake, p.max_accel)
+        state, action, accel, out = self._begin_forward(state, action)
         rate = np.clip(action[..., 1], -p.max_yaw_rate, p.max_yaw_rate)
-        out = np.empty(np.broadcast_shapes(state.shape, action.shape[:-1] + (4,)), np.float64)
         out[..., 0] = state[..., 0] + state[..., 3] * np.cos(state[..., 2]) * p.dt
         out[..., 1] = state[..., 1] + state[..., 3] * np.sin(state[..., 2]) * p.dt
         out[..., 2] = (state[..., 2] + rate * p.dt + np.pi) % (2 * np.pi) - np.pi
-        out[..., 3] = np.clip(state[..., 3] + accel * p.dt, p.min_speed, p.max_speed)
+        out[..., 3] = self._new_speed(state[..., 3], accel)
         return out
-
-    def step(
-        self, responsive: np.ndarray, unresponsive: Mapping[str, np.ndarray], action: np.ndarray
-    ) -> np.ndarray:
-        return self.forward(responsive, action)
 
     def inverse(
         self,
@@ -502,17 +529,10 @@ class Unicycle:
         """``match="heading"``: the yaw rate that reaches the next heading (exact for this
         kernel's own steps); ``"position"``: the yaw rate that turns towards the next
         position, which only the step after can reach (explicit Euler)."""
-        if match not in ("heading", "position"):
-            raise ConfigError(
-                f"Unicycle.inverse: 'match' must be 'heading' or 'position', got {match!r}"
-            )
         p = self.params
-        state = np.asarray(state, np.float64)
-        next_state = np.asarray(next_state, np.float64)
-        target_speed = (
-            next_state[..., 3] if next_speed is None else np.asarray(next_speed, np.float64)
+        state, next_state, raw_accel, accel = self._begin_inverse(
+            match, state, next_state, next_speed
         )
-        raw_accel = (target_speed - state[..., 3]) / p.dt
         if match == "heading":
             turn = next_state[..., 2] - state[..., 2]
         else:
@@ -521,7 +541,6 @@ class Unicycle:
                 - state[..., 2]
             )
         raw_rate = ((turn + np.pi) % (2 * np.pi) - np.pi) / p.dt
-        accel = np.clip(raw_accel, -p.max_brake, p.max_accel)
         rate = np.clip(raw_rate, -p.max_yaw_rate, p.max_yaw_rate)
         reachable = (np.abs(accel - raw_accel) < 1e-9) & (np.abs(rate - raw_rate) < 1e-9)
         return InverseResult(acceleration=accel, steering=rate, reachable=reachable)
