@@ -47,10 +47,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..errors import ConfigError
 from . import _paint
 from ._paint import fill_sized, paint_digits
-from .base import GamePort, GameRecording
+from .base import GamePort, GameRecording, PlayTape, map_demo_actions, play_sizes
 from .render import DIGIT_FONT, Canvas
 
 __all__ = [
@@ -89,8 +88,7 @@ _SIDE_DIRECTION = np.array([0, 0, 0, 0, 0, 0, 0, 0, -1, 1], np.float64)
 
 def demo_to_shooter(demo_action: np.ndarray) -> np.ndarray:
     """Demonstrator indices (any shape) -> agent indices; the padding -1 stays -1."""
-    demo_action = np.asarray(demo_action, np.int64)
-    return np.where(demo_action >= 0, SHOOTER_DEMO_TO_AGENT[np.maximum(demo_action, 0)], -1)
+    return map_demo_actions(SHOOTER_DEMO_TO_AGENT, demo_action)
 
 
 CANNON_Y, CANNON_HW, CANNON_HH = 72, 4, 2
@@ -625,14 +623,11 @@ class Assault(GamePort):
     def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
         """NOOP, FIRE, RIGHT (2 px), LEFT (2 px), RIGHTFIRE, LEFTFIRE -> noop, shoot, right_2,
         left_2, shoot_right, shoot_left (-1 stays -1)."""
-        demo_action = np.asarray(demo_action, np.int64)
-        return np.where(demo_action >= 0, ASSAULT_DEMO_TO_AGENT[np.maximum(demo_action, 0)], -1)
+        return map_demo_actions(ASSAULT_DEMO_TO_AGENT, demo_action)
 
     def play(self, num_games: int, max_len: int, seed: int) -> GameRecording:
         """The scripted player against the mothership's ships until its lives run out."""
-        if int(num_games) < 1 or int(max_len) < 2:
-            raise ConfigError("Assault.play: need num_games >= 1 and max_len >= 2")
-        batch, max_len = int(num_games), int(max_len)
+        batch, max_len = play_sizes("Assault", num_games, max_len)
         rng = np.random.default_rng(seed)
         style = _Style(
             aim=rng.uniform(1.0, 4.0, batch),
@@ -653,21 +648,13 @@ class Assault(GamePort):
         enemy_shots = np.zeros((batch, NUM_ENEMY_SHOTS, 3))
         spawn_timer = rng.integers(1, 10, batch)
 
-        record = {
-            "responsive": np.zeros((batch, max_len, player.shape[1])),
-            "mothership": np.zeros((batch, max_len, 2)),
-            "enemies": np.zeros((batch, max_len, NUM_ENEMIES, 4)),
-            "enemy_shots": np.zeros((batch, max_len, NUM_ENEMY_SHOTS, 3)),
-        }
-        demo_actions = np.full((batch, max_len - 1), -1, np.int64)
-        lengths = np.full(batch, max_len, np.int64)
-        running = np.ones(batch, bool)
-
-        def write(t: int) -> None:
-            for key, value in zip(record, (player, mothership, enemies, enemy_shots), strict=True):
-                record[key][:, t] = value
-
-        write(0)
+        tape = PlayTape(
+            max_len,
+            responsive=player,
+            mothership=mothership,
+            enemies=enemies,
+            enemy_shots=enemy_shots,
+        )
         for t in range(max_len - 1):
             demo = _policy(player, enemies, enemy_shots, mothership, style, rng)
             next_player, struck, on_cannon, touched = _player_step(
@@ -683,31 +670,13 @@ class Assault(GamePort):
                 next_player[:, X],
                 rng,
             )
-            keep = running[:, None]
-            player = np.where(keep, next_player, player)
-            mothership = np.where(keep, nxt[0], mothership)
-            enemies = np.where(keep[..., None], nxt[1], enemies)
-            enemy_shots = np.where(keep[..., None], nxt[2], enemy_shots)
-            spawn_timer = np.where(running, nxt[3], spawn_timer)
-            demo_actions[running, t] = demo[running]
-            write(t + 1)
-            ended = running & (player[:, LIVES_LEFT] <= 0)
-            lengths[ended] = t + 2
-            running &= ~ended
-            if not running.any():
-                for key, value in zip(
-                    record, (player, mothership, enemies, enemy_shots), strict=True
-                ):
-                    record[key][:, t + 2 :] = value[:, None]
+            player, mothership = tape.hold(next_player, player), tape.hold(nxt[0], mothership)
+            enemies, enemy_shots = tape.hold(nxt[1], enemies), tape.hold(nxt[2], enemy_shots)
+            spawn_timer = tape.hold(nxt[3], spawn_timer)
+            ended = player[:, LIVES_LEFT] <= 0
+            if tape.step(t, demo, ended, player, mothership, enemies, enemy_shots):
                 break
-        return GameRecording(
-            game=self.name,
-            responsive=record.pop("responsive"),
-            unresponsive=record,
-            lengths=lengths,
-            demo_actions=demo_actions,
-            seed=int(seed),
-        )
+        return tape.recording(self.name, seed)
 
     def draw(
         self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]

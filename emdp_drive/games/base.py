@@ -33,6 +33,9 @@ __all__ = [
     "GameKernel",
     "GamePort",
     "GameRecording",
+    "PlayTape",
+    "map_demo_actions",
+    "play_sizes",
 ]
 
 FRAME_SIZE = 80
@@ -224,6 +227,85 @@ class GameRecording:
                     f"{name}: corrupt game recording ({type(exc).__name__}: {exc}); re-record it"
                 ) from None
         return recording
+
+
+def play_sizes(port: str, num_games: int, max_len: int) -> tuple[int, int]:
+    """``(num_games, max_len)`` as ints for ``port``'s :meth:`GamePort.play`; :class:`ConfigError`
+    unless there is a game of at least two steps."""
+    if int(num_games) < 1 or int(max_len) < 2:
+        raise ConfigError(f"{port}.play: need num_games >= 1 and max_len >= 2")
+    return int(num_games), int(max_len)
+
+
+def map_demo_actions(table: np.ndarray, demo_action: np.ndarray) -> np.ndarray:
+    """``table[demo_action]`` (int64, same shape) where ``demo_action`` >= 0; the padding -1
+    stays -1."""
+    demo_action = np.asarray(demo_action, np.int64)
+    return np.where(demo_action >= 0, table[np.maximum(demo_action, 0)], -1)
+
+
+class PlayTape:
+    """The padded arrays a scripted :meth:`GamePort.play` loop fills, one step at a time.
+
+    ``PlayTape(max_len, responsive=p1, ball=ball, ...)`` allocates one ``[E, T, ...]`` array
+    per object (shape and dtype of its start value ``[E, ...]``) and writes the start at step
+    0. Games that are over hold their last state: :meth:`hold` keeps it, and the steps after
+    the last one written repeat it.
+
+    Attributes:
+        arrays: name -> ``[E, T, ...]`` the recorded objects, in the order given.
+        demo_actions: ``[E, T-1]`` int64 the demonstrator's actions, -1 once a game is over.
+        lengths: ``[E]`` int64 valid steps per game (T until a game ends).
+        running: ``[E]`` bool, the games not over yet.
+        written: the last step written.
+    """
+
+    def __init__(self, max_len: int, **start: np.ndarray) -> None:
+        batch = len(next(iter(start.values())))
+        self.arrays = {
+            name: np.zeros((batch, max_len) + np.shape(value)[1:], np.asarray(value).dtype)
+            for name, value in start.items()
+        }
+        self.demo_actions = np.full((batch, max_len - 1), -1, np.int64)
+        self.lengths = np.full(batch, max_len, np.int64)
+        self.running = np.ones(batch, bool)
+        self.written = 0
+        for name, value in start.items():
+            self.arrays[name][:, 0] = value
+
+    def hold(self, new: np.ndarray, old: np.ndarray | bool) -> np.ndarray:
+        """``new`` ``[E, ...]`` for the running games, ``old`` (their last state) for the rest."""
+        return np.where(self.running.reshape((-1,) + (1,) * (np.ndim(new) - 1)), new, old)
+
+    def step(self, t: int, actions: np.ndarray, ended: np.ndarray, *values: np.ndarray) -> bool:
+        """Record the step t -> t+1: the running games' demonstrator ``actions`` [E], ``ended``
+        [E] bool, the games this step ended (their length is t+2; games already over are
+        ignored), and the objects after it, in the order the tape was made with (written at
+        t+1). Returns True when no game runs any more (a loop may stop: :meth:`recording`
+        repeats the last state)."""
+        self.demo_actions[self.running, t] = np.asarray(actions)[self.running]
+        for array, value in zip(self.arrays.values(), values, strict=True):
+            array[:, t + 1] = value
+        self.written = t + 1
+        ended = self.running & ended
+        self.lengths[ended] = t + 2
+        self.running &= ~ended
+        return not self.running.any()
+
+    def recording(self, game: str, seed: int, responsive: str = "responsive") -> GameRecording:
+        """The :class:`GameRecording`: player 1 is the object named ``responsive``, every other
+        object is replayed."""
+        for array in self.arrays.values():  # the steps after the last one written
+            array[:, self.written + 1 :] = array[:, self.written, None]
+        unresponsive = {name: a for name, a in self.arrays.items() if name != responsive}
+        return GameRecording(
+            game=game,
+            responsive=self.arrays[responsive],
+            unresponsive=unresponsive,
+            lengths=self.lengths,
+            demo_actions=self.demo_actions,
+            seed=int(seed),
+        )
 
 
 class GameKernel:

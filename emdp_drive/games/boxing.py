@@ -31,10 +31,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..errors import ConfigError
 from . import _paint
 from ._paint import fill_sized, paint_digits
-from .base import FRAME_SIZE, GamePort, GameRecording
+from .base import FRAME_SIZE, GamePort, GameRecording, PlayTape, map_demo_actions, play_sizes
 from .render import DIGIT_FONT, Canvas
 
 __all__ = ["Boxing", "PunchedCost", "SpacingCost"]
@@ -293,14 +292,11 @@ class Boxing(GamePort):
     def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
         """NOOP, UP, RIGHT, LEFT, DOWN, UPFIRE (upper arm), DOWNFIRE (lower arm) -> agent index;
         the padding -1 stays -1."""
-        demo_action = np.asarray(demo_action, np.int64)
-        return np.where(demo_action >= 0, _DEMO_TO_AGENT[np.maximum(demo_action, 0)], -1)
+        return map_demo_actions(_DEMO_TO_AGENT, demo_action)
 
     def play(self, num_games: int, max_len: int, seed: int) -> GameRecording:
         """Both boxers scripted with different styles; boxer 2 keeps a longer gap."""
-        if int(num_games) < 1 or int(max_len) < 2:
-            raise ConfigError("Boxing.play: need num_games >= 1 and max_len >= 2")
-        batch, max_len = int(num_games), int(max_len)
+        batch, max_len = play_sizes("Boxing", num_games, max_len)
         rng = np.random.default_rng(seed)
         style1 = _draw_style(rng, batch, 7.0, 11.0)
         style2 = _draw_style(rng, batch, 9.0, 14.0)
@@ -311,35 +307,17 @@ class Boxing(GamePort):
         p2[:, X] = rng.integers(RING - 20, RING - 8, batch)
         p2[:, Y] = rng.integers(12, RING - 12, batch)
 
-        responsive = np.zeros((batch, max_len, 7))
-        opponent = np.zeros((batch, max_len, 7))
-        demo_actions = np.full((batch, max_len - 1), -1, np.int64)
-        lengths = np.full(batch, max_len, np.int64)
-        responsive[:, 0], opponent[:, 0] = p1, p2
-        running = np.ones(batch, bool)
+        tape = PlayTape(max_len, responsive=p1, opponent=p2)
         for t in range(max_len - 1):
             action1 = _policy(p1, p2, style1, rng)
             action2 = _policy(p2, p1, style2, rng)
             next_p1 = self.step_responsive(p1, {"opponent": p2}, action1)
             next_p2 = _boxer_step(p2, p1, next_p1, action2)
-            p1 = np.where(running[:, None], next_p1, p1)
-            p2 = np.where(running[:, None], next_p2, p2)
-            demo_actions[running, t] = _AGENT_TO_DEMO[action1[running]]
-            responsive[:, t + 1], opponent[:, t + 1] = p1, p2
-            ended = running & ((p1[:, SCORE] >= KNOCKOUT) | (p2[:, SCORE] >= KNOCKOUT))
-            lengths[ended] = t + 2
-            running &= ~ended
-            if not running.any():
-                responsive[:, t + 2 :], opponent[:, t + 2 :] = p1[:, None], p2[:, None]
+            p1, p2 = tape.hold(next_p1, p1), tape.hold(next_p2, p2)
+            ended = (p1[:, SCORE] >= KNOCKOUT) | (p2[:, SCORE] >= KNOCKOUT)
+            if tape.step(t, _AGENT_TO_DEMO[action1], ended, p1, p2):
                 break
-        return GameRecording(
-            game=self.name,
-            responsive=responsive,
-            unresponsive={"opponent": opponent},
-            lengths=lengths,
-            demo_actions=demo_actions,
-            seed=int(seed),
-        )
+        return tape.recording(self.name, seed)
 
     def draw(
         self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]

@@ -33,7 +33,7 @@ from .. import core
 from ..errors import ConfigError
 from . import _paint
 from ._paint import fill_sized, paint_digits
-from .base import GamePort, GameRecording, balls_met
+from .base import GamePort, GameRecording, PlayTape, balls_met, play_sizes
 from .render import DIGIT_FONT, Canvas
 
 __all__ = ["Breakout", "MissedBall", "ball_step", "racket_step"]
@@ -239,10 +239,8 @@ class Breakout(GamePort):
         landing point (mirrored off the side walls) once it falls below a reaction height,
         aims off-centre to angle the ball, and lapses now and then (a random action).
         """
-        if num_games < 1 or max_len < 2:
-            raise ConfigError("Breakout.play: need num_games >= 1 and max_len >= 2")
+        batch, max_len = play_sizes("Breakout", num_games, max_len)
         rng = np.random.default_rng(seed)
-        batch = num_games
         aim = rng.uniform(-3.0, 3.0, batch)
         dead = rng.uniform(1.0, 3.0, batch)
         lapse = rng.uniform(0.02, 0.1, batch)
@@ -259,20 +257,16 @@ class Breakout(GamePort):
         lives = np.full(batch, LIVES, np.int64)
         racket_hit = np.zeros(batch, bool)
 
-        out_racket = np.zeros((batch, max_len, 2))
-        out_ball = np.zeros((batch, max_len, 5))
-        out_bricks = np.zeros((batch, max_len, ROWS, COLS), bool)
-        out_score = np.zeros((batch, max_len), np.int64)
-        out_lives = np.zeros((batch, max_len), np.int64)
-        out_hit = np.zeros((batch, max_len), bool)
-        actions = np.full((batch, max_len - 1), -1, np.int64)
-        lengths = np.full(batch, max_len, np.int64)
-        running = np.ones(batch, bool)
-        for t in range(max_len):
-            out_racket[:, t], out_ball[:, t], out_bricks[:, t] = racket, ball, bricks
-            out_score[:, t], out_lives[:, t], out_hit[:, t] = score, lives, racket_hit
-            if t == max_len - 1:
-                break
+        tape = PlayTape(
+            max_len,
+            responsive=racket,
+            ball=ball,
+            bricks=bricks,
+            score=score,
+            lives=lives,
+            racket_hit=racket_hit,
+        )
+        for t in range(max_len - 1):
             in_play = ball[:, 4] > 0
             falling = ball[:, 3] > 0
             steps = np.maximum(RACKET_Y - BALL - ball[:, 1], 0.0) / np.maximum(ball[:, 3], 1e-6)
@@ -309,31 +303,12 @@ class Breakout(GamePort):
             new_bricks = np.where(cleared[:, None, None], full_wall, new_bricks)
             new_lives = lives - lost
 
-            keep = ~running
-            actions[:, t] = np.where(running, act, -1)
-            racket = np.where(keep[:, None], racket, new_racket)
-            ball = np.where(keep[:, None], ball, new_ball)
-            bricks = np.where(keep[:, None, None], bricks, new_bricks)
-            score = np.where(keep, score, score + points)
-            lives = np.where(keep, lives, new_lives)
-            racket_hit &= running
-            over = running & (lives <= 0)
-            lengths = np.where(over, t + 2, lengths)
-            running &= ~over
-        return GameRecording(
-            game=self.name,
-            responsive=out_racket,
-            unresponsive={
-                "ball": out_ball,
-                "bricks": out_bricks,
-                "score": out_score,
-                "lives": out_lives,
-                "racket_hit": out_hit,
-            },
-            lengths=lengths,
-            demo_actions=actions,
-            seed=seed,
-        )
+            racket, ball = tape.hold(new_racket, racket), tape.hold(new_ball, ball)
+            bricks, lives = tape.hold(new_bricks, bricks), tape.hold(new_lives, lives)
+            score = tape.hold(score + points, score)
+            racket_hit &= tape.running
+            tape.step(t, act, lives <= 0, racket, ball, bricks, score, lives, racket_hit)
+        return tape.recording(self.name, seed)
 
     # -- observations --------------------------------------------------------------------------
 

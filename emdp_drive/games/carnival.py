@@ -33,7 +33,6 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..errors import ConfigError
 from . import _paint
 from ._paint import fill_sized, paint_digits
 from .assault import (
@@ -47,7 +46,7 @@ from .assault import (
     fill_boxes,
     paint_turret,
 )
-from .base import GamePort, GameRecording
+from .base import GamePort, GameRecording, PlayTape, play_sizes
 from .render import DIGIT_FONT, Canvas
 
 __all__ = ["BulletsEaten", "Carnival"]
@@ -446,9 +445,7 @@ class Carnival(GamePort):
 
     def play(self, num_games: int, max_len: int, seed: int) -> GameRecording:
         """The scripted gun shoots the gallery until its bullets run out (or ``max_len``)."""
-        if int(num_games) < 1 or int(max_len) < 2:
-            raise ConfigError("Carnival.play: need num_games >= 1 and max_len >= 2")
-        batch, max_len = int(num_games), int(max_len)
+        batch, max_len = play_sizes("Carnival", num_games, max_len)
         rng = np.random.default_rng(seed)
         style = _Style(
             lead=rng.uniform(0.0, 1.0, batch),
@@ -465,21 +462,7 @@ class Carnival(GamePort):
         targets = np.ones((batch, NUM_ROWS, SLOTS), bool)
         divers = np.zeros((batch, NUM_DIVERS, 3))
 
-        record = {
-            "responsive": np.zeros((batch, max_len, player.shape[1])),
-            "row_phase": np.zeros((batch, max_len, NUM_ROWS)),
-            "targets": np.zeros((batch, max_len, NUM_ROWS, SLOTS), bool),
-            "divers": np.zeros((batch, max_len, NUM_DIVERS, 3)),
-        }
-        demo_actions = np.full((batch, max_len - 1), -1, np.int64)
-        lengths = np.full(batch, max_len, np.int64)
-        running = np.ones(batch, bool)
-
-        def write(t: int) -> None:
-            for key, value in zip(record, (player, phase, targets, divers), strict=True):
-                record[key][:, t] = value
-
-        write(0)
+        tape = PlayTape(max_len, responsive=player, row_phase=phase, targets=targets, divers=divers)
         for t in range(max_len - 1):
             demo = _policy(player, phase, targets, divers, style, rng)
             nxt_player, struck, struck_divers, eaten = _player_step(
@@ -488,28 +471,12 @@ class Carnival(GamePort):
             nxt = _gallery_step(
                 phase, targets, divers, struck, struck_divers, eaten, nxt_player[:, X], rng
             )
-            keep = running[:, None]
-            player = np.where(keep, nxt_player, player)
-            phase = np.where(keep, nxt[0], phase)
-            targets = np.where(keep[..., None], nxt[1], targets)
-            divers = np.where(keep[..., None], nxt[2], divers)
-            demo_actions[running, t] = demo[running]
-            write(t + 1)
-            ended = running & (player[:, AMMO_LEFT] <= 0) & (player[:, BULLET_ON] < 0.5)
-            lengths[ended] = t + 2
-            running &= ~ended
-            if not running.any():
-                for key, value in zip(record, (player, phase, targets, divers), strict=True):
-                    record[key][:, t + 2 :] = value[:, None]
+            player, phase = tape.hold(nxt_player, player), tape.hold(nxt[0], phase)
+            targets, divers = tape.hold(nxt[1], targets), tape.hold(nxt[2], divers)
+            ended = (player[:, AMMO_LEFT] <= 0) & (player[:, BULLET_ON] < 0.5)
+            if tape.step(t, demo, ended, player, phase, targets, divers):
                 break
-        return GameRecording(
-            game=self.name,
-            responsive=record.pop("responsive"),
-            unresponsive=record,
-            lengths=lengths,
-            demo_actions=demo_actions,
-            seed=int(seed),
-        )
+        return tape.recording(self.name, seed)
 
     def draw(
         self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]

@@ -33,7 +33,7 @@ from .. import core
 from ..errors import ConfigError
 from . import _paint
 from ._paint import fill_sized, paint_digits
-from .base import GamePort, GameRecording, balls_met
+from .base import GamePort, GameRecording, PlayTape, balls_met, play_sizes
 from .render import DIGIT_FONT, Canvas
 
 __all__ = ["MissedBall", "Pong", "ball_step", "paddle_step"]
@@ -239,10 +239,8 @@ class Pong(GamePort):
         chases the ball's current height with a bias redrawn at every hit. Both have a dead
         zone and occasional lapses (a random action).
         """
-        if num_games < 1 or max_len < 2:
-            raise ConfigError("Pong.play: need num_games >= 1 and max_len >= 2")
+        batch, max_len = play_sizes("Pong", num_games, max_len)
         rng = np.random.default_rng(seed)
-        batch = num_games
         aim = rng.uniform(-6.0, 6.0, batch)
         home = rng.uniform(0.3, 0.9, batch)
         dead1 = rng.uniform(1.5, 5.0, batch)
@@ -261,19 +259,10 @@ class Pong(GamePort):
         error1 = rng.normal(0.0, 1.0, batch) * error_scale1
         p1_hit = np.zeros(batch, bool)
 
-        out_p1 = np.zeros((batch, max_len, 2))
-        out_p2 = np.zeros((batch, max_len, 2))
-        out_ball = np.zeros((batch, max_len, 4))
-        out_score = np.zeros((batch, max_len, 2), np.int64)
-        out_hit = np.zeros((batch, max_len), bool)
-        actions = np.zeros((batch, max_len - 1), np.int64)
-        lengths = np.full(batch, max_len, np.int64)
-        running = np.ones(batch, bool)
-        for t in range(max_len):
-            out_p1[:, t], out_p2[:, t], out_ball[:, t] = paddle1, paddle2, ball
-            out_score[:, t], out_hit[:, t] = score, p1_hit
-            if t == max_len - 1:
-                break
+        tape = PlayTape(
+            max_len, responsive=paddle1, paddle2=paddle2, ball=ball, score=score, p1_hit=p1_hit
+        )
+        for t in range(max_len - 1):
             ball_centre = ball[:, 1] + BALL / 2
             steps_to_p1 = np.maximum(P1_X - BALL - ball[:, 0], 0.0) / np.maximum(ball[:, 2], 1e-6)
             predicted = _fold(ball[:, 1] + ball[:, 3] * steps_to_p1) + BALL / 2
@@ -299,32 +288,15 @@ class Pong(GamePort):
             rally = p2_hit | p1_hit | serve
             bias2 = np.where(rally, rng.normal(0.0, 1.0, batch) * bias_scale2, bias2)
             error1 = np.where(rally, rng.normal(0.0, 1.0, batch) * error_scale1, error1)
-            score = score + np.stack([scorer == 1, scorer == 2], axis=1)
+            new_score = score + np.stack([scorer == 1, scorer == 2], axis=1)
 
             # finished games keep their last state (finite padding)
-            keep = ~running
-            actions[:, t] = np.where(running, act1, -1)
-            paddle1 = np.where(keep[:, None], paddle1, new_paddle1)
-            paddle2 = np.where(keep[:, None], paddle2, new_paddle2)
-            ball = np.where(keep[:, None], ball, new_ball)
-            score = np.where(keep[:, None], out_score[:, t], score)
-            p1_hit = np.where(keep, False, p1_hit)
-            won = running & (score.max(axis=1) >= WINNING_SCORE)
-            lengths = np.where(won, t + 2, lengths)
-            running &= ~won
-        return GameRecording(
-            game=self.name,
-            responsive=out_p1,
-            unresponsive={
-                "paddle2": out_p2,
-                "ball": out_ball,
-                "score": out_score,
-                "p1_hit": out_hit,
-            },
-            lengths=lengths,
-            demo_actions=actions,
-            seed=seed,
-        )
+            paddle1, paddle2 = tape.hold(new_paddle1, paddle1), tape.hold(new_paddle2, paddle2)
+            ball, score = tape.hold(new_ball, ball), tape.hold(new_score, score)
+            p1_hit = tape.hold(p1_hit, False)
+            won = score.max(axis=1) >= WINNING_SCORE
+            tape.step(t, act1, won, paddle1, paddle2, ball, score, p1_hit)
+        return tape.recording(self.name, seed)
 
     @staticmethod
     def _serve(rng: np.random.Generator, batch: int, direction: np.ndarray) -> np.ndarray:

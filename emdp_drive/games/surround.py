@@ -34,7 +34,7 @@ from .. import core
 from ..errors import ConfigError
 from . import _paint
 from ._paint import fill_sized
-from .base import FRAME_SIZE, GamePort, GameRecording
+from .base import FRAME_SIZE, GamePort, GameRecording, PlayTape, play_sizes
 from .render import Canvas
 
 __all__ = ["GRID_H", "GRID_W", "SnakeCrash", "Surround"]
@@ -510,9 +510,7 @@ class Surround(GamePort):
 
     def play(self, num_games: int, max_len: int, seed: int) -> GameRecording:
         """Both snakes scripted; player 1 hunts player 2's head, player 2 mostly seeks space."""
-        if int(num_games) < 1 or int(max_len) < 2:
-            raise ConfigError("Surround.play: need num_games >= 1 and max_len >= 2")
-        batch, max_len = int(num_games), int(max_len)
+        batch, max_len = play_sizes("Surround", num_games, max_len)
         rng = np.random.default_rng(seed)
         style1 = _draw_style(rng, batch, 0.2, 1.0)
         style2 = _draw_style(rng, batch, -0.4, 0.3)
@@ -531,14 +529,8 @@ class Surround(GamePort):
         trail1[rows, p1[:, HEAD_Y].astype(int), p1[:, HEAD_X].astype(int)] = True
         trail2[rows, p2[:, HEAD_Y].astype(int), p2[:, HEAD_X].astype(int)] = True
 
-        responsive = np.zeros((batch, max_len, TRAIL + NUM_CELLS))
-        opponent = np.zeros((batch, max_len, 5))
-        opponent_trail = np.zeros((batch, max_len, GRID_H, GRID_W), bool)
-        demo_actions = np.full((batch, max_len - 1), -1, np.int64)
-        lengths = np.full(batch, max_len, np.int64)
         state = np.concatenate([p1, trail1.reshape(batch, -1)], axis=1)
-        responsive[:, 0], opponent[:, 0], opponent_trail[:, 0] = state, p2, trail2
-        running = np.ones(batch, bool)
+        tape = PlayTape(max_len, responsive=state, opponent=p2, opponent_trail=trail2)
         for t in range(max_len - 1):
             action1 = _policy(state[:, :TRAIL], trail1 | trail2, p2[:, :2], style1, rng)
             replay = {"opponent": p2, "opponent_trail": trail2}
@@ -548,29 +540,12 @@ class Surround(GamePort):
             action2 = _policy(p2, blocked2, next_state[:, :2], style2, rng)
             next_p2, next_trail2 = _advance(p2, trail2, blocked2, action2)
             # finished games hold their last state (the padding)
-            keep = running[:, None]
-            state = np.where(keep, next_state, state)
-            p2 = np.where(keep, next_p2, p2)
-            trail1 = np.where(keep[:, :, None], next_trail1, trail1)
-            trail2 = np.where(keep[:, :, None], next_trail2, trail2)
-            demo_actions[running, t] = action1[running]
-            responsive[:, t + 1], opponent[:, t + 1], opponent_trail[:, t + 1] = state, p2, trail2
-            ended = running & ((state[:, ALIVE] < 0.5) | (p2[:, ALIVE] < 0.5))
-            lengths[ended] = t + 2
-            running &= ~ended
-            if not running.any():
-                responsive[:, t + 2 :] = state[:, None]
-                opponent[:, t + 2 :] = p2[:, None]
-                opponent_trail[:, t + 2 :] = trail2[:, None]
+            state, p2 = tape.hold(next_state, state), tape.hold(next_p2, p2)
+            trail1, trail2 = tape.hold(next_trail1, trail1), tape.hold(next_trail2, trail2)
+            ended = (state[:, ALIVE] < 0.5) | (p2[:, ALIVE] < 0.5)
+            if tape.step(t, action1, ended, state, p2, trail2):
                 break
-        return GameRecording(
-            game=self.name,
-            responsive=responsive,
-            unresponsive={"opponent": opponent, "opponent_trail": opponent_trail},
-            lengths=lengths,
-            demo_actions=demo_actions,
-            seed=int(seed),
-        )
+        return tape.recording(self.name, seed)
 
     # -- observation ---------------------------------------------------------------------------
 

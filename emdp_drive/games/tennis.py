@@ -40,7 +40,7 @@ from .. import core
 from ..errors import ConfigError
 from . import _paint
 from ._paint import fill_sized, paint_digits
-from .base import GamePort, GameRecording
+from .base import GamePort, GameRecording, map_demo_actions, play_sizes
 from .render import DIGIT_FONT, Canvas
 
 __all__ = ["MissedReturn", "Tennis", "ball_flight", "count_point", "in_reach", "player_step"]
@@ -245,7 +245,7 @@ class Tennis(GamePort):
                 "Tennis.demo_to_agent: demonstrator actions are 0..4 (FIRE, UP, RIGHT, LEFT, DOWN)"
                 " or -1 (padding)"
             )
-        return np.where(demo_action >= 0, DEMO_TO_AGENT[np.maximum(demo_action, 0)], -1)
+        return map_demo_actions(DEMO_TO_AGENT, demo_action)
 
     def termination_terms(self) -> list:
         return [MissedReturn()] if self.terminate_on_miss else []
@@ -308,10 +308,8 @@ class Tennis(GamePort):
         """``num_games`` matches between two scripted players with seeded styles: each returns
         to a home spot, runs to where the ball will cross its depth (with a forehand offset),
         swings when it is close, and aims with its own spread, depth and pace."""
-        if num_games < 1 or max_len < 2:
-            raise ConfigError("Tennis.play: need num_games >= 1 and max_len >= 2")
+        batch, max_len = play_sizes("Tennis", num_games, max_len)
         rng = np.random.default_rng(seed)
-        batch = num_games
         style1 = self._styles(rng, batch, near=True)
         style2 = self._styles(rng, batch, near=False)
         spread = rng.uniform(0.7, 1.3, (2, batch))  # of the court's half width
