@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -123,6 +123,39 @@ def check_values(
         )
 
 
+def check_rows(
+    values: Mapping[str, np.ndarray],
+    lines: np.ndarray,
+    bounds: Mapping[str, float],
+    *,
+    source: str,
+    fix: str,
+    optional: Collection[str] = (),
+    positive: Sequence[str] = (),
+    unit: str = "m",
+) -> None:
+    """:func:`check_values` of each column ``values[name]`` of a table read with file lines
+    ``lines`` [R] against ``±bounds[name]`` (NaN allowed in the ``optional`` columns), in the
+    order of ``bounds``; then the ``positive`` columns (box sizes) must be > 0 [``unit``]."""
+    for name, limit in bounds.items():
+        check_values(
+            values[name],
+            ~np.isnan(values[name]) if name in optional else None,
+            limit=limit,
+            source=source,
+            field=name,
+            locate=lambda i: f"line {int(lines[i])}",
+            fix=f"fix the value or drop the row; {fix}",
+        )
+    for name in positive:
+        bad = values[name] <= 0
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise LogFormatError(
+                f"{where(source, name, int(lines[i]))}{name}={values[name][i]} must be > 0 {unit}"
+            )
+
+
 def unique_ids(ids: Sequence[str], source: str, field: str) -> None:
     """Raise :class:`LogFormatError` when a track id repeats."""
     seen: set[str] = set()
@@ -168,6 +201,37 @@ def grid_steps(
             "the limit)"
         )
     return step, t0
+
+
+def track_columns(track: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """The column [R] int64 of each record's integer ``track`` [R], columns numbered in order of
+    first appearance, and the ids (the track numbers as text) by column."""
+    unique, first, column = np.unique(track, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    return rank[column], [str(int(v)) for v in unique[order]]
+
+
+def frame_grid(
+    source: str,
+    step: np.ndarray,
+    num_columns: int,
+    limits: Limits,
+    *,
+    frame_field: str,
+    grid_field: str,
+) -> tuple[int, int]:
+    """``(T, N)`` of a frame-numbered table with steps ``step`` [R] and ``num_columns`` tracks:
+    at least two frames, within ``limits`` (a too large grid names the ``frames=`` window)."""
+    shape = (int(step.max()) + 1, int(num_columns))
+    if shape[0] < 2:
+        raise LogFormatError(f"{where(source, frame_field)}only one frame; a log needs two")
+    try:
+        limits.check_grid(source, *shape, records=int(step.size), field=grid_field)
+    except LogFormatError as exc:
+        raise LogFormatError(f"{exc}; or read a window with frames=(first, stop)") from None
+    return shape
 
 
 def duplicates(step: np.ndarray, column: np.ndarray, num_columns: int) -> np.ndarray:

@@ -54,7 +54,7 @@ from ._dataset import (
     SIZE_LIMIT,
     SPEED_LIMIT,
     agent_kind,
-    check_values,
+    check_rows,
     duplicates,
     grid_steps,
     read_csv_columns,
@@ -148,24 +148,15 @@ def _columns(path: Path, limits: Limits) -> tuple[dict[str, np.ndarray], np.ndar
     limits = {"x": COORDINATE_LIMIT, "y": COORDINATE_LIMIT, "vx": SPEED_LIMIT, "vy": SPEED_LIMIT}
     limits.update(timestamp_ms=1e15, psi_rad=1e6, length=SIZE_LIMIT, width=SIZE_LIMIT)
     limits.update(case_id=1e12, frame_id=1e12)
-    for name, limit in limits.items():
-        present = ~np.isnan(values[name]) if name in _OPTIONAL else None
-        check_values(
-            values[name],
-            present,
-            limit=limit,
-            source=source,
-            field=name,
-            locate=lambda i: f"line {int(lines[i])}",
-            fix=f"fix the value or drop the row; {_FIX}",
-        )
-    for name in ("length", "width"):
-        bad = values[name] <= 0
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise LogFormatError(
-                f"{where(source, name, int(lines[i]))}{name}={values[name][i]} must be > 0 m"
-            )
+    check_rows(
+        values,
+        lines,
+        limits,
+        source=source,
+        fix=_FIX,
+        optional=_OPTIONAL,
+        positive=("length", "width"),
+    )
     empty = values["track_id"] == ""
     if empty.any():
         raise LogFormatError(

@@ -63,10 +63,12 @@ from ._dataset import (
     SIZE_LIMIT,
     SPEED_LIMIT,
     agent_kind,
-    check_values,
+    check_rows,
     duplicates,
+    frame_grid,
     lanes_to_road,
     read_csv_columns,
+    track_columns,
 )
 from ._stream import scatter
 
@@ -163,29 +165,19 @@ def read_levelx(
         tracks, numeric=numeric, fix=_FIX, what="levelX tracks", limits=limits
     )
 
-    def line(i: int) -> str:
-        return f"line {int(lines[i])}"
-
     bounds = {name: COORDINATE_LIMIT for name in numeric}
     bounds.update(xvelocity=SPEED_LIMIT, yvelocity=SPEED_LIMIT, heading=1e6, length=SIZE_LIMIT)
     bounds.update(width=SIZE_LIMIT, height=SIZE_LIMIT, frame=1e9)
     bounds[id_name] = 1e12
-    for name in numeric:
-        check_values(
-            values[name],
-            None,
-            limit=bounds[name],
-            source=source,
-            field=name,
-            locate=line,
-            fix=f"fix the value or drop the row; {_FIX}",
-        )
-    for name in ("width", "height", "length"):
-        if name in values and np.any(values[name] <= 0):
-            i = int(np.flatnonzero(values[name] <= 0)[0])
-            raise LogFormatError(
-                f"{where(source, name, int(lines[i]))}{name}={values[name][i]} must be > 0 m"
-            )
+    sizes = [name for name in ("width", "height", "length") if name in values]
+    check_rows(
+        values,
+        lines,
+        {name: bounds[name] for name in numeric},
+        source=source,
+        fix=_FIX,
+        positive=sizes,
+    )
     frame = values["frame"]
     if np.any(frame != np.rint(frame)) or np.any(values[id_name] != np.rint(values[id_name])):
         bad = (frame != np.rint(frame)) | (values[id_name] != np.rint(values[id_name]))
@@ -210,19 +202,8 @@ def read_levelx(
     first_frame = int(frame.min())
     step = (frame - first_frame).astype(np.int64)
     track = values[id_name].astype(np.int64)
-    unique, first, column = np.unique(track, return_index=True, return_inverse=True)
-    order = np.argsort(first, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(order.size)
-    column = rank[column]
-    ids = [str(int(v)) for v in unique[order]]
-    shape = (int(step.max()) + 1, len(ids))
-    if shape[0] < 2:
-        raise LogFormatError(f"{where(source, 'frame')}only one frame; a log needs two")
-    try:
-        limits.check_grid(source, *shape, records=int(step.size), field="frame/id")
-    except LogFormatError as exc:
-        raise LogFormatError(f"{exc}; or read a window with frames=(first, stop)") from None
+    column, ids = track_columns(track)
+    shape = frame_grid(source, step, len(ids), limits, frame_field="frame", grid_field="frame/id")
     repeated = duplicates(step, column, shape[1])
     if repeated.size:
         i = int(repeated[0])

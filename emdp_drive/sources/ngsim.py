@@ -46,7 +46,7 @@ import numpy as np
 from ..errors import ConfigError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
 from ..log_replay import DrivingLog
-from ._dataset import COORDINATE_LIMIT, check_values, read_csv_columns
+from ._dataset import COORDINATE_LIMIT, check_rows, frame_grid, read_csv_columns, track_columns
 from ._stream import scatter
 
 __all__ = ["FEET", "HEADERLESS_COLUMNS", "NGSIM_DT", "is_ngsim_text", "read_ngsim"]
@@ -122,29 +122,18 @@ def read_ngsim(
             limits=limits,
         )
 
-    def line(i: int) -> str:
-        return f"line {int(lines[i])}"
-
     bounds = {"vehicle_id": 1e12, "frame_id": 1e9, "global_time": 1e16, "local_x": COORDINATE_LIMIT}
     bounds.update(local_y=COORDINATE_LIMIT, v_length=3e3, v_width=3e3, v_vel=3e3, v_class=1e6)
-    for name, limit in bounds.items():
-        present = ~np.isnan(values[name]) if name in _OPTIONAL else None
-        check_values(
-            values[name],
-            present,
-            limit=limit,
-            source=source,
-            field=name,
-            locate=line,
-            fix=f"fix the value or drop the row; {_FIX}",
-        )
-    for name in ("v_length", "v_width"):
-        bad = values[name] <= 0
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise LogFormatError(
-                f"{where(source, name, int(lines[i]))}{name}={values[name][i]} must be > 0 ft"
-            )
+    check_rows(
+        values,
+        lines,
+        bounds,
+        source=source,
+        fix=_FIX,
+        optional=_OPTIONAL,
+        positive=("v_length", "v_width"),
+        unit="ft",
+    )
     integral = (values["frame_id"] != np.rint(values["frame_id"])) | (
         values["vehicle_id"] != np.rint(values["vehicle_id"])
     )
@@ -163,19 +152,10 @@ def read_ngsim(
     first_frame = int(frame.min())
     step = frame - first_frame
     vehicle = values["vehicle_id"].astype(np.int64)
-    unique, first, column = np.unique(vehicle, return_index=True, return_inverse=True)
-    order = np.argsort(first, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(order.size)
-    column = rank[column]
-    ids = [str(int(v)) for v in unique[order]]
-    shape = (int(step.max()) + 1, len(ids))
-    if shape[0] < 2:
-        raise LogFormatError(f"{where(source, 'Frame_ID')}only one frame; a log needs two")
-    try:
-        limits.check_grid(source, *shape, records=int(step.size), field="Frame_ID/Vehicle_ID")
-    except LogFormatError as exc:
-        raise LogFormatError(f"{exc}; or read a window with frames=(first, stop)") from None
+    column, ids = track_columns(vehicle)
+    shape = frame_grid(
+        source, step, len(ids), limits, frame_field="Frame_ID", grid_field="Frame_ID/Vehicle_ID"
+    )
     # rows by (vehicle, frame); a repeat of the previous row's key is a duplicate
     rows = np.lexsort((np.arange(step.size), step, column))
     repeat = np.zeros(rows.size, bool)

@@ -330,41 +330,17 @@ class _FcdParser:
                 "timestep: remove the duplicate line or re-record"
             )
         self.present.add(vehicle_id)
-        x = parse_float(
-            attrs,
-            "x",
-            source=source,
-            line=line,
-            element="vehicle",
-            limit=self.limits.max_abs_position,
-            fix=_FCD_FIX,
-        )
-        y = parse_float(
-            attrs,
-            "y",
-            source=source,
-            line=line,
-            element="vehicle",
-            limit=self.limits.max_abs_position,
-            fix=_FCD_FIX,
-        )
-        angle = parse_float(
-            attrs,
-            "angle",
-            source=source,
-            line=line,
-            element="vehicle",
-            limit=self.limits.max_abs_heading,
-            fix=_FCD_FIX,
-        )
-        speed = parse_float(
-            attrs,
-            "speed",
-            source=source,
-            line=line,
-            element="vehicle",
-            limit=self.limits.max_abs_speed,
-            fix=_FCD_FIX,
+        limits = self.limits
+        x, y, angle, speed = (
+            parse_float(
+                attrs, key, source=source, line=line, element="vehicle", limit=limit, fix=_FCD_FIX
+            )
+            for key, limit in (
+                ("x", limits.max_abs_position),
+                ("y", limits.max_abs_position),
+                ("angle", limits.max_abs_heading),
+                ("speed", limits.max_abs_speed),
+            )
         )
         column = self.ids.setdefault(vehicle_id, len(self.ids))
         type_name = attrs.get("type", "DEFAULT_VEHTYPE")
