@@ -13,10 +13,10 @@ installed package's entry points).
 
 from __future__ import annotations
 
-from importlib import import_module
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from . import games as _games
+from ._lazy import lazy_getattr
 from .envs import register
 
 if TYPE_CHECKING:
@@ -49,43 +49,6 @@ if TYPE_CHECKING:
     from .road import RoadGeometry
 
 __version__ = "0.1.0"
-
-_REGISTER = (
-    "register_feature",
-    "register_format",
-    "register_game",
-    "register_kernel",
-    "register_model_format",
-    "register_policy",
-    "register_term",
-)
-_WHERE = {
-    **dict.fromkeys(
-        (
-            "Demonstrations",
-            "LogDistance",
-            "RewardTerm",
-            "StitchedSim",
-            "TerminationTerm",
-            "Transition",
-        ),
-        "core",
-    ),
-    **dict.fromkeys(
-        ("BicycleParams", "EgoKernel", "KinematicBicycle", "Unicycle", "UnicycleParams"),
-        "ego_kernel",
-    ),
-    "EgoReplayEnv": "envs.gym_env",
-    "DrivingTask": "envs.task",
-    **dict.fromkeys(("ActionError", "ConfigError", "EmdpError", "LogFormatError"), "errors"),
-    **dict.fromkeys(("FeatureInputs", "ObservationFeature"), "features"),
-    "GamePort": "games.base",
-    "GameEnv": "games.env",
-    **dict.fromkeys(("DrivingLog", "load_log", "to_demonstrations"), "log_replay"),
-    "ObservationConfig": "observation",
-    **dict.fromkeys(_REGISTER, "registry"),
-    "RoadGeometry": "road",
-}
 
 __all__ = [
     "ActionError",
@@ -125,12 +88,36 @@ __all__ = [
     "to_demonstrations",
 ]
 
+_WHERE = {
+    **dict.fromkeys(
+        (
+            "Demonstrations",
+            "LogDistance",
+            "RewardTerm",
+            "StitchedSim",
+            "TerminationTerm",
+            "Transition",
+        ),
+        "core",
+    ),
+    **dict.fromkeys(
+        ("BicycleParams", "EgoKernel", "KinematicBicycle", "Unicycle", "UnicycleParams"),
+        "ego_kernel",
+    ),
+    "EgoReplayEnv": "envs.gym_env",
+    "DrivingTask": "envs.task",
+    **dict.fromkeys(("ActionError", "ConfigError", "EmdpError", "LogFormatError"), "errors"),
+    **dict.fromkeys(("FeatureInputs", "ObservationFeature"), "features"),
+    "GamePort": "games.base",
+    "GameEnv": "games.env",
+    **dict.fromkeys(("DrivingLog", "load_log", "to_demonstrations"), "log_replay"),
+    "ObservationConfig": "observation",
+    **{name: "registry" for name in __all__ if name.startswith("register_")},
+    "RoadGeometry": "road",
+}
 
-def __getattr__(name: str) -> Any:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module 'emdp_drive' has no attribute {name!r}")
-    return getattr(import_module(f".{module}", __name__), name)
+
+__getattr__ = lazy_getattr(__name__, _WHERE)
 
 
 def __dir__() -> list[str]:

@@ -8,10 +8,8 @@ imported on first use.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
 from .. import registry
+from .._lazy import lazy_getattr
 from .evaluation import EpisodeResult, evaluation_pins, run_episodes, summarise
 from .reference import (
     ConstantVelocityPolicy,
@@ -57,7 +55,4 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_getattr(__name__, _LAZY)

@@ -14,10 +14,11 @@ The names below are imported on first use (SB3 is loaded only by :class:`EgoRepl
 
 from __future__ import annotations
 
-from importlib import import_module
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import gymnasium as gym
+
+from .._lazy import lazy_getattr
 
 if TYPE_CHECKING:
     from .gym_env import EgoReplayEnv
@@ -65,8 +66,4 @@ def register() -> None:
         )
 
 
-def __getattr__(name: str) -> Any:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module 'emdp_drive.envs' has no attribute {name!r}")
-    return getattr(import_module(f".{module}", __name__), name)
+__getattr__ = lazy_getattr(__name__, _WHERE)

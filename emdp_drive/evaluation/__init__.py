@@ -12,8 +12,9 @@ does not load the driving env.
 
 from __future__ import annotations
 
-from importlib import import_module
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_getattr
 
 if TYPE_CHECKING:
     from .policies import (
@@ -34,21 +35,16 @@ if TYPE_CHECKING:
 
 _WHERE = {
     **dict.fromkeys(("Scenario", "Suite", "load_suite", "packaged_suites", "suite_path"), "suite"),
-    **dict.fromkeys(
-        (
-            "REFERENCE_POLICIES",
-            "Actor",
-            "ConstantVelocity",
-            "EvalContext",
-            "ExpertReplay",
-            "ObservationPolicy",
-            "PlannerInput",
-            "RandomPolicy",
-            "as_actor",
-            "planner",
-        ),
-        "policies",
-    ),
+    "REFERENCE_POLICIES": "policies",
+    "Actor": "policies",
+    "ConstantVelocity": "policies",
+    "EvalContext": "policies",
+    "ExpertReplay": "policies",
+    "ObservationPolicy": "policies",
+    "PlannerInput": "policies",
+    "RandomPolicy": "policies",
+    "as_actor": "policies",
+    "planner": "policies",
     **dict.fromkeys(("Report", "ScenarioResult"), "report"),
     "evaluate": "runner",
 }
@@ -75,8 +71,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module 'emdp_drive.evaluation' has no attribute {name!r}")
-    return getattr(import_module(f".{module}", __name__), name)
+__getattr__ = lazy_getattr(__name__, _WHERE)
