@@ -24,6 +24,29 @@ class BatchedVecEnv(VecEnv):
 
     task: Any
     _render: str | None
+    info_terms: bool
+
+    def step_infos(
+        self,
+        terms: dict[str, np.ndarray],
+        done_slots: np.ndarray,
+        final_observation: np.ndarray,
+        time_limit: np.ndarray,
+    ) -> list[dict[str, Any]]:
+        """SB3's per-env infos of one step: every term ``[B]`` by name (with ``info_terms``);
+        for the finished envs ``done_slots`` [D] their last observation (``final_observation``
+        [D, ...]) as ``terminal_observation`` and ``TimeLimit.truncated`` (``time_limit`` [D]
+        bool, the log ended without a termination)."""
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        if self.info_terms:
+            for name, value in terms.items():
+                for i, info in enumerate(infos):
+                    info[name] = value[i].item()
+        for row, slot in enumerate(done_slots.tolist()):  # finished envs only
+            info = infos[slot]
+            info["terminal_observation"] = final_observation[row]
+            info["TimeLimit.truncated"] = bool(time_limit[row])
+        return infos
 
     def reset(self) -> np.ndarray:
         # SB3 passes seeds through seed() -> self._seeds; the batch draws every slot's stream

@@ -75,16 +75,12 @@ class EgoReplayVecEnv(BatchedVecEnv):
         result = autoreset_step(self.task, self._actions)
         self._actions = None
         dones = result.terminated | result.truncated
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        if self.info_terms:
-            for name, value in result.terms.items():
-                for i, info in enumerate(infos):
-                    info[name] = value[i].item()
-        for row, slot in enumerate(result.done_slots):  # finished envs only
-            info = infos[slot]
-            info["terminal_observation"] = result.final_observation[row]
-            info["TimeLimit.truncated"] = bool(result.truncated[slot])
-            info["collision"] = bool(result.collided[slot])
+        done_slots = result.done_slots
+        infos = self.step_infos(
+            result.terms, done_slots, result.final_observation, result.truncated[done_slots]
+        )
+        for slot in done_slots.tolist():
+            infos[slot]["collision"] = bool(result.collided[slot])
         return result.observation, result.reward.astype(np.float32), dones, infos
 
     def get_images(self) -> Sequence[np.ndarray | None]:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
@@ -93,18 +92,9 @@ class GameVecEnv(BatchedVecEnv):
         actions, self._actions = self._actions, None
         result = autoreset_step(self.task, actions)
         dones = result.terminated | result.truncated
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        if self.info_terms:
-            for name, value in result.terms.items():
-                for i, info in enumerate(infos):
-                    info[name] = value[i].item()
         done_slots = result.done_slots
-        time_limit = (result.truncated[done_slots] & ~result.terminated[done_slots]).tolist()
-        finals = list(result.final_observation)  # one [K, 80, 80] view per finished env
-        for slot, final, limited in zip(done_slots.tolist(), finals, time_limit, strict=True):
-            info = infos[slot]  # finished envs only
-            info["terminal_observation"] = final
-            info["TimeLimit.truncated"] = limited
+        time_limit = result.truncated[done_slots] & ~result.terminated[done_slots]
+        infos = self.step_infos(result.terms, done_slots, result.final_observation, time_limit)
         return result.observation, result.reward.astype(np.float32), dones, infos
 
     def get_images(self) -> Sequence[np.ndarray | None]:
