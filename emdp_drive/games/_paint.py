@@ -23,6 +23,7 @@ except ImportError:  # pragma: no cover - only on machines without the "fast" ex
 __all__ = [
     "AVAILABLE",
     "fill_box",
+    "fill_centred",
     "fill_sized",
     "jit",
     "paint_cells",
@@ -138,9 +139,16 @@ def _fill_sized(pixels, b, x0, y0, width, height, value):
         fill_box(pixels, b, x0, y0, x0 + width, y0 + height, value)
 
 
+def _fill_centred(pixels, b, cx, cy, half_w, half_h, value):
+    """:func:`_fill_sized` of the ``(2 half_w + 1) × (2 half_h + 1)`` box centred on the pixel
+    ``(cx, cy)``."""
+    fill_sized(pixels, b, cx - half_w, cy - half_h, 2 * half_w + 1, 2 * half_h + 1, value)
+
+
 if AVAILABLE:
     fill_box = numba.njit(cache=True, inline="always")(_fill_box)
     fill_sized = numba.njit(cache=True, inline="always")(_fill_sized)
+    fill_centred = numba.njit(cache=True, inline="always")(_fill_centred)
     paint_rects = numba.njit(cache=True)(_paint_rects)
     paint_rects_clipped = numba.njit(cache=True)(_paint_rects_clipped)
     paint_cells = numba.njit(cache=True)(_paint_cells)
@@ -148,6 +156,7 @@ if AVAILABLE:
 else:  # pragma: no cover
     fill_box = None
     fill_sized = None
+    fill_centred = None
     paint_rects = None
     paint_rects_clipped = None
     paint_cells = None

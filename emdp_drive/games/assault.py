@@ -48,7 +48,7 @@ from typing import ClassVar
 import numpy as np
 
 from . import _paint
-from ._paint import fill_sized, paint_digits
+from ._paint import fill_centred, fill_sized, paint_digits
 from .base import GamePort, GameRecording, PlayTape, map_demo_actions, play_sizes
 from .render import DIGIT_FONT, Canvas
 
@@ -148,7 +148,7 @@ def _paint_turret(pixels, b, x, frozen, y, half_w, half_h, barrel, level, level_
     gun at pixel column ``x`` in ``level`` (``level_frozen`` when ``frozen``), then the
     ground."""
     value = level_frozen if frozen else level
-    fill_sized(pixels, b, x - half_w, y - half_h, 2 * half_w + 1, 2 * half_h + 1, value)
+    fill_centred(pixels, b, x, y, half_w, half_h, value)
     fill_sized(pixels, b, x, y - half_h - barrel, 1, 2 * half_h + 1 + barrel, value)
     fill_sized(pixels, b, 0, y + half_h + 2, 80, 1, np.uint8(GROUND))
 
@@ -176,15 +176,7 @@ def _draw_frames(pixels, player, mothership, enemies, enemy_shots, score, font):
         for k in range(enemies.shape[1]):
             if enemies[b, k, 3] > 0.5:
                 cx, cy = int(enemies[b, k, 0]), int(enemies[b, k, 1])
-                fill_sized(
-                    pixels,
-                    b,
-                    cx - ENEMY_HW,
-                    cy - ENEMY_HH,
-                    2 * ENEMY_HW + 1,
-                    2 * ENEMY_HH + 1,
-                    np.uint8(ENEMY),
-                )
+                fill_centred(pixels, b, cx, cy, ENEMY_HW, ENEMY_HH, np.uint8(ENEMY))
         for k in range(enemy_shots.shape[1]):
             if enemy_shots[b, k, 2] > 0.5:
                 bx, by = int(enemy_shots[b, k, 0]), int(enemy_shots[b, k, 1])

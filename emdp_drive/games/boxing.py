@@ -32,7 +32,7 @@ from typing import ClassVar
 import numpy as np
 
 from . import _paint
-from ._paint import fill_sized, paint_digits
+from ._paint import fill_centred, fill_sized, paint_digits
 from .base import FRAME_SIZE, GamePort, GameRecording, PlayTape, map_demo_actions, play_sizes
 from .render import DIGIT_FONT, Canvas
 
@@ -219,7 +219,7 @@ def _paint_boxer(pixels, b, boxer, rival, level):
     x0, y0 = ORIGIN
     facing = 1 if rival[b, X] >= boxer[b, X] else -1
     cx, cy = int(x0 + boxer[b, X]), int(y0 + boxer[b, Y])
-    fill_sized(pixels, b, cx - HALF_W, cy - HALF_H, 2 * HALF_W + 1, 2 * HALF_H + 1, level)
+    fill_centred(pixels, b, cx, cy, HALF_W, HALF_H, level)
     for side in (-1, 1):
         out = boxer[b, TIMER] > 0 and boxer[b, ARM] == side
         length = HALF_W + REACH if out else HALF_W + 2

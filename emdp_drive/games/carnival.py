@@ -34,7 +34,7 @@ from typing import ClassVar
 import numpy as np
 
 from . import _paint
-from ._paint import fill_sized, paint_digits
+from ._paint import fill_centred, fill_sized, paint_digits
 from .assault import (
     SHOOT,
     SHOOTER_ACTIONS,
@@ -104,27 +104,11 @@ def _draw_frames(pixels, player, phase, alive, divers, score, ammo, font):
             for k in range(SLOTS):
                 if alive[b, r, k]:
                     cx = int(_target_cx(phase[b, r], k))
-                    fill_sized(
-                        pixels,
-                        b,
-                        cx - TARGET_HW,
-                        cy - TARGET_HH,
-                        2 * TARGET_HW + 1,
-                        2 * TARGET_HH + 1,
-                        level,
-                    )
+                    fill_centred(pixels, b, cx, cy, TARGET_HW, TARGET_HH, level)
         for k in range(divers.shape[1]):
             if divers[b, k, 2] > 0.5:
                 cx, cy = int(divers[b, k, 0]), int(divers[b, k, 1])
-                fill_sized(
-                    pixels,
-                    b,
-                    cx - TARGET_HW,
-                    cy - TARGET_HH,
-                    2 * TARGET_HW + 1,
-                    2 * TARGET_HH + 1,
-                    np.uint8(DIVER),
-                )
+                fill_centred(pixels, b, cx, cy, TARGET_HW, TARGET_HH, np.uint8(DIVER))
         if player[b, BULLET_ON] > 0.5:
             bx, by = int(player[b, BULLET_X]), int(player[b, BULLET_Y])
             fill_sized(pixels, b, bx, by, 1, 3, np.uint8(BULLET))
