@@ -3,11 +3,27 @@ game vector envs (driving-free)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["same_step_infos"]
+__all__ = ["BatchStep", "same_step_infos"]
+
+
+@dataclass(frozen=True, slots=True)
+class BatchStep:
+    """The fields every batched auto-reset step reports (the driving and the game step add
+    their own and document the shapes): observations after the reset, rewards, the two done
+    flags, the finished slots' last observations, their indices and every term by name."""
+
+    observation: np.ndarray
+    reward: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    final_observation: np.ndarray
+    done_slots: np.ndarray
+    terms: dict[str, np.ndarray]
 
 
 def same_step_infos(

@@ -940,11 +940,17 @@ class StitchedSim:
         """The :class:`Transition` into the slots' current state from ``previous`` ``[B, R]``
         under ``action``, for a caller that advanced the slots itself (a compiled step): the
         replayed state is gathered only if a term reads it, the expert row likewise."""
+        return self._transition(previous, action, _LazyUnresponsive(self))
+
+    def _transition(
+        self, previous: np.ndarray, action: np.ndarray, unresponsive: Mapping[str, np.ndarray]
+    ) -> Transition:
+        # the expert row is gathered when a term reads it (LogDistance reads a few columns)
         return Transition(
             previous=previous,
             responsive=self.responsive,
             expert=None,
-            unresponsive=_LazyUnresponsive(self),
+            unresponsive=unresponsive,
             action=action,
             episode=self.episode,
             step=self.step_index,
@@ -1010,18 +1016,7 @@ class StitchedSim:
         self.responsive = responsive
         self._gather_all()
         self._unresponsive_stale = False
-        transition = Transition(
-            previous=previous,
-            responsive=self.responsive,
-            expert=None,  # gathered when a term reads it; LogDistance reads a few columns
-            unresponsive=self.unresponsive,
-            action=action,
-            episode=self.episode,
-            step=self.step_index,
-            episode_info=self.episode_info,
-            expert_rows=self._expert_rows,
-            expert_index=self._expert_index(),
-        )
+        transition = self._transition(previous, action, self.unresponsive)
         reward_terms = {t.name: np.asarray(t(transition), np.float64) for t in self.reward_terms}
         termination_terms = {
             t.name: np.asarray(t(transition), bool) for t in self.termination_terms

@@ -31,7 +31,7 @@ from ._atomic import atomic_write_bytes
 from ._stream import check_input_file, parse_json, read_bounded
 from .errors import ConfigError, LogFormatError
 from .limits import DEFAULT_LIMITS, Limits
-from .log_replay import DrivingLog, load_log
+from .log_replay import DrivingLog, load_log, npy_header
 
 __all__ = ["MANIFEST", "LogDataset"]
 
@@ -45,18 +45,6 @@ _MANIFEST_BYTES = 64 << 20
 """Bytes a manifest may hold [B] (about 200 B per log: 300,000 logs)."""
 
 
-def _npy_header(member: Any) -> tuple[Any, Any]:
-    """(shape, dtype) of an ``.npy`` member from its header (no data)."""
-    version = np.lib.format.read_magic(member)
-    if version == (1, 0):
-        shape, _, dtype = np.lib.format.read_array_header_1_0(member)
-    elif version == (2, 0):
-        shape, _, dtype = np.lib.format.read_array_header_2_0(member)
-    else:
-        raise ValueError(f"unsupported .npy version {version}")
-    return shape, dtype
-
-
 def _header(path: Path) -> dict[str, Any]:
     """Steps, vehicles, dt, road and size of a saved log from its arrays' headers (no data but
     the 8 bytes of ``dt``): a special file (a named pipe named ``*.npz``) is refused before it
@@ -67,9 +55,9 @@ def _header(path: Path) -> dict[str, Any]:
         with zipfile.ZipFile(path) as archive:
             names = set(archive.namelist())
             with archive.open("x.npy") as member:
-                shape, _ = _npy_header(member)
+                shape, _ = npy_header(member)
             with archive.open("dt.npy") as member:
-                dt_shape, dt_type = _npy_header(member)
+                dt_shape, dt_type = npy_header(member)
                 dt_type = np.dtype(dt_type)
                 if dt_shape != () or dt_type.kind not in "fiu":
                     raise ValueError(f"'dt' holds {dt_shape} of {dt_type}, not one number")

@@ -540,16 +540,23 @@ _READ_ERRORS = (
 truncated deflate stream, unsupported compression, bad header...)."""
 
 
+def npy_header(handle: Any) -> tuple[Any, Any]:
+    """(shape, dtype) from the header of the ``.npy`` stream ``handle`` (version 1.0 or 2.0),
+    left positioned at the data; ValueError for another version."""
+    version = np.lib.format.read_magic(handle)
+    if version == (1, 0):
+        shape, _, dtype = np.lib.format.read_array_header_1_0(handle)
+    elif version == (2, 0):
+        shape, _, dtype = np.lib.format.read_array_header_2_0(handle)
+    else:
+        raise ValueError(f"unsupported .npy version {version}")
+    return shape, dtype
+
+
 def _member_header(zf: zipfile.ZipFile, member: str) -> tuple[tuple[int, ...], np.dtype, int]:
     """Shape, dtype and header size [B] of a ``.npy`` member, without reading its data."""
     with zf.open(member) as handle:
-        version = np.lib.format.read_magic(handle)
-        if version == (1, 0):
-            shape, _, dtype = np.lib.format.read_array_header_1_0(handle)
-        elif version == (2, 0):
-            shape, _, dtype = np.lib.format.read_array_header_2_0(handle)
-        else:
-            raise ValueError(f"unsupported .npy version {version}")
+        shape, dtype = npy_header(handle)
         offset = handle.tell()
     if not isinstance(shape, tuple) or not all(
         isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in shape

@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from .._vector_base import same_step_infos
+from .._vector_base import BatchStep, same_step_infos
 from ..core import reset_pins
 from ..default_log import DEFAULT_LOG
 from ..errors import ConfigError
@@ -31,7 +31,7 @@ __all__ = [
 
 
 @dataclass(frozen=True, slots=True)
-class AutoresetStep:
+class AutoresetStep(BatchStep):
     """One batched step with auto-reset; arrays are fresh copies the caller may keep.
 
     Attributes:
@@ -46,14 +46,7 @@ class AutoresetStep:
         terms: term name -> ``[B]`` value of each reward/termination term.
     """
 
-    observation: np.ndarray
-    reward: np.ndarray
-    terminated: np.ndarray
-    truncated: np.ndarray
-    final_observation: np.ndarray
-    done_slots: np.ndarray
     collided: np.ndarray
-    terms: dict[str, np.ndarray]
 
 
 def autoreset_step(task: DrivingTask, actions: Any) -> AutoresetStep:

@@ -19,6 +19,7 @@ import gymnasium
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
+from .._vector_base import BatchStep, same_step_infos
 from ..errors import ConfigError
 from .base import GamePort, GameRecording
 from .task import GameTask, check_render_mode
@@ -39,7 +40,7 @@ def __getattr__(name: str) -> Any:
 
 
 @dataclass(frozen=True, slots=True)
-class GameStep:
+class GameStep(BatchStep):
     """One batched step with auto-reset; every array is a fresh copy the caller may keep.
 
     Attributes:
@@ -52,14 +53,6 @@ class GameStep:
         done_slots: ``[D]`` int64 indices of the finished slots.
         terms: term name -> ``[B]`` value of each reward and termination term.
     """
-
-    observation: np.ndarray
-    reward: np.ndarray
-    terminated: np.ndarray
-    truncated: np.ndarray
-    final_observation: np.ndarray
-    done_slots: np.ndarray
-    terms: dict[str, np.ndarray]
 
 
 def autoreset_step(task: GameTask, actions: Any) -> GameStep:
@@ -117,11 +110,6 @@ class GameVectorEnv(VectorEnv):
             frame_stack=frame_stack,
             owner="GameVectorEnv",
         )
-        # gymnasium's info layout, shared with the driving vector env; imported here so that
-        # importing this module needs no driving code
-        from .._vector_base import same_step_infos
-
-        self._same_step_infos = same_step_infos
         self.render_scale = int(render_scale)
         self.num_envs = self.task.num_slots
         self.single_action_space = self.task.single_action_space
@@ -152,7 +140,7 @@ class GameVectorEnv(VectorEnv):
         self, actions: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         result = autoreset_step(self.task, actions)
-        infos = self._same_step_infos(
+        infos = same_step_infos(
             self.num_envs, result.terms, result.done_slots, result.final_observation, result.terms
         )
         return result.observation, result.reward, result.terminated, result.truncated, infos

@@ -61,6 +61,20 @@ def agent_kind(name: object) -> str:
     return _TYPE_WORDS.get(word, "other")
 
 
+def pad_polylines(polylines: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Lane centre lines ``[P_i, 2]`` [m] (at least one) padded to ``[L, P, 2]`` float64 by
+    repeating each line's last point, and ``[L, P]`` bool marking the real points."""
+    max_points = max(points.shape[0] for points in polylines)
+    centerline = np.zeros((len(polylines), max_points, 2), np.float64)
+    point_valid = np.zeros((len(polylines), max_points), bool)
+    for index, points in enumerate(polylines):  # once per lane at conversion time
+        count = points.shape[0]
+        centerline[index, :count] = points
+        centerline[index, count:] = points[-1]
+        point_valid[index, :count] = True
+    return centerline, point_valid
+
+
 def lanes_to_road(
     polylines: Sequence[np.ndarray],
     lane_ids: Sequence[str],
@@ -71,14 +85,7 @@ def lanes_to_road(
     are none). Widths default to :data:`DEFAULT_LANE_WIDTH`."""
     if not polylines:
         return None
-    max_points = max(points.shape[0] for points in polylines)
-    centerline = np.zeros((len(polylines), max_points, 2), np.float64)
-    point_valid = np.zeros((len(polylines), max_points), bool)
-    for index, points in enumerate(polylines):  # once per lane at conversion time
-        count = points.shape[0]
-        centerline[index, :count] = points
-        centerline[index, count:] = points[-1]
-        point_valid[index, :count] = True
+    centerline, point_valid = pad_polylines(polylines)
     return RoadGeometry(
         centerline=centerline,
         point_valid=point_valid,

@@ -13,6 +13,7 @@ import numpy as np
 from ..errors import LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
 from ..road import RoadGeometry
+from ._dataset import pad_polylines
 from ._stream import parse_float, stream_xml
 
 __all__ = ["COORDINATE_LIMIT", "DEFAULT_LANE_WIDTH", "read_sumo_net"]
@@ -126,14 +127,7 @@ def read_sumo_net(
     stream_xml(path, start, end, what="a SUMO network (<net>)", limits=limits)
     if not lanes:
         raise LogFormatError(f"{source}: the network has no vehicle lanes")
-    max_points = max(points.shape[0] for points in lanes)
-    centerline = np.zeros((len(lanes), max_points, 2), np.float64)
-    point_valid = np.zeros((len(lanes), max_points), bool)
-    for index, points in enumerate(lanes):  # one pass over lanes to pad them, not a hot path
-        count = points.shape[0]
-        centerline[index, :count] = points
-        centerline[index, count:] = points[-1]
-        point_valid[index, :count] = True
+    centerline, point_valid = pad_polylines(lanes)
     return RoadGeometry(
         centerline=centerline,
         point_valid=point_valid,
