@@ -61,6 +61,7 @@ __all__ = [
     "SHOOTER_DEMO_TO_AGENT",
     "SHOOTER_SPEEDS",
     "Assault",
+    "PlayerHit",
     "ShotDown",
     "demo_to_shooter",
     "draw_turret",
@@ -410,16 +411,6 @@ def _player_step_frames(player, enemies, enemy_shots, action):
 _step_compiled = _paint.jit(_player_step_frames)
 
 
-@dataclass(frozen=True, slots=True)
-class ShotDown:
-    """App. D termination: the player was hit by an enemy shot in this step."""
-
-    name: str = "shot_down"
-
-    def __call__(self, transition) -> np.ndarray:
-        return transition.responsive[:, TAKEN] > transition.previous[:, TAKEN]
-
-
 def _enemy_step(
     mothership: np.ndarray,
     enemies: np.ndarray,
@@ -551,6 +542,26 @@ def _policy(
     chase = np.where(aimed, np.where(shoot, 1, 0), np.where(offset > 0, 2, 3))
     action = np.where(danger, away, np.where(crawler, defend, chase))
     return np.where(rng.random(batch) < style.idle, 0, action).astype(np.int64)
+
+
+@dataclass(frozen=True, slots=True)
+class PlayerHit:
+    """App. D termination of the shooter ports: player 1's ``hits_taken`` counter
+    (``responsive[:, column]``) rose in this step."""
+
+    name: str
+    column: int
+
+    def __call__(self, transition) -> np.ndarray:
+        return transition.responsive[:, self.column] > transition.previous[:, self.column]
+
+
+@dataclass(frozen=True, slots=True)
+class ShotDown(PlayerHit):
+    """App. D termination: the player was hit by an enemy shot in this step."""
+
+    name: str = "shot_down"
+    column: int = TAKEN
 
 
 class Assault(GamePort):

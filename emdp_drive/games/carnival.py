@@ -41,6 +41,7 @@ from .assault import (
     SHOOTER_DEMO_ACTIONS,
     SHOOTER_DEMO_TO_AGENT,
     SHOOTER_SPEEDS,
+    PlayerHit,
     demo_to_shooter,
     draw_turret,
     fill_boxes,
@@ -267,16 +268,6 @@ def _player_step_frames(player, phase, targets, divers, action):
 _step_compiled = _paint.jit(_player_step_frames)
 
 
-@dataclass(frozen=True, slots=True)
-class BulletsEaten:
-    """App. D termination: a diving duck reached the gun in this step."""
-
-    name: str = "bullets_eaten"
-
-    def __call__(self, transition) -> np.ndarray:
-        return transition.responsive[:, TAKEN] > transition.previous[:, TAKEN]
-
-
 def _gallery_step(
     phase: np.ndarray,
     targets: np.ndarray,
@@ -367,6 +358,14 @@ def _policy(
     chase = np.where(visible.any(axis=(1, 2)), chase, 0)
     action = np.where(dodging, away, chase)
     return np.where(rng.random(batch) < style.idle, 0, action).astype(np.int64)
+
+
+@dataclass(frozen=True, slots=True)
+class BulletsEaten(PlayerHit):
+    """App. D termination: a diving duck reached the gun in this step."""
+
+    name: str = "bullets_eaten"
+    column: int = TAKEN
 
 
 class Carnival(GamePort):
