@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar, Protocol, runtime_checkable
+from typing import ClassVar, Generic, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
@@ -225,14 +225,18 @@ class InverseResult:
         return np.stack([self.acceleration, self.steering], axis=-1)
 
 
-class _EulerKernel:
-    """What the built-in kernels share: typed parameters, the :class:`~emdp_drive.core.Kernel`
-    interface and the explicit-Euler speed update ``v' = clip(v + a dt, v_min, v_max)``."""
+_Params = TypeVar("_Params", "BicycleParams", "UnicycleParams")
+
+
+class _EulerKernel(Generic[_Params]):
+    """What the built-in kernels share: typed parameters (``_params_type``, its defaults when
+    None), the :class:`~emdp_drive.core.Kernel` interface and the explicit-Euler speed update
+    ``v' = clip(v + a dt, v_min, v_max)``."""
 
     _params_type: ClassVar[type]
-    params: Any
+    params: _Params
 
-    def __init__(self, params: Any = None) -> None:
+    def __init__(self, params: _Params | None = None) -> None:
         kind = self._params_type
         if params is not None and not isinstance(params, kind):
             raise ConfigError(
@@ -294,7 +298,7 @@ class _EulerKernel:
         return state, next_state, raw_accel, np.clip(raw_accel, -p.max_brake, p.max_accel)
 
 
-class KinematicBicycle(_EulerKernel):
+class KinematicBicycle(_EulerKernel[BicycleParams]):
     """The batched kinematic bicycle; see the module docstring for the equations.
 
     As a :class:`emdp_drive.core.Kernel`, :meth:`step` takes *physical* actions ``[B, 2]``; use
@@ -302,10 +306,6 @@ class KinematicBicycle(_EulerKernel):
     """
 
     _params_type = BicycleParams
-    params: BicycleParams
-
-    def __init__(self, params: BicycleParams | None = None) -> None:
-        super().__init__(params)
 
     @property
     def action_scale(self) -> tuple[float, float]:
@@ -476,7 +476,7 @@ class UnicycleParams:
             )
 
 
-class Unicycle(_EulerKernel):
+class Unicycle(_EulerKernel[UnicycleParams]):
     """A unicycle (point-mass with heading) ego, the delta-heading model of Waymax-style
     simulators: physical action (acceleration [m/s^2], yaw rate [rad/s]), explicit Euler::
 
@@ -488,10 +488,6 @@ class Unicycle(_EulerKernel):
     compiled form: a task with it runs the NumPy path (and says so)."""
 
     _params_type = UnicycleParams
-    params: UnicycleParams
-
-    def __init__(self, params: UnicycleParams | None = None) -> None:
-        super().__init__(params)
 
     @property
     def action_scale(self) -> tuple[float, float]:
