@@ -31,6 +31,7 @@ from .errors import ConfigError
 __all__ = [
     "TERMINATION_PENALTY",
     "Demonstrations",
+    "EpisodeArrays",
     "Kernel",
     "LogDistance",
     "RewardTerm",
@@ -71,8 +72,26 @@ def penalty_rule(penalize_termination: bool | str, owner: str) -> str | None:
 # --------------------------------------------------------------------------------------------
 
 
+class EpisodeArrays:
+    """The sizes of a struct of episodes whose ``responsive`` is ``[E, T, R]`` (shared by
+    :class:`Demonstrations` and the games' recordings)."""
+
+    __slots__ = ()
+    responsive: np.ndarray
+
+    @property
+    def num_episodes(self) -> int:
+        """E, the number of episodes."""
+        return int(self.responsive.shape[0])
+
+    @property
+    def max_length(self) -> int:
+        """T, the padded episode length."""
+        return int(self.responsive.shape[1])
+
+
 @dataclass(frozen=True, slots=True)
-class Demonstrations:
+class Demonstrations(EpisodeArrays):
     """E state-only demonstrations, padded to a common length T.
 
     The unresponsive part is stored per *source* so that many episodes can share one recording
@@ -127,16 +146,6 @@ class Demonstrations:
         if self.self_index is not None:
             object.__setattr__(self, "self_index", np.asarray(self.self_index, np.int64))
         self.validate()
-
-    @property
-    def num_episodes(self) -> int:
-        """E, the number of episodes."""
-        return int(self.responsive.shape[0])
-
-    @property
-    def max_length(self) -> int:
-        """T, the padded episode length."""
-        return int(self.responsive.shape[1])
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` naming the field when the arrays are inconsistent."""

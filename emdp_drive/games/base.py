@@ -49,7 +49,7 @@ _PREFIX = "unresponsive__"
 
 
 @dataclass(frozen=True, slots=True)
-class GameRecording:
+class GameRecording(core.EpisodeArrays):
     """E recorded games of one port, padded to a common length T.
 
     Attributes:
@@ -83,16 +83,6 @@ class GameRecording:
         )
         object.__setattr__(self, "seed", int(self.seed))
         self.validate()
-
-    @property
-    def num_episodes(self) -> int:
-        """E, the number of recorded games."""
-        return int(self.responsive.shape[0])
-
-    @property
-    def max_length(self) -> int:
-        """T, the padded length."""
-        return int(self.responsive.shape[1])
 
     def validate(self, source: str | None = None) -> None:
         """Raise :class:`LogFormatError` naming ``source`` and the field when inconsistent."""
