@@ -148,15 +148,8 @@ def _columns(path: Path, limits: Limits) -> tuple[dict[str, np.ndarray], np.ndar
     limits = {"x": COORDINATE_LIMIT, "y": COORDINATE_LIMIT, "vx": SPEED_LIMIT, "vy": SPEED_LIMIT}
     limits.update(timestamp_ms=1e15, psi_rad=1e6, length=SIZE_LIMIT, width=SIZE_LIMIT)
     limits.update(case_id=1e12, frame_id=1e12)
-    check_rows(
-        values,
-        lines,
-        limits,
-        source=source,
-        fix=_FIX,
-        optional=_OPTIONAL,
-        positive=("length", "width"),
-    )
+    sizes = ("length", "width")
+    check_rows(values, lines, limits, source, _FIX, optional=_OPTIONAL, positive=sizes)
     empty = values["track_id"] == ""
     if empty.any():
         raise LogFormatError(

@@ -170,14 +170,8 @@ def read_levelx(
     bounds.update(width=SIZE_LIMIT, height=SIZE_LIMIT, frame=1e9)
     bounds[id_name] = 1e12
     sizes = [name for name in ("width", "height", "length") if name in values]
-    check_rows(
-        values,
-        lines,
-        {name: bounds[name] for name in numeric},
-        source=source,
-        fix=_FIX,
-        positive=sizes,
-    )
+    checked = {name: bounds[name] for name in numeric}
+    check_rows(values, lines, checked, source, _FIX, positive=sizes)
     frame = values["frame"]
     if np.any(frame != np.rint(frame)) or np.any(values[id_name] != np.rint(values[id_name])):
         bad = (frame != np.rint(frame)) | (values[id_name] != np.rint(values[id_name]))

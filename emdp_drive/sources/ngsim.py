@@ -124,16 +124,8 @@ def read_ngsim(
 
     bounds = {"vehicle_id": 1e12, "frame_id": 1e9, "global_time": 1e16, "local_x": COORDINATE_LIMIT}
     bounds.update(local_y=COORDINATE_LIMIT, v_length=3e3, v_width=3e3, v_vel=3e3, v_class=1e6)
-    check_rows(
-        values,
-        lines,
-        bounds,
-        source=source,
-        fix=_FIX,
-        optional=_OPTIONAL,
-        positive=("v_length", "v_width"),
-        unit="ft",
-    )
+    sizes = ("v_length", "v_width")
+    check_rows(values, lines, bounds, source, _FIX, optional=_OPTIONAL, positive=sizes, unit="ft")
     integral = (values["frame_id"] != np.rint(values["frame_id"])) | (
         values["vehicle_id"] != np.rint(values["vehicle_id"])
     )
