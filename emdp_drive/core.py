@@ -31,6 +31,7 @@ from .errors import ConfigError
 __all__ = [
     "TERMINATION_PENALTY",
     "Demonstrations",
+    "EpisodeArrays",
     "Kernel",
     "LogDistance",
     "RewardTerm",
@@ -71,8 +72,26 @@ def penalty_rule(penalize_termination: bool | str, owner: str) -> str | None:
 # --------------------------------------------------------------------------------------------
 
 
+class EpisodeArrays:
+    """The sizes of a struct of episodes whose ``responsive`` is ``[E, T, R]`` (shared by
+    :class:`Demonstrations` and the games' recordings)."""
+
+    __slots__ = ()
+    responsive: np.ndarray
+
+    @property
+    def num_episodes(self) -> int:
+        """E, the number of episodes."""
+        return int(self.responsive.shape[0])
+
+    @property
+    def max_length(self) -> int:
+        """T, the padded episode length."""
+        return int(self.responsive.shape[1])
+
+
 @dataclass(frozen=True, slots=True)
-class Demonstrations:
+class Demonstrations(EpisodeArrays):
     """E state-only demonstrations, padded to a common length T.
 
     The unresponsive part is stored per *source* so that many episodes can share one recording
@@ -127,16 +146,6 @@ class Demonstrations:
         if self.self_index is not None:
             object.__setattr__(self, "self_index", np.asarray(self.self_index, np.int64))
         self.validate()
-
-    @property
-    def num_episodes(self) -> int:
-        """E, the number of episodes."""
-        return int(self.responsive.shape[0])
-
-    @property
-    def max_length(self) -> int:
-        """T, the padded episode length."""
-        return int(self.responsive.shape[1])
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` naming the field when the arrays are inconsistent."""
@@ -940,11 +949,17 @@ class StitchedSim:
         """The :class:`Transition` into the slots' current state from ``previous`` ``[B, R]``
         under ``action``, for a caller that advanced the slots itself (a compiled step): the
         replayed state is gathered only if a term reads it, the expert row likewise."""
+        return self._transition(previous, action, _LazyUnresponsive(self))
+
+    def _transition(
+        self, previous: np.ndarray, action: np.ndarray, unresponsive: Mapping[str, np.ndarray]
+    ) -> Transition:
+        # the expert row is gathered when a term reads it (LogDistance reads a few columns)
         return Transition(
             previous=previous,
             responsive=self.responsive,
             expert=None,
-            unresponsive=_LazyUnresponsive(self),
+            unresponsive=unresponsive,
             action=action,
             episode=self.episode,
             step=self.step_index,
@@ -1010,18 +1025,7 @@ class StitchedSim:
         self.responsive = responsive
         self._gather_all()
         self._unresponsive_stale = False
-        transition = Transition(
-            previous=previous,
-            responsive=self.responsive,
-            expert=None,  # gathered when a term reads it; LogDistance reads a few columns
-            unresponsive=self.unresponsive,
-            action=action,
-            episode=self.episode,
-            step=self.step_index,
-            episode_info=self.episode_info,
-            expert_rows=self._expert_rows,
-            expert_index=self._expert_index(),
-        )
+        transition = self._transition(previous, action, self.unresponsive)
         reward_terms = {t.name: np.asarray(t(transition), np.float64) for t in self.reward_terms}
         termination_terms = {
             t.name: np.asarray(t(transition), bool) for t in self.termination_terms

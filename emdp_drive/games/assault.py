@@ -47,10 +47,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..errors import ConfigError
 from . import _paint
-from ._paint import fill_sized, paint_digits
-from .base import GamePort, GameRecording
+from ._paint import fill_centred, fill_sized, paint_digits
+from .base import GamePort, GameRecording, PlayTape, map_demo_actions, play_sizes
 from .render import DIGIT_FONT, Canvas
 
 __all__ = [
@@ -62,6 +61,7 @@ __all__ = [
     "SHOOTER_DEMO_TO_AGENT",
     "SHOOTER_SPEEDS",
     "Assault",
+    "PlayerHit",
     "ShotDown",
     "demo_to_shooter",
     "draw_turret",
@@ -89,8 +89,7 @@ _SIDE_DIRECTION = np.array([0, 0, 0, 0, 0, 0, 0, 0, -1, 1], np.float64)
 
 def demo_to_shooter(demo_action: np.ndarray) -> np.ndarray:
     """Demonstrator indices (any shape) -> agent indices; the padding -1 stays -1."""
-    demo_action = np.asarray(demo_action, np.int64)
-    return np.where(demo_action >= 0, SHOOTER_DEMO_TO_AGENT[np.maximum(demo_action, 0)], -1)
+    return map_demo_actions(SHOOTER_DEMO_TO_AGENT, demo_action)
 
 
 CANNON_Y, CANNON_HW, CANNON_HH = 72, 4, 2
@@ -150,7 +149,7 @@ def _paint_turret(pixels, b, x, frozen, y, half_w, half_h, barrel, level, level_
     gun at pixel column ``x`` in ``level`` (``level_frozen`` when ``frozen``), then the
     ground."""
     value = level_frozen if frozen else level
-    fill_sized(pixels, b, x - half_w, y - half_h, 2 * half_w + 1, 2 * half_h + 1, value)
+    fill_centred(pixels, b, x, y, half_w, half_h, value)
     fill_sized(pixels, b, x, y - half_h - barrel, 1, 2 * half_h + 1 + barrel, value)
     fill_sized(pixels, b, 0, y + half_h + 2, 80, 1, np.uint8(GROUND))
 
@@ -178,15 +177,7 @@ def _draw_frames(pixels, player, mothership, enemies, enemy_shots, score, font):
         for k in range(enemies.shape[1]):
             if enemies[b, k, 3] > 0.5:
                 cx, cy = int(enemies[b, k, 0]), int(enemies[b, k, 1])
-                fill_sized(
-                    pixels,
-                    b,
-                    cx - ENEMY_HW,
-                    cy - ENEMY_HH,
-                    2 * ENEMY_HW + 1,
-                    2 * ENEMY_HH + 1,
-                    np.uint8(ENEMY),
-                )
+                fill_centred(pixels, b, cx, cy, ENEMY_HW, ENEMY_HH, np.uint8(ENEMY))
         for k in range(enemy_shots.shape[1]):
             if enemy_shots[b, k, 2] > 0.5:
                 bx, by = int(enemy_shots[b, k, 0]), int(enemy_shots[b, k, 1])
@@ -420,16 +411,6 @@ def _player_step_frames(player, enemies, enemy_shots, action):
 _step_compiled = _paint.jit(_player_step_frames)
 
 
-@dataclass(frozen=True, slots=True)
-class ShotDown:
-    """App. D termination: the player was hit by an enemy shot in this step."""
-
-    name: str = "shot_down"
-
-    def __call__(self, transition) -> np.ndarray:
-        return transition.responsive[:, TAKEN] > transition.previous[:, TAKEN]
-
-
 def _enemy_step(
     mothership: np.ndarray,
     enemies: np.ndarray,
@@ -563,6 +544,26 @@ def _policy(
     return np.where(rng.random(batch) < style.idle, 0, action).astype(np.int64)
 
 
+@dataclass(frozen=True, slots=True)
+class PlayerHit:
+    """App. D termination of the shooter ports: player 1's ``hits_taken`` counter
+    (``responsive[:, column]``) rose in this step."""
+
+    name: str
+    column: int
+
+    def __call__(self, transition) -> np.ndarray:
+        return transition.responsive[:, self.column] > transition.previous[:, self.column]
+
+
+@dataclass(frozen=True, slots=True)
+class ShotDown(PlayerHit):
+    """App. D termination: the player was hit by an enemy shot in this step."""
+
+    name: str = "shot_down"
+    column: int = TAKEN
+
+
 class Assault(GamePort):
     """Assault as an eMDP: the cannon and its shots simulated, ships and their shots replayed.
 
@@ -625,14 +626,11 @@ class Assault(GamePort):
     def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
         """NOOP, FIRE, RIGHT (2 px), LEFT (2 px), RIGHTFIRE, LEFTFIRE -> noop, shoot, right_2,
         left_2, shoot_right, shoot_left (-1 stays -1)."""
-        demo_action = np.asarray(demo_action, np.int64)
-        return np.where(demo_action >= 0, ASSAULT_DEMO_TO_AGENT[np.maximum(demo_action, 0)], -1)
+        return map_demo_actions(ASSAULT_DEMO_TO_AGENT, demo_action)
 
     def play(self, num_games: int, max_len: int, seed: int) -> GameRecording:
         """The scripted player against the mothership's ships until its lives run out."""
-        if int(num_games) < 1 or int(max_len) < 2:
-            raise ConfigError("Assault.play: need num_games >= 1 and max_len >= 2")
-        batch, max_len = int(num_games), int(max_len)
+        batch, max_len = play_sizes("Assault", num_games, max_len)
         rng = np.random.default_rng(seed)
         style = _Style(
             aim=rng.uniform(1.0, 4.0, batch),
@@ -653,21 +651,13 @@ class Assault(GamePort):
         enemy_shots = np.zeros((batch, NUM_ENEMY_SHOTS, 3))
         spawn_timer = rng.integers(1, 10, batch)
 
-        record = {
-            "responsive": np.zeros((batch, max_len, player.shape[1])),
-            "mothership": np.zeros((batch, max_len, 2)),
-            "enemies": np.zeros((batch, max_len, NUM_ENEMIES, 4)),
-            "enemy_shots": np.zeros((batch, max_len, NUM_ENEMY_SHOTS, 3)),
-        }
-        demo_actions = np.full((batch, max_len - 1), -1, np.int64)
-        lengths = np.full(batch, max_len, np.int64)
-        running = np.ones(batch, bool)
-
-        def write(t: int) -> None:
-            for key, value in zip(record, (player, mothership, enemies, enemy_shots), strict=True):
-                record[key][:, t] = value
-
-        write(0)
+        tape = PlayTape(
+            max_len,
+            responsive=player,
+            mothership=mothership,
+            enemies=enemies,
+            enemy_shots=enemy_shots,
+        )
         for t in range(max_len - 1):
             demo = _policy(player, enemies, enemy_shots, mothership, style, rng)
             next_player, struck, on_cannon, touched = _player_step(
@@ -683,31 +673,13 @@ class Assault(GamePort):
                 next_player[:, X],
                 rng,
             )
-            keep = running[:, None]
-            player = np.where(keep, next_player, player)
-            mothership = np.where(keep, nxt[0], mothership)
-            enemies = np.where(keep[..., None], nxt[1], enemies)
-            enemy_shots = np.where(keep[..., None], nxt[2], enemy_shots)
-            spawn_timer = np.where(running, nxt[3], spawn_timer)
-            demo_actions[running, t] = demo[running]
-            write(t + 1)
-            ended = running & (player[:, LIVES_LEFT] <= 0)
-            lengths[ended] = t + 2
-            running &= ~ended
-            if not running.any():
-                for key, value in zip(
-                    record, (player, mothership, enemies, enemy_shots), strict=True
-                ):
-                    record[key][:, t + 2 :] = value[:, None]
+            player, mothership = tape.hold(next_player, player), tape.hold(nxt[0], mothership)
+            enemies, enemy_shots = tape.hold(nxt[1], enemies), tape.hold(nxt[2], enemy_shots)
+            spawn_timer = tape.hold(nxt[3], spawn_timer)
+            ended = player[:, LIVES_LEFT] <= 0
+            if tape.step(t, demo, ended, player, mothership, enemies, enemy_shots):
                 break
-        return GameRecording(
-            game=self.name,
-            responsive=record.pop("responsive"),
-            unresponsive=record,
-            lengths=lengths,
-            demo_actions=demo_actions,
-            seed=int(seed),
-        )
+        return tape.recording(self.name, seed)
 
     def draw(
         self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]

@@ -33,21 +33,21 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..errors import ConfigError
 from . import _paint
-from ._paint import fill_sized, paint_digits
+from ._paint import fill_centred, fill_sized, paint_digits
 from .assault import (
     SHOOT,
     SHOOTER_ACTIONS,
     SHOOTER_DEMO_ACTIONS,
     SHOOTER_DEMO_TO_AGENT,
     SHOOTER_SPEEDS,
+    PlayerHit,
     demo_to_shooter,
     draw_turret,
     fill_boxes,
     paint_turret,
 )
-from .base import GamePort, GameRecording
+from .base import GamePort, GameRecording, PlayTape, play_sizes
 from .render import DIGIT_FONT, Canvas
 
 __all__ = ["BulletsEaten", "Carnival"]
@@ -105,27 +105,11 @@ def _draw_frames(pixels, player, phase, alive, divers, score, ammo, font):
             for k in range(SLOTS):
                 if alive[b, r, k]:
                     cx = int(_target_cx(phase[b, r], k))
-                    fill_sized(
-                        pixels,
-                        b,
-                        cx - TARGET_HW,
-                        cy - TARGET_HH,
-                        2 * TARGET_HW + 1,
-                        2 * TARGET_HH + 1,
-                        level,
-                    )
+                    fill_centred(pixels, b, cx, cy, TARGET_HW, TARGET_HH, level)
         for k in range(divers.shape[1]):
             if divers[b, k, 2] > 0.5:
                 cx, cy = int(divers[b, k, 0]), int(divers[b, k, 1])
-                fill_sized(
-                    pixels,
-                    b,
-                    cx - TARGET_HW,
-                    cy - TARGET_HH,
-                    2 * TARGET_HW + 1,
-                    2 * TARGET_HH + 1,
-                    np.uint8(DIVER),
-                )
+                fill_centred(pixels, b, cx, cy, TARGET_HW, TARGET_HH, np.uint8(DIVER))
         if player[b, BULLET_ON] > 0.5:
             bx, by = int(player[b, BULLET_X]), int(player[b, BULLET_Y])
             fill_sized(pixels, b, bx, by, 1, 3, np.uint8(BULLET))
@@ -284,16 +268,6 @@ def _player_step_frames(player, phase, targets, divers, action):
 _step_compiled = _paint.jit(_player_step_frames)
 
 
-@dataclass(frozen=True, slots=True)
-class BulletsEaten:
-    """App. D termination: a diving duck reached the gun in this step."""
-
-    name: str = "bullets_eaten"
-
-    def __call__(self, transition) -> np.ndarray:
-        return transition.responsive[:, TAKEN] > transition.previous[:, TAKEN]
-
-
 def _gallery_step(
     phase: np.ndarray,
     targets: np.ndarray,
@@ -386,6 +360,14 @@ def _policy(
     return np.where(rng.random(batch) < style.idle, 0, action).astype(np.int64)
 
 
+@dataclass(frozen=True, slots=True)
+class BulletsEaten(PlayerHit):
+    """App. D termination: a diving duck reached the gun in this step."""
+
+    name: str = "bullets_eaten"
+    column: int = TAKEN
+
+
 class Carnival(GamePort):
     """Carnival as an eMDP: the gun and its bullet simulated, the gallery replayed (Sec. 6).
 
@@ -446,9 +428,7 @@ class Carnival(GamePort):
 
     def play(self, num_games: int, max_len: int, seed: int) -> GameRecording:
         """The scripted gun shoots the gallery until its bullets run out (or ``max_len``)."""
-        if int(num_games) < 1 or int(max_len) < 2:
-            raise ConfigError("Carnival.play: need num_games >= 1 and max_len >= 2")
-        batch, max_len = int(num_games), int(max_len)
+        batch, max_len = play_sizes("Carnival", num_games, max_len)
         rng = np.random.default_rng(seed)
         style = _Style(
             lead=rng.uniform(0.0, 1.0, batch),
@@ -465,21 +445,7 @@ class Carnival(GamePort):
         targets = np.ones((batch, NUM_ROWS, SLOTS), bool)
         divers = np.zeros((batch, NUM_DIVERS, 3))
 
-        record = {
-            "responsive": np.zeros((batch, max_len, player.shape[1])),
-            "row_phase": np.zeros((batch, max_len, NUM_ROWS)),
-            "targets": np.zeros((batch, max_len, NUM_ROWS, SLOTS), bool),
-            "divers": np.zeros((batch, max_len, NUM_DIVERS, 3)),
-        }
-        demo_actions = np.full((batch, max_len - 1), -1, np.int64)
-        lengths = np.full(batch, max_len, np.int64)
-        running = np.ones(batch, bool)
-
-        def write(t: int) -> None:
-            for key, value in zip(record, (player, phase, targets, divers), strict=True):
-                record[key][:, t] = value
-
-        write(0)
+        tape = PlayTape(max_len, responsive=player, row_phase=phase, targets=targets, divers=divers)
         for t in range(max_len - 1):
             demo = _policy(player, phase, targets, divers, style, rng)
             nxt_player, struck, struck_divers, eaten = _player_step(
@@ -488,28 +454,12 @@ class Carnival(GamePort):
             nxt = _gallery_step(
                 phase, targets, divers, struck, struck_divers, eaten, nxt_player[:, X], rng
             )
-            keep = running[:, None]
-            player = np.where(keep, nxt_player, player)
-            phase = np.where(keep, nxt[0], phase)
-            targets = np.where(keep[..., None], nxt[1], targets)
-            divers = np.where(keep[..., None], nxt[2], divers)
-            demo_actions[running, t] = demo[running]
-            write(t + 1)
-            ended = running & (player[:, AMMO_LEFT] <= 0) & (player[:, BULLET_ON] < 0.5)
-            lengths[ended] = t + 2
-            running &= ~ended
-            if not running.any():
-                for key, value in zip(record, (player, phase, targets, divers), strict=True):
-                    record[key][:, t + 2 :] = value[:, None]
+            player, phase = tape.hold(nxt_player, player), tape.hold(nxt[0], phase)
+            targets, divers = tape.hold(nxt[1], targets), tape.hold(nxt[2], divers)
+            ended = (player[:, AMMO_LEFT] <= 0) & (player[:, BULLET_ON] < 0.5)
+            if tape.step(t, demo, ended, player, phase, targets, divers):
                 break
-        return GameRecording(
-            game=self.name,
-            responsive=record.pop("responsive"),
-            unresponsive=record,
-            lengths=lengths,
-            demo_actions=demo_actions,
-            seed=int(seed),
-        )
+        return tape.recording(self.name, seed)
 
     def draw(
         self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -61,6 +61,20 @@ def agent_kind(name: object) -> str:
     return _TYPE_WORDS.get(word, "other")
 
 
+def pad_polylines(polylines: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Lane centre lines ``[P_i, 2]`` [m] (at least one) padded to ``[L, P, 2]`` float64 by
+    repeating each line's last point, and ``[L, P]`` bool marking the real points."""
+    max_points = max(points.shape[0] for points in polylines)
+    centerline = np.zeros((len(polylines), max_points, 2), np.float64)
+    point_valid = np.zeros((len(polylines), max_points), bool)
+    for index, points in enumerate(polylines):  # once per lane at conversion time
+        count = points.shape[0]
+        centerline[index, :count] = points
+        centerline[index, count:] = points[-1]
+        point_valid[index, :count] = True
+    return centerline, point_valid
+
+
 def lanes_to_road(
     polylines: Sequence[np.ndarray],
     lane_ids: Sequence[str],
@@ -71,14 +85,7 @@ def lanes_to_road(
     are none). Widths default to :data:`DEFAULT_LANE_WIDTH`."""
     if not polylines:
         return None
-    max_points = max(points.shape[0] for points in polylines)
-    centerline = np.zeros((len(polylines), max_points, 2), np.float64)
-    point_valid = np.zeros((len(polylines), max_points), bool)
-    for index, points in enumerate(polylines):  # once per lane at conversion time
-        count = points.shape[0]
-        centerline[index, :count] = points
-        centerline[index, count:] = points[-1]
-        point_valid[index, :count] = True
+    centerline, point_valid = pad_polylines(polylines)
     return RoadGeometry(
         centerline=centerline,
         point_valid=point_valid,
@@ -121,6 +128,39 @@ def check_values(
             f"{where(source, field)}{locate(index)}: {float(values.ravel()[index])} is non-finite or "
             f"beyond ±{limit:g}; {fix}"
         )
+
+
+def check_rows(
+    values: Mapping[str, np.ndarray],
+    lines: np.ndarray,
+    bounds: Mapping[str, float],
+    source: str,
+    fix: str,
+    *,
+    optional: Collection[str] = (),
+    positive: Sequence[str] = (),
+    unit: str = "m",
+) -> None:
+    """:func:`check_values` of each column ``values[name]`` of a table read with file lines
+    ``lines`` [R] against ``±bounds[name]`` (NaN allowed in the ``optional`` columns), in the
+    order of ``bounds``; then the ``positive`` columns (box sizes) must be > 0 [``unit``]."""
+    for name, limit in bounds.items():
+        check_values(
+            values[name],
+            ~np.isnan(values[name]) if name in optional else None,
+            limit=limit,
+            source=source,
+            field=name,
+            locate=lambda i: f"line {int(lines[i])}",
+            fix=f"fix the value or drop the row; {fix}",
+        )
+    for name in positive:
+        bad = values[name] <= 0
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise LogFormatError(
+                f"{where(source, name, int(lines[i]))}{name}={values[name][i]} must be > 0 {unit}"
+            )
 
 
 def unique_ids(ids: Sequence[str], source: str, field: str) -> None:
@@ -168,6 +208,37 @@ def grid_steps(
             "the limit)"
         )
     return step, t0
+
+
+def track_columns(track: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """The column [R] int64 of each record's integer ``track`` [R], columns numbered in order of
+    first appearance, and the ids (the track numbers as text) by column."""
+    unique, first, column = np.unique(track, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    return rank[column], [str(int(v)) for v in unique[order]]
+
+
+def frame_grid(
+    source: str,
+    step: np.ndarray,
+    num_columns: int,
+    limits: Limits,
+    *,
+    frame_field: str,
+    grid_field: str,
+) -> tuple[int, int]:
+    """``(T, N)`` of a frame-numbered table with steps ``step`` [R] and ``num_columns`` tracks:
+    at least two frames, within ``limits`` (a too large grid names the ``frames=`` window)."""
+    shape = (int(step.max()) + 1, int(num_columns))
+    if shape[0] < 2:
+        raise LogFormatError(f"{where(source, frame_field)}only one frame; a log needs two")
+    try:
+        limits.check_grid(source, *shape, records=int(step.size), field=grid_field)
+    except LogFormatError as exc:
+        raise LogFormatError(f"{exc}; or read a window with frames=(first, stop)") from None
+    return shape
 
 
 def duplicates(step: np.ndarray, column: np.ndarray, num_columns: int) -> np.ndarray:
