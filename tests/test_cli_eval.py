@@ -528,3 +528,61 @@ def test_a_clip_ends_on_the_collision_and_marks_it():
 
     assert marked(frames[-1]) > 100, "the ego and the vehicle it hits, outlined"
     assert marked(frames[0]) == 0
+
+
+def _late_ego_log(tmp_path: Path) -> Path:
+    """A log whose recorded ego enters 2.9 s in, as ``emdp-drive record sumo`` writes them (the
+    ego is inserted after the warm-up), saved as ``log.npz``."""
+    from dataclasses import replace
+
+    from emdp_drive.synthetic import lane_change_log
+
+    log = lane_change_log(duration=12.0, seed=0)
+    return replace(log, ego=1).save(tmp_path / "log.npz")  # 'veh1': steps 29..120
+
+
+def test_a_log_just_recorded_is_scored_over_its_egos_presence(tmp_path, capsys):
+    """Before: ``eval --suite log.npz`` exited 2 ("field 'ego' = np.str_('ego') is absent at
+    t = 0 s") for an ego that enters after the log's start; a suite file had to be written."""
+    path = _late_ego_log(tmp_path)
+    out = tmp_path / "report"
+    code = main(["eval", "--policy", "expert", "--suite", str(path), "--report", str(out),
+                 "--no-progress", "--no-clips"])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    (scenario,) = json.loads((out / "report.json").read_text())["scenarios"]
+    assert scenario["ego"] == "veh1" and scenario["steps"] == 121 - 29 - 1
+    assert (out / "report.md").is_file()
+    report = evaluate("expert", path)  # the Python entry point, the same window
+    assert report.passed and report.results[0].metrics["duration"] == pytest.approx(9.1)
+
+
+def test_ego_start_and_end_choose_what_a_log_scores(tmp_path, capsys):
+    path = _late_ego_log(tmp_path)
+    out = tmp_path / "report"
+    code = main(["eval", "--policy", "expert", "--suite", str(path), "--report", str(out),
+                 "--no-progress", "--no-clips", "--ego", "veh11", "--start", "1.0",
+                 "--end", "3.5"])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    (scenario,) = json.loads((out / "report.json").read_text())["scenarios"]
+    # veh11 is there 0..4 s; the window cuts it to 1.0..3.5 s: 26 poses, 25 steps
+    assert scenario["ego"] == "veh11" and scenario["steps"] == 25
+    report = evaluate("expert", path, egos="veh11", start=1.0, end=3.5)
+    assert report.results[0].metrics["duration"] == pytest.approx(2.5)
+    code = main(["eval", "--policy", "expert", "--suite", str(path), "--report", str(out),
+                 "--no-progress", "--ego", "veh11", "--start", "5"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "between 5 s and the end" in err and "'veh11' is there 0..4 s" in err
+    assert "np.str_" not in err
+    code = main(["eval", "--policy", "expert", "--suite", str(SUITE), "--report", str(out),
+                 "--no-progress", "--start", "1"])  # fmt: skip
+    assert code == 2 and "'start'/'end' apply to logs" in capsys.readouterr().err
+    code = main(["eval", "--policy", "expert", "--suite", str(path), "--report", str(out),
+                 "--no-progress", "--ego", "veh1", "--egos", "all"])  # fmt: skip
+    assert code == 2 and "give one of them" in capsys.readouterr().err
+
+
+def test_an_unknown_packaged_suite_name_lists_the_packaged_ones(tmp_path, capsys):
+    code = main(["eval", "--policy", "expert", "--suite", "basci", "--report", str(tmp_path),
+                 "--no-progress"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "packaged suite (basic)" in err and "emdp-drive record" not in err

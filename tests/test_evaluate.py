@@ -255,7 +255,8 @@ def test_missing_suite_and_absent_ego(tmp_path):
     late = next(c for c in range(1, log.num_vehicles) if not log.valid[:, c].all())
     window = Scenario("gap", log, ego=int(late))
     with pytest.raises(
-        ConfigError, match="absent at t = .* choose 'start'/'end' within its presence"
+        ConfigError,
+        match="'veh[0-9]+' is absent at t = .* choose 'start'/'end' within its presence",
     ):
         window.window()
 

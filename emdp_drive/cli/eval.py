@@ -951,12 +951,33 @@ def _load_policy(spec: str, algo: str | None) -> Any:
     return policy
 
 
+def _egos(args: argparse.Namespace) -> Any:
+    """The ego spec of ``--ego`` / ``--egos`` (default ``"interest"``); ConfigError for both."""
+    named, selector = getattr(args, "ego", None), getattr(args, "egos", None)
+    if named and selector is not None:
+        raise ConfigError(f"--ego {named[0]} and --egos {selector}: give one of them")
+    if named:
+        return named[0] if len(named) == 1 else list(named)
+    return selector or "interest"
+
+
 def run_eval(args: argparse.Namespace) -> int:
     """Handler of ``emdp-drive eval``: evaluate, write the report, return the exit status."""
     try:
         _check_report_folder(args.report)  # before the evaluation, not after it
         if getattr(args, "simulator", "emdp") == "sumo":
             from ..evaluation.live_sumo import evaluate_live
+
+            given = [
+                f"--{name}"
+                for name in ("ego", "egos", "start", "end")
+                if getattr(args, name, None) is not None
+            ]
+            if given:
+                raise ConfigError(
+                    f"{', '.join(given)}: not with --simulator sumo, which reruns each log's "
+                    "recorded ego over its whole presence; write a suite .toml to choose others"
+                )
 
             policy = args.policy  # each SUMO worker loads it (a name or a model file)
             report = evaluate_live(
@@ -987,7 +1008,9 @@ def run_eval(args: argparse.Namespace) -> int:
                 action=args.action,
                 progress=not args.no_progress,
                 reactive=reactive,
-                egos=args.egos,
+                egos=_egos(args),
+                start=getattr(args, "start", None),
+                end=getattr(args, "end", None),
                 terminate_on_collision=args.on_collision == "end",
             )
             seconds = time.perf_counter() - started
@@ -1084,15 +1107,37 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
         required=True,
         help="what to score: a suite (.toml, or the name of a packaged suite: basic), or logs: "
         "one file of any readable format, a folder of them or a quoted glob; each log gives "
-        "one scenario per ego (--egos) over the ego's whole presence",
+        "one scenario per ego (--egos, --ego) over the ego's longest presence (--start, --end "
+        "narrow it)",
     )
     parser.add_argument(
         "--egos",
-        default="interest",
+        default=None,
         choices=EGO_SELECTORS,
         help="with logs: which road users are scored in each log: interest (default: the "
         "dataset's own agents of interest, e.g. WOMD's SDC and tracks to predict, a SUMO "
         "log's ego), moving (every vehicle that gets 5 m from where it was first seen), all",
+    )
+    parser.add_argument(
+        "--ego",
+        action="append",
+        default=None,
+        metavar="ID",
+        help="with logs: score this vehicle id (repeat for several) instead of --egos",
+    )
+    parser.add_argument(
+        "--start",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="with logs: score from this time [s, the log's clock] (default: the ego's first step)",
+    )
+    parser.add_argument(
+        "--end",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="with logs: score up to this time [s, the log's clock] (default: the ego's last step)",
     )
     parser.add_argument("--report", required=True, help="output folder of the report")
     parser.add_argument(

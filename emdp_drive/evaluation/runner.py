@@ -287,6 +287,8 @@ def evaluate(
     features: Sequence[Any] | None = None,
     reactive: ReactiveReplay | None = None,
     egos: Any = "interest",
+    start: float | None = None,
+    end: float | None = None,
     kernel_name: str | None = None,
 ) -> Report:
     """Run ``policy`` closed loop on every scenario and check each one's thresholds.
@@ -325,6 +327,9 @@ def evaluate(
             (default: the dataset's own agents of interest; a simulated log's ego),
             ``"moving"``, ``"all"``, ids, ``{log: ids}`` or a predicate. Suites name their
             egos themselves.
+        start, end: with logs, score each ego only between these times [s, the log's clock,
+            inclusive] (its longest presence there); None: from the log's first / to its last
+            step. Suites and scenarios set their own window.
     """
     actor = as_actor(policy)
     saved = getattr(policy, "task_layout", None)
@@ -343,7 +348,7 @@ def evaluate(
     )
     action = layout["action"]
     steps_per_action = layout["steps_per_action"]
-    scenario_list, suite_name = _as_scenarios(scenarios, thresholds, egos)
+    scenario_list, suite_name = _as_scenarios(scenarios, thresholds, egos, start=start, end=end)
     if int(batch_size) < 1:
         raise ConfigError(f"evaluate: 'batch_size' must be >= 1, got {batch_size}")
     if executor not in ("local", "ray"):

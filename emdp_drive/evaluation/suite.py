@@ -70,7 +70,7 @@ class Scenario:
         if not present.all():
             gap = first + int(np.argmin(present))
             raise ConfigError(
-                f"{where}: field 'ego' = {log.ids[column]!r} is absent at t = {log.times[gap]:g} s "
+                f"{where}: field 'ego' = {str(log.ids[column])!r} is absent at t = {log.times[gap]:g} s "
                 f"inside the window; choose 'start'/'end' within its presence "
                 f"({self._presence_text(column)})"
             )
@@ -308,11 +308,19 @@ def log_scenarios(
     *,
     thresholds: Thresholds | None = None,
     paths: Sequence[Path | None] | None = None,
+    start: float | None = None,
+    end: float | None = None,
 ) -> list[Scenario]:
     """One scenario per ego of every log (egos chosen per log, :mod:`emdp_drive.egos`), each
     over the ego's longest presence in its log (the whole log when it is there throughout;
-    presences of a single step are skipped). A log with one ego gives a scenario named after
-    its file; with several, ``file:ego_id``. ConfigError when no log has an ego."""
+    presences of a single step are skipped) within ``start``..``end`` [s, the log's clock;
+    None: the log's first / last step]. A log with one ego gives a scenario named after its
+    file; with several, ``file:ego_id``. ConfigError when no log has an ego there."""
+    for key, value in (("start", start), ("end", end)):
+        if value is not None and not np.isfinite(float(value)):
+            raise ConfigError(f"'{key}' must be a finite time [s], got {value!r}")
+    if start is not None and end is not None and float(end) <= float(start):
+        raise ConfigError(f"'end' = {end} s must be later than 'start' = {start} s")
     out: list[Scenario] = []
     names: dict[str, int] = {}
     for index, log in enumerate(logs):
@@ -324,7 +332,7 @@ def log_scenarios(
             stem = f"{stem}-{log.metadata['scenario']}"  # several scenarios of one file
         columns = ego_columns(log, egos, index=index, count=len(logs))
         for column in columns:
-            runs = log.presence_intervals(column)
+            runs = _clipped(log, log.presence_intervals(column), start, end)
             if not runs:
                 continue
             first, stop = max(runs, key=lambda run: run[1] - run[0])
@@ -342,35 +350,90 @@ def log_scenarios(
                     name=name,
                     log=log,
                     ego=str(log.ids[column]),
-                    start=float(times[first]),
-                    end=float(times[stop - 1]),
+                    start=round(float(times[first]), 9),
+                    end=round(float(times[stop - 1]), 9),
                     thresholds=thresholds or Thresholds(),
                     log_path=path,
                 )
             )
     if not out:
+        within = "" if start is None and end is None else f" between {_window_text(start, end)}"
         raise ConfigError(
-            f"no scenario: egos={egos!r} picks no road user present for 2 steps in the "
-            f"{len(logs)} log(s); try egos='all' or name the ego"
+            f"no scenario: egos={egos!r} picks no road user present for 2 steps{within} in the "
+            f"{len(logs)} log(s) ({_presence_summary(logs, egos)}); try egos='all', another "
+            "ego or a wider window"
         )
     return out
 
 
+def _clipped(
+    log: DrivingLog, runs: Sequence[tuple[int, int]], start: float | None, end: float | None
+) -> list[tuple[int, int]]:
+    """The presence runs ``[first, stop)`` [steps] cut to ``start``..``end`` [s, inclusive]."""
+    if start is None and end is None:
+        return list(runs)
+    low = 0 if start is None else int(np.ceil((float(start) - log.t0) / log.dt - 1e-6))
+    high = (
+        log.num_steps if end is None else int(np.floor((float(end) - log.t0) / log.dt + 1e-6)) + 1
+    )
+    cut = [(max(a, low), min(b, high)) for a, b in runs]
+    return [(a, b) for a, b in cut if b > a]
+
+
+def _window_text(start: float | None, end: float | None) -> str:
+    return f"{'the start' if start is None else f'{start:g} s'} and " + (
+        "the end" if end is None else f"{end:g} s"
+    )
+
+
+def _presence_summary(logs: Sequence[DrivingLog], egos: EgoSpec) -> str:
+    """Where the chosen egos are, for the error of an empty selection: the first log's."""
+    log = logs[0]
+    try:
+        columns = ego_columns(log, egos, index=0, count=len(logs))
+    except ConfigError:
+        columns = []
+    times = log.times
+    span = f"the first log spans {log.t0:g}..{log.t0 + log.duration:g} s"
+    shown = []
+    for column in columns[:3]:
+        runs = log.presence_intervals(column)
+        text = ", ".join(f"{times[a]:g}..{times[b - 1]:g} s" for a, b in runs) or "never"
+        shown.append(f"{str(log.ids[column])!r} is there {text}")
+    return "; ".join([span, *shown])
+
+
 def _as_scenarios(
-    target: Any, thresholds: Thresholds | None, egos: EgoSpec = "interest"
+    target: Any,
+    thresholds: Thresholds | None,
+    egos: EgoSpec = "interest",
+    *,
+    start: float | None = None,
+    end: float | None = None,
 ) -> tuple[list[Scenario], str | None]:
     """Normalise the ``suite | logs`` argument of :func:`evaluate`: suites and scenarios as
     they are; logs, files of any readable format, folders and globs as :func:`log_scenarios`
-    with ``egos``."""
+    with ``egos``, ``start`` and ``end``."""
     from ..sources.collection import is_many, load_logs
 
+    windowed = start is not None or end is not None
+
+    def no_window(what: str) -> None:
+        if windowed:
+            raise ConfigError(
+                f"'start'/'end' apply to logs; {what} sets each scenario's own window (its "
+                "'start'/'end' keys)"
+            )
+
     if isinstance(target, Suite):
+        no_window(f"suite {target.name!r}")
         return list(target.scenarios), target.name
     if (
         isinstance(target, (str, os.PathLike))
         and not is_many(target)
         and suite_path(target).suffix == ".toml"
     ):
+        no_window(f"the suite {target}")
         suite = load_suite(target)
         return list(suite.scenarios), suite.name
     items = (
@@ -382,11 +445,13 @@ def _as_scenarios(
     logs: list[DrivingLog] = []
     for index, item in enumerate(items):
         if isinstance(item, Scenario):
+            no_window(f"scenario {item.name!r}")
             out.append(item if thresholds is None else replace(item, thresholds=thresholds))
             continue
         if isinstance(item, (str, os.PathLike)):
             many = is_many(item)
             if many and (Path(item) / "suite.toml").is_file():
+                no_window(f"the suite {Path(item) / 'suite.toml'}")
                 out.extend(_as_scenarios(load_suite(Path(item) / "suite.toml"), thresholds)[0])
                 continue
             if not many and not Path(item).exists():
@@ -404,5 +469,5 @@ def _as_scenarios(
                 "log file, a folder or glob of them, or a .toml suite"
             )
     if logs:
-        out.extend(log_scenarios(logs, egos, thresholds=thresholds))
+        out.extend(log_scenarios(logs, egos, thresholds=thresholds, start=start, end=end))
     return out, None
