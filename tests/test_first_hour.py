@@ -26,6 +26,16 @@ def test_functions_that_take_a_log_take_its_path(log_file):
     np.testing.assert_array_equal(summary.longest_presence(path), summary.longest_presence(log))
     from_path = diagnostics.one_step_divergence(path)
     np.testing.assert_allclose(from_path.distances, diagnostics.one_step_divergence(log).distances)
+    from emdp_drive import egos
+    from emdp_drive.evaluation.suite import log_scenarios
+
+    np.testing.assert_array_equal(egos.moving_mask(path), egos.moving_mask(log))
+    np.testing.assert_array_equal(egos.interest_columns(path), egos.interest_columns(log))
+    assert egos.ego_columns(path, "moving") == egos.ego_columns(log, "moving")
+    assert egos.selection_summary([path], "all") == egos.selection_summary([log], "all")
+    by_path, by_log = log_scenarios(path, "moving"), log_scenarios([log], "moving")
+    assert [(s.ego, s.start, s.end) for s in by_path] == [(s.ego, s.start, s.end) for s in by_log]
+    assert [s.name for s in log_scenarios([path])] == ["log"]
 
 
 def test_progress_bar_total_is_the_steps_ppo_really_trains(log_file, monkeypatch):

@@ -303,7 +303,7 @@ def load_suite(path: str | os.PathLike[str]) -> Suite:
 
 
 def log_scenarios(
-    logs: Sequence[DrivingLog],
+    logs: Sequence[DrivingLog | str | os.PathLike[str]] | str | os.PathLike[str],
     egos: EgoSpec = "interest",
     *,
     thresholds: Thresholds | None = None,
@@ -315,7 +315,16 @@ def log_scenarios(
     over the ego's longest presence in its log (the whole log when it is there throughout;
     presences of a single step are skipped) within ``start``..``end`` [s, the log's clock;
     None: the log's first / last step]. A log with one ego gives a scenario named after its
-    file; with several, ``file:ego_id``. ConfigError when no log has an ego there."""
+    file; with several, ``file:ego_id``. ``logs``: :class:`DrivingLog` objects, or paths, a
+    folder or a glob (:func:`~emdp_drive.sources.collection.load_logs`). ConfigError when no log
+    has an ego there."""
+    from ..sources.collection import load_logs
+
+    if isinstance(logs, (str, os.PathLike)):
+        logs = load_logs(logs)
+    if paths is None and not all(isinstance(log, DrivingLog) for log in logs):
+        paths = [None if isinstance(log, DrivingLog) else Path(log) for log in logs]
+    logs = [log if isinstance(log, DrivingLog) else load_log(log) for log in logs]
     for key, value in (("start", start), ("end", end)):
         if value is not None and not np.isfinite(float(value)):
             raise ConfigError(f"'{key}' must be a finite time [s], got {value!r}")
