@@ -586,3 +586,27 @@ def test_an_unknown_packaged_suite_name_lists_the_packaged_ones(tmp_path, capsys
                  "--no-progress"])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 2 and "packaged suite (basic)" in err and "emdp-drive record" not in err
+
+
+def test_an_ignored_algo_and_ignored_options_are_warned_about_in_one_line(tmp_path, capsys):
+    """Before: ``--algo ppo`` with a BC ``.pt`` and ``--workers`` without ``--simulator sumo``
+    were dropped without a word."""
+    from emdp_drive.baselines.bc import BCConfig, BehaviourCloning
+    from emdp_drive.envs import EgoReplayEnv
+
+    path = _late_ego_log(tmp_path)
+    env = EgoReplayEnv(path)
+    BehaviourCloning.for_env(env, BCConfig(seed=0)).save(tmp_path / "bc.pt", layout=env)
+    code = main(["eval", "--policy", str(tmp_path / "bc.pt"), "--algo", "ppo", "--suite",
+                 str(path), "--report", str(tmp_path / "out"), "--no-progress", "--no-clips",
+                 "--workers", "4"])  # fmt: skip
+    assert code in (0, 1)
+    warnings = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+    assert len(warnings) == 2, warnings
+    assert any("algo 'ppo' ignored: a .pt is a BC policy" in line for line in warnings)
+    assert any(
+        line.endswith("--workers ignored: it applies to --simulator sumo only") for line in warnings
+    )
+    code = main(["eval", "--policy", "expert", "--suite", str(path), "--report",
+                 str(tmp_path / "ok"), "--no-progress", "--no-clips"])  # fmt: skip
+    assert code == 0 and "warning" not in capsys.readouterr().err

@@ -961,9 +961,32 @@ def _egos(args: argparse.Namespace) -> Any:
     return selector or "interest"
 
 
+_SUMO_ONLY = ("sumo_scenario", "workers")
+"""Options that only ``--simulator sumo`` reads."""
+_EMDP_ONLY = ("batch_size", "executor")
+"""Options that only the eMDP simulators (``emdp``, ``reactive``) read."""
+
+
+def _warn_ignored(args: argparse.Namespace) -> None:
+    """One line on stderr naming the options given that this run does not read."""
+    live = getattr(args, "simulator", "emdp") == "sumo"
+    unread = _EMDP_ONLY if live else _SUMO_ONLY
+    given = [
+        f"--{name.replace('_', '-')}" for name in unread if getattr(args, name, None) is not None
+    ]
+    if given:
+        where = "the eMDP simulators (emdp, reactive)" if live else "--simulator sumo"
+        print(
+            f"emdp-drive eval: warning: {', '.join(given)} ignored: "
+            f"{'it applies' if len(given) == 1 else 'they apply'} to {where} only",
+            file=sys.stderr,
+        )
+
+
 def run_eval(args: argparse.Namespace) -> int:
     """Handler of ``emdp-drive eval``: evaluate, write the report, return the exit status."""
     try:
+        _warn_ignored(args)
         _check_report_folder(args.report)  # before the evaluation, not after it
         if getattr(args, "simulator", "emdp") == "sumo":
             from ..evaluation.live_sumo import evaluate_live
@@ -984,7 +1007,8 @@ def run_eval(args: argparse.Namespace) -> int:
                 policy,
                 args.suite,
                 sumo_scenario=args.sumo_scenario,
-                workers=args.workers,
+                workers=2 if args.workers is None else args.workers,
+                terminate_on_collision=args.on_collision == "end",
                 action=args.action,
                 algo=args.algo,
                 progress=not args.no_progress,
@@ -1003,8 +1027,8 @@ def run_eval(args: argparse.Namespace) -> int:
             report = evaluate(
                 policy,
                 args.suite,
-                batch_size=args.batch_size,
-                executor=args.executor,
+                batch_size=64 if args.batch_size is None else args.batch_size,
+                executor=args.executor or "local",
                 action=args.action,
                 progress=not args.no_progress,
                 reactive=reactive,
@@ -1153,8 +1177,12 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="the model's action set (default: the task layout saved with the model, else "
         "continuous; a value that contradicts the saved layout is an error)",
     )
-    parser.add_argument("--batch-size", type=int, default=64, help="scenarios per batched task")
-    parser.add_argument("--executor", default="local", choices=("local", "ray"))
+    parser.add_argument(
+        "--batch-size", type=int, default=None, help="scenarios per batched task (default 64)"
+    )
+    parser.add_argument(
+        "--executor", default=None, choices=("local", "ray"), help="where batches run (local)"
+    )
     parser.add_argument(
         "--simulator",
         default="emdp",
@@ -1173,7 +1201,10 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
         "metadata['scenario']; default: metadata['scenario'] itself",
     )
     parser.add_argument(
-        "--workers", type=int, default=2, help="with --simulator sumo: SUMO processes at a time"
+        "--workers",
+        type=int,
+        default=None,
+        help="with --simulator sumo: SUMO processes at a time (default 2)",
     )
     parser.add_argument(
         "--no-clips", action="store_true", help="skip the GIFs of failing scenarios"
