@@ -8,10 +8,10 @@ STAMP := $(VENV)/.installed
 .PHONY: demo test lint format bench clean-venv
 
 $(STAMP): pyproject.toml constraints.txt
-	@echo "building $(VENV) (first run only: the pinned packages of constraints.txt, a few minutes)"
+	@echo "building $(VENV) (first run only: the pinned packages of constraints.txt, a few minutes; pip lists each package)"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -c constraints.txt -e '.[all]'
+	$(BIN)/pip install --progress-bar on -c constraints.txt -e '.[all]'
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -1,7 +1,9 @@
 """`make demo`: record driving logs, train PPO on the eMDP by the library's recipe, compare it
 with BC, constant velocity and IDM on a held-out log, and write a report to ``out/demo/``.
 
-Steps (about two minutes on 2 cores):
+Steps (several minutes on 2 cores, more the first time, when the batched step compiles; each
+phase prints the seconds since the start, PPO shows one bar with its ETA, and the report
+ends with the time it took):
 
 1. record three SUMO ``highway`` logs (train, validation, held out); without SUMO, synthetic
    ``lane_change_log`` logs (the output says so);
@@ -84,7 +86,7 @@ def _game_section(args: argparse.Namespace) -> str:
     venv = tr.game_vec_env("pong", recording, 4, seed=args.seed, obs="objects")
     print(f"\nPong: PPO for {args.game_steps} steps on the eMDP of 10 demonstrations, and BC ...")
     model = tr.make_ppo(venv, seed=args.seed)
-    model.learn(args.game_steps)
+    model.learn(args.game_steps, callback=tr.ProgressBar("PPO (Pong eMDP)"))
     bc = BehaviourCloning.for_env(env, BCConfig(seed=args.seed))
     bc.fit(*expert_pairs(env))
     pins = ev.evaluation_pins(env)
@@ -310,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
         task_kwargs=task,
         recipe=recipe,
         seed=args.seed,
-        callbacks=[tr.ProgressBar("PPO (eMDP)")],
+        progress="PPO (eMDP)",
     )
     observations, actions = expert_pairs(env)
     bc = BehaviourCloning.for_env(env, BCConfig(seed=args.seed))

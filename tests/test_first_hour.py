@@ -72,3 +72,44 @@ def test_the_first_compilation_is_announced_once(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(fused_backend, "_ANNOUNCED", [])
     fused_backend._announce_compilation()
     assert capsys.readouterr().err == ""  # an up-to-date cache: nothing to wait for
+
+
+def test_the_recipe_shows_one_bar_over_every_checkpoint_chunk(log_file, monkeypatch):
+    """Before: the demo showed five bars, one per checkpoint chunk, each restarting at 0/8000
+    and ending at 8192 steps, with no overall ETA."""
+    from emdp_drive import _progress
+    from emdp_drive.baselines.recipe import (
+        DrivingRecipe,
+        ValidationScorer,
+        planned_timesteps,
+        train_driving_ppo,
+    )
+
+    bars = []
+
+    class Bar:
+        def __init__(self, **kwargs):
+            self.total, self.n, self.closed, self.postfix = kwargs["total"], 0, False, {}
+            bars.append(self)
+
+        def update(self, n):
+            self.n += n
+
+        def set_postfix(self, values):
+            self.postfix = dict(values)
+
+        def close(self):
+            self.closed = True
+
+    monkeypatch.setattr(_progress, "progress_bar", lambda on, **kw: Bar(**kw))
+    assert planned_timesteps(40_000, 8_000, 4_096) == 5 * 8_192
+    log, _ = log_file
+    # chunks of 300 steps, rollouts of 16 x 16 = 256: every chunk trains 512
+    recipe = DrivingRecipe(steps=900, num_envs=16, n_steps=16, checkpoints=3, eval_window=20)
+    trained = train_driving_ppo(
+        [log], ValidationScorer([log], "all", {}, 20), ego="all", recipe=recipe, progress=True
+    )
+    (bar,) = bars
+    assert bar.total == planned_timesteps(900, 300, 256) == 1024
+    assert bar.n == bar.total == trained.model.num_timesteps and bar.closed
+    assert bar.postfix["val_ade"].endswith(" m")

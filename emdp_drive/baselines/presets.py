@@ -67,23 +67,6 @@ def recipe_for(
     return recipe, task_kwargs
 
 
-def _overall_bar(enabled: bool, total: int, desc: str) -> tuple[Any, Any]:
-    """(a tqdm bar over ``total`` timesteps, an SB3 callback that advances it): one bar, with
-    its ETA, over every ``learn`` call of the recipe."""
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    from .._progress import progress_bar
-
-    bar = progress_bar(enabled, total=total, desc=desc, unit="step", mininterval=1.0)
-
-    class Advance(BaseCallback):  # type: ignore[misc]
-        def _on_step(self) -> bool:
-            bar.update(self.training_env.num_envs)
-            return True
-
-    return bar, Advance()
-
-
 def train_on_logs(
     train: Sequence[Any],
     validation: Sequence[Any],
@@ -126,20 +109,16 @@ def train_on_logs(
     if is_real(train):  # the IDM variant the validation logs prefer (docs/training.md)
         name, reference, scores = choose_reference(scorer, idm_references())
         facts.update(reference=name, reference_validation_ade=scores)
-    bar, advance = _overall_bar(progress, recipe.steps, "train ppo")
-    try:
-        trained = train_driving_ppo(
-            list(train),
-            scorer,
-            ego=egos,
-            task_kwargs=task_kwargs,
-            recipe=recipe,
-            seed=seed,
-            callbacks=[advance],
-            reference=reference,
-        )
-    finally:
-        bar.close()
+    trained = train_driving_ppo(
+        list(train),
+        scorer,
+        ego=egos,
+        task_kwargs=task_kwargs,
+        recipe=recipe,
+        seed=seed,
+        reference=reference,
+        progress="train ppo" if progress else False,
+    )
     path = trained.save(out)
     facts.update(
         validation_curve=trained.curve,

@@ -550,6 +550,15 @@ def _read_bc_member(where: str, member: str) -> Any:
         ) from None
 
 
+def planned_timesteps(steps: int, chunk: int, rollout: int) -> int:
+    """The timesteps :func:`train_driving_ppo` really trains for ``steps`` asked in ``learn``
+    calls of ``chunk`` each: every call rounds up to whole rollouts of ``rollout`` (``n_steps *
+    num_envs``), and calls go on until ``steps`` is reached (40,000 in chunks of 8,000 with
+    rollouts of 4,096 trains 5 x 8,192 = 40,960)."""
+    per_call = -(-max(int(chunk), 1) // int(rollout)) * int(rollout)
+    return -(-max(int(steps), 0) // per_call) * per_call
+
+
 def train_driving_ppo(
     train_logs: Any,
     validation: ValidationScorer,
@@ -561,9 +570,14 @@ def train_driving_ppo(
     init_from: Any = None,
     callbacks: Sequence[Any] = (),
     reference: Callable[[Any], Any] | None = None,
+    progress: bool | str = False,
 ) -> TrainedDriving:
     """Train PPO on the eMDP of ``train_logs`` (egos ``ego``) by ``recipe``; checkpoints are
     scored by ``validation`` (a :class:`ValidationScorer` on logs not used for training).
+
+    ``progress``: one tqdm bar (its label, when a string), with its ETA, over every checkpoint
+    chunk; its total is the timesteps really trained (:func:`planned_timesteps`) and it shows
+    the last checkpoint's validation ADE.
 
     ``init_from``: a :class:`~emdp_drive.baselines.bc.BehaviourCloning` whose MLP becomes the
     actor (plain PPO only, ``recipe.residual=False``). ``callbacks`` go to ``model.learn``.
@@ -666,18 +680,30 @@ def train_driving_ppo(
         extra.append(TwinAdvantages("advantage" if recipe.twins == "advantage" else "return"))
     if recipe.anneal_gamma:
         extra.append(GammaAnnealingCallback(0.0, recipe.gamma, fraction=0.8))
-    started = time.perf_counter()
-    curve = [(0, validation(policy)["ade"])]
-    best_ade, best_step = curve[0][1], 0
-    best_state = {k: v.clone() for k, v in model.policy.state_dict().items()}
     chunk = max(recipe.steps // recipe.checkpoints, 1)
-    while model.num_timesteps < recipe.steps:
-        model.learn(chunk, reset_num_timesteps=False, callback=extra or None)
-        ade = validation(policy)["ade"]
-        curve.append((int(model.num_timesteps), ade))
-        if ade < best_ade:
-            best_ade, best_step = ade, int(model.num_timesteps)
-            best_state = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    bar = None
+    if progress:
+        total = planned_timesteps(recipe.steps, chunk, n_steps * recipe.num_envs)
+        label = progress if isinstance(progress, str) else "PPO (eMDP)"
+        bar = tr.ProgressBar(label, total=total)
+        extra.append(bar)
+    started = time.perf_counter()
+    try:
+        curve = [(0, validation(policy)["ade"])]
+        best_ade, best_step = curve[0][1], 0
+        best_state = {k: v.clone() for k, v in model.policy.state_dict().items()}
+        while model.num_timesteps < recipe.steps:
+            model.learn(chunk, reset_num_timesteps=False, callback=extra or None)
+            ade = validation(policy)["ade"]
+            curve.append((int(model.num_timesteps), ade))
+            if bar is not None:
+                bar.set_postfix(val_ade=f"{ade:.2f} m")
+            if ade < best_ade:
+                best_ade, best_step = ade, int(model.num_timesteps)
+                best_state = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    finally:
+        if bar is not None:
+            bar.close()
     last = make()
     last.policy.load_state_dict(model.policy.state_dict())
     with torch.no_grad():

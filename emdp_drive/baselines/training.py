@@ -364,18 +364,30 @@ def steps_trained(model: Any, total_timesteps: int) -> int:
 class ProgressBar(_base_callback()):  # type: ignore[misc]
     """A tqdm progress bar over timesteps (SB3's own needs ``rich``), showing the mean
     episode return of the last episodes. Its total is the steps really trained
-    (:func:`steps_trained`), not the ``total_timesteps`` asked for."""
+    (:func:`steps_trained`), not the ``total_timesteps`` asked for.
 
-    def __init__(self, desc: str = "PPO") -> None:
+    With ``total`` [timesteps] given, it is one bar, with its ETA, over several ``learn``
+    calls (checkpoints between chunks, as :func:`~emdp_drive.baselines.recipe.train_driving_ppo`
+    does): it opens at the first call, stays open across the others and closes on
+    :meth:`close`; ``total`` is then the caller's count of the steps all the calls take.
+    """
+
+    def __init__(self, desc: str = "PPO", total: int | None = None) -> None:
         super().__init__()
         self.desc = desc
+        self.total = None if total is None else int(total)
         self.bar: Any = None
 
     def _on_training_start(self) -> None:
         from .._progress import progress_bar
 
-        asked = int(self.locals["total_timesteps"]) - int(self.model.num_timesteps)
-        total = steps_trained(self.model, asked)
+        if self.bar is not None and self.total is not None:
+            return  # one bar over every learn call
+        if self.total is not None:
+            total = self.total
+        else:
+            asked = int(self.locals["total_timesteps"]) - int(self.model.num_timesteps)
+            total = steps_trained(self.model, asked)
         self.bar = progress_bar(True, total=total, desc=self.desc, unit="step", mininterval=2.0)
 
     def _on_step(self) -> bool:
@@ -385,10 +397,23 @@ class ProgressBar(_base_callback()):  # type: ignore[misc]
     def _on_rollout_end(self) -> None:
         buffer = self.model.ep_info_buffer
         if buffer:
-            self.bar.set_postfix(ep_return=f"{np.mean([e['r'] for e in buffer]):.1f}")
+            self.set_postfix(ep_return=f"{np.mean([e['r'] for e in buffer]):.1f}")
+
+    def set_postfix(self, **values: str) -> None:
+        """Add ``values`` to what the bar shows after its count (e.g. a checkpoint's score)."""
+        self.postfix = {**getattr(self, "postfix", {}), **values}
+        if self.bar is not None:
+            self.bar.set_postfix(self.postfix)
 
     def _on_training_end(self) -> None:
-        self.bar.close()
+        if self.total is None:
+            self.close()
+
+    def close(self) -> None:
+        """Close the bar (a bar with ``total`` stays open between ``learn`` calls until then)."""
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
 
 
 class LearningCurveCallback(_base_callback()):  # type: ignore[misc]
