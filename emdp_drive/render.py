@@ -20,16 +20,18 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .errors import ConfigError
 from .geometry import boxes_overlap
-from .log_replay import AGENT_TYPES
+from .log_replay import AGENT_TYPES, DrivingLog
 from .road import RoadGeometry
 
 __all__ = [
@@ -38,6 +40,7 @@ __all__ = [
     "Camera",
     "TopDownView",
     "frame_camera",
+    "log_title",
     "render_topdown",
     "scale_bar_metres",
 ]
@@ -377,6 +380,35 @@ class _Canvas:
             edge[rows, cols] |= (np.abs(dist - half[k]) <= line) & (u > 0) & (u < 1)  # no end caps
         self.image[on_road] = _ROAD
         self.image[edge & on_road] = _LANE_EDGE
+
+
+def log_title(
+    log: DrivingLog | None = None,
+    ego_id: str | None = None,
+    *,
+    source: str | None = None,
+    file: str | os.PathLike[str] | None = None,
+    name: str | None = None,
+) -> str:
+    """A frame's header title: ``"sumo · highway.npz · ego 'car.3'"``, the log's source
+    (``metadata['source']``), its file (``metadata['path']``, else its ``metadata['scenario']``)
+    and the ego. ``source``, ``file`` and ``name`` (shown first, e.g. a scenario's) replace or
+    add to what ``log`` says; parts already in ``name`` are not repeated."""
+    meta = {} if log is None else log.metadata
+    source = source if source is not None else str(meta.get("source") or "") or None
+    if file is None and meta.get("path"):
+        file = str(meta["path"])
+    where = Path(file).name if file is not None else None
+    if where is None and meta.get("scenario"):
+        where = str(meta["scenario"])
+    parts = [] if name is None else [name]
+    if source:
+        parts.append(source)
+    if where and not (name and Path(where).stem in name):
+        parts.append(where)
+    if ego_id is not None and not (name and str(ego_id) in name):
+        parts.append(f"ego {str(ego_id)!r}")
+    return " · ".join(parts)
 
 
 def render_topdown(

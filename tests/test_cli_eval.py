@@ -511,6 +511,8 @@ def test_clip_frames_carry_time_types_and_share_one_zoom():
         "the time in the header changes every frame"
     )
     assert result.agent_type is not None and result.log_start == pytest.approx(cut_in.log.t0)
+    assert cli_eval._clip_title(result) == "cut_in · sumo-fcd · ego 'ego'", "names the source"
+    assert "(sumo-fcd log)" in cli_eval._plot_figure(result)._suptitle.get_text()
 
 
 def test_a_clip_ends_on_the_collision_and_marks_it():
@@ -610,3 +612,45 @@ def test_an_ignored_algo_and_ignored_options_are_warned_about_in_one_line(tmp_pa
     code = main(["eval", "--policy", "expert", "--suite", str(path), "--report",
                  str(tmp_path / "ok"), "--no-progress", "--no-clips"])  # fmt: skip
     assert code == 0 and "warning" not in capsys.readouterr().err
+
+
+def _drawn(figure):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(figure)
+    canvas.draw()
+    return canvas.get_renderer()
+
+
+def test_path_labels_overlap_neither_each_other_nor_the_legend():
+    """Before: merge's "min gap 14.4 m (t = 18.9 s)" covered "logged expert end" (labels were
+    spaced by a guess of their width along the path, whatever the marks' heights)."""
+    result = evaluate("constant-velocity", [load_suite(SUITE)["merge"]]).results[0]
+    figure = cli_eval._plot_figure(result)
+    renderer = _drawn(figure)
+    path_ax = figure.axes[0]
+    boxes = [text.get_window_extent(renderer) for text in path_ax.texts]
+    assert len(boxes) >= 4, [t.get_text() for t in path_ax.texts]
+    boxes.append(path_ax.get_legend().get_window_extent(renderer))
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1 :]:
+            assert not a.overlaps(b), [t.get_text() for t in path_ax.texts]
+
+
+def test_metric_panels_show_no_offset_text_for_numerical_noise(tmp_path):
+    """Before: the expert replay's lateral offset (1e-9 to 1e-5 m) was drawn as a curve with a
+    "1e-9" multiplier over the panel's title."""
+    from dataclasses import replace
+
+    from emdp_drive.evaluation.metrics import Thresholds
+
+    bare = replace(load_suite(SUITE)["merge"], thresholds=Thresholds())  # as a bare log's
+    result = evaluate("expert", [bare]).results[0]
+    lateral = cli_eval._series(result)["lateral"]
+    assert 0 < np.nanmax(np.abs(lateral)) < 1e-4, "the expert replays itself up to rounding"
+    figure = cli_eval._plot_figure(result)
+    _drawn(figure)
+    for ax in figure.axes[1:5]:
+        assert ax.yaxis.get_offset_text().get_text() == "", ax.get_title()
+        low, high = ax.get_ylim()
+        assert high - low >= 0.1 - 1e-12, ax.get_title()

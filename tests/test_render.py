@@ -380,3 +380,31 @@ def test_a_whole_recording_site_is_not_squeezed_into_one_frame():
             view.scene_height_px / view.max_span_m, view.width_px / view.max_length_m
         )
         assert camera.pixels_per_metre >= 3.0, "a 4.5 m car is at least 13 px long"
+
+
+def test_frames_name_their_source(monkeypatch, tmp_path):
+    """Before: nothing in a frame said where the log came from (SUMO, NGSIM, ...)."""
+    from dataclasses import replace
+
+    from emdp_drive.envs import EgoReplayEnv, EgoReplayVecEnv
+    from emdp_drive.render import log_title
+    from emdp_drive.synthetic import lane_change_log
+
+    log = lane_change_log(duration=4.0, seed=0)
+    sumo = replace(log, metadata={**log.metadata, "source": "sumo", "path": "/data/highway.npz"})
+    assert log_title(sumo, "car.3") == "sumo · highway.npz · ego 'car.3'"
+    assert log_title(ego_id="ego", source="ngsim", file="a/us101.csv", name="us101:ego") == (
+        "us101:ego · ngsim"
+    )
+    texts = _texts(monkeypatch)
+    wide = TopDownView(width_px=800, height_px=400)
+    env = EgoReplayEnv(sumo, render_mode="rgb_array", view=wide)
+    env.reset(seed=0)
+    env.render()
+    assert texts[0].startswith("sumo · highway.npz · ego 'ego'"), texts[0]
+    texts.clear()
+    venv = EgoReplayVecEnv(sumo, num_envs=2, render_mode="rgb_array")
+    venv.view = wide
+    venv.reset()
+    venv.get_images()
+    assert sum(t.startswith("sumo · highway.npz · ego ") for t in texts) == 2, texts

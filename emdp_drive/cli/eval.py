@@ -391,6 +391,7 @@ def _plot_figure(result: ScenarioResult) -> Any:
     x_range = max(high[0] - low[0], (high[1] - low[1]) * stretch * panel_in[0] / panel_in[1])
     per_pt = x_range / (72.0 * panel_in[0])
     placed: list[tuple[float, float, int]] = []  # (from, to [m along], offset [pt]) of labels
+    path_labels: list[Any] = []
     for point, marker, label, colour in marks:
         point = turn(point)
         path_ax.plot(*point, marker=marker, color=colour, ms=6, mec="k", mew=0.5, zorder=7)
@@ -401,7 +402,7 @@ def _plot_figure(result: ScenarioResult) -> Any:
         taken = {r for a, b, r in placed if a < span[1] and span[0] < b}
         rise = next(r for r in (8, -12, 20, -24, 32, -36, 44, -48) if r not in taken)
         placed.append((float(span[0]), float(span[1]), rise))
-        path_ax.annotate(
+        annotation = path_ax.annotate(
             label,
             (float(point[0]), float(point[1])),
             xytext=(-6 if right else 6, rise),
@@ -411,6 +412,7 @@ def _plot_figure(result: ScenarioResult) -> Any:
             zorder=8,
             bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8},
         )
+        path_labels.append(annotation)
     # the limits follow the ego and the expert only (the road and traffic may reach far); the
     # aspect is fixed (1, or the stretch), so a panel too wide for the data widens its limits
     path_ax.update_datalim([low, high])
@@ -480,6 +482,10 @@ def _plot_figure(result: ScenarioResult) -> Any:
             ax.margins(y=0.15)
             ax.autoscale_view()
             low, high = ax.get_ylim()
+            if high - low < _MIN_PANEL_SPAN:  # numerical noise (1e-9 m) is not a curve
+                middle = 0.5 * (low + high)
+                low, high = middle - _MIN_PANEL_SPAN / 2, middle + _MIN_PANEL_SPAN / 2
+                ax.set_ylim(low, high)
             late = time[index] > 0.6 * time[valid].max()
             below = values[index] > 0.5 * (low + high)
             ax.annotate(
@@ -504,6 +510,7 @@ def _plot_figure(result: ScenarioResult) -> Any:
         if why == "collision":
             ax.axvline(time[snap], color="k", lw=1, ls=":", label="collision")
         ax.set_xlim(-0.03 * horizon, 1.03 * horizon)  # one clock for every panel
+        ax.ticklabel_format(axis="y", style="plain", useOffset=False)  # no "1e-9" on the title
         ax.set_title(title, fontsize=8)
         ax.set_xlabel("t since start [s]", fontsize=7)
         ax.tick_params(labelsize=7)
@@ -511,9 +518,71 @@ def _plot_figure(result: ScenarioResult) -> Any:
             ax.legend(fontsize=6, loc="best")
     verdict = "PASS" if result.passed else "FAIL"
     clock = f"; t = 0 is {result.log_start:.1f} s in the log" if result.log_start else ""
-    figure.suptitle(f"{result.name}: {verdict} (ended by {result.termination}){clock}", fontsize=10)
+    origin = f" ({result.source} log)" if result.source else ""
+    figure.suptitle(
+        f"{result.name}{origin}: {verdict} (ended by {result.termination}){clock}", fontsize=10
+    )
     figure.tight_layout()
+    _separate_labels(figure, path_ax, path_labels)
     return figure
+
+
+_MIN_PANEL_SPAN = 0.1
+"""The smallest y-range [m or s] of a metric panel."""
+
+_LABEL_RISES = (8, -12, 20, -24, 32, -36, 44, -48, 56, -60)
+"""Offsets [pt] above (+) or below (-) its mark that a path label tries, nearest first."""
+
+
+def _separate_labels(figure: Any, ax: Any, labels: Sequence[Any]) -> None:
+    """Move each label of the path panel (matplotlib annotations, in order) to the first
+    offset (:data:`_LABEL_RISES`, to the right or the left of its mark) where its drawn box
+    overlaps no earlier label nor the legend and stays inside the panel; a label that fits
+    nowhere keeps the offset overlapping least. Measured on the rendered figure, so fonts and
+    the fixed aspect are what they are."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    if not labels:
+        return
+    canvas = figure.canvas if isinstance(figure.canvas, FigureCanvasAgg) else None
+    canvas = canvas or FigureCanvasAgg(figure)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    frame = ax.get_window_extent(renderer)
+    legend = ax.get_legend()
+    taken = [legend.get_window_extent(renderer)] if legend is not None else []
+
+    def overlap(a: Any, b: Any) -> float:
+        width = min(a.x1, b.x1) - max(a.x0, b.x0)
+        height = min(a.y1, b.y1) - max(a.y0, b.y0)
+        return max(width, 0.0) * max(height, 0.0)
+
+    def cost(box: Any) -> float:
+        outside = box.width * box.height - overlap(box, frame)
+        return sum(overlap(box, other) for other in taken) + outside
+
+    for label in labels:
+        first_dx = label.xyann[0]
+        best: tuple[float, tuple[float, float], str] | None = None
+        for rise in _LABEL_RISES:
+            for dx, ha in ((first_dx, label.get_ha()), (-first_dx, _flip(label.get_ha()))):
+                label.xyann = (dx, rise)
+                label.set_ha(ha)
+                score = cost(label.get_window_extent(renderer))
+                if best is None or score < best[0]:
+                    best = (score, (dx, rise), ha)
+                if score == 0.0:
+                    break
+            if best is not None and best[0] == 0.0:
+                break
+        assert best is not None
+        label.xyann = best[1]
+        label.set_ha(best[2])
+        taken.append(label.get_window_extent(renderer))
+
+
+def _flip(ha: str) -> str:
+    return {"left": "right", "right": "left"}.get(ha, ha)
 
 
 def _plot_png(result: ScenarioResult) -> bytes:
@@ -536,15 +605,12 @@ CLIP_VIEW_PX = (800, 400)
 
 
 def _clip_title(result: ScenarioResult) -> str:
-    """The scenario, its log file and its ego, for the frames' header."""
-    parts = [result.name]
-    if result.log_path is not None and Path(result.log_path).stem not in result.name:
-        parts.append(Path(result.log_path).name)
-    if str(result.ego_id) not in result.name:
-        parts.append(
-            f"ego {result.ego_id!r}" if isinstance(result.ego_id, str) else f"ego {result.ego_id}"
-        )
-    return " · ".join(parts)
+    """The scenario, its log's source and file, and its ego, for the frames' header."""
+    from ..render import log_title
+
+    return log_title(
+        ego_id=result.ego_id, source=result.source, file=result.log_path, name=result.name
+    )
 
 
 def _clip_frames(result: ScenarioResult, max_frames: int = 80) -> tuple[list[np.ndarray], int]:

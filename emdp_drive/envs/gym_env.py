@@ -15,7 +15,7 @@ from ..ego_kernel import EgoKernel
 from ..errors import ConfigError
 from ..features import ObservationFeature
 from ..observation import ObservationConfig
-from ..render import TopDownView, render_topdown
+from ..render import TopDownView, log_title, render_topdown
 from . import ENV_ID, register
 from .reactive import ReactiveReplay
 from .task import DrivingTask, LogsArg
@@ -161,6 +161,7 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
         info = sim.episode_info
         others = {key: value[0] for key, value in sim.unresponsive.items()}
         log = self.task.logs[int(self.task.demos.episode_info["log_index"][sim.episode[0]])]
+        _, ego_id = self.task.slot_time_and_ego(0)
         return render_topdown(
             sim.responsive[0],
             (float(info["ego_length"][0]), float(info["ego_width"][0])),
@@ -170,4 +171,5 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
             view=self.view,
             agent_type=log.agent_type,
             log_time=float(self.task.log_time()[0]),
+            title=log_title(log, ego_id),
         )

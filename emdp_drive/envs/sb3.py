@@ -17,7 +17,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from .._sb3_base import BatchedVecEnv
 from ..errors import ConfigError
-from ..render import TopDownView, render_topdown
+from ..render import TopDownView, log_title, render_topdown
 from .task import DrivingTask, LogsArg
 from .vector import autoreset_step
 
@@ -106,6 +106,7 @@ class EgoReplayVecEnv(BatchedVecEnv):
                     view=self.view,
                     agent_type=log.agent_type,
                     log_time=float(log_time[i]),
+                    title=log_title(log, task.slot_time_and_ego(i)[1]),
                 )
             )
         return images

@@ -503,6 +503,7 @@ def _run_job(job: _Job) -> ScenarioResult:
         log_path=scenario.log_path,
         agent_type=None,
         log_start=float(sub_log.t0),
+        source=str(sub_log.metadata.get("source") or ""),
     )
 
 
@@ -598,6 +599,7 @@ def _failed(scenario: Scenario, message: str) -> ScenarioResult:
         road=scenario.log.road,
         log_path=scenario.log_path,
         log_start=float(scenario.log.t0),
+        source=str(scenario.log.metadata.get("source") or ""),
     )
 
 

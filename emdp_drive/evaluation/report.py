@@ -37,6 +37,8 @@ class ScenarioResult:
             means all vehicles.
         log_start: the scenario's first step in the log's clock [s] (rollout step k is at
             ``log_start + k * dt``).
+        source: where the log was recorded (its ``metadata['source']``: ``"sumo"``,
+            ``"ngsim"``...), or ``""``; shown in plots and clips.
     """
 
     name: str
@@ -51,6 +53,7 @@ class ScenarioResult:
     log_path: Path | None = None
     agent_type: np.ndarray | None = None
     log_start: float = 0.0
+    source: str = ""
 
     @property
     def failures(self) -> tuple[Check, ...]:

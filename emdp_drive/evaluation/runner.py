@@ -193,6 +193,7 @@ def _run_batch(
                 log_path=scenario.log_path,
                 agent_type=sub_logs[b].agent_type,
                 log_start=float(sub_logs[b].t0),
+                source=str(sub_logs[b].metadata.get("source") or ""),
             )
         )
     return out
