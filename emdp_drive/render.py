@@ -550,11 +550,21 @@ def _warn_no_pillow() -> None:
     )
 
 
+_CRISP_WIDTH = 1.04
+"""How much wider than Pillow's ``textlength`` crisp (``fontmode = "1"``) text is drawn: hinted
+to whole pixels, 2-3 % wider at 11 px."""
+
+
+def _text_width(draw: Any, text: str, font: Any) -> float:
+    """The width [px] ``text`` takes when drawn."""
+    return draw.textlength(text, font=font) * _CRISP_WIDTH
+
+
 def _fit(draw: Any, text: str, font: Any, width: float) -> str:
     """``text`` cut (with an ellipsis) to at most ``width`` px."""
-    if draw.textlength(text, font=font) <= width:
+    if _text_width(draw, text, font) <= width:
         return text
-    while text and draw.textlength(text + "…", font=font) > width:
+    while text and _text_width(draw, text + "…", font) > width:
         text = text[:-1]
     return text + "…"
 
@@ -591,20 +601,26 @@ def _annotate(
     font = _font(strip - 3)
     text_y = 1
 
-    facts = []
+    # the facts in full, or shorter where a narrow frame would cut them (a title goes first)
+    long, short = [], []
     if log_time is not None:
         if scenario_start is None:
-            facts.append(f"t {log_time:.1f} s")
+            long.append(f"t {log_time:.1f} s")
         else:
-            facts.append(f"t {log_time - scenario_start:.1f} s (log {log_time:.1f} s)")
+            long.append(f"t {log_time - scenario_start:.1f} s (log {log_time:.1f} s)")
+        short.append(long[-1])
     if expert is not None:
         distance = math.hypot(ego[0] - expert[0], ego[1] - expert[1])
-        facts.append(f"ego to logged expert {distance:.2f} m")
-    facts.append(f"ego {ego[3]:.1f} m/s")
-    header = "   ".join(facts)
+        long.append(f"ego to logged expert {distance:.2f} m")
+        short.append(f"to expert {distance:.1f} m")
+    long.append(f"ego {ego[3]:.1f} m/s")
+    short.append(f"{ego[3]:.1f} m/s")
+    header = "   ".join(long)
+    if _text_width(draw, header, font) > view.width_px - 8:
+        header = "  ".join(short)
     if title:
-        room = view.width_px - 8 - draw.textlength("   " + header, font=font)
-        if room > draw.textlength("…", font=font) * 4:
+        room = view.width_px - 8 - _text_width(draw, "   " + header, font)
+        if room > _text_width(draw, "…", font) * 4:
             header = _fit(draw, title, font, room) + "   " + header
     draw.text((4, text_y), _fit(draw, header, font, view.width_px - 8), fill=_TEXT, font=font)
 
@@ -635,7 +651,7 @@ def _annotate(
         col, row = _to_pixel(view, camera, along, left)
         reach = 0.5 * math.hypot(length, width) * camera.pixels_per_metre
         label = "collision"
-        text_w = draw.textlength(label, font=font)
+        text_w = _text_width(draw, label, font)
         x = min(max(col - text_w / 2, 2), view.width_px - text_w - 2)
         y = row - reach - strip - 2
         if y < top + 1:  # no room above the ego: below it
@@ -660,12 +676,12 @@ def _annotate(
             draw.rectangle((x, y0, x + swatch, y1), outline=colour, width=2)
         x += swatch + 4
         draw.text((x, view.height_px - strip + text_y), label, fill=_TEXT, font=font)
-        x += int(draw.textlength(label, font=font)) + 8
+        x += int(_text_width(draw, label, font)) + 8
 
     metres = scale_bar_metres(camera.pixels_per_metre, 0.2 * view.width_px)
     bar_px = round(metres * camera.pixels_per_metre)
     label = f"{metres:g} m"
-    right = view.width_px - 6 - int(draw.textlength(label, font=font)) - 4
+    right = view.width_px - 6 - int(_text_width(draw, label, font)) - 4
     if right - bar_px > x:  # the legend comes first on narrow frames
         y = view.height_px - strip // 2
         draw.line((right - bar_px, y, right, y), fill=_TEXT, width=2)

@@ -408,3 +408,19 @@ def test_frames_name_their_source(monkeypatch, tmp_path):
     venv.reset()
     venv.get_images()
     assert sum(t.startswith("sumo · highway.npz · ego ") for t in texts) == 2, texts
+
+
+@pytest.mark.parametrize("width", [300, 400, 800])
+def test_the_header_is_never_cut_at_the_frame_edge(width):
+    """Before: at 400 px the header ran off the right edge ("ego 15.0 m/"): crisp text is drawn
+    a few per cent wider than Pillow's ``textlength`` says."""
+    ego = np.array([0.0, 0.0, 0.0, 15.0])
+    expert = np.array([3.0, 0.0, 0.0, 15.0])
+    view = TopDownView(width_px=width, height_px=200)
+    image = render_topdown(
+        ego, EGO_SIZE, _others([]), expert, None, view,
+        log_time=312.4, scenario_start=300.0, title="ngsim · trajectories-0750am.csv · ego '1234'",
+    )  # fmt: skip
+    header = image[: view.strip_px].astype(int)
+    assert not (header[:, -4:] > 120).any(), "no text in the last 4 columns"
+    assert (header[:, : width // 2] > 120).any(), "the header has text"
