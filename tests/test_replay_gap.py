@@ -4,6 +4,7 @@ simulator row (the eMDP alone here; live SUMO rows are tested in test_live_sumo.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -114,3 +115,6 @@ def test_gap_says_when_two_policies_drove_the_same_path(capsys):
     assert rows["idm emdp"] == rows["constant-velocity emdp"]
     assert "note: highway-s0 (emdp): 'idm', 'constant-velocity' drove the same path" in out
     assert "IDM keeps its speed unless a leader makes it brake" in out
+    assert "see docs/replay_gap.md, identical rows" in out  # where it is explained
+    docs = (Path(__file__).resolve().parents[1] / "docs" / "replay_gap.md").read_text()
+    assert "**Identical rows are not a bug when a note says so.**" in docs

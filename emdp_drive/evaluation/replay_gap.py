@@ -415,7 +415,8 @@ def _same_path_notes(paths: Mapping[tuple[str, str], Mapping[str, np.ndarray]]) 
             if same:
                 names = ", ".join(repr(label) for label in [first, *same])
                 hint = (
-                    " (IDM keeps its speed unless a leader makes it brake: none did)"
+                    " (IDM keeps its speed unless a leader makes it brake: none did; see "
+                    "docs/replay_gap.md, identical rows)"
                     if any("idm" in label.lower() for label in [first, *same])
                     else ""
                 )
