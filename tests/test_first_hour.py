@@ -72,6 +72,12 @@ def test_the_first_compilation_is_announced_once(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(fused_backend, "_ANNOUNCED", [])
     fused_backend._announce_compilation()
     assert capsys.readouterr().err == ""  # an up-to-date cache: nothing to wait for
+    # numba reads NUMBA_CACHE_DIR alone when it is set: the cache next to the source is not used
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "elsewhere"))
+    monkeypatch.setattr(fused_backend, "_ANNOUNCED", [])
+    fused_backend._announce_compilation()
+    assert "compiling the batched step once" in capsys.readouterr().err
 
 
 def test_the_recipe_shows_one_bar_over_every_checkpoint_chunk(log_file, monkeypatch):

@@ -40,9 +40,10 @@ def _announce_compilation() -> None:
         return
     _ANNOUNCED.append(True)
     source = Path(_fused.__file__)
+    # numba caches under NUMBA_CACHE_DIR alone when it is set, else next to the source
     folders = [source.parent / "__pycache__"]
     if os.environ.get("NUMBA_CACHE_DIR"):
-        folders.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+        folders = [Path(os.environ["NUMBA_CACHE_DIR"])]
     built = source.stat().st_mtime
     for folder in folders:
         if any(p.stat().st_mtime >= built for p in folder.rglob("_fused.*.nbi")):
