@@ -36,6 +36,14 @@ def test_functions_that_take_a_log_take_its_path(log_file):
     by_path, by_log = log_scenarios(path, "moving"), log_scenarios([log], "moving")
     assert [(s.ego, s.start, s.end) for s in by_path] == [(s.ego, s.start, s.end) for s in by_log]
     assert [s.name for s in log_scenarios([path])] == ["log"]
+    from emdp_drive.errors import ConfigError
+    from emdp_drive.evaluation import Scenario
+
+    scenario = Scenario("by_path", path, ego=0)
+    assert scenario.log.num_steps == log.num_steps and str(scenario.log_path) == path
+    assert scenario.window() == Scenario("by_log", log, ego=0).window()
+    with pytest.raises(ConfigError, match="'log' must be a DrivingLog or a path"):
+        Scenario("bad", 3)
 
 
 def test_progress_bar_total_is_the_steps_ppo_really_trains(log_file, monkeypatch):

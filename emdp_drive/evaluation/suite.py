@@ -29,7 +29,8 @@ class Scenario:
 
     Attributes:
         name: unique name in its suite (report rows, pytest ids).
-        log: the whole recording.
+        log: the whole recording (a path is read with :func:`~emdp_drive.log_replay.load_log`
+            and becomes ``log_path`` too).
         ego: ego vehicle id (str) or column (int); None = the log's default ego (else column 0).
         start: window start [s] in the log's clock; None = the log's first step.
         end: window end [s] (inclusive); None = the log's last step.
@@ -39,13 +40,25 @@ class Scenario:
     """
 
     name: str
-    log: DrivingLog = field(repr=False)
+    log: DrivingLog | str | os.PathLike[str] = field(repr=False)
     ego: str | int | None = None
     start: float | None = None
     end: float | None = None
     thresholds: Thresholds = field(default_factory=Thresholds)
     log_path: Path | None = None
     source: str = ""
+
+    def __post_init__(self) -> None:
+        if isinstance(self.log, (str, os.PathLike)):
+            path = Path(self.log)
+            object.__setattr__(self, "log", load_log(path))
+            if self.log_path is None:
+                object.__setattr__(self, "log_path", path)
+        elif not isinstance(self.log, DrivingLog):
+            raise ConfigError(
+                f"Scenario {self.name!r}: 'log' must be a DrivingLog or a path, got "
+                f"{type(self.log).__name__}"
+            )
 
     def window(self) -> tuple[int, int]:
         """The log steps ``[first, stop)`` of the window; ConfigError if it is not usable."""
