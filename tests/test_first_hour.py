@@ -127,3 +127,13 @@ def test_the_recipe_shows_one_bar_over_every_checkpoint_chunk(log_file, monkeypa
     assert bar.total == planned_timesteps(900, 300, 256) == 1024
     assert bar.n == bar.total == trained.model.num_timesteps and bar.closed
     assert bar.postfix["val_ade"].endswith(" m")
+
+
+def test_train_on_logs_reports_the_steps_really_trained(log_file, tmp_path):
+    """``emdp-drive train --steps 5000`` trains 8,192 (whole rollouts); the facts say so."""
+    from emdp_drive.baselines.presets import train_on_logs
+
+    log, _ = log_file
+    path, facts = train_on_logs([log], [log], tmp_path / "m.zip", steps=300)
+    assert path.is_file()
+    assert facts["steps_trained"] == facts["validation_curve"][-1][0] >= 300

@@ -123,6 +123,7 @@ def train_on_logs(
     facts.update(
         validation_curve=trained.curve,
         selected_step=trained.selected_step,
+        steps_trained=int(trained.model.num_timesteps),  # whole rollouts: may exceed --steps
         train_seconds=round(trained.seconds, 1),
     )
     return Path(path), facts
