@@ -588,6 +588,7 @@ def test_an_unknown_packaged_suite_name_lists_the_packaged_ones(tmp_path, capsys
                  "--no-progress"])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 2 and "packaged suite (basic)" in err and "emdp-drive record" not in err
+    assert "did you mean 'basic'?" in err
 
 
 def test_an_ignored_algo_and_ignored_options_are_warned_about_in_one_line(tmp_path, capsys):

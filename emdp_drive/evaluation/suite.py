@@ -3,6 +3,7 @@ layout), its validation, and the suites shipped with the package."""
 
 from __future__ import annotations
 
+import difflib
 import os
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -477,9 +478,11 @@ def _as_scenarios(
                 out.extend(_as_scenarios(load_suite(Path(item) / "suite.toml"), thresholds)[0])
                 continue
             if not many and not Path(item).exists():
+                close = difflib.get_close_matches(str(item), packaged_suites(), n=1)
+                hint = f"did you mean {close[0]!r}? " if close else ""
                 raise ConfigError(
-                    f"{item}: no such file, folder or packaged suite; pass a suite .toml, a "
-                    f"log file, a folder or a quoted glob of logs, or a packaged suite "
+                    f"{item}: no such file, folder or packaged suite; {hint}pass a suite .toml, "
+                    f"a log file, a folder or a quoted glob of logs, or a packaged suite "
                     f"({', '.join(packaged_suites())})"
                 )
             logs.extend(load_logs(item))
