@@ -387,25 +387,15 @@ def _plot_figure(result: ScenarioResult) -> Any:
         marks.append((ego[snap, :2], "v", gap_text, "tab:blue"))
     shown = turn(points)
     low, high = shown.min(axis=0) - 8.0, shown.max(axis=0) + 8.0
-    # the x range the fixed aspect will show, to size the labels in data units (7 pt font)
-    x_range = max(high[0] - low[0], (high[1] - low[1]) * stretch * panel_in[0] / panel_in[1])
-    per_pt = x_range / (72.0 * panel_in[0])
-    placed: list[tuple[float, float, int]] = []  # (from, to [m along], offset [pt]) of labels
-    path_labels: list[Any] = []
+    path_labels: list[Any] = []  # placed once the figure is laid out: _separate_labels
     for point, marker, label, colour in marks:
         point = turn(point)
         path_ax.plot(*point, marker=marker, color=colour, ms=6, mec="k", mew=0.5, zorder=7)
         right = point[0] > low[0] + 0.7 * (high[0] - low[0])  # label inwards, not off the axes
-        # above or below the mark, farther out where another label already covers that stretch
-        width = (6 + 4.0 * len(label)) * per_pt
-        span = (point[0] - width, point[0]) if right else (point[0], point[0] + width)
-        taken = {r for a, b, r in placed if a < span[1] and span[0] < b}
-        rise = next(r for r in (8, -12, 20, -24, 32, -36, 44, -48) if r not in taken)
-        placed.append((float(span[0]), float(span[1]), rise))
         annotation = path_ax.annotate(
             label,
             (float(point[0]), float(point[1])),
-            xytext=(-6 if right else 6, rise),
+            xytext=(-6 if right else 6, _LABEL_RISES[0]),
             textcoords="offset points",
             ha="right" if right else "left",
             fontsize=7,
