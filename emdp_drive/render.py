@@ -20,16 +20,18 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .errors import ConfigError
 from .geometry import boxes_overlap
-from .log_replay import AGENT_TYPES
+from .log_replay import AGENT_TYPES, DrivingLog
 from .road import RoadGeometry
 
 __all__ = [
@@ -38,6 +40,7 @@ __all__ = [
     "Camera",
     "TopDownView",
     "frame_camera",
+    "log_title",
     "render_topdown",
     "scale_bar_metres",
 ]
@@ -388,6 +391,35 @@ class _Canvas:
         self.image[edge & on_road] = _LANE_EDGE
 
 
+def log_title(
+    log: DrivingLog | None = None,
+    ego_id: str | None = None,
+    *,
+    source: str | None = None,
+    file: str | os.PathLike[str] | None = None,
+    name: str | None = None,
+) -> str:
+    """A frame's header title: ``"sumo · highway.npz · ego 'car.3'"``, the log's source
+    (``metadata['source']``), its file (``metadata['path']``, else its ``metadata['scenario']``)
+    and the ego. ``source``, ``file`` and ``name`` (shown first, e.g. a scenario's) replace or
+    add to what ``log`` says; parts already in ``name`` are not repeated."""
+    meta = {} if log is None else log.metadata
+    source = source if source is not None else str(meta.get("source") or "") or None
+    if file is None and meta.get("path"):
+        file = str(meta["path"])
+    where = Path(file).name if file is not None else None
+    if where is None and meta.get("scenario"):
+        where = str(meta["scenario"])
+    parts = [] if name is None else [name]
+    if source:
+        parts.append(source)
+    if where and not (name and Path(where).stem in name):
+        parts.append(where)
+    if ego_id is not None and not (name and str(ego_id) in name):
+        parts.append(f"ego {str(ego_id)!r}")
+    return " · ".join(parts)
+
+
 def render_topdown(
     ego: np.ndarray,
     ego_size: tuple[float, float],
@@ -527,11 +559,21 @@ def _warn_no_pillow() -> None:
     )
 
 
+_CRISP_WIDTH = 1.04
+"""How much wider than Pillow's ``textlength`` crisp (``fontmode = "1"``) text is drawn: hinted
+to whole pixels, 2-3 % wider at 11 px."""
+
+
+def _text_width(draw: Any, text: str, font: Any) -> float:
+    """The width [px] ``text`` takes when drawn."""
+    return draw.textlength(text, font=font) * _CRISP_WIDTH
+
+
 def _fit(draw: Any, text: str, font: Any, width: float) -> str:
     """``text`` cut (with an ellipsis) to at most ``width`` px."""
-    if draw.textlength(text, font=font) <= width:
+    if _text_width(draw, text, font) <= width:
         return text
-    while text and draw.textlength(text + "…", font=font) > width:
+    while text and _text_width(draw, text + "…", font) > width:
         text = text[:-1]
     return text + "…"
 
@@ -568,20 +610,26 @@ def _annotate(
     font = _font(strip - 3)
     text_y = 1
 
-    facts = []
+    # the facts in full, or shorter where a narrow frame would cut them (a title goes first)
+    long, short = [], []
     if log_time is not None:
         if scenario_start is None:
-            facts.append(f"t {log_time:.1f} s")
+            long.append(f"t {log_time:.1f} s")
         else:
-            facts.append(f"t {log_time - scenario_start:.1f} s (log {log_time:.1f} s)")
+            long.append(f"t {log_time - scenario_start:.1f} s (log {log_time:.1f} s)")
+        short.append(long[-1])
     if expert is not None:
         distance = math.hypot(ego[0] - expert[0], ego[1] - expert[1])
-        facts.append(f"ego to logged expert {distance:.2f} m")
-    facts.append(f"ego {ego[3]:.1f} m/s")
-    header = "   ".join(facts)
+        long.append(f"ego to logged expert {distance:.2f} m")
+        short.append(f"to expert {distance:.1f} m")
+    long.append(f"ego {ego[3]:.1f} m/s")
+    short.append(f"{ego[3]:.1f} m/s")
+    header = "   ".join(long)
+    if _text_width(draw, header, font) > view.width_px - 8:
+        header = "  ".join(short)
     if title:
-        room = view.width_px - 8 - draw.textlength("   " + header, font=font)
-        if room > draw.textlength("…", font=font) * 4:
+        room = view.width_px - 8 - _text_width(draw, "   " + header, font)
+        if room > _text_width(draw, "…", font) * 4:
             header = _fit(draw, title, font, room) + "   " + header
     draw.text((4, text_y), _fit(draw, header, font, view.width_px - 8), fill=_TEXT, font=font)
 
@@ -612,7 +660,7 @@ def _annotate(
         col, row = _to_pixel(view, camera, along, left)
         reach = 0.5 * math.hypot(length, width) * camera.pixels_per_metre
         label = "collision"
-        text_w = draw.textlength(label, font=font)
+        text_w = _text_width(draw, label, font)
         x = min(max(col - text_w / 2, 2), view.width_px - text_w - 2)
         y = row - reach - strip - 2
         if y < top + 1:  # no room above the ego: below it
@@ -637,12 +685,12 @@ def _annotate(
             draw.rectangle((x, y0, x + swatch, y1), outline=colour, width=2)
         x += swatch + 4
         draw.text((x, view.height_px - strip + text_y), label, fill=_TEXT, font=font)
-        x += int(draw.textlength(label, font=font)) + 8
+        x += int(_text_width(draw, label, font)) + 8
 
     metres = scale_bar_metres(camera.pixels_per_metre, 0.2 * view.width_px)
     bar_px = round(metres * camera.pixels_per_metre)
     label = f"{metres:g} m"
-    right = view.width_px - 6 - int(draw.textlength(label, font=font)) - 4
+    right = view.width_px - 6 - int(_text_width(draw, label, font)) - 4
     if right - bar_px > x:  # the legend comes first on narrow frames
         y = view.height_px - strip // 2
         draw.line((right - bar_px, y, right, y), fill=_TEXT, width=2)

@@ -511,6 +511,8 @@ def test_clip_frames_carry_time_types_and_share_one_zoom():
         "the time in the header changes every frame"
     )
     assert result.agent_type is not None and result.log_start == pytest.approx(cut_in.log.t0)
+    assert cli_eval._clip_title(result) == "cut_in · sumo-fcd · ego 'ego'", "names the source"
+    assert "(sumo-fcd log)" in cli_eval._plot_figure(result)._suptitle.get_text()
 
 
 def test_a_clip_ends_on_the_collision_and_marks_it():
@@ -528,3 +530,128 @@ def test_a_clip_ends_on_the_collision_and_marks_it():
 
     assert marked(frames[-1]) > 100, "the ego and the vehicle it hits, outlined"
     assert marked(frames[0]) == 0
+
+
+def _late_ego_log(tmp_path: Path) -> Path:
+    """A log whose recorded ego enters 2.9 s in, as ``emdp-drive record sumo`` writes them (the
+    ego is inserted after the warm-up), saved as ``log.npz``."""
+    from dataclasses import replace
+
+    from emdp_drive.synthetic import lane_change_log
+
+    log = lane_change_log(duration=12.0, seed=0)
+    return replace(log, ego=1).save(tmp_path / "log.npz")  # 'veh1': steps 29..120
+
+
+def test_a_log_just_recorded_is_scored_over_its_egos_presence(tmp_path, capsys):
+    """Before: ``eval --suite log.npz`` exited 2 ("field 'ego' = np.str_('ego') is absent at
+    t = 0 s") for an ego that enters after the log's start; a suite file had to be written."""
+    path = _late_ego_log(tmp_path)
+    out = tmp_path / "report"
+    code = main(["eval", "--policy", "expert", "--suite", str(path), "--report", str(out),
+                 "--no-progress", "--no-clips"])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    (scenario,) = json.loads((out / "report.json").read_text())["scenarios"]
+    assert scenario["ego"] == "veh1" and scenario["steps"] == 121 - 29 - 1
+    assert (out / "report.md").is_file()
+    report = evaluate("expert", path)  # the Python entry point, the same window
+    assert report.passed and report.results[0].metrics["duration"] == pytest.approx(9.1)
+
+
+def test_ego_start_and_end_choose_what_a_log_scores(tmp_path, capsys):
+    path = _late_ego_log(tmp_path)
+    out = tmp_path / "report"
+    code = main(["eval", "--policy", "expert", "--suite", str(path), "--report", str(out),
+                 "--no-progress", "--no-clips", "--ego", "veh11", "--start", "1.0",
+                 "--end", "3.5"])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    (scenario,) = json.loads((out / "report.json").read_text())["scenarios"]
+    # veh11 is there 0..4 s; the window cuts it to 1.0..3.5 s: 26 poses, 25 steps
+    assert scenario["ego"] == "veh11" and scenario["steps"] == 25
+    report = evaluate("expert", path, egos="veh11", start=1.0, end=3.5)
+    assert report.results[0].metrics["duration"] == pytest.approx(2.5)
+    code = main(["eval", "--policy", "expert", "--suite", str(path), "--report", str(out),
+                 "--no-progress", "--ego", "veh11", "--start", "5"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "between 5 s and the end" in err and "'veh11' is there 0..4 s" in err
+    assert "np.str_" not in err
+    code = main(["eval", "--policy", "expert", "--suite", str(SUITE), "--report", str(out),
+                 "--no-progress", "--start", "1"])  # fmt: skip
+    assert code == 2 and "'start'/'end' apply to logs" in capsys.readouterr().err
+    code = main(["eval", "--policy", "expert", "--suite", str(path), "--report", str(out),
+                 "--no-progress", "--ego", "veh1", "--egos", "all"])  # fmt: skip
+    assert code == 2 and "give one of them" in capsys.readouterr().err
+
+
+def test_an_unknown_packaged_suite_name_lists_the_packaged_ones(tmp_path, capsys):
+    code = main(["eval", "--policy", "expert", "--suite", "basci", "--report", str(tmp_path),
+                 "--no-progress"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "packaged suite (basic)" in err and "emdp-drive record" not in err
+    assert "did you mean 'basic'?" in err
+
+
+def test_an_ignored_algo_and_ignored_options_are_warned_about_in_one_line(tmp_path, capsys):
+    """Before: ``--algo ppo`` with a BC ``.pt`` and ``--workers`` without ``--simulator sumo``
+    were dropped without a word."""
+    from emdp_drive.baselines.bc import BCConfig, BehaviourCloning
+    from emdp_drive.envs import EgoReplayEnv
+
+    path = _late_ego_log(tmp_path)
+    env = EgoReplayEnv(path)
+    BehaviourCloning.for_env(env, BCConfig(seed=0)).save(tmp_path / "bc.pt", layout=env)
+    code = main(["eval", "--policy", str(tmp_path / "bc.pt"), "--algo", "ppo", "--suite",
+                 str(path), "--report", str(tmp_path / "out"), "--no-progress", "--no-clips",
+                 "--workers", "4"])  # fmt: skip
+    assert code in (0, 1)
+    warnings = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+    assert len(warnings) == 2, warnings
+    assert any("algo 'ppo' ignored: a .pt is a BC policy" in line for line in warnings)
+    assert any(
+        line.endswith("--workers ignored: it applies to --simulator sumo only") for line in warnings
+    )
+    code = main(["eval", "--policy", "expert", "--suite", str(path), "--report",
+                 str(tmp_path / "ok"), "--no-progress", "--no-clips"])  # fmt: skip
+    assert code == 0 and "warning" not in capsys.readouterr().err
+
+
+def _drawn(figure):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(figure)
+    canvas.draw()
+    return canvas.get_renderer()
+
+
+def test_path_labels_overlap_neither_each_other_nor_the_legend():
+    """Before: merge's "min gap 14.4 m (t = 18.9 s)" covered "logged expert end" (labels were
+    spaced by a guess of their width along the path, whatever the marks' heights)."""
+    result = evaluate("constant-velocity", [load_suite(SUITE)["merge"]]).results[0]
+    figure = cli_eval._plot_figure(result)
+    renderer = _drawn(figure)
+    path_ax = figure.axes[0]
+    boxes = [text.get_window_extent(renderer) for text in path_ax.texts]
+    assert len(boxes) >= 4, [t.get_text() for t in path_ax.texts]
+    boxes.append(path_ax.get_legend().get_window_extent(renderer))
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1 :]:
+            assert not a.overlaps(b), [t.get_text() for t in path_ax.texts]
+
+
+def test_metric_panels_show_no_offset_text_for_numerical_noise(tmp_path):
+    """Before: the expert replay's lateral offset (1e-9 to 1e-5 m) was drawn as a curve with a
+    "1e-9" multiplier over the panel's title."""
+    from dataclasses import replace
+
+    from emdp_drive.evaluation.metrics import Thresholds
+
+    bare = replace(load_suite(SUITE)["merge"], thresholds=Thresholds())  # as a bare log's
+    result = evaluate("expert", [bare]).results[0]
+    lateral = cli_eval._series(result)["lateral"]
+    assert 0 < np.nanmax(np.abs(lateral)) < 1e-4, "the expert replays itself up to rounding"
+    figure = cli_eval._plot_figure(result)
+    _drawn(figure)
+    for ax in figure.axes[1:5]:
+        assert ax.yaxis.get_offset_text().get_text() == "", ax.get_title()
+        low, high = ax.get_ylim()
+        assert high - low >= 0.1 - 1e-12, ax.get_title()

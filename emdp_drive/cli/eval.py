@@ -387,30 +387,22 @@ def _plot_figure(result: ScenarioResult) -> Any:
         marks.append((ego[snap, :2], "v", gap_text, "tab:blue"))
     shown = turn(points)
     low, high = shown.min(axis=0) - 8.0, shown.max(axis=0) + 8.0
-    # the x range the fixed aspect will show, to size the labels in data units (7 pt font)
-    x_range = max(high[0] - low[0], (high[1] - low[1]) * stretch * panel_in[0] / panel_in[1])
-    per_pt = x_range / (72.0 * panel_in[0])
-    placed: list[tuple[float, float, int]] = []  # (from, to [m along], offset [pt]) of labels
+    path_labels: list[Any] = []  # placed once the figure is laid out: _separate_labels
     for point, marker, label, colour in marks:
         point = turn(point)
         path_ax.plot(*point, marker=marker, color=colour, ms=6, mec="k", mew=0.5, zorder=7)
         right = point[0] > low[0] + 0.7 * (high[0] - low[0])  # label inwards, not off the axes
-        # above or below the mark, farther out where another label already covers that stretch
-        width = (6 + 4.0 * len(label)) * per_pt
-        span = (point[0] - width, point[0]) if right else (point[0], point[0] + width)
-        taken = {r for a, b, r in placed if a < span[1] and span[0] < b}
-        rise = next(r for r in (8, -12, 20, -24, 32, -36, 44, -48) if r not in taken)
-        placed.append((float(span[0]), float(span[1]), rise))
-        path_ax.annotate(
+        annotation = path_ax.annotate(
             label,
             (float(point[0]), float(point[1])),
-            xytext=(-6 if right else 6, rise),
+            xytext=(-6 if right else 6, _LABEL_RISES[0]),
             textcoords="offset points",
             ha="right" if right else "left",
             fontsize=7,
             zorder=8,
             bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8},
         )
+        path_labels.append(annotation)
     # the limits follow the ego and the expert only (the road and traffic may reach far); the
     # aspect is fixed (1, or the stretch), so a panel too wide for the data widens its limits
     path_ax.update_datalim([low, high])
@@ -480,6 +472,10 @@ def _plot_figure(result: ScenarioResult) -> Any:
             ax.margins(y=0.15)
             ax.autoscale_view()
             low, high = ax.get_ylim()
+            if high - low < _MIN_PANEL_SPAN:  # numerical noise (1e-9 m) is not a curve
+                middle = 0.5 * (low + high)
+                low, high = middle - _MIN_PANEL_SPAN / 2, middle + _MIN_PANEL_SPAN / 2
+                ax.set_ylim(low, high)
             late = time[index] > 0.6 * time[valid].max()
             below = values[index] > 0.5 * (low + high)
             ax.annotate(
@@ -504,6 +500,7 @@ def _plot_figure(result: ScenarioResult) -> Any:
         if why == "collision":
             ax.axvline(time[snap], color="k", lw=1, ls=":", label="collision")
         ax.set_xlim(-0.03 * horizon, 1.03 * horizon)  # one clock for every panel
+        ax.ticklabel_format(axis="y", style="plain", useOffset=False)  # no "1e-9" on the title
         ax.set_title(title, fontsize=8)
         ax.set_xlabel("t since start [s]", fontsize=7)
         ax.tick_params(labelsize=7)
@@ -511,9 +508,71 @@ def _plot_figure(result: ScenarioResult) -> Any:
             ax.legend(fontsize=6, loc="best")
     verdict = "PASS" if result.passed else "FAIL"
     clock = f"; t = 0 is {result.log_start:.1f} s in the log" if result.log_start else ""
-    figure.suptitle(f"{result.name}: {verdict} (ended by {result.termination}){clock}", fontsize=10)
+    origin = f" ({result.source} log)" if result.source else ""
+    figure.suptitle(
+        f"{result.name}{origin}: {verdict} (ended by {result.termination}){clock}", fontsize=10
+    )
     figure.tight_layout()
+    _separate_labels(figure, path_ax, path_labels)
     return figure
+
+
+_MIN_PANEL_SPAN = 0.1
+"""The smallest y-range [m or s] of a metric panel."""
+
+_LABEL_RISES = (8, -12, 20, -24, 32, -36, 44, -48, 56, -60)
+"""Offsets [pt] above (+) or below (-) its mark that a path label tries, nearest first."""
+
+
+def _separate_labels(figure: Any, ax: Any, labels: Sequence[Any]) -> None:
+    """Move each label of the path panel (matplotlib annotations, in order) to the first
+    offset (:data:`_LABEL_RISES`, to the right or the left of its mark) where its drawn box
+    overlaps no earlier label nor the legend and stays inside the panel; a label that fits
+    nowhere keeps the offset overlapping least. Measured on the rendered figure, so fonts and
+    the fixed aspect are what they are."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    if not labels:
+        return
+    canvas = figure.canvas if isinstance(figure.canvas, FigureCanvasAgg) else None
+    canvas = canvas or FigureCanvasAgg(figure)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    frame = ax.get_window_extent(renderer)
+    legend = ax.get_legend()
+    taken = [legend.get_window_extent(renderer)] if legend is not None else []
+
+    def overlap(a: Any, b: Any) -> float:
+        width = min(a.x1, b.x1) - max(a.x0, b.x0)
+        height = min(a.y1, b.y1) - max(a.y0, b.y0)
+        return max(width, 0.0) * max(height, 0.0)
+
+    def cost(box: Any) -> float:
+        outside = box.width * box.height - overlap(box, frame)
+        return sum(overlap(box, other) for other in taken) + outside
+
+    for label in labels:
+        first_dx = label.xyann[0]
+        best: tuple[float, tuple[float, float], str] | None = None
+        for rise in _LABEL_RISES:
+            for dx, ha in ((first_dx, label.get_ha()), (-first_dx, _flip(label.get_ha()))):
+                label.xyann = (dx, rise)
+                label.set_ha(ha)
+                score = cost(label.get_window_extent(renderer))
+                if best is None or score < best[0]:
+                    best = (score, (dx, rise), ha)
+                if score == 0.0:
+                    break
+            if best is not None and best[0] == 0.0:
+                break
+        assert best is not None
+        label.xyann = best[1]
+        label.set_ha(best[2])
+        taken.append(label.get_window_extent(renderer))
+
+
+def _flip(ha: str) -> str:
+    return {"left": "right", "right": "left"}.get(ha, ha)
 
 
 def _plot_png(result: ScenarioResult) -> bytes:
@@ -536,15 +595,12 @@ CLIP_VIEW_PX = (800, 400)
 
 
 def _clip_title(result: ScenarioResult) -> str:
-    """The scenario, its log file and its ego, for the frames' header."""
-    parts = [result.name]
-    if result.log_path is not None and Path(result.log_path).stem not in result.name:
-        parts.append(Path(result.log_path).name)
-    if str(result.ego_id) not in result.name:
-        parts.append(
-            f"ego {result.ego_id!r}" if isinstance(result.ego_id, str) else f"ego {result.ego_id}"
-        )
-    return " · ".join(parts)
+    """The scenario, its log's source and file, and its ego, for the frames' header."""
+    from ..render import log_title
+
+    return log_title(
+        ego_id=result.ego_id, source=result.source, file=result.log_path, name=result.name
+    )
 
 
 def _clip_frames(result: ScenarioResult, max_frames: int = 80) -> tuple[list[np.ndarray], int]:
@@ -951,19 +1007,64 @@ def _load_policy(spec: str, algo: str | None) -> Any:
     return policy
 
 
+def _egos(args: argparse.Namespace) -> Any:
+    """The ego spec of ``--ego`` / ``--egos`` (default ``"interest"``); ConfigError for both."""
+    named, selector = getattr(args, "ego", None), getattr(args, "egos", None)
+    if named and selector is not None:
+        raise ConfigError(f"--ego {named[0]} and --egos {selector}: give one of them")
+    if named:
+        return named[0] if len(named) == 1 else list(named)
+    return selector or "interest"
+
+
+_SUMO_ONLY = ("sumo_scenario", "workers")
+"""Options that only ``--simulator sumo`` reads."""
+_EMDP_ONLY = ("batch_size", "executor")
+"""Options that only the eMDP simulators (``emdp``, ``reactive``) read."""
+
+
+def _warn_ignored(args: argparse.Namespace) -> None:
+    """One line on stderr naming the options given that this run does not read."""
+    live = getattr(args, "simulator", "emdp") == "sumo"
+    unread = _EMDP_ONLY if live else _SUMO_ONLY
+    given = [
+        f"--{name.replace('_', '-')}" for name in unread if getattr(args, name, None) is not None
+    ]
+    if given:
+        where = "the eMDP simulators (emdp, reactive)" if live else "--simulator sumo"
+        print(
+            f"emdp-drive eval: warning: {', '.join(given)} ignored: "
+            f"{'it applies' if len(given) == 1 else 'they apply'} to {where} only",
+            file=sys.stderr,
+        )
+
+
 def run_eval(args: argparse.Namespace) -> int:
     """Handler of ``emdp-drive eval``: evaluate, write the report, return the exit status."""
     try:
+        _warn_ignored(args)
         _check_report_folder(args.report)  # before the evaluation, not after it
         if getattr(args, "simulator", "emdp") == "sumo":
             from ..evaluation.live_sumo import evaluate_live
+
+            given = [
+                f"--{name}"
+                for name in ("ego", "egos", "start", "end")
+                if getattr(args, name, None) is not None
+            ]
+            if given:
+                raise ConfigError(
+                    f"{', '.join(given)}: not with --simulator sumo, which reruns each log's "
+                    "recorded ego over its whole presence; write a suite .toml to choose others"
+                )
 
             policy = args.policy  # each SUMO worker loads it (a name or a model file)
             report = evaluate_live(
                 policy,
                 args.suite,
                 sumo_scenario=args.sumo_scenario,
-                workers=args.workers,
+                workers=2 if args.workers is None else args.workers,
+                terminate_on_collision=args.on_collision == "end",
                 action=args.action,
                 algo=args.algo,
                 progress=not args.no_progress,
@@ -982,12 +1083,14 @@ def run_eval(args: argparse.Namespace) -> int:
             report = evaluate(
                 policy,
                 args.suite,
-                batch_size=args.batch_size,
-                executor=args.executor,
+                batch_size=64 if args.batch_size is None else args.batch_size,
+                executor=args.executor or "local",
                 action=args.action,
                 progress=not args.no_progress,
                 reactive=reactive,
-                egos=args.egos,
+                egos=_egos(args),
+                start=getattr(args, "start", None),
+                end=getattr(args, "end", None),
                 terminate_on_collision=args.on_collision == "end",
             )
             seconds = time.perf_counter() - started
@@ -1084,15 +1187,37 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
         required=True,
         help="what to score: a suite (.toml, or the name of a packaged suite: basic), or logs: "
         "one file of any readable format, a folder of them or a quoted glob; each log gives "
-        "one scenario per ego (--egos) over the ego's whole presence",
+        "one scenario per ego (--egos, --ego) over the ego's longest presence (--start, --end "
+        "narrow it)",
     )
     parser.add_argument(
         "--egos",
-        default="interest",
+        default=None,
         choices=EGO_SELECTORS,
         help="with logs: which road users are scored in each log: interest (default: the "
         "dataset's own agents of interest, e.g. WOMD's SDC and tracks to predict, a SUMO "
         "log's ego), moving (every vehicle that gets 5 m from where it was first seen), all",
+    )
+    parser.add_argument(
+        "--ego",
+        action="append",
+        default=None,
+        metavar="ID",
+        help="with logs: score this vehicle id (repeat for several) instead of --egos",
+    )
+    parser.add_argument(
+        "--start",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="with logs: score from this time [s, the log's clock] (default: the ego's first step)",
+    )
+    parser.add_argument(
+        "--end",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="with logs: score up to this time [s, the log's clock] (default: the ego's last step)",
     )
     parser.add_argument("--report", required=True, help="output folder of the report")
     parser.add_argument(
@@ -1108,8 +1233,12 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="the model's action set (default: the task layout saved with the model, else "
         "continuous; a value that contradicts the saved layout is an error)",
     )
-    parser.add_argument("--batch-size", type=int, default=64, help="scenarios per batched task")
-    parser.add_argument("--executor", default="local", choices=("local", "ray"))
+    parser.add_argument(
+        "--batch-size", type=int, default=None, help="scenarios per batched task (default 64)"
+    )
+    parser.add_argument(
+        "--executor", default=None, choices=("local", "ray"), help="where batches run (local)"
+    )
     parser.add_argument(
         "--simulator",
         default="emdp",
@@ -1128,7 +1257,10 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
         "metadata['scenario']; default: metadata['scenario'] itself",
     )
     parser.add_argument(
-        "--workers", type=int, default=2, help="with --simulator sumo: SUMO processes at a time"
+        "--workers",
+        type=int,
+        default=None,
+        help="with --simulator sumo: SUMO processes at a time (default 2)",
     )
     parser.add_argument(
         "--no-clips", action="store_true", help="skip the GIFs of failing scenarios"
