@@ -32,7 +32,7 @@ from typing import IO, Any
 import numpy as np
 
 from .errors import ConfigError, EmdpError, LogFormatError, where
-from .limits import DEFAULT_LIMITS, Limits
+from .limits import DEFAULT_LIMITS, Limits, check_limits
 
 GZIP_MAGIC = b"\x1f\x8b"
 
@@ -53,18 +53,16 @@ def _short(name: str) -> str:
     return name if len(name) <= 200 else f"{name[:100]}...{name[-60:]} ({len(name)} characters)"
 
 
-def file_kind(path: str | os.PathLike[str]) -> str | None:
-    """What ``path`` is when it is not a regular file (``"a named pipe (FIFO)"``, ``"a folder"``,
-    ...), None for a regular file; :class:`LogFormatError` when it cannot be looked at."""
+def _mode(path: str | os.PathLike[str]) -> int | None:
+    """``st_mode`` of ``path``, None when nothing is there (or a part of the path is a file);
+    :class:`LogFormatError` when the path cannot be looked at (a name longer than the file
+    system allows, a permission, an embedded NUL): unlike :meth:`pathlib.Path.exists`, which
+    raises a raw ``OSError`` for those."""
     name = os.fspath(path)
     try:
-        mode = os.stat(name).st_mode
-    except FileNotFoundError:
-        raise LogFormatError(f"{_short(str(name))}: no such file; check the path") from None
-    except NotADirectoryError:
-        raise LogFormatError(
-            f"{_short(str(name))}: a part of the path is a file, not a folder; check the path"
-        ) from None
+        return os.stat(name).st_mode
+    except (FileNotFoundError, NotADirectoryError):
+        return None
     except OSError as exc:
         if exc.errno == errno.ENAMETOOLONG:
             raise LogFormatError(
@@ -77,9 +75,47 @@ def file_kind(path: str | os.PathLike[str]) -> str | None:
         ) from None
     except ValueError as exc:  # an embedded NUL
         raise LogFormatError(f"{_short(repr(name))}: not a usable path ({exc})") from None
+
+
+def exists(path: str | os.PathLike[str]) -> bool:
+    """Whether anything is at ``path``; :class:`LogFormatError` for a path that cannot be looked
+    at (see :func:`_mode`)."""
+    return _mode(path) is not None
+
+
+def is_folder(path: str | os.PathLike[str]) -> bool:
+    """Whether ``path`` is a folder; :class:`LogFormatError` for a path that cannot be looked at
+    (see :func:`_mode`)."""
+    mode = _mode(path)
+    return mode is not None and stat.S_ISDIR(mode)
+
+
+def file_kind(path: str | os.PathLike[str]) -> str | None:
+    """What ``path`` is when it is not a regular file (``"a named pipe (FIFO)"``, ``"a folder"``,
+    ...), None for a regular file; :class:`LogFormatError` when it is missing or cannot be looked
+    at."""
+    name = os.fspath(path)
+    mode = _mode(name)
+    if mode is None:
+        if _below_file(name):
+            raise LogFormatError(
+                f"{_short(str(name))}: a part of the path is a file, not a folder; check the path"
+            )
+        raise LogFormatError(f"{_short(str(name))}: no such file; check the path")
     if stat.S_ISREG(mode):
         return None
     return next((kind for test, kind in _KINDS if test(mode)), "not a regular file")
+
+
+def _below_file(name: str) -> bool:
+    """Whether a part of the path ``name`` (above its last name) is a file."""
+    try:
+        os.stat(name)
+    except NotADirectoryError:
+        return True
+    except (OSError, ValueError):
+        return False
+    return False
 
 
 def check_input_file(path: str | os.PathLike[str], what: str = "a log file") -> None:
@@ -247,6 +283,7 @@ def open_maybe_gzip(
     magic bytes (whatever its suffix), inflating at most ``limits.max_decompressed_bytes``.
     Missing files, special files (:func:`check_input_file`) and OS errors raise
     :class:`LogFormatError`. Closing the returned handle (use ``with``) closes the file."""
+    check_limits(limits, f"reading {_short(os.fspath(path))}")
     check_input_file(path, what)
     name = os.fspath(path)
     try:
@@ -326,6 +363,7 @@ def parse_json(
     and a document whose objects would take more than ``limits.max_decompressed_bytes``
     (:func:`json_memory`; both checked before decoding), and numbers longer than
     ``limits.max_json_number_length`` characters."""
+    check_limits(limits, f"reading {source}")
     prefix = where(source, part, line)
     depth = json_depth(text, limits.max_json_depth)
     if depth > limits.max_json_depth:
@@ -451,6 +489,7 @@ def read_parquet_table(
         import pyarrow.parquet as pq
     except ImportError:
         raise ConfigError(f"reading {what} needs pyarrow: `pip install emdp_drive[data]`") from None
+    check_limits(limits, f"reading {_short(os.fspath(path))}")
     check_input_file(path, what)
     name = os.fspath(path)
     source = _short(str(name))

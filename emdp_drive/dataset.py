@@ -28,9 +28,9 @@ from typing import Any
 import numpy as np
 
 from ._atomic import atomic_write_bytes
-from ._stream import check_input_file, parse_json, read_bounded
+from ._stream import check_input_file, exists, is_folder, parse_json, read_bounded
 from .errors import ConfigError, LogFormatError
-from .limits import DEFAULT_LIMITS, Limits
+from .limits import DEFAULT_LIMITS, Limits, check_limits
 from .log_replay import DrivingLog, load_log
 
 __all__ = ["MANIFEST", "LogDataset"]
@@ -129,11 +129,10 @@ class LogDataset:
         rebuild: bool = False,
         limits: Limits = DEFAULT_LIMITS,
     ) -> None:
-        if not isinstance(limits, Limits):
-            raise ConfigError(f"LogDataset: 'limits' must be a Limits, got {type(limits).__name__}")
+        check_limits(limits, "LogDataset")
         self.limits = limits
         self.root = Path(root)
-        if not self.root.is_dir():
+        if not is_folder(self.root):
             raise ConfigError(f"LogDataset: {self.root} is not a folder of saved logs")
         manifest = self.root / MANIFEST
         entries = None if rebuild else self._read_manifest(manifest)
@@ -173,7 +172,7 @@ class LogDataset:
         )
 
     def _read_manifest(self, manifest: Path) -> list[dict[str, Any]] | None:
-        if not manifest.exists():
+        if not exists(manifest):
             return None
         try:
             raw = read_bounded(manifest, _MANIFEST_BYTES, "LogDataset manifest")

@@ -22,7 +22,7 @@ from dataclasses import dataclass, fields
 
 from .errors import ConfigError, LogFormatError, where
 
-__all__ = ["DEFAULT_LIMITS", "Limits", "memory_budget"]
+__all__ = ["DEFAULT_LIMITS", "Limits", "check_limits", "memory_budget"]
 
 _GiB = 1 << 30
 
@@ -203,3 +203,14 @@ class Limits:
 
 DEFAULT_LIMITS = Limits()
 """The limits every reader and :meth:`DrivingLog.validate` use unless given others."""
+
+
+def check_limits(limits: object, who: str) -> Limits:
+    """``limits`` when it is a :class:`Limits`; :class:`ConfigError` naming ``who`` (the entry
+    point) otherwise, before anything is read."""
+    if not isinstance(limits, Limits):
+        raise ConfigError(
+            f"{who}: 'limits' must be an emdp_drive.limits.Limits, got {type(limits).__name__}; "
+            "e.g. limits=Limits(max_cells=10**9)"
+        )
+    return limits

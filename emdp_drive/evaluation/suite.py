@@ -12,8 +12,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._stream import exists, read_bounded
 from ..egos import EgoSpec, ego_columns
-from ..errors import ConfigError, EmdpError
+from ..errors import ConfigError, EmdpError, LogFormatError
 from ..log_replay import DrivingLog, load_log
 from .metrics import Thresholds
 
@@ -144,6 +145,19 @@ class Suite:
         return load_suite(name)
 
 
+SUITE_BYTES = 16 << 20
+"""Bytes a suite file may hold [B] (a suite of a thousand scenarios is a few hundred KB)."""
+
+
+def _exists(path: Path) -> bool:
+    """Whether anything is at ``path``; :class:`ConfigError` for a path that cannot be looked
+    at (a name longer than the file system allows)."""
+    try:
+        return exists(path)
+    except LogFormatError as exc:
+        raise ConfigError(str(exc)) from None
+
+
 def _number(value: Any, where: str, key: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"{where}: field {key!r} must be a number of seconds, got {value!r}")
@@ -183,7 +197,7 @@ def suite_path(spec: str | os.PathLike[str]) -> Path:
     """``spec`` as a suite file: an existing path, else the name of a packaged suite
     (:func:`packaged_suites`), which works from any folder."""
     path = Path(spec)
-    if not path.exists() and str(spec) in packaged_suites():
+    if not _exists(path) and str(spec) in packaged_suites():
         return PACKAGED_SUITES / str(spec) / "suite.toml"
     return path
 
@@ -195,17 +209,26 @@ def load_suite(path: str | os.PathLike[str]) -> Suite:
     raises :class:`ConfigError` naming the file, the scenario and the key, with what to change.
     """
     path = suite_path(path)
-    if not path.is_file():
+    if not _exists(path):
         raise ConfigError(
             f"{path}: no such suite file; pass the path of a suite .toml or the name of a "
             f"packaged suite ({', '.join(packaged_suites())})"
         )
+    try:  # a pipe, a device, a folder: named, never opened; a suite is small
+        raw = read_bounded(path, SUITE_BYTES, "scenario suite (.toml)")
+    except LogFormatError as exc:
+        raise ConfigError(str(exc)) from None
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        data = tomllib.loads(raw.decode("utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML ({exc}); fix the syntax there") from None
     except UnicodeDecodeError:
         raise ConfigError(f"{path}: not a UTF-8 text file; a suite is a TOML file") from None
+    except RecursionError:  # tomllib recurses once per nested array or inline table
+        raise ConfigError(
+            f"{path}: arrays or inline tables nested too deeply for the TOML parser; a suite "
+            "nests at most a few levels"
+        ) from None
     unknown = sorted(set(data) - {"suite", "scenario"})
     if unknown:
         raise ConfigError(
@@ -255,7 +278,7 @@ def load_suite(path: str | os.PathLike[str]) -> Suite:
             raise ConfigError(f"{label}: field 'log' must be a path string")
         log_path = (path.parent / entry["log"]).resolve()
         if log_path not in logs:
-            if not log_path.is_file():
+            if not _exists(log_path):
                 raise ConfigError(
                     f"{label}: field 'log' = {entry['log']!r}: no such file {log_path} (paths are "
                     "relative to the suite file)"
@@ -389,7 +412,7 @@ def _as_scenarios(
             if many and (Path(item) / "suite.toml").is_file():
                 out.extend(_as_scenarios(load_suite(Path(item) / "suite.toml"), thresholds)[0])
                 continue
-            if not many and not Path(item).exists():
+            if not many and not _exists(Path(item)):
                 raise ConfigError(
                     f"{item}: no such file, folder or packaged suite; pass a suite .toml, a "
                     f"log file, a folder or a quoted glob of logs, or a packaged suite "

@@ -18,7 +18,10 @@ import numpy as np
 from .._stream import (  # noqa: F401  (the bounded reading layer, re-exported for the readers)
     GZIP_MAGIC,
     check_input_file,
+    exists,
+    file_kind,
     file_size,
+    is_folder,
     open_maybe_gzip,
     parse_json,
     read_all,

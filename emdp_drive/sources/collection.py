@@ -31,8 +31,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError
-from ..limits import DEFAULT_LIMITS, Limits
+from ..limits import DEFAULT_LIMITS, Limits, check_limits
 from ..log_replay import DrivingLog
+from ._stream import exists, is_folder
 
 __all__ = ["LogsSpec", "is_many", "load_logs", "log_files", "split_files"]
 
@@ -43,14 +44,14 @@ _GLOB_CHARS = frozenset("*?[")
 
 
 def _is_glob(text: str) -> bool:
-    return bool(_GLOB_CHARS & set(text)) and not Path(text).exists()
+    return bool(_GLOB_CHARS & set(text)) and not exists(text)
 
 
 def is_many(item: Any) -> bool:
     """True for a folder or a glob (specs that name any number of files)."""
     if isinstance(item, str | os.PathLike):
         text = os.fspath(item)
-        return _is_glob(text) or Path(text).is_dir()
+        return _is_glob(text) or is_folder(text)
     return False
 
 
@@ -70,7 +71,7 @@ def log_files(spec: LogsSpec) -> list[Path]:
             if not found:
                 raise ConfigError(f"{text}: the pattern matches no file")
             out.extend(found)
-        elif Path(text).is_dir():
+        elif is_folder(text):
             found = scenario_files(text)
             if not found:
                 raise ConfigError(f"{text}: the folder holds no scenario file")
@@ -97,8 +98,8 @@ def load_logs(spec: LogsSpec, *, limits: Limits | None = None, **options: Any) -
     from ..log_replay import load_log
     from .detect import read_logs
 
-    if limits is not None and not isinstance(limits, Limits):
-        raise ConfigError(f"load_logs: 'limits' must be a Limits, got {type(limits).__name__}")
+    if limits is not None:
+        check_limits(limits, "load_logs")
     file_limits = DEFAULT_LIMITS if limits is None else limits
     if isinstance(spec, DrivingLog):
         return [spec]
@@ -133,7 +134,7 @@ def load_logs(spec: LogsSpec, *, limits: Limits | None = None, **options: Any) -
             if named and not _readable(path):
                 skipped.append(path.name)
                 continue
-            if not path.exists():
+            if not exists(path):
                 load_log(path, limits=file_limits)  # its error names the file and how to make one
             logs.extend(
                 _with_path(log, path) for log in read_logs(path, limits=file_limits, **options)

@@ -51,10 +51,10 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 from .. import registry
 from .._progress import progress_iter
 from ..errors import ConfigError, LogFormatError
-from ..limits import DEFAULT_LIMITS, Limits
+from ..limits import DEFAULT_LIMITS, Limits, check_limits
 from ..log_replay import DrivingLog
 from ..registry import LogFormat, register_format
-from ._stream import open_maybe_gzip
+from ._stream import check_input_file, exists, is_folder, open_maybe_gzip
 
 if TYPE_CHECKING:
     from .cleaning import CleaningConfig
@@ -157,10 +157,9 @@ def detect_format(path: str | os.PathLike[str]) -> str:
     with the file to pass instead) or of no supported format.
     """
     path = Path(path)
-    if not path.is_file():
-        raise LogFormatError(
-            f"{path}: no such file" + ("; pass a file or use read_logs" if path.is_dir() else "")
-        )
+    if is_folder(path):
+        raise LogFormatError(f"{path}: is a folder, not a file; pass a file or use read_logs")
+    check_input_file(path, "a log file")  # missing, a pipe, a device: named, never opened
     head = _head(path)
     name = path.name
     for kind in registry.FORMATS.names(builtin=False):  # yours first, in registration order
@@ -210,7 +209,7 @@ def detect_format(path: str | os.PathLike[str]) -> str:
     if {"track_id", "frame_id", "timestamp_ms", "x", "y"} <= columns:
         if name.lower().startswith("pedestrian_tracks_"):
             sibling = path.with_name("vehicle_tracks_" + name[len("pedestrian_tracks_") :])
-            if sibling.exists():
+            if exists(sibling):
                 raise LogFormatError(
                     f"{path}: an INTERACTION pedestrian file; pass {sibling.name}, which reads "
                     "it too"
@@ -359,10 +358,9 @@ def read_logs(
 
     ``limits`` (:class:`~emdp_drive.limits.Limits`) goes to the reader of every file: sizes,
     values and what may be inflated or decoded from it."""
-    if not isinstance(limits, Limits):
-        raise ConfigError(f"read_logs: 'limits' must be a Limits, got {type(limits).__name__}")
+    check_limits(limits, "read_logs")
     path = Path(path)
-    if path.is_dir():
+    if is_folder(path):
         logs: list[DrivingLog] = []
         for item in scenario_files(path):
             logs.extend(read_logs(item, format=format, limits=limits, **options))
@@ -421,11 +419,7 @@ def read_any(
     A file with several scenarios (an INTERACTION prediction split) raises
     :class:`ConfigError`: pick one with the reader's ``case_id=`` or use :func:`read_logs`.
     """
-    logs = (
-        read_logs(path, format=format, limits=limits, **options)
-        if not Path(path).is_dir()
-        else None
-    )
+    logs = read_logs(path, format=format, limits=limits, **options) if not is_folder(path) else None
     if logs is None:
         raise LogFormatError(f"{path}: is a folder; use read_logs for a folder of scenarios")
     if len(logs) != 1:

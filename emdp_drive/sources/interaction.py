@@ -60,7 +60,7 @@ from ._dataset import (
     read_csv_columns,
     warn_map_missing,
 )
-from ._stream import factorize, scatter
+from ._stream import exists, factorize, file_kind, scatter
 
 __all__ = [
     "DEFAULT_SIZES",
@@ -129,9 +129,18 @@ def _map_folders(tracks: str | os.PathLike[str]) -> list[Path]:
     return list(dict.fromkeys([parent, parent.parent, parent.parent.parent]))  # repeat at "/"
 
 
+def _is_file(path: Path) -> bool:
+    """Whether ``path`` is a regular file; a candidate that cannot be looked at (a name too long)
+    is not one."""
+    try:
+        return file_kind(path) is None
+    except LogFormatError:
+        return False
+
+
 def find_map(tracks: str | os.PathLike[str]) -> Path | None:
     """The Lanelet2 map of an INTERACTION tracks file in the dataset's layout, or None."""
-    return next((candidate for candidate in map_candidates(tracks) if candidate.is_file()), None)
+    return next((candidate for candidate in map_candidates(tracks) if _is_file(candidate)), None)
 
 
 def _columns(path: Path, limits: Limits) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -178,7 +187,7 @@ def _pedestrian_file(path: Path) -> Path | None:
     if not path.name.lower().startswith("vehicle_tracks_"):
         return None
     partner = path.with_name("pedestrian_tracks_" + path.name[len("vehicle_tracks_") :])
-    return partner if partner.exists() else None
+    return partner if exists(partner) else None
 
 
 def read_interaction_cases(

@@ -68,7 +68,7 @@ from ._dataset import (
     lanes_to_road,
     read_csv_columns,
 )
-from ._stream import scatter
+from ._stream import check_input_file, exists, scatter
 
 __all__ = ["HIGHD_FRAME_RATE", "levelx_files", "read_levelx"]
 
@@ -140,8 +140,7 @@ def read_levelx(
         raise ConfigError(
             f"read_levelx: 'frames' must be (first, stop) with first < stop, got {frames}"
         )
-    if not tracks.is_file():
-        raise LogFormatError(f"{source}: no such file; check the path")
+    check_input_file(tracks, "levelX tracks (*_tracks.csv)")
     columns = _header(tracks, limits)
     highd = {"x", "y", "width", "height", "xvelocity", "yvelocity"} <= columns
     id_name = "id" if "id" in columns else "trackid"
@@ -266,7 +265,7 @@ def read_levelx(
         "speed_limit": None if not speed_limit > 0 else float(speed_limit),
         "classes": dict(zip(ids, raw_classes, strict=True)),
         "ego_candidates": candidates[:10],
-        "meta_files": [p.name for p in (tracks_meta, recording_meta) if p.exists()],
+        "meta_files": [p.name for p in (tracks_meta, recording_meta) if exists(p)],
         "units": "x, y [m] box centre; heading [rad, CCW from +x]; speed [m/s]; dt [s]",
     }
     log = DrivingLog.create(
