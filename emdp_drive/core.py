@@ -650,6 +650,11 @@ class StitchedSim:
             raise ConfigError(
                 "StitchedSim: 'kernel' must have a step(responsive, unresponsive, action)"
             )
+        if isinstance(num_slots, bool) or not isinstance(num_slots, (int, np.integer)):
+            raise ConfigError(
+                f"StitchedSim: 'num_slots' (num_envs) must be an integer >= 1, got "
+                f"{type(num_slots).__name__} {num_slots!r}"
+            )
         if int(num_slots) < 1:
             raise ConfigError(f"StitchedSim: 'num_slots' must be >= 1, got {num_slots}")
         self.demos = demos

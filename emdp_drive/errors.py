@@ -2,9 +2,28 @@
 
 from __future__ import annotations
 
+import re
+from typing import Any
+
+_NUMPY_REPR = re.compile(
+    r"\bnp\.(?:float|int|uint|complex|bool|str_|bytes_|longdouble|clongdouble|datetime64|"
+    r"timedelta64)\w*\(([^()]*)\)"
+)
+"""A NumPy scalar's repr (NumPy 2): ``np.float64(inf)``, ``np.str_('ego')``."""
+
+
+def plain(message: str) -> str:
+    """``message`` with NumPy scalar reprs shown as plain values: ``np.float64(inf)`` -> ``inf``,
+    ``np.str_('ego')`` -> ``'ego'`` (a value formatted with ``!r`` or inside a list)."""
+    return _NUMPY_REPR.sub(r"\1", message)
+
 
 class EmdpError(Exception):
-    """Base class of every error raised on purpose by emdp_drive."""
+    """Base class of every error raised on purpose by emdp_drive. A message's NumPy scalar
+    reprs are shown as plain values (:func:`plain`), whatever the code that formatted it."""
+
+    def __init__(self, *args: Any) -> None:
+        super().__init__(*(plain(arg) if isinstance(arg, str) else arg for arg in args))
 
 
 class LogFormatError(EmdpError, ValueError):

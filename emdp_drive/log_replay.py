@@ -29,7 +29,7 @@ from ._stream import check_members, file_kind, file_size, parse_json
 from .core import Demonstrations
 from .egos import EgoSpec, check_ego_spec, check_keys_match, ego_columns
 from .errors import ConfigError, LogFormatError, where
-from .limits import DEFAULT_LIMITS, Limits
+from .limits import DEFAULT_LIMITS, Limits, check_limits
 from .road import RoadGeometry
 
 __all__ = [
@@ -162,6 +162,16 @@ class DrivingLog:
             ("length", length),
             ("width", width),
         ):
+            kind = (
+                np.asarray(value).dtype.kind
+                if not isinstance(value, np.ndarray)
+                else value.dtype.kind
+            )
+            if kind not in _REAL_KINDS:  # complex would lose its imaginary part, text be parsed
+                raise LogFormatError(
+                    f"{where(source, name)}holds {_KIND_NAMES.get(kind, 'non-numbers')}, expected "
+                    "real numbers (float or integer)"
+                )
             try:
                 array = np.array(value, dtype=np.float64)
             except (TypeError, ValueError) as exc:
@@ -230,8 +240,8 @@ class DrivingLog:
             width=arrays["width"].astype(np.float32),
             valid=valid_arr.copy(),
             ids=ids_arr,
-            dt=float(dt),
-            t0=float(t0),
+            dt=_real_scalar(dt, "dt", source),
+            t0=_real_scalar(t0, "t0", source),
             ego=ego_index,
             metadata=dict(metadata or {}),
             road=road,
@@ -593,7 +603,8 @@ def _read_npz(name: str, limits: Limits) -> dict[str, np.ndarray]:
                 except Exception as exc:  # numpy's header parser: SyntaxError, TokenError...
                     raise LogFormatError(
                         f"{where(name, key)}the .npy header of member {member!r} is damaged "
-                        f"({type(exc).__name__}: {str(exc)[:120]}); re-save or re-record the log"
+                        f"({type(exc).__name__}: {_one_line(str(exc), 200)}); re-save or re-record "
+                        "the log"
                     ) from None
                 headers[key] = (shape, dtype)
                 offsets[key] = offset
@@ -716,6 +727,7 @@ def load_log(path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -
     """
     if not isinstance(path, (str, os.PathLike)):
         raise ConfigError(f"load_log: expected a path, got {type(path).__name__}")
+    check_limits(limits, "load_log")
     path = Path(path)
     name = str(path)
     try:
@@ -806,6 +818,42 @@ def load_log(path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -
     return log
 
 
+_REAL_KINDS = frozenset("iuf")
+"""NumPy dtype kinds of real numbers: signed and unsigned integers, floats."""
+_KIND_NAMES = {
+    "b": "booleans",
+    "c": "complex numbers",
+    "U": "text",
+    "S": "bytes",
+    "O": "Python objects",
+    "M": "dates",
+    "m": "time spans",
+}
+
+
+def _real_scalar(value: Any, name: str, source: str | None) -> float:
+    """``value`` (a real number or a 0-d array of one) as a float; :class:`LogFormatError`
+    for text, booleans, complex numbers and anything else (``dt="0.1"`` must not load)."""
+    array = np.asarray(value)
+    if (
+        isinstance(value, (bool, np.bool_))
+        or array.shape != ()
+        or array.dtype.kind not in _REAL_KINDS
+    ):
+        shown = repr(value)[:40]
+        raise LogFormatError(
+            f"{where(source, name)}must be a real number (float or integer), got "
+            f"{type(value).__name__} {shown}"
+        )
+    return float(array)
+
+
+def _one_line(text: str, limit: int) -> str:
+    """``text`` on one line (runs of whitespace as one space), cut to ``limit`` characters."""
+    flat = " ".join(text.split())
+    return flat if len(flat) <= limit else flat[: limit - 3] + "..."
+
+
 def _starts_with(path: Path, magic: bytes) -> bool:
     """Whether the file begins with ``magic`` (False when it cannot be read)."""
     try:
@@ -887,6 +935,14 @@ def to_demonstrations(
         raise ConfigError(
             "to_demonstrations: 'logs' is empty; pass at least one DrivingLog or path"
         )
+    for name, value in (("window", window), ("stride", stride), ("min_length", min_length)):
+        if value is not None and (
+            isinstance(value, bool) or not isinstance(value, (int, np.integer))
+        ):
+            raise ConfigError(
+                f"to_demonstrations: {name!r} must be an integer number of steps, got "
+                f"{type(value).__name__} {value!r}"
+            )
     if min_length < 2:
         raise ConfigError(f"to_demonstrations: 'min_length' must be >= 2, got {min_length}")
     if window is not None and window < 2:

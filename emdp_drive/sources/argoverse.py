@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, EmdpError, LogFormatError, where
-from ..limits import DEFAULT_LIMITS, Limits
+from ..limits import DEFAULT_LIMITS, Limits, check_limits
 from ..log_replay import DrivingLog
 from ._dataset import (
     COORDINATE_LIMIT,
@@ -122,6 +122,7 @@ def read_argoverse(
     Raises :class:`LogFormatError` naming the file, the 0-based row, the column and the fix.
     """
     source = str(path)
+    check_limits(limits, "read_argoverse")
     try:
         import pyarrow as pa
     except ImportError:

@@ -55,7 +55,7 @@ import numpy as np
 
 from .._atomic import atomic_write
 from ..errors import ConfigError, EmdpError, LogFormatError, where
-from ..limits import DEFAULT_LIMITS, Limits
+from ..limits import DEFAULT_LIMITS, Limits, check_limits
 from ..log_replay import AGENT_TYPES, DrivingLog
 from ._stream import (
     as_buffer,
@@ -102,6 +102,22 @@ def _format(path: Path, format: str | None) -> str:
     )
 
 
+def _check_arguments(who: str, dt: object, ego: object, limits: object) -> None:
+    """:class:`ConfigError` for a ``dt`` that is not a positive number of seconds, an ``ego``
+    that is not an id (text) or ``limits`` that are not :class:`Limits`, before any reading."""
+    check_limits(limits, who)
+    if dt is not None and (
+        isinstance(dt, bool)
+        or not isinstance(dt, (int, float, np.integer, np.floating))
+        or not (math.isfinite(dt) and dt > 0)
+    ):
+        raise ConfigError(f"{who}: 'dt' must be a positive number of seconds or None, got {dt!r}")
+    if ego is not None and not isinstance(ego, str):
+        raise ConfigError(
+            f"{who}: 'ego' must be a vehicle id (text) or None, got {type(ego).__name__} {ego!r}"
+        )
+
+
 def read_table(
     path: str | os.PathLike[str],
     *,
@@ -113,6 +129,7 @@ def read_table(
     """Read a CSV (``.csv``, ``.csv.gz``) or Parquet (``.parquet``) log; see the module
     docstring for the columns. ``dt`` [s] and ``ego`` (an id) override what the file says;
     ``limits`` bounds the values and the grid size (:class:`~emdp_drive.limits.Limits`)."""
+    _check_arguments("read_table", dt, ego, limits)
     path = Path(path)
     if _format(path, format) == "parquet":
         return read_parquet(path, dt=dt, ego=ego, limits=limits)
@@ -132,6 +149,7 @@ def read_csv(
     missing column, a short row, a value that is not a number, is non-finite or absurd, a
     non-positive size, a duplicate (time, id) and times off the regular grid.
     """
+    _check_arguments("read_csv", dt, ego, limits)
     source = str(path)
     header: dict[str, Any] = {}
     columns = {name: array("d") for name in _NUMERIC}
@@ -272,6 +290,7 @@ def read_parquet(
     count in the footer is checked against ``limits`` before any column is read, and the file is
     read row group by row group within ``limits``' inflation budget
     (:func:`~emdp_drive._stream.read_parquet_table`)."""
+    _check_arguments("read_parquet", dt, ego, limits)
     source = str(path)
     try:
         import pyarrow as pa
@@ -574,7 +593,14 @@ def _build(
     known = set(vehicle_ids.tolist())
     if ego is not None and ego not in known:
         raise ConfigError(f"{source}: ego {ego!r} is not an id of the table")
-    if ego is None and isinstance(header.get("ego"), str) and header["ego"] in known:
+    header_ego = header.get("ego")
+    if header_ego is not None and not isinstance(header_ego, str):
+        shown = repr(header_ego)[:40]
+        raise LogFormatError(
+            f"{where(source, 'emdp_drive header')}ego={shown} is not a vehicle id (text); "
+            "repair or delete the header line"
+        )
+    if ego is None and isinstance(header_ego, str) and header_ego in known:
         ego = header["ego"]
     return DrivingLog.create(
         **fields,

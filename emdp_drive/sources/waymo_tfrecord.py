@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError
-from ..limits import DEFAULT_LIMITS, Limits
+from ..limits import DEFAULT_LIMITS, Limits, check_limits
 from ..log_replay import DrivingLog
 from ._dataset import DEFAULT_LANE_WIDTH
 from ._stream import check_input_file, file_size
@@ -373,6 +373,7 @@ def read_waymo_tfrecord(
     The other options (``limits`` included: record sizes, ids, values, grids) are
     :func:`~emdp_drive.sources.waymo.read_waymo_json`'s."""
     source = str(path)
+    check_limits(limits, "read_waymo_tfrecord")
     check_input_file(path, "a Waymo TFRecord shard")
     wanted = None if scenarios is None else {str(s) for s in scenarios}
     logs = []
