@@ -24,7 +24,7 @@ import sys
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from .._process import Terminated, sigterm_raises
 from ..errors import ConfigError, EmdpError
@@ -394,9 +394,19 @@ def _add_info(subparsers: Any) -> None:
 # -- entry point ----------------------------------------------------------------------------------
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line on stderr (the command, the mistake,
+    where the help is) and exit 2, like every other user mistake; ``--help`` prints the usage.
+    Its subcommands' parsers are of this class too (``add_subparsers`` uses the parent's)."""
+
+    def error(self, message: str) -> NoReturn:
+        text = " ".join(message.split())
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {text} (see `{self.prog} --help`)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``emdp-drive`` argument parser with every subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="emdp-drive",
         description="Record, convert and inspect driving logs for the expert-induced MDP.",
     )
