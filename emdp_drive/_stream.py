@@ -25,6 +25,7 @@ import math
 import os
 import re
 import stat
+import zlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
@@ -227,27 +228,37 @@ class BoundedGzipFile(gzip.GzipFile):
         self.on_disk = file_size(filename)
         self.budget = limits.inflate_budget(self.on_disk)
 
-    def _checked(self, data: bytes) -> bytes:
+    def _checked(self, inflate: Any, size: int) -> bytes:
+        """``inflate(size)`` (a parent method) within the budget; a damaged stream (zlib,
+        gzip framing, a cut file) is a :class:`LogFormatError` naming the file, whoever reads."""
+        try:
+            data = inflate(size)
+        except (zlib.error, EOFError, gzip.BadGzipFile, OSError) as exc:
+            raise LogFormatError(
+                f"{_short(self.source)}: the gzip stream is truncated or corrupt after "
+                f"{self.tell()} inflated bytes ({type(exc).__name__}: {exc}); re-write the file "
+                "(gzip it again from the original)"
+            ) from None
         if self.tell() > self.budget:
             raise inflation_error(self.source, self.budget, self.on_disk, self.limits)
         return data
 
     def read(self, size: int | None = -1) -> bytes:
         if size is not None and size >= 0:
-            return self._checked(super().read(size))
+            return self._checked(super().read, size)
         parts = []
-        while chunk := self._checked(super().read(_READ_CHUNK)):
+        while chunk := self._checked(super().read, _READ_CHUNK):
             parts.append(chunk)
         return b"".join(parts)
 
     def read1(self, size: int = -1) -> bytes:
-        return self._checked(super().read1(size))
+        return self._checked(super().read1, size)
 
     def readline(self, size: int | None = -1) -> bytes:
         if size is not None and size >= 0:
-            return self._checked(super().readline(size))
+            return self._checked(super().readline, size)
         limit = self.limits.max_line_length
-        line = self._checked(super().readline(limit + 1))
+        line = self._checked(super().readline, limit + 1)
         if len(line) > limit:
             raise _line_error(self.source, limit)
         return line
