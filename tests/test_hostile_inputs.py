@@ -11,6 +11,7 @@ import io
 import json
 import os
 import re
+import struct
 import subprocess
 import sys
 import threading
@@ -28,6 +29,7 @@ from test_sources_waymo_tfrecord import _int, _message, _record, _scenario, _tra
 from emdp_drive import cli
 from emdp_drive._stream import json_memory, open_maybe_gzip, parse_json, read_parquet_table
 from emdp_drive.errors import ConfigError, EmdpError, LogFormatError
+from emdp_drive.evaluation import load_suite
 from emdp_drive.limits import DEFAULT_LIMITS, Limits, memory_budget
 from emdp_drive.log_replay import DrivingLog, load_log
 from emdp_drive.sources import waymo_tfrecord as wt
@@ -133,6 +135,21 @@ def test_parser_exceptions_become_log_format_errors(tmp_path):
 
     assert parse_json('{"id": "[[[[[[["}', "f", None, "fix") == {"id": "[[[[[[["}
 
+    def huge_header(name, data):  # NumPy's own refusal is a multi-line ValueError
+        if name == "y.npy":
+            text = b"{'descr': '<f8', 'fortran_order': False, 'shape': " + b"(" * 6000
+            return b"\x93NUMPY\x01\x00" + struct.pack("<H", len(text)) + text
+        return data if name else None
+
+    message = _refused(lambda: load_log(_edit_npz(saved, tmp_path / "h.npz", huge_header)))
+    assert "field 'y'" in message and "\n" not in message and "re-save" in message
+
+    suite = tmp_path / "suite.toml"  # tomllib recurses once per level: RecursionError once
+    suite.write_text("a = " + "[" * 100_000 + "]" * 100_000 + "\n")
+    assert "nested too deeply" in _refused(lambda: load_suite(suite), ConfigError)
+    suite.write_text('[suite]\nname = "x"\nb = ' + "{c = " * 5_000 + "1" + "}" * 5_000 + "\n")
+    assert "nested too deeply" in _refused(lambda: load_suite(suite), ConfigError)
+
 
 # -- 2. types ------------------------------------------------------------------------------------
 @pytest.mark.parametrize(
@@ -154,6 +171,65 @@ def test_npz_members_of_the_wrong_type_are_refused(tmp_path, member, value, expe
     )
     message = _refused(lambda: load_log(edited))
     assert f"field {member!r}" in message and expected in message
+
+
+def _create(**changes):
+    fields = {name: np.zeros((3, 2)) for name in ("x", "y", "heading", "speed")}
+    fields.update(length=np.full((3, 2), 4.0), width=np.full((3, 2), 2.0))
+    fields.update(valid=np.ones((3, 2), bool), ids=["a", "b"], dt=0.1)
+    return DrivingLog.create(**{**fields, **changes})
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        ({"x": np.zeros((3, 2), complex)}, "complex numbers"),
+        ({"x": np.full((3, 2), "1.0")}, "holds text"),
+        ({"speed": np.zeros((3, 2), object)}, "Python objects"),
+        ({"y": np.zeros((3, 2), bool)}, "booleans"),
+        ({"dt": "0.1"}, "'dt': must be a real number"),
+        ({"dt": True}, "'dt': must be a real number"),
+        ({"t0": np.array([0.0])}, "'t0': must be a real number"),
+    ],
+)
+def test_in_memory_logs_refuse_what_files_may_not_hold(change, expected):
+    """DrivingLog.create applies the .npz reader's type rules: a complex x would lose its
+    imaginary part (a ComplexWarning once), text would be parsed."""
+    assert _create().num_vehicles == 2
+    assert _create(x=np.zeros((3, 2), np.int32), dt=np.float32(0.1)).dt == pytest.approx(0.1)
+    assert expected in _refused(lambda: _create(**change))
+
+
+def test_table_headers_and_arguments_of_the_wrong_type_are_refused(tmp_path):
+    table = write_table(_log(), tmp_path / "t.csv")
+    sidecar = tmp_path / "t.csv.json"
+    for value in ("1.5", "true", "[1]"):
+        sidecar.write_text('{"dt": 0.1, "ego": ' + value + "}")  # an id is text: once ignored
+        assert "ego=" in _refused(lambda: read_table(table))
+    sidecar.write_text('{"dt": 0.1, "ego": "b"}')
+    assert read_table(table).ego == 1
+    for arguments in ({"dt": "0.1"}, {"dt": -1.0}, {"dt": True}, {"ego": 3}, {"limits": "x"}):
+        message = _refused(lambda arguments=arguments: read_table(table, **arguments), ConfigError)
+        assert f"'{next(iter(arguments))}'" in message
+    assert "'limits' must be" in _refused(lambda: load_log(table, limits={}), ConfigError)
+
+
+@pytest.mark.parametrize(
+    ("arguments", "expected"),
+    [
+        ({"num_envs": "4"}, "'num_slots' (num_envs) must be an integer"),
+        ({"num_envs": 1.5}, "'num_slots' (num_envs) must be an integer"),
+        ({"num_envs": True}, "'num_slots' (num_envs) must be an integer"),
+        ({"num_envs": None}, "'num_slots' (num_envs) must be an integer"),
+        ({"num_envs": 2, "window": "x"}, "'window' must be an integer"),
+        ({"num_envs": 2, "window": 1.5}, "'window' must be an integer"),
+    ],
+)
+def test_env_arguments_of_the_wrong_type_are_config_errors(arguments, expected):
+    from emdp_drive.envs.sb3 import EgoReplayVecEnv
+    from emdp_drive.envs.vector import DEFAULT_LOG
+
+    assert expected in _refused(lambda: EgoReplayVecEnv(DEFAULT_LOG, **arguments), ConfigError)
 
 
 # -- 3. special files ----------------------------------------------------------------------------
@@ -542,6 +618,24 @@ def test_tightened_limits_hold_through_every_public_entry_point(every_file, case
     assert word in str(caught.value), (name, str(caught.value))
 
 
+@pytest.mark.parametrize(
+    "case",
+    [case for case in _entry_points() if {"ONE", "FLAT"} & set(case[1].__code__.co_names)],
+    ids=lambda case: case[0],
+)
+def test_limits_of_the_wrong_type_are_a_config_error_at_every_entry_point(
+    every_file, case, monkeypatch
+):
+    """The entry points of the limits test below, each given a dict or text for ``limits``:
+    a ConfigError naming the argument, never an AttributeError from deep inside a reader."""
+    pytest.importorskip("pyarrow")
+    monkeypatch.setitem(globals(), "ONE", {"max_vehicles": 1})
+    monkeypatch.setitem(globals(), "FLAT", "max_json_depth=1")
+    name, call, _ = case
+    message = _refused(lambda: call(every_file), ConfigError)
+    assert "'limits' must be an emdp_drive.limits.Limits" in message, (name, message)
+
+
 def test_every_entry_point_reads_its_file_with_the_default_limits(every_file):
     """The other side of the test above: the same files load, so the tightened limit (not
     the file) is what refused them."""
@@ -563,7 +657,9 @@ def test_sizes_are_checked_before_allocation(capsys, tmp_path):
         capsys, "record", "sumo", "--scenario", "highway", "--duration", "1e12",
         "--out", str(tmp_path / "a.npz"),
     )  # fmt: skip
-    assert code == 2 and "maximum" in err
+    assert code == 2 and "maximum" in err and len(err.strip().splitlines()) == 1
+    code, err = _cli(capsys, "record", "sumo", "--scenario", "highway", "--bogus")
+    assert code == 2 and "--help" in err and len(err.strip().splitlines()) == 1
 
 
 # -- 7. the CLI and plain values in messages -----------------------------------------------------
@@ -584,3 +680,109 @@ def test_cli_mistakes_exit_2_with_one_line_and_plain_values(capsys, tmp_path):
     tracks.write_text(columns + "1,1,100,car,inf,0,1,0,0,4,2\n")
     message = _refused(lambda: read_interaction(tracks))
     assert ": inf is non-finite" in message
+
+    duplicate = {"ids": ["a", "a"]}  # the message lists NumPy text scalars
+    assert "['a']" in _refused(lambda: _create(**duplicate))
+    formatted = LogFormatError(f"{np.float64(np.inf)!r} {[np.str_('ego')]} {np.int64(3)!r}")
+    assert str(formatted) == "inf ['ego'] 3"
+
+
+# -- every entry point on special files and unusable paths ---------------------------------------
+def _path_readers() -> dict[str, object]:
+    """name -> a call taking one path, for every reader and entry point that opens a file."""
+    from emdp_drive import EgoReplayEnv
+    from emdp_drive.dataset import LogDataset
+    from emdp_drive.evaluation import load_suite
+    from emdp_drive.sources import (
+        argoverse,
+        commonroad,
+        interaction,
+        levelx,
+        maps,
+        ngsim,
+        sumo,
+        tabular,
+        waymo,
+    )
+    from emdp_drive.sources.collection import load_logs
+    from emdp_drive.sources.detect import detect_format, read_any, read_logs
+    from emdp_drive.sources.lanelet2 import read_lanelet2
+
+    return {
+        "load_log": load_log,
+        "DrivingLog.load": DrivingLog.load,
+        "read_table(csv)": lambda p: tabular.read_table(p, format="csv"),
+        "read_table(parquet)": lambda p: tabular.read_table(p, format="parquet"),
+        "read_fcd": sumo.read_fcd,
+        "read_vtypes": lambda p: sumo.read_vtypes([p]),
+        "read_sumo_net": sumo.read_sumo_net,
+        "read_waymo_json": waymo.read_waymo_json,
+        "read_waymo_tfrecord": wt.read_waymo_tfrecord,
+        "read_argoverse": argoverse.read_argoverse,
+        "read_argoverse_map": argoverse.read_argoverse_map,
+        "read_interaction": interaction.read_interaction,
+        "read_levelx": levelx.read_levelx,
+        "read_ngsim": ngsim.read_ngsim,
+        "read_commonroad": commonroad.read_commonroad,
+        "read_lanelet2": read_lanelet2,
+        "read_waymo_polylines": maps.read_waymo_polylines,
+        "read_argoverse_polylines": maps.read_argoverse_polylines,
+        "detect_format": detect_format,
+        "read_any": read_any,
+        "read_logs": read_logs,
+        "load_logs": lambda p: load_logs([p]),
+        "LogDataset": LogDataset,
+        "load_suite": load_suite,
+        "EgoReplayEnv": lambda p: EgoReplayEnv(str(p)),
+    }
+
+
+def _unusable_paths(folder: Path) -> dict[str, tuple[Path, str]]:
+    """kind -> (path, a word the refusal must hold)."""
+    paths = {
+        "long name": (folder / ("n" * 300 + ".csv"), "longer than the file system allows"),
+        "below a file": (folder / "plain.txt" / "log.csv", "a part of the path is a file"),
+        "missing": (folder / "missing" / "log.csv", "no such"),
+    }
+    (folder / "plain.txt").write_text("x")
+    if hasattr(os, "mkfifo"):
+        fifo = folder / "pipe.csv"
+        if not fifo.exists():
+            os.mkfifo(fifo)
+        paths["named pipe"] = (fifo, "named pipe (FIFO)")
+    if os.path.exists("/dev/zero"):
+        paths["endless device"] = (Path("/dev/zero"), "character device")
+    return paths
+
+
+@pytest.mark.parametrize("reader", sorted(_path_readers()))
+def test_every_entry_point_names_special_files_and_unusable_paths(tmp_path, reader):
+    """A pipe without a writer must never block, /dev/zero never be read, a name too long
+    never raise a raw OSError: through every reader and every public entry point that takes a
+    path (the folder-taking ones refuse a pipe as 'not a folder')."""
+    call = _path_readers()[reader]
+    for kind, (path, word) in _unusable_paths(tmp_path).items():
+        outcome: list[BaseException] = []
+
+        def attempt(call=call, path=path, outcome=outcome) -> None:
+            try:
+                call(path)
+            except BaseException as exc:  # checked below, in the test's thread
+                outcome.append(exc)
+
+        worker = threading.Thread(target=attempt, daemon=True)
+        worker.start()
+        worker.join(FAST)
+        if worker.is_alive():
+            with open(path, "wb"):  # unblock a reader stuck on the pipe before failing
+                pass
+            pytest.fail(f"{reader} blocked on {kind}")
+        assert outcome, (reader, kind, "loaded")
+        error = outcome[0]
+        assert isinstance(error, EmdpError), (reader, kind, repr(error))
+        message = str(error)
+        folder_only = reader == "LogDataset" and kind != "long name"
+        missing = kind == "below a file" and "no such" in message  # as true, if less precise
+        assert folder_only or missing or word in message or "not a folder" in message, (
+            reader, kind, message,
+        )  # fmt: skip
