@@ -1,19 +1,24 @@
-"""Mutation fuzzing of every reader (issue 15): valid files of each supported format -- .npz,
-CSV (plain and gzip), Parquet, SUMO FCD (plain and gzip), vType route files, scenario suites --
-damaged byte-wise and field-wise; only :class:`EmdpError` subclasses may escape, and a file that
-still loads holds a valid log (finite, within the limits).
+"""Mutation fuzzing of every reader (issues 15 and 29): valid files of each supported format --
+.npz (the archive's bytes and one member's inflated bytes), CSV (plain and gzip) with its sidecar,
+Parquet with its ``emdp_drive`` metadata, SUMO FCD (plain and gzip), vType route files, scenario
+suites, and every dataset and map reader (plain and gzip) -- damaged byte-wise and field-wise;
+only :class:`EmdpError` subclasses may escape (with no NumPy repr in the message), a file that
+still loads holds a valid log (finite, within the limits), and each case ends within seconds.
 
-Each test draws a few tens of examples (CI derandomizes Hypothesis, see ``conftest.py``) and runs
-in about a second; a longer local run: ``pytest tests/test_fuzz_readers.py
---hypothesis-seed=random`` with ``FUZZ_EXAMPLES=2000`` in the environment.
+Each test draws a few tens of examples, always the same ones (derandomized: fixed seeds), and
+runs in about a second; a longer local run with fresh examples: ``FUZZ_EXAMPLES=2000 pytest
+tests/test_fuzz_readers.py``.
 """
 
 from __future__ import annotations
 
 import gzip
 import io
+import json
 import os
 import re
+import tempfile
+import time
 import zipfile
 from pathlib import Path
 
@@ -33,6 +38,7 @@ from emdp_drive.sources.tabular import read_table, write_table
 EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "40"))
 FUZZ = settings(
     max_examples=EXAMPLES,
+    derandomize="FUZZ_EXAMPLES" not in os.environ,  # fixed examples unless a long run asks
     deadline=None,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
@@ -312,3 +318,157 @@ def test_suite_fields(tmp_path, data):
         return
     for scenario in suite:
         scenario.sub_log().validate()
+
+
+# -- every reader, compressed members, sidecars, metadata (issue 29) ---------------------------
+
+
+def _bounded(call) -> None:
+    """``call()`` may load or raise an :class:`EmdpError`, within :data:`SECONDS`."""
+    start = time.perf_counter()
+    try:
+        loaded = call()
+    except EmdpError as exc:
+        assert "np.float64(" not in str(exc) and "np.str_(" not in str(exc), str(exc)
+    else:
+        for log in loaded if isinstance(loaded, list) else [loaded]:
+            if isinstance(log, DrivingLog):
+                _check_loaded(log)
+    assert time.perf_counter() - start < SECONDS
+
+
+SECONDS = 5.0
+"""Seconds one mutated file may take to load or be refused (they take milliseconds)."""
+
+
+def _dataset_readers() -> dict[str, tuple[str, object]]:
+    """format -> (file name, reader) for every dataset and map reader."""
+    from emdp_drive.sources import argoverse, commonroad, interaction, levelx, maps, ngsim, waymo
+    from emdp_drive.sources import waymo_tfrecord as wt
+    from emdp_drive.sources.lanelet2 import read_lanelet2
+
+    return {
+        "waymo-json": ("scenario.json", waymo.read_waymo_json),
+        "waymo-polylines": ("scenario.json", maps.read_waymo_polylines),
+        "waymo-tfrecord": ("shard.tfrecord", lambda p: wt.read_waymo_tfrecord(p, with_road=False)),
+        "argoverse2": (
+            "scenario_a.parquet",
+            lambda p: argoverse.read_argoverse(p, with_road=False),
+        ),
+        "av2-map": ("log_map_archive_a.json", argoverse.read_argoverse_map),
+        "interaction": (
+            "vehicle_tracks_000.csv",
+            lambda p: interaction.read_interaction(p, with_road=False),
+        ),
+        "levelx": ("01_tracks.csv", lambda p: levelx.read_levelx(p, with_road=False)),
+        "ngsim": ("trajectories-0750am-0805am.csv", ngsim.read_ngsim),
+        "commonroad": ("cr.xml", lambda p: commonroad.read_commonroad(p, with_road=False)),
+        "lanelet2": ("map.osm_xy", read_lanelet2),
+    }
+
+
+@pytest.fixture(scope="module")
+def dataset_bytes(tmp_path_factory) -> dict[str, bytes]:
+    """One small valid file per dataset reader, written by the format tests' writers from the
+    published schemas (never a copy of a dataset file)."""
+    pytest.importorskip("pyarrow")
+    from test_sources_detect import _every_format
+    from test_sources_lanelet2 import _two_lanes
+    from test_sources_waymo_tfrecord import _record, _scenario, _tracks
+
+    folder = tmp_path_factory.mktemp("datasets")
+    files = dict(_every_format(folder))
+    files["waymo-polylines"] = files["waymo-json"]
+    files["av2-map"] = folder / "log_map_archive_a.json"
+    files["waymo-tfrecord"] = folder / "shard.tfrecord"
+    files["waymo-tfrecord"].write_bytes(_record(_scenario("s", _tracks(), sdc=0, lanes=[])))
+    files["lanelet2"] = _two_lanes(folder / "map.osm_xy", lambda x, y: f'x="{x}" y="{y}"')
+    return {kind: files[kind].read_bytes() for kind in _dataset_readers()}
+
+
+@pytest.mark.parametrize("kind", sorted(_dataset_readers()))
+@FUZZ
+@given(data=st.data(), compressed=st.booleans())
+def test_dataset_reader_bytes(tmp_path, dataset_bytes, kind, data, compressed):
+    """Every dataset and map reader on byte mutants of its format, plain and gzipped (the
+    readers detect gzip by content)."""
+    name, reader = _dataset_readers()[kind]
+    raw = dataset_bytes[kind]
+    if compressed:
+        raw = gzip.compress(raw, mtime=0)
+    path = Path(tempfile.mkdtemp(dir=tmp_path)) / name  # a folder per example: no companions
+    path.write_bytes(data.draw(byte_mutants(raw)))
+    _bounded(lambda: reader(path))
+
+
+def _npy(array: np.ndarray) -> bytes:
+    buffer = io.BytesIO()
+    np.lib.format.write_array(buffer, array, allow_pickle=False)
+    return buffer.getvalue()
+
+
+@FUZZ
+@given(data=st.data())
+def test_npz_member_bytes(tmp_path, npz_bytes, data):
+    """Mutants of one member's inflated ``.npy`` bytes (header included), deflated again with a
+    correct CRC, so the damage reaches NumPy's header parser and the dtype checks."""
+    with zipfile.ZipFile(io.BytesIO(npz_bytes)) as archive:
+        members = {name: archive.read(name) for name in archive.namelist()}
+    name = data.draw(st.sampled_from(sorted(members)))
+    members[name] = data.draw(byte_mutants(members[name]))
+    path = tmp_path / "member.npz"
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+        for member, raw in members.items():
+            archive.writestr(member, raw)
+    _bounded(lambda: load_log(path))
+
+
+_JSON_VALUES = st.sampled_from(
+    ["12345678901234567890123", "1e400", "-0", "0.1", '"0.1"', "true", "null", "[]", "{}",
+     "1.5", "-1", '"a"', '"' + "x" * 2000 + '"', "[" * 200 + "]" * 200, "1" + "0" * 1200,
+     '{"a": ' * 80 + "1" + "}" * 80]
+)  # fmt: skip
+
+
+def _mutated_header(data, header: dict) -> bytes:
+    """The JSON of ``header`` with one to three values replaced by odd JSON, or its bytes
+    mutated."""
+    text = json.dumps(header)
+    for _ in range(data.draw(st.integers(1, 3))):
+        keys = list(re.finditer(r'"(\w+)": ', text))
+        if not keys:
+            break
+        key = keys[data.draw(st.integers(0, len(keys) - 1))].group(1)
+        text = re.sub(rf'"{key}": ("[^"]*"|[^,}}]+)', f'"{key}": ' + data.draw(_JSON_VALUES), text,
+                      count=1)  # fmt: skip
+    raw = text.encode()
+    return data.draw(byte_mutants(raw)) if data.draw(st.booleans()) else raw
+
+
+@FUZZ
+@given(data=st.data())
+def test_csv_sidecar_fields(tmp_path, data):
+    """A CSV log with a mutated sidecar (``log.csv.json``: dt, t0, num_steps, ego, metadata)."""
+    from emdp_drive.sources.tabular import csv_sidecar
+
+    path = write_table(SAMPLE, tmp_path / "log.csv")
+    sidecar = csv_sidecar(path)
+    sidecar.write_bytes(_mutated_header(data, json.loads(sidecar.read_text())))
+    _bounded(lambda: read_table(path))
+
+
+@FUZZ
+@given(data=st.data())
+def test_parquet_metadata_fields(tmp_path, data):
+    """A Parquet log whose ``emdp_drive`` schema metadata (both footer copies) is mutated JSON."""
+    pa = pytest.importorskip("pyarrow")
+    pq = pytest.importorskip("pyarrow.parquet")
+    written = write_table(SAMPLE, tmp_path / "log.parquet")
+    table = pq.read_table(written)
+    metadata = dict(table.schema.metadata or {})
+    header = json.loads(metadata.get(b"emdp_drive", b"{}"))
+    metadata[b"emdp_drive"] = _mutated_header(data, header)
+    path = tmp_path / "mutated.parquet"
+    pq.write_table(pa.Table.from_batches(table.to_batches(), table.schema.with_metadata(metadata)),
+                   path)  # fmt: skip
+    _bounded(lambda: read_table(path))
