@@ -104,6 +104,9 @@ class Limits:
             metadata, scenario JSON); deeper documents are refused before they reach the
             recursive decoder.
         max_json_number_length: digits of one number in a JSON document.
+        max_xml_depth: nesting of elements in an XML document (SUMO FCD, networks and
+            configurations, CommonRoad), counted while streaming: expat holds every open
+            element, so a few MB of ``<a><a><a>...`` would take gigabytes.
     """
 
     max_steps: int = 10_000_000
@@ -125,6 +128,7 @@ class Limits:
     max_line_length: int = 1_000_000
     max_json_depth: int = 64
     max_json_number_length: int = 1_000
+    max_xml_depth: int = 64
 
     def __post_init__(self) -> None:
         for item in fields(self):

@@ -403,6 +403,34 @@ def test_gzip_streams_stop_at_the_ratio_and_skipped_lines_are_bounded(tmp_path):
     assert "comment lines" in _refused(lambda: read_table(comments))
 
 
+def test_xml_nesting_and_endless_tags_are_bounded_while_streaming(tmp_path):
+    """expat keeps every open element (300 MB of ``<a>`` in a 2 MB .gz: a MemoryError after
+    37 s at 2.9 GB once) and re-scans an unfinished tag with every chunk (one 2 GB attribute:
+    minutes)."""
+    from emdp_drive.sources.commonroad import read_commonroad
+    from emdp_drive.sources.lanelet2 import read_lanelet2
+    from emdp_drive.sources.sumo import read_fcd, read_sumo_net
+
+    deep = gzip_bomb(tmp_path / "net.xml.gz", b"<a>", 300_000_000, b"<net>")
+    assert "max_xml_depth=64" in _refused(lambda: read_sumo_net(deep))
+    scenario = gzip_bomb(tmp_path / "cr.xml.gz", b"<a>", 300_000_000, b"<commonRoad>")
+    assert "max_xml_depth=64" in _refused(lambda: read_commonroad(scenario))
+    head = b'<fcd-export><timestep time="0"><vehicle id="'
+    endless = gzip_bomb(tmp_path / "fcd.xml.gz", b"a", 2_000_000_000, head)
+    assert "a tag or text of more than" in _refused(lambda: read_fcd(endless))
+    attributes = gzip_bomb(tmp_path / "attrs.xml.gz", b' a="1"', 200_000_000, head[:-5])
+    assert "max_line_length" in _refused(lambda: read_fcd(attributes))
+    osm = tmp_path / "deep.osm"
+    osm.write_bytes(b"<osm>" + b"<a>" * 3_000_000)  # 9 MB: 860 MB parsed as a tree once
+    assert "max_xml_depth=64" in _refused(lambda: read_lanelet2(osm))
+    osm.write_bytes(b'<osm><node id="1" x="' + b"1" * 20_000_000 + b'"/></osm>')
+    assert "max_line_length" in _refused(lambda: read_lanelet2(osm))
+    shallow = Limits(max_xml_depth=1)
+    plain = tmp_path / "fcd.xml"
+    plain.write_text('<fcd-export><timestep time="0"/></fcd-export>')
+    assert "max_xml_depth=1" in _refused(lambda: read_fcd(plain, limits=shallow))
+
+
 def test_json_that_would_take_gigabytes_as_objects_is_refused_before_decoding():
     empties = "[" + ",".join(["[]"] * 200_000) + "]"  # 600 KB of text, ~13 MB of lists
     cost = json_memory(empties)

@@ -31,7 +31,7 @@ from .._stream import (  # noqa: F401  (the bounded reading layer, re-exported f
     text_stream,
 )
 from ..errors import LogFormatError, where
-from ..limits import DEFAULT_LIMITS, Limits
+from ..limits import DEFAULT_LIMITS, Limits, check_limits
 
 CHUNK_BYTES = 1 << 20
 """Bytes handed to expat per call [B]."""
@@ -58,25 +58,41 @@ def stream_xml(
     file and line; ``what`` names the expected content in the fix (e.g. ``"SUMO FCD output"``).
     ``on_chunk(offset)`` is called after every chunk with the bytes consumed from the file on
     disk so far (compressed bytes for gzip), for progress bars.
+
+    Bounded while streaming: elements nested deeper than ``limits.max_xml_depth`` (expat keeps
+    every open element) and a tag or text run longer than ``limits.max_line_length`` bytes
+    (expat re-scans an unfinished token with every chunk: one endless attribute would take
+    minutes and gigabytes) are refused.
     """
     name = str(path)
+    check_limits(limits, f"reading {name}")
     parser = expat.ParserCreate()
     parser.buffer_text = False
+    depth = 0
 
     def on_start(tag: str, attrs: dict[str, str]) -> None:
+        nonlocal depth
+        depth += 1
+        if depth > limits.max_xml_depth:
+            raise LogFormatError(
+                f"{where(name, tag, parser.CurrentLineNumber)}elements nested more than "
+                f"Limits.max_xml_depth={limits.max_xml_depth} deep; expected {what}, whose "
+                "elements nest a few levels"
+            )
         start(tag, attrs, parser.CurrentLineNumber)
 
+    def on_end(tag: str) -> None:
+        nonlocal depth
+        depth -= 1
+        if end is not None:
+            end(tag, parser.CurrentLineNumber)
+
     parser.StartElementHandler = on_start
+    parser.EndElementHandler = on_end
     if text is not None:
         parser.buffer_text = True
         parser.CharacterDataHandler = text
-    if end is not None:
-        end_handler = end
-
-        def on_end(tag: str) -> None:
-            end_handler(tag, parser.CurrentLineNumber)
-
-        parser.EndElementHandler = on_end
+    since_tag = 0  # bytes since the last '<'
 
     handle = open_maybe_gzip(path, limits=limits, what=what)
     at_end = False
@@ -92,6 +108,9 @@ def stream_xml(
                         f"simulation finished)"
                     ) from None
                 at_end = not chunk
+                since_tag = check_token_length(
+                    chunk, since_tag, name, limits, parser.CurrentLineNumber, what
+                )
                 parser.Parse(chunk, at_end)
                 if on_chunk is not None:
                     raw = getattr(handle, "fileobj", handle)  # compressed offset for gzip
@@ -117,6 +136,27 @@ def stream_xml(
                 "declare a real encoding (SUMO writes UTF-8) or remove the encoding attribute"
             ) from None
     return int(parser.CurrentLineNumber)
+
+
+def check_token_length(
+    chunk: bytes, since_tag: int, name: str, limits: Limits, line: int | None, what: str
+) -> int:
+    """Bytes since the last ``<`` once ``chunk`` is read; :class:`LogFormatError` when a run
+    without ``<`` (one tag with its attributes, or one text) exceeds ``limits.max_line_length``."""
+    marks = np.flatnonzero(np.frombuffer(chunk, np.uint8) == 60)  # b"<"
+    if marks.size == 0:
+        longest, since_tag = since_tag + len(chunk), since_tag + len(chunk)
+    else:
+        gaps = np.diff(marks)
+        longest = max(since_tag + int(marks[0]), int(gaps.max()) if gaps.size else 0)
+        since_tag = len(chunk) - int(marks[-1])
+    if longest > limits.max_line_length:
+        raise LogFormatError(
+            f"{where(name, line=line)}a tag or text of more than "
+            f"Limits.max_line_length={limits.max_line_length} bytes; expected {what} (a cut, "
+            "corrupt or hostile file; raise the limit if it is real)"
+        )
+    return since_tag
 
 
 def parse_float(

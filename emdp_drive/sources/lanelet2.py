@@ -34,7 +34,7 @@ from ..errors import ConfigError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
 from ..road import RoadGeometry
 from ._dataset import COORDINATE_LIMIT, lanes_to_road, resample_polyline
-from ._stream import check_input_file, file_size
+from ._stream import CHUNK_BYTES, check_input_file, check_token_length, file_size
 from .maps import MapPolylines
 
 __all__ = ["Lanelet2Map", "read_lanelet2", "utm"]
@@ -116,6 +116,40 @@ def _number(text: str | None, source: str, label: str) -> float:
     return value
 
 
+def _parse_tree(path: str | os.PathLike[str], source: str, limits: Limits) -> ET.Element:
+    """The XML tree of ``path``, parsed incrementally so that elements nested deeper than
+    ``limits.max_xml_depth`` and a tag longer than ``limits.max_line_length`` bytes are refused
+    while reading (expat keeps every open element and re-scans an unfinished tag per chunk)."""
+    what = "a Lanelet2 map (.osm)"
+    parser = ET.XMLPullParser(events=("start", "end"))
+    depth, since_tag, root = 0, 0, None
+
+    def drain() -> None:
+        nonlocal depth, root
+        for event, element in parser.read_events():
+            if event == "start":
+                depth += 1
+                if depth > limits.max_xml_depth:
+                    raise LogFormatError(
+                        f"{source}: elements nested more than Limits.max_xml_depth="
+                        f"{limits.max_xml_depth} deep; expected {what}"
+                    )
+            else:
+                depth -= 1
+                root = element
+
+    with open(path, "rb") as handle:
+        while chunk := handle.read(CHUNK_BYTES):
+            since_tag = check_token_length(chunk, since_tag, source, limits, None, what)
+            parser.feed(chunk)
+            drain()
+    parser.close()
+    drain()
+    if root is None:
+        raise ET.ParseError("no element found")
+    return root
+
+
 def read_lanelet2(
     path: str | os.PathLike[str],
     *,
@@ -150,7 +184,7 @@ def read_lanelet2(
             f"read_lanelet2: 'points_per_lane' must be in 2..1000, got {points_per_lane}"
         )
     try:
-        root = ET.parse(path).getroot()
+        root = _parse_tree(path, source, limits)
     except ET.ParseError as exc:
         raise LogFormatError(
             f"{source}: not valid XML ({exc}); the map file is cut or corrupt"
