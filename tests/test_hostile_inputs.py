@@ -517,6 +517,19 @@ def test_limits_hold_in_every_reader(tmp_path):
     message = _refused(lambda: wt.read_waymo_tfrecord(shard, with_road=False))
     assert "wire type 2, expected 0" in message
 
+    from test_sources_waymo_tfrecord import _state
+
+    states = b"".join(_message(3, _state(*state)) for state in _tracks()[0]["states"])
+    track = _message(2, _int(1, 1) + _int(2, 1) + states)  # the same id 100,000 times (33 MB)
+    shard.write_bytes(_record(_message(5, b"s") + track * 100_000))
+    message = _refused(lambda: wt.read_waymo_tfrecord(shard, with_road=False))  # once: ~30 s
+    assert "track id 1 (track 1) appears twice (also track 0)" in message
+    tracks = _message(2, _int(1, 1) + _int(2, 1) + states) + _message(2, _int(1, 2) + states)
+    shard.write_bytes(_record(_message(5, b"s") + tracks))
+    assert "Limits.max_vehicles=1 tracks" in _refused(
+        lambda: wt.read_waymo_tfrecord(shard, with_road=False, limits=Limits(max_vehicles=1))
+    )
+
 
 @pytest.fixture(scope="module")
 def every_file(tmp_path_factory) -> dict[str, Path]:

@@ -332,14 +332,30 @@ def _map_feature(buf: bytes) -> dict[str, Any]:
     return feature
 
 
-def _scenario(buf: bytes) -> dict[str, Any]:
-    """A ``Scenario`` in the JSON layout of :func:`~emdp_drive.sources.waymo.scenario_to_log`."""
+def _scenario(buf: bytes, where: str = "", limits: Limits = DEFAULT_LIMITS) -> dict[str, Any]:
+    """A ``Scenario`` in the JSON layout of :func:`~emdp_drive.sources.waymo.scenario_to_log`.
+    A repeated track id and more tracks than ``limits.max_vehicles`` are refused as the tracks
+    are decoded (:class:`LogFormatError` naming ``where``), not once all of them are held."""
     scenario: dict[str, Any] = {"objects": [], "roads": []}
     meta: dict[str, Any] = {"tracks_to_predict": [], "objects_of_interest": []}
+    seen: dict[int, int] = {}
     for number, wire, value in _fields(buf):
         _check_wire(number, wire, _SCENARIO_WIRES, "Scenario")
         if number == 2 and wire == 2:
-            scenario["objects"].append(_track(value))
+            track = _track(value)
+            index = len(scenario["objects"])
+            if track["id"] in seen:
+                raise LogFormatError(
+                    f"{where}, field 'tracks.id': track id {track['id']} (track {index}) appears "
+                    f"twice (also track {seen[track['id']]}); every track needs its own id"
+                )
+            if index >= limits.max_vehicles:
+                raise LogFormatError(
+                    f"{where}, field 'tracks': more than Limits.max_vehicles="
+                    f"{limits.max_vehicles} tracks; raise the limit if the scenario is real"
+                )
+            seen[track["id"]] = index
+            scenario["objects"].append(track)
         elif number == 5 and wire == 2:
             scenario["scenario_id"] = bytes(value).decode("utf-8", "replace")
         elif number == 6 and wire == 0:
@@ -382,7 +398,7 @@ def read_waymo_tfrecord(
         for index, record in enumerate(records):
             where = f"{source}[record {index}]"
             try:
-                scenario = _scenario(record)
+                scenario = _scenario(record, where, limits)
             except _Malformed as exc:
                 raise LogFormatError(
                     f"{where}: not a Waymo Scenario protobuf ({exc}); is this a tf_example shard? "
