@@ -699,6 +699,15 @@ def test_sizes_are_checked_before_allocation(capsys, tmp_path):
         "--out", str(tmp_path / "a.npz"),
     )  # fmt: skip
     assert code == 2 and "maximum" in err and len(err.strip().splitlines()) == 1
+    code, err = _cli(
+        capsys, "record", "sumo", "--scenario", "highway", "--duration", "1e6",
+        "--step-length", "0.001", "--out", str(tmp_path / "a.npz"),
+    )  # fmt: skip
+    assert code == 2 and "1000000001 steps, beyond Limits.max_steps" in err  # before SUMO runs
+    from emdp_drive.sources.sumo import record_sumo
+
+    message = _refused(lambda: record_sumo("highway", duration=1e12, seed=0), ConfigError)
+    assert "Limits.max_steps=10000000" in message
     code, err = _cli(capsys, "record", "sumo", "--scenario", "highway", "--bogus")
     assert code == 2 and "--help" in err and len(err.strip().splitlines()) == 1
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
+import math
 import os
 import re
 import shutil
@@ -28,6 +29,7 @@ from .._atomic import atomic_path
 from .._process import sigterm_raises, start_child, stop_child
 from .._progress import optional_bar
 from ..errors import ConfigError
+from ..limits import DEFAULT_LIMITS
 from ..log_replay import DrivingLog
 from ._stream import stream_xml
 from .sumo_fcd import read_fcd
@@ -195,6 +197,13 @@ def record_sumo(
         raise ConfigError(f"record_sumo: 'duration' must be > 0 s, got {duration}")
     if not (np.isfinite(step_length) and step_length > 0):
         raise ConfigError(f"record_sumo: 'step_length' must be > 0 s, got {step_length}")
+    steps = math.floor(duration / step_length) + 1
+    if steps > DEFAULT_LIMITS.max_steps:  # refused before SUMO runs, not after hours of it
+        raise ConfigError(
+            f"record_sumo: 'duration' = {duration:g} s at 'step_length' = {step_length:g} s is "
+            f"{steps} steps, beyond Limits.max_steps={DEFAULT_LIMITS.max_steps}, the longest log "
+            "a reader accepts; record shorter runs or a longer step"
+        )
     if lanechange_duration is not None and lateral_resolution is not None:
         raise ConfigError(
             "record_sumo: choose one lane-change model: 'lanechange_duration' (simple model) or "
