@@ -25,6 +25,7 @@ import math
 import os
 import re
 import stat
+import zlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
@@ -32,7 +33,7 @@ from typing import IO, Any
 import numpy as np
 
 from .errors import ConfigError, EmdpError, LogFormatError, where
-from .limits import DEFAULT_LIMITS, Limits
+from .limits import DEFAULT_LIMITS, Limits, check_limits
 
 GZIP_MAGIC = b"\x1f\x8b"
 
@@ -53,18 +54,16 @@ def _short(name: str) -> str:
     return name if len(name) <= 200 else f"{name[:100]}...{name[-60:]} ({len(name)} characters)"
 
 
-def file_kind(path: str | os.PathLike[str]) -> str | None:
-    """What ``path`` is when it is not a regular file (``"a named pipe (FIFO)"``, ``"a folder"``,
-    ...), None for a regular file; :class:`LogFormatError` when it cannot be looked at."""
+def _mode(path: str | os.PathLike[str]) -> int | None:
+    """``st_mode`` of ``path``, None when nothing is there (or a part of the path is a file);
+    :class:`LogFormatError` when the path cannot be looked at (a name longer than the file
+    system allows, a permission, an embedded NUL): unlike :meth:`pathlib.Path.exists`, which
+    raises a raw ``OSError`` for those."""
     name = os.fspath(path)
     try:
-        mode = os.stat(name).st_mode
-    except FileNotFoundError:
-        raise LogFormatError(f"{_short(str(name))}: no such file; check the path") from None
-    except NotADirectoryError:
-        raise LogFormatError(
-            f"{_short(str(name))}: a part of the path is a file, not a folder; check the path"
-        ) from None
+        return os.stat(name).st_mode
+    except (FileNotFoundError, NotADirectoryError):
+        return None
     except OSError as exc:
         if exc.errno == errno.ENAMETOOLONG:
             raise LogFormatError(
@@ -77,9 +76,47 @@ def file_kind(path: str | os.PathLike[str]) -> str | None:
         ) from None
     except ValueError as exc:  # an embedded NUL
         raise LogFormatError(f"{_short(repr(name))}: not a usable path ({exc})") from None
+
+
+def exists(path: str | os.PathLike[str]) -> bool:
+    """Whether anything is at ``path``; :class:`LogFormatError` for a path that cannot be looked
+    at (see :func:`_mode`)."""
+    return _mode(path) is not None
+
+
+def is_folder(path: str | os.PathLike[str]) -> bool:
+    """Whether ``path`` is a folder; :class:`LogFormatError` for a path that cannot be looked at
+    (see :func:`_mode`)."""
+    mode = _mode(path)
+    return mode is not None and stat.S_ISDIR(mode)
+
+
+def file_kind(path: str | os.PathLike[str]) -> str | None:
+    """What ``path`` is when it is not a regular file (``"a named pipe (FIFO)"``, ``"a folder"``,
+    ...), None for a regular file; :class:`LogFormatError` when it is missing or cannot be looked
+    at."""
+    name = os.fspath(path)
+    mode = _mode(name)
+    if mode is None:
+        if _below_file(name):
+            raise LogFormatError(
+                f"{_short(str(name))}: a part of the path is a file, not a folder; check the path"
+            )
+        raise LogFormatError(f"{_short(str(name))}: no such file; check the path")
     if stat.S_ISREG(mode):
         return None
     return next((kind for test, kind in _KINDS if test(mode)), "not a regular file")
+
+
+def _below_file(name: str) -> bool:
+    """Whether a part of the path ``name`` (above its last name) is a file."""
+    try:
+        os.stat(name)
+    except NotADirectoryError:
+        return True
+    except (OSError, ValueError):
+        return False
+    return False
 
 
 def check_input_file(path: str | os.PathLike[str], what: str = "a log file") -> None:
@@ -191,27 +228,37 @@ class BoundedGzipFile(gzip.GzipFile):
         self.on_disk = file_size(filename)
         self.budget = limits.inflate_budget(self.on_disk)
 
-    def _checked(self, data: bytes) -> bytes:
+    def _checked(self, inflate: Any, size: int) -> bytes:
+        """``inflate(size)`` (a parent method) within the budget; a damaged stream (zlib,
+        gzip framing, a cut file) is a :class:`LogFormatError` naming the file, whoever reads."""
+        try:
+            data = inflate(size)
+        except (zlib.error, EOFError, gzip.BadGzipFile, OSError) as exc:
+            raise LogFormatError(
+                f"{_short(self.source)}: the gzip stream is truncated or corrupt after "
+                f"{self.tell()} inflated bytes ({type(exc).__name__}: {exc}); re-write the file "
+                "(gzip it again from the original)"
+            ) from None
         if self.tell() > self.budget:
             raise inflation_error(self.source, self.budget, self.on_disk, self.limits)
         return data
 
     def read(self, size: int | None = -1) -> bytes:
         if size is not None and size >= 0:
-            return self._checked(super().read(size))
+            return self._checked(super().read, size)
         parts = []
-        while chunk := self._checked(super().read(_READ_CHUNK)):
+        while chunk := self._checked(super().read, _READ_CHUNK):
             parts.append(chunk)
         return b"".join(parts)
 
     def read1(self, size: int = -1) -> bytes:
-        return self._checked(super().read1(size))
+        return self._checked(super().read1, size)
 
     def readline(self, size: int | None = -1) -> bytes:
         if size is not None and size >= 0:
-            return self._checked(super().readline(size))
+            return self._checked(super().readline, size)
         limit = self.limits.max_line_length
-        line = self._checked(super().readline(limit + 1))
+        line = self._checked(super().readline, limit + 1)
         if len(line) > limit:
             raise _line_error(self.source, limit)
         return line
@@ -247,6 +294,7 @@ def open_maybe_gzip(
     magic bytes (whatever its suffix), inflating at most ``limits.max_decompressed_bytes``.
     Missing files, special files (:func:`check_input_file`) and OS errors raise
     :class:`LogFormatError`. Closing the returned handle (use ``with``) closes the file."""
+    check_limits(limits, f"reading {_short(os.fspath(path))}")
     check_input_file(path, what)
     name = os.fspath(path)
     try:
@@ -326,6 +374,7 @@ def parse_json(
     and a document whose objects would take more than ``limits.max_decompressed_bytes``
     (:func:`json_memory`; both checked before decoding), and numbers longer than
     ``limits.max_json_number_length`` characters."""
+    check_limits(limits, f"reading {source}")
     prefix = where(source, part, line)
     depth = json_depth(text, limits.max_json_depth)
     if depth > limits.max_json_depth:
@@ -451,6 +500,7 @@ def read_parquet_table(
         import pyarrow.parquet as pq
     except ImportError:
         raise ConfigError(f"reading {what} needs pyarrow: `pip install emdp_drive[data]`") from None
+    check_limits(limits, f"reading {_short(os.fspath(path))}")
     check_input_file(path, what)
     name = os.fspath(path)
     source = _short(str(name))

@@ -22,7 +22,7 @@ from dataclasses import dataclass, fields
 
 from .errors import ConfigError, LogFormatError, where
 
-__all__ = ["DEFAULT_LIMITS", "Limits", "memory_budget"]
+__all__ = ["DEFAULT_LIMITS", "Limits", "check_limits", "memory_budget"]
 
 _GiB = 1 << 30
 
@@ -104,6 +104,9 @@ class Limits:
             metadata, scenario JSON); deeper documents are refused before they reach the
             recursive decoder.
         max_json_number_length: digits of one number in a JSON document.
+        max_xml_depth: nesting of elements in an XML document (SUMO FCD, networks and
+            configurations, CommonRoad), counted while streaming: expat holds every open
+            element, so a few MB of ``<a><a><a>...`` would take gigabytes.
     """
 
     max_steps: int = 10_000_000
@@ -125,6 +128,7 @@ class Limits:
     max_line_length: int = 1_000_000
     max_json_depth: int = 64
     max_json_number_length: int = 1_000
+    max_xml_depth: int = 64
 
     def __post_init__(self) -> None:
         for item in fields(self):
@@ -203,3 +207,14 @@ class Limits:
 
 DEFAULT_LIMITS = Limits()
 """The limits every reader and :meth:`DrivingLog.validate` use unless given others."""
+
+
+def check_limits(limits: object, who: str) -> Limits:
+    """``limits`` when it is a :class:`Limits`; :class:`ConfigError` naming ``who`` (the entry
+    point) otherwise, before anything is read."""
+    if not isinstance(limits, Limits):
+        raise ConfigError(
+            f"{who}: 'limits' must be an emdp_drive.limits.Limits, got {type(limits).__name__}; "
+            "e.g. limits=Limits(max_cells=10**9)"
+        )
+    return limits
