@@ -121,10 +121,17 @@ def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
     held_logs, _ = tr.driving_logs(family, held_seeds, args.duration, warmup)
     task_kwargs = {"kernel": tr.highway_kernel(train_logs, STEERING.get(family, 0.1))}
     min_steps = 2 * args.window
-    egos = sorted({e for log in train_logs for e in tr.longest_present(log, 10**6, min_steps)})
 
-    def everyone(logs: list) -> list[str]:
-        return sorted({e for log in logs for e in tr.longest_present(log, 10**6, 20)})
+    def per_log(logs: list, steps: int) -> list[list[str]]:
+        """The ids present for at least ``steps`` steps in any of ``logs``, each log's list
+        holding those of them it has (the logs of a family differ in their vehicles)."""
+        ids = sorted({e for log in logs for e in tr.longest_present(log, 10**6, steps)})
+        return [[e for e in ids if e in set(log.ids.tolist())] for log in logs]
+
+    egos = per_log(train_logs, min_steps)
+
+    def everyone(logs: list) -> list[list[str]]:
+        return per_log(logs, 20)
 
     validate = ValidationScorer(val_logs, everyone(val_logs), task_kwargs, args.eval_window)
     heldout = ValidationScorer(held_logs, everyone(held_logs), task_kwargs, args.eval_window)
@@ -178,7 +185,7 @@ def run_family(args: Args, family: str, seed: int) -> dict[str, Any]:
         "train_seeds": train_seeds,
         "validation_seed": 300 + seed,
         "heldout_seeds": held_seeds,
-        "demonstrations": len(egos),
+        "demonstrations": len(set().union(*egos)),  # the distinct ego ids
         "bc_pairs": len(actions),
         "bc_seconds": bc_seconds,
         "ppo_reference": start_name,
