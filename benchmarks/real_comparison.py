@@ -40,13 +40,17 @@ import numpy as np
 
 from emdp_drive._atomic import atomic_write
 from emdp_drive.baselines.presets import recipe_for, train_on_logs
-from emdp_drive.baselines.recipe import FromFactory, idm_references
+from emdp_drive.baselines.recipe import FromFactory, ValidationScorer, idm_references
+from emdp_drive.baselines.reference import ConstantVelocityPolicy
 from emdp_drive.evaluation import evaluate
 from emdp_drive.layout import load_policy
 from emdp_drive.sources.collection import load_logs, log_files, split_files
 
 METHODS = ("ppo", "reference", "bc", "idm", "cv", "expert")
 METRICS = ("ade", "fde", "collision_rate", "off_road_rate")
+AGREEMENT_WINDOW = 100
+"""Steps per teacher-forced episode of the action agreement (pins every as many steps: every
+state of a held-out ego's presence is visited once)."""
 
 
 def splits(args: argparse.Namespace, files: list[Path], seed: int) -> list[tuple[list, list, list]]:
@@ -76,6 +80,10 @@ def pooled(runs: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
             metric: float(np.average([row[metric] for row in rows], weights=weight))
             for metric in METRICS
         }
+        if all("agreement" in row for row in rows):
+            out[method]["agreement"] = float(
+                np.average([row["agreement"] for row in rows], weights=weight)
+            )
         out[method]["episodes"] = int(weight.sum())
     return out
 
@@ -138,8 +146,32 @@ def run_split(
             )  # fmt: skip
             run["heldout"][method] = report.totals()
             print(f"seed {seed} {method}: {run['heldout'][method]}", flush=True)
+        for method, share in agreements(models, held).items():
+            run["heldout"][method]["agreement"] = share
     run["heldout_episodes"] = run["heldout"]["idm"]["episodes"]
     return run
+
+
+def agreements(models: dict[str, Any], held: list) -> dict[str, float]:
+    """The share of the held-out moving egos' states on which each policy, fed the expert's
+    state, takes the expert's action (within 0.1 of the inverse bicycle's, normalised): PPO,
+    its reference, IDM and constant velocity in PPO's task; BC in its own (its layout). The
+    expert's is 1 by construction and left out."""
+    dt = held[0].dt
+    out = {}
+    ppo, bc = models["ppo"], models["bc"]
+    scorer = ValidationScorer(held, "moving", ppo.task_layout.env_kwargs(dt), AGREEMENT_WINDOW)
+    acting = {
+        "ppo": ppo.model,
+        "reference": models["reference"],
+        "idm": FromFactory(idm_references()["idm"]),
+        "cv": FromFactory(ConstantVelocityPolicy),
+    }
+    for method, policy in acting.items():
+        out[method] = scorer.agreement(policy)
+    bc_scorer = ValidationScorer(held, "moving", bc.task_layout.env_kwargs(dt), AGREEMENT_WINDOW)
+    out["bc"] = bc_scorer.agreement(bc.model)
+    return out
 
 
 def markdown(report: dict[str, Any]) -> str:
@@ -166,14 +198,21 @@ def markdown(report: dict[str, Any]) -> str:
         "",
         "Held-out metrics, mean ± std over seeds. ADE/FDE [m] against the logged expert; "
         "collision = the ego's box overlapped a replayed one; off road = a box corner more "
-        "than 0.5 m outside every lane.",
+        "than 0.5 m outside every lane. No episode ends early (a collision is counted, not "
+        "ended on), so every episode's length is the expert's and the termination rate is 0. "
+        "Expert's action = the share of the held-out egos' states on which the policy, reset "
+        "to the expert's state at every step, acts within 0.1 of the action (acceleration, "
+        "steering, normalised) that reproduces the log.",
         "",
-        "| policy | ADE [m] | FDE [m] | collision rate | off-road rate |",
-        "|---|---|---|---|---|",
+        "| policy | ADE [m] | FDE [m] | collision rate | off-road rate | expert's action |",
+        "|---|---|---|---|---|---|",
     ]
     for method in METHODS:
         cells = []
-        for metric in METRICS:
+        for metric in (*METRICS, "agreement"):
+            if any(metric not in r["heldout"][method] for r in runs):
+                cells.append("n/a")
+                continue
             values = np.array([r["heldout"][method][metric] for r in runs], np.float64)
             cells.append(f"{values.mean():.3f} ± {values.std():.3f}")
         lines.append(f"| {method} | " + " | ".join(cells) + " |")
