@@ -329,7 +329,11 @@ try:
 except EmdpError as exc:
     outcome = "refused: " + str(exc)
 seconds = time.perf_counter() - start
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * (1 if sys.platform == "darwin" else 1024)
+try:  # this process's own high-water mark: ru_maxrss keeps the forking parent's across exec
+    with open("/proc/self/status") as status:
+        peak = next(int(l.split()[1]) * 1024 for l in status if l.startswith("VmHWM:"))
+except OSError:
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * (1 if sys.platform == "darwin" else 1024)
 print(seconds, peak, outcome, sep="\\n")
 """
 
