@@ -1,8 +1,9 @@
 """`make demo`: record driving logs, train PPO on the eMDP by the library's recipe, compare it
 with BC, constant velocity and IDM on a held-out log, and write a report to ``out/demo/``.
 
-Steps (several minutes on 2 cores, more the first time, when the batched step compiles; each
-phase prints the seconds since the start, PPO shows one bar with its ETA, and the report
+Steps (26 s on 2 idle cores once the batched step is compiled, measured December 22 with
+``time python examples/demo.py``; the first run compiles it first, a few minutes, and says so;
+each phase prints the seconds since the start, PPO shows one bar with its ETA, and the report
 ends with the time it took):
 
 1. record three SUMO ``highway`` logs (train, validation, held out); without SUMO, synthetic
