@@ -62,6 +62,22 @@ def test_ppo_beats_references_on_pong():
     assert returns["ppo"] > 0.6 * returns["random"], returns
 
 
+def test_make_ppo_learn_leaves_no_folders_in_the_temp_dir(tmp_path, monkeypatch, capsys):
+    """SB3's default logger makes an empty ``SB3-<date>`` folder in the temp dir at every
+    ``learn()``; the recipe's chunked training calls it dozens of times per run."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    log, _ = kernel_log(num_vehicles=3, num_steps=30, seed=1)
+    venv = tr.driving_vec_env(log, 2, seed=0, ego="all")
+    for verbose in (0, 1):
+        model = tr.make_ppo(venv, seed=0, n_steps=32, batch_size=32, n_epochs=1, verbose=verbose)
+        model.learn(64)
+        model.learn(64, reset_num_timesteps=False)
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith("SB3-")] == []
+    assert "total_timesteps" in capsys.readouterr().out  # verbose=1 still prints its table
+
+
 def test_ppo_save_load_same_actions(tmp_path):
     from stable_baselines3 import PPO
 

@@ -9,6 +9,7 @@ return against processed frames, the paper's Fig. 2), and an atomic ``model.save
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -258,7 +259,15 @@ def make_ppo(
         "verbose": 0,
     }
     settings.update(overrides)
-    return PPO(policy, env, seed=seed, policy_kwargs=policy_kwargs, **settings)
+    model = PPO(policy, env, seed=seed, policy_kwargs=policy_kwargs, **settings)
+    if settings.get("tensorboard_log") is None:
+        # SB3's own logger for this case makes an empty temp-dir folder (SB3-<date>) at every
+        # learn(); one made here writes where it is asked (stdout when verbose) and nowhere else
+        from stable_baselines3.common.logger import HumanOutputFormat, Logger
+
+        outputs = [HumanOutputFormat(sys.stdout)] if settings["verbose"] else []
+        model.set_logger(Logger(folder=None, output_formats=outputs))
+    return model
 
 
 def zero_action_mean(model: Any) -> None:
