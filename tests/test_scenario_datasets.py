@@ -109,6 +109,8 @@ def test_folder_glob_and_list_give_the_same_logs(folder, logs):
         load_logs(str(folder / "*.parquet"))
     with pytest.raises(EmdpError, match="no such file"):
         DrivingTask(folder / "missing.json")
+    with pytest.raises(ConfigError, match="missing-folder: no such file or folder"):
+        log_files([files[0], folder / "missing-folder"])  # named here, not after a split
 
 
 def test_split_by_file_is_seeded_disjoint_and_complete():

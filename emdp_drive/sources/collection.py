@@ -57,7 +57,8 @@ def is_many(item: Any) -> bool:
 
 def log_files(spec: LogsSpec) -> list[Path]:
     """The files ``spec`` names (a file, a folder, a glob or a list of them), in order;
-    ConfigError naming the pattern or folder that matches nothing."""
+    ConfigError naming the path that does not exist, or the pattern or folder that matches
+    nothing."""
     from .detect import scenario_files
 
     items = [spec] if isinstance(spec, str | os.PathLike) else list(spec)
@@ -76,6 +77,8 @@ def log_files(spec: LogsSpec) -> list[Path]:
             if not found:
                 raise ConfigError(f"{text}: the folder holds no scenario file")
             out.extend(found)
+        elif not os.path.lexists(text):
+            raise ConfigError(f"{text}: no such file or folder")
         else:
             out.append(Path(text))
     return out
