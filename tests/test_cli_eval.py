@@ -519,7 +519,8 @@ def test_a_clip_ends_on_the_collision_and_marks_it():
     """Before: the clip's stride could skip the last step, and nothing marked the overlap."""
     from emdp_drive.render import COLLISION_COLOUR
 
-    result = evaluate("constant-velocity", [load_suite(SUITE)["cut_in"]]).results[0]
+    scenario = load_suite(SUITE)["cut_in"]
+    result = evaluate("constant-velocity", [scenario], terminate_on_collision=True).results[0]
     assert result.termination == "collision"
     frames, stride = cli_eval._clip_frames(result, max_frames=7)
     assert stride > 1

@@ -57,9 +57,11 @@ def test_expert_replay_passes_the_shipped_suite(suite):
 
 
 def test_constant_velocity_fails_cut_in_and_stop_and_go_by_collision(suite):
-    report = evaluate(ConstantVelocity(), suite)
+    ended = evaluate(ConstantVelocity(), suite, terminate_on_collision=True)
+    runs_on = evaluate(ConstantVelocity(), suite)  # the default: counted, not ended
+    expert = evaluate("expert", suite)
     for name in ("cut_in", "stop_and_go"):
-        result = report[name]
+        result = ended[name]
         assert not result.passed
         assert result.termination == "collision"
         assert result.metrics["collided"] == 1.0
@@ -67,7 +69,13 @@ def test_constant_velocity_fails_cut_in_and_stop_and_go_by_collision(suite):
         # the rollout stops at the collision: simulated steps = collision time / dt
         assert result.steps == round(result.metrics["collision_time"] / 0.1)
         assert result.rollout.valid[0].sum() == result.steps + 1
-    assert not report.passed
+        # by default it runs on over the expert's whole window, the collision still counted
+        full = runs_on[name]
+        assert not full.passed and "allow_collision" in [c.name for c in full.failures]
+        assert full.termination == "end" and full.steps == expert[name].steps > result.steps
+        assert full.metrics["collided"] == 1.0
+        assert full.metrics["collision_time"] == result.metrics["collision_time"]
+    assert not ended.passed and not runs_on.passed
 
 
 def test_batched_loop_matches_the_gymnasium_env_step_by_step(synthetic_scenarios):

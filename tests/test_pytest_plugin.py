@@ -30,7 +30,7 @@ def test_suite_from_the_command_line_parametrises_scenario(pytester):
         ]
     )
     result.stdout.fnmatch_lines(
-        ["*ScenarioResult cut_in: FAIL allow_collision*ended by collision*"]
+        ["*ScenarioResult cut_in: FAIL allow_collision (collided=1, limit 0)*"]
     )
 
 

@@ -1267,11 +1267,12 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--on-collision",
-        default="end",
+        default="continue",
         choices=("end", "continue"),
-        help="end a rollout at its first collision (default, as in training with App. D's "
-        "termination) or let it run on (collisions still counted): compare policies by ADE "
-        "with 'continue', since an episode a collision ends has fewer steps to drift over",
+        help="continue (default): a collision is counted and the rollout runs on over the "
+        "ego's whole presence, as Waymax and PufferDrive score; end: a rollout ends at its "
+        "first collision (App. D's termination, as in training), which flatters the ADE of "
+        "policies that collide, since their episodes have fewer steps to drift over",
     )
     parser.add_argument(
         "--max-plots",

@@ -740,7 +740,7 @@ def evaluate_live(
     kernel_params: BicycleParams | None = None,
     meta_actions: np.ndarray | None = None,
     ttc_horizon: float = 3.0,
-    terminate_on_collision: bool = True,
+    terminate_on_collision: bool = False,
     keep_rollouts: bool = True,
     progress: bool = False,
     algo: str | None = None,

@@ -282,7 +282,7 @@ def evaluate(
     kernel_params: Any = None,
     meta_actions: np.ndarray | None = None,
     ttc_horizon: float = 3.0,
-    terminate_on_collision: bool = True,
+    terminate_on_collision: bool = False,
     keep_rollouts: bool = True,
     progress: bool = False,
     features: Sequence[Any] | None = None,
@@ -315,7 +315,10 @@ def evaluate(
             half the ego length and the other :class:`BicycleParams` defaults.
         kernel_name: the registered kernel of ``kernel_params``; default: the layout's.
         ttc_horizon: look-ahead of the time-to-collision [s].
-        terminate_on_collision: end a rollout at its first collision (App. D), as in training.
+        terminate_on_collision: end a rollout at its first collision (App. D, as in
+            training). Default False: a collision is counted and the rollout runs on, so every
+            policy is scored over the same steps (an episode a collision ends has fewer steps
+            to drift over, which would flatter the ADE of policies that collide).
         keep_rollouts: keep each scenario's :class:`Rollout` in the result (for plots).
         progress: show a tqdm progress bar over scenarios.
         features: observation features after the built-in groups
