@@ -1,7 +1,9 @@
 """Driving step rates: batched core, SB3 vec env, single gymnasium env, and highway-env beside us.
 
-Setting (issue 6): N = 32 replayed vehicles, K = 8 observed neighbours, collision termination
-and proximity shaping on, random actions, auto-reset of finished slots. Every row is timed
+Setting: N = 32 replayed vehicles, K = 8 observed neighbours, collision termination and
+proximity shaping on, auto-reset of finished slots; the egos track the logged expert plus
+N(0, 0.1) noise (a trained policy's regime; the tracking is NumPy work of the benchmark and is
+not timed), with uniformly random actions as a second row of the batched core. Every row is timed
 ``--repeats`` times (interleaved with the other rows; the table shows the median) and measured
 in this one run, so the ratios compare like with like on the same (noisy) machine.
 
@@ -12,13 +14,14 @@ in this one run, so the ratios compare like with like on the same (noisy) machin
     python benchmarks/bench_step.py --sweep --lanes 3   # N grows, the neighbourhood does not
     python benchmarks/bench_step.py --sweep --threads 2 --compete   # 2 threads, a core taken
     python benchmarks/bench_step.py --sweep --city out/city.npz    # and the SUMO city's row
-    python benchmarks/bench_step.py --sweep --policy random,expert  # egos that drive like the log
+    python benchmarks/bench_step.py --sweep --policy expert,random  # and random egos beside
 
 ``--sweep`` times the serial compiled step (and ``--threads`` threads beside it) on
 ``synthetic.lane_change_log`` roads of 3 to 12 lanes, with highway-env in the same run as the
 ratio; each log is built once and its task set-up (the spatial index) is timed as well.
-Random actions soon take the egos off the road, where a scan finds little; ``--policy expert``
-times egos that track the logged expert (a trained policy's regime), among their neighbours.
+Egos that track the logged expert (``--policy expert``, the default) stay on the road among
+their neighbours; random actions (``--policy random``) soon take them off it, where a scan finds
+little, and flatter the step by 1.3-1.8x.
 """
 
 from __future__ import annotations
@@ -144,13 +147,13 @@ def timed_tracking(task: DrivingTask, seconds: float, seed: int = 0) -> float:
     return (steps - 5) * task.num_slots / elapsed
 
 
-POLICIES = ("random", "expert")
-"""The benchmarks' action regimes (``--policy``): uniformly random actions, the benchmark's,
-or :func:`tracking_actions`' egos that track the logged expert."""
+POLICIES = ("expert", "random")
+"""The benchmarks' action regimes (``--policy``): :func:`tracking_actions`' egos that track the
+logged expert (the default), or uniformly random actions."""
 
 
 def timed_policy(
-    task: DrivingTask, actions: list[np.ndarray], seconds: float, policy: str = "random"
+    task: DrivingTask, actions: list[np.ndarray], seconds: float, policy: str = "expert"
 ) -> float:
     """env-steps/s of ``task`` under ``policy``: :func:`timed_steps` on ``actions`` ("random")
     or :func:`timed_tracking` ("expert", which ignores ``actions``)."""
@@ -160,7 +163,7 @@ def timed_policy(
 
 
 def time_batched(
-    log, batch: int, backend: str, seconds: float, threads: int = 1, policy: str = "random",
+    log, batch: int, backend: str, seconds: float, threads: int = 1, policy: str = "expert",
     task_keywords: dict | None = None,
 ) -> float:  # fmt: skip
     """env-steps/s of the task over ``log`` with ``batch`` slots (terms and observation from
@@ -175,35 +178,43 @@ def time_batched(
 
 
 def time_vec_env(log, batch: int, seconds: float) -> float:
+    """env-steps/s of ``EgoReplayVecEnv.step`` (SB3's VecEnv) whose egos track the expert
+    (:func:`tracking_actions` on its task, outside the timed part)."""
     from emdp_drive.envs import EgoReplayVecEnv
 
     env = EgoReplayVecEnv(log, num_envs=batch, ego="all", seed=0, **TERMS)
     rng = np.random.default_rng(0)
-    actions = [rng.uniform(-1, 1, (batch, 2)).astype(np.float32) for _ in range(16)]
     env.reset()
-    for k in range(5):
-        env.step(actions[k])
-    steps, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        for k in range(10):
-            env.step(actions[k])
-        steps += 10
-    return steps * batch / (time.perf_counter() - start)
+    clock = CLOCK
+    elapsed, steps = 0.0, 0
+    while steps < 5 or elapsed < seconds:  # the first 5 warm the caches
+        actions = tracking_actions(env.task, rng)
+        start = clock()
+        env.step(actions)
+        if steps >= 5:
+            elapsed += clock() - start
+        steps += 1
+    return (steps - 5) * batch / elapsed
 
 
 def time_single(log, backend: str, seconds: float) -> float:
+    """env-steps/s of one gymnasium ``EgoReplayEnv`` whose ego tracks the expert (outside the
+    timed part), reset when its episode ends."""
     env = EgoReplayEnv(log, ego="all", seed=0, backend=backend, **TERMS)
     rng = np.random.default_rng(0)
-    actions = rng.uniform(-1, 1, (256, 2)).astype(np.float32)
     env.reset(seed=0)
-    steps, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        for k in range(100):
-            _, _, terminated, truncated, _ = env.step(actions[k])
-            if terminated or truncated:
-                env.reset()
-        steps += 100
-    return steps / (time.perf_counter() - start)
+    clock = CLOCK
+    elapsed, steps = 0.0, 0
+    while steps < 5 or elapsed < seconds:
+        action = tracking_actions(env.task, rng)[0]
+        start = clock()
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+        if steps >= 5:
+            elapsed += clock() - start
+        steps += 1
+    return (steps - 5) / elapsed
 
 
 def time_highway_env(seconds: float) -> float:
@@ -427,9 +438,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--policy",
-        default="random",
-        help="--sweep: the actions, 'random' (uniform, the benchmark's), 'expert' (the logged "
-        "expert tracked, plus noise; its NumPy tracking is not timed) or both: random,expert",
+        default="expert",
+        help="--sweep: the actions, 'expert' (the default: the logged expert tracked, plus "
+        "noise; its NumPy tracking is not timed), 'random' (uniform) or both: expert,random",
     )
     args = parser.parse_args(argv)
     if args.sweep:
@@ -448,9 +459,11 @@ def main(argv: list[str] | None = None) -> int:
             "DrivingTask.step (batched core)",
             backend,
             args.batch,
-            lambda b=backend, t=threads: time_batched(log, args.batch, b, seconds, t),
-            f"{threads} thread{'s' if threads > 1 else ''}",
+            lambda b=backend, t=threads, p=policy: time_batched(log, args.batch, b, seconds, t, p),
+            f"{threads} thread{'s' if threads > 1 else ''}"
+            + ("" if policy == "expert" else ", random actions"),
         )
+        for policy in ("expert", "random")
         for backend, threads in runs
     ]
     plan.append(
@@ -497,7 +510,8 @@ def main(argv: list[str] | None = None) -> int:
         f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {sys.version.split()[0]}, numba {'yes' if _fused.AVAILABLE else 'no'}"
     )
     print(
-        "setting: 32 replayed vehicles, K = 8 neighbours, collision + proximity terms, random actions\n"
+        "setting: 32 replayed vehicles, K = 8 neighbours, collision + proximity terms; egos track "
+        f"the expert plus N(0, {TRACKING_NOISE}) noise unless the row says random actions\n"
     )
     print(
         f"| {'what':<38} | {'backend':<7} | {'B':>5} | {'env-steps/s':>12} | {'x highway-env':>13} | note"
