@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from ._raster import road_masks
 from .errors import ConfigError
 from .geometry import boxes_overlap
 from .log_replay import AGENT_TYPES, DrivingLog
@@ -362,8 +363,6 @@ class _Canvas:
         a0, l0 = self.camera.to_camera(start[:, 0], start[:, 1])
         a1, l1 = self.camera.to_camera(end[:, 0], end[:, 1])
         line = 0.6 / self.ppm  # lane edges about one pixel wide
-        on_road = np.zeros(self.image.shape[:2], bool)
-        edge = np.zeros(self.image.shape[:2], bool)
         # only the segments whose padded box meets the frame (a city map holds thousands):
         # the same test as _window's, over all segments at once
         view, ppm = self.view, self.ppm
@@ -373,20 +372,21 @@ class _Canvas:
         r_lo = view.height_px / 2 - (np.maximum(l0, l1) + pad) * ppm
         r_hi = view.height_px / 2 - (np.minimum(l0, l1) - pad) * ppm
         seen = (c_hi > 0) & (c_lo < view.width_px) & (r_hi > 0) & (r_lo < view.height_px)
-        for k in np.flatnonzero(seen):  # segments, not road users
-            window = self._window(
-                np.array([a0[k], a1[k]]), np.array([l0[k], l1[k]]), float(half[k]) + line
-            )
-            if window is None:
-                continue
-            rows, cols, px, py = window
-            sa, sl = a1[k] - a0[k], l1[k] - l0[k]
-            u = np.clip(
-                ((px - a0[k]) * sa + (py - l0[k]) * sl) / max(sa * sa + sl * sl, 1e-12), 0, 1
-            )
-            dist = np.hypot(px - a0[k] - u * sa, py - l0[k] - u * sl)
-            on_road[rows, cols] |= dist <= half[k]
-            edge[rows, cols] |= (np.abs(dist - half[k]) <= line) & (u > 0) & (u < 1)  # no end caps
+        keep = np.flatnonzero(seen)
+        # each visible segment's pixel bounds, as _window gives them: [r_lo, r_hi, c_lo, c_hi]
+        windows = np.stack(
+            [
+                np.maximum(np.floor(r_lo[keep]), 0),
+                np.minimum(np.ceil(r_hi[keep]), view.height_px),
+                np.maximum(np.floor(c_lo[keep]), 0),
+                np.minimum(np.ceil(c_hi[keep]), view.width_px),
+            ],
+            axis=1,
+        ).astype(np.int64)
+        on_road, edge = road_masks(
+            a0[keep], l0[keep], a1[keep], l1[keep], half[keep], windows, line, ppm,
+            view.height_px, view.width_px,
+        )  # fmt: skip
         self.image[on_road] = _ROAD
         self.image[edge & on_road] = _LANE_EDGE
 

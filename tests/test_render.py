@@ -424,3 +424,35 @@ def test_the_header_is_never_cut_at_the_frame_edge(width):
     header = image[: view.strip_px].astype(int)
     assert not (header[:, -4:] > 120).any(), "no text in the last 4 columns"
     assert (header[:, : width // 2] > 120).any(), "the header has text"
+
+
+def test_compiled_road_masks_give_the_numpy_loops_pixels():
+    """The compiled road raster tests only the pixels a segment can reach per row; the NumPy
+    loop tests each segment's whole box: the masks must be the same, pixel for pixel."""
+    from emdp_drive import _raster
+
+    rng = np.random.default_rng(3)
+    height, width, ppm = 120, 240, 9.0
+    count = 300
+    a0, l0 = rng.uniform(-15, 15, count), rng.uniform(-8, 8, count)
+    angle, length = rng.uniform(-np.pi, np.pi, count), rng.exponential(4.0, count)
+    length[:20] = 0.0  # points
+    a1, l1 = a0 + length * np.cos(angle), l0 + length * np.sin(angle)
+    a1[20:40], l1[40:60] = a0[20:40], l0[40:60]  # vertical and horizontal
+    half = rng.uniform(0.5, 2.5, count)
+    line = 0.6 / ppm
+    pad = half + line
+    windows = np.stack(
+        [
+            np.maximum(np.floor(height / 2 - (np.maximum(l0, l1) + pad) * ppm), 0),
+            np.minimum(np.ceil(height / 2 - (np.minimum(l0, l1) - pad) * ppm), height),
+            np.maximum(np.floor((np.minimum(a0, a1) - pad) * ppm + width / 2), 0),
+            np.minimum(np.ceil((np.maximum(a0, a1) + pad) * ppm + width / 2), width),
+        ],
+        axis=1,
+    ).astype(np.int64)
+    args = (a0, l0, a1, l1, half, windows, line, ppm, height, width)
+    road, edge = _raster.road_masks(*args)
+    road_ref, edge_ref = _raster.road_masks_numpy(*args)
+    assert road_ref.sum() > 1000 and edge_ref.sum() > 100
+    assert np.array_equal(road, road_ref) and np.array_equal(edge, edge_ref)
