@@ -76,8 +76,8 @@ def _road_masks_loop(
                 continue
             along_lo = a0[k] + min(t_lo * sa, t_hi * sa) - reach
             along_hi = a0[k] + max(t_lo * sa, t_hi * sa) + reach
-            c_lo = max(windows[k, 2], int(math.floor(along_lo * ppm + width / 2)))
-            c_hi = min(windows[k, 3], int(math.ceil(along_hi * ppm + width / 2)) + 1)
+            c_lo = max(windows[k, 2], math.floor(along_lo * ppm + width / 2))
+            c_hi = min(windows[k, 3], math.ceil(along_hi * ppm + width / 2) + 1)
             for c in range(c_lo, c_hi):
                 px = (c + 0.5 - width / 2) / ppm
                 dx = px - a0[k]
