@@ -12,6 +12,7 @@ from emdp_drive.baselines import evaluation as ev
 from emdp_drive.baselines import training as tr
 from emdp_drive.baselines.reference import ConstantVelocityPolicy, RandomPolicy
 from emdp_drive.baselines.toy import kernel_log
+from emdp_drive.errors import ConfigError
 
 torch.set_num_threads(1)
 
@@ -240,3 +241,27 @@ def test_ppo_updates_improve_on_a_start_that_leaves_something_to_learn():
     start, best = trained.curve[0][1], min(ade for _, ade in trained.curve[1:])
     assert trained.selected_step > 0, trained.curve
     assert best < 0.6 * start, trained.curve
+
+
+def test_a_checkpoint_must_beat_the_start_by_the_validation_noise():
+    """``DrivingRecipe.selection_z``: a paired test of the checkpoint's per-episode ADE against
+    the start's over the same validation episodes."""
+    from emdp_drive.baselines.recipe import DrivingRecipe, ValidationScorer, _beats_start
+
+    rng = np.random.default_rng(0)
+    start = rng.uniform(2, 6, 40)
+    noise = start + rng.normal(0, 1.0, 40)
+    noise -= noise.mean() - start.mean() + 0.05  # 0.05 m better on average: within the noise
+    clear = start - 0.5 + rng.normal(0, 0.2, 40)
+    assert _beats_start(noise, start, 0.0) and _beats_start(clear, start, 2.0)
+    assert not _beats_start(noise, start, 2.0)
+    assert DrivingRecipe.real().selection_z == 2.0 and DrivingRecipe().selection_z == 0.0
+    with pytest.raises(ConfigError, match="selection_z"):
+        DrivingRecipe(selection_z=-1.0)
+    log, _ = kernel_log(num_vehicles=3, num_steps=40, seed=2)
+    scorer = ValidationScorer([log], "all", window=15)
+    summary, shares = scorer.scored(ConstantVelocityPolicy(scorer.task))
+    assert shares.shape == (len(scorer.pins),)
+    assert shares.mean() == pytest.approx(summary["ade"]) and summary == scorer(
+        ConstantVelocityPolicy(scorer.task)
+    )

@@ -94,6 +94,12 @@ class DrivingRecipe:
         twins: common random numbers: env ``i + B/2`` always replays env ``i``'s episode
             and step, and each advantage is the λ-return minus the twin's
             (:class:`~emdp_drive.baselines.decisions.TwinAdvantages`).
+        selection_z: a checkpoint replaces the start (the reference alone, step 0) only when
+            its validation ADE is lower by more than ``selection_z`` standard errors of the
+            per-episode differences from the start's (a paired test over the same validation
+            episodes); among those, the lowest ADE is kept. 0: the lowest validation ADE,
+            however small the margin. A few validation files give a few dozen episodes, whose
+            noise a checkpoint can win by chance (:meth:`DrivingRecipe.real`).
     """
 
     steps: int = 200_000
@@ -122,12 +128,17 @@ class DrivingRecipe:
     horizon: float | None = None
     action_bias: bool = False
     net_arch: tuple[int, ...] = ()
+    selection_z: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("steps", "num_envs", "window", "checkpoints", "eval_window", "repeat"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ConfigError(f"DrivingRecipe: {name!r} must be an integer >= 1, got {value!r}")
+        if not (isinstance(self.selection_z, int | float) and 0 <= self.selection_z < np.inf):
+            raise ConfigError(
+                f"DrivingRecipe: 'selection_z' must be a number >= 0, got {self.selection_z!r}"
+            )
         if not 0 <= self.gamma <= 1:
             raise ConfigError(f"DrivingRecipe: 'gamma' must be in [0, 1], got {self.gamma}")
         if not self.learning_rate > 0:
@@ -196,6 +207,7 @@ class DrivingRecipe:
             features=None,
             net_arch=(64, 64),
             scale=(1.0, 0.3),
+            selection_z=2.0,
         )
 
     @property
@@ -270,8 +282,15 @@ class ValidationScorer:
         self.task = DrivingTask(logs, ego=ego, num_slots=len(self.pins), **kwargs)
 
     def __call__(self, policy: Any) -> dict[str, float]:
+        return self.scored(policy)[0]
+
+    def scored(self, policy: Any) -> tuple[dict[str, float], np.ndarray]:
+        """(the summary of :meth:`__call__`, ``[E]`` each episode's share of the summary's
+        ADE: its ADE [m] times its steps over the mean steps, so the shares' mean is the ADE)."""
         results = ev.run_episodes_batched(policy, self.task, self.pins, max_steps=self.window)
-        return ev.summarise(results)
+        steps = np.array([r.length for r in results], np.float64)
+        shares = np.array([r.ade for r in results], np.float64) * steps / max(steps.mean(), 1e-12)
+        return ev.summarise(results), shares
 
     def agreement(self, policy: Any, tolerance: float = 0.1) -> float:
         """The share of the expert's states (those the episodes cover) on which ``policy``
@@ -559,6 +578,27 @@ def planned_timesteps(steps: int, chunk: int, rollout: int) -> int:
     return -(-max(int(steps), 0) // per_call) * per_call
 
 
+def _validate(validation: Any, policy: Any) -> tuple[float, np.ndarray | None]:
+    """(validation ADE [m], per-episode shares or None) of ``policy``: a
+    :class:`ValidationScorer` gives both, any other ``validation`` callable its summary's."""
+    if isinstance(validation, ValidationScorer):
+        summary, shares = validation.scored(policy)
+        return summary["ade"], shares
+    return validation(policy)["ade"], None
+
+
+def _beats_start(shares: np.ndarray | None, start: np.ndarray | None, z: float) -> bool:
+    """Whether a checkpoint's per-episode ADE shares are below the start's by more than ``z``
+    standard errors of their paired differences (always, with ``z`` = 0 or no shares)."""
+    if z <= 0 or shares is None or start is None or shares.shape != start.shape:
+        return True
+    difference = shares - start
+    if difference.size < 2:
+        return bool(difference.mean() < 0)
+    error = difference.std(ddof=1) / np.sqrt(difference.size)
+    return bool(difference.mean() < -z * error)
+
+
 def train_driving_ppo(
     train_logs: Any,
     validation: ValidationScorer,
@@ -689,16 +729,17 @@ def train_driving_ppo(
         extra.append(bar)
     started = time.perf_counter()
     try:
-        curve = [(0, validation(policy)["ade"])]
-        best_ade, best_step = curve[0][1], 0
+        start_ade, start_shares = _validate(validation, policy)
+        curve = [(0, start_ade)]
+        best_ade, best_step = start_ade, 0
         best_state = {k: v.clone() for k, v in model.policy.state_dict().items()}
         while model.num_timesteps < recipe.steps:
             model.learn(chunk, reset_num_timesteps=False, callback=extra or None)
-            ade = validation(policy)["ade"]
+            ade, shares = _validate(validation, policy)
             curve.append((int(model.num_timesteps), ade))
             if bar is not None:
                 bar.set_postfix(val_ade=f"{ade:.2f} m")
-            if ade < best_ade:
+            if ade < best_ade and _beats_start(shares, start_shares, recipe.selection_z):
                 best_ade, best_step = ade, int(model.num_timesteps)
                 best_state = {k: v.clone() for k, v in model.policy.state_dict().items()}
     finally:
