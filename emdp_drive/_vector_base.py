@@ -1,14 +1,49 @@
-"""gymnasium's vector ``infos`` layout for same-step auto-reset, shared by the driving and the
-game vector envs (driving-free)."""
+"""gymnasium's vector ``infos`` layout for same-step auto-reset and the memory check of a
+batched observation space, shared by the driving and the game vector envs (driving-free)."""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["BatchStep", "same_step_infos"]
+from .limits import require_memory
+
+__all__ = ["BatchStep", "batched_space_bytes", "check_vector_memory", "same_step_infos"]
+
+
+def batched_space_bytes(shape: tuple[int, ...], dtype: Any, num_envs: int) -> int:
+    """Bytes [B] a gymnasium vector env spends per ``[num_envs, *shape]`` observation batch of
+    ``dtype`` besides its task: ``gymnasium.vector.utils.batch_space`` holds the Box's low and
+    high bounds and its two bounded masks, and builds them twice over (``2 x (2 x itemsize + 2)``
+    per element at its peak: 19 B per float32 element, 8 per uint8 element measured), plus the
+    observation the caller holds while the next one is made (``itemsize``)."""
+    itemsize = np.dtype(dtype).itemsize
+    return int(num_envs) * math.prod(shape) * (2 * (2 * itemsize + 2) + itemsize)
+
+
+def check_vector_memory(
+    owner: str, task_bytes: Mapping[str, int], space: Any, num_envs: int
+) -> dict[str, int]:
+    """The estimate [B] by part of a vector env: its task's (``task_bytes``) and its batched
+    observation space (:func:`batched_space_bytes` of the single ``space``); a
+    :class:`~emdp_drive.errors.ConfigError`, before the env allocates its spaces, when their
+    sum exceeds this machine's memory."""
+    parts = {
+        **task_bytes,
+        "observation_space": batched_space_bytes(space.shape, space.dtype, num_envs),
+    }
+    require_memory(
+        sum(parts.values()),
+        f"{owner}: num_envs = {num_envs} with observations of shape {tuple(space.shape)} "
+        f"{np.dtype(space.dtype).name}",
+        "use fewer envs or a smaller observation (or shard the envs over processes)",
+        parts=parts,
+    )
+    return parts
 
 
 @dataclass(frozen=True, slots=True)

@@ -8,6 +8,11 @@ columns follow the built-in ones, in the order given, on either backend: the com
 keeps running and the feature is evaluated right after it, in NumPy, once per batch (so write
 it vectorised over B: no Python loop over slots or vehicles).
 
+A feature that keeps buffers of its own may say how large they get with an optional
+``buffer_bytes(num_slots, shape) -> int`` [B] (``shape``: the
+:class:`~emdp_drive.log_replay.DemonstrationShape`); the task adds it to the memory it checks
+before allocating anything (``docs/reliability.md``).
+
 Built in (and rebuilt by name from a saved task layout): :class:`EgoHistory` (the ego's mean
 acceleration and yaw rate over the last seconds, the training recipe's inputs; it keeps
 per-slot buffers, so each task binds its own copy through ``for_task``) and
@@ -272,6 +277,18 @@ class EgoHistory:
     def for_task(self, task: Any) -> EgoHistory:
         """A copy bound to ``task`` (its buffers start empty)."""
         return EgoHistory(self.lags, _task=task)
+
+    def buffer_bytes(self, num_slots: int, shape: Any) -> int:
+        """Bytes [B] its buffers take in a task of ``num_slots`` slots over demonstrations of
+        ``shape`` (:class:`~emdp_drive.log_replay.DemonstrationShape`), for the task's memory
+        check: with H the longest lag in steps, per slot the float64 speed and heading of H + 1
+        steps, two indices and the start features (``2 (H + 1) x 8 + 24 + 8 x lags``); per
+        episode the logged past and the demonstration, H + L steps of float64 speed and
+        heading, counted 6 times (the arrays, the unwrapped copy, the fill's temporaries)."""
+        depth = max(1, round(max(self.lags) / float(shape.dt)))
+        per_slot = 2 * (depth + 1) * 8 + 24 + 8 * len(self.lags)
+        per_episode = 6 * 2 * (depth + int(shape.max_length)) * 8
+        return int(num_slots) * per_slot + int(shape.num_episodes) * per_episode
 
     def spec(self) -> dict[str, Any]:
         """What a saved task layout records to rebuild it."""

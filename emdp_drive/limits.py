@@ -18,11 +18,22 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
 
 from .errors import ConfigError, LogFormatError, where
 
-__all__ = ["DEFAULT_LIMITS", "Limits", "check_limits", "memory_budget"]
+__all__ = [
+    "DEFAULT_LIMITS",
+    "UNKNOWN_MEMORY",
+    "Limits",
+    "available_memory",
+    "check_limits",
+    "largest_fitting",
+    "machine_memory",
+    "memory_budget",
+    "require_memory",
+]
 
 _GiB = 1 << 30
 
@@ -52,6 +63,69 @@ def machine_memory() -> int | None:
     return min(known) if known else None
 
 
+UNKNOWN_MEMORY = 1 << 40
+"""Memory [B] :func:`require_memory` assumes where :func:`machine_memory` cannot read it (1 TiB,
+so only absurd requests are refused)."""
+
+
+def available_memory() -> int:
+    """The memory [B] :func:`require_memory` compares against: :func:`machine_memory`, or
+    :data:`UNKNOWN_MEMORY` where it cannot be read."""
+    return machine_memory() or UNKNOWN_MEMORY
+
+
+def largest_fitting(bytes_of: Callable[[float], float], upper: float) -> float:
+    """The largest ``x`` in ``[0, upper]`` whose estimate ``bytes_of(x)`` [B] fits in
+    :func:`available_memory`, by bisection (``bytes_of`` must not decrease with ``x``), rounded
+    down to 3 significant digits; for a message's fix, e.g. the longest recording that fits."""
+    memory = available_memory()
+    low, high = 0.0, float(upper)
+    if bytes_of(high) <= memory:
+        return high
+    for _ in range(64):
+        middle = 0.5 * (low + high)
+        if bytes_of(middle) <= memory:
+            low = middle
+        else:
+            high = middle
+        if high - low <= 1e-4 * high:
+            break
+    if low <= 0:
+        return 0.0
+    unit = 10.0 ** (math.floor(math.log10(low)) - 2)
+    return math.floor(low / unit) * unit
+
+
+def require_memory(
+    need: int, what: str, fix: str, *, parts: Mapping[str, int] | None = None
+) -> None:
+    """Refuse, before it is allocated, a request estimated at ``need`` bytes [B] that is larger
+    than this process may use (:func:`machine_memory`, :data:`UNKNOWN_MEMORY` where unknown):
+    a :class:`ConfigError` ``"<what> needs about X GiB (N bytes[: part X GiB, ...]), more than
+    this machine's Y GiB of memory; <fix>"``. ``what`` names the entry point and the sizes
+    that make the estimate, ``parts`` the estimate's parts [B] (those over 1 % are named),
+    ``fix`` says what to change."""
+    memory = available_memory()
+    if need <= memory:
+        return
+    named = [
+        f"{name.replace('_', ' ')} {_gib(size)}"
+        for name, size in (parts or {}).items()
+        if size > need / 100
+    ]
+    detail = f": {', '.join(named)}" if named else ""
+    raise ConfigError(
+        f"{what} needs about {_gib(need)} ({int(need)} bytes{detail}), more than this "
+        f"machine's {_gib(memory)} of memory; {fix}"
+    )
+
+
+def _gib(size: float) -> str:
+    """``size`` [B] in GiB for a message: ``"1,167 GiB"``, ``"23.5 GiB"``, ``"0.00128 GiB"``."""
+    gib = size / _GiB
+    return f"{gib:,.0f} GiB" if gib >= 100 else f"{gib:.3g} GiB"
+
+
 def memory_budget(memory: int | None = None) -> int:
     """Default of :attr:`Limits.max_decompressed_bytes` [B]: a quarter of ``memory`` (default
     :func:`machine_memory`), at least 256 MiB and at most 4 GiB (4 GiB where the memory is
@@ -71,8 +145,8 @@ class Limits:
         max_steps: steps T of one log (10 million: 11.5 days at 10 Hz).
         max_vehicles: vehicle columns N of one log.
         max_cells: grid cells T x N of one log. A cell costs about 33 bytes in a
-            :class:`DrivingLog` and up to 90 bytes while a reader builds it, so the default
-            (100 million) peaks near 9 GB.
+            :class:`DrivingLog` and up to about 140 bytes while a reader builds it (SUMO FCD,
+            measured), so the default (100 million) peaks near 14 GB.
         max_cells_per_record: how sparse a grid may be: a file with R records (table rows, FCD
             vehicle entries) may span at most ``max(dense_cells, R * max_cells_per_record)``
             cells, so a few rows with absurd times cannot make a huge, empty grid.

@@ -17,7 +17,7 @@ import math
 import os
 import zipfile
 import zlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -29,15 +29,21 @@ from ._stream import check_members, file_kind, file_size, parse_json
 from .core import Demonstrations
 from .egos import EgoSpec, check_ego_spec, check_keys_match, ego_columns
 from .errors import ConfigError, LogFormatError, where
-from .limits import DEFAULT_LIMITS, Limits, check_limits
+from .limits import DEFAULT_LIMITS, Limits, check_limits, require_memory
 from .road import RoadGeometry
 
 __all__ = [
     "AGENT_TYPES",
+    "EPISODE_BYTES",
+    "EPISODE_STEP_BYTES",
     "FORMAT_VERSION",
+    "LOG_BUILD_CELL_BYTES",
+    "REPLAY_CELL_BYTES",
     "REPLAY_FIELDS",
     "RESPONSIVE_FIELDS",
+    "DemonstrationShape",
     "DrivingLog",
+    "check_demonstration_memory",
     "load_log",
     "packed_replay",
     "to_demonstrations",
@@ -54,6 +60,12 @@ REPLAY_FIELDS = ("x", "y", "heading", "speed", "length", "width", "valid")
 
 AGENT_TYPES = ("vehicle", "pedestrian", "cyclist", "other")
 """Kinds of road user a log column may be (:attr:`DrivingLog.agent_type`)."""
+
+LOG_BUILD_CELL_BYTES = 160
+"""Bytes [B] one ``[T, N]`` cell takes at the peak of building a :class:`DrivingLog` from a
+recorder's or reader's grids: its six float64 grids and mask (49 B), then
+:meth:`DrivingLog.create`'s float32 copies, heading wrap and validation temporaries (141 B in
+all measured with ``read_fcd``); the finished log keeps 33 B per cell."""
 
 _FLOAT_FIELDS = ("x", "y", "heading", "speed", "length", "width")
 _DTYPES = {
@@ -912,6 +924,82 @@ def _aligned_zeros(shape: tuple[int, ...], align: int = 64) -> np.ndarray:
     return raw[skip : skip + count].reshape(shape)
 
 
+REPLAY_CELL_BYTES = 8 * 8 + 1 + 8
+"""Bytes [B] of one replay cell (one step of one vehicle column of one log, padded to the
+longest log and the widest): the packed float64 record (x, y, heading, speed, length, width,
+cos, sin), the valid flag, and the float64 temporary of the cos/sin fill."""
+EPISODE_STEP_BYTES = len(RESPONSIVE_FIELDS) * 8
+"""Bytes [B] of one step of one episode: the expert's float64 (x, y, heading, speed)."""
+EPISODE_BYTES = 160
+"""Bytes [B] of one episode besides its steps: its length and ``episode_info`` (40 B) and the
+(log, column, start, stop) tuple that plans it while the arrays are filled (~120 B)."""
+
+
+@dataclass(frozen=True, slots=True)
+class DemonstrationShape:
+    """The sizes of the demonstrations :func:`to_demonstrations` is about to allocate.
+
+    Attributes:
+        num_logs: S, the logs.
+        num_steps: T, steps of the longest log.
+        num_vehicles: N, vehicle columns of the widest log.
+        num_episodes: E, episodes (windows) over all egos.
+        max_length: L, steps of the longest episode.
+        dt: the logs' step [s].
+    """
+
+    num_logs: int
+    num_steps: int
+    num_vehicles: int
+    num_episodes: int
+    max_length: int
+    dt: float
+
+    @property
+    def replay_cells(self) -> int:
+        """S x T x N, the cells of the replay block."""
+        return self.num_logs * self.num_steps * self.num_vehicles
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes [B] the demonstrations take while they are built (an estimate on the high
+        side): ``S T N x REPLAY_CELL_BYTES`` (73 B) ``+ E x (L x EPISODE_STEP_BYTES`` (32 B)
+        ``+ EPISODE_BYTES`` (160 B)``)``."""
+        episode = self.max_length * EPISODE_STEP_BYTES + EPISODE_BYTES
+        return self.replay_cells * REPLAY_CELL_BYTES + self.num_episodes * episode
+
+    def describe(self) -> str:
+        """``"E episodes of up to L steps, S logs x T steps x N vehicles"``."""
+        return (
+            f"{self.num_episodes} episodes of up to {self.max_length} steps, "
+            f"{self.num_logs} logs x {self.num_steps} steps x {self.num_vehicles} vehicles"
+        )
+
+
+def check_demonstration_memory(shape: DemonstrationShape) -> None:
+    """The default memory check of :func:`to_demonstrations`: refuse demonstrations whose
+    :attr:`DemonstrationShape.nbytes` exceed this machine's memory
+    (:func:`~emdp_drive.limits.require_memory`)."""
+    require_memory(
+        shape.nbytes,
+        f"to_demonstrations: {shape.describe()}",
+        "use fewer logs or egos, a larger 'stride' or a smaller 'window'",
+    )
+
+
+def _windows(
+    start: int, stop: int, window: int | None, stride: int | None, min_length: int
+) -> range:
+    """The windows ``[a, b)`` of the presence ``[start, stop)``: every ``stride`` steps, at
+    most ``window`` long, at least ``min_length`` long (a range of starts, not yet a list)."""
+    if window is None:
+        return range(start, start + 1) if stop - start >= min_length else range(0)
+    # min(a + window, stop) - a >= min_length: a <= stop - min_length (window >= min_length)
+    if window < min_length:
+        return range(0)
+    return range(start, stop - min_length + 1, stride or window)
+
+
 def to_demonstrations(
     logs: Sequence[DrivingLog | str | os.PathLike[str]] | DrivingLog | str | os.PathLike[str],
     ego: EgoSpec = None,
@@ -919,6 +1007,7 @@ def to_demonstrations(
     window: int | None = None,
     stride: int | None = None,
     min_length: int = 2,
+    memory_check: Callable[[DemonstrationShape], None] | None = None,
 ) -> Demonstrations:
     """Driving demonstrations from one or more logs.
 
@@ -935,6 +1024,11 @@ def to_demonstrations(
     ``[S, T_max, N_max]`` and shared by every episode of a log, with the ego's own column hidden
     by ``self_index``; the float fields are float64 views of one ``[S, T_max, N_max, 8]`` block; ``episode_info``: ``ego_length`` [E] [m], ``ego_width`` [E] [m],
     ``log_index`` [E], ``ego_column`` [E], ``start_step`` [E] (the log step of episode step 0).
+
+    ``memory_check`` is called with the :class:`DemonstrationShape` before any array (or the
+    list of windows) is built and raises to refuse it; default
+    :func:`check_demonstration_memory` (the demonstrations against this machine's memory).
+    :class:`~emdp_drive.envs.task.DrivingTask` passes its own, which adds its slots' buffers.
     """
     items = [logs] if isinstance(logs, (DrivingLog, str, os.PathLike)) else list(logs)
     loaded: list[DrivingLog] = [_as_log(item) for item in items]
@@ -964,20 +1058,22 @@ def to_demonstrations(
             "with DrivingLog.resample"
         )
 
-    episodes: list[tuple[int, int, int, int]] = []  # (log, column, start, stop)
     check_ego_spec(ego)
     check_keys_match(loaded, ego)
+    presences: list[tuple[int, int, range, int]] = []  # (log, column, window starts, stop)
+    num_episodes = max_len = 0
     for log_index, log in enumerate(loaded):
         columns = ego_columns(log, ego, index=log_index, count=len(loaded))
         for column in columns:
             for start, stop in log.presence_intervals(column):
-                if window is None:
-                    pieces = [(start, stop)]
-                else:
-                    assert stride is not None
-                    pieces = [(a, min(a + window, stop)) for a in range(start, stop - 1, stride)]
-                episodes.extend((log_index, column, a, b) for a, b in pieces if b - a >= min_length)
-    if not episodes:
+                starts = _windows(start, stop, window, stride, min_length)
+                if len(starts):
+                    presences.append((log_index, column, starts, stop))
+                    num_episodes += len(starts)
+                    max_len = max(
+                        max_len, stop - start if window is None else min(window, stop - start)
+                    )
+    if not num_episodes:
         raise ConfigError(
             f"to_demonstrations: no ego with at least {min_length} consecutive valid steps "
             f"(ego={ego!r}); a one-step log or a vehicle seen once cannot make an episode"
@@ -985,6 +1081,15 @@ def to_demonstrations(
 
     num_steps = max(log.num_steps for log in loaded)
     num_vehicles = max(log.num_vehicles for log in loaded)
+    shape = DemonstrationShape(
+        len(loaded), num_steps, num_vehicles, num_episodes, max_len, float(loaded[0].dt)
+    )
+    (check_demonstration_memory if memory_check is None else memory_check)(shape)
+    episodes = [  # (log, column, start, stop)
+        (log_index, column, a, stop if window is None else min(a + window, stop))
+        for log_index, column, starts, stop in presences
+        for a in starts
+    ]
     # one packed float64 [S, T, N, 8] block (x, y, heading, speed, length, width, then cos and
     # sin of the heading for the compiled step) whose first six fields are exposed as views,
     # aligned so the compiled step reads a vehicle from one cache line
@@ -1000,7 +1105,6 @@ def to_demonstrations(
     unresponsive = {name: packed[..., k] for k, name in enumerate(REPLAY_FIELDS[:-1])}
     unresponsive["valid"] = valid
 
-    max_len = max(b - a for _, _, a, b in episodes)
     responsive = np.zeros((len(episodes), max_len, len(RESPONSIVE_FIELDS)), np.float64)
     lengths = np.zeros(len(episodes), np.int64)
     info: dict[str, np.ndarray] = {

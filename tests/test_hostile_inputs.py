@@ -716,6 +716,220 @@ def test_sizes_are_checked_before_allocation(capsys, tmp_path):
     assert code == 2 and "--help" in err and len(err.strip().splitlines()) == 1
 
 
+def _huge_envs() -> dict[str, object]:
+    """name -> a call building an env or task of 10**12 slots (no machine holds them)."""
+    from emdp_drive.envs.sb3 import EgoReplayVecEnv
+    from emdp_drive.envs.task import DrivingTask
+    from emdp_drive.envs.vector import DEFAULT_LOG, EgoReplayVectorEnv
+    from emdp_drive.games.task import GameTask
+    from emdp_drive.games.vec_env import GameVectorEnv
+
+    huge, game = 10**12, {"num_demos": 1, "max_len": 20}
+    return {
+        "DrivingTask": lambda: DrivingTask(DEFAULT_LOG, num_slots=huge),
+        "EgoReplayVecEnv": lambda: EgoReplayVecEnv(DEFAULT_LOG, huge),
+        "EgoReplayVectorEnv": lambda: EgoReplayVectorEnv(DEFAULT_LOG, huge),
+        "GameTask": lambda: GameTask("pong", huge, obs="objects", **game),
+        "GameVectorEnv": lambda: GameVectorEnv("pong", huge, **game),
+    }
+
+
+@pytest.mark.parametrize("name", sorted(_huge_envs()))
+def test_a_huge_num_envs_is_refused_before_allocation(name):
+    message = _refused(_huge_envs()[name], ConfigError)
+    assert "num_envs" in message and "GiB" in message and "machine's" in message, message
+    assert "fewer envs" in message and len(message.splitlines()) == 1
+
+
+def _needs(call, monkeypatch) -> int:
+    """The bytes [B] the memory refusal of ``call`` names, on a machine of 1 byte."""
+    from emdp_drive import limits
+
+    monkeypatch.setattr(limits, "machine_memory", lambda: 1)
+    with pytest.raises(ConfigError) as caught:
+        call()
+    monkeypatch.undo()
+    return int(re.search(r"\((\d+) bytes", str(caught.value)).group(1))
+
+
+@pytest.mark.parametrize("bigger", ["observation", "window", "features"])
+def test_observation_window_and_features_raise_the_memory_estimate(bigger, monkeypatch):
+    """A task that fits with one neighbour, no windows or no history feature is refused, on
+    the same machine, with 64 neighbours, windows at every step or a 10 s history (its
+    per-episode buffers), before the larger arrays are allocated."""
+    from emdp_drive import limits
+    from emdp_drive.envs.task import DrivingTask
+    from emdp_drive.envs.vector import DEFAULT_LOG
+    from emdp_drive.features import EgoHistory
+    from emdp_drive.observation import ObservationConfig
+
+    small: dict[str, object] = {
+        "num_slots": 512,
+        "backend": "numpy",
+        "observation": ObservationConfig(num_neighbors=1),
+    }
+    if bigger == "features":
+        small.update(ego="all", window=40, stride=10)
+    large = {
+        **small,
+        **{
+            "observation": {"observation": ObservationConfig(num_neighbors=64)},
+            "window": {"ego": "all", "window": 20, "stride": 1},
+            "features": {"features": (EgoHistory(lags=(10.0,)),)},
+        }[bigger],
+    }
+    fits, needs = (
+        _needs(lambda kw=kw: DrivingTask(DEFAULT_LOG, **kw), monkeypatch) for kw in (small, large)
+    )
+    assert needs > fits
+    machine = (fits + needs) // 2
+    monkeypatch.setattr(limits, "machine_memory", lambda: machine)
+    assert DrivingTask(DEFAULT_LOG, **small).num_slots == 512
+    message = _refused(lambda: DrivingTask(DEFAULT_LOG, **large), ConfigError)
+    assert f"({needs} bytes" in message and "num_envs" in message, message
+    assert f"machine's {machine / 2**30:.3g} GiB" in message, message
+
+
+def _measured_peak(build) -> tuple[int, int]:
+    """(tracemalloc's peak [B] while ``build()`` makes a task or a vector env, resets it, steps
+    it once and observes, its ``memory_estimate`` [B]), after one warm-up build (imports,
+    compiled code)."""
+    import tracemalloc
+
+    def run():
+        thing = build()
+        if hasattr(thing, "num_envs"):  # a vector env
+            thing.reset(seed=0)
+            space = thing.action_space
+            thing.step(np.zeros(space.shape, space.dtype))
+        else:
+            thing.reset()
+            thing.observe()
+            thing.step(np.zeros((thing.num_slots, 2), np.float32))
+            thing.observe()
+        return thing
+
+    run()
+    tracemalloc.start()
+    try:
+        thing = run()
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    return peak, sum(thing.memory_estimate.values())
+
+
+def _memory_cases() -> dict[str, object]:
+    from emdp_drive.envs.reactive import ReactiveReplay
+    from emdp_drive.envs.task import DrivingTask
+    from emdp_drive.envs.vector import DEFAULT_LOG, EgoReplayVectorEnv
+    from emdp_drive.features import EgoHistory
+    from emdp_drive.games.vec_env import GameVectorEnv
+    from emdp_drive.observation import ObservationConfig
+    from emdp_drive.synthetic import lane_change_log
+
+    sparse = lane_change_log(vehicles_per_lane=4, duration=30.0)
+    dense = lane_change_log(vehicles_per_lane=60, duration=30.0)  # 180 vehicles
+    wide = ObservationConfig(num_neighbors=64)
+    return {
+        "numpy, 180 vehicles": lambda: DrivingTask(dense, num_slots=256, backend="numpy"),
+        "auto, 180 vehicles": lambda: DrivingTask(dense, num_slots=256),
+        "numpy, 64 neighbours": lambda: DrivingTask(
+            sparse, num_slots=1024, backend="numpy", observation=wide
+        ),
+        "auto, 64 neighbours": lambda: DrivingTask(sparse, num_slots=1024, observation=wide),
+        "windows with a history": lambda: DrivingTask(
+            DEFAULT_LOG,
+            num_slots=64,
+            ego="all",
+            window=20,
+            stride=5,
+            backend="numpy",
+            features=(EgoHistory(),),
+        ),
+        "reactive": lambda: DrivingTask(
+            DEFAULT_LOG, num_slots=128, backend="numpy", reactive=ReactiveReplay()
+        ),
+        "vector env": lambda: EgoReplayVectorEnv(sparse, 1024, observation=wide),
+        "game frames": lambda: GameVectorEnv("pong", 256, num_demos=2, max_len=100),
+        "game objects": lambda: GameVectorEnv(
+            "pong", 1024, num_demos=2, max_len=100, obs="objects"
+        ),
+    }
+
+
+@pytest.mark.parametrize("case", sorted(_memory_cases()))
+def test_the_memory_estimate_bounds_the_measured_peak(case):
+    """The estimate a task (or vector env) checks is never below what it really allocates
+    (tracemalloc's peak over construction, a reset, a step and the observations) and at most
+    3 times above it."""
+    peak, estimate = _measured_peak(_memory_cases()[case])
+    assert peak <= estimate <= 3 * peak, (case, peak, estimate)
+
+
+def test_a_recording_that_cannot_fit_is_refused_before_sumo_starts(capsys, monkeypatch, tmp_path):
+    from emdp_drive import limits
+    from emdp_drive.sources import sumo_run
+
+    def no_sumo(*args, **kwargs):
+        raise AssertionError("SUMO was started")
+
+    monkeypatch.setattr(sumo_run, "find_sumo_binary", no_sumo)
+    monkeypatch.setattr(sumo_run, "_run_sumo", no_sumo)
+    monkeypatch.setattr(limits, "machine_memory", lambda: 16 * 2**30)
+    start = time.perf_counter()
+    code, err = _cli(
+        capsys, "record", "sumo", "--scenario", "highway", "--duration", "9e5", "--seed", "0",
+        "--out", str(tmp_path / "x.npz"),
+    )  # fmt: skip
+    assert time.perf_counter() - start < FAST
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "GiB" in err and "machine's 16 GiB" in err and "--duration" in err, err
+    fits = float(re.search(r"about ([\d.e+]+) s fits", err).group(1))
+    demand = sumo_run.traffic_demand("highway")
+    assert 60 < fits < 9e5 and demand.recording_bytes(0.0, fits, 0.1) <= 16 * 2**30
+    assert demand.recording_bytes(0.0, 1.02 * fits, 0.1) > 16 * 2**30
+    assert not (tmp_path / "x.npz").exists()
+
+
+def test_a_highway_env_recording_that_cannot_fit_is_refused_before_it_runs(monkeypatch):
+    pytest.importorskip("highway_env")
+    from emdp_drive import limits
+    from emdp_drive.sources import highway_env
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("the recording ran")
+
+    monkeypatch.setattr(highway_env, "_record", no_run)
+    monkeypatch.setattr(limits, "machine_memory", lambda: 2**30)
+    message = _refused(
+        lambda: highway_env.record_highway_env("highway-v0", duration=6e5, seed=0), ConfigError
+    )
+    assert "highway-v0" in message and "GiB" in message and "s fits" in message, message
+    assert "about 51 vehicles" in message  # vehicles_count 50 and the ego
+
+
+def test_the_recording_estimate_bounds_a_real_recording(tmp_path):
+    """SUMO's highway for 120 s: the estimate counts every vehicle that enters (108 here) and
+    lies above the recording's measured peak (tracemalloc over ``record_sumo``), at most 3
+    times."""
+    import tracemalloc
+
+    from emdp_drive.sources.sumo_run import record_sumo, traffic_demand
+
+    demand = traffic_demand("highway")
+    record_sumo("highway", duration=1.0, seed=0)  # imports, the network's first read
+    tracemalloc.start()
+    try:
+        log = record_sumo("highway", duration=120.0, seed=0)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert log.num_vehicles <= demand.vehicles(0.0, 120.0) <= log.num_vehicles + 3
+    estimate = demand.recording_bytes(0.0, 120.0, 0.1)
+    assert peak <= estimate <= 3 * peak, (peak, estimate)
+
+
 # -- 7. the CLI and plain values in messages -----------------------------------------------------
 def test_cli_mistakes_exit_2_with_one_line_and_plain_values(capsys, tmp_path):
     existing = tmp_path / "report.txt"

@@ -576,3 +576,33 @@ def test_unknown_xml_encoding_is_a_log_format_error(tmp_path):
     )
     with pytest.raises(LogFormatError, match=r"fcd\.xml:\d+.*cannot decode the file"):
         read_fcd(path)
+
+
+def test_traffic_demand_counts_each_kind_of_departure(tmp_path):
+    """The memory check's vehicle count (sumo_run.traffic_demand): every flow form SUMO knows,
+    vehicles and trips by depart time, and the network's capacity from its lane lengths."""
+    from emdp_drive.sources.sumo_run import SumoScenario, traffic_demand
+
+    routes = tmp_path / "rou.xml"
+    routes.write_text(
+        "<routes>\n"
+        '  <vType id="moto" length="2" minGap="1"/>\n'
+        '  <flow id="a" begin="0" end="100" vehsPerHour="360"/>\n'  # 0.1/s
+        '  <flow id="b" begin="50" end="150" period="10"/>\n'
+        '  <flow id="c" begin="0" end="1000" probability="0.5" number="7"/>\n'
+        '  <flow id="d" begin="0" end="200" number="40"/>\n'  # only a number
+        '  <flow id="e" begin="0:1:40" end="200" period="exp(0.2)"/>\n'  # from 100 s
+        '  <flow id="f" begin="500" end="600" vehsPerHour="3600"/>\n'  # outside the window
+        '  <vehicle id="v0" depart="10"/>\n'
+        '  <trip id="t0" depart="999"/>\n'
+        '  <vehicle id="v1" depart="triggered"/>\n'
+        "</routes>\n"
+    )
+    net = tmp_path / "net.xml"
+    net.write_text('<net><edge id="e"><lane id="e_0" length="300"/></edge></net>\n')
+    demand = traffic_demand(SumoScenario("t", net_file=net, route_files=(routes,)))
+    # window [0, 100]: a 11, b 6, c min(51, 7), d 21, e 1, f 0; v0 and v1
+    assert demand.vehicles(0.0, 100.0) == 11 + 6 + 7 + 21 + 1 + 0 + 2
+    assert demand.capacity == 300 // 3 + 1  # the moto's 2 m + 1 m gap
+    steps, vehicles = 1001, demand.vehicles(0.0, 100.0)
+    assert demand.recording_bytes(0.0, 100.0, 0.1) == steps * vehicles * (160 + 128)

@@ -41,8 +41,9 @@ def _processes_mentioning(text: str) -> list[int]:
 
 
 def _start_recording(tmp_path: Path) -> tuple[subprocess.Popen[bytes], Path, Path]:
-    """``emdp-drive record sumo`` of a very long run in a child Python, with its own TMPDIR;
-    returns once SUMO writes into the temp file beside ``fcd.xml``."""
+    """``emdp-drive record sumo`` of a long run (1200 s: ~10 s of SUMO, a log that fits in ~3
+    GiB, so the memory check lets it start) in a child Python, with its own TMPDIR; returns
+    once SUMO writes into the temp file beside ``fcd.xml``."""
     temp_root = tmp_path / "tmpdir"
     temp_root.mkdir()
     fcd = tmp_path / "fcd.xml"
@@ -50,7 +51,7 @@ def _start_recording(tmp_path: Path) -> tuple[subprocess.Popen[bytes], Path, Pat
     env = {**os.environ, "TMPDIR": str(temp_root), "PYTHONPATH": str(ROOT)}
     process = subprocess.Popen(
         [sys.executable, "-m", "emdp_drive.cli", "record", "sumo", "--scenario", "highway",
-         "--duration", "100000", "--fcd-out", str(fcd), "--out", str(tmp_path / "log.npz"),
+         "--duration", "1200", "--fcd-out", str(fcd), "--out", str(tmp_path / "log.npz"),
          "--no-progress"],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
     )  # fmt: skip

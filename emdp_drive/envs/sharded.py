@@ -12,6 +12,7 @@ import numpy as np
 
 from ..dataset import LogDataset
 from ..errors import ConfigError
+from ..limits import require_memory
 from ..observation import ObservationConfig
 from .sb3 import EgoReplayVecEnv
 from .task import DrivingTask
@@ -87,6 +88,13 @@ class ShardedVecEnv(EgoReplayVecEnv):
             info_terms=info_terms,
             **task_kwargs,
         )
+        if self.prefetch:  # the next shard's task is built while this one is stepped
+            require_memory(
+                2 * sum(self.task.memory_estimate.values()),
+                f"ShardedVecEnv: two shards of {self.shard_logs} logs with num_envs = "
+                f"{self.num_envs} (the next one prefetched)",
+                "use fewer shard_logs or envs, or prefetch=False",
+            )
         self._start_loading()
 
     # -- shards ----------------------------------------------------------------------------------

@@ -31,9 +31,16 @@ from ..features import (
     check_features,
     write_features,
 )
-from ..log_replay import REPLAY_FIELDS, DrivingLog, packed_replay, to_demonstrations
+from ..limits import require_memory
+from ..log_replay import (
+    REPLAY_FIELDS,
+    DemonstrationShape,
+    DrivingLog,
+    packed_replay,
+    to_demonstrations,
+)
 from ..observation import ObservationConfig, observe
-from ..road import LaneSegments
+from ..road import LANE_BLOCK_BYTES, LaneSegments
 from ..shaping import (
     CollisionTermination,
     ego_collides,
@@ -44,7 +51,7 @@ from .compiled_terms import compiled_role
 from .fused_backend import FusedBackend
 from .reactive import ReactiveReplay, ReactiveSim, ReactiveState
 
-__all__ = ["DrivingTask", "LogsArg"]
+__all__ = ["DrivingTask", "LogsArg", "task_memory"]
 
 _FLOAT_TYPES = (np.dtype(np.float32), np.dtype(np.float64))  # actions taken without a copy
 _LINEAR_SCALINGS = (KinematicBicycle.scale_action, Unicycle.scale_action)
@@ -76,34 +83,115 @@ def _warn_once(message: str) -> None:
         warnings.warn(message, UserWarning, stacklevel=4)
 
 
-_SLOT_BYTES_PER_VEHICLE = 6 * 8 + 1 + 8 * 8
-"""Bytes [B] one slot holds per replayed vehicle: the float64 state buffers and the valid mask,
-plus the simulator's per-slot copies (an estimate, on the high side)."""
-_SLOT_BYTES = 16 << 10
-"""Bytes [B] one slot holds whatever the log: observation, action, reward and episode state."""
+SLOT_VEHICLE_BYTES = 6 * 8 + 1
+"""Bytes [B] one slot holds per replayed vehicle: the float64 (x, y, heading, speed, length,
+width) buffers the replay is gathered into and the valid mask."""
+NUMPY_STEP_VEHICLE_BYTES = 192
+"""Bytes [B] per replayed vehicle of one slot that the NumPy step's temporaries take at their
+peak (the observation's distances, frames and sort; 138 B measured)."""
+SCRATCH_VEHICLE_BYTES = 16
+"""Bytes [B] per replayed vehicle of one slot of the compiled step's scan rows (threads > 1)."""
+SLOT_BYTES = 1024
+"""Bytes [B] of one slot whatever the log: the ego state, episode and step indices, random
+key, action, reward, flags and episode facts (~450 B measured)."""
+OBSERVATION_COPIES = 3
+"""Copies of one slot's float32 observation counted: the task's buffer, the step's fresh one and
+the copy an env returns (a gymnasium vector env adds its batched observation space:
+:func:`emdp_drive._vector_base.batched_space_bytes`)."""
+REACTIVE_PLACE_BYTES = 13 * 8
+"""Bytes [B] of one reactive place of one slot (column, time, speed, 10 floats of work)."""
+REACTIVE_VEHICLE_BYTES = 1024
+"""Bytes [B] per replayed vehicle of one slot that the NumPy reactive step's temporaries take
+(candidates, overlay; 750-880 B measured)."""
+TASK_EPISODE_BYTES = 128
+"""Bytes [B] the task keeps per episode: the ego's box and start time, its id text."""
+INDEX_CELL_BYTES = 28
+"""Bytes [B] per replay cell of the compiled step's spatial index (a column, a position,
+about two grid bounds)."""
+INDEX_STEP_BYTES = 160
+"""Bytes [B] per log step of the spatial index (its grid record and bound slack)."""
+LANE_SEGMENT_BYTES = 256
+"""Bytes [B] per lane segment: the packed float64 record, its construction and its grid."""
 
 
-def _check_slot_memory(num_slots: Any, num_vehicles: int) -> None:
-    """Refuse, before anything is allocated, a slot count whose buffers cannot fit in this
-    machine's memory, naming the bytes it would need."""
-    try:
-        count = int(num_slots)
-    except (TypeError, ValueError, OverflowError):
-        return  # StitchedSim names the bad value
-    if count < 1:
-        return
-    need = count * (num_vehicles * _SLOT_BYTES_PER_VEHICLE + _SLOT_BYTES)
-    try:
-        memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (AttributeError, OSError, ValueError):  # not POSIX: a generous fixed bound
-        memory = 1 << 40
-    if need > memory:
-        raise ConfigError(
-            f"DrivingTask: num_slots (num_envs) = {count} with {num_vehicles} replayed "
-            f"vehicles needs about {need / 2**30:.3g} GiB ({need} bytes), more than this "
-            f"machine's {memory / 2**30:.3g} GiB of memory; use fewer envs (or shard them over "
-            "processes, see envs.sharded)"
-        )
+def task_memory(
+    shape: DemonstrationShape,
+    *,
+    num_slots: int,
+    observation_size: int,
+    features: Sequence[Any] = (),
+    numpy_step: bool = True,
+    spatial_index: bool = False,
+    threads: int = 1,
+    reactive_places: int = 0,
+    lane_segments: Sequence[int] = (),
+) -> dict[str, int]:
+    """Bytes [B] a :class:`DrivingTask` takes at its peak (built, reset and stepping), by part;
+    an estimate on the high side (``tests/test_hostile_inputs.py`` checks it against the
+    measured peak of real tasks). With B = ``num_slots``, N = ``shape.num_vehicles``, F =
+    ``observation_size`` (the built-in groups and every feature's columns):
+
+    * ``demonstrations``: :attr:`~emdp_drive.log_replay.DemonstrationShape.nbytes` plus
+      :data:`TASK_EPISODE_BYTES` per episode;
+    * ``slots``: ``B x (N x v + F x 4 x OBSERVATION_COPIES`` (3) ``+ SLOT_BYTES`` (1024)
+      ``+ M x REACTIVE_PLACE_BYTES`` (104)``)`` with M reactive places and, per replayed
+      vehicle, ``v = SLOT_VEHICLE_BYTES`` (49) ``+ NUMPY_STEP_VEHICLE_BYTES`` (192) when the
+      NumPy step runs ``+ SCRATCH_VEHICLE_BYTES`` (16) with threads ``+
+      REACTIVE_VEHICLE_BYTES`` (1024) when reactive replay runs in NumPy;
+    * ``features``: the sum of ``feature.buffer_bytes(B, shape)`` of the features that keep
+      buffers (:class:`~emdp_drive.features.EgoHistory`'s history window);
+    * ``spatial_index``: ``S T N x INDEX_CELL_BYTES`` (28) ``+ S T x INDEX_STEP_BYTES`` (160)
+      when the compiled step indexes the replay;
+    * ``lanes``: ``LANE_SEGMENT_BYTES`` (256) per lane segment (``lane_segments``: each road's
+      count) plus the padded ``[R, G, 8]`` block, and on the NumPy step the search blocks of
+      :func:`~emdp_drive.road.lane_features` (``2 x B x g x 64``, g segments per block).
+    """
+    batch, vehicles = int(num_slots), shape.num_vehicles
+    per_vehicle = SLOT_VEHICLE_BYTES
+    per_vehicle += NUMPY_STEP_VEHICLE_BYTES if numpy_step else 0
+    per_vehicle += SCRATCH_VEHICLE_BYTES if threads > 1 else 0
+    per_vehicle += REACTIVE_VEHICLE_BYTES if reactive_places and numpy_step else 0
+    per_slot = (
+        vehicles * per_vehicle
+        + int(observation_size) * 4 * OBSERVATION_COPIES
+        + SLOT_BYTES
+        + int(reactive_places) * REACTIVE_PLACE_BYTES
+    )
+    feature_bytes = 0
+    for feature in features:
+        estimate = getattr(feature, "buffer_bytes", None)
+        if callable(estimate):
+            feature_bytes += int(estimate(batch, shape))
+    index = 0
+    if spatial_index:
+        steps = shape.num_logs * shape.num_steps
+        index = shape.replay_cells * INDEX_CELL_BYTES + steps * INDEX_STEP_BYTES
+    lanes = 0
+    if lane_segments:
+        widest = max(lane_segments)
+        lanes = sum(lane_segments) * LANE_SEGMENT_BYTES + len(lane_segments) * widest * 64
+        if numpy_step:
+            block = min(widest, max(64, LANE_BLOCK_BYTES // max(1, batch * 64)))
+            lanes += 2 * batch * block * 64
+    return {
+        "demonstrations": shape.nbytes + shape.num_episodes * TASK_EPISODE_BYTES,
+        "slots": batch * per_slot,
+        "features": feature_bytes,
+        "spatial_index": index,
+        "lanes": lanes,
+    }
+
+
+def _runs_numpy_step(backend: Any, kernel: Any) -> bool:
+    """Whether a task with ``backend`` and ``kernel`` (None: the default bicycle) may step in
+    NumPy: asked for, numba missing, or a kernel without a compiled form of its own."""
+    if backend == "numpy" or not _fused.AVAILABLE:
+        return True
+    if kernel is None:
+        return False
+    if "compiled_params" not in vars(type(kernel)):
+        return True
+    return kernel.compiled_params() is None
 
 
 class DrivingTask:
@@ -173,8 +261,27 @@ class DrivingTask:
     ) -> None:
         self.logs = _as_logs(logs)
         check_ego_spec(ego)
-        self.demos = to_demonstrations(self.logs, ego=ego, window=window, stride=stride)
-        _check_slot_memory(num_slots, self.demos.unresponsive["x"].shape[2])
+        config = ObservationConfig() if observation is None else observation
+        if not isinstance(config, ObservationConfig):
+            raise ConfigError(
+                "DrivingTask: 'observation' must be an ObservationConfig, got "
+                f"{type(config).__name__}"
+            )
+        # lane_features=None: the lane group when every log carries its road
+        self.observation_config = config.resolved(all(log.road is not None for log in self.logs))
+        checked = check_features(features, set(self.observation_config.layout()))
+        self.memory_estimate: dict[str, int] = {}
+        """:func:`task_memory`'s estimate of this task's bytes [B] by part, checked against
+        the machine's memory before anything was allocated."""
+
+        def check_memory(shape: DemonstrationShape) -> None:
+            self.memory_estimate = self._check_memory(
+                shape, num_slots, checked, backend, kernel, threads, reactive
+            )
+
+        self.demos = to_demonstrations(
+            self.logs, ego=ego, window=window, stride=stride, memory_check=check_memory
+        )
         dt = self.logs[0].dt
         if kernel is None:
             half = float(np.median(self.demos.episode_info["ego_length"])) / 2
@@ -219,18 +326,8 @@ class DrivingTask:
         ):
             raise ConfigError("DrivingTask: 'meta_actions' must be [M, 2] in [-1, 1]")
         self.steps_per_action = int(steps_per_action)
-        config = ObservationConfig() if observation is None else observation
-        if not isinstance(config, ObservationConfig):
-            raise ConfigError(
-                "DrivingTask: 'observation' must be an ObservationConfig, got "
-                f"{type(config).__name__}"
-            )
-        # lane_features=None: the lane group when every log carries its road
-        self.observation_config = config.resolved(all(log.road is not None for log in self.logs))
         self.lanes = self._lane_segments()
-        self.features = bind_features(  # stateful features get their own copy
-            check_features(features, set(self.observation_config.layout())), self
-        )
+        self.features = bind_features(checked, self)  # stateful features get their own copy
         self._base_size = self.observation_config.size
         self.observation_size = self._base_size + sum(int(f.size) for f in self.features)
         """F: the built-in groups' ``observation_config.size`` plus every feature's size."""
@@ -287,6 +384,53 @@ class DrivingTask:
             self.single_action_space = gym.spaces.Discrete(len(self.meta_actions))
         size = self.observation_size
         self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
+
+    def _check_memory(
+        self,
+        shape: DemonstrationShape,
+        num_slots: Any,
+        features: tuple[ObservationFeature, ...],
+        backend: str,
+        kernel: Any,
+        threads: Any,
+        reactive: Any,
+    ) -> dict[str, int]:
+        """:func:`task_memory` of this task (before any of it is allocated); a
+        :class:`ConfigError` with the GiB it needs when that exceeds the machine's memory."""
+        try:
+            batch = int(num_slots)
+        except (TypeError, ValueError, OverflowError):
+            return {}  # StitchedSim names the bad value
+        if batch < 1:
+            return {}
+        size = self.observation_config.size + sum(int(f.size) for f in features)
+        numpy_step = _runs_numpy_step(backend, kernel)
+        lane_segments = []
+        if self.observation_config.lane_features:
+            for log in self.logs:
+                if log.road is not None:
+                    points = log.road.point_valid
+                    lane_segments.append(int(np.sum(points[:, 1:] & points[:, :-1])))
+        estimate = task_memory(
+            shape,
+            num_slots=batch,
+            observation_size=size,
+            features=features,
+            numpy_step=numpy_step,
+            spatial_index=not numpy_step and shape.num_vehicles >= _fused.INDEX_MIN_VEHICLES,
+            threads=threads if isinstance(threads, int) else 1,
+            reactive_places=int(reactive.max_agents) if isinstance(reactive, ReactiveReplay) else 0,
+            lane_segments=lane_segments,
+        )
+        require_memory(
+            sum(estimate.values()),
+            f"DrivingTask: num_slots (num_envs) = {batch} with {size} observation columns "
+            f"over demonstrations of {shape.describe()}",
+            "use fewer envs, a smaller 'window' or larger 'stride', fewer logs or egos, or shard "
+            "them over processes (envs.sharded)",
+            parts=estimate,
+        )
+        return estimate
 
     def _reactive_sim(
         self, reactive: Any, kernel: EgoKernel, options: dict[str, Any]

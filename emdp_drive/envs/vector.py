@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from .._vector_base import BatchStep, same_step_infos
+from .._vector_base import BatchStep, check_vector_memory, same_step_infos
 from ..core import reset_pins
 from ..default_log import DEFAULT_LOG
 from ..errors import ConfigError
@@ -138,6 +138,14 @@ class EgoReplayVectorEnv(VectorEnv):
         self.num_envs = self.task.num_slots
         self.single_action_space = self.task.single_action_space
         self.single_observation_space = self.task.single_observation_space
+        self.memory_estimate = check_vector_memory(
+            "EgoReplayVectorEnv",
+            self.task.memory_estimate,
+            self.single_observation_space,
+            self.num_envs,
+        )
+        """The estimate [B] by part checked against the machine's memory: the task's and the
+        batched observation space's."""
         self.action_space = gym.vector.utils.batch_space(self.single_action_space, self.num_envs)
         self.observation_space = gym.vector.utils.batch_space(
             self.single_observation_space, self.num_envs

@@ -28,6 +28,7 @@ seen so far are kept (``START_CACHE_BYTES``) and a reset draws nothing for them.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
 from typing import Any
@@ -37,6 +38,7 @@ from gymnasium import spaces
 
 from .. import core
 from ..errors import ActionError, ConfigError
+from ..limits import require_memory
 from . import _paint, make_game
 from .base import FRAME_SIZE, GamePort, GameRecording
 from .render import Canvas, overlay_rgb, upscale
@@ -48,6 +50,7 @@ __all__ = [
     "GameTask",
     "check_render_mode",
     "expert_overlay",
+    "game_memory",
     "load_recording",
     "make_sim",
     "observation_space",
@@ -194,6 +197,44 @@ START_CACHE_BYTES = 64 << 20
 start step) pair of the demonstrations; above it, every reset draws its frames."""
 
 
+SLOT_BYTES = 1024
+"""Bytes [B] of one slot whatever the game: episode and step indices, random key, action,
+reward, flags and episode facts."""
+
+
+def game_memory(
+    demos: core.Demonstrations, num_slots: int, obs: str, observation_shape: tuple[int, ...]
+) -> dict[str, int]:
+    """Bytes [B] a :class:`GameTask` of ``num_slots`` slots allocates besides its recording, by
+    part (an estimate on the high side):
+
+    * ``slots``: ``B x (2 x (R + U) + O x 2 + undo + SLOT_BYTES)`` with R and U the bytes of one
+      step of the responsive and the replayed state (the slot's buffers and a gather), O the
+      bytes of one observation (``[K, 80, 80]`` uint8 frames: the frame ring and the returned
+      copy; ``[F]`` float32 objects: the features and two copies, so 3 F x 4), and
+      ``undo = K x ((UNDO_ENTRIES + 1) x 9 + 8) + 16`` the frame ring's undo logs;
+    * ``start_frames``: one 80 x 80 frame per (episode, start step) pair when frames are
+      cached (at most :data:`START_CACHE_BYTES`).
+    """
+    batch = int(num_slots)
+    state = demos.responsive[0, 0].nbytes + sum(
+        np.asarray(array)[0, 0].nbytes for array in demos.unresponsive.values()
+    )
+    pairs = int(np.sum(demos.lengths - 1))
+    start_frames = 0
+    if obs == "frames":
+        stack = int(observation_shape[0])
+        observation = 2 * math.prod(observation_shape)
+        undo = stack * ((UNDO_ENTRIES + 1) * 9 + 8) + 16
+        frames = pairs * FRAME_SIZE * FRAME_SIZE
+        start_frames = frames + pairs if frames <= START_CACHE_BYTES else 0
+    else:
+        observation = 3 * 4 * math.prod(observation_shape)
+        undo = 0
+    per_slot = 2 * state + observation + undo + SLOT_BYTES
+    return {"slots": batch * per_slot, "start_frames": start_frames}
+
+
 def _copy_frame(dst, i, k, src, j, m):
     """``dst[i, k] = src[j, m]`` for frames stored as flat rows (``[.., .., P]`` uint8)."""
     for p in range(dst.shape[2]):
@@ -325,10 +366,22 @@ class GameTask:
         self.obs_mode = obs
         self.frame_stack = int(frame_stack)
         self.owner = owner
-        self.sim = make_sim(self.game, self.demos, num_slots=self.num_slots, seed=seed)
         self.single_observation_space = observation_space(
             self.game, self.demos, obs, self.frame_stack
         )
+        self.memory_estimate = game_memory(
+            self.demos, self.num_slots, obs, self.single_observation_space.shape
+        )
+        """:func:`game_memory` of this task by part [B], checked against the machine's memory
+        before its slots were allocated."""
+        require_memory(
+            sum(self.memory_estimate.values()),
+            f"{owner}: num_envs = {self.num_slots} with {obs} observations of shape "
+            f"{self.single_observation_space.shape}",
+            "use fewer envs, a smaller frame_stack or obs='objects'",
+            parts=self.memory_estimate,
+        )
+        self.sim = make_sim(self.game, self.demos, num_slots=self.num_slots, seed=seed)
         self.single_action_space = spaces.Discrete(len(self.game.agent_actions))
         # the buffers this task owns and writes in place (only the one of the chosen mode)
         batch, stack = self.num_slots, self.frame_stack

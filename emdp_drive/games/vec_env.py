@@ -19,7 +19,7 @@ import gymnasium
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from .._vector_base import BatchStep, same_step_infos
+from .._vector_base import BatchStep, check_vector_memory, same_step_infos
 from ..errors import ConfigError
 from .base import GamePort, GameRecording
 from .task import GameTask, check_render_mode
@@ -114,6 +114,11 @@ class GameVectorEnv(VectorEnv):
         self.num_envs = self.task.num_slots
         self.single_action_space = self.task.single_action_space
         self.single_observation_space = self.task.single_observation_space
+        self.memory_estimate = check_vector_memory(
+            "GameVectorEnv", self.task.memory_estimate, self.single_observation_space, self.num_envs
+        )
+        """The estimate [B] by part checked against the machine's memory: the task's and the
+        batched observation space's."""
         self.action_space = gymnasium.vector.utils.batch_space(
             self.single_action_space, self.num_envs
         )

@@ -38,11 +38,11 @@ import numpy as np
 
 from .._progress import optional_bar
 from ..errors import ConfigError
-from ..limits import DEFAULT_LIMITS
-from ..log_replay import DrivingLog
+from ..limits import DEFAULT_LIMITS, available_memory, largest_fitting, require_memory
+from ..log_replay import LOG_BUILD_CELL_BYTES, DrivingLog
 from ..road import RoadGeometry
 
-__all__ = ["lanes_to_road", "record_highway_env"]
+__all__ = ["expected_vehicles", "lanes_to_road", "record_highway_env", "recording_bytes"]
 
 LANE_SAMPLE_SPACING = 2.0
 """Distance [m] between the points sampled along curved lanes."""
@@ -293,12 +293,76 @@ def record_highway_env(
                 overrides_for_env = overrides
             base.configure(overrides_for_env)
             check_config(base.config, f"record_highway_env: {env_id!r}")
+            _check_recording_memory(base, env_id, duration, include_objects)
             return _record(
                 env, env_id, duration, int(seed), overrides, ego_driver, include_objects,
                 with_road, progress,
             )  # fmt: skip
         finally:
             env.close()
+
+
+RECORD_VEHICLE_STEP_BYTES = 128
+"""Bytes [B] one vehicle at one simulation step takes while the recorder holds it: its column
+and float64 state in the step's snapshot (56 B), then their concatenation (64 B)."""
+RECORD_STEP_BYTES = 320
+"""Bytes [B] one simulation step's snapshot takes besides its vehicles (two arrays, a tuple)."""
+
+
+def expected_vehicles(config: Mapping[str, Any], present: int, duration: float) -> int:
+    """Vehicles (log columns) a highway-env run of ``duration`` [s] records, on the high side:
+    the larger of ``present`` (the road users on the road after the env's reset) and what
+    ``config`` asks for (``vehicles_count`` + ``controlled_vehicles`` +
+    ``initial_vehicle_count`` + ``other_vehicles``), plus, for an env that spawns vehicles
+    (``spawn_probability`` in its config: ``intersection-v0``), one per policy step
+    (``ceil(duration x policy_frequency)``)."""
+    asked = sum(
+        int(config.get(key, 0) or 0)
+        for key in (
+            "vehicles_count",
+            "controlled_vehicles",
+            "initial_vehicle_count",
+            "other_vehicles",
+        )
+    )
+    spawned = 0
+    if "spawn_probability" in config:
+        spawned = math.ceil(duration * float(config.get("policy_frequency", 1)))
+    return max(int(present), asked) + spawned
+
+
+def recording_bytes(config: Mapping[str, Any], present: int, duration: float) -> int:
+    """Bytes [B] a highway-env recording of ``duration`` [s] takes at its peak, on the high
+    side: T = ``round(duration x simulation_frequency) + 1`` steps, N =
+    :func:`expected_vehicles`, ``T x N x (LOG_BUILD_CELL_BYTES + RECORD_VEHICLE_STEP_BYTES)``
+    (160 + 128 B: the log's grids and the snapshots; every vehicle counted at every step) plus
+    ``T x RECORD_STEP_BYTES`` (320 B)."""
+    steps = round(duration * float(config.get("simulation_frequency", 15))) + 1
+    vehicles = expected_vehicles(config, present, duration)
+    return steps * (
+        vehicles * (LOG_BUILD_CELL_BYTES + RECORD_VEHICLE_STEP_BYTES) + RECORD_STEP_BYTES
+    )
+
+
+def _check_recording_memory(base: Any, env_id: str, duration: float, include_objects: bool) -> None:
+    """Refuse, before the run starts, a recording that cannot fit in this machine's memory
+    (:func:`recording_bytes`), naming the duration that would."""
+    road = getattr(base, "road", None)
+    present = 0
+    if road is not None:
+        present = len(road.vehicles) + (len(road.objects) if include_objects else 0)
+    config = base.config
+    need = recording_bytes(config, present, duration)
+    if need <= available_memory():
+        return
+    fits = largest_fitting(lambda d: recording_bytes(config, present, d), duration)
+    require_memory(
+        need,
+        f"record_highway_env: 'duration' = {duration:g} s of {env_id!r} at "
+        f"{config.get('simulation_frequency', 15)} Hz with about "
+        f"{expected_vehicles(config, present, duration)} vehicles",
+        f"record a shorter 'duration' (--duration): about {fits:g} s fits",
+    )
 
 
 def _record(

@@ -36,6 +36,7 @@ from .sumo_net import read_sumo_net
 __all__ = [
     "ANGLE_LIMIT",
     "DEFAULT_VEHICLE_SIZE",
+    "FCD_RECORD_BYTES",
     "SPEED_LIMIT",
     "SUMO_DEFAULT_TYPES",
     "SUMO_VCLASS_SIZES",
@@ -44,6 +45,10 @@ __all__ = [
     "read_vtypes",
     "sumo_to_centre",
 ]
+
+FCD_RECORD_BYTES = 128
+"""Bytes [B] one FCD vehicle entry takes while :func:`read_fcd` holds it: seven 8-byte columns
+in growing arrays (up to twice their length) and the box-centre conversion."""
 
 DEFAULT_VEHICLE_SIZE = (5.0, 1.8)
 """(length [m], width [m]) of SUMO's default passenger car, the last fallback for box sizes."""

@@ -29,19 +29,21 @@ from .._atomic import atomic_path
 from .._process import sigterm_raises, start_child, stop_child
 from .._progress import optional_bar
 from ..errors import ConfigError
-from ..limits import DEFAULT_LIMITS
-from ..log_replay import DrivingLog
+from ..limits import DEFAULT_LIMITS, available_memory, largest_fitting, require_memory
+from ..log_replay import LOG_BUILD_CELL_BYTES, DrivingLog
 from ._stream import stream_xml
-from .sumo_fcd import read_fcd
+from .sumo_fcd import DEFAULT_VEHICLE_SIZE, FCD_RECORD_BYTES, SUMO_VCLASS_SIZES, read_fcd
 
 __all__ = [
     "SumoScenario",
+    "TrafficDemand",
     "file_digest",
     "find_sumo_binary",
     "list_scenarios",
     "record_sumo",
     "resolve_scenario",
     "sumo_command",
+    "traffic_demand",
 ]
 
 _SCENARIOS_DIR = Path(__file__).resolve().parents[1] / "scenarios"
@@ -129,6 +131,139 @@ def resolve_scenario(scenario: str | os.PathLike[str] | SumoScenario) -> SumoSce
     )
 
 
+DEFAULT_MIN_GAP = 2.5
+"""SUMO's default ``minGap`` [m] of a vType: the empty space a vehicle keeps to its leader."""
+DEFAULT_FLOW_END = 86400.0
+"""End [s] of a ``<flow>`` without ``end`` and without ``number`` (SUMO: 24 hours)."""
+
+
+def _number(text: str | None) -> float | None:
+    """A finite number or SUMO time (``"12.5"``, ``"h:m:s"`` [s]) from an attribute; None when
+    it is absent or not one (``"triggered"``, ``"inf"``): SUMO judges those itself."""
+    if text is None:
+        return None
+    try:
+        value = 0.0
+        for part in text.split(":"):
+            value = 60.0 * value + float(part)
+    except ValueError:
+        return None
+    return value if math.isfinite(value) else None
+
+
+def _flow_rate(attrs: dict[str, str]) -> float:
+    """Vehicles per second [1/s] of a ``<flow>`` (0 when it gives only ``number``)."""
+    for key, scale in (("vehsPerHour", 1 / 3600), ("perHour", 1 / 3600), ("probability", 1.0)):
+        value = _number(attrs.get(key))
+        if value is not None and value > 0:
+            return value * scale
+    period = attrs.get("period", "")
+    poisson = re.fullmatch(r"\s*exp\(\s*([^)]*)\)\s*", period)
+    if poisson:  # a Poisson process of this rate [1/s]
+        rate = _number(poisson.group(1))
+        return rate if rate is not None and rate > 0 else 0.0
+    seconds = _number(period or None)
+    return 1.0 / seconds if seconds is not None and seconds > 0 else 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class TrafficDemand:
+    """The traffic a SUMO scenario asks for (:func:`traffic_demand`), to estimate a recording's
+    memory before SUMO runs.
+
+    Attributes:
+        flows: ``[F, 4]`` float64 per ``<flow>``: begin [s], end [s], rate [1/s] (0: only a
+            ``number``), number (-1: none).
+        departures: ``[V]`` float64 depart time [s] of every ``<vehicle>`` and ``<trip>``
+            (-inf where it is not a time: ``"triggered"``...).
+        capacity: vehicles the network holds at once: its total lane length [m] over the
+            shortest vType's length plus its ``minGap`` (at most SUMO's passenger car, 7.5 m),
+            plus one.
+    """
+
+    flows: np.ndarray
+    departures: np.ndarray
+    capacity: int
+
+    def vehicles(self, begin: float, end: float) -> int:
+        """Vehicles that depart in ``[begin, end]`` [s] (each one a column of the log), on the
+        high side: a flow overlapping it for ``o`` seconds gives ``floor(o x rate) + 1``
+        (``number`` at most; a flow with only a ``number`` its share of the window, + 1);
+        every ``<vehicle>`` / ``<trip>`` departing in it (or at no set time) gives one."""
+        flows = self.flows
+        overlap = np.minimum(flows[:, 1], end) - np.maximum(flows[:, 0], begin)
+        span = np.maximum(flows[:, 1] - flows[:, 0], 1e-9)
+        number = flows[:, 3]
+        by_rate = np.floor(np.maximum(overlap, 0) * flows[:, 2]) + 1
+        by_number = np.ceil(number * np.minimum(np.maximum(overlap, 0) / span, 1)) + 1
+        count = np.where(flows[:, 2] > 0, by_rate, np.where(number >= 0, by_number, 1))
+        count = np.where(number >= 0, np.minimum(count, number), count)
+        count = np.where(overlap >= 0, count, 0)
+        times = self.departures
+        departing = np.sum(~np.isfinite(times) | ((times >= begin) & (times <= end)))
+        return int(np.sum(count) + departing)
+
+    def recording_bytes(self, begin: float, duration: float, step_length: float) -> int:
+        """Bytes [B] a recording of ``duration`` [s] from ``begin`` [s] at ``step_length`` [s]
+        takes at its peak, on the high side: T = ``floor(duration / step_length) + 1`` steps,
+        N = :meth:`vehicles` columns (every vehicle that ever departs: the log's grid is
+        ``[T, N]``, however few drive at once), ``T x N x LOG_BUILD_CELL_BYTES`` (160 B: the
+        grids :func:`read_fcd` builds) plus ``T x min(N, capacity) x FCD_RECORD_BYTES`` (128 B:
+        the FCD entries it holds; at most ``capacity`` vehicles are on the network per step)."""
+        steps = math.floor(duration / step_length) + 1
+        vehicles = self.vehicles(begin, begin + duration)
+        cells = steps * vehicles * LOG_BUILD_CELL_BYTES
+        return cells + steps * min(vehicles, self.capacity) * FCD_RECORD_BYTES
+
+
+def traffic_demand(scenario: str | os.PathLike[str] | SumoScenario) -> TrafficDemand:
+    """The :class:`TrafficDemand` of ``scenario``: the ``<flow>``, ``<vehicle>``, ``<trip>``
+    and ``<vType>`` elements of its route and additional files and the ``<lane>`` lengths of
+    its network, streamed. Persons, calibrators and vehicles added over TraCI are not counted."""
+    files = resolve_scenario(scenario)
+    flows: list[tuple[float, float, float, float]] = []
+    departures: list[float] = []
+    spacing = [DEFAULT_VEHICLE_SIZE[0] + DEFAULT_MIN_GAP]
+
+    def demand(tag: str, attrs: dict[str, str], line: int) -> None:
+        if tag == "flow":
+            number = _number(attrs.get("number"))
+            rate = _flow_rate(attrs)
+            begin = _number(attrs.get("begin")) or 0.0
+            end = _number(attrs.get("end"))
+            if end is None:
+                end = math.inf if number is not None else DEFAULT_FLOW_END
+            flows.append((begin, end, rate, -1.0 if number is None else number))
+        elif tag in ("vehicle", "trip"):
+            depart = _number(attrs.get("depart"))
+            departures.append(-math.inf if depart is None else depart)
+        elif tag == "vType":
+            vclass = attrs.get("vClass", "passenger")
+            length = _number(attrs.get("length"))
+            if length is None:
+                length = SUMO_VCLASS_SIZES.get(vclass, DEFAULT_VEHICLE_SIZE)[0]
+            gap = _number(attrs.get("minGap"))
+            spacing.append(length + (DEFAULT_MIN_GAP if gap is None else gap))
+
+    for path in (*files.route_files, *files.additional_files):
+        stream_xml(path, demand, what="SUMO routes (<routes><flow .../><vehicle .../>)")
+    lane_length = [0.0]
+
+    def lanes(tag: str, attrs: dict[str, str], line: int) -> None:
+        if tag == "lane":
+            length = _number(attrs.get("length"))
+            if length is not None and length > 0:
+                lane_length[0] += length
+
+    stream_xml(files.net_file, lanes, what="a SUMO network (<net><edge><lane .../>)")
+    smallest = max(min(spacing), 0.1)
+    return TrafficDemand(
+        flows=np.array(flows, np.float64).reshape(-1, 4),
+        departures=np.array(departures, np.float64),
+        capacity=math.ceil(lane_length[0] / smallest) + 1,
+    )
+
+
 def find_sumo_binary(name: str = "sumo") -> str:
     """Path of a SUMO binary: the ``eclipse-sumo`` wheel's, then ``$SUMO_HOME/bin``, then PATH."""
     candidates: list[Path] = []
@@ -211,6 +346,7 @@ def record_sumo(
         )
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ConfigError(f"record_sumo: 'seed' must be a non-negative int, got {seed!r}")
+    _check_recording_memory(files, begin, duration, step_length)
     binary = find_sumo_binary("sumo")
     keep = Path(fcd_out) if fcd_out is not None else None
     with sigterm_raises(), tempfile.TemporaryDirectory(prefix="emdp_sumo_") as tmp:
@@ -290,6 +426,25 @@ def record_sumo(
             step_length=step_length,
             metadata=metadata,
         )
+
+
+def _check_recording_memory(
+    files: SumoScenario, begin: float, duration: float, step_length: float
+) -> None:
+    """Refuse, before SUMO starts, a recording whose log cannot fit in this machine's memory
+    (:meth:`TrafficDemand.recording_bytes`), naming the duration that would."""
+    demand = traffic_demand(files)
+    need = demand.recording_bytes(begin, duration, step_length)
+    if need <= available_memory():
+        return
+    fits = largest_fitting(lambda d: demand.recording_bytes(begin, d, step_length), duration)
+    steps = math.floor(duration / step_length) + 1
+    require_memory(
+        need,
+        f"record_sumo: 'duration' = {duration:g} s of scenario {files.name!r} ({steps} steps x "
+        f"{demand.vehicles(begin, begin + duration)} vehicles, its flows' departures)",
+        f"record a shorter 'duration' (--duration): about {fits:g} s fits",
+    )
 
 
 def sumo_command(
