@@ -28,6 +28,7 @@ if TYPE_CHECKING:
         TerminationTerm,
         Transition,
     )
+    from .driving_log import DrivingLog
     from .ego_kernel import BicycleParams, EgoKernel, KinematicBicycle, Unicycle, UnicycleParams
     from .envs.gym_env import EgoReplayEnv
     from .envs.task import DrivingTask
@@ -35,7 +36,7 @@ if TYPE_CHECKING:
     from .features import FeatureInputs, ObservationFeature
     from .games.base import GamePort
     from .games.env import GameEnv
-    from .log_replay import DrivingLog, load_log, to_demonstrations
+    from .log_replay import to_demonstrations
     from .observation import ObservationConfig
     from .registry import (
         register_feature,
@@ -47,6 +48,7 @@ if TYPE_CHECKING:
         register_term,
     )
     from .road import RoadGeometry
+    from .sources.detect import load_log
 
 __version__ = "0.1.0"
 
@@ -110,7 +112,9 @@ _WHERE = {
     **dict.fromkeys(("FeatureInputs", "ObservationFeature"), "features"),
     "GamePort": "games.base",
     "GameEnv": "games.env",
-    **dict.fromkeys(("DrivingLog", "load_log", "to_demonstrations"), "log_replay"),
+    "DrivingLog": "driving_log",
+    "load_log": "sources.detect",
+    "to_demonstrations": "log_replay",
     "ObservationConfig": "observation",
     **{name: "registry" for name in __all__ if name.startswith("register_")},
     "RoadGeometry": "road",

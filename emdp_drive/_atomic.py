@@ -24,11 +24,15 @@ import socket
 import stat
 import tempfile
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 __all__ = [
     "atomic_path",
+    "atomic_savez",
     "atomic_write",
     "atomic_write_bytes",
     "new_file_mode",
@@ -174,6 +178,16 @@ def atomic_write(
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     """:func:`atomic_write` of ``data``."""
     return atomic_write(path, lambda tmp: tmp.write_bytes(data))
+
+
+def atomic_savez(path: str | os.PathLike[str], arrays: Mapping[str, Any]) -> Path:
+    """``np.savez_compressed`` of ``arrays`` written by :func:`atomic_write`."""
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as handle:
+            np.savez_compressed(handle, **arrays)
+
+    return atomic_write(path, write)
 
 
 def _fsync_folder(folder: Path) -> None:

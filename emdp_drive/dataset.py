@@ -29,9 +29,10 @@ import numpy as np
 
 from ._atomic import atomic_write_bytes
 from ._stream import check_input_file, exists, is_folder, parse_json, read_bounded
+from .driving_log import DrivingLog, npy_header
 from .errors import ConfigError, LogFormatError
 from .limits import DEFAULT_LIMITS, Limits, check_limits
-from .log_replay import DrivingLog, load_log, npy_header
+from .sources.detect import load_log
 
 __all__ = ["MANIFEST", "LogDataset"]
 

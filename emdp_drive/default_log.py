@@ -12,4 +12,4 @@ from pathlib import Path
 __all__ = ["DEFAULT_LOG"]
 
 DEFAULT_LOG: str = str(Path(__file__).parent / "scenarios" / "default_log.npz")
-"""Path of the packaged default log (a :meth:`~emdp_drive.log_replay.DrivingLog.save` ``.npz``)."""
+"""Path of the packaged default log (a :meth:`~emdp_drive.driving_log.DrivingLog.save` ``.npz``)."""

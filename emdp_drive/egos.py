@@ -35,14 +35,13 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
+from .driving_log import DrivingLog
 from .errors import ConfigError
-
-if TYPE_CHECKING:
-    from .log_replay import DrivingLog
+from .sources.detect import as_log
 
 __all__ = [
     "EGO_SELECTORS",
@@ -116,22 +115,13 @@ def check_ego_spec(spec: Any, where: str = "ego") -> None:
     )
 
 
-def _log(log: DrivingLog | str | os.PathLike[str]) -> DrivingLog:
-    """``log`` itself, or the log file it names (read by :func:`~emdp_drive.log_replay.load_log`)."""
-    if isinstance(log, (str, os.PathLike)):
-        from .log_replay import load_log  # lazy: log_replay imports this module
-
-        return load_log(log)
-    return log
-
-
 def moving_mask(
     log: DrivingLog | str | os.PathLike[str], distance: float = MOVING_DISTANCE
 ) -> np.ndarray:
     """``[N]`` bool: the road user's box centre gets at least ``distance`` [m] from its first
     valid position (a parked car's jitter does not add up: the reach counts, not the path).
     ``log``: a :class:`DrivingLog` or a path."""
-    log = _log(log)
+    log = as_log(log)
     valid = log.valid
     seen = valid.any(axis=0)
     first = np.argmax(valid, axis=0)
@@ -154,7 +144,7 @@ def interest_columns(log: DrivingLog | str | os.PathLike[str]) -> np.ndarray:
     where the scenario names neither; Argoverse 2's ``focal_track``; every road user of the
     sources in ``_EVERY_VEHICLE``; else the log's default ego (column 0 without one).
     ``log``: a :class:`DrivingLog` or a path."""
-    log = _log(log)
+    log = as_log(log)
     source = str(log.metadata.get("source", ""))
     mask = np.zeros(log.num_vehicles, bool)
     if source in _WAYMO:
@@ -222,7 +212,7 @@ def ego_columns(
     (the module docstring's forms), in column order; ``index`` is the log's place among
     ``count`` logs (for per-log specs). ConfigError, naming the log, for an id it lacks or a
     per-log list of the wrong length."""
-    log = _log(log)
+    log = as_log(log)
     source = str(log.metadata.get("path", log.metadata.get("source", f"log {index}")))
     if isinstance(spec, Mapping):
         found, value = _spec_for(spec, log, index)
@@ -273,6 +263,6 @@ def _column(log: DrivingLog, item: Any, source: str) -> int:
 def selection_summary(logs: Sequence[DrivingLog | str | os.PathLike[str]], spec: EgoSpec) -> str:
     """``"12 egos in 3 of 4 logs"`` (logs: :class:`DrivingLog` objects or paths): for
     messages."""
-    logs = [_log(log) for log in logs]
+    logs = [as_log(log) for log in logs]
     counts = [len(ego_columns(log, spec, index=i, count=len(logs))) for i, log in enumerate(logs)]
     return f"{sum(counts)} egos in {sum(c > 0 for c in counts)} of {len(logs)} logs"

@@ -93,7 +93,7 @@ _UNLOADED: Any = object()
 @dataclass(frozen=True, slots=True)
 class LogFormat:
     """A log format of your own: ``read(path, **options)`` returns a
-    :class:`~emdp_drive.log_replay.DrivingLog` (or a list of them); ``sniff(path, head)`` gets the
+    :class:`~emdp_drive.driving_log.DrivingLog` (or a list of them); ``sniff(path, head)`` gets the
     file and its first 64 KiB [bytes] and says whether the file is in this format."""
 
     read: Callable[..., Any]
@@ -584,7 +584,7 @@ def register_format(
     """Teach :func:`~emdp_drive.sources.detect.detect_format` (so ``load_log``,
     ``EgoReplayEnv(path)``, ``emdp-drive info``, ``eval`` and ``convert``) a log format:
     ``sniff(path, head)`` gets the file and its first 64 KiB and says whether the file is yours;
-    ``reader(path, **options)`` returns a :class:`~emdp_drive.log_replay.DrivingLog` (or a list).
+    ``reader(path, **options)`` returns a :class:`~emdp_drive.driving_log.DrivingLog` (or a list).
     Formats of your own are tried before the built-in ones, in registration order."""
     FORMATS.register(name, LogFormat(reader, sniff))
 

@@ -1,7 +1,7 @@
 """Top-down RGB frames of a stitched driving state: road, replayed traffic, ego, logged expert.
 
 A frame has three layers. The *scene* (road, replayed road users coloured by
-:data:`~emdp_drive.log_replay.AGENT_TYPES`, the ego, the logged expert as a ghost; every filled box
+:data:`~emdp_drive.driving_log.AGENT_TYPES`, the ego, the logged expert as a ghost; every filled box
 has a light nose triangle at its front, so the direction of travel shows; the ego and every box it
 overlaps are outlined in :data:`COLLISION_COLOUR`) is rasterised with NumPy, box by box inside
 each box's pixel bounds, so it needs no other package. The *annotations* (a header with an optional
@@ -29,9 +29,9 @@ from typing import Any
 
 import numpy as np
 
+from .driving_log import AGENT_TYPES, DrivingLog
 from .errors import ConfigError
 from .geometry import boxes_overlap
-from .log_replay import AGENT_TYPES, DrivingLog
 from .road import RoadGeometry
 
 __all__ = [
@@ -61,7 +61,7 @@ AGENT_COLOURS: dict[str, tuple[int, int, int]] = {
     "cyclist": (190, 100, 230),
     "other": (200, 200, 200),
 }
-"""RGB of the replayed road users by :data:`~emdp_drive.log_replay.AGENT_TYPES`."""
+"""RGB of the replayed road users by :data:`~emdp_drive.driving_log.AGENT_TYPES`."""
 
 _STRIP_PX = 14  # header / footer height [px] of frames up to 280 px: one line of an 11 px font
 _MIN_BOX_PX = 3.0  # a pedestrian at 4 px/m is still a visible dot
@@ -445,7 +445,7 @@ def render_topdown(
         road: lanes to draw under the road users.
         view: size, camera rules and overlays (:class:`TopDownView`).
         agent_type: ``[M]`` (M <= N) the kind of the first M replayed columns
-            (:data:`~emdp_drive.log_replay.AGENT_TYPES`, e.g. ``DrivingLog.agent_type``); the
+            (:data:`~emdp_drive.driving_log.AGENT_TYPES`, e.g. ``DrivingLog.agent_type``); the
             rest and the default are "vehicle".
         log_time: the step's time [s] in the log's clock, shown in the header when given.
         scenario_start: the scenario's first step in the log's clock [s]; with ``log_time``

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .driving_log import DrivingLog
 from .errors import ConfigError
-from .log_replay import DrivingLog
 from .road import RoadGeometry
 
 __all__ = ["lane_change_log"]

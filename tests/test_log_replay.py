@@ -162,7 +162,7 @@ def test_load_errors_name_the_file(tmp_path):
 
 def test_demonstrations_make_any_vehicle_the_ego():
     log = straight_log(num_steps=20, num_vehicles=3)
-    demos = log.to_demonstrations(ego="all")
+    demos = to_demonstrations(log, ego="all")
     assert demos.num_episodes == 3
     for e in range(3):
         np.testing.assert_array_equal(demos.responsive[e, :, 0], log.x[:, e])
@@ -182,21 +182,21 @@ def test_presence_intervals_and_windows():
     kwargs["valid"] = valid
     log = DrivingLog.create(**kwargs)
     assert log.presence_intervals(0) == [(0, 10), (14, 30)]
-    demos = log.to_demonstrations(ego=0)
+    demos = to_demonstrations(log, ego=0)
     assert demos.lengths.tolist() == [10, 16]
     assert demos.episode_info["start_step"].tolist() == [0, 14]
-    windows = log.to_demonstrations(ego=0, window=8)
+    windows = to_demonstrations(log, ego=0, window=8)
     assert windows.lengths.tolist() == [8, 2, 8, 8]
-    overlapping = log.to_demonstrations(ego=1, window=10, stride=5)
+    overlapping = to_demonstrations(log, ego=1, window=10, stride=5)
     assert overlapping.episode_info["start_step"].tolist() == [0, 5, 10, 15, 20, 25]
 
 
 def test_demonstrations_reject_unusable_egos(tmp_path):
     log = straight_log(num_steps=1, num_vehicles=2)
     with pytest.raises(ConfigError, match="one-step log"):
-        log.to_demonstrations()
+        to_demonstrations(log)
     with pytest.raises(ConfigError, match="unknown vehicle id 'zed'"):
-        straight_log().to_demonstrations(ego="zed")
+        to_demonstrations(straight_log(), ego="zed")
     with pytest.raises(ConfigError, match="empty"):
         to_demonstrations([])
     fast = straight_log(dt=0.05)

@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..driving_log import DrivingLog
 from ..ego_kernel import BicycleParams, KinematicBicycle
 from ..errors import ConfigError
-from ..log_replay import DrivingLog
 
 __all__ = ["controller_actions", "kernel_log"]
 

@@ -17,10 +17,11 @@ import gymnasium as gym
 import numpy as np
 
 from .._atomic import atomic_write
+from ..driving_log import DrivingLog
 from ..envs.gym_env import EgoReplayEnv
 from ..errors import ConfigError
 from ..layout import TaskLayout, add_layout_to_zip
-from ..log_replay import DrivingLog, _as_log
+from ..sources.detect import as_log
 
 __all__ = [
     "LearningCurveCallback",
@@ -95,8 +96,8 @@ def longest_present(
 ) -> list[str]:
     """Ids of the ``count`` vehicles with the most valid steps (at least ``min_steps``), ties by
     column: the demonstrations of a log (a :class:`DrivingLog` or a path
-    :func:`~emdp_drive.log_replay.load_log` reads)."""
-    log = _as_log(log)
+    :func:`~emdp_drive.sources.detect.load_log` reads)."""
+    log = as_log(log)
     steps = log.valid.sum(axis=0)
     order = sorted(range(log.num_vehicles), key=lambda c: (-int(steps[c]), c))
     chosen = [str(log.ids[c]) for c in order if steps[c] >= min_steps][: int(count)]

@@ -27,8 +27,8 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from .._process import Terminated, sigterm_raises
+from ..driving_log import DrivingLog
 from ..errors import ConfigError, EmdpError
-from ..log_replay import DrivingLog
 from .eval import add_eval_parser, add_fidelity_parser
 from .gap import add_gap_parser
 from .train import add_train_parser

@@ -1146,7 +1146,7 @@ def _check_report_folder(report: str) -> None:
 def run_fidelity(args: argparse.Namespace) -> int:
     """Handler of ``emdp-drive fidelity``: print K_bar and the Lemma 5.2 bound."""
     from ..evaluation.diagnostics import one_step_divergence, value_error_bound
-    from ..log_replay import load_log
+    from ..sources.detect import load_log
 
     try:
         log = load_log(args.log)

@@ -28,7 +28,7 @@ class EgoReplayVecEnv(BatchedVecEnv):
     """``num_envs`` driving eMDPs for SB3, drawing episodes from all the logs and egos given.
 
     Args:
-        logs: a :class:`~emdp_drive.log_replay.DrivingLog`, a file of any readable format, a
+        logs: a :class:`~emdp_drive.driving_log.DrivingLog`, a file of any readable format, a
             folder, a glob, a LogDataset, or a list of them (egos chosen per log: ``ego=``).
         num_envs: number of envs (slots) B.
         seed: seeds every slot's reset stream; ``seed()`` / ``reset()`` follow SB3's rules.

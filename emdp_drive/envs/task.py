@@ -21,6 +21,7 @@ from ..core import (
     StitchedSim,
     TerminationTerm,
 )
+from ..driving_log import DrivingLog
 from ..ego_kernel import META_ACTIONS, BicycleParams, EgoKernel, KinematicBicycle, Unicycle
 from ..egos import check_ego_spec
 from ..errors import ActionError, ConfigError
@@ -31,7 +32,7 @@ from ..features import (
     check_features,
     write_features,
 )
-from ..log_replay import REPLAY_FIELDS, DrivingLog, packed_replay, to_demonstrations
+from ..log_replay import REPLAY_FIELDS, packed_replay, to_demonstrations
 from ..observation import ObservationConfig, observe
 from ..road import LaneSegments
 from ..shaping import (
@@ -39,6 +40,7 @@ from ..shaping import (
     ego_collides,
     state_log_distance,
 )
+from ..sources.collection import load_logs
 from . import _fused
 from .compiled_terms import compiled_role
 from .fused_backend import FusedBackend
@@ -58,8 +60,6 @@ def _as_logs(log: LogsArg) -> list[DrivingLog]:
     (:func:`emdp_drive.sources.collection.load_logs`)."""
     if isinstance(log, DrivingLog):
         return [log]
-    from ..sources.collection import load_logs  # lazy: the sources import log_replay
-
     try:
         return load_logs(log)
     except ConfigError as exc:

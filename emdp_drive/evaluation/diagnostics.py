@@ -26,9 +26,10 @@ from scipy import sparse
 from scipy.optimize import linear_sum_assignment, linprog
 from scipy.spatial.distance import cdist
 
+from ..driving_log import DrivingLog
 from ..ego_kernel import BicycleParams, KinematicBicycle
 from ..errors import ConfigError
-from ..log_replay import DrivingLog, _as_log
+from ..sources.detect import as_log
 
 __all__ = [
     "FidelityResult",
@@ -190,7 +191,7 @@ def one_step_divergence(
     heading_weight * dpsi)||`` between ``s^_{t+1}`` and the logged ``s_{t+1}``.
 
     Args:
-        log: the recording, or a path :func:`~emdp_drive.log_replay.load_log` reads.
+        log: the recording, or a path :func:`~emdp_drive.sources.detect.load_log` reads.
         kernel: default a :class:`KinematicBicycle` with ``lf = lr`` = half the median vehicle
             length and the log's dt.
         match: the inverse's choice (see :meth:`KinematicBicycle.inverse`).
@@ -198,7 +199,7 @@ def one_step_divergence(
         max_pooled: at most this many transitions (drawn with ``seed``) enter the pooled W1.
         seed: the sub-sampling seed.
     """
-    log = _as_log(log)
+    log = as_log(log)
     if kernel is None:
         half = float(np.median(log.length[log.valid])) / 2
         kernel = KinematicBicycle(BicycleParams(lf=half, lr=half, dt=log.dt))

@@ -51,10 +51,10 @@ import numpy as np
 
 from .._process import die_with_parent
 from .._progress import progress_bar
+from ..driving_log import DrivingLog
 from ..ego_kernel import BicycleParams, KinematicBicycle
 from ..envs.task import DrivingTask
 from ..errors import ConfigError, EmdpError
-from ..log_replay import DrivingLog
 from ..observation import ObservationConfig, observe
 from ..shaping import ego_collides
 from ..sources.sumo_fcd import centre_to_sumo, sumo_to_centre

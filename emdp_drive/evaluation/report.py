@@ -33,7 +33,7 @@ class ScenarioResult:
         road: the log's road geometry, or None.
         log_path: where the log came from, or None.
         agent_type: ``[N]`` the kind of each road user of the log
-            (:attr:`~emdp_drive.log_replay.DrivingLog.agent_type`), for plots and clips; None
+            (:attr:`~emdp_drive.driving_log.DrivingLog.agent_type`), for plots and clips; None
             means all vehicles.
         log_start: the scenario's first step in the log's clock [s] (rollout step k is at
             ``log_start + k * dt``).

@@ -21,8 +21,8 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from .. import core
+from .._atomic import atomic_savez
 from ..errors import ConfigError, LogFormatError, where
-from ..log_replay import atomic_savez
 
 if TYPE_CHECKING:
     from .render import Canvas

@@ -1,4 +1,4 @@
-"""Real traffic as :class:`~emdp_drive.log_replay.DrivingLog`: SUMO runs and FCD files,
+"""Real traffic as :class:`~emdp_drive.driving_log.DrivingLog`: SUMO runs and FCD files,
 highway-env runs, tabular (CSV / Parquet) logs, and public driving datasets.
 
 The submodules import their simulators lazily, so ``import emdp_drive.sources`` works without
@@ -14,9 +14,10 @@ SUMO or highway-env installed:
   JSON), :mod:`~emdp_drive.sources.argoverse` (Argoverse 2), :mod:`~emdp_drive.sources.interaction`,
   :mod:`~emdp_drive.sources.levelx` (highD, inD, rounD, exiD), :mod:`~emdp_drive.sources.ngsim`,
   :mod:`~emdp_drive.sources.commonroad`.
-* :mod:`emdp_drive.sources.detect`: :func:`~emdp_drive.sources.detect.read_any` and
+* :mod:`emdp_drive.sources.detect`: :func:`~emdp_drive.sources.detect.load_log` (one log,
+  a ``.npz`` or any format), :func:`~emdp_drive.sources.detect.read_any` and
   :func:`~emdp_drive.sources.detect.read_logs` load any of them by path, the format told by
-  content (what :func:`~emdp_drive.log_replay.load_log` uses for files that are not ``.npz``).
+  content.
 * :mod:`emdp_drive.sources.summary`: :func:`~emdp_drive.sources.summary.summarize` (what
   ``emdp-drive info`` prints).
 """

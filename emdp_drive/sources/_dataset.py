@@ -54,7 +54,7 @@ _TYPE_WORDS = {
 
 
 def agent_kind(name: object) -> str:
-    """The :data:`~emdp_drive.log_replay.AGENT_TYPES` word for a dataset's type name
+    """The :data:`~emdp_drive.driving_log.AGENT_TYPES` word for a dataset's type name
     (``"TYPE_VEHICLE"``, ``"car"``, ``"Pedestrian"``...); unknown names give ``"other"``."""
     word = str(name).strip().lower()
     word = word.removeprefix("type_").removeprefix("object_type_")

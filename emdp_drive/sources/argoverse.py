@@ -1,5 +1,5 @@
 """Argoverse 2 motion-forecasting scenarios (scenario Parquet + map JSON) as
-:class:`~emdp_drive.log_replay.DrivingLog`.
+:class:`~emdp_drive.driving_log.DrivingLog`.
 
 Spec: the Argoverse 2 motion-forecasting dataset
 (https://argoverse.github.io/user-guide/datasets/motion_forecasting.html; the ``av2`` package's
@@ -44,9 +44,9 @@ from typing import Any
 
 import numpy as np
 
+from ..driving_log import DrivingLog
 from ..errors import ConfigError, EmdpError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits, check_limits
-from ..log_replay import DrivingLog
 from ._dataset import (
     COORDINATE_LIMIT,
     SPEED_LIMIT,

@@ -41,10 +41,10 @@ from typing import Any
 
 import numpy as np
 
+from ..driving_log import DrivingLog
 from ..ego_kernel import BicycleParams, EgoKernel, KinematicBicycle
 from ..errors import ConfigError, LogFormatError
 from ..geometry import boxes_overlap, wrap_angle
-from ..log_replay import DrivingLog
 
 __all__ = ["KINEMATIC_TYPES", "CleaningConfig", "clean_log", "replay_errors"]
 

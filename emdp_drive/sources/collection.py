@@ -4,7 +4,7 @@ reader fits each, and split by file.
 Every entry point that takes logs (``DrivingTask``, the vector envs, the training recipe, BC,
 ``evaluate``, the ``emdp-drive`` commands) goes through :func:`load_logs`, so each accepts:
 
-* a :class:`~emdp_drive.log_replay.DrivingLog`;
+* a :class:`~emdp_drive.driving_log.DrivingLog`;
 * a path to one file of any readable format (:mod:`emdp_drive.sources.detect`);
 * a folder: every scenario file under it (:func:`~emdp_drive.sources.detect.scenario_files`,
   subfolders included, companion files such as maps left out; files of no log format, such
@@ -30,10 +30,12 @@ from typing import Any
 
 import numpy as np
 
+from ..dataset import LogDataset
+from ..driving_log import DrivingLog
 from ..errors import ConfigError, LogFormatError
 from ..limits import DEFAULT_LIMITS, Limits, check_limits
-from ..log_replay import DrivingLog
 from ._stream import exists, is_folder
+from .detect import load_log, read_logs
 
 __all__ = ["LogsSpec", "is_many", "load_logs", "log_files", "split_files"]
 
@@ -94,10 +96,6 @@ def load_logs(spec: LogsSpec, *, limits: Limits | None = None, **options: Any) -
 
     ``limits`` (:class:`~emdp_drive.limits.Limits`) goes to every reader; None: the defaults for
     files, and a :class:`~emdp_drive.dataset.LogDataset`'s own limits for its logs."""
-    from ..dataset import LogDataset
-    from ..log_replay import load_log
-    from .detect import read_logs
-
     if limits is not None:
         check_limits(limits, "load_logs")
     file_limits = DEFAULT_LIMITS if limits is None else limits

@@ -1,5 +1,5 @@
 """CommonRoad scenarios (XML, versions 2018b and 2020a) as
-:class:`~emdp_drive.log_replay.DrivingLog`, streamed without ``commonroad-io``.
+:class:`~emdp_drive.driving_log.DrivingLog`, streamed without ``commonroad-io``.
 
 Spec: "CommonRoad: XML Format Documentation" (commonroad.in.tum.de, the 2020a document and the
 XSD ``XML_commonRoad_XSD_2020a.xsd``). CommonRoad redistributes NGSIM (US-101, I-80,
@@ -56,9 +56,9 @@ from typing import Any
 
 import numpy as np
 
+from ..driving_log import DrivingLog
 from ..errors import ConfigError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
-from ..log_replay import DrivingLog
 from ._dataset import COORDINATE_LIMIT, agent_kind, lanes_to_road, resample_polyline
 from ._stream import as_buffer, scatter, stream_xml
 

@@ -4,7 +4,7 @@ and the reader that goes with it.
 ==============  ======================================================================
 format          recognised by (the reader in parentheses)
 ==============  ======================================================================
-``npz``         zip magic ``PK`` (``load_log``)
+``npz``         zip magic ``PK`` (``DrivingLog.load``)
 ``parquet``     magic ``PAR1`` and the tabular columns (``tabular.read_table``)
 ``argoverse2``  magic ``PAR1`` and ``track_id, timestep, position_x`` (``read_argoverse``)
 ``waymo-json``  a JSON object with ``objects`` or ``roads`` (``read_waymo_json``)
@@ -31,10 +31,11 @@ Formats of your own: :func:`~emdp_drive.registry.register_format` (also importab
 or an entry point of group ``emdp_drive.formats`` (:mod:`emdp_drive.registry`); they are tried
 before the built-in ones.
 
-API: :func:`detect_format` (the name), :func:`read_any` (exactly one log: what
-:func:`~emdp_drive.log_replay.load_log` and ``EgoReplayEnv(path)`` use), :func:`read_logs`
-(every scenario of a file or a folder, as a list) and :func:`scenario_files` (the files of a
-folder that start a scenario).
+API: :func:`load_log` (a log file of any format: a ``.npz`` or what :func:`read_any` reads),
+:func:`as_log` (a log, or the file that holds it), :func:`detect_format` (the name),
+:func:`read_any` (exactly one log: what ``EgoReplayEnv(path)`` uses), :func:`read_logs` (every
+scenario of a file or a folder, as a list) and :func:`scenario_files` (the files of a folder that
+start a scenario).
 """
 
 from __future__ import annotations
@@ -50,9 +51,9 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 from .. import registry
 from .._progress import progress_iter
+from ..driving_log import DrivingLog, check_log_path, is_npz
 from ..errors import ConfigError, LogFormatError
 from ..limits import DEFAULT_LIMITS, Limits, check_limits
-from ..log_replay import DrivingLog
 from ..registry import LogFormat, register_format
 from ._stream import check_input_file, exists, is_folder, open_maybe_gzip
 
@@ -63,8 +64,10 @@ __all__ = [
     "CLEANED_FORMATS",
     "FORMATS",
     "Converted",
+    "as_log",
     "convert_folder",
     "detect_format",
+    "load_log",
     "read_any",
     "read_logs",
     "register_format",
@@ -272,8 +275,6 @@ def _reader(kind: str) -> Callable[..., Any]:
 def _builtin_reader(kind: str) -> Callable[..., Any]:
     """The reader of a built-in format (imported lazily: each pulls its own dependencies)."""
     if kind == "npz":
-        from ..log_replay import DrivingLog
-
         return DrivingLog.load
     if kind in ("csv", "parquet"):
         from .tabular import read_table
@@ -427,6 +428,35 @@ def read_any(
             f"{path}: holds {len(logs)} scenarios; pick one (e.g. case_id=) or use read_logs"
         )
     return logs[0]
+
+
+def load_log(path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -> DrivingLog:
+    """Read a ``.npz`` written by :meth:`~emdp_drive.driving_log.DrivingLog.save`, or any file a
+    reader of :mod:`emdp_drive.sources` understands (format detected by content, see
+    :func:`read_any`).
+
+    Every member's header is checked against ``limits`` before its data is read, and any damage
+    (bad CRC, truncated or foreign file, wrong shapes, dtypes or values) raises
+    :class:`LogFormatError` naming the file and the field.
+    """
+    if not isinstance(path, (str, os.PathLike)):
+        raise ConfigError(f"load_log: expected a path, got {type(path).__name__}")
+    check_limits(limits, "load_log")
+    path = Path(path)
+    check_log_path(path)
+    if is_npz(path):
+        return DrivingLog.load(path, limits=limits)
+    return read_any(path, limits=limits)
+
+
+def as_log(item: DrivingLog | str | os.PathLike[str]) -> DrivingLog:
+    """``item`` itself, or the log in the file it names (:func:`load_log`): what every function
+    that takes a log also takes."""
+    if isinstance(item, DrivingLog):
+        return item
+    if isinstance(item, (str, os.PathLike)):
+        return load_log(item)
+    raise ConfigError(f"expected a DrivingLog or a path, got {type(item).__name__}")
 
 
 def scenario_files(

@@ -1,4 +1,4 @@
-"""highway-env runs as :class:`~emdp_drive.log_replay.DrivingLog`: every vehicle at the
+"""highway-env runs as :class:`~emdp_drive.driving_log.DrivingLog`: every vehicle at the
 *simulation* frequency, with the road's lanes.
 
 highway-env steps its road ``simulation_frequency / policy_frequency`` times per ``env.step``
@@ -37,9 +37,9 @@ from typing import Any
 import numpy as np
 
 from .._progress import optional_bar
+from ..driving_log import DrivingLog
 from ..errors import ConfigError
 from ..limits import DEFAULT_LIMITS
-from ..log_replay import DrivingLog
 from ..road import RoadGeometry
 
 __all__ = ["lanes_to_road", "record_highway_env"]

@@ -1,5 +1,5 @@
 """INTERACTION dataset tracks (``vehicle_tracks_*.csv`` + ``pedestrian_tracks_*.csv``, and the
-prediction splits with ``case_id``) as :class:`~emdp_drive.log_replay.DrivingLog`.
+prediction splits with ``case_id``) as :class:`~emdp_drive.driving_log.DrivingLog`.
 
 Spec: https://interaction-dataset.com/details-and-format (drone recordings at 10 Hz, local
 map coordinates in metres). Columns (any order, names case-insensitive, others ignored):
@@ -46,9 +46,9 @@ from typing import Any
 
 import numpy as np
 
+from ..driving_log import DrivingLog
 from ..errors import ConfigError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
-from ..log_replay import DrivingLog
 from ._dataset import (
     COORDINATE_LIMIT,
     SIZE_LIMIT,

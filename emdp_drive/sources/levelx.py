@@ -1,5 +1,5 @@
 """highD and the other levelX drone datasets (inD, rounD, exiD, uniD) as
-:class:`~emdp_drive.log_replay.DrivingLog`.
+:class:`~emdp_drive.driving_log.DrivingLog`.
 
 Spec: the format documents shipped with each dataset (levelxdata.com; highD: "The highD
 Dataset: Format", Krajewski et al. 2018). A recording ``XX`` is three CSVs:
@@ -55,9 +55,9 @@ from typing import Any
 
 import numpy as np
 
+from ..driving_log import DrivingLog
 from ..errors import ConfigError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
-from ..log_replay import DrivingLog
 from ._dataset import (
     COORDINATE_LIMIT,
     SIZE_LIMIT,

@@ -1,5 +1,5 @@
 """NGSIM vehicle trajectories (US-101, I-80, Lankershim, Peachtree) as
-:class:`~emdp_drive.log_replay.DrivingLog`.
+:class:`~emdp_drive.driving_log.DrivingLog`.
 
 Spec: "Next Generation Simulation (NGSIM) Vehicle Trajectories and Supporting Data", U.S.
 DOT (data.transportation.gov, dataset 8ect-6jqj), its column descriptions. 10 Hz, US units.
@@ -43,9 +43,9 @@ from typing import Any
 
 import numpy as np
 
+from ..driving_log import DrivingLog
 from ..errors import ConfigError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
-from ..log_replay import DrivingLog
 from ._dataset import COORDINATE_LIMIT, check_rows, frame_grid, read_csv_columns, track_columns
 from ._stream import scatter
 

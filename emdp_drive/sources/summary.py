@@ -1,4 +1,4 @@
-"""Facts about a :class:`~emdp_drive.log_replay.DrivingLog` for people: what ``emdp-drive info``
+"""Facts about a :class:`~emdp_drive.driving_log.DrivingLog` for people: what ``emdp-drive info``
 prints (vehicles, duration, step, lane changes, ego candidates)."""
 
 from __future__ import annotations
@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from ..log_replay import DrivingLog, _as_log
+from ..driving_log import DrivingLog
+from .detect import as_log
 
 __all__ = ["LogSummary", "ego_candidates", "format_summary", "longest_presence", "summarize"]
 
@@ -61,8 +62,8 @@ class LogSummary:
 
 def longest_presence(log: DrivingLog | str | os.PathLike[str]) -> np.ndarray:
     """``[N]`` int64 length (steps) of each vehicle's longest run of consecutive valid steps of
-    ``log`` (a :class:`DrivingLog` or a path :func:`~emdp_drive.log_replay.load_log` reads)."""
-    log = _as_log(log)
+    ``log`` (a :class:`DrivingLog` or a path :func:`~emdp_drive.sources.detect.load_log` reads)."""
+    log = as_log(log)
     padded = np.zeros((log.num_steps + 2, log.num_vehicles), np.int8)
     padded[1:-1] = log.valid
     edges = np.diff(padded, axis=0)  # +1 where a run starts, -1 one past where it ends
@@ -86,7 +87,7 @@ def ego_candidates(
     """Vehicles that make good egos: present for a run of at least ``min(min_duration [s],
     half the log)``, ranked by lane changes (when recorded), then by presence; the log's own
     ego comes first when it qualifies. At most ``limit`` ids. ``log`` may be a path."""
-    log = _as_log(log)
+    log = as_log(log)
     longest = longest_presence(log)
     needed = max(2, int(np.ceil(min(min_duration, 0.5 * log.duration) / log.dt)))
     changes = _lane_changes(log) or {}
@@ -107,8 +108,8 @@ def _type_counts(log: DrivingLog) -> dict[str, int]:
 
 def summarize(log: DrivingLog | str | os.PathLike[str], *, limit: int = 5) -> LogSummary:
     """The :class:`LogSummary` of ``log`` (a :class:`DrivingLog` or a path
-    :func:`~emdp_drive.log_replay.load_log` reads)."""
-    log = _as_log(log)
+    :func:`~emdp_drive.sources.detect.load_log` reads)."""
+    log = as_log(log)
     changes = _lane_changes(log)
     return LogSummary(
         source=str(log.metadata.get("source", "unknown")),

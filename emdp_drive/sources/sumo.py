@@ -1,4 +1,4 @@
-"""SUMO traffic as :class:`~emdp_drive.log_replay.DrivingLog`: the public face of the SUMO source.
+"""SUMO traffic as :class:`~emdp_drive.driving_log.DrivingLog`: the public face of the SUMO source.
 
 The work is split by responsibility; this module re-exports the public names of
 

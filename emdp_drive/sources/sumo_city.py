@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from .._atomic import atomic_write_bytes
+from ..driving_log import DrivingLog
 from ..errors import ConfigError
-from ..log_replay import DrivingLog
 from .sumo_run import SumoScenario, find_sumo_binary, record_sumo
 
 __all__ = ["make_city_scenario", "record_city"]

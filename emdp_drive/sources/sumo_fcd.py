@@ -1,4 +1,4 @@
-"""SUMO floating-car data (``--fcd-output``) as :class:`~emdp_drive.log_replay.DrivingLog`: the
+"""SUMO floating-car data (``--fcd-output``) as :class:`~emdp_drive.driving_log.DrivingLog`: the
 streaming FCD parser and the box sizes of SUMO's vehicle types.
 
 Conversion at the boundary (SUMO -> project contract):
@@ -27,9 +27,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._progress import optional_bar
+from ..driving_log import DrivingLog
 from ..errors import ConfigError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
-from ..log_replay import DrivingLog
 from ._stream import as_buffer, parse_float, scatter, stream_xml
 from .sumo_net import read_sumo_net
 

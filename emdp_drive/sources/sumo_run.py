@@ -28,9 +28,9 @@ import numpy as np
 from .._atomic import atomic_path
 from .._process import sigterm_raises, start_child, stop_child
 from .._progress import optional_bar
+from ..driving_log import DrivingLog
 from ..errors import ConfigError
 from ..limits import DEFAULT_LIMITS
-from ..log_replay import DrivingLog
 from ._stream import stream_xml
 from .sumo_fcd import read_fcd
 

@@ -18,7 +18,7 @@ Optional column:
 
 ==============  ==========================================================================
 ``agent_type``  ``vehicle``, ``pedestrian``, ``cyclist`` or ``other``
-                (:data:`~emdp_drive.log_replay.AGENT_TYPES`) -> ``log.agent_type``; one
+                (:data:`~emdp_drive.driving_log.AGENT_TYPES`) -> ``log.agent_type``; one
                 value per id. Without the column every road user is a vehicle;
                 :func:`write_table` writes it (last) when the log has another type.
 ==============  ==========================================================================
@@ -54,9 +54,9 @@ from typing import Any
 import numpy as np
 
 from .._atomic import atomic_write
+from ..driving_log import AGENT_TYPES, DrivingLog
 from ..errors import ConfigError, EmdpError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits, check_limits
-from ..log_replay import AGENT_TYPES, DrivingLog
 from ._stream import (
     as_buffer,
     factorize,

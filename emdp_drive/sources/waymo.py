@@ -1,5 +1,5 @@
 """Waymo Open Motion scenarios in the JSON layout of Nocturne and GPUDrive, as
-:class:`~emdp_drive.log_replay.DrivingLog`.
+:class:`~emdp_drive.driving_log.DrivingLog`.
 
 Spec: the Waymo Open Motion Dataset ``Scenario`` proto (``scenario.proto`` in
 github.com/waymo-research/waymo-open-dataset, with its ``ObjectState`` / ``Track`` /
@@ -51,9 +51,9 @@ from typing import Any
 
 import numpy as np
 
+from ..driving_log import AGENT_TYPES, DrivingLog
 from ..errors import ConfigError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
-from ..log_replay import AGENT_TYPES, DrivingLog
 from ._dataset import (
     COORDINATE_LIMIT,
     DEFAULT_LANE_WIDTH,
@@ -93,7 +93,7 @@ def read_waymo_json(
             (``metadata.sdc_track_index``).
         dt: step [s] (WOMD: 0.1).
         lane_width: width given to every lane [m] (WOMD has none).
-        agent_types: keep only these of :data:`~emdp_drive.log_replay.AGENT_TYPES` (default
+        agent_types: keep only these of :data:`~emdp_drive.driving_log.AGENT_TYPES` (default
             all; the ego is always kept).
         with_road: read the ``lane`` features into ``log.road``.
         heading_unit: ``"rad"``, ``"deg"`` or ``"auto"``: degrees for Nocturne's layout

@@ -45,9 +45,9 @@ from typing import Any
 
 import numpy as np
 
+from ..driving_log import DrivingLog
 from ..errors import ConfigError, LogFormatError
 from ..limits import DEFAULT_LIMITS, Limits, check_limits
-from ..log_replay import DrivingLog
 from ._dataset import DEFAULT_LANE_WIDTH
 from ._stream import check_input_file, file_size
 from .waymo import WAYMO_DT, scenario_to_log
