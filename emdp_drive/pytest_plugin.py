@@ -14,7 +14,7 @@ The suite is found, first match wins, from:
 A suite path may also be the name of a packaged suite (``--emdp-suite basic``).
 
 Each scenario becomes one test id (the scenario's name). ``scenario`` is an
-:class:`emdp_drive.evaluation.suite.Scenario`; ``scenario.run(policy, **options)`` returns its
+:class:`emdp_drive.evaluation.runner.Scenario`; ``scenario.run(policy, **options)`` returns its
 :class:`~emdp_drive.evaluation.report.ScenarioResult`, whose ``repr`` lists the failed checks so the
 assertion message says what broke.
 
@@ -50,7 +50,6 @@ from typing import Any
 import pytest
 
 from .errors import ConfigError
-from .evaluation.suite import load_suite
 
 _MARKER = "emdp_suite"
 _POLICY = "emdp_policy"
@@ -194,6 +193,8 @@ def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
             f"--emdp-suite PATH, set 'emdp_suite = PATH' in the ini file, or mark the test with "
             f"@pytest.mark.{_MARKER}(PATH)"
         )
+    from .evaluation.runner import load_suite  # here: a pytest run without a suite loads no env
+
     try:
         suite = load_suite(path)
     except ConfigError as exc:

@@ -59,8 +59,7 @@ from ..errors import ConfigError, EmdpError
 from ..evaluation.metrics import Check
 from ..evaluation.policies import REFERENCE_POLICIES
 from ..evaluation.report import Report, ScenarioResult
-from ..evaluation.runner import evaluate
-from ..evaluation.suite import suite_path
+from ..evaluation.runner import evaluate, suite_path
 
 __all__ = [
     "add_eval_parser",

@@ -24,7 +24,7 @@ __all__ = ["add_gap_parser", "run_gap"]
 
 
 def _scenarios(args: argparse.Namespace) -> list[Any]:
-    from ..evaluation.suite import Scenario, _as_scenarios
+    from ..evaluation.runner import Scenario, _as_scenarios
     from ..sources.sumo import record_sumo
 
     if args.scenario is not None:

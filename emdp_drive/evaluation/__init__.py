@@ -1,8 +1,9 @@
 """Scenario regression testing and eMDP fidelity.
 
-- :mod:`.suite`: scenarios and TOML suites; :mod:`.policies`: what can be evaluated (callables,
-  SB3 models, planners, reference policies); :mod:`.runner`: :func:`evaluate`, batched closed-loop
-  rollouts in the eMDP; :mod:`.report`: per-scenario results and the CI gate;
+- :mod:`.runner`: scenarios and TOML suites, and :func:`evaluate`, batched closed-loop rollouts
+  in the eMDP (:mod:`.suite` names the scenarios and suites too); :mod:`.policies`: what can be
+  evaluated (callables, SB3 models, planners, reference policies); :mod:`.report`: per-scenario
+  results and the CI gate;
 - :mod:`.metrics`: ADE/FDE, collisions, TTC, off-road, comfort; :mod:`.diagnostics`: how well
   the eMDP models the logs (one-step divergence, Lemma 5.2's value-error bound).
 
@@ -30,11 +31,10 @@ if TYPE_CHECKING:
         planner,
     )
     from .report import Report, ScenarioResult
-    from .runner import evaluate
-    from .suite import Scenario, Suite, load_suite, packaged_suites, suite_path
+    from .runner import Scenario, Suite, evaluate, load_suite, packaged_suites, suite_path
 
 _WHERE = {
-    **dict.fromkeys(("Scenario", "Suite", "load_suite", "packaged_suites", "suite_path"), "suite"),
+    **dict.fromkeys(("Scenario", "Suite", "load_suite", "packaged_suites", "suite_path"), "runner"),
     "REFERENCE_POLICIES": "policies",
     "Actor": "policies",
     "ConstantVelocity": "policies",

@@ -62,8 +62,7 @@ from ..sources.sumo_run import SumoScenario, file_digest, resolve_scenario, sumo
 from .metrics import Check, Metrics, Rollout, Thresholds, compute_metrics
 from .policies import EvalContext, as_actor
 from .report import Report, ScenarioResult
-from .runner import _resolve_layout
-from .suite import Scenario, Suite, _as_scenarios
+from .runner import Scenario, Suite, _as_scenarios, _resolve_layout
 
 __all__ = ["LIVE_POLICIES", "LiveRun", "evaluate_live", "live_run_of"]
 

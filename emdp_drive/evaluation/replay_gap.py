@@ -37,8 +37,7 @@ from .diagnostics import one_step_divergence, value_error_bound
 from .live_sumo import evaluate_live
 from .metrics import Rollout
 from .report import Report
-from .runner import evaluate
-from .suite import Scenario
+from .runner import Scenario, evaluate
 
 __all__ = [
     "GAP_METRICS",
