@@ -1,31 +1,33 @@
 """The compiled backend of :class:`~emdp_drive.envs.task.DrivingTask`: the numba step, reset
-and observe (:mod:`._fused`) over the task's state, and the NumPy evaluation of the terms the
-compiled step does not compute itself (``COMPILED_TERMS``), on the same transition.
+and observe (:mod:`._fused`) over a :class:`~emdp_drive.core.StitchedSim`'s state, and the NumPy
+evaluation of the terms the compiled step does not compute itself (``COMPILED_TERMS``), on the
+same transition.
 
 :class:`FusedBackend` owns what only the compiled path needs: the term vector (``_fused.Term``
 slots), the kernel parameters, the packed replay and its spatial index, the output buffers,
 and the :class:`~._fused.Scene` record the compiled functions read. The task holds one as
-``task.compiled`` when ``backend == "numba"``.
+``task.compiled`` when ``backend == "numba"``, built from its simulator and settings: the
+backend knows nothing of the task.
 """
 
 from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from ..core import TERMINATION_PENALTY
+from ..core import TERMINATION_PENALTY, StitchedSim
 from ..errors import ConfigError
 from ..log_replay import packed_replay
+from ..observation import ObservationConfig
+from ..road import LaneSegments
 from . import _fused
 from . import reactive as _reactive
 from .compiled_terms import COMPILED_TERMS
-
-if TYPE_CHECKING:
-    from .task import DrivingTask
 
 __all__ = ["FusedBackend"]
 
@@ -61,17 +63,32 @@ class FusedBackend:
     """The compiled step of one :class:`~emdp_drive.envs.task.DrivingTask` (see the module)."""
 
     def __init__(
-        self, task: DrivingTask, obs: np.ndarray, collided: np.ndarray, ego_size: np.ndarray
+        self,
+        sim: StitchedSim,
+        *,
+        roles: Mapping[str, Any],
+        observation: ObservationConfig,
+        lanes: LaneSegments | None,
+        threads: int,
+        obs: np.ndarray,
+        collided: np.ndarray,
+        ego_size: np.ndarray,
     ) -> None:
-        """Set up the compiled step of ``task``, writing observations into ``obs`` [B, F]
-        float32 and the collision flags into ``collided`` [B] bool (the task's buffers, in
-        place); ``ego_size`` [E, 2] is every episode's ego (length, width) [m]."""
+        """Set up the compiled step of ``sim`` (a :class:`~emdp_drive.core.StitchedSim`, or a
+        :class:`~emdp_drive.envs.reactive.ReactiveSim` for reactive replay) with the built-in
+        terms ``roles`` (``DrivingTask``'s plan: term by role, and the extras), the resolved
+        ``observation`` layout, the ``lanes`` it reads (None: no lane features) and ``threads``
+        (1: serial). Observations are written into ``obs`` [B, F] float32 and the collision
+        flags into ``collided`` [B] bool (the task's buffers, in place); ``ego_size`` [E, 2] is
+        every episode's ego (length, width) [m]."""
         _announce_compilation()
-        self.task = task
-        roles = task._fused_terms()
-        assert roles is not None
+        self.sim = sim
+        self.threads = int(threads)
+        self.reactive_state: _reactive.ReactiveState | None = (
+            sim.reactive if isinstance(sim, _reactive.ReactiveSim) else None
+        )
         self._roles = roles
-        params = task.kernel.compiled_params()
+        params = sim.kernel.compiled_params()
         assert params is not None and len(params) == len(_fused.Param)
         self._params = np.ascontiguousarray(params, np.float64)
         T = _fused.Term
@@ -80,28 +97,28 @@ class FusedBackend:
             entry.pack(roles.get(entry.role), terms)
         # the termination penalty is StitchedSim.termination_penalty, in NumPy after the step
         # (one rule for every path; it runs only for the slots that terminated)
-        cfg = task.observation_config
+        cfg = observation
         layout = cfg.layout()
         terms[T.K] = cfg.num_neighbors
         terms[T.MAX_RANGE] = cfg.max_range
         terms[T.POS_SCALE] = cfg.position_scale
         terms[T.SPEED_SCALE] = cfg.speed_scale
         terms[T.SIZE_SCALE] = cfg.size_scale
-        terms[T.LANE_ON] = float(task.lanes is not None)
+        terms[T.LANE_ON] = float(lanes is not None)
         terms[T.LANE_BASE] = layout["lane"].start if "lane" in layout else -1
         terms[T.LEADER_ON] = float(bool(cfg.leader_features))
         terms[T.LEADER_BASE] = layout["leaders"].start if "leaders" in layout else -1
         terms[T.LANE_WIDTH] = cfg.lane_width
         self.terms = terms
-        if task.lanes is None:  # the kernels take the arrays either way
+        if lanes is None:  # the kernels take the arrays either way
             lane_arrays = (np.zeros((1, 1, 8)), np.ones(1, np.int64))
         else:
-            lane_arrays = (task.lanes.packed, task.lanes.count)
+            lane_arrays = (lanes.packed, lanes.count)
         # each road's lane segments in grid cells, so the lane group's nearest segment is sought
         # among the ego's neighbouring cells, not all of a city's thousands (_fused.LaneIndex)
         self.lane_index = _fused.build_lane_index(*lane_arrays)
-        batch = task.num_slots
-        demos = task.demos
+        batch = sim.num_slots
+        demos = sim.demos
         self.replay = packed_replay(demos)  # the packed [S, T, N, 8] block
         if self.replay is None or self.replay.shape[-1] != 8:
             raise ConfigError("DrivingTask: demonstrations are not in the packed driving layout")
@@ -112,16 +129,16 @@ class FusedBackend:
         self._total = np.zeros(batch)
         self._flags = np.zeros((batch, 4), bool)
         k = max(cfg.num_neighbors, 1)
-        rows = batch if task.threads > 1 else 1  # a row per slot only when slots run at once
+        rows = batch if self.threads > 1 else 1  # a row per slot only when slots run at once
         self._all_active = np.ones(batch, bool)
-        if task.reactive_state is None:
+        if self.reactive_state is None:
             self._fused_kernel = (
-                _fused.fused_step_parallel if task.threads > 1 else _fused.fused_step
+                _fused.fused_step_parallel if self.threads > 1 else _fused.fused_step
             )
         else:  # the builds with the reactive branches (_fused._REACTIVE)
             self._fused_kernel = (
                 _fused.fused_step_reactive_parallel
-                if task.threads > 1
+                if self.threads > 1
                 else _fused.fused_step_reactive
             )
         # (term name, output buffer, column) of every term the step reports
@@ -146,8 +163,7 @@ class FusedBackend:
             else _fused.empty_index()
         )
         terms[T.INDEX_ON] = float(indexed)
-        self.spatial_index = index if indexed else None
-        task.spatial_index = self.spatial_index
+        self.spatial_index: _fused.SpatialIndex | None = index if indexed else None
         reactive = self._reactive_arrays(rows, replay_valid)
         # what the compiled step, observe and reset read and write besides the slots' state
         self.scene = _fused.Scene(
@@ -170,7 +186,7 @@ class FusedBackend:
             leader_hint=np.full((batch, 3), -1, np.int64),
             lanes=lane_arrays[0],
             lane_count=lane_arrays[1],
-            episode_road=np.ascontiguousarray(task.demos.episode_info["log_index"], np.int64),
+            episode_road=np.ascontiguousarray(demos.episode_info["log_index"], np.int64),
             index_grid=index.grid,
             index_shape=index.shape,
             index_bounds=index.bounds,
@@ -182,11 +198,11 @@ class FusedBackend:
         )
 
     def _reactive_arrays(self, rows: int, replay_valid: np.ndarray) -> dict[str, np.ndarray]:
-        """The scene's reactive-replay fields: the task's :class:`~.reactive.ReactiveState`
+        """The scene's reactive-replay fields: the simulator's :class:`~.reactive.ReactiveState`
         (shared with the NumPy side, which overlays ``sim.unresponsive`` from it) and a scan
         row per work row; [1]-sized stubs (``RParam.ON`` = 0) without reactive replay."""
-        task = self.task
-        state = task.reactive_state
+        sim = self.sim
+        state = self.reactive_state
         plain = self.terms.copy()
         plain[_fused.Term.INDEX_ON] = 0.0  # an overlay row is scanned whole
         if state is None:
@@ -194,7 +210,8 @@ class FusedBackend:
             state = _reactive.ReactiveState.empty(1, 1)
             rows, num = 1, 1
         else:
-            params = task.sim.reactive_params
+            assert isinstance(sim, _reactive.ReactiveSim)
+            params = sim.reactive_params
             num = self.replay.shape[2]
         return {
             "reactive_params": params,
@@ -213,13 +230,12 @@ class FusedBackend:
     def step(
         self, physical: np.ndarray, active: np.ndarray | None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-        task = self.task
-        sim = task.sim
-        demos = task.demos
+        sim = self.sim
+        demos = sim.demos
         extras = self._extra_rewards or self._extra_terminations
         previous = sim.responsive.copy() if extras else sim.responsive
-        if task.threads > 1:
-            _fused.set_threads(task.threads)  # numba's count is per calling thread
+        if self.threads > 1:
+            _fused.set_threads(self.threads)  # numba's count is per calling thread
         pending = self._fused_kernel(
             physical,
             self._all_active if active is None else active,
@@ -263,8 +279,7 @@ class FusedBackend:
         """The compiled step's result with the extra (non-built-in) terms evaluated in NumPy on
         the same transition, combined as ``StitchedSim.step`` combines them: rewards summed,
         terminations or-ed, then the termination penalty on the whole reward."""
-        task = self.task
-        sim = task.sim
+        sim = self.sim
         transition = sim.transition_after(previous, physical)
         reward = self._rewards[:, 0] + self._rewards[:, 1]  # log and proximity (0 when off)
         terminated = self._flags[:, 3].copy()
@@ -291,10 +306,9 @@ class FusedBackend:
         """``StitchedSim.reset`` with one compiled pass (begin, collide and, with ``observe``,
         observe) after the starts are drawn (``StitchedSim.pick_starts``); the same state as
         the NumPy path."""
-        task = self.task
-        sim, demos = task.sim, task.demos
-        if task.reactive_state is not None:  # a reset slot's vehicles are pure replay again
-            task.reactive_state.clear(sim.reset_mask(mask))
+        sim, demos = self.sim, self.sim.demos
+        if self.reactive_state is not None:  # a reset slot's vehicles are pure replay again
+            self.reactive_state.clear(sim.reset_mask(mask))
         slots, episode, start = sim.pick_starts(mask, **pin)  # drawn (compiled) or pinned
         if slots.size == 0:
             return slots
@@ -319,6 +333,5 @@ class FusedBackend:
         return slots
 
     def observe(self, slots: np.ndarray) -> None:
-        task = self.task
-        sim = task.sim
+        sim = self.sim
         _fused.fused_observe(slots, sim.responsive, sim.episode, sim.step_index, self.scene)

@@ -280,7 +280,19 @@ class DrivingTask:
         """The compiled backend (kernel, replay, terms, observation in one loop) when
         ``backend == "numba"``; None on the NumPy path."""
         if self.backend == "numba":
-            self.compiled = FusedBackend(self, self._obs, self._collided, self._ego_size)
+            roles = self._fused_terms()
+            assert roles is not None
+            self.compiled = FusedBackend(
+                self.sim,
+                roles=roles,
+                observation=self.observation_config,
+                lanes=self.lanes,
+                threads=self.threads,
+                obs=self._obs,
+                collided=self._collided,
+                ego_size=self._ego_size,
+            )
+            self.spatial_index = self.compiled.spatial_index
         if action == "continuous":
             self.single_action_space: gym.Space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         else:
