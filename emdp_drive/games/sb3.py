@@ -1,7 +1,7 @@
 """Batched game eMDPs as a Stable-Baselines3 ``VecEnv``: the one games module that imports SB3.
 
 :class:`GameVecEnv` is an SB3 adapter over one :class:`~emdp_drive.games.task.GameTask`, stepped
-in one call by :func:`~emdp_drive.games.vec_env.autoreset_step`; it shares seeding, attributes
+in one call by :func:`~emdp_drive.games.task.autoreset_step`; it shares seeding, attributes
 and per-env methods with the driving one through :class:`~emdp_drive._sb3_base.BatchedVecEnv`.
 """
 
@@ -16,8 +16,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from .._sb3_base import BatchedVecEnv
 from ..errors import ConfigError
 from .base import GamePort, GameRecording
-from .task import GameTask, check_render_mode
-from .vec_env import autoreset_step
+from .task import GameTask, autoreset_step, check_render_mode
 
 __all__ = ["GameVecEnv"]
 

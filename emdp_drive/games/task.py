@@ -5,8 +5,8 @@ kernel and terms, plus the observation buffers it owns, and the batched observat
 is its B=1 adapter (gymnasium), :class:`~emdp_drive.games.vec_env.GameVectorEnv` (gymnasium,
 same-step auto-reset) and :class:`~emdp_drive.games.sb3.GameVecEnv` (Stable-Baselines3) its
 batched ones. A step is one batched kernel call, one batched replay gather and one batched
-render of all B frames; an adapter then resets finished slots by mask and only their frames are
-redrawn.
+render of all B frames; a batched adapter then resets finished slots by mask
+(:func:`autoreset_step`, which both share) and only their frames are redrawn.
 
 Frame stacks live in a preallocated ring ``[K, B, 80, 80]`` uint8 with a position per slot:
 slot ``b``'s newest frame is ``ring[head[b], b]``. A step draws the new frame in full at the next
@@ -30,12 +30,14 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 
 from .. import core
+from .._vector_base import BatchStep
 from ..errors import ActionError, ConfigError
 from . import _paint, make_game
 from .base import FRAME_SIZE, GamePort, GameRecording
@@ -45,7 +47,9 @@ __all__ = [
     "OBS_MODES",
     "START_CACHE_BYTES",
     "UNDO_ENTRIES",
+    "GameStep",
     "GameTask",
+    "autoreset_step",
     "check_render_mode",
     "expert_overlay",
     "load_recording",
@@ -579,3 +583,35 @@ class GameTask:
         """``[B, 80*scale, 80*scale, 3]`` uint8, each slot with the expert's player 1 in red."""
         sim = self.sim
         return expert_overlay(self.game, sim.responsive, sim.expert, sim.unresponsive, scale)
+
+
+@dataclass(frozen=True, slots=True)
+class GameStep(BatchStep):
+    """One batched step with auto-reset; every array is a fresh copy the caller may keep.
+
+    Attributes:
+        observation: ``[B, ...]``; for finished slots the *first* observation of the next
+            episode (a fresh stack of the expert's start frame).
+        reward: ``[B]`` float64, Eq. 5's distance plus the port's terms.
+        terminated: ``[B]`` bool, a termination term (App. D) fired.
+        truncated: ``[B]`` bool, the demonstration ended (may be set with ``terminated``).
+        final_observation: ``[D, ...]`` last observations of the D finished slots, slot order.
+        done_slots: ``[D]`` int64 indices of the finished slots.
+        terms: term name -> ``[B]`` value of each reward and termination term.
+    """
+
+
+def autoreset_step(task: GameTask, actions: Any) -> GameStep:
+    """Check ``actions`` ([B] ints), step every slot, keep the finished slots' last
+    observations, reset those slots by mask and return the observations after the reset."""
+    result = task.step(task.check_actions(actions))
+    done_slots, final, observation = task.finish_step(result.terminated | result.truncated)
+    return GameStep(
+        observation=observation,
+        reward=result.reward,
+        terminated=result.terminated,
+        truncated=result.truncated,
+        final_observation=final,
+        done_slots=done_slots,
+        terms={**result.reward_terms, **result.termination_terms},
+    )

@@ -1,10 +1,9 @@
-"""Batched game eMDPs as a gymnasium ``VectorEnv``, and the auto-reset step every batched adapter
-shares.
+"""Batched game eMDPs as a gymnasium ``VectorEnv``.
 
-:func:`autoreset_step` steps a :class:`~emdp_drive.games.task.GameTask` and resets its finished
-slots by mask; :class:`GameVectorEnv` (gymnasium, same-step auto-reset) and
-:class:`~emdp_drive.games.sb3.GameVecEnv` (Stable-Baselines3) differ only in how they report
-finished episodes. Importing this module imports neither SB3 nor the driving envs:
+:func:`~emdp_drive.games.task.autoreset_step` steps a :class:`~emdp_drive.games.task.GameTask`
+and resets its finished slots by mask; :class:`GameVectorEnv` (gymnasium, same-step auto-reset)
+and :class:`~emdp_drive.games.sb3.GameVecEnv` (Stable-Baselines3) differ only in how they report
+finished episodes (``GameStep`` and ``autoreset_step`` are importable from here too). Importing this module imports neither SB3 nor the driving envs:
 ``GameVecEnv`` is still importable from here and loads :mod:`emdp_drive.games.sb3` on first use.
 """
 
@@ -12,17 +11,16 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import gymnasium
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from .._vector_base import BatchStep, same_step_infos
+from .._vector_base import same_step_infos
 from ..errors import ConfigError
 from .base import GamePort, GameRecording
-from .task import GameTask, check_render_mode
+from .task import GameStep, GameTask, autoreset_step, check_render_mode
 
 if TYPE_CHECKING:
     from .sb3 import GameVecEnv
@@ -37,38 +35,6 @@ def __getattr__(name: str) -> Any:
 
         return GameVecEnv
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-@dataclass(frozen=True, slots=True)
-class GameStep(BatchStep):
-    """One batched step with auto-reset; every array is a fresh copy the caller may keep.
-
-    Attributes:
-        observation: ``[B, ...]``; for finished slots the *first* observation of the next
-            episode (a fresh stack of the expert's start frame).
-        reward: ``[B]`` float64, Eq. 5's distance plus the port's terms.
-        terminated: ``[B]`` bool, a termination term (App. D) fired.
-        truncated: ``[B]`` bool, the demonstration ended (may be set with ``terminated``).
-        final_observation: ``[D, ...]`` last observations of the D finished slots, slot order.
-        done_slots: ``[D]`` int64 indices of the finished slots.
-        terms: term name -> ``[B]`` value of each reward and termination term.
-    """
-
-
-def autoreset_step(task: GameTask, actions: Any) -> GameStep:
-    """Check ``actions`` ([B] ints), step every slot, keep the finished slots' last
-    observations, reset those slots by mask and return the observations after the reset."""
-    result = task.step(task.check_actions(actions))
-    done_slots, final, observation = task.finish_step(result.terminated | result.truncated)
-    return GameStep(
-        observation=observation,
-        reward=result.reward,
-        terminated=result.terminated,
-        truncated=result.truncated,
-        final_observation=final,
-        done_slots=done_slots,
-        terms={**result.reward_terms, **result.termination_terms},
-    )
 
 
 class GameVectorEnv(VectorEnv):
