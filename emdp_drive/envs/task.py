@@ -21,6 +21,7 @@ from ..core import (
     StitchedSim,
     TerminationTerm,
 )
+from ..driving_log import DrivingLog
 from ..ego_kernel import META_ACTIONS, BicycleParams, EgoKernel, KinematicBicycle, Unicycle
 from ..egos import check_ego_spec
 from ..errors import ActionError, ConfigError
@@ -32,13 +33,7 @@ from ..features import (
     write_features,
 )
 from ..limits import require_memory
-from ..log_replay import (
-    REPLAY_FIELDS,
-    DemonstrationShape,
-    DrivingLog,
-    packed_replay,
-    to_demonstrations,
-)
+from ..log_replay import REPLAY_FIELDS, DemonstrationShape, packed_replay, to_demonstrations
 from ..observation import ObservationConfig, observe
 from ..road import LANE_BLOCK_BYTES, LaneSegments
 from ..shaping import (
@@ -46,6 +41,7 @@ from ..shaping import (
     ego_collides,
     state_log_distance,
 )
+from ..sources.collection import load_logs
 from . import _fused
 from .compiled_terms import compiled_role
 from .fused_backend import FusedBackend
@@ -65,8 +61,6 @@ def _as_logs(log: LogsArg) -> list[DrivingLog]:
     (:func:`emdp_drive.sources.collection.load_logs`)."""
     if isinstance(log, DrivingLog):
         return [log]
-    from ..sources.collection import load_logs  # lazy: the sources import log_replay
-
     try:
         return load_logs(log)
     except ConfigError as exc:
@@ -377,7 +371,19 @@ class DrivingTask:
         """The compiled backend (kernel, replay, terms, observation in one loop) when
         ``backend == "numba"``; None on the NumPy path."""
         if self.backend == "numba":
-            self.compiled = FusedBackend(self, self._obs, self._collided, self._ego_size)
+            roles = self._fused_terms()
+            assert roles is not None
+            self.compiled = FusedBackend(
+                self.sim,
+                roles=roles,
+                observation=self.observation_config,
+                lanes=self.lanes,
+                threads=self.threads,
+                obs=self._obs,
+                collided=self._collided,
+                ego_size=self._ego_size,
+            )
+            self.spatial_index = self.compiled.spatial_index
         if action == "continuous":
             self.single_action_space: gym.Space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         else:

@@ -28,9 +28,9 @@ import numpy as np
 from .._atomic import atomic_path
 from .._process import sigterm_raises, start_child, stop_child
 from .._progress import optional_bar
+from ..driving_log import LOG_BUILD_CELL_BYTES, DrivingLog
 from ..errors import ConfigError
 from ..limits import DEFAULT_LIMITS, available_memory, largest_fitting, require_memory
-from ..log_replay import LOG_BUILD_CELL_BYTES, DrivingLog
 from ._stream import stream_xml
 from .sumo_fcd import DEFAULT_VEHICLE_SIZE, FCD_RECORD_BYTES, SUMO_VCLASS_SIZES, read_fcd
 
