@@ -102,25 +102,33 @@ class RoadGeometry:
 
         A point is on a lane when its distance to the lane's centre line is at most half the
         lane width; the result is ``min over segments (dist - half_width)`` clipped at 0.
-        Exact: the segments near the points' bounding box are tried first, and only points
-        farther than :data:`NEAR_MARGIN` from all of them are measured against every segment.
+        Exact: per tile of :data:`NEAR_MARGIN` the segments near the tile's points are tried
+        first, and only points farther than :data:`NEAR_MARGIN` from all of them are measured
+        against every segment.
         """
         start, end, half = self.segments()
         pts = np.asarray(points, np.float64)
         flat = pts.reshape(-1, 2)
         if flat.shape[0] == 0:
             return np.zeros(pts.shape[:-1])
-        low, high = flat.min(axis=0), flat.max(axis=0)
         seg_low = np.minimum(start, end) - half[:, None]
         seg_high = np.maximum(start, end) + half[:, None]
-        # a segment outside the box grown by the margin is more than the margin (after its
-        # half width) from every point, so a nearer segment's answer is the exact minimum
-        near = np.all(seg_high >= low - NEAR_MARGIN, axis=1) & np.all(
-            seg_low <= high + NEAR_MARGIN, axis=1
-        )
         out = np.full(flat.shape[0], np.inf)
-        if near.any():
-            out = _outside(flat, start[near], end[near], half[near])
+        # the points by tiles of NEAR_MARGIN: a segment outside a tile's box of points grown by
+        # the margin is more than the margin (after its half width) from every point in it, so
+        # a nearer segment's answer is the exact minimum; a long path tries, tile by tile, only
+        # the segments near it instead of all those near its whole bounding box
+        tiles = np.floor(flat / NEAR_MARGIN).astype(np.int64)
+        _, tile_of, counts = np.unique(tiles, axis=0, return_inverse=True, return_counts=True)
+        order = np.argsort(tile_of.reshape(-1), kind="stable")
+        for members in np.split(order, np.cumsum(counts)[:-1]):
+            group = flat[members]
+            low, high = group.min(axis=0), group.max(axis=0)
+            near = np.all(seg_high >= low - NEAR_MARGIN, axis=1) & np.all(
+                seg_low <= high + NEAR_MARGIN, axis=1
+            )
+            if near.any():
+                out[members] = _outside(group, start[near], end[near], half[near])
         far = out > NEAR_MARGIN
         if far.any():
             out[far] = _outside(flat[far], start, end, half)

@@ -365,3 +365,33 @@ def test_thresholds_reject_unknown_names_and_bad_values():
         Thresholds(min_ttc="fast")
     with pytest.raises(ConfigError, match="allow_collision"):
         Thresholds(allow_collision=1)
+
+
+def test_distance_outside_by_tiles_is_the_brute_force_minimum():
+    """``RoadGeometry.distance_outside`` tries, per tile of points, the segments near it first;
+    the answer must be the minimum over every segment, near points and far ones alike."""
+    from emdp_drive.road import NEAR_MARGIN, _outside
+
+    rng = np.random.default_rng(5)
+    lanes, points = 40, 60
+    turn = np.cumsum(rng.normal(0, 0.15, (lanes, points)), axis=1)
+    step = np.stack([np.cos(turn), np.sin(turn)], -1) * 3.0
+    centre = rng.uniform(-300, 300, (lanes, 1, 2)) + np.cumsum(step, axis=1)
+    valid = rng.random((lanes, points)) > 0.05
+    road = RoadGeometry(
+        centerline=centre, point_valid=valid, width=rng.uniform(3, 4, lanes),
+        lane_ids=np.arange(lanes),
+    )  # fmt: skip
+    # a long path along a lane, scattered points and points far from every lane
+    path = centre[3, valid[3]] + rng.normal(0, 3, (int(valid[3].sum()), 2))
+    scattered = rng.uniform(-400, 400, (300, 2))
+    far = np.array([[2000.0, 2000.0], [-1500.0, 900.0]])
+    query = np.concatenate([path, scattered, far])[:, None, :].repeat(2, axis=1)
+    start, end, half = road.segments()
+    brute = np.maximum(_outside(query.reshape(-1, 2), start, end, half), 0).reshape(
+        query.shape[:-1]
+    )
+    got = road.distance_outside(query)
+    assert got.shape == query.shape[:-1]
+    np.testing.assert_array_equal(got, brute)
+    assert (got == 0).sum() > 20 and (got > NEAR_MARGIN).sum() > 2
