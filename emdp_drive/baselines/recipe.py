@@ -197,7 +197,10 @@ class DrivingRecipe:
         file held out once, 239 episodes, 3 seeds) pools to 4.88 / 4.74 / 4.85 m against IDM
         ``"leader"`` 4.73, IDM 5.66, constant velocity 7.37, BC 7.60, and PPO does not lower
         the closed-loop ADE on its own training logs either. About 15-27 s of training on 16
-        logs.
+        logs. Hence ``selection_z=2``: a checkpoint must beat the reference by 2 standard errors
+        on validation; in the 6-fold run (``docs/results/real/``) none did, so PPO keeps its
+        reference, and on the 16 / 4 / 4 splits of ``docs/results/real-cli/`` it lifted PPO from
+        below IDM in 1 of 3 seeds to 2 of 3.
         """
         return cls(
             steps=steps,
