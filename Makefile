@@ -1,5 +1,7 @@
 # Two commands do all the set-up on a fresh machine: `make demo` and `make test`.
-# Both build .venv from pyproject.toml + constraints.txt on first use.
+# Both build .venv from pyproject.toml + constraints.txt on first use, and numba's cache of the
+# compiled code (`emdp-drive compile`), so the demo and the test workers load it instead of
+# each compiling it.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -8,10 +10,11 @@ STAMP := $(VENV)/.installed
 .PHONY: demo test lint format bench clean-venv
 
 $(STAMP): pyproject.toml constraints.txt
-	@echo "building $(VENV) (first run only: the pinned packages of constraints.txt, a few minutes; pip lists each package)"
+	@echo "building $(VENV) (first run only: the pinned packages of constraints.txt, a few minutes; pip lists each package; then numba's cache of the compiled code)"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --progress-bar on -c constraints.txt -e '.[all]'
+	$(BIN)/emdp-drive compile
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -62,30 +62,32 @@ def test_progress_bar_total_is_the_steps_ppo_really_trains(log_file, monkeypatch
     assert totals == [128] and model.num_timesteps == 128
 
 
-def test_the_first_compilation_is_announced_once(tmp_path, monkeypatch, capsys):
-    from types import SimpleNamespace
+def test_the_first_compilation_is_announced_once(monkeypatch, capsys):
+    """The notice asks numba's own index (wherever numba keeps its cache: NUMBA_CACHE_DIR,
+    next to the modules or the user's cache folder) about the step the task runs."""
+    from emdp_drive import warmup
+    from emdp_drive.envs import _fused
 
-    from emdp_drive.envs import fused_backend
+    asked = []
+    cached = {"value": False}
 
-    source = tmp_path / "_fused.py"
-    source.write_text("# stand-in")
-    (tmp_path / "__pycache__").mkdir()
-    monkeypatch.setattr(fused_backend, "_fused", SimpleNamespace(__file__=str(source)))
-    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
-    monkeypatch.setattr(fused_backend, "_ANNOUNCED", [])
-    fused_backend._announce_compilation()
-    fused_backend._announce_compilation()
-    assert capsys.readouterr().err.count("compiling the batched step once") == 1
-    (tmp_path / "__pycache__" / "_fused.step-10.py311.nbi").write_text("index")
-    monkeypatch.setattr(fused_backend, "_ANNOUNCED", [])
-    fused_backend._announce_compilation()
+    def is_cached(dispatcher):
+        asked.append(dispatcher)
+        return cached["value"]
+
+    monkeypatch.setattr(warmup, "is_cached", is_cached)
+    monkeypatch.setattr(warmup, "_ANNOUNCED", [])
+    step = (_fused.fused_step_parallel, _fused.fused_reset, _fused.fused_observe)
+    warmup.announce_compilation(*step)
+    warmup.announce_compilation(*step)
+    err = capsys.readouterr().err
+    assert err.count("compiling the batched step once") == 1 and "emdp-drive compile" in err
+    assert asked == [_fused.fused_step_parallel]  # the kernel the task runs
+    cached["value"], asked[:] = True, []
+    monkeypatch.setattr(warmup, "_ANNOUNCED", [])
+    warmup.announce_compilation(_fused.fused_step, _fused.fused_reset, _fused.fused_observe)
     assert capsys.readouterr().err == ""  # an up-to-date cache: nothing to wait for
-    # numba reads NUMBA_CACHE_DIR alone when it is set: the cache next to the source is not used
-    (tmp_path / "elsewhere").mkdir()
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "elsewhere"))
-    monkeypatch.setattr(fused_backend, "_ANNOUNCED", [])
-    fused_backend._announce_compilation()
-    assert "compiling the batched step once" in capsys.readouterr().err
+    assert asked == [_fused.fused_step, _fused.fused_reset, _fused.fused_observe]
 
 
 def test_the_recipe_shows_one_bar_over_every_checkpoint_chunk(log_file, monkeypatch):

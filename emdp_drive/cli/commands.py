@@ -5,6 +5,7 @@
     emdp-drive convert fcd.xml.gz --net net.xml --routes rou.xml --out log.npz
     emdp-drive info log.npz
     emdp-drive gap --policy idm --scenario highway   # eMDP vs live SUMO (docs/replay_gap.md)
+    emdp-drive compile                               # numba's cache, once after install
 
 Adding a subcommand: write ``_add_<name>(subparsers)`` that builds its parser and sets
 ``func=<handler>``, where the handler takes the parsed ``argparse.Namespace`` and returns an exit
@@ -29,6 +30,7 @@ from typing import Any, NoReturn
 from .._process import Terminated, sigterm_raises
 from ..errors import ConfigError, EmdpError
 from ..log_replay import DrivingLog
+from .compile import add_compile_parser
 from .eval import add_eval_parser, add_fidelity_parser
 from .gap import add_gap_parser
 from .train import add_train_parser
@@ -418,6 +420,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_fidelity_parser(subparsers)
     add_gap_parser(subparsers)
     add_train_parser(subparsers)
+    add_compile_parser(subparsers)
     return parser
 
 

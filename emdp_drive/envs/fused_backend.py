@@ -10,9 +10,6 @@ and the :class:`~._fused.Scene` record the compiled functions read. The task hol
 
 from __future__ import annotations
 
-import os
-import sys
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -20,6 +17,7 @@ import numpy as np
 from ..core import TERMINATION_PENALTY
 from ..errors import ConfigError
 from ..log_replay import packed_replay
+from ..warmup import announce_compilation
 from . import _fused
 from . import reactive as _reactive
 from .compiled_terms import COMPILED_TERMS
@@ -28,33 +26,6 @@ if TYPE_CHECKING:
     from .task import DrivingTask
 
 __all__ = ["FusedBackend"]
-
-
-_ANNOUNCED: list[bool] = []
-
-
-def _announce_compilation() -> None:
-    """One line on stderr, once per process, when the compiled step has no up-to-date cache
-    (numba's ``.nbi`` index files next to ``_fused.py`` or under ``NUMBA_CACHE_DIR``): the
-    first build takes minutes on 2 cores, later processes load it in about a second."""
-    if _ANNOUNCED:
-        return
-    _ANNOUNCED.append(True)
-    source = Path(_fused.__file__)
-    # numba caches under NUMBA_CACHE_DIR alone when it is set, else next to the source
-    folders = [source.parent / "__pycache__"]
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        folders = [Path(os.environ["NUMBA_CACHE_DIR"])]
-    built = source.stat().st_mtime
-    for folder in folders:
-        if any(p.stat().st_mtime >= built for p in folder.rglob("_fused.*.nbi")):
-            return
-    print(
-        "emdp_drive: compiling the batched step once (a few minutes on 2 cores; later runs "
-        "load it from numba's cache)",
-        file=sys.stderr,
-        flush=True,
-    )
 
 
 class FusedBackend:
@@ -66,7 +37,17 @@ class FusedBackend:
         """Set up the compiled step of ``task``, writing observations into ``obs`` [B, F]
         float32 and the collision flags into ``collided`` [B] bool (the task's buffers, in
         place); ``ego_size`` [E, 2] is every episode's ego (length, width) [m]."""
-        _announce_compilation()
+        if task.reactive_state is None:
+            self._fused_kernel = (
+                _fused.fused_step_parallel if task.threads > 1 else _fused.fused_step
+            )
+        else:  # the builds with the reactive branches (_fused._REACTIVE)
+            self._fused_kernel = (
+                _fused.fused_step_reactive_parallel
+                if task.threads > 1
+                else _fused.fused_step_reactive
+            )
+        announce_compilation(self._fused_kernel, _fused.fused_reset, _fused.fused_observe)
         self.task = task
         roles = task._fused_terms()
         assert roles is not None
@@ -114,16 +95,6 @@ class FusedBackend:
         k = max(cfg.num_neighbors, 1)
         rows = batch if task.threads > 1 else 1  # a row per slot only when slots run at once
         self._all_active = np.ones(batch, bool)
-        if task.reactive_state is None:
-            self._fused_kernel = (
-                _fused.fused_step_parallel if task.threads > 1 else _fused.fused_step
-            )
-        else:  # the builds with the reactive branches (_fused._REACTIVE)
-            self._fused_kernel = (
-                _fused.fused_step_reactive_parallel
-                if task.threads > 1
-                else _fused.fused_step_reactive
-            )
         # (term name, output buffer, column) of every term the step reports
         columns = {
             "log": (self._rewards, 0),
