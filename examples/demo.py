@@ -2,9 +2,12 @@
 with BC, constant velocity and IDM on a held-out log, and write a report to ``out/demo/``.
 
 Steps (26 s on 2 idle cores once the batched step is compiled, measured December 22 with
-``time python examples/demo.py``; the first run compiles it first, a few minutes, and says so;
-each phase prints the seconds since the start, PPO shows one bar with its ETA, and the report
-ends with the time it took):
+``time python examples/demo.py``; a first run without numba's cache compiles it first, about
+35 s more, as a phase of its own that says so; ``emdp-drive compile``, which ``make`` runs at
+install, does it ahead). One bar, with its ETA, covers the whole run: its total is the planned
+work of every phase (:func:`plan`: logs, evaluation episodes, PPO timesteps really trained,
+policies scored, each weighted by its measured seconds), its description names the phase that
+runs, and the report ends with each phase's time:
 
 1. record three SUMO ``highway`` logs (train, validation, held out); without SUMO, synthetic
    ``lane_change_log`` logs (the output says so);
@@ -26,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +37,7 @@ import numpy as np
 
 from emdp_drive._atomic import atomic_write
 from emdp_drive._media import frame_ms_for, write_gif
+from emdp_drive._progress import Phase, PlannedBar
 from emdp_drive.baselines import evaluation as ev
 from emdp_drive.baselines.reference import reference_policies
 from emdp_drive.log_replay import DrivingLog
@@ -42,14 +47,81 @@ from emdp_drive.render import TopDownView
 DEFAULT_OUT = Path("out/demo")
 GIF_VIEW = TopDownView(width_px=800, height_px=400, min_span_m=80.0, max_length_m=100.0)
 """The frames of ``ppo.gif``: as large as the evaluation report's clips."""
+PPO_RECIPE = {"num_envs": 16, "checkpoints": 5}
+"""The driving recipe's settings here besides ``steps`` (``--ppo-steps``)."""
+REFERENCES = 4
+"""Reference policies on a driving eMDP (expert replay, IDM, constant velocity, random)."""
+HELD_OUT_POLICIES = 6
+"""Policies scored on the held-out log (PPO selected and last, BC and the references)."""
+GAME_ENVS, GAME_N_STEPS = 4, 256
+"""Pong's PPO: envs and rollout steps per env (``make_ppo``'s default)."""
+GAME_POLICIES = 5
+"""Policies scored on Pong (PPO, BC and the game's references: expert replay, constant
+velocity, random)."""
+
+SECONDS = {
+    "logs": 0.6,
+    "references": 0.016,
+    "PPO": 3.0e-4,
+    "BC": 3.7,
+    "held-out": 0.1,
+    "gif": 5.5,
+    "curve": 0.13,
+    "suite": 0.6,
+    "Pong PPO": 8.4e-4,
+    "Pong BC": 2.2,
+    "Pong evaluation": 0.55,
+}
+"""Seconds per unit of each phase (a log, an episode, a PPO timestep, a policy scored), from
+the phases' times at the end of ``report.md``, measured December 22 on the 2 shared cores.
+Only their ratios matter: they weigh each phase's units on the one bar, whose ETA comes from
+the rate it measures."""
 
 
-def _logs(seed: int, duration: float) -> tuple[list[DrivingLog], str]:
+def plan(args: argparse.Namespace, stale: Sequence[str] = ()) -> list[Phase]:
+    """The demo's phases, their units of work (logs, episodes, PPO timesteps really trained,
+    policies scored) and each unit's weight (:data:`SECONDS`), before any of it runs: the
+    total of its one progress bar. ``stale``: the :data:`emdp_drive.warmup.GROUPS` numba's
+    cache lacks (``driving``), whose compilation is then a first phase of its own, weighed by
+    its measured seconds; Pong's few seconds of compiling, if any, are part of its phase."""
+    from emdp_drive import warmup
+    from emdp_drive.baselines.recipe import DrivingRecipe, planned_timesteps
+
+    recipe = DrivingRecipe(steps=args.ppo_steps, **PPO_RECIPE)
+    phases = []
+    if stale:
+        seconds = sum(warmup.GROUPS[name].seconds for name in stale)
+        phases.append(Phase("compiling the batched step (first run only)", 1, seconds))
+    phases += [
+        Phase("recording the SUMO logs", 3, SECONDS["logs"]),
+        Phase("reference policies", REFERENCES * args.episodes, SECONDS["references"]),
+        Phase("PPO (eMDP)", recipe.timesteps_trained, SECONDS["PPO"]),
+        Phase("BC", 1, SECONDS["BC"]),
+        Phase("held-out log", HELD_OUT_POLICIES, SECONDS["held-out"]),
+        Phase("ppo.gif", 1, SECONDS["gif"]),
+        Phase("curve.png", 3, SECONDS["curve"]),
+        Phase("packaged suite", 3, SECONDS["suite"]),
+    ]
+    if args.game_steps > 0:
+        rollout = GAME_ENVS * GAME_N_STEPS
+        pong = planned_timesteps(args.game_steps, args.game_steps, rollout)
+        phases += [
+            Phase("Pong PPO", pong, SECONDS["Pong PPO"]),
+            Phase("Pong BC", 1, SECONDS["Pong BC"]),
+            Phase("Pong evaluation", GAME_POLICIES, SECONDS["Pong evaluation"]),
+        ]
+    return phases
+
+
+def _logs(seed: int, duration: float, bar: PlannedBar) -> tuple[list[DrivingLog], str]:
     """(train, validation, held-out) logs of SUMO seeds seed, seed + 1, seed + 2."""
     try:
         from emdp_drive.baselines.training import driving_logs
 
-        logs, source = driving_logs("highway", [seed, seed + 1, seed + 2], duration=duration)
+        seeds = [seed, seed + 1, seed + 2]
+        logs, source = driving_logs(
+            "highway", seeds, duration=duration, each=lambda _log: bar.update()
+        )
         return logs, source
     except ImportError as exc:  # sources.sumo or SB3 missing
         from emdp_drive.synthetic import lane_change_log
@@ -75,26 +147,31 @@ def _atomic(path: Path, write: Any) -> None:
     atomic_write(path, lambda tmp: write(str(tmp)))
 
 
-def _game_section(args: argparse.Namespace) -> str:
+def _game_section(args: argparse.Namespace, bar: PlannedBar) -> str:
     """Pong on object states: PPO on the eMDP against BC on the same 10 demonstrations (the
     paper's Fig. 2 in miniature); prints and returns a markdown section."""
     from emdp_drive.baselines import training as tr
     from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs
     from emdp_drive.games import record_demonstrations
 
+    bar.start("Pong PPO")
     recording = record_demonstrations("pong", n=10, max_len=300, seed=args.seed)
     env = tr.game_env("pong", recording, seed=args.seed, obs="objects")
-    venv = tr.game_vec_env("pong", recording, 4, seed=args.seed, obs="objects")
-    print(f"\nPong: PPO for {args.game_steps} steps on the eMDP of 10 demonstrations, and BC ...")
-    model = tr.make_ppo(venv, seed=args.seed)
-    model.learn(args.game_steps, callback=tr.ProgressBar("PPO (Pong eMDP)"))
+    venv = tr.game_vec_env("pong", recording, GAME_ENVS, seed=args.seed, obs="objects")
+    bar.write(f"\nPong: PPO for {args.game_steps} steps on the eMDP of 10 demonstrations, and BC")
+    model = tr.make_ppo(venv, seed=args.seed, n_steps=GAME_N_STEPS)
+    model.learn(args.game_steps, callback=tr.ProgressBar(bar=bar))
+    bar.start("Pong BC")
     bc = BehaviourCloning.for_env(env, BCConfig(seed=args.seed))
     bc.fit(*expert_pairs(env))
+    bar.update()
+    bar.start("Pong evaluation")
     pins = ev.evaluation_pins(env)
     policies = {"PPO (eMDP)": model, "BC": bc, **reference_policies(env, args.seed)}
-    returns = {
-        name: ev.summarise(ev.run_episodes(p, env, pins))["return"] for name, p in policies.items()
-    }
+    returns = {}
+    for name, policy in policies.items():
+        returns[name] = ev.summarise(ev.run_episodes(policy, env, pins))["return"]
+        bar.update()
     lines = ["| policy | eMDP return (0 = expert) |", "|---|---:|"]
     lines += [f"| {name} | {value:.0f} |" for name, value in returns.items()]
     verdict = (
@@ -103,7 +180,7 @@ def _game_section(args: argparse.Namespace) -> str:
         f"{len(pins)} demonstrations)."
     )
     table = "\n".join(lines)
-    print(table + "\n" + verdict)
+    bar.write(table + "\n" + verdict)
     return f"\n## Pong\n\n{table}\n\n{verdict}\n"
 
 
@@ -189,23 +266,28 @@ def _why(result: Any) -> str:
 
 
 def suite_section(
-    model: Any, trained_on: set[str], window_s: float, suite: str = "basic"
+    model: Any,
+    trained_on: set[str],
+    window_s: float,
+    suite: str = "basic",
+    each: Any = None,
 ) -> tuple[str, dict[str, Any]]:
     """The report's section on the packaged ``suite``: the model (a saved file, a policy or a
     reference policy's name) beside IDM
     (its base policy) and expert replay, which scenes it was not trained on (``trained_on``:
-    the training logs' ``metadata['scenario']``) and why it fails them. Returns the markdown and
+    the training logs' ``metadata['scenario']``) and why it fails them. ``each()`` is called
+    after each of the three evaluations (a progress bar's step). Returns the markdown and
     the three reports by name."""
     from emdp_drive.evaluation import evaluate, load_suite
     from emdp_drive.layout import load_policy
 
     saved = isinstance(model, (str, Path)) and Path(model).suffix in (".zip", ".pt")
     policy = load_policy(model) if saved else model
-    reports = {
-        "PPO": evaluate(policy, suite),
-        "IDM": evaluate("idm", suite),
-        "expert replay": evaluate("expert", suite),
-    }
+    reports = {}
+    for name, actor in (("PPO", policy), ("IDM", "idm"), ("expert replay", "expert")):
+        reports[name] = evaluate(actor, suite)
+        if each is not None:
+            each()
     scenes = {s.name: s.log.metadata.get("scenario", s.name) for s in load_suite(suite).scenarios}
     ppo, idm, expert = (reports[k] for k in ("PPO", "IDM", "expert replay"))
     lines = [
@@ -247,7 +329,8 @@ def suite_section(
     return text, reports
 
 
-def main(argv: list[str] | None = None) -> int:
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    """The demo's options (``--help`` lists them)."""
     parser = argparse.ArgumentParser(prog="python examples/demo.py", description=__doc__)
     parser.add_argument("--episodes", type=int, default=20, help="episodes per reference policy")
     parser.add_argument("--seed", type=int, default=0)
@@ -258,32 +341,53 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--game-steps", type=int, default=20_000, help="PPO steps on Pong (0 skips the game)"
     )
-    args = parser.parse_args(argv)
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    started = time.perf_counter()
+    print("loading torch and SB3 ...", flush=True)
     import torch
 
     torch.set_num_threads(1)
+    from emdp_drive import warmup
     from emdp_drive.baselines import training as tr
     from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs
     from emdp_drive.baselines.recipe import DrivingRecipe, ValidationScorer, train_driving_ppo
 
-    started = time.perf_counter()
-    print("recording the SUMO logs ...", flush=True)
-    (train_log, val_log, held_log), source = _logs(args.seed, args.duration)
-    print(f"logs: {source}")
-    print(
+    stale = warmup.stale(["driving"])
+    phases = plan(args, stale)
+    bar = PlannedBar(phases, enabled=not args.no_progress)
+    if stale:
+        bar.start(phases[0].name)
+        bar.write(
+            f"compiling {warmup.GROUPS['driving'].what} once (about "
+            f"{warmup.GROUPS['driving'].seconds:.0f} s on 2 cores; later runs load it from "
+            "numba's cache; `emdp-drive compile` does it ahead, make runs it at install)"
+        )
+        warmup.warm_up(stale, say=None)
+
+    bar.start("recording the SUMO logs")
+    (train_log, val_log, held_log), source = _logs(args.seed, args.duration, bar)
+    say = bar.write
+    say(f"logs: {source}")
+    say(
         f"training log: {train_log.num_vehicles} vehicles, {train_log.duration:.1f} s at "
         f"dt = {train_log.dt} s; every vehicle present for 4 s or more is an ego"
     )
+    bar.start("reference policies")
     egos = tr.longest_present(train_log, 10**6, min_steps=40)
     task = {"kernel": tr.highway_kernel(train_log), "observation": ObservationConfig()}
     env = tr.driving_env(train_log, ego=egos, seed=args.seed, **task)
     demos = env.unwrapped.task.demos
-    print(
+    say(
         f"eMDP: {demos.num_episodes} demonstrations, {demos.num_start_pairs()} start states; "
         "reward = -||(dx, dy, 20 dheading, dspeed)|| per step\n"
     )
-    print(f"[{time.perf_counter() - started:.0f} s] the reference policies on the training eMDP")
-    print(f"{'policy':<20}{'mean return':>14}{'std':>10}{'ADE [m]':>10}{'collisions':>12}")
+    say(f"the reference policies on the training eMDP ({args.episodes} episodes each)")
+    say(f"{'policy':<20}{'mean return':>14}{'std':>10}{'ADE [m]':>10}{'collisions':>12}")
     rng = np.random.default_rng(args.seed)
     pins = [
         (int(e), int(rng.integers(0, demos.lengths[e] - 1)))
@@ -292,20 +396,18 @@ def main(argv: list[str] | None = None) -> int:
     for name, policy in reference_policies(env, args.seed).items():
         results = ev.run_episodes(policy, env, pins, max_steps=args.window)
         summary = ev.summarise(results)
-        print(
+        bar.update(args.episodes)
+        say(
             f"{name:<20}{summary['return']:>14.2f}{summary['return_std']:>10.2f}"
             f"{summary['ade']:>10.2f}{sum(r.collided for r in results):>9}/{args.episodes}"
         )
 
-    print(
-        f"\n[{time.perf_counter() - started:.0f} s] training PPO for {args.ppo_steps} steps "
-        "(residual on IDM) and BC ...",
-        flush=True,
-    )
+    bar.start("PPO (eMDP)")
+    say(f"\ntraining PPO for {args.ppo_steps} steps (residual on IDM) and BC")
     validation = ValidationScorer(
         [val_log], tr.longest_present(val_log, 10**6, 20), task, args.window
     )
-    recipe = DrivingRecipe(steps=args.ppo_steps, num_envs=16, checkpoints=5)
+    recipe = DrivingRecipe(steps=args.ppo_steps, **PPO_RECIPE)
     trained = train_driving_ppo(
         [train_log],
         validation,
@@ -313,15 +415,18 @@ def main(argv: list[str] | None = None) -> int:
         task_kwargs=task,
         recipe=recipe,
         seed=args.seed,
-        progress="PPO (eMDP)",
+        progress=bar,
     )
+    bar.start("BC")
     observations, actions = expert_pairs(env)
     bc = BehaviourCloning.for_env(env, BCConfig(seed=args.seed))
     bc.fit(observations, actions)
     args.out.mkdir(parents=True, exist_ok=True)
     trained.save(args.out / "ppo.zip")  # with its layout: emdp-drive eval --policy ppo.zip
     bc.save(args.out / "bc.pt", layout=env)
+    bar.update()
 
+    bar.start("held-out log")
     held_env = tr.driving_env(
         held_log,
         ego=tr.longest_present(held_log, 10**6, min_steps=40),
@@ -340,7 +445,10 @@ def main(argv: list[str] | None = None) -> int:
         "constant velocity": references["constant-velocity"],
         "random": references["random"],
     }
-    rows = {name: held(p) for name, p in policies.items()}
+    rows = {}
+    for name, policy in policies.items():
+        rows[name] = held(policy)
+        bar.update()
     table = _table(rows, len(held.pins))
     ade = {name: row["ade"] for name, row in rows.items()}
     ppo_ade, last_ade = ade["PPO (eMDP, selected)"], ade["PPO (eMDP, last)"]
@@ -359,22 +467,31 @@ def main(argv: list[str] | None = None) -> int:
             else "PPO's updates improved on IDM on the validation log."
         )
     )
-    print("\nheld-out log:\n" + table + "\n" + verdict)
+    say("\nheld-out log:\n" + table + "\n" + verdict)
 
+    bar.start("ppo.gif")
     frames: list[np.ndarray] = []
     held_pins = ev.evaluation_pins(held_env, window=args.window, limit=1)
     ev.run_episodes(trained.last, held_env, held_pins, max_steps=args.window, frames=frames)
     write_gif(args.out / "ppo.gif", frames[::2], frame_ms=frame_ms_for(train_log.dt, 2))
-    references = {
-        name: validation(policies[name])["ade"] for name in ("BC", "IDM", "constant velocity")
-    }
+    bar.update()
+    bar.start("curve.png")
+    references = {}
+    for name in ("BC", "IDM", "constant velocity"):
+        references[name] = validation(policies[name])["ade"]
+        bar.update()
     figure, _ = curve_figure(list(trained.curve), references, args.window)
     _atomic(args.out / "curve.png", lambda tmp: figure.savefig(tmp, format="png"))
-    print(f"\n[{time.perf_counter() - started:.0f} s] the saved model on the packaged suite ...")
+
+    bar.start("packaged suite")
     trained_on = {str(log.metadata.get("scenario")) for log in (train_log, val_log)}
-    suite_text, _ = suite_section(args.out / "ppo.zip", trained_on, args.window * train_log.dt)
-    print(suite_text)
-    game_text = _game_section(args) if args.game_steps > 0 else ""
+    suite_text, _ = suite_section(
+        args.out / "ppo.zip", trained_on, args.window * train_log.dt, each=bar.update
+    )
+    say(suite_text)
+    game_text = _game_section(args, bar) if args.game_steps > 0 else ""
+    bar.close()
+    phase_times = ", ".join(f"{name} {seconds:.1f} s" for name, seconds in bar.seconds.items())
     report = (
         "# emdp_drive demo\n\n"
         f"Logs: {source}. Trained PPO for {args.ppo_steps} steps on the eMDP of the training log "
@@ -388,10 +505,11 @@ def main(argv: list[str] | None = None) -> int:
         + "![PPO with the logged expert as a ghost](ppo.gif)\n"
         + suite_text
         + game_text
-        + f"\nRuntime: {time.perf_counter() - started:.0f} s.\n"
+        + f"\nRuntime: {time.perf_counter() - started:.0f} s ({phase_times}).\n"
     )
     _atomic(args.out / "report.md", lambda tmp: Path(tmp).write_text(report))
     print(f"wrote {args.out}/report.md, curve.png, ppo.gif, ppo.zip, bc.pt")
+    print(f"Runtime: {time.perf_counter() - started:.0f} s ({phase_times})")
     return 0
 
 

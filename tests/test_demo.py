@@ -54,3 +54,35 @@ def test_the_suite_section_says_what_the_model_was_not_trained_on():
     assert "expert replay passes 4/4" in text and "0/4 scenarios pass" in text
     seen, _ = demo.suite_section("idm", {"stop_and_go"}, 10.0)
     assert "| stop_and_go | yes (stop_and_go) |" in seen and "3 of the 4 scenarios" in seen
+
+
+def test_the_demo_plans_one_bar_whose_total_is_the_sum_of_its_phases():
+    """Before: a bar per phase and per model, each restarting, with no overall ETA."""
+    from emdp_drive import warmup
+    from emdp_drive._progress import PlannedBar
+    from emdp_drive.baselines.recipe import DrivingRecipe, planned_timesteps
+
+    demo = _demo()
+    args = demo.parse_args([])
+    phases = demo.plan(args)
+    units = {phase.name: phase.units for phase in phases}
+    # the PPO timesteps really trained: 5 chunks of 8,000 in rollouts of 16 x 256 = 4,096
+    assert units["PPO (eMDP)"] == planned_timesteps(40_000, 8_000, 4_096) == 40_960
+    assert units["PPO (eMDP)"] == DrivingRecipe(steps=40_000, **demo.PPO_RECIPE).timesteps_trained
+    assert units["Pong PPO"] == 20_480  # 20,000 asked, rollouts of 4 x 256
+    assert units["reference policies"] == 4 * args.episodes
+    bar = PlannedBar(phases, enabled=False)
+    assert bar.total == sum(phase.work for phase in phases)
+    for phase in phases:  # what the demo's loop sends to each phase
+        bar.start(phase.name)
+        bar.update(phase.units)
+        assert bar.n == sum(p.work for p in phases[: phases.index(phase) + 1])
+    bar.close()
+    assert bar.n == bar.total and bar.counted == units
+    # a first run: the compilation is a phase of its own, weighed by its measured seconds
+    first = demo.plan(args, ["driving"])
+    assert first[0].name.startswith("compiling") and first[1:] == phases
+    assert first[0].work == warmup.GROUPS["driving"].seconds
+    no_game = demo.plan(demo.parse_args(["--game-steps", "0", "--ppo-steps", "1000"]))
+    assert not any(phase.name.startswith("Pong") for phase in no_game)
+    assert {p.name: p.units for p in no_game}["PPO (eMDP)"] == 4_096

@@ -199,6 +199,24 @@ class DrivingRecipe:
         )
 
     @property
+    def rollout_steps(self) -> int:
+        """PPO's ``n_steps`` (per env, per rollout): ``n_steps``, else 4,096 / ``num_envs``
+        (at least 16)."""
+        return self.n_steps or max(4096 // self.num_envs, 16)
+
+    @property
+    def chunk(self) -> int:
+        """Timesteps asked of each ``learn`` call between checkpoints."""
+        return max(self.steps // self.checkpoints, 1)
+
+    @property
+    def timesteps_trained(self) -> int:
+        """The timesteps :func:`train_driving_ppo` really trains (:func:`planned_timesteps`
+        of :attr:`chunk` and rollouts of ``rollout_steps * num_envs``): 40,960 for the
+        default 40,000 in 5 chunks on 16 envs."""
+        return planned_timesteps(self.steps, self.chunk, self.rollout_steps * self.num_envs)
+
+    @property
     def stateless(self) -> bool:
         """The agent acts on the current observation alone (no history, repeat or subset)."""
         return (
@@ -570,14 +588,16 @@ def train_driving_ppo(
     init_from: Any = None,
     callbacks: Sequence[Any] = (),
     reference: Callable[[Any], Any] | None = None,
-    progress: bool | str = False,
+    progress: Any = False,
 ) -> TrainedDriving:
     """Train PPO on the eMDP of ``train_logs`` (egos ``ego``) by ``recipe``; checkpoints are
     scored by ``validation`` (a :class:`ValidationScorer` on logs not used for training).
 
-    ``progress``: one tqdm bar (its label, when a string), with its ETA, over every checkpoint
-    chunk; its total is the timesteps really trained (:func:`planned_timesteps`) and it shows
-    the last checkpoint's validation ADE.
+    ``progress``: True or a label: one tqdm bar, with its ETA, over every checkpoint chunk;
+    its total is the timesteps really trained (:attr:`DrivingRecipe.timesteps_trained`) and it
+    shows the last checkpoint's validation ADE. A bar of the caller's (a
+    :class:`~emdp_drive._progress.PlannedBar`, anything with ``update`` and ``set_postfix``)
+    is advanced the same way and left open.
 
     ``init_from``: a :class:`~emdp_drive.baselines.bc.BehaviourCloning` whose MLP becomes the
     actor (plain PPO only, ``recipe.residual=False``). ``callbacks`` go to ``model.learn``.
@@ -622,7 +642,7 @@ def train_driving_ppo(
         **task_kwargs,
     )
     venv = tr._normalised(VecMonitor(inner), True, recipe.gamma)
-    n_steps = recipe.n_steps or max(4096 // recipe.num_envs, 16)
+    n_steps = recipe.rollout_steps
     batch_size = recipe.batch_size or min(1024, n_steps * recipe.num_envs)
 
     def make() -> Any:
@@ -680,12 +700,15 @@ def train_driving_ppo(
         extra.append(TwinAdvantages("advantage" if recipe.twins == "advantage" else "return"))
     if recipe.anneal_gamma:
         extra.append(GammaAnnealingCallback(0.0, recipe.gamma, fraction=0.8))
-    chunk = max(recipe.steps // recipe.checkpoints, 1)
+    chunk = recipe.chunk
     bar = None
-    if progress:
-        total = planned_timesteps(recipe.steps, chunk, n_steps * recipe.num_envs)
-        label = progress if isinstance(progress, str) else "PPO (eMDP)"
-        bar = tr.ProgressBar(label, total=total)
+    if isinstance(progress, (bool, str)):
+        if progress:
+            label = progress if isinstance(progress, str) else "PPO (eMDP)"
+            bar = tr.ProgressBar(label, total=recipe.timesteps_trained)
+    elif progress is not None:
+        bar = tr.ProgressBar(bar=progress)
+    if bar is not None:
         extra.append(bar)
     started = time.perf_counter()
     try:

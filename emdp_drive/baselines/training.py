@@ -45,13 +45,18 @@ __all__ = [
 
 
 def driving_logs(
-    scenario: str, seeds: Sequence[int], duration: float = 60.0, warmup: float = 10.0
+    scenario: str,
+    seeds: Sequence[int],
+    duration: float = 60.0,
+    warmup: float = 10.0,
+    each: Callable[[DrivingLog], Any] | None = None,
 ) -> tuple[list[DrivingLog], str]:
     """One log per seed: SUMO's ``scenario`` when :mod:`emdp_drive.sources.sumo` and a SUMO
     binary are available, else :func:`~emdp_drive.synthetic.lane_change_log`.
 
-    The first ``warmup`` seconds (traffic still entering) are cut. Returns the logs and a line
-    that says which source was used.
+    The first ``warmup`` seconds (traffic still entering) are cut. ``each`` is called with
+    every log as it is done (a progress bar's step). Returns the logs and a line that says
+    which source was used.
     """
     try:
         from ..sources.sumo import find_sumo_binary, record_sumo
@@ -60,13 +65,19 @@ def driving_logs(
     except (ImportError, ConfigError) as exc:
         from ..synthetic import lane_change_log
 
-        logs = [lane_change_log(seed=int(s), duration=duration) for s in seeds]
+        logs = []
+        for seed in seeds:
+            logs.append(lane_change_log(seed=int(seed), duration=duration))
+            if each is not None:
+                each(logs[-1])
         return logs, f"synthetic lane_change_log (SUMO not available: {exc})"
     logs = []
     for seed in seeds:
         log = record_sumo(scenario, duration=duration + warmup, seed=int(seed))
         start = round(warmup / log.dt)
         logs.append(log.slice_steps(start, log.num_steps))
+        if each is not None:
+            each(logs[-1])
     return logs, f"SUMO scenario {scenario!r} (seeds {list(seeds)}, first {warmup:g} s cut)"
 
 
@@ -370,18 +381,23 @@ class ProgressBar(_base_callback()):  # type: ignore[misc]
     calls (checkpoints between chunks, as :func:`~emdp_drive.baselines.recipe.train_driving_ppo`
     does): it opens at the first call, stays open across the others and closes on
     :meth:`close`; ``total`` is then the caller's count of the steps all the calls take.
+
+    With ``bar`` given (an open bar of the caller's, e.g. a
+    :class:`~emdp_drive._progress.PlannedBar` over a longer run), it advances that bar by the
+    timesteps trained, over every ``learn`` call, and leaves it open.
     """
 
-    def __init__(self, desc: str = "PPO", total: int | None = None) -> None:
+    def __init__(self, desc: str = "PPO", total: int | None = None, bar: Any = None) -> None:
         super().__init__()
         self.desc = desc
         self.total = None if total is None else int(total)
-        self.bar: Any = None
+        self.bar: Any = bar
+        self.shared = bar is not None
 
     def _on_training_start(self) -> None:
         from .._progress import progress_bar
 
-        if self.bar is not None and self.total is not None:
+        if self.bar is not None and (self.total is not None or self.shared):
             return  # one bar over every learn call
         if self.total is not None:
             total = self.total
@@ -406,12 +422,13 @@ class ProgressBar(_base_callback()):  # type: ignore[misc]
             self.bar.set_postfix(self.postfix)
 
     def _on_training_end(self) -> None:
-        if self.total is None:
+        if self.total is None and not self.shared:
             self.close()
 
     def close(self) -> None:
-        """Close the bar (a bar with ``total`` stays open between ``learn`` calls until then)."""
-        if self.bar is not None:
+        """Close the bar (a bar with ``total`` stays open between ``learn`` calls until then;
+        the caller's ``bar`` is left open, for its owner to close)."""
+        if self.bar is not None and not self.shared:
             self.bar.close()
             self.bar = None
 
