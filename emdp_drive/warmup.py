@@ -12,16 +12,18 @@ Where numba writes it (its own rules, :func:`cache_folder`): ``NUMBA_CACHE_DIR``
 else the ``__pycache__`` folders next to the modules when they are writable (an editable
 install, or a virtual environment the user owns); else the user's cache folder
 (``~/.cache/numba`` on Linux). A cache is keyed by the source file's content, numba's
-version and the CPU, so an upgrade or another machine compiles again.
+version and the CPU, so an upgrade or another machine compiles again; numba does not see an
+edit of a callee in another file (``envs/reactive.py``'s functions inside ``envs/_fused.py``'s
+step): after one, delete the cache.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -334,8 +336,8 @@ class GroupResult:
         loaded: builds numba loaded from its cache.
         seconds: the run's wall time [s].
         skipped: why it did not run ("" when it ran).
-        unwritten: functions whose cache is still missing after the run (a cache folder
-            that cannot be written).
+        unwritten: functions numba's cache still lacks after the run: a group that does not
+            run them (a bug), or callees whose callers loaded from an older cache.
     """
 
     name: str
@@ -426,19 +428,24 @@ def warm_up(
         return results
     import multiprocessing
 
+    from ._process import die_with_parent
+
     if say is not None:
         for name in names:
             say(f"  {name:<17} {GROUPS[name].what}")
         say(f"  ({min(jobs, len(names))} at a time, a process each; each line below as one ends)")
     done: dict[str, GroupResult] = {}
     context = multiprocessing.get_context("spawn")  # no forked numba or OpenMP state
-    with ProcessPoolExecutor(min(jobs, len(names)), mp_context=context) as pool:
-        futures = {pool.submit(run_group, name): name for name in names}
-        for future in as_completed(futures):
-            result = future.result()
+    # the workers die with this process (SIGTERM, Ctrl-C, a kill) instead of compiling on
+    pool = context.Pool(min(jobs, len(names)), die_with_parent, (os.getpid(),))
+    try:
+        for result in pool.imap_unordered(run_group, names):
             done[result.name] = result
             if say is not None:
                 say(result.line())
+    finally:
+        pool.terminate()
+        pool.join()
     return [done[name] for name in names]
 
 

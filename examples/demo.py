@@ -60,22 +60,22 @@ GAME_POLICIES = 5
 velocity, random)."""
 
 SECONDS = {
-    "logs": 0.6,
-    "references": 0.016,
-    "PPO": 3.0e-4,
-    "BC": 3.7,
-    "held-out": 0.1,
-    "gif": 5.5,
-    "curve": 0.13,
-    "suite": 0.6,
-    "Pong PPO": 8.4e-4,
-    "Pong BC": 2.2,
-    "Pong evaluation": 0.55,
+    "logs": 0.3,
+    "references": 0.014,
+    "PPO": 1.44e-4,
+    "BC": 1.8,
+    "held-out": 0.05,
+    "gif": 2.4,
+    "curve": 0.2,
+    "suite": 0.17,
+    "Pong PPO": 3.1e-4,
+    "Pong BC": 0.9,
+    "Pong evaluation": 0.24,
 }
-"""Seconds per unit of each phase (a log, an episode, a PPO timestep, a policy scored), from
-the phases' times at the end of ``report.md``, measured December 22 on the 2 shared cores.
-Only their ratios matter: they weigh each phase's units on the one bar, whose ETA comes from
-the rate it measures."""
+"""Seconds per unit of each phase (a log, an episode, a PPO timestep, a policy scored): the
+phases' times at the end of ``report.md`` in a 24 s run, December 22, on 2 cores with one other
+job running. They weigh each phase's units on the one bar; its ETA comes from the rate it
+measures, so on a slower machine only their ratios matter."""
 
 
 def plan(args: argparse.Namespace, stale: Sequence[str] = ()) -> list[Phase]:

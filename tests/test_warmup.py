@@ -85,12 +85,12 @@ def test_compile_reports_what_it_compiled_then_cached(tiny_group, capsys):
     assert re.search(r"emdp_tiny_cached:double +cached", capsys.readouterr().out)
 
 
-def test_compile_fails_when_the_cache_cannot_be_written(tiny_group, capsys, monkeypatch):
+def test_compile_fails_when_the_cache_lacks_a_function_afterwards(tiny_group, capsys, monkeypatch):
     monkeypatch.setattr(warmup, "is_cached", lambda dispatcher: False)
     assert cli.main(["compile", "--jobs", "1"]) == 1
     out = capsys.readouterr().out
     assert "NOT in numba's cache afterwards: emdp_tiny_cached:double" in out
-    assert "set NUMBA_CACHE_DIR" in out
+    assert "numba's cache still lacks emdp_tiny_cached:double" in out
 
 
 def test_compile_refuses_an_unknown_group(capsys):

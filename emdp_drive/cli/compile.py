@@ -7,8 +7,9 @@
 Runs each :data:`~emdp_drive.warmup.GROUPS` group once on a tiny task (the packaged default
 log, short game recordings) so that numba writes its cache (:mod:`emdp_drive.warmup`); a group
 the cache already holds loads in about a second and is reported as cached. ``make`` runs it
-when it builds ``.venv``. Exit code 1 when numba could not write its cache (a read-only
-folder: set ``NUMBA_CACHE_DIR``).
+when it builds ``.venv``. Exit code 1 when numba's cache lacks a function after the run.
+numba picks a writable place itself (``NUMBA_CACHE_DIR``, next to the modules, or the user's
+cache folder), so a read-only install works.
 """
 
 from __future__ import annotations
@@ -77,9 +78,11 @@ def cmd_compile(args: argparse.Namespace) -> int:
         flush=True,
     )
     if problems:
+        missing = ", ".join(f for r in problems for f in r.unwritten)
         print(
-            f"emdp-drive compile: numba could not write its cache for {', '.join(r.name for r in problems)}"
-            f" under {folder}; set NUMBA_CACHE_DIR to a writable folder"
+            f"emdp-drive compile: numba's cache still lacks {missing}: its group does not "
+            "compile it (a bug, please report it), or its callers loaded from a cache older "
+            f"than its source (delete numba's cache under {folder} and run this again)"
         )
         return 1
     return 0
