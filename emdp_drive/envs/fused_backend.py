@@ -12,14 +12,12 @@ backend knows nothing of the task.
 
 from __future__ import annotations
 
-import os
-import sys
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .._compile_notice import announce_compilation
 from ..core import TERMINATION_PENALTY, StitchedSim
 from ..errors import ConfigError
 from ..log_replay import packed_replay
@@ -30,33 +28,6 @@ from . import reactive as _reactive
 from .compiled_terms import COMPILED_TERMS
 
 __all__ = ["FusedBackend"]
-
-
-_ANNOUNCED: list[bool] = []
-
-
-def _announce_compilation() -> None:
-    """One line on stderr, once per process, when the compiled step has no up-to-date cache
-    (numba's ``.nbi`` index files next to ``_fused.py`` or under ``NUMBA_CACHE_DIR``): the
-    first build takes minutes on 2 cores, later processes load it in about a second."""
-    if _ANNOUNCED:
-        return
-    _ANNOUNCED.append(True)
-    source = Path(_fused.__file__)
-    # numba caches under NUMBA_CACHE_DIR alone when it is set, else next to the source
-    folders = [source.parent / "__pycache__"]
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        folders = [Path(os.environ["NUMBA_CACHE_DIR"])]
-    built = source.stat().st_mtime
-    for folder in folders:
-        if any(p.stat().st_mtime >= built for p in folder.rglob("_fused.*.nbi")):
-            return
-    print(
-        "emdp_drive: compiling the batched step once (a few minutes on 2 cores; later runs "
-        "load it from numba's cache)",
-        file=sys.stderr,
-        flush=True,
-    )
 
 
 class FusedBackend:
@@ -81,12 +52,22 @@ class FusedBackend:
         (1: serial). Observations are written into ``obs`` [B, F] float32 and the collision
         flags into ``collided`` [B] bool (the task's buffers, in place); ``ego_size`` [E, 2] is
         every episode's ego (length, width) [m]."""
-        _announce_compilation()
         self.sim = sim
         self.threads = int(threads)
         self.reactive_state: _reactive.ReactiveState | None = (
             sim.reactive if isinstance(sim, _reactive.ReactiveSim) else None
         )
+        if self.reactive_state is None:
+            self._fused_kernel = (
+                _fused.fused_step_parallel if self.threads > 1 else _fused.fused_step
+            )
+        else:  # the builds with the reactive branches (_fused._REACTIVE)
+            self._fused_kernel = (
+                _fused.fused_step_reactive_parallel
+                if self.threads > 1
+                else _fused.fused_step_reactive
+            )
+        announce_compilation(self._fused_kernel, _fused.fused_reset, _fused.fused_observe)
         self._roles = roles
         params = sim.kernel.compiled_params()
         assert params is not None and len(params) == len(_fused.Param)
@@ -131,16 +112,6 @@ class FusedBackend:
         k = max(cfg.num_neighbors, 1)
         rows = batch if self.threads > 1 else 1  # a row per slot only when slots run at once
         self._all_active = np.ones(batch, bool)
-        if self.reactive_state is None:
-            self._fused_kernel = (
-                _fused.fused_step_parallel if self.threads > 1 else _fused.fused_step
-            )
-        else:  # the builds with the reactive branches (_fused._REACTIVE)
-            self._fused_kernel = (
-                _fused.fused_step_reactive_parallel
-                if self.threads > 1
-                else _fused.fused_step_reactive
-            )
         # (term name, output buffer, column) of every term the step reports
         columns = {
             "log": (self._rewards, 0),
