@@ -29,6 +29,17 @@ from ._stream import check_members, file_kind, file_size, parse_json
 from .core import Demonstrations
 from .egos import EgoSpec, check_ego_spec, check_keys_match, ego_columns
 from .errors import ConfigError, LogFormatError, where
+from .fields import (
+    REPLAY_CHANNELS,
+    REPLAY_COS,
+    REPLAY_FIELDS,
+    REPLAY_HEADING,
+    REPLAY_LENGTH,
+    REPLAY_SIN,
+    REPLAY_WIDTH,
+    REPLAY_X,
+    RESPONSIVE_FIELDS,
+)
 from .limits import DEFAULT_LIMITS, Limits, check_limits
 from .road import RoadGeometry
 
@@ -46,11 +57,8 @@ __all__ = [
 FORMAT_VERSION = 1
 """Version of the ``.npz`` layout written by :meth:`DrivingLog.save`."""
 
-RESPONSIVE_FIELDS = ("x", "y", "heading", "speed")
-"""Components of the ego's responsive state ``s_r`` in a driving demonstration, in order."""
-
-REPLAY_FIELDS = ("x", "y", "heading", "speed", "length", "width", "valid")
-"""Arrays of the replayed part ``s_u`` of a driving demonstration (each ``[T, N]``)."""
+_CHANNELS = len(REPLAY_CHANNELS)
+"""Channels of the packed replay block (8)."""
 
 AGENT_TYPES = ("vehicle", "pedestrian", "cyclist", "other")
 """Kinds of road user a log column may be (:attr:`DrivingLog.agent_type`)."""
@@ -880,9 +888,10 @@ def _as_log(item: DrivingLog | str | os.PathLike[str]) -> DrivingLog:
 
 def packed_replay(demos: Demonstrations) -> np.ndarray | None:
     """The packed ``[S, T, N, 8]`` float64 block behind the replay of demonstrations made by
-    :func:`to_demonstrations` (channels :data:`REPLAY_FIELDS` without ``valid``, then cos and
-    sin of the heading; ``demos.unresponsive`` holds views of it), or None for demonstrations
-    packed otherwise. The compiled step reads the block in place."""
+    :func:`to_demonstrations` (channels :data:`~emdp_drive.fields.REPLAY_CHANNELS`: those of
+    :data:`REPLAY_FIELDS` without ``valid``, then cos and sin of the heading;
+    ``demos.unresponsive`` holds views of it), or None for demonstrations packed otherwise. The
+    compiled step reads the block in place."""
     block = demos.unresponsive.get("x")
     if not isinstance(block, np.ndarray) or block.ndim != 3:
         return None
@@ -890,16 +899,17 @@ def packed_replay(demos: Demonstrations) -> np.ndarray | None:
     if not isinstance(base, np.ndarray) or base.dtype != np.float64:
         return None
     if base.ndim == 4:
-        return base if base.shape[-1] == 8 and base.flags.c_contiguous else None
+        return base if base.shape[-1] == _CHANNELS and base.flags.c_contiguous else None
     # to_demonstrations' cache-line-aligned block: a [S, T, N, 8] view into a flat buffer
-    shape, start = (*block.shape, 8), block.ctypes.data - base.ctypes.data
+    shape = (*block.shape, _CHANNELS)
+    start = block.ctypes.data - base.ctypes.data - REPLAY_X * 8  # where the block begins
     count = math.prod(shape)
     if base.ndim != 1 or not base.flags.c_contiguous or start < 0 or start % 8:
         return None
     if start // 8 + count > base.size:
         return None
     packed = base[start // 8 : start // 8 + count].reshape(shape)
-    return packed if packed[..., 0].strides == block.strides else None
+    return packed if packed[..., REPLAY_X].strides == block.strides else None
 
 
 def _aligned_zeros(shape: tuple[int, ...], align: int = 64) -> np.ndarray:
@@ -988,16 +998,19 @@ def to_demonstrations(
     # one packed float64 [S, T, N, 8] block (x, y, heading, speed, length, width, then cos and
     # sin of the heading for the compiled step) whose first six fields are exposed as views,
     # aligned so the compiled step reads a vehicle from one cache line
-    packed = _aligned_zeros((len(loaded), num_steps, num_vehicles, len(REPLAY_FIELDS) + 1))
-    packed[..., 4:6] = 1.0  # finite box sizes for padding vehicles
+    packed = _aligned_zeros((len(loaded), num_steps, num_vehicles, _CHANNELS))
+    packed[..., REPLAY_LENGTH] = 1.0  # finite box sizes for padding vehicles
+    packed[..., REPLAY_WIDTH] = 1.0
     valid = np.zeros((len(loaded), num_steps, num_vehicles), bool)
+    floats = [name for name in REPLAY_FIELDS if name != "valid"]
     for index, log in enumerate(loaded):
-        for k, name in enumerate(REPLAY_FIELDS[:-1]):
-            packed[index, : log.num_steps, : log.num_vehicles, k] = getattr(log, name)
+        for name in floats:
+            channel = REPLAY_CHANNELS.index(name)
+            packed[index, : log.num_steps, : log.num_vehicles, channel] = getattr(log, name)
         valid[index, : log.num_steps, : log.num_vehicles] = log.valid
-    packed[..., 6] = np.cos(packed[..., 2])
-    packed[..., 7] = np.sin(packed[..., 2])
-    unresponsive = {name: packed[..., k] for k, name in enumerate(REPLAY_FIELDS[:-1])}
+    packed[..., REPLAY_COS] = np.cos(packed[..., REPLAY_HEADING])
+    packed[..., REPLAY_SIN] = np.sin(packed[..., REPLAY_HEADING])
+    unresponsive = {name: packed[..., REPLAY_CHANNELS.index(name)] for name in floats}
     unresponsive["valid"] = valid
 
     max_len = max(b - a for _, _, a, b in episodes)

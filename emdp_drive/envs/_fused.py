@@ -26,6 +26,27 @@ from enum import IntEnum
 
 import numpy as np
 
+from ..fields import (
+    FLAG_COLLIDED,
+    FLAG_DIVERGED,
+    FLAG_TERMINATED,
+    FLAG_TRUNCATED,
+    REPLAY_COS,
+    REPLAY_HEADING,
+    REPLAY_LENGTH,
+    REPLAY_SIN,
+    REPLAY_SPEED,
+    REPLAY_WIDTH,
+    REPLAY_X,
+    REPLAY_Y,
+    REWARD_LOG,
+    REWARD_PENALTY,
+    REWARD_PROXIMITY,
+    STATE_HEADING,
+    STATE_SPEED,
+    STATE_X,
+    STATE_Y,
+)
 from . import reactive as _reactive
 
 try:  # numba is an optional extra ("fast"); the NumPy path gives the same numbers without it
@@ -145,7 +166,7 @@ Scene = namedtuple(
         "offset",  # [E] int64 its first step in that block
         "self_index",  # [E] int64 the ego's own column in the block (-1 for none)
         "ego_size",  # [E, 2] float64 ego (length, width) [m]
-        "replay",  # [S, T, N, 8] float64 packed replay (log_replay.REPLAY_FIELDS, cos, sin)
+        "replay",  # [S, T, N, 8] float64 packed replay (channels fields.REPLAY_CHANNELS)
         "replay_valid",  # [S, T, N] bool
         "terms",  # [len(Term)] float64
         "obs",  # [B, F] float32 observation buffer
@@ -244,10 +265,10 @@ def _build_index(replay, replay_valid, cell_u, cell_v, grid, shape):
             x_lo, x_hi, y_lo, y_hi, m = math.inf, -math.inf, math.inf, -math.inf, 0
             for n in range(num):
                 if replay_valid[s, t, n]:
-                    x_lo = min(x_lo, replay[s, t, n, 0])
-                    x_hi = max(x_hi, replay[s, t, n, 0])
-                    y_lo = min(y_lo, replay[s, t, n, 1])
-                    y_hi = max(y_hi, replay[s, t, n, 1])
+                    x_lo = min(x_lo, replay[s, t, n, REPLAY_X])
+                    x_hi = max(x_hi, replay[s, t, n, REPLAY_X])
+                    y_lo = min(y_lo, replay[s, t, n, REPLAY_Y])
+                    y_hi = max(y_hi, replay[s, t, n, REPLAY_Y])
                     m += 1
             shape[s, t, Grid.FIRST] = total
             if m == 0:
@@ -286,10 +307,12 @@ def _build_index(replay, replay_valid, cell_u, cell_v, grid, shape):
             u0, v0 = grid[s, t, Grid.ORIGIN_U], grid[s, t, Grid.ORIGIN_V]
             inv_u, inv_v = grid[s, t, Grid.INV_CELL_U], grid[s, t, Grid.INV_CELL_V]
             base = shape[s, t, Grid.FIRST]
+            u_channel = REPLAY_Y if axis == 1 else REPLAY_X  # Grid.AXIS: 0 along x, 1 along y
+            v_channel = REPLAY_X if axis == 1 else REPLAY_Y
             for n in range(num):  # counting sort by cell, stable: by column within a cell
                 if replay_valid[s, t, n]:
-                    i = np.int64(math.floor((replay[s, t, n, axis] - u0) * inv_u))
-                    j = np.int64(math.floor((replay[s, t, n, 1 - axis] - v0) * inv_v))
+                    i = np.int64(math.floor((replay[s, t, n, u_channel] - u0) * inv_u))
+                    j = np.int64(math.floor((replay[s, t, n, v_channel] - v0) * inv_v))
                     cell_of[n] = j * cells_u + i
                     bounds[base + cell_of[n] + 1] += 1
             for c in range(cells):
@@ -298,8 +321,8 @@ def _build_index(replay, replay_valid, cell_u, cell_v, grid, shape):
                 if replay_valid[s, t, n]:
                     c = base + cell_of[n]
                     column[s, t, bounds[c]] = n
-                    position[s, t, bounds[c], 0] = replay[s, t, n, 0]
-                    position[s, t, bounds[c], 1] = replay[s, t, n, 1]
+                    position[s, t, bounds[c], 0] = replay[s, t, n, REPLAY_X]
+                    position[s, t, bounds[c], 1] = replay[s, t, n, REPLAY_Y]
                     bounds[c] += 1
             for c in range(cells, 0, -1):  # the fill moved each start to the next one's
                 bounds[base + c] = bounds[base + c - 1]
@@ -552,8 +575,8 @@ def _scan_vehicles(
             if n < 0 or n == own or not replay_valid[row, col, n]:
                 hinted = math.inf
                 break
-            dx = replay[row, col, n, 0] - x
-            dy = replay[row, col, n, 1] - y
+            dx = replay[row, col, n, REPLAY_X] - x
+            dy = replay[row, col, n, REPLAY_Y] - y
             hinted = max(hinted, dx * dx + dy * dy)
         bound = min(bound, hinted)
     else:
@@ -655,8 +678,8 @@ def _scan_vehicles(
                 n = p
                 if not replay_valid[row, col, n] or n == own:
                     continue
-                dx = replay[row, col, n, 0] - x
-                dy = replay[row, col, n, 1] - y
+                dx = replay[row, col, n, REPLAY_X] - x
+                dy = replay[row, col, n, REPLAY_Y] - y
             dist = dx * dx + dy * dy  # squared: the same ordering, no sqrt
             # candidates for the K nearest, kept without a branch
             scratch_dist[w, m] = dist
@@ -682,13 +705,13 @@ def _scan_vehicles(
                 near |= side_on & (abs(rel_x) < pair_len) & (rel_y - pair_wid < min_lat)
             if not near:
                 continue
-            ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
+            ol, ow = replay[row, col, n, REPLAY_LENGTH], replay[row, col, n, REPLAY_WIDTH]
             # bounding circles (0.5 (l + w) bounds the half diagonal): SAT only when close
             reach_n = ego_reach + 0.5 * (ol + ow)
             if dist < reach_n * reach_n and not collided:
                 collided = _overlap(
-                    dx, dy, cos_h, sin_h, half_length, half_width, replay[row, col, n, 6],
-                    replay[row, col, n, 7], ol / 2, ow / 2,
+                    dx, dy, cos_h, sin_h, half_length, half_width, replay[row, col, n, REPLAY_COS],
+                    replay[row, col, n, REPLAY_SIN], ol / 2, ow / 2,
                 )  # fmt: skip
             if prox_on:
                 half_len = (length + ol) / 2
@@ -731,9 +754,9 @@ def _leader_pair(leader, w, j, length, speed, cos_h, sin_h, replay, row, col):
         leader[w, 2 * j] = math.inf
         leader[w, 2 * j + 1] = 0.0
         return
-    cos_rel = replay[row, col, n, 6] * cos_h + replay[row, col, n, 7] * sin_h
-    leader[w, 2 * j] = leader[w, 6 + j] - 0.5 * (length + replay[row, col, n, 4])
-    leader[w, 2 * j + 1] = speed - replay[row, col, n, 3] * cos_rel
+    cos_rel = replay[row, col, n, REPLAY_COS] * cos_h + replay[row, col, n, REPLAY_SIN] * sin_h
+    leader[w, 2 * j] = leader[w, 6 + j] - 0.5 * (length + replay[row, col, n, REPLAY_LENGTH])
+    leader[w, 2 * j + 1] = speed - replay[row, col, n, REPLAY_SPEED] * cos_rel
 
 
 def _lane_distance(x, y, lanes, road, g):
@@ -822,7 +845,7 @@ def _lane_context(b, ego, terms, lanes, lane_count, road, lane_grid, lane_cells)
     on) and the leader bands' width (the lane's, else ``Term.LANE_WIDTH``)."""
     if terms[Term.LANE_ON] > 0.5:
         offset, segment = _lane_nearest(
-            ego[b, 0], ego[b, 1], lanes, lane_count, road, lane_grid, lane_cells
+            ego[b, STATE_X], ego[b, STATE_Y], lanes, lane_count, road, lane_grid, lane_cells
         )
         return offset, segment, 2.0 * lanes[road, segment, 5]
     return 0.0, 0, terms[Term.LANE_WIDTH]
@@ -843,7 +866,7 @@ def _write_observation(b, ego, ego_length, ego_width, cos_h, sin_h, terms, obs, 
     if terms[Term.LANE_ON] > 0.5:
         base = int(terms[Term.LANE_BASE])
         obs[b, base] = offset * inv_size
-        obs[b, base + 1] = _wrap(lanes[road, segment, 6] - ego[b, 2])
+        obs[b, base + 1] = _wrap(lanes[road, segment, 6] - ego[b, STATE_HEADING])
         obs[b, base + 2] = lanes[road, segment, 5] * inv_size
         obs[b, base + 3] = lanes[road, segment, 7] * inv_speed
     if terms[Term.LEADER_ON] > 0.5:
@@ -862,7 +885,12 @@ def _write_observation(b, ego, ego_length, ego_width, cos_h, sin_h, terms, obs, 
         if gap < math.inf:
             inverse_ttc = min(max(closing / max(gap, 0.5), 0.0), 5.0)
         obs[b, base + 9] = inverse_ttc
-    x, y, heading, speed = ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3]
+    x, y, heading, speed = (
+        ego[b, STATE_X],
+        ego[b, STATE_Y],
+        ego[b, STATE_HEADING],
+        ego[b, STATE_SPEED],
+    )
     obs[b, 0] = speed * inv_speed
     obs[b, 1] = cos_h
     obs[b, 2] = sin_h
@@ -875,10 +903,10 @@ def _write_observation(b, ego, ego_length, ego_width, cos_h, sin_h, terms, obs, 
                 obs[b, base + f] = 0.0
             continue
         n = near_index[b, j]
-        dx = replay[row, col, n, 0] - x
-        dy = replay[row, col, n, 1] - y
-        other_speed = replay[row, col, n, 3]
-        cos_o, sin_o = replay[row, col, n, 6], replay[row, col, n, 7]
+        dx = replay[row, col, n, REPLAY_X] - x
+        dy = replay[row, col, n, REPLAY_Y] - y
+        other_speed = replay[row, col, n, REPLAY_SPEED]
+        cos_o, sin_o = replay[row, col, n, REPLAY_COS], replay[row, col, n, REPLAY_SIN]
         # cos and sin of (other heading - ego heading) by the angle-difference identities
         cos_rel = cos_o * cos_h + sin_o * sin_h
         sin_rel = sin_o * cos_h - cos_o * sin_h
@@ -886,9 +914,9 @@ def _write_observation(b, ego, ego_length, ego_width, cos_h, sin_h, terms, obs, 
         obs[b, base + 1] = (-dx * sin_h + dy * cos_h) * inv_pos
         obs[b, base + 2] = (other_speed * cos_rel - speed) * inv_speed
         obs[b, base + 3] = other_speed * sin_rel * inv_speed
-        obs[b, base + 4] = _wrap(replay[row, col, n, 2] - heading)
-        obs[b, base + 5] = replay[row, col, n, 4] * inv_size
-        obs[b, base + 6] = replay[row, col, n, 5] * inv_size
+        obs[b, base + 4] = _wrap(replay[row, col, n, REPLAY_HEADING] - heading)
+        obs[b, base + 5] = replay[row, col, n, REPLAY_LENGTH] * inv_size
+        obs[b, base + 6] = replay[row, col, n, REPLAY_WIDTH] * inv_size
         obs[b, base + 7] = 1.0
 
 
@@ -898,12 +926,13 @@ def _observe_slot(b, ego, ego_length, ego_width, replay, replay_valid, terms, ob
                   lane_grid, lane_cells):  # fmt: skip
     """Observation of slot b at replay row (row, col), the ego's own column ``own`` (-1 for
     none) hidden; returns whether the ego's box overlaps a replayed one (App. D)."""
-    cos_h, sin_h = math.cos(ego[b, 2]), math.sin(ego[b, 2])
+    cos_h, sin_h = math.cos(ego[b, STATE_HEADING]), math.sin(ego[b, STATE_HEADING])
     offset, segment, band = _lane_context(
         b, ego, terms, lanes, lane_count, road, lane_grid, lane_cells
     )
     collided, _worst, count = _scan_vehicles(
-        b, ego[b, 0], ego[b, 1], cos_h, sin_h, ego_length, ego_width, ego[b, 3], replay,
+        b, ego[b, STATE_X], ego[b, STATE_Y], cos_h, sin_h, ego_length, ego_width,
+        ego[b, STATE_SPEED], replay,
         replay_valid, terms, near_index, scratch_dist, scratch_index, leader, row, col, own,
         False, offset, band, index_grid, index_shape, index_bounds, index_column, index_position,
     )  # fmt: skip
@@ -966,7 +995,7 @@ def _prefetch_cells(b, final, active, needs_reset, episode, step_index, ego, sou
     if strips <= 0:
         return
     _axis, cells_u, base, u0, v0, inv_u, inv_v, eu, ev = _grid_header(
-        index_grid, index_shape, row, col, ego[b, 0], ego[b, 1]
+        index_grid, index_shape, row, col, ego[b, STATE_X], ego[b, STATE_Y]
     )
     j_lo, j_hi = _cell_range(
         ev - _PREFETCH_SIDE, ev + _PREFETCH_SIDE, v0, inv_v, np.float64(strips - 1)
@@ -1061,9 +1090,9 @@ def _fused_step(
                 index_position,
             )  # fmt: skip
         if not active[b]:
-            rewards[b, 0] = 0.0
-            rewards[b, 1] = 0.0
-            rewards[b, 2] = 0.0
+            rewards[b, REWARD_LOG] = 0.0
+            rewards[b, REWARD_PROXIMITY] = 0.0
+            rewards[b, REWARD_PENALTY] = 0.0
             total[b] = 0.0
             for f in range(4):
                 flags[b, f] = False
@@ -1076,7 +1105,12 @@ def _fused_step(
         # kinematic bicycle, explicit Euler (ego_kernel.KinematicBicycle.forward)
         accel = min(max(action[b, 0], -max_brake), max_accel)
         steer = min(max(action[b, 1], -max_steer), max_steer)
-        x, y, heading, speed = ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3]
+        x, y, heading, speed = (
+            ego[b, STATE_X],
+            ego[b, STATE_Y],
+            ego[b, STATE_HEADING],
+            ego[b, STATE_SPEED],
+        )
         # beta = atan(lr / (lf + lr) tan(steer)), through its tangent: cos(beta) =
         # 1 / sqrt(1 + tan^2) and sin(beta) = tan cos(beta) (|beta| < pi/2), and the angle-sum
         # identities for cos/sin(heading + beta): two sin/cos calls and no atan
@@ -1088,15 +1122,25 @@ def _fused_step(
         y = y + speed * (sin_h0 * cos_beta + cos_h0 * sin_beta) * dt
         heading = _wrap(heading + speed / lr * sin_beta * dt)
         speed = min(max(speed + accel * dt, vmin), vmax)
-        ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3] = x, y, heading, speed
+        ego[b, STATE_X], ego[b, STATE_Y], ego[b, STATE_HEADING], ego[b, STATE_SPEED] = (
+            x,
+            y,
+            heading,
+            speed,
+        )
         e = episode[b]
         t = step_index[b] + 1
         step_index[b] = t
-        ex, ey, eh, ev = demo_ego[e, t, 0], demo_ego[e, t, 1], demo_ego[e, t, 2], demo_ego[e, t, 3]
+        ex, ey, eh, ev = (
+            demo_ego[e, t, STATE_X],
+            demo_ego[e, t, STATE_Y],
+            demo_ego[e, t, STATE_HEADING],
+            demo_ego[e, t, STATE_SPEED],
+        )
         # Eq. 5 (core.LogDistance with angular heading)
         d0, d1 = (x - ex) * wx, (y - ey) * wy
         d2, d3 = _wrap(heading - eh) * wh, (speed - ev) * wv
-        rewards[b, 0] = -scale * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3)
+        rewards[b, REWARD_LOG] = -scale * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3)
         # one pass over the vehicles, read in place from the packed replay
         # (core.Demonstrations.gather_unresponsive): collision, proximity, the K nearest
         length, width = ego_size[e, 0], ego_size[e, 1]
@@ -1132,16 +1176,20 @@ def _fused_step(
             w = np.int64(b) if leader.shape[0] > 1 else np.int64(0)
             for j in range(3):
                 leader_hint[b, j] = np.int64(leader[w, 9 + j])
-        rewards[b, 1] = -prox_weight * worst
+        rewards[b, REWARD_PROXIMITY] = -prox_weight * worst
         diverged = div_on and math.hypot(x - ex, y - ey) > div_max  # flag read only then
         truncated = t >= lengths[e] - 1
         terminated = (coll_on and collided) or (div_on and diverged)
-        flags[b, 0] = collided
-        flags[b, 1] = diverged
-        flags[b, 2] = truncated
-        flags[b, 3] = terminated
-        total[b] = (rewards[b, 0] if log_on else 0.0) + (rewards[b, 1] if prox_on else 0.0)
-        rewards[b, 2] = 0.0  # the termination penalty: StitchedSim.termination_penalty, after
+        flags[b, FLAG_COLLIDED] = collided
+        flags[b, FLAG_DIVERGED] = diverged
+        flags[b, FLAG_TRUNCATED] = truncated
+        flags[b, FLAG_TERMINATED] = terminated
+        total[b] = (rewards[b, REWARD_LOG] if log_on else 0.0) + (
+            rewards[b, REWARD_PROXIMITY] if prox_on else 0.0
+        )
+        rewards[b, REWARD_PENALTY] = (
+            0.0  # the termination penalty: StitchedSim.termination_penalty, after
+        )
         collided_now[b] = collided
         if terminated or truncated:
             needs_reset[b] = True
@@ -1187,7 +1235,8 @@ def _reactive_step(
     e = episode[b]
     t = step_index[b]
     _reactive.update_slot(
-        b, ego[b, 0], ego[b, 1], ego[b, 2], ego[b, 3], demo_ego[e, t, 0], demo_ego[e, t, 1],
+        b, ego[b, STATE_X], ego[b, STATE_Y], ego[b, STATE_HEADING], ego[b, STATE_SPEED],
+        demo_ego[e, t, STATE_X], demo_ego[e, t, STATE_Y],
         scene.ego_size[e, 0], scene.ego_size[e, 1], scene.replay, scene.replay_valid,
         scene.source[e], scene.offset[e] + t, scene.self_index[e], rp, r_column, r_time,
         r_speed, r_work,
@@ -1280,8 +1329,8 @@ def _collides_slot(
 ):  # fmt: skip
     """Whether slot b's ego box overlaps a replayed box at replay row (row, col); through the
     spatial index with ``Term.INDEX_ON`` (the same answer)."""
-    x, y = ego[b, 0], ego[b, 1]
-    cos_h, sin_h = math.cos(ego[b, 2]), math.sin(ego[b, 2])
+    x, y = ego[b, STATE_X], ego[b, STATE_Y]
+    cos_h, sin_h = math.cos(ego[b, STATE_HEADING]), math.sin(ego[b, STATE_HEADING])
     ego_reach = 0.5 * math.sqrt(ego_length * ego_length + ego_width * ego_width)
     num = replay.shape[2]
     indexed = terms[Term.INDEX_ON] > 0.5
@@ -1312,13 +1361,13 @@ def _collides_slot(
             n = np.int64(index_column[row, col, p]) if indexed else p
             if not replay_valid[row, col, n] or n == own:
                 continue
-            dx = replay[row, col, n, 0] - x
-            dy = replay[row, col, n, 1] - y
-            ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
+            dx = replay[row, col, n, REPLAY_X] - x
+            dy = replay[row, col, n, REPLAY_Y] - y
+            ol, ow = replay[row, col, n, REPLAY_LENGTH], replay[row, col, n, REPLAY_WIDTH]
             reach_n = ego_reach + 0.5 * (ol + ow)
             if dx * dx + dy * dy < reach_n * reach_n and _overlap(
                 dx, dy, cos_h, sin_h, ego_length / 2, ego_width / 2,
-                replay[row, col, n, 6], replay[row, col, n, 7], ol / 2, ow / 2,
+                replay[row, col, n, REPLAY_COS], replay[row, col, n, REPLAY_SIN], ol / 2, ow / 2,
             ):  # fmt: skip
                 return True
     return False

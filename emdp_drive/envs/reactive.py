@@ -57,6 +57,21 @@ import numpy as np
 
 from ..core import StitchedSim
 from ..errors import ConfigError
+from ..fields import (
+    REPLAY_COS,
+    REPLAY_HEADING,
+    REPLAY_LENGTH,
+    REPLAY_SIN,
+    REPLAY_SIZE,
+    REPLAY_SPEED,
+    REPLAY_WIDTH,
+    REPLAY_X,
+    REPLAY_Y,
+    STATE_HEADING,
+    STATE_SPEED,
+    STATE_X,
+    STATE_Y,
+)
 
 try:
     import numba
@@ -67,6 +82,14 @@ except ImportError:  # pragma: no cover - exercised only on machines without num
     _AVAILABLE = False
 
 __all__ = ["RParam", "ReactiveReplay", "ReactiveSim", "ReactiveState", "advance", "overlay"]
+
+# the work space [B, M, 10] of a place: its pose in the replay's channels (fields.REPLAY_*),
+# then whether it was taken before this step and its new speed [m/s]
+_WORK_TAKEN = REPLAY_SIZE
+_WORK_SPEED = REPLAY_SIZE + 1
+_WORK_SIZE = REPLAY_SIZE + 2
+_INTERPOLATED = (REPLAY_X, REPLAY_Y, REPLAY_SPEED)
+"""The pose channels interpolated linearly between two logged steps (heading: on the circle)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -204,7 +227,10 @@ class ReactiveState:
     def empty(cls, num_slots: int, max_agents: int) -> ReactiveState:
         shape = (num_slots, max_agents)
         return cls(
-            np.full(shape, -1, np.int64), np.zeros(shape), np.zeros(shape), np.zeros(shape + (10,))
+            np.full(shape, -1, np.int64),
+            np.zeros(shape),
+            np.zeros(shape),
+            np.zeros(shape + (_WORK_SIZE,)),
         )
 
     def clear(self, mask: np.ndarray) -> None:
@@ -251,18 +277,18 @@ def _desired_gap(v, closing, rp):
 def _pose(replay, row, k, f, n, out, b, m):
     """Column n's pose at replay time k + f into ``out[b, m, :8]``, in the replay's channels
     (x, y, heading, logged speed, length, width, cos, sin)."""
-    for c in range(8):
+    for c in range(REPLAY_SIZE):
         out[b, m, c] = replay[row, k, n, c]
     if f > 0:
-        for c in (0, 1, 3):
+        for c in _INTERPOLATED:
             out[b, m, c] = replay[row, k, n, c] + f * (
                 replay[row, k + 1, n, c] - replay[row, k, n, c]
             )
-        h0 = replay[row, k, n, 2]
-        h = _wrap(h0 + f * _wrap(replay[row, k + 1, n, 2] - h0))
-        out[b, m, 2] = h
-        out[b, m, 6] = math.cos(h)
-        out[b, m, 7] = math.sin(h)
+        h0 = replay[row, k, n, REPLAY_HEADING]
+        h = _wrap(h0 + f * _wrap(replay[row, k + 1, n, REPLAY_HEADING] - h0))
+        out[b, m, REPLAY_HEADING] = h
+        out[b, m, REPLAY_COS] = math.cos(h)
+        out[b, m, REPLAY_SIN] = math.sin(h)
 
 
 def update_slot(b, x, y, heading, speed, ex, ey, ego_length, ego_width, replay, replay_valid,
@@ -279,13 +305,13 @@ def update_slot(b, x, y, heading, speed, ex, ey, ego_length, ego_width, replay, 
     free = 0
     for m in range(places):  # every reactive vehicle's pose at t
         n = column[b, m]
-        scratch[b, m, 8] = 0.0
+        scratch[b, m, _WORK_TAKEN] = 0.0
         if n < 0:
             free += 1
             continue
         k = np.int64(math.floor(time[b, m]))
         _pose(replay, row, k, time[b, m] - k, n, scratch, b, m)
-        scratch[b, m, 8] = 1.0
+        scratch[b, m, _WORK_TAKEN] = 1.0
     if free > 0:  # entry, in column order; the leaders are the ego and the reactive vehicles
         for n in range(replay.shape[2]):
             if n == own or not replay_valid[row, col, n]:
@@ -295,9 +321,13 @@ def update_slot(b, x, y, heading, speed, ex, ey, ego_length, ego_width, replay, 
                 member |= column[b, m] == n
             if member:
                 continue
-            ox, oy = replay[row, col, n, 0], replay[row, col, n, 1]
-            oc, os_, v = replay[row, col, n, 6], replay[row, col, n, 7], replay[row, col, n, 3]
-            ol, ow = replay[row, col, n, 4], replay[row, col, n, 5]
+            ox, oy = replay[row, col, n, REPLAY_X], replay[row, col, n, REPLAY_Y]
+            oc, os_, v = (
+                replay[row, col, n, REPLAY_COS],
+                replay[row, col, n, REPLAY_SIN],
+                replay[row, col, n, REPLAY_SPEED],
+            )
+            ol, ow = replay[row, col, n, REPLAY_LENGTH], replay[row, col, n, REPLAY_WIDTH]
             best, closing = _gap(
                 x, y, cos_e, sin_e, speed, ego_length, ego_width, ox, oy, oc, os_, ol, ow, v,
                 margin, lookahead,
@@ -307,11 +337,12 @@ def update_slot(b, x, y, heading, speed, ex, ey, ego_length, ego_width, replay, 
                 margin, lookahead,
             )  # fmt: skip
             for m in range(places):
-                if scratch[b, m, 8] < 0.5:
+                if scratch[b, m, _WORK_TAKEN] < 0.5:
                     continue
                 gap, close = _gap(
-                    scratch[b, m, 0], scratch[b, m, 1], scratch[b, m, 6], scratch[b, m, 7],
-                    speeds[b, m], scratch[b, m, 4], scratch[b, m, 5], ox, oy, oc, os_, ol, ow,
+                    scratch[b, m, REPLAY_X], scratch[b, m, REPLAY_Y], scratch[b, m, REPLAY_COS],
+                    scratch[b, m, REPLAY_SIN], speeds[b, m], scratch[b, m, REPLAY_LENGTH],
+                    scratch[b, m, REPLAY_WIDTH], ox, oy, oc, os_, ol, ow,
                     v, margin, lookahead,
                 )  # fmt: skip
                 if gap < best:
@@ -319,8 +350,9 @@ def update_slot(b, x, y, heading, speed, ex, ey, ego_length, ego_width, replay, 
                     best, closing, logged = gap, close, math.inf
                     if replay_valid[row, col, r]:
                         logged, _ = _gap(
-                            replay[row, col, r, 0], replay[row, col, r, 1], 0.0, 0.0, 0.0,
-                            replay[row, col, r, 4], replay[row, col, r, 5], ox, oy, oc, os_, ol,
+                            replay[row, col, r, REPLAY_X], replay[row, col, r, REPLAY_Y],
+                            0.0, 0.0, 0.0, replay[row, col, r, REPLAY_LENGTH],
+                            replay[row, col, r, REPLAY_WIDTH], ox, oy, oc, os_, ol,
                             ow, v, margin, lookahead,
                         )  # fmt: skip
             if best < logged - intrusion and best < _desired_gap(v, closing, rp):
@@ -341,8 +373,13 @@ def update_slot(b, x, y, heading, speed, ex, ey, ego_length, ego_width, replay, 
         n = column[b, m]
         if n < 0:
             continue
-        ox, oy, oc, os_ = scratch[b, m, 0], scratch[b, m, 1], scratch[b, m, 6], scratch[b, m, 7]
-        ol, ow, v = scratch[b, m, 4], scratch[b, m, 5], speeds[b, m]
+        ox, oy, oc, os_ = (
+            scratch[b, m, REPLAY_X],
+            scratch[b, m, REPLAY_Y],
+            scratch[b, m, REPLAY_COS],
+            scratch[b, m, REPLAY_SIN],
+        )
+        ol, ow, v = scratch[b, m, REPLAY_LENGTH], scratch[b, m, REPLAY_WIDTH], speeds[b, m]
         gap, closing = _gap(
             x, y, cos_e, sin_e, speed, ego_length, ego_width, ox, oy, oc, os_, ol, ow, v,
             margin, lookahead,
@@ -351,25 +388,28 @@ def update_slot(b, x, y, heading, speed, ex, ey, ego_length, ego_width, replay, 
             if other == m or column[b, other] < 0:
                 continue
             g, c = _gap(
-                scratch[b, other, 0], scratch[b, other, 1], scratch[b, other, 6],
-                scratch[b, other, 7], speeds[b, other], scratch[b, other, 4],
-                scratch[b, other, 5], ox, oy, oc, os_, ol, ow, v, margin, lookahead,
+                scratch[b, other, REPLAY_X], scratch[b, other, REPLAY_Y],
+                scratch[b, other, REPLAY_COS], scratch[b, other, REPLAY_SIN], speeds[b, other],
+                scratch[b, other, REPLAY_LENGTH], scratch[b, other, REPLAY_WIDTH], ox, oy, oc,
+                os_, ol, ow, v, margin, lookahead,
             )  # fmt: skip
             if g < gap:
                 gap, closing = g, c
-        wanted = scratch[b, m, 3] + (rp[RParam.CATCH_UP] if col - time[b, m] > _BACK else 0.0)
+        wanted = scratch[b, m, REPLAY_SPEED] + (
+            rp[RParam.CATCH_UP] if col - time[b, m] > _BACK else 0.0
+        )
         acc = accel * (1.0 - (v / max(wanted, _FLOOR)) ** delta)
         if gap < math.inf:
             ratio = _desired_gap(v, closing, rp) / max(gap, _FLOOR)
             acc -= accel * ratio * ratio
         acc = min(max(acc, -max_decel), accel)
-        scratch[b, m, 9] = max(v + acc * dt, 0.0)
+        scratch[b, m, _WORK_SPEED] = max(v + acc * dt, 0.0)
     target = col + 1.0
     for m in range(places):  # along the logged path, never past t + 1
         n = column[b, m]
         if n < 0:
             continue
-        u, v_new = time[b, m], scratch[b, m, 9]
+        u, v_new = time[b, m], scratch[b, m, _WORK_SPEED]
         d = 0.5 * (speeds[b, m] + v_new) * dt
         dropped = False
         while d > 0 and u < target:
@@ -379,8 +419,8 @@ def update_slot(b, x, y, heading, speed, ex, ey, ego_length, ego_width, replay, 
                 dropped = True
                 break
             seg = math.hypot(
-                replay[row, k + 1, n, 0] - replay[row, k, n, 0],
-                replay[row, k + 1, n, 1] - replay[row, k, n, 1],
+                replay[row, k + 1, n, REPLAY_X] - replay[row, k, n, REPLAY_X],
+                replay[row, k + 1, n, REPLAY_Y] - replay[row, k, n, REPLAY_Y],
             )
             rest = (1.0 - f) * seg
             if d >= rest:
@@ -411,7 +451,7 @@ def overlay_slot(b, w, replay, replay_valid, row, col, column, time, speeds, scr
         return False
     for n in range(replay.shape[2]):
         out_valid[w, 0, n] = replay_valid[row, col, n]
-        for f in range(8):
+        for f in range(REPLAY_SIZE):
             out[w, 0, n, f] = replay[row, col, n, f]
     for m in range(places):
         n = column[b, m]
@@ -419,9 +459,9 @@ def overlay_slot(b, w, replay, replay_valid, row, col, column, time, speeds, scr
             continue
         k = np.int64(math.floor(time[b, m]))
         _pose(replay, row, k, time[b, m] - k, n, scratch, b, m)
-        for f in range(8):
+        for f in range(REPLAY_SIZE):
             out[w, 0, n, f] = scratch[b, m, f]
-        out[w, 0, n, 3] = speeds[b, m]
+        out[w, 0, n, REPLAY_SPEED] = speeds[b, m]
         out_valid[w, 0, n] = True
     return True
 
@@ -470,18 +510,20 @@ def _pose_np(replay, rows, k, f, n):
     r1 = replay[rows, np.minimum(k + 1, replay.shape[1] - 1), n]
     out = r0.copy()
     frac = f > 0
-    for c in (0, 1, 3):
+    for c in _INTERPOLATED:
         out[..., c] = np.where(frac, r0[..., c] + f * (r1[..., c] - r0[..., c]), r0[..., c])
-    heading = _wrap_np(r0[..., 2] + f * _wrap_np(r1[..., 2] - r0[..., 2]))
-    out[..., 2] = np.where(frac, heading, r0[..., 2])
-    out[..., 6] = np.where(frac, np.cos(heading), r0[..., 6])
-    out[..., 7] = np.where(frac, np.sin(heading), r0[..., 7])
+    h0, h1 = r0[..., REPLAY_HEADING], r1[..., REPLAY_HEADING]
+    heading = _wrap_np(h0 + f * _wrap_np(h1 - h0))
+    out[..., REPLAY_HEADING] = np.where(frac, heading, h0)
+    out[..., REPLAY_COS] = np.where(frac, np.cos(heading), r0[..., REPLAY_COS])
+    out[..., REPLAY_SIN] = np.where(frac, np.sin(heading), r0[..., REPLAY_SIN])
     return out
 
 
 def _shape(pose: np.ndarray) -> tuple[np.ndarray, ...]:
     """(x, y, cos, sin, length, width) of poses ``[..., 8]`` in the replay's channels."""
-    return tuple(pose[..., c] for c in (0, 1, 6, 7, 4, 5))
+    channels = (REPLAY_X, REPLAY_Y, REPLAY_COS, REPLAY_SIN, REPLAY_LENGTH, REPLAY_WIDTH)
+    return tuple(pose[..., c] for c in channels)
 
 
 def _nearest(gap: np.ndarray, closing: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -520,8 +562,9 @@ def advance(
     k = np.floor(state.time).astype(np.int64)
     pose = _pose_np(replay, row2, k, state.time - k, n_old)  # [B, M, 8] at t
     # the leaders (ego, then the places): (x, y, cos, sin, length, width, speed) [B, 1 + M]
-    cos_e, sin_e = np.cos(ego[:, 2]), np.sin(ego[:, 2])
-    ego_shape = (ego[:, 0], ego[:, 1], cos_e, sin_e, ego_size[:, 0], ego_size[:, 1], ego[:, 3])
+    cos_e, sin_e = np.cos(ego[:, STATE_HEADING]), np.sin(ego[:, STATE_HEADING])
+    ego_x, ego_y, ego_speed = ego[:, STATE_X], ego[:, STATE_Y], ego[:, STATE_SPEED]
+    ego_shape = (ego_x, ego_y, cos_e, sin_e, ego_size[:, 0], ego_size[:, 1], ego_speed)
 
     def leaders(poses: np.ndarray, taken: np.ndarray) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
         own_shape = (*_shape(poses), state.speed)
@@ -537,21 +580,22 @@ def advance(
     valid[slot[own >= 0], own[own >= 0]] = False
     member = np.zeros((batch, num), bool)
     member[np.nonzero(existed)[0], state.column[existed]] = True
-    v_log = record[..., 3]
+    v_log = record[..., REPLAY_SPEED]
     lead, available = leaders(pose, existed)
     vehicle = tuple(c[:, :, None] for c in _shape(record))
     gap, closing = _gap_np(tuple(c[:, None, :] for c in lead), vehicle, v_log[..., None], rp)
     gap = np.where(available[:, None, :], gap, np.inf)
     best, best_closing, index = _nearest(gap, closing)  # [B, N]
     # the leaders' logged poses at t: the logged ego, the places' own log (inf when not there)
-    logged_x = np.concatenate([expert[:, :1], record[slot[:, None], n_old, 0]], axis=1)
-    logged_y = np.concatenate([expert[:, 1:2], record[slot[:, None], n_old, 1]], axis=1)
+    own_log = record[slot[:, None], n_old]  # [B, M, 8]
+    logged_x = np.concatenate([expert[:, STATE_X, None], own_log[..., REPLAY_X]], axis=1)
+    logged_y = np.concatenate([expert[:, STATE_Y, None], own_log[..., REPLAY_Y]], axis=1)
     logged_there = np.concatenate(
         [np.ones((batch, 1), bool), replay_valid[row2, cols[:, None], n_old]], axis=1
     )
     zeros = np.zeros_like(logged_x)
-    logged_length = np.concatenate([ego_size[:, :1], record[slot[:, None], n_old, 4]], axis=1)
-    logged_width = np.concatenate([ego_size[:, 1:2], record[slot[:, None], n_old, 5]], axis=1)
+    logged_length = np.concatenate([ego_size[:, :1], own_log[..., REPLAY_LENGTH]], axis=1)
+    logged_width = np.concatenate([ego_size[:, 1:2], own_log[..., REPLAY_WIDTH]], axis=1)
     logged_lead = (logged_x, logged_y, zeros, zeros, logged_length, logged_width, zeros)
     logged, _ = _gap_np(tuple(c[:, None, :] for c in logged_lead), vehicle, v_log[..., None], rp)
     logged = np.where(logged_there[:, None, :], logged, np.inf)
@@ -584,7 +628,7 @@ def advance(
     gap = np.where(available[:, None, :] & ~own_place, gap, np.inf)
     gap, closing, _ = _nearest(gap, closing)  # [B, M]
     col2 = cols[:, None].astype(np.float64)
-    wanted = pose[..., 3] + np.where(col2 - u > _BACK, rp[RParam.CATCH_UP], 0.0)
+    wanted = pose[..., REPLAY_SPEED] + np.where(col2 - u > _BACK, rp[RParam.CATCH_UP], 0.0)
     accel = rp[RParam.ACCEL]
     acc = accel * (1.0 - (v / np.maximum(wanted, _FLOOR)) ** rp[RParam.DELTA])
     blocked = gap < np.inf
@@ -605,7 +649,7 @@ def advance(
         dropped |= ends
         walking &= ~ends
         p0, p1 = replay[row2, k, n], replay[row2, k1, n]
-        seg = np.hypot(p1[..., 0] - p0[..., 0], p1[..., 1] - p0[..., 1])
+        seg = np.hypot(p1[..., REPLAY_X] - p0[..., REPLAY_X], p1[..., REPLAY_Y] - p0[..., REPLAY_Y])
         rest = (1.0 - f) * seg
         full = walking & (d >= rest)
         part = walking & ~full
