@@ -29,6 +29,7 @@ if TYPE_CHECKING:
         Transition,
     )
     from .ego_kernel import BicycleParams, EgoKernel, KinematicBicycle, Unicycle, UnicycleParams
+    from .envs.config import TaskConfig
     from .envs.gym_env import EgoReplayEnv
     from .envs.task import DrivingTask
     from .errors import ActionError, ConfigError, EmdpError, LogFormatError
@@ -71,6 +72,7 @@ __all__ = [
     "RewardTerm",
     "RoadGeometry",
     "StitchedSim",
+    "TaskConfig",
     "TerminationTerm",
     "Transition",
     "Unicycle",
@@ -106,6 +108,7 @@ _WHERE = {
     ),
     "EgoReplayEnv": "envs.gym_env",
     "DrivingTask": "envs.task",
+    "TaskConfig": "envs.config",
     **dict.fromkeys(("ActionError", "ConfigError", "EmdpError", "LogFormatError"), "errors"),
     **dict.fromkeys(("FeatureInputs", "ObservationFeature"), "features"),
     "GamePort": "games.base",

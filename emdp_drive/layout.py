@@ -48,7 +48,7 @@ import warnings
 import zipfile
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -57,6 +57,9 @@ from .errors import ConfigError
 from .features import feature_from_spec, feature_spec
 from .observation import ObservationConfig
 from .registry import KERNELS, MODELS, POLICIES, TERMS, from_parameters, parameters
+
+if TYPE_CHECKING:
+    from .envs.config import TaskConfig
 
 __all__ = [
     "LAYOUT_FORMAT",
@@ -280,20 +283,37 @@ class TaskLayout:
             "meta_actions": None if self.meta_actions is None else np.asarray(self.meta_actions),
         }
 
+    def task_config(self, dt: float | None = None, *, terms: bool = False) -> TaskConfig:
+        """The :class:`~emdp_drive.envs.config.TaskConfig` of the task the model acts in: its
+        observation, kernel (with step ``dt`` [s] when given: the evaluated log's), action,
+        meta-actions, steps per action and features; with ``terms=True`` also the reward and
+        termination terms it was trained with (rebuilt by :meth:`build_terms`: registered
+        terms only) and ``penalize_termination``. Egos, windows, seeds and the backend are the
+        caller's: ``layout.task_config(log.dt).replace(ego="moving")``."""
+        from .envs.config import TaskConfig  # lazy: the envs package imports gymnasium
+
+        config = TaskConfig(
+            observation=self.observation,
+            kernel=self.make_kernel(dt),
+            action=self.action,
+            meta_actions=self.meta_actions,
+            steps_per_action=self.steps_per_action,
+            features=self.build_features(),
+        )
+        if terms:
+            config = replace(
+                config,
+                reward_terms=self.build_terms("reward"),
+                terminations=self.build_terms("termination"),
+                penalize_termination=self.penalize_termination,
+            )
+        return config
+
     def env_kwargs(self, dt: float | None = None) -> dict[str, Any]:
-        """Keywords of :class:`~emdp_drive.envs.gym_env.EgoReplayEnv` / ``DrivingTask`` for this layout
-        (the kernel with ``dt`` when given: the log's step)."""
-        out: dict[str, Any] = {
-            "observation": self.observation,
-            "kernel": self.make_kernel(dt),
-            "action": self.action,
-            "steps_per_action": self.steps_per_action,
-        }
-        if self.meta_actions is not None:
-            out["meta_actions"] = np.asarray(self.meta_actions, np.float32)
-        if self.features:
-            out["features"] = self.build_features()
-        return out
+        """Keywords of :class:`~emdp_drive.envs.gym_env.EgoReplayEnv` / ``DrivingTask`` for this
+        layout: the fields of :meth:`task_config` that differ from the defaults (the kernel with
+        ``dt`` when given: the log's step)."""
+        return self.task_config(dt).non_default()
 
     def describe(self) -> str:
         """One line for messages: action, kernel and its action scale, observation size and

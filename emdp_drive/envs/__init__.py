@@ -1,7 +1,10 @@
 """The driving eMDP as environments.
 
+- :mod:`.config`: :class:`TaskConfig`, every task keyword in one frozen dataclass (shared by
+  the task, the envs and a saved model's layout);
 - :mod:`.task`: :class:`DrivingTask`, the batched driving eMDP over B slots (logs, kernel,
-  action scaling, terms, observation, the NumPy and the compiled step);
+  action scaling, terms, observation, the NumPy and the compiled step:
+  :mod:`.numpy_backend`, :mod:`.fused_backend`);
 - :mod:`._fused`: the numba-compiled step (kernel, replay, reward, termination and observation
   in one loop), the NumPy path's twin;
 - adapters: :mod:`.gym_env` (:class:`EgoReplayEnv`, B = 1 ``gymnasium.Env``), :mod:`.sb3`
@@ -21,6 +24,7 @@ import gymnasium as gym
 from .._lazy import lazy_getattr
 
 if TYPE_CHECKING:
+    from .config import TaskConfig
     from .gym_env import EgoReplayEnv
     from .reactive import ReactiveReplay
     from .sb3 import EgoReplayVecEnv
@@ -30,6 +34,7 @@ if TYPE_CHECKING:
 
 _WHERE = {
     "DrivingTask": "task",
+    "TaskConfig": "config",
     "LogsArg": "task",
     "EgoReplayEnv": "gym_env",
     "EgoReplayVecEnv": "sb3",
@@ -48,6 +53,7 @@ __all__ = [
     "LogsArg",
     "ReactiveReplay",
     "ShardedVecEnv",
+    "TaskConfig",
     "make_vector_env",
     "register",
 ]

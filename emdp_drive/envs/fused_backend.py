@@ -4,8 +4,9 @@ compiled step does not compute itself (``COMPILED_TERMS``), on the same transiti
 
 :class:`FusedBackend` owns what only the compiled path needs: the term vector (``_fused.Term``
 slots), the kernel parameters, the packed replay and its spatial index, the output buffers,
-and the :class:`~._fused.Scene` record the compiled functions read. The task holds one as
-``task.compiled`` when ``backend == "numba"``.
+and the :class:`~._fused.Scene` record the compiled functions read. It keeps the contract of
+:class:`~.numpy_backend.StepBackend`; the task holds one as ``task.compiled`` (and as its
+``engine``) when ``backend == "numba"``.
 """
 
 from __future__ import annotations
@@ -19,6 +20,19 @@ import numpy as np
 
 from ..core import TERMINATION_PENALTY
 from ..errors import ConfigError
+from ..fields import (
+    FLAG_COLLIDED,
+    FLAG_DIVERGED,
+    FLAG_TERMINATED,
+    FLAG_TRUNCATED,
+    REPLAY_LENGTH,
+    REPLAY_SIZE,
+    REPLAY_WIDTH,
+    REWARD_LOG,
+    REWARD_PROXIMITY,
+    STEP_FLAGS,
+    STEP_REWARDS,
+)
 from ..log_replay import packed_replay
 from . import _fused
 from . import reactive as _reactive
@@ -60,16 +74,23 @@ def _announce_compilation() -> None:
 class FusedBackend:
     """The compiled step of one :class:`~emdp_drive.envs.task.DrivingTask` (see the module)."""
 
+    name = "numba"
+    observes = True  # the compiled step and reset write the built-in observation columns
+
     def __init__(
-        self, task: DrivingTask, obs: np.ndarray, collided: np.ndarray, ego_size: np.ndarray
+        self,
+        task: DrivingTask,
+        roles: dict[str, Any],
+        obs: np.ndarray,
+        collided: np.ndarray,
+        ego_size: np.ndarray,
     ) -> None:
-        """Set up the compiled step of ``task``, writing observations into ``obs`` [B, F]
-        float32 and the collision flags into ``collided`` [B] bool (the task's buffers, in
-        place); ``ego_size`` [E, 2] is every episode's ego (length, width) [m]."""
+        """Set up the compiled step of ``task`` for its terms by role ``roles``
+        (from ``DrivingTask``'s plan of the compiled step), writing observations into ``obs`` [B, F] float32 and
+        the collision flags into ``collided`` [B] bool (the task's buffers, in place);
+        ``ego_size`` [E, 2] is every episode's ego (length, width) [m]."""
         _announce_compilation()
         self.task = task
-        roles = task._fused_terms()
-        assert roles is not None
         self._roles = roles
         params = task.kernel.compiled_params()
         assert params is not None and len(params) == len(_fused.Param)
@@ -103,14 +124,15 @@ class FusedBackend:
         batch = task.num_slots
         demos = task.demos
         self.replay = packed_replay(demos)  # the packed [S, T, N, 8] block
-        if self.replay is None or self.replay.shape[-1] != 8:
+        if self.replay is None or self.replay.shape[-1] != REPLAY_SIZE:
             raise ConfigError("DrivingTask: demonstrations are not in the packed driving layout")
         # the largest replayed box (padding holds 1 m): the kernels' bound on who is near
-        terms[T.OTHER_MAX_LENGTH] = float(self.replay[..., 4].max(initial=0.0))
-        terms[T.OTHER_MAX_WIDTH] = float(self.replay[..., 5].max(initial=0.0))
-        self._rewards = np.zeros((batch, 3))
+        terms[T.OTHER_MAX_LENGTH] = float(self.replay[..., REPLAY_LENGTH].max(initial=0.0))
+        terms[T.OTHER_MAX_WIDTH] = float(self.replay[..., REPLAY_WIDTH].max(initial=0.0))
+        self._rewards = np.zeros((batch, len(STEP_REWARDS)))  # fields.REWARD_*
         self._total = np.zeros(batch)
-        self._flags = np.zeros((batch, 4), bool)
+        self._flags = np.zeros((batch, len(STEP_FLAGS)), bool)  # fields.FLAG_*
+        self._all_slots = np.arange(batch)
         k = max(cfg.num_neighbors, 1)
         rows = batch if task.threads > 1 else 1  # a row per slot only when slots run at once
         self._all_active = np.ones(batch, bool)
@@ -126,10 +148,10 @@ class FusedBackend:
             )
         # (term name, output buffer, column) of every term the step reports
         columns = {
-            "log": (self._rewards, 0),
-            "proximity": (self._rewards, 1),
-            "collision": (self._flags, 0),
-            "divergence": (self._flags, 1),
+            "log": (self._rewards, REWARD_LOG),
+            "proximity": (self._rewards, REWARD_PROXIMITY),
+            "collision": (self._flags, FLAG_COLLIDED),
+            "divergence": (self._flags, FLAG_DIVERGED),
         }
         self._term_columns = [
             (term.name, *columns[role]) for role, term in roles.items() if role in columns
@@ -246,12 +268,12 @@ class FusedBackend:
             terms[name] = source[:, column].copy()
         if extras:
             return self._with_extra_terms(previous, physical, active, terms)
-        reward, terminated = self._total.copy(), self._flags[:, 3].copy()
+        reward, terminated = self._total.copy(), self._flags[:, FLAG_TERMINATED].copy()
         if sim.penalize_termination:
             penalty = sim.termination_penalty(terminated, terms)
             terms[TERMINATION_PENALTY] = penalty
             reward += penalty
-        return reward, terminated, self._flags[:, 2].copy(), terms
+        return reward, terminated, self._flags[:, FLAG_TRUNCATED].copy(), terms
 
     def _with_extra_terms(
         self,
@@ -266,8 +288,9 @@ class FusedBackend:
         task = self.task
         sim = task.sim
         transition = sim.transition_after(previous, physical)
-        reward = self._rewards[:, 0] + self._rewards[:, 1]  # log and proximity (0 when off)
-        terminated = self._flags[:, 3].copy()
+        # log and proximity (0 when off)
+        reward = self._rewards[:, REWARD_LOG] + self._rewards[:, REWARD_PROXIMITY]
+        terminated = self._flags[:, FLAG_TERMINATED].copy()
         for term in self._extra_rewards:
             value = np.asarray(term(transition), np.float64)
             if active is not None:
@@ -285,7 +308,7 @@ class FusedBackend:
             terms[TERMINATION_PENALTY] = penalty
             reward = reward + penalty
         sim.end_episodes(terminated)
-        return reward, terminated, self._flags[:, 2].copy(), terms
+        return reward, terminated, self._flags[:, FLAG_TRUNCATED].copy(), terms
 
     def reset(self, mask: np.ndarray | None, observe: bool, **pin: Any) -> np.ndarray:
         """``StitchedSim.reset`` with one compiled pass (begin, collide and, with ``observe``,
@@ -318,7 +341,16 @@ class FusedBackend:
         sim.mark_unresponsive_stale()
         return slots
 
-    def observe(self, slots: np.ndarray) -> None:
-        task = self.task
-        sim = task.sim
+    def observe(self, slots: np.ndarray | None = None) -> None:
+        """Observe ``slots`` (None: every slot) into the task's buffer."""
+        sim = self.task.sim
+        slots = self._all_slots if slots is None else slots
         _fused.fused_observe(slots, sim.responsive, sim.episode, sim.step_index, self.scene)
+
+    def end_step(self) -> None:
+        """Nothing: the compiled step wrote the collision flags."""
+
+    def scale_actions(self, action: np.ndarray, scale: np.ndarray) -> np.ndarray | None:
+        """``clip(action, -1, 1) * scale`` [B, 2] compiled, or None for a NaN or inf in it."""
+        out = np.empty((action.shape[0], 2))
+        return out if _fused.scale_actions(action, scale, out) else None

@@ -3,24 +3,22 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from ..core import TERMINATION_PENALTY, RewardTerm, StitchedSim, TerminationTerm, reset_pins
+from ..core import TERMINATION_PENALTY, StitchedSim, reset_pins
 from ..default_log import DEFAULT_LOG
-from ..ego_kernel import EgoKernel
 from ..errors import ConfigError
-from ..features import ObservationFeature
-from ..observation import ObservationConfig
 from ..render import TopDownView, log_title, render_topdown
 from . import ENV_ID, register
-from .reactive import ReactiveReplay
+from .config import TaskConfig, task_config
 from .task import DrivingTask, LogsArg
 
 __all__ = ["ENV_ID", "EgoReplayEnv", "register"]
+
+_OWN_ARGUMENTS = ("log", "config", "render_mode", "view")
 
 
 class EgoReplayEnv(gym.Env[np.ndarray, Any]):
@@ -35,9 +33,17 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
     logged ego [4]: x, y, heading, speed), ``ego`` (the simulated ego [4]), ``collision``,
     ``log_time`` [s], ``ego_id``, ``episode`` and ``step``.
 
-    Args: see :class:`DrivingTask` (``reactive=ReactiveReplay()`` lets replayed vehicles brake
-    for the ego); ``render_mode`` is None or ``"rgb_array"``; ``view`` sets the
-    camera of the top-down frames.
+    Args:
+        log: the logs (as :class:`~emdp_drive.envs.task.DrivingTask` takes them; default the
+            packaged log).
+        config: the task's settings, a :class:`~emdp_drive.envs.config.TaskConfig` (which
+            documents each one; ``reactive=ReactiveReplay()`` lets replayed vehicles brake for
+            the ego); None: ``TaskConfig()``.
+        render_mode: None or ``"rgb_array"``.
+        view: the camera of the top-down frames.
+        **task_kwargs: any :class:`~emdp_drive.envs.config.TaskConfig` field by name (``ego``,
+            ``seed``, ``steps_per_action``...), applied over ``config``; an unknown one raises
+            :class:`~emdp_drive.errors.ConfigError` listing them.
 
     Reset options: ``{"episode": i, "start": t}`` pins the start instead of drawing it.
     """
@@ -47,48 +53,18 @@ class EgoReplayEnv(gym.Env[np.ndarray, Any]):
     def __init__(
         self,
         log: LogsArg = DEFAULT_LOG,
+        config: TaskConfig | None = None,
         *,
-        ego: Any = None,
-        kernel: EgoKernel | None = None,
-        reward_terms: Sequence[RewardTerm] | None = None,
-        terminations: Sequence[TerminationTerm] | None = None,
-        action: str = "continuous",
-        meta_actions: np.ndarray | None = None,
-        steps_per_action: int = 1,
-        observation: ObservationConfig | None = None,
-        window: int | None = None,
-        stride: int | None = None,
         render_mode: str | None = None,
         view: TopDownView | None = None,
-        seed: int | None = None,
-        backend: str = "auto",
-        penalize_termination: bool | str = True,
-        features: Sequence[ObservationFeature] | None = None,
-        reactive: ReactiveReplay | None = None,
+        **task_kwargs: Any,
     ) -> None:
+        config = task_config(config, task_kwargs, "EgoReplayEnv", _OWN_ARGUMENTS)
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(
                 f"EgoReplayEnv: 'render_mode' must be None or 'rgb_array', got {render_mode!r}"
             )
-        self.task = DrivingTask(
-            log,
-            ego=ego,
-            kernel=kernel,
-            reward_terms=reward_terms,
-            terminations=terminations,
-            action=action,
-            meta_actions=meta_actions,
-            steps_per_action=steps_per_action,
-            observation=observation,
-            window=window,
-            stride=stride,
-            num_slots=1,
-            seed=seed,
-            backend=backend,
-            penalize_termination=penalize_termination,
-            features=features,
-            reactive=reactive,
-        )
+        self.task = DrivingTask(log, config, num_slots=1)
         self.action_space = self.task.single_action_space
         self.observation_space = self.task.single_observation_space
         self.render_mode = render_mode

@@ -10,6 +10,7 @@ when the episode ended by reaching the log's end rather than by a termination te
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -18,6 +19,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from .._sb3_base import BatchedVecEnv
 from ..errors import ConfigError
 from ..render import TopDownView, log_title, render_topdown
+from .config import TaskConfig, task_config
 from .task import DrivingTask, LogsArg
 from .vector import autoreset_step
 
@@ -31,32 +33,42 @@ class EgoReplayVecEnv(BatchedVecEnv):
         logs: a :class:`~emdp_drive.log_replay.DrivingLog`, a file of any readable format, a
             folder, a glob, a LogDataset, or a list of them (egos chosen per log: ``ego=``).
         num_envs: number of envs (slots) B.
-        seed: seeds every slot's reset stream; ``seed()`` / ``reset()`` follow SB3's rules.
+        config: the task's settings, a :class:`~emdp_drive.envs.config.TaskConfig` (which
+            documents each one); None: ``TaskConfig()``.
+        seed: seeds every slot's reset stream (None: ``config.seed``); ``seed()`` /
+            ``reset()`` follow SB3's rules.
         render_mode: None or ``"rgb_array"`` (``get_images`` draws each env top-down).
         info_terms: also put every reward/termination term into each env's info (a Python dict
             per env per step: leave off for speed).
-        **task_kwargs: the keywords of :class:`~emdp_drive.envs.task.DrivingTask` (ego, kernel,
-            reward_terms, terminations, action, steps_per_action, observation, window, backend...).
+        **task_kwargs: any :class:`~emdp_drive.envs.config.TaskConfig` field by name (``ego``,
+            ``kernel``, ``steps_per_action``...), applied over ``config``; an unknown one raises
+            :class:`~emdp_drive.errors.ConfigError` listing them.
     """
 
     def __init__(
         self,
         logs: LogsArg,
         num_envs: int,
+        config: TaskConfig | None = None,
         *,
         seed: int | None = None,
         render_mode: str | None = None,
         info_terms: bool = False,
         **task_kwargs: Any,
     ) -> None:
+        where = type(self).__name__
+        own = ("logs", "num_envs", "config", "seed", "render_mode", "info_terms")
+        config = task_config(config, task_kwargs, where, own)
+        if seed is not None:
+            config = replace(config, seed=seed)
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(
-                f"EgoReplayVecEnv: 'render_mode' must be None or 'rgb_array', got {render_mode!r}"
+                f"{where}: 'render_mode' must be None or 'rgb_array', got {render_mode!r}"
             )
-        self.task = DrivingTask(logs, num_slots=num_envs, seed=seed, **task_kwargs)
+        self.task = DrivingTask(logs, config, num_slots=num_envs)
         self._render = render_mode
         self.info_terms = info_terms
-        self._seed = seed
+        self._seed = config.seed
         super().__init__(
             self.task.num_slots, self.task.single_observation_space, self.task.single_action_space
         )

@@ -13,6 +13,7 @@ import numpy as np
 from ..dataset import LogDataset
 from ..errors import ConfigError
 from ..observation import ObservationConfig
+from .config import TaskConfig, task_config
 from .sb3 import EgoReplayVecEnv
 from .task import DrivingTask
 
@@ -33,11 +34,14 @@ class ShardedVecEnv(EgoReplayVecEnv):
         num_envs: envs (slots) B.
         shard_logs: logs per shard (resident memory is about two shards).
         rotate_every: env-steps (summed over the envs) between shard swaps.
-        seed: the shuffle of the logs and every shard's reset streams.
+        config: the task's settings, a :class:`~emdp_drive.envs.config.TaskConfig`; None:
+            ``TaskConfig()``.
+        seed: the shuffle of the logs and every shard's reset streams (None: ``config.seed``).
         prefetch: load the next shard in a background thread while this one is stepped.
-        **task_kwargs: :class:`~emdp_drive.envs.task.DrivingTask` keywords (``ego``, terms,
-            ``observation``...). ``observation.lane_features=None`` resolves over the whole
-            dataset, so every shard has the same observation layout.
+        **task_kwargs: any :class:`~emdp_drive.envs.config.TaskConfig` field by name (``ego``,
+            terms, ``observation``...), applied over ``config``.
+            ``observation.lane_features=None`` resolves over the whole dataset, so every shard
+            has the same observation layout.
 
     ``shard`` (the shard's number) and ``shard_indices`` (its logs' dataset indices) say where it
     is; ``epoch`` counts the passes over the dataset.
@@ -47,6 +51,7 @@ class ShardedVecEnv(EgoReplayVecEnv):
         self,
         dataset: LogDataset | str | os.PathLike[str],
         num_envs: int,
+        config: TaskConfig | None = None,
         *,
         shard_logs: int = 64,
         rotate_every: int = 100_000,
@@ -56,6 +61,12 @@ class ShardedVecEnv(EgoReplayVecEnv):
         info_terms: bool = False,
         **task_kwargs: Any,
     ) -> None:
+        own = (
+            "dataset", "num_envs", "config", "shard_logs", "rotate_every", "seed", "prefetch",
+            "render_mode", "info_terms",
+        )  # fmt: skip
+        config = task_config(config, task_kwargs, "ShardedVecEnv", own)
+        seed = config.seed if seed is None else seed
         self.dataset = dataset if isinstance(dataset, LogDataset) else LogDataset(dataset)
         for name, value, low in (("shard_logs", shard_logs, 1), ("rotate_every", rotate_every, 1)):
             if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
@@ -63,11 +74,11 @@ class ShardedVecEnv(EgoReplayVecEnv):
         self.shard_logs = min(int(shard_logs), len(self.dataset))
         self.rotate_every = int(rotate_every)
         self.prefetch = bool(prefetch)
-        config = task_kwargs.get("observation") or ObservationConfig()
-        if config.lane_features is None:  # one layout for every shard
-            config = replace(config, lane_features=self.dataset.all_have_roads)
-        task_kwargs["observation"] = config
-        self._task_kwargs = task_kwargs
+        observation = config.observation or ObservationConfig()
+        if observation.lane_features is None:  # one layout for every shard
+            observation = replace(observation, lane_features=self.dataset.all_have_roads)
+        config = replace(config, observation=observation)
+        self._task_config = config
         self._base_seed = seed
         self._rng = np.random.default_rng(_shard_seed(seed, -1))
         self._order: np.ndarray = np.zeros(0, np.int64)
@@ -82,10 +93,10 @@ class ShardedVecEnv(EgoReplayVecEnv):
         super().__init__(
             first,
             num_envs,
+            config,
             seed=_shard_seed(seed, 0),
             render_mode=render_mode,
             info_terms=info_terms,
-            **task_kwargs,
         )
         self._start_loading()
 
@@ -115,9 +126,9 @@ class ShardedVecEnv(EgoReplayVecEnv):
                 logs = [self.dataset.load(i) for i in indices]
                 task = DrivingTask(
                     logs,
+                    self._task_config,
                     num_slots=self.num_envs,
                     seed=_shard_seed(self._base_seed, shard),
-                    **self._task_kwargs,
                 )
                 self._loaded = (indices, task)
             except BaseException as exc:  # re-raised in the stepping thread

@@ -17,34 +17,32 @@ import gymnasium as gym
 import numpy as np
 
 from ..core import (
-    RewardTerm,
     StitchedSim,
-    TerminationTerm,
 )
 from ..ego_kernel import META_ACTIONS, BicycleParams, EgoKernel, KinematicBicycle, Unicycle
 from ..egos import check_ego_spec
 from ..errors import ActionError, ConfigError
 from ..features import (
     FeatureInputs,
-    ObservationFeature,
     bind_features,
     check_features,
     write_features,
 )
 from ..log_replay import REPLAY_FIELDS, DrivingLog, packed_replay, to_demonstrations
-from ..observation import ObservationConfig, observe
+from ..observation import ObservationConfig
 from ..road import LaneSegments
-from ..shaping import (
-    CollisionTermination,
-    ego_collides,
-    state_log_distance,
-)
+from ..shaping import CollisionTermination, state_log_distance
 from . import _fused
 from .compiled_terms import compiled_role
+from .config import TaskConfig, task_config
 from .fused_backend import FusedBackend
+from .numpy_backend import NumpyBackend, StepBackend
 from .reactive import ReactiveReplay, ReactiveSim, ReactiveState
 
-__all__ = ["DrivingTask", "LogsArg"]
+__all__ = ["DrivingTask", "LogsArg", "TaskConfig"]
+
+_OWN_ARGUMENTS = ("logs", "config", "num_slots")
+"""DrivingTask's arguments that are not task keywords (named when a keyword is unknown)."""
 
 _FLOAT_TYPES = (np.dtype(np.float32), np.dtype(np.float64))  # actions taken without a copy
 _LINEAR_SCALINGS = (KinematicBicycle.scale_action, Unicycle.scale_action)
@@ -113,64 +111,34 @@ class DrivingTask:
         logs: a :class:`DrivingLog`, a file of any readable format, a folder, a glob, a
             :class:`~emdp_drive.dataset.LogDataset`, or a list of them
             (:mod:`emdp_drive.sources.collection`).
-        ego: which road users are egos, chosen per log (:mod:`emdp_drive.egos`): None (each
-            log's default ego), ``"interest"``, ``"moving"``, ``"all"``, ids or columns, ``{log:
-            ids}``, one entry per log, or a predicate.
-        kernel: the ego kernel; default a :class:`KinematicBicycle` with ``lf = lr`` = half the
-            median ego length and the log's dt. Its dt must equal the logs' dt.
-        reward_terms: default ``(state_log_distance(),)`` = Eq. 5 on (x, y, 20 heading,
-            speed); ``(position_log_distance(),)`` for the paper's position-only distance.
-        terminations: default ``(CollisionTermination(),)`` (App. D); ``()`` for none.
-        action: ``"continuous"`` (``Box([-1, 1]^2)`` -> acceleration, steering) or ``"discrete"``
-            (indices into ``meta_actions``).
-        meta_actions: ``[M, 2]`` normalised actions of the discrete set (default
-            :data:`~emdp_drive.ego_kernel.META_ACTIONS`).
-        steps_per_action: log steps simulated per action (the action is held); rewards add up.
-        observation: the observation layout.
-        window, stride: split long presences into episodes of ``window`` steps.
+        config: the task's settings (:class:`~emdp_drive.envs.config.TaskConfig`, which
+            documents each one); None: ``TaskConfig()``.
         num_slots: B.
-        seed: the slots' random streams (rho_0 draws).
-        penalize_termination: charge a terminated episode for every step it skipped, so
-            crashing never pays: ``True`` / ``"held"`` (the default) its state held where it
-            ended against the expert at each skipped step, ``"last"`` its last reward again,
-            ``False`` nothing (see :class:`~emdp_drive.core.StitchedSim`).
-        backend: ``"auto"`` (compiled when numba is installed and the kernel has a compiled
-            form; terms outside :data:`~emdp_drive.envs.compiled_terms.COMPILED_TERMS` then
-            run in NumPy beside it), ``"numba"`` (require it) or ``"numpy"``. Both give the same numbers; ``backend``
-            on the instance says which one runs.
-        features: observation features of your own (:class:`~emdp_drive.features.
-            ObservationFeature`), appended after the built-in groups on either backend.
-        reactive: :class:`~emdp_drive.envs.reactive.ReactiveReplay` to let replayed vehicles
-            brake for an intruding ego along their logged paths and rejoin the log once clear
-            (``docs/driving_env.md``); None (the default): the pure eMDP, every other vehicle
-            exactly as logged.
-        threads: threads of the compiled step (default 1, serial; at most
-            ``NUMBA_NUM_THREADS``). More threads pay off only on cores nothing else uses: a
-            parallel step waits for its slowest thread (see ``docs/driving_env.md``).
+        **overrides: any :class:`~emdp_drive.envs.config.TaskConfig` field by name (``ego``,
+            ``kernel``, ``reward_terms``, ``terminations``, ``action``, ``meta_actions``,
+            ``steps_per_action``, ``observation``, ``window``, ``stride``, ``seed``,
+            ``backend``, ``penalize_termination``, ``threads``, ``features``, ``reactive``),
+            applied over ``config``; an unknown one raises :class:`ConfigError` listing them.
+
+    ``config`` holds the merged settings; ``backend`` says which step runs (``"numpy"`` or
+    ``"numba"``, chosen once here) and ``engine`` is that step
+    (:class:`~emdp_drive.envs.numpy_backend.StepBackend`).
     """
 
     def __init__(
         self,
         logs: LogsArg,
+        config: TaskConfig | None = None,
         *,
-        ego: Any = None,
-        kernel: EgoKernel | None = None,
-        reward_terms: Sequence[RewardTerm] | None = None,
-        terminations: Sequence[TerminationTerm] | None = None,
-        action: str = "continuous",
-        meta_actions: np.ndarray | None = None,
-        steps_per_action: int = 1,
-        observation: ObservationConfig | None = None,
-        window: int | None = None,
-        stride: int | None = None,
         num_slots: int = 1,
-        seed: int | None = None,
-        backend: str = "auto",
-        penalize_termination: bool | str = True,
-        threads: int = 1,
-        features: Sequence[ObservationFeature] | None = None,
-        reactive: ReactiveReplay | None = None,
+        **overrides: Any,
     ) -> None:
+        self.config = task_config(config, overrides, "DrivingTask", _OWN_ARGUMENTS)
+        """The :class:`TaskConfig` this task was built from (``kernel`` None: the default
+        bicycle, held as ``kernel``)."""
+        cfg = self.config
+        ego, kernel, action, meta_actions = cfg.ego, cfg.kernel, cfg.action, cfg.meta_actions
+        steps_per_action, window, stride = cfg.steps_per_action, cfg.window, cfg.stride
         self.logs = _as_logs(logs)
         check_ego_spec(ego)
         self.demos = to_demonstrations(self.logs, ego=ego, window=window, stride=stride)
@@ -219,32 +187,36 @@ class DrivingTask:
         ):
             raise ConfigError("DrivingTask: 'meta_actions' must be [M, 2] in [-1, 1]")
         self.steps_per_action = int(steps_per_action)
-        config = ObservationConfig() if observation is None else observation
-        if not isinstance(config, ObservationConfig):
+        observation = ObservationConfig() if cfg.observation is None else cfg.observation
+        if not isinstance(observation, ObservationConfig):
             raise ConfigError(
                 "DrivingTask: 'observation' must be an ObservationConfig, got "
-                f"{type(config).__name__}"
+                f"{type(observation).__name__}"
             )
         # lane_features=None: the lane group when every log carries its road
-        self.observation_config = config.resolved(all(log.road is not None for log in self.logs))
+        roads = all(log.road is not None for log in self.logs)
+        self.observation_config = observation.resolved(roads)
         self.lanes = self._lane_segments()
         self.features = bind_features(  # stateful features get their own copy
-            check_features(features, set(self.observation_config.layout())), self
+            check_features(cfg.features, set(self.observation_config.layout())), self
         )
         self._base_size = self.observation_config.size
         self.observation_size = self._base_size + sum(int(f.size) for f in self.features)
         """F: the built-in groups' ``observation_config.size`` plus every feature's size."""
         info = self.demos.episode_info
         self._ego_size = np.stack([info["ego_length"], info["ego_width"]], -1).astype(np.float64)
-        if terminations is None:
-            terminations = (CollisionTermination(),)
         sim_options: dict[str, Any] = {
             "num_slots": num_slots,
-            "reward_terms": (state_log_distance(),) if reward_terms is None else reward_terms,
-            "termination_terms": terminations,
-            "seed": seed,
-            "penalize_termination": penalize_termination,
+            "reward_terms": (
+                (state_log_distance(),) if cfg.reward_terms is None else cfg.reward_terms
+            ),
+            "termination_terms": (
+                (CollisionTermination(),) if cfg.terminations is None else cfg.terminations
+            ),
+            "seed": cfg.seed,
+            "penalize_termination": cfg.penalize_termination,
         }
+        reactive = cfg.reactive
         if reactive is None:
             self.sim = StitchedSim(self.demos, kernel, **sim_options)
         else:
@@ -252,8 +224,8 @@ class DrivingTask:
         self.reactive = reactive
         """The :class:`~emdp_drive.envs.reactive.ReactiveReplay` settings, or None (pure replay)."""
         self.num_slots = self.sim.num_slots
-        self.backend = self._choose_backend(backend)
-        self.threads = self._choose_threads(threads)
+        self.backend, roles = self._choose_backend(cfg.backend)
+        self.threads = self._choose_threads(cfg.threads)
         batch = self.num_slots
         t0 = np.array([log.t0 for log in self.logs])
         self._episode_t0 = t0[info["log_index"]] + info["start_step"] * dt
@@ -261,8 +233,10 @@ class DrivingTask:
             str(self.logs[int(i)].ids[int(c)])
             for i, c in zip(info["log_index"], info["ego_column"], strict=True)
         ]
-        self._others = np.zeros((batch, self.demos.unresponsive["x"].shape[2], 6), np.float64)
-        buffers = {name: self._others[..., k] for k, name in enumerate(REPLAY_FIELDS[:-1])}
+        floats = [name for name in REPLAY_FIELDS if name != "valid"]
+        num_vehicles = self.demos.unresponsive["x"].shape[2]
+        self._others = np.zeros((batch, num_vehicles, len(floats)), np.float64)
+        buffers = {name: self._others[..., k] for k, name in enumerate(floats)}
         buffers["valid"] = np.zeros(self._others.shape[:2], bool)
         self.sim.provide_buffers(buffers)
         self._collided = np.zeros(batch, bool)
@@ -279,8 +253,14 @@ class DrivingTask:
         self.compiled: FusedBackend | None = None
         """The compiled backend (kernel, replay, terms, observation in one loop) when
         ``backend == "numba"``; None on the NumPy path."""
+        self.engine: StepBackend
+        """The step, reset and observation of the backend chosen (``backend``)."""
         if self.backend == "numba":
-            self.compiled = FusedBackend(self, self._obs, self._collided, self._ego_size)
+            assert roles is not None
+            self.compiled = FusedBackend(self, roles, self._obs, self._collided, self._ego_size)
+            self.engine = self.compiled
+        else:
+            self.engine = NumpyBackend(self, self._obs, self._collided)
         if action == "continuous":
             self.single_action_space: gym.Space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         else:
@@ -338,10 +318,6 @@ class DrivingTask:
 
     # -- backends ------------------------------------------------------------------------------
 
-    def _fused_terms(self) -> dict[str, Any] | None:
-        """The built-in terms by role, or None when some part needs the generic NumPy path."""
-        return self._fused_plan()[0]
-
     def _fused_plan(self) -> tuple[dict[str, Any] | None, str]:
         """(the compiled step's terms by role, "") or (None, why it cannot run).
 
@@ -371,7 +347,8 @@ class DrivingTask:
                     roles[f"extra_{kind}s"].append(term)
         return roles, ""
 
-    def _choose_backend(self, backend: str) -> str:
+    def _choose_backend(self, backend: str) -> tuple[str, dict[str, Any] | None]:
+        """(the backend that runs, the compiled step's terms by role or None)."""
         if backend not in ("auto", "numba", "numpy"):
             raise ConfigError(
                 f"DrivingTask: 'backend' must be 'auto', 'numba' or 'numpy', got {backend!r}"
@@ -388,15 +365,15 @@ class DrivingTask:
                     "compiled when its compiled_params() describes it (KinematicBicycle); use "
                     "backend='numpy'"
                 )
-            return "numba"
+            return "numba", roles
         if backend == "auto" and _fused.AVAILABLE:
             if roles is not None:
-                return "numba"
+                return "numba", roles
             _warn_once(
                 f"DrivingTask: the NumPy path runs (about 20x slower than the compiled step) "
                 f"because {why}; pass backend='numpy' to silence this"
             )
-        return "numpy"
+        return "numpy", None
 
     def _choose_threads(self, threads: int) -> int:
         available = _fused.threads()
@@ -429,9 +406,9 @@ class DrivingTask:
                     f"action must have shape {(2,) if batch == 1 else (batch, 2)} "
                     f"(acceleration, steering) in [-1, 1], got shape {array.shape}"
                 )
-            if self._linear_scaling and self.backend == "numba":
-                out = np.empty((batch, 2))
-                if _fused.scale_actions(array, self._action_scale, out):
+            if self._linear_scaling:  # the backend's fast scaling, when it has one
+                out = self.engine.scale_actions(array, self._action_scale)
+                if out is not None:
                     return out
             if not np.isfinite(array).all():
                 raise ActionError(f"action holds NaN or inf: {array.tolist()}; pass finite values")
@@ -473,22 +450,14 @@ class DrivingTask:
 
     def reset(self, mask: np.ndarray | None = None, **pin: Any) -> np.ndarray:
         """Reset the slots in ``mask`` (all when None); ``episode=``/``start=`` pin rho_0."""
-        if self.backend == "numba":
-            slots = self.compiled.reset(mask, self._obs_fresh, **pin)  # else observe() does all
-            if slots.size and self._obs_fresh:  # the kernel observed the reset slots
-                self._write_features()
-            return slots
-        slots = self.sim.reset(mask, **pin)
+        engine = self.engine
+        slots = engine.reset(mask, self._obs_fresh, **pin)  # else observe() does all
         if slots.size:
-            self._collided[slots] = self._collides(slots)
-            self._obs_fresh = False
+            if engine.observes and self._obs_fresh:  # the backend observed the reset slots
+                self._write_features()
+            else:
+                self._obs_fresh = False
         return slots
-
-    def _collides(self, slots: np.ndarray) -> np.ndarray:
-        sim = self.sim
-        others = {key: value[slots] for key, value in sim.unresponsive.items()}
-        size = self._ego_size[sim.episode[slots]]
-        return ego_collides(sim.responsive[slots], size[:, 0], size[:, 1], others)
 
     def step(
         self, physical: np.ndarray, active: np.ndarray | None = None
@@ -509,20 +478,9 @@ class DrivingTask:
         terms: dict[str, np.ndarray] = {}
         if active is not None:
             active = np.asarray(active, bool)
-        fused = self.backend == "numba"
+        engine = self.engine
         for repeat in range(self.steps_per_action):
-            if fused:
-                step_reward, step_terminated, step_truncated, step_terms = self.compiled.step(
-                    physical, active
-                )
-            else:
-                result = self.sim.step(physical, active=active)
-                step_reward, step_terminated, step_truncated = (
-                    result.reward,
-                    result.terminated,
-                    result.truncated,
-                )
-                step_terms = {**result.reward_terms, **result.termination_terms}
+            step_reward, step_terminated, step_truncated, step_terms = engine.step(physical, active)
             if self.steps_per_action == 1:
                 reward, terminated, truncated, terms = (
                     step_reward,
@@ -541,33 +499,18 @@ class DrivingTask:
                 if done.all():
                     break
                 active = ~done if active is None else active & ~done
-        if fused:
-            self._write_features()  # the kernel wrote the built-in columns
-        else:
-            self._collided[:] = self._collides(np.arange(batch))
-        self._obs_fresh = fused
+        engine.end_step()
+        if engine.observes:
+            self._write_features()  # the backend wrote the built-in columns
+        self._obs_fresh = engine.observes
         return reward, terminated, truncated & ~terminated, terms
 
     def observe(self) -> np.ndarray:
         """``[B, F]`` float32 observations of the current stitched state (a shared buffer)."""
         if self._obs_fresh:
             return self._obs
-        sim = self.sim
-        size = self._ego_size[sim.episode]
-        if self.backend == "numba":
-            self.compiled.observe(np.arange(self.num_slots))
-            self._write_features()
-        else:
-            observe(
-                sim.responsive,
-                size[:, 0],
-                size[:, 1],
-                sim.unresponsive,
-                self.observation_config,
-                out=self._obs[:, : self._base_size],
-                lanes=self.lane_inputs(sim.episode),
-            )
-            self._write_features()
+        self.engine.observe()
+        self._write_features()
         self._obs_fresh = True
         return self._obs
 

@@ -8,7 +8,7 @@ compiled or vectorised pass, no Python loop over envs), then resets the finished
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import gymnasium as gym
@@ -19,6 +19,7 @@ from .._vector_base import BatchStep, same_step_infos
 from ..core import reset_pins
 from ..default_log import DEFAULT_LOG
 from ..errors import ConfigError
+from .config import TaskConfig, task_config
 from .task import DrivingTask, LogsArg
 
 __all__ = [
@@ -118,7 +119,9 @@ class EgoReplayVectorEnv(VectorEnv):
       resets them; stepping one before that raises :class:`~emdp_drive.errors.ConfigError`.
 
     Every term's value and ``collision`` are in ``infos`` by name, with a ``_name`` mask of the
-    slots that stepped. Constructor keywords are those of :class:`~emdp_drive.envs.task.DrivingTask`.
+    slots that stepped. The task's settings are a :class:`~emdp_drive.envs.config.TaskConfig`
+    (``config``) and/or its fields by keyword, as :class:`~emdp_drive.envs.task.DrivingTask`
+    takes them; ``seed`` (None: ``config.seed``) seeds the slots' reset streams.
     """
 
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012
@@ -127,14 +130,19 @@ class EgoReplayVectorEnv(VectorEnv):
         self,
         logs: LogsArg,
         num_envs: int,
+        config: TaskConfig | None = None,
         *,
         seed: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **task_kwargs: Any,
     ):
+        own = ("logs", "num_envs", "config", "seed", "autoreset_mode")
+        config = task_config(config, task_kwargs, "EgoReplayVectorEnv", own)
+        if seed is not None:
+            config = replace(config, seed=seed)
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
         self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
-        self.task = DrivingTask(logs, num_slots=num_envs, seed=seed, **task_kwargs)
+        self.task = DrivingTask(logs, config, num_slots=num_envs)
         self.num_envs = self.task.num_slots
         self.single_action_space = self.task.single_action_space
         self.single_observation_space = self.task.single_observation_space
