@@ -109,12 +109,13 @@ def test_non_default_lists_what_differs():
     ],
     ids=["DrivingTask", "EgoReplayEnv", "EgoReplayVecEnv", "EgoReplayVectorEnv"],
 )
-def test_an_unknown_keyword_names_the_valid_ones(build):
+def test_an_unknown_keyword_names_the_valid_ones(build, request):
     log = straight_log()
     with pytest.raises(ConfigError) as info:
         build(log, steps_per_actoin=2)
     message = str(info.value)
-    assert "unknown keyword 'steps_per_actoin'" in message
+    where = request.node.callspec.id  # the adapter names itself, not the task inside it
+    assert message.startswith(f"{where}: unknown keyword 'steps_per_actoin'")
     assert "did you mean 'steps_per_action'" in message
     for name in TASK_KEYWORDS:
         assert name in message
