@@ -59,8 +59,7 @@ from ..errors import ConfigError, EmdpError
 from ..evaluation.metrics import Check
 from ..evaluation.policies import REFERENCE_POLICIES
 from ..evaluation.report import Report, ScenarioResult
-from ..evaluation.runner import evaluate
-from ..evaluation.suite import suite_path
+from ..evaluation.runner import evaluate, suite_path
 
 __all__ = [
     "add_eval_parser",
@@ -1146,7 +1145,7 @@ def _check_report_folder(report: str) -> None:
 def run_fidelity(args: argparse.Namespace) -> int:
     """Handler of ``emdp-drive fidelity``: print K_bar and the Lemma 5.2 bound."""
     from ..evaluation.diagnostics import one_step_divergence, value_error_bound
-    from ..log_replay import load_log
+    from ..sources.detect import load_log
 
     try:
         log = load_log(args.log)

@@ -10,15 +10,15 @@ step). Both give the same numbers (``tests/test_env.py``, ``tests/test_fused_sca
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Protocol
+from collections.abc import Callable
+from typing import Any, Protocol
 
 import numpy as np
 
-from ..observation import observe
+from ..core import StitchedSim
+from ..observation import ObservationConfig, observe
+from ..road import LaneSegments
 from ..shaping import ego_collides
-
-if TYPE_CHECKING:
-    from .task import DrivingTask
 
 __all__ = ["NumpyBackend", "StepBackend"]
 
@@ -63,21 +63,36 @@ class StepBackend(Protocol):
 
 
 class NumpyBackend:
-    """The NumPy step of one :class:`~emdp_drive.envs.task.DrivingTask`: ``task.sim``'s step and
-    reset, :func:`~emdp_drive.observation.observe` into ``obs`` [B, F] float32 and the collision
-    flags into ``collided`` [B] bool (the task's buffers, in place)."""
+    """The NumPy step of one :class:`~emdp_drive.envs.task.DrivingTask`, built from its
+    simulator and settings (it knows nothing of the task): ``sim``'s step and reset,
+    :func:`~emdp_drive.observation.observe` with the resolved ``observation`` layout and the
+    lanes ``lane_inputs(episode)`` gives (None: no lane features) into ``obs`` [B, F] float32,
+    and the collision flags into ``collided`` [B] bool (the task's buffers, in place);
+    ``ego_size`` [E, 2] is every episode's ego (length, width) [m]."""
 
     name = "numpy"
     observes = False
 
-    def __init__(self, task: DrivingTask, obs: np.ndarray, collided: np.ndarray) -> None:
-        self.task = task
+    def __init__(
+        self,
+        sim: StitchedSim,
+        *,
+        observation: ObservationConfig,
+        lane_inputs: Callable[[np.ndarray], tuple[LaneSegments, np.ndarray] | None],
+        obs: np.ndarray,
+        collided: np.ndarray,
+        ego_size: np.ndarray,
+    ) -> None:
+        self.sim = sim
+        self._observation = observation
+        self._lane_inputs = lane_inputs
         self._obs = obs
         self._collided = collided
-        self._all = np.arange(task.num_slots)
+        self._ego_size = ego_size
+        self._all = np.arange(sim.num_slots)
 
     def step(self, physical: np.ndarray, active: np.ndarray | None) -> StepResult:
-        result = self.task.sim.step(physical, active=active)
+        result = self.sim.step(physical, active=active)
         terms = {**result.reward_terms, **result.termination_terms}
         return result.reward, result.terminated, result.truncated, terms
 
@@ -85,30 +100,29 @@ class NumpyBackend:
         self._collided[:] = self._collides(self._all)
 
     def reset(self, mask: np.ndarray | None, observe: bool, **pin: Any) -> np.ndarray:
-        slots = self.task.sim.reset(mask, **pin)
+        slots = self.sim.reset(mask, **pin)
         if slots.size:
             self._collided[slots] = self._collides(slots)
         return slots
 
     def observe(self) -> None:
-        task = self.task
-        sim = task.sim
-        size = task.ego_size[sim.episode]
+        sim = self.sim
+        size = self._ego_size[sim.episode]
         observe(
             sim.responsive,
             size[:, 0],
             size[:, 1],
             sim.unresponsive,
-            task.observation_config,
-            out=self._obs[:, : task.observation_config.size],
-            lanes=task.lane_inputs(sim.episode),
+            self._observation,
+            out=self._obs[:, : self._observation.size],
+            lanes=self._lane_inputs(sim.episode),
         )
 
     def scale_actions(self, action: np.ndarray, scale: np.ndarray) -> np.ndarray | None:
         return None
 
     def _collides(self, slots: np.ndarray) -> np.ndarray:
-        sim = self.task.sim
+        sim = self.sim
         others = {key: value[slots] for key, value in sim.unresponsive.items()}
-        size = self.task.ego_size[sim.episode[slots]]
+        size = self._ego_size[sim.episode[slots]]
         return ego_collides(sim.responsive[slots], size[:, 0], size[:, 1], others)

@@ -51,10 +51,10 @@ import numpy as np
 
 from .._process import die_with_parent
 from .._progress import progress_bar
+from ..driving_log import DrivingLog
 from ..ego_kernel import BicycleParams, KinematicBicycle
 from ..envs.task import DrivingTask
 from ..errors import ConfigError, EmdpError
-from ..log_replay import DrivingLog
 from ..observation import ObservationConfig, observe
 from ..shaping import ego_collides
 from ..sources.sumo_fcd import centre_to_sumo, sumo_to_centre
@@ -62,8 +62,7 @@ from ..sources.sumo_run import SumoScenario, file_digest, resolve_scenario, sumo
 from .metrics import Check, Metrics, Rollout, Thresholds, compute_metrics
 from .policies import EvalContext, as_actor
 from .report import Report, ScenarioResult
-from .runner import _resolve_layout
-from .suite import Scenario, Suite, _as_scenarios
+from .runner import Scenario, Suite, _as_scenarios, _resolve_layout
 
 __all__ = ["LIVE_POLICIES", "LiveRun", "evaluate_live", "live_run_of"]
 

@@ -5,8 +5,8 @@ kernel and terms, plus the observation buffers it owns, and the batched observat
 is its B=1 adapter (gymnasium), :class:`~emdp_drive.games.vec_env.GameVectorEnv` (gymnasium,
 same-step auto-reset) and :class:`~emdp_drive.games.sb3.GameVecEnv` (Stable-Baselines3) its
 batched ones. A step is one batched kernel call, one batched replay gather and one batched
-render of all B frames; an adapter then resets finished slots by mask and only their frames are
-redrawn.
+render of all B frames; a batched adapter then resets finished slots by mask
+(:func:`autoreset_step`, which both share) and only their frames are redrawn.
 
 Frame stacks live in a preallocated ring ``[K, B, 80, 80]`` uint8 with a position per slot:
 slot ``b``'s newest frame is ``ring[head[b], b]``. A step draws the new frame in full at the next
@@ -28,15 +28,19 @@ seen so far are kept (``START_CACHE_BYTES``) and a reset draws nothing for them.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 
 from .. import core
+from .._vector_base import BatchStep
 from ..errors import ActionError, ConfigError
+from ..limits import require_memory
 from . import _paint, make_game
 from .base import FRAME_SIZE, GamePort, GameRecording
 from .render import Canvas, overlay_rgb, upscale
@@ -45,9 +49,12 @@ __all__ = [
     "OBS_MODES",
     "START_CACHE_BYTES",
     "UNDO_ENTRIES",
+    "GameStep",
     "GameTask",
+    "autoreset_step",
     "check_render_mode",
     "expert_overlay",
+    "game_memory",
     "load_recording",
     "make_sim",
     "observation_space",
@@ -194,6 +201,44 @@ START_CACHE_BYTES = 64 << 20
 start step) pair of the demonstrations; above it, every reset draws its frames."""
 
 
+SLOT_BYTES = 1024
+"""Bytes [B] of one slot whatever the game: episode and step indices, random key, action,
+reward, flags and episode facts."""
+
+
+def game_memory(
+    demos: core.Demonstrations, num_slots: int, obs: str, observation_shape: tuple[int, ...]
+) -> dict[str, int]:
+    """Bytes [B] a :class:`GameTask` of ``num_slots`` slots allocates besides its recording, by
+    part (an estimate on the high side):
+
+    * ``slots``: ``B x (2 x (R + U) + O x 2 + undo + SLOT_BYTES)`` with R and U the bytes of one
+      step of the responsive and the replayed state (the slot's buffers and a gather), O the
+      bytes of one observation (``[K, 80, 80]`` uint8 frames: the frame ring and the returned
+      copy; ``[F]`` float32 objects: the features and two copies, so 3 F x 4), and
+      ``undo = K x ((UNDO_ENTRIES + 1) x 9 + 8) + 16`` the frame ring's undo logs;
+    * ``start_frames``: one 80 x 80 frame per (episode, start step) pair when frames are
+      cached (at most :data:`START_CACHE_BYTES`).
+    """
+    batch = int(num_slots)
+    state = demos.responsive[0, 0].nbytes + sum(
+        np.asarray(array)[0, 0].nbytes for array in demos.unresponsive.values()
+    )
+    pairs = int(np.sum(demos.lengths - 1))
+    start_frames = 0
+    if obs == "frames":
+        stack = int(observation_shape[0])
+        observation = 2 * math.prod(observation_shape)
+        undo = stack * ((UNDO_ENTRIES + 1) * 9 + 8) + 16
+        frames = pairs * FRAME_SIZE * FRAME_SIZE
+        start_frames = frames + pairs if frames <= START_CACHE_BYTES else 0
+    else:
+        observation = 3 * 4 * math.prod(observation_shape)
+        undo = 0
+    per_slot = 2 * state + observation + undo + SLOT_BYTES
+    return {"slots": batch * per_slot, "start_frames": start_frames}
+
+
 def _copy_frame(dst, i, k, src, j, m):
     """``dst[i, k] = src[j, m]`` for frames stored as flat rows (``[.., .., P]`` uint8)."""
     for p in range(dst.shape[2]):
@@ -325,10 +370,22 @@ class GameTask:
         self.obs_mode = obs
         self.frame_stack = int(frame_stack)
         self.owner = owner
-        self.sim = make_sim(self.game, self.demos, num_slots=self.num_slots, seed=seed)
         self.single_observation_space = observation_space(
             self.game, self.demos, obs, self.frame_stack
         )
+        self.memory_estimate = game_memory(
+            self.demos, self.num_slots, obs, self.single_observation_space.shape
+        )
+        """:func:`game_memory` of this task by part [B], checked against the machine's memory
+        before its slots were allocated."""
+        require_memory(
+            sum(self.memory_estimate.values()),
+            f"{owner}: num_envs = {self.num_slots} with {obs} observations of shape "
+            f"{self.single_observation_space.shape}",
+            "use fewer envs, a smaller frame_stack or obs='objects'",
+            parts=self.memory_estimate,
+        )
+        self.sim = make_sim(self.game, self.demos, num_slots=self.num_slots, seed=seed)
         self.single_action_space = spaces.Discrete(len(self.game.agent_actions))
         # the buffers this task owns and writes in place (only the one of the chosen mode)
         batch, stack = self.num_slots, self.frame_stack
@@ -579,3 +636,35 @@ class GameTask:
         """``[B, 80*scale, 80*scale, 3]`` uint8, each slot with the expert's player 1 in red."""
         sim = self.sim
         return expert_overlay(self.game, sim.responsive, sim.expert, sim.unresponsive, scale)
+
+
+@dataclass(frozen=True, slots=True)
+class GameStep(BatchStep):
+    """One batched step with auto-reset; every array is a fresh copy the caller may keep.
+
+    Attributes:
+        observation: ``[B, ...]``; for finished slots the *first* observation of the next
+            episode (a fresh stack of the expert's start frame).
+        reward: ``[B]`` float64, Eq. 5's distance plus the port's terms.
+        terminated: ``[B]`` bool, a termination term (App. D) fired.
+        truncated: ``[B]`` bool, the demonstration ended (may be set with ``terminated``).
+        final_observation: ``[D, ...]`` last observations of the D finished slots, slot order.
+        done_slots: ``[D]`` int64 indices of the finished slots.
+        terms: term name -> ``[B]`` value of each reward and termination term.
+    """
+
+
+def autoreset_step(task: GameTask, actions: Any) -> GameStep:
+    """Check ``actions`` ([B] ints), step every slot, keep the finished slots' last
+    observations, reset those slots by mask and return the observations after the reset."""
+    result = task.step(task.check_actions(actions))
+    done_slots, final, observation = task.finish_step(result.terminated | result.truncated)
+    return GameStep(
+        observation=observation,
+        reward=result.reward,
+        terminated=result.terminated,
+        truncated=result.truncated,
+        final_observation=final,
+        done_slots=done_slots,
+        terms={**result.reward_terms, **result.termination_terms},
+    )

@@ -1,4 +1,4 @@
-"""SUMO floating-car data (``--fcd-output``) as :class:`~emdp_drive.log_replay.DrivingLog`: the
+"""SUMO floating-car data (``--fcd-output``) as :class:`~emdp_drive.driving_log.DrivingLog`: the
 streaming FCD parser and the box sizes of SUMO's vehicle types.
 
 Conversion at the boundary (SUMO -> project contract):
@@ -27,15 +27,16 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._progress import optional_bar
+from ..driving_log import DrivingLog
 from ..errors import ConfigError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
-from ..log_replay import DrivingLog
 from ._stream import as_buffer, parse_float, scatter, stream_xml
 from .sumo_net import read_sumo_net
 
 __all__ = [
     "ANGLE_LIMIT",
     "DEFAULT_VEHICLE_SIZE",
+    "FCD_RECORD_BYTES",
     "SPEED_LIMIT",
     "SUMO_DEFAULT_TYPES",
     "SUMO_VCLASS_SIZES",
@@ -44,6 +45,10 @@ __all__ = [
     "read_vtypes",
     "sumo_to_centre",
 ]
+
+FCD_RECORD_BYTES = 128
+"""Bytes [B] one FCD vehicle entry takes while :func:`read_fcd` holds it: seven 8-byte columns
+in growing arrays (up to twice their length) and the box-centre conversion."""
 
 DEFAULT_VEHICLE_SIZE = (5.0, 1.8)
 """(length [m], width [m]) of SUMO's default passenger car, the last fallback for box sizes."""
