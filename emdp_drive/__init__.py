@@ -30,6 +30,7 @@ if TYPE_CHECKING:
     )
     from .driving_log import DrivingLog
     from .ego_kernel import BicycleParams, EgoKernel, KinematicBicycle, Unicycle, UnicycleParams
+    from .envs.config import TaskConfig
     from .envs.gym_env import EgoReplayEnv
     from .envs.task import DrivingTask
     from .errors import ActionError, ConfigError, EmdpError, LogFormatError
@@ -73,6 +74,7 @@ __all__ = [
     "RewardTerm",
     "RoadGeometry",
     "StitchedSim",
+    "TaskConfig",
     "TerminationTerm",
     "Transition",
     "Unicycle",
@@ -108,6 +110,7 @@ _WHERE = {
     ),
     "EgoReplayEnv": "envs.gym_env",
     "DrivingTask": "envs.task",
+    "TaskConfig": "envs.config",
     **dict.fromkeys(("ActionError", "ConfigError", "EmdpError", "LogFormatError"), "errors"),
     **dict.fromkeys(("FeatureInputs", "ObservationFeature"), "features"),
     "GamePort": "games.base",
