@@ -656,3 +656,23 @@ def test_metric_panels_show_no_offset_text_for_numerical_noise(tmp_path):
         assert ax.yaxis.get_offset_text().get_text() == "", ax.get_title()
         low, high = ax.get_ylim()
         assert high - low >= 0.1 - 1e-12, ax.get_title()
+
+
+def test_figures_drawn_by_forked_workers_are_the_serial_ones(tmp_path):
+    """``write_report(workers=N)`` spreads the plots and clips over forked processes; every
+    file must be byte for byte the one this process draws, and the report must link them."""
+    report = evaluate("constant-velocity", load_suite(SUITE))
+    facts = {"policy": "constant-velocity"}  # the same provenance: no time stamps
+    serial = write_report(report, tmp_path / "one", workers=1, provenance=facts)
+    spread = write_report(report, tmp_path / "two", workers=2, provenance=facts)
+    figures = sorted(
+        p.relative_to(tmp_path / "one")
+        for p in (tmp_path / "one").rglob("*")
+        if p.suffix in (".png", ".gif")
+    )
+    assert len([p for p in figures if p.suffix == ".gif"]) >= 2 and len(figures) >= 6
+    for name in figures:
+        assert (tmp_path / "two" / name).read_bytes() == (tmp_path / "one" / name).read_bytes()
+    assert serial["markdown"].read_text() == spread["markdown"].read_text().replace(
+        "/two/", "/one/"
+    )

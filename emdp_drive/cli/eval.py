@@ -46,7 +46,7 @@ import sys
 import time
 import traceback
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -54,6 +54,7 @@ from typing import Any
 import numpy as np
 
 from .._atomic import atomic_write_bytes
+from .._progress import progress_iter
 from ..egos import EGO_SELECTORS
 from ..errors import ConfigError, EmdpError
 from ..evaluation.metrics import Check
@@ -913,6 +914,45 @@ def junit_xml(report: Report, provenance: Mapping[str, str] | None = None) -> st
     return '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
+REPORT_WORKERS = 4
+"""The most processes :func:`write_report` draws figures with by default."""
+
+_DRAWN: Report | None = None
+"""The report the forked drawing processes read (set in the parent just before they fork)."""
+
+
+def _draw(job: tuple[str, int]) -> bytes:
+    """One figure of :data:`_DRAWN`: ``("plot" | "clip", result index)`` -> PNG / GIF bytes."""
+    kind, index = job
+    assert _DRAWN is not None
+    result = _DRAWN.results[index]
+    return _plot_png(result) if kind == "plot" else _clip_gif(result)
+
+
+def _draw_all(report: Report, jobs: list[tuple[str, int]], workers: int | None) -> Iterator[bytes]:
+    """The bytes of every job, in order, as each is drawn: in this process, or spread over
+    forked processes (POSIX; they inherit the report, so nothing is pickled but the figures'
+    bytes)."""
+    global _DRAWN
+    import multiprocessing
+
+    count = min(os.cpu_count() or 1, REPORT_WORKERS) if workers is None else int(workers)
+    count = min(count, len(jobs))
+    _DRAWN = report
+    try:
+        if count <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+            for job in jobs:
+                yield _draw(job)
+            return
+        from concurrent.futures import ProcessPoolExecutor
+
+        context = multiprocessing.get_context("fork")
+        with ProcessPoolExecutor(count, mp_context=context) as pool:
+            yield from pool.map(_draw, jobs)
+    finally:
+        _DRAWN = None
+
+
 def write_report(
     report: Report,
     folder: str | os.PathLike[str],
@@ -923,6 +963,8 @@ def write_report(
     junit: str | os.PathLike[str] | None = None,
     max_plots: int | None = None,
     max_clips: int | None = None,
+    workers: int | None = None,
+    progress: bool = False,
 ) -> dict[str, Path]:
     """Write ``report.md``, ``report.html``, ``report.json``, ``junit.xml``, ``plots/*.png``
     (every scenario) and ``clips/*.gif`` (failing scenarios) into ``folder``; every file is
@@ -939,6 +981,10 @@ def write_report(
             then the others in order; None: every scenario.
         max_clips: at most this many clips of failing scenarios (several seconds each on a
             busy map); None: every failing one.
+        workers: processes drawing the plots and clips (forked from this one; each figure is
+            drawn whole by one of them, so the files are the same whatever the count); None:
+            one per core, at most :data:`REPORT_WORKERS`; 1: this process.
+        progress: a progress bar over the figures (about a second each).
 
     Returns the written documents by kind (``markdown``, ``html``, ``json``, ``junit``, and
     ``junit_copy`` when ``junit`` is given).
@@ -951,16 +997,23 @@ def write_report(
     plotted = plotted if max_plots is None else plotted[: max(int(max_plots), 0)]
     clipped = failing if max_clips is None else failing[: max(int(max_clips), 0)]
     plot_ids, clip_ids = {id(r) for r in plotted}, {id(r) for r in clipped}
-    for r in report.results:  # per scenario, outside any simulation step
+    jobs: list[tuple[str, int]] = []  # (kind, index into report.results), in report order
+    for index, r in enumerate(report.results):  # per scenario, outside any simulation step
         if r.rollout is None:
             continue
-        slug = _slug(r.name)
         if plots and id(r) in plot_ids:
-            _atomic_write(folder / "plots" / f"{slug}.png", _plot_png(r))
-            assets.setdefault(r.name, {})["plot"] = f"plots/{slug}.png"
+            jobs.append(("plot", index))
         if clips and id(r) in clip_ids:
-            _atomic_write(folder / "clips" / f"{slug}.gif", _clip_gif(r))
-            assets.setdefault(r.name, {})["clip"] = f"clips/{slug}.gif"
+            jobs.append(("clip", index))
+    drawn = progress_iter(
+        _draw_all(report, jobs, workers), progress and bool(jobs), total=len(jobs),
+        desc="report figures", unit="figure", leave=False,
+    )  # fmt: skip
+    for (kind, index), data in zip(jobs, drawn, strict=True):
+        r = report.results[index]
+        name = f"{kind}s/{_slug(r.name)}.{'png' if kind == 'plot' else 'gif'}"
+        _atomic_write(folder / name, data)
+        assets.setdefault(r.name, {})[kind] = name
     summary = {**report.to_dict(), "provenance": facts}
     junit_text = junit_xml(report, facts).encode()
     out = {
@@ -1107,6 +1160,7 @@ def run_eval(args: argparse.Namespace) -> int:
             junit=args.junit,
             max_plots=args.max_plots,
             max_clips=args.max_clips,
+            progress=not args.no_progress,
         )
     except EmdpError as exc:
         print(f"emdp-drive eval: error: {' '.join(str(exc).split())}", file=sys.stderr)
