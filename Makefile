@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --progress-bar on -c constraints.txt -e '.[all]'
-	$(BIN)/emdp-drive compile
+	$(BIN)/emdp-drive compile || echo "emdp-drive compile did not finish the cache (see above); each process compiles what it needs on first use instead"
 	touch $(STAMP)
 
 demo: $(STAMP)
