@@ -175,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         print("lane grid: none")
     if args.json:
-        from emdp_drive._atomic import atomic_write_bytes
+        from _files import atomic_write_bytes  # beside this script
 
         atomic_write_bytes(args.json, json.dumps(result, indent=2).encode())
     return 0

@@ -134,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, value, unit in rows:
         print(f"| {name} | {value:,.2f} {unit} |")
     if args.json:
-        from emdp_drive._atomic import atomic_write_bytes
+        from _files import atomic_write_bytes  # beside this script
 
         meta = {"python": platform.python_version(), "cpus": os.cpu_count(), **results}
         atomic_write_bytes(args.json, json.dumps(meta, indent=2).encode())

@@ -123,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
         lines.append(f"| {label} | {value:,.0f} | {shown} | {value / median['off']:.2f} |")
     print("\n".join(lines))
     if args.json is not None:
-        from emdp_drive._atomic import atomic_write_bytes
+        from _files import atomic_write_bytes  # beside this script
 
         data = {"args": {k: str(v) for k, v in vars(args).items()}, "samples": samples}
         atomic_write_bytes(args.json, json.dumps(data, indent=1).encode())

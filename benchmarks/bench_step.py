@@ -40,8 +40,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from _files import atomic_write_bytes  # beside this script
 
-from emdp_drive._atomic import atomic_write_bytes
 from emdp_drive.envs import DrivingTask, EgoReplayEnv, _fused
 from emdp_drive.shaping import CollisionTermination, ProximityCost, position_log_distance
 from emdp_drive.synthetic import lane_change_log

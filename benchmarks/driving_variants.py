@@ -30,8 +30,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _files import atomic_write  # beside this script
 
-from emdp_drive._atomic import atomic_write
 from emdp_drive.baselines import evaluation as ev
 from emdp_drive.baselines import training as tr
 from emdp_drive.baselines.recipe import (

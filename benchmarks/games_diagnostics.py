@@ -31,9 +31,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _files import atomic_write  # beside this script
 from stable_baselines3.common.callbacks import BaseCallback
 
-from emdp_drive._atomic import atomic_write
 from emdp_drive.baselines import reference
 from emdp_drive.baselines import training as tr
 from emdp_drive.baselines.bc import BCConfig, BehaviourCloning, expert_pairs

@@ -23,10 +23,10 @@ import json
 from pathlib import Path
 
 import numpy as np
+from _files import atomic_write_bytes  # beside this script
 from bench_step import POLICIES, TERMS, sweep_log, timed_policy
 
 from emdp_drive import load_log
-from emdp_drive._atomic import atomic_write_bytes
 from emdp_drive.envs import DrivingTask, _fused
 
 

@@ -19,7 +19,8 @@ import sys
 import time
 from pathlib import Path
 
-from emdp_drive._atomic import atomic_write_bytes
+from _files import atomic_write_bytes  # beside this script
+
 from emdp_drive.evaluation import RandomPolicy, Scenario
 from emdp_drive.evaluation.live_sumo import evaluate_live
 from emdp_drive.sources.sumo import record_sumo

@@ -133,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
         shares = " | ".join(f"{100 * row['seconds'][p] / row['total_s']:.0f} %" for p in PARTS)
         print(f"| {row['num_envs']} | {row['steps_per_s']:,.0f} | {shares} |")
     if args.json:
-        from emdp_drive._atomic import atomic_write_bytes
+        from _files import atomic_write_bytes  # beside this script
 
         meta = {"python": platform.python_version(), "cpus": os.cpu_count(), "rows": rows}
         atomic_write_bytes(args.json, json.dumps(meta, indent=2).encode())

@@ -37,8 +37,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _files import atomic_write  # beside this script
 
-from emdp_drive._atomic import atomic_write
 from emdp_drive.baselines.presets import recipe_for, train_on_logs
 from emdp_drive.baselines.recipe import FromFactory, ValidationScorer, idm_references
 from emdp_drive.baselines.reference import ConstantVelocityPolicy

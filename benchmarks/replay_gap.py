@@ -37,8 +37,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _files import atomic_write, atomic_write_bytes  # beside this script
 
-from emdp_drive._atomic import atomic_write, atomic_write_bytes
 from emdp_drive.evaluation import Scenario
 from emdp_drive.evaluation.replay_gap import GapRow, GapTable, replay_gap
 from emdp_drive.sources.sumo import list_scenarios, record_sumo
