@@ -248,7 +248,7 @@ class Follower:
 class EgoHistory:
     """The ego's own recent motion: ``2 L`` columns, its mean acceleration [m/s^2] / 2 over
     each of the ``lags`` [s], then its mean yaw rate [rad/s] / 0.1 over each
-    (:class:`~emdp_drive.baselines.history.HistoryTracker`, the features the training recipe's
+    (:class:`~emdp_drive.history.HistoryTracker`, the features the training recipe's
     actor reads). At a reset the history is the logged expert's own past before the start
     step; afterwards the simulated ego's (steps between two observations are interpolated).
 
@@ -300,7 +300,7 @@ class EgoHistory:
                 "EgoHistory: not bound to a task; pass it as DrivingTask(features=(EgoHistory(),))"
             )
         if self._tracker is None:
-            from .baselines.history import HistoryTracker
+            from .history import HistoryTracker
 
             self._tracker = HistoryTracker(self._task, self.lags, refill_at_start=True)
         self._tracker.update()

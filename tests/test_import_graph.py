@@ -163,6 +163,12 @@ def test_layout_imports_nothing_of_the_trainers():
         t for t in graph.successors("emdp_drive.layout") if _inside(t, "emdp_drive.baselines")
     )
     assert not taken, f"emdp_drive/layout.py imports {taken}"
+    import networkx as nx
+
+    reached = sorted(
+        t for t in nx.descendants(graph, "emdp_drive.layout") if _inside(t, "emdp_drive.baselines")
+    )
+    assert not reached, f"emdp_drive/layout.py reaches {reached} through the modules it imports"
 
 
 def _write(root: Path, files: dict[str, str]) -> Path:
