@@ -10,9 +10,11 @@ a NumPy loop over the segments gives the same pixels (the tests compare the two)
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
+numba: Any
 try:
     import numba
 except ImportError:  # pragma: no cover - exercised only on machines without numba
@@ -90,6 +92,7 @@ def _road_masks_loop(
     return on_road, edge
 
 
+_compiled: Any
 if numba is not None:
     _compiled = numba.njit(cache=True, nogil=True)(_road_masks_loop)
 else:  # pragma: no cover

@@ -86,7 +86,8 @@ class FusedBackend:
             )
         announce_compilation(self._fused_kernel, _fused.fused_reset, _fused.fused_observe)
         self._roles = roles
-        params = sim.kernel.compiled_params()
+        kernel: Any = sim.kernel  # an EgoKernel: DrivingTask checked its compiled form
+        params = kernel.compiled_params()
         assert params is not None and len(params) == len(_fused.Param)
         self._params = np.ascontiguousarray(params, np.float64)
         T = _fused.Term
@@ -199,7 +200,7 @@ class FusedBackend:
             state = _reactive.ReactiveState.empty(1, 1)
             rows, num = 1, 1
         else:
-            assert isinstance(sim, _reactive.ReactiveSim)
+            assert isinstance(sim, _reactive.ReactiveSim) and self.replay is not None
             params = sim.reactive_params
             num = self.replay.shape[2]
         return {

@@ -481,15 +481,15 @@ class DrivingTask:
         :data:`~emdp_drive.envs.compiled_terms.COMPILED_TERMS` (its first instance of each role); every other term, a user's included, is an *extra*: the compiled
         step runs and the extras are evaluated right after it, in NumPy, on the same transition
         (``roles["extra_rewards"]`` / ``roles["extra_terminations"]``)."""
-        kind = type(self.kernel)
-        if "compiled_params" not in vars(kind):
+        kernel_class = type(self.kernel)
+        if "compiled_params" not in vars(kernel_class):
             return None, (
-                f"the kernel class {kind.__name__} does not declare compiled_params itself (a "
+                f"the kernel class {kernel_class.__name__} does not declare compiled_params itself (a "
                 "subclass may change forward or scale_action, which the compiled step would not "
                 "run; define compiled_params on the class to say its step is the compiled one)"
             )
         if self.kernel.compiled_params() is None:
-            return None, f"the kernel {kind.__name__} has no compiled form"
+            return None, f"the kernel {kernel_class.__name__} has no compiled form"
         roles: dict[str, Any] = {"extra_rewards": [], "extra_terminations": []}
         for kind, terms in (
             ("reward", self.sim.reward_terms),
@@ -625,8 +625,11 @@ class DrivingTask:
         term by name (rewards summed over the held steps, flags or-ed).
         """
         batch = self.num_slots
+        reward: np.ndarray
+        terminated: np.ndarray
+        truncated: np.ndarray
         if self.steps_per_action == 1:  # the sums below start from the first step's arrays
-            reward = terminated = truncated = np.empty(0)
+            reward, terminated, truncated = np.empty(0), np.empty(0, bool), np.empty(0, bool)
         else:
             reward = np.zeros(batch)
             terminated = np.zeros(batch, bool)
