@@ -10,7 +10,10 @@
 - adapters: :mod:`.gym_env` (:class:`EgoReplayEnv`, B = 1 ``gymnasium.Env``), :mod:`.sb3`
   (:class:`EgoReplayVecEnv`, a native SB3 ``VecEnv``) and :mod:`.vector`
   (:class:`EgoReplayVectorEnv`, a gymnasium ``VectorEnv``); :mod:`.sharded`
-  (:class:`ShardedVecEnv`: SB3 over a dataset larger than memory, shard by shard).
+  (:class:`ShardedVecEnv`: SB3 over a dataset larger than memory, shard by shard);
+- :mod:`.profiling`: what the compiled step costs and reads (its engine, the spatial and lane
+  indexes' memory and build time, the records one scan reads, the index's cell size), the
+  public face of :mod:`._fused` for the benchmarks.
 
 The names below are imported on first use (SB3 is loaded only by :class:`EgoReplayVecEnv`).
 """
@@ -24,6 +27,7 @@ import gymnasium as gym
 from .._lazy import lazy_getattr
 
 if TYPE_CHECKING:
+    from . import profiling
     from .config import TaskConfig
     from .gym_env import EgoReplayEnv
     from .reactive import ReactiveReplay
@@ -42,6 +46,7 @@ _WHERE = {
     "EgoReplayVectorEnv": "vector",
     "make_vector_env": "vector",
     "ReactiveReplay": "reactive",
+    "profiling": "profiling",  # the module itself
 }
 
 __all__ = [
@@ -55,6 +60,7 @@ __all__ = [
     "ShardedVecEnv",
     "TaskConfig",
     "make_vector_env",
+    "profiling",
     "register",
 ]
 

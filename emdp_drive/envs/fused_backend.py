@@ -147,13 +147,15 @@ class FusedBackend:
         # the replay's vehicles per step in grid cells, so a slot's scan visits its neighbourhood
         # and not all N (_fused.SpatialIndex); small replays are cheaper to scan whole
         indexed = self.replay.shape[2] >= _fused.INDEX_MIN_VEHICLES
+        cell = (float(_fused.INDEX_CELL[0]), float(_fused.INDEX_CELL[1]))  # profiling.index_cell
         index = (
-            _fused.build_index(self.replay, replay_valid, _fused.INDEX_CELL)
-            if indexed
-            else _fused.empty_index()
+            _fused.build_index(self.replay, replay_valid, cell) if indexed else _fused.empty_index()
         )
         terms[T.INDEX_ON] = float(indexed)
         self.spatial_index: _fused.SpatialIndex | None = index if indexed else None
+        self.index_cell: tuple[float, float] | None = cell if indexed else None
+        """(length along u, height along v) [m] of the cells the index was built with (before
+        :func:`~._fused.build_index` enlarges them in sparse steps); None without an index."""
         reactive = self._reactive_arrays(rows, replay_valid)
         # what the compiled step, observe and reset read and write besides the slots' state
         self.scene = _fused.Scene(
