@@ -14,8 +14,8 @@ a saved one. Rows, interleaved ``--repeats`` times (median shown):
     python benchmarks/bench_city.py --log out/city.npz --json out/bench_city.json
     python benchmarks/bench_city.py --log out/city.npz --no-sumo   # our row only (A/B runs)
 
-It also prints the lane group's grid of the city's lane segments (``_fused.LaneIndex``: cells,
-memory, build time), or "none" for a checkout without it.
+It also prints the lane group's grid of the city's lane segments (cells, memory, build time;
+``emdp_drive.envs.profiling.lane_index_stats``), or "none" for a log without a road.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ import platform
 import statistics
 import tempfile
 import time
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -56,26 +57,14 @@ def time_ours(log: Any, batch: int, seconds: float) -> float:
 
 
 def lane_index_stats(log: Any) -> dict[str, float]:
-    """The city road's lane grid (``_fused.build_lane_index``): segments, cells, cell side
-    [m], memory [MiB] and build time [s]; empty where the code has none."""
-    from emdp_drive.envs import _fused
-    from emdp_drive.road import LaneSegments
+    """The city road's lane grid (``emdp_drive.envs.profiling.lane_index_stats``): segments,
+    cells, cell side [m], memory [MiB] and build time [s]; empty for a log without a road."""
+    from emdp_drive.envs import profiling
 
-    build = getattr(_fused, "build_lane_index", None)
-    if build is None or log.road is None:
+    if log.road is None:
         return {}
-    lanes = LaneSegments.from_roads([log.road])
-    build(lanes.packed, lanes.count)  # compile
-    start = time.perf_counter()
-    index = build(lanes.packed, lanes.count)
-    seconds = time.perf_counter() - start
-    grid = index.grid[0]
     return {
-        "segments": float(lanes.count[0]),
-        "cells": float(grid[_fused.LaneGrid.CELLS_X] * grid[_fused.LaneGrid.CELLS_Y]),
-        "cell_m": 1.0 / grid[_fused.LaneGrid.INV_CELL],
-        "mib": sum(part.nbytes for part in index) / 2**20,
-        "build_s": seconds,
+        key: float(value) for key, value in asdict(profiling.lane_index_stats(log.road)).items()
     }
 
 

@@ -42,7 +42,10 @@ from pathlib import Path
 import numpy as np
 from _files import atomic_write_bytes  # beside this script
 
-from emdp_drive.envs import DrivingTask, EgoReplayEnv, _fused
+# public names only (tests/test_benchmark_imports.py); emdp_drive.envs.profiling is imported
+# where it is used, so ab_pair.py's workers, which import this file's timing loops, also run
+# over checkouts from before it
+from emdp_drive.envs import DrivingTask, EgoReplayEnv
 from emdp_drive.shaping import CollisionTermination, ProximityCost, position_log_distance
 from emdp_drive.synthetic import lane_change_log
 
@@ -266,13 +269,15 @@ def memory_check(log, total_steps: int) -> dict[str, float]:
         _r, te, tr, _ = task.step(task.physical_action(actions))
         task.observe()
         task.reset(te | tr)
+    from emdp_drive.log_replay import packed_replay
+
+    replay = packed_replay(task.demos)  # the [S, T, N, 8] block the replayed fields view
+    assert replay is not None
     return {
         "log_array_mib": arrays / 2**20,
         "rss_growth_on_load_mib": after_load - before,
         "demonstrations_mib": (
-            _packed(task).nbytes
-            + task.demos.unresponsive["valid"].nbytes
-            + task.demos.responsive.nbytes
+            replay.nbytes + task.demos.unresponsive["valid"].nbytes + task.demos.responsive.nbytes
         )
         / 2**20,
         "steps": float(max(1, total_steps // batch) * batch),
@@ -280,20 +285,13 @@ def memory_check(log, total_steps: int) -> dict[str, float]:
     }
 
 
-def _packed(task: DrivingTask) -> np.ndarray:
-    """The task's packed [S, T, N, 8] replay block (``log_replay.packed_replay``; the views'
-    base in checkouts from before it was aligned to cache lines)."""
-    from emdp_drive import log_replay
-
-    packed = getattr(log_replay, "packed_replay", None)
-    block = packed(task.demos) if packed is not None else None
-    return task.demos.unresponsive["x"].base if block is None else block
-
-
 def index_stats(log) -> dict[str, float]:
-    """Set-up time of a compiled task [s] and its spatial index (``_fused.build_index``): build
-    time [s], memory [MiB] against the log arrays' [MiB]; index fields NaN where the code has
-    no index (a checkout from before issue 17)."""
+    """Set-up time of a compiled task [s] and its spatial index
+    (``emdp_drive.envs.profiling.spatial_index_stats``): build time [s], memory [MiB] against
+    the log arrays' [MiB]; index fields NaN where the task scans the replay whole (fewer than
+    32 columns)."""
+    from emdp_drive.envs.profiling import spatial_index_stats
+
     start = time.perf_counter()
     task = DrivingTask(log, ego="all", num_slots=1024, seed=0, backend="numba", **TERMS)
     setup = time.perf_counter() - start
@@ -308,14 +306,10 @@ def index_stats(log) -> dict[str, float]:
         "index_mib": math.nan,
         "index_build_s": math.nan,
     }
-    build = getattr(_fused, "build_index", None)
-    if build is not None:
-        replay, valid = _packed(task), task.demos.unresponsive["valid"]
-        build(replay, valid)  # compile
-        start = time.perf_counter()
-        index = build(replay, valid)
-        out["index_build_s"] = time.perf_counter() - start
-        out["index_mib"] = sum(part.nbytes for part in index) / 2**20
+    index = spatial_index_stats(task)
+    if index is not None:
+        out["index_build_s"] = index.build_s
+        out["index_mib"] = index.mib
     return out
 
 
@@ -447,11 +441,14 @@ def main(argv: list[str] | None = None) -> int:
         return run_sweep(args)
     seconds = 1.0 if args.quick else 2.0
     repeats = 1 if args.quick else args.repeats
+    from emdp_drive.envs.profiling import compiled_available, compiled_threads
+
     log = benchmark_log()
-    backends = ["numpy"] + (["numba"] if _fused.AVAILABLE else [])
+    compiled, cores = compiled_available(), compiled_threads()
+    backends = ["numpy"] + (["numba"] if compiled else [])
     runs = [("numpy", 1)]
-    if _fused.AVAILABLE:
-        runs += [("numba", 1)] + ([("numba", _fused.threads())] if _fused.threads() > 1 else [])
+    if compiled:
+        runs += [("numba", 1)] + ([("numba", cores)] if cores > 1 else [])
     # (name, backend, B, timer, note); every timer runs once per repeat, interleaved, so that a
     # busy spell of the machine spreads over all rows; the table gives each row's median
     plan = [
@@ -507,7 +504,7 @@ def main(argv: list[str] | None = None) -> int:
 
     highway = next((r.steps_per_s for r in rows if r.name.startswith("highway")), None)
     print(
-        f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {sys.version.split()[0]}, numba {'yes' if _fused.AVAILABLE else 'no'}"
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {sys.version.split()[0]}, numba {'yes' if compiled else 'no'}"
     )
     print(
         "setting: 32 replayed vehicles, K = 8 neighbours, collision + proximity terms; egos track "

@@ -1,8 +1,8 @@
 """The spatial index's cell size, timed in one process (issue 17).
 
-The cell size (``_fused.INDEX_CELL``: length along the road x height across it [m]) is data
-handed to ``_fused.build_index`` when a task is made, not code, so tasks built with different
-sizes run the same compiled step. This builds one task per size on the same log and times
+The cell size (length along the road x height across it [m]) is data handed to the index
+when a task is made, not code, so tasks built with different sizes
+(``emdp_drive.envs.profiling.index_cell``) run the same compiled step. This builds one task per size on the same log and times
 them in turns (``--rounds`` turns of ``--seconds`` each; median shown), so a busy spell of
 the shared machine hits every size alike. The loop is ``bench_step.py --sweep``'s
 (``bench_step.timed_steps``): B = 1024, serial, collision + proximity, the default observation,
@@ -27,7 +27,7 @@ from _files import atomic_write_bytes  # beside this script
 from bench_step import POLICIES, TERMS, sweep_log, timed_policy
 
 from emdp_drive import load_log
-from emdp_drive.envs import DrivingTask, _fused
+from emdp_drive.envs import DrivingTask, profiling
 
 
 def parse_cells(text: str) -> list[tuple[float, float]]:
@@ -62,16 +62,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     cells = parse_cells(args.cells)
     log = load_log(args.city) if args.city else sweep_log(args.size, lanes=args.lanes)
-    default = _fused.INDEX_CELL
     tasks = []
-    try:
-        for cell in cells:
-            _fused.INDEX_CELL = cell
+    for cell in cells:
+        with profiling.index_cell(cell):
             tasks.append(
                 DrivingTask(log, ego="all", num_slots=1024, seed=0, backend="numba", **TERMS)
             )
-    finally:
-        _fused.INDEX_CELL = default
     rng = np.random.default_rng(0)
     actions = [rng.uniform(-1, 1, (1024, 2)) for _ in range(16)]
     timings: list[list[float]] = [[] for _ in cells]
@@ -80,14 +76,16 @@ def main(argv: list[str] | None = None) -> int:
             timings[k].append(timed_policy(task, actions, args.seconds, args.policy))
     name = f"city {args.city}" if args.city else f"sweep N = {args.size}, lanes {args.lanes}"
     print(
-        f"{name}; N replayed = {tasks[0].compiled.replay.shape[2] - 1}; B = 1024, serial; "
+        f"{name}; N replayed = {tasks[0].demos.unresponsive['valid'].shape[-1] - 1}; "
+        f"B = 1024, serial; "
         f"{args.policy} actions"
     )
     print("| cell [m] | env-steps/s (median) | all timings | rows of cells (most in a step) |")
     print("|---|---:|---|---:|")
     rows = []
     for cell, task, values in zip(cells, tasks, timings, strict=True):
-        strips = int(task.spatial_index.shape[..., _fused.Grid.STRIPS].max())
+        index = profiling.spatial_index_stats(task, time_build=False)
+        strips = 0 if index is None else index.strips  # 0: the replay is scanned whole
         median = float(np.median(values))
         shown = ", ".join(f"{v / 1e6:.2f} M" for v in values)
         print(f"| {cell[0]:g} x {cell[1]:g} | {median:,.0f} | {shown} | {strips} |")

@@ -1,11 +1,11 @@
 """What one slot's scan of the replay touches: rows of cells, vehicles visited, records read.
 
 Runs the compiled task of ``bench_step.py --sweep`` (and the city log with ``--city``) for a
-few steps, then replays every slot's next scan (``_fused._scan_vehicles``) once more in plain
-Python on arrays that count their reads: rows of cells looked up (``index_bounds`` reads / 2),
-vehicles visited (``index_column`` reads), replay records read (``replay``: the hint, the near
-tests; distinct (column, channel group) pairs per slot) and candidates ranked. The compiled
-scan runs the same code, so these are its counts; the timings are in ``bench_step.py``.
+few steps, then replays every slot's next scan once more in plain Python on arrays that count
+their reads (``emdp_drive.envs.profiling.scan_counts``): rows of cells of the spatial index
+looked up, vehicles visited, replay records read (the hint, the near tests; distinct vehicles
+per slot) and the K nearest found. The compiled scan runs the same code, so these are its
+counts; the timings are in ``bench_step.py``.
 
     python benchmarks/scan_counts.py                       # N = 33, 511, 2,052
     python benchmarks/scan_counts.py --city out/city.npz   # and the SUMO city
@@ -31,6 +31,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from dataclasses import asdict
 from functools import partial
 from pathlib import Path
 
@@ -41,74 +42,13 @@ if __package__:  # imported as benchmarks.scan_counts (tests/test_scan_counts.py
 else:  # run as a script: Python puts this folder first on sys.path
     from bench_step import POLICIES, TERMS, sweep_log, time_batched
 
-from emdp_drive.envs import DrivingTask, _fused
-
-
-class Counted(np.ndarray):
-    """An array that counts its scalar reads (``reads``) and the distinct leading index
-    tuples it was read at (``lines``: the records or cells touched)."""
-
-    def __array_finalize__(self, obj):
-        self.reads = 0
-        self.lines = set()
-        self.key = 3
-
-    def __getitem__(self, item):
-        if isinstance(item, tuple) and all(isinstance(i, int | np.integer) for i in item):
-            self.reads += 1
-            self.lines.add(tuple(int(i) for i in item[: self.key]))
-            return np.ndarray.__getitem__(self.view(np.ndarray), item)
-        if isinstance(item, int | np.integer):
-            self.reads += 1
-            self.lines.add(int(item) // 16)  # int32 cell bounds: 16 to a 64-byte line
-            return np.ndarray.__getitem__(self.view(np.ndarray), item)
-        return np.ndarray.__getitem__(self, item)
+from emdp_drive.envs import DrivingTask, profiling
 
 
 def counts(task: DrivingTask, slots: int, steps: int, seed: int = 0) -> dict[str, float]:
-    """Mean per-slot counts of the next scan of ``slots`` slots after ``steps`` steps."""
-    rng = np.random.default_rng(seed)
-    task.reset()
-    for _ in range(steps):
-        actions = rng.uniform(-1, 1, (task.num_slots, 2))
-        _r, terminated, truncated, _ = task.step(task.physical_action(actions))
-        task.reset(terminated | truncated)
-    scene, sim = task.compiled.scene, task.sim
-    terms = scene.terms
-    scan = _fused._scan_vehicles.py_func
-    totals = {"strips": 0.0, "visited": 0.0, "records": 0.0, "candidates": 0.0}
-    # the helpers handed a counting array run in Python too (numba takes no ndarray subclass)
-    jitted = _fused._leader_pair
-    _fused._leader_pair = jitted.py_func
-    for b in range(min(slots, task.num_slots)):
-        e, t = int(sim.episode[b]), int(sim.step_index[b])
-        row, col, own = int(scene.source[e]), int(scene.offset[e] + t), int(scene.self_index[e])
-        ego = sim.responsive
-        replay = scene.replay.view(Counted)
-        bounds = scene.index_bounds.view(Counted)
-        column = scene.index_column.view(Counted)
-        scratch = np.zeros_like(scene.scratch_dist[:1])
-        lane_index = (scene.lane_grid, scene.lane_cells) if hasattr(scene, "lane_grid") else ()
-        offset, _segment, band = _fused._lane_context(
-            b, ego, terms, scene.lanes, scene.lane_count, int(scene.episode_road[e]), *lane_index
-        )  # fmt: skip
-        near = scene.near_index.copy()
-        heading = float(ego[b, 2])
-        scan(
-            b, float(ego[b, 0]), float(ego[b, 1]), math.cos(heading), math.sin(heading),
-            float(task._ego_size[e, 0]), float(task._ego_size[e, 1]), float(ego[b, 3]), replay,
-            scene.replay_valid, terms, near, scratch, np.zeros_like(scratch, np.int64),
-            np.zeros((1, 16)), row, col, own, terms[_fused.Term.PROX_ON] > 0.5, offset, band,
-            scene.index_grid, scene.index_shape, bounds, column, scene.index_position,
-        )  # fmt: skip
-        indexed = terms[_fused.Term.INDEX_ON] > 0.5
-        totals["strips"] += bounds.reads / 2 if indexed else 1
-        totals["visited"] += column.reads if indexed else scene.replay.shape[2]
-        totals["records"] += len(replay.lines)
-        totals["candidates"] += float((near[b] >= 0).sum())
-    _fused._leader_pair = jitted
-    count = min(slots, task.num_slots)
-    return {key: value / count for key, value in totals.items()}
+    """Mean per-slot counts of the next scan of ``slots`` slots after ``steps`` steps
+    (``emdp_drive.envs.profiling.scan_counts``)."""
+    return asdict(profiling.scan_counts(task, slots, steps, seed))
 
 
 def _read_records(replay, rows, columns, rounds):
@@ -203,9 +143,7 @@ def time_locality(log, seconds: float, mode: str) -> float:
     rng = np.random.default_rng(0)
     actions = [task.physical_action(rng.uniform(-1, 1, (1024, 2))) for _ in range(16)]
     # egos on the road from the log's first step and long after the pinned start
-    egos = np.flatnonzero(
-        (task.compiled.scene.offset == 0) & (task.demos.lengths > LOCALITY_START + 200)
-    )
+    egos = np.flatnonzero((task.demos.offset == 0) & (task.demos.lengths > LOCALITY_START + 200))
     if egos.size == 0:
         raise SystemExit("scan_counts.py --locality: no ego logged over steps 0-500")
 
@@ -308,7 +246,7 @@ def main(argv: list[str] | None = None) -> int:
         task = DrivingTask(log, ego="all", num_slots=1024, seed=0, backend="numba", **TERMS)
         out = counts(task, args.slots, steps=20)
         print(
-            f"| {name} | {task.compiled.replay.shape[2] - 1:,} | {out['strips']:.1f} | "
+            f"| {name} | {task.demos.unresponsive['valid'].shape[-1] - 1:,} | {out['strips']:.1f} | "
             f"{out['visited']:.1f} | {out['records']:.1f} | {out['candidates']:.1f} |"
         )
     return 0
