@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import re
+from importlib import import_module
+from types import ModuleType
 from typing import Any
+
+import numpy as np
 
 _NUMPY_REPR = re.compile(
     r"\bnp\.(?:float|int|uint|complex|bool|str_|bytes_|longdouble|clongdouble|datetime64|"
@@ -48,3 +52,20 @@ def where(source: str | None, field: str | None = None, line: int | None = None)
     if field:
         parts.append(f"field {field!r}")
     return ", ".join(parts) + ": " if parts else ""
+
+
+def import_extra(module: str, message: str) -> ModuleType:
+    """The module ``module`` (e.g. ``"torch"``), imported now; :class:`ConfigError` ``message``
+    (which names the pip extra that installs it) when it is not installed."""
+    try:
+        return import_module(module)
+    except ImportError as exc:
+        raise ConfigError(message) from exc
+
+
+def check_positive(owner: str, **values: Any) -> None:
+    """:class:`ConfigError` ``"<owner>: '<name>' must be > 0, got <value>"`` for the first of
+    ``values`` (keyword order) that is not a finite number > 0."""
+    for name, value in values.items():
+        if not (np.isfinite(value) and value > 0):
+            raise ConfigError(f"{owner}: {name!r} must be > 0, got {value!r}")

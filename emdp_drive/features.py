@@ -35,7 +35,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from .errors import ConfigError
+from .errors import ConfigError, check_positive
 from .registry import FEATURES, parameters
 
 __all__ = [
@@ -188,14 +188,13 @@ class Follower:
         position_scale: float = 50.0,
         speed_scale: float = 30.0,
     ) -> None:
-        for field, value in (
-            ("max_range", max_range),
-            ("lane_width", lane_width),
-            ("position_scale", position_scale),
-            ("speed_scale", speed_scale),
-        ):
-            if not (np.isfinite(value) and value > 0):
-                raise ConfigError(f"Follower: {field!r} must be > 0, got {value!r}")
+        check_positive(
+            "Follower",
+            max_range=max_range,
+            lane_width=lane_width,
+            position_scale=position_scale,
+            speed_scale=speed_scale,
+        )
         self.max_range, self.lane_width = float(max_range), float(lane_width)
         self.position_scale, self.speed_scale = float(position_scale), float(speed_scale)
 

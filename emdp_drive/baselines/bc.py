@@ -30,9 +30,10 @@ import numpy as np
 from .._atomic import atomic_write
 from .._progress import progress_iter
 from ..core import StitchedSim
-from ..errors import ConfigError
+from ..errors import ConfigError, import_extra
 from ..layout import TaskLayout
 from ..registry import ModelFormat
+from ._policy import Predictor
 from .reference import ExpertReplayPolicy, _batch_size
 
 __all__ = [
@@ -49,13 +50,10 @@ FORMAT = "emdp_drive.BehaviourCloning/1"
 
 
 def _torch() -> Any:
-    try:
-        import torch
-    except ImportError as exc:  # pragma: no cover - torch is in the 'train' extra
-        raise ConfigError(
-            "behaviour cloning needs torch; install the training extra: pip install 'emdp_drive[train]'"
-        ) from exc
-    return torch
+    return import_extra(
+        "torch",
+        "behaviour cloning needs torch; install the training extra: pip install 'emdp_drive[train]'",
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -145,7 +143,7 @@ def _build_network(obs_shape: tuple[int, ...], num_outputs: int, config: BCConfi
 
 
 @dataclass
-class BehaviourCloning:
+class BehaviourCloning(Predictor):
     """A BC policy: ``predict(obs) -> (action, None)`` like SB3.
 
     Attributes:
@@ -278,13 +276,7 @@ class BehaviourCloning:
             logits = self.network(self._tensor(observation))
         return logits.argmax(dim=1).cpu().numpy().astype(np.int64)
 
-    def predict(
-        self,
-        observation: Any,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, None]:
+    def _act(self, observation: Any, deterministic: bool) -> np.ndarray:
         """The action for one observation or a batch, in the env's action set (discrete classes
         go through ``action_map``). BC acts by the mode of its fit (App. F), so ``deterministic``
         is accepted for SB3 compatibility and ignored."""
@@ -299,7 +291,7 @@ class BehaviourCloning:
             with torch.no_grad():
                 action = torch.tanh(self.network(self._tensor(batched))).cpu().numpy()
             action = action.astype(np.float32)
-        return (action[0] if batch is None else action), None
+        return action[0] if batch is None else action
 
     # -- files -----------------------------------------------------------------------------------
 

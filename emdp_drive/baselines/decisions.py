@@ -26,6 +26,7 @@ import numpy as np
 
 from .._sb3_base import BatchedVecEnv
 from ..errors import ConfigError
+from ._policy import Predictor
 from .history import HistoryTracker
 from .residual import _check_scale
 
@@ -69,6 +70,17 @@ def _gated(residual: np.ndarray, task: Any, horizon: float | None) -> np.ndarray
     sim = task.sim
     recent = (sim.step_index - sim.start) * task.kernel.dt < horizon - 1e-9
     return np.where(recent[:, None], residual, 0.0).astype(np.float32)
+
+
+_SETTINGS = ("repeat", "history", "scale", "features", "history_mode", "horizon")
+"""The keywords :class:`DecisionVecEnv` and :class:`DecisionPolicy` share: how the agent acts."""
+
+
+def _settings(source: Any) -> dict[str, Any]:
+    """``{keyword: value}`` of :data:`_SETTINGS` read from ``source`` (a
+    :class:`~emdp_drive.baselines.recipe.DrivingRecipe` or a :class:`DecisionPolicy`), for the
+    env that trains the agent and the policy that evaluates it."""
+    return {name: getattr(source, name) for name in _SETTINGS}
 
 
 def _check(repeat: int, scale: Any) -> np.ndarray:
@@ -259,7 +271,7 @@ class TwinAdvantages(_callback_base()):  # type: ignore[misc]
         buffer.advantages = (source - source[:, twin]).astype(buffer.advantages.dtype)
 
 
-class DecisionPolicy:
+class DecisionPolicy(Predictor):
     """The agent of a :class:`DecisionVecEnv` for evaluation: ``clip(reference(obs) + scale *
     learner([obs, history]), -1, 1)`` with the learner's output held for ``repeat`` steps.
 
@@ -297,24 +309,10 @@ class DecisionPolicy:
     def for_task(self, task: Any) -> DecisionPolicy:
         """A fresh copy bound to ``task`` (a :class:`~emdp_drive.envs.task.DrivingTask`)."""
         return DecisionPolicy(
-            self.learner,
-            reference=self.reference_factory,
-            repeat=self.repeat,
-            history=self.history,
-            scale=self.scale,
-            features=self.features,
-            history_mode=self.history_mode,
-            horizon=self.horizon,
-            task=task,
+            self.learner, reference=self.reference_factory, task=task, **_settings(self)
         )
 
-    def predict(
-        self,
-        observation: Any,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, None]:
+    def _act(self, observation: Any, deterministic: bool) -> np.ndarray:
         if self.task is None:
             raise ConfigError(
                 "DecisionPolicy: bind it to a task first (for_task(task)); run_episodes and "
@@ -347,7 +345,7 @@ class DecisionPolicy:
             base, _ = self.reference.predict(obs, deterministic=True)
             total = np.asarray(base, np.float32) + self.scale * held
             out = np.clip(total, -1.0, 1.0).astype(np.float32)
-        return (out[0] if single else out), None
+        return out[0] if single else out
 
 
 def _policy_base() -> type:

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ..errors import ConfigError
+from ..errors import ConfigError, import_extra
 
 __all__ = ["GammaAnnealingCallback", "gamma_schedule", "set_gamma"]
 
@@ -85,13 +85,11 @@ def gamma_schedule(
 
 
 def _base_callback() -> type:
-    try:
-        from stable_baselines3.common.callbacks import BaseCallback
-    except ImportError as exc:  # pragma: no cover - SB3 is in the 'train' extra
-        raise ConfigError(
-            "GammaAnnealingCallback needs stable-baselines3: pip install 'emdp_drive[train]'"
-        ) from exc
-    return BaseCallback
+    callbacks = import_extra(
+        "stable_baselines3.common.callbacks",
+        "GammaAnnealingCallback needs stable-baselines3: pip install 'emdp_drive[train]'",
+    )
+    return callbacks.BaseCallback
 
 
 class GammaAnnealingCallback(_base_callback()):  # type: ignore[misc]

@@ -10,6 +10,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..history import ACCEL_SCALE, YAW_SCALE, HistoryTracker, history_feature_names
+from ._policy import Predictor
 
 __all__ = [
     "ACCEL_SCALE",
@@ -20,7 +21,7 @@ __all__ = [
 ]
 
 
-class HistoryPolicy:
+class HistoryPolicy(Predictor):
     """``policy.predict([obs, history features])`` on a driving task's observations: the
     evaluation counterpart of the history in
     :class:`~emdp_drive.baselines.decisions.DecisionVecEnv`.
@@ -39,13 +40,7 @@ class HistoryPolicy:
         inner = self.policy.for_task(task) if hasattr(self.policy, "for_task") else self.policy
         return HistoryPolicy(inner, task, self.lags)
 
-    def predict(
-        self,
-        observation: Any,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, None]:
+    def _act(self, observation: Any, deterministic: bool) -> np.ndarray:
         if self.tracker is None:
             raise ConfigError("HistoryPolicy: bind it to a task first (for_task(task))")
         obs = np.asarray(observation, np.float32)
@@ -57,4 +52,4 @@ class HistoryPolicy:
         self.tracker.update()
         full = np.concatenate([obs, self.tracker.features()], axis=1)
         action, _ = self.policy.predict(full, deterministic=deterministic)
-        return action, None
+        return action

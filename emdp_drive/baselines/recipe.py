@@ -34,6 +34,7 @@ from ..features import EgoHistory, feature_spec
 from ..layout import TaskLayout, add_layout_to_zip
 from . import evaluation as ev
 from . import training as tr
+from ._policy import Predictor
 from .reference import ConstantVelocityPolicy, IDMPolicy
 from .residual import ResidualPolicy, _check_scale
 
@@ -248,22 +249,13 @@ class DrivingRecipe:
         :class:`~emdp_drive.baselines.residual.ResidualPolicy` (or the learner itself without a
         reference); the others a :class:`~emdp_drive.baselines.decisions.DecisionPolicy`, which
         ``run_episodes`` / ``run_episodes_batched`` bind to the task they evaluate."""
-        from .decisions import DecisionPolicy
+        from .decisions import DecisionPolicy, _settings
 
         if self.stateless and reference is None:
             return learner
         if self.stateless:
             return _BoundResidual(learner, reference, self.scale)
-        return DecisionPolicy(
-            learner,
-            reference=reference,
-            repeat=self.repeat,
-            history=self.history,
-            scale=self.scale,
-            features=self.features,
-            history_mode=self.history_mode,
-            horizon=self.horizon,
-        )
+        return DecisionPolicy(learner, reference=reference, **_settings(self))
 
 
 class _BoundResidual:
@@ -499,7 +491,7 @@ def recipe_layout(
     return replace(layout, features=features, observation_size=size, policy=policy), ""
 
 
-class SavedRecipePolicy:
+class SavedRecipePolicy(Predictor):
     """A network saved by :meth:`TrainedDriving.save`, acting on the whole observation of the
     task its layout rebuilds: ``clip(IDM(obs) + scale * net(obs[:, inputs]), -1, 1)`` (kind
     ``"residual"``) or ``clip(net(obs[:, inputs]), -1, 1)`` (kind ``"plain"``), batched."""
@@ -542,13 +534,7 @@ class SavedRecipePolicy:
                 )
             self.reference = IDMPolicy(shim, **options)
 
-    def predict(
-        self,
-        observation: Any,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, None]:
+    def _act(self, observation: Any, deterministic: bool) -> np.ndarray:
         obs = np.asarray(observation, np.float32)
         single = obs.ndim == 1
         if single:
@@ -567,7 +553,7 @@ class SavedRecipePolicy:
             base, _ = self.reference.predict(seen, deterministic=True)
             total = np.asarray(base, np.float32) + self.scale * held
             out = np.clip(total, -1.0, 1.0).astype(np.float32)
-        return (out[0] if single else out), None
+        return out[0] if single else out
 
 
 def _read_bc_member(where: str, member: str) -> Any:
@@ -663,7 +649,7 @@ def train_driving_ppo(
     task_kwargs.setdefault("terminations", ())
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from .decisions import AntitheticPolicy, DecisionVecEnv
+    from .decisions import AntitheticPolicy, DecisionVecEnv, _settings
 
     reference_factory = (reference or IDMPolicy) if recipe.residual else None
     task_features = task_kwargs.pop("features", None)
@@ -672,16 +658,11 @@ def train_driving_ppo(
         recipe.num_envs,
         seed=seed,
         reference=reference_factory,
-        repeat=recipe.repeat,
-        history=recipe.history,
-        scale=recipe.scale,
         twins=bool(recipe.twins),
-        features=recipe.features,
-        history_mode=recipe.history_mode,
-        horizon=recipe.horizon,
         ego=ego,
         window=recipe.window,
         task_features=task_features,
+        **_settings(recipe),
         **task_kwargs,
     )
     venv = tr._normalised(VecMonitor(inner), True, recipe.gamma)

@@ -19,8 +19,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, check_positive
 from ..observation import ObservationConfig
+from ._policy import Predictor
 
 __all__ = [
     "ConstantVelocityPolicy",
@@ -75,7 +76,7 @@ def idle_action(env: Any) -> np.ndarray | int:
     )
 
 
-class ConstantVelocityPolicy:
+class ConstantVelocityPolicy(Predictor):
     """Always the idle action of :func:`idle_action`: keep speed and heading (driving), hold
     still (games)."""
 
@@ -84,21 +85,15 @@ class ConstantVelocityPolicy:
         self.action_space, self.observation_shape = _spaces(base)
         self._idle = idle_action(base)
 
-    def predict(
-        self,
-        observation: Any,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, None]:
+    def _act(self, observation: Any, deterministic: bool) -> np.ndarray:
         batch = _batch_size(observation, self.observation_shape)
         idle = np.asarray(self._idle)
         if batch is None:
-            return idle.copy(), None
-        return np.repeat(idle[None], batch, axis=0), None
+            return idle.copy()
+        return np.repeat(idle[None], batch, axis=0)
 
 
-class RandomPolicy:
+class RandomPolicy(Predictor):
     """Uniform random actions from the action space, drawn from ``np.random.default_rng(seed)``."""
 
     def __init__(self, env: Any, seed: int = 0) -> None:
@@ -116,19 +111,13 @@ class RandomPolicy:
             return self.rng.uniform(low, high, (batch, *space.shape)).astype(space.dtype)
         raise ConfigError(f"RandomPolicy: unsupported action space {space}")
 
-    def predict(
-        self,
-        observation: Any,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, None]:
+    def _act(self, observation: Any, deterministic: bool) -> np.ndarray:
         batch = _batch_size(observation, self.observation_shape)
         actions = self._draw(1 if batch is None else batch)
-        return (actions[0] if batch is None else actions), None
+        return actions[0] if batch is None else actions
 
 
-class ExpertReplayPolicy:
+class ExpertReplayPolicy(Predictor):
     """The action that reproduces the demonstration from the env's current state.
 
     Bound to one env (an :class:`~emdp_drive.envs.gym_env.EgoReplayEnv`, a
@@ -170,19 +159,13 @@ class ExpertReplayPolicy:
             return np.argmin(gaps, axis=1).astype(np.int64)
         return np.asarray(action, np.float32)
 
-    def predict(
-        self,
-        observation: Any,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, None]:
+    def _act(self, observation: Any, deterministic: bool) -> np.ndarray:
         actions = self.expert_actions()
         batch = _batch_size(observation, self.observation_shape)
-        return (actions[0] if batch is None else actions), None
+        return actions[0] if batch is None else actions
 
 
-class IDMPolicy:
+class IDMPolicy(Predictor):
     """The Intelligent Driver Model for acceleration and a lane-keeping steering law, computed
     from the observation alone (its ``leaders`` and ``lane`` groups; batched, no env state).
 
@@ -253,17 +236,16 @@ class IDMPolicy:
             and desired_speed > 0
         ):
             raise ConfigError(f"IDMPolicy: 'desired_speed' must be > 0 m/s, got {desired_speed!r}")
-        for name, value in (
-            ("time_headway", time_headway),
-            ("min_gap", min_gap),
-            ("max_accel", max_accel),
-            ("comfort_brake", comfort_brake),
-            ("speed_factor", speed_factor),
-            ("lookahead", lookahead),
-            ("follow_gap", follow_gap),
-        ):
-            if not (np.isfinite(value) and value > 0):
-                raise ConfigError(f"IDMPolicy: {name!r} must be > 0, got {value}")
+        check_positive(
+            "IDMPolicy",
+            time_headway=time_headway,
+            min_gap=min_gap,
+            max_accel=max_accel,
+            comfort_brake=comfort_brake,
+            speed_factor=speed_factor,
+            lookahead=lookahead,
+            follow_gap=follow_gap,
+        )
         # the built-in groups, then any task features (``DrivingTask(features=...)``)
         self.observation_shape = (int(getattr(task, "observation_size", config.size)),)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -320,17 +302,11 @@ class IDMPolicy:
             steer = np.arctan(self._wheelbase * 2.0 * np.sin(alpha) / preview)
         return np.stack([accel, steer], axis=-1)
 
-    def predict(
-        self,
-        observation: Any,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, None]:
+    def _act(self, observation: Any, deterministic: bool) -> np.ndarray:
         batch = _batch_size(observation, self.observation_shape)
         batched = np.asarray(observation)[None] if batch is None else np.asarray(observation)
         action = np.clip(self.physical(batched) / self._scale, -1.0, 1.0).astype(np.float32)
-        return (action[0] if batch is None else action), None
+        return action[0] if batch is None else action
 
 
 def reference_policies(env: Any, seed: int = 0) -> dict[str, Any]:

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
+from ._policy import Predictor
 
 __all__ = ["ResidualPolicy", "ResidualVecEnv"]
 
@@ -31,7 +32,7 @@ def _check_scale(scale: float | tuple[float, ...]) -> np.ndarray:
     return out
 
 
-class ResidualPolicy:
+class ResidualPolicy(Predictor):
     """``predict(obs) = clip(reference(obs) + scale * learner(obs), -1, 1)``, like SB3's
     ``predict`` (one observation or a batch ``[B, F]``); ``scale`` is a number or one per
     action component (0 leaves that component to the reference)."""
@@ -41,17 +42,11 @@ class ResidualPolicy:
     ) -> None:
         self.learner, self.reference, self.scale = learner, reference, _check_scale(scale)
 
-    def predict(
-        self,
-        observation: Any,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, None]:
+    def _act(self, observation: Any, deterministic: bool) -> np.ndarray:
         base, _ = self.reference.predict(observation, deterministic=True)
         delta, _ = self.learner.predict(observation, deterministic=deterministic)
         total = np.asarray(base, np.float32) + self.scale * np.asarray(delta, np.float32)
-        return np.clip(total, -1.0, 1.0).astype(np.float32), None
+        return np.clip(total, -1.0, 1.0).astype(np.float32)
 
 
 def _wrapper_base() -> type:

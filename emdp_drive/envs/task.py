@@ -347,29 +347,23 @@ class DrivingTask:
         ``backend == "numba"``; None on the NumPy path."""
         self.engine: StepBackend
         """The step, reset and observation of the backend chosen (``backend``)."""
+        # what either backend reads: the observation layout, the buffers it writes in place
+        # (observations, collision flags) and the ego's size
+        shared: dict[str, Any] = {
+            "observation": self.observation_config,
+            "obs": self._obs,
+            "collided": self._collided,
+            "ego_size": self._ego_size,
+        }
         if self.backend == "numba":
             assert roles is not None
             self.compiled = FusedBackend(
-                self.sim,
-                roles=roles,
-                observation=self.observation_config,
-                lanes=self.lanes,
-                threads=self.threads,
-                obs=self._obs,
-                collided=self._collided,
-                ego_size=self._ego_size,
+                self.sim, roles=roles, lanes=self.lanes, threads=self.threads, **shared
             )
             self.spatial_index = self.compiled.spatial_index
             self.engine = self.compiled
         else:
-            self.engine = NumpyBackend(
-                self.sim,
-                observation=self.observation_config,
-                lane_inputs=self.lane_inputs,
-                obs=self._obs,
-                collided=self._collided,
-                ego_size=self._ego_size,
-            )
+            self.engine = NumpyBackend(self.sim, lane_inputs=self.lane_inputs, **shared)
         if action == "continuous":
             self.single_action_space: gym.Space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         else:

@@ -26,7 +26,7 @@ Shapes: B rollouts, T steps, N other vehicles. Units: metres, seconds, radians.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -448,19 +448,9 @@ class Thresholds:
 
     @classmethod
     def nuplan(cls) -> Thresholds:
-        """nuPlan's closed-loop limits: TTC 0.95 s, off-road 0.3 m, progress 0.2, comfort."""
-        limits = ComfortLimits()
-        return cls(
-            min_ttc=0.95,
-            max_off_road=0.3,
-            min_progress=0.2,
-            max_lon_accel=limits.max_lon_accel,
-            min_lon_accel=limits.min_lon_accel,
-            max_abs_lat_accel=limits.max_abs_lat_accel,
-            max_abs_lon_jerk=limits.max_abs_lon_jerk,
-            max_abs_yaw_rate=limits.max_abs_yaw_rate,
-            max_abs_yaw_accel=limits.max_abs_yaw_accel,
-        )
+        """nuPlan's closed-loop limits: TTC 0.95 s, off-road 0.3 m, progress 0.2, comfort (every
+        :class:`ComfortLimits` bound, under the same name)."""
+        return cls(min_ttc=0.95, max_off_road=0.3, min_progress=0.2, **asdict(ComfortLimits()))
 
     def merged(self, overrides: Mapping[str, Any], source: str = "thresholds") -> Thresholds:
         """A copy with ``overrides`` (a mapping of field -> value) applied."""
