@@ -39,6 +39,7 @@ __all__ = [
     "LOG_BUILD_CELL_BYTES",
     "DrivingLog",
     "check_log_path",
+    "checked_log_path",
     "is_npz",
     "npy_header",
 ]
@@ -453,11 +454,7 @@ class DrivingLog:
         damage (bad CRC, truncated or foreign file, wrong shapes, dtypes or values) raises
         :class:`LogFormatError` naming the file and the field.
         """
-        if not isinstance(path, (str, os.PathLike)):
-            raise ConfigError(f"DrivingLog.load: expected a path, got {type(path).__name__}")
-        check_limits(limits, "DrivingLog.load")
-        path = Path(path)
-        check_log_path(path)
+        path = checked_log_path(path, limits, "DrivingLog.load")
         if not is_npz(path):
             raise LogFormatError(
                 f"{path}: not a .npz log (no zip signature); DrivingLog.load reads what "
@@ -728,6 +725,18 @@ def check_log_path(path: Path) -> None:
         raise LogFormatError(
             f"{name}: is {kind}, not a log file; pass a .npz log or a file of a supported format"
         )
+
+
+def checked_log_path(path: object, limits: object, caller: str) -> Path:
+    """The arguments of a loader (``caller`` names it in the messages) checked before anything
+    is read: ``path`` a str or path naming a file (:func:`check_log_path`), ``limits`` a
+    :class:`Limits`. Returns ``path`` as a :class:`Path`."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise ConfigError(f"{caller}: expected a path, got {type(path).__name__}")
+    check_limits(limits, caller)
+    path = Path(path)
+    check_log_path(path)
+    return path
 
 
 def is_npz(path: Path) -> bool:

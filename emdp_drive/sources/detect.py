@@ -40,6 +40,7 @@ start a scenario).
 
 from __future__ import annotations
 
+import importlib
 import inspect
 import os
 import re
@@ -51,7 +52,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 from .. import registry
 from .._progress import progress_iter
-from ..driving_log import DrivingLog, check_log_path, is_npz
+from ..driving_log import DrivingLog, checked_log_path, is_npz
 from ..errors import ConfigError, LogFormatError
 from ..limits import DEFAULT_LIMITS, Limits, check_limits
 from ..registry import LogFormat, register_format
@@ -272,47 +273,31 @@ def _reader(kind: str) -> Callable[..., Any]:
     return registry.FORMATS.get(kind).read  # type: ignore[no-any-return]
 
 
+_READERS = {
+    "csv": ("tabular", "read_table"),
+    "parquet": ("tabular", "read_table"),
+    "sumo-fcd": ("sumo", "read_fcd"),
+    "waymo-json": ("waymo", "read_waymo_json"),
+    "waymo-tfrecord": ("waymo_tfrecord", "read_waymo_tfrecord"),
+    "argoverse2": ("argoverse", "read_argoverse"),
+    "interaction": ("interaction", "read_interaction_cases"),
+    "levelx": ("levelx", "read_levelx"),
+    "ngsim": ("ngsim", "read_ngsim"),
+    "commonroad": ("commonroad", "read_commonroad"),
+}
+"""(module of :mod:`emdp_drive.sources`, function) of the reader of each built-in format but
+``npz``; none of these modules imports this one."""
+
+
 def _builtin_reader(kind: str) -> Callable[..., Any]:
-    """The reader of a built-in format (imported lazily: each pulls its own dependencies)."""
+    """The reader of a built-in format (its module imported when first asked for: each pulls its
+    own dependencies)."""
     if kind == "npz":
         return DrivingLog.load
-    if kind in ("csv", "parquet"):
-        from .tabular import read_table
-
-        return read_table
-    if kind == "sumo-fcd":
-        from .sumo import read_fcd
-
-        return read_fcd
-    if kind == "waymo-json":
-        from .waymo import read_waymo_json
-
-        return read_waymo_json
-    if kind == "waymo-tfrecord":
-        from .waymo_tfrecord import read_waymo_tfrecord
-
-        return read_waymo_tfrecord
-    if kind == "argoverse2":
-        from .argoverse import read_argoverse
-
-        return read_argoverse
-    if kind == "interaction":
-        from .interaction import read_interaction_cases
-
-        return read_interaction_cases
-    if kind == "levelx":
-        from .levelx import read_levelx
-
-        return read_levelx
-    if kind == "ngsim":
-        from .ngsim import read_ngsim
-
-        return read_ngsim
-    if kind == "commonroad":
-        from .commonroad import read_commonroad
-
-        return read_commonroad
-    raise ConfigError(f"unknown format {kind!r}; use one of {', '.join(FORMATS)}")
+    if kind not in _READERS:
+        raise ConfigError(f"unknown format {kind!r}; use one of {', '.join(FORMATS)}")
+    module, name = _READERS[kind]
+    return getattr(importlib.import_module(f"{__package__}.{module}"), name)
 
 
 def _read(kind: str, path: Path, limits: Limits, options: dict[str, Any]) -> Any:
@@ -439,11 +424,7 @@ def load_log(path: str | os.PathLike[str], *, limits: Limits = DEFAULT_LIMITS) -
     (bad CRC, truncated or foreign file, wrong shapes, dtypes or values) raises
     :class:`LogFormatError` naming the file and the field.
     """
-    if not isinstance(path, (str, os.PathLike)):
-        raise ConfigError(f"load_log: expected a path, got {type(path).__name__}")
-    check_limits(limits, "load_log")
-    path = Path(path)
-    check_log_path(path)
+    path = checked_log_path(path, limits, "load_log")
     if is_npz(path):
         return DrivingLog.load(path, limits=limits)
     return read_any(path, limits=limits)
