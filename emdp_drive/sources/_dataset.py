@@ -220,6 +220,26 @@ def track_columns(track: np.ndarray) -> tuple[np.ndarray, list[str]]:
     return rank[column], [str(int(v)) for v in unique[order]]
 
 
+def grid_shape(
+    source: str,
+    step: np.ndarray,
+    num_columns: int,
+    limits: Limits,
+    *,
+    step_field: str,
+    grid_field: str,
+    unit: str,
+) -> tuple[int, int]:
+    """``(T, N)`` of a table with steps ``step`` [R] and ``num_columns`` tracks: within
+    ``limits`` (asked before the grid is allocated), then at least two steps (``unit``: what the
+    message calls one, ``"step"`` or ``"frame"``)."""
+    shape = (int(step.max()) + 1, int(num_columns))
+    limits.check_grid(source, *shape, records=int(step.size), field=grid_field)
+    if shape[0] < 2:
+        raise LogFormatError(f"{where(source, step_field)}only one {unit}; a log needs two")
+    return shape
+
+
 def frame_grid(
     source: str,
     step: np.ndarray,
@@ -229,25 +249,33 @@ def frame_grid(
     frame_field: str,
     grid_field: str,
 ) -> tuple[int, int]:
-    """``(T, N)`` of a frame-numbered table with steps ``step`` [R] and ``num_columns`` tracks:
-    at least two frames, within ``limits`` (a too large grid names the ``frames=`` window)."""
-    shape = (int(step.max()) + 1, int(num_columns))
-    if shape[0] < 2:
+    """:func:`grid_shape` of a frame-numbered table that can be read in a window: the two
+    frames are asked first, and a too large grid names the ``frames=`` window."""
+    if int(step.max()) < 1:
         raise LogFormatError(f"{where(source, frame_field)}only one frame; a log needs two")
     try:
-        limits.check_grid(source, *shape, records=int(step.size), field=grid_field)
+        return grid_shape(
+            source,
+            step,
+            num_columns,
+            limits,
+            step_field=frame_field,
+            grid_field=grid_field,
+            unit="frame",
+        )
     except LogFormatError as exc:
         raise LogFormatError(f"{exc}; or read a window with frames=(first, stop)") from None
-    return shape
 
 
-def duplicates(step: np.ndarray, column: np.ndarray, num_columns: int) -> np.ndarray:
-    """Record indices ``[D]`` that repeat an earlier record's (step, column)."""
+def first_repeat(step: np.ndarray, column: np.ndarray, num_columns: int) -> int | None:
+    """The first record (in file order) of ``step``, ``column`` [R] that repeats an earlier
+    record's (step, column), or None when every cell holds one record."""
     key = step * num_columns + column
     order = np.argsort(key, kind="stable")
     repeat = np.zeros(key.size, bool)
     repeat[order[1:]] = key[order[1:]] == key[order[:-1]]
-    return np.flatnonzero(repeat)
+    found = np.flatnonzero(repeat)
+    return int(found[0]) if found.size else None
 
 
 def read_csv_columns(

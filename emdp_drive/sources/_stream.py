@@ -1,5 +1,5 @@
 """Shared plumbing of the readers: streaming XML with line numbers, gzip detection, records to
-``[T, N]`` arrays.
+``[T, N]`` arrays and to a log.
 
 Readers never build a DOM: :func:`stream_xml` feeds the file to expat in fixed-size chunks and
 calls the handlers per element, so memory is bounded by what the handlers keep.
@@ -30,11 +30,15 @@ from .._stream import (  # noqa: F401  (the bounded reading layer, re-exported f
     read_parquet_table,
     text_stream,
 )
+from ..driving_log import DrivingLog
 from ..errors import LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits, check_limits
 
 CHUNK_BYTES = 1 << 20
 """Bytes handed to expat per call [B]."""
+
+LOG_UNITS = "x, y [m] box centre; heading [rad, CCW from +x]; speed [m/s]; dt [s]"
+"""``metadata["units"]`` of the logs the readers make."""
 
 StartHandler = Callable[[str, dict[str, str], int], None]
 EndHandler = Callable[[str, int], None]
@@ -205,6 +209,40 @@ def scatter(
     out = np.full(shape, fill, np.float64)
     out[step, column] = values
     return out
+
+
+def records_to_log(
+    source: str,
+    step: np.ndarray,
+    column: np.ndarray,
+    valid: np.ndarray,
+    *,
+    x: np.ndarray,
+    y: np.ndarray,
+    heading: np.ndarray,
+    speed: np.ndarray,
+    length: np.ndarray,
+    width: np.ndarray,
+    **fields: Any,
+) -> DrivingLog:
+    """The :class:`~emdp_drive.driving_log.DrivingLog` of the file ``source`` from records at
+    ``(step, column)`` [R] of the ``[T, N]`` grid that ``valid`` marks: ``x``, ``y`` [m],
+    ``heading`` [rad], ``speed`` [m/s], ``length`` and ``width`` [m] are per record [R] and
+    scattered onto the grid (the empty slots get
+    :meth:`~emdp_drive.driving_log.DrivingLog.create`'s placeholders); ``fields`` (``ids``,
+    ``dt``, ``t0``, ``ego``, ``metadata``, ``limits``...) go to ``create`` as they are."""
+    shape = valid.shape
+    return DrivingLog.create(
+        x=scatter(step, column, x, shape),
+        y=scatter(step, column, y, shape),
+        heading=scatter(step, column, heading, shape),
+        speed=scatter(step, column, speed, shape),
+        length=scatter(step, column, length, shape, fill=1.0),
+        width=scatter(step, column, width, shape, fill=1.0),
+        valid=valid,
+        source=source,
+        **fields,
+    )
 
 
 def as_buffer(data: object, dtype: type) -> np.ndarray:

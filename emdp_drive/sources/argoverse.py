@@ -52,13 +52,14 @@ from ._dataset import (
     SPEED_LIMIT,
     agent_kind,
     check_values,
-    duplicates,
+    first_repeat,
+    grid_shape,
     json_number,
     lanes_to_road,
     resample_polyline,
     warn_map_missing,
 )
-from ._stream import factorize, read_json_file, read_parquet_table, scatter
+from ._stream import LOG_UNITS, factorize, read_json_file, read_parquet_table, records_to_log
 
 __all__ = ["ARGOVERSE_DT", "ARGOVERSE_SIZES", "find_map", "read_argoverse", "read_argoverse_map"]
 
@@ -224,13 +225,12 @@ def _scenario(
             f"{limits.max_id_length}; {_FIX}"
         )
     ids, first_row, column = factorize(track)  # columns in order of first appearance
-    shape = (int(step.max()) + 1, len(ids))
-    limits.check_grid(source, *shape, records=int(step.size), field="timestep/track_id")
-    if shape[0] < 2:
-        raise LogFormatError(f"{where(source, 'timestep')}only one step; a log needs two")
-    repeated = duplicates(step, column, shape[1])
-    if repeated.size:
-        index = int(repeated[0])
+    shape = grid_shape(
+        source, step, len(ids), limits, step_field="timestep", grid_field="timestep/track_id",
+        unit="step",
+    )  # fmt: skip
+    index = first_repeat(step, column, shape[1])
+    if index is not None:
         raise LogFormatError(
             f"{where(source, 'track_id')}row {index}: track {str(ids[column[index]])!r} appears twice "
             f"at timestep {step[index]}; keep one row per track and step"
@@ -287,22 +287,24 @@ def _scenario(
         "map_file": None if used_map is None else used_map.name,
         "map_features": counts,
         **({} if missing is None else {"map_missing": missing}),
-        "units": "x, y [m] box centre; heading [rad, CCW from +x]; speed [m/s]; dt [s]",
+        "units": LOG_UNITS,
     }
-    return DrivingLog.create(
-        x=scatter(step, column, values["position_x"], shape),
-        y=scatter(step, column, values["position_y"], shape),
-        heading=scatter(step, column, values["heading"], shape),
-        speed=scatter(step, column, speed, shape),
-        length=sizes[:, 0],
-        width=sizes[:, 1],
-        valid=valid,
+    return records_to_log(
+        source,
+        step,
+        column,
+        valid,
+        x=values["position_x"],
+        y=values["position_y"],
+        heading=values["heading"],
+        speed=speed,
+        length=sizes[column, 0],
+        width=sizes[column, 1],
         ids=ids,
         dt=ARGOVERSE_DT,
         ego=ego,
         metadata=metadata,
         road=road,
-        source=source,
         limits=limits,
         agent_type=kinds,
     )

@@ -60,7 +60,7 @@ from ..driving_log import DrivingLog
 from ..errors import ConfigError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
 from ._dataset import COORDINATE_LIMIT, agent_kind, lanes_to_road, resample_polyline
-from ._stream import as_buffer, scatter, stream_xml
+from ._stream import LOG_UNITS, as_buffer, records_to_log, stream_xml
 
 __all__ = ["read_commonroad"]
 
@@ -506,23 +506,25 @@ def read_commonroad(
         ],
         "set_valued_states": parser.set_valued_states,
         "set_valued_fields": dict(sorted(parser.set_valued.items())),
-        "units": "x, y [m] box centre; heading [rad, CCW from +x]; speed [m/s]; dt [s]",
+        "units": LOG_UNITS,
     }
-    return DrivingLog.create(
-        x=scatter(full_step, full_column, values["x"][picked], shape),
-        y=scatter(full_step, full_column, values["y"][picked], shape),
-        heading=scatter(full_step, full_column, values["orientation"][picked], shape),
-        speed=scatter(full_step, full_column, speed[picked], shape),
-        length=sizes[:, 0],
-        width=sizes[:, 1],
-        valid=valid,
+    return records_to_log(
+        source,
+        full_step,
+        full_column,
+        valid,
+        x=values["x"][picked],
+        y=values["y"][picked],
+        heading=values["orientation"][picked],
+        speed=speed[picked],
+        length=sizes[full_column, 0],
+        width=sizes[full_column, 1],
         ids=ids,
         dt=dt,
         t0=first * dt,
         ego=ego,
         metadata=metadata,
         road=road,
-        source=source,
         limits=limits,
         agent_type=kinds,
     )

@@ -55,12 +55,13 @@ from ._dataset import (
     SPEED_LIMIT,
     agent_kind,
     check_rows,
-    duplicates,
+    first_repeat,
+    grid_shape,
     grid_steps,
     read_csv_columns,
     warn_map_missing,
 )
-from ._stream import exists, factorize, file_kind, scatter
+from ._stream import LOG_UNITS, exists, factorize, file_kind, records_to_log
 
 __all__ = [
     "DEFAULT_SIZES",
@@ -310,13 +311,12 @@ def _case(
         limits=limits,
     )  # fmt: skip
     ids, first, column = factorize(pick["track_id"])  # columns in order of first appearance
-    shape = (int(step.max()) + 1, len(ids))
-    limits.check_grid(source, *shape, records=int(rows.size), field="timestamp_ms/track_id")
-    if shape[0] < 2:
-        raise LogFormatError(f"{where(source, 'timestamp_ms')}only one frame; a log needs two")
-    repeated = duplicates(step, column, shape[1])
-    if repeated.size:
-        i = int(repeated[0])
+    shape = grid_shape(
+        source, step, len(ids), limits, step_field="timestamp_ms",
+        grid_field="timestamp_ms/track_id", unit="frame",
+    )  # fmt: skip
+    i = first_repeat(step, column, shape[1])
+    if i is not None:
         raise LogFormatError(
             f"{where(source, 'track_id')}{locate(rows[i])}: track {str(ids[column[i]])!r} appears twice "
             f"at timestamp_ms={pick['timestamp_ms'][i]:g}; keep one row per track and frame"
@@ -345,21 +345,23 @@ def _case(
         "pedestrian_file": files[1] if len(files) > 1 else None,
         "ego_candidates": candidates[:10],
         "agent_types": dict(zip(ids, raw_types, strict=True)),
-        "units": "x, y [m] box centre; heading [rad, CCW from +x]; speed [m/s]; dt [s]",
+        "units": LOG_UNITS,
     }
-    return DrivingLog.create(
-        x=scatter(step, column, pick["x"], shape),
-        y=scatter(step, column, pick["y"], shape),
-        heading=scatter(step, column, heading, shape),
-        speed=scatter(step, column, speed, shape),
-        length=scatter(step, column, length, shape, fill=1.0),
-        width=scatter(step, column, width, shape, fill=1.0),
-        valid=valid,
+    return records_to_log(
+        source,
+        step,
+        column,
+        valid,
+        x=pick["x"],
+        y=pick["y"],
+        heading=heading,
+        speed=speed,
+        length=length,
+        width=width,
         ids=ids,
         dt=dt,
         t0=t0,
         metadata=metadata,
-        source=source,
         limits=limits,
         agent_type=kinds,
     )

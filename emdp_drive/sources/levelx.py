@@ -64,13 +64,13 @@ from ._dataset import (
     SPEED_LIMIT,
     agent_kind,
     check_rows,
-    duplicates,
+    first_repeat,
     frame_grid,
     lanes_to_road,
     read_csv_columns,
     track_columns,
 )
-from ._stream import check_input_file, exists, scatter
+from ._stream import LOG_UNITS, check_input_file, exists, records_to_log
 
 __all__ = ["HIGHD_FRAME_RATE", "levelx_files", "read_levelx"]
 
@@ -197,9 +197,8 @@ def read_levelx(
     track = values[id_name].astype(np.int64)
     column, ids = track_columns(track)
     shape = frame_grid(source, step, len(ids), limits, frame_field="frame", grid_field="frame/id")
-    repeated = duplicates(step, column, shape[1])
-    if repeated.size:
-        i = int(repeated[0])
+    i = first_repeat(step, column, shape[1])
+    if i is not None:
         raise LogFormatError(
             f"{where(source, id_name, int(lines[i]))}track {ids[column[i]]} appears twice in frame "
             f"{int(frame[i])}; keep one row per track and frame"
@@ -241,23 +240,25 @@ def read_levelx(
         "classes": dict(zip(ids, raw_classes, strict=True)),
         "ego_candidates": candidates[:10],
         "meta_files": [p.name for p in (tracks_meta, recording_meta) if exists(p)],
-        "units": "x, y [m] box centre; heading [rad, CCW from +x]; speed [m/s]; dt [s]",
+        "units": LOG_UNITS,
     }
-    log = DrivingLog.create(
-        x=scatter(step, column, x, shape),
-        y=scatter(step, column, y, shape),
-        heading=scatter(step, column, heading, shape),
-        speed=scatter(step, column, np.hypot(vx, vy), shape),
-        length=scatter(step, column, length, shape, fill=1.0),
-        width=scatter(step, column, width, shape, fill=1.0),
-        valid=valid,
+    log = records_to_log(
+        source,
+        step,
+        column,
+        valid,
+        x=x,
+        y=y,
+        heading=heading,
+        speed=np.hypot(vx, vy),
+        length=length,
+        width=width,
         ids=ids,
         dt=1.0 / float(rate),
         t0=first_frame / float(rate),
         ego=ego,
         metadata=metadata,
         road=road,
-        source=source,
         limits=limits,
         agent_type=kinds,
     )

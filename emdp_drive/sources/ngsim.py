@@ -47,7 +47,7 @@ from ..driving_log import DrivingLog
 from ..errors import ConfigError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
 from ._dataset import COORDINATE_LIMIT, check_rows, frame_grid, read_csv_columns, track_columns
-from ._stream import scatter
+from ._stream import records_to_log
 
 __all__ = ["FEET", "HEADERLESS_COLUMNS", "NGSIM_DT", "is_ngsim_text", "read_ngsim"]
 
@@ -194,20 +194,22 @@ def read_ngsim(
         "ego_candidates": [ids[c] for c in np.argsort(-presence, kind="stable")[:10]],
         "units": "x, y [m] box centre (from feet); heading [rad, CCW from +x]; speed [m/s]",
     }
-    return DrivingLog.create(
-        x=scatter(step, column, centre[:, 0], shape),
-        y=scatter(step, column, centre[:, 1], shape),
-        heading=scatter(step, column, heading, shape),
-        speed=scatter(step, column, speed, shape),
-        length=scatter(step, column, length, shape, fill=1.0),
-        width=scatter(step, column, width, shape, fill=1.0),
-        valid=valid,
+    return records_to_log(
+        source,
+        step,
+        column,
+        valid,
+        x=centre[:, 0],
+        y=centre[:, 1],
+        heading=heading,
+        speed=speed,
+        length=length,
+        width=width,
         ids=ids,
         dt=NGSIM_DT,
         t0=first_frame * NGSIM_DT,
         ego=ego,
         metadata=metadata,
-        source=source,
         limits=limits,
     )
 

@@ -30,7 +30,7 @@ from .._progress import optional_bar
 from ..driving_log import DrivingLog
 from ..errors import ConfigError, LogFormatError, where
 from ..limits import DEFAULT_LIMITS, Limits
-from ._stream import as_buffer, parse_float, scatter, stream_xml
+from ._stream import LOG_UNITS, as_buffer, parse_float, records_to_log, stream_xml
 from .sumo_net import read_sumo_net
 
 __all__ = [
@@ -503,7 +503,7 @@ def read_fcd(
     meta: dict[str, Any] = {
         "source": "sumo-fcd",
         "fcd_file": Path(path).name,
-        "units": "x, y [m] box centre; heading [rad, CCW from +x]; speed [m/s]; dt [s]",
+        "units": LOG_UNITS,
         "lane_changes": lane_changes,
         "vehicle_types": {
             name: [float(type_length[i]), float(type_width[i])] for i, name in enumerate(type_names)
@@ -512,21 +512,23 @@ def read_fcd(
     }
     meta.update(metadata or {})
     road = read_sumo_net(net_file, limits=limits) if net_file is not None else None
-    return DrivingLog.create(
-        x=scatter(step, column, centre_x, shape),
-        y=scatter(step, column, centre_y, shape),
-        heading=scatter(step, column, heading, shape),
-        speed=scatter(step, column, as_buffer(parser.speed, np.float64), shape),
-        length=scatter(step, column, length, shape, fill=default_size[0]),
-        width=scatter(step, column, type_width[kind], shape, fill=default_size[1]),
-        valid=valid,
+    return records_to_log(
+        source,
+        step,
+        column,
+        valid,
+        x=centre_x,
+        y=centre_y,
+        heading=heading,
+        speed=as_buffer(parser.speed, np.float64),
+        length=length,
+        width=type_width[kind],
         ids=ids,
         dt=dt,
         t0=t0,
         ego=ego if ego is not None and ego in parser.ids else None,
         metadata=meta,
         road=road,
-        source=source,
         limits=limits,
     )
 

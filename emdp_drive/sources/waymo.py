@@ -64,7 +64,7 @@ from ._dataset import (
     lanes_to_road,
     unique_ids,
 )
-from ._stream import read_json_file
+from ._stream import LOG_UNITS, read_json_file
 
 __all__ = ["WAYMO_DT", "read_waymo_json", "scenario_to_log"]
 
@@ -241,7 +241,7 @@ def scenario_to_log(
         "track_index": keep,
         "map_features": road_counts,
         "layout": "nocturne" if any(t["nocturne"] for t in tracks) else "gpudrive",
-        "units": "x, y [m] box centre; heading [rad, CCW from +x]; speed [m/s]; dt [s]",
+        "units": LOG_UNITS,
     }
     return DrivingLog.create(
         **arrays,
