@@ -41,6 +41,8 @@ from ..driving_log import LOG_BUILD_CELL_BYTES, DrivingLog
 from ..errors import ConfigError
 from ..limits import DEFAULT_LIMITS, available_memory, largest_fitting, require_memory
 from ..road import RoadGeometry
+from ._dataset import pad_polylines
+from ._stream import LOG_UNITS
 
 __all__ = ["expected_vehicles", "lanes_to_road", "record_highway_env", "recording_bytes"]
 
@@ -125,13 +127,7 @@ def lanes_to_road(network: Any, spacing: float = LANE_SAMPLE_SPACING) -> RoadGeo
                 lane_ids.append(f"{origin}->{target}:{index}")
     if not lines:
         raise ConfigError("lanes_to_road: the road network has no lanes")
-    points = max(line.shape[0] for line in lines)
-    centerline = np.zeros((len(lines), points, 2))
-    point_valid = np.zeros((len(lines), points), bool)
-    for row, line in enumerate(lines):
-        centerline[row, : line.shape[0]] = line
-        centerline[row, line.shape[0] :] = line[-1]
-        point_valid[row, : line.shape[0]] = True
+    centerline, point_valid = pad_polylines(lines)
     return RoadGeometry(
         centerline=centerline, point_valid=point_valid, width=widths, lane_ids=lane_ids
     )
@@ -145,8 +141,7 @@ class _Recorder:
         self.columns: dict[int, int] = {}
         self.names: list[str] = []
         self.keep_alive: list[Any] = []  # holds every recorded object so id() stays unique
-        self.other_count = 0
-        self.object_count = 0
+        self.counts = {"v": 0, "o": 0}  # vehicles and objects named so far, by name prefix
         self.snapshots: list[tuple[np.ndarray, np.ndarray]] = []
         self.lane_of: dict[int, tuple[Any, Any, Any]] = {}
         self.lane_changes: dict[int, int] = {}
@@ -162,23 +157,23 @@ class _Recorder:
             self.names.append(name or "")
         return column
 
+    def _columns(self, things: list[Any], prefix: str) -> list[int]:
+        """The column of each of ``things``; one not seen before gets a new column named
+        ``prefix`` and the number of those named before it (``v0, v1...``, ``o0, o1...``)."""
+        columns = []
+        for thing in things:  # per road user: highway-env keeps them as Python objects
+            column = self.columns.get(id(thing))
+            if column is None:
+                column = self._column(thing, f"{prefix}{self.counts[prefix]}")
+                self.counts[prefix] += 1
+            columns.append(column)
+        return columns
+
     def capture(self, road: Any, ego: Any) -> None:
         self._column(ego, "ego")
         vehicles = list(road.vehicles)
-        columns = []
-        for vehicle in vehicles:
-            key = id(vehicle)
-            if key not in self.columns:
-                self._column(vehicle, f"v{self.other_count}")
-                self.other_count += 1
-            columns.append(self.columns[key])
         objects = list(road.objects) if self.include_objects else []
-        for thing in objects:
-            key = id(thing)
-            if key not in self.columns:
-                self._column(thing, f"o{self.object_count}")
-                self.object_count += 1
-            columns.append(self.columns[key])
+        columns = self._columns(vehicles, "v") + self._columns(objects, "o")
         everyone = vehicles + objects
         # one attribute read per road user: highway-env keeps state in Python objects
         state = np.array(
@@ -449,7 +444,7 @@ def _record(
         "ended_early": ended_early,
         "highway_env_version": _version(),
         "config_overrides": _jsonable(overrides),
-        "units": "x, y [m] box centre; heading [rad, CCW from +x]; speed [m/s]; dt [s]",
+        "units": LOG_UNITS,
     }
     return DrivingLog.create(
         **arrays,
