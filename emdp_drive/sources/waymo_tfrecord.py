@@ -253,28 +253,31 @@ def _repeated_varints(wire: int, value: Any) -> list[int]:
     return out
 
 
-def _state(buf: bytes) -> tuple[float, float, float, float, float, float, float, bool]:
-    x = y = length = width = heading = vx = vy = 0.0
+_STATE_FIELDS = {
+    2: (0, _double, "ObjectState.center_x"),
+    3: (1, _double, "ObjectState.center_y"),
+    5: (2, _float, "ObjectState.length"),
+    6: (3, _float, "ObjectState.width"),
+    8: (4, _float, "ObjectState.heading"),
+    9: (5, _float, "ObjectState.velocity_x"),
+    10: (6, _float, "ObjectState.velocity_y"),
+}
+"""``ObjectState`` field number -> (slot in :func:`_state`'s values, decoder, name)."""
+
+
+def _state(buf: bytes) -> tuple[list[float], bool]:
+    """An ``ObjectState``'s values (center_x, center_y [m], length, width [m], heading [rad],
+    velocity_x, velocity_y [m/s]; 0 where absent) and its ``valid`` flag."""
+    values = [0.0] * 7
     valid = False
     for number, wire, value in _fields(buf):
         _check_wire(number, wire, _STATE_WIRES, "ObjectState")
-        if number == 2:
-            x = _double(wire, value, "ObjectState.center_x")
-        elif number == 3:
-            y = _double(wire, value, "ObjectState.center_y")
-        elif number == 5:
-            length = _float(wire, value, "ObjectState.length")
-        elif number == 6:
-            width = _float(wire, value, "ObjectState.width")
-        elif number == 8:
-            heading = _float(wire, value, "ObjectState.heading")
-        elif number == 9:
-            vx = _float(wire, value, "ObjectState.velocity_x")
-        elif number == 10:
-            vy = _float(wire, value, "ObjectState.velocity_y")
-        elif number == 11:
+        if number == 11:
             valid = bool(value)
-    return x, y, length, width, heading, vx, vy, valid
+        elif number in _STATE_FIELDS:
+            slot, decode, name = _STATE_FIELDS[number]
+            values[slot] = decode(wire, value, name)
+    return values, valid
 
 
 def _track(buf: bytes) -> dict[str, Any]:
@@ -289,8 +292,8 @@ def _track(buf: bytes) -> dict[str, Any]:
             states.append(_state(value))
     if not states:
         raise _Malformed(f"track {track_id} has no states")
-    array = np.array([s[:7] for s in states], np.float64)
-    valid = [s[7] for s in states]
+    array = np.array([values for values, _ in states], np.float64)
+    valid = [flag for _, flag in states]
     first = valid.index(True) if True in valid else 0
     return {
         "id": track_id,
