@@ -42,8 +42,10 @@ the expert's responsive state, so without those two actions the agent could not 
 
 from __future__ import annotations
 
+import abc
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -62,6 +64,7 @@ __all__ = [
     "SHOOTER_SPEEDS",
     "Assault",
     "PlayerHit",
+    "Shooter",
     "ShotDown",
     "demo_to_shooter",
     "draw_turret",
@@ -106,6 +109,9 @@ HEAT_X, HEAT_W = 58, 20  # the gauge: pixels [HEAT_X, HEAT_X + HEAT_W) of rows 7
 MOTHERSHIP, ENEMY, ENEMY_SHOT, SHOT = 150, 200, 255, 230
 CANNON, CANNON_FROZEN, GROUND, HEAT = 180, 90, 100, 120
 """Grey levels."""
+CANNON_TURRET = (CANNON_Y, CANNON_HW, CANNON_HH, 3, (CANNON, CANNON_FROZEN))
+"""The cannon, as :func:`draw_turret` and :func:`paint_turret` take it: row, half width and
+height, barrel height [px] and its grey levels (normal, frozen)."""
 
 X, COOL, FROZEN, LIVES_LEFT, SCORE, TAKEN = range(6)
 SHOTS = 6
@@ -115,8 +121,25 @@ SIDE = HEAT_LEVEL + 1  # 13..15: sideways shot x, direction, active
 
 def _sweep_hits(column, lo, hi, box_x, box_y, half_w, half_h) -> np.ndarray:
     """A point moving through rows ``[lo, hi]`` of ``column`` hits the box centred at
-    (box_x, box_y) with half extents (half_w, half_h) [px]. Broadcasting bool."""
+    (box_x, box_y) with half extents (half_w, half_h) [px]. Broadcasting bool (one bool in
+    the compiled kernels, :func:`_sweep_hits_compiled`)."""
     return (np.abs(column - box_x) <= half_w) & (box_y - half_h <= hi) & (box_y + half_h >= lo)
+
+
+_sweep_hits_compiled = _paint.jit(_sweep_hits, inline=True)
+
+
+def _slide(x: float, frozen: bool, speed: float, lo: float, hi: float) -> float:
+    """A gun's new column [px] (compiled kernels): ``np.clip(x + speed, lo, hi)`` with the same
+    float operations, or ``x`` while ``frozen``."""
+    if frozen:
+        return x
+    x = x + speed
+    x = x if x >= lo else float(lo)  # np.clip = minimum(maximum(x, lo), hi)
+    return x if x <= hi else float(hi)
+
+
+slide = _paint.jit(_slide, inline=True)
 
 
 def fill_boxes(canvas: Canvas, cx, cy, half_w: int, half_h: int, value, mask=None) -> None:
@@ -144,11 +167,12 @@ def draw_turret(
     canvas.fill_rects(0, y + half_h + 2, 80, y + half_h + 3, GROUND)
 
 
-def _paint_turret(pixels, b, x, frozen, y, half_w, half_h, barrel, level, level_frozen):
+def _paint_turret(pixels, b, x, frozen, turret):
     """:func:`draw_turret` for frame ``b`` of ``pixels`` [B, 80, 80] (compiled kernels): the
-    gun at pixel column ``x`` in ``level`` (``level_frozen`` when ``frozen``), then the
-    ground."""
-    value = level_frozen if frozen else level
+    gun at pixel column ``x``, ``turret`` its (y, half_w, half_h, barrel, levels) as there,
+    then the ground."""
+    y, half_w, half_h, barrel, levels = turret
+    value = np.uint8(levels[1] if frozen else levels[0])
     fill_centred(pixels, b, x, y, half_w, half_h, value)
     fill_sized(pixels, b, x, y - half_h - barrel, 1, 2 * half_h + 1 + barrel, value)
     fill_sized(pixels, b, 0, y + half_h + 2, 80, 1, np.uint8(GROUND))
@@ -187,18 +211,7 @@ def _draw_frames(pixels, player, mothership, enemies, enemy_shots, score, font):
             if player[b, base + 2] > 0.5:
                 bx, by = int(player[b, base]), int(player[b, base + 1])
                 fill_sized(pixels, b, bx, by, 1, 3, np.uint8(SHOT))
-        paint_turret(
-            pixels,
-            b,
-            int(player[b, X]),
-            player[b, FROZEN] > 0,
-            CANNON_Y,
-            CANNON_HW,
-            CANNON_HH,
-            3,
-            np.uint8(CANNON),
-            np.uint8(CANNON_FROZEN),
-        )
+        paint_turret(pixels, b, int(player[b, X]), player[b, FROZEN] > 0, CANNON_TURRET)
         if player[b, SIDE + 2] > 0.5:
             fill_sized(pixels, b, int(player[b, SIDE]) - 1, CANNON_Y, 3, 1, np.uint8(SHOT))
         for life in range(LIVES):
@@ -307,20 +320,15 @@ def _player_step_frames(player, enemies, enemy_shots, action):
     still = np.zeros(NUM_SHOTS, np.bool_)
     for b in range(player.shape[0]):
         frozen = player[b, FROZEN] > 0
-        x = player[b, X]
-        if not frozen:
-            x = x + ASSAULT_SPEEDS[action[b]]
-            x = x if x >= X_MIN else float(X_MIN)  # np.clip = minimum(maximum(x, lo), hi)
-            x = x if x <= X_MAX else float(X_MAX)
+        x = slide(player[b, X], frozen, ASSAULT_SPEEDS[action[b]], X_MIN, X_MAX)
         hit = False
         for m in range(enemy_shots.shape[1]):
-            shot_y = enemy_shots[b, m, 1]
+            shot_x, shot_y = enemy_shots[b, m, 0], enemy_shots[b, m, 1]
+            fall = shot_y + ENEMY_SHOT_SPEED
             if (
                 enemy_shots[b, m, 2] > 0.5
                 and not frozen
-                and abs(enemy_shots[b, m, 0] - x) <= CANNON_HW
-                and CANNON_Y - CANNON_HH <= shot_y + ENEMY_SHOT_SPEED
-                and CANNON_Y + CANNON_HH >= shot_y
+                and _sweep_hits_compiled(shot_x, shot_y, fall, x, CANNON_Y, CANNON_HW, CANNON_HH)
             ):
                 hit = True
         for n in range(enemies.shape[1]):
@@ -342,12 +350,9 @@ def _player_step_frames(player, enemies, enemy_shots, action):
             landed = False
             if flying:
                 for n in range(enemies.shape[1]):
-                    ship_y = enemies[b, n, 1]
-                    if (
-                        enemies[b, n, 3] > 0.5
-                        and abs(shot_x - enemies[b, n, 0]) <= ENEMY_HW
-                        and ship_y - ENEMY_HH <= y_old
-                        and ship_y + ENEMY_HH >= y_new
+                    ship_x, ship_y = enemies[b, n, 0], enemies[b, n, 1]
+                    if enemies[b, n, 3] > 0.5 and _sweep_hits_compiled(
+                        shot_x, y_new, y_old, ship_x, ship_y, ENEMY_HW, ENEMY_HH
                     ):
                         landed = True
             landed_count += 1 if landed else 0
@@ -556,6 +561,88 @@ class PlayerHit:
         return transition.responsive[:, self.column] > transition.previous[:, self.column]
 
 
+def _contiguous(unresponsive: dict[str, np.ndarray], inputs: tuple[tuple[str, Any], ...]):
+    """The replayed arrays ``inputs`` names, C-contiguous with the given dtypes (None: as
+    recorded), in order: the arguments of a shooter's compiled kernels."""
+    return tuple(np.ascontiguousarray(unresponsive[name], dtype) for name, dtype in inputs)
+
+
+class Shooter(GamePort):
+    """What the shooter ports (Assault, Carnival) share: a gun whose kernel and frames are
+    compiled where numba is (NumPy otherwise, the same numbers) and an optional App. D term
+    for being hit.
+
+    Args:
+        terminate_on_hit: offer the port's ``hit_term`` termination (App. D).
+
+    Class attributes (each shooter defines them):
+        hit_term: the :class:`PlayerHit` term ``terminate_on_hit`` turns on.
+        kernels: (player step, its compiled form or None). The step takes player 1's state
+            ``[B, R]`` float64, the replayed objects of ``kernel_inputs`` and ``action`` [B]
+            int64 and returns player 1 at t+1 first (then what the full game needs); the
+            compiled form returns player 1 alone.
+        kernel_inputs: (name, dtype) of the replayed objects the kernels read, in order.
+        frame_kernel: :meth:`draw_objects` compiled (None without numba), onto the cleared
+            ``[B, 80, 80]`` pixels; it takes them, player 1 ``[B, R]`` float64, the replayed
+            objects of ``frame_inputs`` ((name, dtype), None: as recorded), player 1's
+            ``frame_counters`` columns as ``[B]`` int64 (the numbers shown) and the digit font.
+    """
+
+    hit_term: ClassVar[Callable[[], PlayerHit]]
+    kernels: ClassVar[tuple[Callable[..., Any], Callable[..., Any] | None]]
+    kernel_inputs: ClassVar[tuple[tuple[str, Any], ...]]
+    frame_kernel: ClassVar[Callable[..., Any] | None]
+    frame_inputs: ClassVar[tuple[tuple[str, Any], ...]]
+    frame_counters: ClassVar[tuple[int, ...]]
+
+    def __init__(self, terminate_on_hit: bool = False) -> None:
+        self.terminate_on_hit = bool(terminate_on_hit)
+
+    def step_responsive(
+        self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray], action: np.ndarray
+    ) -> np.ndarray:
+        """The gun's step (the port's module docstring): ``[B, R]`` at t, the replayed objects
+        at t, ``action`` [B] -> ``[B, R]`` at t+1."""
+        action = self.check_agent_action(action)
+        step, compiled = self.kernels
+        if _paint.AVAILABLE and compiled is not None:
+            return compiled(
+                np.ascontiguousarray(responsive, np.float64),
+                *_contiguous(unresponsive, self.kernel_inputs),
+                np.ascontiguousarray(action),
+            )
+        replayed = (np.asarray(unresponsive[name], dtype) for name, dtype in self.kernel_inputs)
+        return step(np.asarray(responsive, np.float64), *replayed, action)[0]
+
+    def draw(
+        self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
+    ) -> None:
+        """:meth:`draw_objects` on a black frame, in one compiled pass where it can."""
+        player = np.asarray(responsive, np.float64)
+        canvas.clear(0)
+        if canvas.compiled and self.frame_kernel is not None:
+            self.frame_kernel(
+                canvas.pixels,
+                player,
+                *_contiguous(unresponsive, self.frame_inputs),
+                *(np.ascontiguousarray(player[:, c], np.int64) for c in self.frame_counters),
+                DIGIT_FONT,
+            )
+            return
+        self.draw_objects(canvas, player, unresponsive)
+
+    @abc.abstractmethod
+    def draw_objects(
+        self, canvas: Canvas, player: np.ndarray, unresponsive: dict[str, np.ndarray]
+    ) -> None:
+        """The NumPy draw onto the cleared ``canvas``: player 1 ``[B, R]`` float64 and the
+        replayed objects (name -> ``[B, ...]``)."""
+
+    def termination_terms(self) -> list:
+        """With ``terminate_on_hit``: the port's ``hit_term`` ends the episode (App. D)."""
+        return [self.hit_term()] if self.terminate_on_hit else []
+
+
 @dataclass(frozen=True, slots=True)
 class ShotDown(PlayerHit):
     """App. D termination: the player was hit by an enemy shot in this step."""
@@ -564,7 +651,7 @@ class ShotDown(PlayerHit):
     column: int = TAKEN
 
 
-class Assault(GamePort):
+class Assault(Shooter):
     """Assault as an eMDP: the cannon and its shots simulated, ships and their shots replayed.
 
     Args:
@@ -578,9 +665,6 @@ class Assault(GamePort):
             below the idle policy. Without it (seed 0, 100k steps): PPO -5,822, BC -13,588,
             idle -9,250 (``docs/results/assault-no-termination/``).
     """
-
-    def __init__(self, terminate_on_hit: bool = False) -> None:
-        self.terminate_on_hit = bool(terminate_on_hit)
 
     name: ClassVar[str] = "assault"
     agent_actions: ClassVar[tuple[str, ...]] = ASSAULT_ACTIONS
@@ -602,26 +686,12 @@ class Assault(GamePort):
         (1.0, 0, 0, 0, 0, 0) + (0, 0, 4.0) * NUM_SHOTS + (0, 0, 0, 4.0)
     )
 
-    def step_responsive(
-        self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray], action: np.ndarray
-    ) -> np.ndarray:
-        """The cannon's step: ``[B, 16]`` at t, replayed ``enemies`` / ``enemy_shots`` at t,
-        ``action`` [B] -> ``[B, 16]`` at t+1."""
-        action = self.check_agent_action(action)
-        if _paint.AVAILABLE and _step_compiled is not None:
-            return _step_compiled(
-                np.ascontiguousarray(responsive, np.float64),
-                np.ascontiguousarray(unresponsive["enemies"], np.float64),
-                np.ascontiguousarray(unresponsive["enemy_shots"], np.float64),
-                np.ascontiguousarray(action),
-            )
-        out, _, _, _ = _player_step(
-            np.asarray(responsive, np.float64),
-            np.asarray(unresponsive["enemies"], np.float64),
-            np.asarray(unresponsive["enemy_shots"], np.float64),
-            action,
-        )
-        return out
+    hit_term = ShotDown
+    kernels = (_player_step, _step_compiled)
+    kernel_inputs = (("enemies", np.float64), ("enemy_shots", np.float64))
+    frame_kernel = staticmethod(_draw_compiled)
+    frame_inputs = (("mothership", None), ("enemies", None), ("enemy_shots", None))
+    frame_counters = (SCORE,)
 
     def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
         """NOOP, FIRE, RIGHT (2 px), LEFT (2 px), RIGHTFIRE, LEFTFIRE -> noop, shoot, right_2,
@@ -681,26 +751,13 @@ class Assault(GamePort):
                 break
         return tape.recording(self.name, seed)
 
-    def draw(
-        self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
+    def draw_objects(
+        self, canvas: Canvas, player: np.ndarray, unresponsive: dict[str, np.ndarray]
     ) -> None:
         """Score, mothership, ships (crawlers on the ground), enemy shots, the cannon's shots,
         the cannon (dim while frozen), the ground, its sideways shot (a 3 px dash), one block
         per life left and the heat gauge (a bar of up to ``HEAT_W`` px, bottom right)."""
-        player = np.asarray(responsive, np.float64)
         batch = len(player)
-        canvas.clear(0)
-        if canvas.compiled and _draw_compiled is not None:
-            _draw_compiled(
-                canvas.pixels,
-                player,
-                np.ascontiguousarray(unresponsive["mothership"]),
-                np.ascontiguousarray(unresponsive["enemies"]),
-                np.ascontiguousarray(unresponsive["enemy_shots"]),
-                np.ascontiguousarray(player[:, SCORE], np.int64),
-                DIGIT_FONT,
-            )
-            return
         canvas.draw_digits(player[:, SCORE], 2, 1, SHOT, num_digits=3)
         mothership_x = np.asarray(unresponsive["mothership"])[:, 0]
         fill_boxes(canvas, mothership_x, MOTHERSHIP_Y, MOTHERSHIP_HW, 2, MOTHERSHIP)
@@ -715,9 +772,7 @@ class Assault(GamePort):
             bx, by = bullets[..., 0].astype(np.int64), bullets[..., 1].astype(np.int64)
             canvas.fill_rects(bx, by, bx + 1, by + 3, level, bullets[..., 2] > 0.5)
         frozen = player[:, FROZEN] > 0
-        draw_turret(
-            canvas, player[:, X], frozen, CANNON_Y, CANNON_HW, CANNON_HH, 3, (CANNON, CANNON_FROZEN)
-        )
+        draw_turret(canvas, player[:, X], frozen, *CANNON_TURRET)
         life = np.arange(LIVES)
         canvas.fill_rects(
             np.broadcast_to(2 + 4 * life, (batch, LIVES)),
@@ -765,7 +820,3 @@ class Assault(GamePort):
             -1,
         )
         return np.concatenate([head, objects.reshape(batch, -1), tail], axis=1).astype(np.float32)
-
-    def termination_terms(self) -> list:
-        """With ``terminate_on_hit``: being hit by an enemy shot ends the episode (App. D)."""
-        return [ShotDown()] if self.terminate_on_hit else []

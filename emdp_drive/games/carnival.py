@@ -42,13 +42,15 @@ from .assault import (
     SHOOTER_DEMO_TO_AGENT,
     SHOOTER_SPEEDS,
     PlayerHit,
+    Shooter,
     demo_to_shooter,
     draw_turret,
     fill_boxes,
     paint_turret,
+    slide,
 )
-from .base import GamePort, GameRecording, PlayTape, play_sizes
-from .render import DIGIT_FONT, Canvas
+from .base import GameRecording, PlayTape, play_sizes
+from .render import Canvas
 
 __all__ = ["BulletsEaten", "Carnival"]
 
@@ -66,6 +68,8 @@ AMMO, EAT, FREEZE = 40, 5, 8
 NUM_DIVERS, DIVE_SPEED, DIVE_PROBABILITY = 2, 2, 0.03
 ROW_LEVELS, DIVER, BULLET, GUN, GUN_FROZEN = (120, 160, 200), 200, 255, 220, 90
 """Grey levels."""
+GUN_TURRET = (GUN_Y, GUN_HW, GUN_HH, 4, (GUN, GUN_FROZEN))
+"""The gun, as :func:`~emdp_drive.games.assault.draw_turret` takes it."""
 
 X, AMMO_LEFT, SCORE, FROZEN, TAKEN, BULLET_X, BULLET_Y, BULLET_ON = range(8)
 
@@ -113,18 +117,7 @@ def _draw_frames(pixels, player, phase, alive, divers, score, ammo, font):
         if player[b, BULLET_ON] > 0.5:
             bx, by = int(player[b, BULLET_X]), int(player[b, BULLET_Y])
             fill_sized(pixels, b, bx, by, 1, 3, np.uint8(BULLET))
-        paint_turret(
-            pixels,
-            b,
-            int(player[b, X]),
-            player[b, FROZEN] > 0,
-            GUN_Y,
-            GUN_HW,
-            GUN_HH,
-            4,
-            np.uint8(GUN),
-            np.uint8(GUN_FROZEN),
-        )
+        paint_turret(pixels, b, int(player[b, X]), player[b, FROZEN] > 0, GUN_TURRET)
 
 
 _draw_compiled = _paint.jit(_draw_frames)
@@ -197,11 +190,7 @@ def _player_step_frames(player, phase, targets, divers, action):
     out = player.copy()
     for b in range(player.shape[0]):
         frozen = player[b, FROZEN] > 0
-        x = player[b, X]
-        if not frozen:
-            x = x + SHOOTER_SPEEDS[action[b]]
-            x = x if x >= X_MIN else float(X_MIN)  # np.clip = minimum(maximum(x, lo), hi)
-            x = x if x <= X_MAX else float(X_MAX)
+        x = slide(player[b, X], frozen, SHOOTER_SPEEDS[action[b]], X_MIN, X_MAX)
         hit = False
         for d in range(divers.shape[1]):
             dx, dy = divers[b, d, 0], divers[b, d, 1]
@@ -368,7 +357,7 @@ class BulletsEaten(PlayerHit):
     column: int = TAKEN
 
 
-class Carnival(GamePort):
+class Carnival(Shooter):
     """Carnival as an eMDP: the gun and its bullet simulated, the gallery replayed (Sec. 6).
 
     Args:
@@ -381,9 +370,6 @@ class Carnival(GamePort):
             BC in 2/3 seeds with the termination, 3/3 without
             (``docs/results/carnival-no-termination/``).
     """
-
-    def __init__(self, terminate_on_hit: bool = False) -> None:
-        self.terminate_on_hit = bool(terminate_on_hit)
 
     name: ClassVar[str] = "carnival"
     agent_actions: ClassVar[tuple[str, ...]] = SHOOTER_ACTIONS
@@ -400,27 +386,12 @@ class Carnival(GamePort):
     )
     distance_weights: ClassVar[tuple[float, ...]] = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 4.0)
 
-    def step_responsive(
-        self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray], action: np.ndarray
-    ) -> np.ndarray:
-        """The gun's step: ``[B, 8]`` at t, the replayed gallery at t, ``action`` [B]."""
-        action = self.check_agent_action(action)
-        if _paint.AVAILABLE and _step_compiled is not None:
-            return _step_compiled(
-                np.ascontiguousarray(responsive, np.float64),
-                np.ascontiguousarray(unresponsive["row_phase"], np.float64),
-                np.ascontiguousarray(unresponsive["targets"], bool),
-                np.ascontiguousarray(unresponsive["divers"], np.float64),
-                np.ascontiguousarray(action),
-            )
-        out, _, _, _ = _player_step(
-            np.asarray(responsive, np.float64),
-            np.asarray(unresponsive["row_phase"], np.float64),
-            np.asarray(unresponsive["targets"], bool),
-            np.asarray(unresponsive["divers"], np.float64),
-            action,
-        )
-        return out
+    hit_term = BulletsEaten
+    kernels = (_player_step, _step_compiled)
+    kernel_inputs = (("row_phase", np.float64), ("targets", bool), ("divers", np.float64))
+    frame_kernel = staticmethod(_draw_compiled)
+    frame_inputs = kernel_inputs
+    frame_counters = (SCORE, AMMO_LEFT)
 
     def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
         """NOOP, FIRE, RIGHT (2 px), LEFT (2 px) -> noop, shoot, right_2, left_2 (-1 stays -1)."""
@@ -461,26 +432,12 @@ class Carnival(GamePort):
                 break
         return tape.recording(self.name, seed)
 
-    def draw(
-        self, canvas: Canvas, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
+    def draw_objects(
+        self, canvas: Canvas, player: np.ndarray, unresponsive: dict[str, np.ndarray]
     ) -> None:
         """Score (left) and bullets left (right), the three rows, divers, the bullet, the gun
         (dim while frozen) and the ground."""
-        player = np.asarray(responsive, np.float64)
         batch = len(player)
-        canvas.clear(0)
-        if canvas.compiled and _draw_compiled is not None:
-            _draw_compiled(
-                canvas.pixels,
-                player,
-                np.ascontiguousarray(unresponsive["row_phase"], np.float64),
-                np.ascontiguousarray(unresponsive["targets"], bool),
-                np.ascontiguousarray(unresponsive["divers"], np.float64),
-                np.ascontiguousarray(player[:, SCORE], np.int64),
-                np.ascontiguousarray(player[:, AMMO_LEFT], np.int64),
-                DIGIT_FONT,
-            )
-            return
         canvas.draw_digits(player[:, SCORE], 2, 1, BULLET, num_digits=3)
         canvas.draw_digits(player[:, AMMO_LEFT], 68, 1, GUN, num_digits=2)
         tx = target_x(np.asarray(unresponsive["row_phase"], np.float64)).reshape(batch, -1)
@@ -500,7 +457,7 @@ class Carnival(GamePort):
         bx, by = player[:, BULLET_X].astype(np.int64), player[:, BULLET_Y].astype(np.int64)
         canvas.fill_rects(bx, by, bx + 1, by + 3, BULLET, player[:, BULLET_ON] > 0.5)
         frozen = player[:, FROZEN] > 0
-        draw_turret(canvas, player[:, X], frozen, GUN_Y, GUN_HW, GUN_HH, 4, (GUN, GUN_FROZEN))
+        draw_turret(canvas, player[:, X], frozen, *GUN_TURRET)
 
     def object_features(
         self, responsive: np.ndarray, unresponsive: dict[str, np.ndarray]
@@ -537,7 +494,3 @@ class Carnival(GamePort):
             divers.reshape(batch, -1),
         ]
         return np.concatenate(parts, axis=1).astype(np.float32)
-
-    def termination_terms(self) -> list:
-        """With ``terminate_on_hit``: a diver reaching the gun ends the episode (App. D)."""
-        return [BulletsEaten()] if self.terminate_on_hit else []
