@@ -349,3 +349,32 @@ def test_paper_cnn_layers_and_output_shape():
     assert torch.all(out >= 0)
     with pytest.raises(ConfigError):
         PaperCNN(gymnasium.spaces.Box(-1, 1, (8,), np.float32))
+
+
+@pytest.mark.parametrize(
+    "name, padding, message",
+    [
+        ("pong", False, "Pong.demo_to_agent: demonstrator actions are 0..2 (NOOP, UP, DOWN)"),
+        (
+            "breakout",
+            False,
+            "Breakout.demo_to_agent: demonstrator actions are 0..3 (NOOP, FIRE, RIGHT, LEFT)",
+        ),
+        (
+            "tennis",
+            True,
+            "Tennis.demo_to_agent: demonstrator actions are 0..4 (FIRE, UP, RIGHT, LEFT, DOWN)"
+            " or -1 (padding)",
+        ),
+    ],
+)
+def test_demo_to_agent_refuses_unknown_demonstrator_actions(name, padding, message):
+    """GamePort.check_demo_action: the port's actions in the message, the padding -1 only
+    where the port maps it."""
+    game = make_game(name)
+    for bad in ([len(game.demo_actions)], [-2], [0, -1] if not padding else [-5]):
+        with pytest.raises(ConfigError) as info:
+            game.demo_to_agent(np.array(bad))
+        assert str(info.value) == message
+    actions = np.arange(-1 if padding else 0, len(game.demo_actions))
+    assert game.check_demo_action(actions, padding=padding).tolist() == actions.tolist()

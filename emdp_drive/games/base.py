@@ -30,9 +30,11 @@ if TYPE_CHECKING:
 __all__ = [
     "FORMAT_VERSION",
     "FRAME_SIZE",
+    "BallGame",
     "GameKernel",
     "GamePort",
     "GameRecording",
+    "MissedBallTerm",
     "PlayTape",
     "map_demo_actions",
     "play_sizes",
@@ -452,6 +454,19 @@ class GamePort(abc.ABC):
             )
         return action
 
+    def check_demo_action(self, demo_action: np.ndarray, padding: bool = False) -> np.ndarray:
+        """``demo_action`` (any shape) as int64 demonstrator action indices; :class:`ConfigError`
+        naming them when one is out of range (-1, the padding, is allowed where ``padding``)."""
+        demo_action = np.asarray(demo_action, np.int64)
+        lowest = -1 if padding else 0
+        if np.any(demo_action < lowest) or np.any(demo_action >= len(self.demo_actions)):
+            raise ConfigError(
+                f"{type(self).__name__}.demo_to_agent: demonstrator actions are 0.."
+                f"{len(self.demo_actions) - 1} ({', '.join(self.demo_actions)})"
+                + (" or -1 (padding)" if padding else "")
+            )
+        return demo_action
+
 
 def balls_met(transition: core.Transition, hit_field: str, missed: Any) -> np.ndarray:
     """``[B]`` float64 1.0 where the replayed ball bounced off the expert's player 1
@@ -459,3 +474,50 @@ def balls_met(transition: core.Transition, hit_field: str, missed: Any) -> np.nd
     player was there too: the points of a ball game whose ball is replayed."""
     hit = np.asarray(transition.unresponsive[hit_field], bool)
     return (hit & ~np.asarray(missed(transition), bool)).astype(np.float64)
+
+
+@dataclass(frozen=True, slots=True)
+class MissedBallTerm:
+    """App. D termination of a :class:`BallGame`: the replayed ball bounced off the expert's
+    player 1 (``unresponsive[hit_field]``) where the agent's player 1 does not cover it (the
+    agent would have missed it). ``[B]`` bool.
+
+    A port subclasses it with its geometry (class attributes): along the ball's coordinate
+    ``axis`` (``unresponsive["ball"][:, axis]``, the ball ``size`` long) the agent's player 1
+    spans ``[p, p + reach)`` from ``p = responsive[:, 0]`` [the port's units].
+    """
+
+    name: str = "missed_ball"
+    axis: ClassVar[int]
+    size: ClassVar[float]
+    reach: ClassVar[float]
+    hit_field: ClassVar[str]
+
+    def __call__(self, transition: core.Transition) -> np.ndarray:
+        ball = transition.unresponsive["ball"][:, self.axis]
+        player = transition.responsive[:, 0]
+        covered = (ball + self.size > player) & (ball < player + self.reach)
+        return np.asarray(transition.unresponsive[self.hit_field], bool) & ~covered
+
+
+class BallGame(GamePort):
+    """A port whose replayed ball bounces off player 1 (Pong, Breakout): the missed-ball
+    termination on offer (App. D) and the balls met as the game's points.
+
+    Args:
+        terminate_on_miss: offer the port's ``missed_ball`` term (a :class:`MissedBallTerm`).
+    """
+
+    missed_ball: ClassVar[type[MissedBallTerm]]
+
+    def __init__(self, terminate_on_miss: bool = True) -> None:
+        self.terminate_on_miss = bool(terminate_on_miss)
+
+    def termination_terms(self) -> list:
+        return [self.missed_ball()] if self.terminate_on_miss else []
+
+    def points(self, transition: core.Transition) -> np.ndarray:
+        """``[B]`` the balls met: 1.0 where the ball came off the expert's player 1 and the
+        agent's covered it."""
+        missed = self.missed_ball()
+        return balls_met(transition, missed.hit_field, missed)

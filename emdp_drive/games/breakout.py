@@ -29,11 +29,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from .. import core
-from ..errors import ConfigError
 from . import _paint
 from ._paint import fill_sized, paint_digits
-from .base import GamePort, GameRecording, PlayTape, balls_met, play_sizes
+from .base import BallGame, GameRecording, MissedBallTerm, PlayTape, play_sizes
 from .render import DIGIT_FONT, Canvas
 
 __all__ = ["Breakout", "MissedBall", "ball_step", "racket_step"]
@@ -123,17 +121,11 @@ def _fold_x(x: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True, slots=True)
-class MissedBall:
+class MissedBall(MissedBallTerm):
     """App. D termination: the replayed ball bounced off the expert's racket where the agent's
     racket is not. ``[B]`` bool."""
 
-    name: str = "missed_ball"
-
-    def __call__(self, transition: core.Transition) -> np.ndarray:
-        ball_x = transition.unresponsive["ball"][:, 0]
-        racket_x = transition.responsive[:, 0]
-        covered = (ball_x + BALL > racket_x) & (ball_x < racket_x + RACKET_W)
-        return np.asarray(transition.unresponsive["racket_hit"], bool) & ~covered
+    axis, size, reach, hit_field = 0, BALL, RACKET_W, "racket_hit"  # along x, the racket width
 
 
 def _draw_frames(pixels, racket, bricks, ball, score, lives, font):
@@ -170,7 +162,7 @@ def _draw_frames(pixels, racket, bricks, ball, score, lives, font):
 _draw_compiled = _paint.jit(_draw_frames)
 
 
-class Breakout(GamePort):
+class Breakout(BallGame):
     """Single-player Breakout; the racket is the responsive part.
 
     Args:
@@ -191,8 +183,10 @@ class Breakout(GamePort):
     responsive_fields: ClassVar[tuple[str, ...]] = ("x", "vx")
     distance_weights: ClassVar[tuple[float, ...]] = (1.0, 0.25)
 
+    missed_ball = MissedBall
+
     def __init__(self, terminate_on_miss: bool = True) -> None:
-        self.terminate_on_miss = bool(terminate_on_miss)
+        super().__init__(terminate_on_miss)
         canvas = Canvas(1)
         to_px = 1.0 / UNITS_PER_PIXEL
         left_px, right_px, top_px = int(LEFT * to_px), int(RIGHT * to_px), int(TOP * to_px)
@@ -215,20 +209,7 @@ class Breakout(GamePort):
         return racket_step(np.asarray(responsive, np.float64), AGENT_SPEEDS[action])
 
     def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
-        demo_action = np.asarray(demo_action, np.int64)
-        if np.any(demo_action < 0) or np.any(demo_action >= len(self.demo_actions)):
-            raise ConfigError(
-                "Breakout.demo_to_agent: demonstrator actions are 0..3 (NOOP, FIRE, RIGHT, LEFT)"
-            )
-        return DEMO_TO_AGENT[demo_action]
-
-    def termination_terms(self) -> list:
-        return [MissedBall()] if self.terminate_on_miss else []
-
-    def points(self, transition: core.Transition) -> np.ndarray:
-        """``[B]`` the balls met: 1.0 where the ball came off the expert's racket and the
-        agent's covered it."""
-        return balls_met(transition, "racket_hit", MissedBall())
+        return DEMO_TO_AGENT[self.check_demo_action(demo_action)]
 
     # -- demonstrator --------------------------------------------------------------------------
 

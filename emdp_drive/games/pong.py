@@ -29,11 +29,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from .. import core
-from ..errors import ConfigError
 from . import _paint
 from ._paint import fill_sized, paint_digits
-from .base import GamePort, GameRecording, PlayTape, balls_met, play_sizes
+from .base import BallGame, GameRecording, MissedBallTerm, PlayTape, play_sizes
 from .render import DIGIT_FONT, Canvas
 
 __all__ = ["MissedBall", "Pong", "ball_step", "paddle_step"]
@@ -168,20 +166,14 @@ def _track(paddle_y: np.ndarray, target: np.ndarray, dead_zone: np.ndarray) -> n
 
 
 @dataclass(frozen=True, slots=True)
-class MissedBall:
+class MissedBall(MissedBallTerm):
     """App. D termination: the replayed ball bounced off the expert's paddle where the agent's
     paddle is not (the agent would have missed it). ``[B]`` bool."""
 
-    name: str = "missed_ball"
-
-    def __call__(self, transition: core.Transition) -> np.ndarray:
-        ball_y = transition.unresponsive["ball"][:, 1]
-        paddle_y = transition.responsive[:, 0]
-        covered = (ball_y + BALL > paddle_y) & (ball_y < paddle_y + PADDLE_H)
-        return np.asarray(transition.unresponsive["p1_hit"], bool) & ~covered
+    axis, size, reach, hit_field = 1, BALL, PADDLE_H, "p1_hit"  # along y, the paddle height
 
 
-class Pong(GamePort):
+class Pong(BallGame):
     """Two-player Pong; player 1 is the right paddle.
 
     Args:
@@ -194,8 +186,10 @@ class Pong(GamePort):
     responsive_fields: ClassVar[tuple[str, ...]] = ("y", "vy")
     distance_weights: ClassVar[tuple[float, ...]] = (1.0, 0.25)
 
+    missed_ball = MissedBall
+
     def __init__(self, terminate_on_miss: bool = True) -> None:
-        self.terminate_on_miss = bool(terminate_on_miss)
+        super().__init__(terminate_on_miss)
         background = Canvas(1)
         background.clear(BACKGROUND)
         wall_rows = [(int(TOP / UNITS_PER_PIXEL) - 2, int(TOP / UNITS_PER_PIXEL))]
@@ -216,18 +210,7 @@ class Pong(GamePort):
         return paddle_step(np.asarray(responsive, np.float64), AGENT_COMMANDS[action])
 
     def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
-        demo_action = np.asarray(demo_action, np.int64)
-        if np.any(demo_action < 0) or np.any(demo_action >= len(self.demo_actions)):
-            raise ConfigError("Pong.demo_to_agent: demonstrator actions are 0..2 (NOOP, UP, DOWN)")
-        return DEMO_TO_AGENT[demo_action]
-
-    def termination_terms(self) -> list:
-        return [MissedBall()] if self.terminate_on_miss else []
-
-    def points(self, transition: core.Transition) -> np.ndarray:
-        """``[B]`` the balls met: 1.0 where the ball came off the expert's paddle and the
-        agent's covered it."""
-        return balls_met(transition, "p1_hit", MissedBall())
+        return DEMO_TO_AGENT[self.check_demo_action(demo_action)]
 
     # -- demonstrators -------------------------------------------------------------------------
 

@@ -37,7 +37,6 @@ from typing import ClassVar
 import numpy as np
 
 from .. import core
-from ..errors import ConfigError
 from . import _paint
 from ._paint import fill_sized, paint_digits
 from .base import GamePort, GameRecording, map_demo_actions, play_sizes
@@ -239,13 +238,7 @@ class Tennis(GamePort):
 
     def demo_to_agent(self, demo_action: np.ndarray) -> np.ndarray:
         """Demonstrator actions -> agent actions; the padding -1 after a match stays -1."""
-        demo_action = np.asarray(demo_action, np.int64)
-        if np.any(demo_action < -1) or np.any(demo_action >= len(self.demo_actions)):
-            raise ConfigError(
-                "Tennis.demo_to_agent: demonstrator actions are 0..4 (FIRE, UP, RIGHT, LEFT, DOWN)"
-                " or -1 (padding)"
-            )
-        return map_demo_actions(DEMO_TO_AGENT, demo_action)
+        return map_demo_actions(DEMO_TO_AGENT, self.check_demo_action(demo_action, padding=True))
 
     def termination_terms(self) -> list:
         return [MissedReturn()] if self.terminate_on_miss else []
