@@ -264,3 +264,17 @@ def test_gymnasium_vector_env_same_step_autoreset():
         else:
             assert "final_obs" not in infos
     assert finished > 0
+
+
+@pytest.mark.parametrize("env_class", [GameVecEnv, GameVectorEnv])
+def test_an_unknown_keyword_is_the_type_error_naming_the_env(env_class):
+    """The task keywords pass through (TaskOptions); any other keyword is refused before the
+    task is built, as Python refuses it for an explicit signature."""
+    for keyword in ("num_demo", "owner"):
+        with pytest.raises(TypeError) as info:
+            env_class("pong", 2, small_recording("pong"), **{keyword: 1})
+        assert str(info.value) == (
+            f"{env_class.__name__}.__init__() got an unexpected keyword argument {keyword!r}"
+        )
+    env = env_class("pong", 2, small_recording("pong"), seed=3, obs="objects", frame_stack=2)
+    assert env.task.obs_mode == "objects" and env.task.frame_stack == 2

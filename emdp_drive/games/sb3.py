@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from typing import Unpack
 
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
@@ -16,7 +17,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from .._sb3_base import BatchedVecEnv
 from ..errors import ConfigError
 from .base import GamePort, GameRecording
-from .task import GameTask, autoreset_step, check_render_mode
+from .task import GameTask, TaskOptions, autoreset_step, check_render_mode, check_task_options
 
 __all__ = ["GameVecEnv"]
 
@@ -39,6 +40,9 @@ class GameVecEnv(BatchedVecEnv):
         info_terms: also put every reward/termination term into each env's info dict (a Python
             dict per env per step: leave off for speed).
 
+    ``num_demos``, ``max_len``, ``seed``, ``obs`` and ``frame_stack`` (the
+    :class:`~emdp_drive.games.task.TaskOptions`) go to the task as given, with its defaults.
+
     The SB3 contract, as in ``DummyVecEnv``: ``dones = terminated | truncated``; for a finished
     env ``infos[i]["terminal_observation"]`` is the last observation of the finished episode
     (the final stack), the returned observation is the first of the next, and
@@ -51,27 +55,14 @@ class GameVecEnv(BatchedVecEnv):
         num_envs: int,
         demonstrations: GameRecording | str | os.PathLike[str] | None = None,
         *,
-        num_demos: int = 10,
-        max_len: int = 500,
-        seed: int | None = 0,
-        obs: str = "frames",
-        frame_stack: int = 4,
         render_mode: str | None = None,
         render_scale: int = 4,
         info_terms: bool = False,
+        **options: Unpack[TaskOptions],
     ) -> None:
+        check_task_options(options, "GameVecEnv")
         self._render = check_render_mode(render_mode, "GameVecEnv")
-        self.task = GameTask(
-            game,
-            num_envs,
-            demonstrations,
-            num_demos=num_demos,
-            max_len=max_len,
-            seed=seed,
-            obs=obs,
-            frame_stack=frame_stack,
-            owner="GameVecEnv",
-        )
+        self.task = GameTask(game, num_envs, demonstrations, owner="GameVecEnv", **options)
         self.render_scale = int(render_scale)
         self.info_terms = bool(info_terms)
         super().__init__(

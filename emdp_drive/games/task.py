@@ -32,7 +32,7 @@ import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 from gymnasium import spaces
@@ -51,8 +51,10 @@ __all__ = [
     "UNDO_ENTRIES",
     "GameStep",
     "GameTask",
+    "TaskOptions",
     "autoreset_step",
     "check_render_mode",
+    "check_task_options",
     "expert_overlay",
     "game_memory",
     "load_recording",
@@ -178,6 +180,25 @@ def check_render_mode(render_mode: str | None, owner: str) -> str | None:
             f"{owner}: 'render_mode' must be None or 'rgb_array', got {render_mode!r}"
         )
     return render_mode
+
+
+class TaskOptions(TypedDict, total=False):
+    """The :class:`GameTask` keywords a batched game env passes through unchanged (the task's
+    defaults apply to those left out)."""
+
+    num_demos: int
+    max_len: int
+    seed: int | None
+    obs: str
+    frame_stack: int
+
+
+def check_task_options(options: Mapping[str, Any], owner: str) -> None:
+    """The ``TypeError`` Python raises for a keyword ``owner.__init__`` does not take, unless
+    every key of ``options`` is one of :class:`TaskOptions`."""
+    for name in options:
+        if name not in TaskOptions.__optional_keys__:
+            raise TypeError(f"{owner}.__init__() got an unexpected keyword argument {name!r}")
 
 
 def observation_space(

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Unpack
 
 import gymnasium
 import numpy as np
@@ -20,7 +20,14 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from .._vector_base import check_vector_memory, same_step_infos
 from ..errors import ConfigError
 from .base import GamePort, GameRecording
-from .task import GameStep, GameTask, autoreset_step, check_render_mode
+from .task import (
+    GameStep,
+    GameTask,
+    TaskOptions,
+    autoreset_step,
+    check_render_mode,
+    check_task_options,
+)
 
 if TYPE_CHECKING:
     from .sb3 import GameVecEnv
@@ -56,26 +63,13 @@ class GameVectorEnv(VectorEnv):
         num_envs: int,
         demonstrations: GameRecording | str | os.PathLike[str] | None = None,
         *,
-        num_demos: int = 10,
-        max_len: int = 500,
-        seed: int | None = 0,
-        obs: str = "frames",
-        frame_stack: int = 4,
         render_mode: str | None = None,
         render_scale: int = 4,
+        **options: Unpack[TaskOptions],
     ) -> None:
+        check_task_options(options, "GameVectorEnv")
         self.render_mode = check_render_mode(render_mode, "GameVectorEnv")
-        self.task = GameTask(
-            game,
-            num_envs,
-            demonstrations,
-            num_demos=num_demos,
-            max_len=max_len,
-            seed=seed,
-            obs=obs,
-            frame_stack=frame_stack,
-            owner="GameVectorEnv",
-        )
+        self.task = GameTask(game, num_envs, demonstrations, owner="GameVectorEnv", **options)
         self.render_scale = int(render_scale)
         self.num_envs = self.task.num_slots
         self.single_action_space = self.task.single_action_space
