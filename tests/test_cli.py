@@ -33,6 +33,41 @@ def test_parser_has_the_subcommands():
     assert parser.parse_args(["convert", "a.xml", "--out", "b.npz"]).func is cli.cmd_convert
 
 
+def test_every_command_is_declared_once_and_plugs_into_another_cli():
+    """``build_parser`` adds :func:`~emdp_drive.cli.commands.subcommands` in their order; a
+    :class:`~emdp_drive.cli._command.Command` sets ``func`` and its defaults on the namespace."""
+    import argparse
+
+    from emdp_drive.cli._command import Command
+
+    names = [command.name for command in cli.subcommands()]
+    assert names == ["record", "convert", "info", "eval", "fidelity", "gap", "train", "compile"]
+    subparsers = next(
+        a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction)
+    )
+    assert list(subparsers.choices) == names
+
+    def arguments(parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--rate", type=float, default=1.5, help="per second [1/s]")
+
+    def handler(args: argparse.Namespace) -> int:
+        return 0
+
+    demo = Command(
+        name="demo",
+        help="a demo",
+        description="A demo command.",
+        add_arguments=arguments,
+        handler=handler,
+        defaults={"progress": False},
+    )
+    other = argparse.ArgumentParser(prog="other")
+    parser = demo.add_to(other.add_subparsers(dest="command"))
+    assert parser.description == "A demo command." and parser.prog == "other demo"
+    args = other.parse_args(["demo", "--rate", "2"])
+    assert args.func is handler and args.rate == 2.0 and args.progress is False
+
+
 def test_record_sumo_then_info(tmp_path, capsys):
     out = tmp_path / "log.npz"
     code, stdout, _ = _run(

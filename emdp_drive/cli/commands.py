@@ -7,13 +7,13 @@
     emdp-drive gap --policy idm --scenario highway   # eMDP vs live SUMO (docs/replay_gap.md)
     emdp-drive compile                               # numba's cache, once after install
 
-Adding a subcommand: write ``_add_<name>(subparsers)`` that builds its parser and sets
-``func=<handler>``, where the handler takes the parsed ``argparse.Namespace`` and returns an exit
-code; call it from :func:`build_parser`. Handlers raise :class:`~emdp_drive.errors.EmdpError`
-for user mistakes; :func:`main` prints those as one line and returns 2. Any other exception is a
-bug: :func:`main` prints its traceback and returns 3, so it never looks like a result (``eval``
-uses 1 for "a threshold failed"). SIGTERM stops a command cleanly (temp files removed, a
-simulator child stopped) and returns 143.
+Adding a subcommand: declare it as a :class:`~emdp_drive.cli._command.Command` (its name, help,
+description, a function that adds its own options, and its handler, which takes the parsed
+``argparse.Namespace`` and returns an exit code) and list it in :func:`subcommands`. Handlers
+raise :class:`~emdp_drive.errors.EmdpError` for user mistakes; :func:`main` prints those as one
+line and returns 2. Any other exception is a bug: :func:`main` prints its traceback and returns
+3, so it never looks like a result (``eval`` uses 1 for "a threshold failed"). SIGTERM stops a
+command cleanly (temp files removed, a simulator child stopped) and returns 143.
 """
 
 from __future__ import annotations
@@ -30,10 +30,11 @@ from typing import Any, NoReturn
 from .._process import Terminated, sigterm_raises
 from ..driving_log import DrivingLog
 from ..errors import ConfigError, EmdpError
-from .compile import add_compile_parser
-from .eval import add_eval_parser, add_fidelity_parser
-from .gap import add_gap_parser
-from .train import add_train_parser
+from ._command import Command
+from .compile import COMPILE
+from .eval import EVAL, FIDELITY
+from .gap import GAP
+from .train import TRAIN
 
 __all__ = [
     "build_parser",
@@ -42,6 +43,7 @@ __all__ = [
     "cmd_record_highway_env",
     "cmd_record_sumo",
     "main",
+    "subcommands",
 ]
 
 EXIT_USAGE = 2
@@ -225,11 +227,8 @@ def _add_progress(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_record(subparsers: Any) -> None:
-    record = subparsers.add_parser("record", help="record a log with a traffic simulator")
-    sources = record.add_subparsers(dest="source", metavar="SOURCE", required=True)
-
-    sumo = sources.add_parser("sumo", help="run SUMO (the eclipse-sumo wheel) on a scenario")
+def _add_record_sumo_arguments(sumo: argparse.ArgumentParser) -> None:
+    """The options of ``emdp-drive record sumo``."""
     sumo.add_argument(
         "--scenario",
         required=True,
@@ -257,9 +256,10 @@ def _add_record(subparsers: Any) -> None:
     sumo.add_argument("--fcd-out", default=None, help="also keep SUMO's FCD XML here")
     sumo.add_argument("--out", required=True, help="output log (.npz, .csv or .parquet)")
     _add_progress(sumo)
-    sumo.set_defaults(func=cmd_record_sumo)
 
-    highway = sources.add_parser("highway-env", help="run a highway-env environment")
+
+def _add_record_highway_env_arguments(highway: argparse.ArgumentParser) -> None:
+    """The options of ``emdp-drive record highway-env``."""
     highway.add_argument("--env", default="highway-v0", help="env id (highway-v0, merge-v0...)")
     highway.add_argument("--duration", type=_duration, required=True, help="seconds to record")
     highway.add_argument("--seed", type=_seed, default=0, help="env.reset seed (default 0)")
@@ -279,7 +279,26 @@ def _add_record(subparsers: Any) -> None:
     )
     highway.add_argument("--out", required=True, help="output log (.npz, .csv or .parquet)")
     _add_progress(highway)
-    highway.set_defaults(func=cmd_record_highway_env)
+
+
+def _add_record_sources(record: argparse.ArgumentParser) -> None:
+    """The subcommands of ``emdp-drive record``: one per simulator."""
+    sources = record.add_subparsers(dest="source", metavar="SOURCE", required=True)
+    for source in (
+        Command(
+            name="sumo",
+            help="run SUMO (the eclipse-sumo wheel) on a scenario",
+            add_arguments=_add_record_sumo_arguments,
+            handler=cmd_record_sumo,
+        ),
+        Command(
+            name="highway-env",
+            help="run a highway-env environment",
+            add_arguments=_add_record_highway_env_arguments,
+            handler=cmd_record_highway_env,
+        ),
+    ):
+        source.add_to(sources)
 
 
 # -- convert --------------------------------------------------------------------------------------
@@ -304,10 +323,8 @@ def cmd_convert(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_convert(subparsers: Any) -> None:
-    convert = subparsers.add_parser(
-        "convert", help="convert any supported log (or a folder of them) into .npz / CSV / Parquet"
-    )
+def _add_convert_arguments(convert: argparse.ArgumentParser) -> None:
+    """The options of ``emdp-drive convert``."""
     convert.add_argument("input", help="input log (any format, see docs/sources.md) or a folder")
     convert.add_argument(
         "--out",
@@ -332,7 +349,6 @@ def _add_convert(subparsers: Any) -> None:
         "--step-length", type=_positive_float, default=None, help="FCD step [s] if not inferable"
     )
     _add_progress(convert)
-    convert.set_defaults(func=cmd_convert)
 
 
 # -- info -----------------------------------------------------------------------------------------
@@ -372,10 +388,8 @@ def _print_extensions(as_json: bool) -> None:
             print(f"  {name:<24} {origin}")
 
 
-def _add_info(subparsers: Any) -> None:
-    info = subparsers.add_parser(
-        "info", help="vehicles, duration, dt, lane changes, egos; --extensions: what is registered"
-    )
+def _add_info_arguments(info: argparse.ArgumentParser) -> None:
+    """The options of ``emdp-drive info``."""
     info.add_argument("log", nargs="?", help="a log in any supported format (see docs/sources.md)")
     info.add_argument(
         "--extensions",
@@ -390,10 +404,40 @@ def _add_info(subparsers: Any) -> None:
         action="store_true",
         help="show a real log as the file has it (no speed/heading repair, no static freezing)",
     )
-    info.set_defaults(func=cmd_info, progress=False)
 
 
 # -- entry point ----------------------------------------------------------------------------------
+
+
+def subcommands() -> tuple[Command, ...]:
+    """Every ``emdp-drive`` subcommand, in the order ``emdp-drive --help`` lists them. Made anew
+    each call, so that a parser gets the handlers this module holds when it is built."""
+    return (
+        Command(
+            name="record",
+            help="record a log with a traffic simulator",
+            add_arguments=_add_record_sources,
+            handler=None,  # each source sets its own
+        ),
+        Command(
+            name="convert",
+            help="convert any supported log (or a folder of them) into .npz / CSV / Parquet",
+            add_arguments=_add_convert_arguments,
+            handler=cmd_convert,
+        ),
+        Command(
+            name="info",
+            help="vehicles, duration, dt, lane changes, egos; --extensions: what is registered",
+            add_arguments=_add_info_arguments,
+            handler=cmd_info,
+            defaults={"progress": False},
+        ),
+        EVAL,
+        FIDELITY,
+        GAP,
+        TRAIN,
+        COMPILE,
+    )
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -413,14 +457,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Record, convert and inspect driving logs for the expert-induced MDP.",
     )
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    _add_record(subparsers)
-    _add_convert(subparsers)
-    _add_info(subparsers)
-    add_eval_parser(subparsers)
-    add_fidelity_parser(subparsers)
-    add_gap_parser(subparsers)
-    add_train_parser(subparsers)
-    add_compile_parser(subparsers)
+    for command in subcommands():
+        command.add_to(subparsers)
     return parser
 
 

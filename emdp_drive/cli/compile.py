@@ -18,11 +18,11 @@ import argparse
 import functools
 import os
 import time
-from typing import Any
 
 from ..errors import ConfigError
+from ._command import Command
 
-__all__ = ["add_compile_parser", "cmd_compile"]
+__all__ = ["COMPILE", "add_compile_parser", "cmd_compile"]
 
 
 def cmd_compile(args: argparse.Namespace) -> int:
@@ -88,14 +88,8 @@ def cmd_compile(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_compile_parser(subparsers: Any) -> argparse.ArgumentParser:
-    """Add ``compile`` to an ``argparse`` subparsers object; returns its parser."""
-    parser = subparsers.add_parser(
-        "compile",
-        help="write numba's cache of the compiled step and game kernels once (after install)",
-        description="Compile every numba function once, on a tiny task, so that numba's cache "
-        "holds it and the first real run starts at once.",
-    )
+def _add_compile_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``emdp-drive compile``."""
     parser.add_argument(
         "--only", nargs="+", metavar="GROUP", default=None, help="only these groups (see --list)"
     )
@@ -108,5 +102,14 @@ def add_compile_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument(
         "--list", action="store_true", help="list the groups and what numba's cache holds"
     )
-    parser.set_defaults(func=cmd_compile)
-    return parser
+
+
+COMPILE = Command(
+    name="compile",
+    help="write numba's cache of the compiled step and game kernels once (after install)",
+    description="Compile every numba function once, on a tiny task, so that numba's cache "
+    "holds it and the first real run starts at once.",
+    add_arguments=_add_compile_arguments,
+    handler=cmd_compile,
+)
+add_compile_parser = COMPILE.add_to

@@ -27,9 +27,11 @@ defaults: replayed followers brake for an ego that cuts in, then rejoin their lo
 ``emdp-drive fidelity log.npz`` prints the kernel-vs-log one-step divergence ``K_bar`` and the
 Lemma 5.2 value-error bound.
 
-The main CLI wires these in with :func:`add_eval_parser` and :func:`add_fidelity_parser`; each
-sets ``func`` (and ``handler``) on its namespace to a function ``Namespace -> int`` exit code.
-:func:`main` is a stand-alone entry point with just these two commands.
+The main CLI wires these in as :data:`EVAL` and :data:`FIDELITY` (:class:`~emdp_drive.cli._command.
+Command`); :func:`add_eval_parser` and :func:`add_fidelity_parser` plug them into another
+command line. Each sets ``func`` (and ``handler``) on its namespace to a function
+``Namespace -> int`` exit code. :func:`main` is a stand-alone entry point with just these two
+commands.
 """
 
 from __future__ import annotations
@@ -61,8 +63,11 @@ from ..evaluation.metrics import Check
 from ..evaluation.policies import REFERENCE_POLICIES
 from ..evaluation.report import Report, ScenarioResult
 from ..evaluation.runner import evaluate, suite_path
+from ._command import Command
 
 __all__ = [
+    "EVAL",
+    "FIDELITY",
     "add_eval_parser",
     "add_fidelity_parser",
     "collect_provenance",
@@ -1222,13 +1227,8 @@ def run_fidelity(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
-    """Add ``eval`` to an ``argparse`` subparsers object; returns its parser."""
-    parser = subparsers.add_parser(
-        "eval",
-        help="run a policy on a scenario suite and write a pass/fail report",
-        description="Closed-loop scenario regression test; exits 1 when a threshold fails.",
-    )
+def _add_eval_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``emdp-drive eval``."""
     parser.add_argument(
         "--policy",
         required=True,
@@ -1349,17 +1349,21 @@ def add_eval_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="also write the JUnit XML (one test case per scenario; always written as "
         "REPORT/junit.xml) to PATH, where a CI system collects test results",
     )
-    parser.set_defaults(func=run_eval, handler=run_eval)
-    return parser
 
 
-def add_fidelity_parser(subparsers: Any) -> argparse.ArgumentParser:
-    """Add ``fidelity`` to an ``argparse`` subparsers object; returns its parser."""
-    parser = subparsers.add_parser(
-        "fidelity",
-        help="kernel-vs-log one-step divergence and the Lemma 5.2 value-error bound",
-        description="Estimate K_bar from a log and print the eMDP value-error bound.",
-    )
+EVAL = Command(
+    name="eval",
+    help="run a policy on a scenario suite and write a pass/fail report",
+    description="Closed-loop scenario regression test; exits 1 when a threshold fails.",
+    add_arguments=_add_eval_arguments,
+    handler=run_eval,
+    defaults={"handler": run_eval},
+)
+add_eval_parser = EVAL.add_to
+
+
+def _add_fidelity_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``emdp-drive fidelity``."""
     parser.add_argument("log", help="a saved DrivingLog (.npz)")
     parser.add_argument("--gamma", type=float, default=0.95, help="discount in (0, 1)")
     parser.add_argument("--reward-lipschitz", type=float, default=1.0, help="L_R")
@@ -1371,16 +1375,25 @@ def add_fidelity_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--match", default="heading", choices=("heading", "position"))
     parser.add_argument("--heading-weight", type=float, default=0.0, help="[m/rad] in the distance")
-    parser.set_defaults(func=run_fidelity, handler=run_fidelity)
-    return parser
+
+
+FIDELITY = Command(
+    name="fidelity",
+    help="kernel-vs-log one-step divergence and the Lemma 5.2 value-error bound",
+    description="Estimate K_bar from a log and print the eMDP value-error bound.",
+    add_arguments=_add_fidelity_arguments,
+    handler=run_fidelity,
+    defaults={"handler": run_fidelity},
+)
+add_fidelity_parser = FIDELITY.add_to
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Stand-alone entry point with the ``eval`` and ``fidelity`` commands."""
     parser = argparse.ArgumentParser(prog="emdp-drive")
     subparsers = parser.add_subparsers(dest="command", required=True)
-    add_eval_parser(subparsers)
-    add_fidelity_parser(subparsers)
+    for command in (EVAL, FIDELITY):
+        command.add_to(subparsers)
     args = parser.parse_args(argv)
     return int(args.func(args))
 

@@ -19,8 +19,9 @@ from typing import Any
 
 from .._atomic import atomic_write_bytes
 from ..errors import EmdpError
+from ._command import Command
 
-__all__ = ["add_gap_parser", "run_gap"]
+__all__ = ["GAP", "add_gap_parser", "run_gap"]
 
 
 def _scenarios(args: argparse.Namespace) -> list[Any]:
@@ -84,14 +85,8 @@ def run_gap(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_gap_parser(subparsers: Any) -> argparse.ArgumentParser:
-    """Add ``gap`` to an ``argparse`` subparsers object; returns its parser."""
-    parser = subparsers.add_parser(
-        "gap",
-        help="the replay gap: a policy's metrics and return in the eMDP vs live SUMO",
-        description="Run policies in the eMDP and in live SUMO on the same scenarios and print "
-        "the metric and return gaps against Lemma 5.2's bound (docs/replay_gap.md).",
-    )
+def _add_gap_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``emdp-drive gap``."""
     parser.add_argument(
         "--policy",
         action="append",
@@ -116,5 +111,15 @@ def add_gap_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--transition-lipschitz", type=float, default=1.0, help="L_bar")
     parser.add_argument("--workers", type=int, default=2, help="SUMO processes at a time")
     parser.add_argument("--json", default=None, metavar="PATH", help="also write the JSON")
-    parser.set_defaults(func=run_gap, handler=run_gap)
-    return parser
+
+
+GAP = Command(
+    name="gap",
+    help="the replay gap: a policy's metrics and return in the eMDP vs live SUMO",
+    description="Run policies in the eMDP and in live SUMO on the same scenarios and print "
+    "the metric and return gaps against Lemma 5.2's bound (docs/replay_gap.md).",
+    add_arguments=_add_gap_arguments,
+    handler=run_gap,
+    defaults={"handler": run_gap},
+)
+add_gap_parser = GAP.add_to

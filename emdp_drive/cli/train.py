@@ -23,12 +23,12 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
 from ..egos import EGO_SELECTORS, selection_summary
 from ..errors import ConfigError
+from ._command import Command
 
-__all__ = ["add_train_parser", "cmd_train", "split_for_validation"]
+__all__ = ["TRAIN", "add_train_parser", "cmd_train", "split_for_validation"]
 
 
 def split_for_validation(files: list[Path], seed: int) -> tuple[list[Path], list[Path]]:
@@ -97,14 +97,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
-    """Add ``train`` to an ``argparse`` subparsers object; returns its parser."""
-    parser = subparsers.add_parser(
-        "train",
-        help="train the driving recipe (PPO in the eMDP) or BC over every log found",
-        description="Train on logs of any readable format (files, folders, quoted globs); the "
-        "model is saved with its task layout for `emdp-drive eval --policy MODEL`.",
-    )
+def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``emdp-drive train``."""
     parser.add_argument(
         "--logs", nargs="+", required=True, metavar="PATH", help="files, folders or quoted globs"
     )
@@ -132,5 +126,14 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--quiet", action="store_true", help="print only the path written")
-    parser.set_defaults(func=cmd_train)
-    return parser
+
+
+TRAIN = Command(
+    name="train",
+    help="train the driving recipe (PPO in the eMDP) or BC over every log found",
+    description="Train on logs of any readable format (files, folders, quoted globs); the "
+    "model is saved with its task layout for `emdp-drive eval --policy MODEL`.",
+    add_arguments=_add_train_arguments,
+    handler=cmd_train,
+)
+add_train_parser = TRAIN.add_to
