@@ -26,9 +26,9 @@ import os
 import re
 import stat
 import zlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, TypeVar
 
 import numpy as np
 
@@ -39,6 +39,9 @@ GZIP_MAGIC = b"\x1f\x8b"
 
 _READ_CHUNK = 1 << 20
 """Bytes inflated per step of an unbounded ``read()`` [B], so the budget is checked in between."""
+
+_Number = TypeVar("_Number", int, float)
+"""A JSON number as :func:`parse_json` decodes it."""
 
 _KINDS = (
     (stat.S_ISDIR, "a folder"),
@@ -392,24 +395,24 @@ def parse_json(
         )
     digits = limits.max_json_number_length
 
-    def parse_int(word: str) -> int:
-        if len(word) > digits:
-            raise LogFormatError(
-                f"{prefix}unreadable JSON: a number of {len(word)} digits, beyond "
-                f"Limits.max_json_number_length={digits}; {fix}"
-            )
-        return int(word)
+    def bounded(convert: Callable[[str], _Number], unit: str) -> Callable[[str], _Number]:
+        """``convert`` for json.loads' number hook, refusing words longer than ``digits``
+        (``unit`` names what their length counts)."""
 
-    def parse_float(word: str) -> float:
-        if len(word) > digits:
-            raise LogFormatError(
-                f"{prefix}unreadable JSON: a number of {len(word)} characters, beyond "
-                f"Limits.max_json_number_length={digits}; {fix}"
-            )
-        return float(word)
+        def parse(word: str) -> _Number:
+            if len(word) > digits:
+                raise LogFormatError(
+                    f"{prefix}unreadable JSON: a number of {len(word)} {unit}, beyond "
+                    f"Limits.max_json_number_length={digits}; {fix}"
+                )
+            return convert(word)
+
+        return parse
 
     try:
-        return json.loads(text, parse_int=parse_int, parse_float=parse_float)
+        return json.loads(
+            text, parse_int=bounded(int, "digits"), parse_float=bounded(float, "characters")
+        )
     except LogFormatError:
         raise
     except json.JSONDecodeError as exc:
