@@ -78,8 +78,9 @@ def counts(task: DrivingTask, slots: int, steps: int, seed: int = 0) -> dict[str
     scan = _fused._scan_vehicles.py_func
     totals = {"strips": 0.0, "visited": 0.0, "records": 0.0, "candidates": 0.0}
     # the helpers handed a counting array run in Python too (numba takes no ndarray subclass)
-    jitted = _fused._leader_pair
-    _fused._leader_pair = jitted.py_func
+    jitted = {name: getattr(_fused, name) for name in ("_leader_pair", "_strip_cells")}
+    for name, helper in jitted.items():
+        setattr(_fused, name, helper.py_func)
     for b in range(min(slots, task.num_slots)):
         e, t = int(sim.episode[b]), int(sim.step_index[b])
         row, col, own = int(scene.source[e]), int(scene.offset[e] + t), int(scene.self_index[e])
@@ -106,7 +107,8 @@ def counts(task: DrivingTask, slots: int, steps: int, seed: int = 0) -> dict[str
         totals["visited"] += column.reads if indexed else scene.replay.shape[2]
         totals["records"] += len(replay.lines)
         totals["candidates"] += float((near[b] >= 0).sum())
-    _fused._leader_pair = jitted
+    for name, helper in jitted.items():
+        setattr(_fused, name, helper)
     count = min(slots, task.num_slots)
     return {key: value / count for key, value in totals.items()}
 

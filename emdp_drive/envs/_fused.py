@@ -83,6 +83,22 @@ __all__ = [
 ]
 
 
+# error_model="numpy": divisions need no Python ZeroDivisionError checks (no divisor here can be
+# 0: scales are validated > 0 and max(safe, 1e-6) guards the headway ratio)
+_jit = {"cache": True, "error_model": "numpy"}
+# the per-step kernels allocate nothing, so they are built without numba's reference counting:
+# with it, every array handed to a helper or read from the Scene record cost an atomic increment
+# and decrement per slot, 40 % of the step at N = 32 (benchmarks/README.md)
+_hot = {**_jit, "_nrt": False}
+
+
+def _inline(function):
+    """``function`` compiled to be inlined where a compiled function calls it (numba inlines
+    it in its IR: no call; ``py_func`` is the Python function); as it is without numba. The
+    entry points and the helpers compiled on their own are built at the end of the module."""
+    return numba.njit(inline="always", **_jit)(function) if AVAILABLE else function
+
+
 class Param(IntEnum):
     """Slots of the float64 kernel-parameter vector (``ego_kernel.BicycleParams``)."""
 
@@ -139,11 +155,13 @@ TERM = {member.name.lower(): int(member) for member in Term}
 _TWO_PI = 2.0 * math.pi
 
 
+@_inline
 def _wrap(angle: float) -> float:
     """Angle [rad] into [-pi, pi) by one floor (cheaper than the floating-point modulo)."""
     return angle - _TWO_PI * math.floor((angle + math.pi) / _TWO_PI)
 
 
+@_inline
 def _overlap(
     dx: float, dy: float, c1: float, s1: float, hl1: float, hw1: float,
     c2: float, s2: float, hl2: float, hw2: float,
@@ -385,6 +403,7 @@ LANE_INDEX_MIN_SEGMENTS = 64
 few long segments would fill every cell of a grid."""
 
 
+@_inline
 def _lane_box_cells(lanes, r, g, x0, y0, inv, nx, ny):
     """(first i, last i, first j, last j) of the cells that segment g of road r's bounding box
     touches, widened by :data:`_SLACK` [m] and clipped to the grid."""
@@ -478,6 +497,7 @@ def build_lane_index(lanes, lane_count, min_segments=None):
     return LaneIndex(grid, cells)
 
 
+@_inline
 def _grid_header(index_grid, index_shape, row, col, x, y):
     """The index's record of replay row (row, col) and the point (x, y) [m] in its (u, v)
     frame: (axis, cells along u, first cell bound, origin u, origin v, 1 / cell length,
@@ -491,6 +511,7 @@ def _grid_header(index_grid, index_shape, row, col, x, y):
     return axis, cells_u, base, u0, v0, inv_u, inv_v, eu, ev
 
 
+@_inline
 def _strip_window(j, eu, ev, reach_sq, box_u_lo, box_u_hi, box_v_lo, box_v_hi, v0, inv):
     """(lowest u, highest u) [m] of the vehicles of cell row j (rows from ``v0`` [m], cells
     ``1 / inv`` [m]) that can be within ``sqrt(reach_sq)`` [m] of (eu, ev) or inside the box
@@ -507,6 +528,7 @@ def _strip_window(j, eu, ev, reach_sq, box_u_lo, box_u_hi, box_v_lo, box_v_hi, v
     return lo, hi
 
 
+@_inline
 def _box_extent(x, y, cos_h, sin_h, axis, a_lo, a_hi, l_lo, l_hi):
     """(u_lo, u_hi, v_lo, v_hi) [m]: the axis-aligned box around the ego-frame rectangle along
     [a_lo, a_hi] x lateral [l_lo, l_hi] [m] of an ego at (x, y) [m] with heading cos/sin, u/v
@@ -526,6 +548,7 @@ def _box_extent(x, y, cos_h, sin_h, axis, a_lo, a_hi, l_lo, l_hi):
     return y_lo, y_hi, x_lo, x_hi
 
 
+@_inline
 def _cell_range(lo, hi, origin, inv, top):
     """(first, last) cell along one axis holding a coordinate in [lo, hi] [m] (by the index's
     own formula, clipped to 0..top); empty: first > last."""
@@ -534,6 +557,25 @@ def _cell_range(lo, hi, origin, inv, top):
     return np.int64(first), np.int64(last)
 
 
+@_inline
+def _strip_cells(
+    strip, index_bounds, base, cells_u, u0, inv_u, eu, ev, reach_sq, box_u_lo, box_u_hi,
+    box_v_lo, box_v_hi, v0, inv_v,
+):  # fmt: skip
+    """The positions [start, stop) of the index's run over the cells of row ``strip`` that
+    :func:`_strip_window` keeps (the record's ``base`` and ``cells_u`` from
+    :func:`_grid_header`); start = stop when it keeps none."""
+    u_lo, u_hi = _strip_window(
+        strip, eu, ev, reach_sq, box_u_lo, box_u_hi, box_v_lo, box_v_hi, v0, inv_v
+    )
+    first, last = _cell_range(u_lo, u_hi, u0, inv_u, np.float64(cells_u - 1))
+    if first > last:
+        return np.int64(0), np.int64(0)
+    cells = base + strip * cells_u
+    return np.int64(index_bounds[cells + first]), np.int64(index_bounds[cells + last + 1])
+
+
+@_inline
 def _scan_vehicles(
     b, x, y, cos_h, sin_h, length, width, speed, replay, replay_valid, terms, near_index,
     scratch_dist, scratch_index, leader, row, col, own, prox_on, lat_ref, band,
@@ -659,14 +701,12 @@ def _scan_vehicles(
     for strip in range(strip_lo, strip_hi + 1):
         start, stop = np.int64(0), np.int64(num)
         if indexed:
-            u_lo, u_hi = _strip_window(
-                strip, eu, ev, reach_sq, box_u_lo, box_u_hi, box_v_lo, box_v_hi, v0, inv_v
-            )
-            first, last = _cell_range(u_lo, u_hi, u0, inv_u, np.float64(cells_u - 1))
-            if first > last:
+            start, stop = _strip_cells(
+                strip, index_bounds, base, cells_u, u0, inv_u, eu, ev, reach_sq, box_u_lo,
+                box_u_hi, box_v_lo, box_v_hi, v0, inv_v,
+            )  # fmt: skip
+            if start == stop:  # nothing in reach: the next row (an empty run cost 3 % of a step)
                 continue
-            start = np.int64(index_bounds[base + strip * cells_u + first])
-            stop = np.int64(index_bounds[base + strip * cells_u + last + 1])
         for p in range(start, stop):
             if indexed:  # valid ones only, their positions in visiting order
                 n = np.int64(index_column[row, col, p])
@@ -745,6 +785,7 @@ def _scan_vehicles(
     return collided, worst, count
 
 
+@_inline
 def _leader_pair(leader, w, j, length, speed, cos_h, sin_h, replay, row, col):
     """(bumper gap [m], closing speed [m/s]) of band j's leader (distance ahead
     ``leader[w, 6 + j]`` [m], column ``leader[w, 9 + j]``, -1: none -> gap inf) into
@@ -759,6 +800,7 @@ def _leader_pair(leader, w, j, length, speed, cos_h, sin_h, replay, row, col):
     leader[w, 2 * j + 1] = speed - replay[row, col, n, REPLAY_SPEED] * cos_rel
 
 
+@_inline
 def _lane_distance(x, y, lanes, road, g):
     """(squared distance [m^2], cross product [m^2]: > 0 left of the lane) of (x, y) [m] to
     segment g of road ``road``, by the same expressions as :func:`_lane_nearest`'s loop."""
@@ -769,6 +811,7 @@ def _lane_distance(x, y, lanes, road, g):
     return ox * ox + oy * oy, dx * py - dy * px
 
 
+@_inline
 def _lane_nearest(x, y, lanes, lane_count, road, lane_grid, lane_cells):
     """(offset [m], segment) of (x, y) on the nearest lane centre line of road ``road``
     (``road.lane_features``): the offset is positive left of the lane's direction, the first
@@ -840,6 +883,7 @@ def _lane_nearest_indexed(x, y, lanes, road, lane_grid, lane_cells):
     return offset, best
 
 
+@_inline
 def _lane_context(b, ego, terms, lanes, lane_count, road, lane_grid, lane_cells):
     """(offset [m], segment, band width [m]) of slot b's ego: its lane (when the lane group is
     on) and the leader bands' width (the lane's, else ``Term.LANE_WIDTH``)."""
@@ -851,6 +895,7 @@ def _lane_context(b, ego, terms, lanes, lane_count, road, lane_grid, lane_cells)
     return 0.0, 0, terms[Term.LANE_WIDTH]
 
 
+@_inline
 def _write_observation(b, ego, ego_length, ego_width, cos_h, sin_h, terms, obs, replay,
                        near_index, lanes, leader, row, col, count, road, offset, segment):  # fmt: skip
     """Observation of slot b from its ``count`` nearest vehicles (layout of env.observe);
@@ -920,25 +965,28 @@ def _write_observation(b, ego, ego_length, ego_width, cos_h, sin_h, terms, obs, 
         obs[b, base + 7] = 1.0
 
 
-def _observe_slot(b, ego, ego_length, ego_width, replay, replay_valid, terms, obs, near_index,
-                  scratch_dist, scratch_index, leader, lanes, lane_count, row, col, own, road,
-                  index_grid, index_shape, index_bounds, index_column, index_position,
-                  lane_grid, lane_cells):  # fmt: skip
-    """Observation of slot b at replay row (row, col), the ego's own column ``own`` (-1 for
-    none) hidden; returns whether the ego's box overlaps a replayed one (App. D)."""
+@_inline
+def _observe_slot(b, ego, e, scene, replay, replay_valid, terms, row, col):
+    """Observation ``scene.obs[b]`` of slot b, on episode e, at row (row, col) of ``replay``
+    (the scene's, or a reactive overlay with its ``terms``), the ego's own column hidden; the
+    work space, the road and the index are the scene's. Returns whether the ego's box overlaps
+    a replayed one (App. D)."""
+    length, width = scene.ego_size[e, 0], scene.ego_size[e, 1]
+    road = scene.episode_road[e]
+    lanes, leader, near_index = scene.lanes, scene.scratch_leader, scene.near_index
     cos_h, sin_h = math.cos(ego[b, STATE_HEADING]), math.sin(ego[b, STATE_HEADING])
     offset, segment, band = _lane_context(
-        b, ego, terms, lanes, lane_count, road, lane_grid, lane_cells
+        b, ego, terms, lanes, scene.lane_count, road, scene.lane_grid, scene.lane_cells
     )
     collided, _worst, count = _scan_vehicles(
-        b, ego[b, STATE_X], ego[b, STATE_Y], cos_h, sin_h, ego_length, ego_width,
-        ego[b, STATE_SPEED], replay,
-        replay_valid, terms, near_index, scratch_dist, scratch_index, leader, row, col, own,
-        False, offset, band, index_grid, index_shape, index_bounds, index_column, index_position,
+        b, ego[b, STATE_X], ego[b, STATE_Y], cos_h, sin_h, length, width, ego[b, STATE_SPEED],
+        replay, replay_valid, terms, near_index, scene.scratch_dist, scene.scratch_index, leader,
+        row, col, scene.self_index[e], False, offset, band, scene.index_grid, scene.index_shape,
+        scene.index_bounds, scene.index_column, scene.index_position,
     )  # fmt: skip
     _write_observation(
-        b, ego, ego_length, ego_width, cos_h, sin_h, terms, obs, replay, near_index, lanes,
-        leader, row, col, count, road, offset, segment,
+        b, ego, length, width, cos_h, sin_h, terms, scene.obs, replay, near_index, lanes, leader,
+        row, col, count, road, offset, segment,
     )  # fmt: skip
     return collided
 
@@ -948,6 +996,7 @@ def _prefetch(address):
     never faults, changes nothing (``llvm.prefetch`` in the compiled build)."""
 
 
+@_inline
 def _prefetch_slot(b, active, needs_reset, episode, step_index, demo_ego, source, offsets,
                    near_index, leader_hint, replay, replay_valid, index_grid, index_shape,
                    indexed):  # fmt: skip
@@ -979,6 +1028,7 @@ def _prefetch_slot(b, active, needs_reset, episode, step_index, demo_ego, source
             _prefetch(rec + n * replay.strides[2])
 
 
+@_inline
 def _prefetch_cells(b, final, active, needs_reset, episode, step_index, ego, source, offsets,
                     terms, index_grid, index_shape, index_bounds, index_column, index_position):  # fmt: skip
     """Start loading the index cells slot b's next scan is likely to read: the rows of cells
@@ -1246,18 +1296,7 @@ def _reactive_step(
 def _fused_observe(slots, ego, episode, step_index, scene):
     """Observations ``scene.obs[slots]`` and collision flags ``scene.collided[slots]`` of the
     slots ``slots`` [D] from the current state."""
-    terms, obs, replay, replay_valid = scene.terms, scene.obs, scene.replay, scene.replay_valid
-    near_index, scratch_dist, scratch_index = (
-        scene.near_index,
-        scene.scratch_dist,
-        scene.scratch_index,
-    )
-    leader, lanes, lane_count = scene.scratch_leader, scene.lanes, scene.lane_count
-    ego_size, collided = scene.ego_size, scene.collided
-    index_grid, index_shape = scene.index_grid, scene.index_shape
-    index_bounds, index_column = scene.index_bounds, scene.index_column
-    index_position = scene.index_position
-    lane_grid, lane_cells = scene.lane_grid, scene.lane_cells
+    terms, replay, replay_valid = scene.terms, scene.replay, scene.replay_valid
     reactive_on = scene.reactive_params[0] > 0.5  # RParam.ON
     for i in range(slots.shape[0]):
         b = slots[i]
@@ -1271,13 +1310,9 @@ def _fused_observe(slots, ego, episode, step_index, scene):
         ):  # fmt: skip
             s_replay, s_valid, s_terms = scene.overlay, scene.overlay_valid, scene.terms_plain
             s_row, s_col = np.int64(0), np.int64(0)
-        collided[b] = _observe_slot(
-            b, ego, ego_size[e, 0], ego_size[e, 1], s_replay, s_valid, s_terms, obs, near_index,
-            scratch_dist, scratch_index, leader, lanes, lane_count, s_row,
-            s_col, scene.self_index[e], scene.episode_road[e],
-            index_grid, index_shape, index_bounds, index_column, index_position, lane_grid,
-            lane_cells,
-        )  # fmt: skip
+        scene.collided[b] = _observe_slot(
+            b, ego, e, scene, s_replay, s_valid, s_terms, s_row, s_col
+        )
 
 
 def _fused_reset(
@@ -1287,18 +1322,7 @@ def _fused_reset(
     """Begin the episodes ``new_episode`` [D] at steps ``new_start`` [D] in ``slots`` [D]
     (``core.StitchedSim.reset`` after ``pick_starts``): writes the ego state, the collision flag
     and, with ``write_obs``, the first observation."""
-    terms, obs, replay, replay_valid = scene.terms, scene.obs, scene.replay, scene.replay_valid
-    near_index, scratch_dist, scratch_index = (
-        scene.near_index,
-        scene.scratch_dist,
-        scene.scratch_index,
-    )
-    leader, lanes, lane_count = scene.scratch_leader, scene.lanes, scene.lane_count
-    collided = scene.collided
-    index_grid, index_shape = scene.index_grid, scene.index_shape
-    index_bounds, index_column = scene.index_bounds, scene.index_column
-    index_position = scene.index_position
-    lane_grid, lane_cells = scene.lane_grid, scene.lane_cells
+    terms, replay, replay_valid = scene.terms, scene.replay, scene.replay_valid
     for i in range(slots.shape[0]):
         b = slots[i]
         e = new_episode[i]
@@ -1309,18 +1333,16 @@ def _fused_reset(
         needs_reset[b] = False
         for f in range(ego.shape[1]):
             ego[b, f] = demo_ego[e, s, f]
-        length, width = scene.ego_size[e, 0], scene.ego_size[e, 1]
-        row, col, own = scene.source[e], scene.offset[e] + s, scene.self_index[e]
+        row, col = scene.source[e], scene.offset[e] + s
         if write_obs:
-            collided[b] = _observe_slot(
-                b, ego, length, width, replay, replay_valid, terms, obs, near_index,
-                scratch_dist, scratch_index, leader, lanes, lane_count, row, col, own,
-                scene.episode_road[e], index_grid, index_shape, index_bounds, index_column, index_position,
-                lane_grid, lane_cells,
-            )  # fmt: skip
+            scene.collided[b] = _observe_slot(
+                b, ego, e, scene, replay, replay_valid, terms, row, col
+            )
         else:
-            collided[b] = _collides_slot(
-                b, ego, length, width, replay, replay_valid, terms, row, col, own, index_grid, index_shape, index_bounds, index_column, index_position,
+            scene.collided[b] = _collides_slot(
+                b, ego, scene.ego_size[e, 0], scene.ego_size[e, 1], replay, replay_valid, terms,
+                row, col, scene.self_index[e], scene.index_grid, scene.index_shape,
+                scene.index_bounds, scene.index_column, scene.index_position,
             )  # fmt: skip
 
 
@@ -1349,14 +1371,10 @@ def _collides_slot(
     for strip in range(strip_lo, strip_hi + 1):
         start, stop = np.int64(0), np.int64(num)
         if indexed:
-            u_lo, u_hi = _strip_window(
-                strip, eu, ev, reach_sq, math.inf, -math.inf, math.inf, -math.inf, v0, inv_v
-            )
-            first, last = _cell_range(u_lo, u_hi, u0, inv_u, np.float64(cells_u - 1))
-            if first > last:
-                continue
-            start = np.int64(index_bounds[base + strip * cells_u + first])
-            stop = np.int64(index_bounds[base + strip * cells_u + last + 1])
+            start, stop = _strip_cells(
+                strip, index_bounds, base, cells_u, u0, inv_u, eu, ev, reach_sq, math.inf,
+                -math.inf, math.inf, -math.inf, v0, inv_v,
+            )  # fmt: skip
         for p in range(start, stop):
             n = np.int64(index_column[row, col, p]) if indexed else p
             if not replay_valid[row, col, n] or n == own:
@@ -1415,33 +1433,10 @@ if AVAILABLE:
 
         return numba.types.void(address), codegen
 
-    # error_model="numpy": divisions need no Python ZeroDivisionError checks (no divisor here
-    # can be 0: scales are validated > 0 and max(safe, 1e-6) guards the headway ratio)
-    _jit = {"cache": True, "error_model": "numpy"}
-    # the per-step kernels allocate nothing, so they are built without numba's reference
-    # counting: with it, every array handed to a helper or read from the Scene record cost an
-    # atomic increment and decrement per slot, 40 % of the step at N = 32 (benchmarks/README.md)
-    _hot = {**_jit, "_nrt": False}
-    _wrap = numba.njit(inline="always", **_jit)(_wrap)
-    _overlap = numba.njit(inline="always", **_jit)(_overlap)
-    _grid_header = numba.njit(inline="always", **_jit)(_grid_header)
     _prefetch = _prefetch_intrinsic
-    _prefetch_slot = numba.njit(inline="always", **_jit)(_prefetch_slot)
-    _prefetch_cells = numba.njit(inline="always", **_jit)(_prefetch_cells)
-    _strip_window = numba.njit(inline="always", **_jit)(_strip_window)
-    _cell_range = numba.njit(inline="always", **_jit)(_cell_range)
-    _box_extent = numba.njit(inline="always", **_jit)(_box_extent)
     _build_index = numba.njit(**_jit)(_build_index)
-    _lane_box_cells = numba.njit(inline="always", **_jit)(_lane_box_cells)
     _build_lane_index = numba.njit(**_jit)(_build_lane_index)
-    _scan_vehicles = numba.njit(inline="always", **_jit)(_scan_vehicles)
-    _write_observation = numba.njit(inline="always", **_jit)(_write_observation)
-    _leader_pair = numba.njit(inline="always", **_jit)(_leader_pair)
-    _lane_distance = numba.njit(inline="always", **_jit)(_lane_distance)
     _lane_nearest_indexed = numba.njit(**_hot)(_lane_nearest_indexed)
-    _lane_nearest = numba.njit(inline="always", **_jit)(_lane_nearest)
-    _lane_context = numba.njit(inline="always", **_jit)(_lane_context)
-    _observe_slot = numba.njit(inline="always", **_jit)(_observe_slot)
     _reactive_step = numba.njit(**_hot)(_reactive_step)
     fused_step = numba.njit(**_hot)(_fused_step)
     # numba's cache is keyed by the function's qualified name and line, not by its options: the
