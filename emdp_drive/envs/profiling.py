@@ -267,8 +267,9 @@ def scan_counts(task: DrivingTask, slots: int = 200, steps: int = 20, seed: int 
     totals = np.zeros(4)  # strips, visited, records, candidates
     # the scan's helpers that are handed a counting array run in Python too (numba takes no
     # ndarray subclass); the module's own is back afterwards, even on an error
-    leader_pair = _fused._leader_pair
-    _fused._leader_pair = _python(leader_pair)
+    helpers = {name: getattr(_fused, name) for name in ("_leader_pair", "_strip_cells")}
+    for name, helper in helpers.items():
+        setattr(_fused, name, _python(helper))
     try:
         for b in range(count):
             e, t = int(sim.episode[b]), int(sim.step_index[b])
@@ -300,6 +301,7 @@ def scan_counts(task: DrivingTask, slots: int = 200, steps: int = 20, seed: int 
                 float((near[b] >= 0).sum()),
             )
     finally:
-        _fused._leader_pair = leader_pair
+        for name, helper in helpers.items():
+            setattr(_fused, name, helper)
     strips, visited, records, candidates = (float(value) / count for value in totals)
     return ScanCounts(strips, visited, records, candidates)
