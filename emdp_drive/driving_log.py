@@ -37,6 +37,7 @@ __all__ = [
     "AGENT_TYPES",
     "FORMAT_VERSION",
     "LOG_BUILD_CELL_BYTES",
+    "LOG_CELL_BYTES",
     "DrivingLog",
     "check_log_path",
     "checked_log_path",
@@ -55,6 +56,9 @@ LOG_BUILD_CELL_BYTES = 160
 recorder's or reader's grids: its six float64 grids and mask (49 B), then
 :meth:`DrivingLog.create`'s float32 copies, heading wrap and validation temporaries (141 B in
 all measured with ``read_fcd``); the finished log keeps 33 B per cell."""
+LOG_CELL_BYTES = 33
+"""Bytes [B] one ``[T, N]`` cell of a finished :class:`DrivingLog` keeps (its float32 grids,
+mask and per-vehicle fields, on the high side)."""
 
 _FLOAT_FIELDS = ("x", "y", "heading", "speed", "length", "width")
 _DTYPES = {
