@@ -127,6 +127,11 @@ class LogDataset:
         entries = None if rebuild else self._read_manifest(manifest)
         if entries is None:
             entries = self._build(manifest)
+        self._set_entries(entries)
+
+    def _set_entries(self, entries: list[dict[str, Any]]) -> None:
+        """The dataset's logs: ``paths``, ``num_steps``, ``num_vehicles``, ``dt`` and
+        ``all_have_roads`` from manifest ``entries``."""
         self._entries = entries
         self.paths = [self.root / e["path"] for e in entries]
         self.num_steps = np.array([e["num_steps"] for e in entries], np.int64)
@@ -142,6 +147,20 @@ class LogDataset:
 
     def __len__(self) -> int:
         return len(self.paths)
+
+    def subset(self, indices: Any) -> LogDataset:
+        """The logs ``indices`` ([K] dataset indices, in that order) as a dataset of their own,
+        with the same root and limits (no file is read), e.g. the training part of a split."""
+        picked = [int(i) for i in np.asarray(indices, np.int64).reshape(-1)]
+        if not picked or min(picked) < 0 or max(picked) >= len(self):
+            raise ConfigError(
+                f"LogDataset.subset: indices must be 1 or more of 0..{len(self) - 1}, got "
+                f"{picked[:8]}"
+            )
+        view = object.__new__(LogDataset)
+        view.limits, view.root = self.limits, self.root
+        view._set_entries([self._entries[i] for i in picked])
+        return view
 
     def __repr__(self) -> str:
         return f"LogDataset({str(self.root)!r}, {len(self)} logs)"

@@ -28,7 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 from .._atomic import atomic_write
-from .._progress import progress_iter
+from .._progress import progress_bar
 from ..core import StitchedSim
 from ..errors import ConfigError, import_extra
 from ..layout import TaskLayout
@@ -237,11 +237,9 @@ class BehaviourCloning(Predictor):
         scheduler = torch.optim.lr_scheduler.LambdaLR(
             optimizer, lambda k: max(0.0, 1.0 - k / total)
         )
-        epochs = progress_iter(
-            range(config.epochs), progress, desc="behaviour cloning", unit="epoch"
-        )
+        bar = progress_bar(progress, total=config.epochs, desc="behaviour cloning", unit="epoch")
         self.network.train()
-        for _ in epochs:
+        for _ in range(config.epochs):
             order = rng.permutation(len(actions))
             losses = []
             for start in range(0, len(order), config.batch_size):
@@ -254,8 +252,9 @@ class BehaviourCloning(Predictor):
                 scheduler.step()
                 losses.append(float(loss.detach()) * len(index))
             self.history.append(sum(losses) / len(order))
-            if progress:
-                epochs.set_postfix(loss=f"{self.history[-1]:.4g}")
+            bar.update(1)
+            bar.set_postfix(loss=f"{self.history[-1]:.4g}")
+        bar.close()
         self.network.eval()
         return list(self.history)
 

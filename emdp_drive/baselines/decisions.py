@@ -30,7 +30,13 @@ from ._policy import Predictor
 from .history import HistoryTracker
 from .residual import _check_scale
 
-__all__ = ["AntitheticPolicy", "DecisionPolicy", "DecisionVecEnv", "TwinAdvantages"]
+__all__ = [
+    "AntitheticPolicy",
+    "DecisionPolicy",
+    "DecisionVecEnv",
+    "ShardedDecisionVecEnv",
+    "TwinAdvantages",
+]
 
 
 def _columns(task: Any, features: tuple[str, ...] | None) -> np.ndarray:
@@ -136,20 +142,40 @@ class DecisionVecEnv(BatchedVecEnv):
             raise ConfigError("DecisionVecEnv: needs continuous actions")
         if task_features is not None:  # ``features`` here names the actor's columns
             task_kwargs["features"] = task_features
-        self.task = DrivingTask(logs, num_slots=num_envs, seed=seed, **task_kwargs)
+        self._task_kwargs = task_kwargs
         self._render = None
         self.render_mode = None
         self.repeat, self.scale = int(repeat), scales
         self.horizon = _check_horizon(horizon)
-        self.reference = None if reference is None else reference(self.task)
-        self.tracker = (
-            None if history is None else HistoryTracker(self.task, tuple(history), history_mode)
-        )
-        self.columns = _columns(self.task, features)
+        self._reference_factory, self._features = reference, features
+        self._history = None if history is None else tuple(history)
+        self._history_mode = history_mode
+        self._bind(DrivingTask(logs, num_slots=num_envs, seed=seed, **task_kwargs))
         size = len(self.columns) + (0 if self.tracker is None else self.tracker.size)
         space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
         super().__init__(self.task.num_slots, space, self.task.single_action_space)
         self._actions: np.ndarray | None = None
+
+    def _bind(self, task: Any) -> None:
+        """Make ``task`` the env's task, with the parts bound to it: the reference, the history
+        tracker and the observation columns (a later task must keep the observation layout)."""
+        columns = _columns(task, self._features)
+        if hasattr(self, "columns") and (
+            not np.array_equal(columns, self.columns)
+            or task.observation_config != self.task.observation_config
+        ):
+            raise ConfigError(
+                f"{type(self).__name__}: the new task's observation layout differs from the "
+                "first one's; give an explicit observation (ObservationConfig(lane_features=...))"
+            )
+        self.task, self.columns = task, columns
+        factory = self._reference_factory
+        self.reference = None if factory is None else factory(task)
+        self.tracker = (
+            None
+            if self._history is None
+            else HistoryTracker(task, self._history, self._history_mode)
+        )
 
     def _observation(self) -> np.ndarray:
         obs = self.task.observe()[:, self.columns]
@@ -236,6 +262,70 @@ class DecisionVecEnv(BatchedVecEnv):
 
     def get_images(self) -> list[None]:
         return [None for _ in range(self.num_envs)]
+
+
+class ShardedDecisionVecEnv(DecisionVecEnv):
+    """A :class:`DecisionVecEnv` over a :class:`~emdp_drive.dataset.LogDataset` larger than
+    memory, one shard of logs at a time, as :class:`~emdp_drive.envs.sharded.ShardedVecEnv`
+    does (the same :class:`~emdp_drive.envs.sharded.ShardSource`): ``shard_logs`` logs are
+    resident, the next shard's task is built in a background thread (``prefetch``), and every
+    ``rotate_every`` env-steps (agent decisions summed over the envs) every env ends its
+    episode as time-limit truncated (``terminal_observation`` in its info) and the env swaps to
+    the next shard. At a swap the reference, the history tracker and the observation columns are
+    bound to the new task and, with ``twins``, env ``i + B/2`` again replays env ``i``'s
+    episode. ``observation.lane_features=None`` resolves over the whole dataset and the kernel
+    (None: the bicycle sized by shard 0's median ego) is kept for every shard, so the
+    observation layout and the dynamics never change. ``seed`` (None: 0) seeds the shuffle and
+    every shard's reset streams. Other keywords: as for :class:`DecisionVecEnv`.
+
+    ``shards`` is the :class:`~emdp_drive.envs.sharded.ShardSource` (``shard``,
+    ``shard_indices``, ``epoch``)."""
+
+    def __init__(
+        self,
+        dataset: Any,
+        num_envs: int,
+        *,
+        shard_logs: int = 64,
+        rotate_every: int = 100_000,
+        prefetch: bool = True,
+        seed: int | None = None,
+        **kwargs: Any,
+    ) -> None:
+        from ..envs.sharded import ShardSource, dataset_observation
+        from ..envs.task import DrivingTask
+
+        self.shards = ShardSource(
+            dataset,
+            shard_logs,
+            rotate_every,
+            seed=seed,
+            prefetch=prefetch,
+            who="ShardedDecisionVecEnv",
+        )
+        kwargs["observation"] = dataset_observation(kwargs.get("observation"), self.shards.dataset)
+        super().__init__(self.shards.first_logs(), num_envs, seed=self.shards.seed_of(0), **kwargs)
+        task_kwargs = {**self._task_kwargs, "kernel": self.task.kernel}
+        self.shards.check_prefetch_memory(self.task, "ShardedDecisionVecEnv")
+        self.shards.start(
+            lambda logs, seed: DrivingTask(logs, num_slots=self.num_envs, seed=seed, **task_kwargs)
+        )
+
+    def step_wait(self) -> Any:
+        from ..envs.sharded import end_at_swap
+
+        observation, reward, dones, infos = super().step_wait()
+        if self.shards.due(self.num_envs):
+            dones = end_at_swap(observation, dones, infos)
+            self._bind(self.shards.advance())
+            self._reset(None)
+            if self.tracker is not None:
+                self.tracker.refill(np.arange(self.num_envs))
+            observation = self._observation()
+        return observation, reward, dones, infos
+
+    def close(self) -> None:
+        self.shards.close()
 
 
 def _callback_base() -> type:

@@ -22,9 +22,11 @@ is plain PPO that starts at constant velocity (zero mean), optionally from a BC 
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -606,6 +608,32 @@ def _beats_start(shares: np.ndarray | None, start: np.ndarray | None, z: float) 
     return bool(difference.mean() < -z * error)
 
 
+def _shard_options(
+    train_logs: Any, recipe: DrivingRecipe, shard_logs: int | None, rotate_every: int | None
+) -> dict[str, int]:
+    """``{shard_logs, rotate_every}`` of :func:`train_driving_ppo` over a dataset trained shard
+    by shard, or ``{}`` to train on ``train_logs`` whole (not a dataset, or one shard holds it)."""
+    from ..dataset import LogDataset
+
+    if not isinstance(train_logs, LogDataset):
+        if shard_logs is None:
+            return {}
+        if not isinstance(train_logs, str | os.PathLike):
+            raise ConfigError(
+                "train_driving_ppo: 'shard_logs' needs train_logs to be a LogDataset or its "
+                f"folder, got {type(train_logs).__name__}; e.g. LogDataset('data/')"
+            )
+        train_logs = LogDataset(train_logs)
+    size = 64 if shard_logs is None else shard_logs
+    if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+        raise ConfigError(f"train_driving_ppo: 'shard_logs' must be an int >= 1, got {size!r}")
+    if size >= len(train_logs):
+        return {}
+    rollout = recipe.rollout_steps * recipe.num_envs
+    every = max(rollout, recipe.steps * size // len(train_logs))
+    return {"shard_logs": size, "rotate_every": every if rotate_every is None else rotate_every}
+
+
 def train_driving_ppo(
     train_logs: Any,
     validation: ValidationScorer,
@@ -618,6 +646,9 @@ def train_driving_ppo(
     callbacks: Sequence[Any] = (),
     reference: Callable[[Any], Any] | None = None,
     progress: Any = False,
+    shard_logs: int | None = None,
+    rotate_every: int | None = None,
+    prefetch: bool = True,
 ) -> TrainedDriving:
     """Train PPO on the eMDP of ``train_logs`` (egos ``ego``) by ``recipe``; checkpoints are
     scored by ``validation`` (a :class:`ValidationScorer` on logs not used for training).
@@ -632,6 +663,16 @@ def train_driving_ppo(
     actor (plain PPO only, ``recipe.residual=False``). ``callbacks`` go to ``model.learn``.
     ``reference``: ``task -> policy`` under the residual (default
     :class:`~emdp_drive.baselines.reference.IDMPolicy`).
+
+    Datasets larger than memory: with ``train_logs`` a :class:`~emdp_drive.dataset.LogDataset`
+    (or, with ``shard_logs`` given, its folder) PPO trains on a
+    :class:`~emdp_drive.baselines.decisions.ShardedDecisionVecEnv`: ``shard_logs`` logs
+    resident at a time (default 64; the memory check of
+    :class:`~emdp_drive.envs.task.DrivingTask` applies to each shard, and to two of them with
+    ``prefetch``), swapped every ``rotate_every`` env-steps (default: one pass over the dataset
+    in ``recipe.steps``, at least one rollout of ``rollout_steps x num_envs`` between swaps). A
+    dataset that fits in one shard is trained whole. The saved model is the same as whole
+    training's (its layout from shard 0's task: the observation resolved over the dataset).
     """
     import torch
 
@@ -653,7 +694,13 @@ def train_driving_ppo(
 
     reference_factory = (reference or IDMPolicy) if recipe.residual else None
     task_features = task_kwargs.pop("features", None)
-    inner = DecisionVecEnv(
+    shards = _shard_options(train_logs, recipe, shard_logs, rotate_every)
+    env_type: Any = DecisionVecEnv
+    if shards:
+        from .decisions import ShardedDecisionVecEnv
+
+        env_type = partial(ShardedDecisionVecEnv, prefetch=prefetch, **shards)
+    inner = env_type(
         train_logs,
         recipe.num_envs,
         seed=seed,
