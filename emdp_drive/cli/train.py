@@ -49,7 +49,6 @@ def split_for_validation(files: list[Path], seed: int) -> tuple[list[Path], list
 
 def cmd_train(args: argparse.Namespace) -> int:
     """Handler of ``emdp-drive train``."""
-    from ..baselines.presets import train_on_logs
     from ..sources.collection import load_logs, log_files
 
     out = Path(args.out)
@@ -83,27 +82,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         f"{len(validation_files) or 'no'} validation files"
         + ("" if validation_files else " (the training files score the checkpoints)"),
     )
-    if args.threads:
-        import torch
-
-        torch.set_num_threads(args.threads)
-    path, facts = train_on_logs(
-        train,
-        validation,
-        out,
-        method=args.method,
-        seed=args.seed,
-        steps=args.steps,
-        egos=args.egos,
-        progress=not args.no_progress,
-    )
-    facts.update(
-        seconds=round(time.perf_counter() - started, 1),
-        train_files=[str(p) for p in train_files],
-        validation_files=[str(p) for p in validation_files],
-    )
-    _report(args, facts, path)
-    return 0
+    files = {"train_files": train_files, "validation_files": validation_files}
+    return _train_and_report(args, train, validation, out, started, files)
 
 
 VALIDATION_FILES = 32
@@ -171,7 +151,6 @@ def _train_sharded(
     """``emdp-drive train`` over a dataset, shard by shard: validation files from
     ``--validation``, else a seeded fifth of the dataset's files, at most
     :data:`VALIDATION_FILES`, loaded whole; the rest trains."""
-    from ..baselines.presets import train_on_logs
     from ..sources.collection import load_logs, log_files, split_files
 
     started = time.perf_counter()
@@ -189,6 +168,24 @@ def _train_sharded(
         f"emdp-drive train: {len(train)} training files (sharded), {len(validation_files)} "
         "validation files",
     )
+    files = {"validation_files": validation_files}
+    return _train_and_report(args, train, validation, out, started, files, shard_logs)
+
+
+def _train_and_report(
+    args: argparse.Namespace,
+    train: Any,
+    validation: Any,
+    out: Path,
+    started: float,
+    files: dict[str, list[Path]],
+    shard_logs: int | None = None,
+) -> int:
+    """Train by :func:`~emdp_drive.baselines.presets.train_on_logs` with ``--threads`` torch
+    threads; the facts (and ``files`` by name) on stderr, the validation curve one checkpoint
+    a line, and the path written on stdout."""
+    from ..baselines.presets import train_on_logs
+
     if args.threads:
         import torch
 
@@ -206,19 +203,14 @@ def _train_sharded(
     )
     facts.update(
         seconds=round(time.perf_counter() - started, 1),
-        validation_files=[str(p) for p in validation_files],
+        **{name: [str(p) for p in paths] for name, paths in files.items()},
     )
-    _report(args, facts, path)
-    return 0
-
-
-def _report(args: argparse.Namespace, facts: dict[str, Any], path: Path) -> None:
-    """The facts on stderr (the validation curve one checkpoint a line), the path on stdout."""
     shown = {k: v for k, v in facts.items() if not k.endswith("_files")}
     if "validation_curve" in shown:  # (steps, ADE) pairs on one line each
         shown["validation_curve"] = [f"{s}: {ade:.3f} m" for s, ade in facts["validation_curve"]]
     _say(args, json.dumps(shown, indent=1))
     print(f"wrote {path}")
+    return 0
 
 
 def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
