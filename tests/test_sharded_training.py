@@ -157,3 +157,28 @@ def test_the_sharded_layout_is_the_whole_one(tmp_path):
     layouts = [recipe_layout(env.task, recipe, False)[0].to_dict() for env in (whole, sharded)]
     assert layouts[0] == layouts[1]
     sharded.close()
+
+
+def test_every_shard_steps_the_first_shards_bicycle(tmp_path):
+    """Logs whose egos differ in length would size a different default bicycle per shard; both
+    sharded envs keep the first shard's, so the dynamics do not change at a swap."""
+    from dataclasses import replace
+
+    from emdp_drive.envs import ShardedVecEnv
+
+    root = tmp_path / "data"
+    for i in range(4):
+        log = lane_change_log(seed=i, duration=4.0, vehicles_per_lane=2)
+        replace(log, length=log.length * (1.0 + i)).save(root / f"log{i:03d}.npz")
+    plain = ShardedVecEnv(root, 4, shard_logs=1, rotate_every=4, seed=0, ego="all")
+    decision = _env(root, shard_logs=1, rotate_every=4)
+    for env in (plain, decision):
+        first = env.task.kernel.params
+        env.reset()
+        seen = set()
+        for _ in range(12):
+            env.step(np.zeros((env.num_envs, 2), np.float32))
+            seen.add(tuple(env.shards.shard_indices))
+            assert env.task.kernel.params == first
+        assert len(seen) > 1  # it did swap to logs of other lengths
+        env.close()

@@ -286,6 +286,9 @@ class ShardedVecEnv(EgoReplayVecEnv):
             render_mode=render_mode,
             info_terms=info_terms,
         )
+        # every shard steps the dynamics of the first (its kernel, when config has none): a
+        # default kernel sized from each shard's egos would change the ego's bicycle at a swap
+        self._task_config = replace(self._task_config, kernel=self.task.kernel)
         self.shards.check_prefetch_memory(self.task, "ShardedVecEnv")
         self.shards.start(
             lambda logs, seed: DrivingTask(
